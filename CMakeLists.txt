@@ -1,0 +1,41 @@
+# SPDX-License-Identifier: Apache-2.0
+cmake_minimum_required(VERSION 3.25)
+project(cfguard VERSION 0.1.0 LANGUAGES CXX)
+
+option(CFGUARD_BUILD_SERVICES "Build services/ (needs Fast DDS for the DDS services)" ON)
+option(CFGUARD_BUILD_TESTS "Build the test suite" ON)
+option(CFGUARD_BUILD_BENCH "Build the Google Benchmark programs in tests/bench" ON)
+set(CFGUARD_SANITIZE "" CACHE STRING "Comma-separated sanitizers, e.g. address,undefined")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+include(cmake/cfguard_helpers.cmake)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+
+if(CFGUARD_BUILD_SERVICES)
+  find_package(CLI11 2.1 REQUIRED)
+  find_package(spdlog 1.10 REQUIRED)
+  # Not linked yet: found here so the DDS services start from a proven toolchain
+  # (target names as in reference/fast-dds.md §1.1: plain `fastrtps` and `fastcdr`).
+  find_package(fastcdr REQUIRED)
+  find_package(fastrtps 2.9 REQUIRED)
+  message(STATUS "cfguard: Fast DDS ${fastrtps_VERSION}, Fast CDR ${fastcdr_VERSION}")
+endif()
+
+add_subdirectory(core)
+if(CFGUARD_BUILD_SERVICES)
+  add_subdirectory(services)
+endif()
+if(CFGUARD_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

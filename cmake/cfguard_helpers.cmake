@@ -1,0 +1,47 @@
+# SPDX-License-Identifier: Apache-2.0
+# Warning and sanitizer flags as INTERFACE targets linked PRIVATE, and the test helper.
+
+add_library(cfguard_warnings INTERFACE)
+add_library(cfguard::warnings ALIAS cfguard_warnings)
+target_compile_options(cfguard_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                                                  -Wno-sign-conversion)
+
+add_library(cfguard_sanitize INTERFACE)
+add_library(cfguard::sanitize ALIAS cfguard_sanitize)
+if(CFGUARD_SANITIZE)
+  string(REPLACE "," ";" _cfguard_san_list "${CFGUARD_SANITIZE}")
+  foreach(_san IN LISTS _cfguard_san_list)
+    if(NOT _san MATCHES "^(address|undefined|leak|thread)$")
+      message(FATAL_ERROR "CFGUARD_SANITIZE: unknown sanitizer '${_san}'")
+    endif()
+  endforeach()
+  target_compile_options(cfguard_sanitize INTERFACE -fsanitize=${CFGUARD_SANITIZE}
+                                                    -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(cfguard_sanitize INTERFACE -fsanitize=${CFGUARD_SANITIZE})
+endif()
+
+# cfguard_add_library(NAME SOURCES ... DEPS ...): a static library with the project flags.
+function(cfguard_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  add_library(cfguard::${name} ALIAS ${name})
+  target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_DEPS}
+                        PRIVATE ${ARG_PRIVATE_DEPS} cfguard::warnings cfguard::sanitize)
+  # Sanitizer link flags must reach the final executables too.
+  target_link_options(${name} INTERFACE $<$<BOOL:${CFGUARD_SANITIZE}>:-fsanitize=${CFGUARD_SANITIZE}>)
+endfunction()
+
+# cfguard_add_test(NAME SOURCES ... LIBS ... LABELS ... [TIMEOUT s]): one GoogleTest binary,
+# each test discovered into CTest with the labels and a timeout.
+function(cfguard_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 60)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock
+                                        cfguard::warnings cfguard::sanitize)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+                       DISCOVERY_TIMEOUT 30)
+endfunction()

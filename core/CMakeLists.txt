@@ -1,0 +1,20 @@
+# SPDX-License-Identifier: Apache-2.0
+# Pure algorithms: no DDS, no I/O, no clocks. One library per concern.
+
+# Signal processing of thesis 2.6, 4.1, 4.2: filters, NIS, CUSUM.
+cfguard_add_library(core_signal
+  SOURCES src/biquad.cpp src/nis.cpp src/cusum.cpp
+  PUBLIC_DEPS Eigen3::Eigen)
+target_include_directories(core_signal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
+# Detectors of thesis 4.2 and 4.4 and the multi-vehicle engine that runs them.
+cfguard_add_library(core_detect
+  SOURCES src/run_test.cpp src/residual_detector.cpp src/outage_monitor.cpp src/user_rules.cpp
+          src/detector_config.cpp src/detector_engine.cpp
+  PUBLIC_DEPS cfguard::core_signal)
+
+# config/detectors.json -> DetectorConfig, with JSON-pointer errors.
+cfguard_add_library(core_config
+  SOURCES src/config_json.cpp
+  PUBLIC_DEPS cfguard::core_detect
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -1,0 +1,124 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
+
+#include "cfguard/core/detection_event.hpp"
+#include "cfguard/core/detector_config.hpp"
+
+namespace cfguard::core {
+
+/// Why a sample was refused. Counted, never fatal.
+enum class RejectReason : std::uint8_t {
+    kNonFinite,      // NaN or infinite value
+    kBadVariance,    // innovation variance <= 0
+    kOutOfRange,     // negative NIS or deck count
+    kTimeBackwards,  // vehicle time went back by up to 1 s (more than that is a reboot)
+};
+inline constexpr std::array<std::string_view, 4> kRejectReasonNames{
+    "non_finite", "bad_variance", "out_of_range", "time_backwards"};
+inline constexpr std::string_view to_string(RejectReason r) {
+    return name_of(r, kRejectReasonNames);
+}
+
+struct StateSample {
+    std::int64_t t_us;
+    std::string_view vehicle;
+    std::array<double, 3> vel_mps;
+    std::array<double, 3> pos_m;
+    std::optional<bool> flying;  // absent: unchanged (initially not flying)
+};
+
+/// One scalar EKF update: innovation and variance, or an already computed NIS.
+struct UpdateSample {
+    std::int64_t t_us;
+    std::string_view vehicle;
+    std::string_view channel;
+    double innovation = 0.0;
+    double variance = 1.0;
+    std::optional<double> nis;
+};
+
+struct DeckSample {
+    std::int64_t t_us;
+    std::string_view vehicle;
+    std::int64_t count;
+};
+
+struct VarSample {
+    std::int64_t t_us;
+    std::string_view vehicle;
+    std::string_view name;
+    double value;
+};
+
+/// All detectors of thesis 4.1-4.4 for any number of vehicles, fed one sample at a time in
+/// vehicle-time order per vehicle (vehicles may interleave). Each process() call appends the
+/// events it decides, in time order, and returns false when it rejects the sample.
+///
+/// A vehicle whose time goes back by more than kRebootJumpUs is taken as rebooted: its active
+/// faults are cleared (flagged cleared_by_reboot), a reboot event is emitted and its detector
+/// state starts afresh. Not thread safe; one engine per processing thread.
+class DetectorEngine {
+public:
+    static constexpr std::int64_t kRebootJumpUs = 1000000;
+
+    explicit DetectorEngine(DetectorConfig config);
+    ~DetectorEngine();
+    DetectorEngine(const DetectorEngine&) = delete;
+    DetectorEngine& operator=(const DetectorEngine&) = delete;
+
+    bool process(const StateSample& s, std::vector<DetectionEvent>& out);
+    bool process(const UpdateSample& s, std::vector<DetectionEvent>& out);
+    bool process(const DeckSample& s, std::vector<DetectionEvent>& out);
+    bool process(const VarSample& s, std::vector<DetectionEvent>& out);
+
+    [[nodiscard]] std::uint64_t rejected(RejectReason r) const {
+        return rejected_[static_cast<std::size_t>(r)];
+    }
+    [[nodiscard]] std::uint64_t rejected_total() const;
+    [[nodiscard]] std::uint64_t accepted() const { return accepted_; }
+    [[nodiscard]] std::uint64_t reboots() const { return reboots_; }
+    [[nodiscard]] std::size_t vehicle_count() const { return vehicles_.size(); }
+    [[nodiscard]] const DetectorConfig& config() const { return config_; }
+
+private:
+    struct Vehicle;
+    struct StringHash {
+        using is_transparent = void;
+        std::size_t operator()(std::string_view s) const noexcept {
+            return std::hash<std::string_view>{}(s);
+        }
+    };
+
+    Vehicle& vehicle(std::string_view id);
+    std::size_t channel_id(std::string_view name);
+    /// Time check, reboot handling and the periodic evaluations before t; false = reject.
+    bool admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out);
+    void finish(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out);
+    bool reject(RejectReason r);
+    void emit_outage(const Vehicle& v, std::vector<DetectionEvent>& out);
+    void emit_user(const Vehicle& v, std::vector<DetectionEvent>& out);
+
+    DetectorConfig config_;
+    std::unordered_map<std::string, std::unique_ptr<Vehicle>, StringHash, std::equal_to<>>
+        vehicles_;
+    std::unordered_map<std::string, std::size_t, StringHash, std::equal_to<>> channel_ids_;
+    std::vector<std::string_view> channel_names_;
+    Vehicle* last_vehicle_ = nullptr;
+    std::array<std::uint64_t, kRejectReasonNames.size()> rejected_{};
+    std::uint64_t accepted_ = 0;
+    std::uint64_t reboots_ = 0;
+    std::vector<OutageChange> outage_scratch_;
+    std::vector<UserRuleChange> user_scratch_;
+};
+
+}  // namespace cfguard::core

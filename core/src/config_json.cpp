@@ -1,0 +1,401 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/core/config_json.hpp"
+
+#include <algorithm>
+#include <cstdint>
+#include <initializer_list>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <set>
+
+namespace cfguard::core {
+
+namespace {
+
+using json = nlohmann::ordered_json;  // keeps channels in document order
+
+constexpr std::int64_t kMaxDurationMs = 3600000;  // one hour bounds every configured duration
+constexpr std::size_t kMaxNameLength = 64;
+
+std::string describe(const json& j) {
+    std::string s = j.dump();
+    if (s.size() > 40) {
+        s = s.substr(0, 37) + "...";
+    }
+    return std::string(j.type_name()) + " " + s;
+}
+
+std::string format_number(double v) {
+    std::string s = json(v).dump();
+    return s;
+}
+
+/// Walks a JSON document, remembering the first error with its pointer.
+class Reader {
+public:
+    [[nodiscard]] bool ok() const { return !error_; }
+    [[nodiscard]] const ConfigError& error() const { return *error_; }
+
+    bool fail(const std::string& pointer, std::string reason) {
+        if (!error_) {
+            error_ = ConfigError{pointer, std::move(reason)};
+        }
+        return false;
+    }
+
+    /// j must be an object whose keys are all in `allowed`.
+    bool object(const json& j, const std::string& ptr,
+                std::initializer_list<std::string_view> allowed) {
+        if (!j.is_object()) {
+            return fail(ptr, "expected an object, got " + describe(j));
+        }
+        for (const auto& [key, value] : j.items()) {
+            if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+                std::string list;
+                for (const auto a : allowed) {
+                    list += (list.empty() ? "" : ", ") + std::string(a);
+                }
+                return fail(json_pointer_append(ptr, key),
+                            "unknown key \"" + key + "\" (allowed: " + list + ")");
+            }
+        }
+        return true;
+    }
+
+    /// A number in [lo, hi] (or (lo, hi] when lo_open) if the key is present.
+    bool number(const json& obj, const std::string& ptr, const char* key, double& out, double lo,
+                double hi, bool lo_open = false) {
+        const auto it = obj.find(key);
+        if (it == obj.end()) {
+            return true;
+        }
+        const std::string p = json_pointer_append(ptr, key);
+        if (!it->is_number()) {
+            return fail(p, "expected a number, got " + describe(*it));
+        }
+        const double v = it->get<double>();
+        const bool below = lo_open ? v <= lo : v < lo;
+        if (below || v > hi) {
+            return fail(p, "must be in " + std::string(lo_open ? "(" : "[") + format_number(lo) +
+                               ", " + format_number(hi) + "], got " + format_number(v));
+        }
+        out = v;
+        return true;
+    }
+
+    bool integer(const json& obj, const std::string& ptr, const char* key, std::int64_t& out,
+                 std::int64_t lo, std::int64_t hi) {
+        const auto it = obj.find(key);
+        if (it == obj.end()) {
+            return true;
+        }
+        const std::string p = json_pointer_append(ptr, key);
+        if (!it->is_number_integer()) {
+            return fail(p, "expected an integer, got " + describe(*it));
+        }
+        if (it->is_number_unsigned() &&
+            it->get<std::uint64_t>() >
+                static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+            return fail(p, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                               "], got " + it->dump());
+        }
+        const auto v = it->get<std::int64_t>();
+        if (v < lo || v > hi) {
+            return fail(p, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                               "], got " + std::to_string(v));
+        }
+        out = v;
+        return true;
+    }
+
+    bool duration_ms(const json& obj, const std::string& ptr, const char* key, std::int64_t& out_us,
+                     std::int64_t lo_ms) {
+        std::int64_t ms = out_us / 1000;
+        if (!integer(obj, ptr, key, ms, lo_ms, kMaxDurationMs)) {
+            return false;
+        }
+        out_us = ms * 1000;
+        return true;
+    }
+
+    bool boolean(const json& obj, const std::string& ptr, const char* key, bool& out) {
+        const auto it = obj.find(key);
+        if (it == obj.end()) {
+            return true;
+        }
+        if (!it->is_boolean()) {
+            return fail(json_pointer_append(ptr, key),
+                        "expected true or false, got " + describe(*it));
+        }
+        out = it->get<bool>();
+        return true;
+    }
+
+    bool name(const json& obj, const std::string& ptr, const char* key, std::string& out,
+              bool required) {
+        const auto it = obj.find(key);
+        const std::string p = json_pointer_append(ptr, key);
+        if (it == obj.end()) {
+            return required ? fail(p, std::string("missing required key \"") + key + "\"") : true;
+        }
+        if (!it->is_string()) {
+            return fail(p, "expected a string, got " + describe(*it));
+        }
+        const auto& s = it->get_ref<const std::string&>();
+        if (!valid_name(s)) {
+            return fail(p, "must be 1 to 64 printable ASCII characters, got " + it->dump());
+        }
+        out = s;
+        return true;
+    }
+
+    static bool valid_name(std::string_view s) {
+        return !s.empty() && s.size() <= kMaxNameLength &&
+               std::all_of(s.begin(), s.end(), [](char c) { return c > ' ' && c < 127; });
+    }
+
+    bool require(const json& obj, const std::string& ptr, const char* key) {
+        if (obj.contains(key)) {
+            return true;
+        }
+        return fail(json_pointer_append(ptr, key),
+                    std::string("missing required key \"") + key + "\" for this kind of rule");
+    }
+
+private:
+    std::optional<ConfigError> error_;
+};
+
+bool parse_channel(Reader& r, const json& j, const std::string& ptr, ResidualChannelConfig& c) {
+    if (!r.object(j, ptr, {"drift", "forgetting", "threshold", "run_test"})) {
+        return false;
+    }
+    r.number(j, ptr, "drift", c.cusum.drift, 0.0, 1e6);
+    r.number(j, ptr, "forgetting", c.cusum.forgetting, 0.0, 1.0);
+    if (const auto it = j.find("threshold"); it != j.end()) {
+        const std::string p = json_pointer_append(ptr, "threshold");
+        if (r.object(*it, p, {"slope", "intercept"})) {
+            r.number(*it, p, "slope", c.threshold.slope, 0.0, 1e6);
+            r.number(*it, p, "intercept", c.threshold.intercept, 0.0, 1e9, true);
+        }
+    }
+    if (const auto it = j.find("run_test"); it != j.end()) {
+        const std::string p = json_pointer_append(ptr, "run_test");
+        if (r.object(*it, p, {"violations", "window_ms"})) {
+            std::int64_t n = c.violations;
+            if (r.integer(*it, p, "violations", n, 1, RunTest::kMaxViolations)) {
+                c.violations = static_cast<int>(n);
+            }
+            r.duration_ms(*it, p, "window_ms", c.window_us, 0);
+        }
+    }
+    return r.ok();
+}
+
+bool parse_residual(Reader& r, const json& j, ResidualConfig& c) {
+    const std::string ptr = "/residual";
+    if (!r.object(j, ptr, {"velocity_filter", "clear_after_ms", "channels"})) {
+        return false;
+    }
+    if (const auto it = j.find("velocity_filter"); it != j.end()) {
+        const std::string p = ptr + "/velocity_filter";
+        if (r.object(*it, p, {"cutoff_hz", "sample_hz"}) &&
+            r.number(*it, p, "cutoff_hz", c.cutoff_hz, 0.0, 1e5, true) &&
+            r.number(*it, p, "sample_hz", c.sample_hz, 0.0, 1e5, true) &&
+            c.cutoff_hz >= c.sample_hz / 2.0) {
+            r.fail(p + "/cutoff_hz", "must be below half of sample_hz (" +
+                                         format_number(c.sample_hz / 2.0) + "), got " +
+                                         format_number(c.cutoff_hz));
+        }
+    }
+    r.duration_ms(j, ptr, "clear_after_ms", c.clear_after_us, 0);
+    if (const auto it = j.find("channels"); it != j.end() && r.ok()) {
+        const std::string p = ptr + "/channels";
+        if (!it->is_object()) {
+            return r.fail(p, "expected an object of channel names, got " + describe(*it));
+        }
+        c.channels.clear();
+        for (const auto& [name, value] : it->items()) {
+            const std::string cp = json_pointer_append(p, name);
+            if (!Reader::valid_name(name)) {
+                return r.fail(cp, "channel name must be 1 to 64 printable ASCII characters");
+            }
+            ResidualChannelConfig ch;
+            ch.name = name;
+            if (name == "heading") {  // thesis 5.1: heading needs 3 alarms within 250 ms
+                ch.violations = 3;
+                ch.window_us = 250000;
+            }
+            if (!parse_channel(r, value, cp, ch)) {
+                return false;
+            }
+            c.channels.push_back(std::move(ch));
+        }
+    }
+    return r.ok();
+}
+
+bool parse_outage(Reader& r, const json& j, OutageConfig& c) {
+    const std::string ptr = "/outage";
+    if (!r.object(j, ptr, {"enabled", "timeout_ms", "evaluate_hz", "all_channels", "channels"})) {
+        return false;
+    }
+    r.boolean(j, ptr, "enabled", c.enabled);
+    r.duration_ms(j, ptr, "timeout_ms", c.timeout_us, 1);
+    r.number(j, ptr, "evaluate_hz", c.evaluate_hz, 0.0, 1000.0, true);
+    r.boolean(j, ptr, "all_channels", c.all_channels);
+    if (const auto it = j.find("channels"); it != j.end() && r.ok()) {
+        const std::string p = ptr + "/channels";
+        if (!it->is_object()) {
+            return r.fail(p, "expected an object of channel names, got " + describe(*it));
+        }
+        for (const auto& [name, value] : it->items()) {
+            const std::string cp = json_pointer_append(p, name);
+            if (!Reader::valid_name(name)) {
+                return r.fail(cp, "channel name must be 1 to 64 printable ASCII characters");
+            }
+            OutageChannelConfig ch{name, c.timeout_us};
+            if (!r.object(value, cp, {"timeout_ms"}) ||
+                !r.duration_ms(value, cp, "timeout_ms", ch.timeout_us, 1)) {
+                return false;
+            }
+            c.channels.push_back(std::move(ch));
+        }
+    }
+    return r.ok();
+}
+
+bool parse_rule(Reader& r, const json& j, const std::string& ptr, UserRule& rule) {
+    if (!j.is_object()) {
+        return r.fail(ptr, "expected an object, got " + describe(j));
+    }
+    const auto kind_it = j.find("kind");
+    if (kind_it == j.end()) {
+        return r.fail(ptr + "/kind", "missing required key \"kind\"");
+    }
+    const auto* kind_name = kind_it->get_ptr<const std::string*>();
+    const auto found = kind_name == nullptr ? kUserRuleKindNames.end()
+                                            : std::find(kUserRuleKindNames.begin(),
+                                                        kUserRuleKindNames.end(), *kind_name);
+    if (found == kUserRuleKindNames.end()) {
+        return r.fail(ptr + "/kind",
+                      "must be one of above, below, outside, watchdog, got " + describe(*kind_it));
+    }
+    rule.kind = static_cast<UserRuleKind>(found - kUserRuleKindNames.begin());
+    switch (rule.kind) {
+        case UserRuleKind::kAbove:
+        case UserRuleKind::kBelow:
+            if (r.object(j, ptr, {"name", "variable", "kind", "threshold"}) &&
+                r.require(j, ptr, "threshold")) {
+                r.number(j, ptr, "threshold", rule.threshold, -1e300, 1e300);
+            }
+            break;
+        case UserRuleKind::kOutside:
+            if (r.object(j, ptr, {"name", "variable", "kind", "lo", "hi"}) &&
+                r.require(j, ptr, "lo") && r.require(j, ptr, "hi") &&
+                r.number(j, ptr, "lo", rule.lo, -1e300, 1e300) &&
+                r.number(j, ptr, "hi", rule.hi, -1e300, 1e300) && !(rule.lo < rule.hi)) {
+                r.fail(ptr + "/hi", "must be greater than lo (" + format_number(rule.lo) + ")");
+            }
+            break;
+        case UserRuleKind::kWatchdog:
+            if (r.object(j, ptr, {"name", "variable", "kind", "timeout_ms"}) &&
+                r.require(j, ptr, "timeout_ms")) {
+                r.duration_ms(j, ptr, "timeout_ms", rule.timeout_us, 1);
+            }
+            break;
+    }
+    r.name(j, ptr, "name", rule.name, true);
+    r.name(j, ptr, "variable", rule.variable, true);
+    return r.ok();
+}
+
+bool parse_user_rules(Reader& r, const json& j, std::vector<UserRule>& rules) {
+    const std::string ptr = "/user_rules";
+    if (!j.is_array()) {
+        return r.fail(ptr, "expected an array of rules, got " + describe(j));
+    }
+    std::set<std::string> names;
+    for (std::size_t i = 0; i < j.size(); ++i) {
+        const std::string p = ptr + "/" + std::to_string(i);
+        UserRule rule;
+        if (!parse_rule(r, j[i], p, rule)) {
+            return false;
+        }
+        if (!names.insert(rule.name).second) {
+            return r.fail(p + "/name", "duplicate rule name \"" + rule.name + "\"");
+        }
+        rules.push_back(std::move(rule));
+    }
+    return true;
+}
+
+}  // namespace
+
+std::string json_pointer_append(const std::string& base, std::string_view token) {
+    std::string out = base;
+    out += '/';
+    for (const char c : token) {
+        if (c == '~') {
+            out += "~0";
+        } else if (c == '/') {
+            out += "~1";
+        } else {
+            out += c;
+        }
+    }
+    return out;
+}
+
+DetectorConfigResult parse_detector_config(std::string_view text) {
+    DetectorConfigResult result;
+    json doc;
+    try {
+        doc = json::parse(text.begin(), text.end());
+    } catch (const json::parse_error& e) {
+        // Translate the byte offset into a line and column a person can find.
+        const auto byte = std::min<std::size_t>(e.byte, text.size());
+        std::size_t line = 1;
+        std::size_t col = 1;
+        for (std::size_t i = 0; i + 1 < byte; ++i) {
+            if (text[i] == '\n') {
+                ++line;
+                col = 1;
+            } else {
+                ++col;
+            }
+        }
+        result.error = {"", "syntax error at line " + std::to_string(line) + ", column " +
+                                std::to_string(col) + ": " + e.what()};
+        return result;
+    }
+    Reader r;
+    DetectorConfig config = default_detector_config();
+    if (r.object(doc, "", {"$schema", "residual", "outage", "deck", "user_rules"})) {
+        if (const auto it = doc.find("$schema"); it != doc.end() && !it->is_string()) {
+            r.fail("/$schema", "expected a string, got " + describe(*it));
+        }
+        if (const auto it = doc.find("residual"); it != doc.end() && r.ok()) {
+            parse_residual(r, *it, config.residual);
+        }
+        if (const auto it = doc.find("outage"); it != doc.end() && r.ok()) {
+            parse_outage(r, *it, config.outage);
+        }
+        if (const auto it = doc.find("deck"); it != doc.end() && r.ok()) {
+            if (r.object(*it, "/deck", {"enabled"})) {
+                r.boolean(*it, "/deck", "enabled", config.deck.enabled);
+            }
+        }
+        if (const auto it = doc.find("user_rules"); it != doc.end() && r.ok()) {
+            parse_user_rules(r, *it, config.user_rules);
+        }
+    }
+    if (!r.ok()) {
+        result.error = r.error();
+        return result;
+    }
+    result.config = std::move(config);
+    return result;
+}
+
+}  // namespace cfguard::core

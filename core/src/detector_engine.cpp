@@ -1,0 +1,277 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/core/detector_engine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "cfguard/core/nis.hpp"
+
+namespace cfguard::core {
+
+namespace {
+constexpr int kUnknownSlot = -2;
+constexpr int kNotMonitored = -1;
+// The one-wire bus identifies up to 100 slaves (thesis 2.3); a larger count is corrupt.
+constexpr std::int64_t kMaxDeckCount = 100;
+
+bool all_finite(const std::array<double, 3>& a) {
+    return std::isfinite(a[0]) && std::isfinite(a[1]) && std::isfinite(a[2]);
+}
+}  // namespace
+
+struct DetectorEngine::Vehicle {
+    Vehicle(std::string vehicle_id, const DetectorConfig& c)
+        : id(std::move(vehicle_id)),
+          residual(c.residual),
+          outage(c.outage),
+          user(c.user_rules, c.outage.evaluate_hz) {}
+
+    void reset() {
+        residual.reset();
+        outage.reset();
+        deck.reset();
+        user.reset();
+    }
+
+    std::string id;
+    bool has_time = false;
+    std::int64_t last_t_us = 0;
+    ResidualDetector residual;
+    OutageMonitor outage;
+    DeckMonitor deck;
+    UserRuleMonitor user;
+    std::vector<int> residual_slot;  // by channel id
+};
+
+DetectorEngine::DetectorEngine(DetectorConfig config) : config_(std::move(config)) {}
+DetectorEngine::~DetectorEngine() = default;
+
+std::uint64_t DetectorEngine::rejected_total() const {
+    return std::accumulate(rejected_.begin(), rejected_.end(), std::uint64_t{0});
+}
+
+DetectorEngine::Vehicle& DetectorEngine::vehicle(std::string_view id) {
+    if (last_vehicle_ != nullptr && last_vehicle_->id == id) {
+        return *last_vehicle_;
+    }
+    auto it = vehicles_.find(id);
+    if (it == vehicles_.end()) {
+        it = vehicles_.emplace(std::string(id), std::make_unique<Vehicle>(std::string(id), config_))
+                 .first;
+    }
+    last_vehicle_ = it->second.get();
+    return *last_vehicle_;
+}
+
+std::size_t DetectorEngine::channel_id(std::string_view name) {
+    auto it = channel_ids_.find(name);
+    if (it == channel_ids_.end()) {
+        it = channel_ids_.emplace(std::string(name), channel_names_.size()).first;
+        channel_names_.emplace_back(it->first);
+    }
+    return it->second;
+}
+
+bool DetectorEngine::reject(RejectReason r) {
+    ++rejected_[static_cast<std::size_t>(r)];
+    return false;
+}
+
+void DetectorEngine::emit_outage(const Vehicle& v, std::vector<DetectionEvent>& out) {
+    for (const auto& c : outage_scratch_) {
+        out.push_back({c.t_us, v.id, Detector::kOutage, channel_names_[c.channel],
+                       EventType::kFault, FaultKind::kScalarFreq, c.active, c.silent_s, c.timeout_s,
+                       false});
+    }
+    outage_scratch_.clear();
+}
+
+void DetectorEngine::emit_user(const Vehicle& v, std::vector<DetectionEvent>& out) {
+    for (const auto& c : user_scratch_) {
+        const UserRule& r = config_.user_rules[c.rule];
+        double threshold = r.threshold;
+        if (r.kind == UserRuleKind::kOutside) {
+            threshold = c.value > r.hi ? r.hi : r.lo;
+        } else if (r.kind == UserRuleKind::kWatchdog) {
+            threshold = static_cast<double>(r.timeout_us) * 1e-6;
+        }
+        out.push_back({c.t_us, v.id, Detector::kUser, r.name, EventType::kFault, FaultKind::kUser,
+                       c.active, c.statistic, threshold, false});
+    }
+    user_scratch_.clear();
+}
+
+bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out) {
+    if (v.has_time && t_us < v.last_t_us) {
+        if (v.last_t_us - t_us <= kRebootJumpUs) {
+            return reject(RejectReason::kTimeBackwards);
+        }
+        ++reboots_;
+        out.push_back({t_us, v.id, Detector::kVehicle, "", EventType::kReboot, FaultKind::kRunTest,
+                       false, static_cast<double>(v.last_t_us) * 1e-6, 0.0, false});
+        for (std::size_t i = 0; i < v.residual.channel_count(); ++i) {
+            if (v.residual.channel(i).active()) {
+                out.push_back({t_us, v.id, Detector::kResidual, config_.residual.channels[i].name,
+                               EventType::kFault, FaultKind::kRunTest, false, 0.0, 0.0, true});
+            }
+        }
+        for (std::size_t c = 0; c < channel_names_.size(); ++c) {
+            if (v.outage.active(c)) {
+                out.push_back({t_us, v.id, Detector::kOutage, channel_names_[c], EventType::kFault,
+                               FaultKind::kScalarFreq, false, 0.0, 0.0, true});
+            }
+        }
+        if (v.deck.active()) {
+            out.push_back({t_us, v.id, Detector::kDeck, "ow", EventType::kFault, FaultKind::kOw,
+                           false, 0.0, static_cast<double>(v.deck.boot_count()), true});
+        }
+        for (std::size_t r = 0; r < v.user.size(); ++r) {
+            if (v.user.active(r)) {
+                out.push_back({t_us, v.id, Detector::kUser, config_.user_rules[r].name,
+                               EventType::kFault, FaultKind::kUser, false, 0.0, 0.0, true});
+            }
+        }
+        v.reset();
+        v.has_time = false;
+    }
+    // Periodic evaluations that fell between the previous sample and this one, in time order.
+    v.outage.advance(t_us, outage_scratch_);
+    v.user.advance(t_us, user_scratch_);
+    if (!outage_scratch_.empty() && !user_scratch_.empty()) {
+        const auto merged_from = out.size();
+        emit_outage(v, out);
+        emit_user(v, out);
+        std::stable_sort(
+            out.begin() + static_cast<std::ptrdiff_t>(merged_from), out.end(),
+            [](const DetectionEvent& a, const DetectionEvent& b) { return a.t_us < b.t_us; });
+    } else {
+        emit_outage(v, out);
+        emit_user(v, out);
+    }
+    return true;
+}
+
+void DetectorEngine::finish(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out) {
+    v.outage.evaluate(t_us, outage_scratch_);
+    emit_outage(v, out);
+    v.user.evaluate(t_us, user_scratch_);
+    emit_user(v, out);
+    v.last_t_us = t_us;
+    v.has_time = true;
+    ++accepted_;
+}
+
+bool DetectorEngine::process(const StateSample& s, std::vector<DetectionEvent>& out) {
+    if (!all_finite(s.vel_mps) || !all_finite(s.pos_m)) {
+        return reject(RejectReason::kNonFinite);
+    }
+    const double speed = std::hypot(s.vel_mps[0], s.vel_mps[1], s.vel_mps[2]);
+    if (!std::isfinite(speed)) {
+        return reject(RejectReason::kNonFinite);
+    }
+    Vehicle& v = vehicle(s.vehicle);
+    if (!admit(v, s.t_us, out)) {
+        return false;
+    }
+    v.residual.on_state(speed);
+    if (s.flying) {
+        v.outage.on_flying(s.t_us, *s.flying, outage_scratch_);
+        emit_outage(v, out);
+    }
+    finish(v, s.t_us, out);
+    return true;
+}
+
+bool DetectorEngine::process(const UpdateSample& s, std::vector<DetectionEvent>& out) {
+    double eta = 0.0;
+    if (s.nis) {
+        if (!std::isfinite(*s.nis)) {
+            return reject(RejectReason::kNonFinite);
+        }
+        if (*s.nis < 0.0) {
+            return reject(RejectReason::kOutOfRange);
+        }
+        eta = *s.nis;
+    } else {
+        if (!std::isfinite(s.innovation) || !std::isfinite(s.variance)) {
+            return reject(RejectReason::kNonFinite);
+        }
+        if (s.variance <= 0.0) {
+            return reject(RejectReason::kBadVariance);
+        }
+        const auto n = nis(s.innovation, s.variance);
+        if (!n) {
+            return reject(RejectReason::kNonFinite);  // finite inputs whose ratio overflows
+        }
+        eta = *n;
+    }
+    Vehicle& v = vehicle(s.vehicle);
+    if (!admit(v, s.t_us, out)) {
+        return false;
+    }
+    const std::size_t cid = channel_id(s.channel);
+    v.outage.on_update(s.t_us, cid, s.channel, outage_scratch_);
+    emit_outage(v, out);
+
+    if (cid >= v.residual_slot.size()) {
+        v.residual_slot.resize(cid + 1, kUnknownSlot);
+    }
+    int& slot = v.residual_slot[cid];
+    if (slot == kUnknownSlot) {
+        const auto idx = v.residual.channel_index(s.channel);
+        slot = idx ? static_cast<int>(*idx) : kNotMonitored;
+    }
+    if (slot >= 0) {
+        const auto idx = static_cast<std::size_t>(slot);
+        const ResidualStep step = v.residual.on_update(s.t_us, idx, eta);
+        const std::string_view name = config_.residual.channels[idx].name;
+        if (step.violation) {
+            out.push_back({s.t_us, v.id, Detector::kResidual, name, EventType::kViolation,
+                           FaultKind::kRunTest, true, step.g, step.h, false});
+        }
+        if (step.change != FaultChange::kNone) {
+            out.push_back({s.t_us, v.id, Detector::kResidual, name, EventType::kFault,
+                           FaultKind::kRunTest, step.change == FaultChange::kActivated, step.g,
+                           step.h, false});
+        }
+    }
+    finish(v, s.t_us, out);
+    return true;
+}
+
+bool DetectorEngine::process(const DeckSample& s, std::vector<DetectionEvent>& out) {
+    if (s.count < 0 || s.count > kMaxDeckCount) {
+        return reject(RejectReason::kOutOfRange);
+    }
+    Vehicle& v = vehicle(s.vehicle);
+    if (!admit(v, s.t_us, out)) {
+        return false;
+    }
+    if (config_.deck.enabled) {
+        const FaultChange change = v.deck.on_count(static_cast<int>(s.count));
+        if (change != FaultChange::kNone) {
+            out.push_back({s.t_us, v.id, Detector::kDeck, "ow", EventType::kFault, FaultKind::kOw,
+                           change == FaultChange::kActivated, static_cast<double>(s.count),
+                           static_cast<double>(v.deck.boot_count()), false});
+        }
+    }
+    finish(v, s.t_us, out);
+    return true;
+}
+
+bool DetectorEngine::process(const VarSample& s, std::vector<DetectionEvent>& out) {
+    if (!std::isfinite(s.value)) {
+        return reject(RejectReason::kNonFinite);
+    }
+    Vehicle& v = vehicle(s.vehicle);
+    if (!admit(v, s.t_us, out)) {
+        return false;
+    }
+    v.user.on_value(s.t_us, s.name, s.value, user_scratch_);
+    emit_user(v, out);
+    finish(v, s.t_us, out);
+    return true;
+}
+
+}  // namespace cfguard::core

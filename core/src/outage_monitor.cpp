@@ -1,0 +1,106 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/core/outage_monitor.hpp"
+
+#include <algorithm>
+
+namespace cfguard::core {
+
+OutageMonitor::OutageMonitor(const OutageConfig& config)
+    : config_(config), clock_(config.evaluate_hz) {}
+
+std::int64_t OutageMonitor::deadline(const Slot& s) const {
+    return std::max(s.last_update_us, flying_since_us_) + s.timeout_us;
+}
+
+void OutageMonitor::activate(Slot& s, std::size_t channel, std::int64_t at_us,
+                             std::vector<OutageChange>& out) const {
+    s.active = true;
+    const auto silent_us = at_us - std::max(s.last_update_us, flying_since_us_);
+    out.push_back({at_us, channel, true, static_cast<double>(silent_us) * 1e-6,
+                   static_cast<double>(s.timeout_us) * 1e-6});
+}
+
+void OutageMonitor::advance(std::int64_t t_us, std::vector<OutageChange>& out) {
+    if (!config_.enabled || !flying_) {
+        return;
+    }
+    const auto first = out.size();
+    for (std::size_t i = 0; i < slots_.size(); ++i) {
+        Slot& s = slots_[i];
+        if (!s.watched || s.active) {
+            continue;
+        }
+        if (const auto tick = clock_.tick_before(deadline(s), t_us)) {
+            activate(s, i, *tick, out);
+        }
+    }
+    std::stable_sort(out.begin() + static_cast<std::ptrdiff_t>(first), out.end(),
+                     [](const OutageChange& a, const OutageChange& b) { return a.t_us < b.t_us; });
+}
+
+void OutageMonitor::on_update(std::int64_t t_us, std::size_t channel, std::string_view name,
+                              std::vector<OutageChange>& out) {
+    if (!config_.enabled) {
+        return;
+    }
+    if (channel >= slots_.size()) {
+        slots_.resize(channel + 1);
+    }
+    Slot& s = slots_[channel];
+    if (!s.seen) {
+        s.seen = true;
+        s.watched = config_.all_channels;
+        s.timeout_us = config_.timeout_us;
+        for (const auto& c : config_.channels) {
+            if (c.name == name) {
+                s.watched = true;
+                s.timeout_us = c.timeout_us;
+            }
+        }
+    }
+    s.last_update_us = t_us;
+    if (s.active) {
+        s.active = false;
+        out.push_back({t_us, channel, false, 0.0, static_cast<double>(s.timeout_us) * 1e-6});
+    }
+}
+
+void OutageMonitor::on_flying(std::int64_t t_us, bool flying, std::vector<OutageChange>& out) {
+    if (flying && !flying_) {
+        flying_since_us_ = t_us;
+    }
+    if (!flying && flying_) {
+        for (std::size_t i = 0; i < slots_.size(); ++i) {
+            if (slots_[i].active) {
+                slots_[i].active = false;
+                out.push_back(
+                    {t_us, i, false, 0.0, static_cast<double>(slots_[i].timeout_us) * 1e-6});
+            }
+        }
+    }
+    flying_ = flying;
+}
+
+void OutageMonitor::evaluate(std::int64_t t_us, std::vector<OutageChange>& out) {
+    if (!config_.enabled || !flying_) {
+        return;
+    }
+    for (std::size_t i = 0; i < slots_.size(); ++i) {
+        Slot& s = slots_[i];
+        if (s.watched && !s.active && deadline(s) <= t_us) {
+            activate(s, i, t_us, out);
+        }
+    }
+}
+
+void OutageMonitor::reset() {
+    slots_.clear();
+    flying_ = false;
+    flying_since_us_ = 0;
+}
+
+bool OutageMonitor::active(std::size_t channel) const {
+    return channel < slots_.size() && slots_[channel].active;
+}
+
+}  // namespace cfguard::core

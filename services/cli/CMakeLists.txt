@@ -1,0 +1,12 @@
+# SPDX-License-Identifier: Apache-2.0
+# The `cfguard` umbrella CLI. The adapter code is a library so tests drive it directly.
+cfguard_add_library(cli_detect
+  SOURCES jsonl_input.cpp event_output.cpp detect_command.cpp
+  PUBLIC_DEPS cfguard::core_config
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+target_include_directories(cli_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_executable(cfguard main.cpp)
+target_link_libraries(cfguard PRIVATE cfguard::cli_detect CLI11::CLI11 cfguard::warnings
+                                      cfguard::sanitize)
+target_compile_definitions(cfguard PRIVATE CFGUARD_VERSION="${PROJECT_VERSION}")

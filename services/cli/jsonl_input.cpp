@@ -1,0 +1,170 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "jsonl_input.hpp"
+
+#include <algorithm>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+namespace cfguard::svc {
+
+namespace {
+
+using nlohmann::json;
+constexpr std::size_t kMaxNameLength = 64;
+
+struct Fields {
+    const json& obj;
+    std::string& detail;
+
+    const json* find(const char* key) const {
+        const auto it = obj.find(key);
+        return it == obj.end() ? nullptr : &*it;
+    }
+    InputError missing(const char* key) const {
+        detail = std::string("missing \"") + key + "\"";
+        return InputError::kMissingField;
+    }
+    InputError wrong(const char* key, const char* expected) const {
+        detail = std::string("\"") + key + "\" must be " + expected;
+        return InputError::kWrongType;
+    }
+    InputError number(const char* key, double& out) const {
+        const json* j = find(key);
+        if (j == nullptr) {
+            return missing(key);
+        }
+        if (j->is_null()) {
+            out = std::numeric_limits<double>::quiet_NaN();
+            return InputError::kNone;
+        }
+        if (!j->is_number()) {
+            return wrong(key, "a number");
+        }
+        out = j->get<double>();
+        return InputError::kNone;
+    }
+    InputError integer(const char* key, std::int64_t& out) const {
+        const json* j = find(key);
+        if (j == nullptr) {
+            return missing(key);
+        }
+        if (!j->is_number_integer() ||
+            (j->is_number_unsigned() &&
+             j->get<std::uint64_t>() >
+                 static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))) {
+            return wrong(key, "an integer");
+        }
+        out = j->get<std::int64_t>();
+        return InputError::kNone;
+    }
+    InputError vec3(const char* key, std::array<double, 3>& out) const {
+        const json* j = find(key);
+        if (j == nullptr) {
+            return missing(key);
+        }
+        if (!j->is_array() || j->size() != 3) {
+            return wrong(key, "an array of 3 numbers");
+        }
+        for (std::size_t i = 0; i < 3; ++i) {
+            const json& e = (*j)[i];
+            if (e.is_null()) {
+                out[i] = std::numeric_limits<double>::quiet_NaN();
+            } else if (e.is_number()) {
+                out[i] = e.get<double>();
+            } else {
+                return wrong(key, "an array of 3 numbers");
+            }
+        }
+        return InputError::kNone;
+    }
+    InputError name(const char* key, std::string& out) const {
+        const json* j = find(key);
+        if (j == nullptr) {
+            return missing(key);
+        }
+        if (!j->is_string()) {
+            return wrong(key, "a string");
+        }
+        const auto& s = j->get_ref<const std::string&>();
+        if (s.empty() || s.size() > kMaxNameLength ||
+            !std::all_of(s.begin(), s.end(), [](char c) { return c > ' ' && c < 127; })) {
+            detail = std::string("\"") + key + "\" must be 1 to 64 printable ASCII characters";
+            return InputError::kBadName;
+        }
+        out = s;
+        return InputError::kNone;
+    }
+};
+
+#define CFGUARD_TRY(expr)                       \
+    do {                                        \
+        const InputError e_ = (expr);           \
+        if (e_ != InputError::kNone) return e_; \
+    } while (false)
+
+}  // namespace
+
+InputError parse_input_line(std::string_view line, InputRecord& out, std::string& detail) {
+    detail.clear();
+    const json obj = json::parse(line.begin(), line.end(), nullptr, false);
+    if (obj.is_discarded()) {
+        detail = "not valid JSON";
+        return InputError::kMalformedJson;
+    }
+    if (!obj.is_object()) {
+        detail = "a line must be a JSON object";
+        return InputError::kNotObject;
+    }
+    const Fields f{obj, detail};
+    CFGUARD_TRY(f.integer("t_us", out.t_us));
+    CFGUARD_TRY(f.name("vehicle", out.vehicle));
+    const json* type = f.find("type");
+    if (type == nullptr) {
+        return f.missing("type");
+    }
+    if (!type->is_string()) {
+        return f.wrong("type", "a string");
+    }
+    const auto& t = type->get_ref<const std::string&>();
+    if (t == "update") {
+        out.type = InputRecord::Type::kUpdate;
+        CFGUARD_TRY(f.name("channel", out.name));
+        if (f.find("nis") != nullptr) {
+            double eta = 0.0;
+            CFGUARD_TRY(f.number("nis", eta));
+            out.nis = eta;
+        } else {
+            out.nis.reset();
+            CFGUARD_TRY(f.number("innovation", out.innovation));
+            CFGUARD_TRY(f.number("variance", out.variance));
+        }
+    } else if (t == "state") {
+        out.type = InputRecord::Type::kState;
+        CFGUARD_TRY(f.vec3("vel", out.vel));
+        if (f.find("pos") != nullptr) {
+            CFGUARD_TRY(f.vec3("pos", out.pos));
+        } else {
+            out.pos = {0.0, 0.0, 0.0};
+        }
+        out.flying.reset();
+        if (const json* fl = f.find("flying")) {
+            if (!fl->is_boolean()) {
+                return f.wrong("flying", "true or false");
+            }
+            out.flying = fl->get<bool>();
+        }
+    } else if (t == "decks") {
+        out.type = InputRecord::Type::kDecks;
+        CFGUARD_TRY(f.integer("count", out.count));
+    } else if (t == "var") {
+        out.type = InputRecord::Type::kVar;
+        CFGUARD_TRY(f.name("name", out.name));
+        CFGUARD_TRY(f.number("value", out.value));
+    } else {
+        detail = "unknown type \"" + t.substr(0, 32) + "\" (state, update, decks, var)";
+        return InputError::kUnknownType;
+    }
+    return InputError::kNone;
+}
+
+}  // namespace cfguard::svc

@@ -1,0 +1,48 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace cfguard::svc {
+
+/// One line of the `cfguard detect` input (docs/detect.md), decoded but not yet validated
+/// numerically: non-finite values travel on to the engine, which rejects and counts them.
+struct InputRecord {
+    enum class Type { kState, kUpdate, kDecks, kVar };
+    Type type = Type::kState;
+    std::int64_t t_us = 0;
+    std::string vehicle;
+    std::string name;  // channel (update) or variable name (var)
+    std::array<double, 3> vel{};
+    std::array<double, 3> pos{};
+    std::optional<bool> flying;
+    double innovation = 0.0;
+    double variance = 1.0;
+    std::optional<double> nis;
+    std::int64_t count = 0;
+    double value = 0.0;
+};
+
+enum class InputError {
+    kNone,
+    kMalformedJson,
+    kNotObject,
+    kMissingField,
+    kWrongType,
+    kUnknownType,
+    kBadName,
+};
+inline constexpr std::array<std::string_view, 7> kInputErrorNames{
+    "", "malformed_json", "not_object", "missing_field", "wrong_type", "unknown_type", "bad_name"};
+
+/// Decodes one JSON line into `out` (reused between calls). On error, `detail` says which field
+/// and why. Unknown keys are ignored so that later exports can add fields. A JSON null where a
+/// number belongs reads as NaN (writers that cannot print NaN write null), and is then rejected
+/// as non-finite. Never throws.
+InputError parse_input_line(std::string_view line, InputRecord& out, std::string& detail);
+
+}  // namespace cfguard::svc

@@ -1,0 +1,25 @@
+# SPDX-License-Identifier: Apache-2.0
+cfguard_add_test(core_signal_test
+  SOURCES core/biquad_test.cpp core/nis_test.cpp core/cusum_test.cpp core/nis_statistics_test.cpp
+  LIBS cfguard::core_signal
+  LABELS unit)
+
+cfguard_add_test(core_detect_test
+  SOURCES core/run_test_test.cpp core/residual_detector_test.cpp core/outage_monitor_test.cpp
+          core/deck_user_test.cpp core/detector_engine_test.cpp core/evaluation_clock_test.cpp
+  LIBS cfguard::core_detect
+  LABELS unit)
+
+cfguard_add_test(core_config_test
+  SOURCES core/config_json_test.cpp
+  LIBS cfguard::core_config
+  LABELS unit)
+
+if(CFGUARD_BUILD_SERVICES)
+  cfguard_add_test(cli_detect_test
+    SOURCES cli/jsonl_input_test.cpp cli/event_output_test.cpp cli/detect_command_test.cpp
+    LIBS cfguard::cli_detect
+    LABELS unit)
+  target_compile_definitions(cli_detect_test PRIVATE
+    CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

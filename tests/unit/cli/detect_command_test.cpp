@@ -1,0 +1,109 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "detect_command.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace cfguard::svc {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+const std::string kSource = CFGUARD_SOURCE_DIR;
+
+fs::path temp_file(const std::string& name, const std::string& content) {
+    const fs::path dir =
+        fs::temp_directory_path() / ("cfguard_cli_test_" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    const fs::path p = dir / name;
+    std::ofstream(p) << content;
+    return p;
+}
+
+TEST(DetectCommand, ShippedConfigEqualsBuiltInDefaults) {
+    const auto loaded = load_detector_config(kSource + "/config/detectors.json");
+    ASSERT_TRUE(std::holds_alternative<core::DetectorConfig>(loaded))
+        << std::get<std::string>(loaded);
+    EXPECT_TRUE(std::get<core::DetectorConfig>(loaded) == core::default_detector_config());
+}
+
+TEST(DetectCommand, ConfigErrorNamesFilePointerAndReason) {
+    const auto path = temp_file("bad.json", R"({"residual": {"clear_after_ms": -5}})");
+    const auto loaded = load_detector_config(path.string());
+    ASSERT_TRUE(std::holds_alternative<std::string>(loaded));
+    const auto& msg = std::get<std::string>(loaded);
+    EXPECT_THAT(msg, HasSubstr(path.string()));
+    EXPECT_THAT(msg, HasSubstr("/residual/clear_after_ms"));
+    EXPECT_THAT(msg, HasSubstr("must be in [0, 3600000]"));
+}
+
+TEST(DetectCommand, BadConfigExitsTwoAndMissingInputExitsOne) {
+    std::ostringstream err;
+    DetectOptions o;
+    o.config_path = temp_file("syntax.json", "{").string();
+    EXPECT_EQ(run_detect(o, err), 2);
+    EXPECT_THAT(err.str(), HasSubstr("syntax error"));
+    o.config_path.clear();
+    o.input_path = "/nonexistent/input.jsonl";
+    EXPECT_EQ(run_detect(o, err), 1);
+    EXPECT_THAT(err.str(), HasSubstr("cannot read input /nonexistent/input.jsonl"));
+}
+
+TEST(DetectCommand, StreamWritesEventsAndCountsBadLines) {
+    core::DetectorEngine engine(core::default_detector_config());
+    // Default sweep channel: lambda = 0.95, v = 2, h = 30 at rest. A NIS of 100 after a quiet
+    // start gives s = 0.95 * 100 = 95, g = 93 > 30: one violation each.
+    std::istringstream in(
+        R"({"t_us":0,"vehicle":"cf1","type":"state","vel":[0,0,0],"flying":true})"
+        "\n"
+        R"({"t_us":1000,"vehicle":"cf1","type":"update","channel":"sweep","nis":100})"
+        "\n"
+        "\n"
+        "not json\n"
+        R"({"t_us":2000,"vehicle":"cf1","type":"update","channel":"sweep","innovation":1,"variance":0})"
+        "\n"
+        R"({"t_us":500,"vehicle":"cf1","type":"decks","count":1})"
+        "\n");
+    std::ostringstream out;
+    std::ostringstream err;
+    DetectSummary summary;
+    detect_stream(engine, in, out, OutputFormat::kJsonl, err, summary);
+    EXPECT_EQ(out.str(), R"({"t_us":1000,"vehicle":"cf1","detector":"residual","channel":"sweep",)"
+                         R"("event":"violation","g":93.0,"h":30.0})"
+                         "\n");
+    EXPECT_EQ(summary.lines, 6u);
+    EXPECT_EQ(summary.blank, 1u);
+    EXPECT_EQ(summary.input_errors[static_cast<std::size_t>(InputError::kMalformedJson)], 1u);
+    EXPECT_THAT(err.str(), HasSubstr("line 4: malformed_json"));
+    EXPECT_EQ(engine.rejected(core::RejectReason::kBadVariance), 1u);
+    EXPECT_EQ(engine.rejected(core::RejectReason::kTimeBackwards), 1u);
+    EXPECT_EQ(format_summary(summary, engine),
+              "cfguard detect: 6 lines read, 2 samples accepted, 3 rejected (malformed_json 1, "
+              "bad_variance 1, time_backwards 1), 1 vehicles, 0 reboots, 1 events written");
+}
+
+TEST(DetectCommand, TableFormatListsFaultsAndSummarisesViolations) {
+    core::DetectorEngine engine(core::default_detector_config());
+    std::istringstream in(
+        R"({"t_us":0,"vehicle":"cf1","type":"decks","count":2})"
+        "\n"
+        R"({"t_us":1000000,"vehicle":"cf1","type":"decks","count":1})"
+        "\n"
+        R"({"t_us":1000100,"vehicle":"cf1","type":"update","channel":"sweep","nis":100})"
+        "\n");
+    std::ostringstream out;
+    std::ostringstream err;
+    DetectSummary summary;
+    detect_stream(engine, in, out, OutputFormat::kTable, err, summary);
+    EXPECT_THAT(out.str(),
+                HasSubstr("     1.000  cf1          deck      ow            START   ow"));
+    EXPECT_THAT(out.str(), HasSubstr("CUSUM violations:  cf1/sweep 1"));
+}
+
+}  // namespace
+}  // namespace cfguard::svc

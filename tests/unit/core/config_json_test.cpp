@@ -1,0 +1,184 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/core/config_json.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace cfguard::core {
+namespace {
+
+using ::testing::HasSubstr;
+
+ConfigError error_of(const char* text) {
+    const auto r = parse_detector_config(text);
+    EXPECT_FALSE(r.config.has_value()) << "expected an error for " << text;
+    return r.error;
+}
+
+TEST(ConfigJson, EmptyObjectGivesDefaults) {
+    const auto r = parse_detector_config("{}");
+    ASSERT_TRUE(r.config);
+    const auto& c = *r.config;
+    ASSERT_EQ(c.residual.channels.size(), 2u);
+    EXPECT_EQ(c.residual.channels[0].name, "sweep");
+    EXPECT_EQ(c.residual.channels[0].violations, 2);
+    EXPECT_EQ(c.residual.channels[0].window_us, 150000);
+    EXPECT_EQ(c.residual.channels[1].name, "heading");
+    EXPECT_EQ(c.residual.channels[1].violations, 3);
+    EXPECT_EQ(c.residual.channels[1].window_us, 250000);
+    EXPECT_DOUBLE_EQ(c.residual.cutoff_hz, 0.3);
+    EXPECT_DOUBLE_EQ(c.residual.sample_hz, 100.0);
+    EXPECT_EQ(c.residual.clear_after_us, 1000000);
+    EXPECT_EQ(c.outage.timeout_us, 1100000);
+    EXPECT_DOUBLE_EQ(c.outage.evaluate_hz, 20.0);
+    EXPECT_TRUE(c.deck.enabled);
+    EXPECT_TRUE(c.user_rules.empty());
+}
+
+TEST(ConfigJson, IssueExampleResidualSectionParses) {
+    const auto r = parse_detector_config(R"({"residual": {
+        "velocity_filter": {"cutoff_hz": 0.3, "sample_hz": 100}, "clear_after_ms": 1000,
+        "channels": {"sweep": {"drift": 2.0, "forgetting": 0.95,
+                               "threshold": {"slope": 6.0, "intercept": 30.0},
+                               "run_test": {"violations": 2, "window_ms": 150}},
+                     "heading": {"drift": 3.5}}}})");
+    ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
+    const auto& ch = r.config->residual.channels;
+    ASSERT_EQ(ch.size(), 2u);
+    // Channels keep the order of the document.
+    EXPECT_EQ(ch[0].name, "sweep");
+    EXPECT_DOUBLE_EQ(ch[0].cusum.forgetting, 0.95);
+    EXPECT_DOUBLE_EQ(ch[0].threshold.slope, 6.0);
+    EXPECT_EQ(ch[1].name, "heading");
+    EXPECT_DOUBLE_EQ(ch[1].cusum.drift, 3.5);
+    EXPECT_EQ(ch[1].violations, 3);  // heading keeps its thesis run test
+}
+
+TEST(ConfigJson, ChannelsListReplacesDefaults) {
+    const auto r = parse_detector_config(R"({"residual": {"channels": {"sweep": {}}}})");
+    ASSERT_TRUE(r.config);
+    ASSERT_EQ(r.config->residual.channels.size(), 1u);
+}
+
+TEST(ConfigJson, SyntaxErrorNamesLineAndColumn) {
+    const auto e = error_of("{\n  \"residual\": {,}\n}");
+    EXPECT_EQ(e.pointer, "");
+    EXPECT_THAT(e.reason, HasSubstr("syntax error at line 2, column 16"));
+}
+
+TEST(ConfigJson, UnknownKeyIsRejectedWithItsPointer) {
+    const auto e = error_of(R"({"residual": {"channels": {"sweep": {"drfit": 2}}}})");
+    EXPECT_EQ(e.pointer, "/residual/channels/sweep/drfit");
+    EXPECT_THAT(e.reason, HasSubstr("unknown key \"drfit\""));
+    EXPECT_EQ(error_of(R"({"detectors": {}})").pointer, "/detectors");
+}
+
+TEST(ConfigJson, WrongTypeIsRejected) {
+    const auto e = error_of(R"({"residual": {"channels": {"sweep": {"drift": "2.0"}}}})");
+    EXPECT_EQ(e.pointer, "/residual/channels/sweep/drift");
+    EXPECT_THAT(e.reason, HasSubstr("expected a number"));
+    EXPECT_EQ(error_of(R"({"outage": {"enabled": 1}})").pointer, "/outage/enabled");
+    EXPECT_EQ(error_of(R"({"residual": []})").pointer, "/residual");
+    EXPECT_EQ(error_of(R"([1, 2])").pointer, "");
+    EXPECT_EQ(error_of(R"({"user_rules": {}})").pointer, "/user_rules");
+}
+
+TEST(ConfigJson, IntegerFieldsRejectFractions) {
+    const auto e = error_of(R"({"residual": {"channels": {"sweep": {"run_test":
+        {"window_ms": 150.5}}}}})");
+    EXPECT_EQ(e.pointer, "/residual/channels/sweep/run_test/window_ms");
+    EXPECT_THAT(e.reason, HasSubstr("expected an integer"));
+}
+
+TEST(ConfigJson, OutOfRangeValuesAreRejected) {
+    EXPECT_EQ(error_of(R"({"residual": {"channels": {"sweep": {"drift": -1}}}})").pointer,
+              "/residual/channels/sweep/drift");
+    EXPECT_EQ(error_of(R"({"residual": {"channels": {"sweep": {"forgetting": 1.5}}}})").pointer,
+              "/residual/channels/sweep/forgetting");
+    EXPECT_EQ(error_of(R"({"residual": {"channels": {"sweep": {"threshold": {"intercept": 0}}}}})")
+                  .pointer,
+              "/residual/channels/sweep/threshold/intercept");
+    EXPECT_EQ(error_of(R"({"residual": {"channels": {"sweep": {"run_test": {"violations": 0}}}}})")
+                  .pointer,
+              "/residual/channels/sweep/run_test/violations");
+    EXPECT_EQ(error_of(R"({"residual": {"channels": {"sweep": {"run_test": {"violations": 33}}}}})")
+                  .pointer,
+              "/residual/channels/sweep/run_test/violations");
+    EXPECT_EQ(error_of(R"({"outage": {"timeout_ms": 0}})").pointer, "/outage/timeout_ms");
+    EXPECT_EQ(error_of(R"({"outage": {"evaluate_hz": 0}})").pointer, "/outage/evaluate_hz");
+    EXPECT_EQ(error_of(R"({"outage": {"timeout_ms": 18446744073709551615}})").pointer,
+              "/outage/timeout_ms");
+}
+
+TEST(ConfigJson, CutoffMustBeBelowNyquist) {
+    const auto e =
+        error_of(R"({"residual": {"velocity_filter": {"cutoff_hz": 50, "sample_hz": 100}}})");
+    EXPECT_EQ(e.pointer, "/residual/velocity_filter/cutoff_hz");
+    EXPECT_THAT(e.reason, HasSubstr("below half of sample_hz"));
+}
+
+TEST(ConfigJson, PointerTokensAreEscaped) {
+    const auto e = error_of(R"({"residual": {"channels": {"a/b~c": {"x": 1}}}})");
+    EXPECT_EQ(e.pointer, "/residual/channels/a~1b~0c/x");
+}
+
+TEST(ConfigJson, UserRulesOfEveryKindParse) {
+    const auto r = parse_detector_config(R"({"user_rules": [
+        {"name": "hot", "variable": "myDeck.temp", "kind": "above", "threshold": 60},
+        {"name": "cold", "variable": "myDeck.temp", "kind": "below", "threshold": -5.5},
+        {"name": "band", "variable": "pm.vbat", "kind": "outside", "lo": 3.0, "hi": 4.3},
+        {"name": "alive", "variable": "myDeck.counter", "kind": "watchdog", "timeout_ms": 500}]})");
+    ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
+    const auto& rules = r.config->user_rules;
+    ASSERT_EQ(rules.size(), 4u);
+    EXPECT_EQ(rules[1].kind, UserRuleKind::kBelow);
+    EXPECT_DOUBLE_EQ(rules[1].threshold, -5.5);
+    EXPECT_DOUBLE_EQ(rules[2].hi, 4.3);
+    EXPECT_EQ(rules[3].timeout_us, 500000);
+}
+
+TEST(ConfigJson, UserRuleErrors) {
+    EXPECT_EQ(
+        error_of(R"({"user_rules": [{"name": "a", "variable": "v", "kind": "above"}]})").pointer,
+        "/user_rules/0/threshold");
+    EXPECT_EQ(
+        error_of(R"({"user_rules": [{"name": "a", "variable": "v", "kind": "near"}]})").pointer,
+        "/user_rules/0/kind");
+    EXPECT_EQ(error_of(R"({"user_rules": [{"name": "a", "variable": "v", "kind": "above",
+                                          "threshold": 1, "lo": 0}]})")
+                  .pointer,
+              "/user_rules/0/lo");
+    EXPECT_EQ(error_of(R"({"user_rules": [{"name": "a", "variable": "v", "kind": "outside",
+                                          "lo": 2, "hi": 1}]})")
+                  .pointer,
+              "/user_rules/0/hi");
+    EXPECT_EQ(
+        error_of(R"({"user_rules": [{"variable": "v", "kind": "below", "threshold": 1}]})").pointer,
+        "/user_rules/0/name");
+    EXPECT_EQ(error_of(R"({"user_rules": [
+        {"name": "a", "variable": "v", "kind": "below", "threshold": 1},
+        {"name": "a", "variable": "w", "kind": "below", "threshold": 1}]})")
+                  .pointer,
+              "/user_rules/1/name");
+    EXPECT_EQ(error_of(R"({"user_rules": [{"name": "", "variable": "v", "kind": "below",
+                                          "threshold": 1}]})")
+                  .pointer,
+              "/user_rules/0/name");
+}
+
+TEST(ConfigJson, OutageChannelsAndDeck) {
+    const auto r = parse_detector_config(
+        R"({"outage": {"all_channels": false, "channels": {"sweep": {"timeout_ms": 800}}},
+            "deck": {"enabled": false}})");
+    ASSERT_TRUE(r.config);
+    EXPECT_FALSE(r.config->outage.all_channels);
+    ASSERT_EQ(r.config->outage.channels.size(), 1u);
+    EXPECT_EQ(r.config->outage.channels[0].timeout_us, 800000);
+    EXPECT_FALSE(r.config->deck.enabled);
+    EXPECT_EQ(error_of(R"({"outage": {"channels": {"sweep": {"timeout": 800}}}})").pointer,
+              "/outage/channels/sweep/timeout");
+    EXPECT_EQ(error_of(R"({"deck": {"enabled": true, "count": 2}})").pointer, "/deck/count");
+}
+
+}  // namespace
+}  // namespace cfguard::core

@@ -1,0 +1,190 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/core/detector_engine.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace cfguard::core {
+namespace {
+
+constexpr std::int64_t kMs = 1000;
+
+// One sweep channel whose CUSUM alarms on any single NIS above 32 (lambda = 1, v = 2, h = 30),
+// so the tests can place violations exactly.
+DetectorConfig test_config() {
+    DetectorConfig c = default_detector_config();
+    c.residual.channels.resize(1);
+    c.residual.channels[0].cusum = {2.0, 1.0};
+    c.residual.channels[0].threshold = {0.0, 30.0};
+    return c;
+}
+
+struct EngineTest : ::testing::Test {
+    DetectorEngine engine{test_config()};
+    std::vector<DetectionEvent> out;
+
+    bool state(std::int64_t t, const char* v = "cf1", bool flying = true) {
+        return engine.process(StateSample{t, v, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, flying}, out);
+    }
+    bool nis(std::int64_t t, double eta, const char* v = "cf1", const char* ch = "sweep") {
+        return engine.process(UpdateSample{t, v, ch, 0.0, 1.0, eta}, out);
+    }
+    bool update(std::int64_t t, double eps, double s, const char* v = "cf1") {
+        return engine.process(UpdateSample{t, v, "sweep", eps, s, std::nullopt}, out);
+    }
+    std::size_t count(EventType type) const {
+        std::size_t n = 0;
+        for (const auto& e : out) {
+            n += e.type == type ? 1 : 0;
+        }
+        return n;
+    }
+};
+
+TEST_F(EngineTest, InnovationAndVarianceGiveTheSameDecisionsAsNis) {
+    // eps = 10, s = 2: eta = 50 > 32, a violation, exactly as {"nis": 50}.
+    update(0, 10.0, 2.0);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].type, EventType::kViolation);
+    EXPECT_DOUBLE_EQ(out[0].statistic, 48.0);  // g = 50 - 2
+    EXPECT_EQ(out[0].channel, "sweep");
+}
+
+TEST_F(EngineTest, TwoViolationsWithinWindowRaiseRunTestFault) {
+    state(0);
+    nis(10 * kMs, 50.0);
+    nis(100 * kMs, 100.0);  // theta is 50 after the first alarm: g = 50 - 2 = 48 > 30
+    ASSERT_EQ(out.size(), 3u);
+    EXPECT_EQ(out[2].type, EventType::kFault);
+    EXPECT_EQ(out[2].kind, FaultKind::kRunTest);
+    EXPECT_TRUE(out[2].active);
+    EXPECT_EQ(out[2].t_us, 100 * kMs);
+}
+
+TEST_F(EngineTest, BadSamplesAreCountedByReasonAndNeverReachAStatistic) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_FALSE(update(0, nan, 1.0));
+    EXPECT_FALSE(update(0, 1e3, 0.0));
+    EXPECT_FALSE(update(0, 1e3, -1.0));
+    EXPECT_FALSE(nis(0, -1.0));
+    EXPECT_FALSE(nis(0, std::numeric_limits<double>::infinity()));
+    EXPECT_FALSE(engine.process(StateSample{0, "cf1", {nan, 0.0, 0.0}, {0, 0, 0}, true}, out));
+    EXPECT_FALSE(engine.process(DeckSample{0, "cf1", -1}, out));
+    EXPECT_FALSE(engine.process(VarSample{0, "cf1", "x", nan}, out));
+    EXPECT_EQ(engine.rejected(RejectReason::kNonFinite), 4u);
+    EXPECT_EQ(engine.rejected(RejectReason::kBadVariance), 2u);
+    EXPECT_EQ(engine.rejected(RejectReason::kOutOfRange), 2u);
+    EXPECT_EQ(engine.accepted(), 0u);
+    EXPECT_TRUE(out.empty());
+    // The CUSUM never saw them: one large NIS now is the first violation, g = 50 - 2.
+    nis(0, 50.0);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_DOUBLE_EQ(out[0].statistic, 48.0);
+}
+
+TEST_F(EngineTest, TimeGoingBackWithinOneSecondIsRejected) {
+    state(2000 * kMs);
+    EXPECT_FALSE(state(1000 * kMs));  // exactly 1 s back: still a rejection, not a reboot
+    EXPECT_FALSE(nis(1500 * kMs, 50.0));
+    EXPECT_EQ(engine.rejected(RejectReason::kTimeBackwards), 2u);
+    EXPECT_EQ(engine.reboots(), 0u);
+    EXPECT_TRUE(state(2000 * kMs));  // equal time is fine
+}
+
+TEST_F(EngineTest, TimeGoingBackMoreThanOneSecondIsAReboot) {
+    state(0);
+    engine.process(DeckSample{0, "cf1", 2}, out);
+    engine.process(DeckSample{5000 * kMs, "cf1", 1}, out);  // deck fault active
+    ASSERT_EQ(out.size(), 1u);
+    out.clear();
+    // Reboot: the vehicle's clock restarts.
+    EXPECT_TRUE(engine.process(DeckSample{100 * kMs, "cf1", 1}, out));
+    ASSERT_EQ(out.size(), 2u);
+    EXPECT_EQ(out[0].type, EventType::kReboot);
+    EXPECT_DOUBLE_EQ(out[0].statistic, 5.0);
+    EXPECT_EQ(out[1].detector, Detector::kDeck);
+    EXPECT_FALSE(out[1].active);
+    EXPECT_TRUE(out[1].cleared_by_reboot);
+    EXPECT_EQ(engine.reboots(), 1u);
+    // State restarted: 1 deck is now the boot reference, so 1 is no fault and 2 is.
+    out.clear();
+    engine.process(DeckSample{200 * kMs, "cf1", 1}, out);
+    EXPECT_TRUE(out.empty());
+    engine.process(DeckSample{300 * kMs, "cf1", 2}, out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_TRUE(out[0].active);
+}
+
+TEST_F(EngineTest, RebootClearsActiveResidualAndOutageFaults) {
+    state(0);
+    nis(10 * kMs, 50.0);
+    nis(20 * kMs, 100.0);
+    state(3000 * kMs);  // sweep silent since 20 ms: outage active at the 1.15 s tick
+    out.clear();
+    state(0);
+    ASSERT_EQ(out.size(), 3u);
+    EXPECT_EQ(out[0].type, EventType::kReboot);
+    EXPECT_EQ(out[1].kind, FaultKind::kRunTest);
+    EXPECT_TRUE(out[1].cleared_by_reboot);
+    EXPECT_EQ(out[2].kind, FaultKind::kScalarFreq);
+    EXPECT_TRUE(out[2].cleared_by_reboot);
+}
+
+TEST_F(EngineTest, VehiclesInterleaveIndependently) {
+    state(0, "cf1");
+    state(0, "cf2");
+    nis(10 * kMs, 50.0, "cf1");
+    nis(20 * kMs, 100.0, "cf2");  // cf2's first alarm: no run test yet
+    nis(30 * kMs, 100.0, "cf1");  // cf1's second: fault
+    ASSERT_EQ(count(EventType::kFault), 1u);
+    EXPECT_EQ(out.back().vehicle, "cf1");
+    // cf2's clock does not constrain cf1's.
+    EXPECT_FALSE(state(5 * kMs, "cf2"));
+    EXPECT_TRUE(state(40 * kMs, "cf1"));
+    EXPECT_EQ(engine.vehicle_count(), 2u);
+}
+
+TEST_F(EngineTest, UnconfiguredChannelIsIgnoredByResidualButWatchedForOutage) {
+    state(0);
+    nis(0, 1e6, "cf1", "position");
+    EXPECT_TRUE(out.empty());
+    state(1100 * kMs);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].detector, Detector::kOutage);
+    EXPECT_EQ(out[0].channel, "position");
+    EXPECT_EQ(out[0].kind, FaultKind::kScalarFreq);
+}
+
+TEST_F(EngineTest, PeriodicEventsPrecedeTheSampleThatRevealsThem) {
+    state(0);
+    nis(0, 0.0);
+    nis(3000 * kMs, 50.0);  // the outage at 1.1 s is reported before this update's events
+    ASSERT_EQ(out.size(), 3u);
+    EXPECT_EQ(out[0].t_us, 1100 * kMs);
+    EXPECT_TRUE(out[0].active);
+    EXPECT_EQ(out[1].t_us, 3000 * kMs);
+    EXPECT_FALSE(out[1].active);  // updates returned
+    EXPECT_EQ(out[2].type, EventType::kViolation);
+}
+
+TEST_F(EngineTest, UserRulesReachTheEngine) {
+    DetectorConfig c = test_config();
+    UserRule r;
+    r.name = "deck_hot";
+    r.variable = "myDeck.temp";
+    r.kind = UserRuleKind::kAbove;
+    r.threshold = 60.0;
+    c.user_rules = {r};
+    DetectorEngine e(c);
+    e.process(VarSample{0, "cf1", "myDeck.temp", 61.0}, out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].detector, Detector::kUser);
+    EXPECT_EQ(out[0].channel, "deck_hot");
+    EXPECT_DOUBLE_EQ(out[0].statistic, 61.0);
+    EXPECT_DOUBLE_EQ(out[0].threshold, 60.0);
+}
+
+}  // namespace
+}  // namespace cfguard::core
