@@ -27,8 +27,6 @@ function(cfguard_add_library name)
   add_library(cfguard::${name} ALIAS ${name})
   target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_DEPS}
                         PRIVATE ${ARG_PRIVATE_DEPS} cfguard::warnings cfguard::sanitize)
-  # Sanitizer link flags must reach the final executables too.
-  target_link_options(${name} INTERFACE $<$<BOOL:${CFGUARD_SANITIZE}>:-fsanitize=${CFGUARD_SANITIZE}>)
 endfunction()
 
 # cfguard_add_test(NAME SOURCES ... LIBS ... LABELS ... [TIMEOUT s]): one GoogleTest binary,

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cfguard/core/detector_engine.hpp"
+#include "cfguard/core/time.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -94,7 +95,7 @@ void DetectorEngine::emit_user(const Vehicle& v, std::vector<DetectionEvent>& ou
         if (r.kind == UserRuleKind::kOutside) {
             threshold = c.value > r.hi ? r.hi : r.lo;
         } else if (r.kind == UserRuleKind::kWatchdog) {
-            threshold = static_cast<double>(r.timeout_us) * 1e-6;
+            threshold = to_seconds(r.timeout_us);
         }
         out.push_back({c.t_us, v.id, Detector::kUser, r.name, EventType::kFault, FaultKind::kUser,
                        c.active, c.statistic, threshold, false});
@@ -109,7 +110,7 @@ bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionE
         }
         ++reboots_;
         out.push_back({t_us, v.id, Detector::kVehicle, "", EventType::kReboot, FaultKind::kRunTest,
-                       false, static_cast<double>(v.last_t_us) * 1e-6, 0.0, false});
+                       false, to_seconds(v.last_t_us), 0.0, false});
         for (std::size_t i = 0; i < v.residual.channel_count(); ++i) {
             if (v.residual.channel(i).active()) {
                 out.push_back({t_us, v.id, Detector::kResidual, config_.residual.channels[i].name,

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cfguard/core/outage_monitor.hpp"
+#include "cfguard/core/time.hpp"
 
 #include <algorithm>
 
@@ -16,8 +17,7 @@ void OutageMonitor::activate(Slot& s, std::size_t channel, std::int64_t at_us,
                              std::vector<OutageChange>& out) const {
     s.active = true;
     const auto silent_us = at_us - std::max(s.last_update_us, flying_since_us_);
-    out.push_back({at_us, channel, true, static_cast<double>(silent_us) * 1e-6,
-                   static_cast<double>(s.timeout_us) * 1e-6});
+    out.push_back({at_us, channel, true, to_seconds(silent_us), to_seconds(s.timeout_us)});
 }
 
 void OutageMonitor::advance(std::int64_t t_us, std::vector<OutageChange>& out) {
@@ -61,7 +61,7 @@ void OutageMonitor::on_update(std::int64_t t_us, std::size_t channel, std::strin
     s.last_update_us = t_us;
     if (s.active) {
         s.active = false;
-        out.push_back({t_us, channel, false, 0.0, static_cast<double>(s.timeout_us) * 1e-6});
+        out.push_back({t_us, channel, false, 0.0, to_seconds(s.timeout_us)});
     }
 }
 
@@ -73,8 +73,7 @@ void OutageMonitor::on_flying(std::int64_t t_us, bool flying, std::vector<Outage
         for (std::size_t i = 0; i < slots_.size(); ++i) {
             if (slots_[i].active) {
                 slots_[i].active = false;
-                out.push_back(
-                    {t_us, i, false, 0.0, static_cast<double>(slots_[i].timeout_us) * 1e-6});
+                out.push_back({t_us, i, false, 0.0, to_seconds(slots_[i].timeout_us)});
             }
         }
     }

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cfguard/core/user_rules.hpp"
+#include "cfguard/core/time.hpp"
 
 #include <algorithm>
 
@@ -12,7 +13,7 @@ void UserRuleMonitor::fire_watchdog(std::size_t i, std::int64_t at_us,
                                     std::vector<UserRuleChange>& out) {
     State& s = state_[i];
     s.active = true;
-    out.push_back({at_us, i, true, s.value, static_cast<double>(at_us - s.last_change_us) * 1e-6});
+    out.push_back({at_us, i, true, s.value, to_seconds(at_us - s.last_change_us)});
 }
 
 void UserRuleMonitor::advance(std::int64_t t_us, std::vector<UserRuleChange>& out) {

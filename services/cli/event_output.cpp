@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "event_output.hpp"
 
+#include "cfguard/core/time.hpp"
+
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -100,7 +102,7 @@ std::string TimelineTable::row(const DetectionEvent& e) {
     const std::string vehicle(e.vehicle.substr(0, 11));
     const std::string channel(e.channel.substr(0, 12));
     std::snprintf(line, sizeof line, "%10.3f  %-11s  %-8s  %-12s  %-6s  %-11s  %s\n",
-                  static_cast<double>(e.t_us) * 1e-6, vehicle.c_str(),
+                  core::to_seconds(e.t_us), vehicle.c_str(),
                   std::string(core::to_string(e.detector)).c_str(),
                   channel.empty() ? "-" : channel.c_str(), change, kind.c_str(), detail);
     return line;

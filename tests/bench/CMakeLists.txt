@@ -1,1 +1,24 @@
+# SPDX-License-Identifier: Apache-2.0
+find_package(benchmark REQUIRED)
 
+add_executable(detector_bench detector_bench.cpp)
+target_link_libraries(detector_bench PRIVATE cfguard::core_detect benchmark::benchmark
+                                             cfguard::warnings cfguard::sanitize)
+set_target_properties(detector_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+
+# Smoke runs: the benchmarks build and run; the figures themselves go to docs/benchmarks.md.
+add_test(NAME bench.detector_smoke COMMAND detector_bench --benchmark_min_time=0.01)
+set_tests_properties(bench.detector_smoke PROPERTIES LABELS bench TIMEOUT 120)
+
+if(CFGUARD_BUILD_SERVICES)
+  add_executable(detect_throughput_bench detect_throughput_bench.cpp)
+  target_link_libraries(detect_throughput_bench PRIVATE cfguard::cli_detect benchmark::benchmark
+                                                        cfguard::warnings cfguard::sanitize)
+  target_compile_definitions(detect_throughput_bench PRIVATE
+    CFGUARD_FIXTURE="${PROJECT_SOURCE_DIR}/tests/fixtures/detect/demo_flight.jsonl")
+  set_target_properties(detect_throughput_bench PROPERTIES
+                        RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_test(NAME bench.detect_throughput_smoke
+           COMMAND detect_throughput_bench --benchmark_min_time=0.01)
+  set_tests_properties(bench.detect_throughput_smoke PROPERTIES LABELS bench TIMEOUT 120)
+endif()

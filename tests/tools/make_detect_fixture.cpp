@@ -51,11 +51,10 @@ struct Flight {
         const double w = speed;  // a 1 m radius circle: angular rate = speed
         const double vx = -speed * std::sin(w * t);
         const double vy = speed * std::cos(w * t);
-        add(host_us,
-            fmt(R"({"t_us":%lld,"vehicle":"%s","type":"state","vel":[%.4f,%.4f,%.4f],)"
-                R"("pos":[%.4f,%.4f,%.4f],"flying":%s})",
-                static_cast<long long>(t_us), id.c_str(), vx, vy, 0.0, std::cos(w * t),
-                std::sin(w * t), flying ? 1.0 : 0.0, flying ? "true" : "false"));
+        add(host_us, fmt(R"({"t_us":%lld,"vehicle":"%s","type":"state","vel":[%.4f,%.4f,%.4f],)"
+                         R"("pos":[%.4f,%.4f,%.4f],"flying":%s})",
+                         static_cast<long long>(t_us), id.c_str(), vx, vy, 0.0, std::cos(w * t),
+                         std::sin(w * t), flying ? 1.0 : 0.0, flying ? "true" : "false"));
     }
 };
 

@@ -7,6 +7,7 @@ cfguard_add_test(core_signal_test
 cfguard_add_test(core_detect_test
   SOURCES core/run_test_test.cpp core/residual_detector_test.cpp core/outage_monitor_test.cpp
           core/deck_user_test.cpp core/detector_engine_test.cpp core/evaluation_clock_test.cpp
+          core/default_tuning_test.cpp
   LIBS cfguard::core_detect
   LABELS unit)
 
@@ -18,7 +19,7 @@ cfguard_add_test(core_config_test
 if(CFGUARD_BUILD_SERVICES)
   cfguard_add_test(cli_detect_test
     SOURCES cli/jsonl_input_test.cpp cli/event_output_test.cpp cli/detect_command_test.cpp
-    LIBS cfguard::cli_detect
+    LIBS cfguard::cli_detect nlohmann_json::nlohmann_json
     LABELS unit)
   target_compile_definitions(cli_detect_test PRIVATE
     CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,6 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "detect_command.hpp"
 
+#include <nlohmann/json.hpp>
+
+#include "cfguard/core/config_json.hpp"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -103,6 +107,43 @@ TEST(DetectCommand, TableFormatListsFaultsAndSummarisesViolations) {
     EXPECT_THAT(out.str(),
                 HasSubstr("     1.000  cf1          deck      ow            START   ow"));
     EXPECT_THAT(out.str(), HasSubstr("CUSUM violations:  cf1/sweep 1"));
+}
+
+}  // namespace
+}  // namespace cfguard::svc
+
+namespace cfguard::svc {
+namespace {
+
+// Every key the schema documents is one the parser knows, and the parser accepts the defaults
+// the schema states: the two cannot drift apart silently.
+TEST(DetectCommand, SchemaKeysAndDefaultsAreAcceptedByTheParser) {
+    std::ifstream f(kSource + "/config/detectors.schema.json");
+    const auto schema = nlohmann::json::parse(f);
+    int checked = 0;
+    for (const auto& [section, spec] : schema["properties"].items()) {
+        if (section == "$schema") {
+            continue;
+        }
+        if (spec.contains("default")) {
+            const nlohmann::json doc{{section, spec["default"]}};
+            const auto r = core::parse_detector_config(doc.dump());
+            EXPECT_TRUE(r.config) << doc.dump() << ": " << r.error.pointer << " " << r.error.reason;
+            ++checked;
+        }
+        if (!spec.contains("properties")) {
+            continue;
+        }
+        for (const auto& [key, sub] : spec["properties"].items()) {
+            const nlohmann::json value =
+                sub.contains("default") ? sub["default"] : nlohmann::json::object();
+            const nlohmann::json doc{{section, {{key, value}}}};
+            const auto r = core::parse_detector_config(doc.dump());
+            EXPECT_TRUE(r.config) << doc.dump() << ": " << r.error.pointer << " " << r.error.reason;
+            ++checked;
+        }
+    }
+    EXPECT_GE(checked, 10);
 }
 
 }  // namespace

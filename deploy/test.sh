@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# Builds cfguard if needed (deploy/bootstrap.sh), then runs every test with CTest.
+# Exits non-zero on any failure.
+set -euo pipefail
+
+usage() {
+    cat <<'TXT'
+usage: deploy/test.sh [--sanitize] [-- CTEST_ARGS...]
+  --sanitize   run the suite built with AddressSanitizer and UndefinedBehaviorSanitizer
+  CTEST_ARGS   passed to ctest, e.g. -- -L unit
+TXT
+}
+
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+boot_args=()
+ctest_args=()
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --sanitize) boot_args+=(--sanitize) ;;
+        -h|--help) usage; exit 0 ;;
+        --) shift; ctest_args=("$@"); break ;;
+        *) echo "test.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
+    esac
+    shift
+done
+
+"$root/deploy/bootstrap.sh" "${boot_args[@]}"
+if [ ${#boot_args[@]} -gt 0 ]; then
+    dir=${CFGUARD_BUILD_DIR:-$root/build-sanitize}
+    export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
+    export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+else
+    dir=${CFGUARD_BUILD_DIR:-$root/build}
+fi
+ctest --test-dir "$dir" --output-on-failure --parallel "$(nproc)" "${ctest_args[@]}"
