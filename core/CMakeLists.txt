@@ -13,8 +13,18 @@ cfguard_add_library(core_detect
           src/detector_config.cpp src/detector_engine.cpp
   PUBLIC_DEPS cfguard::core_signal)
 
+# Decisions of thesis 4.3, 4.4 and Algorithm 4: strategies, PID, arbiter.
+cfguard_add_library(core_arbiter
+  SOURCES src/pid.cpp src/emergency_strategy.cpp src/arbiter.cpp
+  PUBLIC_DEPS cfguard::core_signal)
+
+# Health: the propeller-unbalance EKF of thesis 4.5.
+cfguard_add_library(core_health
+  SOURCES src/unbalance_ekf.cpp
+  PUBLIC_DEPS cfguard::core_signal)
+
 # config/detectors.json -> DetectorConfig, with JSON-pointer errors.
 cfguard_add_library(core_config
   SOURCES src/config_json.cpp
-  PUBLIC_DEPS cfguard::core_detect
+  PUBLIC_DEPS cfguard::core_detect cfguard::core_arbiter cfguard::core_health
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

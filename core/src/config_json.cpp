@@ -2,6 +2,7 @@
 #include "cfguard/core/config_json.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <initializer_list>
 #include <limits>
@@ -330,6 +331,100 @@ bool parse_user_rules(Reader& r, const json& j, std::vector<UserRule>& rules) {
     return true;
 }
 
+
+/// A string naming one of `names`; its index goes to `out`.
+template <typename E, std::size_t N>
+bool enum_value(Reader& r, const json& j, const std::string& ptr,
+                const std::array<std::string_view, N>& names, E& out) {
+    const auto* text = j.get_ptr<const std::string*>();
+    const auto found =
+        text == nullptr ? names.end() : std::find(names.begin(), names.end(), *text);
+    if (found == names.end()) {
+        std::string list;
+        for (const auto n : names) {
+            list += (list.empty() ? "" : ", ") + std::string(n);
+        }
+        return r.fail(ptr, "must be one of " + list + ", got " + describe(j));
+    }
+    out = static_cast<E>(found - names.begin());
+    return true;
+}
+
+bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
+    const std::string ptr = "/arbiter";
+    if (!r.object(j, ptr,
+                  {"actions", "strategy", "release_hold_ms", "transition_timeout_ms", "a_max",
+                   "max_z_velocity", "base_thrust", "descent_timeout_ms"})) {
+        return false;
+    }
+    if (const auto it = j.find("actions"); it != j.end()) {
+        const std::string p = ptr + "/actions";
+        if (!it->is_object()) {
+            return r.fail(p, "expected an object of fault kinds, got " + describe(*it));
+        }
+        for (const auto& [kind, value] : it->items()) {
+            const std::string kp = json_pointer_append(p, kind);
+            if (!Reader::valid_name(kind)) {
+                return r.fail(kp, "fault kind must be 1 to 64 printable ASCII characters");
+            }
+            Action action{};
+            if (!enum_value(r, value, kp, kActionNames, action)) {
+                return false;
+            }
+            if (kind == "default") {
+                c.default_action = action;
+                continue;
+            }
+            auto rule = std::find_if(c.actions.begin(), c.actions.end(),
+                                     [&](const ArbiterConfig::Rule& x) { return x.kind == kind; });
+            if (rule == c.actions.end()) {
+                c.actions.push_back({kind, action});
+            } else {
+                rule->action = action;
+            }
+        }
+    }
+    if (const auto it = j.find("strategy"); it != j.end()) {
+        enum_value(r, *it, ptr + "/strategy", kStrategyNames, c.strategy.strategy);
+    }
+    r.duration_ms(j, ptr, "release_hold_ms", c.release_hold_us, 0);
+    r.duration_ms(j, ptr, "transition_timeout_ms", c.transition_timeout_us, 1);
+    r.number(j, ptr, "a_max", c.strategy.a_max_mps2, 0.0, 100.0, true);
+    r.number(j, ptr, "max_z_velocity", c.strategy.max_z_velocity_mps, 0.0, 10.0, true);
+    r.number(j, ptr, "base_thrust", c.strategy.base_thrust, 0.0, 65535.0);
+    r.duration_ms(j, ptr, "descent_timeout_ms", c.strategy.descent_timeout_us, 1);
+    return r.ok();
+}
+
+bool parse_unbalance(Reader& r, const json& j, UnbalanceConfig& c) {
+    const std::string ptr = "/unbalance";
+    if (!r.object(j, ptr,
+                  {"rate_hz", "highpass_hz", "mass_kg", "kf", "delta0_mg_mm", "sigma_d0_mps2",
+                   "p0_delta", "p0_noise", "q_delta", "q_noise", "r_rel", "flag_mg_mm",
+                   "flag_ratio"})) {
+        return false;
+    }
+    r.number(j, ptr, "rate_hz", c.rate_hz, 50.0, 5000.0);
+    if (r.number(j, ptr, "highpass_hz", c.highpass_hz, 0.0, 1e4, true) &&
+        c.highpass_hz >= c.rate_hz / 2.0) {
+        r.fail(ptr + "/highpass_hz", "must be below half of rate_hz (" +
+                                         format_number(c.rate_hz / 2.0) + "), got " +
+                                         format_number(c.highpass_hz));
+    }
+    r.number(j, ptr, "mass_kg", c.mass_kg, 0.0, 10.0, true);
+    r.number(j, ptr, "kf", c.kf, 0.0, 1.0, true);
+    r.number(j, ptr, "delta0_mg_mm", c.delta0_mg_mm, 0.0, 1e6, true);
+    r.number(j, ptr, "sigma_d0_mps2", c.sigma_d0_mps2, 0.0, 100.0, true);
+    r.number(j, ptr, "p0_delta", c.p0_delta, 0.0, 100.0, true);
+    r.number(j, ptr, "p0_noise", c.p0_noise, 0.0, 100.0, true);
+    r.number(j, ptr, "q_delta", c.q_delta, 0.0, 10.0);
+    r.number(j, ptr, "q_noise", c.q_noise, 0.0, 10.0);
+    r.number(j, ptr, "r_rel", c.r_rel, 0.0, 100.0, true);
+    r.number(j, ptr, "flag_mg_mm", c.flag_mg_mm, 0.0, 1e6, true);
+    r.number(j, ptr, "flag_ratio", c.flag_ratio, 1.0, 1000.0);
+    return r.ok();
+}
+
 }  // namespace
 
 std::string json_pointer_append(const std::string& base, std::string_view token) {
@@ -347,8 +442,12 @@ std::string json_pointer_append(const std::string& base, std::string_view token)
     return out;
 }
 
-DetectorConfigResult parse_detector_config(std::string_view text) {
-    DetectorConfigResult result;
+Config default_config() {
+    return {default_detector_config(), default_arbiter_config(), UnbalanceConfig{}};
+}
+
+ConfigResult parse_config(std::string_view text) {
+    ConfigResult result;
     json doc;
     try {
         doc = json::parse(text.begin(), text.end());
@@ -370,8 +469,10 @@ DetectorConfigResult parse_detector_config(std::string_view text) {
         return result;
     }
     Reader r;
-    DetectorConfig config = default_detector_config();
-    if (r.object(doc, "", {"$schema", "residual", "outage", "deck", "user_rules"})) {
+    Config all = default_config();
+    DetectorConfig& config = all.detect;
+    if (r.object(doc, "",
+                 {"$schema", "residual", "outage", "deck", "user_rules", "arbiter", "unbalance"})) {
         if (const auto it = doc.find("$schema"); it != doc.end() && !it->is_string()) {
             r.fail("/$schema", "expected a string, got " + describe(*it));
         }
@@ -389,12 +490,18 @@ DetectorConfigResult parse_detector_config(std::string_view text) {
         if (const auto it = doc.find("user_rules"); it != doc.end() && r.ok()) {
             parse_user_rules(r, *it, config.user_rules);
         }
+        if (const auto it = doc.find("arbiter"); it != doc.end() && r.ok()) {
+            parse_arbiter(r, *it, all.arbiter);
+        }
+        if (const auto it = doc.find("unbalance"); it != doc.end() && r.ok()) {
+            parse_unbalance(r, *it, all.unbalance);
+        }
     }
     if (!r.ok()) {
         result.error = r.error();
         return result;
     }
-    result.config = std::move(config);
+    result.config = std::move(all);
     return result;
 }
 

@@ -36,8 +36,7 @@ struct DetectorEngine::Vehicle {
     }
 
     std::string id;
-    bool has_time = false;
-    std::int64_t last_t_us = 0;
+    VehicleClock clock;
     ResidualDetector residual;
     OutageMonitor outage;
     DeckMonitor deck;
@@ -104,13 +103,14 @@ void DetectorEngine::emit_user(const Vehicle& v, std::vector<DetectionEvent>& ou
 }
 
 bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out) {
-    if (v.has_time && t_us < v.last_t_us) {
-        if (v.last_t_us - t_us <= kRebootJumpUs) {
-            return reject(RejectReason::kTimeBackwards);
-        }
+    const auto check = v.clock.check(t_us);
+    if (check == VehicleClock::Check::kBackwards) {
+        return reject(RejectReason::kTimeBackwards);
+    }
+    if (check == VehicleClock::Check::kReboot) {
         ++reboots_;
         out.push_back({t_us, v.id, Detector::kVehicle, "", EventType::kReboot, FaultKind::kRunTest,
-                       false, to_seconds(v.last_t_us), 0.0, false});
+                       false, to_seconds(v.clock.last_us()), 0.0, false});
         for (std::size_t i = 0; i < v.residual.channel_count(); ++i) {
             if (v.residual.channel(i).active()) {
                 out.push_back({t_us, v.id, Detector::kResidual, config_.residual.channels[i].name,
@@ -134,7 +134,7 @@ bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionE
             }
         }
         v.reset();
-        v.has_time = false;
+        v.clock.reset();
     }
     // Periodic evaluations that fell between the previous sample and this one, in time order.
     v.outage.advance(t_us, outage_scratch_);
@@ -158,8 +158,7 @@ void DetectorEngine::finish(Vehicle& v, std::int64_t t_us, std::vector<Detection
     emit_outage(v, out);
     v.user.evaluate(t_us, user_scratch_);
     emit_user(v, out);
-    v.last_t_us = t_us;
-    v.has_time = true;
+    v.clock.accept(t_us);
     ++accepted_;
 }
 

@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 # The `cfguard` umbrella CLI. The adapter code is a library so tests drive it directly.
 cfguard_add_library(cli_detect
-  SOURCES jsonl_input.cpp event_output.cpp detect_command.cpp
+  SOURCES jsonl_input.cpp event_output.cpp command_io.cpp detect_command.cpp
+          arbitrate_command.cpp unbalance_command.cpp
   PUBLIC_DEPS cfguard::core_config
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 target_include_directories(cli_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

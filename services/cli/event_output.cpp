@@ -57,6 +57,48 @@ std::string event_to_json(const DetectionEvent& e) {
     return j.dump();
 }
 
+namespace {
+nlohmann::ordered_json modes_to_json(const core::Setpoints& s) {
+    nlohmann::ordered_json j = nlohmann::ordered_json::object();
+    for (std::size_t i = 0; i < s.axes.size(); ++i) {
+        if (const auto& a = s.axes[i]) {
+            j[std::string(core::kAxisNames[i])] = {
+                {"mode", core::kAxisModeNames[static_cast<std::size_t>(a->mode)]},
+                {"value", a->value}};
+        }
+    }
+    return j;
+}
+}  // namespace
+
+std::string decision_to_json(std::int64_t t_us, std::string_view vehicle,
+                             const core::Decision& d) {
+    nlohmann::ordered_json j;
+    j["t_us"] = t_us;
+    j["vehicle"] = vehicle;
+    j["action"] = core::kActionNames[static_cast<std::size_t>(d.action)];
+    j["reason"] = d.reason.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(d.reason);
+    j["phase"] = core::kPhaseNames[static_cast<std::size_t>(d.phase)];
+    j["levelout_timeout_ms"] = d.plan.levelout_timeout_ms;
+    j["descent_timeout_ms"] = d.plan.descent_timeout_ms;
+    j["levelout"] = modes_to_json(d.plan.levelout);
+    j["descent"] = modes_to_json(d.plan.descent);
+    return j.dump();
+}
+
+std::string estimate_to_json(std::int64_t t_us, std::string_view vehicle,
+                             const core::UnbalanceEstimate& e) {
+    nlohmann::ordered_json j;
+    j["t_us"] = t_us;
+    j["vehicle"] = vehicle;
+    j["unbalance_mg_mm"] = e.unbalance_mg_mm;
+    j["noise_std"] = e.noise_std_mps2;
+    j["damaged"] = e.damaged;
+    j["confidence"] = e.confidence;
+    j["steps"] = e.steps;
+    return j.dump();
+}
+
 std::string TimelineTable::header() {
     return "  time [s]  vehicle      detector  channel       change  kind         detail\n"
            "  --------  -----------  --------  ------------  ------  -----------  "

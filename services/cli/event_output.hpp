@@ -4,12 +4,23 @@
 #include <string>
 #include <vector>
 
+#include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/detection_event.hpp"
+#include "cfguard/core/unbalance_ekf.hpp"
 
 namespace cfguard::svc {
 
 /// One `cfguard detect` output line (docs/detect.md), without the newline.
 std::string event_to_json(const core::DetectionEvent& e);
+
+/// One `cfguard arbitrate` output line: the decision and both phases' setpoints, each overridden
+/// axis as {"mode": abs|velocity|raw|acceleration, "value": v}.
+std::string decision_to_json(std::int64_t t_us, std::string_view vehicle,
+                             const core::Decision& d);
+
+/// One `cfguard unbalance` output line.
+std::string estimate_to_json(std::int64_t t_us, std::string_view vehicle,
+                             const core::UnbalanceEstimate& e);
 
 /// A readable fault timeline: fault starts and clears and reboots, one row each, times in
 /// seconds of vehicle time. Violations are not rows; `violations` per row-less channel are

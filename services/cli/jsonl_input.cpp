@@ -57,24 +57,38 @@ struct Fields {
         out = j->get<std::int64_t>();
         return InputError::kNone;
     }
-    InputError vec3(const char* key, std::array<double, 3>& out) const {
+    template <std::size_t N>
+    InputError numbers(const char* key, std::array<double, N>& out) const {
+        static_assert(N == 3 || N == 4);
+        const char* expected = N == 3 ? "an array of 3 numbers" : "an array of 4 numbers";
         const json* j = find(key);
         if (j == nullptr) {
             return missing(key);
         }
-        if (!j->is_array() || j->size() != 3) {
-            return wrong(key, "an array of 3 numbers");
+        if (!j->is_array() || j->size() != N) {
+            return wrong(key, expected);
         }
-        for (std::size_t i = 0; i < 3; ++i) {
+        for (std::size_t i = 0; i < N; ++i) {
             const json& e = (*j)[i];
             if (e.is_null()) {
                 out[i] = std::numeric_limits<double>::quiet_NaN();
             } else if (e.is_number()) {
                 out[i] = e.get<double>();
             } else {
-                return wrong(key, "an array of 3 numbers");
+                return wrong(key, expected);
             }
         }
+        return InputError::kNone;
+    }
+    InputError flag(const char* key, bool& out, bool required) const {
+        const json* j = find(key);
+        if (j == nullptr) {
+            return required ? missing(key) : InputError::kNone;
+        }
+        if (!j->is_boolean()) {
+            return wrong(key, "true or false");
+        }
+        out = j->get<bool>();
         return InputError::kNone;
     }
     InputError name(const char* key, std::string& out) const {
@@ -140,19 +154,20 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
         }
     } else if (t == "state") {
         out.type = InputRecord::Type::kState;
-        CFGUARD_TRY(f.vec3("vel", out.vel));
+        CFGUARD_TRY(f.numbers("vel", out.vel));
         if (f.find("pos") != nullptr) {
-            CFGUARD_TRY(f.vec3("pos", out.pos));
+            CFGUARD_TRY(f.numbers("pos", out.pos));
         } else {
             out.pos = {0.0, 0.0, 0.0};
         }
         out.flying.reset();
-        if (const json* fl = f.find("flying")) {
-            if (!fl->is_boolean()) {
-                return f.wrong("flying", "true or false");
-            }
-            out.flying = fl->get<bool>();
+        if (f.find("flying") != nullptr) {
+            bool flying = false;
+            CFGUARD_TRY(f.flag("flying", flying, true));
+            out.flying = flying;
         }
+        out.tumbled = false;
+        CFGUARD_TRY(f.flag("tumbled", out.tumbled, false));
     } else if (t == "decks") {
         out.type = InputRecord::Type::kDecks;
         CFGUARD_TRY(f.integer("count", out.count));
@@ -160,8 +175,20 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
         out.type = InputRecord::Type::kVar;
         CFGUARD_TRY(f.name("name", out.name));
         CFGUARD_TRY(f.number("value", out.value));
+    } else if (t == "fault") {
+        out.type = InputRecord::Type::kFault;
+        CFGUARD_TRY(f.name("kind", out.name));
+        CFGUARD_TRY(f.flag("active", out.active, true));
+    } else if (t == "imu") {
+        out.type = InputRecord::Type::kImu;
+        CFGUARD_TRY(f.numbers("acc", out.acc));
+        CFGUARD_TRY(f.numbers("pwm", out.pwm));
+        out.gyro = {0.0, 0.0, 0.0};
+        if (f.find("gyro") != nullptr) {
+            CFGUARD_TRY(f.numbers("gyro", out.gyro));
+        }
     } else {
-        detail = "unknown type \"" + t.substr(0, 32) + "\" (state, update, decks, var)";
+        detail = "unknown type \"" + t.substr(0, 32) + "\" (state, update, decks, var, fault, imu)";
         return InputError::kUnknownType;
     }
     return InputError::kNone;

@@ -12,14 +12,19 @@ namespace cfguard::svc {
 /// One line of the `cfguard detect` input (docs/detect.md), decoded but not yet validated
 /// numerically: non-finite values travel on to the engine, which rejects and counts them.
 struct InputRecord {
-    enum class Type { kState, kUpdate, kDecks, kVar };
+    enum class Type { kState, kUpdate, kDecks, kVar, kFault, kImu };
     Type type = Type::kState;
     std::int64_t t_us = 0;
     std::string vehicle;
-    std::string name;  // channel (update) or variable name (var)
+    std::string name;  // channel (update), variable name (var) or fault kind (fault)
     std::array<double, 3> vel{};
     std::array<double, 3> pos{};
     std::optional<bool> flying;
+    bool tumbled = false;
+    bool active = false;  // fault
+    std::array<double, 3> acc{};  // imu [m/s^2]
+    std::array<double, 3> gyro{};  // imu [deg/s], optional
+    std::array<double, 4> pwm{};  // imu: motor PWM ratios m1..m4
     double innovation = 0.0;
     double variance = 1.0;
     std::optional<double> nis;

@@ -4,7 +4,25 @@
 #include <iostream>
 #include <map>
 
+#include "arbitrate_command.hpp"
 #include "detect_command.hpp"
+#include "unbalance_command.hpp"
+
+namespace {
+
+void add_common(CLI::App* cmd, cfguard::svc::CommandOptions& o) {
+    cmd->add_option("--config", o.config_path,
+                    "Config file (JSON, schema config/detectors.schema.json); "
+                    "default: built-in defaults, identical to config/detectors.json")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--input", o.input_path, "Input JSON lines, '-' for stdin")
+        ->capture_default_str();
+    cmd->add_option("--output", o.output_path, "Output JSON lines, '-' for stdout")
+        ->capture_default_str();
+    cmd->add_flag("!--no-progress", o.progress, "Do not show progress on a terminal");
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
     CLI::App app{"cfguard: fault monitoring for Crazyflie fleets"};
@@ -12,26 +30,37 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
 
     cfguard::svc::DetectOptions detect;
-    auto* cmd = app.add_subcommand(
+    auto* detect_cmd = app.add_subcommand(
         "detect",
         "Run the residual, outage, deck and user-rule detectors over recorded JSON lines "
-        "(format: docs/detect.md) and write one JSON line per event");
-    cmd->add_option("--config", detect.config_path,
-                    "Detector config (JSON, schema config/detectors.schema.json); "
-                    "default: built-in defaults, identical to config/detectors.json")
-        ->check(CLI::ExistingFile);
-    cmd->add_option("--input", detect.input_path, "Input JSON lines, '-' for stdin")
-        ->capture_default_str();
-    cmd->add_option("--output", detect.output_path, "Output file, '-' for stdout")
-        ->capture_default_str();
+        "(docs/detect.md) and write one JSON line per event");
+    add_common(detect_cmd, detect);
     const std::map<std::string, cfguard::svc::OutputFormat> formats{
         {"jsonl", cfguard::svc::OutputFormat::kJsonl},
         {"table", cfguard::svc::OutputFormat::kTable}};
-    cmd->add_option("--format", detect.format,
-                    "jsonl: one event per line; table: readable fault timeline")
+    detect_cmd
+        ->add_option("--format", detect.format,
+                     "jsonl: one event per line; table: readable fault timeline")
         ->transform(CLI::CheckedTransformer(formats, CLI::ignore_case))
         ->default_str("jsonl");
-    cmd->add_flag("!--no-progress", detect.progress, "Do not show progress on a terminal");
+
+    cfguard::svc::CommandOptions arbitrate;
+    auto* arbitrate_cmd = app.add_subcommand(
+        "arbitrate",
+        "Turn fault and state lines into severity-ordered actions, phases and Algorithm-4 "
+        "setpoints, one JSON line per change of decision (docs/arbiter.md)");
+    add_common(arbitrate_cmd, arbitrate);
+
+    cfguard::svc::UnbalanceOptions unbalance;
+    auto* unbalance_cmd = app.add_subcommand(
+        "unbalance",
+        "Estimate each propeller's unbalance from IMU and PWM lines and name the damaged one "
+        "(docs/unbalance.md); one JSON object per vehicle at the end");
+    add_common(unbalance_cmd, unbalance);
+    unbalance_cmd
+        ->add_option("--every-ms", unbalance.every_ms,
+                     "Also write an estimate every N ms of vehicle time")
+        ->check(CLI::Range(1, 86400000));
 
     try {
         app.parse(argc, argv);
@@ -40,8 +69,14 @@ int main(int argc, char** argv) {
         // Usage errors, a missing config file among them, exit 2 like any bad config.
         return rc == 0 ? 0 : 2;
     }
-    if (cmd->parsed()) {
+    if (detect_cmd->parsed()) {
         return cfguard::svc::run_detect(detect, std::cerr);
+    }
+    if (arbitrate_cmd->parsed()) {
+        return cfguard::svc::run_arbitrate(arbitrate, std::cerr);
+    }
+    if (unbalance_cmd->parsed()) {
+        return cfguard::svc::run_unbalance(unbalance, std::cerr);
     }
     return 1;
 }

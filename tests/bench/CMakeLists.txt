@@ -6,6 +6,14 @@ target_link_libraries(detector_bench PRIVATE cfguard::core_detect benchmark::ben
                                              cfguard::warnings cfguard::sanitize)
 set_target_properties(detector_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 
+add_executable(decision_bench decision_bench.cpp)
+target_link_libraries(decision_bench PRIVATE cfguard::core_arbiter cfguard::core_health
+                                             benchmark::benchmark cfguard::warnings
+                                             cfguard::sanitize)
+set_target_properties(decision_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+add_test(NAME bench.decision_smoke COMMAND decision_bench --benchmark_min_time=0.01)
+set_tests_properties(bench.decision_smoke PROPERTIES LABELS bench TIMEOUT 120)
+
 # Smoke runs: the benchmarks build and run; the figures themselves go to docs/benchmarks.md.
 add_test(NAME bench.detector_smoke COMMAND detector_bench --benchmark_min_time=0.01)
 set_tests_properties(bench.detector_smoke PROPERTIES LABELS bench TIMEOUT 120)

@@ -30,7 +30,7 @@ void BM_DetectStreamLines(benchmark::State& state) {
         std::istringstream in(text);
         std::ostringstream out;
         std::ostringstream err;
-        cfguard::svc::DetectSummary summary;
+        cfguard::svc::RunSummary summary;
         cfguard::svc::detect_stream(engine, in, out, cfguard::svc::OutputFormat::kJsonl, err,
                                     summary);
         lines += summary.lines;

@@ -11,6 +11,16 @@ cfguard_add_test(core_detect_test
   LIBS cfguard::core_detect
   LABELS unit)
 
+cfguard_add_test(core_arbiter_test
+  SOURCES core/arbiter_test.cpp core/emergency_strategy_test.cpp core/pid_test.cpp
+  LIBS cfguard::core_arbiter
+  LABELS unit)
+
+cfguard_add_test(core_health_test
+  SOURCES core/unbalance_ekf_test.cpp
+  LIBS cfguard::core_health
+  LABELS unit)
+
 cfguard_add_test(core_config_test
   SOURCES core/config_json_test.cpp
   LIBS cfguard::core_config
@@ -19,6 +29,7 @@ cfguard_add_test(core_config_test
 if(CFGUARD_BUILD_SERVICES)
   cfguard_add_test(cli_detect_test
     SOURCES cli/jsonl_input_test.cpp cli/event_output_test.cpp cli/detect_command_test.cpp
+            cli/arbitrate_unbalance_test.cpp
     LIBS cfguard::cli_detect nlohmann_json::nlohmann_json
     LABELS unit)
   target_compile_definitions(cli_detect_test PRIVATE

@@ -30,15 +30,14 @@ fs::path temp_file(const std::string& name, const std::string& content) {
 }
 
 TEST(DetectCommand, ShippedConfigEqualsBuiltInDefaults) {
-    const auto loaded = load_detector_config(kSource + "/config/detectors.json");
-    ASSERT_TRUE(std::holds_alternative<core::DetectorConfig>(loaded))
-        << std::get<std::string>(loaded);
-    EXPECT_TRUE(std::get<core::DetectorConfig>(loaded) == core::default_detector_config());
+    const auto loaded = load_config(kSource + "/config/detectors.json");
+    ASSERT_TRUE(std::holds_alternative<core::Config>(loaded)) << std::get<std::string>(loaded);
+    EXPECT_TRUE(std::get<core::Config>(loaded) == core::default_config());
 }
 
 TEST(DetectCommand, ConfigErrorNamesFilePointerAndReason) {
     const auto path = temp_file("bad.json", R"({"residual": {"clear_after_ms": -5}})");
-    const auto loaded = load_detector_config(path.string());
+    const auto loaded = load_config(path.string());
     ASSERT_TRUE(std::holds_alternative<std::string>(loaded));
     const auto& msg = std::get<std::string>(loaded);
     EXPECT_THAT(msg, HasSubstr(path.string()));
@@ -75,7 +74,7 @@ TEST(DetectCommand, StreamWritesEventsAndCountsBadLines) {
         "\n");
     std::ostringstream out;
     std::ostringstream err;
-    DetectSummary summary;
+    RunSummary summary;
     detect_stream(engine, in, out, OutputFormat::kJsonl, err, summary);
     EXPECT_EQ(out.str(), R"({"t_us":1000,"vehicle":"cf1","detector":"residual","channel":"sweep",)"
                          R"("event":"violation","g":93.0,"h":30.0})"
@@ -83,10 +82,11 @@ TEST(DetectCommand, StreamWritesEventsAndCountsBadLines) {
     EXPECT_EQ(summary.lines, 6u);
     EXPECT_EQ(summary.blank, 1u);
     EXPECT_EQ(summary.input_errors[static_cast<std::size_t>(InputError::kMalformedJson)], 1u);
+    EXPECT_EQ(summary.written, 1u);
     EXPECT_THAT(err.str(), HasSubstr("line 4: malformed_json"));
     EXPECT_EQ(engine.rejected(core::RejectReason::kBadVariance), 1u);
     EXPECT_EQ(engine.rejected(core::RejectReason::kTimeBackwards), 1u);
-    EXPECT_EQ(format_summary(summary, engine),
+    EXPECT_EQ(format_summary("detect", summary, CoreCounts::of(engine), "events"),
               "cfguard detect: 6 lines read, 2 samples accepted, 3 rejected (malformed_json 1, "
               "bad_variance 1, time_backwards 1), 1 vehicles, 0 reboots, 1 events written");
 }
@@ -102,7 +102,7 @@ TEST(DetectCommand, TableFormatListsFaultsAndSummarisesViolations) {
         "\n");
     std::ostringstream out;
     std::ostringstream err;
-    DetectSummary summary;
+    RunSummary summary;
     detect_stream(engine, in, out, OutputFormat::kTable, err, summary);
     EXPECT_THAT(out.str(),
                 HasSubstr("     1.000  cf1          deck      ow            START   ow"));
@@ -127,7 +127,7 @@ TEST(DetectCommand, SchemaKeysAndDefaultsAreAcceptedByTheParser) {
         }
         if (spec.contains("default")) {
             const nlohmann::json doc{{section, spec["default"]}};
-            const auto r = core::parse_detector_config(doc.dump());
+            const auto r = core::parse_config(doc.dump());
             EXPECT_TRUE(r.config) << doc.dump() << ": " << r.error.pointer << " " << r.error.reason;
             ++checked;
         }
@@ -138,7 +138,7 @@ TEST(DetectCommand, SchemaKeysAndDefaultsAreAcceptedByTheParser) {
             const nlohmann::json value =
                 sub.contains("default") ? sub["default"] : nlohmann::json::object();
             const nlohmann::json doc{{section, {{key, value}}}};
-            const auto r = core::parse_detector_config(doc.dump());
+            const auto r = core::parse_config(doc.dump());
             EXPECT_TRUE(r.config) << doc.dump() << ": " << r.error.pointer << " " << r.error.reason;
             ++checked;
         }

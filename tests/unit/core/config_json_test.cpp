@@ -10,15 +10,15 @@ namespace {
 using ::testing::HasSubstr;
 
 ConfigError error_of(const char* text) {
-    const auto r = parse_detector_config(text);
+    const auto r = parse_config(text);
     EXPECT_FALSE(r.config.has_value()) << "expected an error for " << text;
     return r.error;
 }
 
 TEST(ConfigJson, EmptyObjectGivesDefaults) {
-    const auto r = parse_detector_config("{}");
+    const auto r = parse_config("{}");
     ASSERT_TRUE(r.config);
-    const auto& c = *r.config;
+    const auto& c = r.config->detect;
     ASSERT_EQ(c.residual.channels.size(), 2u);
     EXPECT_EQ(c.residual.channels[0].name, "sweep");
     EXPECT_EQ(c.residual.channels[0].violations, 2);
@@ -36,14 +36,14 @@ TEST(ConfigJson, EmptyObjectGivesDefaults) {
 }
 
 TEST(ConfigJson, IssueExampleResidualSectionParses) {
-    const auto r = parse_detector_config(R"({"residual": {
+    const auto r = parse_config(R"({"residual": {
         "velocity_filter": {"cutoff_hz": 0.3, "sample_hz": 100}, "clear_after_ms": 1000,
         "channels": {"sweep": {"drift": 2.0, "forgetting": 0.95,
                                "threshold": {"slope": 6.0, "intercept": 30.0},
                                "run_test": {"violations": 2, "window_ms": 150}},
                      "heading": {"drift": 3.5}}}})");
     ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
-    const auto& ch = r.config->residual.channels;
+    const auto& ch = r.config->detect.residual.channels;
     ASSERT_EQ(ch.size(), 2u);
     // Channels keep the order of the document.
     EXPECT_EQ(ch[0].name, "sweep");
@@ -55,9 +55,9 @@ TEST(ConfigJson, IssueExampleResidualSectionParses) {
 }
 
 TEST(ConfigJson, ChannelsListReplacesDefaults) {
-    const auto r = parse_detector_config(R"({"residual": {"channels": {"sweep": {}}}})");
+    const auto r = parse_config(R"({"residual": {"channels": {"sweep": {}}}})");
     ASSERT_TRUE(r.config);
-    ASSERT_EQ(r.config->residual.channels.size(), 1u);
+    ASSERT_EQ(r.config->detect.residual.channels.size(), 1u);
 }
 
 TEST(ConfigJson, SyntaxErrorNamesLineAndColumn) {
@@ -123,13 +123,13 @@ TEST(ConfigJson, PointerTokensAreEscaped) {
 }
 
 TEST(ConfigJson, UserRulesOfEveryKindParse) {
-    const auto r = parse_detector_config(R"({"user_rules": [
+    const auto r = parse_config(R"({"user_rules": [
         {"name": "hot", "variable": "myDeck.temp", "kind": "above", "threshold": 60},
         {"name": "cold", "variable": "myDeck.temp", "kind": "below", "threshold": -5.5},
         {"name": "band", "variable": "pm.vbat", "kind": "outside", "lo": 3.0, "hi": 4.3},
         {"name": "alive", "variable": "myDeck.counter", "kind": "watchdog", "timeout_ms": 500}]})");
     ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
-    const auto& rules = r.config->user_rules;
+    const auto& rules = r.config->detect.user_rules;
     ASSERT_EQ(rules.size(), 4u);
     EXPECT_EQ(rules[1].kind, UserRuleKind::kBelow);
     EXPECT_DOUBLE_EQ(rules[1].threshold, -5.5);
@@ -167,17 +167,66 @@ TEST(ConfigJson, UserRuleErrors) {
 }
 
 TEST(ConfigJson, OutageChannelsAndDeck) {
-    const auto r = parse_detector_config(
+    const auto r = parse_config(
         R"({"outage": {"all_channels": false, "channels": {"sweep": {"timeout_ms": 800}}},
             "deck": {"enabled": false}})");
     ASSERT_TRUE(r.config);
-    EXPECT_FALSE(r.config->outage.all_channels);
-    ASSERT_EQ(r.config->outage.channels.size(), 1u);
-    EXPECT_EQ(r.config->outage.channels[0].timeout_us, 800000);
-    EXPECT_FALSE(r.config->deck.enabled);
+    EXPECT_FALSE(r.config->detect.outage.all_channels);
+    ASSERT_EQ(r.config->detect.outage.channels.size(), 1u);
+    EXPECT_EQ(r.config->detect.outage.channels[0].timeout_us, 800000);
+    EXPECT_FALSE(r.config->detect.deck.enabled);
     EXPECT_EQ(error_of(R"({"outage": {"channels": {"sweep": {"timeout": 800}}}})").pointer,
               "/outage/channels/sweep/timeout");
     EXPECT_EQ(error_of(R"({"deck": {"enabled": true, "count": 2}})").pointer, "/deck/count");
+}
+
+}  // namespace
+}  // namespace cfguard::core
+
+namespace cfguard::core {
+namespace {
+
+TEST(ConfigJson, ArbiterSectionMergesActionsOverDefaults) {
+    const auto r = parse_config(R"({"arbiter": {"actions": {"run_test": "freefall",
+        "gps_glitch": "levelout", "default": "none"}, "strategy": "acceleration_zero",
+        "release_hold_ms": 800, "base_thrust": 30000}})");
+    ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
+    const auto& a = r.config->arbiter;
+    EXPECT_EQ(a.action_for("run_test"), Action::kFreefall);
+    EXPECT_EQ(a.action_for("gps_glitch"), Action::kLevelout);
+    EXPECT_EQ(a.action_for("scalar_freq"), Action::kDescent);  // default kept
+    EXPECT_EQ(a.action_for("anything_else"), Action::kNone);
+    EXPECT_EQ(a.strategy.strategy, Strategy::kAccelerationZero);
+    EXPECT_EQ(a.release_hold_us, 800000);
+    EXPECT_DOUBLE_EQ(a.strategy.base_thrust, 30000.0);
+}
+
+TEST(ConfigJson, ArbiterErrors) {
+    EXPECT_EQ(parse_config(R"({"arbiter": {"actions": {"run_test": "land"}}})").error.pointer,
+              "/arbiter/actions/run_test");
+    EXPECT_EQ(parse_config(R"({"arbiter": {"strategy": "magic"}})").error.pointer,
+              "/arbiter/strategy");
+    EXPECT_EQ(parse_config(R"({"arbiter": {"base_thrust": 70000}})").error.pointer,
+              "/arbiter/base_thrust");
+    EXPECT_EQ(parse_config(R"({"arbiter": {"max_z_velocity": 0}})").error.pointer,
+              "/arbiter/max_z_velocity");
+    EXPECT_EQ(parse_config(R"({"arbiter": {"transition_timeout_ms": 0}})").error.pointer,
+              "/arbiter/transition_timeout_ms");
+    EXPECT_EQ(parse_config(R"({"arbiter": {"action": {}}})").error.pointer, "/arbiter/action");
+}
+
+TEST(ConfigJson, UnbalanceSection) {
+    const auto r = parse_config(R"({"unbalance": {"rate_hz": 1000, "flag_mg_mm": 200}})");
+    ASSERT_TRUE(r.config);
+    EXPECT_DOUBLE_EQ(r.config->unbalance.rate_hz, 1000.0);
+    EXPECT_DOUBLE_EQ(r.config->unbalance.flag_mg_mm, 200.0);
+    EXPECT_EQ(parse_config(R"({"unbalance": {"rate_hz": 10}})").error.pointer,
+              "/unbalance/rate_hz");
+    EXPECT_EQ(parse_config(R"({"unbalance": {"highpass_hz": 300}})").error.pointer,
+              "/unbalance/highpass_hz");
+    EXPECT_EQ(parse_config(R"({"unbalance": {"flag_ratio": 0.5}})").error.pointer,
+              "/unbalance/flag_ratio");
+    EXPECT_EQ(parse_config(R"({"unbalance": {"kf": -1}})").error.pointer, "/unbalance/kf");
 }
 
 }  // namespace

@@ -5,7 +5,9 @@
 #include <string>
 #include <string_view>
 
+#include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/detector_config.hpp"
+#include "cfguard/core/unbalance_ekf.hpp"
 
 namespace cfguard::core {
 
@@ -16,16 +18,28 @@ struct ConfigError {
     std::string reason;
 };
 
-struct DetectorConfigResult {
-    std::optional<DetectorConfig> config;
+/// Everything one cfguard config file (config/detectors.json) sets.
+struct Config {
+    DetectorConfig detect;     // sections residual, outage, deck, user_rules
+    ArbiterConfig arbiter;     // section arbiter
+    UnbalanceConfig unbalance;  // section unbalance
+
+    bool operator==(const Config&) const = default;
+};
+
+/// The documented defaults of every section.
+Config default_config();
+
+struct ConfigResult {
+    std::optional<Config> config;
     ConfigError error;  // meaningful when config is empty
 };
 
-/// Parses config/detectors.json. Every section is optional and takes the defaults of
-/// default_detector_config() when absent; a present section is validated strictly: unknown keys,
-/// wrong types and out-of-range values are errors. The schema beside the default file documents
-/// the same rules. Never throws.
-DetectorConfigResult parse_detector_config(std::string_view text);
+/// Parses a config file. Every section is optional and takes the defaults of default_config()
+/// when absent; a present section is validated strictly: unknown keys, wrong types and
+/// out-of-range values are errors. The schema beside the default file documents the same
+/// rules. Never throws.
+ConfigResult parse_config(std::string_view text);
 
 /// "/a/b" with RFC 6901 escaping of the last token.
 std::string json_pointer_append(const std::string& base, std::string_view token);

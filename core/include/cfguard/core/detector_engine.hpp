@@ -13,21 +13,9 @@
 
 #include "cfguard/core/detection_event.hpp"
 #include "cfguard/core/detector_config.hpp"
+#include "cfguard/core/vehicle_clock.hpp"
 
 namespace cfguard::core {
-
-/// Why a sample was refused. Counted, never fatal.
-enum class RejectReason : std::uint8_t {
-    kNonFinite,      // NaN or infinite value
-    kBadVariance,    // innovation variance <= 0
-    kOutOfRange,     // negative NIS or deck count
-    kTimeBackwards,  // vehicle time went back by up to 1 s (more than that is a reboot)
-};
-inline constexpr std::array<std::string_view, 4> kRejectReasonNames{
-    "non_finite", "bad_variance", "out_of_range", "time_backwards"};
-inline constexpr std::string_view to_string(RejectReason r) {
-    return name_of(r, kRejectReasonNames);
-}
 
 struct StateSample {
     std::int64_t t_us;
@@ -64,13 +52,11 @@ struct VarSample {
 /// vehicle-time order per vehicle (vehicles may interleave). Each process() call appends the
 /// events it decides, in time order, and returns false when it rejects the sample.
 ///
-/// A vehicle whose time goes back by more than kRebootJumpUs is taken as rebooted: its active
+/// A vehicle whose time goes back by more than VehicleClock::kRebootJumpUs is taken as rebooted: its active
 /// faults are cleared (flagged cleared_by_reboot), a reboot event is emitted and its detector
 /// state starts afresh. Not thread safe; one engine per processing thread.
 class DetectorEngine {
 public:
-    static constexpr std::int64_t kRebootJumpUs = 1000000;
-
     explicit DetectorEngine(DetectorConfig config);
     ~DetectorEngine();
     DetectorEngine(const DetectorEngine&) = delete;

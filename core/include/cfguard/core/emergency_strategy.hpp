@@ -1,0 +1,94 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+namespace cfguard::core {
+
+/// Axes a setpoint override can take over (yaw is never overridden).
+enum class Axis : std::uint8_t { kRoll, kPitch, kX, kY, kZ };
+inline constexpr std::array<std::string_view, 5> kAxisNames{"roll", "pitch", "x", "y", "z"};
+
+/// Controller mode of one overridden axis (thesis 2.4, Fig. 2.4): abs = position or angle,
+/// velocity, raw = thrust as a PWM ratio, acceleration = the acceleration PID of 4.3.
+enum class AxisMode : std::uint8_t { kAbs, kVelocity, kRaw, kAcceleration };
+inline constexpr std::array<std::string_view, 4> kAxisModeNames{"abs", "velocity", "raw",
+                                                                "acceleration"};
+
+struct AxisSetpoint {
+    AxisMode mode;
+    double value;  // rad (roll, pitch abs), m, m/s, m/s^2, or PWM ratio (raw)
+
+    bool operator==(const AxisSetpoint&) const = default;
+};
+
+/// The setpoint structure of a levelout or descent phase: only the axes that are set are
+/// overridden.
+struct Setpoints {
+    std::array<std::optional<AxisSetpoint>, kAxisNames.size()> axes{};
+
+    void set(Axis a, AxisMode m, double v) { axes[static_cast<std::size_t>(a)] = {m, v}; }
+    [[nodiscard]] const std::optional<AxisSetpoint>& get(Axis a) const {
+        return axes[static_cast<std::size_t>(a)];
+    }
+    bool operator==(const Setpoints&) const = default;
+};
+
+/// Emergency control strategies of thesis 4.3 (Table 5.3 rows).
+enum class Strategy : std::uint8_t {
+    kKalman,            // velocity levelout and position descent on the EKF's prediction
+    kAcceleration,      // acceleration levelout (4.7)-(4.9), roll/pitch hold + z acc descent
+    kAccelerationZero,  // acceleration levelout, x/y acceleration 0 + z acc descent
+    kPwm,               // velocity levelout, roll/pitch hold + reduced-thrust (raw) descent
+};
+inline constexpr std::array<std::string_view, 4> kStrategyNames{"kalman", "acceleration",
+                                                                "acceleration_zero", "pwm"};
+
+struct StrategyConfig {
+    Strategy strategy = Strategy::kKalman;
+    double a_max_mps2 = 3.0;          // thesis 4.3: maximum achievable acceleration, > 0
+    double max_z_velocity_mps = 1.0;  // z velocity limit of the position loop, > 0
+    double base_thrust = 34000.0;     // raw descent thrust, PWM ratio 0..65535, below hover
+    std::int64_t descent_timeout_us = 4000000;  // fixed duration of a raw-thrust descent, > 0
+
+    bool operator==(const StrategyConfig&) const = default;
+};
+
+/// Which branch of Algorithm 4 a fault takes.
+enum class FaultClass : std::uint8_t { kRunTest, kScalarFreq, kOther };
+FaultClass classify_fault(std::string_view kind);
+
+/// The latest state when an action starts: velocity (m/s, world frame) and altitude (m).
+struct StateSnapshot {
+    std::array<double, 3> vel_mps{};
+    double altitude_m = 0.0;
+};
+
+/// What the vehicle is told for one action: both phases' setpoints and durations.
+struct EmergencyPlan {
+    std::int64_t levelout_timeout_ms;
+    std::int64_t descent_timeout_ms;
+    Setpoints levelout;
+    Setpoints descent;
+
+    bool operator==(const EmergencyPlan&) const = default;
+};
+
+/// Levelout timeout: Kalman and PWM strategies (4.11) min(0.5 ||v|| + 0.3, 2) s; acceleration
+/// strategies (4.7)-(4.8) ceil(max_i |v_i| / a_max) s.
+std::int64_t levelout_timeout_ms(const StrategyConfig& c, const StateSnapshot& s);
+
+/// Descent timeout for a descent whose z axis is `z_mode`: raw thrust has no model, so it gets
+/// the fixed descent_timeout; z position (Kalman) altitude / max_z_velocity; z acceleration
+/// (4.10): 1 m/s^2 for 1 s covers 0.5 m, the rest at 1 m/s.
+std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s, AxisMode z_mode);
+
+/// Setpoints of thesis Algorithm 4 for the fault class, with the strategy deciding the
+/// non-run-test branches (a run test always holds roll and pitch and descends on base thrust,
+/// the thesis' choice for noise faults in 6.1 and 7), and the durations above.
+EmergencyPlan plan_emergency(FaultClass fault, const StrategyConfig& c, const StateSnapshot& s);
+
+}  // namespace cfguard::core

@@ -1,0 +1,313 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/core/arbiter.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace cfguard::core {
+
+namespace {
+// Transitions that happen at one instant (a levelout of zero length, then a descent) settle
+// within a few steps; the bound only guards against a rule loop.
+constexpr int kMaxStepsPerInstant = 8;
+
+bool finite3(const std::array<double, 3>& a) {
+    return std::isfinite(a[0]) && std::isfinite(a[1]) && std::isfinite(a[2]);
+}
+}  // namespace
+
+Action ArbiterConfig::action_for(std::string_view kind) const {
+    for (const auto& r : actions) {
+        if (r.kind == kind) {
+            return r.action;
+        }
+    }
+    return default_action;
+}
+
+ArbiterConfig default_arbiter_config() {
+    ArbiterConfig c;
+    c.actions = {{"run_test", Action::kDescent},
+                 {"scalar_freq", Action::kDescent},
+                 {"ow", Action::kDescent},
+                 {"user", Action::kLeveloutThenDescent},
+                 {"unbalance", Action::kAlert},
+                 {"detector_lost", Action::kLeveloutThenDescent}};
+    return c;
+}
+
+void VehicleArbiter::on_fault(std::int64_t t_us, std::string_view kind, bool active,
+                              std::vector<TimedDecision>& out) {
+    advance(t_us, out);
+    auto it = std::find_if(faults_.begin(), faults_.end(),
+                           [kind](const Fault& f) { return f.kind == kind; });
+    if (it == faults_.end()) {
+        if (active) {
+            faults_.push_back({std::string(kind), config_->action_for(kind), true, t_us});
+        }
+    } else if (active && !it->active) {
+        it->active = true;
+        it->since_us = t_us;
+    } else if (!active) {
+        it->active = false;
+    }
+    evaluate(t_us, out);
+}
+
+void VehicleArbiter::on_state(std::int64_t t_us, const ArbiterStateSample& s,
+                              std::vector<TimedDecision>& out) {
+    advance(t_us, out);
+    latest_.vel_mps = s.vel_mps;
+    latest_.altitude_m = s.pos_m[2];
+    if (s.flying) {
+        flying_ = *s.flying;
+    }
+    tumbled_ = tumbled_ || s.tumbled;
+    evaluate(t_us, out);
+}
+
+void VehicleArbiter::advance_to(std::int64_t t_us, std::vector<TimedDecision>& out) {
+    advance(t_us, out);
+    if (const auto d = next_deadline(); d && *d == t_us) {
+        evaluate(t_us, out);
+    }
+}
+
+void VehicleArbiter::advance(std::int64_t t_us, std::vector<TimedDecision>& out) {
+    for (auto d = next_deadline(); d && *d < t_us; d = next_deadline()) {
+        evaluate(*d, out);
+    }
+}
+
+std::optional<std::int64_t> VehicleArbiter::next_deadline() const {
+    std::optional<std::int64_t> best;
+    const auto consider = [&](std::int64_t d) {
+        if (d > last_eval_us_ && (!best || d < *best)) {
+            best = d;
+        }
+    };
+    if (phase_ == Phase::kLevelout) {
+        consider(levelout_end_us_);
+        if (action_ == Action::kLeveloutThenDescent) {
+            consider(start_us_ + std::max(plan_.levelout_timeout_ms * 1000,
+                                          config_->transition_timeout_us));
+        }
+        if (!controlling_active_) {
+            consider(last_clear_us_ + config_->release_hold_us);
+        }
+    } else if (phase_ == Phase::kDescent) {
+        consider(descent_end_us_);
+    }
+    return best;
+}
+
+bool VehicleArbiter::release_due(std::int64_t now_us) const {
+    return !controlling_active_ && now_us >= last_clear_us_ + config_->release_hold_us &&
+           now_us >= levelout_end_us_;
+}
+
+void VehicleArbiter::start(std::int64_t now_us, const Fault& cause) {
+    action_ = cause.action;
+    reason_ = cause.kind;
+    phase_ = Phase::kLevelout;
+    start_us_ = now_us;
+    snapshot_ = latest_;
+    plan_ = plan_emergency(classify_fault(cause.kind), config_->strategy, snapshot_);
+    levelout_end_us_ = now_us + plan_.levelout_timeout_ms * 1000;
+}
+
+void VehicleArbiter::escalate(const Fault& cause) {
+    action_ = cause.action;
+    reason_ = cause.kind;
+    // Same snapshot, so the levelout timeout stays; the setpoints follow the new cause.
+    plan_ = plan_emergency(classify_fault(cause.kind), config_->strategy, snapshot_);
+    levelout_end_us_ = start_us_ + plan_.levelout_timeout_ms * 1000;
+}
+
+bool VehicleArbiter::step(std::int64_t now_us) {
+    const Fault* cause = nullptr;
+    for (const auto& f : faults_) {
+        if (f.active && f.action == desired_ && f.action != Action::kNone &&
+            (cause == nullptr || f.since_us < cause->since_us)) {
+            cause = &f;
+        }
+    }
+    if (phase_ == Phase::kFreefall || phase_ == Phase::kLanded) {
+        return false;
+    }
+    if (tumbled_ || desired_ == Action::kFreefall) {
+        action_ = Action::kFreefall;
+        reason_ = tumbled_ ? "tumble" : cause->kind;
+        phase_ = Phase::kFreefall;
+        return true;
+    }
+    switch (phase_) {
+        case Phase::kFlying:
+        case Phase::kReleased:
+            if (!flying_ && ow_active_) {
+                phase_ = Phase::kLocked;
+                action_ = Action::kNone;
+                reason_ = "ow";
+                return true;
+            }
+            if (flying_ && desired_ >= Action::kLevelout) {
+                start(now_us, *cause);
+                return true;
+            }
+            // On the ground nothing takes control; alerts are reported anywhere.
+            action_ = desired_ == Action::kAlert ? Action::kAlert : Action::kNone;
+            reason_ = action_ == Action::kAlert ? cause->kind : "";
+            return false;
+        case Phase::kLocked:
+            if (!ow_active_ || flying_) {
+                phase_ = Phase::kFlying;
+                reason_.clear();
+                return true;
+            }
+            return false;
+        case Phase::kLevelout:
+            if (desired_ > action_) {
+                escalate(*cause);
+            }
+            if (now_us < levelout_end_us_) {
+                return false;
+            }
+            if (action_ == Action::kLevelout || action_ == Action::kLeveloutThenDescent) {
+                if (release_due(now_us)) {
+                    phase_ = action_ == Action::kLevelout ? Phase::kReleased : Phase::kFlying;
+                    action_ = Action::kNone;
+                    reason_.clear();
+                    return true;
+                }
+                const bool transition_over =
+                    now_us >= start_us_ + std::max(plan_.levelout_timeout_ms * 1000,
+                                                   config_->transition_timeout_us);
+                if (action_ == Action::kLevelout || !controlling_active_ || !transition_over) {
+                    return false;
+                }
+            }
+            phase_ = Phase::kDescent;
+            descent_end_us_ = now_us + plan_.descent_timeout_ms * 1000;
+            return true;
+        case Phase::kDescent:
+            if (desired_ > action_) {
+                const std::int64_t descent_start = descent_end_us_ - plan_.descent_timeout_ms * 1000;
+                escalate(*cause);
+                descent_end_us_ = descent_start + plan_.descent_timeout_ms * 1000;
+            }
+            if (now_us >= descent_end_us_ || !flying_) {
+                phase_ = Phase::kLanded;
+                return true;
+            }
+            return false;
+        case Phase::kLanded:
+        case Phase::kFreefall:
+            break;
+    }
+    return false;
+}
+
+void VehicleArbiter::evaluate(std::int64_t now_us, std::vector<TimedDecision>& out) {
+    last_eval_us_ = now_us;
+    desired_ = Action::kNone;
+    bool controlling = false;
+    ow_active_ = false;
+    for (const auto& f : faults_) {
+        if (!f.active || f.action == Action::kNone) {
+            continue;
+        }
+        desired_ = std::max(desired_, f.action);
+        controlling = controlling || f.action >= Action::kLevelout;
+        ow_active_ = ow_active_ || f.kind == "ow";
+    }
+    if (controlling_active_ && !controlling) {
+        last_clear_us_ = now_us;
+    }
+    controlling_active_ = controlling;
+    for (int i = 0; i < kMaxStepsPerInstant && step(now_us); ++i) {
+    }
+    Decision d{action_, reason_, phase_,
+               action_ >= Action::kLevelout ? plan_ : EmergencyPlan{}};
+    if (d != decision_) {
+        decision_ = d;
+        out.push_back({now_us, std::move(d)});
+    }
+}
+
+struct ArbiterBank::Vehicle {
+    Vehicle(std::string vehicle_id, const ArbiterConfig& c) : id(std::move(vehicle_id)), arb(c) {}
+    std::string id;
+    VehicleClock clock;
+    VehicleArbiter arb;
+};
+
+ArbiterBank::ArbiterBank(ArbiterConfig config) : config_(std::move(config)) {}
+ArbiterBank::~ArbiterBank() = default;
+
+ArbiterBank::Vehicle* ArbiterBank::admit(std::int64_t t_us, std::string_view vehicle) {
+    auto it = vehicles_.find(std::string(vehicle));
+    if (it == vehicles_.end()) {
+        it = vehicles_
+                 .emplace(std::string(vehicle), std::make_unique<Vehicle>(std::string(vehicle),
+                                                                          config_))
+                 .first;
+    }
+    Vehicle& v = *it->second;
+    switch (v.clock.check(t_us)) {
+        case VehicleClock::Check::kBackwards:
+            ++rejected_[static_cast<std::size_t>(RejectReason::kTimeBackwards)];
+            return nullptr;
+        case VehicleClock::Check::kReboot: {
+            ++reboots_;
+            const bool was_default = v.arb.decision() == Decision{};
+            v.arb = VehicleArbiter(config_);
+            v.clock.reset();
+            if (!was_default) {
+                Decision reset;
+                reset.reason = "reboot";
+                scratch_.push_back({t_us, reset});
+            }
+            break;
+        }
+        case VehicleClock::Check::kInOrder:
+            break;
+    }
+    v.clock.accept(t_us);
+    ++accepted_;
+    return &v;
+}
+
+void ArbiterBank::flush(const Vehicle& v, std::vector<Output>& out) {
+    for (auto& d : scratch_) {
+        out.push_back({d.t_us, v.id, std::move(d.decision)});
+    }
+    scratch_.clear();
+}
+
+bool ArbiterBank::process_fault(std::int64_t t_us, std::string_view vehicle,
+                                std::string_view kind, bool active, std::vector<Output>& out) {
+    Vehicle* v = admit(t_us, vehicle);
+    if (v == nullptr) {
+        return false;
+    }
+    v->arb.on_fault(t_us, kind, active, scratch_);
+    flush(*v, out);
+    return true;
+}
+
+bool ArbiterBank::process_state(std::int64_t t_us, std::string_view vehicle,
+                                const ArbiterStateSample& s, std::vector<Output>& out) {
+    if (!finite3(s.vel_mps) || !finite3(s.pos_m)) {
+        ++rejected_[static_cast<std::size_t>(RejectReason::kNonFinite)];
+        return false;
+    }
+    Vehicle* v = admit(t_us, vehicle);
+    if (v == nullptr) {
+        return false;
+    }
+    v->arb.on_state(t_us, s, scratch_);
+    flush(*v, out);
+    return true;
+}
+
+}  // namespace cfguard::core

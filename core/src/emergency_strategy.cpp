@@ -1,0 +1,110 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/core/emergency_strategy.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace cfguard::core {
+
+namespace {
+// (4.10): the acceleration descent accelerates down at 1 m/s^2 for 1 s, then holds 1 m/s.
+constexpr double kDescentAccelMps2 = 1.0;
+constexpr double kDescentAccelTimeS = 1.0;
+
+std::int64_t to_ms(double seconds) { return std::llround(std::max(seconds, 0.0) * 1000.0); }
+
+bool acceleration_strategy(Strategy s) {
+    return s == Strategy::kAcceleration || s == Strategy::kAccelerationZero;
+}
+}  // namespace
+
+FaultClass classify_fault(std::string_view kind) {
+    if (kind == "run_test") {
+        return FaultClass::kRunTest;
+    }
+    if (kind == "scalar_freq") {
+        return FaultClass::kScalarFreq;
+    }
+    return FaultClass::kOther;
+}
+
+std::int64_t levelout_timeout_ms(const StrategyConfig& c, const StateSnapshot& s) {
+    const auto& v = s.vel_mps;
+    if (acceleration_strategy(c.strategy)) {
+        const double vmax = std::max({std::abs(v[0]), std::abs(v[1]), std::abs(v[2])});
+        return to_ms(std::ceil(vmax / c.a_max_mps2));
+    }
+    // Thesis (4.11) prints max(0.5||v|| + 0.3, 2), but its text says the timeout is "capped at
+    // 2 seconds": the printed max is a typo for min.
+    const double speed = std::hypot(v[0], v[1], v[2]);
+    return to_ms(std::min(0.5 * speed + 0.3, 2.0));
+}
+
+std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s,
+                                AxisMode z_mode) {
+    const double z = std::max(s.altitude_m, 0.0);
+    switch (z_mode) {
+        case AxisMode::kRaw:
+            return c.descent_timeout_us / 1000;
+        case AxisMode::kAcceleration: {
+            const double covered = 0.5 * kDescentAccelMps2 * kDescentAccelTimeS * kDescentAccelTimeS;
+            if (z <= covered) {
+                return to_ms(std::sqrt(2.0 * z / kDescentAccelMps2));
+            }
+            return to_ms(kDescentAccelTimeS +
+                         (z - covered) / (kDescentAccelMps2 * kDescentAccelTimeS));
+        }
+        case AxisMode::kAbs:
+        case AxisMode::kVelocity:
+            break;
+    }
+    return to_ms(z / c.max_z_velocity_mps);
+}
+
+EmergencyPlan plan_emergency(FaultClass fault, const StrategyConfig& c, const StateSnapshot& s) {
+    EmergencyPlan p{};
+    if (fault == FaultClass::kRunTest) {
+        p.levelout.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+        p.levelout.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+        p.descent = p.levelout;
+        p.descent.set(Axis::kZ, AxisMode::kRaw, c.base_thrust);
+    } else if (acceleration_strategy(c.strategy)) {
+        p.levelout_timeout_ms = levelout_timeout_ms(c, s);
+        // (4.9): a = v / (-t_levelout) brings every axis to rest at the end of the levelout.
+        const double t = static_cast<double>(p.levelout_timeout_ms) / 1000.0;
+        const Axis axes[] = {Axis::kX, Axis::kY, Axis::kZ};
+        for (std::size_t i = 0; i < 3; ++i) {
+            p.levelout.set(axes[i], AxisMode::kAcceleration, t > 0.0 ? -s.vel_mps[i] / t : 0.0);
+        }
+        if (c.strategy == Strategy::kAcceleration) {
+            p.descent.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+            p.descent.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+        } else {
+            p.descent.set(Axis::kX, AxisMode::kAcceleration, 0.0);
+            p.descent.set(Axis::kY, AxisMode::kAcceleration, 0.0);
+        }
+        p.descent.set(Axis::kZ, AxisMode::kAcceleration, -kDescentAccelMps2);
+    } else {
+        p.levelout.set(Axis::kX, AxisMode::kVelocity, 0.0);
+        p.levelout.set(Axis::kY, AxisMode::kVelocity, 0.0);
+        p.levelout.set(Axis::kZ, AxisMode::kVelocity, 0.0);
+        if (c.strategy == Strategy::kPwm) {
+            p.descent.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+            p.descent.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+            p.descent.set(Axis::kZ, AxisMode::kRaw, c.base_thrust);
+        } else if (fault == FaultClass::kScalarFreq) {
+            p.descent.set(Axis::kZ, AxisMode::kAbs, 0.0);
+            p.descent.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+            p.descent.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+        } else {
+            p.descent.set(Axis::kZ, AxisMode::kAbs, 0.0);
+            p.descent.set(Axis::kX, AxisMode::kVelocity, 0.0);
+            p.descent.set(Axis::kY, AxisMode::kVelocity, 0.0);
+        }
+    }
+    p.levelout_timeout_ms = levelout_timeout_ms(c, s);
+    p.descent_timeout_ms = descent_timeout_ms(c, s, p.descent.get(Axis::kZ)->mode);
+    return p;
+}
+
+}  // namespace cfguard::core

@@ -1,0 +1,81 @@
+// SPDX-License-Identifier: Apache-2.0
+// One arbiter decision (target <= 1 us) and one unbalance EKF step (target <= 2 us).
+// Results: docs/benchmarks.md.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <vector>
+
+#include "cfguard/core/arbiter.hpp"
+#include "cfguard/core/unbalance_ekf.hpp"
+
+namespace {
+
+using namespace cfguard::core;
+
+// A state sample per iteration (100 Hz), with a fault starting or clearing every 50 samples so
+// that levelouts start, time out, descend and release: the decision path, not only the
+// no-change path.
+void BM_ArbiterDecision(benchmark::State& state) {
+    const ArbiterConfig config = [] {
+        ArbiterConfig c = default_arbiter_config();
+        c.actions.push_back({"hover_fault", Action::kLevelout});
+        return c;
+    }();
+    std::vector<TimedDecision> out;
+    VehicleArbiter arb(config);
+    ArbiterStateSample s;
+    s.flying = true;
+    s.pos_m = {0.0, 0.0, 1.5};
+    std::int64_t t = 0;
+    std::int64_t k = 0;
+    for (auto _ : state) {
+        out.clear();
+        s.vel_mps = {0.5 * std::sin(static_cast<double>(k) * 0.01), 0.2, 0.0};
+        if (k % 50 == 0) {
+            arb.on_fault(t, "hover_fault", (k / 50) % 2 == 0, out);
+        } else {
+            arb.on_state(t, s, out);
+        }
+        benchmark::DoNotOptimize(out.data());
+        t += 10000;
+        ++k;
+    }
+    state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_ArbiterDecision);
+
+void BM_UnbalanceEkfStep(benchmark::State& state) {
+    UnbalanceEkf ekf{UnbalanceConfig{}};
+    std::array<double, 4> f{0.08, 0.085, 0.09, 0.075};
+    double y = 0.5;
+    std::int64_t k = 0;
+    for (auto _ : state) {
+        f[k & 3] = 0.07 + 0.02 * static_cast<double>(k % 7) / 7.0;
+        y = 0.3 + 0.2 * static_cast<double>(k % 13) / 13.0;
+        ekf.step(y, f);
+        benchmark::DoNotOptimize(ekf.state().data());
+        ++k;
+    }
+    state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_UnbalanceEkfStep);
+
+// The whole per-sample path of `cfguard unbalance`: decimation, high-pass, (3.13), EKF step.
+void BM_UnbalanceImuSample(benchmark::State& state) {
+    UnbalanceEkf ekf{UnbalanceConfig{}};
+    const std::array<double, 4> pwm{40000.0, 41000.0, 39000.0, 40500.0};
+    std::int64_t t = 0;
+    for (auto _ : state) {
+        const double phase = static_cast<double>(t) * 5e-4;
+        ekf.update(t, {std::cos(phase), std::sin(phase), 9.81}, pwm);
+        benchmark::DoNotOptimize(ekf.state().data());
+        t += 2000;  // 500 Hz: every sample steps
+    }
+    state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_UnbalanceImuSample);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,144 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/core/emergency_strategy.hpp"
+
+#include <gtest/gtest.h>
+
+namespace cfguard::core {
+namespace {
+
+StrategyConfig strategy(Strategy s) {
+    StrategyConfig c;
+    c.strategy = s;
+    return c;
+}
+
+StateSnapshot moving(double vx, double vy, double vz, double z = 1.8) {
+    return StateSnapshot{{vx, vy, vz}, z};
+}
+
+void expect_axis(const Setpoints& s, Axis a, AxisMode m, double v) {
+    ASSERT_TRUE(s.get(a).has_value()) << kAxisNames[static_cast<std::size_t>(a)];
+    EXPECT_EQ(s.get(a)->mode, m) << kAxisNames[static_cast<std::size_t>(a)];
+    EXPECT_DOUBLE_EQ(s.get(a)->value, v) << kAxisNames[static_cast<std::size_t>(a)];
+}
+
+void expect_free(const Setpoints& s, Axis a) {
+    EXPECT_FALSE(s.get(a).has_value()) << kAxisNames[static_cast<std::size_t>(a)];
+}
+
+TEST(LeveloutTimeout, KalmanIsLinearInSpeedAndCappedAtTwoSeconds) {
+    const auto c = strategy(Strategy::kKalman);
+    EXPECT_EQ(levelout_timeout_ms(c, moving(0, 0, 0)), 300);        // 0.5 * 0 + 0.3
+    EXPECT_EQ(levelout_timeout_ms(c, moving(0.6, 0.8, 0)), 800);    // ||v|| = 1
+    EXPECT_EQ(levelout_timeout_ms(c, moving(3.4, 0, 0)), 2000);     // exactly at the cap
+    EXPECT_EQ(levelout_timeout_ms(c, moving(0, -3.5, 0)), 2000);    // capped, not 2050
+    EXPECT_EQ(levelout_timeout_ms(c, moving(30, 0, 0)), 2000);
+    EXPECT_EQ(levelout_timeout_ms(strategy(Strategy::kPwm), moving(1, 0, 0)), 800);
+}
+
+TEST(LeveloutTimeout, AccelerationRoundsUpLargestAxisOverAmax) {
+    const auto c = strategy(Strategy::kAcceleration);
+    EXPECT_EQ(levelout_timeout_ms(c, moving(0, 0, 0)), 0);
+    EXPECT_EQ(levelout_timeout_ms(c, moving(3.0, 1.0, 0)), 1000);   // ceil(3 / 3)
+    EXPECT_EQ(levelout_timeout_ms(c, moving(3.01, 0, 0)), 2000);    // ceil(1.003)
+    EXPECT_EQ(levelout_timeout_ms(c, moving(0.5, -6.5, 0)), 3000);  // |v_y| wins
+}
+
+TEST(DescentTimeout, KalmanIsAltitudeOverMaxZVelocity) {
+    auto c = strategy(Strategy::kKalman);
+    c.max_z_velocity_mps = 0.5;
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kAbs), 3600);
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, -0.1), AxisMode::kAbs), 0);
+}
+
+TEST(DescentTimeout, AccelerationProfileOfEquation410) {
+    const auto c = strategy(Strategy::kAcceleration);
+    // 1 m/s^2 for 1 s covers 0.5 m; below that, t = sqrt(2 z / a).
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 0.5), AxisMode::kAcceleration), 1000);
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 0.125), AxisMode::kAcceleration), 500);
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kAcceleration), 2300);
+}
+
+TEST(DescentTimeout, RawThrustDescentIsFixed) {
+    auto c = strategy(Strategy::kKalman);
+    c.descent_timeout_us = 3500000;
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kRaw), 3500);
+}
+
+TEST(Algorithm4, RunTestHoldsRollPitchAndDescendsOnBaseThrust) {
+    auto c = strategy(Strategy::kKalman);
+    c.base_thrust = 34000;
+    const auto p = plan_emergency(FaultClass::kRunTest, c, moving(1, 0, 0));
+    expect_axis(p.levelout, Axis::kRoll, AxisMode::kAbs, 0.0);
+    expect_axis(p.levelout, Axis::kPitch, AxisMode::kAbs, 0.0);
+    expect_free(p.levelout, Axis::kZ);
+    expect_free(p.levelout, Axis::kX);
+    expect_axis(p.descent, Axis::kRoll, AxisMode::kAbs, 0.0);
+    expect_axis(p.descent, Axis::kPitch, AxisMode::kAbs, 0.0);
+    expect_axis(p.descent, Axis::kZ, AxisMode::kRaw, 34000.0);
+    EXPECT_EQ(p.descent_timeout_ms, c.descent_timeout_us / 1000);
+    EXPECT_EQ(p.levelout_timeout_ms, 800);
+}
+
+TEST(Algorithm4, ScalarFreqLevelsOutOnVelocityAndDescendsOnZWithRollPitchHold) {
+    const auto c = strategy(Strategy::kKalman);
+    const auto p = plan_emergency(FaultClass::kScalarFreq, c, moving(2, 0, 0, 1.8));
+    expect_axis(p.levelout, Axis::kX, AxisMode::kVelocity, 0.0);
+    expect_axis(p.levelout, Axis::kY, AxisMode::kVelocity, 0.0);
+    expect_axis(p.levelout, Axis::kZ, AxisMode::kVelocity, 0.0);
+    expect_free(p.levelout, Axis::kRoll);
+    expect_axis(p.descent, Axis::kZ, AxisMode::kAbs, 0.0);
+    expect_axis(p.descent, Axis::kRoll, AxisMode::kAbs, 0.0);
+    expect_axis(p.descent, Axis::kPitch, AxisMode::kAbs, 0.0);
+    expect_free(p.descent, Axis::kX);
+    EXPECT_EQ(p.levelout_timeout_ms, 1300);
+    EXPECT_EQ(p.descent_timeout_ms, 1800);  // 1.8 m at 1 m/s
+}
+
+TEST(Algorithm4, OtherFaultsDescendOnZWithXYVelocityHold) {
+    const auto c = strategy(Strategy::kKalman);
+    const auto p = plan_emergency(FaultClass::kOther, c, moving(0, 0, 0, 1.0));
+    expect_axis(p.levelout, Axis::kZ, AxisMode::kVelocity, 0.0);
+    expect_axis(p.descent, Axis::kZ, AxisMode::kAbs, 0.0);
+    expect_axis(p.descent, Axis::kX, AxisMode::kVelocity, 0.0);
+    expect_axis(p.descent, Axis::kY, AxisMode::kVelocity, 0.0);
+    expect_free(p.descent, Axis::kRoll);
+}
+
+TEST(Strategies, AccelerationLeveloutBringsEachAxisToRest) {
+    const auto c = strategy(Strategy::kAcceleration);
+    // max |v| = 2.4 -> t = ceil(0.8) = 1 s, a = v / -1 s.
+    const auto p = plan_emergency(FaultClass::kScalarFreq, c, moving(2.4, -1.2, 0.3, 1.8));
+    EXPECT_EQ(p.levelout_timeout_ms, 1000);
+    expect_axis(p.levelout, Axis::kX, AxisMode::kAcceleration, -2.4);
+    expect_axis(p.levelout, Axis::kY, AxisMode::kAcceleration, 1.2);
+    expect_axis(p.levelout, Axis::kZ, AxisMode::kAcceleration, -0.3);
+    expect_axis(p.descent, Axis::kRoll, AxisMode::kAbs, 0.0);
+    expect_axis(p.descent, Axis::kZ, AxisMode::kAcceleration, -1.0);
+    EXPECT_EQ(p.descent_timeout_ms, 2300);
+    const auto zero = plan_emergency(FaultClass::kScalarFreq, strategy(Strategy::kAccelerationZero),
+                                     moving(2.4, -1.2, 0.3, 1.8));
+    expect_axis(zero.descent, Axis::kX, AxisMode::kAcceleration, 0.0);
+    expect_axis(zero.descent, Axis::kY, AxisMode::kAcceleration, 0.0);
+    expect_free(zero.descent, Axis::kRoll);
+}
+
+TEST(Strategies, ZeroLengthAccelerationLeveloutHasNoDivisionByZero) {
+    const auto p = plan_emergency(FaultClass::kOther, strategy(Strategy::kAcceleration),
+                                  moving(0, 0, 0));
+    EXPECT_EQ(p.levelout_timeout_ms, 0);
+    expect_axis(p.levelout, Axis::kX, AxisMode::kAcceleration, 0.0);
+}
+
+TEST(Strategies, PwmDescendsOnBaseThrustWithRollPitchHold) {
+    auto c = strategy(Strategy::kPwm);
+    c.base_thrust = 30000;
+    const auto p = plan_emergency(FaultClass::kScalarFreq, c, moving(1, 0, 0));
+    expect_axis(p.levelout, Axis::kX, AxisMode::kVelocity, 0.0);
+    expect_axis(p.descent, Axis::kZ, AxisMode::kRaw, 30000.0);
+    expect_axis(p.descent, Axis::kRoll, AxisMode::kAbs, 0.0);
+    EXPECT_EQ(p.descent_timeout_ms, 4000);
+}
+
+}  // namespace
+}  // namespace cfguard::core
