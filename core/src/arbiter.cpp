@@ -27,12 +27,9 @@ Action ArbiterConfig::action_for(std::string_view kind) const {
 
 ArbiterConfig default_arbiter_config() {
     ArbiterConfig c;
-    c.actions = {{"run_test", Action::kDescent},
-                 {"scalar_freq", Action::kDescent},
-                 {"ow", Action::kDescent},
-                 {"user", Action::kLeveloutThenDescent},
-                 {"unbalance", Action::kAlert},
-                 {"detector_lost", Action::kLeveloutThenDescent}};
+    c.actions = {{"run_test", Action::kDescent}, {"scalar_freq", Action::kDescent},
+                 {"ow", Action::kDescent},       {"user", Action::kLeveloutThenDescent},
+                 {"unbalance", Action::kAlert},  {"detector_lost", Action::kLeveloutThenDescent}};
     return c;
 }
 
@@ -89,8 +86,8 @@ std::optional<std::int64_t> VehicleArbiter::next_deadline() const {
     if (phase_ == Phase::kLevelout) {
         consider(levelout_end_us_);
         if (action_ == Action::kLeveloutThenDescent) {
-            consider(start_us_ + std::max(plan_.levelout_timeout_ms * 1000,
-                                          config_->transition_timeout_us));
+            consider(start_us_ +
+                     std::max(plan_.levelout_timeout_ms * 1000, config_->transition_timeout_us));
         }
         if (!controlling_active_) {
             consider(last_clear_us_ + config_->release_hold_us);
@@ -191,7 +188,8 @@ bool VehicleArbiter::step(std::int64_t now_us) {
             return true;
         case Phase::kDescent:
             if (desired_ > action_) {
-                const std::int64_t descent_start = descent_end_us_ - plan_.descent_timeout_ms * 1000;
+                const std::int64_t descent_start =
+                    descent_end_us_ - plan_.descent_timeout_ms * 1000;
                 escalate(*cause);
                 descent_end_us_ = descent_start + plan_.descent_timeout_ms * 1000;
             }
@@ -226,8 +224,9 @@ void VehicleArbiter::evaluate(std::int64_t now_us, std::vector<TimedDecision>& o
     controlling_active_ = controlling;
     for (int i = 0; i < kMaxStepsPerInstant && step(now_us); ++i) {
     }
-    Decision d{action_, reason_, phase_,
-               action_ >= Action::kLevelout ? plan_ : EmergencyPlan{}};
+    // Setpoints and timeouts exist only while a levelout or descent is commanded.
+    const bool planned = action_ >= Action::kLevelout && action_ != Action::kFreefall;
+    Decision d{action_, reason_, phase_, planned ? plan_ : EmergencyPlan{}};
     if (d != decision_) {
         decision_ = d;
         out.push_back({now_us, std::move(d)});
@@ -248,8 +247,8 @@ ArbiterBank::Vehicle* ArbiterBank::admit(std::int64_t t_us, std::string_view veh
     auto it = vehicles_.find(std::string(vehicle));
     if (it == vehicles_.end()) {
         it = vehicles_
-                 .emplace(std::string(vehicle), std::make_unique<Vehicle>(std::string(vehicle),
-                                                                          config_))
+                 .emplace(std::string(vehicle),
+                          std::make_unique<Vehicle>(std::string(vehicle), config_))
                  .first;
     }
     Vehicle& v = *it->second;
@@ -284,8 +283,8 @@ void ArbiterBank::flush(const Vehicle& v, std::vector<Output>& out) {
     scratch_.clear();
 }
 
-bool ArbiterBank::process_fault(std::int64_t t_us, std::string_view vehicle,
-                                std::string_view kind, bool active, std::vector<Output>& out) {
+bool ArbiterBank::process_fault(std::int64_t t_us, std::string_view vehicle, std::string_view kind,
+                                bool active, std::vector<Output>& out) {
     Vehicle* v = admit(t_us, vehicle);
     if (v == nullptr) {
         return false;

@@ -331,14 +331,12 @@ bool parse_user_rules(Reader& r, const json& j, std::vector<UserRule>& rules) {
     return true;
 }
 
-
 /// A string naming one of `names`; its index goes to `out`.
 template <typename E, std::size_t N>
 bool enum_value(Reader& r, const json& j, const std::string& ptr,
                 const std::array<std::string_view, N>& names, E& out) {
     const auto* text = j.get_ptr<const std::string*>();
-    const auto found =
-        text == nullptr ? names.end() : std::find(names.begin(), names.end(), *text);
+    const auto found = text == nullptr ? names.end() : std::find(names.begin(), names.end(), *text);
     if (found == names.end()) {
         std::string list;
         for (const auto n : names) {
@@ -398,10 +396,10 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
 
 bool parse_unbalance(Reader& r, const json& j, UnbalanceConfig& c) {
     const std::string ptr = "/unbalance";
-    if (!r.object(j, ptr,
-                  {"rate_hz", "highpass_hz", "mass_kg", "kf", "delta0_mg_mm", "sigma_d0_mps2",
-                   "p0_delta", "p0_noise", "q_delta", "q_noise", "r_rel", "flag_mg_mm",
-                   "flag_ratio"})) {
+    if (!r.object(
+            j, ptr,
+            {"rate_hz", "highpass_hz", "mass_kg", "kf", "delta0_mg_mm", "sigma_d0_mps2", "p0_delta",
+             "p0_noise", "q_delta", "q_noise", "r_rel", "flag_mg_mm", "flag_ratio"})) {
         return false;
     }
     r.number(j, ptr, "rate_hz", c.rate_hz, 50.0, 5000.0);

@@ -40,14 +40,14 @@ std::int64_t levelout_timeout_ms(const StrategyConfig& c, const StateSnapshot& s
     return to_ms(std::min(0.5 * speed + 0.3, 2.0));
 }
 
-std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s,
-                                AxisMode z_mode) {
+std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s, AxisMode z_mode) {
     const double z = std::max(s.altitude_m, 0.0);
     switch (z_mode) {
         case AxisMode::kRaw:
             return c.descent_timeout_us / 1000;
         case AxisMode::kAcceleration: {
-            const double covered = 0.5 * kDescentAccelMps2 * kDescentAccelTimeS * kDescentAccelTimeS;
+            const double covered =
+                0.5 * kDescentAccelMps2 * kDescentAccelTimeS * kDescentAccelTimeS;
             if (z <= covered) {
                 return to_ms(std::sqrt(2.0 * z / kDescentAccelMps2));
             }

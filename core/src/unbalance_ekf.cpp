@@ -86,7 +86,7 @@ void UnbalanceEkf::step(double y, const std::array<double, kPropellers>& force_n
         h[i] = 2.0 * term;  // (4.24)
     }
     const double noise_term = std::exp(2.0 * x_[kPropellers]) * sd0 * sd0;
-    predicted += 2.0 * noise_term;  // (4.23)
+    predicted += 2.0 * noise_term;      // (4.23)
     h[kPropellers] = 4.0 * noise_term;  // (4.25)
 
     const double r = config_.r_rel * config_.r_rel * predicted * predicted;
@@ -119,8 +119,8 @@ UnbalanceEstimate UnbalanceEkf::estimate() const {
     // The top propeller is named when its m*r exceeds the flag and stands flag_ratio above the
     // second; with the Gaussian posterior on x, each condition holds with probability Phi(z).
     const double var_diff = p_(top, top) + p_(second, second) - 2.0 * p_(top, second);
-    const double z_ratio =
-        (x_[top] - x_[second] - std::log(config_.flag_ratio)) / std::sqrt(std::max(var_diff, 1e-12));
+    const double z_ratio = (x_[top] - x_[second] - std::log(config_.flag_ratio)) /
+                           std::sqrt(std::max(var_diff, 1e-12));
     const double z_mag = (x_[top] - std::log(config_.flag_mg_mm / config_.delta0_mg_mm)) /
                          std::sqrt(std::max(p_(top, top), 1e-12));
     const double p_named = normal_cdf(std::min(z_ratio, z_mag));

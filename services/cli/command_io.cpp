@@ -121,7 +121,7 @@ bool CommandIo::open(std::string_view command, const CommandOptions& o, std::ost
 }
 
 std::function<void(std::uint64_t)> CommandIo::progress(std::string_view command, bool wanted,
-                                                        std::ostream& err) {
+                                                       std::ostream& err) {
     if (!wanted || in_ != &in_file_ || isatty(STDERR_FILENO) != 1) {
         return {};
     }

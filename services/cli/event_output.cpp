@@ -71,13 +71,13 @@ nlohmann::ordered_json modes_to_json(const core::Setpoints& s) {
 }
 }  // namespace
 
-std::string decision_to_json(std::int64_t t_us, std::string_view vehicle,
-                             const core::Decision& d) {
+std::string decision_to_json(std::int64_t t_us, std::string_view vehicle, const core::Decision& d) {
     nlohmann::ordered_json j;
     j["t_us"] = t_us;
     j["vehicle"] = vehicle;
     j["action"] = core::kActionNames[static_cast<std::size_t>(d.action)];
-    j["reason"] = d.reason.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(d.reason);
+    j["reason"] =
+        d.reason.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(d.reason);
     j["phase"] = core::kPhaseNames[static_cast<std::size_t>(d.phase)];
     j["levelout_timeout_ms"] = d.plan.levelout_timeout_ms;
     j["descent_timeout_ms"] = d.plan.descent_timeout_ms;

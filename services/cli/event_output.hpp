@@ -15,8 +15,7 @@ std::string event_to_json(const core::DetectionEvent& e);
 
 /// One `cfguard arbitrate` output line: the decision and both phases' setpoints, each overridden
 /// axis as {"mode": abs|velocity|raw|acceleration, "value": v}.
-std::string decision_to_json(std::int64_t t_us, std::string_view vehicle,
-                             const core::Decision& d);
+std::string decision_to_json(std::int64_t t_us, std::string_view vehicle, const core::Decision& d);
 
 /// One `cfguard unbalance` output line.
 std::string estimate_to_json(std::int64_t t_us, std::string_view vehicle,

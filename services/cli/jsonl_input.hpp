@@ -21,10 +21,10 @@ struct InputRecord {
     std::array<double, 3> pos{};
     std::optional<bool> flying;
     bool tumbled = false;
-    bool active = false;  // fault
-    std::array<double, 3> acc{};  // imu [m/s^2]
+    bool active = false;           // fault
+    std::array<double, 3> acc{};   // imu [m/s^2]
     std::array<double, 3> gyro{};  // imu [deg/s], optional
-    std::array<double, 4> pwm{};  // imu: motor PWM ratios m1..m4
+    std::array<double, 4> pwm{};   // imu: motor PWM ratios m1..m4
     double innovation = 0.0;
     double variance = 1.0;
     std::optional<double> nis;

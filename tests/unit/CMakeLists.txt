@@ -20,6 +20,7 @@ cfguard_add_test(core_health_test
   SOURCES core/unbalance_ekf_test.cpp
   LIBS cfguard::core_health
   LABELS unit)
+target_include_directories(core_health_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 
 cfguard_add_test(core_config_test
   SOURCES core/config_json_test.cpp

@@ -17,8 +17,8 @@ TEST(JsonlInputNewTypes, FaultStateWithTumbleAndImu) {
     InputRecord r;
     std::string detail;
     ASSERT_EQ(parse_input_line(
-                  R"({"t_us":5,"vehicle":"cf1","type":"fault","kind":"run_test","active":true})",
-                  r, detail),
+                  R"({"t_us":5,"vehicle":"cf1","type":"fault","kind":"run_test","active":true})", r,
+                  detail),
               InputError::kNone);
     EXPECT_EQ(r.type, InputRecord::Type::kFault);
     EXPECT_EQ(r.name, "run_test");
@@ -34,9 +34,9 @@ TEST(JsonlInputNewTypes, FaultStateWithTumbleAndImu) {
               InputError::kNone);
     EXPECT_EQ(r.type, InputRecord::Type::kImu);
     EXPECT_DOUBLE_EQ(r.pwm[1], 41000.0);
-    EXPECT_EQ(parse_input_line(R"({"t_us":5,"vehicle":"cf1","type":"fault","kind":"x"})", r,
-                               detail),
-              InputError::kMissingField);
+    EXPECT_EQ(
+        parse_input_line(R"({"t_us":5,"vehicle":"cf1","type":"fault","kind":"x"})", r, detail),
+        InputError::kMissingField);
     EXPECT_EQ(parse_input_line(R"({"t_us":5,"vehicle":"cf1","type":"imu","acc":[0,0,9.8],)"
                                R"("pwm":[1,2,3]})",
                                r, detail),
@@ -54,12 +54,13 @@ TEST(DecisionJson, ContractShape) {
     d.plan.levelout.set(core::Axis::kPitch, core::AxisMode::kAbs, 0.0);
     d.plan.descent = d.plan.levelout;
     d.plan.descent.set(core::Axis::kZ, core::AxisMode::kRaw, 34000.0);
-    EXPECT_EQ(decision_to_json(1000, "cf1", d),
-              R"({"t_us":1000,"vehicle":"cf1","action":"descent","reason":"run_test",)"
-              R"("phase":"levelout","levelout_timeout_ms":800,"descent_timeout_ms":4000,)"
-              R"("levelout":{"roll":{"mode":"abs","value":0.0},"pitch":{"mode":"abs","value":0.0}},)"
-              R"("descent":{"roll":{"mode":"abs","value":0.0},"pitch":{"mode":"abs","value":0.0},)"
-              R"("z":{"mode":"raw","value":34000.0}}})");
+    EXPECT_EQ(
+        decision_to_json(1000, "cf1", d),
+        R"({"t_us":1000,"vehicle":"cf1","action":"descent","reason":"run_test",)"
+        R"("phase":"levelout","levelout_timeout_ms":800,"descent_timeout_ms":4000,)"
+        R"("levelout":{"roll":{"mode":"abs","value":0.0},"pitch":{"mode":"abs","value":0.0}},)"
+        R"("descent":{"roll":{"mode":"abs","value":0.0},"pitch":{"mode":"abs","value":0.0},)"
+        R"("z":{"mode":"raw","value":34000.0}}})");
     EXPECT_EQ(decision_to_json(5, "cf1", core::Decision{}),
               R"({"t_us":5,"vehicle":"cf1","action":"none","reason":null,"phase":"flying",)"
               R"("levelout_timeout_ms":0,"descent_timeout_ms":0,"levelout":{},"descent":{}})");
@@ -82,9 +83,10 @@ TEST(ArbitrateStream, OutageInFlightDescendsAndLands) {
     arbitrate_stream(bank, in, out, err, summary);
     const std::string s = out.str();
     // ||v|| = 1 m/s at 1.5 m: levelout 0.8 s, descent 1.5 s; landed at 0.1 + 0.8 + 1.5 = 2.4 s.
-    EXPECT_THAT(s, HasSubstr(R"({"t_us":100000,"vehicle":"cf1","action":"descent",)"
-                             R"("reason":"scalar_freq","phase":"levelout","levelout_timeout_ms":800,)"
-                             R"("descent_timeout_ms":1500)"));
+    EXPECT_THAT(s,
+                HasSubstr(R"({"t_us":100000,"vehicle":"cf1","action":"descent",)"
+                          R"("reason":"scalar_freq","phase":"levelout","levelout_timeout_ms":800,)"
+                          R"("descent_timeout_ms":1500)"));
     EXPECT_THAT(s, HasSubstr(R"({"t_us":900000,"vehicle":"cf1","action":"descent",)"
                              R"("reason":"scalar_freq","phase":"descent")"));
     EXPECT_THAT(s, HasSubstr(R"({"t_us":2400000,"vehicle":"cf1","action":"descent",)"
@@ -123,8 +125,8 @@ TEST(UnbalanceStream, FinalEstimatePerVehicleAndPeriodicReports) {
     // 5 reports per vehicle (100..500 ms), then one final line each, cf1 first.
     EXPECT_EQ(summary.written, 12u);
     const std::string s = out.str();
-    const auto final_cf1 = s.find(R"({"t_us":500000,"vehicle":"cf1","unbalance_mg_mm":[)",
-                                  s.size() - 600);
+    const auto final_cf1 =
+        s.find(R"({"t_us":500000,"vehicle":"cf1","unbalance_mg_mm":[)", s.size() - 600);
     EXPECT_NE(final_cf1, std::string::npos) << s.substr(s.size() - 600);
     EXPECT_THAT(s, HasSubstr(R"("damaged":0)"));
     EXPECT_EQ(bank.rejected(core::RejectReason::kNonFinite), 1u);

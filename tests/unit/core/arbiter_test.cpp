@@ -105,7 +105,7 @@ TEST_F(ArbiterTest, MoreSevereFaultEscalatesAndSetpointsFollowIt) {
 
 TEST_F(ArbiterTest, LessSevereFaultNeverDeescalates) {
     fly(0);
-    fault(0, "scalar_freq");  // descent
+    fault(0, "scalar_freq");          // descent
     fault(100 * kMs, "hover_fault");  // levelout: lower
     EXPECT_EQ(last().action, Action::kDescent);
     EXPECT_EQ(last().reason, "scalar_freq");
@@ -194,6 +194,7 @@ TEST_F(ArbiterTest, TumbleInAnyPhaseIsFreefall) {
     other.on_state(600 * kMs, s, o);
     EXPECT_EQ(other.decision().phase, Phase::kFreefall);
     EXPECT_EQ(other.decision().action, Action::kFreefall);
+    EXPECT_EQ(other.decision().plan, EmergencyPlan{});  // motors cut: no setpoints
 }
 
 TEST_F(ArbiterTest, FreefallFaultCutsAtOnce) {

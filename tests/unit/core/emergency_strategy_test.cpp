@@ -28,10 +28,10 @@ void expect_free(const Setpoints& s, Axis a) {
 
 TEST(LeveloutTimeout, KalmanIsLinearInSpeedAndCappedAtTwoSeconds) {
     const auto c = strategy(Strategy::kKalman);
-    EXPECT_EQ(levelout_timeout_ms(c, moving(0, 0, 0)), 300);        // 0.5 * 0 + 0.3
-    EXPECT_EQ(levelout_timeout_ms(c, moving(0.6, 0.8, 0)), 800);    // ||v|| = 1
-    EXPECT_EQ(levelout_timeout_ms(c, moving(3.4, 0, 0)), 2000);     // exactly at the cap
-    EXPECT_EQ(levelout_timeout_ms(c, moving(0, -3.5, 0)), 2000);    // capped, not 2050
+    EXPECT_EQ(levelout_timeout_ms(c, moving(0, 0, 0)), 300);      // 0.5 * 0 + 0.3
+    EXPECT_EQ(levelout_timeout_ms(c, moving(0.6, 0.8, 0)), 800);  // ||v|| = 1
+    EXPECT_EQ(levelout_timeout_ms(c, moving(3.4, 0, 0)), 2000);   // exactly at the cap
+    EXPECT_EQ(levelout_timeout_ms(c, moving(0, -3.5, 0)), 2000);  // capped, not 2050
     EXPECT_EQ(levelout_timeout_ms(c, moving(30, 0, 0)), 2000);
     EXPECT_EQ(levelout_timeout_ms(strategy(Strategy::kPwm), moving(1, 0, 0)), 800);
 }
@@ -124,8 +124,8 @@ TEST(Strategies, AccelerationLeveloutBringsEachAxisToRest) {
 }
 
 TEST(Strategies, ZeroLengthAccelerationLeveloutHasNoDivisionByZero) {
-    const auto p = plan_emergency(FaultClass::kOther, strategy(Strategy::kAcceleration),
-                                  moving(0, 0, 0));
+    const auto p =
+        plan_emergency(FaultClass::kOther, strategy(Strategy::kAcceleration), moving(0, 0, 0));
     EXPECT_EQ(p.levelout_timeout_ms, 0);
     expect_axis(p.levelout, Axis::kX, AxisMode::kAcceleration, 0.0);
 }

@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// The unbalance EKF on synthetic flights built from thesis (4.14)-(4.15): each propeller's
-// unbalance force m r w^2 rotates at its own speed w = sqrt(f / k_f), the motors' thrusts vary
-// as in manoeuvres, and the accelerometer adds noise, bias and slow manoeuvre accelerations.
+// The unbalance EKF on synthetic flights built from thesis (4.14)-(4.15)
+// (tests/support/synthetic_flight.hpp).
 #include "cfguard/core/unbalance_ekf.hpp"
 
 #include <gtest/gtest.h>
@@ -9,69 +8,20 @@
 #include <Eigen/Eigenvalues>
 
 #include <cmath>
-#include <numbers>
-#include <random>
+
+#include "synthetic_flight.hpp"
 
 namespace cfguard::core {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
-
-// Inverse of (3.13): the PWM ratio that gives `force_n`.
-double thrust_n_to_pwm(double force_n) {
-    const double grams = force_n * 1000.0 / kGravityMps2;
-    const double a = 1.65e-9;
-    const double b = 9.44e-5;
-    return (-b + std::sqrt(b * b + 4.0 * a * grams)) / (2.0 * a);
-}
-
-struct Flight {
-    std::array<double, 4> mr_mg_mm{10.0, 10.0, 10.0, 10.0};  // a balanced set is not perfect
-    double seconds = 60.0;
-    double imu_hz = 1000.0;
-    double noise_mps2 = 0.3;
-    unsigned seed = 1;
-};
+using cfguard::testing::SyntheticFlight;
+using cfguard::testing::thrust_n_to_pwm;
+using Flight = SyntheticFlight;
 
 UnbalanceEstimate fly(const Flight& fl, UnbalanceEkf& ekf) {
-    std::mt19937_64 rng(fl.seed);
-    std::normal_distribution<double> noise(0.0, fl.noise_mps2);
-    std::uniform_real_distribution<double> phase(0.0, 2.0 * kPi);
-    std::array<double, 4> angle{};
-    std::array<double, 4> manoeuvre_phase{};
-    for (int i = 0; i < 4; ++i) {
-        angle[i] = phase(rng);
-        manoeuvre_phase[i] = phase(rng);
-    }
-    const double hover_n = kCrazyflieMassKg * kGravityMps2 / 4.0;
-    const double dt = 1.0 / fl.imu_hz;
-    const auto steps = static_cast<int>(fl.seconds * fl.imu_hz);
-    for (int k = 0; k < steps; ++k) {
-        const double t = k * dt;
-        std::array<double, 4> pwm{};
-        double ax = 0.2 + 0.5 * std::sin(2.0 * kPi * 0.4 * t);  // bias + manoeuvre
-        double ay = -0.1 + 0.4 * std::cos(2.0 * kPi * 0.3 * t);
-        // Manoeuvres through the Crazyflie's legacy mixer (m1 = T - r + p + y,
-        // m2 = T - r - p - y, m3 = T + r - p + y, m4 = T + r + p - y): collective, roll, pitch
-        // and yaw commands at unrelated frequencies, as when tracking random points.
-        const double thrust = 1.0 + 0.15 * std::sin(2.0 * kPi * 0.23 * t + manoeuvre_phase[0]);
-        const double roll = 0.25 * std::sin(2.0 * kPi * 0.41 * t + manoeuvre_phase[1]);
-        const double pitch = 0.25 * std::sin(2.0 * kPi * 0.53 * t + manoeuvre_phase[2]);
-        const double yaw = 0.15 * std::sin(2.0 * kPi * 0.31 * t + manoeuvre_phase[3]);
-        const std::array<double, 4> mix{thrust - roll + pitch + yaw, thrust - roll - pitch - yaw,
-                                        thrust + roll - pitch + yaw, thrust + roll + pitch - yaw};
-        for (int i = 0; i < 4; ++i) {
-            const double f = hover_n * mix[i];
-            const double w = std::sqrt(f / kThrustCoefficient);
-            angle[i] += w * dt;
-            const double force = fl.mr_mg_mm[i] * 1e-9 * w * w;  // m r w^2, (4.12)
-            ax += force * std::cos(angle[i]) / kCrazyflieMassKg;
-            ay += force * std::sin(angle[i]) / kCrazyflieMassKg;
-            pwm[i] = thrust_n_to_pwm(f);
-        }
-        ekf.update(static_cast<std::int64_t>(std::llround(t * 1e6)),
-                   {ax + noise(rng), ay + noise(rng), kGravityMps2 + noise(rng)}, pwm);
-    }
+    cfguard::testing::generate_flight(fl, [&ekf](const cfguard::testing::ImuSample& s) {
+        ekf.update(s.t_us, s.acc_mps2, s.pwm);
+    });
     return ekf.estimate();
 }
 

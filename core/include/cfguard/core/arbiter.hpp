@@ -48,10 +48,10 @@ struct ArbiterConfig {
         Action action;
         bool operator==(const Rule&) const = default;
     };
-    std::vector<Rule> actions;             // fault kind -> action
+    std::vector<Rule> actions;               // fault kind -> action
     Action default_action = Action::kAlert;  // for kinds not in `actions`
     StrategyConfig strategy;
-    std::int64_t release_hold_us = 500000;        // [us] >= 0, thesis 4.4: 500 ms
+    std::int64_t release_hold_us = 500000;         // [us] >= 0, thesis 4.4: 500 ms
     std::int64_t transition_timeout_us = 3000000;  // [us] > 0, from the start of the action
 
     [[nodiscard]] Action action_for(std::string_view kind) const;
@@ -71,7 +71,8 @@ struct ArbiterStateSample {
     bool tumbled = false;
 };
 
-/// What a vehicle is told to do. `plan` is all zero unless the action is levelout or above.
+/// What a vehicle is told to do. `plan` is all zero unless the action is a levelout or descent
+/// (levelout, levelout_then_descent, descent).
 struct Decision {
     Action action = Action::kNone;
     std::string reason;  // the fault kind that set the action, "tumble", or "" for none

@@ -20,8 +20,8 @@ struct ConfigError {
 
 /// Everything one cfguard config file (config/detectors.json) sets.
 struct Config {
-    DetectorConfig detect;     // sections residual, outage, deck, user_rules
-    ArbiterConfig arbiter;     // section arbiter
+    DetectorConfig detect;      // sections residual, outage, deck, user_rules
+    ArbiterConfig arbiter;      // section arbiter
     UnbalanceConfig unbalance;  // section unbalance
 
     bool operator==(const Config&) const = default;

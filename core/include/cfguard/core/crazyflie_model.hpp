@@ -4,9 +4,9 @@
 namespace cfguard::core {
 
 /// Table 3.1 of the thesis.
-inline constexpr double kCrazyflieMassKg = 0.034;            // m_b
-inline constexpr double kPropellerRadiusM = 0.022;           // r_p
-inline constexpr double kThrustCoefficient = 3.38e-7;        // k_f [N s^2 / rad^2]
+inline constexpr double kCrazyflieMassKg = 0.034;      // m_b
+inline constexpr double kPropellerRadiusM = 0.022;     // r_p
+inline constexpr double kThrustCoefficient = 3.38e-7;  // k_f [N s^2 / rad^2]
 inline constexpr double kGravityMps2 = 9.81;
 
 /// Thesis (3.13): thrust of one motor in grams from its PWM ratio D (0..65535).

@@ -52,9 +52,9 @@ struct VarSample {
 /// vehicle-time order per vehicle (vehicles may interleave). Each process() call appends the
 /// events it decides, in time order, and returns false when it rejects the sample.
 ///
-/// A vehicle whose time goes back by more than VehicleClock::kRebootJumpUs is taken as rebooted: its active
-/// faults are cleared (flagged cleared_by_reboot), a reboot event is emitted and its detector
-/// state starts afresh. Not thread safe; one engine per processing thread.
+/// A vehicle whose time goes back by more than VehicleClock::kRebootJumpUs is taken as rebooted:
+/// its active faults are cleared (flagged cleared_by_reboot), a reboot event is emitted and its
+/// detector state starts afresh. Not thread safe; one engine per processing thread.
 class DetectorEngine {
 public:
     explicit DetectorEngine(DetectorConfig config);

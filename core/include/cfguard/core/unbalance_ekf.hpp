@@ -20,26 +20,26 @@ inline constexpr int kPropellers = 4;
 
 /// Tuning of the propeller-unbalance estimator (docs/unbalance.md says how it was chosen).
 struct UnbalanceConfig {
-    double rate_hz = 500.0;        // EKF rate in vehicle time [Hz] (thesis 4.5), 50..5000
-    double highpass_hz = 1.0;      // accelerometer x, y high-pass [Hz], < rate/2
-    double mass_kg = kCrazyflieMassKg;    // m_b, > 0
-    double kf = kThrustCoefficient;       // k_f [N s^2/rad^2], > 0
-    double delta0_mg_mm = 50.0;    // initial guess of every m*r [mg mm] (Delta_0 of (4.21)), > 0
-    double sigma_d0_mps2 = 0.5;    // initial guess of the noise std [m/s^2] (4.22), > 0
-    double p0_delta = 1.0;         // initial variance of each x_i [log^2], > 0
-    double p0_noise = 1.0;         // initial variance of x_{Np+1} [log^2], > 0
-    double q_delta = 0.02;         // q_Delta of (4.26) [log / sqrt(s)], >= 0
-    double q_noise = 0.05;         // q_d of (4.26) [log / sqrt(s)], >= 0
-    double r_rel = 1.0;            // measurement std relative to the predicted y, > 0
-    double flag_mg_mm = 150.0;     // a propeller is named only above this m*r [mg mm], > 0
-    double flag_ratio = 2.0;       // ... and this many times the second largest, >= 1
+    double rate_hz = 500.0;             // EKF rate in vehicle time [Hz] (thesis 4.5), 50..5000
+    double highpass_hz = 1.0;           // accelerometer x, y high-pass [Hz], < rate/2
+    double mass_kg = kCrazyflieMassKg;  // m_b, > 0
+    double kf = kThrustCoefficient;     // k_f [N s^2/rad^2], > 0
+    double delta0_mg_mm = 50.0;  // initial guess of every m*r [mg mm] (Delta_0 of (4.21)), > 0
+    double sigma_d0_mps2 = 0.5;  // initial guess of the noise std [m/s^2] (4.22), > 0
+    double p0_delta = 1.0;       // initial variance of each x_i [log^2], > 0
+    double p0_noise = 1.0;       // initial variance of x_{Np+1} [log^2], > 0
+    double q_delta = 0.02;       // q_Delta of (4.26) [log / sqrt(s)], >= 0
+    double q_noise = 0.05;       // q_d of (4.26) [log / sqrt(s)], >= 0
+    double r_rel = 1.0;          // measurement std relative to the predicted y, > 0
+    double flag_mg_mm = 150.0;   // a propeller is named only above this m*r [mg mm], > 0
+    double flag_ratio = 2.0;     // ... and this many times the second largest, >= 1
 
     bool operator==(const UnbalanceConfig&) const = default;
 };
 
 struct UnbalanceEstimate {
     std::array<double, kPropellers> unbalance_mg_mm{};  // decoded m*r per propeller, (4.21)
-    double noise_std_mps2 = 0.0;                         // decoded sigma_d, (4.22)
+    double noise_std_mps2 = 0.0;                        // decoded sigma_d, (4.22)
     int damaged = 0;          // 1..4 (as motors m1..m4), 0 when none stands out
     double confidence = 0.0;  // probability the answer in `damaged` holds, from the covariance
     std::uint64_t steps = 0;
@@ -88,7 +88,6 @@ private:
     std::uint64_t steps_ = 0;
     std::uint64_t skipped_ = 0;
 };
-
 
 /// Unbalance estimators for any number of vehicles, with the time rules of the detector
 /// engine (up to 1 s back: rejected; further: reboot, estimator restarts). Non-finite
