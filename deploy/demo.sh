@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
-# Builds cfguard if needed, then runs the most complete path there is: `cfguard detect` over a
-# bundled two-vehicle recording (tests/fixtures/detect/README.md), printed as a fault timeline.
+# Builds cfguard if needed, then runs the most complete paths there are, offline:
+# `cfguard detect` over a bundled two-vehicle recording (a fault timeline), `cfguard arbitrate`
+# over a bundled three-vehicle fault scenario, and `cfguard unbalance` on a synthetic flight
+# with a damaged propeller.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 case "${1:-}" in
@@ -11,12 +13,25 @@ case "${1:-}" in
 esac
 "$root/deploy/bootstrap.sh"
 dir=${CFGUARD_BUILD_DIR:-$root/build}
-input=$root/tests/fixtures/detect/demo_flight.jsonl
-config=$root/config/examples/demo.json
+cfguard=$dir/bin/cfguard
+
 echo
-echo "cfguard detect: two Crazyflies, sweep noise, a sweep outage, a loose deck, a hot deck and"
-echo "a reboot (what is in the file: tests/fixtures/detect/README.md)"
+echo "== 1. cfguard detect: two Crazyflies, sweep noise, a sweep outage, a loose deck, a hot"
+echo "==    deck and a reboot (tests/fixtures/detect/README.md)"
 echo
-"$dir/bin/cfguard" detect --config "$config" --input "$input" --format table
+"$cfguard" detect --config "$root/config/examples/demo.json" \
+    --input "$root/tests/fixtures/detect/demo_flight.jsonl" --format table
+
 echo
-echo "JSON lines for tools: $dir/bin/cfguard detect --config $config --input $input"
+echo "== 2. cfguard arbitrate: an outage in flight, a deck fault on the ground then a run test,"
+echo "==    a transient user fault then a tumble (tests/fixtures/arbitrate/README.md)"
+echo
+"$cfguard" arbitrate --input "$root/tests/fixtures/arbitrate/scenario.jsonl" |
+    sed -E 's/,"levelout":\{.*/, …}/; s/"levelout_timeout_ms"/"levelout_ms"/; s/"descent_timeout_ms"/"descent_ms"/'
+echo "   (setpoints omitted above; the full lines carry them, see docs/arbiter.md)"
+
+echo
+echo "== 3. cfguard unbalance: 30 s of synthetic flight, a 17 mg tip mass on propeller 2"
+echo "==    (374 mg mm; docs/unbalance.md)"
+echo
+"$dir/tests/make_imu_flight" 2 17 30 5 | "$cfguard" unbalance --input -
