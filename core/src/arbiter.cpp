@@ -252,27 +252,21 @@ ArbiterBank::Vehicle* ArbiterBank::admit(std::int64_t t_us, std::string_view veh
                  .first;
     }
     Vehicle& v = *it->second;
-    switch (v.clock.check(t_us)) {
-        case VehicleClock::Check::kBackwards:
-            ++rejected_[static_cast<std::size_t>(RejectReason::kTimeBackwards)];
-            return nullptr;
-        case VehicleClock::Check::kReboot: {
-            ++reboots_;
-            const bool was_default = v.arb.decision() == Decision{};
-            v.arb = VehicleArbiter(config_);
-            v.clock.reset();
-            if (!was_default) {
-                Decision reset;
-                reset.reason = "reboot";
-                scratch_.push_back({t_us, reset});
-            }
-            break;
+    const auto check = admit_time(v.clock, t_us, counters_);
+    if (check == VehicleClock::Check::kBackwards) {
+        return nullptr;
+    }
+    if (check == VehicleClock::Check::kReboot) {
+        const bool was_default = v.arb.decision() == Decision{};
+        v.arb = VehicleArbiter(config_);
+        if (!was_default) {
+            Decision reset;
+            reset.reason = "reboot";
+            scratch_.push_back({t_us, reset});
         }
-        case VehicleClock::Check::kInOrder:
-            break;
     }
     v.clock.accept(t_us);
-    ++accepted_;
+    ++counters_.accepted;
     return &v;
 }
 
@@ -297,8 +291,7 @@ bool ArbiterBank::process_fault(std::int64_t t_us, std::string_view vehicle, std
 bool ArbiterBank::process_state(std::int64_t t_us, std::string_view vehicle,
                                 const ArbiterStateSample& s, std::vector<Output>& out) {
     if (!finite3(s.vel_mps) || !finite3(s.pos_m)) {
-        ++rejected_[static_cast<std::size_t>(RejectReason::kNonFinite)];
-        return false;
+        return counters_.reject(RejectReason::kNonFinite);
     }
     Vehicle* v = admit(t_us, vehicle);
     if (v == nullptr) {

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 
 #include "cfguard/core/nis.hpp"
 
@@ -47,10 +46,6 @@ struct DetectorEngine::Vehicle {
 DetectorEngine::DetectorEngine(DetectorConfig config) : config_(std::move(config)) {}
 DetectorEngine::~DetectorEngine() = default;
 
-std::uint64_t DetectorEngine::rejected_total() const {
-    return std::accumulate(rejected_.begin(), rejected_.end(), std::uint64_t{0});
-}
-
 DetectorEngine::Vehicle& DetectorEngine::vehicle(std::string_view id) {
     if (last_vehicle_ != nullptr && last_vehicle_->id == id) {
         return *last_vehicle_;
@@ -71,11 +66,6 @@ std::size_t DetectorEngine::channel_id(std::string_view name) {
         channel_names_.emplace_back(it->first);
     }
     return it->second;
-}
-
-bool DetectorEngine::reject(RejectReason r) {
-    ++rejected_[static_cast<std::size_t>(r)];
-    return false;
 }
 
 void DetectorEngine::emit_outage(const Vehicle& v, std::vector<DetectionEvent>& out) {
@@ -103,14 +93,14 @@ void DetectorEngine::emit_user(const Vehicle& v, std::vector<DetectionEvent>& ou
 }
 
 bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out) {
-    const auto check = v.clock.check(t_us);
+    const std::int64_t previous_us = v.clock.last_us();
+    const auto check = admit_time(v.clock, t_us, counters_);
     if (check == VehicleClock::Check::kBackwards) {
-        return reject(RejectReason::kTimeBackwards);
+        return false;
     }
     if (check == VehicleClock::Check::kReboot) {
-        ++reboots_;
         out.push_back({t_us, v.id, Detector::kVehicle, "", EventType::kReboot, FaultKind::kRunTest,
-                       false, to_seconds(v.clock.last_us()), 0.0, false});
+                       false, to_seconds(previous_us), 0.0, false});
         for (std::size_t i = 0; i < v.residual.channel_count(); ++i) {
             if (v.residual.channel(i).active()) {
                 out.push_back({t_us, v.id, Detector::kResidual, config_.residual.channels[i].name,
@@ -134,7 +124,6 @@ bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionE
             }
         }
         v.reset();
-        v.clock.reset();
     }
     // Periodic evaluations that fell between the previous sample and this one, in time order.
     v.outage.advance(t_us, outage_scratch_);
@@ -159,16 +148,16 @@ void DetectorEngine::finish(Vehicle& v, std::int64_t t_us, std::vector<Detection
     v.user.evaluate(t_us, user_scratch_);
     emit_user(v, out);
     v.clock.accept(t_us);
-    ++accepted_;
+    ++counters_.accepted;
 }
 
 bool DetectorEngine::process(const StateSample& s, std::vector<DetectionEvent>& out) {
     if (!all_finite(s.vel_mps) || !all_finite(s.pos_m)) {
-        return reject(RejectReason::kNonFinite);
+        return counters_.reject(RejectReason::kNonFinite);
     }
     const double speed = std::hypot(s.vel_mps[0], s.vel_mps[1], s.vel_mps[2]);
     if (!std::isfinite(speed)) {
-        return reject(RejectReason::kNonFinite);
+        return counters_.reject(RejectReason::kNonFinite);
     }
     Vehicle& v = vehicle(s.vehicle);
     if (!admit(v, s.t_us, out)) {
@@ -187,22 +176,23 @@ bool DetectorEngine::process(const UpdateSample& s, std::vector<DetectionEvent>&
     double eta = 0.0;
     if (s.nis) {
         if (!std::isfinite(*s.nis)) {
-            return reject(RejectReason::kNonFinite);
+            return counters_.reject(RejectReason::kNonFinite);
         }
         if (*s.nis < 0.0) {
-            return reject(RejectReason::kOutOfRange);
+            return counters_.reject(RejectReason::kOutOfRange);
         }
         eta = *s.nis;
     } else {
         if (!std::isfinite(s.innovation) || !std::isfinite(s.variance)) {
-            return reject(RejectReason::kNonFinite);
+            return counters_.reject(RejectReason::kNonFinite);
         }
         if (s.variance <= 0.0) {
-            return reject(RejectReason::kBadVariance);
+            return counters_.reject(RejectReason::kBadVariance);
         }
         const auto n = nis(s.innovation, s.variance);
         if (!n) {
-            return reject(RejectReason::kNonFinite);  // finite inputs whose ratio overflows
+            return counters_.reject(
+                RejectReason::kNonFinite);  // finite inputs whose ratio overflows
         }
         eta = *n;
     }
@@ -242,7 +232,7 @@ bool DetectorEngine::process(const UpdateSample& s, std::vector<DetectionEvent>&
 
 bool DetectorEngine::process(const DeckSample& s, std::vector<DetectionEvent>& out) {
     if (s.count < 0 || s.count > kMaxDeckCount) {
-        return reject(RejectReason::kOutOfRange);
+        return counters_.reject(RejectReason::kOutOfRange);
     }
     Vehicle& v = vehicle(s.vehicle);
     if (!admit(v, s.t_us, out)) {
@@ -262,7 +252,7 @@ bool DetectorEngine::process(const DeckSample& s, std::vector<DetectionEvent>& o
 
 bool DetectorEngine::process(const VarSample& s, std::vector<DetectionEvent>& out) {
     if (!std::isfinite(s.value)) {
-        return reject(RejectReason::kNonFinite);
+        return counters_.reject(RejectReason::kNonFinite);
     }
     Vehicle& v = vehicle(s.vehicle);
     if (!admit(v, s.t_us, out)) {

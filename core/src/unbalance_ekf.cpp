@@ -157,12 +157,10 @@ bool UnbalanceBank::process(std::int64_t t_us, std::string_view vehicle,
     const auto finite = [](double v) { return std::isfinite(v); };
     if (!std::all_of(acc.begin(), acc.end(), finite) ||
         !std::all_of(pwm.begin(), pwm.end(), finite)) {
-        ++rejected_[static_cast<std::size_t>(RejectReason::kNonFinite)];
-        return false;
+        return counters_.reject(RejectReason::kNonFinite);
     }
     if (!std::all_of(pwm.begin(), pwm.end(), [](double d) { return d >= 0.0 && d <= 65535.0; })) {
-        ++rejected_[static_cast<std::size_t>(RejectReason::kOutOfRange)];
-        return false;
+        return counters_.reject(RejectReason::kOutOfRange);
     }
     auto it = vehicles_.find(std::string(vehicle));
     if (it == vehicles_.end()) {
@@ -172,21 +170,16 @@ bool UnbalanceBank::process(std::int64_t t_us, std::string_view vehicle,
                  .first;
     }
     Vehicle& v = *it->second;
-    switch (v.clock.check(t_us)) {
-        case VehicleClock::Check::kBackwards:
-            ++rejected_[static_cast<std::size_t>(RejectReason::kTimeBackwards)];
-            return false;
-        case VehicleClock::Check::kReboot:
-            ++reboots_;
-            v.ekf.reset();
-            v.clock.reset();
-            v.reported = false;
-            break;
-        case VehicleClock::Check::kInOrder:
-            break;
+    const auto check = admit_time(v.clock, t_us, counters_);
+    if (check == VehicleClock::Check::kBackwards) {
+        return false;
+    }
+    if (check == VehicleClock::Check::kReboot) {
+        v.ekf.reset();
+        v.reported = false;
     }
     v.clock.accept(t_us);
-    ++accepted_;
+    ++counters_.accepted;
     v.ekf.update(t_us, acc, pwm);
     if (report_every_us_ > 0) {
         if (!v.reported) {

@@ -33,27 +33,13 @@ void arbitrate_stream(core::ArbiterBank& bank, std::istream& in, std::ostream& o
 }
 
 int run_arbitrate(const CommandOptions& options, std::ostream& err) {
-    auto loaded = load_config(options.config_path);
-    if (const auto* msg = std::get_if<std::string>(&loaded)) {
-        err << "cfguard arbitrate: " << *msg << '\n';
-        return 2;
-    }
-    CommandIo io;
-    if (!io.open("arbitrate", options, err)) {
-        return 1;
-    }
-    core::ArbiterBank bank(std::move(std::get<core::Config>(loaded).arbiter));
-    RunSummary summary;
-    const auto progress = io.progress("arbitrate", options.progress, err);
-    arbitrate_stream(bank, io.in(), io.out(), err, summary, progress);
-    if (progress) {
-        err << '\n';
-    }
-    if (!io.finish("arbitrate", options, err)) {
-        return 1;
-    }
-    err << format_summary("arbitrate", summary, CoreCounts::of(bank), "decisions") << '\n';
-    return 0;
+    return run_command("arbitrate", options, err, "decisions",
+                       [&](core::Config& config, CommandIo& io, RunSummary& summary,
+                           const std::function<void(std::uint64_t)>& progress) {
+                           core::ArbiterBank bank(std::move(config.arbiter));
+                           arbitrate_stream(bank, io.in(), io.out(), err, summary, progress);
+                           return CoreCounts::of(bank);
+                       });
 }
 
 }  // namespace cfguard::svc

@@ -96,6 +96,30 @@ void for_each_record(std::istream& in, std::ostream& err, std::string_view comma
     }
 }
 
+int run_command(std::string_view command, const CommandOptions& options, std::ostream& err,
+                std::string_view written_what, const CommandBody& body) {
+    auto loaded = load_config(options.config_path);
+    if (const auto* msg = std::get_if<std::string>(&loaded)) {
+        err << "cfguard " << command << ": " << *msg << '\n';
+        return 2;
+    }
+    CommandIo io;
+    if (!io.open(command, options, err)) {
+        return 1;
+    }
+    RunSummary summary;
+    const auto progress = io.progress(command, options.progress, err);
+    const CoreCounts counts = body(std::get<core::Config>(loaded), io, summary, progress);
+    if (progress) {
+        err << '\n';
+    }
+    if (!io.finish(command, options, err)) {
+        return 1;
+    }
+    err << format_summary(command, summary, counts, written_what) << '\n';
+    return 0;
+}
+
 bool CommandIo::open(std::string_view command, const CommandOptions& o, std::ostream& err) {
     in_ = &std::cin;
     out_ = &std::cout;

@@ -42,11 +42,8 @@ struct CoreCounts {
 
     template <typename T>
     static CoreCounts of(const T& c) {
-        CoreCounts n{c.accepted(), {}, c.vehicle_count(), c.reboots()};
-        for (std::size_t i = 0; i < n.rejected.size(); ++i) {
-            n.rejected[i] = c.rejected(static_cast<core::RejectReason>(i));
-        }
-        return n;
+        return {c.counters().accepted, c.counters().rejected, c.vehicle_count(),
+                c.counters().reboots};
     }
 };
 
@@ -64,6 +61,19 @@ std::string format_summary(std::string_view command, const RunSummary& s, const 
 void for_each_record(std::istream& in, std::ostream& err, std::string_view command,
                      RunSummary& summary, const std::function<void(const InputRecord&)>& on_record,
                      const std::function<void(std::uint64_t lines)>& on_progress = {});
+
+class CommandIo;
+
+/// The body of a command: builds its core object from the config, runs the stream and returns
+/// the object's counters.
+using CommandBody =
+    std::function<CoreCounts(core::Config& config, CommandIo& io, RunSummary& summary,
+                             const std::function<void(std::uint64_t)>& progress)>;
+
+/// The shape every JSON-lines command shares: load the config (exit 2 on error), open the
+/// input and output (exit 1), run `body`, check the streams (exit 1) and print the summary.
+int run_command(std::string_view command, const CommandOptions& options, std::ostream& err,
+                std::string_view written_what, const CommandBody& body);
 
 /// The input and output of a command: files, or stdin and stdout for "-".
 class CommandIo {

@@ -78,27 +78,14 @@ void detect_stream(core::DetectorEngine& engine, std::istream& in, std::ostream&
 }
 
 int run_detect(const DetectOptions& options, std::ostream& err) {
-    auto loaded = load_config(options.config_path);
-    if (const auto* msg = std::get_if<std::string>(&loaded)) {
-        err << "cfguard detect: " << *msg << '\n';
-        return 2;
-    }
-    CommandIo io;
-    if (!io.open("detect", options, err)) {
-        return 1;
-    }
-    core::DetectorEngine engine(std::move(std::get<core::Config>(loaded).detect));
-    RunSummary summary;
-    const auto progress = io.progress("detect", options.progress, err);
-    detect_stream(engine, io.in(), io.out(), options.format, err, summary, progress);
-    if (progress) {
-        err << '\n';
-    }
-    if (!io.finish("detect", options, err)) {
-        return 1;
-    }
-    err << format_summary("detect", summary, CoreCounts::of(engine), "events") << '\n';
-    return 0;
+    return run_command("detect", options, err, "events",
+                       [&](core::Config& config, CommandIo& io, RunSummary& summary,
+                           const std::function<void(std::uint64_t)>& progress) {
+                           core::DetectorEngine engine(std::move(config.detect));
+                           detect_stream(engine, io.in(), io.out(), options.format, err, summary,
+                                         progress);
+                           return CoreCounts::of(engine);
+                       });
 }
 
 }  // namespace cfguard::svc

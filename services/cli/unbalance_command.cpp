@@ -33,27 +33,13 @@ void unbalance_stream(core::UnbalanceBank& bank, std::istream& in, std::ostream&
 }
 
 int run_unbalance(const UnbalanceOptions& options, std::ostream& err) {
-    auto loaded = load_config(options.config_path);
-    if (const auto* msg = std::get_if<std::string>(&loaded)) {
-        err << "cfguard unbalance: " << *msg << '\n';
-        return 2;
-    }
-    CommandIo io;
-    if (!io.open("unbalance", options, err)) {
-        return 1;
-    }
-    core::UnbalanceBank bank(std::get<core::Config>(loaded).unbalance, options.every_ms * 1000);
-    RunSummary summary;
-    const auto progress = io.progress("unbalance", options.progress, err);
-    unbalance_stream(bank, io.in(), io.out(), err, summary, progress);
-    if (progress) {
-        err << '\n';
-    }
-    if (!io.finish("unbalance", options, err)) {
-        return 1;
-    }
-    err << format_summary("unbalance", summary, CoreCounts::of(bank), "estimates") << '\n';
-    return 0;
+    return run_command("unbalance", options, err, "estimates",
+                       [&](core::Config& config, CommandIo& io, RunSummary& summary,
+                           const std::function<void(std::uint64_t)>& progress) {
+                           core::UnbalanceBank bank(config.unbalance, options.every_ms * 1000);
+                           unbalance_stream(bank, io.in(), io.out(), err, summary, progress);
+                           return CoreCounts::of(bank);
+                       });
 }
 
 }  // namespace cfguard::svc

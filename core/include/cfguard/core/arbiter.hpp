@@ -174,11 +174,12 @@ public:
     bool process_state(std::int64_t t_us, std::string_view vehicle, const ArbiterStateSample& s,
                        std::vector<Output>& out);
 
+    [[nodiscard]] const SampleCounters& counters() const { return counters_; }
     [[nodiscard]] std::uint64_t rejected(RejectReason r) const {
-        return rejected_[static_cast<std::size_t>(r)];
+        return counters_.rejected[static_cast<std::size_t>(r)];
     }
-    [[nodiscard]] std::uint64_t accepted() const { return accepted_; }
-    [[nodiscard]] std::uint64_t reboots() const { return reboots_; }
+    [[nodiscard]] std::uint64_t accepted() const { return counters_.accepted; }
+    [[nodiscard]] std::uint64_t reboots() const { return counters_.reboots; }
     [[nodiscard]] std::size_t vehicle_count() const { return vehicles_.size(); }
 
 private:
@@ -189,9 +190,7 @@ private:
     ArbiterConfig config_;
     std::unordered_map<std::string, std::unique_ptr<Vehicle>> vehicles_;
     std::vector<TimedDecision> scratch_;
-    std::array<std::uint64_t, kRejectReasonNames.size()> rejected_{};
-    std::uint64_t accepted_ = 0;
-    std::uint64_t reboots_ = 0;
+    SampleCounters counters_;
 };
 
 }  // namespace cfguard::core

@@ -67,12 +67,12 @@ public:
     bool process(const DeckSample& s, std::vector<DetectionEvent>& out);
     bool process(const VarSample& s, std::vector<DetectionEvent>& out);
 
+    [[nodiscard]] const SampleCounters& counters() const { return counters_; }
     [[nodiscard]] std::uint64_t rejected(RejectReason r) const {
-        return rejected_[static_cast<std::size_t>(r)];
+        return counters_.rejected[static_cast<std::size_t>(r)];
     }
-    [[nodiscard]] std::uint64_t rejected_total() const;
-    [[nodiscard]] std::uint64_t accepted() const { return accepted_; }
-    [[nodiscard]] std::uint64_t reboots() const { return reboots_; }
+    [[nodiscard]] std::uint64_t accepted() const { return counters_.accepted; }
+    [[nodiscard]] std::uint64_t reboots() const { return counters_.reboots; }
     [[nodiscard]] std::size_t vehicle_count() const { return vehicles_.size(); }
     [[nodiscard]] const DetectorConfig& config() const { return config_; }
 
@@ -90,7 +90,6 @@ private:
     /// Time check, reboot handling and the periodic evaluations before t; false = reject.
     bool admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out);
     void finish(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out);
-    bool reject(RejectReason r);
     void emit_outage(const Vehicle& v, std::vector<DetectionEvent>& out);
     void emit_user(const Vehicle& v, std::vector<DetectionEvent>& out);
 
@@ -100,9 +99,7 @@ private:
     std::unordered_map<std::string, std::size_t, StringHash, std::equal_to<>> channel_ids_;
     std::vector<std::string_view> channel_names_;
     Vehicle* last_vehicle_ = nullptr;
-    std::array<std::uint64_t, kRejectReasonNames.size()> rejected_{};
-    std::uint64_t accepted_ = 0;
-    std::uint64_t reboots_ = 0;
+    SampleCounters counters_;
     std::vector<OutageChange> outage_scratch_;
     std::vector<UserRuleChange> user_scratch_;
 };

@@ -112,11 +112,12 @@ public:
     /// The latest estimate of every vehicle, sorted by vehicle id.
     [[nodiscard]] std::vector<Report> final_estimates() const;
 
+    [[nodiscard]] const SampleCounters& counters() const { return counters_; }
     [[nodiscard]] std::uint64_t rejected(RejectReason r) const {
-        return rejected_[static_cast<std::size_t>(r)];
+        return counters_.rejected[static_cast<std::size_t>(r)];
     }
-    [[nodiscard]] std::uint64_t accepted() const { return accepted_; }
-    [[nodiscard]] std::uint64_t reboots() const { return reboots_; }
+    [[nodiscard]] std::uint64_t accepted() const { return counters_.accepted; }
+    [[nodiscard]] std::uint64_t reboots() const { return counters_.reboots; }
     [[nodiscard]] std::size_t vehicle_count() const { return vehicles_.size(); }
 
 private:
@@ -124,9 +125,7 @@ private:
     UnbalanceConfig config_;
     std::int64_t report_every_us_;
     std::unordered_map<std::string, std::unique_ptr<Vehicle>> vehicles_;
-    std::array<std::uint64_t, kRejectReasonNames.size()> rejected_{};
-    std::uint64_t accepted_ = 0;
-    std::uint64_t reboots_ = 0;
+    SampleCounters counters_;
 };
 
 }  // namespace cfguard::core

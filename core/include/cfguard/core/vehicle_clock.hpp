@@ -46,4 +46,32 @@ private:
     bool has_time_ = false;
 };
 
+/// The counters every per-vehicle consumer keeps: accepted and rejected samples, reboots.
+struct SampleCounters {
+    std::array<std::uint64_t, kRejectReasonNames.size()> rejected{};
+    std::uint64_t accepted = 0;
+    std::uint64_t reboots = 0;
+
+    /// Counts a rejection; returns false so callers can `return counters.reject(r);`.
+    bool reject(RejectReason r) {
+        ++rejected[static_cast<std::size_t>(r)];
+        return false;
+    }
+};
+
+/// Applies the clock rules to a sample at t_us: a backwards sample is counted as rejected, a
+/// reboot is counted and restarts the clock. The caller resets its own state on kReboot and
+/// accepts the sample (clock.accept) once it has used it.
+inline VehicleClock::Check admit_time(VehicleClock& clock, std::int64_t t_us,
+                                      SampleCounters& counters) {
+    const auto check = clock.check(t_us);
+    if (check == VehicleClock::Check::kBackwards) {
+        counters.reject(RejectReason::kTimeBackwards);
+    } else if (check == VehicleClock::Check::kReboot) {
+        ++counters.reboots;
+        clock.reset();
+    }
+    return check;
+}
+
 }  // namespace cfguard::core
