@@ -244,14 +244,7 @@ ArbiterBank::ArbiterBank(ArbiterConfig config) : config_(std::move(config)) {}
 ArbiterBank::~ArbiterBank() = default;
 
 ArbiterBank::Vehicle* ArbiterBank::admit(std::int64_t t_us, std::string_view vehicle) {
-    auto it = vehicles_.find(std::string(vehicle));
-    if (it == vehicles_.end()) {
-        it = vehicles_
-                 .emplace(std::string(vehicle),
-                          std::make_unique<Vehicle>(std::string(vehicle), config_))
-                 .first;
-    }
-    Vehicle& v = *it->second;
+    Vehicle& v = vehicles_.get(vehicle, config_);
     const auto check = admit_time(v.clock, t_us, counters_);
     if (check == VehicleClock::Check::kBackwards) {
         return nullptr;

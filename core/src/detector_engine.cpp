@@ -46,19 +46,6 @@ struct DetectorEngine::Vehicle {
 DetectorEngine::DetectorEngine(DetectorConfig config) : config_(std::move(config)) {}
 DetectorEngine::~DetectorEngine() = default;
 
-DetectorEngine::Vehicle& DetectorEngine::vehicle(std::string_view id) {
-    if (last_vehicle_ != nullptr && last_vehicle_->id == id) {
-        return *last_vehicle_;
-    }
-    auto it = vehicles_.find(id);
-    if (it == vehicles_.end()) {
-        it = vehicles_.emplace(std::string(id), std::make_unique<Vehicle>(std::string(id), config_))
-                 .first;
-    }
-    last_vehicle_ = it->second.get();
-    return *last_vehicle_;
-}
-
 std::size_t DetectorEngine::channel_id(std::string_view name) {
     auto it = channel_ids_.find(name);
     if (it == channel_ids_.end()) {
@@ -159,7 +146,7 @@ bool DetectorEngine::process(const StateSample& s, std::vector<DetectionEvent>& 
     if (!std::isfinite(speed)) {
         return counters_.reject(RejectReason::kNonFinite);
     }
-    Vehicle& v = vehicle(s.vehicle);
+    Vehicle& v = vehicles_.get(s.vehicle, config_);
     if (!admit(v, s.t_us, out)) {
         return false;
     }
@@ -196,7 +183,7 @@ bool DetectorEngine::process(const UpdateSample& s, std::vector<DetectionEvent>&
         }
         eta = *n;
     }
-    Vehicle& v = vehicle(s.vehicle);
+    Vehicle& v = vehicles_.get(s.vehicle, config_);
     if (!admit(v, s.t_us, out)) {
         return false;
     }
@@ -234,7 +221,7 @@ bool DetectorEngine::process(const DeckSample& s, std::vector<DetectionEvent>& o
     if (s.count < 0 || s.count > kMaxDeckCount) {
         return counters_.reject(RejectReason::kOutOfRange);
     }
-    Vehicle& v = vehicle(s.vehicle);
+    Vehicle& v = vehicles_.get(s.vehicle, config_);
     if (!admit(v, s.t_us, out)) {
         return false;
     }
@@ -254,7 +241,7 @@ bool DetectorEngine::process(const VarSample& s, std::vector<DetectionEvent>& ou
     if (!std::isfinite(s.value)) {
         return counters_.reject(RejectReason::kNonFinite);
     }
-    Vehicle& v = vehicle(s.vehicle);
+    Vehicle& v = vehicles_.get(s.vehicle, config_);
     if (!admit(v, s.t_us, out)) {
         return false;
     }

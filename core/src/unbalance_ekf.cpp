@@ -162,14 +162,7 @@ bool UnbalanceBank::process(std::int64_t t_us, std::string_view vehicle,
     if (!std::all_of(pwm.begin(), pwm.end(), [](double d) { return d >= 0.0 && d <= 65535.0; })) {
         return counters_.reject(RejectReason::kOutOfRange);
     }
-    auto it = vehicles_.find(std::string(vehicle));
-    if (it == vehicles_.end()) {
-        it = vehicles_
-                 .emplace(std::string(vehicle),
-                          std::make_unique<Vehicle>(std::string(vehicle), config_))
-                 .first;
-    }
-    Vehicle& v = *it->second;
+    Vehicle& v = vehicles_.get(vehicle, config_);
     const auto check = admit_time(v.clock, t_us, counters_);
     if (check == VehicleClock::Check::kBackwards) {
         return false;
@@ -199,9 +192,9 @@ bool UnbalanceBank::process(std::int64_t t_us, std::string_view vehicle,
 std::vector<UnbalanceBank::Report> UnbalanceBank::final_estimates() const {
     std::vector<Report> out;
     out.reserve(vehicles_.size());
-    for (const auto& [id, v] : vehicles_) {
-        out.push_back({v->clock.last_us(), v->id, v->ekf.estimate()});
-    }
+    vehicles_.for_each([&out](const Vehicle& v) {
+        out.push_back({v.clock.last_us(), v.id, v.ekf.estimate()});
+    });
     std::sort(out.begin(), out.end(),
               [](const Report& a, const Report& b) { return a.vehicle < b.vehicle; });
     return out;

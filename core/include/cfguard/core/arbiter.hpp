@@ -12,6 +12,7 @@
 
 #include "cfguard/core/emergency_strategy.hpp"
 #include "cfguard/core/vehicle_clock.hpp"
+#include "cfguard/core/vehicle_table.hpp"
 
 namespace cfguard::core {
 
@@ -156,7 +157,7 @@ private:
 /// Arbiters for any number of vehicles, with the same time rules as the detector engine:
 /// a vehicle's time going back up to 1 s is a rejected input, further back a reboot that
 /// restarts its arbiter. Non-finite state values are rejected. Not thread safe.
-class ArbiterBank {
+class ArbiterBank : public CountsSamples {
 public:
     struct Output {
         std::int64_t t_us;
@@ -174,12 +175,6 @@ public:
     bool process_state(std::int64_t t_us, std::string_view vehicle, const ArbiterStateSample& s,
                        std::vector<Output>& out);
 
-    [[nodiscard]] const SampleCounters& counters() const { return counters_; }
-    [[nodiscard]] std::uint64_t rejected(RejectReason r) const {
-        return counters_.rejected[static_cast<std::size_t>(r)];
-    }
-    [[nodiscard]] std::uint64_t accepted() const { return counters_.accepted; }
-    [[nodiscard]] std::uint64_t reboots() const { return counters_.reboots; }
     [[nodiscard]] std::size_t vehicle_count() const { return vehicles_.size(); }
 
 private:
@@ -188,9 +183,8 @@ private:
     void flush(const Vehicle& v, std::vector<Output>& out);
 
     ArbiterConfig config_;
-    std::unordered_map<std::string, std::unique_ptr<Vehicle>> vehicles_;
+    VehicleTable<Vehicle> vehicles_;
     std::vector<TimedDecision> scratch_;
-    SampleCounters counters_;
 };
 
 }  // namespace cfguard::core

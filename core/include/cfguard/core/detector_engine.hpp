@@ -14,6 +14,7 @@
 #include "cfguard/core/detection_event.hpp"
 #include "cfguard/core/detector_config.hpp"
 #include "cfguard/core/vehicle_clock.hpp"
+#include "cfguard/core/vehicle_table.hpp"
 
 namespace cfguard::core {
 
@@ -55,7 +56,7 @@ struct VarSample {
 /// A vehicle whose time goes back by more than VehicleClock::kRebootJumpUs is taken as rebooted:
 /// its active faults are cleared (flagged cleared_by_reboot), a reboot event is emitted and its
 /// detector state starts afresh. Not thread safe; one engine per processing thread.
-class DetectorEngine {
+class DetectorEngine : public CountsSamples {
 public:
     explicit DetectorEngine(DetectorConfig config);
     ~DetectorEngine();
@@ -67,12 +68,6 @@ public:
     bool process(const DeckSample& s, std::vector<DetectionEvent>& out);
     bool process(const VarSample& s, std::vector<DetectionEvent>& out);
 
-    [[nodiscard]] const SampleCounters& counters() const { return counters_; }
-    [[nodiscard]] std::uint64_t rejected(RejectReason r) const {
-        return counters_.rejected[static_cast<std::size_t>(r)];
-    }
-    [[nodiscard]] std::uint64_t accepted() const { return counters_.accepted; }
-    [[nodiscard]] std::uint64_t reboots() const { return counters_.reboots; }
     [[nodiscard]] std::size_t vehicle_count() const { return vehicles_.size(); }
     [[nodiscard]] const DetectorConfig& config() const { return config_; }
 
@@ -85,7 +80,6 @@ private:
         }
     };
 
-    Vehicle& vehicle(std::string_view id);
     std::size_t channel_id(std::string_view name);
     /// Time check, reboot handling and the periodic evaluations before t; false = reject.
     bool admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out);
@@ -94,12 +88,9 @@ private:
     void emit_user(const Vehicle& v, std::vector<DetectionEvent>& out);
 
     DetectorConfig config_;
-    std::unordered_map<std::string, std::unique_ptr<Vehicle>, StringHash, std::equal_to<>>
-        vehicles_;
+    VehicleTable<Vehicle> vehicles_;
     std::unordered_map<std::string, std::size_t, StringHash, std::equal_to<>> channel_ids_;
     std::vector<std::string_view> channel_names_;
-    Vehicle* last_vehicle_ = nullptr;
-    SampleCounters counters_;
     std::vector<OutageChange> outage_scratch_;
     std::vector<UserRuleChange> user_scratch_;
 };

@@ -13,6 +13,7 @@
 #include "cfguard/core/biquad.hpp"
 #include "cfguard/core/crazyflie_model.hpp"
 #include "cfguard/core/vehicle_clock.hpp"
+#include "cfguard/core/vehicle_table.hpp"
 
 namespace cfguard::core {
 
@@ -94,7 +95,7 @@ private:
 /// accelerations or PWM are rejected as non_finite, PWM outside 0..65535 as out_of_range.
 /// With report_every_us > 0 an estimate is reported every that many microseconds of each
 /// vehicle's time. Not thread safe.
-class UnbalanceBank {
+class UnbalanceBank : public CountsSamples {
 public:
     struct Report {
         std::int64_t t_us;
@@ -112,20 +113,13 @@ public:
     /// The latest estimate of every vehicle, sorted by vehicle id.
     [[nodiscard]] std::vector<Report> final_estimates() const;
 
-    [[nodiscard]] const SampleCounters& counters() const { return counters_; }
-    [[nodiscard]] std::uint64_t rejected(RejectReason r) const {
-        return counters_.rejected[static_cast<std::size_t>(r)];
-    }
-    [[nodiscard]] std::uint64_t accepted() const { return counters_.accepted; }
-    [[nodiscard]] std::uint64_t reboots() const { return counters_.reboots; }
     [[nodiscard]] std::size_t vehicle_count() const { return vehicles_.size(); }
 
 private:
     struct Vehicle;
     UnbalanceConfig config_;
     std::int64_t report_every_us_;
-    std::unordered_map<std::string, std::unique_ptr<Vehicle>> vehicles_;
-    SampleCounters counters_;
+    VehicleTable<Vehicle> vehicles_;
 };
 
 }  // namespace cfguard::core
