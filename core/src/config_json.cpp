@@ -1,171 +1,21 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cfguard/core/config_json.hpp"
 
+#include "cfguard/core/json_reader.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cstdint>
 #include <initializer_list>
 #include <limits>
-#include <nlohmann/json.hpp>
 #include <set>
 
 namespace cfguard::core {
 
 namespace {
 
-using json = nlohmann::ordered_json;  // keeps channels in document order
-
-constexpr std::int64_t kMaxDurationMs = 3600000;  // one hour bounds every configured duration
-constexpr std::size_t kMaxNameLength = 64;
-
-std::string describe(const json& j) {
-    std::string s = j.dump();
-    if (s.size() > 40) {
-        s = s.substr(0, 37) + "...";
-    }
-    return std::string(j.type_name()) + " " + s;
-}
-
-std::string format_number(double v) {
-    std::string s = json(v).dump();
-    return s;
-}
-
-/// Walks a JSON document, remembering the first error with its pointer.
-class Reader {
-public:
-    [[nodiscard]] bool ok() const { return !error_; }
-    [[nodiscard]] const ConfigError& error() const { return *error_; }
-
-    bool fail(const std::string& pointer, std::string reason) {
-        if (!error_) {
-            error_ = ConfigError{pointer, std::move(reason)};
-        }
-        return false;
-    }
-
-    /// j must be an object whose keys are all in `allowed`.
-    bool object(const json& j, const std::string& ptr,
-                std::initializer_list<std::string_view> allowed) {
-        if (!j.is_object()) {
-            return fail(ptr, "expected an object, got " + describe(j));
-        }
-        for (const auto& [key, value] : j.items()) {
-            if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
-                std::string list;
-                for (const auto a : allowed) {
-                    list += (list.empty() ? "" : ", ") + std::string(a);
-                }
-                return fail(json_pointer_append(ptr, key),
-                            "unknown key \"" + key + "\" (allowed: " + list + ")");
-            }
-        }
-        return true;
-    }
-
-    /// A number in [lo, hi] (or (lo, hi] when lo_open) if the key is present.
-    bool number(const json& obj, const std::string& ptr, const char* key, double& out, double lo,
-                double hi, bool lo_open = false) {
-        const auto it = obj.find(key);
-        if (it == obj.end()) {
-            return true;
-        }
-        const std::string p = json_pointer_append(ptr, key);
-        if (!it->is_number()) {
-            return fail(p, "expected a number, got " + describe(*it));
-        }
-        const double v = it->get<double>();
-        const bool below = lo_open ? v <= lo : v < lo;
-        if (below || v > hi) {
-            return fail(p, "must be in " + std::string(lo_open ? "(" : "[") + format_number(lo) +
-                               ", " + format_number(hi) + "], got " + format_number(v));
-        }
-        out = v;
-        return true;
-    }
-
-    bool integer(const json& obj, const std::string& ptr, const char* key, std::int64_t& out,
-                 std::int64_t lo, std::int64_t hi) {
-        const auto it = obj.find(key);
-        if (it == obj.end()) {
-            return true;
-        }
-        const std::string p = json_pointer_append(ptr, key);
-        if (!it->is_number_integer()) {
-            return fail(p, "expected an integer, got " + describe(*it));
-        }
-        if (it->is_number_unsigned() &&
-            it->get<std::uint64_t>() >
-                static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
-            return fail(p, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                               "], got " + it->dump());
-        }
-        const auto v = it->get<std::int64_t>();
-        if (v < lo || v > hi) {
-            return fail(p, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                               "], got " + std::to_string(v));
-        }
-        out = v;
-        return true;
-    }
-
-    bool duration_ms(const json& obj, const std::string& ptr, const char* key, std::int64_t& out_us,
-                     std::int64_t lo_ms) {
-        std::int64_t ms = out_us / 1000;
-        if (!integer(obj, ptr, key, ms, lo_ms, kMaxDurationMs)) {
-            return false;
-        }
-        out_us = ms * 1000;
-        return true;
-    }
-
-    bool boolean(const json& obj, const std::string& ptr, const char* key, bool& out) {
-        const auto it = obj.find(key);
-        if (it == obj.end()) {
-            return true;
-        }
-        if (!it->is_boolean()) {
-            return fail(json_pointer_append(ptr, key),
-                        "expected true or false, got " + describe(*it));
-        }
-        out = it->get<bool>();
-        return true;
-    }
-
-    bool name(const json& obj, const std::string& ptr, const char* key, std::string& out,
-              bool required) {
-        const auto it = obj.find(key);
-        const std::string p = json_pointer_append(ptr, key);
-        if (it == obj.end()) {
-            return required ? fail(p, std::string("missing required key \"") + key + "\"") : true;
-        }
-        if (!it->is_string()) {
-            return fail(p, "expected a string, got " + describe(*it));
-        }
-        const auto& s = it->get_ref<const std::string&>();
-        if (!valid_name(s)) {
-            return fail(p, "must be 1 to 64 printable ASCII characters, got " + it->dump());
-        }
-        out = s;
-        return true;
-    }
-
-    static bool valid_name(std::string_view s) {
-        return !s.empty() && s.size() <= kMaxNameLength &&
-               std::all_of(s.begin(), s.end(), [](char c) { return c > ' ' && c < 127; });
-    }
-
-    bool require(const json& obj, const std::string& ptr, const char* key) {
-        if (obj.contains(key)) {
-            return true;
-        }
-        return fail(json_pointer_append(ptr, key),
-                    std::string("missing required key \"") + key + "\" for this kind of rule");
-    }
-
-private:
-    std::optional<ConfigError> error_;
-};
+using json = JsonReader::json;
+using Reader = JsonReader;
 
 bool parse_channel(Reader& r, const json& j, const std::string& ptr, ResidualChannelConfig& c) {
     if (!r.object(j, ptr, {"drift", "forgetting", "threshold", "run_test"})) {
@@ -213,7 +63,7 @@ bool parse_residual(Reader& r, const json& j, ResidualConfig& c) {
     if (const auto it = j.find("channels"); it != j.end() && r.ok()) {
         const std::string p = ptr + "/channels";
         if (!it->is_object()) {
-            return r.fail(p, "expected an object of channel names, got " + describe(*it));
+            return r.fail(p, "expected an object of channel names, got " + describe_json(*it));
         }
         c.channels.clear();
         for (const auto& [name, value] : it->items()) {
@@ -248,7 +98,7 @@ bool parse_outage(Reader& r, const json& j, OutageConfig& c) {
     if (const auto it = j.find("channels"); it != j.end() && r.ok()) {
         const std::string p = ptr + "/channels";
         if (!it->is_object()) {
-            return r.fail(p, "expected an object of channel names, got " + describe(*it));
+            return r.fail(p, "expected an object of channel names, got " + describe_json(*it));
         }
         for (const auto& [name, value] : it->items()) {
             const std::string cp = json_pointer_append(p, name);
@@ -268,7 +118,7 @@ bool parse_outage(Reader& r, const json& j, OutageConfig& c) {
 
 bool parse_rule(Reader& r, const json& j, const std::string& ptr, UserRule& rule) {
     if (!j.is_object()) {
-        return r.fail(ptr, "expected an object, got " + describe(j));
+        return r.fail(ptr, "expected an object, got " + describe_json(j));
     }
     const auto kind_it = j.find("kind");
     if (kind_it == j.end()) {
@@ -280,7 +130,7 @@ bool parse_rule(Reader& r, const json& j, const std::string& ptr, UserRule& rule
                                                         kUserRuleKindNames.end(), *kind_name);
     if (found == kUserRuleKindNames.end()) {
         return r.fail(ptr + "/kind",
-                      "must be one of above, below, outside, watchdog, got " + describe(*kind_it));
+                      "must be one of above, below, outside, watchdog, got " + describe_json(*kind_it));
     }
     rule.kind = static_cast<UserRuleKind>(found - kUserRuleKindNames.begin());
     switch (rule.kind) {
@@ -314,7 +164,7 @@ bool parse_rule(Reader& r, const json& j, const std::string& ptr, UserRule& rule
 bool parse_user_rules(Reader& r, const json& j, std::vector<UserRule>& rules) {
     const std::string ptr = "/user_rules";
     if (!j.is_array()) {
-        return r.fail(ptr, "expected an array of rules, got " + describe(j));
+        return r.fail(ptr, "expected an array of rules, got " + describe_json(j));
     }
     std::set<std::string> names;
     for (std::size_t i = 0; i < j.size(); ++i) {
@@ -342,7 +192,7 @@ bool enum_value(Reader& r, const json& j, const std::string& ptr,
         for (const auto n : names) {
             list += (list.empty() ? "" : ", ") + std::string(n);
         }
-        return r.fail(ptr, "must be one of " + list + ", got " + describe(j));
+        return r.fail(ptr, "must be one of " + list + ", got " + describe_json(j));
     }
     out = static_cast<E>(found - names.begin());
     return true;
@@ -358,7 +208,7 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
     if (const auto it = j.find("actions"); it != j.end()) {
         const std::string p = ptr + "/actions";
         if (!it->is_object()) {
-            return r.fail(p, "expected an object of fault kinds, got " + describe(*it));
+            return r.fail(p, "expected an object of fault kinds, got " + describe_json(*it));
         }
         for (const auto& [kind, value] : it->items()) {
             const std::string kp = json_pointer_append(p, kind);
@@ -446,33 +296,18 @@ Config default_config() {
 
 ConfigResult parse_config(std::string_view text) {
     ConfigResult result;
-    json doc;
-    try {
-        doc = json::parse(text.begin(), text.end());
-    } catch (const json::parse_error& e) {
-        // Translate the byte offset into a line and column a person can find.
-        const auto byte = std::min<std::size_t>(e.byte, text.size());
-        std::size_t line = 1;
-        std::size_t col = 1;
-        for (std::size_t i = 0; i + 1 < byte; ++i) {
-            if (text[i] == '\n') {
-                ++line;
-                col = 1;
-            } else {
-                ++col;
-            }
-        }
-        result.error = {"", "syntax error at line " + std::to_string(line) + ", column " +
-                                std::to_string(col) + ": " + e.what()};
+    auto doc_or = JsonReader::parse(text, result.error);
+    if (!doc_or) {
         return result;
     }
+    const json& doc = *doc_or;
     Reader r;
     Config all = default_config();
     DetectorConfig& config = all.detect;
     if (r.object(doc, "",
                  {"$schema", "residual", "outage", "deck", "user_rules", "arbiter", "unbalance"})) {
         if (const auto it = doc.find("$schema"); it != doc.end() && !it->is_string()) {
-            r.fail("/$schema", "expected a string, got " + describe(*it));
+            r.fail("/$schema", "expected a string, got " + describe_json(*it));
         }
         if (const auto it = doc.find("residual"); it != doc.end() && r.ok()) {
             parse_residual(r, *it, config.residual);

@@ -45,8 +45,8 @@ Outcome run(const ResidualChannelConfig& channel, double scale, double speed_mps
     return o;
 }
 
-const ResidualChannelConfig& sweep() { return default_detector_config().residual.channels[0]; }
-const ResidualChannelConfig& heading() { return default_detector_config().residual.channels[1]; }
+ResidualChannelConfig sweep() { return default_detector_config().residual.channels[0]; }
+ResidualChannelConfig heading() { return default_detector_config().residual.channels[1]; }
 
 TEST(DefaultTuning, TenHoursOfNominalSweepNisAtHoverRaiseNoFault) {
     // 400 sweep updates/s for 10 h = 14.4 million chi2(1) samples.

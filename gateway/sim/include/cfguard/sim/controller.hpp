@@ -1,0 +1,68 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+
+#include "cfguard/sim/quadrotor.hpp"
+
+namespace cfguard::gateway::sim {
+
+/// One PID as the firmware's pid.c runs it (reference §11.1): P on the error, D on the
+/// measurement, I clamped to its limit, feed-forward on the setpoint, optional output limit.
+class FirmwarePid {
+public:
+    FirmwarePid(double kp, double ki, double kd, double i_limit, double output_limit, double dt_s)
+        : kp_(kp), ki_(ki), kd_(kd), i_limit_(i_limit), out_limit_(output_limit), dt_(dt_s) {}
+
+    double update(double desired, double measured);
+    void reset();
+
+private:
+    double kp_, ki_, kd_, i_limit_, out_limit_, dt_;
+    double integral_ = 0.0;
+    double previous_measured_ = 0.0;
+    bool first_ = true;
+};
+
+/// Position and velocity targets in the world frame (position mode with velocity feed-forward).
+struct PositionSetpoint {
+    Eigen::Vector3d pos_m = Eigen::Vector3d::Zero();
+    Eigen::Vector3d vel_mps = Eigen::Vector3d::Zero();
+    double yaw_deg = 0.0;
+    bool motors_off = false;  // thrust 0 resets every PID (reference §11.1)
+};
+
+/// The Crazyflie's cascaded PID controller with its default CF2.1 gains and rates (reference
+/// §8, §11.1): position and velocity at 100 Hz, attitude and rate at 500 Hz, thrust =
+/// vz PID * 1000 + base 36000 (minimum 20000), roll/pitch limited to 20 deg, and the legacy
+/// mixer with its cap. Angles in degrees as on board. Internally the body frame is
+/// right-handed (x forward, y left, z up), so the legacy mixer's pitch is -u_pitch / 2.
+/// Call update() at 1 kHz. Not thread safe.
+class CascadedController {
+public:
+    CascadedController();
+
+    /// One 1 kHz tick: returns the four motor PWM commands.
+    std::array<double, 4> update(const PositionSetpoint& sp, const RigidState& estimate,
+                                 const Eigen::Vector3d& gyro_dps);
+    void reset();
+
+private:
+    std::uint64_t tick_ = 0;
+    FirmwarePid pos_x_, pos_y_, pos_z_;
+    FirmwarePid vel_x_, vel_y_, vel_z_;
+    FirmwarePid att_roll_, att_pitch_, att_yaw_;
+    FirmwarePid rate_roll_, rate_pitch_, rate_yaw_;
+    Eigen::Vector3d vel_sp_ = Eigen::Vector3d::Zero();
+    Eigen::Vector3d att_sp_deg_ = Eigen::Vector3d::Zero();  // roll, pitch, yaw
+    Eigen::Vector3d rate_sp_dps_ = Eigen::Vector3d::Zero();
+    Eigen::Vector3d torque_cmd_ = Eigen::Vector3d::Zero();
+    double thrust_ = 0.0;
+};
+
+/// Roll, pitch, yaw [deg] of a body->world quaternion (ZYX; pitch positive nose down).
+Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q);
+
+}  // namespace cfguard::gateway::sim

@@ -1,0 +1,133 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/sim/controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace cfguard::gateway::sim {
+
+namespace {
+constexpr double kRad2Deg = 180.0 / std::numbers::pi;
+constexpr double kPositionDt = 0.01;   // 100 Hz
+constexpr double kAttitudeDt = 0.002;  // 500 Hz
+constexpr double kThrustBase = 36000.0;
+constexpr double kThrustMin = 20000.0;
+constexpr double kRollPitchMaxDeg = 20.0;
+constexpr double kVelocityMax = 1.0 * 1.1;  // position-loop output limit per axis
+constexpr double kNoLimit = 0.0;
+
+double wrap180(double deg) {
+    deg = std::fmod(deg + 180.0, 360.0);
+    return (deg < 0.0 ? deg + 360.0 : deg) - 180.0;
+}
+}  // namespace
+
+double FirmwarePid::update(double desired, double measured) {
+    const double error = desired - measured;
+    integral_ = std::clamp(integral_ + error * dt_, -i_limit_, i_limit_);
+    const double derivative = first_ ? 0.0 : -(measured - previous_measured_) / dt_;
+    first_ = false;
+    previous_measured_ = measured;
+    double out = kp_ * error + ki_ * integral_ + kd_ * derivative;
+    if (out_limit_ > 0.0) {
+        out = std::clamp(out, -out_limit_, out_limit_);
+    }
+    return out;
+}
+
+void FirmwarePid::reset() {
+    integral_ = 0.0;
+    first_ = true;
+}
+
+Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q) {
+    const double roll = std::atan2(2.0 * (q.w() * q.x() + q.y() * q.z()),
+                                   1.0 - 2.0 * (q.x() * q.x() + q.y() * q.y()));
+    const double pitch = std::asin(std::clamp(2.0 * (q.w() * q.y() - q.z() * q.x()), -1.0, 1.0));
+    const double yaw = std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()),
+                                  1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
+    return Eigen::Vector3d(roll, pitch, yaw) * kRad2Deg;
+}
+
+// Gains and integral limits: reference §11.1 (platform_defaults_cf2.h).
+CascadedController::CascadedController()
+    : pos_x_(2.0, 0.0, 0.0, 5000.0, kVelocityMax, kPositionDt),
+      pos_y_(2.0, 0.0, 0.0, 5000.0, kVelocityMax, kPositionDt),
+      pos_z_(2.0, 0.5, 0.0, 5000.0, kVelocityMax, kPositionDt),
+      vel_x_(25.0, 1.0, 0.0, 5000.0, kRollPitchMaxDeg * 1.1, kPositionDt),
+      vel_y_(25.0, 1.0, 0.0, 5000.0, kRollPitchMaxDeg * 1.1, kPositionDt),
+      vel_z_(25.0, 15.0, 0.0, 5000.0, 65535.0 / 2.0 / 1000.0, kPositionDt),
+      att_roll_(6.0, 3.0, 0.0, 20.0, kNoLimit, kAttitudeDt),
+      att_pitch_(6.0, 3.0, 0.0, 20.0, kNoLimit, kAttitudeDt),
+      att_yaw_(6.0, 1.0, 0.35, 360.0, kNoLimit, kAttitudeDt),
+      rate_roll_(250.0, 500.0, 2.5, 33.3, 32767.0, kAttitudeDt),
+      rate_pitch_(250.0, 500.0, 2.5, 33.3, 32767.0, kAttitudeDt),
+      rate_yaw_(120.0, 16.7, 0.0, 166.7, 32767.0, kAttitudeDt) {}
+
+void CascadedController::reset() {
+    for (FirmwarePid* p : {&pos_x_, &pos_y_, &pos_z_, &vel_x_, &vel_y_, &vel_z_, &att_roll_,
+                           &att_pitch_, &att_yaw_, &rate_roll_, &rate_pitch_, &rate_yaw_}) {
+        p->reset();
+    }
+    vel_sp_.setZero();
+    att_sp_deg_.setZero();
+    rate_sp_dps_.setZero();
+    torque_cmd_.setZero();
+    thrust_ = 0.0;
+}
+
+std::array<double, 4> CascadedController::update(const PositionSetpoint& sp,
+                                                 const RigidState& est,
+                                                 const Eigen::Vector3d& gyro_dps) {
+    const std::uint64_t tick = tick_++;
+    if (sp.motors_off) {
+        reset();
+        return {0.0, 0.0, 0.0, 0.0};
+    }
+    const Eigen::Vector3d att = euler_deg(est.att);
+    if (tick % 10 == 0) {
+        // Position loop -> velocity setpoint (world), velocity loop -> attitude and thrust.
+        vel_sp_.x() = sp.vel_mps.x() + pos_x_.update(sp.pos_m.x(), est.pos_m.x());
+        vel_sp_.y() = sp.vel_mps.y() + pos_y_.update(sp.pos_m.y(), est.pos_m.y());
+        vel_sp_.z() = sp.vel_mps.z() + pos_z_.update(sp.pos_m.z(), est.pos_m.z());
+        const double yaw = att.z() / kRad2Deg;
+        const double c = std::cos(yaw);
+        const double s = std::sin(yaw);
+        // (2.3): velocity errors in the yaw frame.
+        const double vx_b = c * est.vel_mps.x() + s * est.vel_mps.y();
+        const double vy_b = -s * est.vel_mps.x() + c * est.vel_mps.y();
+        const double vx_sp_b = c * vel_sp_.x() + s * vel_sp_.y();
+        const double vy_sp_b = -s * vel_sp_.x() + c * vel_sp_.y();
+        // Forward needs nose down (+pitch); left needs left side down (-roll).
+        att_sp_deg_.y() = std::clamp(vel_x_.update(vx_sp_b, vx_b), -kRollPitchMaxDeg,
+                                     kRollPitchMaxDeg);
+        att_sp_deg_.x() = std::clamp(-vel_y_.update(vy_sp_b, vy_b), -kRollPitchMaxDeg,
+                                     kRollPitchMaxDeg);
+        att_sp_deg_.z() = sp.yaw_deg;
+        thrust_ = std::clamp(vel_z_.update(vel_sp_.z(), est.vel_mps.z()) * 1000.0 + kThrustBase,
+                             kThrustMin, 65535.0);
+    }
+    if (tick % 2 == 0) {
+        rate_sp_dps_.x() = att_roll_.update(att_sp_deg_.x(), att.x());
+        rate_sp_dps_.y() = att_pitch_.update(att_sp_deg_.y(), att.y());
+        // Yaw error wrapped to +-180 (reference §11.1).
+        rate_sp_dps_.z() = att_yaw_.update(att.z() + wrap180(att_sp_deg_.z() - att.z()), att.z());
+        torque_cmd_.x() = rate_roll_.update(rate_sp_dps_.x(), gyro_dps.x());
+        torque_cmd_.y() = rate_pitch_.update(rate_sp_dps_.y(), gyro_dps.y());
+        torque_cmd_.z() = rate_yaw_.update(rate_sp_dps_.z(), gyro_dps.z());
+    }
+    // Legacy mixer (reference §11.2) with r = u_roll / 2, p = -u_pitch / 2, y = u_yaw.
+    const double r = torque_cmd_.x() / 2.0;
+    const double p = -torque_cmd_.y() / 2.0;
+    const double y = torque_cmd_.z();
+    std::array<double, 4> m{thrust_ - r + p + y, thrust_ - r - p - y, thrust_ + r - p + y,
+                            thrust_ + r + p - y};
+    const double excess = *std::max_element(m.begin(), m.end()) - 65535.0;
+    for (double& v : m) {
+        v = std::clamp(excess > 0.0 ? v - excess : v, 0.0, 65535.0);
+    }
+    return m;
+}
+
+}  // namespace cfguard::gateway::sim
