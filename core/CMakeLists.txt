@@ -27,4 +27,4 @@ cfguard_add_library(core_health
 cfguard_add_library(core_config
   SOURCES src/config_json.cpp
   PUBLIC_DEPS cfguard::core_detect cfguard::core_arbiter cfguard::core_health
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+              nlohmann_json::nlohmann_json)

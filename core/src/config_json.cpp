@@ -129,8 +129,8 @@ bool parse_rule(Reader& r, const json& j, const std::string& ptr, UserRule& rule
                                             : std::find(kUserRuleKindNames.begin(),
                                                         kUserRuleKindNames.end(), *kind_name);
     if (found == kUserRuleKindNames.end()) {
-        return r.fail(ptr + "/kind",
-                      "must be one of above, below, outside, watchdog, got " + describe_json(*kind_it));
+        return r.fail(ptr + "/kind", "must be one of above, below, outside, watchdog, got " +
+                                         describe_json(*kind_it));
     }
     rule.kind = static_cast<UserRuleKind>(found - kUserRuleKindNames.begin());
     switch (rule.kind) {

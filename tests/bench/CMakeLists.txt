@@ -30,3 +30,12 @@ if(CFGUARD_BUILD_SERVICES)
            COMMAND detect_throughput_bench --benchmark_min_time=0.01)
   set_tests_properties(bench.detect_throughput_smoke PROPERTIES LABELS bench TIMEOUT 120)
 endif()
+
+if(CFGUARD_BUILD_GATEWAY)
+  add_executable(sim_bench sim_bench.cpp)
+  target_link_libraries(sim_bench PRIVATE cfguard::sim benchmark::benchmark cfguard::warnings
+                                          cfguard::sanitize)
+  set_target_properties(sim_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_test(NAME bench.sim_smoke COMMAND sim_bench --benchmark_min_time=0.01)
+  set_tests_properties(bench.sim_smoke PROPERTIES LABELS bench TIMEOUT 120)
+endif()

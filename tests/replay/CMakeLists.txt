@@ -45,3 +45,26 @@ add_test(NAME replay.arbitrate_scenario_matches_golden
           -DEXPECTED=${PROJECT_SOURCE_DIR}/tests/fixtures/arbitrate/scenario.decisions.jsonl
           -P ${CMAKE_CURRENT_SOURCE_DIR}/run_and_compare.cmake)
 set_tests_properties(replay.arbitrate_scenario_matches_golden PROPERTIES LABELS replay TIMEOUT 60)
+
+if(CFGUARD_BUILD_GATEWAY)
+  # The simulator's telemetry is the commands' input: a nominal flight names no propeller, and
+  # an ordinary hover passes cfguard detect without a single event.
+  add_test(NAME replay.sim_nominal_flight_through_unbalance
+    COMMAND ${CMAKE_COMMAND} -DSIM=$<TARGET_FILE:cfguard-sim>
+            -DSCENARIO=${PROJECT_SOURCE_DIR}/config/scenarios/thesis-5.4-nominal.json
+            -DDURATION=36 -DOUT=${out}/sim_nominal -DCFGUARD=$<TARGET_FILE:cfguard>
+            -DSUBCOMMAND=unbalance "-DMATCH=\"damaged\":0,"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/sim_then.cmake)
+  add_test(NAME replay.sim_hover_through_detect
+    COMMAND ${CMAKE_COMMAND} -DSIM=$<TARGET_FILE:cfguard-sim>
+            -DSCENARIO=${PROJECT_SOURCE_DIR}/config/scenarios/hover.json
+            -DDURATION=10 -DOUT=${out}/sim_hover -DCFGUARD=$<TARGET_FILE:cfguard>
+            -DSUBCOMMAND=detect "-DMATCH=^$"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/sim_then.cmake)
+  add_test(NAME replay.sim_bad_scenario_exits_2
+    COMMAND sh -c "\"$0\" run --scenario \"$1\" --out \"$2\"; test $? -eq 2"
+            $<TARGET_FILE:cfguard-sim> ${PROJECT_SOURCE_DIR}/tests/fixtures/detect/README.md
+            ${out}/sim_bad)
+  set_tests_properties(replay.sim_nominal_flight_through_unbalance replay.sim_hover_through_detect
+                       replay.sim_bad_scenario_exits_2 PROPERTIES LABELS replay TIMEOUT 120)
+endif()

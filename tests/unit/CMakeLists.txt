@@ -36,3 +36,12 @@ if(CFGUARD_BUILD_SERVICES)
   target_compile_definitions(cli_detect_test PRIVATE
     CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+if(CFGUARD_BUILD_GATEWAY)
+  cfguard_add_test(sim_test
+    SOURCES sim/quadrotor_test.cpp sim/simulator_test.cpp
+    LIBS cfguard::sim
+    LABELS unit
+    TIMEOUT 120)
+  target_compile_definitions(sim_test PRIVATE CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

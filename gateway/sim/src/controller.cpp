@@ -77,8 +77,7 @@ void CascadedController::reset() {
     thrust_ = 0.0;
 }
 
-std::array<double, 4> CascadedController::update(const PositionSetpoint& sp,
-                                                 const RigidState& est,
+std::array<double, 4> CascadedController::update(const PositionSetpoint& sp, const RigidState& est,
                                                  const Eigen::Vector3d& gyro_dps) {
     const std::uint64_t tick = tick_++;
     if (sp.motors_off) {
@@ -100,10 +99,10 @@ std::array<double, 4> CascadedController::update(const PositionSetpoint& sp,
         const double vx_sp_b = c * vel_sp_.x() + s * vel_sp_.y();
         const double vy_sp_b = -s * vel_sp_.x() + c * vel_sp_.y();
         // Forward needs nose down (+pitch); left needs left side down (-roll).
-        att_sp_deg_.y() = std::clamp(vel_x_.update(vx_sp_b, vx_b), -kRollPitchMaxDeg,
-                                     kRollPitchMaxDeg);
-        att_sp_deg_.x() = std::clamp(-vel_y_.update(vy_sp_b, vy_b), -kRollPitchMaxDeg,
-                                     kRollPitchMaxDeg);
+        att_sp_deg_.y() =
+            std::clamp(vel_x_.update(vx_sp_b, vx_b), -kRollPitchMaxDeg, kRollPitchMaxDeg);
+        att_sp_deg_.x() =
+            std::clamp(-vel_y_.update(vy_sp_b, vy_b), -kRollPitchMaxDeg, kRollPitchMaxDeg);
         att_sp_deg_.z() = sp.yaw_deg;
         thrust_ = std::clamp(vel_z_.update(vel_sp_.z(), est.vel_mps.z()) * 1000.0 + kThrustBase,
                              kThrustMin, 65535.0);

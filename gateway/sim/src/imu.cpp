@@ -22,8 +22,9 @@ Imu::Imu(const ImuParams& params, std::uint64_t seed)
 void Imu::sample(const Eigen::Vector3d& specific_force_mps2, const Eigen::Vector3d& rate_rps) {
     const Eigen::Vector3d rate_dps = rate_rps * (180.0 / std::numbers::pi);
     for (int i = 0; i < 3; ++i) {
-        acc_[i] = acc_lp_[i].update(specific_force_mps2[i] + params_.acc_bias_mps2[i] +
-                                    params_.acc_noise_mps2 * unit_(rng_));
+        acc_raw_[i] = specific_force_mps2[i] + params_.acc_bias_mps2[i] +
+                      params_.acc_noise_mps2 * unit_(rng_);
+        acc_[i] = acc_lp_[i].update(acc_raw_[i]);
         gyro_[i] = gyro_lp_[i].update(rate_dps[i] + params_.gyro_bias_dps[i] +
                                       params_.gyro_noise_dps * unit_(rng_));
     }

@@ -36,8 +36,8 @@ void Quadrotor::step(double dt_s, const std::array<double, 4>& pwm_cmd) {
         torque += Eigen::Vector3d(y * f, -x * f, kYawSign[i] * params_.thrust_to_torque_m * f);
         // (4.12): m r w^2 rotating in the propeller plane at w = sqrt(f / k_f).
         const double w = std::sqrt(std::max(f, 0.0) / core::kThrustCoefficient);
-        rotor_angle_[i] = std::fmod(rotor_angle_[i] + kSpinSign[i] * w * dt_s,
-                                    2.0 * std::numbers::pi);
+        rotor_angle_[i] =
+            std::fmod(rotor_angle_[i] + kSpinSign[i] * w * dt_s, 2.0 * std::numbers::pi);
         const double fu = params_.unbalance_mg_mm[i] * 1e-9 * w * w;
         force_body.x() += fu * std::cos(rotor_angle_[i]);
         force_body.y() += fu * std::sin(rotor_angle_[i]);

@@ -10,12 +10,12 @@
 namespace cfguard::gateway::sim {
 
 struct ImuParams {
-    double rate_hz = 1000.0;          // IMU read rate (reference §8)
-    double acc_noise_mps2 = 0.2;      // white noise per axis before the low-pass
+    double rate_hz = 1000.0;      // IMU read rate (reference §8)
+    double acc_noise_mps2 = 0.2;  // white noise per axis before the low-pass
     double gyro_noise_dps = 0.3;
     Eigen::Vector3d acc_bias_mps2{0.05, -0.03, 0.02};
     Eigen::Vector3d gyro_bias_dps{0.2, -0.1, 0.05};
-    double acc_lowpass_hz = 30.0;     // firmware software LPF (reference §8)
+    double acc_lowpass_hz = 30.0;  // firmware software LPF (reference §8)
     double gyro_lowpass_hz = 80.0;
 };
 
@@ -29,6 +29,9 @@ public:
     void sample(const Eigen::Vector3d& specific_force_mps2, const Eigen::Vector3d& rate_rps);
 
     [[nodiscard]] const Eigen::Vector3d& acc_mps2() const { return acc_; }
+    /// The accelerometer before the 30 Hz low-pass (bias and noise included): what cfguard's
+    /// IMU stream carries, since the unbalance estimator needs the rotor-rate band.
+    [[nodiscard]] const Eigen::Vector3d& acc_raw_mps2() const { return acc_raw_; }
     [[nodiscard]] const Eigen::Vector3d& gyro_dps() const { return gyro_; }
 
 private:
@@ -38,6 +41,7 @@ private:
     std::array<core::Biquad, 3> acc_lp_;
     std::array<core::Biquad, 3> gyro_lp_;
     Eigen::Vector3d acc_ = Eigen::Vector3d::Zero();
+    Eigen::Vector3d acc_raw_ = Eigen::Vector3d::Zero();
     Eigen::Vector3d gyro_ = Eigen::Vector3d::Zero();
 };
 

@@ -13,12 +13,12 @@ namespace cfguard::gateway::sim {
 /// y left, z up. Motors in X configuration: m1 front-right, m2 rear-right, m3 rear-left,
 /// m4 front-left (reference §11.2); m1 and m3 react with +z torque.
 struct QuadrotorParams {
-    double mass_kg = core::kCrazyflieMassKg;  // Table 3.1
+    double mass_kg = core::kCrazyflieMassKg;                     // Table 3.1
     Eigen::Vector3d inertia_kgm2{1.395e-5, 1.436e-5, 2.173e-5};  // measured CF2 (Förster 2015)
-    double arm_m = 0.046;                // centre to motor (reference §11.2)
-    double thrust_to_torque_m = 0.0069929;  // yaw reaction torque per newton (reference §11.2)
-    double motor_tau_s = 0.02;           // first-order motor lag
-    double drag_ns_per_m = 0.01;         // linear drag [N per m/s]
+    double arm_m = 0.046;                     // centre to motor (reference §11.2)
+    double thrust_to_torque_m = 0.0069929;    // yaw reaction torque per newton (reference §11.2)
+    double motor_tau_s = 0.02;                // first-order motor lag
+    double drag_ns_per_m = 0.01;              // linear drag [N per m/s]
     std::array<double, 4> unbalance_mg_mm{};  // m*r of each propeller, (4.12)
 };
 
@@ -48,6 +48,7 @@ public:
     /// Specific force in the body frame [m/s^2]: what an ideal accelerometer reads (9.81 up
     /// at rest).
     [[nodiscard]] const Eigen::Vector3d& specific_force_body() const { return specific_force_; }
+    /// Whether the last step ended resting on the floor (true before the first step).
     [[nodiscard]] bool on_ground() const { return on_ground_; }
     void set_unbalance(int propeller, double mg_mm) { params_.unbalance_mg_mm[propeller] = mg_mm; }
     void set_motor_failed(int propeller, bool failed) { failed_[propeller] = failed; }

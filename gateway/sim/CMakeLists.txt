@@ -1,0 +1,12 @@
+# SPDX-License-Identifier: Apache-2.0
+# The simulated Crazyflie: a library (physics, IMU, firmware controller, scenarios) and the
+# cfguard-sim executable.
+cfguard_add_library(sim
+  SOURCES src/quadrotor.cpp src/imu.cpp src/controller.cpp src/scenario.cpp src/simulator.cpp
+  PUBLIC_DEPS cfguard::core_config Eigen3::Eigen
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
+add_executable(cfguard-sim src/main.cpp)
+target_link_libraries(cfguard-sim PRIVATE cfguard::sim CLI11::CLI11 cfguard::warnings
+                                          cfguard::sanitize)

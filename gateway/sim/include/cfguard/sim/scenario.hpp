@@ -1,0 +1,73 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cfguard/core/config_json.hpp"
+#include "cfguard/sim/controller.hpp"
+#include "cfguard/sim/imu.hpp"
+
+namespace cfguard::gateway::sim {
+
+struct Waypoint {
+    double t_s;
+    Eigen::Vector3d pos_m;
+    double yaw_deg = 0.0;
+};
+
+/// Where the vehicle is told to be. Every trajectory starts on the ground at the origin (or the
+/// first waypoint), spins the motors up at start_s, climbs for takeoff_s, and lands at land_s
+/// (when set) at 0.5 m/s before cutting the motors.
+struct TrajectoryConfig {
+    enum class Type { kHover, kCircle, kWaypoints };
+    Type type = Type::kHover;
+    double altitude_m = 1.0;  // hover and circle altitude
+    double radius_m = 1.4;    // circle, centred on the origin, entered at (radius, 0)
+    double speed_mps = 1.0;   // circle speed, reached over ramp_s after the climb
+    double ramp_s = 2.0;
+    std::vector<Waypoint> waypoints;  // piecewise linear in time, from the end of the climb
+    double start_s = 0.5;
+    double takeoff_s = 2.0;
+    std::optional<double> land_s;
+};
+
+/// The setpoint of the trajectory at time t_s (seconds since boot).
+PositionSetpoint setpoint_at(const TrajectoryConfig& c, double t_s);
+
+/// A fault injected at a time of the flight.
+struct FaultInjection {
+    enum class Type { kUnbalance, kMotorFailure, kDeckDetach };
+    Type type = Type::kUnbalance;
+    double at_s = 0.0;
+    int propeller = 1;   // 1..4 (unbalance, motor_failure)
+    double mg_mm = 0.0;  // unbalance m*r
+};
+inline constexpr std::array<std::string_view, 3> kFaultInjectionNames{"unbalance", "motor_failure",
+                                                                      "deck_detach"};
+
+struct Scenario {
+    std::string vehicle = "cf1";
+    double duration_s = 60.0;
+    std::uint64_t seed = 1;
+    TrajectoryConfig trajectory;
+    ImuParams imu;
+    int decks = 2;  // one-wire decks at boot
+    std::vector<FaultInjection> faults;
+};
+
+struct ScenarioResult {
+    std::optional<Scenario> scenario;
+    core::ConfigError error;
+};
+
+/// Parses a scenario file (config/scenarios/, schema config/scenario.schema.json) strictly,
+/// with JSON-pointer errors like the detector config. Never throws.
+ScenarioResult parse_scenario(std::string_view text);
+
+}  // namespace cfguard::gateway::sim

@@ -1,0 +1,259 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/sim/scenario.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "cfguard/core/json_reader.hpp"
+
+namespace cfguard::gateway::sim {
+
+namespace {
+
+using core::JsonReader;
+using json = JsonReader::json;
+constexpr double kLandingSpeedMps = 0.5;
+
+double smooth_ramp(double x) { return std::clamp(x, 0.0, 1.0); }
+
+bool vec3(JsonReader& r, const json& j, const std::string& ptr, Eigen::Vector3d& out) {
+    if (!j.is_array() || j.size() != 3 ||
+        !std::all_of(j.begin(), j.end(), [](const json& e) { return e.is_number(); })) {
+        return r.fail(ptr, "expected an array of 3 numbers, got " + core::describe_json(j));
+    }
+    out = {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+    return true;
+}
+
+bool parse_trajectory(JsonReader& r, const json& j, TrajectoryConfig& c) {
+    const std::string ptr = "/trajectory";
+    if (!j.is_object()) {
+        return r.fail(ptr, "expected an object, got " + core::describe_json(j));
+    }
+    const auto type = j.find("type");
+    if (type == j.end() || !type->is_string()) {
+        return r.fail(ptr + "/type", "must be one of hover, circle, waypoints");
+    }
+    const auto& name = type->get_ref<const std::string&>();
+    if (name == "hover") {
+        c.type = TrajectoryConfig::Type::kHover;
+        r.object(j, ptr, {"type", "altitude_m", "start_s", "takeoff_s", "land_s"});
+    } else if (name == "circle") {
+        c.type = TrajectoryConfig::Type::kCircle;
+        r.object(j, ptr,
+                 {"type", "altitude_m", "radius_m", "speed_mps", "ramp_s", "start_s", "takeoff_s",
+                  "land_s"});
+        r.number(j, ptr, "radius_m", c.radius_m, 0.0, 50.0, true);
+        r.number(j, ptr, "speed_mps", c.speed_mps, 0.0, 10.0);
+        r.number(j, ptr, "ramp_s", c.ramp_s, 0.0, 60.0, true);
+    } else if (name == "waypoints") {
+        c.type = TrajectoryConfig::Type::kWaypoints;
+        if (!r.object(j, ptr, {"type", "points", "start_s", "takeoff_s", "land_s"})) {
+            return false;
+        }
+        const auto pts = j.find("points");
+        if (pts == j.end() || !pts->is_array() || pts->empty()) {
+            return r.fail(ptr + "/points", "expected a non-empty array of {t_s, pos}");
+        }
+        double last_t = -1.0;
+        for (std::size_t i = 0; i < pts->size(); ++i) {
+            const std::string p = ptr + "/points/" + std::to_string(i);
+            Waypoint w{0.0, Eigen::Vector3d::Zero()};
+            if (!r.object((*pts)[i], p, {"t_s", "pos", "yaw_deg"}) ||
+                !r.number((*pts)[i], p, "t_s", w.t_s, 0.0, 86400.0) ||
+                !r.number((*pts)[i], p, "yaw_deg", w.yaw_deg, -3600.0, 3600.0)) {
+                return false;
+            }
+            if (!(*pts)[i].contains("pos") || !vec3(r, (*pts)[i]["pos"], p + "/pos", w.pos_m)) {
+                return r.fail(p + "/pos", "missing or not an array of 3 numbers");
+            }
+            if (w.t_s <= last_t) {
+                return r.fail(p + "/t_s", "waypoint times must increase");
+            }
+            last_t = w.t_s;
+            c.waypoints.push_back(w);
+        }
+    } else {
+        return r.fail(ptr + "/type",
+                      "must be one of hover, circle, waypoints, got \"" + name + "\"");
+    }
+    r.number(j, ptr, "altitude_m", c.altitude_m, 0.0, 10.0, true);
+    r.number(j, ptr, "start_s", c.start_s, 0.0, 3600.0);
+    r.number(j, ptr, "takeoff_s", c.takeoff_s, 0.0, 60.0, true);
+    if (j.contains("land_s")) {
+        double land = 0.0;
+        if (r.number(j, ptr, "land_s", land, c.start_s + c.takeoff_s, 86400.0)) {
+            c.land_s = land;
+        }
+    }
+    return r.ok();
+}
+
+bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInjection& f) {
+    if (!j.is_object()) {
+        return r.fail(ptr, "expected an object, got " + core::describe_json(j));
+    }
+    const auto type = j.find("type");
+    const auto* name = type == j.end() ? nullptr : type->get_ptr<const std::string*>();
+    const auto found = name == nullptr ? kFaultInjectionNames.end()
+                                       : std::find(kFaultInjectionNames.begin(),
+                                                   kFaultInjectionNames.end(), *name);
+    if (found == kFaultInjectionNames.end()) {
+        return r.fail(ptr + "/type", "must be one of unbalance, motor_failure, deck_detach");
+    }
+    f.type = static_cast<FaultInjection::Type>(found - kFaultInjectionNames.begin());
+    std::int64_t prop = f.propeller;
+    switch (f.type) {
+        case FaultInjection::Type::kUnbalance:
+            if (r.object(j, ptr, {"type", "at_s", "propeller", "mg_mm"}) &&
+                r.require(j, ptr, "propeller") && r.require(j, ptr, "mg_mm")) {
+                r.integer(j, ptr, "propeller", prop, 1, 4);
+                r.number(j, ptr, "mg_mm", f.mg_mm, 0.0, 1e5);
+            }
+            break;
+        case FaultInjection::Type::kMotorFailure:
+            if (r.object(j, ptr, {"type", "at_s", "propeller"}) && r.require(j, ptr, "propeller")) {
+                r.integer(j, ptr, "propeller", prop, 1, 4);
+            }
+            break;
+        case FaultInjection::Type::kDeckDetach:
+            r.object(j, ptr, {"type", "at_s"});
+            break;
+    }
+    f.propeller = static_cast<int>(prop);
+    r.number(j, ptr, "at_s", f.at_s, 0.0, 86400.0);
+    return r.ok();
+}
+
+}  // namespace
+
+PositionSetpoint setpoint_at(const TrajectoryConfig& c, double t) {
+    PositionSetpoint sp;
+    if (t < c.start_s) {
+        sp.motors_off = true;
+        return sp;
+    }
+    const Eigen::Vector3d ground_start =
+        c.type == TrajectoryConfig::Type::kWaypoints
+            ? Eigen::Vector3d(c.waypoints.front().pos_m.x(), c.waypoints.front().pos_m.y(), 0.0)
+        : c.type == TrajectoryConfig::Type::kCircle ? Eigen::Vector3d(c.radius_m, 0.0, 0.0)
+                                                    : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d first = c.type == TrajectoryConfig::Type::kWaypoints
+                                      ? c.waypoints.front().pos_m
+                                      : Eigen::Vector3d(ground_start.x(), 0.0, c.altitude_m);
+    const double climb_end = c.start_s + c.takeoff_s;
+    if (t < climb_end) {
+        const double k = smooth_ramp((t - c.start_s) / c.takeoff_s);
+        sp.pos_m = ground_start + k * (first - ground_start);
+        sp.vel_mps = (first - ground_start) / c.takeoff_s;
+        return sp;
+    }
+    const double tau = t - climb_end;
+    switch (c.type) {
+        case TrajectoryConfig::Type::kHover:
+            sp.pos_m = first;
+            break;
+        case TrajectoryConfig::Type::kCircle: {
+            // Speed ramps linearly over ramp_s, then holds: arc length s(tau).
+            const double v = c.speed_mps * smooth_ramp(tau / c.ramp_s);
+            const double s = tau < c.ramp_s ? c.speed_mps * tau * tau / (2.0 * c.ramp_s)
+                                            : c.speed_mps * (tau - c.ramp_s / 2.0);
+            const double a = s / c.radius_m;
+            sp.pos_m = {c.radius_m * std::cos(a), c.radius_m * std::sin(a), c.altitude_m};
+            sp.vel_mps = {-v * std::sin(a), v * std::cos(a), 0.0};
+            break;
+        }
+        case TrajectoryConfig::Type::kWaypoints: {
+            const auto& w = c.waypoints;
+            sp.pos_m = w.back().pos_m;
+            sp.yaw_deg = w.back().yaw_deg;
+            for (std::size_t i = 0; i + 1 < w.size(); ++i) {
+                if (tau < w[i + 1].t_s) {
+                    if (tau <= w[i].t_s) {
+                        sp.pos_m = w[i].pos_m;
+                        sp.yaw_deg = w[i].yaw_deg;
+                        break;
+                    }
+                    const double dt = w[i + 1].t_s - w[i].t_s;
+                    const double k = (tau - w[i].t_s) / dt;
+                    sp.pos_m = w[i].pos_m + k * (w[i + 1].pos_m - w[i].pos_m);
+                    sp.vel_mps = (w[i + 1].pos_m - w[i].pos_m) / dt;
+                    sp.yaw_deg = w[i].yaw_deg + k * (w[i + 1].yaw_deg - w[i].yaw_deg);
+                    break;
+                }
+            }
+            break;
+        }
+    }
+    if (c.land_s && t >= *c.land_s) {
+        // Straight down from where the trajectory would be at the landing time.
+        PositionSetpoint at_land =
+            setpoint_at(TrajectoryConfig{c.type, c.altitude_m, c.radius_m, c.speed_mps, c.ramp_s,
+                                         c.waypoints, c.start_s, c.takeoff_s, std::nullopt},
+                        *c.land_s);
+        const double z = at_land.pos_m.z() - kLandingSpeedMps * (t - *c.land_s);
+        sp.pos_m = {at_land.pos_m.x(), at_land.pos_m.y(), std::max(z, 0.0)};
+        sp.vel_mps = {0.0, 0.0, z > 0.0 ? -kLandingSpeedMps : 0.0};
+        sp.motors_off = z < -0.3;  // a moment on the floor, then motors off
+    }
+    return sp;
+}
+
+ScenarioResult parse_scenario(std::string_view text) {
+    ScenarioResult result;
+    auto doc = JsonReader::parse(text, result.error);
+    if (!doc) {
+        return result;
+    }
+    JsonReader r;
+    Scenario s;
+    if (r.object(*doc, "",
+                 {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks",
+                  "faults", "description"})) {
+        r.name(*doc, "", "vehicle", s.vehicle, false);
+        if (s.vehicle.size() > 11) {
+            r.fail("/vehicle", "must be at most 11 characters (the DDS key bound)");
+        }
+        r.number(*doc, "", "duration_s", s.duration_s, 0.0, 86400.0, true);
+        std::int64_t seed = 1;
+        if (r.integer(*doc, "", "seed", seed, 0, std::numeric_limits<std::int64_t>::max())) {
+            s.seed = static_cast<std::uint64_t>(seed);
+        }
+        std::int64_t decks = s.decks;
+        if (r.integer(*doc, "", "decks", decks, 0, 16)) {
+            s.decks = static_cast<int>(decks);
+        }
+        if (const auto it = doc->find("trajectory"); it != doc->end() && r.ok()) {
+            parse_trajectory(r, *it, s.trajectory);
+        }
+        if (const auto it = doc->find("imu");
+            it != doc->end() && r.ok() &&
+            r.object(*it, "/imu", {"acc_noise_mps2", "gyro_noise_dps"})) {
+            r.number(*it, "/imu", "acc_noise_mps2", s.imu.acc_noise_mps2, 0.0, 100.0);
+            r.number(*it, "/imu", "gyro_noise_dps", s.imu.gyro_noise_dps, 0.0, 1000.0);
+        }
+        if (const auto it = doc->find("faults"); it != doc->end() && r.ok()) {
+            if (!it->is_array()) {
+                r.fail("/faults", "expected an array, got " + core::describe_json(*it));
+            } else {
+                for (std::size_t i = 0; i < it->size() && r.ok(); ++i) {
+                    FaultInjection f;
+                    if (parse_fault(r, (*it)[i], "/faults/" + std::to_string(i), f)) {
+                        s.faults.push_back(f);
+                    }
+                }
+            }
+        }
+        if (const auto it = doc->find("description"); it != doc->end() && !it->is_string()) {
+            r.fail("/description", "expected a string");
+        }
+    }
+    if (!r.ok()) {
+        result.error = r.error();
+        return result;
+    }
+    result.scenario = std::move(s);
+    return result;
+}
+
+}  // namespace cfguard::gateway::sim

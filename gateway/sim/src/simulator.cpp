@@ -1,0 +1,158 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/sim/simulator.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <ostream>
+
+namespace cfguard::gateway::sim {
+
+namespace {
+constexpr double kCrashSpeedMps = 1.0;
+
+QuadrotorParams params_for(const Scenario&) { return QuadrotorParams{}; }
+
+// Deterministic text: fixed formats, no locale.
+template <typename... Args>
+void emit(std::ostream& out, const char* format, Args... args) {
+    char buf[512];
+    const int n = std::snprintf(buf, sizeof buf, format, args...);
+    out.write(buf, std::min<int>(n, static_cast<int>(sizeof buf) - 1));
+}
+}  // namespace
+
+Simulator::Simulator(const Scenario& scenario, std::uint64_t seed)
+    : scenario_(scenario),
+      quad_(params_for(scenario)),
+      imu_(scenario.imu, seed),
+      decks_(scenario.decks),
+      fault_applied_(scenario.faults.size(), false) {
+    summary_.vehicle = scenario.vehicle;
+}
+
+void Simulator::write_truth_header(std::ostream& truth) {
+    truth << "t_us,x,y,z,vx,vy,vz,qw,qx,qy,qz,m1,m2,m3,m4,phase,fault\n";
+}
+
+void Simulator::apply_faults(double t_s) {
+    for (std::size_t i = 0; i < scenario_.faults.size(); ++i) {
+        const FaultInjection& f = scenario_.faults[i];
+        if (fault_applied_[i] || t_s < f.at_s) {
+            continue;
+        }
+        fault_applied_[i] = true;
+        std::string label;
+        switch (f.type) {
+            case FaultInjection::Type::kUnbalance:
+                quad_.set_unbalance(f.propeller - 1, f.mg_mm);
+                label = "unbalance_p" + std::to_string(f.propeller);
+                break;
+            case FaultInjection::Type::kMotorFailure:
+                quad_.set_motor_failed(f.propeller - 1, true);
+                label = "motor_failure_p" + std::to_string(f.propeller);
+                break;
+            case FaultInjection::Type::kDeckDetach:
+                decks_ = std::max(decks_ - 1, 0);
+                label = "deck_detach";
+                break;
+        }
+        active_faults_ = active_faults_ == "none" ? label : active_faults_ + "+" + label;
+    }
+}
+
+void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
+    const double t_s = static_cast<double>(t_us_) / 1e6;
+    apply_faults(t_s);
+    const PositionSetpoint sp = setpoint_at(scenario_.trajectory, t_s);
+    const auto pwm = controller_.update(sp, quad_.state(), imu_.gyro_dps());
+    last_vz_ = quad_.state().vel_mps.z();
+    const bool was_airborne = !quad_.on_ground();
+    quad_.step(static_cast<double>(kTickUs) / 1e6, pwm);
+    imu_.sample(quad_.specific_force_body(), quad_.state().rate_rps);
+    t_us_ += kTickUs;
+    ++tick_;
+
+    if (!quad_.on_ground()) {
+        has_flown_ = true;
+        summary_.flight_s += static_cast<double>(kTickUs) / 1e6;
+    } else if (was_airborne && has_flown_) {
+        if (!summary_.landed_at_s) {
+            summary_.landed_at_s = static_cast<double>(t_us_) / 1e6;
+        }
+        if (-last_vz_ > kCrashSpeedMps) {
+            summary_.crashed = true;
+        }
+    }
+    const Eigen::Vector3d up = quad_.state().att * Eigen::Vector3d::UnitZ();
+    if (up.z() < 0.0 && !quad_.on_ground()) {
+        summary_.crashed = true;
+    }
+    write_lines(telemetry, truth);
+}
+
+void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
+    const RigidState& s = quad_.state();
+    const auto t = static_cast<long long>(t_us_);
+    const char* v = scenario_.vehicle.c_str();
+    const bool flying = !quad_.on_ground();
+    if (telemetry != nullptr) {
+        if (tick_ % 2 == 0) {
+            const auto& a = imu_.acc_raw_mps2();
+            const auto& g = imu_.gyro_dps();
+            const auto& m = quad_.pwm();
+            emit(*telemetry,
+                 R"({"t_us":%lld,"vehicle":"%s","type":"imu","acc":[%.5f,%.5f,%.5f],)"
+                 R"("gyro":[%.4f,%.4f,%.4f],"pwm":[%.0f,%.0f,%.0f,%.0f]})"
+                 "\n",
+                 t, v, a.x(), a.y(), a.z(), g.x(), g.y(), g.z(), m[0], m[1], m[2], m[3]);
+        }
+        if (tick_ % 10 == 0) {
+            emit(*telemetry,
+                 R"({"t_us":%lld,"vehicle":"%s","type":"state","vel":[%.5f,%.5f,%.5f],)"
+                 R"("pos":[%.5f,%.5f,%.5f],"flying":%s,"tumbled":false})"
+                 "\n",
+                 t, v, s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z(), s.pos_m.x(), s.pos_m.y(),
+                 s.pos_m.z(), flying ? "true" : "false");
+        }
+        if (tick_ % 500 == 0) {
+            emit(*telemetry,
+                 R"({"t_us":%lld,"vehicle":"%s","type":"decks","count":%d})"
+                 "\n",
+                 t, v, decks_);
+        }
+    }
+    if (truth != nullptr && tick_ % 10 == 0) {
+        const auto& m = quad_.pwm();
+        const char* phase = flying ? "flying" : (has_flown_ ? "landed" : "preflight");
+        emit(*truth,
+             "%lld,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.6f,%.6f,%.6f,%.6f,%.0f,%.0f,%.0f,%.0f,%s,%s\n",
+             t, s.pos_m.x(), s.pos_m.y(), s.pos_m.z(), s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z(),
+             s.att.w(), s.att.x(), s.att.y(), s.att.z(), m[0], m[1], m[2], m[3], phase,
+             active_faults_.c_str());
+    }
+}
+
+SimSummary Simulator::run(std::ostream& telemetry, std::ostream& truth,
+                          std::optional<double> duration_s) {
+    const double d = duration_s.value_or(scenario_.duration_s);
+    const auto end_us = static_cast<std::int64_t>(std::llround(d * 1e6));
+    while (t_us_ < end_us) {
+        step(&telemetry, &truth);
+    }
+    return summary_;
+}
+
+std::string summary_to_json(const SimSummary& s) {
+    char buf[256];
+    char landed[32] = "null";
+    if (s.landed_at_s) {
+        std::snprintf(landed, sizeof landed, "%.3f", *s.landed_at_s);
+    }
+    std::snprintf(buf, sizeof buf,
+                  R"({"vehicle":"%s","flight_s":%.3f,"landed_at_s":%s,"crashed":%s,)"
+                  R"("ground_distance_m":null})",
+                  s.vehicle.c_str(), s.flight_s, landed, s.crashed ? "true" : "false");
+    return buf;
+}
+
+}  // namespace cfguard::gateway::sim

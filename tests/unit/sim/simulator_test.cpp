@@ -1,0 +1,167 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/sim/simulator.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "cfguard/core/unbalance_ekf.hpp"
+
+namespace cfguard::gateway::sim {
+namespace {
+
+using ::testing::HasSubstr;
+
+const std::string kScenarios = std::string(CFGUARD_SOURCE_DIR) + "/config/scenarios/";
+
+Scenario load(const std::string& name) {
+    std::ifstream f(kScenarios + name);
+    std::ostringstream s;
+    s << f.rdbuf();
+    const auto r = parse_scenario(s.str());
+    EXPECT_TRUE(r.scenario) << name << ": " << r.error.pointer << " " << r.error.reason;
+    return r.scenario.value_or(Scenario{});
+}
+
+TEST(Simulator, HoverMotorsMatchInverseOfThrustCurveAndHoldPosition) {
+    Simulator sim(load("hover.json"), 1);
+    std::ostringstream telemetry;
+    std::ostringstream truth;
+    double pwm_sum = 0.0;
+    double err2 = 0.0;
+    int n = 0;
+    while (sim.t_us() < 30000000) {
+        sim.step(nullptr, nullptr);
+        if (sim.t_us() > 10000000) {
+            const auto& m = sim.quadrotor().pwm();
+            pwm_sum += (m[0] + m[1] + m[2] + m[3]) / 4.0;
+            err2 += (sim.quadrotor().state().pos_m - Eigen::Vector3d(0, 0, 1)).squaredNorm();
+            ++n;
+        }
+    }
+    // A quarter of 34 g on each motor through the inverse of (3.13): D = 48.66 k.
+    const double expected =
+        (-9.44e-5 + std::sqrt(9.44e-5 * 9.44e-5 + 4.0 * 1.65e-9 * 8.5)) / (2.0 * 1.65e-9);
+    EXPECT_NEAR(pwm_sum / n, expected, 0.05 * expected);
+    EXPECT_LT(std::sqrt(err2 / n), 0.05);
+    EXPECT_FALSE(sim.summary().crashed);
+}
+
+TEST(Simulator, SameSeedSameBytesOtherSeedOtherNoise) {
+    const Scenario s = load("hover.json");
+    const auto run = [&s](std::uint64_t seed) {
+        Simulator sim(s, seed);
+        std::ostringstream telemetry;
+        std::ostringstream truth;
+        sim.run(telemetry, truth, 3.0);
+        return telemetry.str() + truth.str();
+    };
+    EXPECT_EQ(run(5), run(5));
+    EXPECT_NE(run(5), run(6));
+}
+
+TEST(Simulator, WritesTheInputFormatOfTheCommandsAtTheirRates) {
+    Simulator sim(load("hover.json"), 1);
+    std::ostringstream telemetry;
+    std::ostringstream truth;
+    Simulator::write_truth_header(truth);
+    sim.run(telemetry, truth, 1.0);
+    const std::string t = telemetry.str();
+    const auto count = [&t](const char* what) {
+        std::size_t n = 0;
+        for (auto p = t.find(what); p != std::string::npos; p = t.find(what, p + 1)) {
+            ++n;
+        }
+        return n;
+    };
+    EXPECT_EQ(count(R"("type":"state")"), 100u);          // 100 Hz
+    EXPECT_EQ(count(R"("type":"imu")"), 500u);            // 500 Hz
+    EXPECT_EQ(count(R"("type":"decks","count":2)"), 2u);  // 2 Hz
+    EXPECT_THAT(truth.str(),
+                HasSubstr("t_us,x,y,z,vx,vy,vz,qw,qx,qy,qz,m1,m2,m3,m4,phase,fault\n"));
+    EXPECT_THAT(truth.str(), HasSubstr(",preflight,none\n"));
+}
+
+TEST(Simulator, DeckDetachDropsTheCount) {
+    Scenario s = load("hover.json");
+    s.faults.push_back({FaultInjection::Type::kDeckDetach, 0.6, 1, 0.0});
+    Simulator sim(s, 1);
+    std::ostringstream telemetry;
+    std::ostringstream truth;
+    sim.run(telemetry, truth, 1.0);
+    EXPECT_THAT(telemetry.str(),
+                HasSubstr(R"({"t_us":500000,"vehicle":"cf1","type":"decks","count":2})"));
+    EXPECT_THAT(telemetry.str(),
+                HasSubstr(R"({"t_us":1000000,"vehicle":"cf1","type":"decks","count":1})"));
+    EXPECT_THAT(truth.str(), HasSubstr(",deck_detach\n"));
+}
+
+// The simulated flights make the total unbalance power observable: the root-sum-square of the
+// four estimates matches the injected m*r. (Which propeller carries it is only weakly excited
+// by these flights; docs/simulator.md.)
+TEST(Simulator, ImuStreamCarriesTheUnbalanceForTheEstimator) {
+    const auto run = [](const std::string& scenario) {
+        Simulator sim(load(scenario), 3);
+        core::UnbalanceEkf ekf{core::UnbalanceConfig{}};
+        std::ostringstream null_truth;
+        std::ostringstream telemetry;
+        sim.run(telemetry, null_truth, 36.0);
+        std::istringstream in(telemetry.str());
+        std::string line;
+        while (std::getline(in, line)) {
+            std::array<double, 3> a{};
+            std::array<double, 4> m{};
+            long long t = 0;
+            double g0, g1, g2;
+            if (std::sscanf(line.c_str(),
+                            R"({"t_us":%lld,"vehicle":"cf1","type":"imu","acc":[%lf,%lf,%lf],)"
+                            R"("gyro":[%lf,%lf,%lf],"pwm":[%lf,%lf,%lf,%lf]})",
+                            &t, &a[0], &a[1], &a[2], &g0, &g1, &g2, &m[0], &m[1], &m[2],
+                            &m[3]) == 11) {
+                ekf.update(t, a, m);
+            }
+        }
+        return ekf.estimate();
+    };
+    const auto damaged = run("thesis-5.4-prop2.json");
+    double rss = 0.0;
+    for (const double u : damaged.unbalance_mg_mm) {
+        rss += u * u;
+    }
+    EXPECT_NEAR(std::sqrt(rss), 374.0, 0.2 * 374.0);
+    const auto nominal = run("thesis-5.4-nominal.json");
+    EXPECT_EQ(nominal.damaged, 0);
+    for (const double u : nominal.unbalance_mg_mm) {
+        EXPECT_LT(u, core::UnbalanceConfig{}.flag_mg_mm);
+    }
+}
+
+TEST(Scenario, ErrorsNameTheirPointer) {
+    EXPECT_EQ(parse_scenario(R"({"trajectory": {"type": "spiral"}})").error.pointer,
+              "/trajectory/type");
+    EXPECT_EQ(parse_scenario(R"({"trajectory": {"type": "hover", "radius_m": 1}})").error.pointer,
+              "/trajectory/radius_m");
+    EXPECT_EQ(parse_scenario(R"({"faults": [{"type": "unbalance", "propeller": 5, "mg_mm": 1}]})")
+                  .error.pointer,
+              "/faults/0/propeller");
+    EXPECT_EQ(parse_scenario(R"({"vehicle": "a-very-long-name"})").error.pointer, "/vehicle");
+    EXPECT_EQ(parse_scenario(R"({"trajectory": {"type": "waypoints", "points": [
+        {"t_s": 1, "pos": [0, 0, 1]}, {"t_s": 1, "pos": [1, 0, 1]}]}})")
+                  .error.pointer,
+              "/trajectory/points/1/t_s");
+    EXPECT_THAT(parse_scenario("{").error.reason, HasSubstr("syntax error at line 1"));
+    EXPECT_EQ(parse_scenario(R"({"durations": 5})").error.pointer, "/durations");
+}
+
+TEST(Scenario, EveryShippedScenarioParses) {
+    for (const char* name : {"hover.json", "thesis-5.4-nominal.json", "thesis-5.4-prop2.json",
+                             "thesis-5.4-prop4.json"}) {
+        load(name);
+    }
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::sim
