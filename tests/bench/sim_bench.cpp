@@ -18,7 +18,7 @@ Scenario circle() {
     s.trajectory.radius_m = 1.4;
     s.trajectory.altitude_m = 1.8;
     s.trajectory.speed_mps = 1.0;
-    s.faults.push_back({FaultInjection::Type::kUnbalance, 0.0, 2, 374.0});
+    s.faults.push_back({FaultInjection::Type::kUnbalance, 0.0, 2, 374.0, 0.0, std::nullopt});
     return s;
 }
 

@@ -99,7 +99,9 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
                                        : std::find(kFaultInjectionNames.begin(),
                                                    kFaultInjectionNames.end(), *name);
     if (found == kFaultInjectionNames.end()) {
-        return r.fail(ptr + "/type", "must be one of unbalance, motor_failure, deck_detach");
+        return r.fail(ptr + "/type",
+                      "must be one of unbalance, motor_failure, deck_detach, sweep_noise, "
+                      "lighthouse_outage");
     }
     f.type = static_cast<FaultInjection::Type>(found - kFaultInjectionNames.begin());
     std::int64_t prop = f.propeller;
@@ -119,6 +121,21 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
         case FaultInjection::Type::kDeckDetach:
             r.object(j, ptr, {"type", "at_s"});
             break;
+        case FaultInjection::Type::kSweepNoise:
+            if (r.object(j, ptr, {"type", "at_s", "sigma_multiple", "duration_s"}) &&
+                r.require(j, ptr, "sigma_multiple")) {
+                r.number(j, ptr, "sigma_multiple", f.sigma_multiple, 0.0, 1000.0);
+            }
+            break;
+        case FaultInjection::Type::kLighthouseOutage:
+            r.object(j, ptr, {"type", "at_s", "duration_s"});
+            break;
+    }
+    if (j.contains("duration_s")) {
+        double d = 0.0;
+        if (r.number(j, ptr, "duration_s", d, 0.0, 86400.0, true)) {
+            f.duration_s = d;
+        }
     }
     f.propeller = static_cast<int>(prop);
     r.number(j, ptr, "at_s", f.at_s, 0.0, 86400.0);

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <ostream>
 
 namespace cfguard::gateway::sim {
@@ -25,9 +26,89 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed)
     : scenario_(scenario),
       quad_(params_for(scenario)),
       imu_(scenario.imu, seed),
+      ekf_(Eigen::Vector3d::Zero()),
+      // Two stations in opposite corners of a 4 m x 4 m area, 2.6 m up, aimed at its centre.
+      stations_{looking_at({-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5}),
+                looking_at({2.0, 2.0, 2.6}, {0.0, 0.0, 0.5})},
+      lighthouse_rng_(seed ^ 0x9e3779b97f4a7c15ULL),
       decks_(scenario.decks),
       fault_applied_(scenario.faults.size(), false) {
     summary_.vehicle = scenario.vehicle;
+    outlier_filter_.reset(0);
+}
+
+bool Simulator::fault_active(FaultInjection::Type type, double t_s, double* k) const {
+    for (const auto& f : scenario_.faults) {
+        if (f.type == type && t_s >= f.at_s && (!f.duration_s || t_s < f.at_s + *f.duration_s)) {
+            if (k != nullptr) {
+                *k = std::max(*k, f.sigma_multiple);
+            }
+            return true;
+        }
+    }
+    return false;
+}
+
+void Simulator::lighthouse_result(std::ostream* telemetry) {
+    const double t_s = static_cast<double>(t_us_) / 1e6;
+    if (fault_active(FaultInjection::Type::kLighthouseOutage, t_s, nullptr)) {
+        return;
+    }
+    double k = 0.0;
+    static_cast<void>(fault_active(FaultInjection::Type::kSweepNoise, t_s, &k));
+    const int b = next_station_;
+    next_station_ = 1 - next_station_;
+    const BaseStation& bs = stations_[b];
+    const RigidState& truth = quad_.state();
+    const Eigen::Matrix3d r_true = truth.att.toRotationMatrix();
+    const auto t = static_cast<long long>(t_us_);
+    for (int sensor = 0; sensor < 4; ++sensor) {
+        const Eigen::Vector3d offset(kDeckSensorsXY[sensor][0], kDeckSensorsXY[sensor][1], 0.0);
+        for (int sweep = 0; sweep < 2; ++sweep) {
+            const auto real = sweep_angle(bs, truth.pos_m + r_true * offset, sweep);
+            const Eigen::Vector3d est_point = ekf_.position() + ekf_.attitude() * offset;
+            const auto predicted = sweep_angle(bs, est_point, sweep);
+            if (!real || !predicted) {
+                continue;
+            }
+            // Thesis 5.1: the injected noise enters before the outlier filter.
+            const double measured = real->angle + kSweepStdRad * unit_(lighthouse_rng_) +
+                                    k * kSweepStdRad * unit_(lighthouse_rng_);
+            const double error = measured - predicted->angle;
+            const Eigen::Vector3d sr = bs.rot.transpose() * (est_point - bs.pos_m);
+            if (!outlier_filter_.validate(t_us_ / 1000, std::hypot(sr.x(), sr.y()), error)) {
+                continue;
+            }
+            OnboardEkf::Vector9 h = OnboardEkf::Vector9::Zero();
+            h.segment<3>(0) = predicted->jacobian;
+            const ScalarUpdate u = ekf_.update(error, h, kSweepStdRad);
+            if (telemetry != nullptr) {
+                emit(*telemetry,
+                     R"({"t_us":%lld,"vehicle":"%s","type":"update","channel":"sweep",)"
+                     R"("sensor":%d,"basestation":%d,"innovation":%.9g,"variance":%.9g})"
+                     "\n",
+                     t, scenario_.vehicle.c_str(), sensor, b, u.innovation, u.variance);
+            }
+        }
+    }
+    // Heading: the yaw the deck's beams give, against the estimate's (reference §10.3).
+    const auto yaw_of = [](const Eigen::Quaterniond& q) {
+        const Eigen::Vector3d fwd = q * Eigen::Vector3d::UnitX();
+        return std::atan2(fwd.y(), fwd.x());
+    };
+    const double measured_yaw = yaw_of(truth.att) + kHeadingStdRad * unit_(lighthouse_rng_);
+    const double error =
+        std::remainder(measured_yaw - yaw_of(ekf_.attitude()), 2.0 * std::numbers::pi);
+    OnboardEkf::Vector9 h = OnboardEkf::Vector9::Zero();
+    h[8] = 1.0;
+    const ScalarUpdate u = ekf_.update(error, h, kHeadingStdRad);
+    if (telemetry != nullptr) {
+        emit(*telemetry,
+             R"({"t_us":%lld,"vehicle":"%s","type":"update","channel":"heading",)"
+             R"("basestation":%d,"innovation":%.9g,"variance":%.9g})"
+             "\n",
+             t, scenario_.vehicle.c_str(), b, u.innovation, u.variance);
+    }
 }
 
 void Simulator::write_truth_header(std::ostream& truth) {
@@ -55,6 +136,12 @@ void Simulator::apply_faults(double t_s) {
                 decks_ = std::max(decks_ - 1, 0);
                 label = "deck_detach";
                 break;
+            case FaultInjection::Type::kSweepNoise:
+                label = "sweep_noise";
+                break;
+            case FaultInjection::Type::kLighthouseOutage:
+                label = "lighthouse_outage";
+                break;
         }
         active_faults_ = active_faults_ == "none" ? label : active_faults_ + "+" + label;
     }
@@ -64,13 +151,26 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     const double t_s = static_cast<double>(t_us_) / 1e6;
     apply_faults(t_s);
     const PositionSetpoint sp = setpoint_at(scenario_.trajectory, t_s);
-    const auto pwm = controller_.update(sp, quad_.state(), imu_.gyro_dps());
+    RigidState estimate;
+    estimate.pos_m = ekf_.position();
+    estimate.vel_mps = ekf_.velocity_world();
+    estimate.att = ekf_.attitude();
+    const auto pwm = controller_.update(sp, estimate, imu_.gyro_dps());
     last_vz_ = quad_.state().vel_mps.z();
     const bool was_airborne = !quad_.on_ground();
     quad_.step(static_cast<double>(kTickUs) / 1e6, pwm);
     imu_.sample(quad_.specific_force_body(), quad_.state().rate_rps);
+    acc_sum_ += imu_.acc_mps2();
+    gyro_sum_ += imu_.gyro_dps() * (std::numbers::pi / 180.0);
+    ++imu_count_;
     t_us_ += kTickUs;
     ++tick_;
+    if (tick_ % 10 == 0) {  // EKF predict at 100 Hz on the averaged IMU (reference §8)
+        ekf_.predict(0.01, acc_sum_ / imu_count_, gyro_sum_ / imu_count_, !quad_.on_ground());
+        acc_sum_.setZero();
+        gyro_sum_.setZero();
+        imu_count_ = 0;
+    }
 
     if (!quad_.on_ground()) {
         has_flown_ = true;
@@ -87,11 +187,16 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     if (up.z() < 0.0 && !quad_.on_ground()) {
         summary_.crashed = true;
     }
+    if (tick_ % 20 == 0) {
+        lighthouse_result(telemetry);
+    }
     write_lines(telemetry, truth);
 }
 
 void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
     const RigidState& s = quad_.state();
+    const Eigen::Vector3d est_pos = ekf_.position();
+    const Eigen::Vector3d est_vel = ekf_.velocity_world();
     const auto t = static_cast<long long>(t_us_);
     const char* v = scenario_.vehicle.c_str();
     const bool flying = !quad_.on_ground();
@@ -111,8 +216,8 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
                  R"({"t_us":%lld,"vehicle":"%s","type":"state","vel":[%.5f,%.5f,%.5f],)"
                  R"("pos":[%.5f,%.5f,%.5f],"flying":%s,"tumbled":false})"
                  "\n",
-                 t, v, s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z(), s.pos_m.x(), s.pos_m.y(),
-                 s.pos_m.z(), flying ? "true" : "false");
+                 t, v, est_vel.x(), est_vel.y(), est_vel.z(), est_pos.x(), est_pos.y(), est_pos.z(),
+                 flying ? "true" : "false");
         }
         if (tick_ % 500 == 0) {
             emit(*telemetry,

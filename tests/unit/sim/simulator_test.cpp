@@ -87,7 +87,7 @@ TEST(Simulator, WritesTheInputFormatOfTheCommandsAtTheirRates) {
 
 TEST(Simulator, DeckDetachDropsTheCount) {
     Scenario s = load("hover.json");
-    s.faults.push_back({FaultInjection::Type::kDeckDetach, 0.6, 1, 0.0});
+    s.faults.push_back({FaultInjection::Type::kDeckDetach, 0.6, 1, 0.0, 0.0, std::nullopt});
     Simulator sim(s, 1);
     std::ostringstream telemetry;
     std::ostringstream truth;

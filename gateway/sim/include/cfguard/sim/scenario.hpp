@@ -42,14 +42,16 @@ PositionSetpoint setpoint_at(const TrajectoryConfig& c, double t_s);
 
 /// A fault injected at a time of the flight.
 struct FaultInjection {
-    enum class Type { kUnbalance, kMotorFailure, kDeckDetach };
+    enum class Type { kUnbalance, kMotorFailure, kDeckDetach, kSweepNoise, kLighthouseOutage };
     Type type = Type::kUnbalance;
     double at_s = 0.0;
-    int propeller = 1;   // 1..4 (unbalance, motor_failure)
-    double mg_mm = 0.0;  // unbalance m*r
+    int propeller = 1;            // 1..4 (unbalance, motor_failure)
+    double mg_mm = 0.0;           // unbalance m*r
+    double sigma_multiple = 0.0;  // sweep_noise: extra noise of k * sigma_R on every sweep angle
+    std::optional<double> duration_s;  // sweep_noise, lighthouse_outage: to the end if absent
 };
-inline constexpr std::array<std::string_view, 3> kFaultInjectionNames{"unbalance", "motor_failure",
-                                                                      "deck_detach"};
+inline constexpr std::array<std::string_view, 5> kFaultInjectionNames{
+    "unbalance", "motor_failure", "deck_detach", "sweep_noise", "lighthouse_outage"};
 
 struct Scenario {
     std::string vehicle = "cf1";

@@ -6,8 +6,12 @@
 #include <optional>
 #include <string>
 
+#include <random>
+
 #include "cfguard/sim/controller.hpp"
+#include "cfguard/sim/ekf.hpp"
 #include "cfguard/sim/imu.hpp"
+#include "cfguard/sim/lighthouse.hpp"
 #include "cfguard/sim/quadrotor.hpp"
 #include "cfguard/sim/scenario.hpp"
 
@@ -20,13 +24,15 @@ struct SimSummary {
     bool crashed = false;               // touchdown faster than 1 m/s, or tilted over 90 deg
 };
 
-/// One simulated Crazyflie: physics and motors at 1 kHz, the IMU at 1 kHz, the firmware's
-/// cascaded PID controller, the scenario's trajectory and fault injections. The controller is
-/// fed the true position, velocity and attitude (the on-board EKF is not modelled yet) and the
-/// filtered gyro. Writes `cfguard detect`/`arbitrate`/`unbalance` input lines: state at 100 Hz,
-/// imu at 500 Hz (the accelerometer before the firmware's 30 Hz low-pass, as cfguard's IMU
-/// stream carries it; docs/unbalance.md says why), decks at 2 Hz, and truth.csv rows at 100 Hz.
-/// Deterministic for a scenario and seed. Not thread safe.
+/// One simulated Crazyflie: physics and motors at 1 kHz, the IMU at 1 kHz, the on-board EKF
+/// (predict at 100 Hz on the averaged IMU), Lighthouse V2 with two base stations (a result every
+/// 20 ms, alternating stations, each giving 4 sensors x 2 sweeps of angle updates with
+/// sigma_R = 1 mrad, then a heading update), the outlier filter, the firmware's cascaded PID
+/// controller flying on the EKF's estimate, the scenario's trajectory and fault injections. Writes
+/// `cfguard detect`/`arbitrate`/`unbalance` input lines: state at 100 Hz, imu at 500 Hz (the
+/// accelerometer before the firmware's 30 Hz low-pass, as cfguard's IMU stream carries it;
+/// docs/unbalance.md says why), decks at 2 Hz, and truth.csv rows at 100 Hz. Deterministic for a
+/// scenario and seed. Not thread safe.
 class Simulator {
 public:
     static constexpr std::int64_t kTickUs = 1000;
@@ -45,14 +51,32 @@ public:
 
     static void write_truth_header(std::ostream& truth);
 
+    [[nodiscard]] const OnboardEkf& ekf() const { return ekf_; }
+
+    /// sigma_R of LH2 sweep angles (reference §9.3, thesis 5.1).
+    static constexpr double kSweepStdRad = 0.001;
+    /// Heading (yaw error) measurement std (reference §10.3).
+    static constexpr double kHeadingStdRad = 0.01;
+
 private:
     void apply_faults(double t_s);
+    void lighthouse_result(std::ostream* telemetry);
+    [[nodiscard]] bool fault_active(FaultInjection::Type type, double t_s, double* k) const;
     void write_lines(std::ostream* telemetry, std::ostream* truth);
 
     Scenario scenario_;
     Quadrotor quad_;
     Imu imu_;
     CascadedController controller_;
+    OnboardEkf ekf_;
+    std::array<BaseStation, 2> stations_;
+    LighthouseOutlierFilter outlier_filter_;
+    std::mt19937_64 lighthouse_rng_;
+    std::normal_distribution<double> unit_{0.0, 1.0};
+    Eigen::Vector3d acc_sum_ = Eigen::Vector3d::Zero();
+    Eigen::Vector3d gyro_sum_ = Eigen::Vector3d::Zero();
+    int imu_count_ = 0;
+    int next_station_ = 0;
     std::int64_t t_us_ = 0;
     std::uint64_t tick_ = 0;
     int decks_;

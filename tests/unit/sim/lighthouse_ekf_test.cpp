@@ -1,0 +1,173 @@
+// SPDX-License-Identifier: Apache-2.0
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "cfguard/sim/lighthouse.hpp"
+#include "cfguard/sim/simulator.hpp"
+
+namespace cfguard::gateway::sim {
+namespace {
+
+const double kTan30 = std::tan(std::numbers::pi / 6.0);
+
+TEST(SweepAngle, ClosedFormOnTheRotorAxisAndAboveIt) {
+    const BaseStation bs = looking_at({0, 0, 0}, {1, 0, 0});  // rotor frame = world frame
+    // On the axis: both sweeps read 0.
+    EXPECT_NEAR(sweep_angle(bs, {2, 0, 0}, 0)->angle, 0.0, 1e-12);
+    EXPECT_NEAR(sweep_angle(bs, {2, 0, 0}, 1)->angle, 0.0, 1e-12);
+    // 0.5 m above the axis at 2 m: asin(z tan(t) / r) with t = -30 / +30 deg.
+    EXPECT_NEAR(sweep_angle(bs, {2, 0, 0.5}, 0)->angle, std::asin(-0.5 * kTan30 / 2.0), 1e-12);
+    EXPECT_NEAR(sweep_angle(bs, {2, 0, 0.5}, 1)->angle, std::asin(0.5 * kTan30 / 2.0), 1e-12);
+    // 1 m to the left at 2 m, level: the azimuth.
+    EXPECT_NEAR(sweep_angle(bs, {2, 1, 0}, 0)->angle, std::atan2(1.0, 2.0), 1e-12);
+    // Behind the station: no angle.
+    EXPECT_FALSE(sweep_angle(bs, {-2, 0, 0}, 0));
+}
+
+TEST(SweepAngle, JacobianMatchesFiniteDifferences) {
+    const BaseStation bs = looking_at({-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5});
+    const Eigen::Vector3d p(0.3, -0.4, 1.1);
+    for (int sweep = 0; sweep < 2; ++sweep) {
+        const auto m = sweep_angle(bs, p, sweep);
+        ASSERT_TRUE(m);
+        for (int i = 0; i < 3; ++i) {
+            Eigen::Vector3d d = Eigen::Vector3d::Zero();
+            d[i] = 1e-6;
+            const double numeric =
+                (sweep_angle(bs, p + d, sweep)->angle - sweep_angle(bs, p - d, sweep)->angle) /
+                2e-6;
+            EXPECT_NEAR(m->jacobian[i], numeric, 1e-6) << "sweep " << sweep << " axis " << i;
+        }
+    }
+}
+
+TEST(OutlierFilter, ClosedFilterRejectsBadSamplesAndRunsOfBadOnesReopenIt) {
+    LighthouseOutlierFilter f;
+    f.reset(0);
+    // Good samples every 2 ms widen the window (+4 ms each, from -16): after five the filter
+    // is closed (window +4 > 2 ms spacing).
+    std::int64_t t = 0;
+    for (int i = 0; i < 5; ++i) {
+        EXPECT_TRUE(f.validate(t, 2.0, 0.001));  // 2 mm off the plane: good
+        t += 2;
+    }
+    for (int i = 0; i < 5; ++i) {
+        EXPECT_TRUE(f.validate(t, 2.0, 0.001));
+        t += 2;
+    }
+    EXPECT_FALSE(f.validate(t, 2.0, 0.05));  // 10 cm off: rejected while closed
+    // A run of bad samples drives the window negative: the filter opens and accepts them.
+    bool accepted = false;
+    for (int i = 0; i < 20 && !accepted; ++i) {
+        t += 2;
+        accepted = f.validate(t, 2.0, 0.05);
+    }
+    EXPECT_TRUE(accepted);
+}
+
+std::string fly(const Scenario& s, double seconds) {
+    Simulator sim(s, s.seed);
+    std::ostringstream telemetry;
+    std::ostringstream truth;
+    sim.run(telemetry, truth, seconds);
+    return telemetry.str();
+}
+
+struct NisStats {
+    double mean = 0.0;
+    double above_99th = 0.0;
+    std::size_t n = 0;
+};
+
+NisStats sweep_nis(const std::string& telemetry, double from_s, double to_s) {
+    std::istringstream in(telemetry);
+    std::string line;
+    double sum = 0.0;
+    std::size_t above = 0;
+    NisStats st;
+    while (std::getline(in, line)) {
+        long long t = 0;
+        int sensor = 0;
+        int bs = 0;
+        double eps = 0.0;
+        double s = 0.0;
+        if (std::sscanf(line.c_str(),
+                        R"({"t_us":%lld,"vehicle":"cf1","type":"update","channel":"sweep",)"
+                        R"("sensor":%d,"basestation":%d,"innovation":%lf,"variance":%lf})",
+                        &t, &sensor, &bs, &eps, &s) == 5 &&
+            static_cast<double>(t) > from_s * 1e6 && static_cast<double>(t) < to_s * 1e6) {
+            const double eta = eps * eps / s;
+            sum += eta;
+            above += eta > 6.63 ? 1 : 0;  // the 99th percentile of chi2(1)
+            ++st.n;
+        }
+    }
+    st.mean = sum / static_cast<double>(st.n);
+    st.above_99th = static_cast<double>(above) / static_cast<double>(st.n);
+    return st;
+}
+
+Scenario hover(double seconds) {
+    Scenario s;
+    s.duration_s = seconds;
+    s.seed = 2;
+    return s;
+}
+
+TEST(SimulatedEkf, NominalSweepNisIsChiSquaredOne) {
+    const auto st = sweep_nis(fly(hover(30.0), 30.0), 5.0, 30.0);
+    EXPECT_GT(st.n, 8000u);  // ~400 updates/s
+    EXPECT_GE(st.mean, 0.7);
+    EXPECT_LE(st.mean, 1.5);
+    EXPECT_LE(st.above_99th, 0.03);
+}
+
+TEST(SimulatedEkf, InjectedSweepNoiseRaisesNisToOnePlusKSquared) {
+    for (const double k : {4.0, 6.0}) {
+        Scenario s = hover(20.0);
+        FaultInjection f;
+        f.type = FaultInjection::Type::kSweepNoise;
+        f.sigma_multiple = k;
+        f.at_s = 10.0;
+        s.faults.push_back(f);
+        const auto st = sweep_nis(fly(s, 20.0), 10.5, 20.0);
+        EXPECT_NEAR(st.mean, 1.0 + k * k, 0.35 * (1.0 + k * k)) << "k = " << k;
+    }
+}
+
+TEST(SimulatedEkf, TotalOutageStopsSweepsAndTheEstimateDrifts) {
+    Scenario s;
+    s.seed = 2;
+    s.trajectory.type = TrajectoryConfig::Type::kCircle;
+    s.trajectory.radius_m = 1.4;
+    s.trajectory.altitude_m = 1.8;
+    s.trajectory.speed_mps = 1.0;
+    FaultInjection f;
+    f.type = FaultInjection::Type::kLighthouseOutage;
+    f.at_s = 10.0;
+    s.faults.push_back(f);
+    Simulator sim(s, 2);
+    std::ostringstream telemetry;
+    double error_before = 0.0;
+    while (sim.t_us() < 13000000) {
+        sim.step(&telemetry, nullptr);
+        const double err = (sim.ekf().velocity_world() - sim.quadrotor().state().vel_mps).norm();
+        if (sim.t_us() == 10000000) {
+            error_before = err;
+        }
+    }
+    const double error_after =
+        (sim.ekf().velocity_world() - sim.quadrotor().state().vel_mps).norm();
+    EXPECT_LT(error_before, 0.05);
+    EXPECT_GT(error_after, 3.0 * error_before);
+    EXPECT_EQ(sweep_nis(telemetry.str(), 10.001, 13.0).n, 0u);  // only the predict step runs
+    // The position uncertainty grows without updates.
+    EXPECT_GT(sim.ekf().covariance()(0, 0), 1e-3);
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::sim
