@@ -68,3 +68,17 @@ if(CFGUARD_BUILD_GATEWAY)
   set_tests_properties(replay.sim_nominal_flight_through_unbalance replay.sim_hover_through_detect
                        replay.sim_bad_scenario_exits_2 PROPERTIES LABELS replay TIMEOUT 120)
 endif()
+
+if(CFGUARD_BUILD_GATEWAY)
+  # Table 5.3 scenario: an outage on the circle, the override, a landing with its ground
+  # distance in the summary (the distances themselves are evaluated in docs/simulator.md).
+  foreach(strategy kalman velocity-pwm)
+    add_test(NAME replay.sim_thesis53_1ms_${strategy}_lands
+      COMMAND sh -c "\"$0\" run --scenario \"$1\" --strategy $2 --out \"$3\" | grep -q '\"landed_at_s\":[0-9].*\"ground_distance_m\":[0-9]'"
+              $<TARGET_FILE:cfguard-sim>
+              ${PROJECT_SOURCE_DIR}/config/scenarios/thesis-5.3-circle-1ms.json ${strategy}
+              ${out}/sim53_${strategy})
+    set_tests_properties(replay.sim_thesis53_1ms_${strategy}_lands PROPERTIES LABELS replay
+                         TIMEOUT 120)
+  endforeach()
+endif()

@@ -77,19 +77,29 @@ void CascadedController::reset() {
     thrust_ = 0.0;
 }
 
-std::array<double, 4> CascadedController::update(const PositionSetpoint& sp, const RigidState& est,
+std::array<double, 4> CascadedController::update(const ControlSetpoint& sp, const RigidState& est,
                                                  const Eigen::Vector3d& gyro_dps) {
+    using Mode = ControlSetpoint::Mode;
     const std::uint64_t tick = tick_++;
     if (sp.motors_off) {
         reset();
         return {0.0, 0.0, 0.0, 0.0};
     }
+    const std::array<int, 4> modes{static_cast<int>(sp.x), static_cast<int>(sp.y),
+                                   static_cast<int>(sp.z), sp.z_raw ? 1 : 0};
+    if (modes != modes_) {
+        reset();
+        modes_ = modes;
+    }
     const Eigen::Vector3d att = euler_deg(est.att);
     if (tick % 10 == 0) {
         // Position loop -> velocity setpoint (world), velocity loop -> attitude and thrust.
-        vel_sp_.x() = sp.vel_mps.x() + pos_x_.update(sp.pos_m.x(), est.pos_m.x());
-        vel_sp_.y() = sp.vel_mps.y() + pos_y_.update(sp.pos_m.y(), est.pos_m.y());
-        vel_sp_.z() = sp.vel_mps.z() + pos_z_.update(sp.pos_m.z(), est.pos_m.z());
+        const auto outer = [](Mode m, FirmwarePid& pid, double pos_sp, double pos, double vel_sp) {
+            return m == Mode::kAbs ? vel_sp + pid.update(pos_sp, pos) : vel_sp;
+        };
+        vel_sp_.x() = outer(sp.x, pos_x_, sp.pos_m.x(), est.pos_m.x(), sp.vel_mps.x());
+        vel_sp_.y() = outer(sp.y, pos_y_, sp.pos_m.y(), est.pos_m.y(), sp.vel_mps.y());
+        vel_sp_.z() = outer(sp.z, pos_z_, sp.pos_m.z(), est.pos_m.z(), sp.vel_mps.z());
         const double yaw = att.z() / kRad2Deg;
         const double c = std::cos(yaw);
         const double s = std::sin(yaw);
@@ -99,13 +109,17 @@ std::array<double, 4> CascadedController::update(const PositionSetpoint& sp, con
         const double vx_sp_b = c * vel_sp_.x() + s * vel_sp_.y();
         const double vy_sp_b = -s * vel_sp_.x() + c * vel_sp_.y();
         // Forward needs nose down (+pitch); left needs left side down (-roll).
-        att_sp_deg_.y() =
-            std::clamp(vel_x_.update(vx_sp_b, vx_b), -kRollPitchMaxDeg, kRollPitchMaxDeg);
-        att_sp_deg_.x() =
-            std::clamp(-vel_y_.update(vy_sp_b, vy_b), -kRollPitchMaxDeg, kRollPitchMaxDeg);
+        att_sp_deg_.y() = sp.x == Mode::kDisable ? sp.pitch_deg
+                                                 : std::clamp(vel_x_.update(vx_sp_b, vx_b),
+                                                              -kRollPitchMaxDeg, kRollPitchMaxDeg);
+        att_sp_deg_.x() = sp.y == Mode::kDisable ? sp.roll_deg
+                                                 : std::clamp(-vel_y_.update(vy_sp_b, vy_b),
+                                                              -kRollPitchMaxDeg, kRollPitchMaxDeg);
         att_sp_deg_.z() = sp.yaw_deg;
-        thrust_ = std::clamp(vel_z_.update(vel_sp_.z(), est.vel_mps.z()) * 1000.0 + kThrustBase,
-                             kThrustMin, 65535.0);
+        thrust_ = sp.z_raw ? std::clamp(sp.raw_thrust, 0.0, 65535.0)
+                           : std::clamp(
+                                 vel_z_.update(vel_sp_.z(), est.vel_mps.z()) * 1000.0 + kThrustBase,
+                                 kThrustMin, 65535.0);
     }
     if (tick % 2 == 0) {
         rate_sp_dps_.x() = att_roll_.update(att_sp_deg_.x(), att.x());

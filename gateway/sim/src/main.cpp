@@ -28,6 +28,11 @@ int main(int argc, char** argv) {
     run->add_option("--duration", duration, "Seconds to simulate (default: the scenario's)")
         ->check(CLI::Range(0.001, 86400.0));
     run->add_option("--out", out_dir, "Output directory (created if missing)")->required();
+    std::string strategy;
+    run->add_option("--strategy", strategy,
+                    "Emergency strategy for overrides: kalman or velocity-pwm (default: the "
+                    "scenario's; the acceleration strategies are not simulated yet)")
+        ->check(CLI::IsMember({"kalman", "velocity-pwm", "pwm"}));
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -45,6 +50,11 @@ int main(int argc, char** argv) {
                   << parsed.error.reason << '\n';
         return 2;
     }
+    cfguard::gateway::sim::Scenario scenario = *parsed.scenario;
+    if (!strategy.empty()) {
+        scenario.strategy.strategy =
+            strategy == "kalman" ? cfguard::core::Strategy::kKalman : cfguard::core::Strategy::kPwm;
+    }
     std::error_code ec;
     std::filesystem::create_directories(out_dir, ec);
     std::ofstream telemetry(std::filesystem::path(out_dir) / "telemetry.jsonl",
@@ -56,7 +66,7 @@ int main(int argc, char** argv) {
                   << (ec ? ec.message() : std::strerror(errno)) << '\n';
         return 1;
     }
-    cfguard::gateway::sim::Simulator sim(*parsed.scenario, seed.value_or(parsed.scenario->seed));
+    cfguard::gateway::sim::Simulator sim(scenario, seed.value_or(scenario.seed));
     cfguard::gateway::sim::Simulator::write_truth_header(truth);
     const auto summary = sim.run(telemetry, truth, duration);
     telemetry.flush();

@@ -73,6 +73,7 @@ void Quadrotor::step(double dt_s, const std::array<double, 4>& pwm_cmd) {
     s_.vel_mps += accel * dt_s;  // (3.11)
     s_.pos_m += s_.vel_mps * dt_s;
     if (s_.pos_m.z() < 0.0) {
+        last_impact_mps_ = std::max(-s_.vel_mps.z(), 0.0);
         s_.pos_m.z() = 0.0;
         s_.vel_mps.z() = std::max(s_.vel_mps.z(), 0.0);
     }

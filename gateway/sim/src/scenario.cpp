@@ -101,7 +101,7 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
     if (found == kFaultInjectionNames.end()) {
         return r.fail(ptr + "/type",
                       "must be one of unbalance, motor_failure, deck_detach, sweep_noise, "
-                      "lighthouse_outage");
+                      "lighthouse_outage, override");
     }
     f.type = static_cast<FaultInjection::Type>(found - kFaultInjectionNames.begin());
     std::int64_t prop = f.propeller;
@@ -130,6 +130,22 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
         case FaultInjection::Type::kLighthouseOutage:
             r.object(j, ptr, {"type", "at_s", "duration_s"});
             break;
+        case FaultInjection::Type::kOverride:
+            if (r.object(j, ptr, {"type", "at_s", "action", "reason"}) &&
+                r.require(j, ptr, "action")) {
+                const auto* a = j["action"].get_ptr<const std::string*>();
+                const auto action = a == nullptr ? core::kActionNames.end()
+                                                 : std::find(core::kActionNames.begin(),
+                                                             core::kActionNames.end(), *a);
+                if (action == core::kActionNames.end()) {
+                    return r.fail(ptr + "/action",
+                                  "must be one of none, alert, levelout, levelout_then_descent, "
+                                  "descent, freefall");
+                }
+                f.action = static_cast<core::Action>(action - core::kActionNames.begin());
+                r.name(j, ptr, "reason", f.reason, false);
+            }
+            break;
     }
     if (j.contains("duration_s")) {
         double d = 0.0;
@@ -144,8 +160,8 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
 
 }  // namespace
 
-PositionSetpoint setpoint_at(const TrajectoryConfig& c, double t) {
-    PositionSetpoint sp;
+ControlSetpoint setpoint_at(const TrajectoryConfig& c, double t) {
+    ControlSetpoint sp;
     if (t < c.start_s) {
         sp.motors_off = true;
         return sp;
@@ -204,7 +220,7 @@ PositionSetpoint setpoint_at(const TrajectoryConfig& c, double t) {
     }
     if (c.land_s && t >= *c.land_s) {
         // Straight down from where the trajectory would be at the landing time.
-        PositionSetpoint at_land =
+        ControlSetpoint at_land =
             setpoint_at(TrajectoryConfig{c.type, c.altitude_m, c.radius_m, c.speed_mps, c.ramp_s,
                                          c.waypoints, c.start_s, c.takeoff_s, std::nullopt},
                         *c.land_s);
@@ -226,12 +242,25 @@ ScenarioResult parse_scenario(std::string_view text) {
     Scenario s;
     if (r.object(*doc, "",
                  {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks",
-                  "faults", "description"})) {
+                  "faults", "description", "strategy", "base_thrust", "descent_timeout_ms"})) {
         r.name(*doc, "", "vehicle", s.vehicle, false);
         if (s.vehicle.size() > 11) {
             r.fail("/vehicle", "must be at most 11 characters (the DDS key bound)");
         }
         r.number(*doc, "", "duration_s", s.duration_s, 0.0, 86400.0, true);
+        r.number(*doc, "", "base_thrust", s.strategy.base_thrust, 0.0, 65535.0);
+        r.duration_ms(*doc, "", "descent_timeout_ms", s.strategy.descent_timeout_us, 1);
+        if (const auto it = doc->find("strategy"); it != doc->end()) {
+            const auto* name = it->get_ptr<const std::string*>();
+            if (name != nullptr && *name == "kalman") {
+                s.strategy.strategy = core::Strategy::kKalman;
+            } else if (name != nullptr && (*name == "pwm" || *name == "velocity-pwm")) {
+                s.strategy.strategy = core::Strategy::kPwm;
+            } else {
+                r.fail("/strategy",
+                       "must be kalman or pwm (the acceleration strategies are not simulated yet)");
+            }
+        }
         std::int64_t seed = 1;
         if (r.integer(*doc, "", "seed", seed, 0, std::numeric_limits<std::int64_t>::max())) {
             s.seed = static_cast<std::uint64_t>(seed);

@@ -37,6 +37,87 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed)
     outlier_filter_.reset(0);
 }
 
+ControlSetpoint apply_override(const core::Setpoints& s, ControlSetpoint base) {
+    using core::Axis;
+    using core::AxisMode;
+    using Mode = ControlSetpoint::Mode;
+    constexpr double kRad2Deg = 180.0 / std::numbers::pi;
+    if (const auto& r = s.get(Axis::kRoll)) {
+        base.y = Mode::kDisable;
+        base.roll_deg = r->value * kRad2Deg;
+    }
+    if (const auto& p = s.get(Axis::kPitch)) {
+        base.x = Mode::kDisable;
+        base.pitch_deg = p->value * kRad2Deg;
+    }
+    const auto axis = [](const std::optional<core::AxisSetpoint>& a, Mode& mode, double& pos,
+                         double& vel) {
+        if (!a) {
+            return;
+        }
+        mode = a->mode == AxisMode::kAbs ? Mode::kAbs : Mode::kVelocity;
+        pos = a->mode == AxisMode::kAbs ? a->value : pos;
+        vel = a->mode == AxisMode::kVelocity ? a->value : 0.0;
+    };
+    axis(s.get(Axis::kX), base.x, base.pos_m.x(), base.vel_mps.x());
+    axis(s.get(Axis::kY), base.y, base.pos_m.y(), base.vel_mps.y());
+    if (const auto& z = s.get(Axis::kZ); z && z->mode == AxisMode::kRaw) {
+        base.z_raw = true;
+        base.raw_thrust = z->value;
+    } else {
+        axis(z, base.z, base.pos_m.z(), base.vel_mps.z());
+    }
+    return base;
+}
+
+void Simulator::start_override(const FaultInjection& f) {
+    if (phase_ != OverridePhase::kNone || f.action < core::Action::kLevelout) {
+        return;  // a running override is not replaced by a scripted one
+    }
+    override_action_ = f.action;
+    override_start_us_ = t_us_;
+    override_start_pos_ = quad_.state().pos_m;
+    if (f.action == core::Action::kFreefall) {
+        phase_ = OverridePhase::kFreefall;
+        return;
+    }
+    // The snapshot is the vehicle's own estimate when the override arrives (thesis 4.3).
+    core::StateSnapshot snapshot;
+    const Eigen::Vector3d v = ekf_.velocity_world();
+    snapshot.vel_mps = {v.x(), v.y(), v.z()};
+    snapshot.altitude_m = ekf_.position().z();
+    plan_ = core::plan_emergency(core::classify_fault(f.reason), scenario_.strategy, snapshot);
+    phase_ = OverridePhase::kLevelout;
+}
+
+ControlSetpoint Simulator::supervise(const ControlSetpoint& commander) {
+    const std::int64_t levelout_end = override_start_us_ + plan_.levelout_timeout_ms * 1000;
+    const std::int64_t descent_end = levelout_end + plan_.descent_timeout_ms * 1000;
+    if (phase_ == OverridePhase::kLevelout && t_us_ >= levelout_end &&
+        override_action_ != core::Action::kLevelout) {
+        phase_ = OverridePhase::kDescent;
+    }
+    if (phase_ == OverridePhase::kDescent && (t_us_ >= descent_end || quad_.on_ground())) {
+        phase_ = OverridePhase::kLanded;
+    }
+    ControlSetpoint sp = commander;
+    switch (phase_) {
+        case OverridePhase::kNone:
+            break;
+        case OverridePhase::kLevelout:
+            sp = apply_override(plan_.levelout, commander);
+            break;
+        case OverridePhase::kDescent:
+            sp = apply_override(plan_.descent, commander);
+            break;
+        case OverridePhase::kLanded:
+        case OverridePhase::kFreefall:
+            sp.motors_off = true;
+            break;
+    }
+    return sp;
+}
+
 bool Simulator::fault_active(FaultInjection::Type type, double t_s, double* k) const {
     for (const auto& f : scenario_.faults) {
         if (f.type == type && t_s >= f.at_s && (!f.duration_s || t_s < f.at_s + *f.duration_s)) {
@@ -142,6 +223,10 @@ void Simulator::apply_faults(double t_s) {
             case FaultInjection::Type::kLighthouseOutage:
                 label = "lighthouse_outage";
                 break;
+            case FaultInjection::Type::kOverride:
+                start_override(f);
+                label = "override";
+                break;
         }
         active_faults_ = active_faults_ == "none" ? label : active_faults_ + "+" + label;
     }
@@ -150,13 +235,12 @@ void Simulator::apply_faults(double t_s) {
 void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     const double t_s = static_cast<double>(t_us_) / 1e6;
     apply_faults(t_s);
-    const PositionSetpoint sp = setpoint_at(scenario_.trajectory, t_s);
+    const ControlSetpoint sp = supervise(setpoint_at(scenario_.trajectory, t_s));
     RigidState estimate;
     estimate.pos_m = ekf_.position();
     estimate.vel_mps = ekf_.velocity_world();
     estimate.att = ekf_.attitude();
     const auto pwm = controller_.update(sp, estimate, imu_.gyro_dps());
-    last_vz_ = quad_.state().vel_mps.z();
     const bool was_airborne = !quad_.on_ground();
     quad_.step(static_cast<double>(kTickUs) / 1e6, pwm);
     imu_.sample(quad_.specific_force_body(), quad_.state().rate_rps);
@@ -178,8 +262,12 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     } else if (was_airborne && has_flown_) {
         if (!summary_.landed_at_s) {
             summary_.landed_at_s = static_cast<double>(t_us_) / 1e6;
+            if (phase_ != OverridePhase::kNone) {
+                const Eigen::Vector3d d = quad_.state().pos_m - override_start_pos_;
+                summary_.ground_distance_m = std::hypot(d.x(), d.y());
+            }
         }
-        if (-last_vz_ > kCrashSpeedMps) {
+        if (quad_.last_impact_mps() > kCrashSpeedMps) {
             summary_.crashed = true;
         }
     }
@@ -228,7 +316,10 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
     }
     if (truth != nullptr && tick_ % 10 == 0) {
         const auto& m = quad_.pwm();
-        const char* phase = flying ? "flying" : (has_flown_ ? "landed" : "preflight");
+        const char* phase = phase_ != OverridePhase::kNone
+                                ? kOverridePhaseNames[static_cast<std::size_t>(phase_)].data()
+                            : flying ? "flying"
+                                     : (has_flown_ ? "landed" : "preflight");
         emit(*truth,
              "%lld,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.6f,%.6f,%.6f,%.6f,%.0f,%.0f,%.0f,%.0f,%s,%s\n",
              t, s.pos_m.x(), s.pos_m.y(), s.pos_m.z(), s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z(),
@@ -253,10 +344,14 @@ std::string summary_to_json(const SimSummary& s) {
     if (s.landed_at_s) {
         std::snprintf(landed, sizeof landed, "%.3f", *s.landed_at_s);
     }
+    char distance[32] = "null";
+    if (s.ground_distance_m) {
+        std::snprintf(distance, sizeof distance, "%.3f", *s.ground_distance_m);
+    }
     std::snprintf(buf, sizeof buf,
                   R"({"vehicle":"%s","flight_s":%.3f,"landed_at_s":%s,"crashed":%s,)"
-                  R"("ground_distance_m":null})",
-                  s.vehicle.c_str(), s.flight_s, landed, s.crashed ? "true" : "false");
+                  R"("ground_distance_m":%s})",
+                  s.vehicle.c_str(), s.flight_s, landed, s.crashed ? "true" : "false", distance);
     return buf;
 }
 

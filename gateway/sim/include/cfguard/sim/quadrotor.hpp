@@ -50,6 +50,8 @@ public:
     [[nodiscard]] const Eigen::Vector3d& specific_force_body() const { return specific_force_; }
     /// Whether the last step ended resting on the floor (true before the first step).
     [[nodiscard]] bool on_ground() const { return on_ground_; }
+    /// Downward speed [m/s] at the most recent contact with the floor (0 before any).
+    [[nodiscard]] double last_impact_mps() const { return last_impact_mps_; }
     void set_unbalance(int propeller, double mg_mm) { params_.unbalance_mg_mm[propeller] = mg_mm; }
     void set_motor_failed(int propeller, bool failed) { failed_[propeller] = failed; }
 
@@ -61,6 +63,7 @@ private:
     std::array<bool, 4> failed_{};
     Eigen::Vector3d specific_force_{0.0, 0.0, core::kGravityMps2};
     bool on_ground_ = true;
+    double last_impact_mps_ = 0.0;
 };
 
 }  // namespace cfguard::gateway::sim

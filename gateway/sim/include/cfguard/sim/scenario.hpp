@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/config_json.hpp"
 #include "cfguard/sim/controller.hpp"
 #include "cfguard/sim/imu.hpp"
@@ -38,20 +39,29 @@ struct TrajectoryConfig {
 };
 
 /// The setpoint of the trajectory at time t_s (seconds since boot).
-PositionSetpoint setpoint_at(const TrajectoryConfig& c, double t_s);
+ControlSetpoint setpoint_at(const TrajectoryConfig& c, double t_s);
 
 /// A fault injected at a time of the flight.
 struct FaultInjection {
-    enum class Type { kUnbalance, kMotorFailure, kDeckDetach, kSweepNoise, kLighthouseOutage };
+    enum class Type {
+        kUnbalance,
+        kMotorFailure,
+        kDeckDetach,
+        kSweepNoise,
+        kLighthouseOutage,
+        kOverride,
+    };
     Type type = Type::kUnbalance;
     double at_s = 0.0;
     int propeller = 1;            // 1..4 (unbalance, motor_failure)
     double mg_mm = 0.0;           // unbalance m*r
     double sigma_multiple = 0.0;  // sweep_noise: extra noise of k * sigma_R on every sweep angle
     std::optional<double> duration_s;  // sweep_noise, lighthouse_outage: to the end if absent
+    core::Action action = core::Action::kDescent;  // override: what the supervisor is told
+    std::string reason = "scalar_freq";            // override: the fault kind (Algorithm 4)
 };
-inline constexpr std::array<std::string_view, 5> kFaultInjectionNames{
-    "unbalance", "motor_failure", "deck_detach", "sweep_noise", "lighthouse_outage"};
+inline constexpr std::array<std::string_view, 6> kFaultInjectionNames{
+    "unbalance", "motor_failure", "deck_detach", "sweep_noise", "lighthouse_outage", "override"};
 
 struct Scenario {
     std::string vehicle = "cf1";
@@ -60,6 +70,9 @@ struct Scenario {
     TrajectoryConfig trajectory;
     ImuParams imu;
     int decks = 2;  // one-wire decks at boot
+    /// How the supervisor executes overrides (thesis 4.3): kalman or pwm (the acceleration
+    /// strategies are not simulated yet).
+    core::StrategyConfig strategy;
     std::vector<FaultInjection> faults;
 };
 

@@ -6,7 +6,9 @@
 #include <optional>
 #include <string>
 
+#include <array>
 #include <random>
+#include <string_view>
 
 #include "cfguard/sim/controller.hpp"
 #include "cfguard/sim/ekf.hpp"
@@ -19,10 +21,19 @@ namespace cfguard::gateway::sim {
 
 struct SimSummary {
     std::string vehicle;
-    double flight_s = 0.0;              // time airborne
-    std::optional<double> landed_at_s;  // first touchdown after having flown
-    bool crashed = false;               // touchdown faster than 1 m/s, or tilted over 90 deg
+    double flight_s = 0.0;                    // time airborne
+    std::optional<double> landed_at_s;        // first touchdown after having flown
+    bool crashed = false;                     // touchdown faster than 1 m/s, or tilted over 90 deg
+    std::optional<double> ground_distance_m;  // first override to touchdown, horizontal (truth)
 };
+
+/// The supervisor phases of an override (thesis Fig. 4.14).
+enum class OverridePhase { kNone, kLevelout, kDescent, kLanded, kFreefall };
+inline constexpr std::array<std::string_view, 5> kOverridePhaseNames{"none", "levelout", "descent",
+                                                                     "landed", "freefall"};
+
+/// The Algorithm-4 setpoints laid over the commander's: set axes override, the rest pass.
+ControlSetpoint apply_override(const core::Setpoints& s, ControlSetpoint base);
 
 /// One simulated Crazyflie: physics and motors at 1 kHz, the IMU at 1 kHz, the on-board EKF
 /// (predict at 100 Hz on the averaged IMU), Lighthouse V2 with two base stations (a result every
@@ -58,8 +69,12 @@ public:
     /// Heading (yaw error) measurement std (reference §10.3).
     static constexpr double kHeadingStdRad = 0.01;
 
+    [[nodiscard]] OverridePhase override_phase() const { return phase_; }
+
 private:
     void apply_faults(double t_s);
+    void start_override(const FaultInjection& f);
+    ControlSetpoint supervise(const ControlSetpoint& commander);
     void lighthouse_result(std::ostream* telemetry);
     [[nodiscard]] bool fault_active(FaultInjection::Type type, double t_s, double* k) const;
     void write_lines(std::ostream* telemetry, std::ostream* truth);
@@ -77,13 +92,17 @@ private:
     Eigen::Vector3d gyro_sum_ = Eigen::Vector3d::Zero();
     int imu_count_ = 0;
     int next_station_ = 0;
+    OverridePhase phase_ = OverridePhase::kNone;
+    core::Action override_action_ = core::Action::kNone;
+    core::EmergencyPlan plan_{};
+    std::int64_t override_start_us_ = 0;
+    Eigen::Vector3d override_start_pos_ = Eigen::Vector3d::Zero();
     std::int64_t t_us_ = 0;
     std::uint64_t tick_ = 0;
     int decks_;
     std::vector<bool> fault_applied_;
     std::string active_faults_ = "none";
     bool has_flown_ = false;
-    double last_vz_ = 0.0;
     SimSummary summary_;
 };
 

@@ -1,0 +1,114 @@
+// SPDX-License-Identifier: Apache-2.0
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "cfguard/sim/simulator.hpp"
+
+namespace cfguard::gateway::sim {
+namespace {
+
+using Mode = ControlSetpoint::Mode;
+
+core::EmergencyPlan plan(const char* reason, core::Strategy strategy) {
+    core::StrategyConfig c;
+    c.strategy = strategy;
+    return core::plan_emergency(core::classify_fault(reason), c,
+                                core::StateSnapshot{{1.0, 0.0, 0.0}, 1.5});
+}
+
+TEST(ApplyOverride, RunTestDescentHoldsRollPitchOnRawThrust) {
+    ControlSetpoint commander;
+    commander.pos_m = {1.0, 2.0, 1.5};
+    const auto sp = apply_override(plan("run_test", core::Strategy::kKalman).descent, commander);
+    EXPECT_EQ(sp.x, Mode::kDisable);
+    EXPECT_EQ(sp.y, Mode::kDisable);
+    EXPECT_DOUBLE_EQ(sp.roll_deg, 0.0);
+    EXPECT_DOUBLE_EQ(sp.pitch_deg, 0.0);
+    EXPECT_TRUE(sp.z_raw);
+    EXPECT_DOUBLE_EQ(sp.raw_thrust, 34000.0);
+}
+
+TEST(ApplyOverride, LeveloutOnVelocityAndDescentOnZPosition) {
+    ControlSetpoint commander;
+    commander.pos_m = {1.0, 2.0, 1.5};
+    commander.vel_mps = {0.5, 0.5, 0.0};
+    const auto p = plan("ow", core::Strategy::kKalman);
+    const auto level = apply_override(p.levelout, commander);
+    EXPECT_EQ(level.x, Mode::kVelocity);
+    EXPECT_EQ(level.z, Mode::kVelocity);
+    EXPECT_EQ(level.vel_mps, Eigen::Vector3d::Zero());
+    const auto down = apply_override(p.descent, commander);
+    EXPECT_EQ(down.z, Mode::kAbs);
+    EXPECT_DOUBLE_EQ(down.pos_m.z(), 0.0);
+    EXPECT_EQ(down.x, Mode::kVelocity);
+    EXPECT_DOUBLE_EQ(down.vel_mps.x(), 0.0);
+    EXPECT_FALSE(down.z_raw);
+}
+
+TEST(ApplyOverride, UnsetAxesKeepTheCommandersSetpoint) {
+    ControlSetpoint commander;
+    commander.pos_m = {1.0, 2.0, 1.5};
+    const auto sp = apply_override(plan("run_test", core::Strategy::kKalman).levelout, commander);
+    EXPECT_EQ(sp.z, Mode::kAbs);  // run-test levelout only holds roll and pitch
+    EXPECT_DOUBLE_EQ(sp.pos_m.z(), 1.5);
+}
+
+Scenario hover_with_override(core::Action action, const char* reason) {
+    Scenario s;
+    s.duration_s = 15.0;
+    s.seed = 2;
+    s.trajectory.altitude_m = 1.5;
+    FaultInjection f;
+    f.type = FaultInjection::Type::kOverride;
+    f.at_s = 6.0;
+    f.action = action;
+    f.reason = reason;
+    s.faults.push_back(f);
+    return s;
+}
+
+SimSummary fly(const Scenario& s) {
+    Simulator sim(s, s.seed);
+    std::ostringstream telemetry;
+    std::ostringstream truth;
+    return sim.run(telemetry, truth);
+}
+
+TEST(Override, DescentWithPositioningLandsGentlyWhereItWas) {
+    // Hover at 1.5 m, at rest: levelout 0.3 s (4.11), descent 1.5 m / 1 m/s = 1.5 s.
+    const auto s = fly(hover_with_override(core::Action::kDescent, "ow"));
+    ASSERT_TRUE(s.landed_at_s);
+    EXPECT_GT(*s.landed_at_s, 6.0 + 0.3 + 0.5);
+    EXPECT_LE(*s.landed_at_s, 6.0 + 0.3 + 1.5 + 0.05);
+    EXPECT_FALSE(s.crashed);
+    ASSERT_TRUE(s.ground_distance_m);
+    EXPECT_LT(*s.ground_distance_m, 0.2);
+}
+
+TEST(Override, LeveloutAloneKeepsHovering) {
+    const auto s = fly(hover_with_override(core::Action::kLevelout, "user"));
+    EXPECT_FALSE(s.landed_at_s);
+    EXPECT_FALSE(s.crashed);
+}
+
+TEST(Override, FreefallCutsTheMotorsAtOnce) {
+    // From 1.5 m with the motors off: the floor after sqrt(2 h / g) = 0.55 s, at 5.4 m/s.
+    const auto s = fly(hover_with_override(core::Action::kFreefall, "tumble"));
+    ASSERT_TRUE(s.landed_at_s);
+    EXPECT_NEAR(*s.landed_at_s, 6.0 + std::sqrt(2.0 * 1.5 / core::kGravityMps2), 0.05);
+    EXPECT_TRUE(s.crashed);
+}
+
+TEST(Override, RawThrustDescentBelowHoverComesDown) {
+    Scenario sc = hover_with_override(core::Action::kDescent, "run_test");
+    sc.strategy.base_thrust = 48000.0;  // 98 % of hover thrust by (3.13)
+    sc.strategy.descent_timeout_us = 6000000;
+    const auto s = fly(sc);
+    ASSERT_TRUE(s.landed_at_s);
+    EXPECT_FALSE(s.crashed);
+    EXPECT_LT(*s.landed_at_s, 6.0 + 0.3 + 6.0);
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::sim
