@@ -3,7 +3,7 @@
 # cfguard-sim executable.
 cfguard_add_library(sim
   SOURCES src/quadrotor.cpp src/imu.cpp src/controller.cpp src/ekf.cpp src/lighthouse.cpp
-          src/scenario.cpp src/simulator.cpp
+          src/scenario.cpp src/simulator.cpp src/supervisor.cpp
   PUBLIC_DEPS cfguard::core_config Eigen3::Eigen
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

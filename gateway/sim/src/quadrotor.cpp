@@ -55,10 +55,13 @@ void Quadrotor::step(double dt_s, const std::array<double, 4>& pwm_cmd) {
         s_.vel_mps.setZero();
         s_.rate_rps.setZero();
         s_.pos_m.z() = 0.0;
-        // Level on the ground, keeping the heading.
-        const Eigen::Vector3d fwd = r.col(0);
-        const double yaw = std::atan2(fwd.y(), fwd.x());
-        s_.att = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ());
+        // Nearly level: it sits level, keeping its heading. Tilted more than 60 degrees it lies
+        // on its side or back as it fell (what a tumble check sees).
+        if (r(2, 2) > 0.5) {
+            const Eigen::Vector3d fwd = r.col(0);
+            const double yaw = std::atan2(fwd.y(), fwd.x());
+            s_.att = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ());
+        }
         on_ground_ = true;
         specific_force_ = s_.att.conjugate() * Eigen::Vector3d(0, 0, core::kGravityMps2);
         return;

@@ -101,7 +101,7 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
     if (found == kFaultInjectionNames.end()) {
         return r.fail(ptr + "/type",
                       "must be one of unbalance, motor_failure, deck_detach, sweep_noise, "
-                      "lighthouse_outage, override");
+                      "lighthouse_outage, override, tumble");
     }
     f.type = static_cast<FaultInjection::Type>(found - kFaultInjectionNames.begin());
     std::int64_t prop = f.propeller;
@@ -129,6 +129,9 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
             break;
         case FaultInjection::Type::kLighthouseOutage:
             r.object(j, ptr, {"type", "at_s", "duration_s"});
+            break;
+        case FaultInjection::Type::kTumble:
+            r.object(j, ptr, {"type", "at_s"});
             break;
         case FaultInjection::Type::kOverride:
             if (r.object(j, ptr, {"type", "at_s", "action", "reason"}) &&

@@ -2,6 +2,7 @@
 #include "cfguard/sim/simulator.hpp"
 
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <numbers>
 #include <ostream>
@@ -13,12 +14,14 @@ constexpr double kCrashSpeedMps = 1.0;
 
 QuadrotorParams params_for(const Scenario&) { return QuadrotorParams{}; }
 
-// Deterministic text: fixed formats, no locale.
-template <typename... Args>
-void emit(std::ostream& out, const char* format, Args... args) {
+// Deterministic text: fixed formats, no locale; the compiler checks the arguments.
+__attribute__((format(printf, 2, 3))) void emit(std::ostream& out, const char* format, ...) {
     char buf[512];
-    const int n = std::snprintf(buf, sizeof buf, format, args...);
-    out.write(buf, std::min<int>(n, static_cast<int>(sizeof buf) - 1));
+    va_list args;
+    va_start(args, format);
+    const int n = std::vsnprintf(buf, sizeof buf, format, args);
+    va_end(args);
+    out.write(buf, std::clamp(n, 0, static_cast<int>(sizeof buf) - 1));
 }
 }  // namespace
 
@@ -71,14 +74,14 @@ ControlSetpoint apply_override(const core::Setpoints& s, ControlSetpoint base) {
 }
 
 void Simulator::start_override(const FaultInjection& f) {
-    if (phase_ != OverridePhase::kNone || f.action < core::Action::kLevelout) {
+    if (override_started_ || f.action < core::Action::kLevelout) {
         return;  // a running override is not replaced by a scripted one
     }
+    override_started_ = true;
     override_action_ = f.action;
     override_start_us_ = t_us_;
     override_start_pos_ = quad_.state().pos_m;
     if (f.action == core::Action::kFreefall) {
-        phase_ = OverridePhase::kFreefall;
         return;
     }
     // The snapshot is the vehicle's own estimate when the override arrives (thesis 4.3).
@@ -87,33 +90,81 @@ void Simulator::start_override(const FaultInjection& f) {
     snapshot.vel_mps = {v.x(), v.y(), v.z()};
     snapshot.altitude_m = ekf_.position().z();
     plan_ = core::plan_emergency(core::classify_fault(f.reason), scenario_.strategy, snapshot);
-    phase_ = OverridePhase::kLevelout;
+}
+
+void Simulator::run_supervisor() {
+    const std::int64_t levelout_end = override_start_us_ + plan_.levelout_timeout_ms * 1000;
+    const std::int64_t descent_end = levelout_end + plan_.descent_timeout_ms * 1000;
+    const Eigen::Vector3d acc_g = imu_.acc_mps2() / core::kGravityMps2;
+    std::uint32_t c = kRpmAtArmingValid;
+    c |= armed_ ? kArmed : 0u;
+    // Any motor above idle within the last 2 s (reference §7.2).
+    c |= motors_last_on_us_ >= 0 && t_us_ - motors_last_on_us_ <= 2000000 ? kIsFlying : 0u;
+    c |= tumble_.update(t_us_ / 1000, acc_g.x(), acc_g.y(), acc_g.z()) ? kIsTumbled : 0u;
+    c |= crashed_flag_ ? kIsCrashed : 0u;
+    const std::int64_t in_state = t_us_ - state_entered_us_;
+    c |=
+        supervisor_ == SupervisorState::kReadyToFly && in_state > 30000000 ? kPreflightTimeout : 0u;
+    c |= supervisor_ == SupervisorState::kLanded && in_state > 3000000 ? kLandingTimeout : 0u;
+    if (override_started_) {
+        if (override_action_ == core::Action::kFreefall) {
+            c |= kEmergencyStop;
+        } else if (override_action_ == core::Action::kLevelout || t_us_ < levelout_end) {
+            c |= kOverrideLevelout;
+        } else {
+            c |= kOverrideDescent;
+        }
+        // The thesis' touchdown report ends a descent as its timeout does.
+        c |= t_us_ >= descent_end || (supervisor_ == SupervisorState::kDescent && quad_.on_ground())
+                 ? kDescentDone
+                 : 0u;
+    }
+    const SupervisorState next_state = next(supervisor_, c);
+    if (next_state == supervisor_) {
+        return;
+    }
+    supervisor_ = next_state;
+    state_entered_us_ = t_us_;
+    // Post-transition actions (reference §7.3): states outside the flyable set disarm; with
+    // auto-arm (the CF2.x default) entering PreFlChecksPassed then requests arming.
+    if (!motors_allowed(next_state)) {
+        armed_ = false;
+    }
+    if (next_state == SupervisorState::kPreFlChecksPassed) {
+        armed_ = true;
+    }
+    if (next_state == SupervisorState::kCrashed) {
+        crashed_flag_ = true;
+    }
+    if (next_state == SupervisorState::kLanded && override_started_) {
+        override_landed_ = true;
+    }
 }
 
 ControlSetpoint Simulator::supervise(const ControlSetpoint& commander) {
-    const std::int64_t levelout_end = override_start_us_ + plan_.levelout_timeout_ms * 1000;
-    const std::int64_t descent_end = levelout_end + plan_.descent_timeout_ms * 1000;
-    if (phase_ == OverridePhase::kLevelout && t_us_ >= levelout_end &&
-        override_action_ != core::Action::kLevelout) {
-        phase_ = OverridePhase::kDescent;
-    }
-    if (phase_ == OverridePhase::kDescent && (t_us_ >= descent_end || quad_.on_ground())) {
-        phase_ = OverridePhase::kLanded;
-    }
     ControlSetpoint sp = commander;
-    switch (phase_) {
-        case OverridePhase::kNone:
-            break;
-        case OverridePhase::kLevelout:
+    switch (supervisor_) {
+        case SupervisorState::kLevelout:
             sp = apply_override(plan_.levelout, commander);
             break;
-        case OverridePhase::kDescent:
+        case SupervisorState::kDescent:
             sp = apply_override(plan_.descent, commander);
             break;
-        case OverridePhase::kLanded:
-        case OverridePhase::kFreefall:
+        case SupervisorState::kFlying:
+        case SupervisorState::kReadyToFly:
+        case SupervisorState::kArming:
+        case SupervisorState::kWarningLevelOut:
+            break;
+        default:
+            // Landed after an override stays down; every other state runs no motors.
             sp.motors_off = true;
             break;
+    }
+    if (override_landed_) {
+        sp.motors_off = true;  // an emergency landing ends the flight: nobody takes off again
+    }
+    if (!motors_allowed(supervisor_)) {
+        sp.motors_off = true;
     }
     return sp;
 }
@@ -227,6 +278,13 @@ void Simulator::apply_faults(double t_s) {
                 start_override(f);
                 label = "override";
                 break;
+            case FaultInjection::Type::kTumble:
+                // Flipped over in an instant: what a collision does.
+                quad_.mutable_state().att =
+                    quad_.state().att *
+                    Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX());
+                label = "tumble";
+                break;
         }
         active_faults_ = active_faults_ == "none" ? label : active_faults_ + "+" + label;
     }
@@ -235,6 +293,9 @@ void Simulator::apply_faults(double t_s) {
 void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     const double t_s = static_cast<double>(t_us_) / 1e6;
     apply_faults(t_s);
+    if (tick_ % 40 == 0) {  // the supervisor runs at 25 Hz (reference §7)
+        run_supervisor();
+    }
     const ControlSetpoint sp = supervise(setpoint_at(scenario_.trajectory, t_s));
     RigidState estimate;
     estimate.pos_m = ekf_.position();
@@ -243,6 +304,9 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     const auto pwm = controller_.update(sp, estimate, imu_.gyro_dps());
     const bool was_airborne = !quad_.on_ground();
     quad_.step(static_cast<double>(kTickUs) / 1e6, pwm);
+    if (*std::max_element(pwm.begin(), pwm.end()) > 0.0) {
+        motors_last_on_us_ = t_us_;
+    }
     imu_.sample(quad_.specific_force_body(), quad_.state().rate_rps);
     acc_sum_ += imu_.acc_mps2();
     gyro_sum_ += imu_.gyro_dps() * (std::numbers::pi / 180.0);
@@ -262,7 +326,7 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     } else if (was_airborne && has_flown_) {
         if (!summary_.landed_at_s) {
             summary_.landed_at_s = static_cast<double>(t_us_) / 1e6;
-            if (phase_ != OverridePhase::kNone) {
+            if (override_started_) {
                 const Eigen::Vector3d d = quad_.state().pos_m - override_start_pos_;
                 summary_.ground_distance_m = std::hypot(d.x(), d.y());
             }
@@ -287,7 +351,10 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
     const Eigen::Vector3d est_vel = ekf_.velocity_world();
     const auto t = static_cast<long long>(t_us_);
     const char* v = scenario_.vehicle.c_str();
-    const bool flying = !quad_.on_ground();
+    const bool flying = supervisor_ == SupervisorState::kFlying ||
+                        supervisor_ == SupervisorState::kWarningLevelOut ||
+                        supervisor_ == SupervisorState::kLevelout ||
+                        supervisor_ == SupervisorState::kDescent;
     if (telemetry != nullptr) {
         if (tick_ % 2 == 0) {
             const auto& a = imu_.acc_raw_mps2();
@@ -302,10 +369,10 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
         if (tick_ % 10 == 0) {
             emit(*telemetry,
                  R"({"t_us":%lld,"vehicle":"%s","type":"state","vel":[%.5f,%.5f,%.5f],)"
-                 R"("pos":[%.5f,%.5f,%.5f],"flying":%s,"tumbled":false})"
+                 R"("pos":[%.5f,%.5f,%.5f],"flying":%s,"tumbled":%s})"
                  "\n",
                  t, v, est_vel.x(), est_vel.y(), est_vel.z(), est_pos.x(), est_pos.y(), est_pos.z(),
-                 flying ? "true" : "false");
+                 flying ? "true" : "false", tumble_.tumbled() ? "true" : "false");
         }
         if (tick_ % 500 == 0) {
             emit(*telemetry,
@@ -316,10 +383,7 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
     }
     if (truth != nullptr && tick_ % 10 == 0) {
         const auto& m = quad_.pwm();
-        const char* phase = phase_ != OverridePhase::kNone
-                                ? kOverridePhaseNames[static_cast<std::size_t>(phase_)].data()
-                            : flying ? "flying"
-                                     : (has_flown_ ? "landed" : "preflight");
+        const char* phase = kSupervisorStateNames[static_cast<std::size_t>(supervisor_)].data();
         emit(*truth,
              "%lld,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.6f,%.6f,%.6f,%.6f,%.0f,%.0f,%.0f,%.0f,%s,%s\n",
              t, s.pos_m.x(), s.pos_m.y(), s.pos_m.z(), s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z(),

@@ -112,3 +112,44 @@ TEST(Override, RawThrustDescentBelowHoverComesDown) {
 
 }  // namespace
 }  // namespace cfguard::gateway::sim
+
+namespace cfguard::gateway::sim {
+namespace {
+
+TEST(SupervisorInTheLoop, BootsThroughTheFirmwareSequenceToFlying) {
+    Scenario s;
+    s.duration_s = 2.0;
+    Simulator sim(s, 1);
+    std::vector<SupervisorState> seen;
+    while (sim.t_us() < 2000000) {
+        sim.step(nullptr, nullptr);
+        if (seen.empty() || seen.back() != sim.supervisor_state()) {
+            seen.push_back(sim.supervisor_state());
+        }
+    }
+    // NotInitialized is left at the first supervisor tick, before the first step returns.
+    const std::vector<SupervisorState> expected{
+        SupervisorState::kPreFlChecksNotPassed, SupervisorState::kPreFlChecksPassed,
+        SupervisorState::kArming, SupervisorState::kReadyToFly, SupervisorState::kFlying};
+    EXPECT_EQ(seen, expected);
+}
+
+TEST(SupervisorInTheLoop, TumbleInFlightIsACrashThatCutsTheMotors) {
+    Scenario s;
+    s.duration_s = 8.0;
+    s.trajectory.altitude_m = 1.5;
+    FaultInjection f;
+    f.type = FaultInjection::Type::kTumble;
+    f.at_s = 5.0;
+    s.faults.push_back(f);
+    Simulator sim(s, 1);
+    while (sim.t_us() < 8000000) {
+        sim.step(nullptr, nullptr);
+    }
+    EXPECT_EQ(sim.supervisor_state(), SupervisorState::kCrashed);
+    EXPECT_LT(sim.quadrotor().pwm()[0], 1.0);  // spun down (first-order lag)
+    EXPECT_TRUE(sim.quadrotor().on_ground());
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::sim

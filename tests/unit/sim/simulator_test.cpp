@@ -82,7 +82,9 @@ TEST(Simulator, WritesTheInputFormatOfTheCommandsAtTheirRates) {
     EXPECT_EQ(count(R"("type":"decks","count":2)"), 2u);  // 2 Hz
     EXPECT_THAT(truth.str(),
                 HasSubstr("t_us,x,y,z,vx,vy,vz,qw,qx,qy,qz,m1,m2,m3,m4,phase,fault\n"));
-    EXPECT_THAT(truth.str(), HasSubstr(",preflight,none\n"));
+    // The supervisor's boot sequence (reference §7.3 with auto-arm) is in the phase column.
+    EXPECT_THAT(truth.str(), HasSubstr(",ready_to_fly,none\n"));
+    EXPECT_THAT(truth.str(), HasSubstr(",flying,none\n"));
 }
 
 TEST(Simulator, DeckDetachDropsTheCount) {

@@ -50,6 +50,7 @@ struct FaultInjection {
         kSweepNoise,
         kLighthouseOutage,
         kOverride,
+        kTumble,
     };
     Type type = Type::kUnbalance;
     double at_s = 0.0;
@@ -60,8 +61,9 @@ struct FaultInjection {
     core::Action action = core::Action::kDescent;  // override: what the supervisor is told
     std::string reason = "scalar_freq";            // override: the fault kind (Algorithm 4)
 };
-inline constexpr std::array<std::string_view, 6> kFaultInjectionNames{
-    "unbalance", "motor_failure", "deck_detach", "sweep_noise", "lighthouse_outage", "override"};
+inline constexpr std::array<std::string_view, 7> kFaultInjectionNames{
+    "unbalance",         "motor_failure", "deck_detach", "sweep_noise",
+    "lighthouse_outage", "override",      "tumble"};
 
 struct Scenario {
     std::string vehicle = "cf1";

@@ -16,6 +16,7 @@
 #include "cfguard/sim/lighthouse.hpp"
 #include "cfguard/sim/quadrotor.hpp"
 #include "cfguard/sim/scenario.hpp"
+#include "cfguard/sim/supervisor.hpp"
 
 namespace cfguard::gateway::sim {
 
@@ -69,11 +70,12 @@ public:
     /// Heading (yaw error) measurement std (reference §10.3).
     static constexpr double kHeadingStdRad = 0.01;
 
-    [[nodiscard]] OverridePhase override_phase() const { return phase_; }
+    [[nodiscard]] SupervisorState supervisor_state() const { return supervisor_; }
 
 private:
     void apply_faults(double t_s);
     void start_override(const FaultInjection& f);
+    void run_supervisor();
     ControlSetpoint supervise(const ControlSetpoint& commander);
     void lighthouse_result(std::ostream* telemetry);
     [[nodiscard]] bool fault_active(FaultInjection::Type type, double t_s, double* k) const;
@@ -92,7 +94,14 @@ private:
     Eigen::Vector3d gyro_sum_ = Eigen::Vector3d::Zero();
     int imu_count_ = 0;
     int next_station_ = 0;
-    OverridePhase phase_ = OverridePhase::kNone;
+    SupervisorState supervisor_ = SupervisorState::kNotInitialized;
+    TumbleDetector tumble_;
+    bool armed_ = false;
+    bool crashed_flag_ = false;
+    std::int64_t motors_last_on_us_ = -1;
+    std::int64_t state_entered_us_ = 0;
+    bool override_started_ = false;
+    bool override_landed_ = false;
     core::Action override_action_ = core::Action::kNone;
     core::EmergencyPlan plan_{};
     std::int64_t override_start_us_ = 0;
