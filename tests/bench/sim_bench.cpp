@@ -18,7 +18,11 @@ Scenario circle() {
     s.trajectory.radius_m = 1.4;
     s.trajectory.altitude_m = 1.8;
     s.trajectory.speed_mps = 1.0;
-    s.faults.push_back({FaultInjection::Type::kUnbalance, 0.0, 2, 374.0, 0.0, std::nullopt});
+    FaultInjection unbalance;
+    unbalance.type = FaultInjection::Type::kUnbalance;
+    unbalance.propeller = 2;
+    unbalance.mg_mm = 374.0;
+    s.faults.push_back(unbalance);
     return s;
 }
 

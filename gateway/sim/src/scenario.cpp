@@ -101,7 +101,7 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
     if (found == kFaultInjectionNames.end()) {
         return r.fail(ptr + "/type",
                       "must be one of unbalance, motor_failure, deck_detach, sweep_noise, "
-                      "lighthouse_outage, override, tumble");
+                      "lighthouse_outage, override, tumble, heading_noise, partial_outage");
     }
     f.type = static_cast<FaultInjection::Type>(found - kFaultInjectionNames.begin());
     std::int64_t prop = f.propeller;
@@ -122,16 +122,30 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
             r.object(j, ptr, {"type", "at_s"});
             break;
         case FaultInjection::Type::kSweepNoise:
-            if (r.object(j, ptr, {"type", "at_s", "sigma_multiple", "duration_s"}) &&
+            if (r.object(j, ptr, {"type", "at_s", "trigger_y_m", "sigma_multiple", "duration_s"}) &&
                 r.require(j, ptr, "sigma_multiple")) {
                 r.number(j, ptr, "sigma_multiple", f.sigma_multiple, 0.0, 1000.0);
             }
             break;
         case FaultInjection::Type::kLighthouseOutage:
-            r.object(j, ptr, {"type", "at_s", "duration_s"});
+            r.object(j, ptr, {"type", "at_s", "trigger_y_m", "duration_s"});
             break;
         case FaultInjection::Type::kTumble:
             r.object(j, ptr, {"type", "at_s"});
+            break;
+        case FaultInjection::Type::kHeadingNoise:
+            if (r.object(j, ptr, {"type", "at_s", "trigger_y_m", "sigma_multiple", "duration_s"}) &&
+                r.require(j, ptr, "sigma_multiple")) {
+                r.number(j, ptr, "sigma_multiple", f.sigma_multiple, 0.0, 1000.0);
+            }
+            break;
+        case FaultInjection::Type::kPartialOutage:
+            if (r.object(j, ptr, {"type", "at_s", "trigger_y_m", "basestation", "duration_s"}) &&
+                r.require(j, ptr, "basestation")) {
+                std::int64_t b = 0;
+                r.integer(j, ptr, "basestation", b, 0, 1);
+                f.basestation = static_cast<int>(b);
+            }
             break;
         case FaultInjection::Type::kOverride:
             if (r.object(j, ptr, {"type", "at_s", "action", "reason"}) &&
@@ -149,6 +163,12 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
                 r.name(j, ptr, "reason", f.reason, false);
             }
             break;
+    }
+    if (j.contains("trigger_y_m")) {
+        double y = 0.0;
+        if (r.number(j, ptr, "trigger_y_m", y, -100.0, 100.0)) {
+            f.trigger_y_m = y;
+        }
     }
     if (j.contains("duration_s")) {
         double d = 0.0;

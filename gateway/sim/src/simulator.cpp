@@ -35,7 +35,8 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed)
                 looking_at({2.0, 2.0, 2.6}, {0.0, 0.0, 0.5})},
       lighthouse_rng_(seed ^ 0x9e3779b97f4a7c15ULL),
       decks_(scenario.decks),
-      fault_applied_(scenario.faults.size(), false) {
+      fault_applied_(scenario.faults.size(), false),
+      fault_started_s_(scenario.faults.size(), -1.0) {
     summary_.vehicle = scenario.vehicle;
     outlier_filter_.reset(0);
 }
@@ -169,9 +170,14 @@ ControlSetpoint Simulator::supervise(const ControlSetpoint& commander) {
     return sp;
 }
 
-bool Simulator::fault_active(FaultInjection::Type type, double t_s, double* k) const {
-    for (const auto& f : scenario_.faults) {
-        if (f.type == type && t_s >= f.at_s && (!f.duration_s || t_s < f.at_s + *f.duration_s)) {
+bool Simulator::fault_active(FaultInjection::Type type, double t_s, double* k,
+                             int basestation) const {
+    for (std::size_t i = 0; i < scenario_.faults.size(); ++i) {
+        const FaultInjection& f = scenario_.faults[i];
+        const double start = fault_started_s_[i];
+        if (f.type == type && start >= 0.0 && t_s >= start &&
+            (!f.duration_s || t_s < start + *f.duration_s) &&
+            (basestation < 0 || f.basestation == basestation)) {
             if (k != nullptr) {
                 *k = std::max(*k, f.sigma_multiple);
             }
@@ -190,6 +196,9 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
     static_cast<void>(fault_active(FaultInjection::Type::kSweepNoise, t_s, &k));
     const int b = next_station_;
     next_station_ = 1 - next_station_;
+    if (fault_active(FaultInjection::Type::kPartialOutage, t_s, nullptr, b)) {
+        return;  // this station's light does not reach the deck
+    }
     const BaseStation& bs = stations_[b];
     const RigidState& truth = quad_.state();
     const Eigen::Matrix3d r_true = truth.att.toRotationMatrix();
@@ -228,7 +237,10 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
         const Eigen::Vector3d fwd = q * Eigen::Vector3d::UnitX();
         return std::atan2(fwd.y(), fwd.x());
     };
-    const double measured_yaw = yaw_of(truth.att) + kHeadingStdRad * unit_(lighthouse_rng_);
+    double kh = 0.0;
+    static_cast<void>(fault_active(FaultInjection::Type::kHeadingNoise, t_s, &kh));
+    const double measured_yaw = yaw_of(truth.att) + kHeadingStdRad * unit_(lighthouse_rng_) +
+                                kh * kHeadingStdRad * unit_(lighthouse_rng_);
     const double error =
         std::remainder(measured_yaw - yaw_of(ekf_.attitude()), 2.0 * std::numbers::pi);
     OnboardEkf::Vector9 h = OnboardEkf::Vector9::Zero();
@@ -248,12 +260,23 @@ void Simulator::write_truth_header(std::ostream& truth) {
 }
 
 void Simulator::apply_faults(double t_s) {
+    const double y = quad_.state().pos_m.y();
     for (std::size_t i = 0; i < scenario_.faults.size(); ++i) {
         const FaultInjection& f = scenario_.faults[i];
         if (fault_applied_[i] || t_s < f.at_s) {
             continue;
         }
+        if (f.trigger_y_m) {
+            // Thesis 5.1: from the moment the vehicle crosses the line (after at_s), either way.
+            const double line = *f.trigger_y_m;
+            const bool crossed =
+                (previous_y_m_ < line && y >= line) || (previous_y_m_ > line && y <= line);
+            if (!crossed) {
+                continue;
+            }
+        }
         fault_applied_[i] = true;
+        fault_started_s_[i] = t_s;
         std::string label;
         switch (f.type) {
             case FaultInjection::Type::kUnbalance:
@@ -278,6 +301,12 @@ void Simulator::apply_faults(double t_s) {
                 start_override(f);
                 label = "override";
                 break;
+            case FaultInjection::Type::kHeadingNoise:
+                label = "heading_noise";
+                break;
+            case FaultInjection::Type::kPartialOutage:
+                label = "partial_outage_bs" + std::to_string(f.basestation);
+                break;
             case FaultInjection::Type::kTumble:
                 // Flipped over in an instant: what a collision does.
                 quad_.mutable_state().att =
@@ -288,6 +317,7 @@ void Simulator::apply_faults(double t_s) {
         }
         active_faults_ = active_faults_ == "none" ? label : active_faults_ + "+" + label;
     }
+    previous_y_m_ = y;
 }
 
 void Simulator::step(std::ostream* telemetry, std::ostream* truth) {

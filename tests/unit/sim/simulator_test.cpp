@@ -89,7 +89,10 @@ TEST(Simulator, WritesTheInputFormatOfTheCommandsAtTheirRates) {
 
 TEST(Simulator, DeckDetachDropsTheCount) {
     Scenario s = load("hover.json");
-    s.faults.push_back({FaultInjection::Type::kDeckDetach, 0.6, 1, 0.0, 0.0, std::nullopt});
+    FaultInjection detach;
+    detach.type = FaultInjection::Type::kDeckDetach;
+    detach.at_s = 0.6;
+    s.faults.push_back(detach);
     Simulator sim(s, 1);
     std::ostringstream telemetry;
     std::ostringstream truth;

@@ -51,6 +51,8 @@ struct FaultInjection {
         kLighthouseOutage,
         kOverride,
         kTumble,
+        kHeadingNoise,
+        kPartialOutage,
     };
     Type type = Type::kUnbalance;
     double at_s = 0.0;
@@ -60,10 +62,12 @@ struct FaultInjection {
     std::optional<double> duration_s;  // sweep_noise, lighthouse_outage: to the end if absent
     core::Action action = core::Action::kDescent;  // override: what the supervisor is told
     std::string reason = "scalar_freq";            // override: the fault kind (Algorithm 4)
+    int basestation = 0;                // partial_outage: the station that is lost (0 or 1)
+    std::optional<double> trigger_y_m;  // start when the vehicle crosses y = this (thesis 5.1)
 };
-inline constexpr std::array<std::string_view, 7> kFaultInjectionNames{
-    "unbalance",         "motor_failure", "deck_detach", "sweep_noise",
-    "lighthouse_outage", "override",      "tumble"};
+inline constexpr std::array<std::string_view, 9> kFaultInjectionNames{
+    "unbalance", "motor_failure", "deck_detach",   "sweep_noise",   "lighthouse_outage",
+    "override",  "tumble",        "heading_noise", "partial_outage"};
 
 struct Scenario {
     std::string vehicle = "cf1";

@@ -78,7 +78,9 @@ private:
     void run_supervisor();
     ControlSetpoint supervise(const ControlSetpoint& commander);
     void lighthouse_result(std::ostream* telemetry);
-    [[nodiscard]] bool fault_active(FaultInjection::Type type, double t_s, double* k) const;
+    /// Whether a fault of `type` is active at t_s (and the largest sigma_multiple among them).
+    [[nodiscard]] bool fault_active(FaultInjection::Type type, double t_s, double* k,
+                                    int basestation = -1) const;
     void write_lines(std::ostream* telemetry, std::ostream* truth);
 
     Scenario scenario_;
@@ -110,6 +112,8 @@ private:
     std::uint64_t tick_ = 0;
     int decks_;
     std::vector<bool> fault_applied_;
+    std::vector<double> fault_started_s_;  // when each fault began (its time or its trigger)
+    double previous_y_m_ = 0.0;
     std::string active_faults_ = "none";
     bool has_flown_ = false;
     SimSummary summary_;
