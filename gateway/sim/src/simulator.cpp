@@ -107,7 +107,9 @@ void Simulator::run_supervisor() {
     c |=
         supervisor_ == SupervisorState::kReadyToFly && in_state > 30000000 ? kPreflightTimeout : 0u;
     c |= supervisor_ == SupervisorState::kLanded && in_state > 3000000 ? kLandingTimeout : 0u;
-    if (override_started_) {
+    if (override_landed_) {
+        c &= ~kIsFlying;  // the motors are off for good: the hysteresis must not re-fly it
+    } else if (override_started_) {
         if (override_action_ == core::Action::kFreefall) {
             c |= kEmergencyStop;
         } else if (override_action_ == core::Action::kLevelout || t_us_ < levelout_end) {

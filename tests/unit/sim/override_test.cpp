@@ -86,6 +86,24 @@ TEST(Override, DescentWithPositioningLandsGentlyWhereItWas) {
     EXPECT_LT(*s.ground_distance_m, 0.2);
 }
 
+TEST(Override, AfterAnEmergencyLandingTheSupervisorStaysDown) {
+    Scenario sc = hover_with_override(core::Action::kDescent, "ow");
+    sc.duration_s = 20.0;
+    Simulator sim(sc, 2);
+    bool flew_again = false;
+    bool landed = false;
+    while (sim.t_us() < 20000000) {
+        sim.step(nullptr, nullptr);
+        landed = landed || sim.supervisor_state() == SupervisorState::kLanded;
+        flew_again =
+            flew_again || (landed && (sim.supervisor_state() == SupervisorState::kFlying ||
+                                      sim.supervisor_state() == SupervisorState::kDescent));
+    }
+    EXPECT_TRUE(landed);
+    EXPECT_FALSE(flew_again);
+    EXPECT_TRUE(sim.quadrotor().on_ground());
+}
+
 TEST(Override, LeveloutAloneKeepsHovering) {
     const auto s = fly(hover_with_override(core::Action::kLevelout, "user"));
     EXPECT_FALSE(s.landed_at_s);
