@@ -1,2 +1,3 @@
 # SPDX-License-Identifier: Apache-2.0
+add_subdirectory(crtp)
 add_subdirectory(sim)

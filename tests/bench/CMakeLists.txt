@@ -32,6 +32,13 @@ if(CFGUARD_BUILD_SERVICES)
 endif()
 
 if(CFGUARD_BUILD_GATEWAY)
+  add_executable(crtp_bench crtp_bench.cpp)
+  target_link_libraries(crtp_bench PRIVATE cfguard::crtp benchmark::benchmark cfguard::warnings
+                                           cfguard::sanitize)
+  set_target_properties(crtp_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_test(NAME bench.crtp_smoke COMMAND crtp_bench --benchmark_min_time=0.01)
+  set_tests_properties(bench.crtp_smoke PROPERTIES LABELS bench TIMEOUT 120)
+
   add_executable(sim_bench sim_bench.cpp)
   target_link_libraries(sim_bench PRIVATE cfguard::sim benchmark::benchmark cfguard::warnings
                                           cfguard::sanitize)

@@ -46,3 +46,10 @@ if(CFGUARD_BUILD_GATEWAY)
     TIMEOUT 120)
   target_compile_definitions(sim_test PRIVATE CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+if(CFGUARD_BUILD_GATEWAY)
+  cfguard_add_test(crtp_test
+    SOURCES crtp/crtp_test.cpp
+    LIBS cfguard::crtp
+    LABELS unit)
+endif()
