@@ -30,7 +30,7 @@ done
 
 packages=(
     build-essential cmake ninja-build pkg-config git
-    clang clang-format clang-tidy
+    clang clang-format clang-tidy libclang-rt-14-dev
     libeigen3-dev nlohmann-json3-dev libspdlog-dev libfmt-dev libcli11-dev
     libgtest-dev libgmock-dev libbenchmark-dev
     libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools

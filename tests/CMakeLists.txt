@@ -8,6 +8,18 @@ if(CFGUARD_BUILD_SERVICES)
   add_subdirectory(replay)
 endif()
 add_subdirectory(build)
+
+# The CRTP decoders under libFuzzer: built with clang in a tree of its own, run briefly.
+find_program(CFGUARD_CLANGXX NAMES clang++ clang++-14)
+if(CFGUARD_BUILD_GATEWAY AND CFGUARD_CLANGXX)
+  add_test(NAME integration.crtp_fuzz_short_run
+    COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${CMAKE_CURRENT_BINARY_DIR}/fuzz
+            -DCLANGXX=${CFGUARD_CLANGXX} -DRUNS=300000
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.cmake)
+  set_tests_properties(integration.crtp_fuzz_short_run PROPERTIES LABELS integration TIMEOUT 600)
+elseif(CFGUARD_BUILD_GATEWAY)
+  message(STATUS "cfguard: clang++ not found; the CRTP fuzz target is not built")
+endif()
 if(CFGUARD_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -1,0 +1,17 @@
+# SPDX-License-Identifier: Apache-2.0
+# A standalone tree so the fuzzer can be built with clang whatever compiler the project uses:
+# cmake -S tests/fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCFGUARD_SOURCE_DIR=<repo>
+cmake_minimum_required(VERSION 3.25)
+project(cfguard_fuzz LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "the fuzz targets need clang (libFuzzer)")
+endif()
+set(src ${CFGUARD_SOURCE_DIR}/gateway/crtp/src)
+add_executable(crtp_fuzz crtp_fuzz.cpp ${src}/packet.cpp ${src}/log.cpp ${src}/setpoint.cpp
+                         ${src}/app.cpp)
+target_include_directories(crtp_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/gateway/crtp/include
+                                             ${CFGUARD_SOURCE_DIR}/core/include)
+target_compile_options(crtp_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
+target_link_options(crtp_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -1,0 +1,42 @@
+// SPDX-License-Identifier: Apache-2.0
+// libFuzzer target: any bytes, as a received CRTP packet, through every decoder.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "cfguard/crtp/app.hpp"
+#include "cfguard/crtp/log.hpp"
+#include "cfguard/crtp/setpoint.hpp"
+
+using namespace cfguard::gateway::crtp;
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+    const auto parsed = Packet::parse(std::span<const std::uint8_t>(data, size));
+    const auto* p = std::get_if<Packet>(&parsed);
+    if (p == nullptr) {
+        return 0;
+    }
+    static const std::vector<LogType> layouts[] = {
+        {LogType::kFloat, LogType::kFloat, LogType::kFloat},
+        {LogType::kFp16, LogType::kInt8, LogType::kUint32, LogType::kInt16},
+        {}};
+    static_cast<void>(p->is_null());
+    static_cast<void>(decode_toc_info(*p));
+    static_cast<void>(decode_toc_item(*p));
+    static_cast<void>(decode_control_reply(*p));
+    static_cast<void>(log_data_block(*p));
+    for (const auto& l : layouts) {
+        static_cast<void>(decode_log_data(*p, l));
+    }
+    static_cast<void>(decode_setpoint(*p));
+    static_cast<void>(decode_rpyt(*p));
+    if (const auto o = decode_override(*p); std::holds_alternative<Override>(o)) {
+        // What decodes must encode again.
+        if (!std::holds_alternative<Packet>(encode_override(std::get<Override>(o)))) {
+            __builtin_trap();
+        }
+    }
+    static_cast<void>(decode_override_ack(*p));
+    static_cast<void>(decode_innovations(*p));
+    return 0;
+}
