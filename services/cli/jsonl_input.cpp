@@ -134,6 +134,15 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
     CFGUARD_TRY(f.name("vehicle", out.vehicle));
     const json* type = f.find("type");
     if (type == nullptr) {
+        // cfguard detect's own fault events are fault inputs too, so its output can be piped on.
+        const json* event = f.find("event");
+        if (event != nullptr && event->is_string() &&
+            event->get_ref<const std::string&>() == "fault") {
+            out.type = InputRecord::Type::kFault;
+            CFGUARD_TRY(f.name("kind", out.name));
+            CFGUARD_TRY(f.flag("active", out.active, true));
+            return InputError::kNone;
+        }
         return f.missing("type");
     }
     if (!type->is_string()) {

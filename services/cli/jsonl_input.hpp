@@ -47,7 +47,8 @@ inline constexpr std::array<std::string_view, 7> kInputErrorNames{
 /// Decodes one JSON line into `out` (reused between calls). On error, `detail` says which field
 /// and why. Unknown keys are ignored so that later exports can add fields. A JSON null where a
 /// number belongs reads as NaN (writers that cannot print NaN write null), and is then rejected
-/// as non-finite. Never throws.
+/// as non-finite. A line without "type" whose "event" is "fault" (an event of `cfguard detect`)
+/// reads as a fault input. Never throws.
 InputError parse_input_line(std::string_view line, InputRecord& out, std::string& detail);
 
 }  // namespace cfguard::svc

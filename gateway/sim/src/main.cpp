@@ -28,6 +28,18 @@ int main(int argc, char** argv) {
     run->add_option("--duration", duration, "Seconds to simulate (default: the scenario's)")
         ->check(CLI::Range(0.001, 86400.0));
     run->add_option("--out", out_dir, "Output directory (created if missing)")->required();
+    std::optional<double> override_at;
+    std::string override_action = "descent";
+    std::string override_reason = "scalar_freq";
+    run->add_option("--override-at", override_at,
+                    "Inject a scripted override at this vehicle time [s] (what an arbiter sent)")
+        ->check(CLI::Range(0.0, 86400.0));
+    run->add_option("--override-action", override_action, "Its action")
+        ->check(CLI::IsMember({"levelout", "levelout_then_descent", "descent", "freefall"}))
+        ->capture_default_str();
+    run->add_option("--override-reason", override_reason,
+                    "Its reason: the fault kind, which picks the Algorithm-4 setpoints")
+        ->capture_default_str();
     std::string strategy;
     run->add_option("--strategy", strategy,
                     "Emergency strategy for overrides: kalman or velocity-pwm (default: the "
@@ -51,6 +63,18 @@ int main(int argc, char** argv) {
         return 2;
     }
     cfguard::gateway::sim::Scenario scenario = *parsed.scenario;
+    if (override_at) {
+        cfguard::gateway::sim::FaultInjection injected;
+        injected.type = cfguard::gateway::sim::FaultInjection::Type::kOverride;
+        injected.at_s = *override_at;
+        injected.reason = override_reason;
+        for (std::size_t i = 0; i < cfguard::core::kActionNames.size(); ++i) {
+            if (cfguard::core::kActionNames[i] == override_action) {
+                injected.action = static_cast<cfguard::core::Action>(i);
+            }
+        }
+        scenario.faults.push_back(injected);
+    }
     if (!strategy.empty()) {
         scenario.strategy.strategy =
             strategy == "kalman" ? cfguard::core::Strategy::kKalman : cfguard::core::Strategy::kPwm;

@@ -43,6 +43,23 @@ TEST(JsonlInputNewTypes, FaultStateWithTumbleAndImu) {
               InputError::kWrongType);
 }
 
+TEST(JsonlInputNewTypes, DetectFaultEventsAreFaultInputs) {
+    InputRecord r;
+    std::string detail;
+    ASSERT_EQ(parse_input_line(R"({"t_us":4005000,"vehicle":"cf1","detector":"residual",)"
+                               R"("channel":"sweep","event":"fault","kind":"run_test",)"
+                               R"("active":true,"g":207.0,"h":34.2})",
+                               r, detail),
+              InputError::kNone);
+    EXPECT_EQ(r.type, InputRecord::Type::kFault);
+    EXPECT_EQ(r.name, "run_test");
+    EXPECT_TRUE(r.active);
+    // A violation event is not a fault: still a missing type.
+    EXPECT_EQ(
+        parse_input_line(R"({"t_us":1,"vehicle":"cf1","event":"violation","g":1})", r, detail),
+        InputError::kMissingField);
+}
+
 TEST(DecisionJson, ContractShape) {
     core::Decision d;
     d.action = core::Action::kDescent;
