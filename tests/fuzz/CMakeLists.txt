@@ -10,7 +10,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 set(src ${CFGUARD_SOURCE_DIR}/gateway/crtp/src)
 add_executable(crtp_fuzz crtp_fuzz.cpp ${src}/packet.cpp ${src}/log.cpp ${src}/setpoint.cpp
-                         ${src}/app.cpp)
+                         ${src}/app.cpp ${src}/commands.cpp)
 target_include_directories(crtp_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/gateway/crtp/include
                                              ${CFGUARD_SOURCE_DIR}/core/include)
 target_compile_options(crtp_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)

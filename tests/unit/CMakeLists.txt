@@ -49,7 +49,7 @@ endif()
 
 if(CFGUARD_BUILD_GATEWAY)
   cfguard_add_test(crtp_test
-    SOURCES crtp/crtp_test.cpp
+    SOURCES crtp/crtp_test.cpp crtp/commands_test.cpp
     LIBS cfguard::crtp
     LABELS unit)
 endif()

@@ -1,0 +1,120 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <variant>
+
+#include "cfguard/crtp/packet.hpp"
+
+namespace cfguard::gateway::crtp {
+
+// ---- link (port 15), reference §1.3 ----
+/// cflib's 10 Hz latency ping on the echo channel: [0x00, float64 time].
+Packet link_ping(double host_time_s);
+/// The time of an echoed ping; kUnknownCommand for other echo traffic.
+Result<double> decode_link_ping(const Packet& p);
+Packet link_source_request();
+/// The source channel's 30-byte "Bitcraze Crazyflie" reply, as text without the NULs.
+Result<std::string> decode_link_source(const Packet& p);
+
+// ---- platform (port 13), reference §6.7 ----
+Packet protocol_version_request();  // ch1 [0x00]
+Packet firmware_version_request();  // ch1 [0x01]
+Packet device_type_request();       // ch1 [0x02]
+Result<std::int32_t> decode_protocol_version(const Packet& p);
+Result<std::string> decode_firmware_version(const Packet& p);  // ASCII, no NUL
+Result<std::string> decode_device_type(const Packet& p);       // "CF2.1", "CF20", ...
+
+// ---- params (port 2), reference §4 ----
+/// The param type byte: bits 1..0 size (1, 2, 4, 8 bytes), bit 2 float, bit 3 unsigned; flags
+/// 0x10 extended, 0x20 core, 0x40 read-only.
+struct ParamType {
+    std::uint8_t code;
+    [[nodiscard]] std::size_t size() const { return std::size_t{1} << (code & 0x03); }
+    [[nodiscard]] bool is_float() const { return (code & 0x04) != 0; }
+    [[nodiscard]] bool is_unsigned() const { return (code & 0x08) != 0; }
+    [[nodiscard]] bool read_only() const { return (code & 0x40) != 0; }
+    [[nodiscard]] bool extended() const { return (code & 0x10) != 0; }
+};
+struct ParamTocInfo {
+    std::uint16_t count;
+    std::uint32_t crc;
+};
+struct ParamTocItem {
+    std::uint16_t id;
+    ParamType type;
+    std::string group;
+    std::string name;
+};
+Packet param_toc_info_request();
+Packet param_toc_item_request(std::uint16_t id);
+Result<ParamTocInfo> decode_param_toc_info(const Packet& p);
+Result<std::optional<ParamTocItem>> decode_param_toc_item(const Packet& p);
+
+/// A param value as a double, encoded and decoded by its type (int, unsigned, float, FP16).
+Packet param_read_request(std::uint16_t id);
+Result<Packet> param_write_request(std::uint16_t id, ParamType type, double value);
+struct ParamValue {
+    std::uint16_t id;
+    std::uint8_t status;  // 0 OK, 2 ENOENT (then no value)
+    std::optional<double> value;
+};
+/// Read replies ([id, status, value]); the value is decoded with the item's type.
+Result<ParamValue> decode_param_read(const Packet& p, ParamType type);
+/// Write acks echo the request ([id, value]) or report ENOENT ([id, 2]).
+Result<ParamValue> decode_param_write_ack(const Packet& p, ParamType type);
+/// MISC VALUE_UPDATED push: [0x01, id, value].
+Result<ParamValue> decode_param_value_updated(const Packet& p, ParamType type);
+/// MISC SET_BY_NAME: [0x00, group\0, name\0, type, value] and its reply's result (errno).
+Result<Packet> param_set_by_name(const std::string& group, const std::string& name, ParamType type,
+                                 double value);
+Result<std::uint8_t> decode_param_set_by_name_reply(const Packet& p);
+
+// ---- high-level commander (port 8), reference §6.4 ----
+Packet hl_takeoff(float height_m, float yaw_rad, bool use_current_yaw, float duration_s,
+                  std::uint8_t group = 0);  // TAKEOFF_2
+Packet hl_land(float height_m, float yaw_rad, bool use_current_yaw, float duration_s,
+               std::uint8_t group = 0);  // LAND_2
+Packet hl_stop(std::uint8_t group = 0);
+Packet hl_go_to(float x, float y, float z, float yaw_rad, float duration_s, bool relative,
+                bool linear = false, std::uint8_t group = 0);  // GO_TO_2
+struct HlReply {
+    std::uint8_t command;
+    std::uint8_t result;  // 0 OK, 1 planner refused, 8 ENOEXEC, 16 EBUSY
+};
+Result<HlReply> decode_hl_reply(const Packet& p);
+
+// ---- localization (port 6), reference §6.5: the pre-protocol-12 e-stop path ----
+Packet loc_emergency_stop();           // generic type 3
+Packet loc_emergency_stop_watchdog();  // generic type 4
+Packet loc_ext_position(float x, float y, float z);
+
+// ---- supervisor (port 9), protocol >= 12, reference §6.6 ----
+Packet sup_arm(bool arm);              // ch1 [0x01, doArm]
+Packet sup_recover();                  // ch1 [0x02]
+Packet sup_emergency_stop();           // ch1 [0x03], latches until reboot
+Packet sup_emergency_stop_watchdog();  // ch1 [0x04], then one at least every 1000 ms
+Packet sup_state_request();            // ch0 [0x0C]
+struct SupCommandReply {
+    std::uint8_t command;  // without the 0x80 bit
+    bool success;
+    bool state;  // isArmed (arm) or !isCrashed (recover)
+};
+Result<SupCommandReply> decode_sup_command_reply(const Packet& p);
+/// The supervisor state bitfield (bit 0 canBeArmed ... bit 11 deck fault).
+struct SupervisorBits {
+    std::uint16_t bits;
+    [[nodiscard]] bool can_be_armed() const { return (bits & 1u) != 0; }
+    [[nodiscard]] bool armed() const { return (bits & 2u) != 0; }
+    [[nodiscard]] bool can_fly() const { return (bits & 8u) != 0; }
+    [[nodiscard]] bool flying() const { return (bits & 16u) != 0; }
+    [[nodiscard]] bool tumbled() const { return (bits & 32u) != 0; }
+    [[nodiscard]] bool locked() const { return (bits & 64u) != 0; }
+    [[nodiscard]] bool crashed() const { return (bits & 128u) != 0; }
+    [[nodiscard]] bool deck_fault() const { return (bits & 2048u) != 0; }
+};
+Result<SupervisorBits> decode_sup_state(const Packet& p);
+
+}  // namespace cfguard::gateway::crtp

@@ -1,0 +1,546 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/crtp/commands.hpp"
+
+#include <bit>
+#include <cmath>
+#include <limits>
+
+#include "cfguard/crtp/log.hpp"
+
+namespace cfguard::gateway::crtp {
+
+namespace {
+
+bool on(const Packet& p, Port port, std::uint8_t channel) {
+    return p.port() == static_cast<std::uint8_t>(port) && p.channel() == channel;
+}
+
+Packet build(Port port, std::uint8_t channel, const ByteWriter& w) {
+    return std::get<Packet>(w.packet(port, channel));  // callers write well under 30 bytes
+}
+
+Packet bytes(Port port, std::uint8_t channel, std::initializer_list<std::uint8_t> b) {
+    ByteWriter w;
+    for (const auto x : b) {
+        w.u8(x);
+    }
+    return build(port, channel, w);
+}
+
+std::string printable(std::span<const std::uint8_t> b) {
+    std::string s(b.begin(), b.end());
+    while (!s.empty() && s.back() == '\0') {
+        s.pop_back();
+    }
+    return s;
+}
+
+// ---- param values by type ----
+bool write_value(ByteWriter& w, ParamType t, double v) {
+    if (!std::isfinite(v)) {
+        return false;
+    }
+    if (t.is_float()) {
+        switch (t.size()) {
+            case 2:
+                return w.u16(float_to_half(static_cast<float>(v)));
+            case 4:
+                return w.f32(static_cast<float>(v));
+            case 8:
+                return w.u32(static_cast<std::uint32_t>(std::bit_cast<std::uint64_t>(v))) &&
+                       w.u32(static_cast<std::uint32_t>(std::bit_cast<std::uint64_t>(v) >> 32));
+            default:
+                return false;
+        }
+    }
+    const double r = std::nearbyint(v);
+    const double lo = t.is_unsigned() ? 0.0 : -std::ldexp(1.0, 8 * static_cast<int>(t.size()) - 1);
+    const double hi = t.is_unsigned() ? std::ldexp(1.0, 8 * static_cast<int>(t.size())) - 1.0
+                                      : std::ldexp(1.0, 8 * static_cast<int>(t.size()) - 1) - 1.0;
+    if (r < lo || r > hi || t.size() == 8) {
+        return false;  // out of range (64-bit ints are not used by the firmware)
+    }
+    const auto bits = static_cast<std::uint64_t>(static_cast<std::int64_t>(r));
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        w.u8(static_cast<std::uint8_t>(bits >> (8 * i)));
+    }
+    return w.ok();
+}
+
+std::optional<double> read_value(ByteReader& r, ParamType t) {
+    if (t.is_float()) {
+        switch (t.size()) {
+            case 2: {
+                const auto h = r.u16();
+                return h ? std::optional<double>(half_to_float(*h)) : std::nullopt;
+            }
+            case 4: {
+                const auto f = r.f32();
+                return f ? std::optional<double>(*f) : std::nullopt;
+            }
+            case 8: {
+                const auto lo = r.u32();
+                const auto hi = r.u32();
+                if (!lo || !hi) {
+                    return std::nullopt;
+                }
+                return std::bit_cast<double>((static_cast<std::uint64_t>(*hi) << 32) | *lo);
+            }
+            default:
+                return std::nullopt;
+        }
+    }
+    std::uint64_t bits = 0;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        const auto b = r.u8();
+        if (!b) {
+            return std::nullopt;
+        }
+        bits |= static_cast<std::uint64_t>(*b) << (8 * i);
+    }
+    if (t.is_unsigned()) {
+        return static_cast<double>(bits);
+    }
+    const int shift = 64 - 8 * static_cast<int>(t.size());
+    return static_cast<double>(static_cast<std::int64_t>(bits << shift) >> shift);
+}
+
+/// A read reply: [id, status, value] (status 0) or [id, status] (an errno).
+Result<ParamValue> read_reply(const Packet& p, ParamType t) {
+    ByteReader r(p.payload());
+    const auto id = r.u16();
+    const auto status = r.u8();
+    if (!id || !status) {
+        return Error::kTooShort;
+    }
+    if (*status != 0) {
+        if (r.remaining() != 0) {
+            return Error::kTrailingBytes;
+        }
+        return ParamValue{*id, *status, std::nullopt};
+    }
+    const auto v = read_value(r, t);
+    if (!v) {
+        return Error::kTooShort;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    return ParamValue{*id, 0, *v};
+}
+
+}  // namespace
+
+// ---- link ----
+Packet link_ping(double host_time_s) {
+    ByteWriter w;
+    w.u8(0x00);
+    const auto bits = std::bit_cast<std::uint64_t>(host_time_s);
+    w.u32(static_cast<std::uint32_t>(bits));
+    w.u32(static_cast<std::uint32_t>(bits >> 32));
+    return build(Port::kLink, 0, w);
+}
+
+Result<double> decode_link_ping(const Packet& p) {
+    if (!on(p, Port::kLink, 0)) {
+        return Error::kWrongPort;
+    }
+    ByteReader r(p.payload());
+    const auto header = r.u8();
+    if (!header) {
+        return Error::kTooShort;
+    }
+    if (*header != 0x00) {
+        return Error::kUnknownCommand;
+    }
+    const auto lo = r.u32();
+    const auto hi = r.u32();
+    if (!lo || !hi) {
+        return Error::kTooShort;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    return std::bit_cast<double>((static_cast<std::uint64_t>(*hi) << 32) | *lo);
+}
+
+Packet link_source_request() { return bytes(Port::kLink, 1, {}); }
+
+Result<std::string> decode_link_source(const Packet& p) {
+    if (!on(p, Port::kLink, 1)) {
+        return Error::kWrongPort;
+    }
+    std::string s = printable(p.payload());
+    if (s.empty() || !valid_utf8(s)) {
+        return Error::kBadName;
+    }
+    return s;
+}
+
+// ---- platform ----
+Packet protocol_version_request() { return bytes(Port::kPlatform, 1, {0x00}); }
+Packet firmware_version_request() { return bytes(Port::kPlatform, 1, {0x01}); }
+Packet device_type_request() { return bytes(Port::kPlatform, 1, {0x02}); }
+
+Result<std::int32_t> decode_protocol_version(const Packet& p) {
+    if (!on(p, Port::kPlatform, 1)) {
+        return Error::kWrongPort;
+    }
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    if (!cmd) {
+        return Error::kTooShort;
+    }
+    if (*cmd != 0x00) {
+        return Error::kUnknownCommand;
+    }
+    // Older firmware sends a single byte; cflib reads only data[1] (reference §6.7).
+    if (r.remaining() == 1) {
+        return static_cast<std::int32_t>(*r.u8());
+    }
+    const auto v = r.u32();
+    if (!v) {
+        return Error::kTooShort;
+    }
+    return static_cast<std::int32_t>(*v);
+}
+
+namespace {
+Result<std::string> platform_text(const Packet& p, std::uint8_t cmd) {
+    if (!on(p, Port::kPlatform, 1)) {
+        return Error::kWrongPort;
+    }
+    if (p.payload().empty()) {
+        return Error::kTooShort;
+    }
+    if (p.payload()[0] != cmd) {
+        return Error::kUnknownCommand;
+    }
+    std::string s = printable(p.payload().subspan(1));
+    if (s.empty() || !valid_utf8(s)) {
+        return Error::kBadName;
+    }
+    return s;
+}
+}  // namespace
+
+Result<std::string> decode_firmware_version(const Packet& p) { return platform_text(p, 0x01); }
+Result<std::string> decode_device_type(const Packet& p) { return platform_text(p, 0x02); }
+
+// ---- params ----
+Packet param_toc_info_request() { return bytes(Port::kParam, 0, {0x03}); }
+
+Packet param_toc_item_request(std::uint16_t id) {
+    return bytes(Port::kParam, 0,
+                 {0x02, static_cast<std::uint8_t>(id), static_cast<std::uint8_t>(id >> 8)});
+}
+
+Result<ParamTocInfo> decode_param_toc_info(const Packet& p) {
+    if (!on(p, Port::kParam, 0)) {
+        return Error::kWrongPort;
+    }
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    if (!cmd) {
+        return Error::kTooShort;
+    }
+    if (*cmd != 0x03) {
+        return Error::kUnknownCommand;
+    }
+    const auto count = r.u16();
+    const auto crc = r.u32();
+    if (!count || !crc) {
+        return Error::kTooShort;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    return ParamTocInfo{*count, *crc};
+}
+
+Result<std::optional<ParamTocItem>> decode_param_toc_item(const Packet& p) {
+    if (!on(p, Port::kParam, 0)) {
+        return Error::kWrongPort;
+    }
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    if (!cmd) {
+        return Error::kTooShort;
+    }
+    if (*cmd != 0x02) {
+        return Error::kUnknownCommand;
+    }
+    if (r.remaining() == 0) {
+        return std::optional<ParamTocItem>{};
+    }
+    const auto id = r.u16();
+    const auto type = r.u8();
+    if (!id || !type) {
+        return Error::kTooShort;
+    }
+    if ((*type & 0x80) != 0) {
+        return Error::kBadValue;  // group entries never go on the wire
+    }
+    const auto group = r.cstring();
+    const auto name = group ? r.cstring() : std::nullopt;
+    if (!group || !name || group->empty() || name->empty() || !valid_utf8(*group) ||
+        !valid_utf8(*name)) {
+        return Error::kBadName;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    return std::optional<ParamTocItem>(
+        ParamTocItem{*id, ParamType{*type}, std::string(*group), std::string(*name)});
+}
+
+Packet param_read_request(std::uint16_t id) {
+    return bytes(Port::kParam, 1,
+                 {static_cast<std::uint8_t>(id), static_cast<std::uint8_t>(id >> 8)});
+}
+
+Result<Packet> param_write_request(std::uint16_t id, ParamType type, double value) {
+    if (type.read_only()) {
+        return Error::kBadValue;  // the firmware would not even answer
+    }
+    ByteWriter w;
+    w.u16(id);
+    if (!write_value(w, type, value)) {
+        return Error::kBadValue;
+    }
+    return w.packet(Port::kParam, 2);
+}
+
+Result<ParamValue> decode_param_read(const Packet& p, ParamType type) {
+    if (!on(p, Port::kParam, 1)) {
+        return Error::kWrongPort;
+    }
+    return read_reply(p, type);
+}
+
+Result<ParamValue> decode_param_write_ack(const Packet& p, ParamType type) {
+    if (!on(p, Port::kParam, 2)) {
+        return Error::kWrongPort;
+    }
+    // The ack echoes [id, value]; an unknown id gets [id, errno]. With a 1-byte type both are
+    // 3 bytes: it is read as the echo, since the writer took the id from the TOC.
+    ByteReader r(p.payload());
+    const auto id = r.u16();
+    if (!id) {
+        return Error::kTooShort;
+    }
+    if (r.remaining() == type.size()) {
+        const auto v = read_value(r, type);
+        return ParamValue{*id, 0, v};
+    }
+    if (r.remaining() == 1) {
+        const auto status = r.u8();
+        if (*status == 0) {
+            return Error::kBadValue;
+        }
+        return ParamValue{*id, *status, std::nullopt};
+    }
+    return r.remaining() < type.size() ? Error::kTooShort : Error::kTrailingBytes;
+}
+
+Result<ParamValue> decode_param_value_updated(const Packet& p, ParamType type) {
+    if (!on(p, Port::kParam, 3)) {
+        return Error::kWrongPort;
+    }
+    if (p.payload().empty()) {
+        return Error::kTooShort;
+    }
+    if (p.payload()[0] != 0x01) {
+        return Error::kUnknownCommand;
+    }
+    ByteReader r(p.payload().subspan(1));
+    const auto id = r.u16();
+    if (!id) {
+        return Error::kTooShort;
+    }
+    const auto v = read_value(r, type);
+    if (!v) {
+        return Error::kTooShort;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    return ParamValue{*id, 0, *v};
+}
+
+Result<Packet> param_set_by_name(const std::string& group, const std::string& name, ParamType type,
+                                 double value) {
+    if (group.empty() || name.empty() || !valid_utf8(group) || !valid_utf8(name) ||
+        group.find('\0') != std::string::npos || name.find('\0') != std::string::npos) {
+        return Error::kBadName;
+    }
+    ByteWriter w;
+    w.u8(0x00);
+    w.bytes(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(group.data()),
+                                          group.size()));
+    w.u8(0);
+    w.bytes(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(name.data()),
+                                          name.size()));
+    w.u8(0);
+    w.u8(type.code & 0x0F);
+    if (!write_value(w, type, value)) {
+        return w.ok() ? Error::kBadValue : Error::kTooLong;
+    }
+    return w.packet(Port::kParam, 3);
+}
+
+Result<std::uint8_t> decode_param_set_by_name_reply(const Packet& p) {
+    if (!on(p, Port::kParam, 3)) {
+        return Error::kWrongPort;
+    }
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    if (!cmd) {
+        return Error::kTooShort;
+    }
+    if (*cmd != 0x00) {
+        return Error::kUnknownCommand;
+    }
+    const auto group = r.cstring();
+    const auto name = group ? r.cstring() : std::nullopt;
+    if (!group || !name) {
+        return Error::kBadName;
+    }
+    const auto result = r.u8();
+    if (!result) {
+        return Error::kTooShort;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    return *result;
+}
+
+// ---- high-level commander ----
+namespace {
+Packet hl_takeoff_or_land(std::uint8_t cmd, float height, float yaw, bool use_current_yaw,
+                          float duration, std::uint8_t group) {
+    ByteWriter w;
+    w.u8(cmd);
+    w.u8(group);
+    w.f32(height);
+    w.f32(yaw);
+    w.u8(use_current_yaw ? 1 : 0);
+    w.f32(duration);
+    return build(Port::kHighLevel, 0, w);
+}
+}  // namespace
+
+Packet hl_takeoff(float height_m, float yaw_rad, bool use_current_yaw, float duration_s,
+                  std::uint8_t group) {
+    return hl_takeoff_or_land(7, height_m, yaw_rad, use_current_yaw, duration_s, group);
+}
+
+Packet hl_land(float height_m, float yaw_rad, bool use_current_yaw, float duration_s,
+               std::uint8_t group) {
+    return hl_takeoff_or_land(8, height_m, yaw_rad, use_current_yaw, duration_s, group);
+}
+
+Packet hl_stop(std::uint8_t group) { return bytes(Port::kHighLevel, 0, {3, group}); }
+
+Packet hl_go_to(float x, float y, float z, float yaw_rad, float duration_s, bool relative,
+                bool linear, std::uint8_t group) {
+    ByteWriter w;
+    w.u8(12);
+    w.u8(group);
+    w.u8(relative ? 1 : 0);
+    w.u8(linear ? 1 : 0);
+    for (const float v : {x, y, z, yaw_rad, duration_s}) {
+        w.f32(v);
+    }
+    return build(Port::kHighLevel, 0, w);
+}
+
+Result<HlReply> decode_hl_reply(const Packet& p) {
+    if (!on(p, Port::kHighLevel, 0)) {
+        return Error::kWrongPort;
+    }
+    if (p.payload().size() < 4) {
+        return Error::kTooShort;
+    }
+    if (p.payload().size() > 4) {
+        return Error::kTrailingBytes;
+    }
+    const std::uint8_t result = p.payload()[3];
+    if (result != 0 && result != 1 && result != 8 && result != 16) {
+        return Error::kBadValue;
+    }
+    return HlReply{p.payload()[0], result};
+}
+
+// ---- localization ----
+Packet loc_emergency_stop() { return bytes(Port::kLocalization, 1, {3}); }
+Packet loc_emergency_stop_watchdog() { return bytes(Port::kLocalization, 1, {4}); }
+
+Packet loc_ext_position(float x, float y, float z) {
+    ByteWriter w;
+    w.f32(x);
+    w.f32(y);
+    w.f32(z);
+    return build(Port::kLocalization, 0, w);
+}
+
+// ---- supervisor ----
+Packet sup_arm(bool arm) {
+    return bytes(Port::kSupervisor, 1, {0x01, static_cast<std::uint8_t>(arm ? 1 : 0)});
+}
+Packet sup_recover() { return bytes(Port::kSupervisor, 1, {0x02}); }
+Packet sup_emergency_stop() { return bytes(Port::kSupervisor, 1, {0x03}); }
+Packet sup_emergency_stop_watchdog() { return bytes(Port::kSupervisor, 1, {0x04}); }
+Packet sup_state_request() { return bytes(Port::kSupervisor, 0, {0x0C}); }
+
+Result<SupCommandReply> decode_sup_command_reply(const Packet& p) {
+    if (!on(p, Port::kSupervisor, 1)) {
+        return Error::kWrongPort;
+    }
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    const auto success = r.u8();
+    const auto state = r.u8();
+    if (!cmd || !success || !state) {
+        return Error::kTooShort;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    const std::uint8_t c = *cmd & 0x7F;
+    if ((*cmd & 0x80) == 0 || (c != 0x01 && c != 0x02)) {
+        return Error::kUnknownCommand;
+    }
+    if (*success > 1 || *state > 1) {
+        return Error::kBadValue;
+    }
+    return SupCommandReply{c, *success == 1, *state == 1};
+}
+
+Result<SupervisorBits> decode_sup_state(const Packet& p) {
+    if (!on(p, Port::kSupervisor, 0)) {
+        return Error::kWrongPort;
+    }
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    if (!cmd) {
+        return Error::kTooShort;
+    }
+    if (*cmd != 0x8C) {
+        return Error::kUnknownCommand;
+    }
+    const auto bits = r.u16();
+    if (!bits) {
+        return Error::kTooShort;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    if ((*bits & 0xF000) != 0) {
+        return Error::kBadValue;  // bits 12..15 are not defined
+    }
+    return SupervisorBits{*bits};
+}
+
+}  // namespace cfguard::gateway::crtp

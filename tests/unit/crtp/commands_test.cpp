@@ -1,0 +1,202 @@
+// SPDX-License-Identifier: Apache-2.0
+// Byte layouts from reference §1.3, §4, §6.4-§6.7 worked out by hand.
+#include "cfguard/crtp/commands.hpp"
+
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <random>
+
+#include "cfguard/crtp/log.hpp"
+
+namespace cfguard::gateway::crtp {
+namespace {
+
+template <typename T>
+T ok(const Result<T>& r) {
+    EXPECT_TRUE(std::holds_alternative<T>(r))
+        << "error " << kErrorNames[static_cast<std::size_t>(std::get<Error>(r))];
+    return std::holds_alternative<T>(r) ? std::get<T>(r) : T{};
+}
+template <typename T>
+Error err(const Result<T>& r) {
+    EXPECT_TRUE(std::holds_alternative<Error>(r));
+    return std::holds_alternative<Error>(r) ? std::get<Error>(r) : Error::kEmpty;
+}
+Packet pkt(std::initializer_list<std::uint8_t> bytes) {
+    const std::vector<std::uint8_t> v(bytes);
+    return std::get<Packet>(Packet::parse(v));
+}
+std::vector<std::uint8_t> bytes_of(const Packet& p) {
+    std::array<std::uint8_t, 31> out{};
+    const auto n = p.serialize(out);
+    return {out.begin(), out.begin() + static_cast<std::ptrdiff_t>(n)};
+}
+
+TEST(Link, PingIsNineBytesAndEchoes) {
+    const Packet ping = link_ping(12.5);
+    EXPECT_EQ(ping.header(), 0xF0);
+    EXPECT_EQ(ping.payload().size(), 9u);         // [0x00, float64] (reference §1.3)
+    EXPECT_EQ(ok(decode_link_ping(ping)), 12.5);  // an echo is the packet sent back unchanged
+    EXPECT_EQ(ok(decode_link_source(pkt({0xF1, 'B', 'i', 't', 'c', 'r', 'a', 'z', 'e', ' ', 'C',
+                                         'r',  'a', 'z', 'y', 'f', 'l', 'i', 'e', 0,   0,   0}))),
+              "Bitcraze Crazyflie");
+}
+
+TEST(Platform, VersionAndDeviceType) {
+    EXPECT_EQ(bytes_of(protocol_version_request()), (std::vector<std::uint8_t>{0xD1, 0x00}));
+    EXPECT_EQ(ok(decode_protocol_version(pkt({0xD1, 0x00, 12, 0, 0, 0}))), 12);
+    EXPECT_EQ(ok(decode_protocol_version(pkt({0xD1, 0x00, 9}))), 9);  // older one-byte reply
+    EXPECT_EQ(ok(decode_device_type(pkt({0xD1, 0x02, 'C', 'F', '2', '.', '1'}))), "CF2.1");
+    EXPECT_EQ(ok(decode_firmware_version(pkt({0xD1, 0x01, '2', '0', '2', '6', '.', '0', '8'}))),
+              "2026.08");
+    EXPECT_EQ(err(decode_device_type(pkt({0xD1, 0x01, 'x'}))), Error::kUnknownCommand);
+    EXPECT_EQ(err(decode_device_type(pkt({0xD1, 0x02, 0xC3}))), Error::kBadName);
+}
+
+TEST(Params, TypeByteMeaning) {
+    EXPECT_EQ(ParamType{0x08}.size(), 1u);  // uint8
+    EXPECT_TRUE(ParamType{0x08}.is_unsigned());
+    EXPECT_EQ(ParamType{0x02}.size(), 4u);    // int32
+    EXPECT_TRUE(ParamType{0x06}.is_float());  // float
+    EXPECT_EQ(ParamType{0x05}.size(), 2u);    // FP16
+    EXPECT_TRUE(ParamType{0x48}.read_only());
+    EXPECT_TRUE(ParamType{0x18}.extended());
+}
+
+TEST(Params, TocItemAndInfo) {
+    const auto item = ok(decode_param_toc_item(
+        pkt({0x20, 0x02, 0x05, 0x00, 0x08, 's', 't', 'a', 'b', 0, 'e', 's', 't', 0})));
+    ASSERT_TRUE(item);
+    EXPECT_EQ(item->id, 5);
+    EXPECT_EQ(item->group, "stab");
+    EXPECT_EQ(item->name, "est");
+    EXPECT_FALSE(ok(decode_param_toc_item(pkt({0x20, 0x02}))));  // out of range
+    EXPECT_EQ(err(decode_param_toc_item(pkt({0x20, 0x02, 5, 0, 0x88, 'a', 0, 'b', 0}))),
+              Error::kBadValue);  // group entries never go on the wire
+    const auto info = ok(decode_param_toc_info(pkt({0x20, 0x03, 0x10, 0x00, 1, 2, 3, 4})));
+    EXPECT_EQ(info.count, 16);
+    EXPECT_EQ(info.crc, 0x04030201u);
+}
+
+TEST(Params, ReadWriteAndTheirReplies) {
+    EXPECT_EQ(bytes_of(param_read_request(0x0105)), (std::vector<std::uint8_t>{0x21, 0x05, 0x01}));
+    const ParamType u8{0x08};
+    const ParamType f32{0x06};
+    const ParamType i16{0x01};
+    EXPECT_EQ(ok(decode_param_read(pkt({0x21, 5, 0, 0, 2}), u8)).value, 2.0);
+    const auto missing = ok(decode_param_read(pkt({0x21, 5, 0, 2}), u8));
+    EXPECT_EQ(missing.status, 2);  // ENOENT
+    EXPECT_FALSE(missing.value);
+    EXPECT_EQ(ok(decode_param_read(pkt({0x21, 5, 0, 0, 0xFE, 0xFF}), i16)).value, -2.0);
+    // Writing 2 to a uint8 (stabilizer.estimator = Kalman): the ack echoes [id, 2].
+    const Packet w = ok(param_write_request(5, u8, 2.0));
+    EXPECT_EQ(bytes_of(w), (std::vector<std::uint8_t>{0x22, 5, 0, 2}));
+    EXPECT_EQ(ok(decode_param_write_ack(w, u8)).value, 2.0);
+    const auto wf = ok(param_write_request(9, f32, 0.5));
+    EXPECT_EQ(ok(decode_param_write_ack(wf, f32)).value, 0.5);
+    EXPECT_EQ(ok(decode_param_write_ack(pkt({0x22, 9, 0, 2}), f32)).status, 2);      // unknown id
+    EXPECT_EQ(err(param_write_request(5, u8, 300.0)), Error::kBadValue);             // out of range
+    EXPECT_EQ(err(param_write_request(5, ParamType{0x48}, 1.0)), Error::kBadValue);  // read-only
+    EXPECT_EQ(ok(decode_param_value_updated(pkt({0x23, 0x01, 5, 0, 7}), u8)).value, 7.0);
+}
+
+TEST(Params, SetByName) {
+    const Packet p = ok(param_set_by_name("kalman", "resetEstimation", ParamType{0x08}, 1.0));
+    EXPECT_EQ(p.header(), 0x23);
+    const std::vector<std::uint8_t> expected{0x23, 0x00, 'k', 'a', 'l', 'm', 'a', 'n',  0,
+                                             'r',  'e',  's', 'e', 't', 'E', 's', 't',  'i',
+                                             'm',  'a',  't', 'i', 'o', 'n', 0,   0x08, 1};
+    EXPECT_EQ(bytes_of(p), expected);
+    EXPECT_EQ(ok(decode_param_set_by_name_reply(pkt({0x23, 0x00, 'a', 0, 'b', 0, 13}))),
+              13);  // EACCES
+    EXPECT_EQ(
+        err(param_set_by_name("a_very_long_group_name", "a_very_long_param", ParamType{0x06}, 1.0)),
+        Error::kTooLong);
+}
+
+TEST(HighLevel, TakeoffLandStopGoToAndReply) {
+    const Packet t = hl_takeoff(1.0f, 0.0f, true, 2.0f);
+    EXPECT_EQ(t.header(), 0x80);
+    EXPECT_EQ(t.payload().size(), 15u);  // TAKEOFF_2 (reference §6.4)
+    EXPECT_EQ(t.payload()[0], 7);
+    EXPECT_EQ(hl_land(0.0f, 0.0f, true, 2.0f).payload()[0], 8);
+    EXPECT_EQ(bytes_of(hl_stop()), (std::vector<std::uint8_t>{0x80, 3, 0}));
+    const Packet g = hl_go_to(1, 2, 3, 0.5f, 4, false);
+    EXPECT_EQ(g.payload().size(), 24u);  // GO_TO_2
+    EXPECT_EQ(g.payload()[0], 12);
+    const auto r = ok(decode_hl_reply(pkt({0x80, 7, 0, 0, 16})));
+    EXPECT_EQ(r.command, 7);
+    EXPECT_EQ(r.result, 16);  // EBUSY: the supervisor does not allow flying
+    EXPECT_EQ(err(decode_hl_reply(pkt({0x80, 7, 0, 0, 5}))), Error::kBadValue);
+    EXPECT_EQ(err(decode_hl_reply(pkt({0x80, 7, 0}))), Error::kTooShort);
+}
+
+TEST(Localization, EmergencyStopPathsBeforeProtocol12) {
+    EXPECT_EQ(bytes_of(loc_emergency_stop()), (std::vector<std::uint8_t>{0x61, 3}));
+    EXPECT_EQ(bytes_of(loc_emergency_stop_watchdog()), (std::vector<std::uint8_t>{0x61, 4}));
+    EXPECT_EQ(loc_ext_position(1, 2, 3).payload().size(), 12u);
+}
+
+TEST(Supervisor, CommandsRepliesAndBitfield) {
+    EXPECT_EQ(bytes_of(sup_arm(true)), (std::vector<std::uint8_t>{0x91, 0x01, 1}));
+    EXPECT_EQ(bytes_of(sup_emergency_stop()), (std::vector<std::uint8_t>{0x91, 0x03}));
+    EXPECT_EQ(bytes_of(sup_emergency_stop_watchdog()), (std::vector<std::uint8_t>{0x91, 0x04}));
+    EXPECT_EQ(bytes_of(sup_state_request()), (std::vector<std::uint8_t>{0x90, 0x0C}));
+    const auto arm = ok(decode_sup_command_reply(pkt({0x91, 0x81, 1, 1})));
+    EXPECT_EQ(arm.command, 1);
+    EXPECT_TRUE(arm.success);
+    EXPECT_TRUE(arm.state);
+    EXPECT_EQ(err(decode_sup_command_reply(pkt({0x91, 0x01, 1, 1}))), Error::kUnknownCommand);
+    // canBeArmed | canFly | isFlying | deck fault
+    const auto bits = ok(decode_sup_state(pkt({0x90, 0x8C, 0x19, 0x08})));
+    EXPECT_TRUE(bits.can_be_armed());
+    EXPECT_TRUE(bits.can_fly());
+    EXPECT_TRUE(bits.flying());
+    EXPECT_TRUE(bits.deck_fault());
+    EXPECT_FALSE(bits.armed());
+    EXPECT_FALSE(bits.locked());
+    EXPECT_EQ(err(decode_sup_state(pkt({0x90, 0x8C, 0, 0x10}))), Error::kBadValue);
+}
+
+constexpr std::array<std::uint8_t, 6> kParamTypes{0x08, 0x01, 0x06, 0x05, 0x0A, 0x07};
+
+TEST(Robustness, RandomBytesThroughTheCommandDecoders) {
+    std::size_t decoded = 0;
+    std::mt19937 rng(7);
+    std::uniform_int_distribution<int> len(1, 31);
+    std::uniform_int_distribution<int> byte(0, 255);
+    const std::array<std::uint8_t, 7> headers{0xF0, 0xF1, 0xD1, 0x20, 0x21, 0x22, 0x23};
+    for (int i = 0; i < 100000; ++i) {
+        std::vector<std::uint8_t> b(static_cast<std::size_t>(len(rng)));
+        for (auto& x : b) {
+            x = static_cast<std::uint8_t>(byte(rng));
+        }
+        if (i % 2 == 0) {
+            b[0] = headers[static_cast<std::size_t>(i / 2) % headers.size()];
+        }
+        const Packet p = std::get<Packet>(Packet::parse(b));
+        for (const std::uint8_t t : kParamTypes) {
+            decoded +=
+                std::holds_alternative<ParamValue>(decode_param_read(p, ParamType{t})) ? 1 : 0;
+            static_cast<void>(decode_param_write_ack(p, ParamType{t}));
+            static_cast<void>(decode_param_value_updated(p, ParamType{t}));
+        }
+        static_cast<void>(decode_param_toc_item(p));
+        static_cast<void>(decode_param_toc_info(p));
+        static_cast<void>(decode_param_set_by_name_reply(p));
+        static_cast<void>(decode_link_ping(p));
+        static_cast<void>(decode_link_source(p));
+        static_cast<void>(decode_protocol_version(p));
+        static_cast<void>(decode_device_type(p));
+        static_cast<void>(decode_hl_reply(p));
+        static_cast<void>(decode_sup_command_reply(p));
+        static_cast<void>(decode_sup_state(p));
+    }
+    // Nothing above may crash or read out of bounds (the ASan run checks); and random packets
+    // do reach the decoders' success paths.
+    EXPECT_GT(decoded, 0u);
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::crtp
