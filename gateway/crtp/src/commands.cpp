@@ -107,7 +107,11 @@ std::optional<double> read_value(ByteReader& r, ParamType t) {
 
 /// A read reply: [id, status, value] (status 0) or [id, status] (an errno).
 Result<ParamValue> read_reply(const Packet& p, ParamType t) {
-    ByteReader r(p.payload());
+    auto opened = open_payload(p, Port::kParam, 1);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
+    }
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto id = r.u16();
     const auto status = r.u8();
     if (!id || !status) {
@@ -142,17 +146,11 @@ Packet link_ping(double host_time_s) {
 }
 
 Result<double> decode_link_ping(const Packet& p) {
-    if (!on(p, Port::kLink, 0)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kLink, 0, 0x00);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
-    const auto header = r.u8();
-    if (!header) {
-        return Error::kTooShort;
-    }
-    if (*header != 0x00) {
-        return Error::kUnknownCommand;
-    }
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto lo = r.u32();
     const auto hi = r.u32();
     if (!lo || !hi) {
@@ -183,17 +181,11 @@ Packet firmware_version_request() { return bytes(Port::kPlatform, 1, {0x01}); }
 Packet device_type_request() { return bytes(Port::kPlatform, 1, {0x02}); }
 
 Result<std::int32_t> decode_protocol_version(const Packet& p) {
-    if (!on(p, Port::kPlatform, 1)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kPlatform, 1, 0x00);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
-    const auto cmd = r.u8();
-    if (!cmd) {
-        return Error::kTooShort;
-    }
-    if (*cmd != 0x00) {
-        return Error::kUnknownCommand;
-    }
+    ByteReader& r = std::get<ByteReader>(opened);
     // Older firmware sends a single byte; cflib reads only data[1] (reference §6.7).
     if (r.remaining() == 1) {
         return static_cast<std::int32_t>(*r.u8());
@@ -207,16 +199,11 @@ Result<std::int32_t> decode_protocol_version(const Packet& p) {
 
 namespace {
 Result<std::string> platform_text(const Packet& p, std::uint8_t cmd) {
-    if (!on(p, Port::kPlatform, 1)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kPlatform, 1, cmd);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    if (p.payload().empty()) {
-        return Error::kTooShort;
-    }
-    if (p.payload()[0] != cmd) {
-        return Error::kUnknownCommand;
-    }
-    std::string s = printable(p.payload().subspan(1));
+    std::string s = printable(std::get<ByteReader>(opened).rest());
     if (s.empty() || !valid_utf8(s)) {
         return Error::kBadName;
     }
@@ -236,17 +223,11 @@ Packet param_toc_item_request(std::uint16_t id) {
 }
 
 Result<ParamTocInfo> decode_param_toc_info(const Packet& p) {
-    if (!on(p, Port::kParam, 0)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kParam, 0, 0x03);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
-    const auto cmd = r.u8();
-    if (!cmd) {
-        return Error::kTooShort;
-    }
-    if (*cmd != 0x03) {
-        return Error::kUnknownCommand;
-    }
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto count = r.u16();
     const auto crc = r.u32();
     if (!count || !crc) {
@@ -259,39 +240,23 @@ Result<ParamTocInfo> decode_param_toc_info(const Packet& p) {
 }
 
 Result<std::optional<ParamTocItem>> decode_param_toc_item(const Packet& p) {
-    if (!on(p, Port::kParam, 0)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kParam, 0, 0x02);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
-    const auto cmd = r.u8();
-    if (!cmd) {
-        return Error::kTooShort;
+    auto entry = read_toc_entry(std::get<ByteReader>(opened));
+    if (const auto* e = std::get_if<Error>(&entry)) {
+        return *e;
     }
-    if (*cmd != 0x02) {
-        return Error::kUnknownCommand;
-    }
-    if (r.remaining() == 0) {
+    const auto& item = std::get<std::optional<TocEntry>>(entry);
+    if (!item) {
         return std::optional<ParamTocItem>{};
     }
-    const auto id = r.u16();
-    const auto type = r.u8();
-    if (!id || !type) {
-        return Error::kTooShort;
-    }
-    if ((*type & 0x80) != 0) {
+    if ((item->type & 0x80) != 0) {
         return Error::kBadValue;  // group entries never go on the wire
     }
-    const auto group = r.cstring();
-    const auto name = group ? r.cstring() : std::nullopt;
-    if (!group || !name || group->empty() || name->empty() || !valid_utf8(*group) ||
-        !valid_utf8(*name)) {
-        return Error::kBadName;
-    }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
-    }
     return std::optional<ParamTocItem>(
-        ParamTocItem{*id, ParamType{*type}, std::string(*group), std::string(*name)});
+        ParamTocItem{item->id, ParamType{item->type}, item->group, item->name});
 }
 
 Packet param_read_request(std::uint16_t id) {
@@ -312,19 +277,17 @@ Result<Packet> param_write_request(std::uint16_t id, ParamType type, double valu
 }
 
 Result<ParamValue> decode_param_read(const Packet& p, ParamType type) {
-    if (!on(p, Port::kParam, 1)) {
-        return Error::kWrongPort;
-    }
     return read_reply(p, type);
 }
 
 Result<ParamValue> decode_param_write_ack(const Packet& p, ParamType type) {
-    if (!on(p, Port::kParam, 2)) {
-        return Error::kWrongPort;
-    }
     // The ack echoes [id, value]; an unknown id gets [id, errno]. With a 1-byte type both are
     // 3 bytes: it is read as the echo, since the writer took the id from the TOC.
-    ByteReader r(p.payload());
+    auto opened = open_payload(p, Port::kParam, 2);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
+    }
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto id = r.u16();
     if (!id) {
         return Error::kTooShort;
@@ -344,16 +307,11 @@ Result<ParamValue> decode_param_write_ack(const Packet& p, ParamType type) {
 }
 
 Result<ParamValue> decode_param_value_updated(const Packet& p, ParamType type) {
-    if (!on(p, Port::kParam, 3)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kParam, 3, 0x01);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    if (p.payload().empty()) {
-        return Error::kTooShort;
-    }
-    if (p.payload()[0] != 0x01) {
-        return Error::kUnknownCommand;
-    }
-    ByteReader r(p.payload().subspan(1));
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto id = r.u16();
     if (!id) {
         return Error::kTooShort;
@@ -390,17 +348,11 @@ Result<Packet> param_set_by_name(const std::string& group, const std::string& na
 }
 
 Result<std::uint8_t> decode_param_set_by_name_reply(const Packet& p) {
-    if (!on(p, Port::kParam, 3)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kParam, 3, 0x00);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
-    const auto cmd = r.u8();
-    if (!cmd) {
-        return Error::kTooShort;
-    }
-    if (*cmd != 0x00) {
-        return Error::kUnknownCommand;
-    }
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto group = r.cstring();
     const auto name = group ? r.cstring() : std::nullopt;
     if (!group || !name) {
@@ -495,10 +447,11 @@ Packet sup_emergency_stop_watchdog() { return bytes(Port::kSupervisor, 1, {0x04}
 Packet sup_state_request() { return bytes(Port::kSupervisor, 0, {0x0C}); }
 
 Result<SupCommandReply> decode_sup_command_reply(const Packet& p) {
-    if (!on(p, Port::kSupervisor, 1)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kSupervisor, 1);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto cmd = r.u8();
     const auto success = r.u8();
     const auto state = r.u8();
@@ -519,17 +472,11 @@ Result<SupCommandReply> decode_sup_command_reply(const Packet& p) {
 }
 
 Result<SupervisorBits> decode_sup_state(const Packet& p) {
-    if (!on(p, Port::kSupervisor, 0)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kSupervisor, 0, 0x8C);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
-    const auto cmd = r.u8();
-    if (!cmd) {
-        return Error::kTooShort;
-    }
-    if (*cmd != 0x8C) {
-        return Error::kUnknownCommand;
-    }
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto bits = r.u16();
     if (!bits) {
         return Error::kTooShort;

@@ -115,17 +115,11 @@ Packet toc_item_request(std::uint16_t id) {
 }
 
 Result<TocInfo> decode_toc_info(const Packet& p) {
-    if (!on(p, kTocChannel)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kLog, kTocChannel, kCmdGetInfoV2);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
-    const auto cmd = r.u8();
-    if (!cmd) {
-        return Error::kTooShort;
-    }
-    if (*cmd != kCmdGetInfoV2) {
-        return Error::kUnknownCommand;
-    }
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto count = r.u16();
     const auto crc = r.u32();
     const auto blocks = r.u8();
@@ -140,40 +134,24 @@ Result<TocInfo> decode_toc_info(const Packet& p) {
 }
 
 Result<std::optional<TocItem>> decode_toc_item(const Packet& p) {
-    if (!on(p, kTocChannel)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kLog, kTocChannel, kCmdGetItemV2);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
-    const auto cmd = r.u8();
-    if (!cmd) {
-        return Error::kTooShort;
+    auto entry = read_toc_entry(std::get<ByteReader>(opened));
+    if (const auto* e = std::get_if<Error>(&entry)) {
+        return *e;
     }
-    if (*cmd != kCmdGetItemV2) {
-        return Error::kUnknownCommand;
-    }
-    if (r.remaining() == 0) {
+    const auto& item = std::get<std::optional<TocEntry>>(entry);
+    if (!item) {
         return std::optional<TocItem>{};  // id out of range
     }
-    const auto id = r.u16();
-    const auto type = r.u8();
-    if (!id || !type) {
-        return Error::kTooShort;
-    }
-    const std::uint8_t t = *type & 0x0F;
+    const std::uint8_t t = item->type & 0x0F;  // the TOC strips the internal flags
     if (log_type_size(t) == 0) {
         return Error::kBadValue;
     }
-    const auto group = r.cstring();
-    const auto name = group ? r.cstring() : std::nullopt;
-    if (!group || !name || group->empty() || name->empty() || !valid_utf8(*group) ||
-        !valid_utf8(*name)) {
-        return Error::kBadName;
-    }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
-    }
     return std::optional<TocItem>(
-        TocItem{*id, static_cast<LogType>(t), std::string(*group), std::string(*name)});
+        TocItem{item->id, static_cast<LogType>(t), item->group, item->name});
 }
 
 namespace {
@@ -240,10 +218,11 @@ Packet reset_log() {
 }
 
 Result<ControlReply> decode_control_reply(const Packet& p) {
-    if (!on(p, kControlChannel)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kLog, kControlChannel);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto cmd = r.u8();
     const auto id = r.u8();
     const auto result = r.u8();
@@ -273,10 +252,11 @@ Result<std::uint8_t> log_data_block(const Packet& p) {
 }
 
 Result<LogData> decode_log_data(const Packet& p, const std::vector<LogType>& layout) {
-    if (!on(p, kDataChannel)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kLog, kDataChannel);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
+    ByteReader& r = std::get<ByteReader>(opened);
     const auto id = r.u8();
     const auto t0 = r.u8();
     const auto t1 = r.u8();

@@ -134,6 +134,45 @@ Result<Packet> ByteWriter::packet(Port port, std::uint8_t channel) const {
     return Packet::make(port, channel, data());
 }
 
+Result<ByteReader> open_payload(const Packet& p, Port port, std::uint8_t channel,
+                                std::optional<std::uint8_t> command) {
+    if (p.port() != static_cast<std::uint8_t>(port) || p.channel() != channel) {
+        return Error::kWrongPort;
+    }
+    ByteReader r(p.payload());
+    if (command) {
+        const auto first = r.u8();
+        if (!first) {
+            return Error::kTooShort;
+        }
+        if (*first != *command) {
+            return Error::kUnknownCommand;
+        }
+    }
+    return r;
+}
+
+Result<std::optional<TocEntry>> read_toc_entry(ByteReader& r) {
+    if (r.remaining() == 0) {
+        return std::optional<TocEntry>{};
+    }
+    const auto id = r.u16();
+    const auto type = r.u8();
+    if (!id || !type) {
+        return Error::kTooShort;
+    }
+    const auto group = r.cstring();
+    const auto name = group ? r.cstring() : std::nullopt;
+    if (!group || !name || group->empty() || name->empty() || !valid_utf8(*group) ||
+        !valid_utf8(*name)) {
+        return Error::kBadName;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    return std::optional<TocEntry>(TocEntry{*id, *type, std::string(*group), std::string(*name)});
+}
+
 bool valid_utf8(std::string_view s) {
     std::size_t i = 0;
     while (i < s.size()) {

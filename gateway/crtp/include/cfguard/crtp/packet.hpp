@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <string>
 #include <string_view>
 #include <variant>
 
@@ -119,6 +120,22 @@ private:
     std::size_t size_ = 0;
     bool ok_ = true;
 };
+
+/// The start of every decoder: the packet is on `port` and `channel` and, when given, its first
+/// byte is `command` (kWrongPort, kTooShort, kUnknownCommand otherwise). Returns a reader past
+/// what was checked.
+Result<ByteReader> open_payload(const Packet& p, Port port, std::uint8_t channel,
+                                std::optional<std::uint8_t> command = std::nullopt);
+
+/// A TOC entry as the log and param TOCs send it: [id u16, type, group\0, name\0], names
+/// non-empty UTF-8; nullopt when nothing follows (the reply for an id beyond the TOC).
+struct TocEntry {
+    std::uint16_t id;
+    std::uint8_t type;
+    std::string group;
+    std::string name;
+};
+Result<std::optional<TocEntry>> read_toc_entry(ByteReader& r);
 
 /// True when the bytes are structurally valid UTF-8 (lead and continuation bytes).
 bool valid_utf8(std::string_view s);
