@@ -1,3 +1,4 @@
 # SPDX-License-Identifier: Apache-2.0
 add_subdirectory(crtp)
+add_subdirectory(link)
 add_subdirectory(sim)

@@ -53,3 +53,14 @@ if(CFGUARD_BUILD_GATEWAY)
     LIBS cfguard::crtp
     LABELS unit)
 endif()
+
+if(CFGUARD_BUILD_GATEWAY)
+  cfguard_add_test(link_test
+    SOURCES link/uri_memory_test.cpp
+    LIBS cfguard::link
+    LABELS unit)
+  cfguard_add_test(udp_link_test
+    SOURCES ../integration/udp_link_test.cpp
+    LIBS cfguard::link
+    LABELS integration)
+endif()

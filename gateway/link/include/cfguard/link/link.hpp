@@ -1,0 +1,73 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+
+#include "cfguard/crtp/packet.hpp"
+
+namespace cfguard::gateway::link {
+
+/// A link URI as the official client writes them (reference §13-§14):
+///   udp://HOST:PORT                                   one CRTP packet per datagram
+///   radio://DONGLE/CHANNEL/RATE/ADDRESS[?safelink=1]  Crazyradio PA / 2.0
+struct LinkUri {
+    enum class Scheme { kUdp, kRadio };
+    enum class DataRate { k250K, k1M, k2M };
+    Scheme scheme = Scheme::kUdp;
+    std::string host;        // udp
+    std::uint16_t port = 0;  // udp
+    int dongle = 0;          // radio
+    int channel = 80;        // radio, 0..125
+    DataRate rate = DataRate::k2M;
+    std::uint64_t address = 0xE7E7E7E7E7ull;  // radio, 40 bits
+    bool safelink = false;
+};
+
+/// Parses a URI; on failure a sentence saying which part is wrong.
+std::variant<LinkUri, std::string> parse_uri(std::string_view uri);
+
+/// Counters every link keeps.
+struct LinkStats {
+    std::uint64_t sent = 0;
+    std::uint64_t received = 0;
+    std::uint64_t malformed = 0;  // datagrams that are no CRTP packet (empty or > 31 bytes)
+    std::uint64_t send_errors = 0;
+};
+
+/// A bidirectional carrier of CRTP packets. send() never blocks for long; receive() waits at
+/// most `timeout`. Implementations are safe to use from one sender and one receiver thread.
+class Link {
+public:
+    virtual ~Link() = default;
+    virtual bool send(const crtp::Packet& p) = 0;
+    virtual std::optional<crtp::Packet> receive(std::chrono::milliseconds timeout) = 0;
+    [[nodiscard]] virtual LinkStats stats() const = 0;
+};
+
+/// Two ends of an in-memory link: what one sends the other receives, in order.
+std::pair<std::unique_ptr<Link>, std::unique_ptr<Link>> make_memory_pair();
+
+/// The client side of udp://HOST:PORT. On failure a sentence saying why.
+std::variant<std::unique_ptr<Link>, std::string> open_udp(const std::string& host,
+                                                          std::uint16_t port);
+
+/// The vehicle side of a UDP link (the simulator's): bound to `port` on `bind_address` (0 picks
+/// a free port), answering whichever client sent last.
+class UdpServer : public Link {
+public:
+    static std::variant<std::unique_ptr<UdpServer>, std::string> bind(
+        const std::string& bind_address, std::uint16_t port);
+    [[nodiscard]] virtual std::uint16_t port() const = 0;
+};
+
+/// Opens a link by URI; radio links need the Crazyradio driver, which this build lacks.
+std::variant<std::unique_ptr<Link>, std::string> open_link(std::string_view uri);
+
+}  // namespace cfguard::gateway::link

@@ -1,0 +1,238 @@
+// SPDX-License-Identifier: Apache-2.0
+// udp://HOST:PORT: one CRTP packet per datagram, no checksum, as the current official client and
+// the software-in-the-loop firmware use (reference §13-§14).
+#include <arpa/inet.h>
+#include <netdb.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <array>
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <mutex>
+
+#include "cfguard/link/link.hpp"
+
+namespace cfguard::gateway::link {
+
+namespace {
+
+constexpr std::size_t kMaxDatagram = 64;  // larger than any CRTP packet, so oversize is seen
+
+std::string last_error() { return std::strerror(errno); }
+
+/// Owns a socket descriptor.
+class Socket {
+public:
+    explicit Socket(int fd) : fd_(fd) {}
+    Socket(const Socket&) = delete;
+    Socket& operator=(const Socket&) = delete;
+    ~Socket() {
+        if (fd_ >= 0) {
+            ::close(fd_);
+        }
+    }
+    [[nodiscard]] int fd() const { return fd_; }
+
+private:
+    int fd_;
+};
+
+std::variant<sockaddr_storage, std::string> resolve(const std::string& host, std::uint16_t port,
+                                                    socklen_t& len, bool passive) {
+    addrinfo hints{};
+    hints.ai_family = AF_INET;  // the project's loopback-first defaults are IPv4
+    hints.ai_socktype = SOCK_DGRAM;
+    hints.ai_flags = passive ? AI_PASSIVE : 0;
+    addrinfo* res = nullptr;
+    const std::string service = std::to_string(port);
+    const int rc =
+        ::getaddrinfo(host.empty() ? nullptr : host.c_str(), service.c_str(), &hints, &res);
+    if (rc != 0 || res == nullptr) {
+        return "cannot resolve '" + host + "': " + ::gai_strerror(rc);
+    }
+    sockaddr_storage addr{};
+    std::memcpy(&addr, res->ai_addr, res->ai_addrlen);
+    len = static_cast<socklen_t>(res->ai_addrlen);
+    ::freeaddrinfo(res);
+    return addr;
+}
+
+/// Shared by both ends: datagram in, packet out, with the counters.
+class UdpEnd {
+public:
+    explicit UdpEnd(int fd) : socket_(fd) {}
+
+    std::optional<crtp::Packet> receive(std::chrono::milliseconds timeout, sockaddr_storage* from,
+                                        socklen_t* from_len) {
+        const auto deadline = std::chrono::steady_clock::now() + timeout;
+        for (;;) {
+            const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                deadline - std::chrono::steady_clock::now());
+            pollfd pfd{socket_.fd(), POLLIN, 0};
+            const int ready =
+                ::poll(&pfd, 1, static_cast<int>(std::max<long long>(0, left.count())));
+            if (ready <= 0) {
+                return std::nullopt;
+            }
+            std::array<std::uint8_t, kMaxDatagram> buf{};
+            sockaddr_storage src{};
+            socklen_t src_len = sizeof src;
+            const ssize_t n = ::recvfrom(socket_.fd(), buf.data(), buf.size(), 0,
+                                         reinterpret_cast<sockaddr*>(&src), &src_len);
+            if (n < 0) {
+                return std::nullopt;
+            }
+            auto parsed = crtp::Packet::parse(
+                std::span<const std::uint8_t>(buf.data(), static_cast<std::size_t>(n)));
+            if (const auto* p = std::get_if<crtp::Packet>(&parsed)) {
+                const std::lock_guard lock(mutex_);
+                ++stats_.received;
+                if (from != nullptr) {
+                    *from = src;
+                    *from_len = src_len;
+                }
+                return *p;
+            }
+            const std::lock_guard lock(mutex_);
+            ++stats_.malformed;  // and wait on for a good one
+        }
+    }
+
+    bool send_to(const crtp::Packet& p, const sockaddr* to, socklen_t to_len) {
+        std::array<std::uint8_t, crtp::Packet::kMaxPayload + 1> buf{};
+        const std::size_t n = p.serialize(buf);
+        const ssize_t sent = to == nullptr ? ::send(socket_.fd(), buf.data(), n, 0)
+                                           : ::sendto(socket_.fd(), buf.data(), n, 0, to, to_len);
+        const std::lock_guard lock(mutex_);
+        if (sent != static_cast<ssize_t>(n)) {
+            ++stats_.send_errors;
+            return false;
+        }
+        ++stats_.sent;
+        return true;
+    }
+
+    [[nodiscard]] LinkStats stats() const {
+        const std::lock_guard lock(mutex_);
+        return stats_;
+    }
+    [[nodiscard]] int fd() const { return socket_.fd(); }
+
+private:
+    Socket socket_;
+    mutable std::mutex mutex_;
+    LinkStats stats_;
+};
+
+class UdpClient final : public Link {
+public:
+    explicit UdpClient(int fd) : end_(fd) {}
+    bool send(const crtp::Packet& p) override { return end_.send_to(p, nullptr, 0); }
+    std::optional<crtp::Packet> receive(std::chrono::milliseconds timeout) override {
+        return end_.receive(timeout, nullptr, nullptr);
+    }
+    [[nodiscard]] LinkStats stats() const override { return end_.stats(); }
+
+private:
+    UdpEnd end_;
+};
+
+class UdpServerImpl final : public UdpServer {
+public:
+    UdpServerImpl(int fd, std::uint16_t port) : end_(fd), port_(port) {}
+    bool send(const crtp::Packet& p) override {
+        sockaddr_storage peer{};
+        socklen_t len = 0;
+        {
+            const std::lock_guard lock(peer_mutex_);
+            if (peer_len_ == 0) {
+                return false;  // nobody has spoken yet
+            }
+            peer = peer_;
+            len = peer_len_;
+        }
+        return end_.send_to(p, reinterpret_cast<const sockaddr*>(&peer), len);
+    }
+    std::optional<crtp::Packet> receive(std::chrono::milliseconds timeout) override {
+        sockaddr_storage from{};
+        socklen_t len = 0;
+        auto p = end_.receive(timeout, &from, &len);
+        if (p) {
+            const std::lock_guard lock(peer_mutex_);
+            peer_ = from;
+            peer_len_ = len;
+        }
+        return p;
+    }
+    [[nodiscard]] LinkStats stats() const override { return end_.stats(); }
+    [[nodiscard]] std::uint16_t port() const override { return port_; }
+
+private:
+    UdpEnd end_;
+    std::uint16_t port_;
+    std::mutex peer_mutex_;
+    sockaddr_storage peer_{};
+    socklen_t peer_len_ = 0;
+};
+
+}  // namespace
+
+std::variant<std::unique_ptr<Link>, std::string> open_udp(const std::string& host,
+                                                          std::uint16_t port) {
+    socklen_t len = 0;
+    auto addr = resolve(host, port, len, false);
+    if (const auto* e = std::get_if<std::string>(&addr)) {
+        return *e;
+    }
+    const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (fd < 0) {
+        return "cannot create a UDP socket: " + last_error();
+    }
+    auto link = std::make_unique<UdpClient>(fd);
+    const auto& a = std::get<sockaddr_storage>(addr);
+    if (::connect(fd, reinterpret_cast<const sockaddr*>(&a), len) != 0) {
+        return "cannot reach udp://" + host + ":" + std::to_string(port) + ": " + last_error();
+    }
+    return std::unique_ptr<Link>(std::move(link));
+}
+
+std::variant<std::unique_ptr<UdpServer>, std::string> UdpServer::bind(
+    const std::string& bind_address, std::uint16_t port) {
+    socklen_t len = 0;
+    auto addr = resolve(bind_address, port, len, true);
+    if (const auto* e = std::get_if<std::string>(&addr)) {
+        return *e;
+    }
+    const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (fd < 0) {
+        return "cannot create a UDP socket: " + last_error();
+    }
+    const auto& a = std::get<sockaddr_storage>(addr);
+    if (::bind(fd, reinterpret_cast<const sockaddr*>(&a), len) != 0) {
+        const std::string why = last_error();
+        ::close(fd);
+        return "cannot bind " + bind_address + ":" + std::to_string(port) + ": " + why;
+    }
+    sockaddr_in bound{};
+    socklen_t bound_len = sizeof bound;
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&bound), &bound_len);
+    return std::unique_ptr<UdpServer>(std::make_unique<UdpServerImpl>(fd, ntohs(bound.sin_port)));
+}
+
+std::variant<std::unique_ptr<Link>, std::string> open_link(std::string_view uri) {
+    auto parsed = parse_uri(uri);
+    if (const auto* e = std::get_if<std::string>(&parsed)) {
+        return *e;
+    }
+    const auto& u = std::get<LinkUri>(parsed);
+    if (u.scheme == LinkUri::Scheme::kRadio) {
+        return std::string(
+            "radio links need the Crazyradio driver, which this build does not have yet");
+    }
+    return open_udp(u.host, u.port);
+}
+
+}  // namespace cfguard::gateway::link

@@ -1,0 +1,73 @@
+// SPDX-License-Identifier: Apache-2.0
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "cfguard/crtp/log.hpp"
+#include "cfguard/link/link.hpp"
+
+namespace cfguard::gateway::link {
+namespace {
+
+using ::testing::HasSubstr;
+using namespace std::chrono_literals;
+
+LinkUri ok(std::string_view s) {
+    auto r = parse_uri(s);
+    EXPECT_TRUE(std::holds_alternative<LinkUri>(r)) << s << ": " << std::get<std::string>(r);
+    return std::holds_alternative<LinkUri>(r) ? std::get<LinkUri>(r) : LinkUri{};
+}
+std::string bad(std::string_view s) {
+    auto r = parse_uri(s);
+    EXPECT_TRUE(std::holds_alternative<std::string>(r)) << s;
+    return std::holds_alternative<std::string>(r) ? std::get<std::string>(r) : "";
+}
+
+TEST(LinkUri, UdpHostAndPort) {
+    const auto u = ok("udp://127.0.0.1:19850");
+    EXPECT_EQ(u.scheme, LinkUri::Scheme::kUdp);
+    EXPECT_EQ(u.host, "127.0.0.1");
+    EXPECT_EQ(u.port, 19850);
+    EXPECT_THAT(bad("udp://127.0.0.1"), HasSubstr("HOST:PORT"));
+    EXPECT_THAT(bad("udp://127.0.0.1:70000"), HasSubstr("1..65535"));
+    EXPECT_THAT(bad("udp://:19850"), HasSubstr("HOST:PORT"));
+}
+
+TEST(LinkUri, RadioFieldsLikeTheOfficialClient) {
+    const auto u = ok("radio://0/80/2M/E7E7E7E7E7?safelink=1");
+    EXPECT_EQ(u.scheme, LinkUri::Scheme::kRadio);
+    EXPECT_EQ(u.dongle, 0);
+    EXPECT_EQ(u.channel, 80);
+    EXPECT_EQ(u.rate, LinkUri::DataRate::k2M);
+    EXPECT_EQ(u.address, 0xE7E7E7E7E7ull);
+    EXPECT_TRUE(u.safelink);
+    EXPECT_EQ(ok("radio://1/10/250K").rate, LinkUri::DataRate::k250K);
+    EXPECT_EQ(ok("radio://0").channel, 80);  // defaults for what is left out
+    EXPECT_THAT(bad("radio://0/126/2M"), HasSubstr("channel must be 0..125"));
+    EXPECT_THAT(bad("radio://0/80/3M"), HasSubstr("250K, 1M or 2M"));
+    EXPECT_THAT(bad("radio://0/80/2M/E7E7E7E7E7E7"), HasSubstr("40 bits"));
+    EXPECT_THAT(bad("radio://0/80/2M/XYZ"), HasSubstr("hex"));
+    EXPECT_THAT(bad("radio://0/80/2M/E7?fast=1"), HasSubstr("unknown radio link option"));
+    EXPECT_THAT(bad("usb://0"), HasSubstr("unknown link scheme"));
+    EXPECT_THAT(bad("127.0.0.1:19850"), HasSubstr("no scheme"));
+}
+
+TEST(LinkUri, RadioLinksSayTheDriverIsMissing) {
+    auto r = open_link("radio://0/80/2M/E7E7E7E7E7");
+    ASSERT_TRUE(std::holds_alternative<std::string>(r));
+    EXPECT_THAT(std::get<std::string>(r), HasSubstr("Crazyradio driver"));
+}
+
+TEST(MemoryLink, PacketsArriveInOrderAtTheOtherEnd) {
+    auto [a, b] = make_memory_pair();
+    a->send(crtp::toc_info_request());
+    a->send(crtp::reset_log());
+    EXPECT_EQ(b->receive(0ms), crtp::toc_info_request());
+    EXPECT_EQ(b->receive(0ms), crtp::reset_log());
+    EXPECT_FALSE(b->receive(0ms));
+    EXPECT_FALSE(a->receive(0ms));  // nothing went the other way
+    EXPECT_EQ(a->stats().sent, 2u);
+    EXPECT_EQ(b->stats().received, 2u);
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::link
