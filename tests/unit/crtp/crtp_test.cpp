@@ -3,6 +3,8 @@
 // docs/protocol.md.
 #include <gtest/gtest.h>
 
+#include "crtp_test_support.hpp"
+
 #include <bit>
 #include <cmath>
 #include <random>
@@ -14,26 +16,10 @@
 namespace cfguard::gateway::crtp {
 namespace {
 
-template <typename T>
-T ok(const Result<T>& r) {
-    EXPECT_TRUE(std::holds_alternative<T>(r))
-        << "error " << kErrorNames[static_cast<std::size_t>(std::get<Error>(r))];
-    return std::holds_alternative<T>(r) ? std::get<T>(r) : T{};
-}
-template <typename T>
-Error err(const Result<T>& r) {
-    EXPECT_TRUE(std::holds_alternative<Error>(r));
-    return std::holds_alternative<Error>(r) ? std::get<Error>(r) : Error::kEmpty;
-}
-Packet pkt(std::initializer_list<std::uint8_t> bytes) {
-    const std::vector<std::uint8_t> v(bytes);
-    return ok(Packet::parse(v));
-}
-std::vector<std::uint8_t> bytes_of(const Packet& p) {
-    std::array<std::uint8_t, 31> out{};
-    const auto n = p.serialize(out);
-    return {out.begin(), out.begin() + static_cast<std::ptrdiff_t>(n)};
-}
+using testing::bytes_of;
+using testing::err;
+using testing::ok;
+using testing::pkt;
 
 TEST(Packet, HeaderBitsAndCflibLinkBits) {
     const std::array<std::uint8_t, 1> b{0x03};
