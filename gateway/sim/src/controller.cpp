@@ -9,37 +9,26 @@ namespace cfguard::gateway::sim {
 
 namespace {
 constexpr double kRad2Deg = 180.0 / std::numbers::pi;
-constexpr double kPositionDt = 0.01;   // 100 Hz
-constexpr double kAttitudeDt = 0.002;  // 500 Hz
+constexpr double kPositionHz = 100.0;
+constexpr double kAttitudeHz = 500.0;
 constexpr double kThrustBase = 36000.0;
 constexpr double kThrustMin = 20000.0;
 constexpr double kRollPitchMaxDeg = 20.0;
 constexpr double kVelocityMax = 1.0 * 1.1;  // position-loop output limit per axis
 constexpr double kNoLimit = 0.0;
 
+// A pid.c controller: P on the error, D on the measurement, clamped integral and output.
+core::Pid firmware_pid(double kp, double ki, double kd, double i_limit, double output_limit,
+                       double rate_hz) {
+    return core::Pid(core::PidGains{kp, ki, kd, 0.0}, rate_hz,
+                     core::PidOptions{i_limit, output_limit, true});
+}
+
 double wrap180(double deg) {
     deg = std::fmod(deg + 180.0, 360.0);
     return (deg < 0.0 ? deg + 360.0 : deg) - 180.0;
 }
 }  // namespace
-
-double FirmwarePid::update(double desired, double measured) {
-    const double error = desired - measured;
-    integral_ = std::clamp(integral_ + error * dt_, -i_limit_, i_limit_);
-    const double derivative = first_ ? 0.0 : -(measured - previous_measured_) / dt_;
-    first_ = false;
-    previous_measured_ = measured;
-    double out = kp_ * error + ki_ * integral_ + kd_ * derivative;
-    if (out_limit_ > 0.0) {
-        out = std::clamp(out, -out_limit_, out_limit_);
-    }
-    return out;
-}
-
-void FirmwarePid::reset() {
-    integral_ = 0.0;
-    first_ = true;
-}
 
 Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q) {
     const double roll = std::atan2(2.0 * (q.w() * q.x() + q.y() * q.z()),
@@ -52,22 +41,22 @@ Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q) {
 
 // Gains and integral limits: reference §11.1 (platform_defaults_cf2.h).
 CascadedController::CascadedController()
-    : pos_x_(2.0, 0.0, 0.0, 5000.0, kVelocityMax, kPositionDt),
-      pos_y_(2.0, 0.0, 0.0, 5000.0, kVelocityMax, kPositionDt),
-      pos_z_(2.0, 0.5, 0.0, 5000.0, kVelocityMax, kPositionDt),
-      vel_x_(25.0, 1.0, 0.0, 5000.0, kRollPitchMaxDeg * 1.1, kPositionDt),
-      vel_y_(25.0, 1.0, 0.0, 5000.0, kRollPitchMaxDeg * 1.1, kPositionDt),
-      vel_z_(25.0, 15.0, 0.0, 5000.0, 65535.0 / 2.0 / 1000.0, kPositionDt),
-      att_roll_(6.0, 3.0, 0.0, 20.0, kNoLimit, kAttitudeDt),
-      att_pitch_(6.0, 3.0, 0.0, 20.0, kNoLimit, kAttitudeDt),
-      att_yaw_(6.0, 1.0, 0.35, 360.0, kNoLimit, kAttitudeDt),
-      rate_roll_(250.0, 500.0, 2.5, 33.3, 32767.0, kAttitudeDt),
-      rate_pitch_(250.0, 500.0, 2.5, 33.3, 32767.0, kAttitudeDt),
-      rate_yaw_(120.0, 16.7, 0.0, 166.7, 32767.0, kAttitudeDt) {}
+    : pos_x_(firmware_pid(2.0, 0.0, 0.0, 5000.0, kVelocityMax, kPositionHz)),
+      pos_y_(firmware_pid(2.0, 0.0, 0.0, 5000.0, kVelocityMax, kPositionHz)),
+      pos_z_(firmware_pid(2.0, 0.5, 0.0, 5000.0, kVelocityMax, kPositionHz)),
+      vel_x_(firmware_pid(25.0, 1.0, 0.0, 5000.0, kRollPitchMaxDeg * 1.1, kPositionHz)),
+      vel_y_(firmware_pid(25.0, 1.0, 0.0, 5000.0, kRollPitchMaxDeg * 1.1, kPositionHz)),
+      vel_z_(firmware_pid(25.0, 15.0, 0.0, 5000.0, 65535.0 / 2.0 / 1000.0, kPositionHz)),
+      att_roll_(firmware_pid(6.0, 3.0, 0.0, 20.0, kNoLimit, kAttitudeHz)),
+      att_pitch_(firmware_pid(6.0, 3.0, 0.0, 20.0, kNoLimit, kAttitudeHz)),
+      att_yaw_(firmware_pid(6.0, 1.0, 0.35, 360.0, kNoLimit, kAttitudeHz)),
+      rate_roll_(firmware_pid(250.0, 500.0, 2.5, 33.3, 32767.0, kAttitudeHz)),
+      rate_pitch_(firmware_pid(250.0, 500.0, 2.5, 33.3, 32767.0, kAttitudeHz)),
+      rate_yaw_(firmware_pid(120.0, 16.7, 0.0, 166.7, 32767.0, kAttitudeHz)) {}
 
 void CascadedController::reset() {
-    for (FirmwarePid* p : {&pos_x_, &pos_y_, &pos_z_, &vel_x_, &vel_y_, &vel_z_, &att_roll_,
-                           &att_pitch_, &att_yaw_, &rate_roll_, &rate_pitch_, &rate_yaw_}) {
+    for (core::Pid* p : {&pos_x_, &pos_y_, &pos_z_, &vel_x_, &vel_y_, &vel_z_, &att_roll_,
+                         &att_pitch_, &att_yaw_, &rate_roll_, &rate_pitch_, &rate_yaw_}) {
         p->reset();
     }
     vel_sp_.setZero();
@@ -94,7 +83,7 @@ std::array<double, 4> CascadedController::update(const ControlSetpoint& sp, cons
     const Eigen::Vector3d att = euler_deg(est.att);
     if (tick % 10 == 0) {
         // Position loop -> velocity setpoint (world), velocity loop -> attitude and thrust.
-        const auto outer = [](Mode m, FirmwarePid& pid, double pos_sp, double pos, double vel_sp) {
+        const auto outer = [](Mode m, core::Pid& pid, double pos_sp, double pos, double vel_sp) {
             return m == Mode::kAbs ? vel_sp + pid.update(pos_sp, pos) : vel_sp;
         };
         vel_sp_.x() = outer(sp.x, pos_x_, sp.pos_m.x(), est.pos_m.x(), sp.vel_mps.x());

@@ -56,5 +56,24 @@ TEST(Pid, Table52Gains) {
     EXPECT_EQ(kAccelerationPidZ, (PidGains{12.0, 0.01, 1.0, 15.0}));
 }
 
+TEST(Pid, FirmwareFormDifferentiatesTheMeasurementAndLimitsTheOutput) {
+    // pid.c form at 100 Hz: kd = 1, D = -(y(k) - y(k-1)) / h.
+    Pid p({0.0, 0.0, 1.0, 0.0}, 100.0, PidOptions{0.0, 0.0, true});
+    EXPECT_DOUBLE_EQ(p.update(5.0, 1.0), 0.0);  // no derivative kick on the first step
+    // The setpoint jumps, the measurement moves 0.02: D = -0.02 / 0.01 = -2, not the error's.
+    EXPECT_NEAR(p.update(9.0, 1.02), -2.0, 1e-12);
+    Pid limited({10.0, 0.0, 0.0, 0.0}, 100.0, PidOptions{0.0, 3.0, true});
+    EXPECT_DOUBLE_EQ(limited.update(1.0, 0.0), 3.0);  // 10 clamped to the output limit
+    EXPECT_DOUBLE_EQ(limited.update(-1.0, 0.0), -3.0);
+}
+
+TEST(Pid, ErrorFormFromSetpointAndMeasurementMatchesTheErrorOverload) {
+    Pid a({2.0, 1.0, 0.5, 0.0}, 100.0);
+    Pid b({2.0, 1.0, 0.5, 0.0}, 100.0);
+    for (const auto& [sp, y] : {std::pair{1.0, 0.0}, std::pair{1.0, 0.3}, std::pair{2.0, 0.9}}) {
+        EXPECT_DOUBLE_EQ(a.update(sp - y), b.update(sp, y));
+    }
+}
+
 }  // namespace
 }  // namespace cfguard::core

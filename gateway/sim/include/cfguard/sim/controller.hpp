@@ -5,26 +5,10 @@
 #include <array>
 #include <cstdint>
 
+#include "cfguard/core/pid.hpp"
 #include "cfguard/sim/quadrotor.hpp"
 
 namespace cfguard::gateway::sim {
-
-/// One PID as the firmware's pid.c runs it (reference §11.1): P on the error, D on the
-/// measurement, I clamped to its limit, feed-forward on the setpoint, optional output limit.
-class FirmwarePid {
-public:
-    FirmwarePid(double kp, double ki, double kd, double i_limit, double output_limit, double dt_s)
-        : kp_(kp), ki_(ki), kd_(kd), i_limit_(i_limit), out_limit_(output_limit), dt_(dt_s) {}
-
-    double update(double desired, double measured);
-    void reset();
-
-private:
-    double kp_, ki_, kd_, i_limit_, out_limit_, dt_;
-    double integral_ = 0.0;
-    double previous_measured_ = 0.0;
-    bool first_ = true;
-};
 
 /// What the controller tracks, per axis as the firmware's setpoint modes (thesis 2.4, Fig. 2.4):
 /// x, y and z in position (abs, with velocity feed-forward), velocity, or disabled; with x/y
@@ -62,10 +46,11 @@ public:
 
 private:
     std::uint64_t tick_ = 0;
-    FirmwarePid pos_x_, pos_y_, pos_z_;
-    FirmwarePid vel_x_, vel_y_, vel_z_;
-    FirmwarePid att_roll_, att_pitch_, att_yaw_;
-    FirmwarePid rate_roll_, rate_pitch_, rate_yaw_;
+    // The firmware's pid.c form: core::Pid with the derivative on the measurement and limits.
+    core::Pid pos_x_, pos_y_, pos_z_;
+    core::Pid vel_x_, vel_y_, vel_z_;
+    core::Pid att_roll_, att_pitch_, att_yaw_;
+    core::Pid rate_roll_, rate_pitch_, rate_yaw_;
     Eigen::Vector3d vel_sp_ = Eigen::Vector3d::Zero();
     Eigen::Vector3d att_sp_deg_ = Eigen::Vector3d::Zero();  // roll, pitch, yaw
     Eigen::Vector3d rate_sp_dps_ = Eigen::Vector3d::Zero();
