@@ -191,20 +191,16 @@ Result<OverrideAck> decode_override_ack(const Packet& p) {
     if (const auto* e = std::get_if<Error>(&opened)) {
         return *e;
     }
-    ByteReader r = std::get<ByteReader>(opened);
-    const auto seq = r.u16();
-    const auto status = r.u8();
-    const auto state = r.u8();
-    if (!seq || !status || !state) {
-        return Error::kTooShort;
+    const auto fields =
+        read_exact<std::uint16_t, std::uint8_t, std::uint8_t>(std::get<ByteReader>(opened));
+    if (const auto* e = std::get_if<Error>(&fields)) {
+        return *e;
     }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
-    }
-    if (*status > static_cast<std::uint8_t>(AckStatus::kUnsupported)) {
+    const auto [seq, status, state] = std::get<0>(fields);
+    if (status > static_cast<std::uint8_t>(AckStatus::kUnsupported)) {
         return Error::kBadValue;
     }
-    return OverrideAck{*seq, static_cast<AckStatus>(*status), *state};
+    return OverrideAck{seq, static_cast<AckStatus>(status), state};
 }
 
 Result<Packet> encode_innovations(const InnovationBatch& b) {

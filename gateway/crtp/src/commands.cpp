@@ -146,20 +146,12 @@ Packet link_ping(double host_time_s) {
 }
 
 Result<double> decode_link_ping(const Packet& p) {
-    auto opened = open_payload(p, Port::kLink, 0, 0x00);
-    if (const auto* e = std::get_if<Error>(&opened)) {
+    const auto fields = open_fields<std::uint32_t, std::uint32_t>(p, Port::kLink, 0, 0x00);
+    if (const auto* e = std::get_if<Error>(&fields)) {
         return *e;
     }
-    ByteReader& r = std::get<ByteReader>(opened);
-    const auto lo = r.u32();
-    const auto hi = r.u32();
-    if (!lo || !hi) {
-        return Error::kTooShort;
-    }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
-    }
-    return std::bit_cast<double>((static_cast<std::uint64_t>(*hi) << 32) | *lo);
+    const auto [lo, hi] = std::get<0>(fields);
+    return std::bit_cast<double>((static_cast<std::uint64_t>(hi) << 32) | lo);
 }
 
 Packet link_source_request() { return bytes(Port::kLink, 1, {}); }
@@ -223,20 +215,12 @@ Packet param_toc_item_request(std::uint16_t id) {
 }
 
 Result<ParamTocInfo> decode_param_toc_info(const Packet& p) {
-    auto opened = open_payload(p, Port::kParam, 0, 0x03);
-    if (const auto* e = std::get_if<Error>(&opened)) {
+    const auto fields = open_fields<std::uint16_t, std::uint32_t>(p, Port::kParam, 0, 0x03);
+    if (const auto* e = std::get_if<Error>(&fields)) {
         return *e;
     }
-    ByteReader& r = std::get<ByteReader>(opened);
-    const auto count = r.u16();
-    const auto crc = r.u32();
-    if (!count || !crc) {
-        return Error::kTooShort;
-    }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
-    }
-    return ParamTocInfo{*count, *crc};
+    const auto [count, crc] = std::get<0>(fields);
+    return ParamTocInfo{count, crc};
 }
 
 Result<std::optional<ParamTocItem>> decode_param_toc_item(const Packet& p) {
@@ -447,47 +431,32 @@ Packet sup_emergency_stop_watchdog() { return bytes(Port::kSupervisor, 1, {0x04}
 Packet sup_state_request() { return bytes(Port::kSupervisor, 0, {0x0C}); }
 
 Result<SupCommandReply> decode_sup_command_reply(const Packet& p) {
-    auto opened = open_payload(p, Port::kSupervisor, 1);
-    if (const auto* e = std::get_if<Error>(&opened)) {
+    const auto fields =
+        open_fields<std::uint8_t, std::uint8_t, std::uint8_t>(p, Port::kSupervisor, 1);
+    if (const auto* e = std::get_if<Error>(&fields)) {
         return *e;
     }
-    ByteReader& r = std::get<ByteReader>(opened);
-    const auto cmd = r.u8();
-    const auto success = r.u8();
-    const auto state = r.u8();
-    if (!cmd || !success || !state) {
-        return Error::kTooShort;
-    }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
-    }
-    const std::uint8_t c = *cmd & 0x7F;
-    if ((*cmd & 0x80) == 0 || (c != 0x01 && c != 0x02)) {
+    const auto [cmd, success, state] = std::get<0>(fields);
+    const std::uint8_t c = cmd & 0x7F;
+    if ((cmd & 0x80) == 0 || (c != 0x01 && c != 0x02)) {
         return Error::kUnknownCommand;
     }
-    if (*success > 1 || *state > 1) {
+    if (success > 1 || state > 1) {
         return Error::kBadValue;
     }
-    return SupCommandReply{c, *success == 1, *state == 1};
+    return SupCommandReply{c, success == 1, state == 1};
 }
 
 Result<SupervisorBits> decode_sup_state(const Packet& p) {
-    auto opened = open_payload(p, Port::kSupervisor, 0, 0x8C);
-    if (const auto* e = std::get_if<Error>(&opened)) {
+    const auto fields = open_fields<std::uint16_t>(p, Port::kSupervisor, 0, 0x8C);
+    if (const auto* e = std::get_if<Error>(&fields)) {
         return *e;
     }
-    ByteReader& r = std::get<ByteReader>(opened);
-    const auto bits = r.u16();
-    if (!bits) {
-        return Error::kTooShort;
-    }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
-    }
-    if ((*bits & 0xF000) != 0) {
+    const auto [bits] = std::get<0>(fields);
+    if ((bits & 0xF000) != 0) {
         return Error::kBadValue;  // bits 12..15 are not defined
     }
-    return SupervisorBits{*bits};
+    return SupervisorBits{bits};
 }
 
 }  // namespace cfguard::gateway::crtp

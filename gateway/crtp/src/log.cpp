@@ -115,22 +115,13 @@ Packet toc_item_request(std::uint16_t id) {
 }
 
 Result<TocInfo> decode_toc_info(const Packet& p) {
-    auto opened = open_payload(p, Port::kLog, kTocChannel, kCmdGetInfoV2);
-    if (const auto* e = std::get_if<Error>(&opened)) {
+    const auto fields = open_fields<std::uint16_t, std::uint32_t, std::uint8_t, std::uint8_t>(
+        p, Port::kLog, kTocChannel, kCmdGetInfoV2);
+    if (const auto* e = std::get_if<Error>(&fields)) {
         return *e;
     }
-    ByteReader& r = std::get<ByteReader>(opened);
-    const auto count = r.u16();
-    const auto crc = r.u32();
-    const auto blocks = r.u8();
-    const auto ops = r.u8();
-    if (!count || !crc || !blocks || !ops) {
-        return Error::kTooShort;
-    }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
-    }
-    return TocInfo{*count, *crc, *blocks, *ops};
+    const auto [count, crc, blocks, ops] = std::get<0>(fields);
+    return TocInfo{count, crc, blocks, ops};
 }
 
 Result<std::optional<TocItem>> decode_toc_item(const Packet& p) {
@@ -218,27 +209,19 @@ Packet reset_log() {
 }
 
 Result<ControlReply> decode_control_reply(const Packet& p) {
-    auto opened = open_payload(p, Port::kLog, kControlChannel);
-    if (const auto* e = std::get_if<Error>(&opened)) {
+    const auto fields =
+        open_fields<std::uint8_t, std::uint8_t, std::uint8_t>(p, Port::kLog, kControlChannel);
+    if (const auto* e = std::get_if<Error>(&fields)) {
         return *e;
     }
-    ByteReader& r = std::get<ByteReader>(opened);
-    const auto cmd = r.u8();
-    const auto id = r.u8();
-    const auto result = r.u8();
-    if (!cmd || !id || !result) {
-        return Error::kTooShort;
-    }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
-    }
-    if (*cmd < 2 || *cmd > 8) {
+    const auto [cmd, id, result] = std::get<0>(fields);
+    if (cmd < 2 || cmd > 8) {
         return Error::kUnknownCommand;
     }
-    if (!known_errno(*result)) {
+    if (!known_errno(result)) {
         return Error::kBadValue;
     }
-    return ControlReply{static_cast<LogCommand>(*cmd), *id, static_cast<LogErrno>(*result)};
+    return ControlReply{static_cast<LogCommand>(cmd), id, static_cast<LogErrno>(result)};
 }
 
 Result<std::uint8_t> log_data_block(const Packet& p) {

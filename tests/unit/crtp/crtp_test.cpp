@@ -42,6 +42,29 @@ TEST(Packet, NullPacketsAndSizeLimits) {
     EXPECT_EQ(err(Packet::make(Port::kLog, 4, {})), Error::kBadValue);
 }
 
+TEST(Packet, ReadExactTakesFieldsInOrderAndRefusesShortOrLongPayloads) {
+    // u16 0x1234, u8 0x56, u32 0x0A0B0C0D, little-endian.
+    const std::array<std::uint8_t, 7> bytes{0x34, 0x12, 0x56, 0x0D, 0x0C, 0x0B, 0x0A};
+    using Fields = std::tuple<std::uint16_t, std::uint8_t, std::uint32_t>;
+    ByteReader r(bytes);
+    EXPECT_EQ(ok(read_exact<std::uint16_t, std::uint8_t, std::uint32_t>(r)),
+              (Fields{0x1234, 0x56, 0x0A0B0C0D}));
+    ByteReader short_reader{std::span<const std::uint8_t>(bytes).first(6)};
+    EXPECT_EQ(err(read_exact<std::uint16_t, std::uint8_t, std::uint32_t>(short_reader)),
+              Error::kTooShort);
+    ByteReader long_reader(bytes);
+    EXPECT_EQ(err(read_exact<std::uint16_t, std::uint8_t, std::uint8_t>(long_reader)),
+              Error::kTrailingBytes);
+
+    // open_fields checks port, channel and command before the fields: port 9 channel 0.
+    const auto sup = pkt({0x90, 0x8C, 0x01, 0x00});
+    EXPECT_EQ(ok(open_fields<std::uint16_t>(sup, Port::kSupervisor, 0, 0x8C)),
+              std::tuple<std::uint16_t>{0x0001});
+    EXPECT_EQ(err(open_fields<std::uint16_t>(sup, Port::kLog, 0, 0x8C)), Error::kWrongPort);
+    EXPECT_EQ(err(open_fields<std::uint16_t>(sup, Port::kSupervisor, 0, 0x8D)),
+              Error::kUnknownCommand);
+}
+
 TEST(Fp16, KnownEncodingsAndExactRoundTrip) {
     EXPECT_EQ(float_to_half(1.0f), 0x3C00);
     EXPECT_EQ(float_to_half(0.5f), 0x3800);

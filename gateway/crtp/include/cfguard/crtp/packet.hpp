@@ -8,6 +8,8 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <tuple>
+#include <type_traits>
 #include <variant>
 
 namespace cfguard::gateway::crtp {
@@ -93,6 +95,22 @@ public:
     std::optional<float> f32();
     /// A NUL-terminated string within the remaining bytes.
     std::optional<std::string_view> cstring();
+    /// One fixed-size field by type: u8, u16, u32, i16 or f32.
+    template <class T>
+    std::optional<T> read() {
+        if constexpr (std::is_same_v<T, std::uint8_t>) {
+            return u8();
+        } else if constexpr (std::is_same_v<T, std::uint16_t>) {
+            return u16();
+        } else if constexpr (std::is_same_v<T, std::uint32_t>) {
+            return u32();
+        } else if constexpr (std::is_same_v<T, std::int16_t>) {
+            return i16();
+        } else {
+            static_assert(std::is_same_v<T, float>, "no wire form for this type");
+            return f32();
+        }
+    }
     [[nodiscard]] std::size_t remaining() const { return b_.size() - pos_; }
     [[nodiscard]] std::span<const std::uint8_t> rest() const { return b_.subspan(pos_); }
 
@@ -126,6 +144,32 @@ private:
 /// what was checked.
 Result<ByteReader> open_payload(const Packet& p, Port port, std::uint8_t channel,
                                 std::optional<std::uint8_t> command = std::nullopt);
+
+/// The fields of a fixed layout, in order, filling the rest exactly: kTooShort when one is
+/// missing, kTrailingBytes when bytes are left over.
+template <class... T>
+Result<std::tuple<T...>> read_exact(ByteReader& r) {
+    // Braced initialisation reads the fields left to right.
+    const std::tuple<std::optional<T>...> fields{r.read<T>()...};
+    if (!std::apply([](const auto&... f) { return (f.has_value() && ...); }, fields)) {
+        return Error::kTooShort;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    return std::apply([](const auto&... f) { return std::tuple<T...>{*f...}; }, fields);
+}
+
+/// open_payload followed by read_exact: the whole decoder of a fixed-layout reply.
+template <class... T>
+Result<std::tuple<T...>> open_fields(const Packet& p, Port port, std::uint8_t channel,
+                                     std::optional<std::uint8_t> command = std::nullopt) {
+    auto opened = open_payload(p, port, channel, command);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
+    }
+    return read_exact<T...>(std::get<ByteReader>(opened));
+}
 
 /// A TOC entry as the log and param TOCs send it: [id u16, type, group\0, name\0], names
 /// non-empty UTF-8; nullopt when nothing follows (the reply for an id beyond the TOC).
