@@ -8,6 +8,11 @@ cfguard_add_library(sim
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
+# The firmware side of CRTP over a simulated vehicle (what `cfguard-sim serve` puts on UDP).
+cfguard_add_library(sim_crtp
+  SOURCES src/crtp_vehicle.cpp src/serve.cpp
+  PUBLIC_DEPS cfguard::sim cfguard::crtp cfguard::link)
+
 add_executable(cfguard-sim src/main.cpp)
-target_link_libraries(cfguard-sim PRIVATE cfguard::sim CLI11::CLI11 cfguard::warnings
-                                          cfguard::sanitize)
+target_link_libraries(cfguard-sim PRIVATE cfguard::sim cfguard::sim_crtp CLI11::CLI11
+                                          cfguard::warnings cfguard::sanitize)

@@ -45,6 +45,10 @@ if(CFGUARD_BUILD_GATEWAY)
     LABELS unit
     TIMEOUT 120)
   target_compile_definitions(sim_test PRIVATE CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  cfguard_add_test(sim_crtp_test
+    SOURCES sim/crtp_vehicle_test.cpp
+    LIBS cfguard::sim_crtp
+    LABELS unit)
 endif()
 
 if(CFGUARD_BUILD_GATEWAY)

@@ -134,6 +134,28 @@ WireReason wire_reason(std::string_view kind) {
     return WireReason::kOther;
 }
 
+std::string_view wire_reason_kind(WireReason r) {
+    switch (r) {
+        case WireReason::kRunTest:
+            return "run_test";
+        case WireReason::kScalarFreq:
+            return "scalar_freq";
+        case WireReason::kOw:
+            return "ow";
+        case WireReason::kUser:
+            return "user";
+        case WireReason::kUnbalance:
+            return "unbalance";
+        case WireReason::kDetectorLost:
+            return "detector_lost";
+        case WireReason::kTumble:
+            return "tumble";
+        case WireReason::kOther:
+            break;
+    }
+    return "other";
+}
+
 Result<Packet> encode_override(const Override& o) {
     ByteWriter w;
     begin(w, AppMessage::kOverride);

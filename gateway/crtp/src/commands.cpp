@@ -35,8 +35,10 @@ std::string printable(std::span<const std::uint8_t> b) {
     return s;
 }
 
+}  // namespace
+
 // ---- param values by type ----
-bool write_value(ByteWriter& w, ParamType t, double v) {
+bool write_param_value(ByteWriter& w, ParamType t, double v) {
     if (!std::isfinite(v)) {
         return false;
     }
@@ -67,7 +69,7 @@ bool write_value(ByteWriter& w, ParamType t, double v) {
     return w.ok();
 }
 
-std::optional<double> read_value(ByteReader& r, ParamType t) {
+std::optional<double> read_param_value(ByteReader& r, ParamType t) {
     if (t.is_float()) {
         switch (t.size()) {
             case 2: {
@@ -105,6 +107,8 @@ std::optional<double> read_value(ByteReader& r, ParamType t) {
     return static_cast<double>(static_cast<std::int64_t>(bits << shift) >> shift);
 }
 
+namespace {
+
 /// A read reply: [id, status, value] (status 0) or [id, status] (an errno).
 Result<ParamValue> read_reply(const Packet& p, ParamType t) {
     auto opened = open_payload(p, Port::kParam, 1);
@@ -123,7 +127,7 @@ Result<ParamValue> read_reply(const Packet& p, ParamType t) {
         }
         return ParamValue{*id, *status, std::nullopt};
     }
-    const auto v = read_value(r, t);
+    const auto v = read_param_value(r, t);
     if (!v) {
         return Error::kTooShort;
     }
@@ -254,7 +258,7 @@ Result<Packet> param_write_request(std::uint16_t id, ParamType type, double valu
     }
     ByteWriter w;
     w.u16(id);
-    if (!write_value(w, type, value)) {
+    if (!write_param_value(w, type, value)) {
         return Error::kBadValue;
     }
     return w.packet(Port::kParam, 2);
@@ -277,7 +281,7 @@ Result<ParamValue> decode_param_write_ack(const Packet& p, ParamType type) {
         return Error::kTooShort;
     }
     if (r.remaining() == type.size()) {
-        const auto v = read_value(r, type);
+        const auto v = read_param_value(r, type);
         return ParamValue{*id, 0, v};
     }
     if (r.remaining() == 1) {
@@ -300,7 +304,7 @@ Result<ParamValue> decode_param_value_updated(const Packet& p, ParamType type) {
     if (!id) {
         return Error::kTooShort;
     }
-    const auto v = read_value(r, type);
+    const auto v = read_param_value(r, type);
     if (!v) {
         return Error::kTooShort;
     }
@@ -325,7 +329,7 @@ Result<Packet> param_set_by_name(const std::string& group, const std::string& na
                                           name.size()));
     w.u8(0);
     w.u8(type.code & 0x0F);
-    if (!write_value(w, type, value)) {
+    if (!write_param_value(w, type, value)) {
         return w.ok() ? Error::kBadValue : Error::kTooLong;
     }
     return w.packet(Port::kParam, 3);

@@ -8,7 +8,73 @@
 #include <iostream>
 #include <sstream>
 
+#include <atomic>
+#include <csignal>
+
+#include "cfguard/sim/serve.hpp"
 #include "cfguard/sim/simulator.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop.store(true); }
+
+std::optional<cfguard::gateway::sim::Scenario> load_scenario(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::ostringstream text;
+    text << f.rdbuf();
+    const auto parsed = cfguard::gateway::sim::parse_scenario(text.str());
+    if (!parsed.scenario) {
+        std::cerr << "cfguard-sim: scenario error: " << path << ": "
+                  << (parsed.error.pointer.empty() ? "" : parsed.error.pointer + ": ")
+                  << parsed.error.reason << '\n';
+    }
+    return parsed.scenario;
+}
+
+int serve(const std::vector<std::string>& paths, const cfguard::gateway::sim::ServeOptions& options,
+          double duration_s) {
+    namespace sim = cfguard::gateway::sim;
+    std::vector<sim::Scenario> scenarios;
+    for (const auto& path : paths) {
+        auto s = load_scenario(path);
+        if (!s) {
+            return 2;
+        }
+        scenarios.push_back(*s);
+    }
+    auto opened = sim::SimServer::open(scenarios, options);
+    if (const auto* why = std::get_if<std::string>(&opened)) {
+        std::cerr << "cfguard-sim: " << *why << '\n';
+        return 1;
+    }
+    auto& server = *std::get<std::unique_ptr<sim::SimServer>>(opened);
+    for (std::size_t i = 0; i < scenarios.size(); ++i) {
+        std::cerr << "cfguard-sim: " << scenarios[i].vehicle << " on udp://" << options.bind_address
+                  << ':' << server.vehicles()[i]->socket->port() << " (protocol "
+                  << options.vehicle.protocol_version << ")\n";
+    }
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    server.run(g_stop, duration_s, [](const sim::SimServer& s) {
+        for (const auto& v : s.vehicles()) {
+            const auto& st = v->crtp->stats();
+            std::cerr
+                << "cfguard-sim: t=" << v->sim->t_us() / 1000000 << "s "
+                << v->sim->scenario().vehicle << ' '
+                << sim::kSupervisorStateNames[static_cast<std::size_t>(v->sim->supervisor_state())]
+                << (v->crtp->connected() ? " connected" : " idle") << " rx=" << st.received
+                << " log=" << st.log_packets << " innov=" << st.innovation_packets
+                << " overrides=" << st.overrides << " refused=" << st.refused << '\n';
+        }
+    });
+    for (const auto& v : server.vehicles()) {
+        std::cout << sim::summary_to_json(v->sim->summary()) << '\n';
+    }
+    return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
     CLI::App app{"cfguard-sim: a simulated Crazyflie 2.1 for cfguard"};
@@ -45,6 +111,53 @@ int main(int argc, char** argv) {
                     "Emergency strategy for overrides: kalman or velocity-pwm (default: the "
                     "scenario's; the acceleration strategies are not simulated yet)")
         ->check(CLI::IsMember({"kalman", "velocity-pwm", "pwm"}));
+    auto* serve_cmd = app.add_subcommand(
+        "serve",
+        "Run scenarios in real time, each vehicle answering CRTP like a Crazyflie on its own UDP "
+        "port (base port + n), for cfguard's gateway and the official client (udp://HOST:PORT)");
+    std::vector<std::string> serve_paths;
+    cfguard::gateway::sim::ServeOptions serve_options;
+    double serve_duration = 0.0;
+    serve_cmd->add_option("--scenario", serve_paths, "Scenario file (JSON), once per vehicle")
+        ->required()
+        ->check(CLI::ExistingFile);
+    serve_cmd
+        ->add_option("--port", serve_options.base_port,
+                     "UDP port of the first vehicle (the others follow it; 0 = free ports)")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 65535));
+    serve_cmd
+        ->add_option("--bind", serve_options.bind_address,
+                     "Address to bind (keep 127.0.0.1 unless the lab network is meant)")
+        ->capture_default_str();
+    serve_cmd
+        ->add_option("--protocol", serve_options.vehicle.protocol_version,
+                     "CRTP protocol version to report (8..12)")
+        ->capture_default_str()
+        ->check(CLI::Range(8, 12));
+    bool stock = false;
+    serve_cmd->add_flag("--stock", stock,
+                        "Stock firmware: no cfguard supervisor extension (no app-channel "
+                        "overrides, no innovation stream)");
+    serve_cmd->add_option("--duration", serve_duration, "Seconds to serve (default: until Ctrl-C)")
+        ->check(CLI::Range(0.0, 86400.0));
+    serve_cmd->add_option("--speed", serve_options.speed, "Simulated seconds per real second")
+        ->capture_default_str()
+        ->check(CLI::Range(0.01, 100.0));
+    serve_cmd
+        ->add_option("--rate-limit", serve_options.budget.packets_per_s,
+                     "Packets per second each way per vehicle (0 = unlimited)")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 100000.0));
+    serve_cmd
+        ->add_option("--loss", serve_options.budget.loss,
+                     "Probability that a packet is lost, each way")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 1.0));
+    serve_cmd
+        ->add_option("--latency-ms", serve_options.budget.latency_ms, "Added one-way latency [ms]")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 10000.0));
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -52,17 +165,15 @@ int main(int argc, char** argv) {
         return rc == 0 ? 0 : 2;
     }
 
-    std::ifstream f(scenario_path, std::ios::binary);
-    std::ostringstream text;
-    text << f.rdbuf();
-    const auto parsed = cfguard::gateway::sim::parse_scenario(text.str());
-    if (!parsed.scenario) {
-        std::cerr << "cfguard-sim: scenario error: " << scenario_path << ": "
-                  << (parsed.error.pointer.empty() ? "" : parsed.error.pointer + ": ")
-                  << parsed.error.reason << '\n';
+    if (serve_cmd->parsed()) {
+        serve_options.vehicle.extension = !stock;
+        return serve(serve_paths, serve_options, serve_duration);
+    }
+    const auto loaded = load_scenario(scenario_path);
+    if (!loaded) {
         return 2;
     }
-    cfguard::gateway::sim::Scenario scenario = *parsed.scenario;
+    cfguard::gateway::sim::Scenario scenario = *loaded;
     if (override_at) {
         cfguard::gateway::sim::FaultInjection injected;
         injected.type = cfguard::gateway::sim::FaultInjection::Type::kOverride;

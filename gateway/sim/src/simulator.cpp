@@ -74,6 +74,43 @@ ControlSetpoint apply_override(const core::Setpoints& s, ControlSetpoint base) {
     return base;
 }
 
+bool Simulator::command_override(core::Action action, std::string_view reason,
+                                 const std::optional<core::EmergencyPlan>& plan) {
+    if (override_started_ || action < core::Action::kLevelout) {
+        return false;
+    }
+    FaultInjection f;
+    f.type = FaultInjection::Type::kOverride;
+    f.action = action;
+    f.reason = std::string(reason);
+    start_override(f);
+    if (plan && action != core::Action::kFreefall) {
+        plan_ = *plan;
+    }
+    active_faults_ = active_faults_ == "none" ? "override" : active_faults_ + "+override";
+    return true;
+}
+
+void Simulator::emergency_stop() { emergency_stopped_ = true; }
+
+std::uint16_t Simulator::supervisor_bits() const {
+    const SupervisorState s = supervisor_;
+    unsigned b = 0;
+    b |= s == SupervisorState::kPreFlChecksPassed ? 1u : 0u;
+    b |= armed_ ? 2u : 0u;
+    b |= 4u;  // auto-arm, the CF2.x default
+    b |= s == SupervisorState::kReadyToFly || s == SupervisorState::kFlying ? 8u : 0u;
+    b |= s == SupervisorState::kFlying || s == SupervisorState::kWarningLevelOut ||
+                 s == SupervisorState::kLevelout || s == SupervisorState::kDescent
+             ? 16u
+             : 0u;
+    b |= tumble_.tumbled() ? 32u : 0u;
+    b |= s == SupervisorState::kLocked ? 64u : 0u;
+    b |= s == SupervisorState::kCrashed ? 128u : 0u;
+    b |= decks_ < scenario_.decks ? 2048u : 0u;
+    return static_cast<std::uint16_t>(b);
+}
+
 void Simulator::start_override(const FaultInjection& f) {
     if (override_started_ || f.action < core::Action::kLevelout) {
         return;  // a running override is not replaced by a scripted one
@@ -103,6 +140,7 @@ void Simulator::run_supervisor() {
     c |= motors_last_on_us_ >= 0 && t_us_ - motors_last_on_us_ <= 2000000 ? kIsFlying : 0u;
     c |= tumble_.update(t_us_ / 1000, acc_g.x(), acc_g.y(), acc_g.z()) ? kIsTumbled : 0u;
     c |= crashed_flag_ ? kIsCrashed : 0u;
+    c |= emergency_stopped_ ? kEmergencyStop : 0u;
     const std::int64_t in_state = t_us_ - state_entered_us_;
     c |=
         supervisor_ == SupervisorState::kReadyToFly && in_state > 30000000 ? kPreflightTimeout : 0u;
@@ -225,6 +263,8 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
             OnboardEkf::Vector9 h = OnboardEkf::Vector9::Zero();
             h.segment<3>(0) = predicted->jacobian;
             const ScalarUpdate u = ekf_.update(error, h, kSweepStdRad);
+            updates_.push_back(
+                {UpdateRecord::Channel::kSweep, sensor, b, u.innovation, u.variance});
             if (telemetry != nullptr) {
                 emit(*telemetry,
                      R"({"t_us":%lld,"vehicle":"%s","type":"update","channel":"sweep",)"
@@ -248,6 +288,7 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
     OnboardEkf::Vector9 h = OnboardEkf::Vector9::Zero();
     h[8] = 1.0;
     const ScalarUpdate u = ekf_.update(error, h, kHeadingStdRad);
+    updates_.push_back({UpdateRecord::Channel::kHeading, 0, b, u.innovation, u.variance});
     if (telemetry != nullptr) {
         emit(*telemetry,
              R"({"t_us":%lld,"vehicle":"%s","type":"update","channel":"heading",)"
@@ -324,6 +365,7 @@ void Simulator::apply_faults(double t_s) {
 
 void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     const double t_s = static_cast<double>(t_us_) / 1e6;
+    updates_.clear();
     apply_faults(t_s);
     if (tick_ % 40 == 0) {  // the supervisor runs at 25 Hz (reference §7)
         run_supervisor();

@@ -30,6 +30,8 @@ enum class WireReason : std::uint8_t {
     kOther = 255,
 };
 WireReason wire_reason(std::string_view kind);
+/// The fault kind a wire reason stands for ("other" for kOther and unknown codes).
+std::string_view wire_reason_kind(WireReason r);
 
 /// An override: the arbiter's decision for the vehicle's supervisor.
 struct Override {

@@ -38,6 +38,11 @@ struct ParamType {
     [[nodiscard]] bool read_only() const { return (code & 0x40) != 0; }
     [[nodiscard]] bool extended() const { return (code & 0x10) != 0; }
 };
+/// One value in the type's wire form (little-endian; FP16 for 2-byte floats): false when it
+/// does not fit the type (out of range, not finite, 64-bit ints) or the writer is full.
+bool write_param_value(ByteWriter& w, ParamType t, double v);
+std::optional<double> read_param_value(ByteReader& r, ParamType t);
+
 struct ParamTocInfo {
     std::uint16_t count;
     std::uint32_t crc;

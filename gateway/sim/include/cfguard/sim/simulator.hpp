@@ -5,6 +5,7 @@
 #include <iosfwd>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <array>
 #include <random>
@@ -26,6 +27,16 @@ struct SimSummary {
     std::optional<double> landed_at_s;        // first touchdown after having flown
     bool crashed = false;                     // touchdown faster than 1 m/s, or tilted over 90 deg
     std::optional<double> ground_distance_m;  // first override to touchdown, horizontal (truth)
+};
+
+/// One scalar EKF update of the last tick, as the innovation stream reports it.
+struct UpdateRecord {
+    enum class Channel : std::uint8_t { kSweep, kHeading };
+    Channel channel;
+    int sensor;  // 0..3 (0 for heading)
+    int basestation;
+    double innovation;
+    double variance;
 };
 
 /// The supervisor phases of an override (thesis Fig. 4.14).
@@ -71,6 +82,23 @@ public:
     static constexpr double kHeadingStdRad = 0.01;
 
     [[nodiscard]] SupervisorState supervisor_state() const { return supervisor_; }
+    /// The supervisor bitfield of reference §6.6 (bit 0 canBeArmed ... bit 11 deck fault).
+    [[nodiscard]] std::uint16_t supervisor_bits() const;
+    [[nodiscard]] const Imu& imu() const { return imu_; }
+    [[nodiscard]] int decks() const { return decks_; }
+    [[nodiscard]] const Scenario& scenario() const { return scenario_; }
+    /// The scalar EKF updates made during the last step() (empty on most ticks).
+    [[nodiscard]] const std::vector<UpdateRecord>& updates() const { return updates_; }
+
+    /// An override from outside (the arbiter, through the gateway): the action with `plan`
+    /// (its setpoints and timeouts) or, without one, the Algorithm-4 plan for the fault
+    /// `reason` from the vehicle's own estimate now. False when it is refused: below levelout,
+    /// or another override already running (the thesis' supervisor does not replace a running
+    /// plan).
+    bool command_override(core::Action action, std::string_view reason,
+                          const std::optional<core::EmergencyPlan>& plan = std::nullopt);
+    /// The supervisor's emergency stop (port 9 or localization): motors off, latched.
+    void emergency_stop();
 
 private:
     void apply_faults(double t_s);
@@ -115,6 +143,8 @@ private:
     std::vector<double> fault_started_s_;  // when each fault began (its time or its trigger)
     double previous_y_m_ = 0.0;
     std::string active_faults_ = "none";
+    std::vector<UpdateRecord> updates_;
+    bool emergency_stopped_ = false;
     bool has_flown_ = false;
     SimSummary summary_;
 };

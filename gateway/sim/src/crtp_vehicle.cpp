@@ -1,0 +1,877 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/sim/crtp_vehicle.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+#include <string_view>
+
+namespace cfguard::gateway::sim {
+
+using crtp::ByteReader;
+using crtp::ByteWriter;
+using crtp::LogType;
+using crtp::Packet;
+using crtp::Port;
+
+std::uint32_t crc32(std::span<const std::uint8_t> bytes) {
+    std::uint32_t crc = 0xFFFFFFFFu;
+    for (const std::uint8_t b : bytes) {
+        crc ^= b;
+        for (int i = 0; i < 8; ++i) {
+            crc = (crc & 1u) != 0 ? (crc >> 1) ^ 0xEDB88320u : crc >> 1;
+        }
+    }
+    return ~crc;
+}
+
+namespace {
+
+constexpr double kRad2Deg = 180.0 / std::numbers::pi;
+constexpr std::uint8_t kEnoent = 2;
+constexpr std::uint8_t kE2big = 7;
+constexpr std::uint8_t kEnoexec = 8;
+constexpr std::uint8_t kEnomem = 12;
+constexpr std::uint8_t kEexist = 17;
+constexpr std::uint8_t kReadOnly = 0x40;
+constexpr std::size_t kMaxBlockBytes = 26;  // 30 minus block id and 24-bit timestamp
+constexpr std::int64_t kInnovationFlushMs = 20;
+constexpr std::int64_t kEstopWatchdogMs = 1000;
+
+// Param type bytes (reference §4).
+constexpr std::uint8_t kU8 = 0x08;
+constexpr std::uint8_t kU16 = 0x09;
+constexpr std::uint8_t kU32 = 0x0A;
+constexpr std::uint8_t kFloat = 0x06;
+
+Packet reply(Port port, std::uint8_t channel, const ByteWriter& w) {
+    return std::get<Packet>(w.packet(port, channel));  // every reply here is well under 30 bytes
+}
+
+Packet reply(Port port, std::uint8_t channel, std::initializer_list<std::uint8_t> bytes) {
+    ByteWriter w;
+    for (const auto b : bytes) {
+        w.u8(b);
+    }
+    return reply(port, channel, w);
+}
+
+// Euler angles of the estimate in the firmware's output convention (reference §10.4): degrees,
+// pitch positive nose-down.
+struct Euler {
+    double roll, pitch, yaw;
+};
+Euler euler_deg(const Eigen::Quaterniond& q) {
+    const double roll = std::atan2(2.0 * (q.w() * q.x() + q.y() * q.z()),
+                                   1.0 - 2.0 * (q.x() * q.x() + q.y() * q.y()));
+    const double pitch = std::asin(std::clamp(2.0 * (q.w() * q.y() - q.z() * q.x()), -1.0, 1.0));
+    const double yaw = std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()),
+                                  1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
+    return {roll * kRad2Deg, -pitch * kRad2Deg, yaw * kRad2Deg};
+}
+
+double mean_pwm(const Simulator& s) {
+    const auto& m = s.quadrotor().pwm();
+    return std::accumulate(m.begin(), m.end(), 0.0) / 4.0;
+}
+
+// A 1S LiPo at rest near 4.1 V that sags linearly with the mean motor command: enough for the
+// battery topic and its low-voltage rules, not a battery model.
+double vbat(const Simulator& s) { return 4.1 - 0.5 * mean_pwm(s) / 65535.0; }
+
+using S = const Simulator&;
+using V = const CrtpVehicle&;
+
+std::vector<CrtpVehicle::LogVariable> make_log_toc() {
+    using T = LogType;
+    return {
+        {"stateEstimate", "x", T::kFloat, [](S s, V) { return s.ekf().position().x(); }},
+        {"stateEstimate", "y", T::kFloat, [](S s, V) { return s.ekf().position().y(); }},
+        {"stateEstimate", "z", T::kFloat, [](S s, V) { return s.ekf().position().z(); }},
+        {"stateEstimate", "vx", T::kFloat, [](S s, V) { return s.ekf().velocity_world().x(); }},
+        {"stateEstimate", "vy", T::kFloat, [](S s, V) { return s.ekf().velocity_world().y(); }},
+        {"stateEstimate", "vz", T::kFloat, [](S s, V) { return s.ekf().velocity_world().z(); }},
+        {"stateEstimate", "roll", T::kFloat,
+         [](S s, V) { return euler_deg(s.ekf().attitude()).roll; }},
+        {"stateEstimate", "pitch", T::kFloat,
+         [](S s, V) { return euler_deg(s.ekf().attitude()).pitch; }},
+        {"stateEstimate", "yaw", T::kFloat,
+         [](S s, V) { return euler_deg(s.ekf().attitude()).yaw; }},
+        {"stateEstimate", "qx", T::kFloat, [](S s, V) { return s.ekf().attitude().x(); }},
+        {"stateEstimate", "qy", T::kFloat, [](S s, V) { return s.ekf().attitude().y(); }},
+        {"stateEstimate", "qz", T::kFloat, [](S s, V) { return s.ekf().attitude().z(); }},
+        {"stateEstimate", "qw", T::kFloat, [](S s, V) { return s.ekf().attitude().w(); }},
+        {"stabilizer", "roll", T::kFloat,
+         [](S s, V) { return euler_deg(s.ekf().attitude()).roll; }},
+        {"stabilizer", "pitch", T::kFloat,
+         [](S s, V) { return euler_deg(s.ekf().attitude()).pitch; }},
+        {"stabilizer", "yaw", T::kFloat, [](S s, V) { return euler_deg(s.ekf().attitude()).yaw; }},
+        {"stabilizer", "thrust", T::kFloat, [](S s, V) { return mean_pwm(s); }},
+        {"acc", "x", T::kFloat, [](S s, V) { return s.imu().acc_mps2().x() / core::kGravityMps2; }},
+        {"acc", "y", T::kFloat, [](S s, V) { return s.imu().acc_mps2().y() / core::kGravityMps2; }},
+        {"acc", "z", T::kFloat, [](S s, V) { return s.imu().acc_mps2().z() / core::kGravityMps2; }},
+        {"gyro", "x", T::kFloat, [](S s, V) { return s.imu().gyro_dps().x(); }},
+        {"gyro", "y", T::kFloat, [](S s, V) { return s.imu().gyro_dps().y(); }},
+        {"gyro", "z", T::kFloat, [](S s, V) { return s.imu().gyro_dps().z(); }},
+        {"motor", "m1", T::kUint16, [](S s, V) { return s.quadrotor().pwm()[0]; }},
+        {"motor", "m2", T::kUint16, [](S s, V) { return s.quadrotor().pwm()[1]; }},
+        {"motor", "m3", T::kUint16, [](S s, V) { return s.quadrotor().pwm()[2]; }},
+        {"motor", "m4", T::kUint16, [](S s, V) { return s.quadrotor().pwm()[3]; }},
+        {"pm", "vbat", T::kFloat, [](S s, V) { return vbat(s); }},
+        {"pm", "vbatMV", T::kUint16, [](S s, V) { return std::round(vbat(s) * 1000.0); }},
+        {"pm", "state", T::kInt8, [](S, V) { return 0.0; }},  // 0 = on battery
+        {"supervisor", "info", T::kUint16,
+         [](S s, V) { return static_cast<double>(s.supervisor_bits()); }},
+        {"sys", "canfly", T::kUint8,
+         [](S s, V) { return (s.supervisor_bits() & 8u) != 0 ? 1.0 : 0.0; }},
+        {"kalman", "varPX", T::kFloat, [](S s, V) { return s.ekf().covariance()(0, 0); }},
+        {"kalman", "varPY", T::kFloat, [](S s, V) { return s.ekf().covariance()(1, 1); }},
+        {"kalman", "varPZ", T::kFloat, [](S s, V) { return s.ekf().covariance()(2, 2); }},
+        {"radio", "isConnected", T::kUint8, [](S, V v) { return v.connected() ? 1.0 : 0.0; }},
+        {"radio", "rssi", T::kUint8, [](S, V) { return 40.0; }},
+        {"lighthouse", "bsReceive", T::kUint16,
+         [](S, V v) { return static_cast<double>(v.basestations_received()); }},
+        {"lighthouse", "status", T::kUint8,
+         [](S, V v) { return v.basestations_received() != 0 ? 2.0 : 0.0; }},
+        // cfguard's extension: the accelerometer before the 30 Hz low-pass (what the unbalance
+        // estimator needs, docs/unbalance.md) and the one-wire deck count.
+        {"cfguard", "accRawX", T::kFloat,
+         [](S s, V) { return s.imu().acc_raw_mps2().x() / core::kGravityMps2; }},
+        {"cfguard", "accRawY", T::kFloat,
+         [](S s, V) { return s.imu().acc_raw_mps2().y() / core::kGravityMps2; }},
+        {"cfguard", "accRawZ", T::kFloat,
+         [](S s, V) { return s.imu().acc_raw_mps2().z() / core::kGravityMps2; }},
+        {"cfguard", "decks", T::kUint8, [](S s, V) { return double(s.decks()); }},
+    };
+}
+
+std::vector<CrtpVehicle::Param> make_params(const CrtpVehicleOptions& o) {
+    std::vector<CrtpVehicle::Param> p = {
+        {"stabilizer", "estimator", kU8, 2.0},   // 2 = Kalman
+        {"stabilizer", "controller", kU8, 1.0},  // 1 = PID
+        {"stabilizer", "stop", kU8, 0.0},        // non-zero: emergency stop
+        {"kalman", "resetEstimation", kU8, 0.0},
+        {"commander", "enHighLevel", kU8, 0.0},
+        {"crtpsrv", "echoDelay", kU16, 0.0},
+        {"pm", "lowVoltage", kFloat, 3.2},
+        {"cpu", "flash", kU16 | kReadOnly, 1024.0},
+        {"firmware", "revision0", kU32 | kReadOnly, 0.0},
+        // One-wire decks in the order the scenario loses them: Lighthouse first attached.
+        {"deck", "bcLighthouse4", kU8 | kReadOnly, 0.0,
+         [](S s) { return s.decks() >= 1 ? 1.0 : 0.0; }},
+        {"deck", "bcFlow2", kU8 | kReadOnly, 0.0, [](S s) { return s.decks() >= 2 ? 1.0 : 0.0; }},
+    };
+    if (o.extension) {
+        p.push_back({"cfguard", "ext", kU8 | kReadOnly, double{crtp::kAppVersion}});
+        p.push_back({"cfguard", "innovations", kU8, 0.0});  // 1: stream the EKF's innovations
+    }
+    return p;
+}
+
+// The TOC fingerprint: the firmware's chained scheme (reference §3.2) over our own table.
+template <class Entries, class TypeOf>
+std::uint32_t toc_crc(const Entries& entries, TypeOf type_of) {
+    std::uint32_t crc = 0;
+    for (const auto& e : entries) {
+        std::vector<std::uint8_t> bytes{
+            static_cast<std::uint8_t>(crc), static_cast<std::uint8_t>(crc >> 8),
+            static_cast<std::uint8_t>(crc >> 16), static_cast<std::uint8_t>(crc >> 24), type_of(e)};
+        for (const std::string_view part :
+             {std::string_view(e.group), std::string_view("."), std::string_view(e.name)}) {
+            bytes.insert(bytes.end(), part.begin(), part.end());
+        }
+        crc = crc32(bytes);
+    }
+    return crc;
+}
+
+bool write_toc_item(ByteWriter& w, std::uint16_t id, std::uint8_t type, const char* group,
+                    const char* name) {
+    w.u8(0x02);
+    w.u16(id);
+    w.u8(type);
+    w.bytes({reinterpret_cast<const std::uint8_t*>(group), std::string_view(group).size() + 1});
+    w.bytes({reinterpret_cast<const std::uint8_t*>(name), std::string_view(name).size() + 1});
+    return w.ok();
+}
+
+}  // namespace
+
+CrtpVehicle::CrtpVehicle(Simulator& sim, CrtpVehicleOptions options)
+    : sim_(sim),
+      options_(options),
+      log_toc_(make_log_toc()),
+      params_(make_params(options)),
+      log_crc_(toc_crc(log_toc_,
+                       [](const LogVariable& v) { return static_cast<std::uint8_t>(v.type); })),
+      param_crc_(toc_crc(params_, [](const Param& p) { return p.type; })) {
+    options_.protocol_version = std::clamp(options_.protocol_version, 8, 12);
+}
+
+std::int64_t CrtpVehicle::now_ms() const { return sim_.t_us() / 1000; }
+
+std::uint16_t CrtpVehicle::basestations_received() const {
+    std::uint16_t mask = 0;
+    for (std::size_t b = 0; b < basestation_seen_ms_.size(); ++b) {
+        if (now_ms() - basestation_seen_ms_[b] <= 100) {
+            mask |= static_cast<std::uint16_t>(1u << b);
+        }
+    }
+    return mask;
+}
+
+std::optional<double> CrtpVehicle::param(const std::string& full_name) const {
+    for (std::size_t i = 0; i < params_.size(); ++i) {
+        if (std::string(params_[i].group) + "." + params_[i].name == full_name) {
+            return param_value(i);
+        }
+    }
+    return std::nullopt;
+}
+
+double CrtpVehicle::param_value(std::size_t id) const {
+    const Param& p = params_[id];
+    return p.get != nullptr ? p.get(sim_) : p.value;
+}
+
+void CrtpVehicle::set_param(std::size_t id, double value) {
+    Param& p = params_[id];
+    p.value = value;
+    const std::string_view group = p.group;
+    const std::string_view name = p.name;
+    if (group == "stabilizer" && name == "stop" && value != 0.0) {
+        sim_.emergency_stop();
+    }
+    if (group == "cfguard" && name == "innovations" && value == 0.0) {
+        pending_innovations_.clear();
+    }
+}
+
+void CrtpVehicle::receive(const Packet& p, std::vector<Packet>& out) {
+    ++stats_.received;
+    connected_ = true;
+    last_rx_ms_ = now_ms();
+    switch (static_cast<Port>(p.port())) {
+        case Port::kLink:
+            on_link(p, out);
+            return;
+        case Port::kPlatform:
+            if (p.channel() == crtp::kAppChannel) {
+                on_app(p, out);
+            } else {
+                on_platform(p, out);
+            }
+            return;
+        case Port::kLog:
+            if (p.channel() == 0) {
+                on_log_toc(p, out);
+            } else if (p.channel() == 1) {
+                on_log_control(p, out);
+            } else {
+                refuse();  // the data channel only goes to the host
+            }
+            return;
+        case Port::kParam:
+            if (p.channel() == 3) {
+                on_param_misc(p, out);
+            } else {
+                on_param(p, out);
+            }
+            return;
+        case Port::kMemory:
+            // No memories: the count is 0 and cflib's memory step ends at once (reference §5).
+            if (p.channel() == 0 && p.payload().size() == 1 && p.payload()[0] == 0x01) {
+                out.push_back(reply(Port::kMemory, 0, {0x01, 0x00}));
+            } else {
+                refuse();
+            }
+            return;
+        case Port::kSupervisor:
+            if (options_.protocol_version >= 12) {
+                on_supervisor(p, out);
+            } else {
+                refuse();
+            }
+            return;
+        case Port::kLocalization:
+            on_localization(p);
+            return;
+        case Port::kHighLevel:
+            // The trajectory comes from the scenario: the planner refuses (result 1) every
+            // command, and says so in the reply the firmware always sends (reference §6.4).
+            if (p.payload().empty()) {
+                refuse();
+                return;
+            }
+            out.push_back(
+                reply(Port::kHighLevel, 0,
+                      {p.payload()[0], p.payload().size() > 1 ? p.payload()[1] : std::uint8_t{0},
+                       p.payload().size() > 2 ? p.payload()[2] : std::uint8_t{0}, 1}));
+            return;
+        case Port::kCommander:
+        case Port::kGenericSetpoint:
+            return;  // accepted; the scenario's trajectory flies the vehicle (docs/simulator.md)
+        case Port::kConsole:
+            refuse();
+            return;
+    }
+    refuse();  // a port the firmware does not have
+}
+
+void CrtpVehicle::on_link(const Packet& p, std::vector<Packet>& out) {
+    switch (p.channel()) {
+        case 0:  // echo, cflib's 10 Hz latency ping among others
+            out.push_back(p.with_link_bits(0));
+            return;
+        case 1: {  // source: "Bitcraze Crazyflie" padded to 30 bytes
+            ByteWriter w;
+            constexpr std::string_view kSource = "Bitcraze Crazyflie";
+            w.bytes({reinterpret_cast<const std::uint8_t*>(kSource.data()), kSource.size()});
+            while (w.data().size() < Packet::kMaxPayload) {
+                w.u8(0);
+            }
+            out.push_back(reply(Port::kLink, 1, w));
+            return;
+        }
+        case 2:
+            return;  // sink
+        default:
+            // Null packet: a one-byte 0xFF is cflib's scan probe, answered so a scan lists us.
+            if (p.payload().empty()) {
+                out.push_back(std::get<Packet>(Packet::parse(std::array<std::uint8_t, 1>{0xFF})));
+            }
+            return;
+    }
+}
+
+void CrtpVehicle::on_platform(const Packet& p, std::vector<Packet>& out) {
+    const auto b = p.payload();
+    if (b.empty()) {
+        refuse();
+        return;
+    }
+    if (p.channel() == 1) {
+        ByteWriter w;
+        w.u8(b[0]);
+        std::string_view text;
+        switch (b[0]) {
+            case 0x00:
+                w.u32(static_cast<std::uint32_t>(options_.protocol_version));
+                out.push_back(reply(Port::kPlatform, 1, w));
+                return;
+            case 0x01:
+                text = "2026.08 +cfguard-sim";
+                break;
+            case 0x02:
+                text = "CF2.1";
+                break;
+            default:
+                refuse();
+                return;
+        }
+        w.bytes({reinterpret_cast<const std::uint8_t*>(text.data()), text.size()});
+        out.push_back(reply(Port::kPlatform, 1, w));
+        return;
+    }
+    if (p.channel() != 0) {
+        refuse();
+        return;
+    }
+    const std::uint16_t bits = sim_.supervisor_bits();
+    switch (b[0]) {
+        case 0x01:  // deprecated arm: the simulator auto-arms, so only the current state succeeds
+            if (b.size() == 2) {
+                const bool armed = (bits & 2u) != 0;
+                out.push_back(
+                    reply(Port::kPlatform, 0,
+                          {0x01, static_cast<std::uint8_t>((b[1] != 0) == armed), armed}));
+                return;
+            }
+            break;
+        case 0x02:  // deprecated recover: nothing to recover unless crashed, which is final here
+            if (b.size() == 1) {
+                const bool crashed = (bits & 128u) != 0;
+                out.push_back(reply(Port::kPlatform, 0,
+                                    {0x02, static_cast<std::uint8_t>(!crashed), !crashed}));
+                return;
+            }
+            break;
+        case 0x03:  // user notification LED: a 0-byte reply
+            if (b.size() == 2) {
+                out.push_back(reply(Port::kPlatform, 0, {}));
+                return;
+            }
+            break;
+        default:
+            break;
+    }
+    refuse();
+}
+
+void CrtpVehicle::on_log_toc(const Packet& p, std::vector<Packet>& out) {
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    if (cmd == 0x03 && r.remaining() == 0) {
+        ByteWriter w;
+        w.u8(0x03);
+        w.u16(static_cast<std::uint16_t>(log_toc_.size()));
+        w.u32(log_crc_);
+        w.u8(static_cast<std::uint8_t>(kMaxBlocks));
+        w.u8(static_cast<std::uint8_t>(kMaxOps));
+        out.push_back(reply(Port::kLog, 0, w));
+        return;
+    }
+    const auto id = cmd == 0x02 ? r.u16() : std::nullopt;
+    if (!id || r.remaining() != 0) {
+        refuse();  // v1 TOC commands are gone in 2026.04+ firmware, as here
+        return;
+    }
+    ByteWriter w;
+    if (*id >= log_toc_.size()) {
+        w.u8(0x02);
+    } else {
+        const LogVariable& v = log_toc_[*id];
+        write_toc_item(w, *id, static_cast<std::uint8_t>(v.type), v.group, v.name);
+    }
+    out.push_back(reply(Port::kLog, 0, w));
+}
+
+bool CrtpVehicle::add_variables(Block& b, ByteReader& r, std::uint8_t& error) {
+    Block next = b;
+    while (r.remaining() > 0) {
+        const auto type = r.u8();
+        const auto id = r.u16();
+        if (!type || !id) {
+            error = kEnoent;  // a truncated variable
+            return false;
+        }
+        const std::size_t size = crtp::log_type_size(*type & 0x0F);
+        if (*id >= log_toc_.size() || size == 0) {
+            error = kEnoent;  // raw-memory variables (0xFFFF) are not simulated
+            return false;
+        }
+        next.vars.push_back(*id);
+        next.fetch.push_back(static_cast<LogType>(*type & 0x0F));
+        next.bytes += size;
+    }
+    if (next.bytes > kMaxBlockBytes) {
+        error = kE2big;
+        return false;
+    }
+    std::size_t ops = 0;
+    for (const auto& [id, block] : blocks_) {
+        ops += block.vars.size();
+    }
+    if (ops - b.vars.size() + next.vars.size() > kMaxOps) {
+        error = kEnomem;
+        return false;
+    }
+    b = std::move(next);
+    return true;
+}
+
+void CrtpVehicle::reset_log() { blocks_.clear(); }
+
+void CrtpVehicle::on_log_control(const Packet& p, std::vector<Packet>& out) {
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    if (!cmd) {
+        refuse();
+        return;
+    }
+    if (*cmd == 0x05) {  // RESET
+        reset_log();
+        out.push_back(reply(Port::kLog, 1, {0x05, 0x00, 0x00}));
+        return;
+    }
+    const auto id = r.u8();
+    if (!id) {
+        refuse();
+        return;
+    }
+    const auto answer = [&](std::uint8_t result) {
+        out.push_back(reply(Port::kLog, 1, {*cmd, *id, result}));
+    };
+    const auto found = blocks_.find(*id);
+    switch (*cmd) {
+        case 0x06: {  // CREATE_BLOCK_V2
+            if (found != blocks_.end()) {
+                answer(kEexist);
+                return;
+            }
+            if (blocks_.size() >= kMaxBlocks) {
+                answer(kEnomem);
+                return;
+            }
+            Block b;
+            std::uint8_t error = 0;
+            if (!add_variables(b, r, error)) {
+                answer(error);
+                return;
+            }
+            blocks_[*id] = std::move(b);
+            answer(0);
+            return;
+        }
+        case 0x07: {  // APPEND_BLOCK_V2
+            if (found == blocks_.end()) {
+                answer(kEnoent);
+                return;
+            }
+            std::uint8_t error = 0;
+            answer(add_variables(found->second, r, error) ? 0 : error);
+            return;
+        }
+        case 0x02:  // DELETE_BLOCK
+            if (r.remaining() != 0) {
+                break;
+            }
+            if (found == blocks_.end()) {
+                answer(kEnoent);
+                return;
+            }
+            blocks_.erase(found);
+            answer(0);
+            return;
+        case 0x03:    // START_BLOCK, period in 10 ms units
+        case 0x08: {  // START_BLOCK_V2, period in ms
+            const std::optional<std::uint32_t> period =
+                *cmd == 0x03
+                    ? (r.remaining() == 1 ? std::optional<std::uint32_t>(*r.u8() * 10u)
+                                          : std::nullopt)
+                    : (r.remaining() == 2 ? std::optional<std::uint32_t>(*r.u16()) : std::nullopt);
+            if (!period) {
+                break;
+            }
+            if (found == blocks_.end()) {
+                answer(kEnoent);
+                return;
+            }
+            found->second.period_ms = *period;
+            found->second.running = true;
+            // The firmware's timer: the first sample one period after the start (period 0:
+            // the one sample at the next tick).
+            found->second.next_due_ms = now_ms() + *period;
+            answer(0);
+            return;
+        }
+        case 0x04:  // STOP_BLOCK
+            if (r.remaining() != 0) {
+                break;
+            }
+            if (found == blocks_.end()) {
+                answer(kEnoent);
+                return;
+            }
+            found->second.running = false;
+            answer(0);
+            return;
+        default:
+            answer(kEnoexec);  // v1 CREATE/APPEND are gone in 2026.04+ firmware
+            return;
+    }
+    refuse();
+}
+
+void CrtpVehicle::on_param(const Packet& p, std::vector<Packet>& out) {
+    ByteReader r(p.payload());
+    if (p.channel() == 0) {
+        const auto cmd = r.u8();
+        if (cmd == 0x03 && r.remaining() == 0) {
+            ByteWriter w;
+            w.u8(0x03);
+            w.u16(static_cast<std::uint16_t>(params_.size()));
+            w.u32(param_crc_);
+            out.push_back(reply(Port::kParam, 0, w));
+            return;
+        }
+        const auto id = cmd == 0x02 ? r.u16() : std::nullopt;
+        if (!id || r.remaining() != 0) {
+            refuse();
+            return;
+        }
+        ByteWriter w;
+        if (*id >= params_.size()) {
+            w.u8(0x02);
+        } else {
+            write_toc_item(w, *id, params_[*id].type, params_[*id].group, params_[*id].name);
+        }
+        out.push_back(reply(Port::kParam, 0, w));
+        return;
+    }
+    const auto id = r.u16();
+    if (!id) {
+        refuse();
+        return;
+    }
+    ByteWriter w;
+    w.u16(*id);
+    if (*id >= params_.size()) {
+        if (p.channel() == 1 && r.remaining() != 0) {
+            refuse();
+            return;
+        }
+        w.u8(kEnoent);
+        out.push_back(reply(Port::kParam, p.channel(), w));
+        return;
+    }
+    const crtp::ParamType type{params_[*id].type};
+    if (p.channel() == 1) {  // READ
+        if (r.remaining() != 0) {
+            refuse();
+            return;
+        }
+        w.u8(0);
+        crtp::write_param_value(w, type, param_value(*id));
+        out.push_back(reply(Port::kParam, 1, w));
+        return;
+    }
+    // WRITE: a read-only param never answers (reference §4); a value of the wrong size is
+    // refused in the same way, so a confused client cannot take silence for success.
+    const auto value = crtp::read_param_value(r, type);
+    if (type.read_only() || !value || r.remaining() != 0) {
+        refuse();
+        return;
+    }
+    set_param(*id, *value);
+    out.push_back(p.with_link_bits(0));
+}
+
+void CrtpVehicle::on_param_misc(const Packet& p, std::vector<Packet>& out) {
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    if (cmd == 0x00) {  // SET_BY_NAME
+        const auto group = r.cstring();
+        const auto name = group ? r.cstring() : std::nullopt;
+        const auto type = name ? r.u8() : std::nullopt;
+        if (!type) {
+            refuse();
+            return;
+        }
+        std::uint8_t result = kEnoent;
+        for (std::size_t i = 0; i < params_.size(); ++i) {
+            if (*group != params_[i].group || *name != params_[i].name) {
+                continue;
+            }
+            const crtp::ParamType t{params_[i].type};
+            const auto value = crtp::read_param_value(r, t);
+            if (t.read_only()) {
+                result = 13;  // EACCES
+            } else if ((*type & 0x0F) != (t.code & 0x0F) || !value || r.remaining() != 0) {
+                result = 22;  // EINVAL: type mismatch
+            } else {
+                set_param(i, *value);
+                result = 0;
+            }
+            break;
+        }
+        ByteWriter w;
+        w.u8(0x00);
+        w.bytes({reinterpret_cast<const std::uint8_t*>(group->data()), group->size() + 1});
+        w.bytes({reinterpret_cast<const std::uint8_t*>(name->data()), name->size() + 1});
+        w.u8(result);
+        out.push_back(reply(Port::kParam, 3, w));
+        return;
+    }
+    if (cmd == 0x07 || cmd == 0x02) {  // GET_EXTENDED_TYPE v2 / v1: nothing here is persistent
+        const auto id = r.u16();
+        if (!id || r.remaining() != 0) {
+            refuse();
+            return;
+        }
+        ByteWriter w;
+        w.u8(*cmd);
+        w.u16(*id);
+        if (*cmd == 0x07) {
+            w.u8(*id < params_.size() ? 0 : kEnoent);
+        }
+        w.u8(0);
+        out.push_back(reply(Port::kParam, 3, w));
+        return;
+    }
+    refuse();
+}
+
+void CrtpVehicle::on_supervisor(const Packet& p, std::vector<Packet>& out) {
+    const auto b = p.payload();
+    if (b.empty()) {
+        refuse();
+        return;
+    }
+    const std::uint16_t bits = sim_.supervisor_bits();
+    const auto cmd = static_cast<std::uint8_t>(b[0] | 0x80);
+    if (p.channel() == 0) {
+        if (b.size() != 1 || b[0] < 0x01 || b[0] > 0x0C) {
+            refuse();
+            return;
+        }
+        if (b[0] == 0x0C) {
+            ByteWriter w;
+            w.u8(cmd);
+            w.u16(bits);
+            out.push_back(reply(Port::kSupervisor, 0, w));
+        } else {
+            // 0x01 canBeArmed ... 0x0B HL disabled: bit (cmd - 1) of the bitfield.
+            out.push_back(reply(Port::kSupervisor, 0,
+                                {cmd, static_cast<std::uint8_t>((bits >> (b[0] - 1)) & 1u)}));
+        }
+        return;
+    }
+    if (p.channel() != 1) {
+        refuse();
+        return;
+    }
+    switch (b[0]) {
+        case 0x01:
+            if (b.size() == 2) {
+                const bool armed = (bits & 2u) != 0;
+                out.push_back(reply(Port::kSupervisor, 1,
+                                    {cmd, static_cast<std::uint8_t>((b[1] != 0) == armed), armed}));
+                return;
+            }
+            break;
+        case 0x02:
+            if (b.size() == 1) {
+                const bool crashed = (bits & 128u) != 0;
+                out.push_back(reply(Port::kSupervisor, 1,
+                                    {cmd, static_cast<std::uint8_t>(!crashed), !crashed}));
+                return;
+            }
+            break;
+        case 0x03:
+            if (b.size() == 1) {
+                sim_.emergency_stop();
+                return;
+            }
+            break;
+        case 0x04:
+            if (b.size() == 1) {
+                estop_watchdog_ms_ = now_ms();
+                return;
+            }
+            break;
+        default:
+            break;
+    }
+    refuse();
+}
+
+void CrtpVehicle::on_localization(const Packet& p) {
+    if (p.channel() != 1 || p.payload().size() != 1) {
+        return;  // external positions are accepted and not used: Lighthouse is the only source
+    }
+    if (p.payload()[0] == 3) {
+        sim_.emergency_stop();
+    } else if (p.payload()[0] == 4) {
+        estop_watchdog_ms_ = now_ms();
+    } else {
+        refuse();
+    }
+}
+
+void CrtpVehicle::on_app(const Packet& p, std::vector<Packet>& out) {
+    if (!options_.extension) {
+        refuse();  // stock firmware has no app on this channel
+        return;
+    }
+    const auto decoded = crtp::decode_override(p);
+    if (const auto* e = std::get_if<crtp::Error>(&decoded)) {
+        static_cast<void>(e);
+        refuse();
+        return;
+    }
+    const crtp::Override& o = std::get<crtp::Override>(decoded);
+    ++stats_.overrides;
+    crtp::AckStatus status = crtp::AckStatus::kRejected;
+    if (o.action == core::Action::kNone || o.action == core::Action::kAlert) {
+        status = crtp::AckStatus::kDelivered;  // nothing for the supervisor to do
+    } else {
+        core::EmergencyPlan plan{o.levelout_timeout_ms, o.descent_timeout_ms, o.levelout,
+                                 o.descent};
+        if (sim_.command_override(o.action, crtp::wire_reason_kind(o.reason), plan)) {
+            status = crtp::AckStatus::kDelivered;
+        }
+    }
+    out.push_back(crtp::encode_override_ack(
+        {o.sequence, status, static_cast<std::uint8_t>(sim_.supervisor_state())}));
+}
+
+void CrtpVehicle::tick(std::vector<Packet>& out) {
+    const std::int64_t t = now_ms();
+    for (const UpdateRecord& u : sim_.updates()) {
+        if (u.basestation >= 0 && u.basestation < 2) {
+            basestation_seen_ms_[static_cast<std::size_t>(u.basestation)] = t;
+        }
+    }
+    if (connected_ && t - last_rx_ms_ > kLinkTimeoutMs) {
+        // The firmware's log subsystem resets itself when the link goes quiet (reference §1.4).
+        connected_ = false;
+        reset_log();
+        pending_innovations_.clear();
+        ++stats_.link_resets;
+    }
+    if (estop_watchdog_ms_ && t - *estop_watchdog_ms_ > kEstopWatchdogMs) {
+        sim_.emergency_stop();
+        estop_watchdog_ms_.reset();
+    }
+    for (auto& [id, block] : blocks_) {
+        if (!block.running || t < block.next_due_ms) {
+            continue;
+        }
+        std::vector<double> values;
+        values.reserve(block.vars.size());
+        for (const std::uint16_t v : block.vars) {
+            values.push_back(log_toc_[v].get(sim_, *this));
+        }
+        const auto packet = crtp::encode_log_data(id, static_cast<std::uint32_t>(t) & 0xFFFFFFu,
+                                                  block.fetch, values);
+        if (const auto* pk = std::get_if<Packet>(&packet)) {
+            out.push_back(*pk);
+            ++stats_.log_packets;
+        }
+        if (block.period_ms == 0) {
+            block.running = false;  // period 0: one sample
+        } else {
+            block.next_due_ms += block.period_ms;
+            if (block.next_due_ms <= t) {
+                block.next_due_ms = t + block.period_ms;  // fell behind: no burst to catch up
+            }
+        }
+    }
+    const auto innovations = param("cfguard.innovations");
+    if (!connected_ || !innovations || *innovations == 0.0) {
+        return;
+    }
+    for (const UpdateRecord& u : sim_.updates()) {
+        crtp::InnovationSample s{};
+        s.channel = u.channel == UpdateRecord::Channel::kSweep ? crtp::WireChannel::kSweep
+                                                               : crtp::WireChannel::kHeading;
+        s.sensor = static_cast<std::uint8_t>(u.sensor);
+        s.basestation = static_cast<std::uint8_t>(u.basestation);
+        s.accepted = true;
+        s.t_ms = static_cast<std::uint32_t>(t);
+        s.nis =
+            u.variance > 0.0 ? static_cast<float>(u.innovation * u.innovation / u.variance) : 0.0f;
+        pending_innovations_.push_back(s);
+    }
+    // Full batches at once; a partial one when its oldest update has waited kInnovationFlushMs.
+    while (
+        pending_innovations_.size() >= crtp::kInnovationsPerPacket ||
+        (!pending_innovations_.empty() &&
+         t - static_cast<std::int64_t>(pending_innovations_.front().t_ms) >= kInnovationFlushMs)) {
+        const std::size_t n = std::min(pending_innovations_.size(), crtp::kInnovationsPerPacket);
+        crtp::InnovationBatch batch;
+        batch.samples.assign(pending_innovations_.begin(),
+                             pending_innovations_.begin() + static_cast<std::ptrdiff_t>(n));
+        pending_innovations_.erase(pending_innovations_.begin(),
+                                   pending_innovations_.begin() + static_cast<std::ptrdiff_t>(n));
+        const auto packet = crtp::encode_innovations(batch);
+        if (const auto* pk = std::get_if<Packet>(&packet)) {
+            out.push_back(*pk);
+            ++stats_.innovation_packets;
+        }
+    }
+}
+
+}  // namespace cfguard::gateway::sim
