@@ -23,3 +23,11 @@ endif()
 if(CFGUARD_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# `cfguard link` against `cfguard-sim serve`: two processes on loopback.
+if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
+  add_test(NAME integration.link_cli
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/link_cli_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios/hover.json)
+  set_tests_properties(integration.link_cli PROPERTIES LABELS integration TIMEOUT 60)
+endif()

@@ -11,3 +11,11 @@ add_executable(cfguard main.cpp)
 target_link_libraries(cfguard PRIVATE cfguard::cli_detect CLI11::CLI11 cfguard::warnings
                                       cfguard::sanitize)
 target_compile_definitions(cfguard PRIVATE CFGUARD_VERSION="${PROJECT_VERSION}")
+
+# `cfguard link` needs the gateway's session (built with the gateway).
+if(TARGET cfguard::session)
+  cfguard_add_library(cli_link SOURCES link_command.cpp PUBLIC_DEPS cfguard::session)
+  target_include_directories(cli_link PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(cfguard PRIVATE cfguard::cli_link)
+  target_compile_definitions(cfguard PRIVATE CFGUARD_HAVE_LINK=1)
+endif()

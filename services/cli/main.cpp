@@ -7,6 +7,12 @@
 #include "arbitrate_command.hpp"
 #include "detect_command.hpp"
 #include "unbalance_command.hpp"
+#ifdef CFGUARD_HAVE_LINK
+#include <atomic>
+#include <csignal>
+
+#include "link_command.hpp"
+#endif
 
 namespace {
 
@@ -21,6 +27,11 @@ void add_common(CLI::App* cmd, cfguard::svc::CommandOptions& o) {
         ->capture_default_str();
     cmd->add_flag("!--no-progress", o.progress, "Do not show progress on a terminal");
 }
+
+#ifdef CFGUARD_HAVE_LINK
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop.store(true); }
+#endif
 
 }  // namespace
 
@@ -62,6 +73,29 @@ int main(int argc, char** argv) {
                      "Also write an estimate every N ms of vehicle time")
         ->check(CLI::Range(1, 86400000));
 
+#ifdef CFGUARD_HAVE_LINK
+    cfguard::svc::LinkOptions link;
+    auto* link_cmd = app.add_subcommand(
+        "link",
+        "Connect to one vehicle as the official client does (udp://HOST:PORT, e.g. cfguard-sim "
+        "serve), print its identity, read or write params, stream log variables as JSON lines");
+    link_cmd->add_option("uri", link.uri, "Link URI: udp://HOST:PORT")->required();
+    link_cmd->add_option("--log", link.log, "Variables to stream, e.g. stateEstimate.x,pm.vbat")
+        ->delimiter(',');
+    link_cmd->add_option("--period-ms", link.period_ms, "Log period [ms]")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 65535));
+    link_cmd->add_option("--param", link.params, "NAME to read or NAME=VALUE to write; repeatable");
+    link_cmd->add_flag("--list", link.list, "Print the log and param TOCs");
+    link_cmd->add_flag("--innovations", link.innovations,
+                       "Stream the EKF innovations (cfguard supervisor extension)");
+    link_cmd->add_option("--duration", link.duration_s, "Seconds to stream (default: until Ctrl-C)")
+        ->check(CLI::Range(0.0, 86400.0));
+    link_cmd->add_option("--toc-cache", link.toc_cache,
+                         "TOC cache directory (default: $XDG_CACHE_HOME/cfguard/toc or "
+                         "~/.cache/cfguard/toc)");
+    link_cmd->add_flag("--no-cache", link.no_cache, "Always download the TOCs");
+#endif
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -78,5 +112,12 @@ int main(int argc, char** argv) {
     if (unbalance_cmd->parsed()) {
         return cfguard::svc::run_unbalance(unbalance, std::cerr);
     }
+#ifdef CFGUARD_HAVE_LINK
+    if (link_cmd->parsed()) {
+        std::signal(SIGINT, on_signal);
+        std::signal(SIGTERM, on_signal);
+        return cfguard::svc::run_link(link, std::cout, std::cerr, g_stop);
+    }
+#endif
     return 1;
 }

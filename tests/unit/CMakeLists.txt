@@ -63,6 +63,11 @@ if(CFGUARD_BUILD_GATEWAY)
     SOURCES link/uri_memory_test.cpp
     LIBS cfguard::link
     LABELS unit)
+  cfguard_add_test(session_test
+    SOURCES ../integration/session_test.cpp
+    LIBS cfguard::session cfguard::sim_crtp
+    LABELS integration
+    TIMEOUT 120)
   cfguard_add_test(udp_link_test
     SOURCES ../integration/udp_link_test.cpp
     LIBS cfguard::link

@@ -1,0 +1,187 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "cfguard/crtp/app.hpp"
+#include "cfguard/crtp/commands.hpp"
+#include "cfguard/crtp/log.hpp"
+#include "cfguard/link/link.hpp"
+
+namespace cfguard::gateway::session {
+
+/// One entry of a log or param TOC as the vehicle describes it.
+struct TocEntry {
+    std::uint16_t id = 0;
+    std::uint8_t type = 0;  // log type code or param type byte
+    std::string group;
+    std::string name;
+    [[nodiscard]] std::string full_name() const { return group + "." + name; }
+};
+
+struct Toc {
+    std::uint32_t crc = 0;
+    std::vector<TocEntry> entries;
+    [[nodiscard]] const TocEntry* find(std::string_view full_name) const;
+};
+
+/// TOCs on disk by CRC, like cflib's rw_cache: DIR/log-<crc>.json and DIR/param-<crc>.json.
+/// A damaged or foreign file is ignored (and then overwritten), never trusted.
+class TocCache {
+public:
+    explicit TocCache(std::filesystem::path dir) : dir_(std::move(dir)) {}
+    [[nodiscard]] std::optional<Toc> load(std::string_view kind, std::uint32_t crc) const;
+    /// False (with the reason in `error`) when the file cannot be written.
+    bool store(std::string_view kind, const Toc& toc, std::string* error = nullptr) const;
+    [[nodiscard]] std::filesystem::path path(std::string_view kind, std::uint32_t crc) const;
+
+private:
+    std::filesystem::path dir_;
+};
+
+/// A log block a client asks for: variables by "group.name" and a period.
+struct LogBlockSpec {
+    std::string name;
+    std::vector<std::string> variables;
+    std::uint32_t period_ms = 100;
+    /// How to send each variable; empty = the TOC's own type for every one.
+    std::vector<crtp::LogType> fetch_as;
+};
+
+/// One decoded log packet.
+struct LogSample {
+    std::uint8_t block_id;
+    const std::string* block;                   // its spec's name
+    const std::vector<std::string>* variables;  // its variables, in value order
+    std::uint32_t vehicle_ms;                   // 24-bit tick, wraps at 2^24 ms
+    std::vector<double> values;
+};
+
+struct VehicleInfo {
+    int protocol_version = -1;
+    std::string firmware;
+    std::string device;
+    /// The cfguard supervisor extension's version (param `cfguard.ext`), 0 without it.
+    int extension = 0;
+};
+
+struct SessionOptions {
+    /// How long one request waits for its reply before it is sent again.
+    std::chrono::milliseconds request_timeout{200};
+    int attempts = 5;
+    /// No packet from the vehicle for this long: the link is lost (pings run every 100 ms).
+    std::chrono::milliseconds link_timeout{500};
+    std::chrono::milliseconds ping_interval{100};
+    /// TOC cache directory; none = always download.
+    std::optional<std::filesystem::path> toc_cache;
+    /// Packets per second the radio carries from this vehicle; add_block warns beyond it.
+    double downlink_budget_pps = 1000.0;
+};
+
+struct SessionStats {
+    std::uint64_t log_samples = 0;
+    std::uint64_t innovation_batches = 0;
+    std::uint64_t acks = 0;
+    std::uint64_t unexpected = 0;  // well-formed packets nobody asked for
+    std::uint64_t malformed = 0;   // packets that failed to decode (by the codec's error)
+    std::uint64_t resent = 0;      // requests sent again after a timeout
+    std::uint64_t toc_cache_hits = 0;
+    std::uint64_t log_gaps = 0;  // a block's sample came later than 1.5 periods after the last
+};
+
+/// The gateway's conversation with one vehicle over a link, as the official client holds it
+/// (reference §2): connect (link source, protocol version, firmware, log reset, log TOC, memory
+/// count, param TOC), params by name, log blocks, the extension's innovation stream and
+/// overrides, keep-alive pings and link-loss detection. One thread drives it; every call that
+/// waits keeps dispatching what arrives meanwhile (log data, acks) to the handlers.
+class Session {
+public:
+    Session(std::unique_ptr<link::Link> link, SessionOptions options = {});
+
+    /// The connection sequence. Nullopt on success, else a sentence saying which step failed.
+    std::optional<std::string> connect();
+    /// connect() again and recreate the blocks and subscriptions the session had.
+    std::optional<std::string> reconnect();
+
+    [[nodiscard]] const VehicleInfo& info() const { return info_; }
+    [[nodiscard]] const Toc& log_toc() const { return log_toc_; }
+    [[nodiscard]] const Toc& param_toc() const { return param_toc_; }
+
+    std::variant<double, std::string> read_param(std::string_view full_name);
+    /// The vehicle's acknowledged value. Read-only params are refused here, as cflib does.
+    std::variant<double, std::string> write_param(std::string_view full_name, double value);
+
+    /// Creates and starts a block; its id, or a sentence (unknown variable, too big, refused).
+    std::variant<std::uint8_t, std::string> add_block(const LogBlockSpec& spec);
+    std::optional<std::string> stop_block(std::uint8_t id);
+    /// Packets per second the started blocks cost.
+    [[nodiscard]] double log_load_pps() const;
+    /// A sentence when the blocks (plus the innovation stream) exceed the link budget.
+    [[nodiscard]] std::optional<std::string> budget_warning() const;
+
+    /// Starts the extension's innovation stream; a sentence when the vehicle lacks it.
+    std::optional<std::string> subscribe_innovations();
+    /// Sends an override on the app channel (its ack arrives through on_ack).
+    std::optional<std::string> send_override(const crtp::Override& o);
+    /// Sends any packet (setpoints, supervisor commands).
+    bool send(const crtp::Packet& p);
+
+    /// Receives and dispatches for up to `timeout`, pinging as cflib does. False once the link
+    /// is lost: nothing arrived for link_timeout.
+    bool poll(std::chrono::milliseconds timeout);
+    [[nodiscard]] bool link_lost() const { return lost_; }
+
+    std::function<void(const LogSample&)> on_log;
+    std::function<void(const crtp::InnovationBatch&)> on_innovations;
+    std::function<void(const crtp::OverrideAck&)> on_ack;
+    /// Everything else that arrives (console text, supervisor replies nobody waited for).
+    std::function<void(const crtp::Packet&)> on_other;
+
+    [[nodiscard]] const SessionStats& stats() const { return stats_; }
+    [[nodiscard]] link::LinkStats link_stats() const { return link_->stats(); }
+
+private:
+    struct Block {
+        LogBlockSpec spec;
+        std::vector<crtp::LogType> layout;
+        std::optional<std::uint32_t> last_ms;
+    };
+    using Match = std::function<bool(const crtp::Packet&)>;
+
+    /// Sends `req` and waits for the first packet `match` accepts, resending on timeout.
+    std::optional<crtp::Packet> request(const crtp::Packet& req, const Match& match);
+    void dispatch(const crtp::Packet& p);
+    void count_error(crtp::Error e);
+    void keep_alive();
+    std::optional<std::string> fetch_toc(bool log);
+    std::optional<crtp::Packet> receive_until(std::chrono::steady_clock::time_point deadline);
+
+    std::unique_ptr<link::Link> link_;
+    SessionOptions options_;
+    VehicleInfo info_;
+    Toc log_toc_;
+    Toc param_toc_;
+    std::map<std::uint8_t, Block> blocks_;
+    std::uint8_t next_block_id_ = 1;
+    bool innovations_ = false;
+    bool lost_ = false;
+    std::chrono::steady_clock::time_point last_rx_;
+    std::chrono::steady_clock::time_point last_ping_;
+    SessionStats stats_;
+};
+
+/// The blocks cfguard's gateway asks for (state 100 Hz, attitude and supervisor 100 Hz, IMU
+/// with motors 500 Hz, decks 2 Hz); with the extension the IMU block carries the accelerometer
+/// before its low-pass (`cfguard.accRaw*`) and the deck count (`cfguard.decks`).
+std::vector<LogBlockSpec> telemetry_profile(bool extension);
+
+}  // namespace cfguard::gateway::session
