@@ -45,4 +45,12 @@ if(CFGUARD_BUILD_GATEWAY)
   set_target_properties(sim_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
   add_test(NAME bench.sim_smoke COMMAND sim_bench --benchmark_min_time=0.01)
   set_tests_properties(bench.sim_smoke PROPERTIES LABELS bench TIMEOUT 120)
+
+  add_executable(fleet_link_bench fleet_link_bench.cpp)
+  target_link_libraries(fleet_link_bench PRIVATE cfguard::session cfguard::sim_crtp
+                                                 cfguard::warnings cfguard::sanitize)
+  set_target_properties(fleet_link_bench PROPERTIES
+                        RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_test(NAME bench.fleet_link_smoke COMMAND fleet_link_bench --vehicles 2 --seconds 1)
+  set_tests_properties(bench.fleet_link_smoke PROPERTIES LABELS bench TIMEOUT 60)
 endif()
