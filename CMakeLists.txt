@@ -27,8 +27,7 @@ if(CFGUARD_BUILD_SERVICES OR CFGUARD_BUILD_GATEWAY)
 endif()
 if(CFGUARD_BUILD_SERVICES)
   find_package(spdlog 1.10 REQUIRED)
-  # Not linked yet: found here so the DDS services start from a proven toolchain
-  # (target names as in reference/fast-dds.md §1.1: plain `fastrtps` and `fastcdr`).
+  # Target names as in Fast DDS 2.9: plain `fastrtps` and `fastcdr`.
   find_package(fastcdr REQUIRED)
   find_package(fastrtps 2.9 REQUIRED)
   message(STATUS "cfguard: Fast DDS ${fastrtps_VERSION}, Fast CDR ${fastcdr_VERSION}")
@@ -39,7 +38,11 @@ if(CFGUARD_BUILD_GATEWAY)
   add_subdirectory(gateway)
 endif()
 if(CFGUARD_BUILD_SERVICES)
+  add_subdirectory(idl)
   add_subdirectory(services)
+endif()
+if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
+  add_subdirectory(gateway/app)  # cfguard-gateway: the vehicle session on DDS
 endif()
 if(CFGUARD_BUILD_TESTS)
   enable_testing()

@@ -73,3 +73,11 @@ if(CFGUARD_BUILD_GATEWAY)
     LIBS cfguard::link
     LABELS integration)
 endif()
+
+if(CFGUARD_BUILD_SERVICES)
+  cfguard_add_test(dds_test
+    SOURCES ../integration/dds_test.cpp
+    LIBS cfguard::dds
+    LABELS integration
+    TIMEOUT 60)
+endif()

@@ -1,0 +1,10 @@
+# SPDX-License-Identifier: Apache-2.0
+# The only code that includes Fast DDS (beside the generated types): participants, typed
+# writers and readers, QoS profiles from config/qos/, status counters.
+cfguard_add_library(dds
+  SOURCES src/dds.cpp
+  PUBLIC_DEPS cfguard::idl
+  PRIVATE_DEPS spdlog::spdlog)
+target_include_directories(dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_compile_definitions(dds PRIVATE
+  CFGUARD_QOS_FILE="${PROJECT_SOURCE_DIR}/config/qos/cfguard.xml")

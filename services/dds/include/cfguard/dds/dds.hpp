@@ -1,0 +1,152 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+// The only cfguard header between a service and Fast DDS: participants, typed writers and
+// readers, QoS from the XML profiles in config/qos/, and counters of every DDS status event.
+// Services include the generated wire types (idl/) and this, never Fast DDS itself.
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "fault.h"
+#include "override.h"
+#include "telemetry.h"
+
+namespace cfguard::dds {
+
+/// Topic names (DESIGN: all keyed by vehicle).
+namespace topic {
+inline constexpr const char* kState = "cfguard/telemetry/state";
+inline constexpr const char* kInnovation = "cfguard/telemetry/innovation";
+inline constexpr const char* kImu = "cfguard/telemetry/imu";
+inline constexpr const char* kDecks = "cfguard/telemetry/decks";
+inline constexpr const char* kLink = "cfguard/telemetry/link";
+inline constexpr const char* kFault = "cfguard/fault/event";
+inline constexpr const char* kUnbalance = "cfguard/health/unbalance";
+inline constexpr const char* kOverride = "cfguard/override/command";
+inline constexpr const char* kAck = "cfguard/override/ack";
+inline constexpr const char* kHeartbeat = "cfguard/service/heartbeat";
+}  // namespace topic
+
+struct ParticipantOptions {
+    std::string service;  // participant name = service + "@" + host
+    /// Domain id; nullopt = $CFGUARD_DOMAIN, else 0.
+    std::optional<int> domain;
+    /// The QoS profile file; nullopt = $FASTRTPS_DEFAULT_PROFILES_FILE when set (Fast DDS' own
+    /// variable), else the shipped config/qos/cfguard.xml.
+    std::optional<std::string> qos_file;
+    /// Participant profile; empty = $CFGUARD_PARTICIPANT_PROFILE, else "cfguard_participant"
+    /// (UDP on 127.0.0.1 plus shared memory). "cfguard_participant_udp" leaves out shared memory.
+    std::string participant_profile;
+    /// Partitions of every publisher and subscriber (logical lab separation).
+    std::vector<std::string> partitions;
+};
+
+/// Status events, counted for every writer and reader of a participant (and logged).
+struct Counters {
+    std::atomic<std::uint64_t> incompatible_qos{0};
+    std::atomic<std::uint64_t> deadline_missed{0};
+    std::atomic<std::uint64_t> liveliness_lost{0};     // a writer of ours missed its lease
+    std::atomic<std::uint64_t> liveliness_changed{0};  // a remote writer came or went
+    std::atomic<std::uint64_t> samples_lost{0};
+    std::atomic<std::uint64_t> write_failures{0};
+};
+
+/// A remote writer's identity (its instance handle).
+using Handle = std::array<std::uint8_t, 16>;
+
+struct SampleMeta {
+    Handle publication;
+    std::int64_t source_ns;  // the writer's timestamp
+};
+
+struct LivelinessChange {
+    Handle publication;
+    bool alive;
+};
+
+class Participant;
+
+template <class T>
+class Writer {
+public:
+    ~Writer();
+    Writer(const Writer&) = delete;
+    Writer& operator=(const Writer&) = delete;
+    /// False when Fast DDS refuses or times out (counted as a write failure).
+    bool write(const T& sample);
+    /// MANUAL_BY_TOPIC liveliness without a sample.
+    bool assert_liveliness();
+    [[nodiscard]] int matched() const;
+
+private:
+    friend class Participant;
+    struct Impl;
+    explicit Writer(std::unique_ptr<Impl> impl);
+    std::unique_ptr<Impl> impl_;
+};
+
+template <class T>
+class Reader {
+public:
+    /// Called from a DDS thread for every valid sample.
+    using Callback = std::function<void(T&&, const SampleMeta&)>;
+    using LivelinessCallback = std::function<void(const LivelinessChange&)>;
+    ~Reader();
+    Reader(const Reader&) = delete;
+    Reader& operator=(const Reader&) = delete;
+    [[nodiscard]] int matched() const;
+
+private:
+    friend class Participant;
+    struct Impl;
+    explicit Reader(std::unique_ptr<Impl> impl);
+    std::unique_ptr<Impl> impl_;
+};
+
+/// One DDS participant per process. Writers and readers must be destroyed before it (declare
+/// the participant first); its destructor then deletes what is left and the participant.
+class Participant {
+public:
+    static std::variant<std::unique_ptr<Participant>, std::string> create(
+        const ParticipantOptions& options);
+    ~Participant();
+    Participant(const Participant&) = delete;
+    Participant& operator=(const Participant&) = delete;
+
+    /// A writer on `topic` with the data-writer profile `profile` of the QoS file.
+    template <class T>
+    std::variant<std::unique_ptr<Writer<T>>, std::string> writer(const std::string& topic,
+                                                                 const std::string& profile);
+    template <class T>
+    std::variant<std::unique_ptr<Reader<T>>, std::string> reader(
+        const std::string& topic, const std::string& profile, typename Reader<T>::Callback cb,
+        typename Reader<T>::LivelinessCallback on_liveliness = {});
+
+    [[nodiscard]] const std::string& name() const;
+    [[nodiscard]] int domain() const;
+    [[nodiscard]] Counters& counters();
+    [[nodiscard]] const std::string& qos_file() const;
+
+    struct Impl;
+
+private:
+    explicit Participant(std::unique_ptr<Impl> impl);
+    std::unique_ptr<Impl> impl_;
+};
+
+/// Host time, ns since the Unix epoch (the hops of a fault's cause chain).
+std::uint64_t now_ns();
+/// The machine's host name, for service names.
+std::string host_name();
+/// A readable form of a handle (the last 4 bytes, which tell the writers of a host apart).
+std::string to_string(const Handle& h);
+
+}  // namespace cfguard::dds

@@ -1,0 +1,404 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/dds/dds.hpp"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fastdds/dds/core/status/StatusMask.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <map>
+#include <mutex>
+#include <set>
+
+#include "faultPubSubTypes.h"
+#include "overridePubSubTypes.h"
+#include "telemetryPubSubTypes.h"
+
+namespace cfguard::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+
+template <class T>
+struct PubSub;
+#define CFGUARD_PUBSUB(T)                \
+    template <>                          \
+    struct PubSub<msg::T> {              \
+        using type = msg::T##PubSubType; \
+    };
+CFGUARD_PUBSUB(State)
+CFGUARD_PUBSUB(InnovationBatch)
+CFGUARD_PUBSUB(ImuBatch)
+CFGUARD_PUBSUB(Decks)
+CFGUARD_PUBSUB(LinkStatus)
+CFGUARD_PUBSUB(FaultEvent)
+CFGUARD_PUBSUB(UnbalanceHealth)
+CFGUARD_PUBSUB(Heartbeat)
+CFGUARD_PUBSUB(OverrideCommand)
+CFGUARD_PUBSUB(OverrideAck)
+#undef CFGUARD_PUBSUB
+
+Handle handle_of(const fdds::InstanceHandle_t& h) {
+    Handle out{};
+    for (std::size_t i = 0; i < out.size(); ++i) {
+        out[i] = h.value[i];
+    }
+    return out;
+}
+
+const char* env(const char* name) {
+    const char* v = std::getenv(name);
+    return v != nullptr && *v != '\0' ? v : nullptr;
+}
+
+}  // namespace
+
+std::uint64_t now_ns() {
+    return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                          std::chrono::system_clock::now().time_since_epoch())
+                                          .count());
+}
+
+std::string host_name() {
+    char buf[256] = {};
+    if (::gethostname(buf, sizeof buf - 1) != 0) {
+        return "unknown";
+    }
+    return buf;
+}
+
+std::string to_string(const Handle& h) {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%02x%02x%02x%02x", h[12], h[13], h[14], h[15]);
+    return buf;
+}
+
+// ---- participant ----
+
+struct Participant::Impl {
+    fdds::DomainParticipant* participant = nullptr;
+    fdds::Publisher* publisher = nullptr;
+    fdds::Subscriber* subscriber = nullptr;
+    std::map<std::string, fdds::Topic*> topics;
+    std::set<std::string> types;
+    std::string name;
+    std::string qos_file;
+    int domain = 0;
+    Counters counters;
+    std::mutex mutex;
+
+    /// The topic (created once) of a type (registered once).
+    template <class T>
+    std::variant<fdds::Topic*, std::string> topic_for(const std::string& topic) {
+        std::lock_guard lock(mutex);
+        fdds::TypeSupport type(new typename PubSub<T>::type());
+        const std::string type_name = type.get_type_name();
+        if (types.insert(type_name).second &&
+            type.register_type(participant) != ReturnCode_t::RETCODE_OK) {
+            types.erase(type_name);
+            return "cannot register type " + type_name;
+        }
+        if (const auto found = topics.find(topic); found != topics.end()) {
+            return found->second;
+        }
+        fdds::Topic* t = participant->create_topic(topic, type_name, fdds::TOPIC_QOS_DEFAULT);
+        if (t == nullptr) {
+            return "cannot create topic " + topic;
+        }
+        topics[topic] = t;
+        return t;
+    }
+};
+
+Participant::Participant(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+Participant::~Participant() {
+    if (impl_ && impl_->participant != nullptr) {
+        impl_->participant->delete_contained_entities();
+        fdds::DomainParticipantFactory::get_instance()->delete_participant(impl_->participant);
+    }
+}
+
+const std::string& Participant::name() const { return impl_->name; }
+int Participant::domain() const { return impl_->domain; }
+Counters& Participant::counters() { return impl_->counters; }
+const std::string& Participant::qos_file() const { return impl_->qos_file; }
+
+std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
+    const ParticipantOptions& o) {
+    auto impl = std::make_unique<Impl>();
+    impl->name = o.service + "@" + host_name();
+    if (o.domain) {
+        impl->domain = *o.domain;
+    } else if (const char* d = env("CFGUARD_DOMAIN")) {
+        char* end = nullptr;
+        const long v = std::strtol(d, &end, 10);
+        if (end == d || *end != '\0' || v < 0 || v > 232) {
+            return std::string("CFGUARD_DOMAIN must be a domain id 0..232, not '") + d + "'";
+        }
+        impl->domain = static_cast<int>(v);
+    }
+    if (impl->domain < 0 || impl->domain > 232) {
+        return "domain id " + std::to_string(impl->domain) + " is outside 0..232";
+    }
+    if (o.qos_file) {
+        impl->qos_file = *o.qos_file;
+    } else if (const char* f = env("FASTRTPS_DEFAULT_PROFILES_FILE")) {
+        impl->qos_file = f;
+    } else {
+        impl->qos_file = CFGUARD_QOS_FILE;
+    }
+    auto* factory = fdds::DomainParticipantFactory::get_instance();
+    // Loaded explicitly before any QoS is copied: the lazily loaded default would otherwise give
+    // the built-in profile, which multicasts on every interface.
+    if (factory->load_XML_profiles_file(impl->qos_file) != ReturnCode_t::RETCODE_OK) {
+        return "cannot load the QoS profiles in " + impl->qos_file;
+    }
+    std::string profile = o.participant_profile;
+    if (profile.empty()) {
+        const char* p = env("CFGUARD_PARTICIPANT_PROFILE");
+        profile = p != nullptr ? p : "cfguard_participant";
+    }
+    fdds::DomainParticipantQos pq;
+    if (factory->get_participant_qos_from_profile(profile, pq) != ReturnCode_t::RETCODE_OK) {
+        return "no participant profile '" + profile + "' in " + impl->qos_file;
+    }
+    pq.name(impl->name);
+    impl->participant = factory->create_participant(impl->domain, pq);
+    if (impl->participant == nullptr) {
+        return "cannot create a DDS participant on domain " + std::to_string(impl->domain);
+    }
+    fdds::PublisherQos pub = impl->participant->get_default_publisher_qos();
+    fdds::SubscriberQos sub = impl->participant->get_default_subscriber_qos();
+    for (const auto& p : o.partitions) {
+        pub.partition().push_back(p.c_str());
+        sub.partition().push_back(p.c_str());
+    }
+    impl->publisher = impl->participant->create_publisher(pub);
+    impl->subscriber = impl->participant->create_subscriber(sub);
+    if (impl->publisher == nullptr || impl->subscriber == nullptr) {
+        factory->delete_participant(impl->participant);
+        return std::string("cannot create the publisher and subscriber");
+    }
+    spdlog::info("{}: DDS domain {}, profile {} from {}{}", impl->name, impl->domain, profile,
+                 impl->qos_file, o.partitions.empty() ? "" : ", partitions set");
+    return std::unique_ptr<Participant>(new Participant(std::move(impl)));
+}
+
+// ---- writer ----
+
+template <class T>
+struct Writer<T>::Impl : fdds::DataWriterListener {
+    fdds::Publisher* publisher = nullptr;
+    fdds::DataWriter* writer = nullptr;
+    Counters* counters = nullptr;
+    std::string topic;
+    std::string service;
+
+    void on_offered_incompatible_qos(fdds::DataWriter*,
+                                     const fdds::OfferedIncompatibleQosStatus& s) override {
+        ++counters->incompatible_qos;
+        spdlog::error(
+            "{}: a reader of {} wants QoS this writer does not offer (policy id {}): "
+            "it gets nothing",
+            service, topic, s.last_policy_id);
+    }
+    void on_liveliness_lost(fdds::DataWriter*, const fdds::LivelinessLostStatus&) override {
+        ++counters->liveliness_lost;
+        spdlog::warn("{}: liveliness lease of {} missed", service, topic);
+    }
+    void on_offered_deadline_missed(fdds::DataWriter*,
+                                    const fdds::OfferedDeadlineMissedStatus&) override {
+        ++counters->deadline_missed;
+    }
+};
+
+template <class T>
+Writer<T>::Writer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+template <class T>
+Writer<T>::~Writer() {
+    if (impl_ && impl_->writer != nullptr) {
+        impl_->writer->set_listener(nullptr);
+        impl_->publisher->delete_datawriter(impl_->writer);
+    }
+}
+
+template <class T>
+bool Writer<T>::write(const T& sample) {
+    if (!impl_->writer->write(const_cast<T*>(&sample))) {
+        ++impl_->counters->write_failures;
+        return false;
+    }
+    return true;
+}
+
+template <class T>
+bool Writer<T>::assert_liveliness() {
+    return impl_->writer->assert_liveliness() == ReturnCode_t::RETCODE_OK;
+}
+
+template <class T>
+int Writer<T>::matched() const {
+    fdds::PublicationMatchedStatus s;
+    impl_->writer->get_publication_matched_status(s);
+    return s.current_count;
+}
+
+template <class T>
+std::variant<std::unique_ptr<Writer<T>>, std::string> Participant::writer(
+    const std::string& topic, const std::string& profile) {
+    auto t = impl_->topic_for<T>(topic);
+    if (auto* e = std::get_if<std::string>(&t)) {
+        return *e;
+    }
+    auto w = std::make_unique<typename Writer<T>::Impl>();
+    w->publisher = impl_->publisher;
+    w->counters = &impl_->counters;
+    w->topic = topic;
+    w->service = impl_->name;
+    fdds::DataWriterQos q;
+    if (impl_->publisher->get_datawriter_qos_from_profile(profile, q) != ReturnCode_t::RETCODE_OK) {
+        return "no data-writer profile '" + profile + "' in " + impl_->qos_file;
+    }
+    w->writer = impl_->publisher->create_datawriter(std::get<fdds::Topic*>(t), q, w.get(),
+                                                    fdds::StatusMask::all());
+    if (w->writer == nullptr) {
+        return "cannot create a writer on " + topic + " with profile " + profile;
+    }
+    return std::unique_ptr<Writer<T>>(new Writer<T>(std::move(w)));
+}
+
+// ---- reader ----
+
+template <class T>
+struct Reader<T>::Impl : fdds::DataReaderListener {
+    fdds::Subscriber* subscriber = nullptr;
+    fdds::DataReader* reader = nullptr;
+    Counters* counters = nullptr;
+    std::string topic;
+    std::string service;
+    Callback callback;
+    LivelinessCallback on_liveliness;
+
+    void on_data_available(fdds::DataReader* r) override {
+        T sample;
+        fdds::SampleInfo info;
+        while (r->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
+            if (!info.valid_data) {
+                continue;  // an instance state change: meaning travels in fields, not disposes
+            }
+            const auto ts = info.source_timestamp;
+            callback(std::move(sample),
+                     SampleMeta{handle_of(info.publication_handle),
+                                static_cast<std::int64_t>(ts.seconds()) * 1000000000 +
+                                    static_cast<std::int64_t>(ts.nanosec())});
+            sample = T{};
+        }
+    }
+    void on_requested_incompatible_qos(fdds::DataReader*,
+                                       const fdds::RequestedIncompatibleQosStatus& s) override {
+        ++counters->incompatible_qos;
+        spdlog::error(
+            "{}: a writer of {} offers QoS this reader cannot accept (policy id {}): "
+            "its samples never arrive",
+            service, topic, s.last_policy_id);
+    }
+    void on_requested_deadline_missed(fdds::DataReader*,
+                                      const fdds::RequestedDeadlineMissedStatus&) override {
+        ++counters->deadline_missed;
+    }
+    void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override {
+        ++counters->liveliness_changed;
+        if (on_liveliness) {
+            // Lost or gone: the alive count drops; back or new: it rises.
+            on_liveliness({handle_of(s.last_publication_handle), s.alive_count_change > 0});
+        }
+    }
+    void on_sample_lost(fdds::DataReader*, const fdds::SampleLostStatus& s) override {
+        counters->samples_lost += static_cast<std::uint64_t>(s.total_count_change);
+    }
+};
+
+template <class T>
+Reader<T>::Reader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+template <class T>
+Reader<T>::~Reader() {
+    if (impl_ && impl_->reader != nullptr) {
+        impl_->reader->set_listener(nullptr);
+        impl_->subscriber->delete_datareader(impl_->reader);
+    }
+}
+
+template <class T>
+int Reader<T>::matched() const {
+    fdds::SubscriptionMatchedStatus s;
+    impl_->reader->get_subscription_matched_status(s);
+    return s.current_count;
+}
+
+template <class T>
+std::variant<std::unique_ptr<Reader<T>>, std::string> Participant::reader(
+    const std::string& topic, const std::string& profile, typename Reader<T>::Callback cb,
+    typename Reader<T>::LivelinessCallback on_liveliness) {
+    auto t = impl_->topic_for<T>(topic);
+    if (auto* e = std::get_if<std::string>(&t)) {
+        return *e;
+    }
+    auto r = std::make_unique<typename Reader<T>::Impl>();
+    r->subscriber = impl_->subscriber;
+    r->counters = &impl_->counters;
+    r->topic = topic;
+    r->service = impl_->name;
+    r->callback = std::move(cb);
+    r->on_liveliness = std::move(on_liveliness);
+    fdds::DataReaderQos q;
+    if (impl_->subscriber->get_datareader_qos_from_profile(profile, q) !=
+        ReturnCode_t::RETCODE_OK) {
+        return "no data-reader profile '" + profile + "' in " + impl_->qos_file;
+    }
+    r->reader = impl_->subscriber->create_datareader(std::get<fdds::Topic*>(t), q, r.get(),
+                                                     fdds::StatusMask::all());
+    if (r->reader == nullptr) {
+        return "cannot create a reader on " + topic + " with profile " + profile;
+    }
+    return std::unique_ptr<Reader<T>>(new Reader<T>(std::move(r)));
+}
+
+#define CFGUARD_INSTANTIATE(T)                                                                    \
+    template class Writer<msg::T>;                                                                \
+    template class Reader<msg::T>;                                                                \
+    template std::variant<std::unique_ptr<Writer<msg::T>>, std::string>                           \
+    Participant::writer<msg::T>(const std::string&, const std::string&);                          \
+    template std::variant<std::unique_ptr<Reader<msg::T>>, std::string>                           \
+    Participant::reader<msg::T>(const std::string&, const std::string&, Reader<msg::T>::Callback, \
+                                Reader<msg::T>::LivelinessCallback);
+CFGUARD_INSTANTIATE(State)
+CFGUARD_INSTANTIATE(InnovationBatch)
+CFGUARD_INSTANTIATE(ImuBatch)
+CFGUARD_INSTANTIATE(Decks)
+CFGUARD_INSTANTIATE(LinkStatus)
+CFGUARD_INSTANTIATE(FaultEvent)
+CFGUARD_INSTANTIATE(UnbalanceHealth)
+CFGUARD_INSTANTIATE(Heartbeat)
+CFGUARD_INSTANTIATE(OverrideCommand)
+CFGUARD_INSTANTIATE(OverrideAck)
+#undef CFGUARD_INSTANTIATE
+
+}  // namespace cfguard::dds

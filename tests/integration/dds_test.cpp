@@ -1,0 +1,206 @@
+// SPDX-License-Identifier: Apache-2.0
+// services/dds on loopback UDP (no shared memory), one DDS domain per test so ctest -j is safe.
+#include "cfguard/dds/dds.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdlib>
+#include <mutex>
+#include <thread>
+
+namespace cfguard::dds {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::unique_ptr<Participant> make(const std::string& service, int domain) {
+    ParticipantOptions o;
+    o.service = service;
+    o.domain = domain;
+    o.participant_profile = "cfguard_participant_udp";
+    auto p = Participant::create(o);
+    if (auto* e = std::get_if<std::string>(&p)) {
+        ADD_FAILURE() << *e;
+        return nullptr;
+    }
+    return std::move(std::get<std::unique_ptr<Participant>>(p));
+}
+
+template <class T>
+std::unique_ptr<T> must(std::variant<std::unique_ptr<T>, std::string> v) {
+    if (auto* e = std::get_if<std::string>(&v)) {
+        ADD_FAILURE() << *e;
+        return nullptr;
+    }
+    return std::move(std::get<std::unique_ptr<T>>(v));
+}
+
+/// Samples received from a DDS thread, waited for in the test thread.
+template <class T>
+struct Inbox {
+    std::mutex m;
+    std::condition_variable cv;
+    std::vector<T> items;
+    void push(T&& t) {
+        std::lock_guard l(m);
+        items.push_back(std::move(t));
+        cv.notify_all();
+    }
+    bool wait_for(std::size_t n, std::chrono::milliseconds limit) {
+        std::unique_lock l(m);
+        return cv.wait_for(l, limit, [&] { return items.size() >= n; });
+    }
+};
+
+template <class W, class R>
+bool wait_matched(const W& w, const R& r, std::chrono::milliseconds limit = 5s) {
+    const auto end = std::chrono::steady_clock::now() + limit;
+    while (std::chrono::steady_clock::now() < end) {
+        if (w.matched() > 0 && r.matched() > 0) {
+            return true;
+        }
+        std::this_thread::sleep_for(10ms);
+    }
+    return false;
+}
+
+TEST(Dds, FaultEventsArriveWithEveryField) {
+    auto pub = make("test-pub", 41);
+    auto sub = make("test-sub", 41);
+    ASSERT_TRUE(pub && sub);
+    Inbox<msg::FaultEvent> inbox;
+    auto reader = must(sub->reader<msg::FaultEvent>(
+        topic::kFault, "fault_reader",
+        [&](msg::FaultEvent&& e, const SampleMeta&) { inbox.push(std::move(e)); }));
+    auto writer = must(pub->writer<msg::FaultEvent>(topic::kFault, "fault_writer"));
+    ASSERT_TRUE(reader && writer);
+    ASSERT_TRUE(wait_matched(*writer, *reader));
+    msg::FaultEvent e;
+    e.vehicle("cf7");
+    e.kind("run_test");
+    e.detector("residual");
+    e.channel("sweep");
+    e.active(true);
+    e.statistic(41.5);
+    e.threshold(30.0);
+    e.t_us(12345678);
+    e.seq(3);
+    e.hops().detected_ns(now_ns());
+    ASSERT_TRUE(writer->write(e));
+    ASSERT_TRUE(inbox.wait_for(1, 3s));
+    const auto& got = inbox.items.front();
+    EXPECT_STREQ(got.vehicle().c_str(), "cf7");
+    EXPECT_STREQ(got.kind().c_str(), "run_test");
+    EXPECT_TRUE(got.active());
+    EXPECT_DOUBLE_EQ(got.statistic(), 41.5);
+    EXPECT_EQ(got.t_us(), 12345678);
+    EXPECT_EQ(got.hops().detected_ns(), e.hops().detected_ns());
+    EXPECT_EQ(sub->counters().incompatible_qos.load(), 0u);
+}
+
+TEST(Dds, ALateReaderGetsTheDurableFaultHistory) {
+    auto pub = make("test-pub", 42);
+    ASSERT_TRUE(pub);
+    auto writer = must(pub->writer<msg::FaultEvent>(topic::kFault, "fault_writer"));
+    ASSERT_TRUE(writer);
+    for (int i = 0; i < 3; ++i) {
+        msg::FaultEvent e;
+        e.vehicle("cf" + std::to_string(i + 1));
+        e.kind("scalar_freq");
+        e.active(true);
+        ASSERT_TRUE(writer->write(e));
+    }
+    auto sub = make("test-late", 42);
+    Inbox<msg::FaultEvent> inbox;
+    auto reader = must(sub->reader<msg::FaultEvent>(
+        topic::kFault, "fault_reader",
+        [&](msg::FaultEvent&& e, const SampleMeta&) { inbox.push(std::move(e)); }));
+    ASSERT_TRUE(inbox.wait_for(3, 5s)) << "transient local: the three faults written before";
+}
+
+TEST(Dds, AQosMismatchIsCountedNotSilent) {
+    auto pub = make("test-pub", 43);
+    auto sub = make("test-sub", 43);
+    ASSERT_TRUE(pub && sub);
+    // A best-effort writer cannot serve a reliable reader.
+    auto writer = must(pub->writer<msg::State>(topic::kState, "state_writer"));
+    auto reader = must(sub->reader<msg::State>(topic::kState, "innovation_reader",
+                                               [](msg::State&&, const SampleMeta&) {}));
+    ASSERT_TRUE(writer && reader);
+    const auto end = std::chrono::steady_clock::now() + 5s;
+    while (sub->counters().incompatible_qos.load() == 0 && std::chrono::steady_clock::now() < end) {
+        std::this_thread::sleep_for(20ms);
+    }
+    EXPECT_GT(sub->counters().incompatible_qos.load(), 0u);
+    EXPECT_GT(pub->counters().incompatible_qos.load(), 0u);
+    EXPECT_EQ(reader->matched(), 0);
+}
+
+TEST(Dds, AHeartbeatWriterThatStopsAssertingIsReportedLost) {
+    auto pub = make("test-detector", 44);
+    auto sub = make("test-arbiter", 44);
+    ASSERT_TRUE(pub && sub);
+    std::mutex m;
+    std::vector<LivelinessChange> changes;
+    Inbox<msg::Heartbeat> beats;
+    auto reader = must(sub->reader<msg::Heartbeat>(
+        topic::kHeartbeat, "heartbeat_reader",
+        [&](msg::Heartbeat&& h, const SampleMeta&) { beats.push(std::move(h)); },
+        [&](const LivelinessChange& c) {
+            std::lock_guard l(m);
+            changes.push_back(c);
+        }));
+    auto writer = must(pub->writer<msg::Heartbeat>(topic::kHeartbeat, "heartbeat_writer"));
+    ASSERT_TRUE(reader && writer);
+    ASSERT_TRUE(wait_matched(*writer, *reader));
+    msg::Heartbeat h;
+    h.service("test-detector@here");
+    for (int i = 0; i < 10; ++i) {  // 1 s of beats at 10 Hz
+        h.count(static_cast<std::uint64_t>(i));
+        ASSERT_TRUE(writer->write(h));
+        std::this_thread::sleep_for(100ms);
+    }
+    ASSERT_TRUE(beats.wait_for(5, 1s));
+    // Then silence: the 500 ms lease runs out.
+    const auto silent_at = std::chrono::steady_clock::now();
+    bool lost = false;
+    while (!lost && std::chrono::steady_clock::now() - silent_at < 3s) {
+        std::this_thread::sleep_for(20ms);
+        std::lock_guard l(m);
+        for (const auto& c : changes) {
+            lost = lost || !c.alive;
+        }
+    }
+    EXPECT_TRUE(lost);
+    EXPECT_LT(std::chrono::steady_clock::now() - silent_at, 1500ms);
+    EXPECT_GT(pub->counters().liveliness_lost.load(), 0u);
+}
+
+TEST(Dds, BadSettingsAreSentences) {
+    ParticipantOptions o;
+    o.service = "t";
+    o.domain = 45;
+    o.qos_file = "/nonexistent/qos.xml";
+    auto p = Participant::create(o);
+    ASSERT_TRUE(std::holds_alternative<std::string>(p));
+    EXPECT_NE(std::get<std::string>(p).find("/nonexistent/qos.xml"), std::string::npos);
+    o.qos_file.reset();
+    o.participant_profile = "no_such_profile";
+    p = Participant::create(o);
+    ASSERT_TRUE(std::holds_alternative<std::string>(p));
+    EXPECT_NE(std::get<std::string>(p).find("no_such_profile"), std::string::npos);
+    o.participant_profile = "cfguard_participant_udp";
+    o.domain = 300;
+    p = Participant::create(o);
+    ASSERT_TRUE(std::holds_alternative<std::string>(p));
+    auto ok = make("t", 45);
+    ASSERT_TRUE(ok);
+    auto w = ok->writer<msg::State>(topic::kState, "no_such_writer");
+    ASSERT_TRUE(std::holds_alternative<std::string>(w));
+    EXPECT_NE(std::get<std::string>(w).find("no_such_writer"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cfguard::dds
