@@ -31,3 +31,13 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios/hover.json)
   set_tests_properties(integration.link_cli PROPERTIES LABELS integration TIMEOUT 60)
 endif()
+
+# The whole loop over DDS: simulator, gateway, detectors and arbiter as separate processes, on
+# a DDS domain of their own (tests that use DDS take domains 40-99, one each).
+if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
+  add_test(NAME integration.dds_loop
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_loop_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
+  set_tests_properties(integration.dds_loop PROPERTIES LABELS integration TIMEOUT 120
+                       ENVIRONMENT "CFGUARD_DOMAIN=61")
+endif()

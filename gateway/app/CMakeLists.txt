@@ -1,1 +1,11 @@
-# placeholder
+# SPDX-License-Identifier: Apache-2.0
+# cfguard-gateway: the vehicle sessions (gateway/session) on DDS (services/dds).
+cfguard_add_library(gateway_bridge
+  SOURCES vehicle_bridge.cpp
+  PUBLIC_DEPS cfguard::session cfguard::dds
+  PRIVATE_DEPS spdlog::spdlog)
+target_include_directories(gateway_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_executable(cfguard-gateway main.cpp)
+target_link_libraries(cfguard-gateway PRIVATE cfguard::gateway_bridge CLI11::CLI11 spdlog::spdlog
+                                              cfguard::warnings cfguard::sanitize)

@@ -81,3 +81,10 @@ if(CFGUARD_BUILD_SERVICES)
     LABELS integration
     TIMEOUT 60)
 endif()
+
+if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
+  cfguard_add_test(service_core_test
+    SOURCES services/service_core_test.cpp
+    LIBS cfguard::detector_service cfguard::arbiter_service cfguard::gateway_bridge
+    LABELS unit)
+endif()

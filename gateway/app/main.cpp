@@ -1,0 +1,148 @@
+// SPDX-License-Identifier: Apache-2.0
+// cfguard-gateway: the vehicles' CRTP sessions on DDS. Publishes each vehicle's telemetry
+// (cfguard/telemetry/*), executes the arbiter's overrides (cfguard/override/command) and
+// publishes an ack for each (cfguard/override/ack).
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include <atomic>
+#include <csignal>
+#include <map>
+#include <thread>
+
+#include "cfguard/dds/dds.hpp"
+#include "vehicle_bridge.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop.store(true); }
+
+template <class T>
+std::unique_ptr<T> must(std::variant<std::unique_ptr<T>, std::string> v, bool& ok) {
+    if (auto* e = std::get_if<std::string>(&v)) {
+        spdlog::critical("cfguard-gateway: {}", *e);
+        ok = false;
+        return nullptr;
+    }
+    return std::move(std::get<std::unique_ptr<T>>(v));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    namespace app = cfguard::gateway::app;
+    namespace dds = cfguard::dds;
+    CLI::App cli{
+        "cfguard-gateway: connects to Crazyflies (udp://HOST:PORT, e.g. cfguard-sim "
+        "serve), publishes their telemetry on DDS and executes the arbiter's overrides"};
+    std::vector<std::string> uris;
+    cli.add_option("--uri", uris,
+                   "Vehicle link, NAME=URI or URI (then named cf1, cf2, ... in order); repeatable")
+        ->required();
+    dds::ParticipantOptions dds_options;
+    dds_options.service = "cfguard-gateway";
+    cli.add_option("--domain", dds_options.domain, "DDS domain id (default $CFGUARD_DOMAIN or 0)")
+        ->check(CLI::Range(0, 232));
+    cli.add_option("--qos", dds_options.qos_file,
+                   "QoS profile file (default $FASTRTPS_DEFAULT_PROFILES_FILE or "
+                   "config/qos/cfguard.xml)");
+    cli.add_option("--partition", dds_options.partitions, "DDS partition; repeatable");
+    std::string toc_cache;
+    cli.add_option("--toc-cache", toc_cache, "TOC cache directory (default: none)");
+    try {
+        cli.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int rc = cli.exit(e);
+        return rc == 0 ? 0 : 2;
+    }
+    std::vector<std::pair<std::string, std::string>> vehicles;
+    for (std::size_t i = 0; i < uris.size(); ++i) {
+        const auto eq = uris[i].find('=');
+        const bool named = eq != std::string::npos && uris[i].find("://") > eq;
+        std::string name = named ? uris[i].substr(0, eq) : "cf" + std::to_string(i + 1);
+        std::string uri = named ? uris[i].substr(eq + 1) : uris[i];
+        if (name.empty() || name.size() > 11) {
+            spdlog::critical("cfguard-gateway: vehicle name '{}' must be 1..11 characters", name);
+            return 2;
+        }
+        if (auto parsed = cfguard::gateway::link::parse_uri(uri);
+            std::holds_alternative<std::string>(parsed)) {
+            spdlog::critical("cfguard-gateway: {}: {}", uri, std::get<std::string>(parsed));
+            return 2;
+        }
+        for (const auto& [other, _] : vehicles) {
+            if (other == name) {
+                spdlog::critical("cfguard-gateway: vehicle {} named twice", name);
+                return 2;
+            }
+        }
+        vehicles.emplace_back(std::move(name), std::move(uri));
+    }
+
+    auto created = dds::Participant::create(dds_options);
+    if (auto* e = std::get_if<std::string>(&created)) {
+        spdlog::critical("cfguard-gateway: {}", *e);
+        return 2;
+    }
+    auto participant = std::move(std::get<std::unique_ptr<dds::Participant>>(created));
+    bool ok = true;
+    auto state =
+        must(participant->writer<cfguard::msg::State>(dds::topic::kState, "state_writer"), ok);
+    auto innovation = must(participant->writer<cfguard::msg::InnovationBatch>(
+                               dds::topic::kInnovation, "innovation_writer"),
+                           ok);
+    auto imu =
+        must(participant->writer<cfguard::msg::ImuBatch>(dds::topic::kImu, "imu_writer"), ok);
+    auto decks =
+        must(participant->writer<cfguard::msg::Decks>(dds::topic::kDecks, "decks_writer"), ok);
+    auto link =
+        must(participant->writer<cfguard::msg::LinkStatus>(dds::topic::kLink, "link_writer"), ok);
+    auto ack =
+        must(participant->writer<cfguard::msg::OverrideAck>(dds::topic::kAck, "ack_writer"), ok);
+    if (!ok) {
+        return 2;
+    }
+    cfguard::gateway::session::SessionOptions session_options;
+    if (!toc_cache.empty()) {
+        session_options.toc_cache = toc_cache;
+    }
+    const app::Writers writers{state.get(), innovation.get(), imu.get(),
+                               decks.get(), link.get(),       ack.get()};
+    std::map<std::string, std::unique_ptr<app::VehicleBridge>> bridges;
+    for (const auto& [name, uri] : vehicles) {
+        bridges[name] = std::make_unique<app::VehicleBridge>(name, uri, session_options, writers);
+    }
+    auto overrides =
+        must(participant->reader<cfguard::msg::OverrideCommand>(
+                 dds::topic::kOverride, "override_reader",
+                 [&bridges](cfguard::msg::OverrideCommand&& c, const dds::SampleMeta&) {
+                     const auto found = bridges.find(c.vehicle().c_str());
+                     if (found != bridges.end()) {
+                         found->second->enqueue(c);
+                     }
+                 }),
+             ok);
+    if (!ok) {
+        return 2;
+    }
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    std::vector<std::thread> threads;
+    for (auto& [name, bridge] : bridges) {
+        threads.emplace_back([&b = *bridge] { b.run(g_stop); });
+    }
+    for (auto& t : threads) {
+        t.join();
+    }
+    // Ordered shutdown: readers and writers before the participant.
+    overrides.reset();
+    state.reset();
+    innovation.reset();
+    imu.reset();
+    decks.reset();
+    link.reset();
+    ack.reset();
+    spdlog::info("cfguard-gateway: stopped");
+    return 0;
+}

@@ -1,0 +1,368 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "vehicle_bridge.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <thread>
+
+#include "cfguard/core/crazyflie_model.hpp"
+#include "cfguard/crtp/commands.hpp"
+
+namespace cfguard::gateway::app {
+
+using namespace std::chrono_literals;
+
+namespace {
+constexpr std::size_t kImuPerBatch = 5;  // 10 ms of 500 Hz
+constexpr auto kAckTimeout = 300ms;
+constexpr int kOverrideAttempts = 4;
+constexpr auto kLinkPublishPeriod = 500ms;
+
+core::Action action_of(msg::Action a) {
+    switch (a) {
+        case msg::ACTION_NONE:
+            return core::Action::kNone;
+        case msg::ACTION_ALERT:
+            return core::Action::kAlert;
+        case msg::ACTION_LEVELOUT:
+            return core::Action::kLevelout;
+        case msg::ACTION_LEVELOUT_THEN_DESCENT:
+            return core::Action::kLeveloutThenDescent;
+        case msg::ACTION_DESCENT:
+            return core::Action::kDescent;
+        case msg::ACTION_FREEFALL:
+            return core::Action::kFreefall;
+    }
+    return core::Action::kNone;
+}
+
+core::Setpoints setpoints_of(const std::array<msg::AxisSetpoint, 5>& axes) {
+    core::Setpoints s;
+    for (std::size_t i = 0; i < axes.size(); ++i) {
+        const auto axis = static_cast<core::Axis>(i);
+        switch (axes[i].mode()) {
+            case msg::AXIS_ABS:
+                s.set(axis, core::AxisMode::kAbs, axes[i].value());
+                break;
+            case msg::AXIS_VELOCITY:
+                s.set(axis, core::AxisMode::kVelocity, axes[i].value());
+                break;
+            case msg::AXIS_RAW:
+                s.set(axis, core::AxisMode::kRaw, axes[i].value());
+                break;
+            case msg::AXIS_ACCELERATION:
+                s.set(axis, core::AxisMode::kAcceleration, axes[i].value());
+                break;
+            case msg::AXIS_UNSET:
+                break;
+        }
+    }
+    return s;
+}
+
+std::uint16_t clamp_ms(std::uint32_t ms) {
+    return static_cast<std::uint16_t>(std::min<std::uint32_t>(ms, 0xFFFF));
+}
+
+}  // namespace
+
+std::int64_t TimeUnwrapper::to_us(std::uint32_t ms24) {
+    constexpr std::int64_t kRange = 1 << 24;
+    if (last_ && static_cast<std::int64_t>(*last_) - static_cast<std::int64_t>(ms24) > kRange / 2) {
+        ++epochs_;
+    }
+    last_ = ms24;
+    return (epochs_ * kRange + static_cast<std::int64_t>(ms24)) * 1000;
+}
+
+crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence) {
+    crtp::Override o{};
+    o.sequence = sequence;
+    o.action = action_of(c.action());
+    o.reason = crtp::wire_reason(c.reason().c_str());
+    o.levelout_timeout_ms = clamp_ms(c.levelout_timeout_ms());
+    o.descent_timeout_ms = clamp_ms(c.descent_timeout_ms());
+    o.levelout = setpoints_of(c.levelout());
+    o.descent = setpoints_of(c.descent());
+    return o;
+}
+
+VehicleBridge::VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
+                             Writers writers)
+    : name_(std::move(name)), uri_(std::move(uri)), options_(std::move(options)), w_(writers) {
+    imu_batch_.vehicle(name_);
+}
+
+void VehicleBridge::enqueue(const msg::OverrideCommand& c) {
+    std::lock_guard lock(mutex_);
+    queue_.push_back(c);
+}
+
+bool VehicleBridge::connect() {
+    auto opened = link::open_link(uri_);
+    if (auto* e = std::get_if<std::string>(&opened)) {
+        spdlog::error("{}: {}", name_, *e);
+        return false;
+    }
+    session_ = std::make_unique<session::Session>(
+        std::move(std::get<std::unique_ptr<link::Link>>(opened)), options_);
+    if (auto e = session_->connect()) {
+        spdlog::warn("{}: {}: {}", name_, uri_, *e);
+        return false;
+    }
+    const bool ext = session_->info().extension > 0;
+    for (const auto& spec : session::telemetry_profile(ext)) {
+        const auto added = session_->add_block(spec);
+        if (auto* e = std::get_if<std::string>(&added)) {
+            spdlog::error("{}: log block {}: {}", name_, spec.name, *e);
+            return false;
+        }
+    }
+    if (ext) {
+        if (auto e = session_->subscribe_innovations()) {
+            spdlog::warn("{}: no innovation stream: {}", name_, *e);
+        }
+    } else {
+        spdlog::warn(
+            "{}: stock firmware (no cfguard.ext): no innovation stream; overrides other "
+            "than freefall cannot be executed yet",
+            name_);
+    }
+    if (auto w = session_->budget_warning()) {
+        spdlog::warn("{}: {}", name_, *w);
+    }
+    session_->on_log = [this](const session::LogSample& s) { on_log(s); };
+    session_->on_innovations = [this](const crtp::InnovationBatch& b) { on_innovations(b); };
+    session_->on_ack = [this](const crtp::OverrideAck& a) { on_ack(a); };
+    clock_.reset();
+    spdlog::info("{}: connected to {} ({} firmware {}, protocol {}{})", name_, uri_,
+                 session_->info().device, session_->info().firmware,
+                 session_->info().protocol_version,
+                 ext ? ", cfguard extension v" + std::to_string(session_->info().extension) : "");
+    return true;
+}
+
+void VehicleBridge::on_log(const session::LogSample& s) {
+    const std::uint64_t now = dds::now_ns();
+    last_packet_ns_ = now;
+    const std::int64_t t_us = clock_.to_us(s.vehicle_ms);
+    const std::string& block = *s.block;
+    const auto& v = s.values;
+    if (block == "attitude" && v.size() == 5) {
+        rpy_deg_ = {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
+        supervisor_bits_ = static_cast<std::uint16_t>(v[3]);
+        vbat_v_ = static_cast<float>(v[4]);
+    } else if (block == "state" && v.size() == 6) {
+        msg::State m;
+        m.vehicle(name_);
+        m.t_us(t_us);
+        m.pos_m({static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])});
+        m.vel_mps({static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5])});
+        m.rpy_deg(rpy_deg_);
+        m.supervisor_bits(supervisor_bits_);
+        m.flying((supervisor_bits_ & 16u) != 0);
+        m.tumbled((supervisor_bits_ & 32u) != 0);
+        m.vbat_v(vbat_v_);
+        m.received_ns(now);
+        w_.state->write(m);
+    } else if (block == "imu" && v.size() == 10) {
+        msg::ImuSample i;
+        i.t_us(t_us);
+        const double g = core::kGravityMps2;
+        i.acc_mps2({static_cast<float>(v[0] * g), static_cast<float>(v[1] * g),
+                    static_cast<float>(v[2] * g)});
+        i.gyro_dps({static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5])});
+        i.pwm({static_cast<std::uint16_t>(v[6]), static_cast<std::uint16_t>(v[7]),
+               static_cast<std::uint16_t>(v[8]), static_cast<std::uint16_t>(v[9])});
+        imu_batch_.samples().push_back(i);
+        if (imu_batch_.samples().size() >= kImuPerBatch) {
+            imu_batch_.raw_acc(session_->info().extension > 0);
+            imu_batch_.received_ns(now);
+            w_.imu->write(imu_batch_);
+            imu_batch_.samples().clear();
+        }
+    } else if (block == "decks" && v.size() == 1) {
+        msg::Decks d;
+        d.vehicle(name_);
+        d.t_us(t_us);
+        d.count(static_cast<std::int32_t>(v[0]));
+        w_.decks->write(d);
+    }
+}
+
+void VehicleBridge::on_innovations(const crtp::InnovationBatch& b) {
+    const std::uint64_t now = dds::now_ns();
+    last_packet_ns_ = now;
+    msg::InnovationBatch m;
+    m.vehicle(name_);
+    m.received_ns(now);
+    for (const auto& u : b.samples) {
+        msg::Innovation i;
+        // The stream's times are the vehicle's ms clock (32 bits, not wrapped like the log's).
+        i.t_us(static_cast<std::int64_t>(u.t_ms) * 1000);
+        i.channel(static_cast<msg::Channel>(static_cast<int>(u.channel)));
+        i.sensor(u.sensor);
+        i.basestation(u.basestation);
+        i.accepted(u.accepted);
+        i.has_residual(false);
+        i.nis(u.nis);
+        m.updates().push_back(i);
+    }
+    w_.innovation->write(m);
+}
+
+void VehicleBridge::publish_ack(const msg::OverrideCommand& c, msg::AckStatus status,
+                                const std::string& via, const std::string& detail,
+                                std::uint8_t supervisor_state) {
+    msg::OverrideAck a;
+    a.vehicle(name_);
+    a.seq(c.seq());
+    a.status(status);
+    a.via(via);
+    a.detail(detail.substr(0, 63));
+    a.supervisor_state(supervisor_state);
+    a.hops(c.hops());
+    if (a.hops().override_sent_ns() == 0 && status != msg::ACK_SHADOW) {
+        a.hops().override_sent_ns(dds::now_ns());
+    }
+    a.hops().acked_ns(dds::now_ns());
+    w_.ack->write(a);
+}
+
+void VehicleBridge::on_ack(const crtp::OverrideAck& a) {
+    const auto found = unacked_.find(a.sequence);
+    if (found == unacked_.end()) {
+        return;  // an ack for a resend already acknowledged
+    }
+    msg::OverrideCommand c = found->second.command;
+    c.hops().override_sent_ns(found->second.sent_ns);
+    const auto status = a.status == crtp::AckStatus::kDelivered  ? msg::ACK_DELIVERED
+                        : a.status == crtp::AckStatus::kRejected ? msg::ACK_REJECTED
+                                                                 : msg::ACK_UNSUPPORTED;
+    publish_ack(c, status, "extension",
+                status == msg::ACK_DELIVERED ? "" : "the vehicle's supervisor refused it",
+                a.supervisor_state);
+    spdlog::info("{}: override {} ({}) acked by the vehicle: {}", name_, c.seq(),
+                 core::kActionNames[static_cast<std::size_t>(action_of(c.action()))],
+                 status == msg::ACK_DELIVERED ? "delivered" : "refused");
+    unacked_.erase(found);
+}
+
+void VehicleBridge::execute(const msg::OverrideCommand& c) {
+    if (last_executed_seq_ && c.seq() <= *last_executed_seq_) {
+        return;  // the durable topic's history, or a repeat
+    }
+    last_executed_seq_ = c.seq();
+    const core::Action action = action_of(c.action());
+    const auto action_name = core::kActionNames[static_cast<std::size_t>(action)];
+    if (c.shadow()) {
+        spdlog::info("{}: [shadow] would execute {} ({}), phase {}", name_, action_name,
+                     c.reason().c_str(), c.phase().c_str());
+        publish_ack(c, msg::ACK_SHADOW, "none", "shadow mode: logged, not executed");
+        return;
+    }
+    if (action < core::Action::kLevelout) {
+        publish_ack(c, msg::ACK_DELIVERED, "none", "nothing for the vehicle to do");
+        return;
+    }
+    if (session_->info().extension > 0) {
+        const std::uint16_t seq = next_wire_sequence_++;
+        if (auto e = session_->send_override(to_wire(c, seq))) {
+            publish_ack(c, msg::ACK_FAILED, "extension", *e);
+            return;
+        }
+        unacked_[seq] = Pending{c, seq, std::chrono::steady_clock::now(), 1, dds::now_ns()};
+        spdlog::info("{}: override {} sent: {} for {}", name_, c.seq(), action_name,
+                     c.reason().c_str());
+        return;
+    }
+    if (action == core::Action::kFreefall) {
+        const bool modern = session_->info().protocol_version >= 12;
+        session_->send(modern ? crtp::sup_emergency_stop() : crtp::loc_emergency_stop());
+        publish_ack(c, msg::ACK_DELIVERED, "stock", "emergency stop");
+        return;
+    }
+    publish_ack(c, msg::ACK_UNSUPPORTED, "stock",
+                "stock firmware: levelout and descent need setpoint streaming (not yet)");
+}
+
+void VehicleBridge::resend_unacked() {
+    const auto now = std::chrono::steady_clock::now();
+    for (auto it = unacked_.begin(); it != unacked_.end();) {
+        Pending& p = it->second;
+        if (now - p.sent < kAckTimeout) {
+            ++it;
+            continue;
+        }
+        if (p.attempts >= kOverrideAttempts) {
+            msg::OverrideCommand c = p.command;
+            c.hops().override_sent_ns(p.sent_ns);
+            publish_ack(c, msg::ACK_FAILED, "extension",
+                        "no ack from the vehicle after " + std::to_string(p.attempts) + " sends");
+            it = unacked_.erase(it);
+            continue;
+        }
+        session_->send_override(to_wire(p.command, p.wire_sequence));
+        p.sent = now;
+        ++p.attempts;
+        ++it;
+    }
+}
+
+void VehicleBridge::publish_link(bool connected) {
+    msg::LinkStatus l;
+    l.vehicle(name_);
+    l.uri(uri_.substr(0, 63));
+    l.connected(connected);
+    l.reconnects(reconnects_);
+    l.last_packet_ns(last_packet_ns_);
+    if (session_) {
+        l.protocol_version(session_->info().protocol_version);
+        l.extension(session_->info().extension);
+        l.log_samples(session_->stats().log_samples);
+        l.gaps(session_->stats().log_gaps);
+        l.malformed(session_->stats().malformed);
+    }
+    w_.link->write(l);
+    last_link_publish_ = std::chrono::steady_clock::now();
+}
+
+void VehicleBridge::run(const std::atomic<bool>& stop) {
+    bool first = true;
+    while (!stop.load()) {
+        if (!connect()) {
+            publish_link(false);
+            for (int i = 0; i < 10 && !stop.load(); ++i) {
+                std::this_thread::sleep_for(100ms);  // retry once a second
+            }
+            continue;
+        }
+        if (!first) {
+            ++reconnects_;
+        }
+        first = false;
+        publish_link(true);
+        while (!stop.load()) {
+            if (!session_->poll(10ms)) {
+                spdlog::warn("{}: link lost (nothing for 500 ms); reconnecting", name_);
+                break;
+            }
+            std::deque<msg::OverrideCommand> commands;
+            {
+                std::lock_guard lock(mutex_);
+                commands.swap(queue_);
+            }
+            for (const auto& c : commands) {
+                execute(c);
+            }
+            resend_unacked();
+            if (std::chrono::steady_clock::now() - last_link_publish_ >= kLinkPublishPeriod) {
+                publish_link(true);
+            }
+        }
+        unacked_.clear();
+        publish_link(false);
+    }
+}
+
+}  // namespace cfguard::gateway::app

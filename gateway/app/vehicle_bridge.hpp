@@ -1,0 +1,101 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "cfguard/dds/dds.hpp"
+#include "cfguard/session/session.hpp"
+
+namespace cfguard::gateway::app {
+
+/// The 24-bit millisecond log timestamp as a monotonic vehicle time in microseconds: a step
+/// back of more than half the range is a wrap (every 4.66 h), a small one stays a small one.
+class TimeUnwrapper {
+public:
+    std::int64_t to_us(std::uint32_t ms24);
+    void reset() { last_.reset(), epochs_ = 0; }
+
+private:
+    std::optional<std::uint32_t> last_;
+    std::int64_t epochs_ = 0;
+};
+
+/// The writers every vehicle shares (DataWriter::write is thread safe).
+struct Writers {
+    dds::Writer<msg::State>* state;
+    dds::Writer<msg::InnovationBatch>* innovation;
+    dds::Writer<msg::ImuBatch>* imu;
+    dds::Writer<msg::Decks>* decks;
+    dds::Writer<msg::LinkStatus>* link;
+    dds::Writer<msg::OverrideAck>* ack;
+};
+
+/// The override as the vehicle's extension wants it (docs/protocol.md), from the DDS command.
+crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence);
+
+/// One vehicle behind the gateway: its session (connect, the telemetry profile, innovations),
+/// the conversion of its log blocks to DDS samples, and the execution of the overrides the
+/// arbiter sends for it: the extension's override packet when the vehicle has it, the stock
+/// emergency stop for freefall otherwise. Run by one thread; overrides arrive from a DDS thread
+/// through enqueue().
+class VehicleBridge {
+public:
+    VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
+                  Writers writers);
+
+    /// Connects, streams and reconnects until `stop`.
+    void run(const std::atomic<bool>& stop);
+    /// A command for this vehicle (from the DDS reader's thread).
+    void enqueue(const msg::OverrideCommand& c);
+
+    [[nodiscard]] const std::string& name() const { return name_; }
+
+private:
+    bool connect();
+    void on_log(const session::LogSample& s);
+    void on_innovations(const crtp::InnovationBatch& b);
+    void on_ack(const crtp::OverrideAck& a);
+    void execute(const msg::OverrideCommand& c);
+    void resend_unacked();
+    void publish_link(bool connected);
+    void publish_ack(const msg::OverrideCommand& c, msg::AckStatus status, const std::string& via,
+                     const std::string& detail, std::uint8_t supervisor_state = 255);
+
+    std::string name_;
+    std::string uri_;
+    session::SessionOptions options_;
+    Writers w_;
+    std::unique_ptr<session::Session> session_;
+    TimeUnwrapper clock_;
+    std::uint64_t reconnects_ = 0;
+    std::uint64_t last_packet_ns_ = 0;
+    std::chrono::steady_clock::time_point last_link_publish_{};
+
+    // The latest attitude-block values, merged into each state sample.
+    std::array<float, 3> rpy_deg_{};
+    std::uint16_t supervisor_bits_ = 0;
+    float vbat_v_ = 0.0f;
+    msg::ImuBatch imu_batch_;
+
+    std::mutex mutex_;
+    std::deque<msg::OverrideCommand> queue_;
+    std::optional<std::uint32_t> last_executed_seq_;
+    struct Pending {
+        msg::OverrideCommand command;
+        std::uint16_t wire_sequence;
+        std::chrono::steady_clock::time_point sent;
+        int attempts;
+        std::uint64_t sent_ns;
+    };
+    std::map<std::uint16_t, Pending> unacked_;
+    std::uint16_t next_wire_sequence_ = 1;
+};
+
+}  // namespace cfguard::gateway::app

@@ -1,0 +1,346 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "arbiter_service.hpp"
+
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+
+#include "command_io.hpp"
+#include "service.hpp"
+
+namespace cfguard::svc {
+
+using namespace std::chrono_literals;
+
+namespace {
+
+msg::Action wire_action(core::Action a) {
+    switch (a) {
+        case core::Action::kNone:
+            return msg::ACTION_NONE;
+        case core::Action::kAlert:
+            return msg::ACTION_ALERT;
+        case core::Action::kLevelout:
+            return msg::ACTION_LEVELOUT;
+        case core::Action::kLeveloutThenDescent:
+            return msg::ACTION_LEVELOUT_THEN_DESCENT;
+        case core::Action::kDescent:
+            return msg::ACTION_DESCENT;
+        case core::Action::kFreefall:
+            return msg::ACTION_FREEFALL;
+    }
+    return msg::ACTION_NONE;
+}
+
+std::array<msg::AxisSetpoint, 5> wire_axes(const core::Setpoints& s) {
+    std::array<msg::AxisSetpoint, 5> out{};
+    for (std::size_t i = 0; i < out.size(); ++i) {
+        const auto& a = s.get(static_cast<core::Axis>(i));
+        if (!a) {
+            out[i].mode(msg::AXIS_UNSET);
+            continue;
+        }
+        switch (a->mode) {
+            case core::AxisMode::kAbs:
+                out[i].mode(msg::AXIS_ABS);
+                break;
+            case core::AxisMode::kVelocity:
+                out[i].mode(msg::AXIS_VELOCITY);
+                break;
+            case core::AxisMode::kRaw:
+                out[i].mode(msg::AXIS_RAW);
+                break;
+            case core::AxisMode::kAcceleration:
+                out[i].mode(msg::AXIS_ACCELERATION);
+                break;
+        }
+        out[i].value(static_cast<float>(a->value));
+    }
+    return out;
+}
+
+std::uint32_t clamp_ms(std::int64_t ms) {
+    return static_cast<std::uint32_t>(std::clamp<std::int64_t>(ms, 0, 0xFFFFFFFF));
+}
+
+}  // namespace
+
+std::uint32_t next_sequence(std::uint32_t last, std::uint64_t now_ns) {
+    const auto tick = static_cast<std::uint32_t>(now_ns / 10000000u);
+    return tick > last ? tick : last + 1;
+}
+
+msg::OverrideCommand to_command(const std::string& vehicle, std::int64_t t_us,
+                                const core::Decision& d) {
+    msg::OverrideCommand c;
+    c.vehicle(vehicle);
+    c.action(wire_action(d.action));
+    c.reason(d.reason.substr(0, 23));
+    c.phase(std::string(core::kPhaseNames[static_cast<std::size_t>(d.phase)]));
+    c.levelout(wire_axes(d.plan.levelout));
+    c.descent(wire_axes(d.plan.descent));
+    c.levelout_timeout_ms(clamp_ms(d.plan.levelout_timeout_ms));
+    c.descent_timeout_ms(clamp_ms(d.plan.descent_timeout_ms));
+    c.t_us(t_us);
+    c.rule(d.reason.empty() ? "" : ("actions." + d.reason).substr(0, 47));
+    return c;
+}
+
+ArbiterCore::ArbiterCore(const core::ArbiterConfig& config, std::string source, bool shadow)
+    : bank_(config), source_(std::move(source)), shadow_(shadow) {}
+
+void ArbiterCore::emit(const std::vector<core::ArbiterBank::Output>& outputs,
+                       std::vector<msg::OverrideCommand>& out) {
+    for (const auto& o : outputs) {
+        const std::string vehicle(o.vehicle);
+        msg::OverrideCommand c = to_command(vehicle, o.t_us, o.decision);
+        const std::uint64_t now = dds::now_ns();
+        std::uint32_t& last = last_seq_[vehicle];
+        last = next_sequence(last, now);
+        c.seq(last);
+        c.shadow(shadow_);
+        const auto& causes = causes_[vehicle];
+        if (const auto found = causes.find(o.decision.reason); found != causes.end()) {
+            c.detector(found->second.detector());
+            c.statistic(found->second.statistic());
+            c.threshold(found->second.threshold());
+            c.hops(found->second.hops());
+        }
+        c.hops().arbitrated_ns(now);
+        out.push_back(std::move(c));
+    }
+}
+
+void ArbiterCore::on_fault(const msg::FaultEvent& f, std::vector<msg::OverrideCommand>& out) {
+    const std::string vehicle = f.vehicle().c_str();
+    const std::string kind = f.kind().c_str();
+    std::int64_t& last = last_t_us_[vehicle];
+    last = std::max(last, f.t_us());
+    if (f.active()) {
+        causes_[vehicle][kind] = f;
+    }
+    scratch_.clear();
+    bank_.process_fault(last, vehicle, kind, f.active(), scratch_);
+    emit(scratch_, out);
+}
+
+void ArbiterCore::on_state(const msg::State& s, std::vector<msg::OverrideCommand>& out) {
+    const std::string vehicle = s.vehicle().c_str();
+    std::int64_t& last = last_t_us_[vehicle];
+    if (s.t_us() < last) {
+        return;  // best-effort telemetry overtaken by a fault decided later
+    }
+    last = s.t_us();
+    core::ArbiterStateSample a;
+    a.vel_mps = {s.vel_mps()[0], s.vel_mps()[1], s.vel_mps()[2]};
+    a.pos_m = {s.pos_m()[0], s.pos_m()[1], s.pos_m()[2]};
+    a.flying = s.flying();
+    a.tumbled = s.tumbled();
+    scratch_.clear();
+    bank_.process_state(last, vehicle, a, scratch_);
+    emit(scratch_, out);
+}
+
+void ArbiterCore::on_detector(const std::string& service, const std::vector<std::string>& vehicles,
+                              bool lost, std::vector<msg::FaultEvent>& faults,
+                              std::vector<msg::OverrideCommand>& out) {
+    for (const auto& vehicle : vehicles) {
+        const auto key = std::make_pair(service, vehicle);
+        if (lost == (lost_.count(key) > 0)) {
+            continue;  // no change
+        }
+        if (lost) {
+            lost_.insert(key);
+        } else {
+            lost_.erase(key);
+        }
+        // Raised while any service covering the vehicle is lost, cleared when none is.
+        bool any = false;
+        for (const auto& [s, v] : lost_) {
+            any = any || v == vehicle;
+        }
+        msg::FaultEvent f;
+        f.vehicle(vehicle);
+        f.kind("detector_lost");
+        f.detector("arbiter");
+        f.channel(service.substr(0, 31));
+        f.source(source_.substr(0, 47));
+        f.active(any);
+        f.t_us(last_t_us_[vehicle]);
+        f.hops().detected_ns(dds::now_ns());
+        faults.push_back(f);
+        on_fault(f, out);
+    }
+}
+
+int run_arbiter_service(int argc, char** argv) {
+    CLI::App cli{
+        "cfguard-arbiter: turns fault events into one severity-ordered action per vehicle "
+        "(thesis 4.4, Algorithm 4) and publishes overrides (cfguard/override/command)"};
+    ServiceOptions o;
+    o.dds.service = "cfguard-arbiter";
+    add_service_options(cli, o);
+    bool shadow = false;
+    cli.add_flag("--shadow", shadow,
+                 "Decide and publish everything, but mark the overrides as not to be executed: "
+                 "the gateway only logs them (a dry run for a new configuration)");
+    int warmup_ms = 1000;
+    cli.add_option("--warmup-ms", warmup_ms,
+                   "At start, only the fault history is read for this long: active faults are "
+                   "recovered before anything is decided")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 10000));
+    try {
+        cli.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int rc = cli.exit(e);
+        return rc == 0 ? 0 : 2;
+    }
+    auto config = load_config(o.config_path);
+    if (auto* e = std::get_if<std::string>(&config)) {
+        spdlog::critical("cfguard-arbiter: {}", *e);
+        return 2;
+    }
+    auto created = dds::Participant::create(o.dds);
+    if (auto* e = std::get_if<std::string>(&created)) {
+        spdlog::critical("cfguard-arbiter: {}", *e);
+        return 2;
+    }
+    auto participant = std::move(std::get<std::unique_ptr<dds::Participant>>(created));
+    const std::string me = participant->name();
+    ArbiterCore core(std::get<core::Config>(config).arbiter, me, shadow);
+
+    struct Liveliness {
+        dds::LivelinessChange change;
+    };
+    using Box = Inbox<msg::FaultEvent, msg::State, msg::Heartbeat, Liveliness>;
+    Box inbox;
+    bool ok = true;
+    auto commands = require(
+        participant->writer<msg::OverrideCommand>(dds::topic::kOverride, "override_writer"), ok);
+    auto faults =
+        require(participant->writer<msg::FaultEvent>(dds::topic::kFault, "fault_writer"), ok);
+    auto heartbeat = require(
+        participant->writer<msg::Heartbeat>(dds::topic::kHeartbeat, "heartbeat_writer"), ok);
+    auto fault_reader = require(
+        participant->reader<msg::FaultEvent>(
+            dds::topic::kFault, "fault_reader",
+            [&](msg::FaultEvent&& f, const dds::SampleMeta& m) { inbox.push(std::move(f), m); }),
+        ok);
+    auto state_reader =
+        require(participant->reader<msg::State>(
+                    dds::topic::kState, "state_reader",
+                    [&](msg::State&& s, const dds::SampleMeta& m) { inbox.push(std::move(s), m); }),
+                ok);
+    auto beat_reader = require(
+        participant->reader<msg::Heartbeat>(
+            dds::topic::kHeartbeat, "heartbeat_reader",
+            [&](msg::Heartbeat&& h, const dds::SampleMeta& m) { inbox.push(std::move(h), m); },
+            [&](const dds::LivelinessChange& c) {
+                inbox.push(Liveliness{c}, dds::SampleMeta{c.publication, 0});
+            }),
+        ok);
+    if (!ok) {
+        return 2;
+    }
+    install_stop_handlers();
+    spdlog::info("{}: running{}", me, shadow ? " in shadow mode (overrides are not executed)" : "");
+
+    struct Service {
+        std::string name;
+        std::vector<std::string> vehicles;
+        bool lost = false;
+    };
+    std::map<dds::Handle, Service> services;  // by the heartbeat writer's handle
+    const auto started = std::chrono::steady_clock::now();
+    bool warm = false;
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> lost_faults;
+    msg::Heartbeat beat;
+    beat.service(me.substr(0, 47));
+    beat.detector("arbiter");
+    auto next_beat = started;
+    std::uint64_t recovered = 0;
+    while (!stop_requested().load()) {
+        out.clear();
+        lost_faults.clear();
+        for (auto& e : inbox.take(10ms)) {
+            if (auto* f = std::get_if<msg::FaultEvent>(&e.item)) {
+                if (std::string(f->source().c_str()) !=
+                    me.substr(0, 47)) {  // our own detector_lost echoes
+                    core.on_fault(*f, out);
+                    recovered += warm ? 0 : 1;
+                }
+            } else if (auto* s = std::get_if<msg::State>(&e.item)) {
+                if (warm) {
+                    core.on_state(*s, out);
+                }
+            } else if (auto* h = std::get_if<msg::Heartbeat>(&e.item)) {
+                if (std::string(h->service().c_str()) == me.substr(0, 47)) {
+                    continue;
+                }
+                Service& svc = services[e.meta.publication];
+                svc.name = h->service().c_str();
+                svc.vehicles.assign(h->vehicles().begin(), h->vehicles().end());
+                if (svc.lost) {
+                    svc.lost = false;
+                    spdlog::info("{}: detector {} is back", me, svc.name);
+                    core.on_detector(svc.name, svc.vehicles, false, lost_faults, out);
+                }
+                // A restarted service has a new writer: it clears what its old one left.
+                for (auto& [handle, other] : services) {
+                    if (handle != e.meta.publication && other.name == svc.name && other.lost) {
+                        other.lost = false;
+                        core.on_detector(other.name, other.vehicles, false, lost_faults, out);
+                    }
+                }
+            } else if (auto* l = std::get_if<Liveliness>(&e.item)) {
+                const auto found = services.find(l->change.publication);
+                if (found == services.end() || l->change.alive || found->second.lost) {
+                    continue;
+                }
+                found->second.lost = true;
+                spdlog::warn(
+                    "{}: detector {} lost (no heartbeat within its lease); raising "
+                    "detector_lost for {} vehicle(s)",
+                    me, found->second.name, found->second.vehicles.size());
+                core.on_detector(found->second.name, found->second.vehicles, true, lost_faults,
+                                 out);
+            }
+        }
+        const auto now = std::chrono::steady_clock::now();
+        if (!warm && now - started >= std::chrono::milliseconds(warmup_ms)) {
+            warm = true;
+            spdlog::info("{}: {} fault events read from the durable history; deciding", me,
+                         recovered);
+        }
+        for (const auto& f : lost_faults) {
+            faults->write(f);
+        }
+        for (const auto& c : out) {
+            if (!commands->write(c)) {
+                spdlog::error("{}: could not publish the override for {}", me, c.vehicle().c_str());
+            }
+            spdlog::info("{}: {} -> {} ({}), phase {}, seq {}{}", me, c.vehicle().c_str(),
+                         core::kActionNames[static_cast<std::size_t>(c.action())],
+                         c.reason().size() == 0 ? "no fault" : c.reason().c_str(),
+                         c.phase().c_str(), c.seq(), c.shadow() ? " [shadow]" : "");
+        }
+        if (now >= next_beat) {
+            beat.count(beat.count() + 1);
+            heartbeat->write(beat);
+            next_beat = now + 100ms;
+        }
+    }
+    fault_reader.reset();
+    state_reader.reset();
+    beat_reader.reset();
+    commands.reset();
+    faults.reset();
+    heartbeat.reset();
+    spdlog::info("{}: stopped", me);
+    return 0;
+}
+
+}  // namespace cfguard::svc

@@ -1,0 +1,58 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "cfguard/core/arbiter.hpp"
+#include "cfguard/dds/dds.hpp"
+
+namespace cfguard::svc {
+
+/// The arbiter's processing without DDS: fault events, states and lost detectors in, override
+/// commands (and detector_lost fault events) out. One ArbiterBank for every vehicle.
+class ArbiterCore {
+public:
+    ArbiterCore(const core::ArbiterConfig& config, std::string source, bool shadow);
+
+    /// A detector's fault event; decided at the vehicle's latest known time (a fault cannot be
+    /// older than what the arbiter already decided on).
+    void on_fault(const msg::FaultEvent& f, std::vector<msg::OverrideCommand>& out);
+    void on_state(const msg::State& s, std::vector<msg::OverrideCommand>& out);
+    /// A detector service's heartbeat stopped (lost) or came back, for the vehicles it covered.
+    void on_detector(const std::string& service, const std::vector<std::string>& vehicles,
+                     bool lost, std::vector<msg::FaultEvent>& faults,
+                     std::vector<msg::OverrideCommand>& out);
+
+    [[nodiscard]] const core::ArbiterBank& bank() const { return bank_; }
+
+private:
+    void emit(const std::vector<core::ArbiterBank::Output>& outputs,
+              std::vector<msg::OverrideCommand>& out);
+
+    core::ArbiterBank bank_;
+    std::string source_;
+    bool shadow_;
+    std::map<std::string, std::int64_t> last_t_us_;
+    std::map<std::string, std::map<std::string, msg::FaultEvent>>
+        causes_;  // vehicle → kind → event
+    std::map<std::string, std::uint32_t> last_seq_;
+    std::set<std::pair<std::string, std::string>> lost_;  // (service, vehicle)
+    std::vector<core::ArbiterBank::Output> scratch_;
+};
+
+/// Override sequence numbers stay increasing across arbiter restarts: the 10 ms tick of the
+/// host clock, or one more than the last when decisions come faster.
+std::uint32_t next_sequence(std::uint32_t last, std::uint64_t now_ns);
+
+/// The DDS form of a decision.
+msg::OverrideCommand to_command(const std::string& vehicle, std::int64_t t_us,
+                                const core::Decision& d);
+
+/// `cfguard-arbiter`: returns the exit code.
+int run_arbiter_service(int argc, char** argv);
+
+}  // namespace cfguard::svc

@@ -1,0 +1,324 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "detector_service.hpp"
+
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include "command_io.hpp"
+#include "service.hpp"
+
+#include <numeric>
+
+namespace cfguard::svc {
+
+using namespace std::chrono_literals;
+
+namespace {
+
+const char* channel_name(msg::Channel c) {
+    switch (c) {
+        case msg::CHANNEL_SWEEP:
+            return "sweep";
+        case msg::CHANNEL_HEADING:
+            return "heading";
+        case msg::CHANNEL_POSITION:
+            return "position";
+        case msg::CHANNEL_OTHER:
+            break;
+    }
+    return "other";
+}
+
+const char* service_name(DetectorService which) {
+    switch (which) {
+        case DetectorService::kResidual:
+            return "cfguard-residual";
+        case DetectorService::kOutage:
+            return "cfguard-outage";
+        case DetectorService::kDeck:
+            return "cfguard-deck";
+    }
+    return "cfguard-detector";
+}
+
+const char* detector_name(DetectorService which) {
+    switch (which) {
+        case DetectorService::kResidual:
+            return "residual";
+        case DetectorService::kOutage:
+            return "outage";
+        case DetectorService::kDeck:
+            return "deck";
+    }
+    return "detector";
+}
+
+/// One update of a batch, ordered on its own.
+struct Update {
+    std::string vehicle;
+    msg::Innovation innovation;
+    std::uint64_t received_ns;
+};
+
+}  // namespace
+
+core::DetectorConfig config_for(DetectorService which, const core::DetectorConfig& all) {
+    core::DetectorConfig c = all;
+    switch (which) {
+        case DetectorService::kResidual:
+            c.outage.enabled = false;
+            c.deck.enabled = false;
+            c.user_rules.clear();
+            break;
+        case DetectorService::kOutage:
+            c.residual.channels.clear();
+            c.deck.enabled = false;
+            c.user_rules.clear();
+            break;
+        case DetectorService::kDeck:
+            c.residual.channels.clear();
+            c.outage.enabled = false;
+            break;
+    }
+    return c;
+}
+
+DetectorCore::DetectorCore(DetectorService which, const core::DetectorConfig& config,
+                           std::string source)
+    : engine_(config_for(which, config)), source_(std::move(source)) {}
+
+std::vector<std::string> DetectorCore::vehicles() const {
+    std::vector<std::string> v;
+    for (const auto& [name, seq] : seq_) {
+        v.push_back(name);
+    }
+    return v;
+}
+
+void DetectorCore::publish(const std::vector<core::DetectionEvent>& events,
+                           std::uint64_t received_ns, const dds::SampleMeta& meta,
+                           std::vector<msg::FaultEvent>& out) {
+    for (const auto& ev : events) {
+        if (ev.type != core::EventType::kFault) {
+            continue;  // violations stay inside the detector; reboots clear faults themselves
+        }
+        msg::FaultEvent f;
+        f.vehicle(std::string(ev.vehicle));
+        f.kind(std::string(core::to_string(ev.kind)));
+        f.detector(std::string(core::to_string(ev.detector)));
+        f.channel(std::string(ev.channel).substr(0, 31));
+        f.source(source_.substr(0, 47));
+        f.active(ev.active);
+        f.statistic(ev.statistic);
+        f.threshold(ev.threshold);
+        f.t_us(ev.t_us);
+        f.seq(++seq_[std::string(ev.vehicle)]);
+        f.hops().telemetry_received_ns(received_ns);
+        f.hops().telemetry_published_ns(static_cast<std::uint64_t>(meta.source_ns));
+        f.hops().detected_ns(dds::now_ns());
+        out.push_back(std::move(f));
+    }
+}
+
+void DetectorCore::on_state(const msg::State& s, const dds::SampleMeta& meta,
+                            std::vector<msg::FaultEvent>& out) {
+    scratch_.clear();
+    const std::string vehicle = s.vehicle().c_str();
+    seq_.try_emplace(vehicle, 0);
+    core::StateSample c{s.t_us(),
+                        vehicle,
+                        {s.vel_mps()[0], s.vel_mps()[1], s.vel_mps()[2]},
+                        {s.pos_m()[0], s.pos_m()[1], s.pos_m()[2]},
+                        s.flying()};
+    engine_.process(c, scratch_);
+    publish(scratch_, s.received_ns(), meta, out);
+}
+
+void DetectorCore::on_innovations(const msg::InnovationBatch& b, const dds::SampleMeta& meta,
+                                  std::vector<msg::FaultEvent>& out) {
+    const std::string vehicle = b.vehicle().c_str();
+    seq_.try_emplace(vehicle, 0);
+    for (const auto& u : b.updates()) {
+        scratch_.clear();
+        core::UpdateSample c{u.t_us(), vehicle, channel_name(u.channel()), 0.0, 1.0, std::nullopt};
+        if (u.has_residual()) {
+            c.innovation = u.innovation();
+            c.variance = u.variance();
+        } else {
+            c.nis = u.nis();
+        }
+        engine_.process(c, scratch_);
+        publish(scratch_, b.received_ns(), meta, out);
+    }
+}
+
+void DetectorCore::on_decks(const msg::Decks& d, const dds::SampleMeta& meta,
+                            std::vector<msg::FaultEvent>& out) {
+    scratch_.clear();
+    const std::string vehicle = d.vehicle().c_str();
+    seq_.try_emplace(vehicle, 0);
+    engine_.process(core::DeckSample{d.t_us(), vehicle, d.count()}, scratch_);
+    publish(scratch_, 0, meta, out);
+}
+
+int run_detector_service(DetectorService which, int argc, char** argv) {
+    const std::string name = service_name(which);
+    CLI::App cli{name + ": the " + detector_name(which) +
+                 " detector of cfguard on DDS: subscribes telemetry, publishes fault events "
+                 "(cfguard/fault/event) and a heartbeat"};
+    ServiceOptions o;
+    o.dds.service = name;
+    add_service_options(cli, o);
+    int reorder_ms = 60;
+    cli.add_option("--reorder-ms", reorder_ms,
+                   "Host time samples are held to be put in vehicle-time order")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 1000));
+    int heartbeat_ms = 100;
+    cli.add_option("--heartbeat-ms", heartbeat_ms, "Heartbeat period (the lease is 500 ms)")
+        ->capture_default_str()
+        ->check(CLI::Range(10, 400));
+    try {
+        cli.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int rc = cli.exit(e);
+        return rc == 0 ? 0 : 2;
+    }
+    auto config = load_config(o.config_path);
+    if (auto* e = std::get_if<std::string>(&config)) {
+        spdlog::critical("{}: {}", name, *e);
+        return 2;
+    }
+    auto created = dds::Participant::create(o.dds);
+    if (auto* e = std::get_if<std::string>(&created)) {
+        spdlog::critical("{}: {}", name, *e);
+        return 2;
+    }
+    auto participant = std::move(std::get<std::unique_ptr<dds::Participant>>(created));
+    DetectorCore core(which, std::get<core::Config>(config).detect, participant->name());
+
+    using Box = Inbox<msg::State, msg::InnovationBatch, msg::Decks>;
+    Box inbox;
+    bool ok = true;
+    auto faults =
+        require(participant->writer<msg::FaultEvent>(dds::topic::kFault, "fault_writer"), ok);
+    auto heartbeat = require(
+        participant->writer<msg::Heartbeat>(dds::topic::kHeartbeat, "heartbeat_writer"), ok);
+    std::unique_ptr<dds::Reader<msg::State>> states;
+    std::unique_ptr<dds::Reader<msg::InnovationBatch>> innovations;
+    std::unique_ptr<dds::Reader<msg::Decks>> decks;
+    if (which != DetectorService::kDeck) {
+        states = require(
+            participant->reader<msg::State>(
+                dds::topic::kState, "state_reader",
+                [&](msg::State&& s, const dds::SampleMeta& m) { inbox.push(std::move(s), m); }),
+            ok);
+        innovations = require(participant->reader<msg::InnovationBatch>(
+                                  dds::topic::kInnovation, "innovation_reader",
+                                  [&](msg::InnovationBatch&& b, const dds::SampleMeta& m) {
+                                      inbox.push(std::move(b), m);
+                                  }),
+                              ok);
+    } else {
+        decks = require(
+            participant->reader<msg::Decks>(
+                dds::topic::kDecks, "decks_reader",
+                [&](msg::Decks&& d, const dds::SampleMeta& m) { inbox.push(std::move(d), m); }),
+            ok);
+    }
+    if (!ok) {
+        return 2;
+    }
+    install_stop_handlers();
+    spdlog::info("{}: running ({} detector)", participant->name(), detector_name(which));
+
+    struct Held {
+        Box::Item item;
+        dds::SampleMeta meta;
+    };
+    std::map<std::string, TimeOrder<Held>> order;
+    const auto hold = std::chrono::milliseconds(reorder_ms);
+    std::vector<msg::FaultEvent> out;
+    msg::Heartbeat beat;
+    beat.service(participant->name().substr(0, 47));
+    beat.detector(detector_name(which));
+    auto next_beat = std::chrono::steady_clock::now();
+    std::uint64_t published = 0;
+    while (!stop_requested().load()) {
+        for (auto& e : inbox.take(10ms)) {
+            std::visit(
+                [&](auto& sample) {
+                    using T = std::decay_t<decltype(sample)>;
+                    const std::string vehicle = sample.vehicle().c_str();
+                    auto& q = order.try_emplace(vehicle, hold).first->second;
+                    if constexpr (std::is_same_v<T, msg::InnovationBatch>) {
+                        // Each update on its own: a batch spans up to ~20 ms of vehicle time.
+                        for (const auto& u : sample.updates()) {
+                            msg::InnovationBatch one;
+                            one.vehicle(sample.vehicle());
+                            one.received_ns(sample.received_ns());
+                            one.updates().push_back(u);
+                            q.push(u.t_us(), Held{Box::Item(std::move(one)), e.meta}, e.arrived);
+                        }
+                    } else {
+                        q.push(sample.t_us(), Held{Box::Item(std::move(sample)), e.meta},
+                               e.arrived);
+                    }
+                },
+                e.item);
+        }
+        const auto now = std::chrono::steady_clock::now();
+        out.clear();
+        for (auto& [vehicle, q] : order) {
+            q.release(now, [&](const Held& h) {
+                std::visit(
+                    [&](const auto& sample) {
+                        using T = std::decay_t<decltype(sample)>;
+                        if constexpr (std::is_same_v<T, msg::State>) {
+                            core.on_state(sample, h.meta, out);
+                        } else if constexpr (std::is_same_v<T, msg::InnovationBatch>) {
+                            core.on_innovations(sample, h.meta, out);
+                        } else {
+                            core.on_decks(sample, h.meta, out);
+                        }
+                    },
+                    h.item);
+            });
+        }
+        for (const auto& f : out) {
+            if (!faults->write(f)) {
+                spdlog::error("{}: could not publish a fault event for {}", participant->name(),
+                              f.vehicle().c_str());
+            }
+            spdlog::info("{}: {} {} {} on {} (statistic {:.3g}, threshold {:.3g})",
+                         participant->name(), f.vehicle().c_str(), f.kind().c_str(),
+                         f.active() ? "active" : "cleared", f.channel().c_str(), f.statistic(),
+                         f.threshold());
+            ++published;
+        }
+        if (now >= next_beat) {
+            beat.count(beat.count() + 1);
+            beat.vehicles().clear();
+            for (const auto& v : core.vehicles()) {
+                if (beat.vehicles().size() < 64) {
+                    beat.vehicles().push_back(v);
+                }
+            }
+            heartbeat->write(beat);
+            next_beat = now + std::chrono::milliseconds(heartbeat_ms);
+        }
+    }
+    const auto& c = core.engine().counters();
+    spdlog::info("{}: stopping: {} samples accepted, {} rejected, {} vehicles, {} fault events",
+                 participant->name(), c.accepted,
+                 std::accumulate(c.rejected.begin(), c.rejected.end(), std::uint64_t{0}),
+                 core.engine().vehicle_count(), published);
+    states.reset();
+    innovations.reset();
+    decks.reset();
+    faults.reset();
+    heartbeat.reset();
+    return 0;
+}
+
+}  // namespace cfguard::svc

@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# The whole loop as separate processes over DDS on one isolated domain: cfguard-sim serve with
+# three vehicles (nominal, 8 sigma_R sweep noise from 8 s, total Lighthouse outage from 8 s),
+# cfguard-gateway, cfguard-residual, cfguard-outage, cfguard-arbiter. Checks that the faulty
+# vehicles are detected, overridden and land, that the nominal one is left alone, and that a
+# detector killed with SIGKILL is reported lost by the arbiter within a second.
+# Usage: dds_loop_test.sh BIN_DIR SCENARIO_DIR  (CFGUARD_DOMAIN set by ctest)
+set -euo pipefail
+bin=$1
+scenarios=$2
+tmp=$(mktemp -d)
+pids=()
+cleanup() {
+    for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+    wait 2>/dev/null || true
+    rm -rf "$tmp"
+}
+trap cleanup EXIT
+fail() {
+    echo "FAIL: $*" >&2
+    for f in "$tmp"/*.log; do echo "== $f" >&2; tail -20 "$f" >&2; done
+    exit 1
+}
+: "${CFGUARD_DOMAIN:?set a test domain}"
+export CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp  # no shared-memory files
+
+"$bin/cfguard-sim" serve --port 0 --speed 2 --duration 15 \
+    --scenario "$scenarios/hover.json" --scenario "$scenarios/noise-hover.json" \
+    --scenario "$scenarios/outage-hover.json" >"$tmp/sim.out" 2>"$tmp/sim.log" &
+sim=$!
+pids+=("$sim")
+for _ in $(seq 100); do
+    [[ $(grep -c ' on udp://' "$tmp/sim.log" 2>/dev/null) -eq 3 ]] && break
+    sleep 0.05
+done
+mapfile -t uris < <(sed -n 's/.* on \(udp:\/\/[0-9.]*:[0-9]*\) .*/\1/p' "$tmp/sim.log")
+[[ ${#uris[@]} -eq 3 ]] || fail "cfguard-sim serve did not list three vehicles"
+
+"$bin/cfguard-residual" >"$tmp/residual.log" 2>&1 & pids+=($!); residual=$!
+"$bin/cfguard-outage" >"$tmp/outage.log" 2>&1 & pids+=($!)
+"$bin/cfguard-arbiter" >"$tmp/arbiter.log" 2>&1 & pids+=($!)
+"$bin/cfguard-gateway" --uri "nominal=${uris[0]}" --uri "noisy=${uris[1]}" \
+    --uri "dark=${uris[2]}" >"$tmp/gateway.log" 2>&1 & pids+=($!)
+
+wait "$sim" || fail "cfguard-sim serve failed"
+python3 - "$tmp/sim.out" <<'PY' || fail "landing checks"
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1])]
+assert len(rows) == 3, rows
+nominal, noisy, dark = rows
+assert nominal["ground_distance_m"] is None, f"the nominal vehicle was overridden: {nominal}"
+assert nominal["landed_at_s"] is None, f"the nominal vehicle came down: {nominal}"
+for name, r in (("noisy", noisy), ("dark", dark)):
+    assert r["ground_distance_m"] is not None, f"{name}: no override reached the vehicle: {r}"
+    assert r["landed_at_s"] is not None and r["landed_at_s"] < 14.0, f"{name}: did not land: {r}"
+print("landed:", noisy["landed_at_s"], dark["landed_at_s"])
+PY
+grep -q 'noisy run_test active on sweep' "$tmp/residual.log" || fail "no run_test fault for noisy"
+grep -q 'dark scalar_freq active' "$tmp/outage.log" || fail "no scalar_freq fault for dark"
+grep -q 'nominal' "$tmp/residual.log" "$tmp/outage.log" && fail "a fault for the nominal vehicle"
+grep -q 'noisy -> descent (run_test)' "$tmp/arbiter.log" || fail "no descent decided for noisy"
+grep -q 'dark -> descent (scalar_freq)' "$tmp/arbiter.log" || fail "no descent decided for dark"
+grep -q 'noisy: override .* acked by the vehicle: delivered' "$tmp/gateway.log" \
+    || fail "no delivered ack for noisy"
+
+# A detector killed outright: the arbiter sees its heartbeat lease run out.
+killed=$(date +%s%N)
+kill -9 "$residual"
+for _ in $(seq 60); do
+    grep -q 'detector cfguard-residual@.* lost' "$tmp/arbiter.log" && break
+    sleep 0.05
+done
+grep -q 'detector cfguard-residual@.* lost' "$tmp/arbiter.log" || fail "detector_lost not raised"
+ms=$(( ($(date +%s%N) - killed) / 1000000 ))
+[[ $ms -le 1500 ]] || fail "detector_lost took $ms ms"
+wait "$residual" 2>/dev/null || true
+echo "dds_loop_test: ok (detector_lost seen within $ms ms of SIGKILL)"

@@ -1,0 +1,206 @@
+// SPDX-License-Identifier: Apache-2.0
+// The DDS services' processing without DDS: detector and arbiter cores, time ordering, the
+// gateway's conversions.
+#include <gtest/gtest.h>
+
+#include "arbiter_service.hpp"
+#include "cfguard/core/config_json.hpp"
+#include "detector_service.hpp"
+#include "vehicle_bridge.hpp"
+
+namespace cfguard::svc {
+namespace {
+
+using namespace std::chrono_literals;
+
+msg::State state(const std::string& v, std::int64_t t_us, bool flying, float z = 1.0f) {
+    msg::State s;
+    s.vehicle(v);
+    s.t_us(t_us);
+    s.pos_m({0.0f, 0.0f, z});
+    s.vel_mps({0.0f, 0.0f, 0.0f});
+    s.flying(flying);
+    return s;
+}
+
+msg::FaultEvent fault(const std::string& v, const std::string& kind, bool active,
+                      std::int64_t t_us) {
+    msg::FaultEvent f;
+    f.vehicle(v);
+    f.kind(kind);
+    f.detector("outage");
+    f.active(active);
+    f.t_us(t_us);
+    f.statistic(1.1);
+    f.threshold(1.1);
+    f.hops().detected_ns(42);
+    return f;
+}
+
+TEST(DetectorServiceConfig, EachServiceRunsOnlyItsDetectors) {
+    const auto all = core::default_config().detect;
+    const auto residual = config_for(DetectorService::kResidual, all);
+    EXPECT_EQ(residual.residual.channels.size(), all.residual.channels.size());
+    EXPECT_FALSE(residual.outage.enabled);
+    EXPECT_FALSE(residual.deck.enabled);
+    const auto outage = config_for(DetectorService::kOutage, all);
+    EXPECT_TRUE(outage.residual.channels.empty());
+    EXPECT_TRUE(outage.outage.enabled);
+    EXPECT_FALSE(outage.deck.enabled);
+    const auto deck = config_for(DetectorService::kDeck, all);
+    EXPECT_TRUE(deck.residual.channels.empty());
+    EXPECT_FALSE(deck.outage.enabled);
+    EXPECT_TRUE(deck.deck.enabled);
+}
+
+TEST(TimeOrder, ReleasesHeldSamplesInVehicleTimeOrder) {
+    TimeOrder<int> q(50ms);
+    const auto t0 = std::chrono::steady_clock::now();
+    q.push(300, 3, t0);
+    q.push(100, 1, t0 + 5ms);  // overtaken on the way
+    q.push(200, 2, t0 + 6ms);
+    std::vector<int> out;
+    q.release(t0 + 40ms, [&](int v) { out.push_back(v); });
+    EXPECT_TRUE(out.empty()) << "nothing before its hold";
+    q.release(t0 + 60ms, [&](int v) { out.push_back(v); });
+    EXPECT_EQ(out, (std::vector<int>{1, 2, 3}));
+    EXPECT_EQ(q.size(), 0u);
+}
+
+TEST(DetectorCore, AnOutageBecomesOneFaultEventWithItsCauseChain) {
+    DetectorCore core(DetectorService::kOutage, core::default_config().detect, "test@host");
+    std::vector<msg::FaultEvent> out;
+    dds::SampleMeta meta{{}, 7};
+    // Flying, a sweep update every 20 ms for 1 s, then silence while state keeps coming.
+    for (std::int64_t t = 0; t <= 3000000; t += 10000) {
+        core.on_state(state("cf1", t, true), meta, out);
+        if (t <= 1000000 && t % 20000 == 0) {
+            msg::InnovationBatch b;
+            b.vehicle("cf1");
+            b.received_ns(99);
+            msg::Innovation u;
+            u.t_us(t);
+            u.channel(msg::CHANNEL_SWEEP);
+            u.nis(1.0f);
+            b.updates().push_back(u);
+            core.on_innovations(b, meta, out);
+        }
+    }
+    ASSERT_EQ(out.size(), 1u);
+    const auto& f = out.front();
+    EXPECT_STREQ(f.vehicle().c_str(), "cf1");
+    EXPECT_STREQ(f.kind().c_str(), "scalar_freq");
+    EXPECT_STREQ(f.detector().c_str(), "outage");
+    EXPECT_STREQ(f.channel().c_str(), "sweep");
+    EXPECT_TRUE(f.active());
+    // Last update at 1.0 s, timeout 1.1 s, evaluated at 20 Hz: the fault at 2.1 s.
+    EXPECT_NEAR(static_cast<double>(f.t_us()) / 1e6, 2.1, 0.051);
+    EXPECT_EQ(f.seq(), 1u);
+    EXPECT_EQ(f.hops().telemetry_published_ns(), 7u);
+    EXPECT_GT(f.hops().detected_ns(), 0u);
+    EXPECT_EQ(core.vehicles(), (std::vector<std::string>{"cf1"}));
+}
+
+TEST(ArbiterCore, AFaultWhileFlyingGivesADescentCommandWithThePlan) {
+    ArbiterCore core(core::default_config().arbiter, "arb@host", false);
+    std::vector<msg::OverrideCommand> out;
+    for (std::int64_t t = 0; t <= 1000000; t += 10000) {
+        core.on_state(state("cf1", t, true), out);
+    }
+    EXPECT_TRUE(out.empty());
+    // Decided by the detector at 0.9 s, learnt at 1.0 s: decided at 1.0 s.
+    core.on_fault(fault("cf1", "scalar_freq", true, 900000), out);
+    ASSERT_FALSE(out.empty());
+    const auto& c = out.front();
+    EXPECT_STREQ(c.vehicle().c_str(), "cf1");
+    EXPECT_EQ(c.action(), msg::ACTION_DESCENT);  // config: scalar_freq -> descent
+    EXPECT_STREQ(c.reason().c_str(), "scalar_freq");
+    EXPECT_EQ(c.t_us(), 1000000);
+    EXPECT_STREQ(c.rule().c_str(), "actions.scalar_freq");
+    EXPECT_STREQ(c.detector().c_str(), "outage");
+    EXPECT_EQ(c.hops().detected_ns(), 42u) << "the fault's hops travel on";
+    EXPECT_GT(c.hops().arbitrated_ns(), 0u);
+    EXPECT_FALSE(c.shadow());
+    // Kalman strategy at rest, 1 m up: levelout min(0.5*0 + 0.3, 2) = 0.3 s (4.11).
+    EXPECT_EQ(c.levelout_timeout_ms(), 300u);
+    EXPECT_EQ(c.descent()[4].mode(), msg::AXIS_ABS) << "z to the ground";
+    EXPECT_FLOAT_EQ(c.descent()[4].value(), 0.0f);
+}
+
+TEST(ArbiterCore, ShadowModeMarksEveryCommand) {
+    ArbiterCore core(core::default_config().arbiter, "arb@host", true);
+    std::vector<msg::OverrideCommand> out;
+    core.on_state(state("cf1", 0, true), out);
+    core.on_fault(fault("cf1", "run_test", true, 0), out);
+    ASSERT_FALSE(out.empty());
+    for (const auto& c : out) {
+        EXPECT_TRUE(c.shadow());
+    }
+}
+
+TEST(ArbiterCore, ALostDetectorRaisesDetectorLostForItsVehiclesAndClearsOnReturn) {
+    ArbiterCore core(core::default_config().arbiter, "arb@host", false);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    core.on_state(state("cf1", 0, true), out);
+    core.on_state(state("cf2", 0, true), out);
+    core.on_detector("cfguard-residual@a", {"cf1", "cf2"}, true, faults, out);
+    ASSERT_EQ(faults.size(), 2u);
+    for (const auto& f : faults) {
+        EXPECT_STREQ(f.kind().c_str(), "detector_lost");
+        EXPECT_TRUE(f.active());
+        EXPECT_STREQ(f.channel().c_str(), "cfguard-residual@a");
+    }
+    // The default action for detector_lost is levelout_then_descent.
+    ASSERT_EQ(out.size(), 2u);
+    EXPECT_EQ(out[0].action(), msg::ACTION_LEVELOUT_THEN_DESCENT);
+    // Reported twice: no new events.
+    faults.clear();
+    core.on_detector("cfguard-residual@a", {"cf1", "cf2"}, true, faults, out);
+    EXPECT_TRUE(faults.empty());
+    core.on_detector("cfguard-residual@a", {"cf1"}, false, faults, out);
+    ASSERT_EQ(faults.size(), 1u);
+    EXPECT_FALSE(faults[0].active());
+    EXPECT_STREQ(faults[0].vehicle().c_str(), "cf1");
+}
+
+TEST(ArbiterCore, SequenceNumbersKeepIncreasingAcrossRestarts) {
+    const std::uint64_t t = 1'800'000'000'000'000'000ull;  // ns since the epoch
+    const std::uint32_t a = next_sequence(0, t);
+    EXPECT_EQ(a, static_cast<std::uint32_t>(t / 10'000'000u));
+    EXPECT_EQ(next_sequence(a, t), a + 1) << "two decisions in one 10 ms tick";
+    EXPECT_GT(next_sequence(0, t + 20'000'000), a + 1) << "a restarted arbiter starts above";
+}
+
+TEST(GatewayConversions, TheCommandBecomesTheExtensionsOverride) {
+    msg::OverrideCommand c;
+    c.action(msg::ACTION_LEVELOUT_THEN_DESCENT);
+    c.reason("run_test");
+    c.levelout_timeout_ms(450);
+    c.descent_timeout_ms(70000);  // beyond u16: clamped
+    c.levelout()[2].mode(msg::AXIS_VELOCITY);
+    c.levelout()[2].value(0.0f);
+    c.descent()[4].mode(msg::AXIS_ABS);
+    c.descent()[4].value(0.0f);
+    const auto o = gateway::app::to_wire(c, 9);
+    EXPECT_EQ(o.sequence, 9);
+    EXPECT_EQ(o.action, core::Action::kLeveloutThenDescent);
+    EXPECT_EQ(o.reason, gateway::crtp::WireReason::kRunTest);
+    EXPECT_EQ(o.levelout_timeout_ms, 450);
+    EXPECT_EQ(o.descent_timeout_ms, 65535);
+    ASSERT_TRUE(o.levelout.get(core::Axis::kX).has_value());
+    EXPECT_EQ(o.levelout.get(core::Axis::kX)->mode, core::AxisMode::kVelocity);
+    EXPECT_FALSE(o.levelout.get(core::Axis::kZ).has_value());
+    EXPECT_EQ(o.descent.get(core::Axis::kZ)->mode, core::AxisMode::kAbs);
+}
+
+TEST(GatewayConversions, LogTimestampsUnwrapAcrossTheTwentyFourBitRange) {
+    gateway::app::TimeUnwrapper u;
+    EXPECT_EQ(u.to_us(1000), 1'000'000);
+    EXPECT_EQ(u.to_us(0xFFFFF0), 0xFFFFF0LL * 1000);
+    EXPECT_EQ(u.to_us(0x10), (0x1000000LL + 0x10) * 1000) << "wrapped after 4.66 h";
+    EXPECT_EQ(u.to_us(0x0F), (0x1000000LL + 0x0F) * 1000) << "a small step back stays small";
+}
+
+}  // namespace
+}  // namespace cfguard::svc
