@@ -134,21 +134,27 @@ void DetectorCore::on_state(const msg::State& s, const dds::SampleMeta& meta,
     publish(scratch_, s.received_ns(), meta, out);
 }
 
+void DetectorCore::on_update(const std::string& vehicle, const msg::Innovation& u,
+                             std::uint64_t received_ns, const dds::SampleMeta& meta,
+                             std::vector<msg::FaultEvent>& out) {
+    seq_.try_emplace(vehicle, 0);
+    scratch_.clear();
+    core::UpdateSample c{u.t_us(), vehicle, channel_name(u.channel()), 0.0, 1.0, std::nullopt};
+    if (u.has_residual()) {
+        c.innovation = u.innovation();
+        c.variance = u.variance();
+    } else {
+        c.nis = u.nis();
+    }
+    engine_.process(c, scratch_);
+    publish(scratch_, received_ns, meta, out);
+}
+
 void DetectorCore::on_innovations(const msg::InnovationBatch& b, const dds::SampleMeta& meta,
                                   std::vector<msg::FaultEvent>& out) {
     const std::string vehicle = b.vehicle().c_str();
-    seq_.try_emplace(vehicle, 0);
     for (const auto& u : b.updates()) {
-        scratch_.clear();
-        core::UpdateSample c{u.t_us(), vehicle, channel_name(u.channel()), 0.0, 1.0, std::nullopt};
-        if (u.has_residual()) {
-            c.innovation = u.innovation();
-            c.variance = u.variance();
-        } else {
-            c.nis = u.nis();
-        }
-        engine_.process(c, scratch_);
-        publish(scratch_, b.received_ns(), meta, out);
+        on_update(vehicle, u, b.received_ns(), meta, out);
     }
 }
 
@@ -169,9 +175,10 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     ServiceOptions o;
     o.dds.service = name;
     add_service_options(cli, o);
-    int reorder_ms = 60;
+    int reorder_ms = 250;
     cli.add_option("--reorder-ms", reorder_ms,
-                   "Host time samples are held to be put in vehicle-time order")
+                   "How long state and deck samples may wait for the innovation updates of "
+                   "the same vehicle time (updates themselves never wait)")
         ->capture_default_str()
         ->check(CLI::Range(0, 1000));
     int heartbeat_ms = 100;
@@ -236,54 +243,45 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
         Box::Item item;
         dds::SampleMeta meta;
     };
-    std::map<std::string, TimeOrder<Held>> order;
+    std::map<std::string, StreamMerge<Held>> merge;
     const auto hold = std::chrono::milliseconds(reorder_ms);
     std::vector<msg::FaultEvent> out;
+    const auto process_held = [&](const Held& h) {
+        if (const auto* s = std::get_if<msg::State>(&h.item)) {
+            core.on_state(*s, h.meta, out);
+        } else if (const auto* d = std::get_if<msg::Decks>(&h.item)) {
+            core.on_decks(*d, h.meta, out);
+        }
+    };
     msg::Heartbeat beat;
     beat.service(participant->name().substr(0, 47));
     beat.detector(detector_name(which));
     auto next_beat = std::chrono::steady_clock::now();
     std::uint64_t published = 0;
     while (!stop_requested().load()) {
+        out.clear();
         for (auto& e : inbox.take(10ms)) {
             std::visit(
                 [&](auto& sample) {
                     using T = std::decay_t<decltype(sample)>;
                     const std::string vehicle = sample.vehicle().c_str();
-                    auto& q = order.try_emplace(vehicle, hold).first->second;
+                    auto& m = merge.try_emplace(vehicle, hold).first->second;
                     if constexpr (std::is_same_v<T, msg::InnovationBatch>) {
-                        // Each update on its own: a batch spans up to ~20 ms of vehicle time.
                         for (const auto& u : sample.updates()) {
-                            msg::InnovationBatch one;
-                            one.vehicle(sample.vehicle());
-                            one.received_ns(sample.received_ns());
-                            one.updates().push_back(u);
-                            q.push(u.t_us(), Held{Box::Item(std::move(one)), e.meta}, e.arrived);
+                            m.before_update(u.t_us(), process_held);
+                            core.on_update(vehicle, u, sample.received_ns(), e.meta, out);
                         }
                     } else {
-                        q.push(sample.t_us(), Held{Box::Item(std::move(sample)), e.meta},
-                               e.arrived);
+                        const std::int64_t t = sample.t_us();
+                        m.push_held(t, Held{Box::Item(std::move(sample)), e.meta}, e.arrived,
+                                    process_held);
                     }
                 },
                 e.item);
         }
         const auto now = std::chrono::steady_clock::now();
-        out.clear();
-        for (auto& [vehicle, q] : order) {
-            q.release(now, [&](const Held& h) {
-                std::visit(
-                    [&](const auto& sample) {
-                        using T = std::decay_t<decltype(sample)>;
-                        if constexpr (std::is_same_v<T, msg::State>) {
-                            core.on_state(sample, h.meta, out);
-                        } else if constexpr (std::is_same_v<T, msg::InnovationBatch>) {
-                            core.on_innovations(sample, h.meta, out);
-                        } else {
-                            core.on_decks(sample, h.meta, out);
-                        }
-                    },
-                    h.item);
-            });
+        for (auto& [vehicle, m] : merge) {
+            m.expire(now, process_held);
         }
         for (const auto& f : out) {
             if (!faults->write(f)) {
@@ -309,10 +307,17 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
         }
     }
     const auto& c = core.engine().counters();
-    spdlog::info("{}: stopping: {} samples accepted, {} rejected, {} vehicles, {} fault events",
+    std::string reasons;
+    for (std::size_t i = 0; i < c.rejected.size(); ++i) {
+        if (c.rejected[i] > 0) {
+            reasons += (reasons.empty() ? " (" : ", ") + std::to_string(c.rejected[i]) + " " +
+                       std::string(core::kRejectReasonNames[i]);
+        }
+    }
+    spdlog::info("{}: stopping: {} samples accepted, {} rejected{}, {} vehicles, {} fault events",
                  participant->name(), c.accepted,
                  std::accumulate(c.rejected.begin(), c.rejected.end(), std::uint64_t{0}),
-                 core.engine().vehicle_count(), published);
+                 reasons.empty() ? "" : reasons + ")", core.engine().vehicle_count(), published);
     states.reset();
     innovations.reset();
     decks.reset();

@@ -3,6 +3,9 @@
 
 #include <chrono>
 #include <cstdint>
+#include <deque>
+#include <iterator>
+#include <limits>
 #include <map>
 #include <queue>
 #include <string>
@@ -22,38 +25,60 @@ enum class DetectorService { kResidual, kOutage, kDeck };
 /// the user rules.
 core::DetectorConfig config_for(DetectorService which, const core::DetectorConfig& all);
 
-/// Telemetry arrives on three topics whose samples can overtake each other by a batch (an
-/// innovation batch carries up to ~20 ms of updates). Samples are held `hold` of host time and
-/// released in vehicle-time order, so the engine sees one time-ordered stream per vehicle.
+/// One vehicle's telemetry in vehicle-time order without delaying the fault path. The
+/// innovation updates (the run test's input) are processed as they arrive; state and deck
+/// samples, which the gateway publishes up to a batch ahead of the updates of the same instant
+/// (a batch carries ~20 ms), wait until the updates have passed their time, or until `hold` of
+/// host time has gone by (no updates at all: an outage).
 template <class T>
-class TimeOrder {
+class StreamMerge {
 public:
-    explicit TimeOrder(std::chrono::milliseconds hold) : hold_(hold) {}
-    void push(std::int64_t t_us, T item, std::chrono::steady_clock::time_point arrived) {
-        heap_.push({t_us, seq_++, arrived, std::move(item)});
-    }
-    /// Items whose hold has passed, oldest vehicle time first.
+    using Clock = std::chrono::steady_clock;
+    explicit StreamMerge(std::chrono::milliseconds hold) : hold_(hold) {}
+
+    /// A state or deck sample: to `f` at once when the updates have passed its time, else held.
     template <class F>
-    void release(std::chrono::steady_clock::time_point now, F&& f) {
-        while (!heap_.empty() && heap_.top().arrived + hold_ <= now) {
-            Held h = heap_.top();
-            heap_.pop();
+    void push_held(std::int64_t t_us, T item, Clock::time_point arrived, F&& f) {
+        if (t_us <= updates_t_us_) {
+            f(item);
+            return;
+        }
+        auto at = held_.end();
+        while (at != held_.begin() && std::prev(at)->t_us > t_us) {
+            --at;
+        }
+        held_.insert(at, Held{t_us, arrived, std::move(item)});
+    }
+    /// Before an update at t_us: the held samples up to t_us, in order.
+    template <class F>
+    void before_update(std::int64_t t_us, F&& f) {
+        updates_t_us_ = std::max(updates_t_us_, t_us);
+        while (!held_.empty() && held_.front().t_us <= t_us) {
+            Held h = std::move(held_.front());
+            held_.pop_front();
             f(h.item);
         }
     }
-    [[nodiscard]] std::size_t size() const { return heap_.size(); }
+    /// Held samples whose hold has run out, oldest first.
+    template <class F>
+    void expire(Clock::time_point now, F&& f) {
+        while (!held_.empty() && held_.front().arrived + hold_ <= now) {
+            Held h = std::move(held_.front());
+            held_.pop_front();
+            f(h.item);
+        }
+    }
+    [[nodiscard]] std::size_t held() const { return held_.size(); }
 
 private:
     struct Held {
         std::int64_t t_us;
-        std::uint64_t seq;
-        std::chrono::steady_clock::time_point arrived;
+        Clock::time_point arrived;
         T item;
-        bool operator>(const Held& o) const { return t_us != o.t_us ? t_us > o.t_us : seq > o.seq; }
     };
     std::chrono::milliseconds hold_;
-    std::uint64_t seq_ = 0;
-    std::priority_queue<Held, std::vector<Held>, std::greater<>> heap_;
+    std::int64_t updates_t_us_ = std::numeric_limits<std::int64_t>::min();
+    std::deque<Held> held_;
 };
 
 /// The processing of a detector service without DDS: DDS samples in, fault events out.
@@ -65,6 +90,9 @@ public:
                   std::vector<msg::FaultEvent>& out);
     void on_innovations(const msg::InnovationBatch& b, const dds::SampleMeta& meta,
                         std::vector<msg::FaultEvent>& out);
+    /// One update of a batch (`vehicle`, `received_ns` from the batch).
+    void on_update(const std::string& vehicle, const msg::Innovation& u, std::uint64_t received_ns,
+                   const dds::SampleMeta& meta, std::vector<msg::FaultEvent>& out);
     void on_decks(const msg::Decks& d, const dds::SampleMeta& meta,
                   std::vector<msg::FaultEvent>& out);
 

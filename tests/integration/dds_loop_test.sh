@@ -38,7 +38,7 @@ mapfile -t uris < <(sed -n 's/.* on \(udp:\/\/[0-9.]*:[0-9]*\) .*/\1/p' "$tmp/si
 [[ ${#uris[@]} -eq 3 ]] || fail "cfguard-sim serve did not list three vehicles"
 
 "$bin/cfguard-residual" >"$tmp/residual.log" 2>&1 & pids+=($!); residual=$!
-"$bin/cfguard-outage" >"$tmp/outage.log" 2>&1 & pids+=($!)
+"$bin/cfguard-outage" >"$tmp/outage.log" 2>&1 & pids+=($!); outage=$!
 "$bin/cfguard-arbiter" >"$tmp/arbiter.log" 2>&1 & pids+=($!)
 "$bin/cfguard-gateway" --uri "nominal=${uris[0]}" --uri "noisy=${uris[1]}" \
     --uri "dark=${uris[2]}" >"$tmp/gateway.log" 2>&1 & pids+=($!)
@@ -63,6 +63,12 @@ grep -q 'noisy -> descent (run_test)' "$tmp/arbiter.log" || fail "no descent dec
 grep -q 'dark -> descent (scalar_freq)' "$tmp/arbiter.log" || fail "no descent decided for dark"
 grep -q 'noisy: override .* acked by the vehicle: delivered' "$tmp/gateway.log" \
     || fail "no delivered ack for noisy"
+
+# Stopped cleanly, the outage service says what it processed: every sample in time order.
+kill -TERM "$outage"
+wait "$outage" || fail "cfguard-outage did not stop cleanly"
+grep -q 'samples accepted, 0 rejected, 3 vehicles' "$tmp/outage.log" \
+    || fail "samples out of order: $(grep stopping "$tmp/outage.log")"
 
 # A detector killed outright: the arbiter sees its heartbeat lease run out.
 killed=$(date +%s%N)

@@ -53,18 +53,26 @@ TEST(DetectorServiceConfig, EachServiceRunsOnlyItsDetectors) {
     EXPECT_TRUE(deck.deck.enabled);
 }
 
-TEST(TimeOrder, ReleasesHeldSamplesInVehicleTimeOrder) {
-    TimeOrder<int> q(50ms);
+TEST(StreamMerge, StatesWaitForTheUpdatesOfTheirTimeAndUpdatesNeverWait) {
+    StreamMerge<int> m(50ms);
     const auto t0 = std::chrono::steady_clock::now();
-    q.push(300, 3, t0);
-    q.push(100, 1, t0 + 5ms);  // overtaken on the way
-    q.push(200, 2, t0 + 6ms);
     std::vector<int> out;
-    q.release(t0 + 40ms, [&](int v) { out.push_back(v); });
-    EXPECT_TRUE(out.empty()) << "nothing before its hold";
-    q.release(t0 + 60ms, [&](int v) { out.push_back(v); });
-    EXPECT_EQ(out, (std::vector<int>{1, 2, 3}));
-    EXPECT_EQ(q.size(), 0u);
+    const auto take = [&](int v) { out.push_back(v); };
+    m.push_held(110, 110, t0, take);  // a state ahead of the updates
+    m.push_held(100, 100, t0, take);  // and one overtaken by it
+    EXPECT_TRUE(out.empty());
+    m.before_update(95, take);  // an update older than both: they still wait
+    EXPECT_TRUE(out.empty());
+    m.before_update(105, take);  // the updates passed 100
+    EXPECT_EQ(out, (std::vector<int>{100}));
+    m.push_held(103, 103, t0, take);  // already passed: at once
+    EXPECT_EQ(out, (std::vector<int>{100, 103}));
+    // No more updates (an outage): the held state goes when its hold runs out.
+    m.expire(t0 + 40ms, take);
+    EXPECT_EQ(out.size(), 2u);
+    m.expire(t0 + 50ms, take);
+    EXPECT_EQ(out, (std::vector<int>{100, 103, 110}));
+    EXPECT_EQ(m.held(), 0u);
 }
 
 TEST(DetectorCore, AnOutageBecomesOneFaultEventWithItsCauseChain) {
