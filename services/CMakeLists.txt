@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 add_subdirectory(dds)
-add_subdirectory(cli)
 add_subdirectory(common)
+add_subdirectory(tools)
+add_subdirectory(cli)
 add_subdirectory(detectors)
 add_subdirectory(arbiter)

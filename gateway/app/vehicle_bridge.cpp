@@ -135,6 +135,7 @@ bool VehicleBridge::connect() {
     session_->on_innovations = [this](const crtp::InnovationBatch& b) { on_innovations(b); };
     session_->on_ack = [this](const crtp::OverrideAck& a) { on_ack(a); };
     clock_.reset();
+    last_sent_action_.reset();  // a rebooted vehicle runs nothing; a running one refuses twice
     spdlog::info("{}: connected to {} ({} firmware {}, protocol {}{})", name_, uri_,
                  session_->info().device, session_->info().firmware,
                  session_->info().protocol_version,
@@ -265,6 +266,12 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
         publish_ack(c, msg::ACK_DELIVERED, "none", "nothing for the vehicle to do");
         return;
     }
+    if (last_sent_action_ == action) {
+        // A new phase of the same action: the vehicle's supervisor runs its phases itself.
+        publish_ack(c, msg::ACK_DELIVERED, "none", "already executing this action");
+        return;
+    }
+    last_sent_action_ = action;
     if (session_->info().extension > 0) {
         const std::uint16_t seq = next_wire_sequence_++;
         if (auto e = session_->send_override(to_wire(c, seq))) {
@@ -343,7 +350,7 @@ void VehicleBridge::run(const std::atomic<bool>& stop) {
         first = false;
         publish_link(true);
         while (!stop.load()) {
-            if (!session_->poll(10ms)) {
+            if (!session_->poll(2ms)) {
                 spdlog::warn("{}: link lost (nothing for 500 ms); reconnecting", name_);
                 break;
             }

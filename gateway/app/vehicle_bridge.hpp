@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 
+#include "cfguard/core/arbiter.hpp"
 #include "cfguard/dds/dds.hpp"
 #include "cfguard/session/session.hpp"
 
@@ -87,6 +88,7 @@ private:
     std::mutex mutex_;
     std::deque<msg::OverrideCommand> queue_;
     std::optional<std::uint32_t> last_executed_seq_;
+    std::optional<core::Action> last_sent_action_;
     struct Pending {
         msg::OverrideCommand command;
         std::uint16_t wire_sequence;

@@ -2,7 +2,7 @@
 # The `cfguard` umbrella CLI. The adapter code is a library so tests drive it directly.
 cfguard_add_library(cli_detect
   SOURCES jsonl_input.cpp event_output.cpp command_io.cpp detect_command.cpp
-          arbitrate_command.cpp unbalance_command.cpp
+          arbitrate_command.cpp unbalance_command.cpp up_command.cpp
   PUBLIC_DEPS cfguard::core_config
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 target_include_directories(cli_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -18,4 +18,10 @@ if(TARGET cfguard::session)
   target_include_directories(cli_link PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(cfguard PRIVATE cfguard::cli_link)
   target_compile_definitions(cfguard PRIVATE CFGUARD_HAVE_LINK=1)
+endif()
+
+# `cfguard echo` and `cfguard watch` speak DDS.
+if(TARGET cfguard::cli_dds)
+  target_link_libraries(cfguard PRIVATE cfguard::cli_dds)
+  target_compile_definitions(cfguard PRIVATE CFGUARD_HAVE_DDS=1)
 endif()

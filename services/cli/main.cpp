@@ -7,11 +7,16 @@
 #include "arbitrate_command.hpp"
 #include "detect_command.hpp"
 #include "unbalance_command.hpp"
-#ifdef CFGUARD_HAVE_LINK
+#include "up_command.hpp"
+
 #include <atomic>
 #include <csignal>
-
+#include <filesystem>
+#ifdef CFGUARD_HAVE_LINK
 #include "link_command.hpp"
+#endif
+#ifdef CFGUARD_HAVE_DDS
+#include "dds_tools.hpp"
 #endif
 
 namespace {
@@ -28,10 +33,15 @@ void add_common(CLI::App* cmd, cfguard::svc::CommandOptions& o) {
     cmd->add_flag("!--no-progress", o.progress, "Do not show progress on a terminal");
 }
 
-#ifdef CFGUARD_HAVE_LINK
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop.store(true); }
-#endif
+
+/// The directory of this executable: the services are beside it.
+std::string bin_dir() {
+    std::error_code ec;
+    const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+    return ec ? std::string(".") : self.parent_path().string();
+}
 
 }  // namespace
 
@@ -73,6 +83,48 @@ int main(int argc, char** argv) {
                      "Also write an estimate every N ms of vehicle time")
         ->check(CLI::Range(1, 86400000));
 
+    cfguard::svc::UpOptions up;
+    auto* up_cmd = app.add_subcommand(
+        "up",
+        "Start a lab (config/lab-sim.json): the simulator's vehicles if it lists any, the gateway, "
+        "detectors and arbiter, each restarted with back-off when it crashes; Ctrl-C stops all");
+    up_cmd->add_option("--config", up.config_path, "Lab file (JSON, config/lab.schema.json)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    up_cmd->add_option("--duration", up.duration_s, "Seconds to run (default: until Ctrl-C)")
+        ->check(CLI::Range(0.0, 864000.0));
+    up_cmd->add_flag("!--no-color", up.color, "No colours in the log prefixes");
+#ifdef CFGUARD_HAVE_DDS
+    const auto add_dds = [](CLI::App* cmd, cfguard::dds::ParticipantOptions& o) {
+        cmd->add_option("--domain", o.domain, "DDS domain id (default $CFGUARD_DOMAIN or 0)")
+            ->check(CLI::Range(0, 232));
+        cmd->add_option("--qos", o.qos_file, "QoS profile file (default config/qos/cfguard.xml)");
+        cmd->add_option("--partition", o.partitions, "DDS partition; repeatable");
+    };
+    cfguard::svc::EchoOptions echo;
+    auto* echo_cmd = app.add_subcommand(
+        "echo",
+        "Print each sample of a cfguard topic as one JSON line (state, innovation, imu, "
+        "decks, link, fault, unbalance, heartbeat, override, ack)");
+    echo_cmd->add_option("topic", echo.topic, "Topic: short name or cfguard/... name")->required();
+    echo_cmd->add_option("--vehicle", echo.vehicle, "Only this vehicle");
+    echo_cmd->add_option("--count", echo.count, "Stop after N samples");
+    echo_cmd->add_option("--duration", echo.duration_s, "Stop after S seconds")
+        ->check(CLI::Range(0.0, 864000.0));
+    add_dds(echo_cmd, echo.dds);
+    cfguard::svc::WatchOptions watch;
+    auto* watch_cmd = app.add_subcommand(
+        "watch",
+        "Live status line per vehicle from the DDS topics, then a timeline per vehicle: "
+        "faults, actions, phases, touchdown, override latencies");
+    watch_cmd->add_option("--duration", watch.duration_s, "Seconds to watch (default: Ctrl-C)")
+        ->check(CLI::Range(0.0, 864000.0));
+    watch_cmd->add_option("--interval", watch.interval_s, "Seconds between status lines")
+        ->capture_default_str()
+        ->check(CLI::Range(0.1, 3600.0));
+    watch_cmd->add_option("--json", watch.json_path, "Also write the summary as JSON here");
+    add_dds(watch_cmd, watch.dds);
+#endif
 #ifdef CFGUARD_HAVE_LINK
     cfguard::svc::LinkOptions link;
     auto* link_cmd = app.add_subcommand(
@@ -112,6 +164,19 @@ int main(int argc, char** argv) {
     if (unbalance_cmd->parsed()) {
         return cfguard::svc::run_unbalance(unbalance, std::cerr);
     }
+    if (up_cmd->parsed()) {
+        std::signal(SIGINT, on_signal);
+        std::signal(SIGTERM, on_signal);
+        return cfguard::svc::run_up(up, bin_dir(), std::cout, std::cerr, g_stop);
+    }
+#ifdef CFGUARD_HAVE_DDS
+    if (echo_cmd->parsed() || watch_cmd->parsed()) {
+        std::signal(SIGINT, on_signal);
+        std::signal(SIGTERM, on_signal);
+        return echo_cmd->parsed() ? cfguard::svc::run_echo(echo, std::cout, std::cerr, g_stop)
+                                  : cfguard::svc::run_watch(watch, std::cout, std::cerr, g_stop);
+    }
+#endif
 #ifdef CFGUARD_HAVE_LINK
     if (link_cmd->parsed()) {
         std::signal(SIGINT, on_signal);

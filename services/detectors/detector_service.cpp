@@ -244,7 +244,8 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
         dds::SampleMeta meta;
     };
     std::map<std::string, StreamMerge<Held>> merge;
-    const auto hold = std::chrono::milliseconds(reorder_ms);
+    // The deck service reads no updates: nothing to wait for.
+    const auto hold = std::chrono::milliseconds(which == DetectorService::kDeck ? 0 : reorder_ms);
     std::vector<msg::FaultEvent> out;
     const auto process_held = [&](const Held& h) {
         if (const auto* s = std::get_if<msg::State>(&h.item)) {
@@ -268,7 +269,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
                     auto& m = merge.try_emplace(vehicle, hold).first->second;
                     if constexpr (std::is_same_v<T, msg::InnovationBatch>) {
                         for (const auto& u : sample.updates()) {
-                            m.before_update(u.t_us(), process_held);
+                            m.before_update(u.t_us(), process_held, e.arrived);
                             core.on_update(vehicle, u, sample.received_ns(), e.meta, out);
                         }
                     } else {

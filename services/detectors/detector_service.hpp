@@ -7,6 +7,7 @@
 #include <iterator>
 #include <limits>
 #include <map>
+#include <optional>
 #include <queue>
 #include <string>
 #include <vector>
@@ -28,13 +29,16 @@ core::DetectorConfig config_for(DetectorService which, const core::DetectorConfi
 /// One vehicle's telemetry in vehicle-time order without delaying the fault path. The
 /// innovation updates (the run test's input) are processed as they arrive; state and deck
 /// samples, which the gateway publishes up to a batch ahead of the updates of the same instant
-/// (a batch carries ~20 ms), wait until the updates have passed their time, or until `hold` of
-/// host time has gone by (no updates at all: an outage).
+/// (a batch carries ~20 ms), wait until the updates have passed their time, until the updates
+/// have gone quiet for `quiet` (an outage), or at most `hold` of host time (a vehicle without
+/// the innovation stream: then the deck service, which reads no updates, holds nothing).
 template <class T>
 class StreamMerge {
 public:
     using Clock = std::chrono::steady_clock;
-    explicit StreamMerge(std::chrono::milliseconds hold) : hold_(hold) {}
+    explicit StreamMerge(std::chrono::milliseconds hold,
+                         std::chrono::milliseconds quiet = std::chrono::milliseconds(80))
+        : hold_(hold), quiet_(quiet) {}
 
     /// A state or deck sample: to `f` at once when the updates have passed its time, else held.
     template <class F>
@@ -51,7 +55,8 @@ public:
     }
     /// Before an update at t_us: the held samples up to t_us, in order.
     template <class F>
-    void before_update(std::int64_t t_us, F&& f) {
+    void before_update(std::int64_t t_us, F&& f, Clock::time_point arrived = Clock::now()) {
+        last_update_arrived_ = arrived;
         updates_t_us_ = std::max(updates_t_us_, t_us);
         while (!held_.empty() && held_.front().t_us <= t_us) {
             Held h = std::move(held_.front());
@@ -59,10 +64,13 @@ public:
             f(h.item);
         }
     }
-    /// Held samples whose hold has run out, oldest first.
+    /// Held samples whose hold has run out, or all of them when the updates are quiet.
     template <class F>
     void expire(Clock::time_point now, F&& f) {
-        while (!held_.empty() && held_.front().arrived + hold_ <= now) {
+        // Before the first update nothing says the stream is quiet: the first batch may still
+        // be on its way, so states wait for it (at most the hold).
+        const bool quiet = last_update_arrived_ && now - *last_update_arrived_ >= quiet_;
+        while (!held_.empty() && (quiet || held_.front().arrived + hold_ <= now)) {
             Held h = std::move(held_.front());
             held_.pop_front();
             f(h.item);
@@ -77,6 +85,8 @@ private:
         T item;
     };
     std::chrono::milliseconds hold_;
+    std::chrono::milliseconds quiet_;
+    std::optional<Clock::time_point> last_update_arrived_;
     std::int64_t updates_t_us_ = std::numeric_limits<std::int64_t>::min();
     std::deque<Held> held_;
 };

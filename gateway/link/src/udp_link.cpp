@@ -69,7 +69,8 @@ public:
                                         socklen_t* from_len) {
         const auto deadline = std::chrono::steady_clock::now() + timeout;
         for (;;) {
-            const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+            // Rounded up: truncating 0.9 ms to 0 would turn every short wait into a busy poll.
+            const auto left = std::chrono::ceil<std::chrono::milliseconds>(
                 deadline - std::chrono::steady_clock::now());
             pollfd pfd{socket_.fd(), POLLIN, 0};
             const int ready =

@@ -54,25 +54,57 @@ TEST(DetectorServiceConfig, EachServiceRunsOnlyItsDetectors) {
 }
 
 TEST(StreamMerge, StatesWaitForTheUpdatesOfTheirTimeAndUpdatesNeverWait) {
-    StreamMerge<int> m(50ms);
+    StreamMerge<int> m(250ms, 80ms);
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<int> out;
     const auto take = [&](int v) { out.push_back(v); };
+    m.before_update(90, take, t0);    // the stream is flowing
     m.push_held(110, 110, t0, take);  // a state ahead of the updates
     m.push_held(100, 100, t0, take);  // and one overtaken by it
     EXPECT_TRUE(out.empty());
-    m.before_update(95, take);  // an update older than both: they still wait
+    m.before_update(95, take, t0 + 10ms);  // an update older than both: they still wait
     EXPECT_TRUE(out.empty());
-    m.before_update(105, take);  // the updates passed 100
+    m.before_update(105, take, t0 + 20ms);  // the updates passed 100
     EXPECT_EQ(out, (std::vector<int>{100}));
     m.push_held(103, 103, t0, take);  // already passed: at once
     EXPECT_EQ(out, (std::vector<int>{100, 103}));
-    // No more updates (an outage): the held state goes when its hold runs out.
-    m.expire(t0 + 40ms, take);
+    // The updates stop (an outage): 80 ms after the last one the held state goes.
+    m.expire(t0 + 90ms, take);
     EXPECT_EQ(out.size(), 2u);
-    m.expire(t0 + 50ms, take);
+    m.expire(t0 + 100ms, take);
     EXPECT_EQ(out, (std::vector<int>{100, 103, 110}));
     EXPECT_EQ(m.held(), 0u);
+}
+
+TEST(StreamMerge, BeforeTheFirstUpdateStatesWaitForIt) {
+    StreamMerge<int> m(250ms, 80ms);
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<int> out;
+    const auto take = [&](int v) { out.push_back(v); };
+    m.push_held(110, 110, t0, take);
+    m.expire(t0 + 100ms, take);
+    EXPECT_TRUE(out.empty()) << "the first batch may still be on its way";
+    m.before_update(100, take, t0 + 120ms);  // it was: an update older than the state
+    m.before_update(115, take, t0 + 120ms);
+    EXPECT_EQ(out, (std::vector<int>{110}));
+    // With a hold of 0 (the deck service), nothing waits.
+    StreamMerge<int> none(0ms, 80ms);
+    none.push_held(5, 5, t0, take);
+    none.expire(t0, take);
+    EXPECT_EQ(out, (std::vector<int>{110, 5}));
+}
+
+TEST(StreamMerge, AStateWaitsAtMostTheHold) {
+    StreamMerge<int> m(250ms, 80ms);
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<int> out;
+    const auto take = [&](int v) { out.push_back(v); };
+    m.push_held(500, 500, t0, take);
+    for (int i = 1; i <= 30; ++i) {  // updates keep coming but never reach t = 500
+        m.before_update(100 + i, take, t0 + i * 10ms);
+        m.expire(t0 + i * 10ms, take);
+    }
+    EXPECT_EQ(out, (std::vector<int>{500}));
 }
 
 TEST(DetectorCore, AnOutageBecomesOneFaultEventWithItsCauseChain) {

@@ -1,0 +1,476 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "up_command.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <sstream>
+#include <thread>
+
+namespace cfguard::svc {
+
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct LabError {
+    std::string pointer;
+    std::string reason;
+};
+
+void check_keys(const json& j, const std::string& at, std::initializer_list<const char*> keys) {
+    for (const auto& [k, v] : j.items()) {
+        bool known = k == "$schema" || k == "description";
+        for (const char* key : keys) {
+            known = known || k == key;
+        }
+        if (!known) {
+            throw LabError{at + "/" + k, "unknown key"};
+        }
+    }
+}
+
+std::string string_at(const json& j, const std::string& at) {
+    if (!j.is_string() || j.get<std::string>().empty()) {
+        throw LabError{at, "must be a non-empty string"};
+    }
+    return j.get<std::string>();
+}
+
+std::vector<std::string> strings_at(const json& j, const std::string& at) {
+    if (!j.is_array()) {
+        throw LabError{at, "must be an array of strings"};
+    }
+    std::vector<std::string> out;
+    for (std::size_t i = 0; i < j.size(); ++i) {
+        if (!j[i].is_string()) {
+            throw LabError{at + "/" + std::to_string(i), "must be a string"};
+        }
+        out.push_back(j[i].get<std::string>());
+    }
+    return out;
+}
+
+double number_at(const json& j, const std::string& at, double lo, double hi) {
+    if (!j.is_number() || j.get<double>() < lo || j.get<double>() > hi) {
+        throw LabError{at, "must be a number in " + std::to_string(lo) + ".." + std::to_string(hi)};
+    }
+    return j.get<double>();
+}
+
+const char* kColors[] = {"\033[36m", "\033[33m", "\033[35m", "\033[32m", "\033[34m", "\033[31m"};
+
+struct Child {
+    explicit Child(LabService s) : service(std::move(s)) {}
+    LabService service;
+    std::string path;
+    pid_t pid = -1;
+    int fd = -1;
+    std::string partial;
+    int restarts = 0;
+    Clock::time_point started{};
+    Clock::time_point next_start{};
+    bool finished = false;  // exited and not to be restarted
+    const char* color = "";
+};
+
+std::vector<char*> argv_of(const std::string& path, const std::vector<std::string>& args,
+                           std::vector<std::string>& storage) {
+    storage.clear();
+    storage.push_back(path);
+    storage.insert(storage.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& s : storage) {
+        argv.push_back(s.data());
+    }
+    argv.push_back(nullptr);
+    return argv;
+}
+
+bool spawn(Child& c, std::ostream& err) {
+    int fds[2];
+    if (::pipe2(fds, O_CLOEXEC) != 0) {
+        err << "cfguard up: pipe: " << std::strerror(errno) << '\n';
+        return false;
+    }
+    std::vector<std::string> storage;
+    auto argv = argv_of(c.path, c.service.args, storage);
+    const pid_t parent = ::getpid();
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+        err << "cfguard up: fork: " << std::strerror(errno) << '\n';
+        ::close(fds[0]);
+        ::close(fds[1]);
+        return false;
+    }
+    if (pid == 0) {
+        // No orphans: the child goes when cfguard up goes, even on SIGKILL.
+        ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+        if (::getppid() != parent) {
+            ::_exit(127);
+        }
+        ::dup2(fds[1], STDOUT_FILENO);
+        ::dup2(fds[1], STDERR_FILENO);
+        ::signal(SIGINT, SIG_DFL);
+        ::signal(SIGTERM, SIG_DFL);
+        ::execv(c.path.c_str(), argv.data());
+        const std::string msg =
+            std::string("cannot run ") + c.path + ": " + std::strerror(errno) + "\n";
+        static_cast<void>(::write(STDERR_FILENO, msg.data(), msg.size()));
+        ::_exit(127);
+    }
+    ::close(fds[1]);
+    ::fcntl(fds[0], F_SETFL, O_NONBLOCK);
+    c.pid = pid;
+    c.fd = fds[0];
+    c.started = Clock::now();
+    return true;
+}
+
+void print_lines(Child& c, std::ostream& out, bool color, bool flush_partial) {
+    std::size_t start = 0;
+    for (;;) {
+        const auto nl = c.partial.find('\n', start);
+        if (nl == std::string::npos) {
+            break;
+        }
+        out << (color ? c.color : "") << '[' << c.service.name << ']' << (color ? "\033[0m" : "")
+            << ' ' << c.partial.substr(start, nl - start) << '\n';
+        start = nl + 1;
+    }
+    c.partial.erase(0, start);
+    if (flush_partial && !c.partial.empty()) {
+        out << '[' << c.service.name << "] " << c.partial << '\n';
+        c.partial.clear();
+    }
+    out.flush();
+}
+
+void drain(Child& c, std::ostream& out, bool color) {
+    if (c.fd < 0) {
+        return;
+    }
+    char buf[4096];
+    for (;;) {
+        const ssize_t n = ::read(c.fd, buf, sizeof buf);
+        if (n > 0) {
+            c.partial.append(buf, static_cast<std::size_t>(n));
+            continue;
+        }
+        if (n == 0) {  // the child closed its end
+            ::close(c.fd);
+            c.fd = -1;
+        }
+        break;
+    }
+    print_lines(c, out, color, c.fd < 0);
+}
+
+std::string describe(int status) {
+    if (WIFEXITED(status)) {
+        return "exited with code " + std::to_string(WEXITSTATUS(status));
+    }
+    if (WIFSIGNALED(status)) {
+        return std::string("killed by signal ") + ::strsignal(WTERMSIG(status));
+    }
+    return "stopped";
+}
+
+}  // namespace
+
+std::variant<LabConfig, std::string> parse_lab(const std::string& text,
+                                               const std::string& base_dir) {
+    const json j = json::parse(text, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) {
+        return std::string("not a JSON object");
+    }
+    LabConfig lab;
+    try {
+        check_keys(
+            j, "",
+            {"domain", "qos_file", "participant_profile", "partitions", "simulator", "services"});
+        if (j.contains("domain")) {
+            lab.domain = static_cast<int>(number_at(j["domain"], "/domain", 0, 232));
+        }
+        if (j.contains("qos_file")) {
+            lab.qos_file = string_at(j["qos_file"], "/qos_file");
+        }
+        if (j.contains("participant_profile")) {
+            lab.participant_profile = string_at(j["participant_profile"], "/participant_profile");
+        }
+        if (j.contains("partitions")) {
+            lab.partitions = strings_at(j["partitions"], "/partitions");
+        }
+        if (j.contains("simulator")) {
+            const json& s = j["simulator"];
+            if (!s.is_object()) {
+                throw LabError{"/simulator", "must be an object"};
+            }
+            check_keys(s, "/simulator", {"port", "speed", "args", "vehicles"});
+            if (s.contains("port")) {
+                lab.sim_port = static_cast<int>(number_at(s["port"], "/simulator/port", 1, 65000));
+            }
+            if (s.contains("speed")) {
+                lab.sim_speed = number_at(s["speed"], "/simulator/speed", 0.01, 100);
+            }
+            if (s.contains("args")) {
+                lab.sim_args = strings_at(s["args"], "/simulator/args");
+            }
+            if (!s.contains("vehicles") || !s["vehicles"].is_array() || s["vehicles"].empty()) {
+                throw LabError{"/simulator/vehicles", "must be a non-empty array"};
+            }
+            for (std::size_t i = 0; i < s["vehicles"].size(); ++i) {
+                const std::string at = "/simulator/vehicles/" + std::to_string(i);
+                const json& v = s["vehicles"][i];
+                if (!v.is_object()) {
+                    throw LabError{at, "must be an object"};
+                }
+                check_keys(v, at, {"name", "scenario"});
+                LabVehicle lv{string_at(v.value("name", json()), at + "/name"),
+                              string_at(v.value("scenario", json()), at + "/scenario")};
+                if (lv.name.size() > 11) {
+                    throw LabError{at + "/name", "at most 11 characters (the DDS key)"};
+                }
+                std::filesystem::path p(lv.scenario);
+                if (p.is_relative()) {
+                    p = std::filesystem::path(base_dir) / p;
+                }
+                if (!std::filesystem::exists(p)) {
+                    throw LabError{at + "/scenario", "no such file: " + p.string()};
+                }
+                lv.scenario = p.string();
+                lab.vehicles.push_back(std::move(lv));
+            }
+        }
+        if (!j.contains("services") || !j["services"].is_array() || j["services"].empty()) {
+            throw LabError{"/services", "must be a non-empty array"};
+        }
+        for (std::size_t i = 0; i < j["services"].size(); ++i) {
+            const std::string at = "/services/" + std::to_string(i);
+            const json& s = j["services"][i];
+            if (!s.is_object()) {
+                throw LabError{at, "must be an object"};
+            }
+            check_keys(s, at, {"name", "program", "args", "restart"});
+            LabService svc;
+            svc.program = string_at(s.value("program", json()), at + "/program");
+            svc.name = s.contains("name") ? string_at(s["name"], at + "/name") : svc.program;
+            if (s.contains("args")) {
+                svc.args = strings_at(s["args"], at + "/args");
+            }
+            if (s.contains("restart")) {
+                const std::string r = string_at(s["restart"], at + "/restart");
+                if (r == "never") {
+                    svc.restart = RestartPolicy::kNever;
+                } else if (r == "on-failure") {
+                    svc.restart = RestartPolicy::kOnFailure;
+                } else if (r == "always") {
+                    svc.restart = RestartPolicy::kAlways;
+                } else {
+                    throw LabError{at + "/restart", "must be never, on-failure or always"};
+                }
+            }
+            lab.services.push_back(std::move(svc));
+        }
+    } catch (const LabError& e) {
+        return (e.pointer.empty() ? std::string("/") : e.pointer) + ": " + e.reason;
+    }
+    return lab;
+}
+
+int run_up(const UpOptions& o, const std::string& bin_dir, std::ostream& out, std::ostream& err,
+           const std::atomic<bool>& stop) {
+    std::ifstream f(o.config_path, std::ios::binary);
+    if (!f) {
+        err << "cfguard up: cannot read " << o.config_path << '\n';
+        return 2;
+    }
+    std::stringstream text;
+    text << f.rdbuf();
+    const auto base = std::filesystem::path(o.config_path).parent_path();
+    auto parsed = parse_lab(text.str(), base.empty() ? "." : base.string());
+    if (auto* e = std::get_if<std::string>(&parsed)) {
+        err << "cfguard up: " << o.config_path << ": " << *e << '\n';
+        return 2;
+    }
+    const LabConfig& lab = std::get<LabConfig>(parsed);
+
+    // The children's environment: the lab's domain and DDS profile.
+    ::setenv("CFGUARD_DOMAIN", std::to_string(lab.domain).c_str(), 1);
+    if (!lab.participant_profile.empty()) {
+        ::setenv("CFGUARD_PARTICIPANT_PROFILE", lab.participant_profile.c_str(), 1);
+    }
+    if (lab.qos_file) {
+        ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", lab.qos_file->c_str(), 1);
+    }
+
+    std::vector<Child> children;
+    std::vector<std::string> uris;
+    if (!lab.vehicles.empty()) {
+        LabService sim{"sim",
+                       "cfguard-sim",
+                       {"serve", "--port", std::to_string(lab.sim_port)},
+                       RestartPolicy::kNever};
+        std::ostringstream speed;
+        speed << lab.sim_speed;
+        sim.args.insert(sim.args.end(), {"--speed", speed.str()});
+        for (std::size_t i = 0; i < lab.vehicles.size(); ++i) {
+            sim.args.insert(sim.args.end(), {"--scenario", lab.vehicles[i].scenario});
+            uris.push_back(lab.vehicles[i].name + "=udp://127.0.0.1:" +
+                           std::to_string(lab.sim_port + static_cast<int>(i)));
+        }
+        sim.args.insert(sim.args.end(), lab.sim_args.begin(), lab.sim_args.end());
+        children.emplace_back(std::move(sim));
+    }
+    for (const auto& s : lab.services) {
+        Child c(s);
+        if (s.program.rfind("cfguard-", 0) == 0 && s.program != "cfguard-sim") {
+            for (const auto& p : lab.partitions) {
+                c.service.args.insert(c.service.args.end(), {"--partition", p});
+            }
+        }
+        if (s.program == "cfguard-gateway") {
+            for (const auto& u : uris) {
+                c.service.args.insert(c.service.args.end(), {"--uri", u});
+            }
+        }
+        children.push_back(std::move(c));
+    }
+    for (std::size_t i = 0; i < children.size(); ++i) {
+        Child& c = children[i];
+        c.path = c.service.program.find('/') == std::string::npos
+                     ? (std::filesystem::path(bin_dir) / c.service.program).string()
+                     : c.service.program;
+        c.color = kColors[i % std::size(kColors)];
+        if (::access(c.path.c_str(), X_OK) != 0) {
+            err << "cfguard up: " << c.service.name << ": cannot run " << c.path << '\n';
+            return 1;
+        }
+    }
+    err << "cfguard up: " << children.size() << " processes on DDS domain " << lab.domain
+        << (lab.vehicles.empty()
+                ? ""
+                : ", " + std::to_string(lab.vehicles.size()) + " simulated vehicles")
+        << "; Ctrl-C stops them all\n";
+    for (auto& c : children) {
+        if (!spawn(c, err)) {
+            return 1;
+        }
+        if (&c == &children.front() && !lab.vehicles.empty()) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the sim binds first
+        }
+    }
+    const auto begin = Clock::now();
+    bool stopping = false;
+    Clock::time_point stop_deadline{};
+    for (;;) {
+        std::vector<pollfd> pfds;
+        for (auto& c : children) {
+            if (c.fd >= 0) {
+                pfds.push_back({c.fd, POLLIN, 0});
+            }
+        }
+        ::poll(pfds.data(), pfds.size(), 100);
+        for (auto& c : children) {
+            drain(c, out, o.color);
+        }
+        const auto now = Clock::now();
+        // Exits and restarts.
+        for (auto& c : children) {
+            if (c.pid <= 0) {
+                continue;
+            }
+            int status = 0;
+            if (::waitpid(c.pid, &status, WNOHANG) != c.pid) {
+                continue;
+            }
+            drain(c, out, o.color);
+            c.pid = -1;
+            const bool failed = !(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+            const bool restart =
+                !stopping && (c.service.restart == RestartPolicy::kAlways ||
+                              (c.service.restart == RestartPolicy::kOnFailure && failed));
+            err << "cfguard up: " << c.service.name << " " << describe(status);
+            if (restart) {
+                // Back-off: 0.5 s doubling to 8 s; a run of 30 s resets it.
+                if (now - c.started > std::chrono::seconds(30)) {
+                    c.restarts = 0;
+                }
+                const auto delay = std::chrono::milliseconds(500 << std::min(c.restarts, 4));
+                ++c.restarts;
+                c.next_start = now + delay;
+                err << "; restarting in " << delay.count() << " ms";
+            } else {
+                c.finished = true;
+            }
+            err << '\n';
+        }
+        for (auto& c : children) {
+            if (c.pid <= 0 && !c.finished && !stopping && now >= c.next_start) {
+                if (c.fd >= 0) {
+                    ::close(c.fd);
+                    c.fd = -1;
+                }
+                spawn(c, err);
+            }
+        }
+        const bool timed_out =
+            o.duration_s > 0.0 && now - begin >= std::chrono::duration<double>(o.duration_s);
+        if (!stopping && (stop.load() || timed_out)) {
+            stopping = true;
+            stop_deadline = now + std::chrono::seconds(5);
+            err << "cfguard up: stopping\n";
+            for (auto& c : children) {
+                if (c.pid > 0) {
+                    ::kill(c.pid, SIGTERM);
+                }
+            }
+        }
+        bool alive = false;
+        for (const auto& c : children) {
+            alive = alive || c.pid > 0;
+        }
+        if (stopping && !alive) {
+            break;
+        }
+        if (stopping && now >= stop_deadline) {
+            for (auto& c : children) {
+                if (c.pid > 0) {
+                    err << "cfguard up: " << c.service.name << " did not stop in 5 s: SIGKILL\n";
+                    ::kill(c.pid, SIGKILL);
+                }
+            }
+            stop_deadline = now + std::chrono::seconds(5);
+        }
+        if (!stopping && !alive) {
+            bool pending = false;
+            for (const auto& c : children) {
+                pending = pending || !c.finished;
+            }
+            if (!pending) {
+                err << "cfguard up: every process has ended\n";
+                break;
+            }
+        }
+    }
+    for (auto& c : children) {
+        drain(c, out, o.color);
+        if (c.fd >= 0) {
+            ::close(c.fd);
+        }
+    }
+    return 0;
+}
+
+}  // namespace cfguard::svc

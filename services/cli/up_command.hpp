@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <atomic>
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace cfguard::svc {
+
+enum class RestartPolicy { kNever, kOnFailure, kAlways };
+
+struct LabService {
+    std::string name;     // log prefix
+    std::string program;  // looked up beside the cfguard binary unless it contains a '/'
+    std::vector<std::string> args;
+    RestartPolicy restart = RestartPolicy::kOnFailure;
+};
+
+struct LabVehicle {
+    std::string name;
+    std::string scenario;
+};
+
+/// A lab file (config/lab-sim.json; schema config/lab.schema.json).
+struct LabConfig {
+    int domain = 0;
+    std::optional<std::string> qos_file;
+    std::string participant_profile;  // empty: the services' default
+    std::vector<std::string> partitions;
+    std::vector<LabService> services;
+    /// Simulated vehicles: `cfguard-sim serve` is started first and every cfguard-gateway gets
+    /// their URIs.
+    std::vector<LabVehicle> vehicles;
+    int sim_port = 19850;
+    double sim_speed = 1.0;
+    std::vector<std::string> sim_args;
+};
+
+/// Parses a lab file strictly: unknown keys, wrong types and bad values are errors naming the
+/// JSON pointer. Relative scenario paths are taken from `base_dir` (the lab file's directory).
+std::variant<LabConfig, std::string> parse_lab(const std::string& text,
+                                               const std::string& base_dir);
+
+struct UpOptions {
+    std::string config_path;
+    double duration_s = 0.0;  // 0: until SIGINT/SIGTERM
+    bool color = true;
+};
+
+/// `cfguard up`: starts the lab's processes, prefixes their output, restarts crashed ones with
+/// back-off, and stops everything on SIGINT/SIGTERM (or after the duration). Exit code 0 after
+/// a clean stop, 1 when a process could not be started, 2 for a bad lab file.
+int run_up(const UpOptions& options, const std::string& bin_dir, std::ostream& out,
+           std::ostream& err, const std::atomic<bool>& stop);
+
+}  // namespace cfguard::svc

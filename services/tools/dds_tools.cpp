@@ -1,0 +1,327 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "dds_tools.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <ostream>
+#include <thread>
+
+#include "msg_json.hpp"
+
+namespace cfguard::svc {
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+
+namespace {
+
+struct TopicName {
+    const char* short_name;
+    const char* full;
+};
+constexpr TopicName kTopics[] = {
+    {"state", dds::topic::kState},
+    {"innovation", dds::topic::kInnovation},
+    {"imu", dds::topic::kImu},
+    {"decks", dds::topic::kDecks},
+    {"link", dds::topic::kLink},
+    {"fault", dds::topic::kFault},
+    {"unbalance", dds::topic::kUnbalance},
+    {"heartbeat", dds::topic::kHeartbeat},
+    {"override", dds::topic::kOverride},
+    {"ack", dds::topic::kAck},
+};
+
+const char* profile_of(const std::string& full) {
+    if (full == dds::topic::kUnbalance) {
+        return "health_reader";
+    }
+    static std::map<std::string, std::string> profiles;
+    for (const auto& t : kTopics) {
+        profiles.try_emplace(t.full, std::string(t.short_name) + "_reader");
+    }
+    return profiles.at(full).c_str();
+}
+
+std::unique_ptr<dds::Participant> participant_for(dds::ParticipantOptions o, const char* service,
+                                                  std::ostream& err) {
+    o.service = service;
+    auto p = dds::Participant::create(o);
+    if (auto* e = std::get_if<std::string>(&p)) {
+        err << "cfguard: " << *e << '\n';
+        return nullptr;
+    }
+    return std::move(std::get<std::unique_ptr<dds::Participant>>(p));
+}
+
+template <class T>
+int echo_typed(dds::Participant& p, const EchoOptions& o, const std::string& topic,
+               std::ostream& out, std::ostream& err, const std::atomic<bool>& stop) {
+    std::mutex m;
+    std::size_t printed = 0;
+    auto reader = p.reader<T>(topic, profile_of(topic), [&](T&& sample, const dds::SampleMeta&) {
+        json j = to_json(sample);
+        if (!o.vehicle.empty() && j.value("vehicle", std::string()) != o.vehicle) {
+            return;
+        }
+        std::lock_guard lock(m);
+        if (o.count > 0 && printed >= o.count) {
+            return;
+        }
+        out << j.dump() << '\n';
+        out.flush();
+        ++printed;
+    });
+    if (auto* e = std::get_if<std::string>(&reader)) {
+        err << "cfguard echo: " << *e << '\n';
+        return 1;
+    }
+    const auto start = std::chrono::steady_clock::now();
+    while (!stop.load()) {
+        {
+            std::lock_guard lock(m);
+            if (o.count > 0 && printed >= o.count) {
+                break;
+            }
+        }
+        if (o.duration_s > 0.0 && std::chrono::steady_clock::now() - start >=
+                                      std::chrono::duration<double>(o.duration_s)) {
+            break;
+        }
+        std::this_thread::sleep_for(20ms);
+    }
+    return 0;
+}
+
+}  // namespace
+
+std::optional<std::string> resolve_topic(const std::string& name) {
+    for (const auto& t : kTopics) {
+        if (name == t.short_name || name == t.full) {
+            return std::string(t.full);
+        }
+    }
+    return std::nullopt;
+}
+
+int run_echo(const EchoOptions& o, std::ostream& out, std::ostream& err,
+             const std::atomic<bool>& stop) {
+    const auto topic = resolve_topic(o.topic);
+    if (!topic) {
+        err << "cfguard echo: unknown topic '" << o.topic << "'; one of:";
+        for (const auto& t : kTopics) {
+            err << ' ' << t.short_name;
+        }
+        err << " (or the full cfguard/... name)\n";
+        return 2;
+    }
+    auto p = participant_for(o.dds, "cfguard-echo", err);
+    if (!p) {
+        return 1;
+    }
+    const std::string& t = *topic;
+    if (t == dds::topic::kState) return echo_typed<msg::State>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kInnovation)
+        return echo_typed<msg::InnovationBatch>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kImu) return echo_typed<msg::ImuBatch>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kDecks) return echo_typed<msg::Decks>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kLink) return echo_typed<msg::LinkStatus>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kFault) return echo_typed<msg::FaultEvent>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kUnbalance)
+        return echo_typed<msg::UnbalanceHealth>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kHeartbeat) return echo_typed<msg::Heartbeat>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kOverride)
+        return echo_typed<msg::OverrideCommand>(*p, o, t, out, err, stop);
+    return echo_typed<msg::OverrideAck>(*p, o, t, out, err, stop);
+}
+
+namespace {
+
+struct TimelineEntry {
+    std::int64_t t_us;
+    std::string text;
+};
+
+struct VehicleView {
+    bool flew = false;
+    bool flying = false;
+    std::optional<std::int64_t> landed_t_us;
+    std::int64_t t_us = 0;
+    float z = 0.0f;
+    std::map<std::string, bool> faults;  // kind → active
+    std::vector<std::string> fault_kinds_seen;
+    std::string action = "none";
+    std::string phase = "-";
+    std::int64_t command_t_us = 0;
+    std::vector<TimelineEntry> timeline;
+    std::vector<std::string> actions;
+    std::vector<double> detect_to_sent_ms;
+    std::vector<double> telemetry_to_acked_ms;
+};
+
+double ms_between(std::uint64_t a, std::uint64_t b) {
+    return a == 0 || b == 0 || b < a ? -1.0 : static_cast<double>(b - a) / 1e6;
+}
+
+std::string fmt(const char* format, double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, format, v);
+    return buf;
+}
+
+}  // namespace
+
+int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
+              const std::atomic<bool>& stop) {
+    auto p = participant_for(o.dds, "cfguard-watch", err);
+    if (!p) {
+        return 1;
+    }
+    std::mutex m;
+    std::map<std::string, VehicleView> vehicles;
+    auto states = p->reader<msg::State>(dds::topic::kState, "state_reader",
+                                        [&](msg::State&& s, const dds::SampleMeta&) {
+                                            std::lock_guard lock(m);
+                                            VehicleView& v = vehicles[s.vehicle().c_str()];
+                                            v.t_us = s.t_us();
+                                            v.z = s.pos_m()[2];
+                                            if (v.flying && !s.flying() && !v.landed_t_us) {
+                                                v.landed_t_us = s.t_us();
+                                                v.timeline.push_back({s.t_us(), "on the ground"});
+                                            }
+                                            v.flew = v.flew || s.flying();
+                                            v.flying = s.flying();
+                                        });
+    auto faults = p->reader<msg::FaultEvent>(
+        dds::topic::kFault, "fault_reader", [&](msg::FaultEvent&& f, const dds::SampleMeta&) {
+            std::lock_guard lock(m);
+            VehicleView& v = vehicles[f.vehicle().c_str()];
+            const std::string kind = f.kind().c_str();
+            v.faults[kind] = f.active();
+            if (f.active()) {
+                v.fault_kinds_seen.push_back(kind);
+            }
+            v.timeline.push_back({f.t_us(), "fault " + kind + " " +
+                                                (f.active() ? "active" : "cleared") + " (" +
+                                                f.detector().c_str() + ", " + f.channel().c_str() +
+                                                fmt(", statistic %.3g", f.statistic()) +
+                                                fmt(" > %.3g)", f.threshold())});
+        });
+    auto commands = p->reader<msg::OverrideCommand>(
+        dds::topic::kOverride, "override_reader",
+        [&](msg::OverrideCommand&& c, const dds::SampleMeta&) {
+            std::lock_guard lock(m);
+            VehicleView& v = vehicles[c.vehicle().c_str()];
+            v.action = action_name(c.action());
+            v.phase = c.phase().c_str();
+            v.actions.push_back(v.action);
+            v.command_t_us = c.t_us();
+            v.timeline.push_back({c.t_us(), std::string("action ") + v.action + " (" +
+                                                c.reason().c_str() + "), phase " + v.phase +
+                                                (c.shadow() ? " [shadow]" : "")});
+        });
+    auto acks = p->reader<msg::OverrideAck>(
+        dds::topic::kAck, "ack_reader", [&](msg::OverrideAck&& a, const dds::SampleMeta&) {
+            std::lock_guard lock(m);
+            VehicleView& v = vehicles[a.vehicle().c_str()];
+            const auto& h = a.hops();
+            const double d2s = ms_between(h.detected_ns(), h.override_sent_ns());
+            const double t2a = ms_between(h.telemetry_received_ns(), h.acked_ns());
+            if (std::string(a.via().c_str()) == "extension") {
+                if (d2s >= 0) {
+                    v.detect_to_sent_ms.push_back(d2s);
+                }
+                if (t2a >= 0) {
+                    v.telemetry_to_acked_ms.push_back(t2a);
+                }
+                v.timeline.push_back(
+                    {v.command_t_us,
+                     std::string("override ") + ack_name(a.status()) + " by the vehicle" +
+                         (d2s >= 0 ? fmt(": detection to override sent %.1f ms", d2s) : "") +
+                         (t2a >= 0 ? fmt(", telemetry to ack %.1f ms", t2a) : "")});
+            }
+        });
+    for (const auto* e : {std::get_if<std::string>(&states), std::get_if<std::string>(&faults),
+                          std::get_if<std::string>(&commands), std::get_if<std::string>(&acks)}) {
+        if (e != nullptr) {
+            err << "cfguard watch: " << *e << '\n';
+            return 1;
+        }
+    }
+    const auto start = std::chrono::steady_clock::now();
+    auto next = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                            std::chrono::duration<double>(o.interval_s));
+    while (!stop.load()) {
+        const auto now = std::chrono::steady_clock::now();
+        if (o.duration_s > 0.0 && now - start >= std::chrono::duration<double>(o.duration_s)) {
+            break;
+        }
+        if (now >= next) {
+            std::lock_guard lock(m);
+            const double t = std::chrono::duration<double>(now - start).count();
+            for (const auto& [name, v] : vehicles) {
+                std::string active;
+                for (const auto& [kind, on] : v.faults) {
+                    if (on) {
+                        active += (active.empty() ? "" : ",") + kind;
+                    }
+                }
+                char line[200];
+                std::snprintf(
+                    line, sizeof line, "%6.1f s  %-11s %-9s z %5.2f m  faults %-14s action %s (%s)",
+                    t, name.c_str(), v.landed_t_us ? "landed" : (v.flying ? "flying" : "ground"),
+                    static_cast<double>(v.z), active.empty() ? "-" : active.c_str(),
+                    v.action.c_str(), v.phase.c_str());
+                out << line << '\n';
+            }
+            out.flush();
+            next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                std::chrono::duration<double>(o.interval_s));
+        }
+        std::this_thread::sleep_for(20ms);
+    }
+    // Stop the readers before reading what they filled.
+    states = std::string();
+    faults = std::string();
+    commands = std::string();
+    acks = std::string();
+    json summary = json::object();
+    out << "\nTimeline (vehicle time)\n";
+    for (auto& [name, v] : vehicles) {
+        out << name << ":\n";
+        std::stable_sort(v.timeline.begin(), v.timeline.end(),
+                         [](const auto& a, const auto& b) { return a.t_us < b.t_us; });
+        if (v.timeline.empty()) {
+            out << "  no fault, no action\n";
+        }
+        for (const auto& e : v.timeline) {
+            out << fmt("  %7.2f s  ", static_cast<double>(e.t_us) / 1e6) << e.text << '\n';
+        }
+        json j = {{"flew", v.flew},
+                  {"landed", v.landed_t_us.has_value()},
+                  {"faults", v.fault_kinds_seen},
+                  {"actions", v.actions},
+                  {"detect_to_override_sent_ms", v.detect_to_sent_ms},
+                  {"telemetry_to_ack_ms", v.telemetry_to_acked_ms}};
+        if (v.landed_t_us) {
+            j["landed_t_s"] = static_cast<double>(*v.landed_t_us) / 1e6;
+        }
+        summary[name] = std::move(j);
+    }
+    if (!o.json_path.empty()) {
+        std::ofstream f(o.json_path, std::ios::trunc);
+        f << json{{"vehicles", summary}}.dump(2) << '\n';
+        if (!f) {
+            err << "cfguard watch: cannot write " << o.json_path << '\n';
+            return 1;
+        }
+    }
+    return 0;
+}
+
+}  // namespace cfguard::svc

@@ -1,0 +1,210 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "msg_json.hpp"
+
+namespace cfguard::svc {
+
+using nlohmann::json;
+
+namespace {
+
+template <std::size_t N>
+std::string str(const eprosima::fastrtps::fixed_string<N>& s) {
+    return s.c_str();
+}
+
+json hops(const msg::Hops& h) {
+    return {{"telemetry_received_ns", h.telemetry_received_ns()},
+            {"telemetry_published_ns", h.telemetry_published_ns()},
+            {"detected_ns", h.detected_ns()},
+            {"arbitrated_ns", h.arbitrated_ns()},
+            {"override_sent_ns", h.override_sent_ns()},
+            {"acked_ns", h.acked_ns()}};
+}
+
+const char* channel_name(msg::Channel c) {
+    switch (c) {
+        case msg::CHANNEL_SWEEP:
+            return "sweep";
+        case msg::CHANNEL_HEADING:
+            return "heading";
+        case msg::CHANNEL_POSITION:
+            return "position";
+        case msg::CHANNEL_OTHER:
+            break;
+    }
+    return "other";
+}
+
+const char* mode_name(msg::AxisMode m) {
+    switch (m) {
+        case msg::AXIS_UNSET:
+            return "unset";
+        case msg::AXIS_ABS:
+            return "abs";
+        case msg::AXIS_VELOCITY:
+            return "velocity";
+        case msg::AXIS_RAW:
+            return "raw";
+        case msg::AXIS_ACCELERATION:
+            return "acceleration";
+    }
+    return "unset";
+}
+
+json axes(const std::array<msg::AxisSetpoint, 5>& a) {
+    static constexpr const char* kAxes[] = {"roll", "pitch", "x", "y", "z"};
+    json out = json::object();
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        if (a[i].mode() != msg::AXIS_UNSET) {
+            out[kAxes[i]] = {{"mode", mode_name(a[i].mode())}, {"value", a[i].value()}};
+        }
+    }
+    return out;
+}
+
+}  // namespace
+
+const char* action_name(msg::Action a) {
+    switch (a) {
+        case msg::ACTION_NONE:
+            return "none";
+        case msg::ACTION_ALERT:
+            return "alert";
+        case msg::ACTION_LEVELOUT:
+            return "levelout";
+        case msg::ACTION_LEVELOUT_THEN_DESCENT:
+            return "levelout_then_descent";
+        case msg::ACTION_DESCENT:
+            return "descent";
+        case msg::ACTION_FREEFALL:
+            return "freefall";
+    }
+    return "none";
+}
+
+const char* ack_name(msg::AckStatus s) {
+    switch (s) {
+        case msg::ACK_DELIVERED:
+            return "delivered";
+        case msg::ACK_REJECTED:
+            return "rejected";
+        case msg::ACK_UNSUPPORTED:
+            return "unsupported";
+        case msg::ACK_SHADOW:
+            return "shadow";
+        case msg::ACK_FAILED:
+            return "failed";
+    }
+    return "failed";
+}
+
+json to_json(const msg::State& m) {
+    return {{"vehicle", str(m.vehicle())}, {"t_us", m.t_us()},
+            {"pos_m", m.pos_m()},          {"vel_mps", m.vel_mps()},
+            {"rpy_deg", m.rpy_deg()},      {"supervisor_bits", m.supervisor_bits()},
+            {"flying", m.flying()},        {"tumbled", m.tumbled()},
+            {"vbat_v", m.vbat_v()},        {"received_ns", m.received_ns()}};
+}
+
+json to_json(const msg::InnovationBatch& m) {
+    json updates = json::array();
+    for (const auto& u : m.updates()) {
+        json j = {{"t_us", u.t_us()},         {"channel", channel_name(u.channel())},
+                  {"sensor", u.sensor()},     {"basestation", u.basestation()},
+                  {"accepted", u.accepted()}, {"nis", u.nis()}};
+        if (u.has_residual()) {
+            j["innovation"] = u.innovation();
+            j["variance"] = u.variance();
+        }
+        updates.push_back(std::move(j));
+    }
+    return {{"vehicle", str(m.vehicle())}, {"updates", updates}, {"received_ns", m.received_ns()}};
+}
+
+json to_json(const msg::ImuBatch& m) {
+    json samples = json::array();
+    for (const auto& s : m.samples()) {
+        samples.push_back({{"t_us", s.t_us()},
+                           {"acc_mps2", s.acc_mps2()},
+                           {"gyro_dps", s.gyro_dps()},
+                           {"pwm", s.pwm()}});
+    }
+    return {{"vehicle", str(m.vehicle())},
+            {"samples", samples},
+            {"raw_acc", m.raw_acc()},
+            {"received_ns", m.received_ns()}};
+}
+
+json to_json(const msg::Decks& m) {
+    return {{"vehicle", str(m.vehicle())}, {"t_us", m.t_us()}, {"count", m.count()}};
+}
+
+json to_json(const msg::LinkStatus& m) {
+    return {{"vehicle", str(m.vehicle())},    {"uri", str(m.uri())},
+            {"connected", m.connected()},     {"protocol_version", m.protocol_version()},
+            {"extension", m.extension()},     {"last_packet_ns", m.last_packet_ns()},
+            {"log_samples", m.log_samples()}, {"gaps", m.gaps()},
+            {"malformed", m.malformed()},     {"reconnects", m.reconnects()}};
+}
+
+json to_json(const msg::FaultEvent& m) {
+    return {{"vehicle", str(m.vehicle())},
+            {"kind", str(m.kind())},
+            {"detector", str(m.detector())},
+            {"channel", str(m.channel())},
+            {"source", str(m.source())},
+            {"active", m.active()},
+            {"statistic", m.statistic()},
+            {"threshold", m.threshold()},
+            {"t_us", m.t_us()},
+            {"seq", m.seq()},
+            {"hops", hops(m.hops())}};
+}
+
+json to_json(const msg::UnbalanceHealth& m) {
+    return {{"vehicle", str(m.vehicle())}, {"t_us", m.t_us()},
+            {"mr_mg_mm", m.mr_mg_mm()},    {"sigma_mg_mm", m.sigma_mg_mm()},
+            {"flagged", m.flagged()},      {"confidence", m.confidence()}};
+}
+
+json to_json(const msg::Heartbeat& m) {
+    json vehicles = json::array();
+    for (const auto& v : m.vehicles()) {
+        vehicles.push_back(str(v));
+    }
+    return {{"service", str(m.service())},
+            {"detector", str(m.detector())},
+            {"count", m.count()},
+            {"vehicles", vehicles}};
+}
+
+json to_json(const msg::OverrideCommand& m) {
+    return {{"vehicle", str(m.vehicle())},
+            {"seq", m.seq()},
+            {"action", action_name(m.action())},
+            {"reason", str(m.reason())},
+            {"phase", str(m.phase())},
+            {"levelout", axes(m.levelout())},
+            {"descent", axes(m.descent())},
+            {"levelout_timeout_ms", m.levelout_timeout_ms()},
+            {"descent_timeout_ms", m.descent_timeout_ms()},
+            {"shadow", m.shadow()},
+            {"t_us", m.t_us()},
+            {"rule", str(m.rule())},
+            {"detector", str(m.detector())},
+            {"statistic", m.statistic()},
+            {"threshold", m.threshold()},
+            {"hops", hops(m.hops())}};
+}
+
+json to_json(const msg::OverrideAck& m) {
+    return {{"vehicle", str(m.vehicle())},
+            {"seq", m.seq()},
+            {"status", ack_name(m.status())},
+            {"via", str(m.via())},
+            {"supervisor_state", m.supervisor_state()},
+            {"detail", str(m.detail())},
+            {"hops", hops(m.hops())}};
+}
+
+}  // namespace cfguard::svc

@@ -1,0 +1,26 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "cfguard/dds/dds.hpp"
+
+namespace cfguard::svc {
+
+/// Every wire type as the JSON object `cfguard echo` prints: field names as in the IDL, enums
+/// as lower-case names without their prefix, fixed strings as strings.
+nlohmann::json to_json(const msg::State& m);
+nlohmann::json to_json(const msg::InnovationBatch& m);
+nlohmann::json to_json(const msg::ImuBatch& m);
+nlohmann::json to_json(const msg::Decks& m);
+nlohmann::json to_json(const msg::LinkStatus& m);
+nlohmann::json to_json(const msg::FaultEvent& m);
+nlohmann::json to_json(const msg::UnbalanceHealth& m);
+nlohmann::json to_json(const msg::Heartbeat& m);
+nlohmann::json to_json(const msg::OverrideCommand& m);
+nlohmann::json to_json(const msg::OverrideAck& m);
+
+const char* action_name(msg::Action a);
+const char* ack_name(msg::AckStatus s);
+
+}  // namespace cfguard::svc
