@@ -41,3 +41,10 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
   set_tests_properties(integration.dds_loop PROPERTIES LABELS integration TIMEOUT 120
                        ENVIRONMENT "CFGUARD_DOMAIN=61")
 endif()
+
+# cfguard up as a process supervisor (no DDS involved).
+if(CFGUARD_BUILD_SERVICES)
+  add_test(NAME integration.up
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/up_test.sh ${PROJECT_BINARY_DIR}/bin)
+  set_tests_properties(integration.up PROPERTIES LABELS integration TIMEOUT 60)
+endif()

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -64,7 +65,9 @@ std::vector<std::string> strings_at(const json& j, const std::string& at) {
 
 double number_at(const json& j, const std::string& at, double lo, double hi) {
     if (!j.is_number() || j.get<double>() < lo || j.get<double>() > hi) {
-        throw LabError{at, "must be a number in " + std::to_string(lo) + ".." + std::to_string(hi)};
+        char range[64];
+        std::snprintf(range, sizeof range, "must be a number in %g..%g", lo, hi);
+        throw LabError{at, range};
     }
     return j.get<double>();
 }

@@ -30,7 +30,7 @@ cfguard_add_test(core_config_test
 if(CFGUARD_BUILD_SERVICES)
   cfguard_add_test(cli_detect_test
     SOURCES cli/jsonl_input_test.cpp cli/event_output_test.cpp cli/detect_command_test.cpp
-            cli/arbitrate_unbalance_test.cpp
+            cli/arbitrate_unbalance_test.cpp cli/up_lab_test.cpp
     LIBS cfguard::cli_detect nlohmann_json::nlohmann_json
     LABELS unit)
   target_compile_definitions(cli_detect_test PRIVATE

@@ -1,0 +1,71 @@
+// SPDX-License-Identifier: Apache-2.0
+// Lab files for cfguard up: the shipped one, and the errors a typo gives.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "up_command.hpp"
+
+namespace cfguard::svc {
+namespace {
+
+std::string read(const std::string& path) {
+    std::ifstream f(path);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+std::string error_of(const std::string& text) {
+    auto r = parse_lab(text, CFGUARD_SOURCE_DIR "/config");
+    return std::holds_alternative<std::string>(r) ? std::get<std::string>(r) : "";
+}
+
+TEST(LabFile, TheShippedDemoLabParses) {
+    auto r =
+        parse_lab(read(CFGUARD_SOURCE_DIR "/config/lab-sim.json"), CFGUARD_SOURCE_DIR "/config");
+    ASSERT_TRUE(std::holds_alternative<LabConfig>(r)) << std::get<std::string>(r);
+    const auto& lab = std::get<LabConfig>(r);
+    EXPECT_EQ(lab.domain, 0);
+    ASSERT_EQ(lab.vehicles.size(), 3u);
+    EXPECT_EQ(lab.vehicles[0].name, "nominal");
+    EXPECT_EQ(lab.vehicles[1].scenario, CFGUARD_SOURCE_DIR "/config/scenarios/noise-hover.json");
+    ASSERT_EQ(lab.services.size(), 5u);
+    EXPECT_EQ(lab.services[4].program, "cfguard-gateway");
+    EXPECT_EQ(lab.services[4].restart, RestartPolicy::kOnFailure);
+    EXPECT_EQ(lab.sim_port, 19850);
+}
+
+TEST(LabFile, DefaultsWhenOnlyServicesAreGiven) {
+    auto r = parse_lab(R"({"services": [{"program": "cfguard-arbiter"}]})", ".");
+    ASSERT_TRUE(std::holds_alternative<LabConfig>(r));
+    const auto& lab = std::get<LabConfig>(r);
+    EXPECT_EQ(lab.domain, 0);
+    EXPECT_TRUE(lab.vehicles.empty());
+    EXPECT_EQ(lab.services[0].name, "cfguard-arbiter");
+    EXPECT_TRUE(lab.services[0].args.empty());
+}
+
+TEST(LabFile, ErrorsNameThePointerAndTheReason) {
+    EXPECT_EQ(error_of("[1]"), "not a JSON object");
+    EXPECT_EQ(error_of("{}"), "/services: must be a non-empty array");
+    EXPECT_EQ(error_of(R"({"services": [{"program": "a"}], "domain": 300})"),
+              "/domain: must be a number in 0..232");
+    EXPECT_EQ(error_of(R"({"services": [{"program": "a", "args": [1]}]})"),
+              "/services/0/args/0: must be a string");
+    EXPECT_EQ(error_of(R"({"services": [{"program": ""}]})"),
+              "/services/0/program: must be a non-empty string");
+    EXPECT_EQ(error_of(R"({"services": [{"program": "a"}], "simulator": {"vehicles": []}})"),
+              "/simulator/vehicles: must be a non-empty array");
+    EXPECT_EQ(error_of(R"({"services": [{"program": "a"}],
+                           "simulator": {"vehicles": [{"name": "twelve_chars", "scenario": "x"}]}})"),
+              "/simulator/vehicles/0/name: at most 11 characters (the DDS key)");
+    EXPECT_NE(error_of(R"({"services": [{"program": "a"}],
+                           "simulator": {"vehicles": [{"name": "cf1", "scenario": "nope.json"}]}})")
+                  .find("/simulator/vehicles/0/scenario: no such file"),
+              std::string::npos);
+}
+
+}  // namespace
+}  // namespace cfguard::svc
