@@ -5,6 +5,8 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <mutex>
+#include <thread>
 
 #include "command_io.hpp"
 #include "service.hpp"
@@ -211,11 +213,6 @@ int run_arbiter_service(int argc, char** argv) {
     const std::string me = participant->name();
     ArbiterCore core(std::get<core::Config>(config).arbiter, me, shadow);
 
-    struct Liveliness {
-        dds::LivelinessChange change;
-    };
-    using Box = Inbox<msg::FaultEvent, msg::State, msg::Heartbeat, Liveliness>;
-    Box inbox;
     bool ok = true;
     auto commands = require(
         participant->writer<msg::OverrideCommand>(dds::topic::kOverride, "override_writer"), ok);
@@ -223,30 +220,13 @@ int run_arbiter_service(int argc, char** argv) {
         require(participant->writer<msg::FaultEvent>(dds::topic::kFault, "fault_writer"), ok);
     auto heartbeat = require(
         participant->writer<msg::Heartbeat>(dds::topic::kHeartbeat, "heartbeat_writer"), ok);
-    auto fault_reader = require(
-        participant->reader<msg::FaultEvent>(
-            dds::topic::kFault, "fault_reader",
-            [&](msg::FaultEvent&& f, const dds::SampleMeta& m) { inbox.push(std::move(f), m); }),
-        ok);
-    auto state_reader =
-        require(participant->reader<msg::State>(
-                    dds::topic::kState, "state_reader",
-                    [&](msg::State&& s, const dds::SampleMeta& m) { inbox.push(std::move(s), m); }),
-                ok);
-    auto beat_reader = require(
-        participant->reader<msg::Heartbeat>(
-            dds::topic::kHeartbeat, "heartbeat_reader",
-            [&](msg::Heartbeat&& h, const dds::SampleMeta& m) { inbox.push(std::move(h), m); },
-            [&](const dds::LivelinessChange& c) {
-                inbox.push(Liveliness{c}, dds::SampleMeta{c.publication, 0});
-            }),
-        ok);
     if (!ok) {
         return 2;
     }
-    install_stop_handlers();
-    spdlog::info("{}: running{}", me, shadow ? " in shadow mode (overrides are not executed)" : "");
 
+    // The core is single-threaded: the DDS callbacks (each sample handled in the thread that
+    // delivers it: no hand-off on the fault path) and the timer loop take turns.
+    std::mutex mutex;
     struct Service {
         std::string name;
         std::vector<std::string> vehicles;
@@ -254,71 +234,19 @@ int run_arbiter_service(int argc, char** argv) {
     };
     std::map<dds::Handle, Service> services;  // by the heartbeat writer's handle
     const auto started = std::chrono::steady_clock::now();
-    bool warm = false;
+    bool warm = warmup_ms == 0;
     std::vector<msg::OverrideCommand> out;
     std::vector<msg::FaultEvent> lost_faults;
-    msg::Heartbeat beat;
-    beat.service(me.substr(0, 47));
-    beat.detector("arbiter");
-    auto next_beat = started;
     std::uint64_t recovered = 0;
-    while (!stop_requested().load()) {
-        out.clear();
-        lost_faults.clear();
-        for (auto& e : inbox.take(10ms)) {
-            if (auto* f = std::get_if<msg::FaultEvent>(&e.item)) {
-                if (std::string(f->source().c_str()) !=
-                    me.substr(0, 47)) {  // our own detector_lost echoes
-                    core.on_fault(*f, out);
-                    recovered += warm ? 0 : 1;
-                }
-            } else if (auto* s = std::get_if<msg::State>(&e.item)) {
-                if (warm) {
-                    core.on_state(*s, out);
-                }
-            } else if (auto* h = std::get_if<msg::Heartbeat>(&e.item)) {
-                if (std::string(h->service().c_str()) == me.substr(0, 47)) {
-                    continue;
-                }
-                Service& svc = services[e.meta.publication];
-                svc.name = h->service().c_str();
-                svc.vehicles.assign(h->vehicles().begin(), h->vehicles().end());
-                if (svc.lost) {
-                    svc.lost = false;
-                    spdlog::info("{}: detector {} is back", me, svc.name);
-                    core.on_detector(svc.name, svc.vehicles, false, lost_faults, out);
-                }
-                // A restarted service has a new writer: it clears what its old one left.
-                for (auto& [handle, other] : services) {
-                    if (handle != e.meta.publication && other.name == svc.name && other.lost) {
-                        other.lost = false;
-                        core.on_detector(other.name, other.vehicles, false, lost_faults, out);
-                    }
-                }
-            } else if (auto* l = std::get_if<Liveliness>(&e.item)) {
-                const auto found = services.find(l->change.publication);
-                if (found == services.end() || l->change.alive || found->second.lost) {
-                    continue;
-                }
-                found->second.lost = true;
-                spdlog::warn(
-                    "{}: detector {} lost (no heartbeat within its lease); raising "
-                    "detector_lost for {} vehicle(s)",
-                    me, found->second.name, found->second.vehicles.size());
-                core.on_detector(found->second.name, found->second.vehicles, true, lost_faults,
-                                 out);
-            }
-        }
-        const auto now = std::chrono::steady_clock::now();
-        if (!warm && now - started >= std::chrono::milliseconds(warmup_ms)) {
-            warm = true;
-            spdlog::info("{}: {} fault events read from the durable history; deciding", me,
-                         recovered);
-        }
-        for (const auto& f : lost_faults) {
+    const std::string me47 = me.substr(0, 47);
+    // Written after the lock is released: the arbiter reads its own fault and heartbeat topics,
+    // and Fast DDS delivers to a reader of the same participant inside write().
+    const auto publish = [&](std::vector<msg::FaultEvent>& lost,
+                             std::vector<msg::OverrideCommand>& cmds) {
+        for (const auto& f : lost) {
             faults->write(f);
         }
-        for (const auto& c : out) {
+        for (const auto& c : cmds) {
             if (!commands->write(c)) {
                 spdlog::error("{}: could not publish the override for {}", me, c.vehicle().c_str());
             }
@@ -327,7 +255,114 @@ int run_arbiter_service(int argc, char** argv) {
                          c.reason().size() == 0 ? "no fault" : c.reason().c_str(),
                          c.phase().c_str(), c.seq(), c.shadow() ? " [shadow]" : "");
         }
-        if (now >= next_beat) {
+    };
+    // Under the lock: what the last step decided, to publish once the lock is released.
+    struct Decided {
+        std::vector<msg::FaultEvent> lost;
+        std::vector<msg::OverrideCommand> commands;
+    };
+    const auto take = [&] {
+        Decided d;
+        d.lost.swap(lost_faults);
+        d.commands.swap(out);
+        return d;
+    };
+    const auto on_fault = [&](msg::FaultEvent&& f, const dds::SampleMeta&) {
+        if (std::string(f.source().c_str()) == me47) {
+            return;  // our own detector_lost, echoed
+        }
+        Decided d;
+        {
+            std::lock_guard lock(mutex);
+            core.on_fault(f, out);
+            recovered += warm ? 0 : 1;
+            d = take();
+        }
+        publish(d.lost, d.commands);
+    };
+    const auto on_state = [&](msg::State&& s, const dds::SampleMeta&) {
+        Decided d;
+        {
+            std::lock_guard lock(mutex);
+            if (!warm) {
+                return;
+            }
+            core.on_state(s, out);
+            d = take();
+        }
+        publish(d.lost, d.commands);
+    };
+    const auto on_heartbeat = [&](msg::Heartbeat&& h, const dds::SampleMeta& meta) {
+        if (std::string(h.service().c_str()) == me47) {
+            return;
+        }
+        Decided d;
+        std::unique_lock lock(mutex);
+        Service& svc = services[meta.publication];
+        svc.name = h.service().c_str();
+        svc.vehicles.assign(h.vehicles().begin(), h.vehicles().end());
+        if (svc.lost) {
+            svc.lost = false;
+            spdlog::info("{}: detector {} is back", me, svc.name);
+            core.on_detector(svc.name, svc.vehicles, false, lost_faults, out);
+        }
+        // A restarted service has a new writer: it clears what its old one left.
+        for (auto& [handle, other] : services) {
+            if (handle != meta.publication && other.name == svc.name && other.lost) {
+                other.lost = false;
+                core.on_detector(other.name, other.vehicles, false, lost_faults, out);
+            }
+        }
+        d = take();
+        lock.unlock();
+        publish(d.lost, d.commands);
+    };
+    const auto on_liveliness = [&](const dds::LivelinessChange& c) {
+        std::unique_lock lock(mutex);
+        const auto found = services.find(c.publication);
+        if (found == services.end() || c.alive || found->second.lost) {
+            return;
+        }
+        found->second.lost = true;
+        spdlog::warn(
+            "{}: detector {} lost (no heartbeat within its lease); raising detector_lost for {} "
+            "vehicle(s)",
+            me, found->second.name, found->second.vehicles.size());
+        core.on_detector(found->second.name, found->second.vehicles, true, lost_faults, out);
+        Decided d = take();
+        lock.unlock();
+        publish(d.lost, d.commands);
+    };
+    auto fault_reader = require(
+        participant->reader<msg::FaultEvent>(dds::topic::kFault, "fault_reader", on_fault), ok);
+    auto state_reader =
+        require(participant->reader<msg::State>(dds::topic::kState, "state_reader", on_state), ok);
+    auto beat_reader =
+        require(participant->reader<msg::Heartbeat>(dds::topic::kHeartbeat, "heartbeat_reader",
+                                                    on_heartbeat, on_liveliness),
+                ok);
+    if (!ok) {
+        return 2;
+    }
+    install_stop_handlers();
+    spdlog::info("{}: running{}", me, shadow ? " in shadow mode (overrides are not executed)" : "");
+
+    msg::Heartbeat beat;
+    beat.service(me47);
+    beat.detector("arbiter");
+    auto next_beat = started;
+    while (!stop_requested().load()) {
+        std::this_thread::sleep_for(10ms);
+        const auto now = std::chrono::steady_clock::now();
+        {
+            std::lock_guard lock(mutex);
+            if (!warm && now - started >= std::chrono::milliseconds(warmup_ms)) {
+                warm = true;
+                spdlog::info("{}: {} fault events read from the durable history; deciding", me,
+                             recovered);
+            }
+        }
+        if (now >= next_beat) {  // outside the lock: our own heartbeat reader gets it
             beat.count(beat.count() + 1);
             heartbeat->write(beat);
             next_beat = now + 100ms;

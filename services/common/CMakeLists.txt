@@ -1,6 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-# What every DDS service shares: its command-line options, stop handling, the inbox that hands
-# DDS samples to the one processing thread.
+# What every DDS service shares: its command-line options and stop handling.
 cfguard_add_library(service_common
   SOURCES service.cpp
   PUBLIC_DEPS cfguard::dds

@@ -7,7 +7,10 @@
 #include "command_io.hpp"
 #include "service.hpp"
 
+#include <atomic>
+#include <mutex>
 #include <numeric>
+#include <thread>
 
 namespace cfguard::svc {
 
@@ -204,49 +207,28 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     auto participant = std::move(std::get<std::unique_ptr<dds::Participant>>(created));
     DetectorCore core(which, std::get<core::Config>(config).detect, participant->name());
 
-    using Box = Inbox<msg::State, msg::InnovationBatch, msg::Decks>;
-    Box inbox;
+    using Item = std::variant<msg::State, msg::InnovationBatch, msg::Decks>;
     bool ok = true;
     auto faults =
         require(participant->writer<msg::FaultEvent>(dds::topic::kFault, "fault_writer"), ok);
     auto heartbeat = require(
         participant->writer<msg::Heartbeat>(dds::topic::kHeartbeat, "heartbeat_writer"), ok);
-    std::unique_ptr<dds::Reader<msg::State>> states;
-    std::unique_ptr<dds::Reader<msg::InnovationBatch>> innovations;
-    std::unique_ptr<dds::Reader<msg::Decks>> decks;
-    if (which != DetectorService::kDeck) {
-        states = require(
-            participant->reader<msg::State>(
-                dds::topic::kState, "state_reader",
-                [&](msg::State&& s, const dds::SampleMeta& m) { inbox.push(std::move(s), m); }),
-            ok);
-        innovations = require(participant->reader<msg::InnovationBatch>(
-                                  dds::topic::kInnovation, "innovation_reader",
-                                  [&](msg::InnovationBatch&& b, const dds::SampleMeta& m) {
-                                      inbox.push(std::move(b), m);
-                                  }),
-                              ok);
-    } else {
-        decks = require(
-            participant->reader<msg::Decks>(
-                dds::topic::kDecks, "decks_reader",
-                [&](msg::Decks&& d, const dds::SampleMeta& m) { inbox.push(std::move(d), m); }),
-            ok);
-    }
     if (!ok) {
         return 2;
     }
-    install_stop_handlers();
-    spdlog::info("{}: running ({} detector)", participant->name(), detector_name(which));
 
+    // The core is single-threaded: the DDS callbacks (which handle each sample in the thread
+    // that delivers it, so the fault path has no hand-off) and the timer loop below take turns.
+    std::mutex mutex;
     struct Held {
-        Box::Item item;
+        Item item;
         dds::SampleMeta meta;
     };
     std::map<std::string, StreamMerge<Held>> merge;
     // The deck service reads no updates: nothing to wait for.
     const auto hold = std::chrono::milliseconds(which == DetectorService::kDeck ? 0 : reorder_ms);
     std::vector<msg::FaultEvent> out;
+    std::atomic<std::uint64_t> published{0};
     const auto process_held = [&](const Held& h) {
         if (const auto* s = std::get_if<msg::State>(&h.item)) {
             core.on_state(*s, h.meta, out);
@@ -254,37 +236,9 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
             core.on_decks(*d, h.meta, out);
         }
     };
-    msg::Heartbeat beat;
-    beat.service(participant->name().substr(0, 47));
-    beat.detector(detector_name(which));
-    auto next_beat = std::chrono::steady_clock::now();
-    std::uint64_t published = 0;
-    while (!stop_requested().load()) {
-        out.clear();
-        for (auto& e : inbox.take(10ms)) {
-            std::visit(
-                [&](auto& sample) {
-                    using T = std::decay_t<decltype(sample)>;
-                    const std::string vehicle = sample.vehicle().c_str();
-                    auto& m = merge.try_emplace(vehicle, hold).first->second;
-                    if constexpr (std::is_same_v<T, msg::InnovationBatch>) {
-                        for (const auto& u : sample.updates()) {
-                            m.before_update(u.t_us(), process_held, e.arrived);
-                            core.on_update(vehicle, u, sample.received_ns(), e.meta, out);
-                        }
-                    } else {
-                        const std::int64_t t = sample.t_us();
-                        m.push_held(t, Held{Box::Item(std::move(sample)), e.meta}, e.arrived,
-                                    process_held);
-                    }
-                },
-                e.item);
-        }
-        const auto now = std::chrono::steady_clock::now();
-        for (auto& [vehicle, m] : merge) {
-            m.expire(now, process_held);
-        }
-        for (const auto& f : out) {
+    // Published outside the lock, like everything written while samples may arrive.
+    const auto publish = [&](const std::vector<msg::FaultEvent>& events) {
+        for (const auto& f : events) {
             if (!faults->write(f)) {
                 spdlog::error("{}: could not publish a fault event for {}", participant->name(),
                               f.vehicle().c_str());
@@ -295,10 +249,81 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
                          f.threshold());
             ++published;
         }
+    };
+    const auto handle = [&](Item&& item, const dds::SampleMeta& meta) {
+        const auto arrived = std::chrono::steady_clock::now();
+        std::vector<msg::FaultEvent> events;
+        std::unique_lock lock(mutex);
+        std::visit(
+            [&](auto& sample) {
+                using T = std::decay_t<decltype(sample)>;
+                const std::string vehicle = sample.vehicle().c_str();
+                auto& m = merge.try_emplace(vehicle, hold).first->second;
+                if constexpr (std::is_same_v<T, msg::InnovationBatch>) {
+                    for (const auto& u : sample.updates()) {
+                        m.before_update(u.t_us(), process_held, arrived);
+                        core.on_update(vehicle, u, sample.received_ns(), meta, out);
+                    }
+                } else {
+                    const std::int64_t t = sample.t_us();
+                    m.push_held(t, Held{Item(std::move(sample)), meta}, arrived, process_held);
+                }
+            },
+            item);
+        events.swap(out);
+        lock.unlock();
+        publish(events);
+    };
+    std::unique_ptr<dds::Reader<msg::State>> states;
+    std::unique_ptr<dds::Reader<msg::InnovationBatch>> innovations;
+    std::unique_ptr<dds::Reader<msg::Decks>> decks;
+    if (which != DetectorService::kDeck) {
+        states =
+            require(participant->reader<msg::State>(
+                        dds::topic::kState, "state_reader",
+                        [&](msg::State&& s, const dds::SampleMeta& m) { handle(std::move(s), m); }),
+                    ok);
+        innovations = require(participant->reader<msg::InnovationBatch>(
+                                  dds::topic::kInnovation, "innovation_reader",
+                                  [&](msg::InnovationBatch&& b, const dds::SampleMeta& m) {
+                                      handle(std::move(b), m);
+                                  }),
+                              ok);
+    } else {
+        decks =
+            require(participant->reader<msg::Decks>(
+                        dds::topic::kDecks, "decks_reader",
+                        [&](msg::Decks&& d, const dds::SampleMeta& m) { handle(std::move(d), m); }),
+                    ok);
+    }
+    if (!ok) {
+        return 2;
+    }
+    install_stop_handlers();
+    spdlog::info("{}: running ({} detector)", participant->name(), detector_name(which));
+
+    msg::Heartbeat beat;
+    beat.service(participant->name().substr(0, 47));
+    beat.detector(detector_name(which));
+    auto next_beat = std::chrono::steady_clock::now();
+    while (!stop_requested().load()) {
+        std::this_thread::sleep_for(10ms);
+        const auto now = std::chrono::steady_clock::now();
+        std::vector<msg::FaultEvent> events;
+        std::vector<std::string> vehicles;
+        {
+            std::lock_guard lock(mutex);
+            for (auto& [vehicle, m] : merge) {
+                m.expire(now, process_held);
+            }
+            events.swap(out);
+            vehicles = core.vehicles();
+        }
+        publish(events);
         if (now >= next_beat) {
             beat.count(beat.count() + 1);
             beat.vehicles().clear();
-            for (const auto& v : core.vehicles()) {
+            for (const auto& v : vehicles) {
                 if (beat.vehicles().size() < 64) {
                     beat.vehicles().push_back(v);
                 }
@@ -307,6 +332,10 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
             next_beat = now + std::chrono::milliseconds(heartbeat_ms);
         }
     }
+    // Readers first: no callback may run while the rest goes.
+    states.reset();
+    innovations.reset();
+    decks.reset();
     const auto& c = core.engine().counters();
     std::string reasons;
     for (std::size_t i = 0; i < c.rejected.size(); ++i) {
@@ -318,10 +347,8 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     spdlog::info("{}: stopping: {} samples accepted, {} rejected{}, {} vehicles, {} fault events",
                  participant->name(), c.accepted,
                  std::accumulate(c.rejected.begin(), c.rejected.end(), std::uint64_t{0}),
-                 reasons.empty() ? "" : reasons + ")", core.engine().vehicle_count(), published);
-    states.reset();
-    innovations.reset();
-    decks.reset();
+                 reasons.empty() ? "" : reasons + ")", core.engine().vehicle_count(),
+                 published.load());
     faults.reset();
     heartbeat.reset();
     return 0;

@@ -31,6 +31,19 @@ if(CFGUARD_BUILD_SERVICES)
   set_tests_properties(bench.detect_throughput_smoke PROPERTIES LABELS bench TIMEOUT 120)
 endif()
 
+if(CFGUARD_BUILD_SERVICES)
+  add_executable(override_latency_bench override_latency_bench.cpp)
+  target_link_libraries(override_latency_bench PRIVATE cfguard::dds cfguard::warnings
+                                                       cfguard::sanitize)
+  target_compile_definitions(override_latency_bench PRIVATE
+    CFGUARD_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
+  set_target_properties(override_latency_bench PROPERTIES
+                        RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_dependencies(override_latency_bench cfguard-residual cfguard-arbiter)
+  add_test(NAME bench.override_latency_smoke COMMAND override_latency_bench --trials 20 --domain 91)
+  set_tests_properties(bench.override_latency_smoke PROPERTIES LABELS bench TIMEOUT 120)
+endif()
+
 if(CFGUARD_BUILD_GATEWAY)
   add_executable(crtp_bench crtp_bench.cpp)
   target_link_libraries(crtp_bench PRIVATE cfguard::crtp benchmark::benchmark cfguard::warnings

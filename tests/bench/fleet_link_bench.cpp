@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
         } else if (a == "--check") {
             check = true;
         } else {
-            std::fprintf(stderr, "usage: fleet_link_bench [--vehicles N] [--seconds S] [--check]\n");
+            std::fprintf(stderr,
+                         "usage: fleet_link_bench [--vehicles N] [--seconds S] [--check]\n");
             return 2;
         }
     }
@@ -127,7 +128,8 @@ int main(int argc, char** argv) {
     for (auto& t : sessions) {
         t.join();
     }
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double cpu = cpu_seconds() - cpu0;
     stop_server = true;
     served.join();
@@ -150,9 +152,10 @@ int main(int argc, char** argv) {
         "\"innovation_packets\":%llu,\"gaps\":%llu,\"malformed\":%llu,\"failed\":%d,"
         "\"cpu_s\":%.2f,\"cpu_share\":%.3f}\n",
         vehicles, seconds, static_cast<unsigned long long>(total.samples),
-        static_cast<double>(total.samples) / wall, static_cast<unsigned long long>(total.innovations),
-        static_cast<unsigned long long>(total.gaps), static_cast<unsigned long long>(total.malformed),
-        failed, cpu, cpu / wall);
+        static_cast<double>(total.samples) / wall,
+        static_cast<unsigned long long>(total.innovations),
+        static_cast<unsigned long long>(total.gaps),
+        static_cast<unsigned long long>(total.malformed), failed, cpu, cpu / wall);
     if (check && (failed > 0 || total.gaps > 0 || total.malformed > 0)) {
         std::fprintf(stderr, "fleet_link_bench: target missed: samples were lost\n");
         return 1;

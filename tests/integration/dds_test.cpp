@@ -120,6 +120,35 @@ TEST(Dds, ALateReaderGetsTheDurableFaultHistory) {
     ASSERT_TRUE(inbox.wait_for(3, 5s)) << "transient local: the three faults written before";
 }
 
+TEST(Dds, ManyVehiclesAreManyInstancesNotTen) {
+    // Fast DDS keeps 10 instances by default: the profiles must raise that.
+    auto pub = make("test-pub", 46);
+    auto sub = make("test-sub", 46);
+    ASSERT_TRUE(pub && sub);
+    Inbox<msg::FaultEvent> inbox;
+    auto reader = must(sub->reader<msg::FaultEvent>(
+        topic::kFault, "fault_reader",
+        [&](msg::FaultEvent&& e, const SampleMeta&) { inbox.push(std::move(e)); }));
+    auto writer = must(pub->writer<msg::FaultEvent>(topic::kFault, "fault_writer"));
+    auto state_reader = must(sub->reader<msg::State>(topic::kState, "state_reader",
+                                                     [](msg::State&&, const SampleMeta&) {}));
+    auto state_writer = must(pub->writer<msg::State>(topic::kState, "state_writer"));
+    ASSERT_TRUE(reader && writer && state_reader && state_writer);
+    ASSERT_TRUE(wait_matched(*writer, *reader));
+    for (int i = 0; i < 60; ++i) {
+        msg::FaultEvent e;
+        e.vehicle("v" + std::to_string(i));
+        e.kind("ow");
+        e.active(true);
+        ASSERT_TRUE(writer->write(e)) << "vehicle " << i;
+        msg::State s;
+        s.vehicle("v" + std::to_string(i));
+        ASSERT_TRUE(state_writer->write(s)) << "vehicle " << i;
+    }
+    ASSERT_TRUE(inbox.wait_for(60, 5s)) << "got " << inbox.items.size();
+    EXPECT_EQ(pub->counters().write_failures.load(), 0u);
+}
+
 TEST(Dds, AQosMismatchIsCountedNotSilent) {
     auto pub = make("test-pub", 43);
     auto sub = make("test-sub", 43);
