@@ -142,6 +142,20 @@ void ArbiterCore::on_state(const msg::State& s, std::vector<msg::OverrideCommand
     scratch_.clear();
     bank_.process_state(last, vehicle, a, scratch_);
     emit(scratch_, out);
+    if (const auto found = recovered_.find(vehicle); found != recovered_.end()) {
+        const auto faults = std::move(found->second);
+        recovered_.erase(found);
+        for (auto [kind, f] : faults) {
+            if (f.active()) {
+                f.t_us(last);
+                on_fault(f, out);
+            }
+        }
+    }
+}
+
+void ArbiterCore::recover(const msg::FaultEvent& f) {
+    recovered_[f.vehicle().c_str()][f.kind().c_str()] = f;
 }
 
 void ArbiterCore::on_detector(const std::string& service, const std::vector<std::string>& vehicles,
@@ -274,8 +288,12 @@ int run_arbiter_service(int argc, char** argv) {
         Decided d;
         {
             std::lock_guard lock(mutex);
-            core.on_fault(f, out);
-            recovered += warm ? 0 : 1;
+            if (warm) {
+                core.on_fault(f, out);
+            } else {
+                core.recover(f);
+                ++recovered;
+            }
             d = take();
         }
         publish(d.lost, d.commands);

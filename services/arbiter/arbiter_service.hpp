@@ -22,6 +22,10 @@ public:
     /// older than what the arbiter already decided on).
     void on_fault(const msg::FaultEvent& f, std::vector<msg::OverrideCommand>& out);
     void on_state(const msg::State& s, std::vector<msg::OverrideCommand>& out);
+    /// A fault from the durable history read at start-up: kept (the latest per vehicle and
+    /// kind) and applied right after the vehicle's first state, once the arbiter knows whether
+    /// it flies, so a restarted arbiter keeps the action its predecessor decided.
+    void recover(const msg::FaultEvent& f);
     /// A detector service's heartbeat stopped (lost) or came back, for the vehicles it covered.
     void on_detector(const std::string& service, const std::vector<std::string>& vehicles,
                      bool lost, std::vector<msg::FaultEvent>& faults,
@@ -41,6 +45,7 @@ private:
         causes_;  // vehicle → kind → event
     std::map<std::string, std::uint32_t> last_seq_;
     std::set<std::pair<std::string, std::string>> lost_;  // (service, vehicle)
+    std::map<std::string, std::map<std::string, msg::FaultEvent>> recovered_;
     std::vector<core::ArbiterBank::Output> scratch_;
 };
 

@@ -204,6 +204,24 @@ TEST(ArbiterCore, ALostDetectorRaisesDetectorLostForItsVehiclesAndClearsOnReturn
     EXPECT_STREQ(faults[0].vehicle().c_str(), "cf1");
 }
 
+TEST(ArbiterCore, ARestartedArbiterAppliesTheRecoveredFaultsAfterTheFirstState) {
+    ArbiterCore core(core::default_config().arbiter, "arb@host", false);
+    std::vector<msg::OverrideCommand> out;
+    // The durable history: a fault raised, and another raised then cleared.
+    core.recover(fault("cf1", "scalar_freq", true, 5000000));
+    core.recover(fault("cf1", "run_test", true, 5100000));
+    core.recover(fault("cf1", "run_test", false, 5200000));
+    EXPECT_TRUE(out.empty());
+    core.on_state(state("cf1", 6000000, true), out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].action(), msg::ACTION_DESCENT);
+    EXPECT_STREQ(out[0].reason().c_str(), "scalar_freq");
+    EXPECT_EQ(out[0].t_us(), 6000000) << "decided when the arbiter learnt the vehicle flies";
+    out.clear();
+    core.on_state(state("cf1", 6010000, true), out);
+    EXPECT_TRUE(out.empty()) << "applied once";
+}
+
 TEST(ArbiterCore, SequenceNumbersKeepIncreasingAcrossRestarts) {
     const std::uint64_t t = 1'800'000'000'000'000'000ull;  // ns since the epoch
     const std::uint32_t a = next_sequence(0, t);
