@@ -372,9 +372,15 @@ int run_arbiter_service(int argc, char** argv) {
     while (!stop_requested().load()) {
         std::this_thread::sleep_for(10ms);
         const auto now = std::chrono::steady_clock::now();
+        // Warm once the history had time to arrive: the warm-up has passed and a fault writer
+        // has matched (a busy machine may take longer to discover one), or three warm-ups have
+        // passed without any (a lab whose detectors are not up yet).
+        const auto elapsed = now - started;
+        const bool history_source = fault_reader->matched() > 0;
         {
             std::lock_guard lock(mutex);
-            if (!warm && now - started >= std::chrono::milliseconds(warmup_ms)) {
+            if (!warm && elapsed >= std::chrono::milliseconds(warmup_ms) &&
+                (history_source || elapsed >= 3 * std::chrono::milliseconds(warmup_ms))) {
                 warm = true;
                 spdlog::info("{}: {} fault events read from the durable history; deciding", me,
                              recovered);

@@ -58,9 +58,9 @@ serve sim2 hover.json
 wait_for "$tmp/arbiter1.log" 'noisy -> levelout (run_test)' 10 || fail "no first decision"
 kill -9 "$arbiter"
 wait "$arbiter" 2>/dev/null || true
-"$bin/cfguard-arbiter" --config "$tmp/levelout.json" --warmup-ms 300 >"$tmp/arbiter2.log" 2>&1 &
+"$bin/cfguard-arbiter" --config "$tmp/levelout.json" >"$tmp/arbiter2.log" 2>&1 &
 pids+=($!)
-wait_for "$tmp/arbiter2.log" 'read from the durable history' 5 || fail "the new arbiter did not start"
+wait_for "$tmp/arbiter2.log" 'read from the durable history' 8 || fail "the new arbiter did not start"
 grep -q ' 0 fault events read from the durable history' "$tmp/arbiter2.log" \
     && fail "the restarted arbiter recovered nothing"
 wait_for "$tmp/arbiter2.log" 'noisy -> levelout (run_test)' 5 \

@@ -86,5 +86,7 @@ if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
   cfguard_add_test(service_core_test
     SOURCES services/service_core_test.cpp
     LIBS cfguard::detector_service cfguard::arbiter_service cfguard::gateway_bridge
+         cfguard::unbalance_service
     LABELS unit)
+  target_include_directories(service_core_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 endif()

@@ -6,6 +6,8 @@
 #include "arbiter_service.hpp"
 #include "cfguard/core/config_json.hpp"
 #include "detector_service.hpp"
+#include "synthetic_flight.hpp"
+#include "unbalance_service.hpp"
 #include "vehicle_bridge.hpp"
 
 namespace cfguard::svc {
@@ -228,6 +230,43 @@ TEST(ArbiterCore, SequenceNumbersKeepIncreasingAcrossRestarts) {
     EXPECT_EQ(a, static_cast<std::uint32_t>(t / 10'000'000u));
     EXPECT_EQ(next_sequence(a, t), a + 1) << "two decisions in one 10 ms tick";
     EXPECT_GT(next_sequence(0, t + 20'000'000), a + 1) << "a restarted arbiter starts above";
+}
+
+TEST(UnbalanceCore, ADamagedPropellerBecomesOneFaultAndHealthOnceASecond) {
+    UnbalanceCore core(core::default_config().unbalance, "unb@host");
+    cfguard::testing::SyntheticFlight fl;
+    fl.seconds = 40.0;
+    fl.mr_mg_mm[1] = 17.0 * 22.0;  // a 17 mg tip cut on propeller 2 (22 mm)
+    std::vector<msg::UnbalanceHealth> health;
+    std::vector<msg::FaultEvent> faults;
+    msg::ImuBatch batch;
+    batch.vehicle("cf1");
+    int k = 0;
+    cfguard::testing::generate_flight(fl, [&](const cfguard::testing::ImuSample& s) {
+        if (k++ % 2 != 0) {
+            return;  // the gateway's 500 Hz
+        }
+        msg::ImuSample m;
+        m.t_us(s.t_us);
+        m.acc_mps2({static_cast<float>(s.acc_mps2[0]), static_cast<float>(s.acc_mps2[1]),
+                    static_cast<float>(s.acc_mps2[2])});
+        m.pwm({static_cast<std::uint16_t>(s.pwm[0]), static_cast<std::uint16_t>(s.pwm[1]),
+               static_cast<std::uint16_t>(s.pwm[2]), static_cast<std::uint16_t>(s.pwm[3])});
+        batch.samples().push_back(m);
+        if (batch.samples().size() == 5) {
+            core.on_imu(batch, dds::SampleMeta{}, health, faults);
+            batch.samples().clear();
+        }
+    });
+    // One estimate per second of vehicle time.
+    EXPECT_GE(health.size(), 38u);
+    EXPECT_LE(health.size(), 40u);
+    ASSERT_FALSE(faults.empty());
+    EXPECT_TRUE(faults.front().active());
+    EXPECT_STREQ(faults.front().kind().c_str(), "unbalance");
+    EXPECT_STREQ(faults.front().channel().c_str(), "propeller 2");
+    EXPECT_EQ(health.back().flagged(), 2);
+    EXPECT_EQ(health.back().mr_mg_mm().size(), 4u);
 }
 
 TEST(GatewayConversions, TheCommandBecomesTheExtensionsOverride) {
