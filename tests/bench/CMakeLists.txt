@@ -65,5 +65,11 @@ if(CFGUARD_BUILD_GATEWAY)
   set_target_properties(fleet_link_bench PROPERTIES
                         RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
   add_test(NAME bench.fleet_link_smoke COMMAND fleet_link_bench --vehicles 2 --seconds 1)
+  # The scale benchmark's script with 5 vehicles (one noisy) for 12 s: it runs, and nothing is
+  # lost at that size.
+  add_test(NAME bench.scale_smoke
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scale_bench.sh ${PROJECT_BINARY_DIR}/bin 5 12)
+  set_tests_properties(bench.scale_smoke PROPERTIES LABELS bench TIMEOUT 90
+                       ENVIRONMENT "CFGUARD_DOMAIN=63;CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp")
   set_tests_properties(bench.fleet_link_smoke PROPERTIES LABELS bench TIMEOUT 60)
 endif()
