@@ -34,6 +34,7 @@ packages=(
     libeigen3-dev nlohmann-json3-dev libspdlog-dev libfmt-dev libcli11-dev
     libgtest-dev libgmock-dev libbenchmark-dev
     libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
+    cyclonedds-dev cyclonedds-tools
 )
 
 missing=()

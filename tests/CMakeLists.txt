@@ -53,3 +53,19 @@ if(CFGUARD_BUILD_SERVICES)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/up_test.sh ${PROJECT_BINARY_DIR}/bin)
   set_tests_properties(integration.up PROPERTIES LABELS integration TIMEOUT 60)
 endif()
+
+# Interop: an Eclipse Cyclone DDS peer, from the same .idl files, against the cfguard services.
+if(CFGUARD_BUILD_SERVICES)
+  find_package(CycloneDDS QUIET)
+  if(CycloneDDS_FOUND)
+    add_subdirectory(interop)
+    add_test(NAME integration.cyclone_interop
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/cyclone_interop_test.sh
+              ${PROJECT_BINARY_DIR}/bin ${PROJECT_BINARY_DIR}/tests/cyclone_peer
+              ${CMAKE_CURRENT_SOURCE_DIR}/interop/cyclone_lo.xml)
+    set_tests_properties(integration.cyclone_interop PROPERTIES LABELS integration TIMEOUT 60
+                         ENVIRONMENT "CFGUARD_DOMAIN=64")
+  else()
+    message(STATUS "cfguard: Cyclone DDS not found; the interop test is not built")
+  endif()
+endif()

@@ -144,7 +144,7 @@ void DetectorCore::on_update(const std::string& vehicle, const msg::Innovation& 
     scratch_.clear();
     core::UpdateSample c{u.t_us(), vehicle, channel_name(u.channel()), 0.0, 1.0, std::nullopt};
     if (u.has_residual()) {
-        c.innovation = u.innovation();
+        c.innovation = u.epsilon();
         c.variance = u.variance();
     } else {
         c.nis = u.nis();

@@ -113,7 +113,7 @@ json to_json(const msg::InnovationBatch& m) {
                   {"sensor", u.sensor()},     {"basestation", u.basestation()},
                   {"accepted", u.accepted()}, {"nis", u.nis()}};
         if (u.has_residual()) {
-            j["innovation"] = u.innovation();
+            j["innovation"] = u.epsilon();
             j["variance"] = u.variance();
         }
         updates.push_back(std::move(j));
