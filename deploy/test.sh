@@ -28,7 +28,11 @@ done
 "$root/deploy/bootstrap.sh" "${boot_args[@]}"
 if [ ${#boot_args[@]} -gt 0 ]; then
     dir=${CFGUARD_BUILD_DIR:-$root/build-sanitize}
-    export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
+    # new_delete_type_mismatch=0: Debian's libfastrtps 2.9.1 itself deletes its statistics
+    # writer through the wrong type when a DataWriter is deleted (the report is inside
+    # RTPSWriter::~RTPSWriter, allocated by StatisticsWriterImpl); cfguard's own code is still
+    # checked for every other error.
+    export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:new_delete_type_mismatch=0}
     export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 else
     dir=${CFGUARD_BUILD_DIR:-$root/build}
