@@ -8,7 +8,6 @@
 #include <mutex>
 #include <thread>
 
-#include "command_io.hpp"
 #include "service.hpp"
 
 namespace cfguard::svc {
@@ -207,25 +206,13 @@ int run_arbiter_service(int argc, char** argv) {
                    "recovered before anything is decided")
         ->capture_default_str()
         ->check(CLI::Range(0, 10000));
-    try {
-        cli.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        const int rc = cli.exit(e);
-        return rc == 0 ? 0 : 2;
+    auto started_service = start_service(cli, o, argc, argv);
+    if (const int* rc = std::get_if<int>(&started_service)) {
+        return *rc;
     }
-    auto config = load_config(o.config_path);
-    if (auto* e = std::get_if<std::string>(&config)) {
-        spdlog::critical("cfguard-arbiter: {}", *e);
-        return 2;
-    }
-    auto created = dds::Participant::create(o.dds);
-    if (auto* e = std::get_if<std::string>(&created)) {
-        spdlog::critical("cfguard-arbiter: {}", *e);
-        return 2;
-    }
-    auto participant = std::move(std::get<std::unique_ptr<dds::Participant>>(created));
+    auto& [participant, config] = std::get<Started>(started_service);
     const std::string me = participant->name();
-    ArbiterCore core(std::get<core::Config>(config).arbiter, me, shadow);
+    ArbiterCore core(config.arbiter, me, shadow);
 
     bool ok = true;
     auto commands = require(

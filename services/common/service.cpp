@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "service.hpp"
 
+#include "command_io.hpp"
+
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -31,6 +33,38 @@ void install_stop_handlers() {
 }
 
 const std::atomic<bool>& stop_requested() { return g_stop; }
+
+std::variant<Started, int> start_service(CLI::App& cli, const ServiceOptions& o, int argc,
+                                         char** argv) {
+    try {
+        cli.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int rc = cli.exit(e);
+        return rc == 0 ? 0 : 2;
+    }
+    auto config = load_config(o.config_path);
+    if (auto* e = std::get_if<std::string>(&config)) {
+        spdlog::critical("{}: {}", o.dds.service, *e);
+        return 2;
+    }
+    auto created = dds::Participant::create(o.dds);
+    if (auto* e = std::get_if<std::string>(&created)) {
+        spdlog::critical("{}: {}", o.dds.service, *e);
+        return 2;
+    }
+    return Started{std::move(std::get<std::unique_ptr<dds::Participant>>(created)),
+                   std::move(std::get<core::Config>(config))};
+}
+
+void set_heartbeat_vehicles(msg::Heartbeat& beat, const std::vector<std::string>& vehicles) {
+    beat.vehicles().clear();
+    for (const auto& v : vehicles) {
+        if (beat.vehicles().size() >= 64) {
+            break;
+        }
+        beat.vehicles().push_back(v);
+    }
+}
 
 void log_fatal(const std::string& what) { spdlog::critical("{}", what); }
 

@@ -6,6 +6,7 @@
 #include <variant>
 #include <vector>
 
+#include "cfguard/core/config_json.hpp"
 #include "cfguard/dds/dds.hpp"
 
 namespace CLI {
@@ -24,6 +25,19 @@ void add_service_options(CLI::App& app, ServiceOptions& o);
 /// SIGINT and SIGTERM set the flag; services stop their loop and shut down in order.
 void install_stop_handlers();
 const std::atomic<bool>& stop_requested();
+
+/// What every service has once it runs: its participant and its configuration.
+struct Started {
+    std::unique_ptr<dds::Participant> participant;
+    core::Config config;
+};
+/// Parses the command line, loads the config file and creates the participant; on failure the
+/// exit code (0 for --help, 2 for bad arguments, config or DDS settings), the reason logged.
+std::variant<Started, int> start_service(CLI::App& cli, const ServiceOptions& o, int argc,
+                                         char** argv);
+
+/// The heartbeat's list of covered vehicles (at most the 64 the type holds).
+void set_heartbeat_vehicles(msg::Heartbeat& beat, const std::vector<std::string>& vehicles);
 
 void log_fatal(const std::string& what);
 

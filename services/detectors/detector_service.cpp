@@ -4,7 +4,6 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
-#include "command_io.hpp"
 #include "service.hpp"
 
 #include <atomic>
@@ -17,20 +16,6 @@ namespace cfguard::svc {
 using namespace std::chrono_literals;
 
 namespace {
-
-const char* channel_name(msg::Channel c) {
-    switch (c) {
-        case msg::CHANNEL_SWEEP:
-            return "sweep";
-        case msg::CHANNEL_HEADING:
-            return "heading";
-        case msg::CHANNEL_POSITION:
-            return "position";
-        case msg::CHANNEL_OTHER:
-            break;
-    }
-    return "other";
-}
 
 const char* service_name(DetectorService which) {
     switch (which) {
@@ -142,7 +127,7 @@ void DetectorCore::on_update(const std::string& vehicle, const msg::Innovation& 
                              std::vector<msg::FaultEvent>& out) {
     seq_.try_emplace(vehicle, 0);
     scratch_.clear();
-    core::UpdateSample c{u.t_us(), vehicle, channel_name(u.channel()), 0.0, 1.0, std::nullopt};
+    core::UpdateSample c{u.t_us(), vehicle, dds::channel_name(u.channel()), 0.0, 1.0, std::nullopt};
     if (u.has_residual()) {
         c.innovation = u.epsilon();
         c.variance = u.variance();
@@ -188,24 +173,12 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     cli.add_option("--heartbeat-ms", heartbeat_ms, "Heartbeat period (the lease is 500 ms)")
         ->capture_default_str()
         ->check(CLI::Range(10, 400));
-    try {
-        cli.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        const int rc = cli.exit(e);
-        return rc == 0 ? 0 : 2;
+    auto started_service = start_service(cli, o, argc, argv);
+    if (const int* rc = std::get_if<int>(&started_service)) {
+        return *rc;
     }
-    auto config = load_config(o.config_path);
-    if (auto* e = std::get_if<std::string>(&config)) {
-        spdlog::critical("{}: {}", name, *e);
-        return 2;
-    }
-    auto created = dds::Participant::create(o.dds);
-    if (auto* e = std::get_if<std::string>(&created)) {
-        spdlog::critical("{}: {}", name, *e);
-        return 2;
-    }
-    auto participant = std::move(std::get<std::unique_ptr<dds::Participant>>(created));
-    DetectorCore core(which, std::get<core::Config>(config).detect, participant->name());
+    auto& [participant, config] = std::get<Started>(started_service);
+    DetectorCore core(which, config.detect, participant->name());
 
     using Item = std::variant<msg::State, msg::InnovationBatch, msg::Decks>;
     bool ok = true;
@@ -322,12 +295,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
         publish(events);
         if (now >= next_beat) {
             beat.count(beat.count() + 1);
-            beat.vehicles().clear();
-            for (const auto& v : vehicles) {
-                if (beat.vehicles().size() < 64) {
-                    beat.vehicles().push_back(v);
-                }
-            }
+            set_heartbeat_vehicles(beat, vehicles);
             heartbeat->write(beat);
             next_beat = now + std::chrono::milliseconds(heartbeat_ms);
         }

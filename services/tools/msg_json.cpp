@@ -21,20 +21,6 @@ json hops(const msg::Hops& h) {
             {"acked_ns", h.acked_ns()}};
 }
 
-const char* channel_name(msg::Channel c) {
-    switch (c) {
-        case msg::CHANNEL_SWEEP:
-            return "sweep";
-        case msg::CHANNEL_HEADING:
-            return "heading";
-        case msg::CHANNEL_POSITION:
-            return "position";
-        case msg::CHANNEL_OTHER:
-            break;
-    }
-    return "other";
-}
-
 const char* mode_name(msg::AxisMode m) {
     switch (m) {
         case msg::AXIS_UNSET:
@@ -63,40 +49,6 @@ json axes(const std::array<msg::AxisSetpoint, 5>& a) {
 }
 
 }  // namespace
-
-const char* action_name(msg::Action a) {
-    switch (a) {
-        case msg::ACTION_NONE:
-            return "none";
-        case msg::ACTION_ALERT:
-            return "alert";
-        case msg::ACTION_LEVELOUT:
-            return "levelout";
-        case msg::ACTION_LEVELOUT_THEN_DESCENT:
-            return "levelout_then_descent";
-        case msg::ACTION_DESCENT:
-            return "descent";
-        case msg::ACTION_FREEFALL:
-            return "freefall";
-    }
-    return "none";
-}
-
-const char* ack_name(msg::AckStatus s) {
-    switch (s) {
-        case msg::ACK_DELIVERED:
-            return "delivered";
-        case msg::ACK_REJECTED:
-            return "rejected";
-        case msg::ACK_UNSUPPORTED:
-            return "unsupported";
-        case msg::ACK_SHADOW:
-            return "shadow";
-        case msg::ACK_FAILED:
-            return "failed";
-    }
-    return "failed";
-}
 
 json to_json(const msg::State& m) {
     return {{"vehicle", str(m.vehicle())}, {"t_us", m.t_us()},

@@ -20,7 +20,8 @@ nlohmann::json to_json(const msg::Heartbeat& m);
 nlohmann::json to_json(const msg::OverrideCommand& m);
 nlohmann::json to_json(const msg::OverrideAck& m);
 
-const char* action_name(msg::Action a);
-const char* ack_name(msg::AckStatus s);
+using dds::ack_name;
+using dds::action_name;
+using dds::channel_name;
 
 }  // namespace cfguard::svc

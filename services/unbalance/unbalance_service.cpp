@@ -7,7 +7,6 @@
 #include <mutex>
 #include <thread>
 
-#include "command_io.hpp"
 #include "service.hpp"
 
 namespace cfguard::svc {
@@ -83,25 +82,13 @@ int run_unbalance_service(int argc, char** argv) {
     ServiceOptions o;
     o.dds.service = "cfguard-unbalance";
     add_service_options(cli, o);
-    try {
-        cli.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        const int rc = cli.exit(e);
-        return rc == 0 ? 0 : 2;
+    auto started_service = start_service(cli, o, argc, argv);
+    if (const int* rc = std::get_if<int>(&started_service)) {
+        return *rc;
     }
-    auto config = load_config(o.config_path);
-    if (auto* e = std::get_if<std::string>(&config)) {
-        spdlog::critical("cfguard-unbalance: {}", *e);
-        return 2;
-    }
-    auto created = dds::Participant::create(o.dds);
-    if (auto* e = std::get_if<std::string>(&created)) {
-        spdlog::critical("cfguard-unbalance: {}", *e);
-        return 2;
-    }
-    auto participant = std::move(std::get<std::unique_ptr<dds::Participant>>(created));
+    auto& [participant, config] = std::get<Started>(started_service);
     const std::string me = participant->name();
-    UnbalanceCore core(std::get<core::Config>(config).unbalance, me);
+    UnbalanceCore core(config.unbalance, me);
     bool ok = true;
     auto health = require(
         participant->writer<msg::UnbalanceHealth>(dds::topic::kUnbalance, "health_writer"), ok);
@@ -148,12 +135,7 @@ int run_unbalance_service(int argc, char** argv) {
             vehicles = core.vehicles();
         }
         beat.count(beat.count() + 1);
-        beat.vehicles().clear();
-        for (const auto& v : vehicles) {
-            if (beat.vehicles().size() < 64) {
-                beat.vehicles().push_back(v);
-            }
-        }
+        set_heartbeat_vehicles(beat, vehicles);
         heartbeat->write(beat);
     }
     imu.reset();

@@ -8,21 +8,7 @@ set -euo pipefail
 bin=$1
 peer=$2
 xml=$3
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-    for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-    wait 2>/dev/null || true
-    rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail() {
-    echo "FAIL: $*" >&2
-    for f in "$tmp"/*.log; do echo "== $f" >&2; tail -15 "$f" >&2; done
-    exit 1
-}
-: "${CFGUARD_DOMAIN:?set a test domain}"
-export CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp
+source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
 export CYCLONEDDS_URI="file://$xml"  # loopback only, multicast on lo
 
 "$bin/cfguard-outage" >"$tmp/outage.log" 2>&1 & pids+=($!)

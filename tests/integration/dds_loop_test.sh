@@ -9,21 +9,7 @@
 set -euo pipefail
 bin=$1
 scenarios=$2
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-    for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-    wait 2>/dev/null || true
-    rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail() {
-    echo "FAIL: $*" >&2
-    for f in "$tmp"/*.log; do echo "== $f" >&2; tail -20 "$f" >&2; done
-    exit 1
-}
-: "${CFGUARD_DOMAIN:?set a test domain}"
-export CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp  # no shared-memory files
+source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
 
 "$bin/cfguard-sim" serve --port 0 --speed 2 --duration 15 \
     --scenario "$scenarios/hover.json" --scenario "$scenarios/noise-hover.json" \

@@ -8,25 +8,7 @@
 set -euo pipefail
 bin=$1
 scenarios=$2
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-    for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-    wait 2>/dev/null || true
-    rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail() {
-    echo "FAIL: $*" >&2
-    for f in "$tmp"/*.log; do echo "== $f" >&2; tail -15 "$f" >&2; done
-    exit 1
-}
-: "${CFGUARD_DOMAIN:?set a test domain}"
-export CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp
-wait_for() {  # wait_for FILE PATTERN SECONDS
-    for _ in $(seq $(( $3 * 20 ))); do grep -q "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
-    return 1
-}
+source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
 serve() {  # serve NAME SCENARIO...
     local name=$1; shift
     local args=()

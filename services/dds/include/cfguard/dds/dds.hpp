@@ -142,6 +142,11 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+/// The wire enums by name, as the detectors' config and `cfguard echo` spell them.
+const char* channel_name(msg::Channel c);  // sweep, heading, position, other
+const char* action_name(msg::Action a);    // none, alert, levelout, ...
+const char* ack_name(msg::AckStatus s);    // delivered, rejected, ...
+
 /// Host time, ns since the Unix epoch (the hops of a fault's cause chain).
 std::uint64_t now_ns();
 /// The machine's host name, for service names.
