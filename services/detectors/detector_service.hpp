@@ -37,7 +37,7 @@ class StreamMerge {
 public:
     using Clock = std::chrono::steady_clock;
     explicit StreamMerge(std::chrono::milliseconds hold,
-                         std::chrono::milliseconds quiet = std::chrono::milliseconds(80))
+                         std::chrono::milliseconds quiet = std::chrono::milliseconds(150))
         : hold_(hold), quiet_(quiet) {}
 
     /// A state or deck sample: to `f` at once when the updates have passed its time, else held.
