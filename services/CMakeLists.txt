@@ -2,6 +2,9 @@
 add_subdirectory(dds)
 add_subdirectory(common)
 add_subdirectory(tools)
+if(TARGET cfguard::sim)
+  add_subdirectory(evaluate)  # needs the simulator
+endif()
 add_subdirectory(cli)
 add_subdirectory(detectors)
 add_subdirectory(arbiter)

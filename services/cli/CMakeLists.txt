@@ -20,6 +20,15 @@ if(TARGET cfguard::session)
   target_compile_definitions(cfguard PRIVATE CFGUARD_HAVE_LINK=1)
 endif()
 
+# `cfguard evaluate` flies the simulator in the loop.
+if(TARGET cfguard::evaluate)
+  cfguard_add_library(cli_evaluate SOURCES evaluate_command.cpp
+    PUBLIC_DEPS cfguard::evaluate PRIVATE_DEPS cfguard::cli_detect)
+  target_include_directories(cli_evaluate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(cfguard PRIVATE cfguard::cli_evaluate)
+  target_compile_definitions(cfguard PRIVATE CFGUARD_HAVE_EVALUATE=1)
+endif()
+
 # `cfguard echo` and `cfguard watch` speak DDS.
 if(TARGET cfguard::cli_dds)
   target_link_libraries(cfguard PRIVATE cfguard::cli_dds)

@@ -18,6 +18,9 @@
 #ifdef CFGUARD_HAVE_DDS
 #include "dds_tools.hpp"
 #endif
+#ifdef CFGUARD_HAVE_EVALUATE
+#include "evaluate_command.hpp"
+#endif
 
 namespace {
 
@@ -148,6 +151,38 @@ int main(int argc, char** argv) {
                          "~/.cache/cfguard/toc)");
     link_cmd->add_flag("--no-cache", link.no_cache, "Always download the TOCs");
 #endif
+#ifdef CFGUARD_HAVE_EVALUATE
+    cfguard::svc::EvaluateOptions evaluate;
+    auto* evaluate_cmd = app.add_subcommand(
+        "evaluate",
+        "Fly a suite of simulated scenarios (config/suites/) closed-loop with the detectors and "
+        "the arbiter, no DDS, and report triggers, false alarms, time to detection and ground "
+        "distance per cell beside the thesis' figures (docs/evaluation.md)");
+    evaluate_cmd
+        ->add_option("--suite", evaluate.suite,
+                     "Suite name (thesis-5.1, thesis-5.3, thesis-5.4, outage, deck) or file")
+        ->required();
+    evaluate_cmd->add_option("--suites-dir", evaluate.suites_dir, "Where suite names are found")
+        ->capture_default_str();
+    evaluate_cmd
+        ->add_option("--config", evaluate.config_path,
+                     "Detector and arbiter config (default: built-in, = config/detectors.json)")
+        ->check(CLI::ExistingFile);
+    evaluate_cmd->add_option("--runs", evaluate.runs, "Runs per cell")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 100000));
+    evaluate_cmd->add_option("--seed", evaluate.seed, "Run i of each cell uses seed + i")
+        ->capture_default_str();
+    evaluate_cmd->add_option("--jobs", evaluate.jobs, "Worker threads")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 256));
+    evaluate_cmd->add_option("--json", evaluate.json_path,
+                             "Write the results as JSON ('-': stdout)");
+    evaluate_cmd->add_option("--report", evaluate.report_path,
+                             "Write a Markdown report, with SVG plots beside it");
+    evaluate_cmd->add_flag("--check", evaluate.check, "Exit 3 when a cell misses its target");
+    evaluate_cmd->add_flag("!--no-progress", evaluate.progress, "No progress on stderr");
+#endif
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -175,6 +210,16 @@ int main(int argc, char** argv) {
         std::signal(SIGTERM, on_signal);
         return echo_cmd->parsed() ? cfguard::svc::run_echo(echo, std::cout, std::cerr, g_stop)
                                   : cfguard::svc::run_watch(watch, std::cout, std::cerr, g_stop);
+    }
+#endif
+#ifdef CFGUARD_HAVE_EVALUATE
+    if (evaluate_cmd->parsed()) {
+        std::signal(SIGINT, on_signal);
+        std::signal(SIGTERM, on_signal);
+        for (int i = 0; i < argc; ++i) {
+            evaluate.command_line += (i == 0 ? "cfguard" : std::string(" ") + argv[i]);
+        }
+        return cfguard::svc::run_evaluate(evaluate, std::cout, std::cerr, g_stop);
     }
 #endif
 #ifdef CFGUARD_HAVE_LINK

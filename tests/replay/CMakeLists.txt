@@ -82,3 +82,14 @@ if(CFGUARD_BUILD_GATEWAY)
                          TIMEOUT 120)
   endforeach()
 endif()
+
+if(TARGET cfguard::evaluate)
+  # A 2-run thesis-5.1 evaluation: deterministic for any number of jobs, the nominal cells
+  # without a trigger, the 8 sigma_R cells detected twice, a plot per cell.
+  add_test(NAME replay.evaluate_thesis51_two_runs
+    COMMAND ${CMAKE_COMMAND} -DCFGUARD=$<TARGET_FILE:cfguard> -DSUITE=thesis-5.1
+            -DSOURCE=${PROJECT_SOURCE_DIR} -DOUT=${out}/evaluate51 -DPLOTS=8
+            "-DMATCH=\"name\": \"nominal-default\",[ \n]+\"runs\": 2,[ \n]+\"triggers\": 0;\"name\": \"8sigma-highspeed\",[ \n]+\"runs\": 2,[ \n]+\"triggers\": 2"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/evaluate_twice.cmake)
+  set_tests_properties(replay.evaluate_thesis51_two_runs PROPERTIES LABELS replay TIMEOUT 120)
+endif()

@@ -37,6 +37,15 @@ if(CFGUARD_BUILD_SERVICES)
     CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
+if(TARGET cfguard::evaluate)
+  cfguard_add_test(evaluate_test
+    SOURCES evaluate/evaluate_test.cpp
+    LIBS cfguard::evaluate nlohmann_json::nlohmann_json
+    LABELS unit
+    TIMEOUT 120)
+  target_compile_definitions(evaluate_test PRIVATE CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
 if(CFGUARD_BUILD_GATEWAY)
   cfguard_add_test(sim_test
     SOURCES sim/quadrotor_test.cpp sim/simulator_test.cpp sim/lighthouse_ekf_test.cpp

@@ -93,6 +93,23 @@ bool Simulator::command_override(core::Action action, std::string_view reason,
 
 void Simulator::emergency_stop() { emergency_stopped_ = true; }
 
+bool Simulator::flying() const {
+    return supervisor_ == SupervisorState::kFlying ||
+           supervisor_ == SupervisorState::kWarningLevelOut ||
+           supervisor_ == SupervisorState::kLevelout || supervisor_ == SupervisorState::kDescent;
+}
+
+std::optional<double> Simulator::fault_onset_s() const {
+    std::optional<double> first;
+    for (std::size_t i = 0; i < scenario_.faults.size(); ++i) {
+        if (fault_applied_[i] && scenario_.faults[i].type != FaultInjection::Type::kOverride &&
+            (!first || fault_started_s_[i] < *first)) {
+            first = fault_started_s_[i];
+        }
+    }
+    return first;
+}
+
 std::uint16_t Simulator::supervisor_bits() const {
     const SupervisorState s = supervisor_;
     unsigned b = 0;
@@ -100,10 +117,7 @@ std::uint16_t Simulator::supervisor_bits() const {
     b |= armed_ ? 2u : 0u;
     b |= 4u;  // auto-arm, the CF2.x default
     b |= s == SupervisorState::kReadyToFly || s == SupervisorState::kFlying ? 8u : 0u;
-    b |= s == SupervisorState::kFlying || s == SupervisorState::kWarningLevelOut ||
-                 s == SupervisorState::kLevelout || s == SupervisorState::kDescent
-             ? 16u
-             : 0u;
+    b |= flying() ? 16u : 0u;
     b |= tumble_.tumbled() ? 32u : 0u;
     b |= s == SupervisorState::kLocked ? 64u : 0u;
     b |= s == SupervisorState::kCrashed ? 128u : 0u;
@@ -425,10 +439,7 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
     const Eigen::Vector3d est_vel = ekf_.velocity_world();
     const auto t = static_cast<long long>(t_us_);
     const char* v = scenario_.vehicle.c_str();
-    const bool flying = supervisor_ == SupervisorState::kFlying ||
-                        supervisor_ == SupervisorState::kWarningLevelOut ||
-                        supervisor_ == SupervisorState::kLevelout ||
-                        supervisor_ == SupervisorState::kDescent;
+    const bool flying = this->flying();
     if (telemetry != nullptr) {
         if (tick_ % 2 == 0) {
             const auto& a = imu_.acc_raw_mps2();

@@ -82,6 +82,14 @@ public:
     static constexpr double kHeadingStdRad = 0.01;
 
     [[nodiscard]] SupervisorState supervisor_state() const { return supervisor_; }
+    /// Whether the supervisor counts the vehicle as flying (flying, warning level-out, or an
+    /// override's levelout or descent): the `flying` of the state lines.
+    [[nodiscard]] bool flying() const;
+    /// The tumble detector's verdict: the `tumbled` of the state lines.
+    [[nodiscard]] bool tumbled() const { return tumble_.tumbled(); }
+    /// When the first injected fault began [s], scripted overrides not counted (they are what
+    /// a detector would decide, not a fault); empty while none has.
+    [[nodiscard]] std::optional<double> fault_onset_s() const;
     /// The supervisor bitfield of reference §6.6 (bit 0 canBeArmed ... bit 11 deck fault).
     [[nodiscard]] std::uint16_t supervisor_bits() const;
     [[nodiscard]] const Imu& imu() const { return imu_; }
