@@ -125,12 +125,22 @@ int run_evaluate(const EvaluateOptions& o, std::ostream& out, std::ostream& err,
             out << cell_line(c) << "\n";
         }
     }
-    int simulated = 0;
+    int runs = 0;
+    double simulated_s = 0.0;
     for (const auto& c : e.cells) {
-        simulated += c.runs;
+        runs += c.runs;
+        for (const auto& r : c.run_results) {
+            simulated_s += r.end_s;
+        }
     }
-    err << "cfguard evaluate " << suite.name << ": " << simulated << " runs in " << elapsed
-        << " s on " << o.jobs << (o.jobs == 1 ? " job" : " jobs") << "\n";
+    char line[200];
+    std::snprintf(line, sizeof line,
+                  "cfguard evaluate %s: %d runs, %.0f s of flight in %.2f s on %d %s (%.0fx real "
+                  "time per job)\n",
+                  suite.name.c_str(), runs, simulated_s, elapsed, o.jobs,
+                  o.jobs == 1 ? "job" : "jobs",
+                  elapsed > 0.0 ? simulated_s / (elapsed * o.jobs) : 0.0);
+    err << line;
     if (!e.complete) {
         err << "cfguard evaluate: interrupted, the results are incomplete\n";
         return 130;

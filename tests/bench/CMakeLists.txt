@@ -73,3 +73,11 @@ if(CFGUARD_BUILD_GATEWAY)
                        ENVIRONMENT "CFGUARD_DOMAIN=63;CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp")
   set_tests_properties(bench.fleet_link_smoke PROPERTIES LABELS bench TIMEOUT 60)
 endif()
+
+if(TARGET cfguard::evaluate)
+  # Every suite at 2 runs per cell, at no less than 20x real time per job (the benchmark proper,
+  # 50 runs and 100x, is in docs/benchmarks.md).
+  add_test(NAME bench.evaluate_smoke
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/evaluate_bench.sh ${PROJECT_BINARY_DIR}/bin 2 2 20)
+  set_tests_properties(bench.evaluate_smoke PROPERTIES LABELS bench TIMEOUT 120)
+endif()

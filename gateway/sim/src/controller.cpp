@@ -16,6 +16,9 @@ constexpr double kThrustMin = 20000.0;
 constexpr double kRollPitchMaxDeg = 20.0;
 constexpr double kVelocityMax = 1.0 * 1.1;  // position-loop output limit per axis
 constexpr double kNoLimit = 0.0;
+constexpr double kGravity = 9.81;
+constexpr double kAccCutoffHz = 1.3;  // thesis 4.3: the accelerometer low-pass
+constexpr double kTickHz = 1000.0;
 
 // A pid.c controller: P on the error, D on the measurement, clamped integral and output.
 core::Pid firmware_pid(double kp, double ki, double kd, double i_limit, double output_limit,
@@ -52,11 +55,22 @@ CascadedController::CascadedController()
       att_yaw_(firmware_pid(6.0, 1.0, 0.35, 360.0, kNoLimit, kAttitudeHz)),
       rate_roll_(firmware_pid(250.0, 500.0, 2.5, 33.3, 32767.0, kAttitudeHz)),
       rate_pitch_(firmware_pid(250.0, 500.0, 2.5, 33.3, 32767.0, kAttitudeHz)),
-      rate_yaw_(firmware_pid(120.0, 16.7, 0.0, 166.7, 32767.0, kAttitudeHz)) {}
+      rate_yaw_(firmware_pid(120.0, 16.7, 0.0, 166.7, 32767.0, kAttitudeHz)),
+      acc_x_(core::kAccelerationPidX, kPositionHz),
+      acc_y_(core::kAccelerationPidY, kPositionHz),
+      acc_z_(core::kAccelerationPidZ, kPositionHz),
+      acc_lp_{core::Biquad(core::FilterKind::kLowPass, kAccCutoffHz, kTickHz),
+              core::Biquad(core::FilterKind::kLowPass, kAccCutoffHz, kTickHz),
+              core::Biquad(core::FilterKind::kLowPass, kAccCutoffHz, kTickHz)} {}
+
+Eigen::Vector3d CascadedController::filtered_acceleration() const {
+    return {acc_lp_[0].value(), acc_lp_[1].value(), acc_lp_[2].value()};
+}
 
 void CascadedController::reset() {
     for (core::Pid* p : {&pos_x_, &pos_y_, &pos_z_, &vel_x_, &vel_y_, &vel_z_, &att_roll_,
-                         &att_pitch_, &att_yaw_, &rate_roll_, &rate_pitch_, &rate_yaw_}) {
+                         &att_pitch_, &att_yaw_, &rate_roll_, &rate_pitch_, &rate_yaw_, &acc_x_,
+                         &acc_y_, &acc_z_}) {
         p->reset();
     }
     vel_sp_.setZero();
@@ -67,9 +81,16 @@ void CascadedController::reset() {
 }
 
 std::array<double, 4> CascadedController::update(const ControlSetpoint& sp, const RigidState& est,
-                                                 const Eigen::Vector3d& gyro_dps) {
+                                                 const Eigen::Vector3d& gyro_dps,
+                                                 const Eigen::Vector3d& acc_mps2) {
     using Mode = ControlSetpoint::Mode;
     const std::uint64_t tick = tick_++;
+    // The accelerometer filter runs all the time, so that it is settled when a mode needs it.
+    const Eigen::Vector3d acc_world =
+        est.att.toRotationMatrix() * acc_mps2 - Eigen::Vector3d(0.0, 0.0, kGravity);
+    for (int i = 0; i < 3; ++i) {
+        acc_lp_[static_cast<std::size_t>(i)].update(acc_world[i]);
+    }
     if (sp.motors_off) {
         reset();
         return {0.0, 0.0, 0.0, 0.0};
@@ -77,7 +98,16 @@ std::array<double, 4> CascadedController::update(const ControlSetpoint& sp, cons
     const std::array<int, 4> modes{static_cast<int>(sp.x), static_cast<int>(sp.y),
                                    static_cast<int>(sp.z), sp.z_raw ? 1 : 0};
     if (modes != modes_) {
+        const bool z_enters_acceleration =
+            sp.z == Mode::kAcceleration && !sp.z_raw &&
+            (modes_[2] != static_cast<int>(Mode::kAcceleration) || modes_[3] != 0);
+        const double thrust_before = thrust_;
         reset();
+        if (z_enters_acceleration) {
+            // What held the vehicle up, counted vertically: level, it needs only that part.
+            const Eigen::Vector3d body_z = est.att * Eigen::Vector3d::UnitZ();
+            acc_z_base_ = thrust_before * std::clamp(body_z.z(), 0.5, 1.0);
+        }
         modes_ = modes;
     }
     const Eigen::Vector3d att = euler_deg(est.att);
@@ -97,18 +127,43 @@ std::array<double, 4> CascadedController::update(const ControlSetpoint& sp, cons
         const double vy_b = -s * est.vel_mps.x() + c * est.vel_mps.y();
         const double vx_sp_b = c * vel_sp_.x() + s * vel_sp_.y();
         const double vy_sp_b = -s * vel_sp_.x() + c * vel_sp_.y();
+        // Acceleration mode: targets and the filtered measurement in the yaw frame too.
+        const Eigen::Vector3d a = filtered_acceleration();
+        const double ax_b = c * a.x() + s * a.y();
+        const double ay_b = -s * a.x() + c * a.y();
+        const double ax_sp_b = c * sp.acc_mps2.x() + s * sp.acc_mps2.y();
+        const double ay_sp_b = -s * sp.acc_mps2.x() + c * sp.acc_mps2.y();
+        const auto feed_forward_deg = [](double acc) { return std::atan2(acc, kGravity) * kRad2Deg; };
         // Forward needs nose down (+pitch); left needs left side down (-roll).
-        att_sp_deg_.y() = sp.x == Mode::kDisable ? sp.pitch_deg
-                                                 : std::clamp(vel_x_.update(vx_sp_b, vx_b),
-                                                              -kRollPitchMaxDeg, kRollPitchMaxDeg);
-        att_sp_deg_.x() = sp.y == Mode::kDisable ? sp.roll_deg
-                                                 : std::clamp(-vel_y_.update(vy_sp_b, vy_b),
-                                                              -kRollPitchMaxDeg, kRollPitchMaxDeg);
+        double pitch = sp.pitch_deg;
+        if (sp.x == Mode::kAcceleration) {
+            pitch = feed_forward_deg(ax_sp_b) + acc_x_.update(ax_sp_b, ax_b);
+        } else if (sp.x != Mode::kDisable) {
+            pitch = vel_x_.update(vx_sp_b, vx_b);
+        }
+        double roll = sp.roll_deg;
+        if (sp.y == Mode::kAcceleration) {
+            roll = -(feed_forward_deg(ay_sp_b) + acc_y_.update(ay_sp_b, ay_b));
+        } else if (sp.y != Mode::kDisable) {
+            roll = -vel_y_.update(vy_sp_b, vy_b);
+        }
+        att_sp_deg_.y() = sp.x == Mode::kDisable ? pitch
+                                                 : std::clamp(pitch, -kRollPitchMaxDeg,
+                                                              kRollPitchMaxDeg);
+        att_sp_deg_.x() = sp.y == Mode::kDisable ? roll
+                                                 : std::clamp(roll, -kRollPitchMaxDeg,
+                                                              kRollPitchMaxDeg);
         att_sp_deg_.z() = sp.yaw_deg;
-        thrust_ = sp.z_raw ? std::clamp(sp.raw_thrust, 0.0, 65535.0)
-                           : std::clamp(
-                                 vel_z_.update(vel_sp_.z(), est.vel_mps.z()) * 1000.0 + kThrustBase,
+        if (sp.z_raw) {
+            thrust_ = std::clamp(sp.raw_thrust, 0.0, 65535.0);
+        } else if (sp.z == Mode::kAcceleration) {
+            thrust_ = std::clamp(acc_z_.update(sp.acc_mps2.z(), a.z()) * 1000.0 + acc_z_base_,
                                  kThrustMin, 65535.0);
+        } else {
+            thrust_ = std::clamp(
+                vel_z_.update(vel_sp_.z(), est.vel_mps.z()) * 1000.0 + kThrustBase, kThrustMin,
+                65535.0);
+        }
     }
     if (tick % 2 == 0) {
         rate_sp_dps_.x() = att_roll_.update(att_sp_deg_.x(), att.x());

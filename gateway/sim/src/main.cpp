@@ -108,9 +108,10 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     std::string strategy;
     run->add_option("--strategy", strategy,
-                    "Emergency strategy for overrides: kalman or velocity-pwm (default: the "
-                    "scenario's; the acceleration strategies are not simulated yet)")
-        ->check(CLI::IsMember({"kalman", "velocity-pwm", "pwm"}));
+                    "Emergency strategy for overrides: kalman, acceleration, acceleration-zero "
+                    "or velocity-pwm (default: the scenario's)")
+        ->check(CLI::IsMember({"kalman", "acceleration", "acceleration-zero", "velocity-pwm",
+                               "pwm"}));
     auto* serve_cmd = app.add_subcommand(
         "serve",
         "Run scenarios in real time, each vehicle answering CRTP like a Crazyflie on its own UDP "
@@ -187,8 +188,7 @@ int main(int argc, char** argv) {
         scenario.faults.push_back(injected);
     }
     if (!strategy.empty()) {
-        scenario.strategy.strategy =
-            strategy == "kalman" ? cfguard::core::Strategy::kKalman : cfguard::core::Strategy::kPwm;
+        scenario.strategy.strategy = *cfguard::gateway::sim::parse_strategy(strategy);
     }
     std::error_code ec;
     std::filesystem::create_directories(out_dir, ec);

@@ -255,6 +255,22 @@ ControlSetpoint setpoint_at(const TrajectoryConfig& c, double t) {
     return sp;
 }
 
+std::optional<core::Strategy> parse_strategy(std::string_view name) {
+    if (name == "kalman") {
+        return core::Strategy::kKalman;
+    }
+    if (name == "acceleration") {
+        return core::Strategy::kAcceleration;
+    }
+    if (name == "acceleration-zero" || name == "acceleration_zero") {
+        return core::Strategy::kAccelerationZero;
+    }
+    if (name == "velocity-pwm" || name == "pwm") {
+        return core::Strategy::kPwm;
+    }
+    return std::nullopt;
+}
+
 ScenarioResult parse_scenario(std::string_view text) {
     ScenarioResult result;
     auto doc = JsonReader::parse(text, result.error);
@@ -275,13 +291,13 @@ ScenarioResult parse_scenario(std::string_view text) {
         r.duration_ms(*doc, "", "descent_timeout_ms", s.strategy.descent_timeout_us, 1);
         if (const auto it = doc->find("strategy"); it != doc->end()) {
             const auto* name = it->get_ptr<const std::string*>();
-            if (name != nullptr && *name == "kalman") {
-                s.strategy.strategy = core::Strategy::kKalman;
-            } else if (name != nullptr && (*name == "pwm" || *name == "velocity-pwm")) {
-                s.strategy.strategy = core::Strategy::kPwm;
+            const auto strategy = name != nullptr ? parse_strategy(*name) : std::nullopt;
+            if (strategy) {
+                s.strategy.strategy = *strategy;
             } else {
                 r.fail("/strategy",
-                       "must be kalman or pwm (the acceleration strategies are not simulated yet)");
+                       "must be kalman, acceleration, acceleration-zero or velocity-pwm, got " +
+                           core::describe_json(*it));
             }
         }
         std::int64_t seed = 1;

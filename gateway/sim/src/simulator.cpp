@@ -11,6 +11,8 @@ namespace cfguard::gateway::sim {
 
 namespace {
 constexpr double kCrashSpeedMps = 1.0;
+constexpr double kFlownAboveM = 0.05;
+constexpr std::int64_t kDescentAccelerationUs = 1000000;  // (4.10): 1 m/s^2 for 1 s
 
 QuadrotorParams params_for(const Scenario&) { return QuadrotorParams{}; }
 
@@ -55,21 +57,35 @@ ControlSetpoint apply_override(const core::Setpoints& s, ControlSetpoint base) {
         base.pitch_deg = p->value * kRad2Deg;
     }
     const auto axis = [](const std::optional<core::AxisSetpoint>& a, Mode& mode, double& pos,
-                         double& vel) {
+                         double& vel, double& acc) {
         if (!a) {
             return;
         }
-        mode = a->mode == AxisMode::kAbs ? Mode::kAbs : Mode::kVelocity;
-        pos = a->mode == AxisMode::kAbs ? a->value : pos;
-        vel = a->mode == AxisMode::kVelocity ? a->value : 0.0;
+        switch (a->mode) {
+            case AxisMode::kAbs:
+                mode = Mode::kAbs;
+                pos = a->value;
+                vel = 0.0;
+                break;
+            case AxisMode::kVelocity:
+                mode = Mode::kVelocity;
+                vel = a->value;
+                break;
+            case AxisMode::kAcceleration:
+                mode = Mode::kAcceleration;
+                acc = a->value;
+                break;
+            case AxisMode::kRaw:
+                break;  // z only, below
+        }
     };
-    axis(s.get(Axis::kX), base.x, base.pos_m.x(), base.vel_mps.x());
-    axis(s.get(Axis::kY), base.y, base.pos_m.y(), base.vel_mps.y());
+    axis(s.get(Axis::kX), base.x, base.pos_m.x(), base.vel_mps.x(), base.acc_mps2.x());
+    axis(s.get(Axis::kY), base.y, base.pos_m.y(), base.vel_mps.y(), base.acc_mps2.y());
     if (const auto& z = s.get(Axis::kZ); z && z->mode == AxisMode::kRaw) {
         base.z_raw = true;
         base.raw_thrust = z->value;
     } else {
-        axis(z, base.z, base.pos_m.z(), base.vel_mps.z());
+        axis(z, base.z, base.pos_m.z(), base.vel_mps.z(), base.acc_mps2.z());
     }
     return base;
 }
@@ -202,9 +218,17 @@ ControlSetpoint Simulator::supervise(const ControlSetpoint& commander) {
         case SupervisorState::kLevelout:
             sp = apply_override(plan_.levelout, commander);
             break;
-        case SupervisorState::kDescent:
+        case SupervisorState::kDescent: {
             sp = apply_override(plan_.descent, commander);
+            // (4.10): the acceleration descent accelerates down for its first second, then
+            // holds the speed it reached.
+            const auto& z = plan_.descent.get(core::Axis::kZ);
+            if (z && z->mode == core::AxisMode::kAcceleration &&
+                t_us_ - state_entered_us_ >= kDescentAccelerationUs) {
+                sp.acc_mps2.z() = 0.0;
+            }
             break;
+        }
         case SupervisorState::kFlying:
         case SupervisorState::kReadyToFly:
         case SupervisorState::kArming:
@@ -389,7 +413,7 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     estimate.pos_m = ekf_.position();
     estimate.vel_mps = ekf_.velocity_world();
     estimate.att = ekf_.attitude();
-    const auto pwm = controller_.update(sp, estimate, imu_.gyro_dps());
+    const auto pwm = controller_.update(sp, estimate, imu_.gyro_dps(), imu_.acc_mps2());
     const bool was_airborne = !quad_.on_ground();
     quad_.step(static_cast<double>(kTickUs) / 1e6, pwm);
     if (*std::max_element(pwm.begin(), pwm.end()) > 0.0) {
@@ -409,11 +433,14 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     }
 
     if (!quad_.on_ground()) {
-        has_flown_ = true;
+        // A hop of a few millimetres while the motors spin up is not a flight (nor its end a
+        // landing): it has flown once it has been clear of the floor.
+        has_flown_ = has_flown_ || quad_.state().pos_m.z() > kFlownAboveM;
         summary_.flight_s += static_cast<double>(kTickUs) / 1e6;
     } else if (was_airborne && has_flown_) {
         if (!summary_.landed_at_s) {
             summary_.landed_at_s = static_cast<double>(t_us_) / 1e6;
+            summary_.touchdown_mps = quad_.last_impact_mps();
             if (override_started_) {
                 const Eigen::Vector3d d = quad_.state().pos_m - override_start_pos_;
                 summary_.ground_distance_m = std::hypot(d.x(), d.y());
@@ -497,10 +524,15 @@ std::string summary_to_json(const SimSummary& s) {
     if (s.ground_distance_m) {
         std::snprintf(distance, sizeof distance, "%.3f", *s.ground_distance_m);
     }
+    char touchdown[32] = "null";
+    if (s.touchdown_mps) {
+        std::snprintf(touchdown, sizeof touchdown, "%.3f", *s.touchdown_mps);
+    }
     std::snprintf(buf, sizeof buf,
                   R"({"vehicle":"%s","flight_s":%.3f,"landed_at_s":%s,"crashed":%s,)"
-                  R"("ground_distance_m":%s})",
-                  s.vehicle.c_str(), s.flight_s, landed, s.crashed ? "true" : "false", distance);
+                  R"("ground_distance_m":%s,"touchdown_mps":%s})",
+                  s.vehicle.c_str(), s.flight_s, landed, s.crashed ? "true" : "false", distance,
+                  touchdown);
     return buf;
 }
 

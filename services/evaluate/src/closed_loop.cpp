@@ -146,6 +146,8 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
                     r.override_s = seconds(t);
                     r.override_action = std::string(core::kActionNames[static_cast<int>(a)]);
                     r.override_reason = d.decision.reason;
+                    r.v_true_override_mps = to_array(sim.quadrotor().state().vel_mps);
+                    r.v_est_override_mps = to_array(sim.ekf().velocity_world());
                 }
             }
         }
@@ -169,6 +171,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
     r.end_s = seconds(sim.t_us());
     r.onset_s = sim.fault_onset_s();
     r.landed_s = summary.landed_at_s;
+    r.touchdown_mps = summary.touchdown_mps;
     r.crashed = summary.crashed;
     r.ground_distance_m = summary.ground_distance_m;
     if (unbalance) {

@@ -213,6 +213,13 @@ std::string to_json(const Suite& suite, const Evaluation& e) {
     doc["runs_per_cell"] = e.runs_per_cell;
     doc["seed"] = e.seed;
     doc["complete"] = e.complete;
+    double simulated = 0.0;
+    for (const CellResult& c : e.cells) {
+        for (const RunResult& r : c.run_results) {
+            simulated += r.end_s;
+        }
+    }
+    doc["simulated_s"] = simulated;
     ojson cells = ojson::array();
     for (std::size_t i = 0; i < e.cells.size(); ++i) {
         const CellResult& c = e.cells[i];
@@ -241,6 +248,7 @@ std::string to_json(const Suite& suite, const Evaluation& e) {
         for (const RunResult& r : c.run_results) {
             ojson k;
             k["seed"] = r.seed;
+            k["end_s"] = r.end_s;
             k["onset_s"] = number_or_null(r.onset_s);
             k["detected_s"] = number_or_null(r.detected_s);
             k["first_fault_s"] = number_or_null(r.first_fault_s);
@@ -248,7 +256,12 @@ std::string to_json(const Suite& suite, const Evaluation& e) {
             k["override_s"] = number_or_null(r.override_s);
             k["override"] = r.override_action;
             k["landed_s"] = number_or_null(r.landed_s);
+            k["touchdown_mps"] = number_or_null(r.touchdown_mps);
             k["crashed"] = r.crashed;
+            if (r.override_s) {
+                k["v_true_override_mps"] = r.v_true_override_mps;
+                k["v_est_override_mps"] = r.v_est_override_mps;
+            }
             k["ground_distance_m"] = number_or_null(r.ground_distance_m);
             if (suite.unbalance) {
                 k["damaged"] = r.unbalance_damaged;
@@ -283,7 +296,8 @@ std::string to_markdown(const Suite& suite, const Evaluation& e, const std::stri
         const Cell& cell = suite.cells[i];
         std::string thesis;
         for (const auto& [key, value] : cell.thesis) {
-            thesis += (thesis.empty() ? "" : ", ") + key + " " + fixed(value);
+            const bool whole = value == std::floor(value) && std::abs(value) < 1e9;
+            thesis += (thesis.empty() ? "" : ", ") + key + " " + fixed(value, whole ? 0 : 2);
         }
         std::string target = "–";
         const Target& t = cell.target;

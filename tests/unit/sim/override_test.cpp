@@ -128,6 +128,86 @@ TEST(Override, RawThrustDescentBelowHoverComesDown) {
     EXPECT_LT(*s.landed_at_s, 6.0 + 0.3 + 6.0);
 }
 
+TEST(ApplyOverride, AccelerationStrategyTakesEveryAxisInAccelerationMode) {
+    // Snapshot 1 m/s along x: (4.8) t = ceil(1 / 3) = 1 s, (4.9) a = -1 m/s^2 on x, 0 on y, z.
+    const auto p = plan("scalar_freq", core::Strategy::kAcceleration);
+    const auto level = apply_override(p.levelout, ControlSetpoint{});
+    EXPECT_EQ(level.x, Mode::kAcceleration);
+    EXPECT_EQ(level.y, Mode::kAcceleration);
+    EXPECT_EQ(level.z, Mode::kAcceleration);
+    EXPECT_DOUBLE_EQ(level.acc_mps2.x(), -1.0);
+    EXPECT_DOUBLE_EQ(level.acc_mps2.y(), 0.0);
+    const auto down = apply_override(p.descent, ControlSetpoint{});
+    EXPECT_EQ(down.x, Mode::kDisable);  // roll and pitch held at zero
+    EXPECT_EQ(down.z, Mode::kAcceleration);
+    EXPECT_DOUBLE_EQ(down.acc_mps2.z(), -1.0);
+    const auto zero = plan("scalar_freq", core::Strategy::kAccelerationZero);
+    const auto zero_down = apply_override(zero.descent, ControlSetpoint{});
+    EXPECT_EQ(zero_down.x, Mode::kAcceleration);
+    EXPECT_DOUBLE_EQ(zero_down.acc_mps2.x(), 0.0);
+}
+
+TEST(Override, AccelerationDescentFromHoverSinksAtAboutOneMetrePerSecond) {
+    // Hover at 1.5 m, all but at rest: levelout (4.8) ceil(v / 3) = 1 s for any speed above 0;
+    // (4.10) descent 1 s at -1 m/s^2 (0.5 m) then the remaining 1.0 m at 1 m/s: 2 s. The 1.3 Hz-filtered acceleration loop lags
+    // the ideal profile, so the vehicle is still above the floor when the timeout cuts the
+    // motors; it then falls the rest.
+    Scenario sc = hover_with_override(core::Action::kDescent, "scalar_freq");
+    sc.strategy.strategy = core::Strategy::kAcceleration;
+    Simulator sim(sc, sc.seed);
+    double fastest_descent = 0.0;
+    double z_at_timeout = -1.0;
+    while (sim.t_us() < 12000000) {
+        sim.step(nullptr, nullptr);
+        const double t = static_cast<double>(sim.t_us()) / 1e6;
+        if (sim.supervisor_state() == SupervisorState::kDescent) {
+            fastest_descent = std::max(fastest_descent, -sim.quadrotor().state().vel_mps.z());
+        }
+        if (z_at_timeout < 0.0 && t >= 6.0 + 1.0 + 2.0 + 0.05) {
+            z_at_timeout = sim.quadrotor().state().pos_m.z();
+        }
+    }
+    const SimSummary& s = sim.summary();
+    EXPECT_GT(fastest_descent, 0.6);
+    EXPECT_LT(fastest_descent, 1.2);
+    ASSERT_TRUE(s.landed_at_s);
+    // Down by the timeout plus the fall from at most the last 0.4 m: sqrt(2 * 0.4 / g) = 0.29 s.
+    EXPECT_GT(*s.landed_at_s, 6.0 + 1.0 + 1.0);
+    EXPECT_LT(*s.landed_at_s, 6.0 + 1.0 + 2.0 + 0.05 + 0.3);
+    EXPECT_LT(z_at_timeout, 0.4);
+    ASSERT_TRUE(s.ground_distance_m);
+    EXPECT_LT(*s.ground_distance_m, 0.3);
+}
+
+TEST(Override, AccelerationModeTracksAHorizontalAcceleration) {
+    // From a hover, +1 m/s^2 along x for 1 s (levelout of a plan made by hand): about 1 m/s
+    // gained. The feed-forward tilt atan(a / g) does most of it at once; the PID on the
+    // 1.3 Hz-filtered accelerometer corrects slowly.
+    Scenario sc;
+    sc.duration_s = 10.0;
+    sc.trajectory.altitude_m = 1.5;
+    Simulator sim(sc, 4);
+    while (sim.t_us() < 6000000) {
+        sim.step(nullptr, nullptr);
+    }
+    core::EmergencyPlan p{};
+    p.levelout_timeout_ms = 1000;
+    p.descent_timeout_ms = 3000;
+    p.levelout.set(core::Axis::kX, core::AxisMode::kAcceleration, 1.0);
+    p.levelout.set(core::Axis::kY, core::AxisMode::kAcceleration, 0.0);
+    p.levelout.set(core::Axis::kZ, core::AxisMode::kAcceleration, 0.0);
+    p.descent.set(core::Axis::kZ, core::AxisMode::kVelocity, -0.5);
+    const double vx0 = sim.quadrotor().state().vel_mps.x();
+    ASSERT_TRUE(sim.command_override(core::Action::kDescent, "scalar_freq", p));
+    while (sim.t_us() < 7000000) {
+        sim.step(nullptr, nullptr);
+    }
+    const Eigen::Vector3d v = sim.quadrotor().state().vel_mps;
+    EXPECT_NEAR(v.x() - vx0, 1.0, 0.3);
+    EXPECT_NEAR(v.y(), 0.0, 0.15);
+    EXPECT_NEAR(v.z(), 0.0, 0.2);
+}
+
 }  // namespace
 }  // namespace cfguard::gateway::sim
 

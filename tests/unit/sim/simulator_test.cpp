@@ -170,3 +170,29 @@ TEST(Scenario, EveryShippedScenarioParses) {
 
 }  // namespace
 }  // namespace cfguard::gateway::sim
+
+namespace cfguard::gateway::sim {
+namespace {
+
+TEST(SimulatorSummary, SpinUpHopsAreNotLandings) {
+    // With some seeds the vehicle lifts a millimetre while the motors spin up and settles
+    // again before the climb (seeds 17 and 33 of the thesis 5.1 circle did): that is neither a
+    // flight nor a landing.
+    Scenario s;
+    s.duration_s = 3.0;
+    s.trajectory.type = TrajectoryConfig::Type::kCircle;
+    s.trajectory.radius_m = 1.8;
+    s.trajectory.speed_mps = 0.7;
+    s.trajectory.ramp_s = 3.0;
+    for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+        Simulator sim(s, seed);
+        while (sim.t_us() < 3000000) {
+            sim.step(nullptr, nullptr);
+        }
+        EXPECT_FALSE(sim.summary().landed_at_s) << "seed " << seed;
+        EXPECT_GT(sim.quadrotor().state().pos_m.z(), 0.5) << "seed " << seed;
+    }
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::sim

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 
+#include "cfguard/core/biquad.hpp"
 #include "cfguard/core/pid.hpp"
 #include "cfguard/sim/quadrotor.hpp"
 
@@ -12,9 +13,10 @@ namespace cfguard::gateway::sim {
 
 /// What the controller tracks, per axis as the firmware's setpoint modes (thesis 2.4, Fig. 2.4):
 /// x, y and z in position (abs, with velocity feed-forward), velocity, or disabled; with x/y
-/// disabled, roll and pitch are absolute angles; z may instead be a raw thrust.
+/// disabled, roll and pitch are absolute angles; z may instead be a raw thrust. The thesis'
+/// acceleration strategy (4.3) adds an acceleration mode per axis, tracked on the accelerometer.
 struct ControlSetpoint {
-    enum class Mode { kAbs, kVelocity, kDisable };
+    enum class Mode { kAbs, kVelocity, kDisable, kAcceleration };
     Mode x = Mode::kAbs;
     Mode y = Mode::kAbs;
     Mode z = Mode::kAbs;
@@ -22,7 +24,8 @@ struct ControlSetpoint {
     double raw_thrust = 0.0;
     Eigen::Vector3d pos_m = Eigen::Vector3d::Zero();
     Eigen::Vector3d vel_mps = Eigen::Vector3d::Zero();  // target (velocity) or feed-forward (abs)
-    double roll_deg = 0.0;                              // with y disabled
+    Eigen::Vector3d acc_mps2 = Eigen::Vector3d::Zero();  // world-frame target (acceleration)
+    double roll_deg = 0.0;                               // with y disabled
     double pitch_deg = 0.0;                             // with x disabled (positive nose down)
     double yaw_deg = 0.0;
     bool motors_off = false;  // thrust 0 resets every PID (reference §11.1)
@@ -34,15 +37,28 @@ struct ControlSetpoint {
 /// mixer with its cap. Angles in degrees as on board. Internally the body frame is
 /// right-handed (x forward, y left, z up), so the legacy mixer's pitch is -u_pitch / 2.
 /// A change of any axis mode re-initialises every PID, as on board. Call update() at 1 kHz.
+///
+/// Acceleration mode (thesis 4.3, Fig. 4.10, Table 5.2): the accelerometer's specific force,
+/// rotated to the world frame with the estimated attitude plus gravity, low-passed at 1.3 Hz
+/// (2.5) at 1 kHz, is tracked by the Table 5.2 PIDs at 100 Hz. x/y: the PID output is the tilt
+/// [deg] on top of the feed-forward tilt atan(a/g) that gives the wanted acceleration; z: the
+/// output is thrust in units of 1000 PWM on top of a base, the vertical share of the thrust
+/// that held the vehicle when z entered the mode (the thesis' "feed-forward as in the velocity
+/// controller"; the firmware's fixed 36000 is far below this vehicle's hover). The
+/// thesis does not state the units of its gains; these are our reading.
 /// Not thread safe.
 class CascadedController {
 public:
     CascadedController();
 
-    /// One 1 kHz tick: returns the four motor PWM commands.
+    /// One 1 kHz tick: returns the four motor PWM commands. acc_mps2 is the accelerometer
+    /// (specific force, body frame) as the firmware's sensor task delivers it.
     std::array<double, 4> update(const ControlSetpoint& sp, const RigidState& estimate,
-                                 const Eigen::Vector3d& gyro_dps);
+                                 const Eigen::Vector3d& gyro_dps, const Eigen::Vector3d& acc_mps2);
     void reset();
+
+    /// The 1.3 Hz low-passed world-frame acceleration the acceleration mode tracks.
+    [[nodiscard]] Eigen::Vector3d filtered_acceleration() const;
 
 private:
     std::uint64_t tick_ = 0;
@@ -51,6 +67,9 @@ private:
     core::Pid vel_x_, vel_y_, vel_z_;
     core::Pid att_roll_, att_pitch_, att_yaw_;
     core::Pid rate_roll_, rate_pitch_, rate_yaw_;
+    core::Pid acc_x_, acc_y_, acc_z_;
+    std::array<core::Biquad, 3> acc_lp_;
+    double acc_z_base_ = 0.0;  // thrust when z entered acceleration mode
     Eigen::Vector3d vel_sp_ = Eigen::Vector3d::Zero();
     Eigen::Vector3d att_sp_deg_ = Eigen::Vector3d::Zero();  // roll, pitch, yaw
     Eigen::Vector3d rate_sp_dps_ = Eigen::Vector3d::Zero();

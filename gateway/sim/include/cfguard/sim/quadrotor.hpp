@@ -18,7 +18,7 @@ struct QuadrotorParams {
     double arm_m = 0.046;                     // centre to motor (reference §11.2)
     double thrust_to_torque_m = 0.0069929;    // yaw reaction torque per newton (reference §11.2)
     double motor_tau_s = 0.02;                // first-order motor lag
-    double drag_ns_per_m = 0.01;              // linear drag [N per m/s]
+    double drag_ns_per_m = 0.007;             // linear drag [N per m/s]
     std::array<double, 4> unbalance_mg_mm{};  // m*r of each propeller, (4.12)
 };
 

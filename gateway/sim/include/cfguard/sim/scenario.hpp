@@ -76,8 +76,8 @@ struct Scenario {
     TrajectoryConfig trajectory;
     ImuParams imu;
     int decks = 2;  // one-wire decks at boot
-    /// How the supervisor executes overrides (thesis 4.3): kalman or pwm (the acceleration
-    /// strategies are not simulated yet).
+    /// How the supervisor executes overrides without a plan of their own (thesis 4.3), and the
+    /// vehicle's constants for every strategy (base thrust in this simulator's units).
     core::StrategyConfig strategy;
     std::vector<FaultInjection> faults;
 };
@@ -86,6 +86,10 @@ struct ScenarioResult {
     std::optional<Scenario> scenario;
     core::ConfigError error;
 };
+
+/// A strategy as scenarios and `--strategy` spell it: kalman, acceleration, acceleration-zero,
+/// velocity-pwm (pwm and acceleration_zero accepted too).
+std::optional<core::Strategy> parse_strategy(std::string_view name);
 
 /// Parses a scenario file (config/scenarios/, schema config/scenario.schema.json) strictly,
 /// with JSON-pointer errors like the detector config. Never throws.

@@ -25,6 +25,7 @@ struct SimSummary {
     std::string vehicle;
     double flight_s = 0.0;                    // time airborne
     std::optional<double> landed_at_s;        // first touchdown after having flown
+    std::optional<double> touchdown_mps;      // its vertical speed at impact
     bool crashed = false;                     // touchdown faster than 1 m/s, or tilted over 90 deg
     std::optional<double> ground_distance_m;  // first override to touchdown, horizontal (truth)
 };
