@@ -35,6 +35,7 @@ packages=(
     libgtest-dev libgmock-dev libbenchmark-dev
     libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
     cyclonedds-dev cyclonedds-tools
+    libsqlite3-dev sqlite3 python3
 )
 
 missing=()

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 add_subdirectory(dds)
 add_subdirectory(common)
+add_subdirectory(recorder)
 add_subdirectory(tools)
 if(TARGET cfguard::sim)
   add_subdirectory(evaluate)  # needs the simulator

@@ -45,6 +45,11 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.dds_restart PROPERTIES LABELS integration TIMEOUT 120
                        ENVIRONMENT "CFGUARD_DOMAIN=62")
+  add_test(NAME integration.recorder
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/recorder_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
+  set_tests_properties(integration.recorder PROPERTIES LABELS integration TIMEOUT 120
+                       ENVIRONMENT "CFGUARD_DOMAIN=65")
 endif()
 
 # cfguard up as a process supervisor (no DDS involved).

@@ -17,6 +17,7 @@
 #endif
 #ifdef CFGUARD_HAVE_DDS
 #include "dds_tools.hpp"
+#include "export_command.hpp"
 #endif
 #ifdef CFGUARD_HAVE_EVALUATE
 #include "evaluate_command.hpp"
@@ -127,6 +128,23 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.1, 3600.0));
     watch_cmd->add_option("--json", watch.json_path, "Also write the summary as JSON here");
     add_dds(watch_cmd, watch.dds);
+    cfguard::svc::ExportOptions exporting;
+    auto* export_cmd = app.add_subcommand(
+        "export",
+        "Turn a recording of cfguard-recorder into the JSON lines of cfguard detect / arbitrate "
+        "/ unbalance (state, update, imu, decks, fault), in vehicle-time order per vehicle");
+    export_cmd->add_option("recording", exporting.recording, "Recording file (SQLite)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    export_cmd->add_option("--vehicle", exporting.vehicle, "Only this vehicle");
+    export_cmd->add_option("--output", exporting.output, "JSON lines file, '-' for stdout")
+        ->capture_default_str();
+    export_cmd
+        ->add_option("--types", exporting.types,
+                     "Line types to write: state,update,imu,decks,fault (default: all)")
+        ->delimiter(',');
+    export_cmd->add_flag("--info", exporting.info,
+                         "Print the recording's meta data and samples per topic instead");
 #endif
 #ifdef CFGUARD_HAVE_LINK
     cfguard::svc::LinkOptions link;
@@ -205,6 +223,9 @@ int main(int argc, char** argv) {
         return cfguard::svc::run_up(up, bin_dir(), std::cout, std::cerr, g_stop);
     }
 #ifdef CFGUARD_HAVE_DDS
+    if (export_cmd->parsed()) {
+        return cfguard::svc::run_export(exporting, std::cout, std::cerr);
+    }
     if (echo_cmd->parsed() || watch_cmd->parsed()) {
         std::signal(SIGINT, on_signal);
         std::signal(SIGTERM, on_signal);

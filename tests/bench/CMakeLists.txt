@@ -40,6 +40,15 @@ if(CFGUARD_BUILD_SERVICES)
   set_target_properties(override_latency_bench PROPERTIES
                         RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
   add_dependencies(override_latency_bench cfguard-residual cfguard-arbiter)
+  add_executable(recorder_load recorder_load.cpp)
+  target_link_libraries(recorder_load PRIVATE cfguard::dds cfguard::warnings cfguard::sanitize)
+  set_target_properties(recorder_load PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_dependencies(recorder_load cfguard-recorder)
+  # 5 vehicles for 3 s: every sample recorded, under 15 % of a core (about 5 % measured).
+  add_test(NAME bench.recorder_smoke
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/recorder_bench.sh ${PROJECT_BINARY_DIR} 5 3 15)
+  set_tests_properties(bench.recorder_smoke PROPERTIES LABELS bench TIMEOUT 60
+                       ENVIRONMENT "CFGUARD_DOMAIN=66;CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp")
   add_test(NAME bench.override_latency_smoke COMMAND override_latency_bench --trials 20 --domain 91)
   set_tests_properties(bench.override_latency_smoke PROPERTIES LABELS bench TIMEOUT 120)
 endif()

@@ -91,6 +91,14 @@ if(CFGUARD_BUILD_SERVICES)
     TIMEOUT 60)
 endif()
 
+if(CFGUARD_BUILD_SERVICES)
+  find_package(SQLite3 REQUIRED)
+  cfguard_add_test(recording_test
+    SOURCES services/recording_test.cpp
+    LIBS cfguard::recorder_service SQLite::SQLite3
+    LABELS unit)
+endif()
+
 if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
   cfguard_add_test(service_core_test
     SOURCES services/service_core_test.cpp

@@ -23,6 +23,9 @@
 #include <mutex>
 #include <set>
 
+#include <cstring>
+#include <limits>
+
 #include "faultPubSubTypes.h"
 #include "overridePubSubTypes.h"
 #include "telemetryPubSubTypes.h"
@@ -429,7 +432,41 @@ std::variant<std::unique_ptr<Reader<T>>, std::string> Participant::reader(
     return std::unique_ptr<Reader<T>>(new Reader<T>(std::move(r)));
 }
 
+template <class T>
+std::vector<std::uint8_t> to_cdr(const T& sample) {
+    typename PubSub<T>::type type;
+    auto* data = const_cast<T*>(&sample);  // serialize() takes void*; it only reads
+    eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(data)());
+    if (!type.serialize(data, &payload)) {
+        return {};
+    }
+    return std::vector<std::uint8_t>(payload.data, payload.data + payload.length);
+}
+
+template <class T>
+bool from_cdr(const std::uint8_t* data, std::size_t size, T& sample) {
+    if (data == nullptr || size < 4 || size > std::numeric_limits<std::uint32_t>::max()) {
+        return false;
+    }
+    typename PubSub<T>::type type;
+    eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<std::uint32_t>(size));
+    std::memcpy(payload.data, data, size);
+    payload.length = static_cast<std::uint32_t>(size);
+    T decoded;
+    try {
+        if (!type.deserialize(&payload, &decoded)) {
+            return false;
+        }
+    } catch (...) {  // fastcdr throws on lengths beyond the bounds or the buffer
+        return false;
+    }
+    sample = std::move(decoded);
+    return true;
+}
+
 #define CFGUARD_INSTANTIATE(T)                                                                    \
+    template std::vector<std::uint8_t> to_cdr<msg::T>(const msg::T&);                             \
+    template bool from_cdr<msg::T>(const std::uint8_t*, std::size_t, msg::T&);                    \
     template class Writer<msg::T>;                                                                \
     template class Reader<msg::T>;                                                                \
     template std::variant<std::unique_ptr<Writer<msg::T>>, std::string>                           \

@@ -143,6 +143,14 @@ private:
 };
 
 /// The wire enums by name, as the detectors' config and `cfguard echo` spell them.
+/// A sample's CDR encoding as it travels on the wire, encapsulation header included: what a
+/// recording stores, so that a replay publishes exactly the bytes that were received.
+template <class T>
+std::vector<std::uint8_t> to_cdr(const T& sample);
+/// Decodes bytes of to_cdr(); false on truncated or malformed bytes (never throws).
+template <class T>
+bool from_cdr(const std::uint8_t* data, std::size_t size, T& sample);
+
 const char* channel_name(msg::Channel c);  // sweep, heading, position, other
 const char* action_name(msg::Action a);    // none, alert, levelout, ...
 const char* ack_name(msg::AckStatus s);    // delivered, rejected, ...
