@@ -49,7 +49,7 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/recorder_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.recorder PROPERTIES LABELS integration TIMEOUT 120
-                       ENVIRONMENT "CFGUARD_DOMAIN=65")
+                       ENVIRONMENT "CFGUARD_DOMAIN=65;REPLAY_DOMAIN=67")
 endif()
 
 # cfguard up as a process supervisor (no DDS involved).

@@ -18,6 +18,7 @@
 #ifdef CFGUARD_HAVE_DDS
 #include "dds_tools.hpp"
 #include "export_command.hpp"
+#include "replay_command.hpp"
 #endif
 #ifdef CFGUARD_HAVE_EVALUATE
 #include "evaluate_command.hpp"
@@ -145,6 +146,24 @@ int main(int argc, char** argv) {
         ->delimiter(',');
     export_cmd->add_flag("--info", exporting.info,
                          "Print the recording's meta data and samples per topic instead");
+    cfguard::svc::ReplayOptions replay;
+    auto* replay_cmd = app.add_subcommand(
+        "replay",
+        "Republish a recording's telemetry on DDS as it was recorded (same samples, same vehicle "
+        "times, paced by their arrival at the recorder) for running detectors and arbiter");
+    replay_cmd->add_option("recording", replay.recording, "Recording file (SQLite)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    replay_cmd->add_option("--speed", replay.speed, "Times real time; 0: as fast as possible")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 1000.0));
+    replay_cmd->add_option("--vehicle", replay.vehicle, "Only this vehicle");
+    replay_cmd->add_flag("--all", replay.all_topics,
+                         "Also republish the recorded faults, health, overrides and acks");
+    replay_cmd->add_option("--wait", replay.wait_s, "Seconds to wait for readers to match")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 600.0));
+    add_dds(replay_cmd, replay.dds);
 #endif
 #ifdef CFGUARD_HAVE_LINK
     cfguard::svc::LinkOptions link;
@@ -225,6 +244,11 @@ int main(int argc, char** argv) {
 #ifdef CFGUARD_HAVE_DDS
     if (export_cmd->parsed()) {
         return cfguard::svc::run_export(exporting, std::cout, std::cerr);
+    }
+    if (replay_cmd->parsed()) {
+        std::signal(SIGINT, on_signal);
+        std::signal(SIGTERM, on_signal);
+        return cfguard::svc::run_replay(replay, std::cout, std::cerr, g_stop);
     }
     if (echo_cmd->parsed() || watch_cmd->parsed()) {
         std::signal(SIGINT, on_signal);

@@ -50,7 +50,8 @@ int run_recorder_service(int argc, char** argv) {
     CLI::App cli{
         "cfguard-recorder: writes every cfguard topic (telemetry, faults, health, overrides, "
         "acks, heartbeats) of the selected vehicles to one SQLite recording (WAL; schema in "
-        "docs/recording.md), a transaction per flush interval; `cfguard export` reads it"};
+        "docs/recording.md), a transaction per flush interval; `cfguard export` and "
+        "`cfguard replay` read it"};
     ServiceOptions o;
     o.dds.service = "cfguard-recorder";
     add_service_options(cli, o);

@@ -6,8 +6,11 @@
 # killed with SIGKILL. The recording must open cleanly and pass SQLite's integrity check, hold
 # samples up to the last second before the kill, and `cfguard export` of it fed to
 # `cfguard detect` must decide exactly the faults the live detectors published (and the
-# recorder recorded), at the same vehicle times.
-# Usage: recorder_test.sh BIN_DIR SCENARIO_DIR  (CFGUARD_DOMAIN set by ctest)
+# recorder recorded), at the same vehicle times. Then, on a second domain (REPLAY_DOMAIN), fresh
+# detectors, arbiter and recorder watch `cfguard replay` of the recording: they must publish
+# the same faults at the same vehicle times, and the arbiter must decide the same sequence of
+# actions and phases, as live.
+# Usage: recorder_test.sh BIN_DIR SCENARIO_DIR  (CFGUARD_DOMAIN and REPLAY_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
 scenarios=$2
@@ -82,3 +85,40 @@ assert {(v, k) for v, k, _ in live} == {("noisy", "run_test"), ("dark", "scalar_
 assert live == offline, f"offline {sorted(offline)} differs from live {sorted(live)}"
 PY
 echo "recorder: $(grep -c . "$tmp/flight.jsonl") lines exported; offline faults equal live"
+
+# Replay on another domain, to services that never saw the live run.
+for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+wait 2>/dev/null || true
+pids=()
+export CFGUARD_DOMAIN=${REPLAY_DOMAIN:?set a second test domain}
+"$bin/cfguard-recorder" --out "$tmp/replayed.sqlite" >"$tmp/recorder2.log" 2>&1 &
+recorder2=$!
+pids+=("$recorder2")
+wait_for "$tmp/recorder2.log" "recording to" 10 || fail "the second recorder did not start"
+"$bin/cfguard-residual" >"$tmp/residual2.log" 2>&1 & pids+=($!)
+"$bin/cfguard-outage" >"$tmp/outage2.log" 2>&1 & pids+=($!)
+"$bin/cfguard-arbiter" >"$tmp/arbiter2.log" 2>&1 & pids+=($!)
+wait_for "$tmp/arbiter2.log" "running" 10 || fail "the replay arbiter did not start"
+"$bin/cfguard" replay "$tmp/rec.sqlite" --speed 1 >"$tmp/replay.log" 2>&1 \
+    || fail "cfguard replay failed"
+sleep 1
+kill -INT "$recorder2"
+wait "$recorder2" || fail "the second recorder did not stop cleanly"
+"$bin/cfguard" export "$tmp/replayed.sqlite" --types fault --output "$tmp/replay-faults.jsonl" \
+    2>>"$tmp/export.log" || fail "cfguard export of the replayed faults failed"
+decisions() { sed -n 's/.*cfguard-arbiter@[^:]*: \([a-z]* -> .*\), seq .*/\1/p' "$1"; }
+decisions "$tmp/arbiter.log" >"$tmp/live-decisions.txt"
+decisions "$tmp/arbiter2.log" >"$tmp/replay-decisions.txt"
+[[ -s $tmp/live-decisions.txt ]] || fail "no decision in the live arbiter's log"
+diff "$tmp/live-decisions.txt" "$tmp/replay-decisions.txt" >&2 \
+    || fail "the arbiter decided otherwise on the replay"
+python3 - "$tmp/live-faults.jsonl" "$tmp/replay-faults.jsonl" <<'PY' || fail "replay checks"
+import json, sys
+def events(path):
+    return sorted((e["vehicle"], e["kind"], e["active"], e["t_us"])
+                  for e in map(json.loads, open(path)) if e["kind"] in ("run_test", "scalar_freq"))
+live, replayed = events(sys.argv[1]), events(sys.argv[2])
+assert replayed == live, f"replayed {replayed} differs from live {live}"
+print("replayed faults equal live:", live)
+PY
+echo "replay: $(cat "$tmp/replay.log" | tail -1); $(grep -c . "$tmp/live-decisions.txt") decisions equal"
