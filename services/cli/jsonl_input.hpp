@@ -28,6 +28,8 @@ struct InputRecord {
     double innovation = 0.0;
     double variance = 1.0;
     std::optional<double> nis;
+    int sensor = 0;       // update: photodiode and base station, carried from recordings (the
+    int basestation = 0;  // detectors do not use them, and the JSON reader does not read them)
     std::int64_t count = 0;
     double value = 0.0;
 };

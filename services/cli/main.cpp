@@ -19,6 +19,7 @@
 #include "dds_tools.hpp"
 #include "export_command.hpp"
 #include "replay_command.hpp"
+#include "whatif_command.hpp"
 #endif
 #ifdef CFGUARD_HAVE_EVALUATE
 #include "evaluate_command.hpp"
@@ -164,6 +165,23 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->check(CLI::Range(0.0, 600.0));
     add_dds(replay_cmd, replay.dds);
+    cfguard::svc::WhatifOptions whatif;
+    auto* whatif_cmd = app.add_subcommand(
+        "whatif",
+        "Re-decide a recording offline with another configuration (detectors and arbiter) and "
+        "print what would have happened differently: faults and actions gained, lost, moved");
+    whatif_cmd->add_option("recording", whatif.recording, "Recording file (SQLite)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    whatif_cmd->add_option("--config", whatif.config_path, "The configuration to try")
+        ->required()
+        ->check(CLI::ExistingFile);
+    whatif_cmd
+        ->add_option("--base", whatif.base_path,
+                     "The configuration to compare with (default: built-in defaults)")
+        ->check(CLI::ExistingFile);
+    whatif_cmd->add_option("--vehicle", whatif.vehicle, "Only this vehicle");
+    whatif_cmd->add_flag("--json", whatif.json, "Write the changes as JSON");
 #endif
 #ifdef CFGUARD_HAVE_LINK
     cfguard::svc::LinkOptions link;
@@ -244,6 +262,9 @@ int main(int argc, char** argv) {
 #ifdef CFGUARD_HAVE_DDS
     if (export_cmd->parsed()) {
         return cfguard::svc::run_export(exporting, std::cout, std::cerr);
+    }
+    if (whatif_cmd->parsed()) {
+        return cfguard::svc::run_whatif(whatif, std::cout, std::cerr);
     }
     if (replay_cmd->parsed()) {
         std::signal(SIGINT, on_signal);

@@ -127,6 +127,8 @@ int main(int argc, char** argv) {
         }
     }
     const double took = std::chrono::duration<double>(Clock::now() - start).count();
+    // The last samples may still be on their way: do not tear the writers down under them.
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
     std::printf("recorder_load: %d vehicles, %llu samples in %.1f s (%.0f/s)\n", n,
                 static_cast<unsigned long long>(published), took,
                 static_cast<double>(published) / took);

@@ -97,6 +97,10 @@ if(CFGUARD_BUILD_SERVICES)
     SOURCES services/recording_test.cpp
     LIBS cfguard::recorder_service SQLite::SQLite3
     LABELS unit)
+  cfguard_add_test(whatif_test
+    SOURCES services/whatif_test.cpp
+    LIBS cfguard::cli_dds
+    LABELS unit)
 endif()
 
 if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
