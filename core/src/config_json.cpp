@@ -305,7 +305,8 @@ ConfigResult parse_config(std::string_view text) {
     Config all = default_config();
     DetectorConfig& config = all.detect;
     if (r.object(doc, "",
-                 {"$schema", "residual", "outage", "deck", "user_rules", "arbiter", "unbalance"})) {
+                 {"$schema", "$comment", "residual", "outage", "deck", "user_rules", "arbiter",
+                  "unbalance"})) {
         if (const auto it = doc.find("$schema"); it != doc.end() && !it->is_string()) {
             r.fail("/$schema", "expected a string, got " + describe_json(*it));
         }

@@ -22,7 +22,7 @@ endif()
 
 # `cfguard evaluate` flies the simulator in the loop.
 if(TARGET cfguard::evaluate)
-  cfguard_add_library(cli_evaluate SOURCES evaluate_command.cpp
+  cfguard_add_library(cli_evaluate SOURCES evaluate_command.cpp tune_command.cpp
     PUBLIC_DEPS cfguard::evaluate PRIVATE_DEPS cfguard::cli_detect)
   target_include_directories(cli_evaluate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(cfguard PRIVATE cfguard::cli_evaluate)

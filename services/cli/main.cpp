@@ -23,6 +23,7 @@
 #endif
 #ifdef CFGUARD_HAVE_EVALUATE
 #include "evaluate_command.hpp"
+#include "tune_command.hpp"
 #endif
 
 namespace {
@@ -237,6 +238,35 @@ int main(int argc, char** argv) {
                              "Write a Markdown report, with SVG plots beside it");
     evaluate_cmd->add_flag("--check", evaluate.check, "Exit 3 when a cell misses its target");
     evaluate_cmd->add_flag("!--no-progress", evaluate.progress, "No progress on stderr");
+    cfguard::svc::TuneCommandOptions tune;
+    auto* tune_cmd = app.add_subcommand(
+        "tune",
+        "Thresholds from nominal simulated flights: NIS percentiles per channel, and the sweep "
+        "CUSUM drift and intercept with no false alarm that detect 4/6/8 sigma_R noise soonest, "
+        "with their false-alarm run length and delays (docs/evaluation.md)");
+    tune_cmd
+        ->add_option("--config", tune.config_path,
+                     "Base config (default: built-in, = config/detectors.json)")
+        ->check(CLI::ExistingFile);
+    tune_cmd
+        ->add_option("--scenario", tune.scenarios,
+                     "Nominal scenario, repeatable, flown in turn (default: the thesis 5.1 "
+                     "nominal default and high-speed tracks)")
+        ->check(CLI::ExistingFile);
+    tune_cmd->add_option("--flights", tune.flights, "Nominal flights")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 100000));
+    tune_cmd->add_option("--seed", tune.seed, "Flight i uses seed + i")->capture_default_str();
+    tune_cmd->add_option("--delay-runs", tune.delay_runs, "Noisy hovers per candidate and level")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 1000));
+    tune_cmd->add_option("--target-arl", tune.target_arl0_s, "Wanted seconds per false alarm")
+        ->capture_default_str()
+        ->check(CLI::Range(1.0, 1e9));
+    tune_cmd->add_option("--fragment", tune.fragment_path,
+                         "Write the chosen values as a config fragment (JSON)");
+    tune_cmd->add_option("--report", tune.report_path, "Write a Markdown report with plots");
+    tune_cmd->add_flag("!--no-progress", tune.progress, "No progress on stderr");
 #endif
     try {
         app.parse(argc, argv);
@@ -286,6 +316,16 @@ int main(int argc, char** argv) {
             evaluate.command_line += (i == 0 ? "cfguard" : std::string(" ") + argv[i]);
         }
         return cfguard::svc::run_evaluate(evaluate, std::cout, std::cerr, g_stop);
+    }
+    if (tune_cmd->parsed()) {
+        for (int i = 0; i < argc; ++i) {
+            tune.command_line += (i == 0 ? "cfguard" : std::string(" ") + argv[i]);
+        }
+        if (tune.scenarios.empty()) {
+            tune.scenarios = {"config/scenarios/thesis-5.1-nominal-default.json",
+                              "config/scenarios/thesis-5.1-nominal-highspeed.json"};
+        }
+        return cfguard::svc::run_tune(tune, std::cout, std::cerr);
     }
 #endif
 #ifdef CFGUARD_HAVE_LINK

@@ -2,7 +2,7 @@
 # `cfguard evaluate`: closed-loop flights of the simulator with the detectors and the arbiter
 # in one process (no DDS), suites of them, and their reports.
 cfguard_add_library(evaluate
-  SOURCES src/closed_loop.cpp src/suite.cpp src/evaluate.cpp src/plot.cpp
+  SOURCES src/closed_loop.cpp src/suite.cpp src/evaluate.cpp src/plot.cpp src/tune.cpp
   PUBLIC_DEPS cfguard::sim cfguard::core_config
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 target_include_directories(evaluate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -39,7 +39,7 @@ endif()
 
 if(TARGET cfguard::evaluate)
   cfguard_add_test(evaluate_test
-    SOURCES evaluate/evaluate_test.cpp
+    SOURCES evaluate/evaluate_test.cpp evaluate/tune_test.cpp
     LIBS cfguard::evaluate nlohmann_json::nlohmann_json
     LABELS unit
     TIMEOUT 120)

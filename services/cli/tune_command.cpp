@@ -1,0 +1,140 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "tune_command.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <ostream>
+#include <sstream>
+
+#include "cfguard/evaluate/tune.hpp"
+#include "command_io.hpp"
+
+namespace cfguard::svc {
+namespace {
+
+bool write_file(const std::string& path, const std::string& text, std::ostream& err) {
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    f << text;
+    f.flush();
+    if (!f) {
+        err << "cfguard tune: cannot write " << path << "\n";
+        return false;
+    }
+    return true;
+}
+
+}  // namespace
+
+int run_tune(const TuneCommandOptions& o, std::ostream& out, std::ostream& err) {
+    auto loaded = load_config(o.config_path);
+    if (const auto* e = std::get_if<std::string>(&loaded)) {
+        err << "cfguard tune: " << *e << "\n";
+        return 2;
+    }
+    const core::Config& base = std::get<core::Config>(loaded);
+    std::vector<gateway::sim::Scenario> scenarios;
+    for (const auto& path : o.scenarios) {
+        std::ifstream in(path, std::ios::binary);
+        std::stringstream text;
+        text << in.rdbuf();
+        if (!in) {
+            err << "cfguard tune: cannot read " << path << "\n";
+            return 2;
+        }
+        auto parsed = gateway::sim::parse_scenario(text.str());
+        if (!parsed.scenario) {
+            err << "cfguard tune: " << path << ": " << parsed.error.pointer
+                << (parsed.error.pointer.empty() ? "" : ": ") << parsed.error.reason << "\n";
+            return 2;
+        }
+        if (!parsed.scenario->faults.empty()) {
+            err << "cfguard tune: " << path << " injects faults; tuning needs nominal flights\n";
+            return 2;
+        }
+        scenarios.push_back(std::move(*parsed.scenario));
+    }
+    if (scenarios.empty()) {
+        err << "cfguard tune: no nominal scenario given\n";
+        return 2;
+    }
+    const bool tty = o.progress && isatty(STDERR_FILENO) != 0;
+    std::vector<evaluate::NominalStream> nominal;
+    for (int i = 0; i < o.flights; ++i) {
+        const auto& s = scenarios[static_cast<std::size_t>(i) % scenarios.size()];
+        nominal.push_back(evaluate::simulate_nominal(s, o.seed + static_cast<std::uint64_t>(i)));
+        if (tty) {
+            err << "\rcfguard tune: nominal flight " << (i + 1) << "/" << o.flights << std::flush;
+        }
+    }
+    if (tty) {
+        err << "\n";
+    }
+    evaluate::TuneOptions to;
+    to.seed = o.seed;
+    to.delay_runs = o.delay_runs;
+    to.target_arl0_s = o.target_arl0_s;
+    if (tty) {
+        to.progress = [&](int done, int total) {
+            err << "\rcfguard tune: candidate " << done << "/" << total
+                << (done == total ? "\n" : "") << std::flush;
+        };
+    }
+    const evaluate::TuneResult r = evaluate::tune(base, nominal, to);
+
+    for (const auto& c : r.channels) {
+        char line[200];
+        std::snprintf(line, sizeof line,
+                      "%-8s %8zu updates  NIS mean %.2f  97/98/98.5/99th %.2f / %.2f / %.2f / "
+                      "%.2f  %.2f %% above 6.63\n",
+                      c.channel.c_str(), c.samples, c.mean, c.percentiles[0], c.percentiles[1],
+                      c.percentiles[2], c.percentiles[3], 100.0 * c.above_chi2_99);
+        out << line;
+    }
+    for (std::size_t i = 0; i < r.candidates.size(); ++i) {
+        const auto& c = r.candidates[i];
+        char line[220];
+        const auto d = [](const std::optional<double>& v) {
+            char b[32];
+            std::snprintf(b, sizeof b, "%.3f", v.value_or(0.0));
+            return v ? std::string(b) : std::string("-");
+        };
+        std::snprintf(line, sizeof line,
+                      "drift %4.1f intercept %5.1f: %3d false alarms in %.0f s; delay 4/6/8 "
+                      "sigma_R %s / %s / %s s (%d/%d/%d detected)%s\n",
+                      c.drift, c.intercept, c.false_alarms, c.nominal_s, d(c.delay_s[0]).c_str(),
+                      d(c.delay_s[1]).c_str(), d(c.delay_s[2]).c_str(), c.detected[0],
+                      c.detected[1], c.detected[2],
+                      r.chosen && *r.chosen == i ? "  <- chosen" : "");
+        out << line;
+    }
+    if (!r.target_shown) {
+        out << "note: " << r.nominal_s << " s of nominal flight cannot show an ARL0 of "
+            << o.target_arl0_s << " s; fly --flights "
+            << static_cast<int>(std::ceil(o.target_arl0_s / std::max(r.nominal_s / o.flights, 1.0)))
+            << " or more\n";
+    }
+    bool ok = true;
+    if (!o.fragment_path.empty()) {
+        ok = write_file(o.fragment_path, evaluate::fragment_json(base, r), err) && ok;
+    }
+    if (!o.report_path.empty()) {
+        std::string prefix = o.report_path;
+        if (prefix.size() > 3 && prefix.substr(prefix.size() - 3) == ".md") {
+            prefix.resize(prefix.size() - 3);
+        }
+        std::vector<std::pair<std::string, std::string>> plots;
+        ok = write_file(o.report_path,
+                        evaluate::tune_markdown(r, o.command_line, prefix + "-", plots), err) &&
+             ok;
+        for (const auto& [path, svg] : plots) {
+            ok = write_file(path, svg, err) && ok;
+        }
+    }
+    return ok ? 0 : 1;
+}
+
+}  // namespace cfguard::svc
