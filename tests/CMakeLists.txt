@@ -35,20 +35,23 @@ endif()
 # The whole loop over DDS: simulator, gateway, detectors and arbiter as separate processes, on
 # a DDS domain of their own (tests that use DDS take domains 40-99, one each).
 if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
+  # The tests that run real-time loops of several processes take the lock "realtime_loop":
+  # they never overlap one another (on 2 cores two such loops starve each other), while the
+  # rest of the suite runs beside them.
   add_test(NAME integration.dds_loop
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_loop_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
-  set_tests_properties(integration.dds_loop PROPERTIES LABELS integration TIMEOUT 120
+  set_tests_properties(integration.dds_loop PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration TIMEOUT 120
                        ENVIRONMENT "CFGUARD_DOMAIN=61")
   add_test(NAME integration.dds_restart
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_restart_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
-  set_tests_properties(integration.dds_restart PROPERTIES LABELS integration TIMEOUT 120
+  set_tests_properties(integration.dds_restart PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration TIMEOUT 120
                        ENVIRONMENT "CFGUARD_DOMAIN=62")
   add_test(NAME integration.recorder
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/recorder_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
-  set_tests_properties(integration.recorder PROPERTIES LABELS integration TIMEOUT 120
+  set_tests_properties(integration.recorder PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration TIMEOUT 120
                        ENVIRONMENT "CFGUARD_DOMAIN=65;REPLAY_DOMAIN=67")
 endif()
 

@@ -47,10 +47,10 @@ if(CFGUARD_BUILD_SERVICES)
   # 5 vehicles for 3 s: every sample recorded, under 15 % of a core (about 5 % measured).
   add_test(NAME bench.recorder_smoke
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/recorder_bench.sh ${PROJECT_BINARY_DIR} 5 3 15)
-  set_tests_properties(bench.recorder_smoke PROPERTIES LABELS bench TIMEOUT 60
+  set_tests_properties(bench.recorder_smoke PROPERTIES RESOURCE_LOCK realtime_loop LABELS bench TIMEOUT 60
                        ENVIRONMENT "CFGUARD_DOMAIN=66;CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp")
   add_test(NAME bench.override_latency_smoke COMMAND override_latency_bench --trials 20 --domain 91)
-  set_tests_properties(bench.override_latency_smoke PROPERTIES LABELS bench TIMEOUT 120)
+  set_tests_properties(bench.override_latency_smoke PROPERTIES RESOURCE_LOCK realtime_loop LABELS bench TIMEOUT 120)
 endif()
 
 if(CFGUARD_BUILD_GATEWAY)
@@ -78,9 +78,9 @@ if(CFGUARD_BUILD_GATEWAY)
   # lost at that size.
   add_test(NAME bench.scale_smoke
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scale_bench.sh ${PROJECT_BINARY_DIR}/bin 5 12)
-  set_tests_properties(bench.scale_smoke PROPERTIES LABELS bench TIMEOUT 90
+  set_tests_properties(bench.scale_smoke PROPERTIES RESOURCE_LOCK realtime_loop LABELS bench TIMEOUT 90
                        ENVIRONMENT "CFGUARD_DOMAIN=63;CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp")
-  set_tests_properties(bench.fleet_link_smoke PROPERTIES LABELS bench TIMEOUT 60)
+  set_tests_properties(bench.fleet_link_smoke PROPERTIES RESOURCE_LOCK realtime_loop LABELS bench TIMEOUT 60)
 endif()
 
 if(TARGET cfguard::evaluate)
