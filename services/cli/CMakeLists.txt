@@ -27,6 +27,10 @@ if(TARGET cfguard::evaluate)
   target_include_directories(cli_evaluate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(cfguard PRIVATE cfguard::cli_evaluate)
   target_compile_definitions(cfguard PRIVATE CFGUARD_HAVE_EVALUATE=1)
+  if(TARGET cfguard::cli_dds)  # cfguard tune --recording reads recordings
+    target_link_libraries(cli_evaluate PRIVATE cfguard::cli_dds)
+    target_compile_definitions(cli_evaluate PRIVATE CFGUARD_HAVE_DDS=1)
+  endif()
 endif()
 
 # `cfguard echo` and `cfguard watch` speak DDS.

@@ -253,9 +253,14 @@ int main(int argc, char** argv) {
                      "Nominal scenario, repeatable, flown in turn (default: the thesis 5.1 "
                      "nominal default and high-speed tracks)")
         ->check(CLI::ExistingFile);
-    tune_cmd->add_option("--flights", tune.flights, "Nominal flights")
+    tune_cmd
+        ->add_option("--recording", tune.recordings,
+                     "A recording of nominal flights (cfguard-recorder), repeatable: each "
+                     "vehicle's state and innovations count as one nominal flight")
+        ->check(CLI::ExistingFile);
+    tune_cmd->add_option("--flights", tune.flights, "Nominal simulated flights (0: none)")
         ->capture_default_str()
-        ->check(CLI::Range(1, 100000));
+        ->check(CLI::Range(0, 100000));
     tune_cmd->add_option("--seed", tune.seed, "Flight i uses seed + i")->capture_default_str();
     tune_cmd->add_option("--delay-runs", tune.delay_runs, "Noisy hovers per candidate and level")
         ->capture_default_str()
@@ -321,7 +326,7 @@ int main(int argc, char** argv) {
         for (int i = 0; i < argc; ++i) {
             tune.command_line += (i == 0 ? "cfguard" : std::string(" ") + argv[i]);
         }
-        if (tune.scenarios.empty()) {
+        if (tune.scenarios.empty() && tune.flights > 0) {
             tune.scenarios = {"config/scenarios/thesis-5.1-nominal-default.json",
                               "config/scenarios/thesis-5.1-nominal-highspeed.json"};
         }

@@ -7,11 +7,15 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <ostream>
 #include <sstream>
 
 #include "cfguard/evaluate/tune.hpp"
 #include "command_io.hpp"
+#ifdef CFGUARD_HAVE_DDS
+#include "recording_input.hpp"
+#endif
 
 namespace cfguard::svc {
 namespace {
@@ -26,6 +30,66 @@ bool write_file(const std::string& path, const std::string& text, std::ostream& 
     }
     return true;
 }
+
+#ifdef CFGUARD_HAVE_DDS
+/// One nominal stream per vehicle of a recording; false (and why) when it cannot be read.
+bool nominal_from_recording(const std::string& path, std::vector<evaluate::NominalStream>& out,
+                            std::ostream& err) {
+    auto opened = recorder::RecordingReader::open(path);
+    if (auto* e = std::get_if<std::string>(&opened)) {
+        err << "cfguard tune: " << *e << "\n";
+        return false;
+    }
+    const auto& reader = *std::get<std::unique_ptr<recorder::RecordingReader>>(opened);
+    std::map<std::string, evaluate::NominalStream> streams;
+    std::map<std::string, std::int64_t> last_flying_us;
+    std::uint64_t faults = 0;
+    RecordingInputStats stats;
+    using Type = InputRecord::Type;
+    const auto error = for_each_input(
+        reader, "", {Type::kState, Type::kUpdate, Type::kFault},
+        [&](const InputRecord& r) {
+            auto& s = streams[r.vehicle];
+            s.source = path + " " + r.vehicle;
+            if (r.type == Type::kFault) {
+                faults += r.active ? 1 : 0;
+            } else if (r.type == Type::kState) {
+                const bool flying = r.flying.value_or(false);
+                s.samples.emplace_back(
+                    evaluate::NominalStream::State{r.t_us, r.vel, r.pos, flying});
+                // Time flown: gaps between flying states, each at most 0.1 s (link losses are
+                // not flight time the detectors saw).
+                auto it = last_flying_us.find(r.vehicle);
+                if (flying && it != last_flying_us.end()) {
+                    s.duration_s +=
+                        static_cast<double>(std::min<std::int64_t>(r.t_us - it->second, 100000)) /
+                        1e6;
+                }
+                if (flying) {
+                    last_flying_us[r.vehicle] = r.t_us;
+                } else {
+                    last_flying_us.erase(r.vehicle);
+                }
+            } else {
+                s.samples.emplace_back(evaluate::NominalStream::Update{r.t_us, r.name, r.innovation,
+                                                                       r.variance, r.nis});
+            }
+        },
+        stats);
+    if (error) {
+        err << "cfguard tune: " << path << ": " << *error << "\n";
+        return false;
+    }
+    if (faults > 0) {
+        err << "cfguard tune: warning: " << path << " holds " << faults
+            << " fault starts decided live: is it a nominal flight?\n";
+    }
+    for (auto& [vehicle, s] : streams) {
+        out.push_back(std::move(s));
+    }
+    return true;
+}
+#endif
 
 }  // namespace
 
@@ -57,12 +121,26 @@ int run_tune(const TuneCommandOptions& o, std::ostream& out, std::ostream& err) 
         }
         scenarios.push_back(std::move(*parsed.scenario));
     }
-    if (scenarios.empty()) {
+    if (scenarios.empty() && o.flights > 0) {
         err << "cfguard tune: no nominal scenario given\n";
         return 2;
     }
     const bool tty = o.progress && isatty(STDERR_FILENO) != 0;
     std::vector<evaluate::NominalStream> nominal;
+    for (const auto& path : o.recordings) {
+#ifdef CFGUARD_HAVE_DDS
+        if (!nominal_from_recording(path, nominal, err)) {
+            return 1;
+        }
+#else
+        err << "cfguard tune: reading recordings needs the DDS build (" << path << ")\n";
+        return 2;
+#endif
+    }
+    if (o.flights == 0 && nominal.empty()) {
+        err << "cfguard tune: nothing to tune on: no recording and --flights 0\n";
+        return 2;
+    }
     for (int i = 0; i < o.flights; ++i) {
         const auto& s = scenarios[static_cast<std::size_t>(i) % scenarios.size()];
         nominal.push_back(evaluate::simulate_nominal(s, o.seed + static_cast<std::uint64_t>(i)));

@@ -9,8 +9,9 @@
 namespace cfguard::svc {
 
 struct TuneCommandOptions {
-    std::string config_path;             // base config; empty: built-in defaults
-    std::vector<std::string> scenarios;  // nominal scenarios, flown in turn
+    std::string config_path;              // base config; empty: built-in defaults
+    std::vector<std::string> scenarios;   // nominal scenarios, flown in turn
+    std::vector<std::string> recordings;  // nominal recordings (cfguard-recorder), per vehicle
     int flights = 20;
     std::uint64_t seed = 1;
     int delay_runs = 5;
@@ -21,9 +22,9 @@ struct TuneCommandOptions {
     std::string command_line;
 };
 
-/// `cfguard tune`: nominal simulated flights -> NIS statistics per channel, the sweep CUSUM
-/// candidates' false alarms and delays, the choice, a config fragment and a report. Exit 0; 1
-/// when a file cannot be written; 2 for a bad config or scenario.
+/// `cfguard tune`: nominal simulated flights and recordings -> NIS statistics per channel, the
+/// sweep CUSUM candidates' false alarms and delays, the choice, a config fragment and a report.
+/// Exit 0; 1 when a file cannot be written; 2 for a bad config or scenario.
 int run_tune(const TuneCommandOptions& o, std::ostream& out, std::ostream& err);
 
 }  // namespace cfguard::svc

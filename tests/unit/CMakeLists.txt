@@ -101,6 +101,13 @@ if(CFGUARD_BUILD_SERVICES)
     SOURCES services/whatif_test.cpp
     LIBS cfguard::cli_dds
     LABELS unit)
+  if(TARGET cfguard::cli_evaluate)
+    cfguard_add_test(tune_command_test
+      SOURCES cli/tune_command_test.cpp
+      LIBS cfguard::cli_evaluate cfguard::cli_dds
+      LABELS unit
+      TIMEOUT 120)
+  endif()
 endif()
 
 if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
