@@ -18,10 +18,16 @@ using json = JsonReader::json;
 using Reader = JsonReader;
 
 bool parse_channel(Reader& r, const json& j, const std::string& ptr, ResidualChannelConfig& c) {
-    if (!r.object(j, ptr, {"drift", "forgetting", "threshold", "run_test"})) {
+    if (!r.object(j, ptr, {"drift", "forgetting", "threshold", "run_test", "arl0_s"})) {
         return false;
     }
     r.number(j, ptr, "drift", c.cusum.drift, 0.0, 1e6);
+    if (j.contains("arl0_s")) {
+        double arl0 = 0.0;
+        if (r.number(j, ptr, "arl0_s", arl0, 0.0, 1e12, true)) {
+            c.arl0_s = arl0;
+        }
+    }
     r.number(j, ptr, "forgetting", c.cusum.forgetting, 0.0, 1.0);
     if (const auto it = j.find("threshold"); it != j.end()) {
         const std::string p = json_pointer_append(ptr, "threshold");

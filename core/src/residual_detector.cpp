@@ -3,6 +3,15 @@
 
 namespace cfguard::core {
 
+std::optional<double> arl0_of(const ResidualConfig& c, std::string_view channel) {
+    for (const auto& ch : c.channels) {
+        if (ch.name == channel) {
+            return ch.arl0_s;
+        }
+    }
+    return std::nullopt;
+}
+
 ResidualDetector::ResidualDetector(const ResidualConfig& config)
     : config_(config), speed_lp_(FilterKind::kLowPass, config.cutoff_hz, config.sample_hz) {
     channels_.reserve(config_.channels.size());

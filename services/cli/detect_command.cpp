@@ -56,7 +56,8 @@ void detect_stream(core::DetectorEngine& engine, std::istream& in, std::ostream&
             for (const auto& ev : events) {
                 ++summary.written;
                 if (format == OutputFormat::kJsonl) {
-                    out << event_to_json(ev) << '\n';
+                    out << event_to_json(ev, core::arl0_of(engine.config().residual, ev.channel))
+                        << '\n';
                 } else if (ev.type == core::EventType::kViolation) {
                     ++violations[{std::string(ev.vehicle), std::string(ev.channel)}];
                 } else {

@@ -12,7 +12,7 @@ using core::DetectionEvent;
 using core::Detector;
 using core::EventType;
 
-std::string event_to_json(const DetectionEvent& e) {
+std::string event_to_json(const DetectionEvent& e, std::optional<double> arl0_s) {
     nlohmann::ordered_json j;
     j["t_us"] = e.t_us;
     j["vehicle"] = e.vehicle;
@@ -36,6 +36,9 @@ std::string event_to_json(const DetectionEvent& e) {
         case Detector::kResidual:
             j["g"] = e.statistic;
             j["h"] = e.threshold;
+            if (e.type == EventType::kFault && arl0_s) {
+                j["arl0_s"] = *arl0_s;
+            }
             break;
         case Detector::kOutage:
             if (e.active) {

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -11,7 +12,9 @@
 namespace cfguard::svc {
 
 /// One `cfguard detect` output line (docs/detect.md), without the newline.
-std::string event_to_json(const core::DetectionEvent& e);
+/// `arl0_s`: the raising configuration's ARL0 evidence, written with residual faults when set.
+std::string event_to_json(const core::DetectionEvent& e,
+                          std::optional<double> arl0_s = std::nullopt);
 
 /// One `cfguard arbitrate` output line: the decision and both phases' setpoints, each overridden
 /// axis as {"mode": abs|velocity|raw|acceleration, "value": v}.

@@ -99,6 +99,9 @@ void DetectorCore::publish(const std::vector<core::DetectionEvent>& events,
         f.active(ev.active);
         f.statistic(ev.statistic);
         f.threshold(ev.threshold);
+        if (ev.detector == core::Detector::kResidual) {
+            f.arl0_s(core::arl0_of(engine_.config().residual, ev.channel).value_or(0.0));
+        }
         f.t_us(ev.t_us);
         f.seq(++seq_[std::string(ev.vehicle)]);
         f.hops().telemetry_received_ns(received_ns);

@@ -108,6 +108,7 @@ json to_json(const msg::FaultEvent& m) {
             {"active", m.active()},
             {"statistic", m.statistic()},
             {"threshold", m.threshold()},
+            {"arl0_s", m.arl0_s()},
             {"t_us", m.t_us()},
             {"seq", m.seq()},
             {"hops", hops(m.hops())}};

@@ -278,6 +278,7 @@ std::string fragment_json(const core::Config& base, const TuneResult& r) {
         if (auto* sweep = sweep_channel(c)) {
             sweep->cusum.drift = k.drift;
             sweep->threshold.intercept = k.intercept;
+            sweep->arl0_s = k.arl0_s.value_or(k.nominal_s);
         }
         comment.push_back("sweep: drift " + fixed(k.drift, 2) + ", intercept " +
                           fixed(k.intercept, 1) + ": 0 false alarms, ARL0 " + arl_text(k) +
@@ -300,6 +301,9 @@ std::string fragment_json(const core::Config& base, const TuneResult& r) {
             {"forgetting", ch.cusum.forgetting},
             {"threshold", {{"slope", ch.threshold.slope}, {"intercept", ch.threshold.intercept}}},
             {"run_test", {{"violations", ch.violations}, {"window_ms", ch.window_us / 1000}}}};
+        if (ch.arl0_s) {
+            channels[ch.name]["arl0_s"] = *ch.arl0_s;
+        }
     }
     residual["channels"] = channels;
     j["residual"] = residual;

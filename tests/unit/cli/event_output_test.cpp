@@ -47,6 +47,34 @@ TEST(EventOutput, FaultLines) {
               R"("kind":"user","active":false,"statistic":59.0,"threshold":60.0})");
 }
 
+TEST(EventOutput, AResidualFaultCarriesItsConfigurationsArl0WhenMeasured) {
+    const DetectionEvent fault{2000,
+                               "cf1",
+                               Detector::kResidual,
+                               "sweep",
+                               EventType::kFault,
+                               FaultKind::kRunTest,
+                               true,
+                               40.0,
+                               30.0,
+                               false};
+    EXPECT_EQ(event_to_json(fault, 3948.5),
+              R"({"t_us":2000,"vehicle":"cf1","detector":"residual","channel":"sweep",)"
+              R"("event":"fault","kind":"run_test","active":true,"g":40.0,"h":30.0,)"
+              R"("arl0_s":3948.5})");
+    const DetectionEvent violation{2000,
+                                   "cf1",
+                                   Detector::kResidual,
+                                   "sweep",
+                                   EventType::kViolation,
+                                   FaultKind::kRunTest,
+                                   true,
+                                   40.0,
+                                   30.0,
+                                   false};
+    EXPECT_EQ(event_to_json(violation, 3948.5).find("arl0"), std::string::npos);
+}
+
 TEST(EventOutput, RebootLines) {
     EXPECT_EQ(event_to_json({100, "cf1", Detector::kVehicle, "", EventType::kReboot,
                              FaultKind::kRunTest, false, 5.0, 0.0, false}),

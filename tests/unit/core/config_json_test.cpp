@@ -35,6 +35,20 @@ TEST(ConfigJson, EmptyObjectGivesDefaults) {
     EXPECT_TRUE(c.user_rules.empty());
 }
 
+TEST(ConfigJson, Arl0EvidenceIsReadPerChannelAndMustBePositive) {
+    const auto r = parse_config(
+        R"({"$comment": ["from cfguard tune"], "residual": {"channels": {"sweep": {"arl0_s": 3948.5}, "heading": {}}}})");
+    ASSERT_TRUE(r.config) << r.error.pointer << " " << r.error.reason;
+    EXPECT_EQ(r.config->detect.residual.channels[0].arl0_s, 3948.5);
+    EXPECT_FALSE(r.config->detect.residual.channels[1].arl0_s);
+    EXPECT_EQ(arl0_of(r.config->detect.residual, "sweep"), 3948.5);
+    EXPECT_FALSE(arl0_of(r.config->detect.residual, "heading"));
+    EXPECT_FALSE(arl0_of(r.config->detect.residual, "nonesuch"));
+    const auto bad = parse_config(R"({"residual": {"channels": {"sweep": {"arl0_s": 0}}}})");
+    ASSERT_FALSE(bad.config);
+    EXPECT_EQ(bad.error.pointer, "/residual/channels/sweep/arl0_s");
+}
+
 TEST(ConfigJson, IssueExampleResidualSectionParses) {
     const auto r = parse_config(R"({"residual": {
         "velocity_filter": {"cutoff_hz": 0.3, "sample_hz": 100}, "clear_after_ms": 1000,

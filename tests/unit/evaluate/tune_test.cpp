@@ -111,6 +111,8 @@ TEST(Tune, TheFragmentIsAConfigWithTheChosenValues) {
         if (c.name == "sweep") {
             c.cusum.drift = 3.0;
             c.threshold.intercept = 40.0;
+            // No false alarm in the flights: their length is the ARL0's lower bound.
+            c.arl0_s = r.nominal_s;
         }
     }
     EXPECT_EQ(*parsed.config, expected);

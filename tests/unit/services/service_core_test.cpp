@@ -138,9 +138,40 @@ TEST(DetectorCore, AnOutageBecomesOneFaultEventWithItsCauseChain) {
     // Last update at 1.0 s, timeout 1.1 s, evaluated at 20 Hz: the fault at 2.1 s.
     EXPECT_NEAR(static_cast<double>(f.t_us()) / 1e6, 2.1, 0.051);
     EXPECT_EQ(f.seq(), 1u);
+    EXPECT_DOUBLE_EQ(f.arl0_s(), 0.0);  // the outage detector has no ARL0 evidence
     EXPECT_EQ(f.hops().telemetry_published_ns(), 7u);
     EXPECT_GT(f.hops().detected_ns(), 0u);
     EXPECT_EQ(core.vehicles(), (std::vector<std::string>{"cf1"}));
+}
+
+TEST(DetectorCore, AResidualFaultCarriesTheArl0OfItsChannelsConfiguration) {
+    core::DetectorConfig config = core::default_config().detect;
+    for (auto& ch : config.residual.channels) {
+        if (ch.name == "sweep") {
+            ch.arl0_s = 1234.5;
+        }
+    }
+    DetectorCore core(DetectorService::kResidual, config, "test@host");
+    std::vector<msg::FaultEvent> out;
+    dds::SampleMeta meta{{}, 7};
+    // Nominal updates, then outlier, normal, outlier 20 ms apart: two CUSUM alarms in 150 ms.
+    const float pattern[] = {1000.0f, 1.0f, 1000.0f};
+    for (std::int64_t t = 0, i = 0; t <= 2000000; t += 20000, ++i) {
+        core.on_state(state("cf1", t, true), meta, out);
+        msg::InnovationBatch b;
+        b.vehicle("cf1");
+        msg::Innovation u;
+        u.t_us(t);
+        u.channel(msg::CHANNEL_SWEEP);
+        const std::int64_t k = i - 60;
+        u.nis(k >= 0 && k < 3 ? pattern[k] : 1.0f);
+        b.updates().push_back(u);
+        core.on_innovations(b, meta, out);
+    }
+    ASSERT_FALSE(out.empty());
+    EXPECT_STREQ(out.front().kind().c_str(), "run_test");
+    EXPECT_TRUE(out.front().active());
+    EXPECT_DOUBLE_EQ(out.front().arl0_s(), 1234.5);
 }
 
 TEST(ArbiterCore, AFaultWhileFlyingGivesADescentCommandWithThePlan) {

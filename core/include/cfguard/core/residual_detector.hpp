@@ -28,9 +28,17 @@ struct ResidualChannelConfig {
     ThresholdConfig threshold;
     int violations = 2;               // run test [-] 1..32
     std::int64_t window_us = 150000;  // run test [us] >= 0
+    /// Evidence, not behaviour: the average run length to a false alarm of this channel's
+    /// values as `cfguard tune` measured it [s] (flight time over false alarms, or the flight
+    /// time when there were none: a lower bound). Fault events of the channel carry it.
+    std::optional<double> arl0_s;
 
     bool operator==(const ResidualChannelConfig&) const = default;
 };
+
+/// The ARL0 evidence of a residual channel, by name (empty when the channel has none).
+struct ResidualConfig;
+std::optional<double> arl0_of(const ResidualConfig& c, std::string_view channel);
 
 struct ResidualConfig {
     double cutoff_hz = 0.3;  // speed low-pass cut-off [Hz], 0 < cutoff < sample/2 (thesis 4.2)
