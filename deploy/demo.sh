@@ -8,6 +8,8 @@
 #      status line per vehicle every 2 s and, after 30 s, a timeline per vehicle. The demo
 #      succeeds only if the nominal vehicle had no fault and the two faulty ones landed.
 #   2. cfguard unbalance finds a damaged propeller in a simulated flight (offline).
+#   3. cfguard evaluate flies the thesis' Table 5.1 experiment closed-loop (simulator,
+#      detectors and arbiter in one process), 5 runs per cell.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 case "${1:-}" in
@@ -63,3 +65,9 @@ echo "   (through simulated flights the total is right; which propeller carries 
 echo "    determined: docs/simulator.md. Synthetic flights with livelier manoeuvres name it:"
 "$dir/tests/make_imu_flight" 2 17 30 5 | "$cfguard" unbalance --input - 2>/dev/null
 echo "   )"
+
+echo
+echo "== 3. cfguard evaluate: the thesis' Table 5.1 experiment, 5 closed-loop runs per cell"
+"$cfguard" evaluate --suite thesis-5.1 --suites-dir "$root/config/suites" --runs 5 --jobs "$(nproc)" \
+    --no-progress --json "$work/thesis-5.1.json"
+echo "   (50 runs per cell and every suite, with the thesis' figures beside: docs/evaluation.md)"

@@ -38,10 +38,10 @@ std::string cell_line(const evaluate::CellResult& c) {
     };
     std::snprintf(buf, sizeof buf,
                   "%-26s %3d/%-3d triggers  %3d false  ttd %6s s  p90 %6s s  "
-                  "ground %6s m  crashes %d  %s",
+                  "ground %6s m  crashes %d%s",
                   c.name.c_str(), c.triggers, c.runs, c.false_alarms, opt(c.ttd_mean_s).c_str(),
                   opt(c.ttd_p90_s).c_str(), opt(c.ground_distance_m).c_str(), c.crashes,
-                  c.missed.empty() ? "" : "target missed");
+                  c.missed.empty() ? "" : "  target missed");
     return buf;
 }
 
@@ -125,6 +125,7 @@ int run_evaluate(const EvaluateOptions& o, std::ostream& out, std::ostream& err,
             out << cell_line(c) << "\n";
         }
     }
+    out.flush();  // the table before the summary on stderr
     int runs = 0;
     double simulated_s = 0.0;
     for (const auto& c : e.cells) {

@@ -251,7 +251,8 @@ int main(int argc, char** argv) {
     tune_cmd
         ->add_option("--scenario", tune.scenarios,
                      "Nominal scenario, repeatable, flown in turn (default: the thesis 5.1 "
-                     "nominal default and high-speed tracks)")
+                     "nominal default and high-speed tracks, from config/scenarios/ under the "
+                     "current directory)")
         ->check(CLI::ExistingFile);
     tune_cmd
         ->add_option("--recording", tune.recordings,
