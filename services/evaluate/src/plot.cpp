@@ -238,8 +238,8 @@ std::string plot_run(Plot kind, std::string_view title, const RunResult& run) {
             Series events{"override, touchdown", "#c00", {}, true};
             for (const TracePoint& p : run.trace) {
                 const bool at_override =
-                    run.override_s && std::abs(p.t_s - *run.override_s) < 0.005;
-                const bool at_touchdown = run.landed_s && std::abs(p.t_s - *run.landed_s) < 0.005;
+                    run.override_s && std::abs(p.t_s - *run.override_s) <= 0.0051;
+                const bool at_touchdown = run.landed_s && std::abs(p.t_s - *run.landed_s) <= 0.0051;
                 if (at_override || at_touchdown) {
                     events.points.emplace_back(p.true_pos_m[0], p.true_pos_m[1]);
                 }
