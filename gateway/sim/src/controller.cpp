@@ -68,9 +68,9 @@ Eigen::Vector3d CascadedController::filtered_acceleration() const {
 }
 
 void CascadedController::reset() {
-    for (core::Pid* p : {&pos_x_, &pos_y_, &pos_z_, &vel_x_, &vel_y_, &vel_z_, &att_roll_,
-                         &att_pitch_, &att_yaw_, &rate_roll_, &rate_pitch_, &rate_yaw_, &acc_x_,
-                         &acc_y_, &acc_z_}) {
+    for (core::Pid* p :
+         {&pos_x_, &pos_y_, &pos_z_, &vel_x_, &vel_y_, &vel_z_, &att_roll_, &att_pitch_, &att_yaw_,
+          &rate_roll_, &rate_pitch_, &rate_yaw_, &acc_x_, &acc_y_, &acc_z_}) {
         p->reset();
     }
     vel_sp_.setZero();
@@ -133,7 +133,9 @@ std::array<double, 4> CascadedController::update(const ControlSetpoint& sp, cons
         const double ay_b = -s * a.x() + c * a.y();
         const double ax_sp_b = c * sp.acc_mps2.x() + s * sp.acc_mps2.y();
         const double ay_sp_b = -s * sp.acc_mps2.x() + c * sp.acc_mps2.y();
-        const auto feed_forward_deg = [](double acc) { return std::atan2(acc, kGravity) * kRad2Deg; };
+        const auto feed_forward_deg = [](double acc) {
+            return std::atan2(acc, kGravity) * kRad2Deg;
+        };
         // Forward needs nose down (+pitch); left needs left side down (-roll).
         double pitch = sp.pitch_deg;
         if (sp.x == Mode::kAcceleration) {
@@ -147,12 +149,10 @@ std::array<double, 4> CascadedController::update(const ControlSetpoint& sp, cons
         } else if (sp.y != Mode::kDisable) {
             roll = -vel_y_.update(vy_sp_b, vy_b);
         }
-        att_sp_deg_.y() = sp.x == Mode::kDisable ? pitch
-                                                 : std::clamp(pitch, -kRollPitchMaxDeg,
-                                                              kRollPitchMaxDeg);
-        att_sp_deg_.x() = sp.y == Mode::kDisable ? roll
-                                                 : std::clamp(roll, -kRollPitchMaxDeg,
-                                                              kRollPitchMaxDeg);
+        att_sp_deg_.y() =
+            sp.x == Mode::kDisable ? pitch : std::clamp(pitch, -kRollPitchMaxDeg, kRollPitchMaxDeg);
+        att_sp_deg_.x() =
+            sp.y == Mode::kDisable ? roll : std::clamp(roll, -kRollPitchMaxDeg, kRollPitchMaxDeg);
         att_sp_deg_.z() = sp.yaw_deg;
         if (sp.z_raw) {
             thrust_ = std::clamp(sp.raw_thrust, 0.0, 65535.0);
@@ -160,9 +160,8 @@ std::array<double, 4> CascadedController::update(const ControlSetpoint& sp, cons
             thrust_ = std::clamp(acc_z_.update(sp.acc_mps2.z(), a.z()) * 1000.0 + acc_z_base_,
                                  kThrustMin, 65535.0);
         } else {
-            thrust_ = std::clamp(
-                vel_z_.update(vel_sp_.z(), est.vel_mps.z()) * 1000.0 + kThrustBase, kThrustMin,
-                65535.0);
+            thrust_ = std::clamp(vel_z_.update(vel_sp_.z(), est.vel_mps.z()) * 1000.0 + kThrustBase,
+                                 kThrustMin, 65535.0);
         }
     }
     if (tick % 2 == 0) {

@@ -110,8 +110,8 @@ int main(int argc, char** argv) {
     run->add_option("--strategy", strategy,
                     "Emergency strategy for overrides: kalman, acceleration, acceleration-zero "
                     "or velocity-pwm (default: the scenario's)")
-        ->check(CLI::IsMember({"kalman", "acceleration", "acceleration-zero", "velocity-pwm",
-                               "pwm"}));
+        ->check(
+            CLI::IsMember({"kalman", "acceleration", "acceleration-zero", "velocity-pwm", "pwm"}));
     auto* serve_cmd = app.add_subcommand(
         "serve",
         "Run scenarios in real time, each vehicle answering CRTP like a Crazyflie on its own UDP "

@@ -149,9 +149,9 @@ TEST(ApplyOverride, AccelerationStrategyTakesEveryAxisInAccelerationMode) {
 
 TEST(Override, AccelerationDescentFromHoverSinksAtAboutOneMetrePerSecond) {
     // Hover at 1.5 m, all but at rest: levelout (4.8) ceil(v / 3) = 1 s for any speed above 0;
-    // (4.10) descent 1 s at -1 m/s^2 (0.5 m) then the remaining 1.0 m at 1 m/s: 2 s. The 1.3 Hz-filtered acceleration loop lags
-    // the ideal profile, so the vehicle is still above the floor when the timeout cuts the
-    // motors; it then falls the rest.
+    // (4.10) descent 1 s at -1 m/s^2 (0.5 m) then the remaining 1.0 m at 1 m/s: 2 s. The 1.3
+    // Hz-filtered acceleration loop lags the ideal profile, so the vehicle is still above the floor
+    // when the timeout cuts the motors; it then falls the rest.
     Scenario sc = hover_with_override(core::Action::kDescent, "scalar_freq");
     sc.strategy.strategy = core::Strategy::kAcceleration;
     Simulator sim(sc, sc.seed);

@@ -23,10 +23,10 @@ struct ControlSetpoint {
     bool z_raw = false;  // z is a raw thrust (PWM ratio) instead
     double raw_thrust = 0.0;
     Eigen::Vector3d pos_m = Eigen::Vector3d::Zero();
-    Eigen::Vector3d vel_mps = Eigen::Vector3d::Zero();  // target (velocity) or feed-forward (abs)
+    Eigen::Vector3d vel_mps = Eigen::Vector3d::Zero();   // target (velocity) or feed-forward (abs)
     Eigen::Vector3d acc_mps2 = Eigen::Vector3d::Zero();  // world-frame target (acceleration)
     double roll_deg = 0.0;                               // with y disabled
-    double pitch_deg = 0.0;                             // with x disabled (positive nose down)
+    double pitch_deg = 0.0;                              // with x disabled (positive nose down)
     double yaw_deg = 0.0;
     bool motors_off = false;  // thrust 0 resets every PID (reference §11.1)
 };
