@@ -172,4 +172,24 @@ bool CommandIo::finish(std::string_view command, const CommandOptions& o, std::o
     return true;
 }
 
+bool write_text_file(std::string_view command, const std::string& path, const std::string& text,
+                     std::ostream& err) {
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    f << text;
+    f.flush();
+    if (!f) {
+        err << "cfguard " << command << ": cannot write " << path << "\n";
+        return false;
+    }
+    return true;
+}
+
+std::string plot_prefix(const std::string& report_path) {
+    std::string prefix = report_path;
+    if (prefix.size() > 3 && prefix.compare(prefix.size() - 3, 3, ".md") == 0) {
+        prefix.resize(prefix.size() - 3);
+    }
+    return prefix + "-";
+}
+
 }  // namespace cfguard::svc

@@ -62,6 +62,14 @@ void for_each_record(std::istream& in, std::ostream& err, std::string_view comma
                      RunSummary& summary, const std::function<void(const InputRecord&)>& on_record,
                      const std::function<void(std::uint64_t lines)>& on_progress = {});
 
+/// Writes `text` to `path` (replacing it); on failure says so on `err` as "cfguard COMMAND:
+/// cannot write PATH" and returns false.
+bool write_text_file(std::string_view command, const std::string& path, const std::string& text,
+                     std::ostream& err);
+/// Where a report's plots go: the report's path without ".md", then "-" (plots are named
+/// `<prefix><name>.svg` beside it).
+std::string plot_prefix(const std::string& report_path);
+
 class CommandIo;
 
 /// The body of a command: builds its core object from the config, runs the stream and returns

@@ -15,17 +15,6 @@
 namespace cfguard::svc {
 namespace {
 
-bool write_file(const std::string& path, const std::string& text, std::ostream& err) {
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f << text;
-    f.flush();
-    if (!f) {
-        err << "cfguard evaluate: cannot write " << path << "\n";
-        return false;
-    }
-    return true;
-}
-
 std::string cell_line(const evaluate::CellResult& c) {
     char buf[256];
     const auto opt = [](const std::optional<double>& v) {
@@ -104,20 +93,16 @@ int run_evaluate(const EvaluateOptions& o, std::ostream& out, std::ostream& err,
         if (o.json_path == "-") {
             out << json;
         } else {
-            ok = write_file(o.json_path, json, err) && ok;
+            ok = write_text_file("evaluate", o.json_path, json, err) && ok;
         }
     }
     if (!o.report_path.empty()) {
-        std::string prefix = o.report_path;
-        if (const auto dot = prefix.rfind(".md");
-            dot != std::string::npos && dot + 3 == prefix.size()) {
-            prefix.resize(dot);
-        }
         std::vector<std::pair<std::string, std::string>> plots;
-        const std::string md = evaluate::to_markdown(suite, e, o.command_line, prefix + "-", plots);
-        ok = write_file(o.report_path, md, err) && ok;
+        const std::string md =
+            evaluate::to_markdown(suite, e, o.command_line, plot_prefix(o.report_path), plots);
+        ok = write_text_file("evaluate", o.report_path, md, err) && ok;
         for (const auto& [path, svg] : plots) {
-            ok = write_file(path, svg, err) && ok;
+            ok = write_text_file("evaluate", path, svg, err) && ok;
         }
     }
     if (o.json_path != "-") {

@@ -20,17 +20,6 @@
 namespace cfguard::svc {
 namespace {
 
-bool write_file(const std::string& path, const std::string& text, std::ostream& err) {
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f << text;
-    f.flush();
-    if (!f) {
-        err << "cfguard tune: cannot write " << path << "\n";
-        return false;
-    }
-    return true;
-}
-
 #ifdef CFGUARD_HAVE_DDS
 /// One nominal stream per vehicle of a recording; false (and why) when it cannot be read.
 bool nominal_from_recording(const std::string& path, std::vector<evaluate::NominalStream>& out,
@@ -197,19 +186,17 @@ int run_tune(const TuneCommandOptions& o, std::ostream& out, std::ostream& err) 
     }
     bool ok = true;
     if (!o.fragment_path.empty()) {
-        ok = write_file(o.fragment_path, evaluate::fragment_json(base, r), err) && ok;
+        ok = write_text_file("tune", o.fragment_path, evaluate::fragment_json(base, r), err) && ok;
     }
     if (!o.report_path.empty()) {
-        std::string prefix = o.report_path;
-        if (prefix.size() > 3 && prefix.substr(prefix.size() - 3) == ".md") {
-            prefix.resize(prefix.size() - 3);
-        }
         std::vector<std::pair<std::string, std::string>> plots;
-        ok = write_file(o.report_path,
-                        evaluate::tune_markdown(r, o.command_line, prefix + "-", plots), err) &&
+        ok = write_text_file(
+                 "tune", o.report_path,
+                 evaluate::tune_markdown(r, o.command_line, plot_prefix(o.report_path), plots),
+                 err) &&
              ok;
         for (const auto& [path, svg] : plots) {
-            ok = write_file(path, svg, err) && ok;
+            ok = write_text_file("tune", path, svg, err) && ok;
         }
     }
     return ok ? 0 : 1;

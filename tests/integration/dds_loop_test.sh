@@ -11,17 +11,8 @@ bin=$1
 scenarios=$2
 source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
 
-"$bin/cfguard-sim" serve --port 0 --speed 2 --duration 15 \
-    --scenario "$scenarios/hover.json" --scenario "$scenarios/noise-hover.json" \
-    --scenario "$scenarios/outage-hover.json" >"$tmp/sim.out" 2>"$tmp/sim.log" &
-sim=$!
-pids+=("$sim")
-for _ in $(seq 100); do
-    [[ $(grep -c ' on udp://' "$tmp/sim.log" 2>/dev/null) -eq 3 ]] && break
-    sleep 0.05
-done
-mapfile -t uris < <(sed -n 's/.* on \(udp:\/\/[0-9.]*:[0-9]*\) .*/\1/p' "$tmp/sim.log")
-[[ ${#uris[@]} -eq 3 ]] || fail "cfguard-sim serve did not list three vehicles"
+serve_vehicles 3 --speed 2 --duration 15 --scenario "$scenarios/hover.json" \
+    --scenario "$scenarios/noise-hover.json" --scenario "$scenarios/outage-hover.json"
 
 "$bin/cfguard-residual" >"$tmp/residual.log" 2>&1 & pids+=($!); residual=$!
 "$bin/cfguard-outage" >"$tmp/outage.log" 2>&1 & pids+=($!); outage=$!

@@ -20,3 +20,19 @@ wait_for() {  # wait_for FILE PATTERN SECONDS
 }
 : "${CFGUARD_DOMAIN:?set a test domain}"
 export CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp  # no shared-memory files
+# serve_vehicles N ARGS...: cfguard-sim serve ARGS (on free ports) in the background, logging to
+# $tmp/sim.out and $tmp/sim.log; waits until it lists N vehicles and sets `sim` (its pid) and
+# `uris` (their udp:// URIs, in scenario order).
+serve_vehicles() {
+    local n=$1
+    shift
+    "$bin/cfguard-sim" serve --port 0 "$@" >"$tmp/sim.out" 2>"$tmp/sim.log" &
+    sim=$!
+    pids+=("$sim")
+    for _ in $(seq 100); do
+        [[ $(grep -c ' on udp://' "$tmp/sim.log" 2>/dev/null) -eq $n ]] && break
+        sleep 0.05
+    done
+    mapfile -t uris < <(sed -n 's/.* on \(udp:\/\/[0-9.]*:[0-9]*\) .*/\1/p' "$tmp/sim.log")
+    [[ ${#uris[@]} -eq $n ]] || fail "cfguard-sim serve did not list $n vehicles"
+}

@@ -16,17 +16,8 @@ bin=$1
 scenarios=$2
 source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
 
-"$bin/cfguard-sim" serve --port 0 --speed 2 --duration 16 \
-    --scenario "$scenarios/noise-hover.json" --scenario "$scenarios/outage-hover.json" \
-    >"$tmp/sim.out" 2>"$tmp/sim.log" &
-sim=$!
-pids+=("$sim")
-for _ in $(seq 100); do
-    [[ $(grep -c ' on udp://' "$tmp/sim.log" 2>/dev/null) -eq 2 ]] && break
-    sleep 0.05
-done
-mapfile -t uris < <(sed -n 's/.* on \(udp:\/\/[0-9.]*:[0-9]*\) .*/\1/p' "$tmp/sim.log")
-[[ ${#uris[@]} -eq 2 ]] || fail "cfguard-sim serve did not list two vehicles"
+serve_vehicles 2 --speed 2 --duration 16 --scenario "$scenarios/noise-hover.json" \
+    --scenario "$scenarios/outage-hover.json"
 
 "$bin/cfguard-recorder" --out "$tmp/rec.sqlite" --flush-ms 200 >"$tmp/recorder.log" 2>&1 &
 recorder=$!

@@ -9,6 +9,7 @@
 #include <numeric>
 #include <thread>
 
+#include "cfguard/core/statistics.hpp"
 #include "cfguard/evaluate/plot.hpp"
 
 namespace cfguard::evaluate {
@@ -23,15 +24,12 @@ std::optional<double> mean(const std::vector<double>& v) {
     return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
 }
 
-/// Nearest-rank percentile.
 std::optional<double> percentile(std::vector<double> v, double p) {
     if (v.empty()) {
         return std::nullopt;
     }
     std::sort(v.begin(), v.end());
-    const auto rank =
-        static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(v.size())));
-    return v[std::clamp<std::size_t>(rank, 1, v.size()) - 1];
+    return core::nearest_rank(v, p);
 }
 
 std::string fixed(double v, int digits = 2) {

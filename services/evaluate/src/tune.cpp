@@ -10,6 +10,7 @@
 #include <numeric>
 
 #include "cfguard/core/detector_engine.hpp"
+#include "cfguard/core/statistics.hpp"
 #include "cfguard/evaluate/closed_loop.hpp"
 #include "cfguard/evaluate/plot.hpp"
 #include "cfguard/sim/simulator.hpp"
@@ -28,11 +29,7 @@ double nis_of(const NominalStream::Update& u) {
     return u.nis ? *u.nis : (u.variance > 0.0 ? u.innovation * u.innovation / u.variance : 0.0);
 }
 
-double nearest_rank(const std::vector<double>& sorted, double p) {
-    const auto n = sorted.size();
-    const auto rank = static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(n)));
-    return sorted[std::clamp<std::size_t>(rank, 1, n) - 1];
-}
+using core::nearest_rank;
 
 ChannelNis channel_stats(const std::string& name, std::vector<double> v) {
     ChannelNis c;
