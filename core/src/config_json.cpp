@@ -206,9 +206,10 @@ bool enum_value(Reader& r, const json& j, const std::string& ptr,
 
 bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
     const std::string ptr = "/arbiter";
-    if (!r.object(j, ptr,
-                  {"actions", "strategy", "release_hold_ms", "transition_timeout_ms", "a_max",
-                   "max_z_velocity", "base_thrust", "descent_timeout_ms"})) {
+    if (!r.object(
+            j, ptr,
+            {"actions", "strategy", "release_hold_ms", "transition_timeout_ms", "a_max",
+             "max_z_velocity", "base_thrust", "descent_timeout_ms", "descent_timeout_margin"})) {
         return false;
     }
     if (const auto it = j.find("actions"); it != j.end()) {
@@ -247,6 +248,7 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
     r.number(j, ptr, "max_z_velocity", c.strategy.max_z_velocity_mps, 0.0, 10.0, true);
     r.number(j, ptr, "base_thrust", c.strategy.base_thrust, 0.0, 65535.0);
     r.duration_ms(j, ptr, "descent_timeout_ms", c.strategy.descent_timeout_us, 1);
+    r.number(j, ptr, "descent_timeout_margin", c.strategy.descent_timeout_margin, 0.0, 10.0);
     return r.ok();
 }
 

@@ -48,17 +48,17 @@ std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s,
         case AxisMode::kAcceleration: {
             const double covered =
                 0.5 * kDescentAccelMps2 * kDescentAccelTimeS * kDescentAccelTimeS;
-            if (z <= covered) {
-                return to_ms(std::sqrt(2.0 * z / kDescentAccelMps2));
-            }
-            return to_ms(kDescentAccelTimeS +
-                         (z - covered) / (kDescentAccelMps2 * kDescentAccelTimeS));
+            const double t =
+                z <= covered
+                    ? std::sqrt(2.0 * z / kDescentAccelMps2)
+                    : kDescentAccelTimeS + (z - covered) / (kDescentAccelMps2 * kDescentAccelTimeS);
+            return to_ms(t * (1.0 + c.descent_timeout_margin));
         }
         case AxisMode::kAbs:
         case AxisMode::kVelocity:
             break;
     }
-    return to_ms(z / c.max_z_velocity_mps);
+    return to_ms(z / c.max_z_velocity_mps * (1.0 + c.descent_timeout_margin));
 }
 
 EmergencyPlan plan_emergency(FaultClass fault, const StrategyConfig& c, const StateSnapshot& s) {

@@ -48,4 +48,10 @@ void Pid::reset() {
     output_lp_.reset();
 }
 
+void Pid::set_integral(double integral) {
+    integral_ = options_.integral_limit > 0.0
+                    ? std::clamp(integral, -options_.integral_limit, options_.integral_limit)
+                    : integral;
+}
+
 }  // namespace cfguard::core

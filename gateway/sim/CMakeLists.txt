@@ -2,7 +2,8 @@
 # The simulated Crazyflie: a library (physics, IMU, firmware controller, scenarios) and the
 # cfguard-sim executable.
 cfguard_add_library(sim
-  SOURCES src/quadrotor.cpp src/imu.cpp src/controller.cpp src/ekf.cpp src/lighthouse.cpp
+  SOURCES src/quadrotor.cpp src/imu.cpp src/controller.cpp src/complementary.cpp src/ekf.cpp
+          src/lighthouse.cpp
           src/scenario.cpp src/simulator.cpp src/supervisor.cpp
   PUBLIC_DEPS cfguard::core_config Eigen3::Eigen
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

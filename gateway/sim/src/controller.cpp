@@ -102,7 +102,17 @@ std::array<double, 4> CascadedController::update(const ControlSetpoint& sp, cons
             sp.z == Mode::kAcceleration && !sp.z_raw &&
             (modes_[2] != static_cast<int>(Mode::kAcceleration) || modes_[3] != 0);
         const double thrust_before = thrust_;
+        const auto on_velocity_loop = [](int z, int raw) {
+            return raw == 0 &&
+                   (z == static_cast<int>(Mode::kAbs) || z == static_cast<int>(Mode::kVelocity));
+        };
+        const bool keep_vz = sp.keep_thrust_integral && on_velocity_loop(modes_[2], modes_[3]) &&
+                             on_velocity_loop(modes[2], modes[3]);
+        const double vz_integral = vel_z_.integral();
         reset();
+        if (keep_vz) {
+            vel_z_.set_integral(vz_integral);
+        }
         if (z_enters_acceleration) {
             // What held the vehicle up, counted vertically: level, it needs only that part.
             const Eigen::Vector3d body_z = est.att * Eigen::Vector3d::UnitZ();

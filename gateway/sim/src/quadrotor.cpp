@@ -76,9 +76,13 @@ void Quadrotor::step(double dt_s, const std::array<double, 4>& pwm_cmd) {
     s_.vel_mps += accel * dt_s;  // (3.11)
     s_.pos_m += s_.vel_mps * dt_s;
     if (s_.pos_m.z() < 0.0) {
-        last_impact_mps_ = std::max(-s_.vel_mps.z(), 0.0);
+        const double impact = std::max(-s_.vel_mps.z(), 0.0);
+        last_impact_mps_ = impact;
+        impacts_ += impact > 0.0 ? 1 : 0;
         s_.pos_m.z() = 0.0;
         s_.vel_mps.z() = std::max(s_.vel_mps.z(), 0.0);
+        // The floor stops the fall within this step: the accelerometer feels that force.
+        specific_force_ += r.transpose() * Eigen::Vector3d(0.0, 0.0, impact / dt_s);
     }
     const Eigen::Vector3d half = 0.5 * s_.rate_rps * dt_s;
     const Eigen::Quaterniond dq(1.0, half.x(), half.y(), half.z());

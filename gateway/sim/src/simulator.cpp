@@ -11,6 +11,10 @@ namespace cfguard::gateway::sim {
 
 namespace {
 constexpr double kCrashSpeedMps = 1.0;
+// The jolt that reports a touchdown in a descent: well above what the strategies' own
+// deceleration reaches (< 1.5 g), well below the floor's (a 0.3 m/s touchdown peaks near 3 g
+// after the accelerometer's low-pass).
+constexpr double kTouchdownBumpG = 2.0;
 constexpr double kFlownAboveM = 0.05;
 constexpr std::int64_t kDescentAccelerationUs = 1000000;  // (4.10): 1 m/s^2 for 1 s
 
@@ -42,6 +46,23 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed)
     summary_.vehicle = scenario.vehicle;
     outlier_filter_.reset(0);
 }
+
+bool holds_roll_pitch(const core::Setpoints& s) {
+    return s.get(core::Axis::kRoll).has_value() || s.get(core::Axis::kPitch).has_value();
+}
+
+namespace {
+// Roll and pitch of one attitude with the heading of another (ZYX).
+Eigen::Quaterniond tilt_with_heading(const Eigen::Quaterniond& tilt,
+                                     const Eigen::Quaterniond& heading) {
+    constexpr double kDeg2Rad = std::numbers::pi / 180.0;
+    const Eigen::Vector3d t = euler_deg(tilt) * kDeg2Rad;
+    const double yaw = euler_deg(heading).z() * kDeg2Rad;
+    return Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+           Eigen::AngleAxisd(t.y(), Eigen::Vector3d::UnitY()) *
+           Eigen::AngleAxisd(t.x(), Eigen::Vector3d::UnitX());
+}
+}  // namespace
 
 ControlSetpoint apply_override(const core::Setpoints& s, ControlSetpoint base) {
     using core::Axis;
@@ -185,10 +206,8 @@ void Simulator::run_supervisor() {
         } else {
             c |= kOverrideDescent;
         }
-        // The thesis' touchdown report ends a descent as its timeout does.
-        c |= t_us_ >= descent_end || (supervisor_ == SupervisorState::kDescent && quad_.on_ground())
-                 ? kDescentDone
-                 : 0u;
+        // The touchdown bump ends a descent as its timeout does.
+        c |= t_us_ >= descent_end || touchdown_bump_ ? kDescentDone : 0u;
     }
     const SupervisorState next_state = next(supervisor_, c);
     if (next_state == supervisor_) {
@@ -217,9 +236,13 @@ ControlSetpoint Simulator::supervise(const ControlSetpoint& commander) {
     switch (supervisor_) {
         case SupervisorState::kLevelout:
             sp = apply_override(plan_.levelout, commander);
+            sp.keep_thrust_integral = true;
+            sp.on_complementary = holds_roll_pitch(plan_.levelout);
             break;
         case SupervisorState::kDescent: {
             sp = apply_override(plan_.descent, commander);
+            sp.keep_thrust_integral = true;
+            sp.on_complementary = holds_roll_pitch(plan_.descent);
             // (4.10): the acceleration descent accelerates down for its first second, then
             // holds the speed it reached.
             const auto& z = plan_.descent.get(core::Axis::kZ);
@@ -412,14 +435,37 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     RigidState estimate;
     estimate.pos_m = ekf_.position();
     estimate.vel_mps = ekf_.velocity_world();
-    estimate.att = ekf_.attitude();
+    // The complementary filter has no heading of its own worth flying on: its roll and pitch
+    // with the EKF's (predicting) yaw, so switching estimator does not turn the vehicle.
+    estimate.att = sp.on_complementary
+                       ? tilt_with_heading(complementary_.attitude(), ekf_.attitude())
+                       : ekf_.attitude();
     const auto pwm = controller_.update(sp, estimate, imu_.gyro_dps(), imu_.acc_mps2());
     const bool was_airborne = !quad_.on_ground();
     quad_.step(static_cast<double>(kTickUs) / 1e6, pwm);
     if (*std::max_element(pwm.begin(), pwm.end()) > 0.0) {
         motors_last_on_us_ = t_us_;
     }
-    imu_.sample(quad_.specific_force_body(), quad_.state().rate_rps);
+    imu_.sample(quad_.specific_force_body(), quad_.state().rate_rps,
+                quad_.on_ground() && motors_last_on_us_ < 0);
+    if (tick_ % 4 == 0) {  // the complementary filter runs at 250 Hz, settled when needed
+        complementary_.update(imu_.gyro_dps() * (std::numbers::pi / 180.0), imu_.acc_mps2(),
+                              4.0 * static_cast<double>(kTickUs) / 1e6);
+    }
+    // Thesis 5.2's "bump check": in the descent the extended firmware watches the filtered
+    // accelerometer, every tick, for the floor's jolt.
+    if (supervisor_ == SupervisorState::kDescent &&
+        imu_.acc_mps2().z() > kTouchdownBumpG * core::kGravityMps2) {
+        touchdown_bump_ = true;
+    }
+    if (quad_.impacts() != impacts_seen_) {
+        impacts_seen_ = quad_.impacts();
+        if (has_flown_) {
+            const double v = quad_.last_impact_mps();
+            summary_.touchdown_mps = std::max(summary_.touchdown_mps.value_or(0.0), v);
+            summary_.crashed = summary_.crashed || v > kCrashSpeedMps;
+        }
+    }
     acc_sum_ += imu_.acc_mps2();
     gyro_sum_ += imu_.gyro_dps() * (std::numbers::pi / 180.0);
     ++imu_count_;
@@ -440,14 +486,10 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     } else if (was_airborne && has_flown_) {
         if (!summary_.landed_at_s) {
             summary_.landed_at_s = static_cast<double>(t_us_) / 1e6;
-            summary_.touchdown_mps = quad_.last_impact_mps();
             if (override_started_) {
                 const Eigen::Vector3d d = quad_.state().pos_m - override_start_pos_;
                 summary_.ground_distance_m = std::hypot(d.x(), d.y());
             }
-        }
-        if (quad_.last_impact_mps() > kCrashSpeedMps) {
-            summary_.crashed = true;
         }
     }
     const Eigen::Vector3d up = quad_.state().att * Eigen::Vector3d::UnitZ();

@@ -79,7 +79,9 @@ void check_targets(const Cell& cell, CellResult& c) {
 core::Config cell_config(const core::Config& config, const Cell& cell) {
     core::Config c = config;
     const core::Strategy chosen = cell.strategy.value_or(config.arbiter.strategy.strategy);
-    c.arbiter.strategy = cell.scenario.strategy;
+    // The vehicle's constants come from the scenario; the rest of the strategy from the config.
+    c.arbiter.strategy.base_thrust = cell.scenario.strategy.base_thrust;
+    c.arbiter.strategy.descent_timeout_us = cell.scenario.strategy.descent_timeout_us;
     c.arbiter.strategy.strategy = chosen;
     return c;
 }

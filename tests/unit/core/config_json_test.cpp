@@ -203,7 +203,7 @@ namespace {
 TEST(ConfigJson, ArbiterSectionMergesActionsOverDefaults) {
     const auto r = parse_config(R"({"arbiter": {"actions": {"run_test": "freefall",
         "gps_glitch": "levelout", "default": "none"}, "strategy": "acceleration_zero",
-        "release_hold_ms": 800, "base_thrust": 30000}})");
+        "release_hold_ms": 800, "base_thrust": 30000, "descent_timeout_margin": 0.25}})");
     ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
     const auto& a = r.config->arbiter;
     EXPECT_EQ(a.action_for("run_test"), Action::kFreefall);
@@ -213,6 +213,7 @@ TEST(ConfigJson, ArbiterSectionMergesActionsOverDefaults) {
     EXPECT_EQ(a.strategy.strategy, Strategy::kAccelerationZero);
     EXPECT_EQ(a.release_hold_us, 800000);
     EXPECT_DOUBLE_EQ(a.strategy.base_thrust, 30000.0);
+    EXPECT_DOUBLE_EQ(a.strategy.descent_timeout_margin, 0.25);
 }
 
 TEST(ConfigJson, ArbiterErrors) {
@@ -224,6 +225,8 @@ TEST(ConfigJson, ArbiterErrors) {
               "/arbiter/base_thrust");
     EXPECT_EQ(parse_config(R"({"arbiter": {"max_z_velocity": 0}})").error.pointer,
               "/arbiter/max_z_velocity");
+    EXPECT_EQ(parse_config(R"({"arbiter": {"descent_timeout_margin": -0.1}})").error.pointer,
+              "/arbiter/descent_timeout_margin");
     EXPECT_EQ(parse_config(R"({"arbiter": {"transition_timeout_ms": 0}})").error.pointer,
               "/arbiter/transition_timeout_ms");
     EXPECT_EQ(parse_config(R"({"arbiter": {"action": {}}})").error.pointer, "/arbiter/action");

@@ -47,12 +47,24 @@ TEST(LeveloutTimeout, AccelerationRoundsUpLargestAxisOverAmax) {
 TEST(DescentTimeout, KalmanIsAltitudeOverMaxZVelocity) {
     auto c = strategy(Strategy::kKalman);
     c.max_z_velocity_mps = 0.5;
+    c.descent_timeout_margin = 0.0;
     EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kAbs), 3600);
     EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, -0.1), AxisMode::kAbs), 0);
 }
 
+TEST(DescentTimeout, MarginLengthensOnlyTheModelledDescents) {
+    auto c = strategy(Strategy::kKalman);
+    c.descent_timeout_margin = 0.5;
+    c.descent_timeout_us = 3500000;
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kAbs), 2700);  // 1.8 s * 1.5
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kAcceleration),
+              3450);                                                               // 2.3 s * 1.5
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kRaw), 3500);  // fixed
+}
+
 TEST(DescentTimeout, AccelerationProfileOfEquation410) {
-    const auto c = strategy(Strategy::kAcceleration);
+    auto c = strategy(Strategy::kAcceleration);
+    c.descent_timeout_margin = 0.0;
     // 1 m/s^2 for 1 s covers 0.5 m; below that, t = sqrt(2 z / a).
     EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 0.5), AxisMode::kAcceleration), 1000);
     EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 0.125), AxisMode::kAcceleration), 500);
@@ -92,7 +104,7 @@ TEST(Algorithm4, ScalarFreqLevelsOutOnVelocityAndDescendsOnZWithRollPitchHold) {
     expect_axis(p.descent, Axis::kPitch, AxisMode::kAbs, 0.0);
     expect_free(p.descent, Axis::kX);
     EXPECT_EQ(p.levelout_timeout_ms, 1300);
-    EXPECT_EQ(p.descent_timeout_ms, 1800);  // 1.8 m at 1 m/s
+    EXPECT_EQ(p.descent_timeout_ms, 2700);  // 1.8 m at 1 m/s, plus the default 50 % margin
 }
 
 TEST(Algorithm4, OtherFaultsDescendOnZWithXYVelocityHold) {
@@ -115,7 +127,7 @@ TEST(Strategies, AccelerationLeveloutBringsEachAxisToRest) {
     expect_axis(p.levelout, Axis::kZ, AxisMode::kAcceleration, -0.3);
     expect_axis(p.descent, Axis::kRoll, AxisMode::kAbs, 0.0);
     expect_axis(p.descent, Axis::kZ, AxisMode::kAcceleration, -1.0);
-    EXPECT_EQ(p.descent_timeout_ms, 2300);
+    EXPECT_EQ(p.descent_timeout_ms, 3450);  // (4.10) 2.3 s, plus the default 50 % margin
     const auto zero = plan_emergency(FaultClass::kScalarFreq, strategy(Strategy::kAccelerationZero),
                                      moving(2.4, -1.2, 0.3, 1.8));
     expect_axis(zero.descent, Axis::kX, AxisMode::kAcceleration, 0.0);

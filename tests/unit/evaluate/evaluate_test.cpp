@@ -318,9 +318,15 @@ TEST(Evaluate, StopSkipsTheRemainingRunsAndSaysSo) {
 TEST(Evaluate, CellConfigTakesTheVehiclesStrategyConstants) {
     Cell cell;
     cell.scenario.strategy.base_thrust = 48000.0;
+    cell.scenario.strategy.descent_timeout_us = 9000000;
+    cell.scenario.strategy.descent_timeout_margin = 3.0;  // not a vehicle constant: ignored
     cell.strategy = core::Strategy::kPwm;
-    const core::Config c = cell_config(core::default_config(), cell);
+    core::Config config = core::default_config();
+    config.arbiter.strategy.descent_timeout_margin = 0.25;
+    const core::Config c = cell_config(config, cell);
     EXPECT_EQ(c.arbiter.strategy.base_thrust, 48000.0);
+    EXPECT_EQ(c.arbiter.strategy.descent_timeout_us, 9000000);
+    EXPECT_EQ(c.arbiter.strategy.descent_timeout_margin, 0.25);
     EXPECT_EQ(c.arbiter.strategy.strategy, core::Strategy::kPwm);
     EXPECT_EQ(c.arbiter.actions, core::default_config().arbiter.actions);
 }

@@ -147,34 +147,39 @@ TEST(ApplyOverride, AccelerationStrategyTakesEveryAxisInAccelerationMode) {
     EXPECT_DOUBLE_EQ(zero_down.acc_mps2.x(), 0.0);
 }
 
-TEST(Override, AccelerationDescentFromHoverSinksAtAboutOneMetrePerSecond) {
+TEST(Override, AccelerationDescentFromHoverSinksAtAboutOneMetrePerSecondAndLandsOnTheBump) {
     // Hover at 1.5 m, all but at rest: levelout (4.8) ceil(v / 3) = 1 s for any speed above 0;
-    // (4.10) descent 1 s at -1 m/s^2 (0.5 m) then the remaining 1.0 m at 1 m/s: 2 s. The 1.3
-    // Hz-filtered acceleration loop lags the ideal profile, so the vehicle is still above the floor
-    // when the timeout cuts the motors; it then falls the rest.
+    // (4.10) descent 1 s at -1 m/s^2 (0.5 m) then the remaining 1.0 m at 1 m/s: 2 s, and the
+    // timeout 50 % longer: 3 s. The 1.3 Hz-filtered acceleration loop lags the ideal profile, so
+    // the floor comes after the bare 2 s but before the timeout: the touchdown jolt ends the
+    // descent, at the speed the descent had.
     Scenario sc = hover_with_override(core::Action::kDescent, "scalar_freq");
     sc.strategy.strategy = core::Strategy::kAcceleration;
     Simulator sim(sc, sc.seed);
     double fastest_descent = 0.0;
-    double z_at_timeout = -1.0;
+    double descent_left_at_s = -1.0;
     while (sim.t_us() < 12000000) {
         sim.step(nullptr, nullptr);
         const double t = static_cast<double>(sim.t_us()) / 1e6;
         if (sim.supervisor_state() == SupervisorState::kDescent) {
             fastest_descent = std::max(fastest_descent, -sim.quadrotor().state().vel_mps.z());
-        }
-        if (z_at_timeout < 0.0 && t >= 6.0 + 1.0 + 2.0 + 0.05) {
-            z_at_timeout = sim.quadrotor().state().pos_m.z();
+        } else if (fastest_descent > 0.0 && descent_left_at_s < 0.0) {
+            descent_left_at_s = t;
         }
     }
     const SimSummary& s = sim.summary();
     EXPECT_GT(fastest_descent, 0.6);
     EXPECT_LT(fastest_descent, 1.2);
     ASSERT_TRUE(s.landed_at_s);
-    // Down by the timeout plus the fall from at most the last 0.4 m: sqrt(2 * 0.4 / g) = 0.29 s.
-    EXPECT_GT(*s.landed_at_s, 6.0 + 1.0 + 1.0);
-    EXPECT_LT(*s.landed_at_s, 6.0 + 1.0 + 2.0 + 0.05 + 0.3);
-    EXPECT_LT(z_at_timeout, 0.4);
+    // 1.5 m at no more than 1.2 m/s after a 1 s ramp takes at least 1.75 s; the timeout is 3 s.
+    EXPECT_GT(*s.landed_at_s, 6.0 + 1.0 + 1.75);
+    EXPECT_LT(*s.landed_at_s, 6.0 + 1.0 + 3.0);
+    // The supervisor left the descent at the touchdown (its 25 Hz tick), not at the timeout.
+    EXPECT_GE(descent_left_at_s, *s.landed_at_s - 0.01);
+    EXPECT_LT(descent_left_at_s, *s.landed_at_s + 0.05);
+    EXPECT_FALSE(s.crashed);
+    ASSERT_TRUE(s.touchdown_mps);
+    EXPECT_LT(*s.touchdown_mps, 1.0);
     ASSERT_TRUE(s.ground_distance_m);
     EXPECT_LT(*s.ground_distance_m, 0.3);
 }

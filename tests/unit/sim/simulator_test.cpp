@@ -196,3 +196,55 @@ TEST(SimulatorSummary, SpinUpHopsAreNotLandings) {
 
 }  // namespace
 }  // namespace cfguard::gateway::sim
+
+namespace cfguard::gateway::sim {
+namespace {
+
+SimSummary fly_outage_circle(core::Strategy strategy, std::uint64_t seed) {
+    // thesis-5.3-circle-1ms: total outage at 12 s of the 1.4 m circle at 1.8 m and 1 m/s, the
+    // descent override at 13.1 s as the outage detector would send it.
+    Scenario s = load("thesis-5.3-circle-1ms.json");
+    s.strategy.strategy = strategy;
+    Simulator sim(s, seed);
+    while (sim.t_us() < 25000000 && !sim.summary().landed_at_s) {
+        sim.step(nullptr, nullptr);
+    }
+    return sim.summary();
+}
+
+TEST(Strategies, AccelerometerAndThrustStrategiesLandFromTheOutageCircleWithoutCrashing) {
+    // Issue check: each strategy of 4.3 lands the vehicle from the Table 5.3 circle at 1 m/s
+    // (the 1 m/s crash line on the touchdown speed), with the ground distance reported.
+    for (const auto strategy :
+         {core::Strategy::kAcceleration, core::Strategy::kAccelerationZero, core::Strategy::kPwm}) {
+        for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+            const SimSummary r = fly_outage_circle(strategy, seed);
+            const auto name = core::kStrategyNames[static_cast<std::size_t>(strategy)];
+            ASSERT_TRUE(r.landed_at_s) << name << " seed " << seed;
+            EXPECT_GT(*r.landed_at_s, 13.1) << name;
+            EXPECT_FALSE(r.crashed) << name << " seed " << seed << " at " << *r.touchdown_mps;
+            ASSERT_TRUE(r.ground_distance_m) << name;
+            // It moved: braking from 1 m/s takes ground, and no run lands back where it was.
+            EXPECT_GT(*r.ground_distance_m, 0.2) << name;
+            EXPECT_LT(*r.ground_distance_m, 5.0) << name;
+        }
+    }
+}
+
+TEST(Strategies, KalmanPositionDescentTouchesDownAtTheWoundUpZLoopsSpeed) {
+    // The Kalman strategy's z-position descent to 0 winds up the firmware's z-position
+    // integral (ki 0.5: about 0.5 * 1.8^2 / 2 / 1.1 = 0.74 m/s more demand by the floor), so it
+    // arrives at the loop's limit of about 1.1 m/s instead of slowing: just over the 1 m/s
+    // crash line. Pinned so a change to the loops that softens (or hardens) it is seen.
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+        const SimSummary r = fly_outage_circle(core::Strategy::kKalman, seed);
+        ASSERT_TRUE(r.landed_at_s);
+        ASSERT_TRUE(r.touchdown_mps);
+        EXPECT_GT(*r.touchdown_mps, 1.0);
+        EXPECT_LT(*r.touchdown_mps, 1.3);
+        ASSERT_TRUE(r.ground_distance_m);
+    }
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::sim

@@ -53,6 +53,10 @@ struct StrategyConfig {
     double max_z_velocity_mps = 1.0;  // z velocity limit of the position loop, > 0
     double base_thrust = 34000.0;     // raw descent thrust, PWM ratio 0..65535, below hover
     std::int64_t descent_timeout_us = 4000000;  // fixed duration of a raw-thrust descent, > 0
+    // Added to a modelled descent time (z abs or acceleration), as a fraction of it, >= 0:
+    // the model assumes the ideal speed profile, and a timeout that ends with the vehicle
+    // still in the air drops it; a touchdown report ends the descent sooner.
+    double descent_timeout_margin = 0.5;
 
     bool operator==(const StrategyConfig&) const = default;
 };
@@ -83,7 +87,8 @@ std::int64_t levelout_timeout_ms(const StrategyConfig& c, const StateSnapshot& s
 
 /// Descent timeout for a descent whose z axis is `z_mode`: raw thrust has no model, so it gets
 /// the fixed descent_timeout; z position (Kalman) altitude / max_z_velocity; z acceleration
-/// (4.10): 1 m/s^2 for 1 s covers 0.5 m, the rest at 1 m/s.
+/// (4.10): 1 m/s^2 for 1 s covers 0.5 m, the rest at 1 m/s. The modelled ones are lengthened
+/// by descent_timeout_margin.
 std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s, AxisMode z_mode);
 
 /// Setpoints of thesis Algorithm 4 for the fault class, with the strategy deciding the

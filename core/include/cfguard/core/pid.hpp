@@ -47,6 +47,9 @@ public:
     /// One step from the setpoint and the measurement (the derivative follows the options).
     double update(double desired, double measured);
     void reset();
+    /// Sets the accumulated integral (clamped to the integral limit), e.g. to carry it across
+    /// a re-initialisation.
+    void set_integral(double integral);
 
     [[nodiscard]] double integral() const { return integral_; }
     [[nodiscard]] bool output_filtered() const { return filter_enabled_; }

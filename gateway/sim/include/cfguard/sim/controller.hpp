@@ -29,6 +29,13 @@ struct ControlSetpoint {
     double pitch_deg = 0.0;                              // with x disabled (positive nose down)
     double yaw_deg = 0.0;
     bool motors_off = false;  // thrust 0 resets every PID (reference §11.1)
+    /// Bumpless transfer of the extended firmware's override states: a mode change keeps the
+    /// vz integral while z stays on the velocity loop (abs or velocity), so the thrust that
+    /// held the vehicle is not lost with the re-initialisation.
+    bool keep_thrust_integral = false;
+    /// Roll and pitch are held on the complementary filter's attitude instead of the EKF's
+    /// (thesis 4.3: the roll/pitch-hold phases switch estimator); set by the supervisor.
+    bool on_complementary = false;
 };
 
 /// The Crazyflie's cascaded PID controller with its default CF2.1 gains and rates (reference
@@ -36,7 +43,9 @@ struct ControlSetpoint {
 /// vz PID * 1000 + base 36000 (minimum 20000), roll/pitch limited to 20 deg, and the legacy
 /// mixer with its cap. Angles in degrees as on board. Internally the body frame is
 /// right-handed (x forward, y left, z up), so the legacy mixer's pitch is -u_pitch / 2.
-/// A change of any axis mode re-initialises every PID, as on board. Call update() at 1 kHz.
+/// A change of any axis mode re-initialises every PID, as on board (HEAD's
+/// setpointModeChanged), except the vz integral when the setpoint asks for a bumpless
+/// transfer. Call update() at 1 kHz.
 ///
 /// Acceleration mode (thesis 4.3, Fig. 4.10, Table 5.2): the accelerometer's specific force,
 /// rotated to the world frame with the estimated attitude plus gravity, low-passed at 1.3 Hz

@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <cstdint>
 
 #include "cfguard/core/crazyflie_model.hpp"
 
@@ -46,12 +47,14 @@ public:
     /// The motors' actual PWM after the lag.
     [[nodiscard]] const std::array<double, 4>& pwm() const { return pwm_; }
     /// Specific force in the body frame [m/s^2]: what an ideal accelerometer reads (9.81 up
-    /// at rest).
+    /// at rest). A step that hits the floor adds the floor's impulse, spread over that step.
     [[nodiscard]] const Eigen::Vector3d& specific_force_body() const { return specific_force_; }
     /// Whether the last step ended resting on the floor (true before the first step).
     [[nodiscard]] bool on_ground() const { return on_ground_; }
     /// Downward speed [m/s] at the most recent contact with the floor (0 before any).
     [[nodiscard]] double last_impact_mps() const { return last_impact_mps_; }
+    /// How many times the vehicle has hit the floor moving down (every touchdown, bounces too).
+    [[nodiscard]] std::uint64_t impacts() const { return impacts_; }
     void set_unbalance(int propeller, double mg_mm) { params_.unbalance_mg_mm[propeller] = mg_mm; }
     void set_motor_failed(int propeller, bool failed) { failed_[propeller] = failed; }
 
@@ -64,6 +67,7 @@ private:
     Eigen::Vector3d specific_force_{0.0, 0.0, core::kGravityMps2};
     bool on_ground_ = true;
     double last_impact_mps_ = 0.0;
+    std::uint64_t impacts_ = 0;
 };
 
 }  // namespace cfguard::gateway::sim

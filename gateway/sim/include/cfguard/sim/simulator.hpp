@@ -11,6 +11,7 @@
 #include <random>
 #include <string_view>
 
+#include "cfguard/sim/complementary.hpp"
 #include "cfguard/sim/controller.hpp"
 #include "cfguard/sim/ekf.hpp"
 #include "cfguard/sim/imu.hpp"
@@ -25,8 +26,8 @@ struct SimSummary {
     std::string vehicle;
     double flight_s = 0.0;                    // time airborne
     std::optional<double> landed_at_s;        // first touchdown after having flown
-    std::optional<double> touchdown_mps;      // its vertical speed at impact
-    bool crashed = false;                     // touchdown faster than 1 m/s, or tilted over 90 deg
+    std::optional<double> touchdown_mps;      // fastest vertical impact with the floor in flight
+    bool crashed = false;                     // an impact faster than 1 m/s, or tilted over 90 deg
     std::optional<double> ground_distance_m;  // first override to touchdown, horizontal (truth)
 };
 
@@ -125,6 +126,7 @@ private:
     Imu imu_;
     CascadedController controller_;
     OnboardEkf ekf_;
+    ComplementaryFilter complementary_;
     std::array<BaseStation, 2> stations_;
     LighthouseOutlierFilter outlier_filter_;
     std::mt19937_64 lighthouse_rng_;
@@ -155,6 +157,8 @@ private:
     std::vector<UpdateRecord> updates_;
     bool emergency_stopped_ = false;
     bool has_flown_ = false;
+    bool touchdown_bump_ = false;     // the descent's accelerometer saw the floor
+    std::uint64_t impacts_seen_ = 0;  // floor impacts already counted
     SimSummary summary_;
 };
 
