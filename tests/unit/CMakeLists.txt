@@ -70,7 +70,7 @@ endif()
 
 if(CFGUARD_BUILD_GATEWAY)
   cfguard_add_test(link_test
-    SOURCES link/uri_memory_test.cpp
+    SOURCES link/uri_memory_test.cpp link/crazyradio_test.cpp
     LIBS cfguard::link
     LABELS unit)
   cfguard_add_test(session_test

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <mutex>
 
+#include "cfguard/link/crazyradio.hpp"
 #include "cfguard/link/link.hpp"
 
 namespace cfguard::gateway::link {
@@ -230,8 +231,7 @@ std::variant<std::unique_ptr<Link>, std::string> open_link(std::string_view uri)
     }
     const auto& u = std::get<LinkUri>(parsed);
     if (u.scheme == LinkUri::Scheme::kRadio) {
-        return std::string(
-            "radio links need the Crazyradio driver, which this build does not have yet");
+        return open_radio(u);
     }
     return open_udp(u.host, u.port);
 }

@@ -51,12 +51,6 @@ TEST(LinkUri, RadioFieldsLikeTheOfficialClient) {
     EXPECT_THAT(bad("127.0.0.1:19850"), HasSubstr("no scheme"));
 }
 
-TEST(LinkUri, RadioLinksSayTheDriverIsMissing) {
-    auto r = open_link("radio://0/80/2M/E7E7E7E7E7");
-    ASSERT_TRUE(std::holds_alternative<std::string>(r));
-    EXPECT_THAT(std::get<std::string>(r), HasSubstr("Crazyradio driver"));
-}
-
 TEST(MemoryLink, PacketsArriveInOrderAtTheOtherEnd) {
     auto [a, b] = make_memory_pair();
     a->send(crtp::toc_info_request());

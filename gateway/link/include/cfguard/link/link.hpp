@@ -67,7 +67,7 @@ public:
     [[nodiscard]] virtual std::uint16_t port() const = 0;
 };
 
-/// Opens a link by URI; radio links need the Crazyradio driver, which this build lacks.
+/// Opens a link by URI: udp:// directly, radio:// through the Crazyradio (crazyradio.hpp).
 std::variant<std::unique_ptr<Link>, std::string> open_link(std::string_view uri);
 
 }  // namespace cfguard::gateway::link

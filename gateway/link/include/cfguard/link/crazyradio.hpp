@@ -1,0 +1,126 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "cfguard/link/link.hpp"
+
+namespace cfguard::gateway::link {
+
+/// What a Crazyradio dongle needs from USB (reference §1.4): vendor control OUT requests and
+/// bulk transfers on EP 0x01 / 0x81. The libusb implementation is `open_usb_crazyradio`; tests
+/// put a fake dongle behind it. Errors are sentences. Used from one thread at a time.
+class UsbTransport {
+public:
+    virtual ~UsbTransport() = default;
+    /// Vendor control OUT transfer (bmRequestType TYPE_VENDOR | RECIPIENT_DEVICE).
+    virtual std::optional<std::string> control_out(std::uint8_t request, std::uint16_t value,
+                                                   std::uint16_t index,
+                                                   std::span<const std::uint8_t> data) = 0;
+    /// Bulk OUT of `data` on EP 0x01.
+    virtual std::optional<std::string> bulk_out(std::span<const std::uint8_t> data,
+                                                std::chrono::milliseconds timeout) = 0;
+    /// Bulk IN on EP 0x81 into `buffer`: the bytes read, or a sentence.
+    virtual std::variant<std::size_t, std::string> bulk_in(std::span<std::uint8_t> buffer,
+                                                           std::chrono::milliseconds timeout) = 0;
+};
+
+/// The dongle's vendor requests (reference §1.4).
+namespace radio_request {
+inline constexpr std::uint8_t kSetChannel = 0x01;
+inline constexpr std::uint8_t kSetAddress = 0x02;
+inline constexpr std::uint8_t kSetDataRate = 0x03;
+inline constexpr std::uint8_t kSetPower = 0x04;
+inline constexpr std::uint8_t kSetArd = 0x05;
+inline constexpr std::uint8_t kSetArc = 0x06;
+inline constexpr std::uint8_t kAckEnable = 0x10;
+}  // namespace radio_request
+
+/// One exchange with the vehicle: what the dongle's status byte and ACK payload said.
+struct RadioAck {
+    bool acked = false;           // status bit 0
+    bool power_detector = false;  // status bit 1
+    int retries = 0;              // status bits 7..4
+    std::vector<std::uint8_t> payload;
+};
+
+/// The Crazyradio PA / 2.0 as cflib drives it: configuration by vendor requests, one packet per
+/// bulk OUT with the status byte and ACK payload read back on bulk IN.
+class Crazyradio {
+public:
+    explicit Crazyradio(std::unique_ptr<UsbTransport> usb) : usb_(std::move(usb)) {}
+
+    /// cflib's open sequence (2M, channel 2, address E7E7E7E7E7, 0 dBm, ARC 3, ARD 32 bytes,
+    /// ACK on), then the URI's channel, rate and address. nullopt or what failed.
+    std::optional<std::string> configure(const LinkUri& uri);
+    /// Sends up to 32 bytes and reads the ACK: the answer, or a sentence when USB failed.
+    std::variant<RadioAck, std::string> exchange(std::span<const std::uint8_t> packet);
+
+private:
+    std::unique_ptr<UsbTransport> usb_;
+};
+
+/// Counters of a radio link, beyond LinkStats.
+struct RadioStats {
+    std::uint64_t exchanges = 0;   // packets put on the air (null packets included)
+    std::uint64_t acks = 0;        // of them, acknowledged
+    std::uint64_t lost = 0;        // not acknowledged after the dongle's retries
+    std::uint64_t retries = 0;     // the dongle's retransmissions, summed
+    std::uint64_t duplicates = 0;  // safelink downlink packets seen twice and dropped
+    std::uint64_t dropped = 0;     // downlink packets dropped because nobody read them
+    double quality = 0.0;          // 0..1 over the last 100 exchanges: acked, less retries
+    bool failed = false;           // USB failed or 100 packets in a row were lost
+    std::string failure;           // why, when failed
+};
+
+struct RadioLinkOptions {
+    int empty_acks_before_wait = 10;               // cflib: after more than 10 empty ACKs ...
+    std::chrono::milliseconds wait_when_idle{10};  // ... wait up to 10 ms for a packet to send
+    int lost_in_a_row_limit = 100;                 // cflib's "Too many packets lost"
+    int safelink_attempts = 10;
+};
+
+/// A Link over a Crazyradio: a thread keeps the air busy (the Crazyflie can only answer inside
+/// an ACK), sending the next queued packet or the null packet 0xFF, delivering every non-null
+/// ACK payload; with safelink (reference §1.4) after the FF 05 01 handshake the up/down bits
+/// make delivery duplicate-free both ways (an un-ACKed packet is resent with the same bits).
+/// After a USB error or `lost_in_a_row_limit` lost packets in a row the link fails: send()
+/// returns false and receive() nothing, and radio_stats() says why.
+class RadioLink final : public Link {
+public:
+    /// Takes a configured radio. With safelink the handshake runs here, before the thread:
+    /// a sentence if the vehicle never answers it.
+    static std::variant<std::unique_ptr<RadioLink>, std::string> start(
+        std::unique_ptr<Crazyradio> radio, bool safelink, RadioLinkOptions options = {});
+    ~RadioLink() override;
+    RadioLink(const RadioLink&) = delete;
+    RadioLink& operator=(const RadioLink&) = delete;
+
+    bool send(const crtp::Packet& p) override;
+    std::optional<crtp::Packet> receive(std::chrono::milliseconds timeout) override;
+    [[nodiscard]] LinkStats stats() const override;
+    [[nodiscard]] RadioStats radio_stats() const;
+
+    struct State;
+
+private:
+    explicit RadioLink(std::shared_ptr<State> state);
+    std::shared_ptr<State> state_;
+};
+
+/// libusb: the `index`-th Crazyradio (VID:PID 1915:7777) on the bus, opened and claimed.
+/// Sentences for no libusb in this build, no dongle, a dongle in use, no permission.
+std::variant<std::unique_ptr<UsbTransport>, std::string> open_usb_crazyradio(int index);
+
+/// radio://… opened: the dongle, configured, and the link started.
+std::variant<std::unique_ptr<Link>, std::string> open_radio(const LinkUri& uri);
+
+}  // namespace cfguard::gateway::link

@@ -1,0 +1,139 @@
+// SPDX-License-Identifier: Apache-2.0
+// The Crazyradio over libusb-1.0 (reference §1.4). Built without libusb, opening a radio link
+// says so instead.
+#include "cfguard/link/crazyradio.hpp"
+
+#ifdef CFGUARD_HAVE_LIBUSB
+#include <libusb.h>
+#endif
+
+namespace cfguard::gateway::link {
+
+#ifdef CFGUARD_HAVE_LIBUSB
+namespace {
+constexpr std::uint16_t kVendor = 0x1915;
+constexpr std::uint16_t kProduct = 0x7777;
+constexpr unsigned char kOut = 0x01;
+constexpr unsigned char kIn = 0x81;
+// bmRequestType: host to device, vendor, device recipient (0x40).
+constexpr std::uint8_t kVendorOut = static_cast<std::uint8_t>(LIBUSB_ENDPOINT_OUT) |
+                                    static_cast<std::uint8_t>(LIBUSB_REQUEST_TYPE_VENDOR) |
+                                    static_cast<std::uint8_t>(LIBUSB_RECIPIENT_DEVICE);
+
+std::string usb_error(int code) { return libusb_error_name(code); }
+
+class LibusbTransport final : public UsbTransport {
+public:
+    LibusbTransport(libusb_context* ctx, libusb_device_handle* h) : ctx_(ctx), h_(h) {}
+    ~LibusbTransport() override {
+        libusb_release_interface(h_, 0);
+        libusb_close(h_);
+        libusb_exit(ctx_);
+    }
+    LibusbTransport(const LibusbTransport&) = delete;
+    LibusbTransport& operator=(const LibusbTransport&) = delete;
+
+    std::optional<std::string> control_out(std::uint8_t request, std::uint16_t value,
+                                           std::uint16_t index,
+                                           std::span<const std::uint8_t> data) override {
+        // libusb takes a non-const buffer for both directions; an OUT transfer only reads it.
+        std::vector<unsigned char> buf(data.begin(), data.end());
+        const int r = libusb_control_transfer(h_, kVendorOut, request, value, index, buf.data(),
+                                              static_cast<std::uint16_t>(buf.size()), 1000);
+        if (r < 0) {
+            return "vendor request " + std::to_string(request) + ": " + usb_error(r);
+        }
+        return std::nullopt;
+    }
+
+    std::optional<std::string> bulk_out(std::span<const std::uint8_t> data,
+                                        std::chrono::milliseconds timeout) override {
+        std::vector<unsigned char> buf(data.begin(), data.end());
+        int done = 0;
+        const int r = libusb_bulk_transfer(h_, kOut, buf.data(), static_cast<int>(buf.size()),
+                                           &done, static_cast<unsigned>(timeout.count()));
+        if (r < 0) {
+            return usb_error(r);
+        }
+        return std::nullopt;
+    }
+
+    std::variant<std::size_t, std::string> bulk_in(std::span<std::uint8_t> buffer,
+                                                   std::chrono::milliseconds timeout) override {
+        int done = 0;
+        const int r = libusb_bulk_transfer(h_, kIn, buffer.data(), static_cast<int>(buffer.size()),
+                                           &done, static_cast<unsigned>(timeout.count()));
+        if (r < 0 && r != LIBUSB_ERROR_TIMEOUT) {
+            return usb_error(r);
+        }
+        return static_cast<std::size_t>(std::max(done, 0));
+    }
+
+private:
+    libusb_context* ctx_;
+    libusb_device_handle* h_;
+};
+}  // namespace
+
+std::variant<std::unique_ptr<UsbTransport>, std::string> open_usb_crazyradio(int index) {
+    libusb_context* ctx = nullptr;
+    if (const int r = libusb_init(&ctx); r < 0) {
+        return "libusb could not start: " + usb_error(r);
+    }
+    libusb_device** list = nullptr;
+    const ssize_t n = libusb_get_device_list(ctx, &list);
+    if (n < 0) {
+        libusb_exit(ctx);
+        return "listing USB devices failed: " + usb_error(static_cast<int>(n));
+    }
+    libusb_device* found = nullptr;
+    int seen = 0;
+    for (ssize_t i = 0; i < n && found == nullptr; ++i) {
+        libusb_device_descriptor d{};
+        if (libusb_get_device_descriptor(list[i], &d) == 0 && d.idVendor == kVendor &&
+            d.idProduct == kProduct) {
+            if (seen++ == index) {
+                found = libusb_ref_device(list[i]);
+            }
+        }
+    }
+    libusb_free_device_list(list, 1);
+    if (found == nullptr) {
+        libusb_exit(ctx);
+        if (seen == 0) {
+            return std::string("no Crazyradio found (USB 1915:7777): is the dongle plugged in?");
+        }
+        return "Crazyradio " + std::to_string(index) + " not found: " + std::to_string(seen) +
+               " dongle(s) present, numbered from 0";
+    }
+    libusb_device_handle* h = nullptr;
+    const int r = libusb_open(found, &h);
+    libusb_unref_device(found);
+    if (r < 0) {
+        libusb_exit(ctx);
+        if (r == LIBUSB_ERROR_ACCESS) {
+            return "no permission to open Crazyradio " + std::to_string(index) +
+                   " (install Bitcraze's udev rule for 1915:7777, or run as root)";
+        }
+        return "opening Crazyradio " + std::to_string(index) + " failed: " + usb_error(r);
+    }
+    if (const int c = libusb_claim_interface(h, 0); c < 0) {
+        libusb_close(h);
+        libusb_exit(ctx);
+        if (c == LIBUSB_ERROR_BUSY) {
+            return "Crazyradio " + std::to_string(index) +
+                   " is in use by another program (a cfclient or another gateway?)";
+        }
+        return "claiming Crazyradio " + std::to_string(index) + " failed: " + usb_error(c);
+    }
+    return std::unique_ptr<UsbTransport>(std::make_unique<LibusbTransport>(ctx, h));
+}
+#else
+std::variant<std::unique_ptr<UsbTransport>, std::string> open_usb_crazyradio(int /*index*/) {
+    return std::string(
+        "this build has no libusb-1.0: radio links are unavailable "
+        "(install libusb-1.0-0-dev, deploy/bootstrap.sh does, and rebuild)");
+}
+#endif
+
+}  // namespace cfguard::gateway::link

@@ -1,0 +1,367 @@
+// SPDX-License-Identifier: Apache-2.0
+// The Crazyradio driver against a fake dongle that answers as the real one does (reference
+// §1.4): the status byte and ACK payload on bulk IN, lost uplinks, lost ACKs, retries, and an
+// nRF behind it with or without safelink.
+#include "cfguard/link/crazyradio.hpp"
+
+#include <gtest/gtest.h>
+
+#include <deque>
+#include <mutex>
+#include <thread>
+
+namespace cfguard::gateway::link {
+namespace {
+
+using namespace std::chrono_literals;
+using Bytes = std::vector<std::uint8_t>;
+
+enum class Air { kDeliver, kUplinkLost, kAckLost };
+
+// The dongle, the air and the vehicle's nRF, shared with the test (the link's thread drives it).
+struct FakeAir {
+    std::mutex m;
+    std::vector<std::tuple<std::uint8_t, std::uint16_t, Bytes>> controls;
+    std::deque<Air> script;  // outcome of the next exchanges (then kDeliver)
+    int retries = 0;         // reported in every status byte
+    bool vehicle_speaks_safelink = true;
+    std::optional<std::string> usb_error_after;  // fail bulk OUT once `usb_ok_left` is 0
+    int usb_ok_left = 0;
+    // Vehicle side.
+    bool safelink = false;
+    bool last_up = true;
+    bool nrf_down = false;
+    std::deque<Bytes> to_host;     // what the Crazyflie wants to send
+    std::vector<Bytes> delivered;  // what reached the STM32
+    int nulls_seen = 0;
+    int duplicates_dropped = 0;
+    int exchanges = 0;
+    std::optional<Bytes> answer;  // for the next bulk IN
+};
+
+class FakeDongle final : public UsbTransport {
+public:
+    explicit FakeDongle(std::shared_ptr<FakeAir> air) : air_(std::move(air)) {}
+
+    std::optional<std::string> control_out(std::uint8_t request, std::uint16_t value, std::uint16_t,
+                                           std::span<const std::uint8_t> data) override {
+        const std::lock_guard lock(air_->m);
+        air_->controls.emplace_back(request, value, Bytes(data.begin(), data.end()));
+        return std::nullopt;
+    }
+
+    std::optional<std::string> bulk_out(std::span<const std::uint8_t> data,
+                                        std::chrono::milliseconds) override {
+        const std::lock_guard lock(air_->m);
+        FakeAir& a = *air_;
+        if (a.usb_error_after) {
+            if (a.usb_ok_left == 0) {
+                return a.usb_error_after;
+            }
+            --a.usb_ok_left;
+        }
+        ++a.exchanges;
+        const Air outcome = a.script.empty() ? Air::kDeliver : a.script.front();
+        if (!a.script.empty()) {
+            a.script.pop_front();
+        }
+        const std::uint8_t status_retries = static_cast<std::uint8_t>(a.retries << 4);
+        if (outcome == Air::kUplinkLost) {
+            a.answer = Bytes{status_retries};  // no ack bit
+            return std::nullopt;
+        }
+        const Bytes packet(data.begin(), data.end());
+        Bytes ack_payload = vehicle_receives(a, packet);
+        if (outcome == Air::kAckLost) {
+            a.answer = Bytes{status_retries};
+            return std::nullopt;
+        }
+        Bytes answer{static_cast<std::uint8_t>(status_retries | 0x01)};
+        answer.insert(answer.end(), ack_payload.begin(), ack_payload.end());
+        a.answer = answer;
+        return std::nullopt;
+    }
+
+    std::variant<std::size_t, std::string> bulk_in(std::span<std::uint8_t> buffer,
+                                                   std::chrono::milliseconds) override {
+        const std::lock_guard lock(air_->m);
+        if (!air_->answer) {
+            return std::size_t{0};
+        }
+        const Bytes a = *air_->answer;
+        air_->answer.reset();
+        std::copy(a.begin(), a.end(), buffer.begin());
+        return a.size();
+    }
+
+private:
+    // The nRF: what it does with a packet that arrived, and the ACK payload it answers with.
+    static Bytes vehicle_receives(FakeAir& a, const Bytes& p) {
+        if (p == Bytes{0xFF, 0x05, 0x01}) {
+            if (!a.vehicle_speaks_safelink) {
+                return Bytes{0xF3};
+            }
+            a.safelink = true;
+            a.last_up = true;  // counters reset: the host's first up bit (0) is new
+            a.nrf_down = false;
+            return p;
+        }
+        const bool null = (p[0] & 0xF3) == 0xF3;
+        if (a.safelink) {
+            const bool up = (p[0] & 0x08) != 0;
+            const bool host_down = (p[0] & 0x04) != 0;
+            if (up != a.last_up) {
+                a.last_up = up;
+                if (null) {
+                    ++a.nulls_seen;
+                } else {
+                    Bytes clean = p;
+                    clean[0] &= 0xF3;
+                    a.delivered.push_back(clean);
+                }
+            } else {
+                ++a.duplicates_dropped;
+            }
+            // The host flipped its down bit: it has our last packet.
+            if (host_down != a.nrf_down) {
+                if (!a.to_host.empty()) {
+                    a.to_host.pop_front();
+                }
+                a.nrf_down = host_down;
+            }
+            Bytes out = a.to_host.empty() ? Bytes{0xF3} : a.to_host.front();
+            out[0] = static_cast<std::uint8_t>((out[0] & 0xF3) | (a.nrf_down ? 0x04 : 0));
+            return out;
+        }
+        if (null) {
+            ++a.nulls_seen;
+        } else {
+            a.delivered.push_back(p);
+        }
+        if (a.to_host.empty()) {
+            return Bytes{0xF3};
+        }
+        Bytes out = a.to_host.front();
+        a.to_host.pop_front();  // without safelink a lost ACK loses it
+        return out;
+    }
+
+    std::shared_ptr<FakeAir> air_;
+};
+
+std::unique_ptr<Crazyradio> radio_on(const std::shared_ptr<FakeAir>& air) {
+    return std::make_unique<Crazyradio>(std::make_unique<FakeDongle>(air));
+}
+
+crtp::Packet packet(std::uint8_t port, std::uint8_t n) {
+    const std::uint8_t payload[] = {n, static_cast<std::uint8_t>(n + 1)};
+    return std::get<crtp::Packet>(crtp::Packet::make(static_cast<crtp::Port>(port), 1, payload));
+}
+
+Bytes bytes_of(const crtp::Packet& p) {
+    std::array<std::uint8_t, 31> b{};
+    const std::size_t n = p.serialize(b);
+    return Bytes(b.begin(), b.begin() + static_cast<std::ptrdiff_t>(n));
+}
+
+template <typename F>
+bool eventually(F done) {
+    for (int i = 0; i < 400; ++i) {
+        if (done()) {
+            return true;
+        }
+        std::this_thread::sleep_for(5ms);
+    }
+    return done();
+}
+
+TEST(Crazyradio, ConfiguresAsCflibThenAsTheUri) {
+    auto air = std::make_shared<FakeAir>();
+    auto radio = radio_on(air);
+    LinkUri uri;
+    uri.scheme = LinkUri::Scheme::kRadio;
+    uri.channel = 80;
+    uri.rate = LinkUri::DataRate::k250K;
+    uri.address = 0xE7E7E7E701ull;
+    ASSERT_FALSE(radio->configure(uri));
+    const Bytes e7(5, 0xE7);
+    const std::vector<std::tuple<std::uint8_t, std::uint16_t, Bytes>> expected{
+        {0x03, 2, {}},     // 2M
+        {0x01, 2, {}},     // channel 2
+        {0x02, 0, e7},     // address E7E7E7E7E7, most significant byte first
+        {0x04, 3, {}},     // 0 dBm
+        {0x06, 3, {}},     // ARC 3
+        {0x05, 0xA0, {}},  // ARD 0x80 | 32 bytes
+        {0x10, 1, {}},     // ACK on
+        {0x01, 80, {}},    // then the URI: channel 80,
+        {0x03, 0, {}},     // 250K,
+        {0x02, 0, {0xE7, 0xE7, 0xE7, 0xE7, 0x01}},
+    };
+    EXPECT_EQ(air->controls, expected);
+}
+
+TEST(Crazyradio, ExchangeReadsTheStatusByteAndTheAckPayload) {
+    auto air = std::make_shared<FakeAir>();
+    air->retries = 2;
+    air->to_host.push_back({0x52, 9, 8});
+    auto radio = radio_on(air);
+    const Bytes p{0xFF};
+    auto r = radio->exchange(p);
+    ASSERT_TRUE(std::holds_alternative<RadioAck>(r));
+    const auto& ack = std::get<RadioAck>(r);
+    EXPECT_TRUE(ack.acked);
+    EXPECT_EQ(ack.retries, 2);
+    EXPECT_EQ(ack.payload, (Bytes{0x52, 9, 8}));
+    air->script.push_back(Air::kUplinkLost);
+    const auto lost = std::get<RadioAck>(radio->exchange(p));
+    EXPECT_FALSE(lost.acked);
+    EXPECT_TRUE(lost.payload.empty());
+    EXPECT_TRUE(std::holds_alternative<std::string>(radio->exchange(Bytes(33, 0))));
+}
+
+TEST(RadioLink, CarriesPacketsBothWaysAndPollsWithNullPackets) {
+    auto air = std::make_shared<FakeAir>();
+    for (std::uint8_t i = 0; i < 3; ++i) {
+        air->to_host.push_back(bytes_of(packet(5, i)));
+    }
+    auto link = std::get<std::unique_ptr<RadioLink>>(RadioLink::start(radio_on(air), false));
+    for (std::uint8_t i = 10; i < 13; ++i) {
+        ASSERT_TRUE(link->send(packet(2, i)));
+    }
+    for (std::uint8_t i = 0; i < 3; ++i) {
+        const auto p = link->receive(2s);
+        ASSERT_TRUE(p);
+        EXPECT_EQ(*p, packet(5, i));
+    }
+    ASSERT_TRUE(eventually([&] {
+        const std::lock_guard lock(air->m);
+        return air->delivered.size() == 3 && air->nulls_seen > 0;
+    }));
+    const std::lock_guard lock(air->m);
+    for (std::uint8_t i = 0; i < 3; ++i) {
+        EXPECT_EQ(air->delivered[i], bytes_of(packet(2, static_cast<std::uint8_t>(10 + i))));
+    }
+    EXPECT_EQ(link->stats().sent, 3u);
+    EXPECT_EQ(link->stats().received, 3u);
+}
+
+TEST(RadioLink, IdlesInsteadOfSpinningWhenNothingHappens) {
+    // cflib: after more than 10 empty ACKs, wait up to 10 ms for something to send. A loop that
+    // never waits would make thousands of exchanges in 300 ms with this instant fake.
+    auto air = std::make_shared<FakeAir>();
+    auto link = std::get<std::unique_ptr<RadioLink>>(RadioLink::start(radio_on(air), false));
+    std::this_thread::sleep_for(300ms);
+    const auto s = link->radio_stats();
+    EXPECT_GT(s.exchanges, 11u);
+    EXPECT_LT(s.exchanges, 11u + 300u / 10u + 20u);
+    EXPECT_DOUBLE_EQ(s.quality, 1.0);
+    // A packet to send still goes out at once, not after the idle wait's end.
+    ASSERT_TRUE(link->send(packet(2, 1)));
+    EXPECT_TRUE(eventually([&] {
+        const std::lock_guard lock(air->m);
+        return air->delivered.size() == 1;
+    }));
+}
+
+TEST(RadioLink, ResendsAnUnacknowledgedPacketAndCountsTheLosses) {
+    auto air = std::make_shared<FakeAir>();
+    air->script = {Air::kUplinkLost, Air::kUplinkLost};
+    air->retries = 3;
+    auto link = std::get<std::unique_ptr<RadioLink>>(RadioLink::start(radio_on(air), false));
+    ASSERT_TRUE(link->send(packet(2, 7)));
+    ASSERT_TRUE(eventually([&] {
+        const std::lock_guard lock(air->m);
+        return air->delivered.size() == 1;
+    }));
+    const auto s = link->radio_stats();
+    EXPECT_GE(s.lost, 2u);
+    EXPECT_GE(s.retries, 3u * 3u);
+    // 2 lost (score 0), the rest acked after 3 of 3 retries (score 1 - 3/4).
+    EXPECT_LT(s.quality, 0.25);
+    EXPECT_FALSE(s.failed);
+}
+
+TEST(RadioLink, SafelinkDeliversEachPacketOnceDespiteLostAcks) {
+    auto air = std::make_shared<FakeAir>();
+    for (std::uint8_t i = 0; i < 20; ++i) {
+        air->to_host.push_back(bytes_of(packet(5, i)));
+    }
+    // After the handshake: ACKs lost (the vehicle got the packet, the host did not hear back)
+    // and uplinks lost, mixed in.
+    air->script = {Air::kDeliver};
+    for (int i = 0; i < 30; ++i) {
+        air->script.push_back(i % 3 == 0 ? Air::kAckLost
+                                         : (i % 5 == 0 ? Air::kUplinkLost : Air::kDeliver));
+    }
+    auto started = RadioLink::start(radio_on(air), true);
+    ASSERT_TRUE(std::holds_alternative<std::unique_ptr<RadioLink>>(started))
+        << std::get<std::string>(started);
+    auto link = std::move(std::get<std::unique_ptr<RadioLink>>(started));
+    for (std::uint8_t i = 100; i < 120; ++i) {
+        ASSERT_TRUE(link->send(packet(2, i)));
+    }
+    for (std::uint8_t i = 0; i < 20; ++i) {
+        const auto p = link->receive(2s);
+        ASSERT_TRUE(p) << "packet " << int(i);
+        EXPECT_EQ(*p, packet(5, i)) << "packet " << int(i);
+    }
+    EXPECT_FALSE(link->receive(50ms));  // nothing twice
+    ASSERT_TRUE(eventually([&] {
+        const std::lock_guard lock(air->m);
+        return air->delivered.size() >= 20;
+    }));
+    std::this_thread::sleep_for(50ms);
+    const std::lock_guard lock(air->m);
+    ASSERT_EQ(air->delivered.size(), 20u);
+    for (std::uint8_t i = 0; i < 20; ++i) {
+        EXPECT_EQ(air->delivered[i], bytes_of(packet(2, static_cast<std::uint8_t>(100 + i))));
+    }
+    EXPECT_GT(air->duplicates_dropped, 0);     // the lost ACKs did cause resends
+    EXPECT_GE(link->radio_stats().lost, 10u);  // 10 lost ACKs and 4 lost uplinks were scripted
+}
+
+TEST(RadioLink, SafelinkHandshakeUnansweredIsAClearError) {
+    auto air = std::make_shared<FakeAir>();
+    air->vehicle_speaks_safelink = false;
+    auto started = RadioLink::start(radio_on(air), true);
+    ASSERT_TRUE(std::holds_alternative<std::string>(started));
+    EXPECT_NE(std::get<std::string>(started).find("safelink"), std::string::npos);
+    EXPECT_EQ(air->exchanges, 10);  // cflib's 10 tries
+}
+
+TEST(RadioLink, FailsAfterAHundredLostInARow) {
+    auto air = std::make_shared<FakeAir>();
+    air->script.assign(100, Air::kUplinkLost);
+    auto link = std::get<std::unique_ptr<RadioLink>>(RadioLink::start(radio_on(air), false));
+    ASSERT_TRUE(eventually([&] { return link->radio_stats().failed; }));
+    const auto s = link->radio_stats();
+    EXPECT_EQ(s.lost, 100u);
+    EXPECT_NE(s.failure.find("too many packets lost"), std::string::npos);
+    EXPECT_FALSE(link->send(packet(2, 1)));
+    EXPECT_EQ(link->stats().send_errors, 1u);
+    EXPECT_FALSE(link->receive(10ms));
+}
+
+TEST(RadioLink, AUsbErrorEndsTheLinkWithItsReason) {
+    auto air = std::make_shared<FakeAir>();
+    air->usb_error_after = "LIBUSB_ERROR_NO_DEVICE";
+    air->usb_ok_left = 5;
+    auto link = std::get<std::unique_ptr<RadioLink>>(RadioLink::start(radio_on(air), false));
+    ASSERT_TRUE(eventually([&] { return link->radio_stats().failed; }));
+    EXPECT_NE(link->radio_stats().failure.find("LIBUSB_ERROR_NO_DEVICE"), std::string::npos);
+    EXPECT_EQ(link->radio_stats().exchanges, 5u);
+}
+
+TEST(OpenRadio, WithoutADongleSaysSo) {
+    // No Crazyradio is attached here: opening one is an error sentence, never a crash.
+    auto r = open_link("radio://0/80/2M/E7E7E7E7E7");
+    ASSERT_TRUE(std::holds_alternative<std::string>(r));
+    const std::string& e = std::get<std::string>(r);
+    EXPECT_TRUE(e.find("Crazyradio") != std::string::npos || e.find("libusb") != std::string::npos)
+        << e;
+    auto other = open_link("radio://3/80/2M");
+    ASSERT_TRUE(std::holds_alternative<std::string>(other));
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::link
