@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <deque>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -18,16 +19,9 @@ using Bytes = std::vector<std::uint8_t>;
 
 enum class Air { kDeliver, kUplinkLost, kAckLost };
 
-// The dongle, the air and the vehicle's nRF, shared with the test (the link's thread drives it).
-struct FakeAir {
-    std::mutex m;
-    std::vector<std::tuple<std::uint8_t, std::uint16_t, Bytes>> controls;
-    std::deque<Air> script;  // outcome of the next exchanges (then kDeliver)
-    int retries = 0;         // reported in every status byte
-    bool vehicle_speaks_safelink = true;
-    std::optional<std::string> usb_error_after;  // fail bulk OUT once `usb_ok_left` is 0
-    int usb_ok_left = 0;
-    // Vehicle side.
+// One Crazyflie's nRF, as far as the radio link sees it.
+struct Vehicle {
+    bool speaks_safelink = true;
     bool safelink = false;
     bool last_up = true;
     bool nrf_down = false;
@@ -35,8 +29,26 @@ struct FakeAir {
     std::vector<Bytes> delivered;  // what reached the STM32
     int nulls_seen = 0;
     int duplicates_dropped = 0;
+};
+
+constexpr std::uint64_t kDefaultAddress = 0xE7E7E7E7E7ull;
+
+// The dongle, the air and the vehicles, shared with the test (the link's thread drives it).
+struct FakeAir {
+    std::mutex m;
+    std::vector<std::tuple<std::uint8_t, std::uint16_t, Bytes>> controls;
+    std::deque<Air> script;                      // outcome of the next exchanges (then kDeliver)
+    int retries = 0;                             // reported in every status byte
+    std::optional<std::string> usb_error_after;  // fail bulk OUT once `usb_ok_left` is 0
+    int usb_ok_left = 0;
+    std::map<std::uint64_t, Vehicle> vehicles{{kDefaultAddress, Vehicle{}}};
+    std::uint64_t address = kDefaultAddress;    // what the dongle is tuned to
+    std::vector<std::uint64_t> talked_to;       // the address of every exchange, in order
+    std::vector<std::uint64_t> delivery_order;  // the address of every packet delivered
     int exchanges = 0;
     std::optional<Bytes> answer;  // for the next bulk IN
+
+    Vehicle& v(std::uint64_t a = kDefaultAddress) { return vehicles[a]; }
 };
 
 class FakeDongle final : public UsbTransport {
@@ -47,6 +59,12 @@ public:
                                            std::span<const std::uint8_t> data) override {
         const std::lock_guard lock(air_->m);
         air_->controls.emplace_back(request, value, Bytes(data.begin(), data.end()));
+        if (request == radio_request::kSetAddress && data.size() == 5) {
+            air_->address = 0;
+            for (const std::uint8_t b : data) {
+                air_->address = (air_->address << 8) | b;
+            }
+        }
         return std::nullopt;
     }
 
@@ -61,17 +79,23 @@ public:
             --a.usb_ok_left;
         }
         ++a.exchanges;
+        a.talked_to.push_back(a.address);
         const Air outcome = a.script.empty() ? Air::kDeliver : a.script.front();
         if (!a.script.empty()) {
             a.script.pop_front();
         }
         const std::uint8_t status_retries = static_cast<std::uint8_t>(a.retries << 4);
-        if (outcome == Air::kUplinkLost) {
+        const auto vehicle = a.vehicles.find(a.address);
+        if (outcome == Air::kUplinkLost || vehicle == a.vehicles.end()) {
             a.answer = Bytes{status_retries};  // no ack bit
             return std::nullopt;
         }
         const Bytes packet(data.begin(), data.end());
-        Bytes ack_payload = vehicle_receives(a, packet);
+        const std::size_t before = vehicle->second.delivered.size();
+        Bytes ack_payload = vehicle_receives(vehicle->second, packet);
+        if (vehicle->second.delivered.size() > before) {
+            a.delivery_order.push_back(a.address);
+        }
         if (outcome == Air::kAckLost) {
             a.answer = Bytes{status_retries};
             return std::nullopt;
@@ -96,9 +120,9 @@ public:
 
 private:
     // The nRF: what it does with a packet that arrived, and the ACK payload it answers with.
-    static Bytes vehicle_receives(FakeAir& a, const Bytes& p) {
+    static Bytes vehicle_receives(Vehicle& a, const Bytes& p) {
         if (p == Bytes{0xFF, 0x05, 0x01}) {
-            if (!a.vehicle_speaks_safelink) {
+            if (!a.speaks_safelink) {
                 return Bytes{0xF3};
             }
             a.safelink = true;
@@ -203,7 +227,7 @@ TEST(Crazyradio, ConfiguresAsCflibThenAsTheUri) {
 TEST(Crazyradio, ExchangeReadsTheStatusByteAndTheAckPayload) {
     auto air = std::make_shared<FakeAir>();
     air->retries = 2;
-    air->to_host.push_back({0x52, 9, 8});
+    air->v().to_host.push_back({0x52, 9, 8});
     auto radio = radio_on(air);
     const Bytes p{0xFF};
     auto r = radio->exchange(p);
@@ -222,7 +246,7 @@ TEST(Crazyradio, ExchangeReadsTheStatusByteAndTheAckPayload) {
 TEST(RadioLink, CarriesPacketsBothWaysAndPollsWithNullPackets) {
     auto air = std::make_shared<FakeAir>();
     for (std::uint8_t i = 0; i < 3; ++i) {
-        air->to_host.push_back(bytes_of(packet(5, i)));
+        air->v().to_host.push_back(bytes_of(packet(5, i)));
     }
     auto link = std::get<std::unique_ptr<RadioLink>>(RadioLink::start(radio_on(air), false));
     for (std::uint8_t i = 10; i < 13; ++i) {
@@ -235,11 +259,11 @@ TEST(RadioLink, CarriesPacketsBothWaysAndPollsWithNullPackets) {
     }
     ASSERT_TRUE(eventually([&] {
         const std::lock_guard lock(air->m);
-        return air->delivered.size() == 3 && air->nulls_seen > 0;
+        return air->v().delivered.size() == 3 && air->v().nulls_seen > 0;
     }));
     const std::lock_guard lock(air->m);
     for (std::uint8_t i = 0; i < 3; ++i) {
-        EXPECT_EQ(air->delivered[i], bytes_of(packet(2, static_cast<std::uint8_t>(10 + i))));
+        EXPECT_EQ(air->v().delivered[i], bytes_of(packet(2, static_cast<std::uint8_t>(10 + i))));
     }
     EXPECT_EQ(link->stats().sent, 3u);
     EXPECT_EQ(link->stats().received, 3u);
@@ -259,7 +283,7 @@ TEST(RadioLink, IdlesInsteadOfSpinningWhenNothingHappens) {
     ASSERT_TRUE(link->send(packet(2, 1)));
     EXPECT_TRUE(eventually([&] {
         const std::lock_guard lock(air->m);
-        return air->delivered.size() == 1;
+        return air->v().delivered.size() == 1;
     }));
 }
 
@@ -271,7 +295,7 @@ TEST(RadioLink, ResendsAnUnacknowledgedPacketAndCountsTheLosses) {
     ASSERT_TRUE(link->send(packet(2, 7)));
     ASSERT_TRUE(eventually([&] {
         const std::lock_guard lock(air->m);
-        return air->delivered.size() == 1;
+        return air->v().delivered.size() == 1;
     }));
     const auto s = link->radio_stats();
     EXPECT_GE(s.lost, 2u);
@@ -284,7 +308,7 @@ TEST(RadioLink, ResendsAnUnacknowledgedPacketAndCountsTheLosses) {
 TEST(RadioLink, SafelinkDeliversEachPacketOnceDespiteLostAcks) {
     auto air = std::make_shared<FakeAir>();
     for (std::uint8_t i = 0; i < 20; ++i) {
-        air->to_host.push_back(bytes_of(packet(5, i)));
+        air->v().to_host.push_back(bytes_of(packet(5, i)));
     }
     // After the handshake: ACKs lost (the vehicle got the packet, the host did not hear back)
     // and uplinks lost, mixed in.
@@ -308,21 +332,21 @@ TEST(RadioLink, SafelinkDeliversEachPacketOnceDespiteLostAcks) {
     EXPECT_FALSE(link->receive(50ms));  // nothing twice
     ASSERT_TRUE(eventually([&] {
         const std::lock_guard lock(air->m);
-        return air->delivered.size() >= 20;
+        return air->v().delivered.size() >= 20;
     }));
     std::this_thread::sleep_for(50ms);
     const std::lock_guard lock(air->m);
-    ASSERT_EQ(air->delivered.size(), 20u);
+    ASSERT_EQ(air->v().delivered.size(), 20u);
     for (std::uint8_t i = 0; i < 20; ++i) {
-        EXPECT_EQ(air->delivered[i], bytes_of(packet(2, static_cast<std::uint8_t>(100 + i))));
+        EXPECT_EQ(air->v().delivered[i], bytes_of(packet(2, static_cast<std::uint8_t>(100 + i))));
     }
-    EXPECT_GT(air->duplicates_dropped, 0);     // the lost ACKs did cause resends
-    EXPECT_GE(link->radio_stats().lost, 10u);  // 10 lost ACKs and 4 lost uplinks were scripted
+    EXPECT_GT(air->v().duplicates_dropped, 0);  // the lost ACKs did cause resends
+    EXPECT_GE(link->radio_stats().lost, 10u);   // 10 lost ACKs and 4 lost uplinks were scripted
 }
 
 TEST(RadioLink, SafelinkHandshakeUnansweredIsAClearError) {
     auto air = std::make_shared<FakeAir>();
-    air->vehicle_speaks_safelink = false;
+    air->v().speaks_safelink = false;
     auto started = RadioLink::start(radio_on(air), true);
     ASSERT_TRUE(std::holds_alternative<std::string>(started));
     EXPECT_NE(std::get<std::string>(started).find("safelink"), std::string::npos);
@@ -350,6 +374,126 @@ TEST(RadioLink, AUsbErrorEndsTheLinkWithItsReason) {
     ASSERT_TRUE(eventually([&] { return link->radio_stats().failed; }));
     EXPECT_NE(link->radio_stats().failure.find("LIBUSB_ERROR_NO_DEVICE"), std::string::npos);
     EXPECT_EQ(link->radio_stats().exchanges, 5u);
+}
+
+TEST(RadioHub, SeveralVehiclesOnOneDongleEachGetTheirOwnPackets) {
+    auto air = std::make_shared<FakeAir>();
+    constexpr std::uint64_t kA = 0xE7E7E7E701ull;
+    constexpr std::uint64_t kB = 0xE7E7E7E702ull;
+    air->vehicles.clear();
+    for (std::uint8_t i = 0; i < 5; ++i) {
+        air->v(kA).to_host.push_back(bytes_of(packet(5, i)));
+        air->v(kB).to_host.push_back(bytes_of(packet(5, static_cast<std::uint8_t>(50 + i))));
+    }
+    RadioHub hub(radio_on(air));
+    auto a =
+        std::get<std::unique_ptr<RadioLink>>(hub.attach({80, LinkUri::DataRate::k2M, kA}, true));
+    auto b =
+        std::get<std::unique_ptr<RadioLink>>(hub.attach({80, LinkUri::DataRate::k2M, kB}, false));
+    for (std::uint8_t i = 0; i < 5; ++i) {
+        ASSERT_TRUE(a->send(packet(2, static_cast<std::uint8_t>(10 + i))));
+        ASSERT_TRUE(b->send(packet(2, static_cast<std::uint8_t>(20 + i))));
+    }
+    for (std::uint8_t i = 0; i < 5; ++i) {
+        const auto pa = a->receive(2s);
+        const auto pb = b->receive(2s);
+        ASSERT_TRUE(pa && pb);
+        EXPECT_EQ(*pa, packet(5, i));
+        EXPECT_EQ(*pb, packet(5, static_cast<std::uint8_t>(50 + i)));
+    }
+    ASSERT_TRUE(eventually([&] {
+        const std::lock_guard lock(air->m);
+        return air->v(kA).delivered.size() == 5 && air->v(kB).delivered.size() == 5;
+    }));
+    const std::lock_guard lock(air->m);
+    for (std::uint8_t i = 0; i < 5; ++i) {
+        EXPECT_EQ(air->v(kA).delivered[i], bytes_of(packet(2, static_cast<std::uint8_t>(10 + i))));
+        EXPECT_EQ(air->v(kB).delivered[i], bytes_of(packet(2, static_cast<std::uint8_t>(20 + i))));
+    }
+    EXPECT_EQ(air->vehicles.size(), 2u);  // nobody talked to a third address
+}
+
+TEST(RadioHub, ALongQueueDoesNotStarveTheOtherVehicle) {
+    // A has 200 packets queued alongside B's 10: round-robin, B's are all through after about
+    // 10 of A's, not after A's 200.
+    auto air = std::make_shared<FakeAir>();
+    constexpr std::uint64_t kA = 0xE7E7E7E701ull;
+    constexpr std::uint64_t kB = 0xE7E7E7E702ull;
+    air->vehicles.clear();
+    air->v(kA);
+    air->v(kB);
+    RadioHub hub(radio_on(air));
+    auto a =
+        std::get<std::unique_ptr<RadioLink>>(hub.attach({80, LinkUri::DataRate::k2M, kA}, false));
+    auto b =
+        std::get<std::unique_ptr<RadioLink>>(hub.attach({80, LinkUri::DataRate::k2M, kB}, false));
+    {
+        const std::lock_guard lock(air->m);  // hold the air still while both queues fill
+        for (int i = 0; i < 200; ++i) {
+            ASSERT_TRUE(a->send(packet(2, static_cast<std::uint8_t>(i))));
+        }
+        for (std::uint8_t i = 0; i < 10; ++i) {
+            ASSERT_TRUE(b->send(packet(3, i)));
+        }
+    }
+    ASSERT_TRUE(eventually([&] {
+        const std::lock_guard lock(air->m);
+        return air->v(kA).delivered.size() == 200 && air->v(kB).delivered.size() == 10;
+    }));
+    const std::lock_guard lock(air->m);
+    // How many of A's packets went out before B's last one: 9 or 10 when they alternate, 200
+    // if A's queue were served first.
+    int a_before = 0;
+    int b_seen = 0;
+    for (const std::uint64_t who : air->delivery_order) {
+        if (who == kB && ++b_seen == 10) {
+            break;
+        }
+        a_before += who == kA ? 1 : 0;
+    }
+    EXPECT_EQ(b_seen, 10);
+    EXPECT_LE(a_before, 11);
+    EXPECT_EQ(air->v(kA).delivered.front(), bytes_of(packet(2, 0)));  // A's order kept
+    EXPECT_EQ(air->v(kA).delivered.back(), bytes_of(packet(2, 199)));
+}
+
+TEST(RadioHub, RetunesOnlyWhatDiffersBetweenVehicles) {
+    auto air = std::make_shared<FakeAir>();
+    auto radio = radio_on(air);
+    LinkUri uri;
+    uri.channel = 80;
+    ASSERT_FALSE(radio->configure(uri));
+    const std::size_t after_configure = air->controls.size();
+    ASSERT_FALSE(radio->tune({80, LinkUri::DataRate::k2M, 0xE7E7E7E7E7ull}));  // already there
+    EXPECT_EQ(air->controls.size(), after_configure);
+    ASSERT_FALSE(radio->tune({80, LinkUri::DataRate::k2M, 0xE7E7E7E701ull}));
+    ASSERT_EQ(air->controls.size(), after_configure + 1);
+    EXPECT_EQ(std::get<0>(air->controls.back()), radio_request::kSetAddress);
+    ASSERT_FALSE(radio->tune({20, LinkUri::DataRate::k1M, 0xE7E7E7E701ull}));
+    ASSERT_EQ(air->controls.size(), after_configure + 3);
+    EXPECT_EQ(air->controls[after_configure + 1],
+              std::make_tuple(std::uint8_t{0x01}, std::uint16_t{20}, Bytes{}));
+    EXPECT_EQ(air->controls[after_configure + 2],
+              std::make_tuple(std::uint8_t{0x03}, std::uint16_t{1}, Bytes{}));
+}
+
+TEST(RadioHub, AVehicleThatFailsLeavesTheOthersFlying) {
+    auto air = std::make_shared<FakeAir>();
+    constexpr std::uint64_t kGone = 0xE7E7E7E709ull;
+    RadioLinkOptions o;
+    o.lost_in_a_row_limit = 20;
+    RadioHub hub(radio_on(air), o);
+    auto ok = std::get<std::unique_ptr<RadioLink>>(
+        hub.attach({80, LinkUri::DataRate::k2M, kDefaultAddress}, false));
+    auto gone = std::get<std::unique_ptr<RadioLink>>(
+        hub.attach({80, LinkUri::DataRate::k2M, kGone}, false));
+    ASSERT_TRUE(eventually([&] { return gone->radio_stats().failed; }));
+    EXPECT_FALSE(ok->radio_stats().failed);
+    ASSERT_TRUE(ok->send(packet(2, 1)));
+    EXPECT_TRUE(eventually([&] {
+        const std::lock_guard lock(air->m);
+        return air->v().delivered.size() == 1;
+    }));
 }
 
 TEST(OpenRadio, WithoutADongleSaysSo) {

@@ -52,6 +52,14 @@ struct RadioAck {
     std::vector<std::uint8_t> payload;
 };
 
+/// Where a vehicle listens: what the dongle must be tuned to before talking to it.
+struct RadioTarget {
+    int channel = 80;
+    LinkUri::DataRate rate = LinkUri::DataRate::k2M;
+    std::uint64_t address = 0xE7E7E7E7E7ull;
+    bool operator==(const RadioTarget&) const = default;
+};
+
 /// The Crazyradio PA / 2.0 as cflib drives it: configuration by vendor requests, one packet per
 /// bulk OUT with the status byte and ACK payload read back on bulk IN.
 class Crazyradio {
@@ -61,11 +69,16 @@ public:
     /// cflib's open sequence (2M, channel 2, address E7E7E7E7E7, 0 dBm, ARC 3, ARD 32 bytes,
     /// ACK on), then the URI's channel, rate and address. nullopt or what failed.
     std::optional<std::string> configure(const LinkUri& uri);
+    /// Retunes to another vehicle: only the settings that differ are sent.
+    std::optional<std::string> tune(const RadioTarget& target);
     /// Sends up to 32 bytes and reads the ACK: the answer, or a sentence when USB failed.
     std::variant<RadioAck, std::string> exchange(std::span<const std::uint8_t> packet);
+    /// What the dongle is tuned to (nullopt before configure, or after a failed tune).
+    [[nodiscard]] const std::optional<RadioTarget>& tuned() const { return tuned_; }
 
 private:
     std::unique_ptr<UsbTransport> usb_;
+    std::optional<RadioTarget> tuned_;
 };
 
 /// Counters of a radio link, beyond LinkStats.
@@ -88,16 +101,17 @@ struct RadioLinkOptions {
     int safelink_attempts = 10;
 };
 
-/// A Link over a Crazyradio: a thread keeps the air busy (the Crazyflie can only answer inside
-/// an ACK), sending the next queued packet or the null packet 0xFF, delivering every non-null
-/// ACK payload; with safelink (reference §1.4) after the FF 05 01 handshake the up/down bits
-/// make delivery duplicate-free both ways (an un-ACKed packet is resent with the same bits).
-/// After a USB error or `lost_in_a_row_limit` lost packets in a row the link fails: send()
-/// returns false and receive() nothing, and radio_stats() says why.
+/// A Link to one vehicle over a Crazyradio that may be shared (RadioHub). The hub's thread
+/// keeps the air busy (the Crazyflie can only answer inside an ACK), sending each vehicle's next
+/// queued packet or the null packet 0xFF and delivering every non-null ACK payload; with
+/// safelink (reference §1.4), after the FF 05 01 handshake the up/down bits make delivery
+/// duplicate-free both ways (an un-ACKed packet is resent with the same bits). After
+/// `lost_in_a_row_limit` lost packets in a row this link fails, after a USB error every link of
+/// the dongle does: send() returns false, receive() nothing, and radio_stats() says why.
 class RadioLink final : public Link {
 public:
-    /// Takes a configured radio. With safelink the handshake runs here, before the thread:
-    /// a sentence if the vehicle never answers it.
+    /// One vehicle on a configured radio of its own (a hub of one, already tuned). With
+    /// safelink the handshake runs here: a sentence if the vehicle never answers it.
     static std::variant<std::unique_ptr<RadioLink>, std::string> start(
         std::unique_ptr<Crazyradio> radio, bool safelink, RadioLinkOptions options = {});
     ~RadioLink() override;
@@ -109,18 +123,39 @@ public:
     [[nodiscard]] LinkStats stats() const override;
     [[nodiscard]] RadioStats radio_stats() const;
 
-    struct State;
+    struct Peer;
+    struct Hub;  // opaque: made by RadioHub and open_radio
+    /// A link to `target` on `hub` (the safelink handshake first, when asked).
+    static std::variant<std::unique_ptr<RadioLink>, std::string> attach(
+        const std::shared_ptr<Hub>& hub, const RadioTarget& target, bool safelink);
 
 private:
-    explicit RadioLink(std::shared_ptr<State> state);
-    std::shared_ptr<State> state_;
+    RadioLink(std::shared_ptr<Hub> hub, std::shared_ptr<Peer> peer);
+    std::shared_ptr<Hub> hub_;
+    std::shared_ptr<Peer> peer_;
+};
+
+/// Several vehicles (different addresses or channels) on one Crazyradio, served fairly: the
+/// hub's thread visits the vehicles round-robin, one exchange each per turn, retuning the
+/// dongle between them, so a vehicle with a long queue cannot starve the others. When every
+/// vehicle has been idle (more than 10 empty ACKs in a row) it waits up to 10 ms for a packet.
+class RadioHub {
+public:
+    explicit RadioHub(std::unique_ptr<Crazyradio> radio, RadioLinkOptions options = {});
+    /// A link to the vehicle at `target` (safelink handshake first, when asked).
+    std::variant<std::unique_ptr<RadioLink>, std::string> attach(const RadioTarget& target,
+                                                                 bool safelink);
+
+private:
+    std::shared_ptr<RadioLink::Hub> hub_;
 };
 
 /// libusb: the `index`-th Crazyradio (VID:PID 1915:7777) on the bus, opened and claimed.
 /// Sentences for no libusb in this build, no dongle, a dongle in use, no permission.
 std::variant<std::unique_ptr<UsbTransport>, std::string> open_usb_crazyradio(int index);
 
-/// radio://… opened: the dongle, configured, and the link started.
+/// radio://… opened: the dongle (shared with every other open link on the same dongle index in
+/// this process), configured, and the link attached to it.
 std::variant<std::unique_ptr<Link>, std::string> open_radio(const LinkUri& uri);
 
 }  // namespace cfguard::gateway::link
