@@ -60,5 +60,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     static_cast<void>(decode_hl_reply(*p));
     static_cast<void>(decode_sup_command_reply(*p));
     static_cast<void>(decode_sup_state(*p));
+    static_cast<void>(decode_mem_count(*p));
+    static_cast<void>(decode_mem_info(*p));
+    static_cast<void>(decode_mem_read(*p));
+    static_cast<void>(decode_mem_write(*p));
     return 0;
 }

@@ -464,3 +464,83 @@ Result<SupervisorBits> decode_sup_state(const Packet& p) {
 }
 
 }  // namespace cfguard::gateway::crtp
+
+namespace cfguard::gateway::crtp {
+
+// ---- memory (port 4) ----
+
+Packet mem_count_request() { return bytes(Port::kMemory, 0, {0x01}); }
+
+Result<std::uint8_t> decode_mem_count(const Packet& p) {
+    const auto fields = open_fields<std::uint8_t>(p, Port::kMemory, 0, 0x01);
+    if (const auto* e = std::get_if<Error>(&fields)) {
+        return *e;
+    }
+    return std::get<0>(std::get<0>(fields));
+}
+
+Packet mem_info_request(std::uint8_t id) { return bytes(Port::kMemory, 0, {0x02, id}); }
+
+Result<MemInfo> decode_mem_info(const Packet& p) {
+    const auto fields =
+        open_fields<std::uint8_t, std::uint8_t, std::uint32_t, std::uint32_t, std::uint32_t>(
+            p, Port::kMemory, 0, 0x02);
+    if (const auto* e = std::get_if<Error>(&fields)) {
+        return *e;
+    }
+    const auto [id, type, size, addr_lo, addr_hi] = std::get<0>(fields);
+    return MemInfo{id, type, size, (std::uint64_t{addr_hi} << 32) | addr_lo};
+}
+
+Result<Packet> mem_read_request(std::uint8_t id, std::uint32_t address, std::uint8_t length) {
+    if (length == 0 || length > kMemReadMax) {
+        return Error::kBadValue;
+    }
+    ByteWriter w;
+    w.u8(id);
+    w.u32(address);
+    w.u8(length);
+    return w.packet(Port::kMemory, 1);
+}
+
+Result<MemReply> decode_mem_read(const Packet& p) {
+    auto opened = open_payload(p, Port::kMemory, 1);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
+    }
+    auto& r = std::get<ByteReader>(opened);
+    const auto id = r.u8();
+    const auto address = r.u32();
+    const auto status = r.u8();
+    if (!id || !address || !status) {
+        return Error::kTooShort;
+    }
+    if (*status != 0 && r.remaining() != 0) {
+        return Error::kTrailingBytes;  // a failed read carries no data
+    }
+    const auto rest = r.rest();
+    return MemReply{*id, *address, *status, std::vector<std::uint8_t>(rest.begin(), rest.end())};
+}
+
+Result<Packet> mem_write_request(std::uint8_t id, std::uint32_t address,
+                                 std::span<const std::uint8_t> data) {
+    if (data.empty() || data.size() > kMemWriteMax) {
+        return Error::kBadValue;
+    }
+    ByteWriter w;
+    w.u8(id);
+    w.u32(address);
+    w.bytes(data);
+    return w.packet(Port::kMemory, 2);
+}
+
+Result<MemReply> decode_mem_write(const Packet& p) {
+    const auto fields = open_fields<std::uint8_t, std::uint32_t, std::uint8_t>(p, Port::kMemory, 2);
+    if (const auto* e = std::get_if<Error>(&fields)) {
+        return *e;
+    }
+    const auto [id, address, status] = std::get<0>(fields);
+    return MemReply{id, address, status, {}};
+}
+
+}  // namespace cfguard::gateway::crtp

@@ -184,5 +184,52 @@ TEST(Robustness, RandomBytesThroughTheCommandDecoders) {
     EXPECT_GT(decoded, 0u);
 }
 
+TEST(Memory, CountAndInfo) {
+    // Reference §5: ch0 [0x01] -> [0x01, n]; [0x02, id] -> [0x02, id, type, size u32, addr u64].
+    EXPECT_EQ(bytes_of(mem_count_request()), (std::vector<std::uint8_t>{0x40, 0x01}));
+    EXPECT_EQ(ok(decode_mem_count(pkt({0x40, 0x01, 3}))), 3);
+    EXPECT_EQ(bytes_of(mem_info_request(2)), (std::vector<std::uint8_t>{0x40, 0x02, 2}));
+    const MemInfo m = ok(decode_mem_info(pkt({0x40, 0x02, 2, 0x12, 0x00, 0x10, 0x00, 0x00, 0x88,
+                                              0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11})));
+    EXPECT_EQ(m.id, 2);
+    EXPECT_EQ(m.type, 0x12);
+    EXPECT_EQ(m.size, 4096u);
+    EXPECT_EQ(m.address, 0x1122334455667788ull);
+    EXPECT_EQ(err(decode_mem_info(pkt({0x40, 0x02, 2, 0x12, 0x00, 0x10}))), Error::kTooShort);
+    EXPECT_EQ(err(decode_mem_count(pkt({0x40, 0x02, 3}))), Error::kUnknownCommand);
+    EXPECT_EQ(err(decode_mem_count(pkt({0x41, 0x01, 3}))), Error::kWrongPort);
+    EXPECT_EQ(err(decode_mem_count(pkt({0x40, 0x01, 3, 4}))), Error::kTrailingBytes);
+}
+
+TEST(Memory, ReadAndWrite) {
+    // ch1 read [id, addr u32, len] -> [id, addr u32, status, data...]; ch2 write
+    // [id, addr u32, data...] -> [id, addr u32, status].
+    EXPECT_EQ(bytes_of(ok(mem_read_request(1, 0x00000100, 24))),
+              (std::vector<std::uint8_t>{0x41, 1, 0x00, 0x01, 0x00, 0x00, 24}));
+    EXPECT_EQ(err(mem_read_request(1, 0, 25)), Error::kBadValue);  // 24 fit a reply
+    EXPECT_EQ(err(mem_read_request(1, 0, 0)), Error::kBadValue);
+    const MemReply r = ok(decode_mem_read(pkt({0x41, 1, 0x00, 0x01, 0x00, 0x00, 0, 0xAA, 0xBB})));
+    EXPECT_EQ(r.id, 1);
+    EXPECT_EQ(r.address, 0x100u);
+    EXPECT_EQ(r.status, 0);
+    EXPECT_EQ(r.data, (std::vector<std::uint8_t>{0xAA, 0xBB}));
+    const MemReply eio = ok(decode_mem_read(pkt({0x41, 1, 0, 0, 0, 0, 5})));
+    EXPECT_EQ(eio.status, 5);
+    EXPECT_TRUE(eio.data.empty());
+    EXPECT_EQ(err(decode_mem_read(pkt({0x41, 1, 0, 0, 0, 0, 5, 0xAA}))), Error::kTrailingBytes);
+    EXPECT_EQ(err(decode_mem_read(pkt({0x41, 1, 0, 0}))), Error::kTooShort);
+    const std::vector<std::uint8_t> data(25, 0x5A);
+    const auto w = bytes_of(ok(mem_write_request(7, 0x01020304, data)));
+    ASSERT_EQ(w.size(), 1u + 5u + 25u);  // a full 30-byte payload
+    EXPECT_EQ(std::vector<std::uint8_t>(w.begin(), w.begin() + 6),
+              (std::vector<std::uint8_t>{0x42, 7, 0x04, 0x03, 0x02, 0x01}));
+    EXPECT_EQ(err(mem_write_request(7, 0, std::vector<std::uint8_t>(26, 0))), Error::kBadValue);
+    EXPECT_EQ(err(mem_write_request(7, 0, {})), Error::kBadValue);
+    const MemReply ack = ok(decode_mem_write(pkt({0x42, 7, 0x04, 0x03, 0x02, 0x01, 0})));
+    EXPECT_EQ(ack.address, 0x01020304u);
+    EXPECT_EQ(ack.status, 0);
+    EXPECT_EQ(err(decode_mem_write(pkt({0x42, 7, 0x04, 0x03, 0x02, 0x01}))), Error::kTooShort);
+}
+
 }  // namespace
 }  // namespace cfguard::gateway::crtp

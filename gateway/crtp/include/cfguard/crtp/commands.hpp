@@ -3,8 +3,10 @@
 
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <variant>
+#include <vector>
 
 #include "cfguard/crtp/packet.hpp"
 
@@ -121,5 +123,33 @@ struct SupervisorBits {
     [[nodiscard]] bool deck_fault() const { return (bits & 2048u) != 0; }
 };
 Result<SupervisorBits> decode_sup_state(const Packet& p);
+
+// ---- memory (port 4), reference §5 ----
+Packet mem_count_request();                              // ch0 [0x01]
+Result<std::uint8_t> decode_mem_count(const Packet& p);  // ch0 [0x01, n]
+Packet mem_info_request(std::uint8_t id);                // ch0 [0x02, id]
+struct MemInfo {
+    std::uint8_t id;
+    std::uint8_t type;  // MEM_TYPE_* (e.g. one-wire deck EEPROM, trajectory)
+    std::uint32_t size;
+    std::uint64_t address;  // e.g. a one-wire deck's 64-bit id
+};
+Result<MemInfo> decode_mem_info(const Packet& p);  // ch0 [0x02, id, type, size u32, addr u64]
+/// Data bytes that fit one read reply (30 - id - addr - status) and one write request.
+inline constexpr std::size_t kMemReadMax = 24;
+inline constexpr std::size_t kMemWriteMax = 25;
+/// ch1 [id, addr u32, len]; kBadValue when len is 0 or above kMemReadMax.
+Result<Packet> mem_read_request(std::uint8_t id, std::uint32_t address, std::uint8_t length);
+struct MemReply {
+    std::uint8_t id;
+    std::uint32_t address;
+    std::uint8_t status;             // 0 OK, an errno otherwise (EIO 5)
+    std::vector<std::uint8_t> data;  // read replies only; empty when status is not 0
+};
+Result<MemReply> decode_mem_read(const Packet& p);  // ch1 [id, addr u32, status, data...]
+/// ch2 [id, addr u32, data...]; kBadValue when data is empty or above kMemWriteMax.
+Result<Packet> mem_write_request(std::uint8_t id, std::uint32_t address,
+                                 std::span<const std::uint8_t> data);
+Result<MemReply> decode_mem_write(const Packet& p);  // ch2 [id, addr u32, status]
 
 }  // namespace cfguard::gateway::crtp
