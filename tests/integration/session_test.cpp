@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <fstream>
@@ -376,6 +377,53 @@ TEST(Session, StockFirmwareHasNoExtension) {
     for (const auto& spec : session::telemetry_profile(false)) {
         EXPECT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec))) << spec.name;
     }
+}
+
+/// Between the vehicle and the session: the log TOC info after the first one reports another
+/// CRC, as a vehicle rebooted into other firmware mid-download would.
+class TocChangingLink final : public link::Link {
+public:
+    explicit TocChangingLink(std::unique_ptr<link::Link> inner) : inner_(std::move(inner)) {}
+    bool send(const crtp::Packet& p) override { return inner_->send(p); }
+    std::optional<crtp::Packet> receive(std::chrono::milliseconds timeout) override {
+        auto p = inner_->receive(timeout);
+        if (p && p->port() == static_cast<std::uint8_t>(crtp::Port::kLog) && p->channel() == 0 &&
+            p->payload().size() >= 7 && p->payload()[0] == 0x03 && ++log_infos_ >= 2) {
+            std::vector<std::uint8_t> b(p->payload().begin(), p->payload().end());
+            b[3] ^= 0x01;  // a CRC byte: [0x03, count u16, crc u32, ...]
+            return std::get<crtp::Packet>(crtp::Packet::make(crtp::Port::kLog, 0, b));
+        }
+        return p;
+    }
+    [[nodiscard]] link::LinkStats stats() const override { return inner_->stats(); }
+
+private:
+    std::unique_ptr<link::Link> inner_;
+    int log_infos_ = 0;
+};
+
+TEST(Session, ATocThatChangesDuringItsDownloadIsRefusedAndNotCached) {
+    Served served(1);
+    const auto cache = temp_dir("toc-changed");
+    SessionOptions o;
+    o.toc_cache = cache;
+    Session s(std::make_unique<TocChangingLink>(udp(served.uri())), o);
+    const auto e = s.connect();
+    ASSERT_TRUE(e);
+    EXPECT_NE(e->find("log TOC changed while it was downloaded"), std::string::npos) << *e;
+    EXPECT_EQ(s.stats().toc_changed, 1u);
+    // Nothing half-downloaded went into the cache.
+    const bool cached_log =
+        std::filesystem::exists(cache) &&
+        std::any_of(
+            std::filesystem::directory_iterator(cache), std::filesystem::directory_iterator{},
+            [](const auto& f) { return f.path().filename().string().rfind("log-", 0) == 0; });
+    EXPECT_FALSE(cached_log);
+    // A straight connection afterwards downloads it whole.
+    Session fine(udp(served.uri()), o);
+    EXPECT_FALSE(fine.connect());
+    EXPECT_EQ(fine.stats().toc_changed, 0u);
+    std::filesystem::remove_all(cache);
 }
 
 TEST(Session, NobodyThereIsAClearError) {

@@ -248,30 +248,36 @@ void Session::dispatch(const Packet& p) {
 std::optional<std::string> Session::fetch_toc(bool log) {
     const char* kind = log ? "log" : "param";
     const Port port = log ? Port::kLog : Port::kParam;
-    const auto info_reply = request(
-        log ? crtp::toc_info_request() : crtp::param_toc_info_request(), [&](const Packet& p) {
-            return on(p, port, 0) && !p.payload().empty() && p.payload()[0] == 0x03;
-        });
-    if (!info_reply) {
-        return std::string("no reply to the ") + kind + " TOC info request";
-    }
-    std::uint16_t count = 0;
-    std::uint32_t crc = 0;
-    if (log) {
-        const auto info = crtp::decode_toc_info(*info_reply);
-        if (const auto* e = std::get_if<crtp::Error>(&info)) {
-            return "malformed log TOC info: " + error_name(*e);
+    // The TOC's size and CRC, asked again after a download to see it did not change meanwhile.
+    const auto toc_info =
+        [&]() -> std::variant<std::pair<std::uint16_t, std::uint32_t>, std::string> {
+        const auto info_reply = request(
+            log ? crtp::toc_info_request() : crtp::param_toc_info_request(), [&](const Packet& p) {
+                return on(p, port, 0) && !p.payload().empty() && p.payload()[0] == 0x03;
+            });
+        if (!info_reply) {
+            return std::string("no reply to the ") + kind + " TOC info request";
         }
-        count = std::get<crtp::TocInfo>(info).count;
-        crc = std::get<crtp::TocInfo>(info).crc;
-    } else {
+        if (log) {
+            const auto info = crtp::decode_toc_info(*info_reply);
+            if (const auto* e = std::get_if<crtp::Error>(&info)) {
+                return "malformed log TOC info: " + error_name(*e);
+            }
+            return std::pair{std::get<crtp::TocInfo>(info).count,
+                             std::get<crtp::TocInfo>(info).crc};
+        }
         const auto info = crtp::decode_param_toc_info(*info_reply);
         if (const auto* e = std::get_if<crtp::Error>(&info)) {
             return "malformed param TOC info: " + error_name(*e);
         }
-        count = std::get<crtp::ParamTocInfo>(info).count;
-        crc = std::get<crtp::ParamTocInfo>(info).crc;
+        return std::pair{std::get<crtp::ParamTocInfo>(info).count,
+                         std::get<crtp::ParamTocInfo>(info).crc};
+    };
+    const auto first = toc_info();
+    if (const auto* e = std::get_if<std::string>(&first)) {
+        return *e;
     }
+    const auto [count, crc] = std::get<0>(first);
     Toc& toc = log ? log_toc_ : param_toc_;
     std::optional<TocCache> cache;
     if (options_.toc_cache) {
@@ -319,6 +325,22 @@ std::optional<std::string> Session::fetch_toc(bool log) {
                    " is missing although the TOC has " + std::to_string(count);
         }
         toc.entries.push_back(std::move(*entry));
+    }
+    // A vehicle rebooted into other firmware mid-download would leave a TOC of two halves.
+    const auto again = toc_info();
+    if (const auto* e = std::get_if<std::string>(&again)) {
+        return *e;
+    }
+    if (std::get<0>(again) != std::pair{count, crc}) {
+        ++stats_.toc_changed;
+        toc = Toc{};
+        char text[160];
+        std::snprintf(text, sizeof text,
+                      "the %s TOC changed while it was downloaded (CRC %08x, %u entries, then "
+                      "%08x, %u): did the vehicle reboot? Not cached; connect again",
+                      kind, crc, static_cast<unsigned>(count), std::get<0>(again).second,
+                      static_cast<unsigned>(std::get<0>(again).first));
+        return std::string(text);
     }
     if (cache) {
         cache->store(kind, toc);  // a cache that cannot be written only costs time next connect

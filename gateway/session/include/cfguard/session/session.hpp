@@ -95,7 +95,8 @@ struct SessionStats {
     std::uint64_t malformed = 0;   // packets that failed to decode (by the codec's error)
     std::uint64_t resent = 0;      // requests sent again after a timeout
     std::uint64_t toc_cache_hits = 0;
-    std::uint64_t log_gaps = 0;  // a block's sample came later than 1.5 periods after the last
+    std::uint64_t toc_changed = 0;  // a TOC whose CRC or size changed during its download
+    std::uint64_t log_gaps = 0;     // a block's sample came later than 1.5 periods after the last
 };
 
 /// The gateway's conversation with one vehicle over a link, as the official client holds it
