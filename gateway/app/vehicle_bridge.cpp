@@ -7,6 +7,7 @@
 
 #include "cfguard/core/crazyflie_model.hpp"
 #include "cfguard/crtp/commands.hpp"
+#include "cfguard/crtp/setpoint.hpp"
 
 namespace cfguard::gateway::app {
 
@@ -124,8 +125,8 @@ bool VehicleBridge::connect() {
         }
     } else {
         spdlog::warn(
-            "{}: stock firmware (no cfguard.ext): no innovation stream; overrides other "
-            "than freefall cannot be executed yet",
+            "{}: stock firmware (no cfguard.ext): no innovation stream; overrides are flown by "
+            "streaming setpoints from here, so they need the link",
             name_);
     }
     if (auto w = session_->budget_warning()) {
@@ -136,6 +137,7 @@ bool VehicleBridge::connect() {
     session_->on_ack = [this](const crtp::OverrideAck& a) { on_ack(a); };
     clock_.reset();
     last_sent_action_.reset();  // a rebooted vehicle runs nothing; a running one refuses twice
+    stock_.reset();
     spdlog::info("{}: connected to {} ({} firmware {}, protocol {}{})", name_, uri_,
                  session_->info().device, session_->info().firmware,
                  session_->info().protocol_version,
@@ -158,6 +160,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.vehicle(name_);
         m.t_us(t_us);
         m.pos_m({static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])});
+        altitude_m_ = static_cast<float>(v[2]);
         m.vel_mps({static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5])});
         m.rpy_deg(rpy_deg_);
         m.supervisor_bits(supervisor_bits_);
@@ -263,7 +266,22 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
         return;
     }
     if (action < core::Action::kLevelout) {
+        if (stock_) {
+            // The arbiter let go: the commander that flew the vehicle before takes over again.
+            stock_.reset();
+            last_sent_action_.reset();
+            session_->send(crtp::notify_setpoint_stop());
+            publish_ack(c, msg::ACK_DELIVERED, "stock",
+                        "setpoint stream stopped, control released");
+            return;
+        }
         publish_ack(c, msg::ACK_DELIVERED, "none", "nothing for the vehicle to do");
+        return;
+    }
+    if (last_sent_action_ == action && stock_ && c.phase() == "descent") {
+        // Stock firmware has no supervisor of its own to move on: the gateway is it.
+        stock_->descend_now(std::chrono::steady_clock::now());
+        publish_ack(c, msg::ACK_DELIVERED, "stock", "descending");
         return;
     }
     if (last_sent_action_ == action) {
@@ -289,8 +307,25 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
         publish_ack(c, msg::ACK_DELIVERED, "stock", "emergency stop");
         return;
     }
-    publish_ack(c, msg::ACK_UNSUPPORTED, "stock",
-                "stock firmware: levelout and descent need setpoint streaming (not yet)");
+    stock_.emplace(to_wire(c, 0), altitude_m_, session_->info().protocol_version,
+                   std::chrono::steady_clock::now());
+    stream_stock();
+    publish_ack(c, msg::ACK_DELIVERED, "stock", "streaming setpoints at 50 Hz");
+    spdlog::info("{}: override {} on stock firmware: {} for {}, streaming setpoints", name_,
+                 c.seq(), action_name, c.reason().c_str());
+}
+
+void VehicleBridge::stream_stock() {
+    if (!stock_) {
+        return;
+    }
+    if (auto p = stock_->due(std::chrono::steady_clock::now())) {
+        session_->send(*p);
+    } else if (stock_->phase(std::chrono::steady_clock::now()) ==
+               session::StockOverride::Phase::kDone) {
+        spdlog::info("{}: stock override done (motors stopped)", name_);
+        stock_.reset();
+    }
 }
 
 void VehicleBridge::resend_unacked() {
@@ -363,6 +398,7 @@ void VehicleBridge::run(const std::atomic<bool>& stop) {
                 execute(c);
             }
             resend_unacked();
+            stream_stock();
             if (std::chrono::steady_clock::now() - last_link_publish_ >= kLinkPublishPeriod) {
                 publish_link(true);
             }

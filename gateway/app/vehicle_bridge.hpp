@@ -13,6 +13,7 @@
 #include "cfguard/core/arbiter.hpp"
 #include "cfguard/dds/dds.hpp"
 #include "cfguard/session/session.hpp"
+#include "cfguard/session/stock_override.hpp"
 
 namespace cfguard::gateway::app {
 
@@ -43,8 +44,10 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence);
 
 /// One vehicle behind the gateway: its session (connect, the telemetry profile, innovations),
 /// the conversion of its log blocks to DDS samples, and the execution of the overrides the
-/// arbiter sends for it: the extension's override packet when the vehicle has it, the stock
-/// emergency stop for freefall otherwise. Run by one thread; overrides arrive from a DDS thread
+/// arbiter sends for it: the extension's override packet when the vehicle has it; on stock
+/// firmware the emergency stop for freefall and, for levelout and descent, the plan's
+/// setpoints streamed at 50 Hz (session::StockOverride), released with NOTIFY_SETPOINT_STOP
+/// when the arbiter lets go. Run by one thread; overrides arrive from a DDS thread
 /// through enqueue().
 class VehicleBridge {
 public:
@@ -65,6 +68,7 @@ private:
     void on_ack(const crtp::OverrideAck& a);
     void execute(const msg::OverrideCommand& c);
     void resend_unacked();
+    void stream_stock();
     void publish_link(bool connected);
     void publish_ack(const msg::OverrideCommand& c, msg::AckStatus status, const std::string& via,
                      const std::string& detail, std::uint8_t supervisor_state = 255);
@@ -89,6 +93,8 @@ private:
     std::deque<msg::OverrideCommand> queue_;
     std::optional<std::uint32_t> last_executed_seq_;
     std::optional<core::Action> last_sent_action_;
+    std::optional<session::StockOverride> stock_;  // streaming on stock firmware
+    float altitude_m_ = 0.0f;                      // the latest state sample's z
     struct Pending {
         msg::OverrideCommand command;
         std::uint16_t wire_sequence;

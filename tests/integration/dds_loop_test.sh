@@ -41,14 +41,18 @@ grep -q 'dark -> descent (scalar_freq)' "$tmp/arbiter.log" || fail "no descent d
 grep -q 'noisy: override .* acked by the vehicle: delivered' "$tmp/gateway.log" \
     || fail "no delivered ack for noisy"
 
-# Stopped cleanly, the outage service says what it processed: samples in time order, save at
-# most one innovation batch (5 updates) per vehicle overtaken during a scheduling stall of the
-# loaded machine (longer than the detectors' 150 ms quiet rule).
+# Stopped cleanly, the outage service says what it processed: samples in time order. States and
+# innovations are separate topics; a scheduling stall of the loaded 2-core machine can deliver
+# one topic's backlog after the other's, which costs tens of samples (measured over 17 runs: 0
+# in most, 30-45 of ~20 500 in three, also with the previous release). An ordering bug
+# would reject thousands: the bound is 0.5 % of what was accepted.
 kill -TERM "$outage"
 wait "$outage" || fail "cfguard-outage did not stop cleanly"
-rejected=$(sed -n 's/.*samples accepted, \([0-9]*\) rejected.*, 3 vehicles.*/\1/p' "$tmp/outage.log")
-[[ -n $rejected && $rejected -le 15 ]] \
-    || fail "samples out of order: $(grep stopping "$tmp/outage.log")"
+line=$(grep stopping "$tmp/outage.log" || true)
+accepted=$(sed -n 's/.*stopping: \([0-9]*\) samples accepted.*, 3 vehicles.*/\1/p' <<<"$line")
+rejected=$(sed -n 's/.*samples accepted, \([0-9]*\) rejected.*, 3 vehicles.*/\1/p' <<<"$line")
+[[ -n $accepted && -n $rejected && $((rejected * 200)) -le $accepted ]] \
+    || fail "samples out of order: $line"
 
 # A detector killed outright: the arbiter sees its heartbeat lease run out.
 killed=$(date +%s%N)

@@ -12,6 +12,7 @@
 #include <map>
 #include <thread>
 
+#include "cfguard/session/stock_override.hpp"
 #include "cfguard/sim/serve.hpp"
 
 namespace cfguard::gateway {
@@ -377,6 +378,58 @@ TEST(Session, StockFirmwareHasNoExtension) {
     for (const auto& spec : session::telemetry_profile(false)) {
         EXPECT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec))) << spec.name;
     }
+}
+
+TEST(Session, StockFirmwareLandsOnStreamedSetpoints) {
+    // No extension: the gateway flies the plan itself, streaming the commander setpoints of
+    // each phase at 50 Hz (session::StockOverride) in real time.
+    sim::ServeOptions stock;
+    stock.vehicle.extension = false;
+    Served served(1, stock);
+    Session s(udp(served.uri()));
+    ASSERT_EQ(s.connect(), std::nullopt);
+    double z = 0.0;
+    std::uint16_t bits = 0;
+    s.on_log = [&](const session::LogSample& x) {
+        z = x.values[0];
+        bits = static_cast<std::uint16_t>(x.values[1]);
+    };
+    ASSERT_TRUE(std::holds_alternative<std::uint8_t>(
+        s.add_block({"z", {"stateEstimate.z", "supervisor.info"}, 20, {}})));
+    ASSERT_TRUE(poll_until(s, 6s, [&] { return z > 0.9; })) << "took off";
+    crtp::Override o{};
+    o.action = core::Action::kDescent;
+    o.levelout_timeout_ms = 300;
+    o.descent_timeout_ms = 3000;
+    o.levelout.set(core::Axis::kX, core::AxisMode::kVelocity, 0.0);
+    o.levelout.set(core::Axis::kY, core::AxisMode::kVelocity, 0.0);
+    o.levelout.set(core::Axis::kZ, core::AxisMode::kVelocity, 0.0);
+    o.descent.set(core::Axis::kX, core::AxisMode::kVelocity, 0.0);
+    o.descent.set(core::Axis::kY, core::AxisMode::kVelocity, 0.0);
+    o.descent.set(core::Axis::kZ, core::AxisMode::kAbs, 0.0);
+    session::StockOverride stream(o, static_cast<float>(z), s.info().protocol_version,
+                                  std::chrono::steady_clock::now());
+    int sent = 0;
+    bool landed = false;
+    bool kept_flying = true;  // no watchdog timeout (free fall) on the way: the stream fed it
+    const auto end = std::chrono::steady_clock::now() + 5s;
+    while (std::chrono::steady_clock::now() < end &&
+           stream.phase(std::chrono::steady_clock::now()) != session::StockOverride::Phase::kDone) {
+        if (auto p = stream.due(std::chrono::steady_clock::now())) {
+            ASSERT_TRUE(s.send(*p));
+            ++sent;
+        }
+        s.poll(2ms);
+        landed = landed || (z < 0.05);
+        kept_flying = kept_flying && (landed || (bits & 16u) != 0);
+        if (landed) {
+            break;
+        }
+    }
+    // Descending at the position loop's limit, 1 m takes about 1-2 s after the 0.3 s levelout.
+    EXPECT_TRUE(landed) << "z " << z;
+    EXPECT_GT(sent, 15);  // 0.3 s of levelout at 50 Hz, then the descent's
+    EXPECT_TRUE(kept_flying);
 }
 
 /// Between the vehicle and the session: the log TOC info after the first one reports another

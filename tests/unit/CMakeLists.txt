@@ -73,6 +73,10 @@ if(CFGUARD_BUILD_GATEWAY)
     SOURCES link/uri_memory_test.cpp link/crazyradio_test.cpp
     LIBS cfguard::link
     LABELS unit)
+  cfguard_add_test(stock_override_test
+    SOURCES session/stock_override_test.cpp
+    LIBS cfguard::session
+    LABELS unit)
   cfguard_add_test(session_test
     SOURCES ../integration/session_test.cpp
     LIBS cfguard::session cfguard::sim_crtp

@@ -130,6 +130,16 @@ bool Simulator::command_override(core::Action action, std::string_view reason,
 
 void Simulator::emergency_stop() { emergency_stopped_ = true; }
 
+void Simulator::command_setpoint(const ControlSetpoint& sp) {
+    if (!external_ || (sp.yaw_rate_dps && !external_->yaw_rate_dps)) {
+        external_yaw_deg_ = euler_deg(ekf_.attitude()).z();  // rate mode starts where it points
+    }
+    external_ = sp;
+    external_at_us_ = t_us_;
+}
+
+void Simulator::release_setpoint() { external_.reset(); }
+
 bool Simulator::flying() const {
     return supervisor_ == SupervisorState::kFlying ||
            supervisor_ == SupervisorState::kWarningLevelOut ||
@@ -193,6 +203,11 @@ void Simulator::run_supervisor() {
     c |= crashed_flag_ ? kIsCrashed : 0u;
     c |= emergency_stopped_ ? kEmergencyStop : 0u;
     const std::int64_t in_state = t_us_ - state_entered_us_;
+    if (external_) {  // the commander watchdog (reference §7.2 bits 3, 4)
+        const std::int64_t age = t_us_ - external_at_us_;
+        c |= age > 500000 ? kWdtWarning : 0u;
+        c |= age > 2000000 ? kWdtTimeout | kEmergencyStop : 0u;
+    }
     c |=
         supervisor_ == SupervisorState::kReadyToFly && in_state > 30000000 ? kPreflightTimeout : 0u;
     c |= supervisor_ == SupervisorState::kLanded && in_state > 3000000 ? kLandingTimeout : 0u;
@@ -252,10 +267,16 @@ ControlSetpoint Simulator::supervise(const ControlSetpoint& commander) {
             }
             break;
         }
+        case SupervisorState::kWarningLevelOut:
+            // Reference §7.3: x/y disabled with roll and pitch at 0, yaw rate 0; z as it was.
+            sp.x = ControlSetpoint::Mode::kDisable;
+            sp.y = ControlSetpoint::Mode::kDisable;
+            sp.roll_deg = 0.0;
+            sp.pitch_deg = 0.0;
+            break;
         case SupervisorState::kFlying:
         case SupervisorState::kReadyToFly:
         case SupervisorState::kArming:
-        case SupervisorState::kWarningLevelOut:
             break;
         default:
             // Landed after an override stays down; every other state runs no motors.
@@ -431,7 +452,17 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     if (tick_ % 40 == 0) {  // the supervisor runs at 25 Hz (reference §7)
         run_supervisor();
     }
-    const ControlSetpoint sp = supervise(setpoint_at(scenario_.trajectory, t_s));
+    ControlSetpoint commanded;
+    if (external_) {
+        commanded = *external_;
+        if (commanded.yaw_rate_dps) {
+            external_yaw_deg_ += *commanded.yaw_rate_dps * static_cast<double>(kTickUs) / 1e6;
+            commanded.yaw_deg = external_yaw_deg_;
+        }
+    } else {
+        commanded = setpoint_at(scenario_.trajectory, t_s);
+    }
+    const ControlSetpoint sp = supervise(commanded);
     RigidState estimate;
     estimate.pos_m = ekf_.position();
     estimate.vel_mps = ekf_.velocity_world();

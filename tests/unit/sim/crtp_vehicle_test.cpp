@@ -438,6 +438,98 @@ TEST_F(CrtpVehicleTest, MalformedRequestsAreCountedAndNeverAnswered) {
     EXPECT_EQ(ok(crtp::decode_protocol_version(ask_one(crtp::protocol_version_request()))), 12);
 }
 
+Packet generic(crtp::SetpointType type, std::array<float, 4> v) {
+    return ok(crtp::encode_setpoint(crtp::Setpoint{crtp::FourFloatSetpoint{type, v}}));
+}
+
+TEST(ControlSetpoint, CommanderTypesBecomeTheControllersModes) {
+    using Mode = ControlSetpoint::Mode;
+    using crtp::SetpointType;
+    const auto vel = *control_setpoint(
+        crtp::FourFloatSetpoint{SetpointType::kVelocityWorld, {0.5f, -0.25f, 0.1f, 30.0f}}, 0.0);
+    EXPECT_EQ(vel.x, Mode::kVelocity);
+    EXPECT_EQ(vel.z, Mode::kVelocity);
+    EXPECT_EQ(vel.vel_mps, Eigen::Vector3d(0.5, -0.25, 0.1f));
+    EXPECT_EQ(vel.yaw_rate_dps, 30.0);
+    const auto zd = *control_setpoint(
+        crtp::FourFloatSetpoint{SetpointType::kZDistance, {2.0f, -3.0f, 0.0f, 0.4f}}, 0.0);
+    EXPECT_EQ(zd.x, Mode::kDisable);
+    EXPECT_EQ(zd.z, Mode::kAbs);
+    EXPECT_DOUBLE_EQ(zd.roll_deg, 2.0);
+    EXPECT_DOUBLE_EQ(zd.pitch_deg, -3.0);
+    EXPECT_DOUBLE_EQ(zd.pos_m.z(), static_cast<double>(0.4f));
+    // hover: body-frame velocities; heading 90 deg turns body x into world y.
+    const auto hv = *control_setpoint(
+        crtp::FourFloatSetpoint{SetpointType::kHover, {1.0f, 0.0f, 0.0f, 0.5f}}, 90.0);
+    EXPECT_NEAR(hv.vel_mps.x(), 0.0, 1e-9);
+    EXPECT_NEAR(hv.vel_mps.y(), 1.0, 1e-9);
+    EXPECT_EQ(hv.z, Mode::kAbs);
+    const auto pos = *control_setpoint(
+        crtp::FourFloatSetpoint{SetpointType::kPosition, {1.0f, 2.0f, 0.5f, 45.0f}}, 0.0);
+    EXPECT_EQ(pos.x, Mode::kAbs);
+    EXPECT_EQ(pos.pos_m, Eigen::Vector3d(1.0, 2.0, 0.5));
+    EXPECT_FALSE(pos.yaw_rate_dps);
+    EXPECT_TRUE(control_setpoint(crtp::StopSetpoint{}, 0.0)->motors_off);
+    const auto rpyt = *control_setpoint(crtp::RpytSetpoint{0.0f, 0.0f, 0.0f, 40000});
+    EXPECT_TRUE(rpyt.z_raw);
+    EXPECT_EQ(rpyt.raw_thrust, 40000.0);
+    EXPECT_TRUE(control_setpoint(crtp::RpytSetpoint{0.0f, 0.0f, 0.0f, 0})->motors_off);
+    EXPECT_FALSE(control_setpoint(crtp::ManualSetpoint{0.0f, 0.0f, 0.0f, 30000, true}, 0.0));
+}
+
+TEST_F(CrtpVehicleTest, CommanderSetpointsOutrankTheTrajectoryUntilReleased) {
+    run_ms(6000);  // hovering at the scenario's 1 m
+    ASSERT_NEAR(sim_.quadrotor().state().pos_m.z(), 1.0, 0.1);
+    for (int i = 0; i < 200; ++i) {  // 4 s of zDistance to 0.4 m at 50 Hz
+        ask(generic(crtp::SetpointType::kZDistance, {0.0f, 0.0f, 0.0f, 0.4f}));
+        run_ms(20);
+    }
+    EXPECT_TRUE(sim_.commander_has_priority());
+    EXPECT_EQ(sim_.supervisor_state(), SupervisorState::kFlying);
+    EXPECT_NEAR(sim_.quadrotor().state().pos_m.z(), 0.4, 0.08);
+    EXPECT_EQ(v_.stats().setpoints, 200u);
+    EXPECT_TRUE(ask(crtp::notify_setpoint_stop()).empty());
+    EXPECT_FALSE(sim_.commander_has_priority());
+    run_ms(4000);  // the trajectory flies it back up, and no watchdog fires
+    EXPECT_NEAR(sim_.quadrotor().state().pos_m.z(), 1.0, 0.1);
+    EXPECT_EQ(sim_.supervisor_state(), SupervisorState::kFlying);
+}
+
+TEST_F(CrtpVehicleTest, CommanderWatchdogLevelsOutAfterHalfASecondAndStopsAfterTwo) {
+    run_ms(6000);
+    ask(generic(crtp::SetpointType::kHover, {0.0f, 0.0f, 0.0f, 1.0f}));
+    run_ms(450);
+    EXPECT_EQ(sim_.supervisor_state(), SupervisorState::kFlying);
+    run_ms(150);  // > 500 ms (the supervisor's 25 Hz tick within 40 ms)
+    EXPECT_EQ(sim_.supervisor_state(), SupervisorState::kWarningLevelOut);
+    // z held as it was, after the sink of the mode change (the re-initialised vz integral).
+    EXPECT_GT(sim_.quadrotor().state().pos_m.z(), 0.6);
+    run_ms(1350);  // 1950 ms since the setpoint
+    EXPECT_EQ(sim_.supervisor_state(), SupervisorState::kWarningLevelOut);
+    run_ms(150);
+    // Watchdog timeout: free fall, which locks the vehicle once it is down (reference §7.3).
+    EXPECT_TRUE(sim_.supervisor_state() == SupervisorState::kExceptFreeFall ||
+                sim_.supervisor_state() == SupervisorState::kLocked)
+        << kSupervisorStateNames[static_cast<std::size_t>(sim_.supervisor_state())];
+    for (const double m : sim_.quadrotor().pwm()) {
+        EXPECT_LT(m, 20000.0);  // spinning down: the motors are cut
+    }
+}
+
+TEST_F(CrtpVehicleTest, StopSetpointCutsTheMotorsAndAnUnknownTypeIsAStop) {
+    run_ms(6000);
+    ask(ok(crtp::encode_setpoint(crtp::Setpoint{crtp::StopSetpoint{}})));
+    run_ms(700);  // 1 m falls in 0.45 s
+    EXPECT_TRUE(sim_.quadrotor().on_ground());
+    run_ms(3000);
+    // An unknown type decodes as a stop too (the firmware zeroes the setpoint first).
+    const Packet unknown = pkt({0x70, 12});
+    ask(unknown);
+    EXPECT_EQ(v_.stats().setpoints, 2u);
+    run_ms(100);
+    EXPECT_TRUE(sim_.quadrotor().on_ground());
+}
+
 TEST(LinkShaper, UnlimitedPassesEverythingAtOnce) {
     LinkShaper s({}, 1);
     for (int i = 0; i < 50; ++i) {

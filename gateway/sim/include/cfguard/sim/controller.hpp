@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <optional>
 
 #include "cfguard/core/biquad.hpp"
 #include "cfguard/core/pid.hpp"
@@ -28,6 +29,9 @@ struct ControlSetpoint {
     double roll_deg = 0.0;                               // with y disabled
     double pitch_deg = 0.0;                              // with x disabled (positive nose down)
     double yaw_deg = 0.0;
+    /// Yaw in rate mode instead [deg/s]: the simulator integrates it into yaw_deg (a CRTP
+    /// commander's yawrate; the firmware moves its yaw target the same way).
+    std::optional<double> yaw_rate_dps;
     bool motors_off = false;  // thrust 0 resets every PID (reference §11.1)
     /// Bumpless transfer of the extended firmware's override states: a mode change keeps the
     /// vz integral while z stays on the velocity loop (abs or velocity), so the thrust that

@@ -11,6 +11,7 @@
 #include "cfguard/crtp/commands.hpp"
 #include "cfguard/crtp/log.hpp"
 #include "cfguard/crtp/packet.hpp"
+#include "cfguard/crtp/setpoint.hpp"
 #include "cfguard/sim/simulator.hpp"
 
 namespace cfguard::gateway::sim {
@@ -31,7 +32,15 @@ struct CrtpVehicleStats {
     std::uint64_t innovation_packets = 0;
     std::uint64_t overrides = 0;
     std::uint64_t link_resets = 0;  // log blocks dropped after 1 s without traffic
+    std::uint64_t setpoints = 0;    // CRTP commander setpoints flown (ports 3 and 7)
 };
+
+/// A CRTP commander setpoint as the simulated controller's (reference §6.2): the four-float
+/// types, position, fullState (position with velocity feed-forward), manual and legacy RPYT
+/// (angles with a raw thrust), stop (motors off). nullopt for what this simulator does not fly
+/// (cppmEmu, manual in rate mode).
+std::optional<ControlSetpoint> control_setpoint(const crtp::Setpoint& s, double yaw_deg);
+std::optional<ControlSetpoint> control_setpoint(const crtp::RpytSetpoint& s);
 
 /// The firmware side of CRTP for one simulated Crazyflie: answers every request a client sends
 /// (reference §1-§6, the sequence of §2) from the simulator's state, streams the log blocks a
@@ -97,6 +106,7 @@ private:
     void on_param_misc(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_supervisor(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_localization(const crtp::Packet& p);
+    void on_setpoint(const crtp::Packet& p);
     void on_app(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void set_param(std::size_t id, double value);
     [[nodiscard]] double param_value(std::size_t id) const;

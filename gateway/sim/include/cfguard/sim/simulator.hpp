@@ -109,6 +109,14 @@ public:
                           const std::optional<core::EmergencyPlan>& plan = std::nullopt);
     /// The supervisor's emergency stop (port 9 or localization): motors off, latched.
     void emergency_stop();
+    /// A setpoint from the CRTP commander (ports 3 and 7, reference §6.3): it outranks the
+    /// scenario's trajectory (which stands for the high-level commander) from now until
+    /// release_setpoint(), and the supervisor's watchdog counts from the latest one (level-out
+    /// after 500 ms, free fall after 2000 ms).
+    void command_setpoint(const ControlSetpoint& sp);
+    /// NOTIFY_SETPOINT_STOP: the scenario's trajectory takes over again.
+    void release_setpoint();
+    [[nodiscard]] bool commander_has_priority() const { return external_.has_value(); }
 
 private:
     void apply_faults(double t_s);
@@ -157,7 +165,10 @@ private:
     std::vector<UpdateRecord> updates_;
     bool emergency_stopped_ = false;
     bool has_flown_ = false;
-    bool touchdown_bump_ = false;     // the descent's accelerometer saw the floor
+    bool touchdown_bump_ = false;              // the descent's accelerometer saw the floor
+    std::optional<ControlSetpoint> external_;  // the CRTP commander's latest setpoint
+    std::int64_t external_at_us_ = 0;
+    double external_yaw_deg_ = 0.0;   // its yaw target, integrated in yaw-rate mode
     std::uint64_t impacts_seen_ = 0;  // floor impacts already counted
     SimSummary summary_;
 };

@@ -1,0 +1,158 @@
+// SPDX-License-Identifier: Apache-2.0
+// Overrides on stock firmware: each Algorithm-4 phase as the commander setpoint that flies it
+// (reference §6.2), and the stream's phases in time.
+#include "cfguard/session/stock_override.hpp"
+
+#include <gtest/gtest.h>
+
+#include "cfguard/crtp/setpoint.hpp"
+
+namespace cfguard::gateway::session {
+namespace {
+
+using core::Axis;
+using core::AxisMode;
+using crtp::SetpointType;
+using namespace std::chrono_literals;
+
+crtp::FourFloatSetpoint four_of(const crtp::Packet& p) {
+    const auto d = crtp::decode_setpoint(p);
+    EXPECT_TRUE(std::holds_alternative<crtp::Setpoint>(d));
+    const auto& s = std::get<crtp::Setpoint>(d);
+    EXPECT_TRUE(std::holds_alternative<crtp::FourFloatSetpoint>(s));
+    return std::get<crtp::FourFloatSetpoint>(s);
+}
+
+TEST(StockSetpoint, KalmanLeveloutIsZeroWorldVelocity) {
+    core::Setpoints s;
+    s.set(Axis::kX, AxisMode::kVelocity, 0.0);
+    s.set(Axis::kY, AxisMode::kVelocity, 0.0);
+    s.set(Axis::kZ, AxisMode::kVelocity, 0.0);
+    const auto f = four_of(stock_setpoint(s, 1.2f, 12));
+    EXPECT_EQ(f.type, SetpointType::kVelocityWorld);
+    EXPECT_EQ(f.v, (std::array<float, 4>{0, 0, 0, 0}));
+    // Protocol 8 and older get the legacy type, as cflib sends it.
+    EXPECT_EQ(four_of(stock_setpoint(s, 1.2f, 8)).type, SetpointType::kVelocityWorldLegacy);
+}
+
+TEST(StockSetpoint, RollPitchHoldWithAZTargetIsZDistance) {
+    core::Setpoints s;  // the scalar_freq descent: roll, pitch 0, z abs 0
+    s.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+    s.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+    s.set(Axis::kZ, AxisMode::kAbs, 0.0);
+    const auto f = four_of(stock_setpoint(s, 1.2f, 12));
+    EXPECT_EQ(f.type, SetpointType::kZDistance);
+    EXPECT_EQ(f.v, (std::array<float, 4>{0, 0, 0, 0}));
+    // Roll and pitch alone (the run test's levelout) hold the height the vehicle had.
+    core::Setpoints rp;
+    rp.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+    rp.set(Axis::kPitch, AxisMode::kAbs, 0.1);  // rad
+    const auto g = four_of(stock_setpoint(rp, 1.2f, 12));
+    EXPECT_EQ(g.type, SetpointType::kZDistance);
+    EXPECT_NEAR(g.v[1], 5.7296f, 1e-3);  // degrees on the wire
+    EXPECT_FLOAT_EQ(g.v[3], 1.2f);
+}
+
+TEST(StockSetpoint, VelocityHoldWithAZTargetIsHover) {
+    core::Setpoints s;  // other faults' descent: x, y velocity 0, z abs 0
+    s.set(Axis::kX, AxisMode::kVelocity, 0.0);
+    s.set(Axis::kY, AxisMode::kVelocity, 0.0);
+    s.set(Axis::kZ, AxisMode::kAbs, 0.0);
+    const auto f = four_of(stock_setpoint(s, 1.0f, 12));
+    EXPECT_EQ(f.type, SetpointType::kHover);
+    EXPECT_EQ(f.v, (std::array<float, 4>{0, 0, 0, 0}));
+}
+
+TEST(StockSetpoint, RawThrustIsTheLegacyCommander) {
+    core::Setpoints s;  // the run test's and pwm's descent
+    s.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+    s.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+    s.set(Axis::kZ, AxisMode::kRaw, 34000.0);
+    const crtp::Packet p = stock_setpoint(s, 1.0f, 12);
+    EXPECT_EQ(p.port(), static_cast<std::uint8_t>(crtp::Port::kCommander));
+    const auto r = std::get<crtp::RpytSetpoint>(crtp::decode_rpyt(p));
+    EXPECT_EQ(r.thrust, 34000);
+    EXPECT_EQ(r.roll, 0.0f);
+}
+
+TEST(StockSetpoint, AccelerationAxesFallBackToWhatStockCanFly) {
+    core::Setpoints level;  // acceleration levelout: stock has no such mode
+    level.set(Axis::kX, AxisMode::kAcceleration, -1.0);
+    level.set(Axis::kY, AxisMode::kAcceleration, 0.5);
+    level.set(Axis::kZ, AxisMode::kAcceleration, 0.0);
+    const auto l = four_of(stock_setpoint(level, 1.0f, 12));
+    EXPECT_EQ(l.type, SetpointType::kVelocityWorld);  // brake to zero velocity
+    EXPECT_EQ(l.v, (std::array<float, 4>{0, 0, 0, 0}));
+    core::Setpoints down;
+    down.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+    down.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+    down.set(Axis::kZ, AxisMode::kAcceleration, -1.0);
+    const auto d = four_of(stock_setpoint(down, 1.0f, 12));
+    EXPECT_EQ(d.type, SetpointType::kZDistance);
+    EXPECT_FLOAT_EQ(d.v[3], 0.0f);  // a position descent instead
+}
+
+crtp::Override descent_override(core::Action action) {
+    crtp::Override o{};
+    o.action = action;
+    o.levelout_timeout_ms = 500;
+    o.descent_timeout_ms = 1000;
+    o.levelout.set(Axis::kX, AxisMode::kVelocity, 0.0);
+    o.levelout.set(Axis::kY, AxisMode::kVelocity, 0.0);
+    o.levelout.set(Axis::kZ, AxisMode::kVelocity, 0.0);
+    o.descent.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+    o.descent.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+    o.descent.set(Axis::kZ, AxisMode::kAbs, 0.0);
+    return o;
+}
+
+TEST(StockOverride, StreamsEachPhaseAtFiftyHertzThenStopsTheMotors) {
+    const auto t0 = StockOverride::Clock::time_point{} + 100s;
+    StockOverride s(descent_override(core::Action::kDescent), 1.0f, 12, t0);
+    const auto type_at = [&](std::chrono::milliseconds t) -> std::optional<std::uint8_t> {
+        const auto p = s.due(t0 + t);
+        if (!p) {
+            return std::nullopt;
+        }
+        return p->payload().empty() ? 0xFF : p->payload()[0];
+    };
+    EXPECT_EQ(type_at(0ms), 8);              // velocityWorld
+    EXPECT_EQ(type_at(10ms), std::nullopt);  // not due: one per 20 ms
+    EXPECT_EQ(type_at(20ms), 8);
+    EXPECT_EQ(type_at(499ms), 8);
+    EXPECT_EQ(type_at(520ms), 9);  // zDistance: the descent
+    EXPECT_EQ(s.phase(t0 + 1499ms), StockOverride::Phase::kDescent);
+    EXPECT_EQ(type_at(1500ms), 0);  // stop: motors off
+    EXPECT_EQ(type_at(1780ms), 0);
+    EXPECT_EQ(s.phase(t0 + 1800ms), StockOverride::Phase::kDone);
+    EXPECT_EQ(type_at(1800ms), std::nullopt);
+}
+
+TEST(StockOverride, ALeveloutAloneIsHeldUntilReleased) {
+    const auto t0 = StockOverride::Clock::time_point{} + 100s;
+    StockOverride s(descent_override(core::Action::kLevelout), 1.0f, 12, t0);
+    EXPECT_EQ(s.phase(t0 + 60s), StockOverride::Phase::kLevelout);
+    const auto p = s.due(t0 + 60s);
+    ASSERT_TRUE(p);
+    EXPECT_EQ(four_of(*p).type, SetpointType::kVelocityWorld);
+}
+
+TEST(StockOverride, LeveloutThenDescentWaitsForTheArbiterToMoveItOn) {
+    const auto t0 = StockOverride::Clock::time_point{} + 100s;
+    StockOverride s(descent_override(core::Action::kLeveloutThenDescent), 1.0f, 12, t0);
+    EXPECT_EQ(s.phase(t0 + 10s), StockOverride::Phase::kLevelout);  // held past its 0.5 s
+    s.descend_now(t0 + 3s);
+    EXPECT_EQ(s.phase(t0 + 2999ms), StockOverride::Phase::kLevelout);
+    EXPECT_EQ(s.phase(t0 + 3s), StockOverride::Phase::kDescent);
+    EXPECT_EQ(s.phase(t0 + 3999ms), StockOverride::Phase::kDescent);  // its 1 s from 3 s
+    EXPECT_EQ(s.phase(t0 + 4100ms), StockOverride::Phase::kStopping);
+    EXPECT_EQ(s.phase(t0 + 4300ms), StockOverride::Phase::kDone);
+    // Moved on before its levelout was over, the descent still waits for the levelout's end.
+    StockOverride early(descent_override(core::Action::kLeveloutThenDescent), 1.0f, 12, t0);
+    early.descend_now(t0 + 100ms);
+    EXPECT_EQ(early.phase(t0 + 400ms), StockOverride::Phase::kLevelout);
+    EXPECT_EQ(early.phase(t0 + 500ms), StockOverride::Phase::kDescent);
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::session
