@@ -456,7 +456,10 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     if (external_) {
         commanded = *external_;
         if (commanded.yaw_rate_dps) {
-            external_yaw_deg_ += *commanded.yaw_rate_dps * static_cast<double>(kTickUs) / 1e6;
+            // The level-out on the watchdog forces yaw rate 0: the stale rate stops turning it.
+            if (supervisor_ != SupervisorState::kWarningLevelOut) {
+                external_yaw_deg_ += *commanded.yaw_rate_dps * static_cast<double>(kTickUs) / 1e6;
+            }
             commanded.yaw_deg = external_yaw_deg_;
         }
     } else {

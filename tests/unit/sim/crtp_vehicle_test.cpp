@@ -516,6 +516,25 @@ TEST_F(CrtpVehicleTest, CommanderWatchdogLevelsOutAfterHalfASecondAndStopsAfterT
     }
 }
 
+TEST_F(CrtpVehicleTest, TheWatchdogsLevelOutStopsAStaleYawRate) {
+    run_ms(6000);
+    const auto yaw = [this] {
+        const auto& q = sim_.quadrotor().state().att;
+        return std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()),
+                          1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z())) *
+               180.0 / 3.14159265358979;
+    };
+    const double before = yaw();
+    ask(generic(crtp::SetpointType::kHover, {0.0f, 0.0f, 45.0f, 1.0f}));  // 45 deg/s
+    run_ms(600);  // turning, then the 500 ms warning levels it out
+    ASSERT_EQ(sim_.supervisor_state(), SupervisorState::kWarningLevelOut);
+    const double at_levelout = yaw();
+    EXPECT_GT(at_levelout - before, 10.0);  // it did turn while the setpoint was fresh
+    run_ms(1000);
+    // Settling onto the frozen target at most; a stale rate would have added another 45 deg.
+    EXPECT_LT(std::abs(yaw() - at_levelout), 8.0);
+}
+
 TEST_F(CrtpVehicleTest, StopSetpointCutsTheMotorsAndAnUnknownTypeIsAStop) {
     run_ms(6000);
     ask(ok(crtp::encode_setpoint(crtp::Setpoint{crtp::StopSetpoint{}})));
