@@ -319,10 +319,10 @@ void VehicleBridge::stream_stock() {
     if (!stock_) {
         return;
     }
-    if (auto p = stock_->due(std::chrono::steady_clock::now())) {
+    const auto now = std::chrono::steady_clock::now();
+    if (auto p = stock_->due(now)) {
         session_->send(*p);
-    } else if (stock_->phase(std::chrono::steady_clock::now()) ==
-               session::StockOverride::Phase::kDone) {
+    } else if (stock_->phase(now) == session::StockOverride::Phase::kDone) {
         spdlog::info("{}: stock override done (motors stopped)", name_);
         stock_.reset();
     }

@@ -88,6 +88,16 @@ bool poll_until(Session& s, std::chrono::milliseconds limit, F done) {
     return false;
 }
 
+/// Streams stateEstimate.z and supervisor.info every 20 ms into `z` and `bits`.
+bool watch_height(Session& s, double& z, std::uint16_t& bits) {
+    s.on_log = [&z, &bits](const session::LogSample& x) {
+        z = x.values[0];
+        bits = static_cast<std::uint16_t>(x.values[1]);
+    };
+    return std::holds_alternative<std::uint8_t>(
+        s.add_block({"z", {"stateEstimate.z", "supervisor.info"}, 20, {}}));
+}
+
 TEST(Session, ConnectsAndCachesBothTocsByCrc) {
     Served served(1);
     const auto cache = temp_dir("toc");
@@ -290,12 +300,7 @@ TEST(Session, OverrideIsAckedAndTheVehicleLands) {
     ASSERT_EQ(s.connect(), std::nullopt);
     double z = 0.0;
     std::uint16_t bits = 0;
-    s.on_log = [&](const session::LogSample& x) {
-        z = x.values[0];
-        bits = static_cast<std::uint16_t>(x.values[1]);
-    };
-    ASSERT_TRUE(std::holds_alternative<std::uint8_t>(
-        s.add_block({"z", {"stateEstimate.z", "supervisor.info"}, 20, {}})));
+    ASSERT_TRUE(watch_height(s, z, bits));
     ASSERT_TRUE(poll_until(s, 5s, [&] { return z > 0.9; })) << "took off";
     std::optional<crtp::OverrideAck> ack;
     s.on_ack = [&](const crtp::OverrideAck& a) { ack = a; };
@@ -390,12 +395,7 @@ TEST(Session, StockFirmwareLandsOnStreamedSetpoints) {
     ASSERT_EQ(s.connect(), std::nullopt);
     double z = 0.0;
     std::uint16_t bits = 0;
-    s.on_log = [&](const session::LogSample& x) {
-        z = x.values[0];
-        bits = static_cast<std::uint16_t>(x.values[1]);
-    };
-    ASSERT_TRUE(std::holds_alternative<std::uint8_t>(
-        s.add_block({"z", {"stateEstimate.z", "supervisor.info"}, 20, {}})));
+    ASSERT_TRUE(watch_height(s, z, bits));
     ASSERT_TRUE(poll_until(s, 6s, [&] { return z > 0.9; })) << "took off";
     crtp::Override o{};
     o.action = core::Action::kDescent;

@@ -8,6 +8,7 @@
 #include <map>
 #include <mutex>
 #include <thread>
+#include <tuple>
 
 namespace cfguard::gateway::link {
 
@@ -43,55 +44,53 @@ std::array<std::uint8_t, 5> address_bytes(std::uint64_t address) {
 bool is_null_header(std::uint8_t header) { return (header & 0xF3) == 0xF3; }
 }  // namespace
 
+std::optional<std::string> Crazyradio::setting(std::uint8_t request, std::uint16_t value,
+                                               std::span<const std::uint8_t> data) {
+    if (auto e = usb_->control_out(request, value, 0, data)) {
+        tuned_.reset();  // unknown now: everything is sent again next time
+        return "configuring the Crazyradio failed: " + *e;
+    }
+    return std::nullopt;
+}
+
 std::optional<std::string> Crazyradio::configure(const LinkUri& uri) {
     namespace rq = radio_request;
-    const auto set = [this](std::uint8_t request, std::uint16_t value,
-                            std::span<const std::uint8_t> data = {}) -> std::optional<std::string> {
-        if (auto e = usb_->control_out(request, value, 0, data)) {
-            return "configuring the Crazyradio failed: " + *e;
-        }
-        return std::nullopt;
-    };
+    // cflib's defaults first (reference §1.4), one request at a time, stopping at a failure...
     const auto default_address = address_bytes(0xE7E7E7E7E7ull);
-    const auto address = address_bytes(uri.address);
-    // cflib's defaults first, then what the URI asks for (reference §1.4).
-    for (auto step :
-         {set(rq::kSetDataRate, 2), set(rq::kSetChannel, 2),
-          set(rq::kSetAddress, 0, default_address), set(rq::kSetPower, 3),
-          set(rq::kSetArc, kMaxRetries), set(rq::kSetArd, 0x80 | 32), set(rq::kAckEnable, 1),
-          set(rq::kSetChannel, static_cast<std::uint16_t>(uri.channel)),
-          set(rq::kSetDataRate, rate_code(uri.rate)), set(rq::kSetAddress, 0, address)}) {
-        if (step) {
-            return step;
+    const std::tuple<std::uint8_t, std::uint16_t, std::span<const std::uint8_t>> defaults[] = {
+        {rq::kSetDataRate, 2, {}},
+        {rq::kSetChannel, 2, {}},
+        {rq::kSetAddress, 0, default_address},
+        {rq::kSetPower, 3, {}},
+        {rq::kSetArc, kMaxRetries, {}},
+        {rq::kSetArd, 0x80 | 32, {}},
+        {rq::kAckEnable, 1, {}}};
+    for (const auto& [request, value, data] : defaults) {
+        if (auto e = setting(request, value, data)) {
+            return e;
         }
     }
-    tuned_ = RadioTarget{uri.channel, uri.rate, uri.address};
-    return std::nullopt;
+    // ... then what the URI asks for, all three sent.
+    tuned_.reset();
+    return tune(RadioTarget{uri.channel, uri.rate, uri.address});
 }
 
 std::optional<std::string> Crazyradio::tune(const RadioTarget& target) {
     namespace rq = radio_request;
-    const auto set = [this](std::uint8_t request, std::uint16_t value,
-                            std::span<const std::uint8_t> data = {}) -> std::optional<std::string> {
-        if (auto e = usb_->control_out(request, value, 0, data)) {
-            tuned_.reset();  // unknown now: everything is sent again next time
-            return "tuning the Crazyradio failed: " + *e;
-        }
-        return std::nullopt;
-    };
-    if (!tuned_ || tuned_->channel != target.channel) {
-        if (auto e = set(rq::kSetChannel, static_cast<std::uint16_t>(target.channel))) {
+    const bool all = !tuned_;
+    if (all || tuned_->channel != target.channel) {
+        if (auto e = setting(rq::kSetChannel, static_cast<std::uint16_t>(target.channel))) {
             return e;
         }
     }
-    if (!tuned_ || tuned_->rate != target.rate) {
-        if (auto e = set(rq::kSetDataRate, rate_code(target.rate))) {
+    if (all || tuned_->rate != target.rate) {
+        if (auto e = setting(rq::kSetDataRate, rate_code(target.rate))) {
             return e;
         }
     }
-    if (!tuned_ || tuned_->address != target.address) {
+    if (all || tuned_->address != target.address) {
         const auto address = address_bytes(target.address);
-        if (auto e = set(rq::kSetAddress, 0, address)) {
+        if (auto e = setting(rq::kSetAddress, 0, address)) {
             return e;
         }
     }

@@ -764,6 +764,15 @@ double heading_deg(const Eigen::Quaterniond& q) {
                       1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z())) *
            kRad2Deg;
 }
+// Roll and pitch absolute (x/y disabled) with a yaw rate: what the angle setpoints share.
+ControlSetpoint attitude_setpoint(double roll_deg, double pitch_deg, double yaw_rate_dps) {
+    ControlSetpoint c;
+    c.x = c.y = ControlSetpoint::Mode::kDisable;
+    c.roll_deg = roll_deg;
+    c.pitch_deg = pitch_deg;
+    c.yaw_rate_dps = yaw_rate_dps;
+    return c;
+}
 }  // namespace
 
 std::optional<ControlSetpoint> control_setpoint(const crtp::Setpoint& s, double yaw_deg) {
@@ -785,18 +794,12 @@ std::optional<ControlSetpoint> control_setpoint(const crtp::Setpoint& s, double 
                 return c;
             case SetpointType::kZDistance:
             case SetpointType::kZDistanceLegacy:
-                c.x = c.y = Mode::kDisable;
-                c.roll_deg = v[0];
-                c.pitch_deg = v[1];
-                c.yaw_rate_dps = v[2];
+                c = attitude_setpoint(v[0], v[1], v[2]);
                 c.z = Mode::kAbs;
                 c.pos_m.z() = v[3];
                 return c;
             case SetpointType::kAltHold:
-                c.x = c.y = Mode::kDisable;
-                c.roll_deg = v[0];
-                c.pitch_deg = v[1];
-                c.yaw_rate_dps = v[2];
+                c = attitude_setpoint(v[0], v[1], v[2]);
                 c.z = Mode::kVelocity;
                 c.vel_mps.z() = v[3];
                 return c;
@@ -836,15 +839,12 @@ std::optional<ControlSetpoint> control_setpoint(const crtp::Setpoint& s, double 
 }
 
 std::optional<ControlSetpoint> control_setpoint(const crtp::RpytSetpoint& s) {
-    ControlSetpoint c;
     if (s.thrust == 0) {
-        c.motors_off = true;  // the legacy commander's idle: thrust 0 resets the controller
-        return c;
+        ControlSetpoint off;
+        off.motors_off = true;  // the legacy commander's idle: thrust 0 resets the controller
+        return off;
     }
-    c.x = c.y = ControlSetpoint::Mode::kDisable;
-    c.roll_deg = s.roll;
-    c.pitch_deg = s.pitch;
-    c.yaw_rate_dps = s.yawrate;
+    ControlSetpoint c = attitude_setpoint(s.roll, s.pitch, s.yawrate);
     c.z_raw = true;
     c.raw_thrust = s.thrust;
     return c;

@@ -77,6 +77,8 @@ public:
     [[nodiscard]] const std::optional<RadioTarget>& tuned() const { return tuned_; }
 
 private:
+    std::optional<std::string> setting(std::uint8_t request, std::uint16_t value,
+                                       std::span<const std::uint8_t> data = {});
     std::unique_ptr<UsbTransport> usb_;
     std::optional<RadioTarget> tuned_;
 };
