@@ -50,6 +50,13 @@ int main(int argc, char** argv) {
     cli.add_option("--partition", dds_options.partitions, "DDS partition; repeatable");
     std::string toc_cache;
     cli.add_option("--toc-cache", toc_cache, "TOC cache directory (default: none)");
+    int tick_ms = 10;
+    cli.add_option("--tick-ms", tick_ms,
+                   "Connected vehicles are served together this often: telemetry waits at most "
+                   "this long, overrides go out at once; at most 20 so that stock-firmware "
+                   "setpoints stream at 50 Hz")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 20));
     try {
         cli.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -109,9 +116,11 @@ int main(int argc, char** argv) {
     }
     const app::Writers writers{state.get(), innovation.get(), imu.get(),
                                decks.get(), link.get(),       ack.get()};
+    app::Ticker ticker{std::chrono::milliseconds(tick_ms)};
     std::map<std::string, std::unique_ptr<app::VehicleBridge>> bridges;
     for (const auto& [name, uri] : vehicles) {
-        bridges[name] = std::make_unique<app::VehicleBridge>(name, uri, session_options, writers);
+        bridges[name] =
+            std::make_unique<app::VehicleBridge>(name, uri, session_options, writers, ticker);
     }
     auto overrides =
         must(participant->reader<cfguard::msg::OverrideCommand>(
@@ -129,6 +138,7 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     std::vector<std::thread> threads;
+    threads.emplace_back([&ticker] { ticker.run(g_stop); });
     for (auto& [name, bridge] : bridges) {
         threads.emplace_back([&b = *bridge] { b.run(g_stop); });
     }

@@ -3,6 +3,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <thread>
 
 #include "cfguard/core/crazyflie_model.hpp"
@@ -14,7 +15,8 @@ namespace cfguard::gateway::app {
 using namespace std::chrono_literals;
 
 namespace {
-constexpr std::size_t kImuPerBatch = 5;  // 10 ms of 500 Hz
+constexpr std::size_t kImuPerBatch = 5;           // 10 ms of 500 Hz
+constexpr std::size_t kInnovationsPerBatch = 64;  // the IDL's bound
 constexpr auto kAckTimeout = 300ms;
 constexpr int kOverrideAttempts = 4;
 constexpr auto kLinkPublishPeriod = 500ms;
@@ -89,14 +91,22 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence) {
 }
 
 VehicleBridge::VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
-                             Writers writers)
-    : name_(std::move(name)), uri_(std::move(uri)), options_(std::move(options)), w_(writers) {
+                             Writers writers, Ticker& ticker)
+    : name_(std::move(name)),
+      uri_(std::move(uri)),
+      options_(std::move(options)),
+      w_(writers),
+      ticker_(ticker) {
     imu_batch_.vehicle(name_);
+    innovation_batch_.vehicle(name_);
 }
 
 void VehicleBridge::enqueue(const msg::OverrideCommand& c) {
-    std::lock_guard lock(mutex_);
-    queue_.push_back(c);
+    {
+        std::lock_guard lock(mutex_);
+        queue_.push_back(c);
+    }
+    ticker_.wake();
 }
 
 bool VehicleBridge::connect() {
@@ -197,10 +207,15 @@ void VehicleBridge::on_log(const session::LogSample& s) {
 void VehicleBridge::on_innovations(const crtp::InnovationBatch& b) {
     const std::uint64_t now = dds::now_ns();
     last_packet_ns_ = now;
-    msg::InnovationBatch m;
-    m.vehicle(name_);
-    m.received_ns(now);
+    msg::InnovationBatch& m = innovation_batch_;
+    if (m.updates().empty()) {
+        m.received_ns(now);
+    }
     for (const auto& u : b.samples) {
+        if (m.updates().size() == kInnovationsPerBatch) {
+            flush_innovations();
+            m.received_ns(now);
+        }
         msg::Innovation i;
         // The stream's times are the vehicle's ms clock (32 bits, not wrapped like the log's).
         i.t_us(static_cast<std::int64_t>(u.t_ms) * 1000);
@@ -212,7 +227,14 @@ void VehicleBridge::on_innovations(const crtp::InnovationBatch& b) {
         i.nis(u.nis);
         m.updates().push_back(i);
     }
-    w_.innovation->write(m);
+}
+
+void VehicleBridge::flush_innovations() {
+    if (innovation_batch_.updates().empty()) {
+        return;
+    }
+    w_.innovation->write(innovation_batch_);
+    innovation_batch_.updates().clear();
 }
 
 void VehicleBridge::publish_ack(const msg::OverrideCommand& c, msg::AckStatus status,
@@ -369,6 +391,37 @@ void VehicleBridge::publish_link(bool connected) {
     last_link_publish_ = std::chrono::steady_clock::now();
 }
 
+bool VehicleBridge::step() {
+    const bool alive = session_->drain();
+    flush_innovations();
+    if (!alive) {
+        spdlog::warn("{}: link lost (nothing for 500 ms); reconnecting", name_);
+        return false;
+    }
+    std::deque<msg::OverrideCommand> commands;
+    {
+        std::lock_guard lock(mutex_);
+        commands.swap(queue_);
+    }
+    for (const auto& c : commands) {
+        execute(c);
+    }
+    resend_unacked();
+    stream_stock();
+    if (std::chrono::steady_clock::now() - last_link_publish_ >= kLinkPublishPeriod) {
+        publish_link(true);
+    }
+    return true;
+}
+
+void VehicleBridge::released() {
+    {
+        std::lock_guard lock(mutex_);
+        stepped_ = false;
+    }
+    released_cv_.notify_one();
+}
+
 void VehicleBridge::run(const std::atomic<bool>& stop) {
     bool first = true;
     while (!stop.load()) {
@@ -384,26 +437,18 @@ void VehicleBridge::run(const std::atomic<bool>& stop) {
         }
         first = false;
         publish_link(true);
-        while (!stop.load()) {
-            if (!session_->poll(2ms)) {
-                spdlog::warn("{}: link lost (nothing for 500 ms); reconnecting", name_);
-                break;
-            }
-            std::deque<msg::OverrideCommand> commands;
-            {
-                std::lock_guard lock(mutex_);
-                commands.swap(queue_);
-            }
-            for (const auto& c : commands) {
-                execute(c);
-            }
-            resend_unacked();
-            stream_stock();
-            if (std::chrono::steady_clock::now() - last_link_publish_ >= kLinkPublishPeriod) {
-                publish_link(true);
-            }
+        {
+            std::unique_lock lock(mutex_);
+            stepped_ = true;
+        }
+        if (ticker_.add(this)) {
+            // The ticker owns the session now; it lets go when the link is lost or on stop.
+            std::unique_lock lock(mutex_);
+            released_cv_.wait(lock, [this] { return !stepped_; });
         }
         unacked_.clear();
+        innovation_batch_.updates().clear();
+        imu_batch_.samples().clear();
         publish_link(false);
     }
 }

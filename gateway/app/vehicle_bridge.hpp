@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <map>
@@ -14,6 +15,7 @@
 #include "cfguard/dds/dds.hpp"
 #include "cfguard/session/session.hpp"
 #include "cfguard/session/stock_override.hpp"
+#include "ticker.hpp"
 
 namespace cfguard::gateway::app {
 
@@ -49,10 +51,15 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence);
 /// setpoints streamed at 50 Hz (session::StockOverride), released with NOTIFY_SETPOINT_STOP
 /// when the arbiter lets go. Run by one thread; overrides arrive from a DDS thread
 /// through enqueue().
-class VehicleBridge {
+///
+/// Its own thread connects it and, once connected, hands it to the gateway's Ticker, which
+/// steps it (takes the packets that arrived, publishes the tick's samples, executes
+/// overrides) with every other connected vehicle until the link is lost; then the own thread
+/// reconnects. Telemetry waits at most one tick; an override wakes the ticker at once.
+class VehicleBridge : public Steppable {
 public:
     VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
-                  Writers writers);
+                  Writers writers, Ticker& ticker);
 
     /// Connects, streams and reconnects until `stop`.
     void run(const std::atomic<bool>& stop);
@@ -70,6 +77,9 @@ private:
     void resend_unacked();
     void stream_stock();
     void publish_link(bool connected);
+    void flush_innovations();
+    bool step() override;
+    void released() override;
     void publish_ack(const msg::OverrideCommand& c, msg::AckStatus status, const std::string& via,
                      const std::string& detail, std::uint8_t supervisor_state = 255);
 
@@ -88,8 +98,12 @@ private:
     std::uint16_t supervisor_bits_ = 0;
     float vbat_v_ = 0.0f;
     msg::ImuBatch imu_batch_;
+    msg::InnovationBatch innovation_batch_;  // this tick's updates
 
+    Ticker& ticker_;
     std::mutex mutex_;
+    std::condition_variable released_cv_;
+    bool stepped_ = false;  // under mutex_: the ticker holds this vehicle
     std::deque<msg::OverrideCommand> queue_;
     std::optional<std::uint32_t> last_executed_seq_;
     std::optional<core::Action> last_sent_action_;

@@ -109,6 +109,7 @@ int main(int argc, char** argv) {
         cmd->add_option("--partition", o.partitions, "DDS partition; repeatable");
     };
     cfguard::svc::EchoOptions echo;
+    echo.dds.batch_scheduling = true;  // a subscriber of telemetry, like the services
     auto* echo_cmd = app.add_subcommand(
         "echo",
         "Print each sample of a cfguard topic as one JSON line (state, innovation, imu, "
@@ -120,6 +121,7 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.0, 864000.0));
     add_dds(echo_cmd, echo.dds);
     cfguard::svc::WatchOptions watch;
+    watch.dds.batch_scheduling = true;
     auto* watch_cmd = app.add_subcommand(
         "watch",
         "Live status line per vehicle from the DDS topics, then a timeline per vehicle: "

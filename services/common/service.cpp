@@ -25,6 +25,11 @@ void add_service_options(CLI::App& app, ServiceOptions& o) {
     app.add_option("--config", o.config_path,
                    "Config file (config/detectors.json format; default: built-in defaults)")
         ->check(CLI::ExistingFile);
+    app.add_option("--sched", o.sched,
+                   "Scheduling policy: batch (telemetry arriving does not preempt its publisher; "
+                   "many vehicles cost about half the CPU) or normal")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"batch", "normal"}));
 }
 
 void install_stop_handlers() {
@@ -47,7 +52,9 @@ std::variant<Started, int> start_service(CLI::App& cli, const ServiceOptions& o,
         spdlog::critical("{}: {}", o.dds.service, *e);
         return 2;
     }
-    auto created = dds::Participant::create(o.dds);
+    dds::ParticipantOptions participant = o.dds;
+    participant.batch_scheduling = o.sched == "batch";
+    auto created = dds::Participant::create(participant);
     if (auto* e = std::get_if<std::string>(&created)) {
         spdlog::critical("{}: {}", o.dds.service, *e);
         return 2;

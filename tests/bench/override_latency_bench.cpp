@@ -7,7 +7,8 @@
 // with the same QoS, the bare one-hop latency: a ping to a child process that sends it back (half
 // the round trip). Target (docs/dds.md): pipeline p99 <= 3 x one-hop p99 + 1 ms.
 //
-//   build/bench/override_latency_bench [--trials N] [--domain D]
+//   build/bench/override_latency_bench [--trials N] [--domain D] [--sched batch|normal]
+// (--sched: the services' scheduling policy, their --sched; default theirs, batch)
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -117,16 +118,21 @@ int pong(int domain) {
 int main(int argc, char** argv) {
     int trials = 1000;
     int domain = 90;
+    std::string sched = "batch";
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--trials" && i + 1 < argc) {
             trials = std::atoi(argv[++i]);
         } else if (a == "--domain" && i + 1 < argc) {
             domain = std::atoi(argv[++i]);
+        } else if (a == "--sched" && i + 1 < argc) {
+            sched = argv[++i];
         } else if (a == "--pong" && i + 1 < argc) {
             return pong(std::atoi(argv[++i]));
         } else {
-            std::fprintf(stderr, "usage: override_latency_bench [--trials N] [--domain D]\n");
+            std::fprintf(stderr,
+                         "usage: override_latency_bench [--trials N] [--domain D] "
+                         "[--sched batch|normal]\n");
             return 2;
         }
     }
@@ -137,9 +143,10 @@ int main(int argc, char** argv) {
     ::setenv("CFGUARD_DOMAIN", std::to_string(domain).c_str(), 1);
     ::setenv("CFGUARD_PARTICIPANT_PROFILE", "cfguard_participant_udp", 1);
     const std::string bin = CFGUARD_BIN_DIR;
-    std::vector<pid_t> children{spawn(bin + "/cfguard-residual", {}),
-                                spawn(bin + "/cfguard-arbiter", {"--warmup-ms", "0"}),
-                                spawn("/proc/self/exe", {"--pong", std::to_string(domain)})};
+    std::vector<pid_t> children{
+        spawn(bin + "/cfguard-residual", {"--sched", sched}),
+        spawn(bin + "/cfguard-arbiter", {"--warmup-ms", "0", "--sched", sched}),
+        spawn("/proc/self/exe", {"--pong", std::to_string(domain)})};
     auto p = participant("bench-gateway", domain);
     auto states = must(p->writer<msg::State>(dds::topic::kState, "state_writer"));
     auto innovations =

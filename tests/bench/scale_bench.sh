@@ -6,6 +6,7 @@
 # along. Reports CPU (% of one core over the run) and peak RSS per process, and whether every
 # noisy vehicle got its fault and its override (no lost fault events) and no nominal one did.
 #   tests/bench/scale_bench.sh [BIN_DIR] [VEHICLES] [SECONDS]
+# SCALE_SCHED=normal runs the subscribing services with --sched normal (default: theirs, batch).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 bin=${1:-$root/build/bin}
@@ -24,6 +25,10 @@ lab = {"domain": 93, "participant_profile": os.environ["CFGUARD_PARTICIPANT_PROF
        "simulator": {"port": 20100, "vehicles": vehicles},
        "services": [{"name": s, "program": f"cfguard-{s}"}
                     for s in ("residual", "outage", "deck", "arbiter", "gateway")]}
+sched = os.environ.get("SCALE_SCHED")
+for s in lab["services"]:
+    if sched and s["name"] != "gateway":
+        s["args"] = ["--sched", sched]
 json.dump(lab, open(out, "w"))
 PY
 sed -i "s/\"domain\": 93/\"domain\": $CFGUARD_DOMAIN/" "$tmp/lab.json"

@@ -3,11 +3,17 @@
 #include "cfguard/dds/dds.hpp"
 
 #include <gtest/gtest.h>
+#include <sched.h>
 
 #include <chrono>
 #include <condition_variable>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <mutex>
+#include <sstream>
+#include <string>
 #include <thread>
 
 namespace cfguard::dds {
@@ -229,6 +235,47 @@ TEST(Dds, BadSettingsAreSentences) {
     auto w = ok->writer<msg::State>(topic::kState, "no_such_writer");
     ASSERT_TRUE(std::holds_alternative<std::string>(w));
     EXPECT_NE(std::get<std::string>(w).find("no_such_writer"), std::string::npos);
+}
+
+/// Threads of this process whose scheduling policy is SCHED_BATCH (/proc: field 41 of stat).
+int batch_threads() {
+    int n = 0;
+    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+        std::ifstream in(task.path() / "stat");
+        std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        const auto close = stat.rfind(')');
+        if (close == std::string::npos) {
+            continue;
+        }
+        std::istringstream fields(stat.substr(close + 2));  // from field 3 on
+        std::string f;
+        for (int i = 3; i <= 41 && fields >> f; ++i) {
+        }
+        n += f == std::to_string(SCHED_BATCH) ? 1 : 0;
+    }
+    return n;
+}
+
+TEST(Dds, BatchSchedulingReachesTheParticipantsOwnThreads) {
+    ASSERT_EQ(batch_threads(), 0);
+    int in_thread = -1;
+    int with_participant = 0;
+    std::thread t([&] {  // its own thread: the policy stays out of the other tests
+        ParticipantOptions o;
+        o.service = "t";
+        o.domain = 45;
+        o.participant_profile = "cfguard_participant_udp";
+        o.batch_scheduling = true;
+        auto p = Participant::create(o);
+        ASSERT_TRUE(std::holds_alternative<std::unique_ptr<Participant>>(p));
+        in_thread = ::sched_getscheduler(0);
+        with_participant = batch_threads();
+    });
+    t.join();
+    EXPECT_EQ(in_thread, SCHED_BATCH);
+    // The calling thread and the receive and event threads Fast DDS started for it.
+    EXPECT_GE(with_participant, 3);
+    EXPECT_EQ(batch_threads(), 0);  // all gone with the participant
 }
 
 }  // namespace

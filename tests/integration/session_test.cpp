@@ -254,6 +254,36 @@ TEST(Session, TelemetryProfileStreamsEveryBlockWithoutGaps) {
     EXPECT_GE(innovations, 600u);  // 450 updates/s
 }
 
+TEST(Session, DrainTakesEverythingThatArrivedAndSeesTheLinkLost) {
+    auto served = std::make_unique<Served>(1);
+    Session s(udp(served->uri()));
+    ASSERT_EQ(s.connect(), std::nullopt);
+    std::map<std::string, int> per_block;
+    s.on_log = [&](const session::LogSample& x) { ++per_block[*x.block]; };
+    for (const auto& spec : session::telemetry_profile(true)) {
+        ASSERT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec)));
+    }
+    // As the gateway's ticker does: sleep, then take what queued up meanwhile.
+    std::this_thread::sleep_for(100ms);
+    ASSERT_TRUE(s.drain());
+    const int in_one_drain = per_block["state"];
+    EXPECT_GE(in_one_drain, 5) << "100 ms of a 100 Hz block, taken in one call";
+    for (int i = 0; i < 100; ++i) {
+        std::this_thread::sleep_for(10ms);
+        ASSERT_TRUE(s.drain());
+    }
+    EXPECT_EQ(s.stats().log_gaps, 0u);
+    EXPECT_GE(per_block["state"], in_one_drain + 50);
+    EXPECT_GE(per_block["imu"], 250);
+    served->stop();
+    int drains = 0;
+    while (s.drain()) {
+        std::this_thread::sleep_for(10ms);
+        ASSERT_LT(++drains, 200) << "the link timeout (500 ms) never struck";
+    }
+    EXPECT_TRUE(s.link_lost());
+}
+
 TEST(Session, ParamsByNameAndTheirRefusals) {
     Served served(1);
     Session s(udp(served.uri()));

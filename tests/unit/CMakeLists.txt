@@ -122,4 +122,8 @@ if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
          cfguard::unbalance_service
     LABELS unit)
   target_include_directories(service_core_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+  cfguard_add_test(ticker_test
+    SOURCES gateway/ticker_test.cpp
+    LIBS cfguard::gateway_bridge
+    LABELS unit)
 endif()

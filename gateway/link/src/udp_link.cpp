@@ -69,21 +69,27 @@ public:
     std::optional<crtp::Packet> receive(std::chrono::milliseconds timeout, sockaddr_storage* from,
                                         socklen_t* from_len) {
         const auto deadline = std::chrono::steady_clock::now() + timeout;
+        const bool wait = timeout.count() > 0;
         for (;;) {
-            // Rounded up: truncating 0.9 ms to 0 would turn every short wait into a busy poll.
-            const auto left = std::chrono::ceil<std::chrono::milliseconds>(
-                deadline - std::chrono::steady_clock::now());
-            pollfd pfd{socket_.fd(), POLLIN, 0};
-            const int ready =
-                ::poll(&pfd, 1, static_cast<int>(std::max<long long>(0, left.count())));
-            if (ready <= 0) {
-                return std::nullopt;
+            if (wait) {
+                // Rounded up: truncating 0.9 ms to 0 would turn every short wait into a busy
+                // poll.
+                const auto left = std::chrono::ceil<std::chrono::milliseconds>(
+                    deadline - std::chrono::steady_clock::now());
+                pollfd pfd{socket_.fd(), POLLIN, 0};
+                const int ready =
+                    ::poll(&pfd, 1, static_cast<int>(std::max<long long>(0, left.count())));
+                if (ready <= 0) {
+                    return std::nullopt;
+                }
             }
+            // Without a wait (a paced drain) one non-blocking call instead of poll + recvfrom.
             std::array<std::uint8_t, kMaxDatagram> buf{};
             sockaddr_storage src{};
             socklen_t src_len = sizeof src;
-            const ssize_t n = ::recvfrom(socket_.fd(), buf.data(), buf.size(), 0,
-                                         reinterpret_cast<sockaddr*>(&src), &src_len);
+            const ssize_t n =
+                ::recvfrom(socket_.fd(), buf.data(), buf.size(), wait ? 0 : MSG_DONTWAIT,
+                           reinterpret_cast<sockaddr*>(&src), &src_len);
             if (n < 0) {
                 return std::nullopt;
             }

@@ -683,6 +683,23 @@ bool Session::poll(std::chrono::milliseconds timeout) {
     return !lost_;
 }
 
+bool Session::drain(std::size_t max_packets) {
+    keep_alive();
+    for (std::size_t i = 0; i < max_packets; ++i) {
+        auto p = link_->receive(std::chrono::milliseconds(0));
+        if (!p) {
+            break;
+        }
+        last_rx_ = Clock::now();
+        lost_ = false;
+        dispatch(*p);
+    }
+    if (Clock::now() - last_rx_ > options_.link_timeout) {
+        lost_ = true;
+    }
+    return !lost_;
+}
+
 std::vector<LogBlockSpec> telemetry_profile(bool extension) {
     using T = crtp::LogType;
     std::vector<LogBlockSpec> p;

@@ -23,6 +23,9 @@
 #include <mutex>
 #include <set>
 
+#include <sched.h>
+
+#include <cerrno>
 #include <cstring>
 #include <limits>
 
@@ -213,6 +216,14 @@ std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
         impl->qos_file = f;
     } else {
         impl->qos_file = CFGUARD_QOS_FILE;
+    }
+    if (o.batch_scheduling) {
+        sched_param param{};
+        param.sched_priority = 0;
+        if (::sched_setscheduler(0, SCHED_BATCH, &param) != 0) {
+            spdlog::warn("{}: SCHED_BATCH refused ({}); running with the normal policy", impl->name,
+                         std::strerror(errno));
+        }
     }
     auto* factory = fdds::DomainParticipantFactory::get_instance();
     // Loaded explicitly before any QoS is copied: the lazily loaded default would otherwise give

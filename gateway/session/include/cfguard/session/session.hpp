@@ -2,6 +2,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -139,6 +140,10 @@ public:
     /// Receives and dispatches for up to `timeout`, pinging as cflib does. False once the link
     /// is lost: nothing arrived for link_timeout.
     bool poll(std::chrono::milliseconds timeout);
+    /// Dispatches what has already arrived (at most `max_packets`) without waiting, pinging as
+    /// poll() does: the paced loop of a gateway that serves many vehicles wakes once per tick
+    /// instead of once per packet. False once the link is lost.
+    bool drain(std::size_t max_packets = 1024);
     [[nodiscard]] bool link_lost() const { return lost_; }
 
     std::function<void(const LogSample&)> on_log;

@@ -47,6 +47,11 @@ struct ParticipantOptions {
     std::string participant_profile;
     /// Partitions of every publisher and subscriber (logical lab separation).
     std::vector<std::string> partitions;
+    /// SCHED_BATCH for the process before the participant starts its threads (they inherit
+    /// it): an arriving sample then no longer preempts the thread that is publishing it.
+    /// Subscribers of the telemetry take it in bursts instead of one context switch per sample
+    /// each way (docs/benchmarks.md, scale). An idle core still runs a woken thread at once.
+    bool batch_scheduling = false;
 };
 
 /// Status events, counted for every writer and reader of a participant (and logged).
