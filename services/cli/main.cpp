@@ -120,6 +120,17 @@ int main(int argc, char** argv) {
     echo_cmd->add_option("--duration", echo.duration_s, "Stop after S seconds")
         ->check(CLI::Range(0.0, 864000.0));
     add_dds(echo_cmd, echo.dds);
+    cfguard::svc::TopicsOptions topics;
+    topics.dds.batch_scheduling = true;
+    auto* topics_cmd = app.add_subcommand(
+        "topics",
+        "List the topics seen on the DDS domain with their writers and readers, and for "
+        "cfguard's topics the samples per second and the vehicles (listens --duration s)");
+    topics_cmd->add_option("--duration", topics.duration_s, "Seconds to listen")
+        ->capture_default_str()
+        ->check(CLI::Range(0.5, 3600.0));
+    topics_cmd->add_flag("--json", topics.json, "One JSON document instead of the table");
+    add_dds(topics_cmd, topics.dds);
     cfguard::svc::WatchOptions watch;
     watch.dds.batch_scheduling = true;
     auto* watch_cmd = app.add_subcommand(
@@ -308,6 +319,11 @@ int main(int argc, char** argv) {
         std::signal(SIGINT, on_signal);
         std::signal(SIGTERM, on_signal);
         return cfguard::svc::run_replay(replay, std::cout, std::cerr, g_stop);
+    }
+    if (topics_cmd->parsed()) {
+        std::signal(SIGINT, on_signal);
+        std::signal(SIGTERM, on_signal);
+        return cfguard::svc::run_topics(topics, std::cout, std::cerr, g_stop);
     }
     if (echo_cmd->parsed() || watch_cmd->parsed()) {
         std::signal(SIGINT, on_signal);

@@ -7,9 +7,12 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <ostream>
+#include <set>
 #include <thread>
+#include <vector>
 
 #include "msg_json.hpp"
 
@@ -320,6 +323,158 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
             err << "cfguard watch: cannot write " << o.json_path << '\n';
             return 1;
         }
+    }
+    return 0;
+}
+
+namespace {
+
+/// Samples of one topic counted by `cfguard topics`.
+struct Tally {
+    std::mutex mutex;
+    std::uint64_t samples = 0;
+    std::int64_t first_ns = 0;
+    std::int64_t last_ns = 0;
+    std::set<std::string> vehicles;
+    bool keyed = false;  // the type has a vehicle
+};
+
+template <class T>
+std::optional<std::string> count_typed(dds::Participant& p, const std::string& topic, Tally& t,
+                                       std::int64_t since_ns,
+                                       std::vector<std::shared_ptr<void>>& keep) {
+    t.keyed = requires(T & x) { x.vehicle(); };
+    auto reader =
+        p.reader<T>(topic, profile_of(topic), [&t, since_ns](T&& s, const dds::SampleMeta& m) {
+            if (m.source_ns < since_ns) {
+                return;  // durable history written before we listened
+            }
+            const std::lock_guard lock(t.mutex);
+            if (t.samples == 0) {
+                t.first_ns = m.source_ns;
+            }
+            t.last_ns = std::max(t.last_ns, m.source_ns);
+            ++t.samples;
+            if constexpr (requires { s.vehicle(); }) {
+                t.vehicles.insert(s.vehicle().c_str());
+            }
+        });
+    if (auto* e = std::get_if<std::string>(&reader)) {
+        return *e;
+    }
+    keep.push_back(std::shared_ptr<void>(std::move(std::get<0>(reader))));
+    return std::nullopt;
+}
+
+std::optional<std::string> count_topic(dds::Participant& p, const std::string& t, Tally& tally,
+                                       std::int64_t since,
+                                       std::vector<std::shared_ptr<void>>& keep) {
+    if (t == dds::topic::kState) return count_typed<msg::State>(p, t, tally, since, keep);
+    if (t == dds::topic::kInnovation)
+        return count_typed<msg::InnovationBatch>(p, t, tally, since, keep);
+    if (t == dds::topic::kImu) return count_typed<msg::ImuBatch>(p, t, tally, since, keep);
+    if (t == dds::topic::kDecks) return count_typed<msg::Decks>(p, t, tally, since, keep);
+    if (t == dds::topic::kLink) return count_typed<msg::LinkStatus>(p, t, tally, since, keep);
+    if (t == dds::topic::kFault) return count_typed<msg::FaultEvent>(p, t, tally, since, keep);
+    if (t == dds::topic::kUnbalance)
+        return count_typed<msg::UnbalanceHealth>(p, t, tally, since, keep);
+    if (t == dds::topic::kHeartbeat) return count_typed<msg::Heartbeat>(p, t, tally, since, keep);
+    if (t == dds::topic::kOverride)
+        return count_typed<msg::OverrideCommand>(p, t, tally, since, keep);
+    return count_typed<msg::OverrideAck>(p, t, tally, since, keep);
+}
+
+std::string joined(const std::set<std::string>& names) {
+    std::string s;
+    for (const auto& n : names) {
+        s += (s.empty() ? "" : ", ") + n;
+    }
+    return s.empty() ? "-" : s;
+}
+
+}  // namespace
+
+int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
+               const std::atomic<bool>& stop) {
+    dds::ParticipantOptions po = o.dds;
+    po.track_discovery = true;
+    auto p = participant_for(po, "cfguard-topics", err);
+    if (!p) {
+        return 1;
+    }
+    const auto since = static_cast<std::int64_t>(dds::now_ns());
+    std::map<std::string, Tally> tallies;  // cfguard's topics
+    std::vector<std::shared_ptr<void>> readers;
+    for (const auto& t : kTopics) {
+        if (auto e = count_topic(*p, t.full, tallies[t.full], since, readers)) {
+            err << "cfguard topics: " << *e << '\n';
+            return 1;
+        }
+    }
+    err << "cfguard topics: listening on DDS domain " << p->domain() << " for " << o.duration_s
+        << " s\n";
+    const auto start = std::chrono::steady_clock::now();
+    while (!stop.load() &&
+           std::chrono::steady_clock::now() - start < std::chrono::duration<double>(o.duration_s)) {
+        std::this_thread::sleep_for(20ms);
+    }
+    struct Row {
+        std::string type;
+        std::set<std::string> writers;
+        std::set<std::string> readers;
+    };
+    std::map<std::string, Row> rows;
+    for (const auto& e : p->discovered()) {
+        Row& r = rows[e.topic];
+        r.type = e.type;
+        (e.writer ? r.writers : r.readers).insert(e.participant);
+    }
+    readers.clear();  // no more callbacks into the tallies
+    json doc = {{"domain", p->domain()}, {"duration_s", o.duration_s}, {"topics", json::array()}};
+    for (const auto& [topic, row] : rows) {
+        json j = {{"topic", topic},
+                  {"type", row.type},
+                  {"writers", std::vector<std::string>(row.writers.begin(), row.writers.end())},
+                  {"readers", std::vector<std::string>(row.readers.begin(), row.readers.end())}};
+        if (const auto t = tallies.find(topic); t != tallies.end()) {
+            const Tally& c = t->second;
+            const double span_s = static_cast<double>(c.last_ns - c.first_ns) / 1e9;
+            j["samples"] = c.samples;
+            j["rate_hz"] =
+                c.samples >= 2 && span_s > 0.0 ? static_cast<double>(c.samples - 1) / span_s : 0.0;
+            if (c.keyed) {
+                j["vehicles"] = c.vehicles.size();
+            }
+        }
+        doc["topics"].push_back(std::move(j));
+    }
+    if (o.json) {
+        out << doc.dump(2) << '\n';
+    } else {
+        char line[256];
+        std::snprintf(line, sizeof line, "%-32s %-28s %7s %7s %10s %8s\n", "topic", "type",
+                      "writers", "readers", "samples/s", "vehicles");
+        out << line;
+        for (const auto& j : doc["topics"]) {
+            const std::string rate =
+                j.contains("rate_hz") ? fmt("%.1f", j["rate_hz"].get<double>()) : "-";
+            const std::string vehicles =
+                j.contains("vehicles") ? std::to_string(j["vehicles"].get<std::size_t>()) : "-";
+            std::snprintf(line, sizeof line, "%-32s %-28s %7zu %7zu %10s %8s\n",
+                          j["topic"].get<std::string>().c_str(),
+                          j["type"].get<std::string>().c_str(), j["writers"].size(),
+                          j["readers"].size(), rate.c_str(), vehicles.c_str());
+            out << line;
+            const Row& r = rows.at(j["topic"].get<std::string>());
+            out << "    writers: " << joined(r.writers) << "\n    readers: " << joined(r.readers)
+                << '\n';
+        }
+    }
+    if (rows.empty()) {
+        err << "cfguard topics: nothing discovered on DDS domain " << p->domain() << " in "
+            << o.duration_s
+            << " s: nothing running there, or on another domain, partition or transport\n";
+        return 1;
     }
     return 0;
 }

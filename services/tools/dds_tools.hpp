@@ -35,6 +35,19 @@ struct WatchOptions {
 int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
               const std::atomic<bool>& stop);
 
+struct TopicsOptions {
+    dds::ParticipantOptions dds;
+    double duration_s = 3.0;  // how long to listen
+    bool json = false;        // one JSON document instead of the table
+};
+
+/// `cfguard topics`: the topics seen on the domain (discovery) with their writers and readers
+/// by participant name, and for cfguard's own topics the samples per second (from the writers'
+/// timestamps, durable history left out) and the vehicles seen. Exit 1 when nothing at all was
+/// discovered.
+int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
+               const std::atomic<bool>& stop);
+
 /// The topic names `cfguard echo` knows, short form first.
 std::optional<std::string> resolve_topic(const std::string& name);
 

@@ -106,6 +106,10 @@ if(CFGUARD_BUILD_SERVICES)
     SOURCES services/whatif_test.cpp
     LIBS cfguard::cli_dds
     LABELS unit)
+  cfguard_add_test(topics_test
+    SOURCES services/topics_test.cpp
+    LIBS cfguard::cli_dds
+    LABELS integration)
   if(TARGET cfguard::cli_evaluate)
     cfguard_add_test(tune_command_test
       SOURCES cli/tune_command_test.cpp

@@ -10,6 +10,7 @@
 #include <fastdds/dds/core/status/StatusMask.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -22,6 +23,7 @@
 #include <map>
 #include <mutex>
 #include <set>
+#include <sstream>
 
 #include <sched.h>
 
@@ -36,6 +38,7 @@
 namespace cfguard::dds {
 
 namespace fdds = eprosima::fastdds::dds;
+namespace fastrtps = eprosima::fastrtps;
 using eprosima::fastrtps::types::ReturnCode_t;
 
 namespace {
@@ -144,7 +147,77 @@ std::string to_string(const Handle& h) {
 
 // ---- participant ----
 
+/// Discovery as it happens: participants by GUID prefix, endpoints by GUID (both as text).
+struct DiscoveryLog : fdds::DomainParticipantListener {
+    mutable std::mutex mutex;
+    std::string own_prefix;  // under mutex: our own endpoints are not listed
+    std::map<std::string, std::string> participants;
+    std::map<std::string, std::pair<std::string, DiscoveredEndpoint>> endpoints;  // → prefix
+
+    template <class G>
+    static std::string text(const G& g) {
+        std::ostringstream o;
+        o << g;
+        return o.str();
+    }
+
+    void on_participant_discovery(fdds::DomainParticipant*,
+                                  fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+        using S = fastrtps::rtps::ParticipantDiscoveryInfo;
+        const std::string prefix = text(info.info.m_guid.guidPrefix);
+        const std::lock_guard lock(mutex);
+        if (info.status == S::DISCOVERED_PARTICIPANT || info.status == S::CHANGED_QOS_PARTICIPANT) {
+            participants[prefix] = info.info.m_participantName.to_string();
+            return;
+        }
+        participants.erase(prefix);
+        std::erase_if(endpoints, [&](const auto& e) { return e.second.first == prefix; });
+    }
+
+    template <class Data>
+    void endpoint(const Data& d, bool writer, bool removed) {
+        const std::string prefix = text(d.guid().guidPrefix);
+        const std::string guid = text(d.guid());
+        const std::lock_guard lock(mutex);
+        if (prefix == own_prefix) {
+            return;
+        }
+        if (removed) {
+            endpoints.erase(guid);
+            return;
+        }
+        endpoints[guid] = {
+            prefix,
+            DiscoveredEndpoint{d.topicName().to_string(), d.typeName().to_string(), writer, {}}};
+    }
+
+    void on_publisher_discovery(fdds::DomainParticipant*,
+                                fastrtps::rtps::WriterDiscoveryInfo&& info) override {
+        endpoint(info.info, true,
+                 info.status == fastrtps::rtps::WriterDiscoveryInfo::REMOVED_WRITER);
+    }
+    void on_subscriber_discovery(fdds::DomainParticipant*,
+                                 fastrtps::rtps::ReaderDiscoveryInfo&& info) override {
+        endpoint(info.info, false,
+                 info.status == fastrtps::rtps::ReaderDiscoveryInfo::REMOVED_READER);
+    }
+
+    std::vector<DiscoveredEndpoint> list() const {
+        const std::lock_guard lock(mutex);
+        std::vector<DiscoveredEndpoint> out;
+        for (const auto& [guid, e] : endpoints) {
+            DiscoveredEndpoint d = e.second;
+            const auto name = participants.find(e.first);
+            d.participant =
+                name != participants.end() && !name->second.empty() ? name->second : e.first;
+            out.push_back(std::move(d));
+        }
+        return out;
+    }
+};
+
 struct Participant::Impl {
+    std::unique_ptr<DiscoveryLog> discovery;  // before the participant: it outlives it
     fdds::DomainParticipant* participant = nullptr;
     fdds::Publisher* publisher = nullptr;
     fdds::Subscriber* subscriber = nullptr;
@@ -192,6 +265,9 @@ const std::string& Participant::name() const { return impl_->name; }
 int Participant::domain() const { return impl_->domain; }
 Counters& Participant::counters() { return impl_->counters; }
 const std::string& Participant::qos_file() const { return impl_->qos_file; }
+std::vector<DiscoveredEndpoint> Participant::discovered() const {
+    return impl_->discovery ? impl_->discovery->list() : std::vector<DiscoveredEndpoint>{};
+}
 
 std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
     const ParticipantOptions& o) {
@@ -241,7 +317,18 @@ std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
         return "no participant profile '" + profile + "' in " + impl->qos_file;
     }
     pq.name(impl->name);
-    impl->participant = factory->create_participant(impl->domain, pq);
+    if (o.track_discovery) {
+        impl->discovery = std::make_unique<DiscoveryLog>();
+        impl->participant = factory->create_participant(impl->domain, pq, impl->discovery.get(),
+                                                        fdds::StatusMask::none());
+        if (impl->participant != nullptr) {
+            // Set before any endpoint of ours exists; what came before is remote anyway.
+            const std::lock_guard lock(impl->discovery->mutex);
+            impl->discovery->own_prefix = DiscoveryLog::text(impl->participant->guid().guidPrefix);
+        }
+    } else {
+        impl->participant = factory->create_participant(impl->domain, pq);
+    }
     if (impl->participant == nullptr) {
         return "cannot create a DDS participant on domain " + std::to_string(impl->domain);
     }

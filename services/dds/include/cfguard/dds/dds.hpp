@@ -52,6 +52,17 @@ struct ParticipantOptions {
     /// Subscribers of the telemetry take it in bursts instead of one context switch per sample
     /// each way (docs/benchmarks.md, scale). An idle core still runs a woken thread at once.
     bool batch_scheduling = false;
+    /// Keep the list of the writers and readers this participant discovers
+    /// (Participant::discovered(); `cfguard topics`).
+    bool track_discovery = false;
+};
+
+/// A writer or reader of another participant, as discovery announced it.
+struct DiscoveredEndpoint {
+    std::string topic;
+    std::string type;
+    bool writer = false;
+    std::string participant;  // its participant's name (service@host), or its GUID prefix
 };
 
 /// Status events, counted for every writer and reader of a participant (and logged).
@@ -139,6 +150,8 @@ public:
     [[nodiscard]] int domain() const;
     [[nodiscard]] Counters& counters();
     [[nodiscard]] const std::string& qos_file() const;
+    /// The remote writers and readers alive now (empty unless options.track_discovery).
+    [[nodiscard]] std::vector<DiscoveredEndpoint> discovered() const;
 
     struct Impl;
 
