@@ -53,6 +53,13 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.dds_stock PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration TIMEOUT 120
                        ENVIRONMENT "CFGUARD_DOMAIN=68")
+  # Two hosts in network namespaces the test creates (needs root; skipped without).
+  add_test(NAME integration.multihost
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/multihost_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios
+            ${PROJECT_SOURCE_DIR}/config/qos/cfguard.xml)
+  set_tests_properties(integration.multihost PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
+                       TIMEOUT 120 SKIP_RETURN_CODE 77 ENVIRONMENT "CFGUARD_DOMAIN=69")
   add_test(NAME integration.recorder
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/recorder_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
