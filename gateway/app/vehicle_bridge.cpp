@@ -380,7 +380,9 @@ void VehicleBridge::publish_link(bool connected) {
     l.connected(connected);
     l.reconnects(reconnects_);
     l.last_packet_ns(last_packet_ns_);
+    l.quality(-1.0f);
     if (session_) {
+        l.quality(static_cast<float>(session_->link_quality().value_or(-1.0)));
         l.protocol_version(session_->info().protocol_version);
         l.extension(session_->info().extension);
         l.log_samples(session_->stats().log_samples);

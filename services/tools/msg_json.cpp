@@ -96,7 +96,8 @@ json to_json(const msg::LinkStatus& m) {
             {"connected", m.connected()},     {"protocol_version", m.protocol_version()},
             {"extension", m.extension()},     {"last_packet_ns", m.last_packet_ns()},
             {"log_samples", m.log_samples()}, {"gaps", m.gaps()},
-            {"malformed", m.malformed()},     {"reconnects", m.reconnects()}};
+            {"malformed", m.malformed()},     {"reconnects", m.reconnects()},
+            {"quality", m.quality()}};
 }
 
 json to_json(const msg::FaultEvent& m) {

@@ -36,6 +36,7 @@ TEST(UdpLink, OneCrtpPacketPerDatagramBothWays) {
     EXPECT_EQ(c->receive(1000ms), crtp::reset_log());
     EXPECT_EQ(c->stats().sent, 1u);
     EXPECT_EQ(c->stats().received, 1u);
+    EXPECT_EQ(c->quality(), std::nullopt) << "UDP has no acks to measure a quality by";
 }
 
 TEST(UdpLink, DatagramsThatAreNoPacketAreCountedAndSkipped) {

@@ -279,6 +279,7 @@ TEST(RadioLink, IdlesInsteadOfSpinningWhenNothingHappens) {
     EXPECT_GT(s.exchanges, 11u);
     EXPECT_LT(s.exchanges, 11u + 300u / 10u + 20u);
     EXPECT_DOUBLE_EQ(s.quality, 1.0);
+    EXPECT_EQ(static_cast<const Link&>(*link).quality(), 1.0) << "what the gateway publishes";
     // A packet to send still goes out at once, not after the idle wait's end.
     ASSERT_TRUE(link->send(packet(2, 1)));
     EXPECT_TRUE(eventually([&] {
@@ -302,6 +303,7 @@ TEST(RadioLink, ResendsAnUnacknowledgedPacketAndCountsTheLosses) {
     EXPECT_GE(s.retries, 3u * 3u);
     // 2 lost (score 0), the rest acked after 3 of 3 retries (score 1 - 3/4).
     EXPECT_LT(s.quality, 0.25);
+    EXPECT_LT(link->quality().value_or(1.0), 0.25);
     EXPECT_FALSE(s.failed);
 }
 

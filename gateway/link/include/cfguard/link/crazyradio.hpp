@@ -124,6 +124,7 @@ public:
     std::optional<crtp::Packet> receive(std::chrono::milliseconds timeout) override;
     [[nodiscard]] LinkStats stats() const override;
     [[nodiscard]] RadioStats radio_stats() const;
+    [[nodiscard]] std::optional<double> quality() const override { return radio_stats().quality; }
 
     struct Peer;
     struct Hub;  // opaque: made by RadioHub and open_radio

@@ -49,6 +49,8 @@ public:
     virtual bool send(const crtp::Packet& p) = 0;
     virtual std::optional<crtp::Packet> receive(std::chrono::milliseconds timeout) = 0;
     [[nodiscard]] virtual LinkStats stats() const = 0;
+    /// 0..1 for a link that measures it (a radio's acks and retries); none for UDP.
+    [[nodiscard]] virtual std::optional<double> quality() const { return std::nullopt; }
 };
 
 /// Two ends of an in-memory link: what one sends the other receives, in order.

@@ -154,6 +154,7 @@ public:
 
     [[nodiscard]] const SessionStats& stats() const { return stats_; }
     [[nodiscard]] link::LinkStats link_stats() const { return link_->stats(); }
+    [[nodiscard]] std::optional<double> link_quality() const { return link_->quality(); }
 
 private:
     struct Block {
