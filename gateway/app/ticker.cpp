@@ -50,6 +50,9 @@ void Ticker::run(const std::atomic<bool>& stop) {
             active.insert(active.end(), added_.begin(), added_.end());
             added_.clear();
         }
+        if (stop.load()) {
+            break;  // woken to stop: release, do not step once more
+        }
         if (const auto now = Clock::now(); now >= next) {
             next = next_multiple(now, tick_);  // late: no burst of catch-up ticks
         }
