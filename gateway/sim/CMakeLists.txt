@@ -3,7 +3,7 @@
 # cfguard-sim executable.
 cfguard_add_library(sim
   SOURCES src/quadrotor.cpp src/imu.cpp src/controller.cpp src/complementary.cpp src/ekf.cpp
-          src/lighthouse.cpp
+          src/lighthouse.cpp src/hl_planner.cpp
           src/scenario.cpp src/simulator.cpp src/supervisor.cpp
   PUBLIC_DEPS cfguard::core_config Eigen3::Eigen
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -58,6 +58,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     static_cast<void>(decode_firmware_version(*p));
     static_cast<void>(decode_device_type(*p));
     static_cast<void>(decode_hl_reply(*p));
+    static_cast<void>(decode_hl_command(*p));
     static_cast<void>(decode_sup_command_reply(*p));
     static_cast<void>(decode_sup_state(*p));
     static_cast<void>(decode_mem_count(*p));

@@ -50,7 +50,7 @@ if(CFGUARD_BUILD_GATEWAY)
   cfguard_add_test(sim_test
     SOURCES sim/quadrotor_test.cpp sim/simulator_test.cpp sim/lighthouse_ekf_test.cpp
             sim/override_test.cpp sim/supervisor_test.cpp sim/thesis51_test.cpp
-            sim/firmware_estimation_test.cpp
+            sim/firmware_estimation_test.cpp sim/hl_commander_test.cpp
     LIBS cfguard::sim
     LABELS unit
     TIMEOUT 120)

@@ -396,6 +396,79 @@ Packet hl_go_to(float x, float y, float z, float yaw_rad, float duration_s, bool
     return build(Port::kHighLevel, 0, w);
 }
 
+Result<HlCommand> decode_hl_command(const Packet& p) {
+    if (!on(p, Port::kHighLevel, 0)) {
+        return Error::kWrongPort;
+    }
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    const auto group = r.u8();
+    if (!cmd || !group) {
+        return Error::kTooShort;
+    }
+    HlCommand c;
+    c.group = *group;
+    std::vector<float> numbers;
+    const auto floats = [&](int n) {
+        for (int i = 0; i < n; ++i) {
+            const auto v = r.f32();
+            if (!v) {
+                return false;
+            }
+            numbers.push_back(*v);
+        }
+        return true;
+    };
+    switch (*cmd) {
+        case 7:
+        case 8: {
+            c.kind = *cmd == 7 ? HlCommand::Kind::kTakeoff : HlCommand::Kind::kLand;
+            if (!floats(2)) {
+                return Error::kTooShort;
+            }
+            const auto current = r.u8();
+            if (!current || !floats(1)) {
+                return Error::kTooShort;
+            }
+            c.z = numbers[0];
+            c.yaw_rad = numbers[1];
+            c.use_current_yaw = *current != 0;
+            c.duration_s = numbers[2];
+            break;
+        }
+        case 3:
+            c.kind = HlCommand::Kind::kStop;
+            break;
+        case 12: {
+            c.kind = HlCommand::Kind::kGoTo;
+            const auto relative = r.u8();
+            const auto linear = r.u8();
+            if (!relative || !linear || !floats(5)) {
+                return Error::kTooShort;
+            }
+            c.relative = *relative != 0;
+            c.linear = *linear != 0;
+            c.x = numbers[0];
+            c.y = numbers[1];
+            c.z = numbers[2];
+            c.yaw_rad = numbers[3];
+            c.duration_s = numbers[4];
+            break;
+        }
+        default:
+            return Error::kUnknownCommand;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    for (const float v : numbers) {
+        if (!std::isfinite(v)) {
+            return Error::kBadValue;
+        }
+    }
+    return c;
+}
+
 Result<HlReply> decode_hl_reply(const Packet& p) {
     if (!on(p, Port::kHighLevel, 0)) {
         return Error::kWrongPort;

@@ -153,6 +153,9 @@ std::vector<CrtpVehicle::Param> make_params(const CrtpVehicleOptions& o) {
         {"stabilizer", "stop", kU8, 0.0},        // non-zero: emergency stop
         {"kalman", "resetEstimation", kU8, 0.0},
         {"commander", "enHighLevel", kU8, 0.0},
+        {"hlCommander", "vtoff", kFloat, 0.5},  // takeoff/land with velocity: not run here
+        {"hlCommander", "vland", kFloat, 0.5},
+        {"hlCommander", "groupmask", kU8, 0.0},  // the groups whose commands this craft runs
         {"crtpsrv", "echoDelay", kU16, 0.0},
         {"pm", "lowVoltage", kFloat, 3.2},
         {"cpu", "flash", kU16 | kReadOnly, 1024.0},
@@ -298,16 +301,7 @@ void CrtpVehicle::receive(const Packet& p, std::vector<Packet>& out) {
             on_localization(p);
             return;
         case Port::kHighLevel:
-            // The trajectory comes from the scenario: the planner refuses (result 1) every
-            // command, and says so in the reply the firmware always sends (reference §6.4).
-            if (p.payload().empty()) {
-                refuse();
-                return;
-            }
-            out.push_back(
-                reply(Port::kHighLevel, 0,
-                      {p.payload()[0], p.payload().size() > 1 ? p.payload()[1] : std::uint8_t{0},
-                       p.payload().size() > 2 ? p.payload()[2] : std::uint8_t{0}, 1}));
+            on_high_level(p, out);
             return;
         case Port::kCommander:
         case Port::kGenericSetpoint:
@@ -882,6 +876,44 @@ void CrtpVehicle::on_setpoint(const Packet& p) {
     }
     ++stats_.setpoints;
     sim_.command_setpoint(*c);
+}
+
+void CrtpVehicle::on_high_level(const Packet& p, std::vector<Packet>& out) {
+    if (p.channel() != 0 || p.payload().empty()) {
+        refuse();
+        return;
+    }
+    std::uint8_t result = 8;  // ENOEXEC: a command this planner does not run
+    const auto decoded = crtp::decode_hl_command(p);
+    if (const auto* c = std::get_if<crtp::HlCommand>(&decoded)) {
+        // The craft runs group 0 and the groups of its mask (reference §6.4); others are
+        // answered OK and ignored.
+        const auto mask = static_cast<unsigned>(param("hlCommander.groupmask").value_or(0.0));
+        if (c->group != 0 && (c->group & mask) == 0) {
+            result = 0;
+        } else {
+            HlRequest r;
+            using K = crtp::HlCommand::Kind;
+            r.kind = c->kind == K::kTakeoff ? HlRequest::Kind::kTakeoff
+                     : c->kind == K::kLand  ? HlRequest::Kind::kLand
+                     : c->kind == K::kGoTo  ? HlRequest::Kind::kGoTo
+                                            : HlRequest::Kind::kStop;
+            r.target_m = {c->x, c->y, c->z};
+            if (!c->use_current_yaw) {
+                r.yaw_deg = c->yaw_rad * 180.0 / std::numbers::pi;
+            }
+            r.relative = c->relative;
+            r.duration_s = c->duration_s;
+            result = sim_.high_level(r);
+        }
+    } else if (std::get<crtp::Error>(decoded) != crtp::Error::kUnknownCommand) {
+        refuse();  // malformed: nothing the planner could read
+        return;
+    }
+    const auto& b = p.payload();
+    out.push_back(reply(Port::kHighLevel, 0,
+                        {b[0], b.size() > 1 ? b[1] : std::uint8_t{0},
+                         b.size() > 2 ? b[2] : std::uint8_t{0}, result}));
 }
 
 void CrtpVehicle::on_localization(const Packet& p) {

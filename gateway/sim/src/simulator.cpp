@@ -131,6 +131,7 @@ bool Simulator::command_override(core::Action action, std::string_view reason,
 void Simulator::emergency_stop() { emergency_stopped_ = true; }
 
 void Simulator::command_setpoint(const ControlSetpoint& sp) {
+    hl_.stop();  // an accepted setpoint of higher priority stops the planner (reference §6.3)
     if (!external_ || (sp.yaw_rate_dps && !external_->yaw_rate_dps)) {
         external_yaw_deg_ = euler_deg(ekf_.attitude()).z();  // rate mode starts where it points
     }
@@ -139,6 +140,52 @@ void Simulator::command_setpoint(const ControlSetpoint& sp) {
 }
 
 void Simulator::release_setpoint() { external_.reset(); }
+
+std::uint8_t Simulator::high_level(const HlRequest& r) {
+    if (supervisor_ == SupervisorState::kLocked || supervisor_ == SupervisorState::kCrashed ||
+        supervisor_ == SupervisorState::kExceptFreeFall || emergency_stopped_) {
+        return 16;  // EBUSY: the supervisor blocks the commander
+    }
+    const double t_s = static_cast<double>(t_us_) / 1e6;
+    HlGoal from;
+    bool held = false;
+    if (auto g = hl_.goal(t_s)) {
+        from = *g;
+    } else if (!hl_in_control_ && !external_ && !quad_.on_ground()) {
+        // The scenario's trajectory was the high-level commander: a plan starts where it is.
+        const ControlSetpoint sp = setpoint_at(scenario_.trajectory, t_s);
+        from.pos_m = sp.pos_m;
+        from.yaw_deg = sp.yaw_deg;
+        held = hl_.go_to(from, from.pos_m, from.yaw_deg, 1.0, t_s);  // flying, holding there
+    } else {
+        from.pos_m = ekf_.position();
+        from.yaw_deg = euler_deg(ekf_.attitude()).z();
+    }
+    const double yaw = r.yaw_deg.value_or(from.yaw_deg);
+    bool ok = true;
+    switch (r.kind) {
+        case HlRequest::Kind::kTakeoff:
+            ok = hl_.takeoff(from, r.target_m.z(), yaw, r.duration_s, t_s);
+            break;
+        case HlRequest::Kind::kLand:
+            ok = hl_.land(from, r.target_m.z(), yaw, r.duration_s, t_s);
+            break;
+        case HlRequest::Kind::kGoTo:
+            ok = hl_.go_to(from, r.relative ? Eigen::Vector3d(from.pos_m + r.target_m) : r.target_m,
+                           r.relative ? from.yaw_deg + r.yaw_deg.value_or(0.0) : yaw, r.duration_s,
+                           t_s);
+            break;
+        case HlRequest::Kind::kStop:
+            hl_.stop();
+            break;
+    }
+    if (ok) {
+        hl_in_control_ = true;
+    } else if (held) {
+        hl_.stop();  // refused: the scenario flies on as if nothing was asked
+    }
+    return ok ? 0 : 1;
+}
 
 bool Simulator::flying() const {
     return supervisor_ == SupervisorState::kFlying ||
@@ -277,9 +324,10 @@ ControlSetpoint Simulator::supervise(const ControlSetpoint& commander) {
         case SupervisorState::kFlying:
         case SupervisorState::kReadyToFly:
         case SupervisorState::kArming:
+        case SupervisorState::kLanded:  // reference §7.3: passes through, a takeoff may follow
             break;
         default:
-            // Landed after an override stays down; every other state runs no motors.
+            // Every other state runs no motors.
             sp.motors_off = true;
             break;
     }
@@ -461,6 +509,14 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
                 external_yaw_deg_ += *commanded.yaw_rate_dps * static_cast<double>(kTickUs) / 1e6;
             }
             commanded.yaw_deg = external_yaw_deg_;
+        }
+    } else if (hl_in_control_) {
+        if (auto g = hl_.goal(t_s)) {
+            commanded.pos_m = g->pos_m;
+            commanded.vel_mps = g->vel_mps;  // feed-forward, as the planner's setpoints carry it
+            commanded.yaw_deg = g->yaw_deg;
+        } else {
+            commanded.motors_off = true;  // an idle planner's null setpoint
         }
     } else {
         commanded = setpoint_at(scenario_.trajectory, t_s);

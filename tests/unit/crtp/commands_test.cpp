@@ -7,6 +7,7 @@
 #include "crtp_test_support.hpp"
 
 #include <bit>
+#include <limits>
 #include <random>
 
 #include "cfguard/crtp/log.hpp"
@@ -118,6 +119,41 @@ TEST(HighLevel, TakeoffLandStopGoToAndReply) {
     EXPECT_EQ(err(decode_hl_reply(pkt({0x80, 7, 0}))), Error::kTooShort);
 }
 
+TEST(HighLevel, RequestsDecodeAsTheyWereEncoded) {
+    const auto t = ok(decode_hl_command(hl_takeoff(1.25f, 0.5f, true, 2.0f, 3)));
+    EXPECT_EQ(t.kind, HlCommand::Kind::kTakeoff);
+    EXPECT_EQ(t.group, 3);
+    EXPECT_FLOAT_EQ(t.z, 1.25f);
+    EXPECT_FLOAT_EQ(t.yaw_rad, 0.5f);
+    EXPECT_TRUE(t.use_current_yaw);
+    EXPECT_FLOAT_EQ(t.duration_s, 2.0f);
+    const auto l = ok(decode_hl_command(hl_land(0.0f, 0.0f, false, 3.5f)));
+    EXPECT_EQ(l.kind, HlCommand::Kind::kLand);
+    EXPECT_FALSE(l.use_current_yaw);
+    EXPECT_FLOAT_EQ(l.duration_s, 3.5f);
+    EXPECT_EQ(ok(decode_hl_command(hl_stop())).kind, HlCommand::Kind::kStop);
+    const auto g = ok(decode_hl_command(hl_go_to(1, -2, 3, 0.25f, 4, true, true)));
+    EXPECT_EQ(g.kind, HlCommand::Kind::kGoTo);
+    EXPECT_FLOAT_EQ(g.x, 1.0f);
+    EXPECT_FLOAT_EQ(g.y, -2.0f);
+    EXPECT_FLOAT_EQ(g.z, 3.0f);
+    EXPECT_FLOAT_EQ(g.yaw_rad, 0.25f);
+    EXPECT_FLOAT_EQ(g.duration_s, 4.0f);
+    EXPECT_TRUE(g.relative);
+    EXPECT_TRUE(g.linear);
+}
+
+TEST(HighLevel, BadRequestsAreTypedErrors) {
+    EXPECT_EQ(err(decode_hl_command(pkt({0x80}))), Error::kTooShort);
+    EXPECT_EQ(err(decode_hl_command(pkt({0x80, 8, 0, 0, 0}))), Error::kTooShort);
+    EXPECT_EQ(err(decode_hl_command(pkt({0x80, 5, 0, 0, 0}))), Error::kUnknownCommand);
+    EXPECT_EQ(err(decode_hl_command(pkt({0x80, 3, 0, 9}))), Error::kTrailingBytes);
+    EXPECT_EQ(err(decode_hl_command(pkt({0x81, 3, 0}))), Error::kWrongPort);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_EQ(err(decode_hl_command(hl_land(0.0f, 0.0f, true, nan))), Error::kBadValue);
+    EXPECT_EQ(err(decode_hl_command(hl_go_to(nan, 0, 1, 0, 2, false))), Error::kBadValue);
+}
+
 TEST(Localization, EmergencyStopPathsBeforeProtocol12) {
     EXPECT_EQ(bytes_of(loc_emergency_stop()), (std::vector<std::uint8_t>{0x61, 3}));
     EXPECT_EQ(bytes_of(loc_emergency_stop_watchdog()), (std::vector<std::uint8_t>{0x61, 4}));
@@ -176,6 +212,7 @@ TEST(Robustness, RandomBytesThroughTheCommandDecoders) {
         static_cast<void>(decode_protocol_version(p));
         static_cast<void>(decode_device_type(p));
         static_cast<void>(decode_hl_reply(p));
+        static_cast<void>(decode_hl_command(p));
         static_cast<void>(decode_sup_command_reply(p));
         static_cast<void>(decode_sup_state(p));
     }

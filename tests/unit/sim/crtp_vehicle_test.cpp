@@ -549,6 +549,29 @@ TEST_F(CrtpVehicleTest, StopSetpointCutsTheMotorsAndAnUnknownTypeIsAStop) {
     EXPECT_TRUE(sim_.quadrotor().on_ground());
 }
 
+TEST_F(CrtpVehicleTest, HighLevelCommandsAreRepliedWithThePlannersResult) {
+    run_ms(6000);  // hovering at the scenario's 1 m
+    // [cmd, group, byte 2 of the request, result] (reference §6.4).
+    const auto land = ok(crtp::decode_hl_reply(ask_one(crtp::hl_land(0.0f, 0.0f, true, 3.0f))));
+    EXPECT_EQ(land.command, 8);
+    EXPECT_EQ(land.result, 0);
+    EXPECT_EQ(ok(crtp::decode_hl_reply(ask_one(crtp::hl_land(0.0f, 0.0f, true, 3.0f)))).result, 1)
+        << "already landing";
+    EXPECT_EQ(ok(crtp::decode_hl_reply(ask_one(pkt({0x80, 5, 0, 0, 0})))).result, 8)
+        << "START_TRAJECTORY: not run here, ENOEXEC";
+    EXPECT_EQ(
+        ok(crtp::decode_hl_reply(ask_one(crtp::hl_takeoff(1.0f, 0.0f, true, 2.0f, 4)))).result, 0)
+        << "another group's command is ignored";
+    EXPECT_EQ(sim_.hl_state(), HlPlanner::State::kLanding);
+    ASSERT_EQ(v_.param("hlCommander.groupmask"), 0.0);
+    const auto refused = v_.stats().refused;
+    EXPECT_TRUE(ask(pkt({0x80, 8, 0, 0})).empty()) << "a truncated LAND_2 is not answered";
+    EXPECT_EQ(v_.stats().refused, refused + 1);
+    run_ms(4000);
+    EXPECT_TRUE(sim_.summary().landed_at_s);
+    EXPECT_FALSE(sim_.summary().crashed);
+}
+
 TEST(LinkShaper, UnlimitedPassesEverythingAtOnce) {
     LinkShaper s({}, 1);
     for (int i = 0; i < 50; ++i) {

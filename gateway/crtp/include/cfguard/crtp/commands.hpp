@@ -87,6 +87,21 @@ Packet hl_land(float height_m, float yaw_rad, bool use_current_yaw, float durati
 Packet hl_stop(std::uint8_t group = 0);
 Packet hl_go_to(float x, float y, float z, float yaw_rad, float duration_s, bool relative,
                 bool linear = false, std::uint8_t group = 0);  // GO_TO_2
+/// A high-level commander request as the firmware reads it: the commands cflib sends
+/// (TAKEOFF_2, LAND_2, STOP, GO_TO_2). Other command bytes are kUnknownCommand (the firmware
+/// answers them ENOEXEC); a non-finite number is kBadValue.
+struct HlCommand {
+    enum class Kind : std::uint8_t { kTakeoff = 7, kLand = 8, kStop = 3, kGoTo = 12 };
+    Kind kind = Kind::kStop;
+    std::uint8_t group = 0;
+    float x = 0.0f, y = 0.0f, z = 0.0f;  // go-to target; takeoff/land height in z
+    float yaw_rad = 0.0f;
+    bool use_current_yaw = false;  // takeoff/land
+    bool relative = false;         // go-to
+    bool linear = false;           // go-to
+    float duration_s = 0.0f;
+};
+Result<HlCommand> decode_hl_command(const Packet& p);
 struct HlReply {
     std::uint8_t command;
     std::uint8_t result;  // 0 OK, 1 planner refused, 8 ENOEXEC, 16 EBUSY

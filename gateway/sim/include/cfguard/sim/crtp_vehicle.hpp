@@ -106,6 +106,7 @@ private:
     void on_param_misc(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_supervisor(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_localization(const crtp::Packet& p);
+    void on_high_level(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_setpoint(const crtp::Packet& p);
     void on_app(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void set_param(std::size_t id, double value);

@@ -14,6 +14,7 @@
 #include "cfguard/sim/complementary.hpp"
 #include "cfguard/sim/controller.hpp"
 #include "cfguard/sim/ekf.hpp"
+#include "cfguard/sim/hl_planner.hpp"
 #include "cfguard/sim/imu.hpp"
 #include "cfguard/sim/lighthouse.hpp"
 #include "cfguard/sim/quadrotor.hpp"
@@ -58,6 +59,16 @@ ControlSetpoint apply_override(const core::Setpoints& s, ControlSetpoint base);
 /// accelerometer before the firmware's 30 Hz low-pass, as cfguard's IMU stream carries it;
 /// docs/unbalance.md says why), decks at 2 Hz, and truth.csv rows at 100 Hz. Deterministic for a
 /// scenario and seed. Not thread safe.
+/// A high-level commander request (port 8, reference §6.4), decoded.
+struct HlRequest {
+    enum class Kind { kTakeoff, kLand, kStop, kGoTo };
+    Kind kind = Kind::kStop;
+    Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  // go-to (relative: an offset); height in z
+    std::optional<double> yaw_deg;                       // nullopt: keep the current yaw
+    bool relative = false;
+    double duration_s = 0.0;
+};
+
 class Simulator {
 public:
     static constexpr std::int64_t kTickUs = 1000;
@@ -117,6 +128,14 @@ public:
     /// NOTIFY_SETPOINT_STOP: the scenario's trajectory takes over again.
     void release_setpoint();
     [[nodiscard]] bool commander_has_priority() const { return external_.has_value(); }
+    /// The high-level commander. The scenario's trajectory stands for it until a request is
+    /// accepted (a land then starts where the trajectory is); from then on its planner flies
+    /// the vehicle whenever no CRTP setpoint outranks it, and an idle planner means motors off
+    /// (a finished landing). A CRTP setpoint stops the planner, as in the firmware. Returns the
+    /// reply's result: 0 accepted, 1 refused by the planner, 16 the supervisor does not allow
+    /// flying.
+    std::uint8_t high_level(const HlRequest& r);
+    [[nodiscard]] HlPlanner::State hl_state() const { return hl_.state(); }
 
 private:
     void apply_faults(double t_s);
@@ -167,6 +186,8 @@ private:
     bool has_flown_ = false;
     bool touchdown_bump_ = false;              // the descent's accelerometer saw the floor
     std::optional<ControlSetpoint> external_;  // the CRTP commander's latest setpoint
+    HlPlanner hl_;
+    bool hl_in_control_ = false;  // the planner, not the scenario, is the high-level commander
     std::int64_t external_at_us_ = 0;
     double external_yaw_deg_ = 0.0;   // its yaw target, integrated in yaw-rate mode
     std::uint64_t impacts_seen_ = 0;  // floor impacts already counted
