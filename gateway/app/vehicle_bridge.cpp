@@ -145,6 +145,7 @@ bool VehicleBridge::connect() {
     session_->on_log = [this](const session::LogSample& s) { on_log(s); };
     session_->on_innovations = [this](const crtp::InnovationBatch& b) { on_innovations(b); };
     session_->on_ack = [this](const crtp::OverrideAck& a) { on_ack(a); };
+    session_->on_other = [this](const crtp::Packet& p) { on_other(p); };
     clock_.reset();
     last_sent_action_.reset();  // a rebooted vehicle runs nothing; a running one refuses twice
     stock_.reset();
@@ -235,6 +236,31 @@ void VehicleBridge::flush_innovations() {
     }
     w_.innovation->write(innovation_batch_);
     innovation_batch_.updates().clear();
+}
+
+void VehicleBridge::on_other(const crtp::Packet& p) {
+    const auto reply = crtp::decode_hl_reply(p);
+    const auto* r = std::get_if<crtp::HlReply>(&reply);
+    if (r == nullptr || !stock_) {
+        return;
+    }
+    const auto before = stock_->handover();
+    if (auto next = stock_->on_hl_reply(r->command, r->result, std::chrono::steady_clock::now())) {
+        session_->send(*next);
+    }
+    const auto after = stock_->handover();
+    if (after == session::StockOverride::Handover::kLanding &&
+        before != session::StockOverride::Handover::kLanding) {
+        spdlog::info(
+            "{}: descent handed to the vehicle's high-level commander: LAND_2 over {:.1f} s", name_,
+            stock_->land_duration_s());
+    } else if (after == session::StockOverride::Handover::kFailed &&
+               before != session::StockOverride::Handover::kFailed) {
+        spdlog::warn(
+            "{}: the high-level commander refused the landing (result {}); streaming "
+            "the descent instead",
+            name_, r->result);
+    }
 }
 
 void VehicleBridge::publish_ack(const msg::OverrideCommand& c, msg::AckStatus status,
@@ -342,9 +368,19 @@ void VehicleBridge::stream_stock() {
         return;
     }
     const auto now = std::chrono::steady_clock::now();
-    if (auto p = stock_->due(now)) {
-        session_->send(*p);
-    } else if (stock_->phase(now) == session::StockOverride::Phase::kDone) {
+    const auto before = stock_->handover();
+    const auto packet = stock_->due(now);
+    if (packet) {
+        session_->send(*packet);
+    }
+    if (before != session::StockOverride::Handover::kFailed &&
+        stock_->handover() == session::StockOverride::Handover::kFailed) {
+        spdlog::warn(
+            "{}: no reply from the high-level commander within {} ms; streaming the "
+            "descent instead",
+            name_, session::StockOverride::kReplyWait.count());
+    }
+    if (!packet && stock_->phase(now) == session::StockOverride::Phase::kDone) {
         spdlog::info("{}: stock override done (motors stopped)", name_);
         stock_.reset();
     }

@@ -73,6 +73,7 @@ private:
     void on_log(const session::LogSample& s);
     void on_innovations(const crtp::InnovationBatch& b);
     void on_ack(const crtp::OverrideAck& a);
+    void on_other(const crtp::Packet& p);  // high-level commander replies
     void execute(const msg::OverrideCommand& c);
     void resend_unacked();
     void stream_stock();

@@ -4,7 +4,8 @@
 # innovation stream and no override packet), cfguard-unbalance (stock vehicles still send their
 # IMU), cfguard-arbiter, cfguard-gateway. The unbalance detector is killed: the arbiter raises
 # detector_lost, whose levelout_then_descent the gateway must fly by streaming the plan's
-# commander setpoints, moving on to the descent when the arbiter does; the vehicle must land.
+# commander setpoints, moving on to the descent when the arbiter does, and hand that descent
+# (straight down: it fits) to the vehicle's high-level commander; the vehicle must land softly.
 # Usage: dds_stock_test.sh BIN_DIR SCENARIO_DIR  (CFGUARD_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
@@ -32,6 +33,9 @@ r = rows[0]
 # 1-2 s of descent.
 assert r["landed_at_s"] is not None and 7.0 < r["landed_at_s"] < 16.0, f"did not land: {r}"
 assert not r["crashed"], f"crashed: {r}"
+# The planner's landing comes to rest on the floor (a streamed position descent arrived at
+# about 0.65 m/s).
+assert r["touchdown_mps"] < 0.5, f"landed hard: {r}"
 print("landed at", r["landed_at_s"], "touchdown", r["touchdown_mps"])
 PY
 grep -q 'detector cfguard-unbalance@.* lost' "$tmp/arbiter.log" || fail "detector_lost not raised"
@@ -39,4 +43,6 @@ grep -q 'stock: override .* on stock firmware: levelout_then_descent for detecto
     "$tmp/gateway.log" || fail "the gateway did not stream the override"
 grep -q "stock -> levelout_then_descent (detector_lost), phase descent" "$tmp/arbiter.log" \
     || fail "the arbiter never moved the levelout on to the descent"
+grep -q "stock: descent handed to the vehicle's high-level commander: LAND_2" "$tmp/gateway.log" \
+    || fail "the descent was not handed to the high-level commander"
 echo "dds_stock_test: ok"

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "cfguard/crtp/commands.hpp"
 #include "cfguard/crtp/setpoint.hpp"
 
 namespace cfguard::gateway::session {
@@ -78,6 +79,21 @@ crtp::Packet stock_setpoint(const core::Setpoints& s, float altitude_m, int prot
                 {horizontal(Axis::kX), horizontal(Axis::kY), vz, 0.0f});
 }
 
+bool fits_high_level_land(const core::Setpoints& d) {
+    if (d.get(Axis::kRoll) || d.get(Axis::kPitch)) {
+        return false;
+    }
+    const auto& z = d.get(Axis::kZ);
+    const bool down = z && ((z->mode == AxisMode::kAbs && z->value <= 0.05) ||
+                            (z->mode == AxisMode::kAcceleration && z->value < 0.0));
+    const auto held = [&](Axis a) {
+        const auto& v = d.get(a);
+        return !v || ((v->mode == AxisMode::kVelocity || v->mode == AxisMode::kAcceleration) &&
+                      v->value == 0.0);
+    };
+    return down && held(Axis::kX) && held(Axis::kY);
+}
+
 StockOverride::StockOverride(const crtp::Override& o, float altitude_m, int protocol_version,
                              Clock::time_point start)
     : action_(o.action),
@@ -85,7 +101,37 @@ StockOverride::StockOverride(const crtp::Override& o, float altitude_m, int prot
       descent_(stock_setpoint(o.descent, altitude_m, protocol_version)),
       start_(start),
       levelout_for_(std::chrono::milliseconds(o.levelout_timeout_ms)),
-      descent_for_(std::chrono::milliseconds(o.descent_timeout_ms)) {}
+      descent_for_(std::chrono::milliseconds(o.descent_timeout_ms)) {
+    if (protocol_version >= 8 && fits_high_level_land(o.descent)) {
+        handover_ = Handover::kPending;
+        land_duration_s_ =
+            static_cast<float>(std::max(1.0, std::max(0.0, double{altitude_m}) / kLandSpeed));
+    }
+}
+
+std::optional<crtp::Packet> StockOverride::on_hl_reply(std::uint8_t command, std::uint8_t result,
+                                                       Clock::time_point now) {
+    if (handover_ == Handover::kGoTo && command == 12) {
+        if (result != 0) {
+            handover_ = Handover::kFailed;
+            return std::nullopt;
+        }
+        handover_ = Handover::kLand;
+        handover_sent_ = now;
+        return crtp::hl_land(0.0f, 0.0f, true, land_duration_s_);
+    }
+    if (handover_ == Handover::kLand && command == 8) {
+        if (result != 0) {
+            handover_ = Handover::kFailed;
+            return std::nullopt;
+        }
+        handover_ = Handover::kLanding;
+        landed_by_ = now + std::chrono::duration_cast<Clock::duration>(
+                               std::chrono::duration<double>(land_duration_s_));
+        return crtp::notify_setpoint_stop();
+    }
+    return std::nullopt;  // a reply to something else, or late
+}
 
 void StockOverride::descend_now(Clock::time_point now) {
     if (action_ == core::Action::kLeveloutThenDescent && !descend_from_) {
@@ -94,6 +140,9 @@ void StockOverride::descend_now(Clock::time_point now) {
 }
 
 StockOverride::Phase StockOverride::phase(Clock::time_point now) const {
+    if (handover_ == Handover::kLanding) {
+        return now < landed_by_ ? Phase::kDescent : Phase::kDone;
+    }
     const bool held = action_ == core::Action::kLevelout ||
                       (action_ == core::Action::kLeveloutThenDescent && !descend_from_);
     if (held || now - start_ < levelout_for_) {
@@ -122,6 +171,26 @@ std::optional<crtp::Packet> StockOverride::due(Clock::time_point now) {
             last_ = now;
             return levelout_;
         case Phase::kDescent:
+            switch (handover_) {
+                case Handover::kPending:
+                    // Relative 0: where the vehicle is; yaw kept. The planner is flying after it.
+                    handover_ = Handover::kGoTo;
+                    handover_sent_ = now;
+                    last_ = now;
+                    return crtp::hl_go_to(0.0f, 0.0f, 0.0f, 0.0f, 0.5f, true);
+                case Handover::kGoTo:
+                case Handover::kLand:
+                    if (now - handover_sent_ < kReplyWait) {
+                        return std::nullopt;  // no setpoint now: it would stop the planner
+                    }
+                    handover_ = Handover::kFailed;  // no reply: fly the descent from here
+                    break;
+                case Handover::kLanding:
+                    return std::nullopt;  // the planner lands it
+                case Handover::kNone:
+                case Handover::kFailed:
+                    break;
+            }
             last_ = now;
             return descent_;
         case Phase::kStopping:

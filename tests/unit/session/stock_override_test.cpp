@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "cfguard/crtp/commands.hpp"
 #include "cfguard/crtp/setpoint.hpp"
 
 namespace cfguard::gateway::session {
@@ -152,6 +153,100 @@ TEST(StockOverride, LeveloutThenDescentWaitsForTheArbiterToMoveItOn) {
     early.descend_now(t0 + 100ms);
     EXPECT_EQ(early.phase(t0 + 400ms), StockOverride::Phase::kLevelout);
     EXPECT_EQ(early.phase(t0 + 500ms), StockOverride::Phase::kDescent);
+}
+
+crtp::Override straight_down(core::Action action) {
+    crtp::Override o{};  // the Kalman plan for a fault that is no outage: hover, then land
+    o.action = action;
+    o.levelout_timeout_ms = 500;
+    o.descent_timeout_ms = 1000;
+    for (const Axis a : {Axis::kX, Axis::kY, Axis::kZ}) {
+        o.levelout.set(a, AxisMode::kVelocity, 0.0);
+    }
+    o.descent.set(Axis::kX, AxisMode::kVelocity, 0.0);
+    o.descent.set(Axis::kY, AxisMode::kVelocity, 0.0);
+    o.descent.set(Axis::kZ, AxisMode::kAbs, 0.0);
+    return o;
+}
+
+TEST(StockOverride, OnlyAStraightDescentFitsTheHighLevelLand) {
+    EXPECT_TRUE(fits_high_level_land(straight_down(core::Action::kDescent).descent));
+    EXPECT_FALSE(fits_high_level_land(descent_override(core::Action::kDescent).descent))
+        << "roll/pitch hold: the planner would hold position instead";
+    core::Setpoints drifting = straight_down(core::Action::kDescent).descent;
+    drifting.set(Axis::kX, AxisMode::kVelocity, 0.3);
+    EXPECT_FALSE(fits_high_level_land(drifting));
+    core::Setpoints hovering = straight_down(core::Action::kDescent).descent;
+    hovering.set(Axis::kZ, AxisMode::kAbs, 0.5);
+    EXPECT_FALSE(fits_high_level_land(hovering)) << "not to the floor";
+    core::Setpoints accelerating;
+    accelerating.set(Axis::kX, AxisMode::kAcceleration, 0.0);
+    accelerating.set(Axis::kY, AxisMode::kAcceleration, 0.0);
+    accelerating.set(Axis::kZ, AxisMode::kAcceleration, -1.0);
+    EXPECT_TRUE(fits_high_level_land(accelerating));
+    core::Setpoints raw;
+    raw.set(Axis::kZ, AxisMode::kRaw, 30000.0);
+    EXPECT_FALSE(fits_high_level_land(raw));
+}
+
+TEST(StockOverride, AStraightDescentIsHandedToTheHighLevelCommanderReplyByReply) {
+    const auto t0 = StockOverride::Clock::time_point{} + 100s;
+    StockOverride s(straight_down(core::Action::kDescent), 1.2f, 12, t0);
+    EXPECT_EQ(s.handover(), StockOverride::Handover::kPending);
+    EXPECT_FLOAT_EQ(s.land_duration_s(), 3.0f);  // 1.2 m at 0.4 m/s
+    ASSERT_TRUE(s.due(t0));                      // the levelout streams as before
+    const auto go = s.due(t0 + 520ms);           // the descent begins with GO_TO_2 to here
+    ASSERT_TRUE(go);
+    const auto g = std::get<crtp::HlCommand>(crtp::decode_hl_command(*go));
+    EXPECT_EQ(g.kind, crtp::HlCommand::Kind::kGoTo);
+    EXPECT_TRUE(g.relative);
+    EXPECT_EQ(g.x, 0.0f);
+    EXPECT_EQ(g.y, 0.0f);
+    EXPECT_EQ(g.z, 0.0f);
+    EXPECT_FALSE(s.due(t0 + 560ms)) << "no setpoint while waiting: it would stop the planner";
+    EXPECT_FALSE(s.on_hl_reply(8, 0, t0 + 570ms)) << "a reply to another command";
+    const auto land = s.on_hl_reply(12, 0, t0 + 570ms);
+    ASSERT_TRUE(land);
+    const auto l = std::get<crtp::HlCommand>(crtp::decode_hl_command(*land));
+    EXPECT_EQ(l.kind, crtp::HlCommand::Kind::kLand);
+    EXPECT_EQ(l.z, 0.0f);
+    EXPECT_TRUE(l.use_current_yaw);
+    EXPECT_FLOAT_EQ(l.duration_s, 3.0f);
+    const auto notify = s.on_hl_reply(8, 0, t0 + 580ms);
+    ASSERT_TRUE(notify);
+    EXPECT_EQ(*notify, crtp::notify_setpoint_stop());
+    EXPECT_EQ(s.handover(), StockOverride::Handover::kLanding);
+    // The planner lands it: nothing more is sent, no stop setpoint either, for its 3 s.
+    for (auto t = 600ms; t < 3580ms; t += 20ms) {
+        EXPECT_FALSE(s.due(t0 + t)) << t.count();
+    }
+    EXPECT_EQ(s.phase(t0 + 3570ms), StockOverride::Phase::kDescent);
+    EXPECT_EQ(s.phase(t0 + 3580ms), StockOverride::Phase::kDone);
+}
+
+TEST(StockOverride, ARefusedOrUnansweredHandOverStreamsTheDescentInstead) {
+    const auto t0 = StockOverride::Clock::time_point{} + 100s;
+    StockOverride refused(straight_down(core::Action::kDescent), 1.0f, 12, t0);
+    ASSERT_TRUE(refused.due(t0 + 520ms));  // GO_TO_2
+    ASSERT_TRUE(refused.on_hl_reply(12, 0, t0 + 530ms));
+    EXPECT_FALSE(refused.on_hl_reply(8, 1, t0 + 540ms)) << "LAND_2 refused";
+    EXPECT_EQ(refused.handover(), StockOverride::Handover::kFailed);
+    const auto hover = refused.due(t0 + 560ms);
+    ASSERT_TRUE(hover);
+    EXPECT_EQ(four_of(*hover).type, SetpointType::kHover);
+    EXPECT_EQ(refused.phase(t0 + 1600ms), StockOverride::Phase::kStopping);
+
+    StockOverride silent(straight_down(core::Action::kDescent), 1.0f, 12, t0);
+    ASSERT_TRUE(silent.due(t0 + 520ms));
+    EXPECT_FALSE(silent.due(t0 + 660ms)) << "still within the reply wait";
+    const auto late = silent.due(t0 + 680ms);
+    ASSERT_TRUE(late) << "no reply in 150 ms: streamed";
+    EXPECT_EQ(four_of(*late).type, SetpointType::kHover);
+    EXPECT_EQ(silent.handover(), StockOverride::Handover::kFailed);
+    EXPECT_FALSE(silent.on_hl_reply(12, 0, t0 + 700ms)) << "a late reply changes nothing";
+
+    StockOverride old(straight_down(core::Action::kDescent), 1.0f, 7, t0);
+    EXPECT_EQ(old.handover(), StockOverride::Handover::kNone) << "no GO_TO_2 below protocol 8";
 }
 
 }  // namespace
