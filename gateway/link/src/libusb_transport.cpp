@@ -117,6 +117,19 @@ std::variant<std::unique_ptr<UsbTransport>, std::string> open_usb_crazyradio(int
         }
         return "opening Crazyradio " + std::to_string(index) + " failed: " + usb_error(r);
     }
+#ifdef __linux__
+    // As cflib does on Linux: a USB reset first, so that a dongle left mid-transfer by a
+    // crashed program starts clean. If it re-enumerates, this handle is gone: the caller's
+    // next attempt (the gateway retries once a second) finds it again.
+    if (const int z = libusb_reset_device(h); z < 0) {
+        libusb_close(h);
+        libusb_exit(ctx);
+        return z == LIBUSB_ERROR_NOT_FOUND
+                   ? "Crazyradio " + std::to_string(index) +
+                         " re-enumerated after its USB reset: try again"
+                   : "resetting Crazyradio " + std::to_string(index) + " failed: " + usb_error(z);
+    }
+#endif
     if (const int c = libusb_claim_interface(h, 0); c < 0) {
         libusb_close(h);
         libusb_exit(ctx);
