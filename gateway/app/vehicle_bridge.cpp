@@ -147,12 +147,20 @@ bool VehicleBridge::connect() {
     session_->on_ack = [this](const crtp::OverrideAck& a) { on_ack(a); };
     session_->on_other = [this](const crtp::Packet& p) { on_other(p); };
     clock_.reset();
+    // Stock firmware has no deck count in its logs: the decks found at boot, published once
+    // with the first state sample's time (deck.bc* params are only set at boot).
+    boot_decks_pending_ = !ext;
     last_sent_action_.reset();  // a rebooted vehicle runs nothing; a running one refuses twice
     stock_.reset();
-    spdlog::info("{}: connected to {} ({} firmware {}, protocol {}{})", name_, uri_,
+    std::string decks;
+    for (const auto& d : session_->info().decks) {
+        decks += (decks.empty() ? "" : ", ") + d.substr(2);  // bcFlow2 -> Flow2
+    }
+    spdlog::info("{}: connected to {} ({} firmware {}, protocol {}{}; decks: {})", name_, uri_,
                  session_->info().device, session_->info().firmware,
                  session_->info().protocol_version,
-                 ext ? ", cfguard extension v" + std::to_string(session_->info().extension) : "");
+                 ext ? ", cfguard extension v" + std::to_string(session_->info().extension) : "",
+                 decks.empty() ? "none" : decks);
     return true;
 }
 
@@ -180,6 +188,14 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.vbat_v(vbat_v_);
         m.received_ns(now);
         w_.state->write(m);
+        if (boot_decks_pending_) {
+            boot_decks_pending_ = false;
+            msg::Decks d;
+            d.vehicle(name_);
+            d.t_us(t_us);
+            d.count(static_cast<std::int32_t>(session_->info().decks.size()));
+            w_.decks->write(d);
+        }
     } else if (block == "imu" && v.size() == 10) {
         msg::ImuSample i;
         i.t_us(t_us);

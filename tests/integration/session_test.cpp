@@ -108,6 +108,8 @@ TEST(Session, ConnectsAndCachesBothTocsByCrc) {
     EXPECT_EQ(first.info().protocol_version, 12);
     EXPECT_EQ(first.info().device, "CF2.1");
     EXPECT_EQ(first.info().extension, 1);
+    // The scenario's two one-wire decks at boot, read from their deck.bc* params.
+    EXPECT_EQ(first.info().decks, (std::vector<std::string>{"bcLighthouse4", "bcFlow2"}));
     EXPECT_NE(first.log_toc().find("stateEstimate.x"), nullptr);
     EXPECT_NE(first.log_toc().find("motor.m4"), nullptr);
     EXPECT_NE(first.param_toc().find("cfguard.innovations"), nullptr);

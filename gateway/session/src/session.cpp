@@ -418,6 +418,24 @@ std::optional<std::string> Session::connect() {
         }
         info_.extension = static_cast<int>(std::get<double>(ext));
     }
+    // The decks, as cflib reads them: one read-only `deck.bc<Name>` param per known deck, 1
+    // when the deck was detected at boot.
+    info_.decks.clear();
+    std::vector<std::string> deck_params;
+    for (const auto& e : param_toc_.entries) {
+        if (e.group == "deck" && e.name.starts_with("bc")) {
+            deck_params.push_back(e.name);
+        }
+    }
+    for (const auto& name : deck_params) {
+        const auto v = read_param("deck." + name);
+        if (const auto* e = std::get_if<std::string>(&v)) {
+            return "cannot read deck." + name + ": " + *e;
+        }
+        if (std::get<double>(v) != 0.0) {
+            info_.decks.push_back(name);
+        }
+    }
     return std::nullopt;
 }
 

@@ -73,6 +73,8 @@ struct VehicleInfo {
     std::string device;
     /// The cfguard supervisor extension's version (param `cfguard.ext`), 0 without it.
     int extension = 0;
+    /// The decks found at boot: the `deck.bc*` params that read non-zero, by name (`bcFlow2`).
+    std::vector<std::string> decks;
 };
 
 struct SessionOptions {
