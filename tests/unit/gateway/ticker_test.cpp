@@ -74,9 +74,9 @@ struct Running {
 };
 
 TEST(Ticker, StepsEveryAddedVehicleTickAfterTick) {
-    Running r(2ms);
-    Fake a;
+    Fake a;  // before the ticker: it releases them when it stops
     Fake b;
+    Running r(2ms);
     ASSERT_TRUE(r.ticker.add(&a));
     ASSERT_TRUE(r.ticker.add(&b));
     EXPECT_TRUE(a.wait_steps(5));
@@ -88,9 +88,9 @@ TEST(Ticker, StepsEveryAddedVehicleTickAfterTick) {
 }
 
 TEST(Ticker, ReleasesAVehicleWhoseStepFailsAndStepsItNoMore) {
-    Running r(1ms);
     Fake lost(3);  // its link is lost at the third step
     Fake other;
+    Running r(1ms);
     ASSERT_TRUE(r.ticker.add(&lost));
     ASSERT_TRUE(r.ticker.add(&other));
     ASSERT_TRUE(lost.wait_released());
@@ -102,16 +102,16 @@ TEST(Ticker, ReleasesAVehicleWhoseStepFailsAndStepsItNoMore) {
 }
 
 TEST(Ticker, WakeStepsAtOnceWithoutWaitingForTheTick) {
-    Running r(std::chrono::hours(1));  // no tick falls within the test in practice
     Fake a;
+    Running r(std::chrono::hours(1));  // no tick falls within the test in practice
     ASSERT_TRUE(r.ticker.add(&a));
     r.ticker.wake();  // an override arrived
     EXPECT_TRUE(a.wait_steps(1));
 }
 
 TEST(Ticker, ReleasesOnStopWhatWasAddedButNeverStepped) {
-    Running r(std::chrono::hours(1));
     Fake a;
+    Running r(std::chrono::hours(1));
     ASSERT_TRUE(r.ticker.add(&a));
     r.finish();
     EXPECT_EQ(a.steps(), 0);
@@ -119,9 +119,9 @@ TEST(Ticker, ReleasesOnStopWhatWasAddedButNeverStepped) {
 }
 
 TEST(Ticker, RefusesAVehicleOnceStopped) {
+    Fake late;
     Running r(1ms);
     r.finish();
-    Fake late;
     EXPECT_FALSE(r.ticker.add(&late));  // its thread must not wait for a release
     EXPECT_EQ(late.releases(), 0);
 }
