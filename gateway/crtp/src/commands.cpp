@@ -397,71 +397,63 @@ Packet hl_go_to(float x, float y, float z, float yaw_rad, float duration_s, bool
 }
 
 Result<HlCommand> decode_hl_command(const Packet& p) {
-    if (!on(p, Port::kHighLevel, 0)) {
-        return Error::kWrongPort;
+    auto opened = open_payload(p, Port::kHighLevel, 0);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
     }
-    ByteReader r(p.payload());
+    auto& r = std::get<ByteReader>(opened);
     const auto cmd = r.u8();
-    const auto group = r.u8();
-    if (!cmd || !group) {
+    if (!cmd) {
         return Error::kTooShort;
     }
     HlCommand c;
-    c.group = *group;
-    std::vector<float> numbers;
-    const auto floats = [&](int n) {
-        for (int i = 0; i < n; ++i) {
-            const auto v = r.f32();
-            if (!v) {
-                return false;
-            }
-            numbers.push_back(*v);
-        }
-        return true;
-    };
     switch (*cmd) {
         case 7:
-        case 8: {
+        case 8: {  // group, height, yaw, useCurrentYaw, duration
+            const auto f = read_exact<std::uint8_t, float, float, std::uint8_t, float>(r);
+            if (const auto* e = std::get_if<Error>(&f)) {
+                return *e;
+            }
+            const auto [group, height, yaw, current, duration] = std::get<0>(f);
             c.kind = *cmd == 7 ? HlCommand::Kind::kTakeoff : HlCommand::Kind::kLand;
-            if (!floats(2)) {
-                return Error::kTooShort;
-            }
-            const auto current = r.u8();
-            if (!current || !floats(1)) {
-                return Error::kTooShort;
-            }
-            c.z = numbers[0];
-            c.yaw_rad = numbers[1];
-            c.use_current_yaw = *current != 0;
-            c.duration_s = numbers[2];
+            c.group = group;
+            c.z = height;
+            c.yaw_rad = yaw;
+            c.use_current_yaw = current != 0;
+            c.duration_s = duration;
             break;
         }
-        case 3:
-            c.kind = HlCommand::Kind::kStop;
-            break;
-        case 12: {
-            c.kind = HlCommand::Kind::kGoTo;
-            const auto relative = r.u8();
-            const auto linear = r.u8();
-            if (!relative || !linear || !floats(5)) {
-                return Error::kTooShort;
+        case 3: {  // group
+            const auto f = read_exact<std::uint8_t>(r);
+            if (const auto* e = std::get_if<Error>(&f)) {
+                return *e;
             }
-            c.relative = *relative != 0;
-            c.linear = *linear != 0;
-            c.x = numbers[0];
-            c.y = numbers[1];
-            c.z = numbers[2];
-            c.yaw_rad = numbers[3];
-            c.duration_s = numbers[4];
+            c.kind = HlCommand::Kind::kStop;
+            c.group = std::get<0>(std::get<0>(f));
+            break;
+        }
+        case 12: {  // group, relative, linear, x, y, z, yaw, duration
+            const auto f = read_exact<std::uint8_t, std::uint8_t, std::uint8_t, float, float, float,
+                                      float, float>(r);
+            if (const auto* e = std::get_if<Error>(&f)) {
+                return *e;
+            }
+            const auto [group, relative, linear, x, y, z, yaw, duration] = std::get<0>(f);
+            c.kind = HlCommand::Kind::kGoTo;
+            c.group = group;
+            c.relative = relative != 0;
+            c.linear = linear != 0;
+            c.x = x;
+            c.y = y;
+            c.z = z;
+            c.yaw_rad = yaw;
+            c.duration_s = duration;
             break;
         }
         default:
             return Error::kUnknownCommand;
     }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
-    }
-    for (const float v : numbers) {
+    for (const float v : {c.x, c.y, c.z, c.yaw_rad, c.duration_s}) {
         if (!std::isfinite(v)) {
             return Error::kBadValue;
         }
