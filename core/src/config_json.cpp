@@ -206,10 +206,10 @@ bool enum_value(Reader& r, const json& j, const std::string& ptr,
 
 bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
     const std::string ptr = "/arbiter";
-    if (!r.object(
-            j, ptr,
-            {"actions", "strategy", "release_hold_ms", "transition_timeout_ms", "a_max",
-             "max_z_velocity", "base_thrust", "descent_timeout_ms", "descent_timeout_margin"})) {
+    if (!r.object(j, ptr,
+                  {"actions", "strategy", "release_hold_ms", "transition_timeout_ms", "a_max",
+                   "descent_velocity", "max_z_velocity", "base_thrust", "descent_timeout_ms",
+                   "descent_timeout_margin"})) {
         return false;
     }
     if (const auto it = j.find("actions"); it != j.end()) {
@@ -245,7 +245,12 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
     r.duration_ms(j, ptr, "release_hold_ms", c.release_hold_us, 0);
     r.duration_ms(j, ptr, "transition_timeout_ms", c.transition_timeout_us, 1);
     r.number(j, ptr, "a_max", c.strategy.a_max_mps2, 0.0, 100.0, true);
-    r.number(j, ptr, "max_z_velocity", c.strategy.max_z_velocity_mps, 0.0, 10.0, true);
+    if (j.contains("max_z_velocity")) {
+        return r.fail(ptr + "/max_z_velocity",
+                      "is now descent_velocity: the Kalman strategy descends in z velocity mode "
+                      "at that speed (docs/arbiter.md)");
+    }
+    r.number(j, ptr, "descent_velocity", c.strategy.descent_velocity_mps, 0.0, 5.0, true);
     r.number(j, ptr, "base_thrust", c.strategy.base_thrust, 0.0, 65535.0);
     r.duration_ms(j, ptr, "descent_timeout_ms", c.strategy.descent_timeout_us, 1);
     r.number(j, ptr, "descent_timeout_margin", c.strategy.descent_timeout_margin, 0.0, 10.0);

@@ -58,7 +58,7 @@ std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s,
         case AxisMode::kVelocity:
             break;
     }
-    return to_ms(z / c.max_z_velocity_mps * (1.0 + c.descent_timeout_margin));
+    return to_ms(z / c.descent_velocity_mps * (1.0 + c.descent_timeout_margin));
 }
 
 EmergencyPlan plan_emergency(FaultClass fault, const StrategyConfig& c, const StateSnapshot& s) {
@@ -93,11 +93,14 @@ EmergencyPlan plan_emergency(FaultClass fault, const StrategyConfig& c, const St
             p.descent.set(Axis::kPitch, AxisMode::kAbs, 0.0);
             p.descent.set(Axis::kZ, AxisMode::kRaw, c.base_thrust);
         } else if (fault == FaultClass::kScalarFreq) {
-            p.descent.set(Axis::kZ, AxisMode::kAbs, 0.0);
+            // Algorithm 4 descends in z position mode to 0: at the position loop's 1.1 m/s
+            // limit with its integral wound up by the floor (docs/arbiter.md), so a crash; a
+            // z velocity descent keeps the touchdown at descent_velocity.
+            p.descent.set(Axis::kZ, AxisMode::kVelocity, -c.descent_velocity_mps);
             p.descent.set(Axis::kRoll, AxisMode::kAbs, 0.0);
             p.descent.set(Axis::kPitch, AxisMode::kAbs, 0.0);
         } else {
-            p.descent.set(Axis::kZ, AxisMode::kAbs, 0.0);
+            p.descent.set(Axis::kZ, AxisMode::kVelocity, -c.descent_velocity_mps);
             p.descent.set(Axis::kX, AxisMode::kVelocity, 0.0);
             p.descent.set(Axis::kY, AxisMode::kVelocity, 0.0);
         }

@@ -33,8 +33,8 @@ r = rows[0]
 # 1-2 s of descent.
 assert r["landed_at_s"] is not None and 7.0 < r["landed_at_s"] < 16.0, f"did not land: {r}"
 assert not r["crashed"], f"crashed: {r}"
-# The planner's landing comes to rest on the floor (a streamed position descent arrived at
-# about 0.65 m/s).
+# The planner's landing comes to rest on the floor (a streamed descent arrives at its
+# descent_velocity, 0.7 m/s).
 assert r["touchdown_mps"] < 0.5, f"landed hard: {r}"
 print("landed at", r["landed_at_s"], "touchdown", r["touchdown_mps"])
 PY

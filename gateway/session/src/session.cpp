@@ -428,11 +428,11 @@ std::optional<std::string> Session::connect() {
         }
     }
     for (const auto& name : deck_params) {
-        const auto v = read_param("deck." + name);
-        if (const auto* e = std::get_if<std::string>(&v)) {
+        const auto found = read_param("deck." + name);
+        if (const auto* e = std::get_if<std::string>(&found)) {
             return "cannot read deck." + name + ": " + *e;
         }
-        if (std::get<double>(v) != 0.0) {
+        if (std::get<double>(found) != 0.0) {
             info_.decks.push_back(name);
         }
     }

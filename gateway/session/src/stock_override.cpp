@@ -64,6 +64,9 @@ crtp::Packet stock_setpoint(const core::Setpoints& s, float altitude_m, int prot
     } else if (roll_pitch) {
         z_target = altitude_m;
     }
+    if (roll_pitch && has(s, Axis::kZ, AxisMode::kVelocity)) {
+        return four(T::kAltHold, T::kAltHold, protocol_version, {roll, pitch, 0.0f, vz});
+    }
     if (roll_pitch) {
         return four(T::kZDistance, T::kZDistanceLegacy, protocol_version,
                     {roll, pitch, 0.0f, z_target.value_or(altitude_m)});
@@ -85,6 +88,7 @@ bool fits_high_level_land(const core::Setpoints& d) {
     }
     const auto& z = d.get(Axis::kZ);
     const bool down = z && ((z->mode == AxisMode::kAbs && z->value <= 0.05) ||
+                            (z->mode == AxisMode::kVelocity && z->value < 0.0) ||
                             (z->mode == AxisMode::kAcceleration && z->value < 0.0));
     const auto held = [&](Axis a) {
         const auto& v = d.get(a);

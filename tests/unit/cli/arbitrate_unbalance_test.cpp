@@ -99,15 +99,15 @@ TEST(ArbitrateStream, OutageInFlightDescendsAndLands) {
     RunSummary summary;
     arbitrate_stream(bank, in, out, err, summary);
     const std::string s = out.str();
-    // ||v|| = 1 m/s at 1.5 m: levelout 0.8 s, descent 1.5 s plus the 50 % margin = 2.25 s;
-    // landed at 0.1 + 0.8 + 2.25 = 3.15 s.
+    // ||v|| = 1 m/s at 1.5 m: levelout 0.8 s, descent 1.5 m / 0.7 m/s = 2.143 s plus the 50 %
+    // margin = 3.214 s; landed at 0.1 + 0.8 + 3.214 = 4.114 s.
     EXPECT_THAT(s,
                 HasSubstr(R"({"t_us":100000,"vehicle":"cf1","action":"descent",)"
                           R"("reason":"scalar_freq","phase":"levelout","levelout_timeout_ms":800,)"
-                          R"("descent_timeout_ms":2250)"));
+                          R"("descent_timeout_ms":3214)"));
     EXPECT_THAT(s, HasSubstr(R"({"t_us":900000,"vehicle":"cf1","action":"descent",)"
                              R"("reason":"scalar_freq","phase":"descent")"));
-    EXPECT_THAT(s, HasSubstr(R"({"t_us":3150000,"vehicle":"cf1","action":"descent",)"
+    EXPECT_THAT(s, HasSubstr(R"({"t_us":4114000,"vehicle":"cf1","action":"descent",)"
                              R"("reason":"scalar_freq","phase":"landed")"));
     EXPECT_EQ(summary.written, 3u);
     EXPECT_EQ(summary.ignored, 1u);

@@ -59,13 +59,13 @@ TEST_F(ArbiterTest, DescentActionLevelsOutThenDescendsThenLandsAtTimeouts) {
     EXPECT_EQ(last().reason, "scalar_freq");
     EXPECT_EQ(last().phase, Phase::kLevelout);
     EXPECT_EQ(last().plan.levelout_timeout_ms, 300);
-    EXPECT_EQ(last().plan.descent_timeout_ms, 2700);  // 1.8 m / 1 m/s, plus 50 %
+    EXPECT_EQ(last().plan.descent_timeout_ms, 3857);  // 1.8 m / 0.7 m/s, plus 50 %
     // The next input comes late; both timeouts take effect at their exact instants.
     fly(5000 * kMs);
     ASSERT_EQ(out.size(), 3u);
     EXPECT_EQ(out[1].t_us, 400 * kMs);
     EXPECT_EQ(out[1].decision.phase, Phase::kDescent);
-    EXPECT_EQ(out[2].t_us, 3100 * kMs);
+    EXPECT_EQ(out[2].t_us, 4257 * kMs);  // 400 ms + 3857 ms
     EXPECT_EQ(out[2].decision.phase, Phase::kLanded);
 }
 

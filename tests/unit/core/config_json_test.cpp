@@ -203,7 +203,8 @@ namespace {
 TEST(ConfigJson, ArbiterSectionMergesActionsOverDefaults) {
     const auto r = parse_config(R"({"arbiter": {"actions": {"run_test": "freefall",
         "gps_glitch": "levelout", "default": "none"}, "strategy": "acceleration_zero",
-        "release_hold_ms": 800, "base_thrust": 30000, "descent_timeout_margin": 0.25}})");
+        "release_hold_ms": 800, "base_thrust": 30000, "descent_timeout_margin": 0.25,
+        "descent_velocity": 0.45}})");
     ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
     const auto& a = r.config->arbiter;
     EXPECT_EQ(a.action_for("run_test"), Action::kFreefall);
@@ -214,6 +215,7 @@ TEST(ConfigJson, ArbiterSectionMergesActionsOverDefaults) {
     EXPECT_EQ(a.release_hold_us, 800000);
     EXPECT_DOUBLE_EQ(a.strategy.base_thrust, 30000.0);
     EXPECT_DOUBLE_EQ(a.strategy.descent_timeout_margin, 0.25);
+    EXPECT_DOUBLE_EQ(a.strategy.descent_velocity_mps, 0.45);
 }
 
 TEST(ConfigJson, ArbiterErrors) {
@@ -223,8 +225,14 @@ TEST(ConfigJson, ArbiterErrors) {
               "/arbiter/strategy");
     EXPECT_EQ(parse_config(R"({"arbiter": {"base_thrust": 70000}})").error.pointer,
               "/arbiter/base_thrust");
-    EXPECT_EQ(parse_config(R"({"arbiter": {"max_z_velocity": 0}})").error.pointer,
-              "/arbiter/max_z_velocity");
+    EXPECT_EQ(parse_config(R"({"arbiter": {"descent_velocity": 0}})").error.pointer,
+              "/arbiter/descent_velocity");
+    EXPECT_EQ(parse_config(R"({"arbiter": {"descent_velocity": 5.5}})").error.pointer,
+              "/arbiter/descent_velocity");
+    // The key it replaced names its successor instead of a bare "unknown key".
+    const auto renamed = parse_config(R"({"arbiter": {"max_z_velocity": 1.0}})").error;
+    EXPECT_EQ(renamed.pointer, "/arbiter/max_z_velocity");
+    EXPECT_NE(renamed.reason.find("descent_velocity"), std::string::npos) << renamed.reason;
     EXPECT_EQ(parse_config(R"({"arbiter": {"descent_timeout_margin": -0.1}})").error.pointer,
               "/arbiter/descent_timeout_margin");
     EXPECT_EQ(parse_config(R"({"arbiter": {"transition_timeout_ms": 0}})").error.pointer,

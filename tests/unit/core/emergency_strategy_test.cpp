@@ -44,18 +44,20 @@ TEST(LeveloutTimeout, AccelerationRoundsUpLargestAxisOverAmax) {
     EXPECT_EQ(levelout_timeout_ms(c, moving(0.5, -6.5, 0)), 3000);  // |v_y| wins
 }
 
-TEST(DescentTimeout, KalmanIsAltitudeOverMaxZVelocity) {
+TEST(DescentTimeout, KalmanIsAltitudeOverDescentVelocity) {
     auto c = strategy(Strategy::kKalman);
-    c.max_z_velocity_mps = 0.5;
+    c.descent_velocity_mps = 0.5;
     c.descent_timeout_margin = 0.0;
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kVelocity), 3600);
     EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kAbs), 3600);
-    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, -0.1), AxisMode::kAbs), 0);
+    EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, -0.1), AxisMode::kVelocity), 0);
 }
 
 TEST(DescentTimeout, MarginLengthensOnlyTheModelledDescents) {
     auto c = strategy(Strategy::kKalman);
     c.descent_timeout_margin = 0.5;
     c.descent_timeout_us = 3500000;
+    c.descent_velocity_mps = 1.0;
     EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kAbs), 2700);  // 1.8 s * 1.5
     EXPECT_EQ(descent_timeout_ms(c, moving(0, 0, 0, 1.8), AxisMode::kAcceleration),
               3450);                                                               // 2.3 s * 1.5
@@ -92,26 +94,28 @@ TEST(Algorithm4, RunTestHoldsRollPitchAndDescendsOnBaseThrust) {
     EXPECT_EQ(p.levelout_timeout_ms, 800);
 }
 
-TEST(Algorithm4, ScalarFreqLevelsOutOnVelocityAndDescendsOnZWithRollPitchHold) {
+TEST(Algorithm4, ScalarFreqLevelsOutOnVelocityAndDescendsOnZVelocityWithRollPitchHold) {
     const auto c = strategy(Strategy::kKalman);
     const auto p = plan_emergency(FaultClass::kScalarFreq, c, moving(2, 0, 0, 1.8));
     expect_axis(p.levelout, Axis::kX, AxisMode::kVelocity, 0.0);
     expect_axis(p.levelout, Axis::kY, AxisMode::kVelocity, 0.0);
     expect_axis(p.levelout, Axis::kZ, AxisMode::kVelocity, 0.0);
     expect_free(p.levelout, Axis::kRoll);
-    expect_axis(p.descent, Axis::kZ, AxisMode::kAbs, 0.0);
+    expect_axis(p.descent, Axis::kZ, AxisMode::kVelocity, -0.7);  // the default descent speed
     expect_axis(p.descent, Axis::kRoll, AxisMode::kAbs, 0.0);
     expect_axis(p.descent, Axis::kPitch, AxisMode::kAbs, 0.0);
     expect_free(p.descent, Axis::kX);
     EXPECT_EQ(p.levelout_timeout_ms, 1300);
-    EXPECT_EQ(p.descent_timeout_ms, 2700);  // 1.8 m at 1 m/s, plus the default 50 % margin
+    EXPECT_EQ(p.descent_timeout_ms, 3857);  // 1.8 m at 0.7 m/s = 2.571 s, plus 50 %
 }
 
-TEST(Algorithm4, OtherFaultsDescendOnZWithXYVelocityHold) {
-    const auto c = strategy(Strategy::kKalman);
+TEST(Algorithm4, OtherFaultsDescendOnZVelocityWithXYVelocityHold) {
+    auto c = strategy(Strategy::kKalman);
+    c.descent_velocity_mps = 0.4;
     const auto p = plan_emergency(FaultClass::kOther, c, moving(0, 0, 0, 1.0));
     expect_axis(p.levelout, Axis::kZ, AxisMode::kVelocity, 0.0);
-    expect_axis(p.descent, Axis::kZ, AxisMode::kAbs, 0.0);
+    expect_axis(p.descent, Axis::kZ, AxisMode::kVelocity, -0.4);
+    EXPECT_EQ(p.descent_timeout_ms, 3750);  // 1.0 m at 0.4 m/s, plus 50 %
     expect_axis(p.descent, Axis::kX, AxisMode::kVelocity, 0.0);
     expect_axis(p.descent, Axis::kY, AxisMode::kVelocity, 0.0);
     expect_free(p.descent, Axis::kRoll);

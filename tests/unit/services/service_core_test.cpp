@@ -196,8 +196,8 @@ TEST(ArbiterCore, AFaultWhileFlyingGivesADescentCommandWithThePlan) {
     EXPECT_FALSE(c.shadow());
     // Kalman strategy at rest, 1 m up: levelout min(0.5*0 + 0.3, 2) = 0.3 s (4.11).
     EXPECT_EQ(c.levelout_timeout_ms(), 300u);
-    EXPECT_EQ(c.descent()[4].mode(), msg::AXIS_ABS) << "z to the ground";
-    EXPECT_FLOAT_EQ(c.descent()[4].value(), 0.0f);
+    EXPECT_EQ(c.descent()[4].mode(), msg::AXIS_VELOCITY) << "z down at the descent speed";
+    EXPECT_FLOAT_EQ(c.descent()[4].value(), -0.7f);
 }
 
 TEST(ArbiterCore, ShadowModeMarksEveryCommand) {

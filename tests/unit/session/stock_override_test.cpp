@@ -37,7 +37,7 @@ TEST(StockSetpoint, KalmanLeveloutIsZeroWorldVelocity) {
 }
 
 TEST(StockSetpoint, RollPitchHoldWithAZTargetIsZDistance) {
-    core::Setpoints s;  // the scalar_freq descent: roll, pitch 0, z abs 0
+    core::Setpoints s;  // roll, pitch 0, z abs 0
     s.set(Axis::kRoll, AxisMode::kAbs, 0.0);
     s.set(Axis::kPitch, AxisMode::kAbs, 0.0);
     s.set(Axis::kZ, AxisMode::kAbs, 0.0);
@@ -54,8 +54,31 @@ TEST(StockSetpoint, RollPitchHoldWithAZTargetIsZDistance) {
     EXPECT_FLOAT_EQ(g.v[3], 1.2f);
 }
 
+TEST(StockSetpoint, RollPitchHoldWithAZVelocityIsAltHold) {
+    core::Setpoints s;  // the scalar_freq descent: roll, pitch 0, z velocity down
+    s.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+    s.set(Axis::kPitch, AxisMode::kAbs, 0.1);  // rad
+    s.set(Axis::kZ, AxisMode::kVelocity, -0.7);
+    const auto f = four_of(stock_setpoint(s, 1.2f, 12));
+    EXPECT_EQ(f.type, SetpointType::kAltHold);
+    EXPECT_NEAR(f.v[1], 5.7296f, 1e-3);
+    EXPECT_FLOAT_EQ(f.v[3], -0.7f);
+    // altHold has no legacy twin: protocol 8 gets the same type.
+    EXPECT_EQ(four_of(stock_setpoint(s, 1.2f, 8)).type, SetpointType::kAltHold);
+}
+
+TEST(StockSetpoint, VelocityHoldWithAZVelocityIsVelocityWorld) {
+    core::Setpoints s;  // other faults' descent: x, y velocity 0, z velocity down
+    s.set(Axis::kX, AxisMode::kVelocity, 0.0);
+    s.set(Axis::kY, AxisMode::kVelocity, 0.0);
+    s.set(Axis::kZ, AxisMode::kVelocity, -0.7);
+    const auto f = four_of(stock_setpoint(s, 1.0f, 12));
+    EXPECT_EQ(f.type, SetpointType::kVelocityWorld);
+    EXPECT_EQ(f.v, (std::array<float, 4>{0, 0, -0.7f, 0}));
+}
+
 TEST(StockSetpoint, VelocityHoldWithAZTargetIsHover) {
-    core::Setpoints s;  // other faults' descent: x, y velocity 0, z abs 0
+    core::Setpoints s;  // x, y velocity 0, z abs 0
     s.set(Axis::kX, AxisMode::kVelocity, 0.0);
     s.set(Axis::kY, AxisMode::kVelocity, 0.0);
     s.set(Axis::kZ, AxisMode::kAbs, 0.0);
@@ -103,7 +126,7 @@ crtp::Override descent_override(core::Action action) {
     o.levelout.set(Axis::kZ, AxisMode::kVelocity, 0.0);
     o.descent.set(Axis::kRoll, AxisMode::kAbs, 0.0);
     o.descent.set(Axis::kPitch, AxisMode::kAbs, 0.0);
-    o.descent.set(Axis::kZ, AxisMode::kAbs, 0.0);
+    o.descent.set(Axis::kZ, AxisMode::kVelocity, -0.7);
     return o;
 }
 
@@ -121,7 +144,7 @@ TEST(StockOverride, StreamsEachPhaseAtFiftyHertzThenStopsTheMotors) {
     EXPECT_EQ(type_at(10ms), std::nullopt);  // not due: one per 20 ms
     EXPECT_EQ(type_at(20ms), 8);
     EXPECT_EQ(type_at(499ms), 8);
-    EXPECT_EQ(type_at(520ms), 9);  // zDistance: the descent
+    EXPECT_EQ(type_at(520ms), 4);  // altHold: the descent, roll/pitch held, z velocity down
     EXPECT_EQ(s.phase(t0 + 1499ms), StockOverride::Phase::kDescent);
     EXPECT_EQ(type_at(1500ms), 0);  // stop: motors off
     EXPECT_EQ(type_at(1780ms), 0);
@@ -165,7 +188,7 @@ crtp::Override straight_down(core::Action action) {
     }
     o.descent.set(Axis::kX, AxisMode::kVelocity, 0.0);
     o.descent.set(Axis::kY, AxisMode::kVelocity, 0.0);
-    o.descent.set(Axis::kZ, AxisMode::kAbs, 0.0);
+    o.descent.set(Axis::kZ, AxisMode::kVelocity, -0.7);
     return o;
 }
 
@@ -176,9 +199,15 @@ TEST(StockOverride, OnlyAStraightDescentFitsTheHighLevelLand) {
     core::Setpoints drifting = straight_down(core::Action::kDescent).descent;
     drifting.set(Axis::kX, AxisMode::kVelocity, 0.3);
     EXPECT_FALSE(fits_high_level_land(drifting));
-    core::Setpoints hovering = straight_down(core::Action::kDescent).descent;
+    core::Setpoints to_floor = straight_down(core::Action::kDescent).descent;
+    to_floor.set(Axis::kZ, AxisMode::kAbs, 0.0);
+    EXPECT_TRUE(fits_high_level_land(to_floor));
+    core::Setpoints hovering = to_floor;
     hovering.set(Axis::kZ, AxisMode::kAbs, 0.5);
     EXPECT_FALSE(fits_high_level_land(hovering)) << "not to the floor";
+    core::Setpoints climbing = to_floor;
+    climbing.set(Axis::kZ, AxisMode::kVelocity, 0.2);
+    EXPECT_FALSE(fits_high_level_land(climbing)) << "not down";
     core::Setpoints accelerating;
     accelerating.set(Axis::kX, AxisMode::kAcceleration, 0.0);
     accelerating.set(Axis::kY, AxisMode::kAcceleration, 0.0);
@@ -233,7 +262,7 @@ TEST(StockOverride, ARefusedOrUnansweredHandOverStreamsTheDescentInstead) {
     EXPECT_EQ(refused.handover(), StockOverride::Handover::kFailed);
     const auto hover = refused.due(t0 + 560ms);
     ASSERT_TRUE(hover);
-    EXPECT_EQ(four_of(*hover).type, SetpointType::kHover);
+    EXPECT_EQ(four_of(*hover).type, SetpointType::kVelocityWorld);
     EXPECT_EQ(refused.phase(t0 + 1600ms), StockOverride::Phase::kStopping);
 
     StockOverride silent(straight_down(core::Action::kDescent), 1.0f, 12, t0);
@@ -241,7 +270,7 @@ TEST(StockOverride, ARefusedOrUnansweredHandOverStreamsTheDescentInstead) {
     EXPECT_FALSE(silent.due(t0 + 660ms)) << "still within the reply wait";
     const auto late = silent.due(t0 + 680ms);
     ASSERT_TRUE(late) << "no reply in 150 ms: streamed";
-    EXPECT_EQ(four_of(*late).type, SetpointType::kHover);
+    EXPECT_EQ(four_of(*late).type, SetpointType::kVelocityWorld);
     EXPECT_EQ(silent.handover(), StockOverride::Handover::kFailed);
     EXPECT_FALSE(silent.on_hl_reply(12, 0, t0 + 700ms)) << "a late reply changes nothing";
 

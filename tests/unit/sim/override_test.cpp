@@ -29,7 +29,7 @@ TEST(ApplyOverride, RunTestDescentHoldsRollPitchOnRawThrust) {
     EXPECT_DOUBLE_EQ(sp.raw_thrust, 34000.0);
 }
 
-TEST(ApplyOverride, LeveloutOnVelocityAndDescentOnZPosition) {
+TEST(ApplyOverride, LeveloutOnVelocityAndDescentOnZVelocity) {
     ControlSetpoint commander;
     commander.pos_m = {1.0, 2.0, 1.5};
     commander.vel_mps = {0.5, 0.5, 0.0};
@@ -39,8 +39,8 @@ TEST(ApplyOverride, LeveloutOnVelocityAndDescentOnZPosition) {
     EXPECT_EQ(level.z, Mode::kVelocity);
     EXPECT_EQ(level.vel_mps, Eigen::Vector3d::Zero());
     const auto down = apply_override(p.descent, commander);
-    EXPECT_EQ(down.z, Mode::kAbs);
-    EXPECT_DOUBLE_EQ(down.pos_m.z(), 0.0);
+    EXPECT_EQ(down.z, Mode::kVelocity);
+    EXPECT_DOUBLE_EQ(down.vel_mps.z(), -0.7);  // the default descent_velocity
     EXPECT_EQ(down.x, Mode::kVelocity);
     EXPECT_DOUBLE_EQ(down.vel_mps.x(), 0.0);
     EXPECT_FALSE(down.z_raw);
@@ -76,12 +76,15 @@ SimSummary fly(const Scenario& s) {
 }
 
 TEST(Override, DescentWithPositioningLandsGentlyWhereItWas) {
-    // Hover at 1.5 m, at rest: levelout 0.3 s (4.11), descent 1.5 m / 1 m/s = 1.5 s.
+    // Hover at 1.5 m, at rest: levelout 0.3 s (4.11), then down at 0.7 m/s: 2.14 s, and the
+    // velocity loop's fraction of a second to get there.
     const auto s = fly(hover_with_override(core::Action::kDescent, "ow"));
     ASSERT_TRUE(s.landed_at_s);
-    EXPECT_GT(*s.landed_at_s, 6.0 + 0.3 + 0.5);
-    EXPECT_LE(*s.landed_at_s, 6.0 + 0.3 + 1.5 + 0.05);
+    EXPECT_GT(*s.landed_at_s, 6.0 + 0.3 + 1.5 / 0.7 - 0.1);
+    EXPECT_LE(*s.landed_at_s, 6.0 + 0.3 + 1.5 / 0.7 + 0.4);
     EXPECT_FALSE(s.crashed);
+    ASSERT_TRUE(s.touchdown_mps);
+    EXPECT_LT(*s.touchdown_mps, 0.85);
     ASSERT_TRUE(s.ground_distance_m);
     EXPECT_LT(*s.ground_distance_m, 0.2);
 }

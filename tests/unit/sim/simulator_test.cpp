@@ -212,11 +212,11 @@ SimSummary fly_outage_circle(core::Strategy strategy, std::uint64_t seed) {
     return sim.summary();
 }
 
-TEST(Strategies, AccelerometerAndThrustStrategiesLandFromTheOutageCircleWithoutCrashing) {
+TEST(Strategies, EveryStrategyLandsFromTheOutageCircleWithoutCrashing) {
     // Issue check: each strategy of 4.3 lands the vehicle from the Table 5.3 circle at 1 m/s
     // (the 1 m/s crash line on the touchdown speed), with the ground distance reported.
-    for (const auto strategy :
-         {core::Strategy::kAcceleration, core::Strategy::kAccelerationZero, core::Strategy::kPwm}) {
+    for (const auto strategy : {core::Strategy::kKalman, core::Strategy::kAcceleration,
+                                core::Strategy::kAccelerationZero, core::Strategy::kPwm}) {
         for (std::uint64_t seed = 1; seed <= 3; ++seed) {
             const SimSummary r = fly_outage_circle(strategy, seed);
             const auto name = core::kStrategyNames[static_cast<std::size_t>(strategy)];
@@ -231,18 +231,46 @@ TEST(Strategies, AccelerometerAndThrustStrategiesLandFromTheOutageCircleWithoutC
     }
 }
 
-TEST(Strategies, KalmanPositionDescentTouchesDownAtTheWoundUpZLoopsSpeed) {
-    // The Kalman strategy's z-position descent to 0 winds up the firmware's z-position
-    // integral (ki 0.5: about 0.5 * 1.8^2 / 2 / 1.1 = 0.74 m/s more demand by the floor), so it
-    // arrives at the loop's limit of about 1.1 m/s instead of slowing: just over the 1 m/s
-    // crash line. Pinned so a change to the loops that softens (or hardens) it is seen.
+TEST(Strategies, KalmanVelocityDescentTouchesDownAtItsDescentSpeed) {
+    // The default descent_velocity of 0.7 m/s: the velocity loop holds it to the floor, so the
+    // touchdown is that speed and a little of the loop's lag, well under the crash line.
     for (std::uint64_t seed = 1; seed <= 3; ++seed) {
         const SimSummary r = fly_outage_circle(core::Strategy::kKalman, seed);
-        ASSERT_TRUE(r.landed_at_s);
         ASSERT_TRUE(r.touchdown_mps);
-        EXPECT_GT(*r.touchdown_mps, 1.0);
-        EXPECT_LT(*r.touchdown_mps, 1.3);
-        ASSERT_TRUE(r.ground_distance_m);
+        EXPECT_GT(*r.touchdown_mps, 0.6);
+        EXPECT_LT(*r.touchdown_mps, 0.85);
+    }
+}
+
+TEST(Strategies, APositionDescentToTheFloorArrivesAtThePositionLoopsLimit) {
+    // Why the Kalman strategy descends on velocity: Algorithm 4's z position descent to 0,
+    // flown by the firmware's loops, winds up the z-position integral (ki 0.5: about
+    // 0.5 * 1.8^2 / 2 / 1.1 = 0.74 m/s more demand by the floor), so the vehicle arrives at the
+    // loop's limit of 1.0 * 1.1 m/s instead of slowing down: over the 1 m/s crash line.
+    Scenario s = load("thesis-5.3-circle-1ms.json");
+    s.strategy.strategy = core::Strategy::kKalman;
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+        Simulator sim(s, seed);
+        while (sim.t_us() < 13090000) {  // the outage began at 12 s; just before its override
+            sim.step(nullptr, nullptr);
+        }
+        core::EmergencyPlan plan{};
+        plan.levelout_timeout_ms = 800;
+        plan.descent_timeout_ms = 5000;
+        for (const auto a : {core::Axis::kX, core::Axis::kY, core::Axis::kZ}) {
+            plan.levelout.set(a, core::AxisMode::kVelocity, 0.0);
+        }
+        plan.descent.set(core::Axis::kRoll, core::AxisMode::kAbs, 0.0);
+        plan.descent.set(core::Axis::kPitch, core::AxisMode::kAbs, 0.0);
+        plan.descent.set(core::Axis::kZ, core::AxisMode::kAbs, 0.0);
+        ASSERT_TRUE(sim.command_override(core::Action::kDescent, "scalar_freq", plan));
+        while (sim.t_us() < 25000000 && !sim.summary().landed_at_s) {
+            sim.step(nullptr, nullptr);
+        }
+        const SimSummary r = sim.summary();
+        ASSERT_TRUE(r.touchdown_mps);
+        EXPECT_GT(*r.touchdown_mps, 1.0) << "seed " << seed;
+        EXPECT_LT(*r.touchdown_mps, 1.3) << "seed " << seed;
     }
 }
 

@@ -39,7 +39,7 @@ struct Setpoints {
 
 /// Emergency control strategies of thesis 4.3 (Table 5.3 rows).
 enum class Strategy : std::uint8_t {
-    kKalman,            // velocity levelout and position descent on the EKF's prediction
+    kKalman,            // velocity levelout and z velocity descent on the EKF's prediction
     kAcceleration,      // acceleration levelout (4.7)-(4.9), roll/pitch hold + z acc descent
     kAccelerationZero,  // acceleration levelout, x/y acceleration 0 + z acc descent
     kPwm,               // velocity levelout, roll/pitch hold + reduced-thrust (raw) descent
@@ -49,9 +49,12 @@ inline constexpr std::array<std::string_view, 4> kStrategyNames{"kalman", "accel
 
 struct StrategyConfig {
     Strategy strategy = Strategy::kKalman;
-    double a_max_mps2 = 3.0;          // thesis 4.3: maximum achievable acceleration, > 0
-    double max_z_velocity_mps = 1.0;  // z velocity limit of the position loop, > 0
-    double base_thrust = 34000.0;     // raw descent thrust, PWM ratio 0..65535, below hover
+    double a_max_mps2 = 3.0;  // thesis 4.3: maximum achievable acceleration, > 0
+    // Speed of the Kalman strategy's z-velocity descent, m/s, > 0. The thesis descended in z
+    // position mode to 0, at the position loop's 1 m/s limit; that arrives at 1.1 m/s, on the
+    // crash line, so the descent is a velocity one at this speed.
+    double descent_velocity_mps = 0.7;
+    double base_thrust = 34000.0;  // raw descent thrust, PWM ratio 0..65535, below hover
     std::int64_t descent_timeout_us = 4000000;  // fixed duration of a raw-thrust descent, > 0
     // Added to a modelled descent time (z abs or acceleration), as a fraction of it, >= 0:
     // the model assumes the ideal speed profile, and a timeout that ends with the vehicle
@@ -86,9 +89,9 @@ struct EmergencyPlan {
 std::int64_t levelout_timeout_ms(const StrategyConfig& c, const StateSnapshot& s);
 
 /// Descent timeout for a descent whose z axis is `z_mode`: raw thrust has no model, so it gets
-/// the fixed descent_timeout; z position (Kalman) altitude / max_z_velocity; z acceleration
-/// (4.10): 1 m/s^2 for 1 s covers 0.5 m, the rest at 1 m/s. The modelled ones are lengthened
-/// by descent_timeout_margin.
+/// the fixed descent_timeout; z velocity or position (Kalman) altitude / descent_velocity; z
+/// acceleration (4.10): 1 m/s^2 for 1 s covers 0.5 m, the rest at 1 m/s. The modelled ones are
+/// lengthened by descent_timeout_margin.
 std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s, AxisMode z_mode);
 
 /// Setpoints of thesis Algorithm 4 for the fault class, with the strategy deciding the

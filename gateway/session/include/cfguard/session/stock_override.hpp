@@ -10,8 +10,9 @@
 namespace cfguard::gateway::session {
 
 /// One phase of an Algorithm-4 plan as the stock firmware's commander can fly it (reference
-/// §6.2): x/y/z velocity -> velocityWorld; roll/pitch with z position -> zDistance; x/y
-/// velocity with z position -> hover; roll/pitch with raw thrust -> the legacy RPYT commander;
+/// §6.2): x/y/z velocity -> velocityWorld; roll/pitch with z position -> zDistance; roll/pitch
+/// with a z velocity -> altHold; x/y velocity with z position -> hover; roll/pitch with raw
+/// thrust -> the legacy RPYT commander;
 /// roll/pitch alone -> zDistance at `altitude_m` (the firmware's level-out keeps z too). The
 /// stock firmware has no acceleration mode: acceleration axes fly as velocity 0 on x/y and,
 /// on z, as a position descent to 0 when the acceleration is downward (else z velocity 0).
@@ -20,8 +21,8 @@ namespace cfguard::gateway::session {
 crtp::Packet stock_setpoint(const core::Setpoints& phase, float altitude_m, int protocol_version);
 
 /// Whether a descent phase is a landing straight down where the vehicle is (z to the floor on
-/// position or a downward acceleration, x/y held at velocity 0 or unset, no attitude hold,
-/// no raw thrust): what the high-level commander's LAND_2 flies.
+/// position, a downward velocity or a downward acceleration, x/y held at velocity 0 or unset, no
+/// attitude hold, no raw thrust): what the high-level commander's LAND_2 flies.
 bool fits_high_level_land(const core::Setpoints& descent);
 
 /// An override executed on stock firmware: the setpoints of its phases streamed from the
