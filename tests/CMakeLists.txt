@@ -60,6 +60,12 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_SOURCE_DIR}/config/qos/cfguard.xml)
   set_tests_properties(integration.multihost PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
                        TIMEOUT 120 SKIP_RETURN_CODE 77 ENVIRONMENT "CFGUARD_DOMAIN=69")
+  # Discovery through a discovery server the lab runs as one of its services.
+  add_test(NAME integration.discovery_server
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/discovery_server_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
+  set_tests_properties(integration.discovery_server PROPERTIES RESOURCE_LOCK realtime_loop
+                       LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=71")
   add_test(NAME integration.recorder
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/recorder_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "cfguard/dds/dds.hpp"
+#include "dds_options.hpp"
 #include "vehicle_bridge.hpp"
 
 namespace {
@@ -42,12 +43,7 @@ int main(int argc, char** argv) {
         ->required();
     dds::ParticipantOptions dds_options;
     dds_options.service = "cfguard-gateway";
-    cli.add_option("--domain", dds_options.domain, "DDS domain id (default $CFGUARD_DOMAIN or 0)")
-        ->check(CLI::Range(0, 232));
-    cli.add_option("--qos", dds_options.qos_file,
-                   "QoS profile file (default $FASTRTPS_DEFAULT_PROFILES_FILE or "
-                   "config/qos/cfguard.xml)");
-    cli.add_option("--partition", dds_options.partitions, "DDS partition; repeatable");
+    cfguard::svc::add_dds_options(cli, dds_options);
     std::string toc_cache;
     cli.add_option("--toc-cache", toc_cache, "TOC cache directory (default: none)");
     int tick_ms = 10;

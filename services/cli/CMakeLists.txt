@@ -8,7 +8,7 @@ cfguard_add_library(cli_detect
 target_include_directories(cli_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(cfguard main.cpp)
-target_link_libraries(cfguard PRIVATE cfguard::cli_detect CLI11::CLI11 cfguard::warnings
+target_link_libraries(cfguard PRIVATE cfguard::cli_detect CLI11::CLI11 spdlog::spdlog cfguard::warnings
                                       cfguard::sanitize)
 target_compile_definitions(cfguard PRIVATE CFGUARD_VERSION="${PROJECT_VERSION}")
 
@@ -35,6 +35,6 @@ endif()
 
 # `cfguard echo` and `cfguard watch` speak DDS.
 if(TARGET cfguard::cli_dds)
-  target_link_libraries(cfguard PRIVATE cfguard::cli_dds)
+  target_link_libraries(cfguard PRIVATE cfguard::cli_dds cfguard::dds_options)
   target_compile_definitions(cfguard PRIVATE CFGUARD_HAVE_DDS=1)
 endif()

@@ -1,5 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // `cfguard`: the umbrella command line. Each subcommand is a thin adapter over core/.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
 #include <CLI/CLI.hpp>
 #include <iostream>
 #include <map>
@@ -16,6 +19,7 @@
 #include "link_command.hpp"
 #endif
 #ifdef CFGUARD_HAVE_DDS
+#include "dds_options.hpp"
 #include "dds_tools.hpp"
 #include "export_command.hpp"
 #include "replay_command.hpp"
@@ -53,6 +57,8 @@ std::string bin_dir() {
 }  // namespace
 
 int main(int argc, char** argv) {
+    // stdout carries the commands' data (JSON lines, tables, reports): log lines go to stderr.
+    spdlog::set_default_logger(spdlog::stderr_color_mt("cfguard"));
     CLI::App app{"cfguard: fault monitoring for Crazyflie fleets"};
     app.set_version_flag("--version", "cfguard " CFGUARD_VERSION);
     app.require_subcommand(1);
@@ -103,11 +109,24 @@ int main(int argc, char** argv) {
     up_cmd->add_flag("!--no-color", up.color, "No colours in the log prefixes");
 #ifdef CFGUARD_HAVE_DDS
     const auto add_dds = [](CLI::App* cmd, cfguard::dds::ParticipantOptions& o) {
-        cmd->add_option("--domain", o.domain, "DDS domain id (default $CFGUARD_DOMAIN or 0)")
-            ->check(CLI::Range(0, 232));
-        cmd->add_option("--qos", o.qos_file, "QoS profile file (default config/qos/cfguard.xml)");
-        cmd->add_option("--partition", o.partitions, "DDS partition; repeatable");
+        cfguard::svc::add_dds_options(*cmd, o);
     };
+    cfguard::svc::DiscoveryServerOptions ds;
+    auto* ds_cmd = app.add_subcommand(
+        "discovery-server",
+        "Run a Fast DDS discovery server, so that the services on several machines find each "
+        "other without multicast (they then take --discovery-server ADDR:PORT); its QoS file's "
+        "transports must reach the listening address");
+    ds_cmd->add_option("--listen", ds.listen, "ADDR:PORT the clients reach it on")
+        ->capture_default_str();
+    ds_cmd->add_option("--id", ds.id, "Server id: its position in the clients' list")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 255));
+    ds_cmd->add_option("--duration", ds.duration_s, "Seconds to run (default: until Ctrl-C)")
+        ->check(CLI::Range(0.0, 864000.0));
+    ds_cmd->add_option("--qos", ds.dds.qos_file,
+                       "QoS profile file (default $FASTRTPS_DEFAULT_PROFILES_FILE or "
+                       "config/qos/cfguard.xml)");
     cfguard::svc::EchoOptions echo;
     echo.dds.batch_scheduling = true;  // a subscriber of telemetry, like the services
     auto* echo_cmd = app.add_subcommand(
@@ -319,6 +338,11 @@ int main(int argc, char** argv) {
         std::signal(SIGINT, on_signal);
         std::signal(SIGTERM, on_signal);
         return cfguard::svc::run_replay(replay, std::cout, std::cerr, g_stop);
+    }
+    if (ds_cmd->parsed()) {
+        std::signal(SIGINT, on_signal);
+        std::signal(SIGTERM, on_signal);
+        return cfguard::svc::run_discovery_server(ds, std::cout, std::cerr, g_stop);
     }
     if (topics_cmd->parsed()) {
         std::signal(SIGINT, on_signal);

@@ -180,6 +180,33 @@ void drain(Child& c, std::ostream& out, bool color) {
     print_lines(c, out, color, c.fd < 0);
 }
 
+/// "HOST:PORT" items separated by ';' (an empty item skips a server id), as the services take
+/// them; the address itself is checked by each service when it starts.
+bool valid_server_list(const std::string& list) {
+    bool any = false;
+    std::size_t start = 0;
+    while (start <= list.size()) {
+        const std::size_t end = std::min(list.find(';', start), list.size());
+        const std::string item = list.substr(start, end - start);
+        start = end + 1;
+        if (item.empty()) {
+            continue;
+        }
+        const auto colon = item.rfind(':');
+        if (colon == 0 || colon == std::string::npos || colon + 1 == item.size() ||
+            item.find_first_of(" \t") != std::string::npos) {
+            return false;
+        }
+        const std::string port = item.substr(colon + 1);
+        if (port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos ||
+            std::stoi(port) < 1 || std::stoi(port) > 65535) {
+            return false;
+        }
+        any = true;
+    }
+    return any;
+}
+
 std::string describe(int status) {
     if (WIFEXITED(status)) {
         return "exited with code " + std::to_string(WEXITSTATUS(status));
@@ -200,9 +227,9 @@ std::variant<LabConfig, std::string> parse_lab(const std::string& text,
     }
     LabConfig lab;
     try {
-        check_keys(
-            j, "",
-            {"domain", "qos_file", "participant_profile", "partitions", "simulator", "services"});
+        check_keys(j, "",
+                   {"domain", "qos_file", "participant_profile", "discovery_server", "partitions",
+                    "simulator", "services"});
         if (j.contains("domain")) {
             lab.domain = static_cast<int>(number_at(j["domain"], "/domain", 0, 232));
         }
@@ -211,6 +238,12 @@ std::variant<LabConfig, std::string> parse_lab(const std::string& text,
         }
         if (j.contains("participant_profile")) {
             lab.participant_profile = string_at(j["participant_profile"], "/participant_profile");
+        }
+        if (j.contains("discovery_server")) {
+            lab.discovery_server = string_at(j["discovery_server"], "/discovery_server");
+            if (!valid_server_list(lab.discovery_server)) {
+                throw LabError{"/discovery_server", "must be ADDR:PORT, several separated by ';'"};
+            }
         }
         if (j.contains("partitions")) {
             lab.partitions = strings_at(j["partitions"], "/partitions");
@@ -316,6 +349,9 @@ int run_up(const UpOptions& o, const std::string& bin_dir, std::ostream& out, st
     }
     if (lab.qos_file) {
         ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", lab.qos_file->c_str(), 1);
+    }
+    if (!lab.discovery_server.empty()) {
+        ::setenv("CFGUARD_DISCOVERY_SERVER", lab.discovery_server.c_str(), 1);
     }
 
     std::vector<Child> children;

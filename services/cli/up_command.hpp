@@ -29,6 +29,9 @@ struct LabConfig {
     int domain = 0;
     std::optional<std::string> qos_file;
     std::string participant_profile;  // empty: the services' default
+    /// Discovery servers for every process (CFGUARD_DISCOVERY_SERVER): "ADDR:PORT", several
+    /// separated by ';'. Empty: simple discovery.
+    std::string discovery_server;
     std::vector<std::string> partitions;
     std::vector<LabService> services;
     /// Simulated vehicles: `cfguard-sim serve` is started first and every cfguard-gateway gets

@@ -16,12 +16,7 @@ extern "C" void on_stop_signal(int) { g_stop.store(true); }
 }  // namespace
 
 void add_service_options(CLI::App& app, ServiceOptions& o) {
-    app.add_option("--domain", o.dds.domain, "DDS domain id (default $CFGUARD_DOMAIN or 0)")
-        ->check(CLI::Range(0, 232));
-    app.add_option("--qos", o.dds.qos_file,
-                   "QoS profile file (default $FASTRTPS_DEFAULT_PROFILES_FILE or "
-                   "config/qos/cfguard.xml)");
-    app.add_option("--partition", o.dds.partitions, "DDS partition; repeatable");
+    add_dds_options(app, o.dds);
     app.add_option("--config", o.config_path,
                    "Config file (config/detectors.json format; default: built-in defaults)")
         ->check(CLI::ExistingFile);

@@ -8,6 +8,7 @@
 
 #include "cfguard/core/config_json.hpp"
 #include "cfguard/dds/dds.hpp"
+#include "dds_options.hpp"
 
 namespace CLI {
 class App;

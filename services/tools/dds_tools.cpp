@@ -394,6 +394,44 @@ std::string joined(const std::set<std::string>& names) {
 
 }  // namespace
 
+int run_discovery_server(const DiscoveryServerOptions& o, std::ostream& out, std::ostream& err,
+                         const std::atomic<bool>& stop) {
+    dds::ParticipantOptions po = o.dds;
+    po.serve_discovery = dds::ParticipantOptions::Server{o.id, o.listen};
+    po.discovery_servers.clear();  // a server of its own, not a client of others
+    po.track_discovery = true;
+    auto p = participant_for(po, "cfguard-discovery", err);
+    if (!p) {
+        return 2;
+    }
+    out << "cfguard discovery-server: server " << o.id << " listening on udp://" << o.listen
+        << "; clients use --discovery-server or CFGUARD_DISCOVERY_SERVER with "
+        << std::string(static_cast<std::size_t>(o.id), ';') << o.listen << std::endl;
+    std::set<std::string> known;
+    const auto start = std::chrono::steady_clock::now();
+    while (!stop.load() &&
+           (o.duration_s <= 0.0 || std::chrono::steady_clock::now() - start <
+                                       std::chrono::duration<double>(o.duration_s))) {
+        const auto names = p->participants();
+        const std::set<std::string> now(names.begin(), names.end());
+        for (const auto& n : now) {
+            if (!known.contains(n)) {
+                out << "cfguard discovery-server: joined: " << n << " (" << now.size()
+                    << " participants)" << std::endl;
+            }
+        }
+        for (const auto& n : known) {
+            if (!now.contains(n)) {
+                out << "cfguard discovery-server: left: " << n << " (" << now.size()
+                    << " participants)" << std::endl;
+            }
+        }
+        known = now;
+        std::this_thread::sleep_for(200ms);
+    }
+    return 0;
+}
+
 int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
                const std::atomic<bool>& stop) {
     dds::ParticipantOptions po = o.dds;

@@ -48,6 +48,19 @@ struct TopicsOptions {
 int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
                const std::atomic<bool>& stop);
 
+struct DiscoveryServerOptions {
+    dds::ParticipantOptions dds;
+    int id = 0;  // the server's position in the clients' lists
+    std::string listen = "127.0.0.1:11811";
+    double duration_s = 0.0;  // 0: until stopped
+};
+
+/// `cfguard discovery-server`: a Fast DDS discovery server (the clients' --discovery-server
+/// or $CFGUARD_DISCOVERY_SERVER) on the QoS file's transports, logging the participants that
+/// join and leave, until stopped (or for duration_s). Exit 2 on a bad address or id.
+int run_discovery_server(const DiscoveryServerOptions& o, std::ostream& out, std::ostream& err,
+                         const std::atomic<bool>& stop);
+
 /// The topic names `cfguard echo` knows, short form first.
 std::optional<std::string> resolve_topic(const std::string& name);
 

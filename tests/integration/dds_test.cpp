@@ -237,6 +237,33 @@ TEST(Dds, BadSettingsAreSentences) {
     EXPECT_NE(std::get<std::string>(w).find("no_such_writer"), std::string::npos);
 }
 
+TEST(Dds, BadDiscoveryServerSettingsAreSentences) {
+    ParticipantOptions o;
+    o.service = "t";
+    o.domain = 45;
+    o.participant_profile = "cfguard_participant_udp";
+    const auto refused = [&](const char* what) {
+        auto p = Participant::create(o);
+        if (!std::holds_alternative<std::string>(p)) {
+            return std::string("accepted");
+        }
+        const std::string e = std::get<std::string>(p);
+        return e.find(what) != std::string::npos ? std::string() : e;
+    };
+    // IP literals only: a host name would be looked up.
+    for (const char* bad : {"[::1]:11811", "300.1.1.1:11811", "127.0.0.1:x"}) {
+        o.discovery_servers = bad;
+        EXPECT_EQ(refused("cannot use the discovery servers"), "") << bad;
+    }
+    o.discovery_servers.clear();
+    o.serve_discovery = ParticipantOptions::Server{256, "127.0.0.1:11811"};
+    EXPECT_EQ(refused("outside 0..255"), "");
+    o.serve_discovery = ParticipantOptions::Server{0, "300.1.1.1:11811"};
+    EXPECT_EQ(refused("cannot listen for discovery"), "");
+    o.serve_discovery = ParticipantOptions::Server{0, ""};
+    EXPECT_EQ(refused("cannot listen for discovery"), "");
+}
+
 /// Threads of this process whose scheduling policy is SCHED_BATCH (/proc: field 41 of stat).
 int batch_threads() {
     int n = 0;

@@ -4,6 +4,8 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -202,6 +204,15 @@ struct DiscoveryLog : fdds::DomainParticipantListener {
                  info.status == fastrtps::rtps::ReaderDiscoveryInfo::REMOVED_READER);
     }
 
+    std::vector<std::string> names() const {
+        const std::lock_guard lock(mutex);
+        std::vector<std::string> out;
+        for (const auto& [prefix, name] : participants) {
+            out.push_back(name.empty() ? prefix : name);
+        }
+        return out;
+    }
+
     std::vector<DiscoveredEndpoint> list() const {
         const std::lock_guard lock(mutex);
         std::vector<DiscoveredEndpoint> out;
@@ -269,6 +280,68 @@ std::vector<DiscoveredEndpoint> Participant::discovered() const {
     return impl_->discovery ? impl_->discovery->list() : std::vector<DiscoveredEndpoint>{};
 }
 
+std::vector<std::string> Participant::participants() const {
+    return impl_->discovery ? impl_->discovery->names() : std::vector<std::string>{};
+}
+
+namespace {
+/// Whether every server of a parsed list is reached over UDPv4: the profiles' only transport
+/// between hosts (an IPv6 address would parse, and never be reached).
+bool all_udpv4(const eprosima::fastdds::rtps::RemoteServerList_t& list) {
+    return std::all_of(list.begin(), list.end(), [](const auto& s) {
+        return !s.metatrafficUnicastLocatorList.empty() &&
+               std::all_of(s.metatrafficUnicastLocatorList.begin(),
+                           s.metatrafficUnicastLocatorList.end(),
+                           [](const auto& l) { return l.kind == LOCATOR_KIND_UDPv4; });
+    });
+}
+
+/// Discovery through servers (a client) or as one: set on the profile's QoS. The address
+/// syntax is the ROS_DISCOVERY_SERVER one, parsed by Fast DDS itself.
+std::optional<std::string> set_discovery(const ParticipantOptions& o, std::string& described,
+                                         fdds::DomainParticipantQos& pq) {
+    namespace rtps = eprosima::fastdds::rtps;
+    auto& d = pq.wire_protocol().builtin.discovery_config;
+    if (o.serve_discovery) {
+        const auto& s = *o.serve_discovery;
+        if (s.id < 0 || s.id > 255) {
+            return "discovery server id " + std::to_string(s.id) + " is outside 0..255";
+        }
+        // The server's own locator, parsed as a one-server list at its id's position.
+        rtps::RemoteServerList_t self;
+        const std::string at = std::string(static_cast<std::size_t>(s.id), ';') + s.listen;
+        if (s.listen.empty() || !rtps::load_environment_server_info(at, self) || self.empty() ||
+            !all_udpv4(self)) {
+            return "cannot listen for discovery on '" + s.listen + "': expected IPv4ADDR:PORT";
+        }
+        d.discoveryProtocol = fastrtps::rtps::DiscoveryProtocol_t::SERVER;
+        pq.wire_protocol().prefix = self.back().guidPrefix;
+        pq.wire_protocol().builtin.metatrafficUnicastLocatorList =
+            self.back().metatrafficUnicastLocatorList;
+        described = "discovery server " + std::to_string(s.id) + " on " + s.listen;
+        return std::nullopt;
+    }
+    std::string servers = o.discovery_servers;
+    if (servers.empty()) {
+        if (const char* e = env("CFGUARD_DISCOVERY_SERVER")) {
+            servers = e;
+        }
+    }
+    if (servers.empty()) {
+        return std::nullopt;
+    }
+    rtps::RemoteServerList_t list;
+    if (!rtps::load_environment_server_info(servers, list) || list.empty() || !all_udpv4(list)) {
+        return "cannot use the discovery servers '" + servers +
+               "': expected IPv4ADDR:PORT (or a host name), several separated by ';'";
+    }
+    d.discoveryProtocol = fastrtps::rtps::DiscoveryProtocol_t::CLIENT;
+    d.m_DiscoveryServers = list;
+    described = "discovery through " + servers;
+    return std::nullopt;
+}
+}  // namespace
+
 std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
     const ParticipantOptions& o) {
     auto impl = std::make_unique<Impl>();
@@ -317,6 +390,10 @@ std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
         return "no participant profile '" + profile + "' in " + impl->qos_file;
     }
     pq.name(impl->name);
+    std::string discovery = "simple discovery";
+    if (auto e = set_discovery(o, discovery, pq)) {
+        return *e;
+    }
     if (o.track_discovery) {
         impl->discovery = std::make_unique<DiscoveryLog>();
         impl->participant = factory->create_participant(impl->domain, pq, impl->discovery.get(),
@@ -344,8 +421,8 @@ std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
         factory->delete_participant(impl->participant);
         return std::string("cannot create the publisher and subscriber");
     }
-    spdlog::info("{}: DDS domain {}, profile {} from {}{}", impl->name, impl->domain, profile,
-                 impl->qos_file, o.partitions.empty() ? "" : ", partitions set");
+    spdlog::info("{}: DDS domain {}, profile {} from {}, {}{}", impl->name, impl->domain, profile,
+                 impl->qos_file, discovery, o.partitions.empty() ? "" : ", partitions set");
     return std::unique_ptr<Participant>(new Participant(std::move(impl)));
 }
 

@@ -47,6 +47,27 @@ TEST(LabFile, DefaultsWhenOnlyServicesAreGiven) {
     EXPECT_TRUE(lab.services[0].args.empty());
 }
 
+TEST(LabFile, DiscoveryServersAreAListOfAddressesAndPorts) {
+    auto r = parse_lab(
+        R"({"discovery_server": "127.0.0.1:11811;10.0.0.2:11812", "services": [{"program": "a"}]})",
+        ".");
+    ASSERT_TRUE(std::holds_alternative<LabConfig>(r)) << std::get<std::string>(r);
+    EXPECT_EQ(std::get<LabConfig>(r).discovery_server, "127.0.0.1:11811;10.0.0.2:11812");
+    // An empty position skips a server id, as in ROS_DISCOVERY_SERVER.
+    EXPECT_EQ(
+        error_of(R"({"discovery_server": ";127.0.0.1:11812", "services": [{"program": "a"}]})"),
+        "");
+    EXPECT_EQ(error_of(R"({"discovery_server": "", "services": [{"program": "a"}]})"),
+              "/discovery_server: must be a non-empty string");
+    for (const char* bad :
+         {"127.0.0.1", "127.0.0.1:", ":11811", "127.0.0.1:70000", "127.0.0.1:11a", "a b:1", ";;"}) {
+        EXPECT_EQ(error_of(std::string(R"({"discovery_server": ")") + bad +
+                           R"(", "services": [{"program": "a"}]})"),
+                  "/discovery_server: must be ADDR:PORT, several separated by ';'")
+            << bad;
+    }
+}
+
 TEST(LabFile, ErrorsNameThePointerAndTheReason) {
     EXPECT_EQ(error_of("[1]"), "not a JSON object");
     EXPECT_EQ(error_of("{}"), "/services: must be a non-empty array");

@@ -55,6 +55,18 @@ struct ParticipantOptions {
     /// Keep the list of the writers and readers this participant discovers
     /// (Participant::discovered(); `cfguard topics`).
     bool track_discovery = false;
+    /// Discover through Fast DDS discovery servers instead of the profile's simple (multicast)
+    /// discovery: "ADDR:PORT", or several separated by ';' where the i-th is the server with
+    /// id i (the ROS_DISCOVERY_SERVER syntax; an empty position skips an id). Empty =
+    /// $CFGUARD_DISCOVERY_SERVER, else the profile's own discovery. The transports stay the
+    /// profile's: the servers must be reachable through them.
+    std::string discovery_servers;
+    /// Be discovery server `id` (0..255), listening on "ADDR:PORT" (`cfguard discovery-server`).
+    struct Server {
+        int id = 0;
+        std::string listen;
+    };
+    std::optional<Server> serve_discovery;
 };
 
 /// A writer or reader of another participant, as discovery announced it.
@@ -152,6 +164,9 @@ public:
     [[nodiscard]] const std::string& qos_file() const;
     /// The remote writers and readers alive now (empty unless options.track_discovery).
     [[nodiscard]] std::vector<DiscoveredEndpoint> discovered() const;
+    /// The remote participants alive now, by name (or GUID prefix when unnamed); empty unless
+    /// options.track_discovery.
+    [[nodiscard]] std::vector<std::string> participants() const;
 
     struct Impl;
 
