@@ -304,6 +304,14 @@ std::variant<LabConfig, std::string> parse_lab(const std::string& text,
             svc.name = s.contains("name") ? string_at(s["name"], at + "/name") : svc.program;
             if (s.contains("args")) {
                 svc.args = strings_at(s["args"], at + "/args");
+                // "{lab}" stands for the lab file's directory, so that a lab names its own
+                // files wherever it is started from.
+                for (auto& a : svc.args) {
+                    for (auto pos = a.find("{lab}"); pos != std::string::npos;
+                         pos = a.find("{lab}", pos + base_dir.size())) {
+                        a.replace(pos, 5, base_dir);
+                    }
+                }
             }
             if (s.contains("restart")) {
                 const std::string r = string_at(s["restart"], at + "/restart");

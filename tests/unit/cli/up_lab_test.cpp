@@ -33,6 +33,9 @@ TEST(LabFile, TheShippedDemoLabParses) {
     EXPECT_EQ(lab.vehicles[1].scenario, CFGUARD_SOURCE_DIR "/config/scenarios/noise-hover.json");
     ASSERT_EQ(lab.services.size(), 5u);
     EXPECT_EQ(lab.services[4].program, "cfguard-gateway");
+    // {lab}: the lab file's directory.
+    EXPECT_EQ(lab.services[3].args, (std::vector<std::string>{"--config", CFGUARD_SOURCE_DIR
+                                                              "/config/arbiter-sim.json"}));
     EXPECT_EQ(lab.services[4].restart, RestartPolicy::kOnFailure);
     EXPECT_EQ(lab.sim_port, 19850);
 }
