@@ -24,6 +24,18 @@ va=cfmha$$
 vb=cfmhb$$
 net=10.213.77
 teardown() {
+    # `ip netns exec` forks: the pids this script holds are ip's, so the services are found
+    # by namespace (and are stopped before their namespace goes away).
+    for ns in "$a" "$b"; do
+        ip netns pids "$ns" 2>/dev/null | xargs -r kill 2>/dev/null || true
+    done
+    for _ in $(seq 50); do
+        [[ -z $(ip netns pids "$a" 2>/dev/null; ip netns pids "$b" 2>/dev/null) ]] && break
+        sleep 0.1
+    done
+    for ns in "$a" "$b"; do
+        ip netns pids "$ns" 2>/dev/null | xargs -r kill -9 2>/dev/null || true
+    done
     cleanup
     ip netns del "$a" 2>/dev/null || true
     ip netns del "$b" 2>/dev/null || true
