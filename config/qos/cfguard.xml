@@ -49,7 +49,9 @@
       </rtps>
     </participant>
 
-    <!-- telemetry/state, 100 Hz: the latest is what matters -->
+    <!-- telemetry/state, 100 Hz: the latest is what matters. No deadline here: at 100 Hz per
+         vehicle its per-sample timer costs a quarter of a core at 50 vehicles (the link's
+         deadline below finds a silent vehicle instead). -->
     <data_writer profile_name="state_writer">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos><resourceLimitsQos><max_samples>4096</max_samples><max_instances>4096</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>
       <qos>
@@ -113,12 +115,16 @@
       </qos>
     </data_reader>
 
-    <!-- telemetry/link, 2 Hz -->
+    <!-- telemetry/link, 2 Hz per vehicle whether connected or not. The 2 s deadline, per
+         vehicle (instance), is how a reader sees a vehicle's gateway fall silent (a dead
+         gateway, a broken network); a lost radio link is a sample saying so. A writer must
+         offer the deadline (or a shorter one) to be matched. -->
     <data_writer profile_name="link_writer">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos><resourceLimitsQos><max_samples>4096</max_samples><max_instances>4096</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>2</sec><nanosec>0</nanosec></period></deadline>
       </qos>
     </data_writer>
     <data_reader profile_name="link_reader">
@@ -126,6 +132,7 @@
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>2</sec><nanosec>0</nanosec></period></deadline>
       </qos>
     </data_reader>
 

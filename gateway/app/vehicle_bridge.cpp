@@ -483,6 +483,9 @@ void VehicleBridge::run(const std::atomic<bool>& stop) {
             publish_link(false);
             for (int i = 0; i < 10 && !stop.load(); ++i) {
                 std::this_thread::sleep_for(100ms);  // retry once a second
+                if (std::chrono::steady_clock::now() - last_link_publish_ >= kLinkPublishPeriod) {
+                    publish_link(false);  // still 2 Hz: silence on the link means the gateway
+                }
             }
             continue;
         }

@@ -154,6 +154,9 @@ struct VehicleView {
     bool flew = false;
     bool flying = false;
     std::optional<std::int64_t> landed_t_us;
+    bool silent = false;  // no link status within the profile's deadline
+    bool link_up = true;  // the gateway's radio link to it
+    int silences = 0;
     std::int64_t t_us = 0;
     float z = 0.0f;
     std::map<std::string, bool> faults;  // kind → active
@@ -200,6 +203,28 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                                             v.flew = v.flew || s.flying();
                                             v.flying = s.flying();
                                         });
+    // The gateway's link status: a lost radio link says so; a vehicle whose gateway falls
+    // silent misses the link profile's deadline.
+    auto links = p->reader<msg::LinkStatus>(
+        dds::topic::kLink, "link_reader",
+        [&](msg::LinkStatus&& l, const dds::SampleMeta&) {
+            std::lock_guard lock(m);
+            VehicleView& v = vehicles[l.vehicle().c_str()];
+            if (v.link_up && !l.connected()) {
+                v.timeline.push_back({v.t_us, "radio link lost"});
+            }
+            v.link_up = l.connected();
+        },
+        {},
+        [&](const std::string& vehicle, bool silent) {
+            std::lock_guard lock(m);
+            VehicleView& v = vehicles[vehicle];
+            v.silent = silent;
+            v.silences += silent ? 1 : 0;
+            v.timeline.push_back({v.t_us, silent ? "gateway silent (no link status within the "
+                                                   "deadline)"
+                                                 : "gateway heard again"});
+        });
     auto faults = p->reader<msg::FaultEvent>(
         dds::topic::kFault, "fault_reader", [&](msg::FaultEvent&& f, const dds::SampleMeta&) {
             std::lock_guard lock(m);
@@ -249,8 +274,9 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                          (t2a >= 0 ? fmt(", telemetry to ack %.1f ms", t2a) : "")});
             }
         });
-    for (const auto* e : {std::get_if<std::string>(&states), std::get_if<std::string>(&faults),
-                          std::get_if<std::string>(&commands), std::get_if<std::string>(&acks)}) {
+    for (const auto* e : {std::get_if<std::string>(&states), std::get_if<std::string>(&links),
+                          std::get_if<std::string>(&faults), std::get_if<std::string>(&commands),
+                          std::get_if<std::string>(&acks)}) {
         if (e != nullptr) {
             err << "cfguard watch: " << *e << '\n';
             return 1;
@@ -275,11 +301,16 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                     }
                 }
                 char line[200];
-                std::snprintf(
-                    line, sizeof line, "%6.1f s  %-11s %-9s z %5.2f m  faults %-14s action %s (%s)",
-                    t, name.c_str(), v.landed_t_us ? "landed" : (v.flying ? "flying" : "ground"),
-                    static_cast<double>(v.z), active.empty() ? "-" : active.c_str(),
-                    v.action.c_str(), v.phase.c_str());
+                std::snprintf(line, sizeof line,
+                              "%6.1f s  %-11s %-9s z %5.2f m  faults %-14s action %s (%s)", t,
+                              name.c_str(),
+                              v.silent        ? "SILENT"
+                              : !v.link_up    ? "no-link"
+                              : v.landed_t_us ? "landed"
+                              : v.flying      ? "flying"
+                                              : "ground",
+                              static_cast<double>(v.z), active.empty() ? "-" : active.c_str(),
+                              v.action.c_str(), v.phase.c_str());
                 out << line << '\n';
             }
             out.flush();
@@ -290,6 +321,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
     }
     // Stop the readers before reading what they filled.
     states = std::string();
+    links = std::string();
     faults = std::string();
     commands = std::string();
     acks = std::string();
@@ -309,6 +341,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                   {"landed", v.landed_t_us.has_value()},
                   {"faults", v.fault_kinds_seen},
                   {"actions", v.actions},
+                  {"silences", v.silences},
                   {"detect_to_override_sent_ms", v.detect_to_sent_ms},
                   {"telemetry_to_ack_ms", v.telemetry_to_acked_ms}};
         if (v.landed_t_us) {

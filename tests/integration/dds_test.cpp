@@ -155,6 +155,54 @@ TEST(Dds, ManyVehiclesAreManyInstancesNotTen) {
     EXPECT_EQ(pub->counters().write_failures.load(), 0u);
 }
 
+TEST(Dds, AVehicleThatFallsSilentIsReportedOnceAndSoIsItsReturn) {
+    // The link profiles' 2 s deadline is per vehicle: b stops for 3 s while a goes on at 5 Hz.
+    auto pub = make("test-pub", 72);
+    auto sub = make("test-sub", 72);
+    ASSERT_TRUE(pub && sub);
+    std::mutex m;
+    std::vector<std::pair<std::string, bool>> events;
+    auto reader = must(sub->reader<msg::LinkStatus>(
+        topic::kLink, "link_reader", [](msg::LinkStatus&&, const SampleMeta&) {}, {},
+        [&](const std::string& vehicle, bool silent) {
+            const std::lock_guard l(m);
+            events.emplace_back(vehicle, silent);
+        }));
+    auto writer = must(pub->writer<msg::LinkStatus>(topic::kLink, "link_writer"));
+    ASSERT_TRUE(reader && writer);
+    ASSERT_TRUE(wait_matched(*writer, *reader));
+    const auto run = [&](std::chrono::milliseconds for_how_long, bool with_b) {
+        const auto end = std::chrono::steady_clock::now() + for_how_long;
+        while (std::chrono::steady_clock::now() < end) {
+            for (const char* v : {"a", "b"}) {
+                if (with_b || std::string(v) == "a") {
+                    msg::LinkStatus s;
+                    s.vehicle(v);
+                    s.connected(true);
+                    ASSERT_TRUE(writer->write(s));
+                }
+            }
+            std::this_thread::sleep_for(200ms);
+        }
+    };
+    run(600ms, true);
+    {
+        const std::lock_guard l(m);
+        EXPECT_TRUE(events.empty()) << "both at 5 Hz: nobody is silent";
+    }
+    run(4500ms, false);  // two deadline periods and more: still one report
+    {
+        const std::lock_guard l(m);
+        ASSERT_EQ(events.size(), 1u);
+        EXPECT_EQ(events[0], (std::pair<std::string, bool>{"b", true}));
+    }
+    run(600ms, true);
+    const std::lock_guard l(m);
+    ASSERT_EQ(events.size(), 2u);
+    EXPECT_EQ(events[1], (std::pair<std::string, bool>{"b", false}));
+    EXPECT_GE(sub->counters().deadline_missed.load(), 2u) << "every period is still counted";
+}
+
 TEST(Dds, AQosMismatchIsCountedNotSilent) {
     auto pub = make("test-pub", 43);
     auto sub = make("test-sub", 43);

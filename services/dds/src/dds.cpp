@@ -521,6 +521,55 @@ struct Reader<T>::Impl : fdds::DataReaderListener {
     std::string service;
     Callback callback;
     LivelinessCallback on_liveliness;
+    SilenceCallback on_silence;
+    std::int64_t deadline_ms = 0;  // the profile's, 0 when infinite
+    // The deadline fires on a timer thread, data arrives on another. Fast DDS 2.9 cannot give a
+    // reader an instance's key (get_key_value is unsupported), so the samples name them.
+    std::mutex instances_mutex;
+    struct Instance {
+        std::string vehicle;
+        std::optional<std::chrono::steady_clock::time_point> silent_since;
+    };
+    std::map<Handle, Instance> instances;
+
+    static constexpr bool kKeyed = requires(const T& s) { s.vehicle(); };
+
+    struct Return {
+        std::string vehicle;
+        std::int64_t silent_ms;
+    };
+    /// Notes the sample's instance; a vehicle back from a silence is returned, to be reported
+    /// once its sample has been delivered.
+    std::optional<Return> seen(const T& sample, const fdds::SampleInfo& info) {
+        if constexpr (kKeyed) {
+            if (deadline_ms == 0) {
+                return std::nullopt;
+            }
+            const std::lock_guard lock(instances_mutex);
+            auto [it, inserted] = instances.try_emplace(handle_of(info.instance_handle));
+            if (inserted) {
+                it->second.vehicle = sample.vehicle().c_str();
+            }
+            if (!it->second.silent_since) {
+                return std::nullopt;
+            }
+            const auto was = std::chrono::steady_clock::now() - *it->second.silent_since;
+            it->second.silent_since.reset();
+            return Return{
+                it->second.vehicle,
+                std::chrono::duration_cast<std::chrono::milliseconds>(was).count() + deadline_ms};
+        } else {
+            return std::nullopt;
+        }
+    }
+
+    void report_back(const Return& r) {
+        spdlog::info("{}: {} back on {} after {} ms of silence", service, r.vehicle, topic,
+                     r.silent_ms);
+        if (on_silence) {
+            on_silence(r.vehicle, false);
+        }
+    }
 
     void on_data_available(fdds::DataReader* r) override {
         T sample;
@@ -529,11 +578,15 @@ struct Reader<T>::Impl : fdds::DataReaderListener {
             if (!info.valid_data) {
                 continue;  // an instance state change: meaning travels in fields, not disposes
             }
+            const auto returned = seen(sample, info);
             const auto ts = info.source_timestamp;
             callback(std::move(sample),
                      SampleMeta{handle_of(info.publication_handle),
                                 static_cast<std::int64_t>(ts.seconds()) * 1000000000 +
                                     static_cast<std::int64_t>(ts.nanosec())});
+            if (returned) {
+                report_back(*returned);
+            }
             sample = T{};
         }
     }
@@ -546,8 +599,24 @@ struct Reader<T>::Impl : fdds::DataReaderListener {
             service, topic, s.last_policy_id);
     }
     void on_requested_deadline_missed(fdds::DataReader*,
-                                      const fdds::RequestedDeadlineMissedStatus&) override {
+                                      const fdds::RequestedDeadlineMissedStatus& s) override {
         ++counters->deadline_missed;
+        if constexpr (kKeyed) {
+            std::string id;
+            {
+                const std::lock_guard lock(instances_mutex);
+                const auto it = instances.find(handle_of(s.last_instance_handle));
+                if (it == instances.end() || it->second.silent_since) {
+                    return;  // unknown, or still silent: the deadline fires every period
+                }
+                it->second.silent_since = std::chrono::steady_clock::now();
+                id = it->second.vehicle;
+            }
+            spdlog::warn("{}: {} silent on {}: nothing for {} ms", service, id, topic, deadline_ms);
+            if (on_silence) {
+                on_silence(id, true);
+            }
+        }
     }
     void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override {
         ++counters->liveliness_changed;
@@ -582,7 +651,8 @@ int Reader<T>::matched() const {
 template <class T>
 std::variant<std::unique_ptr<Reader<T>>, std::string> Participant::reader(
     const std::string& topic, const std::string& profile, typename Reader<T>::Callback cb,
-    typename Reader<T>::LivelinessCallback on_liveliness) {
+    typename Reader<T>::LivelinessCallback on_liveliness,
+    typename Reader<T>::SilenceCallback on_silence) {
     auto t = impl_->topic_for<T>(topic);
     if (auto* e = std::get_if<std::string>(&t)) {
         return *e;
@@ -594,10 +664,14 @@ std::variant<std::unique_ptr<Reader<T>>, std::string> Participant::reader(
     r->service = impl_->name;
     r->callback = std::move(cb);
     r->on_liveliness = std::move(on_liveliness);
+    r->on_silence = std::move(on_silence);
     fdds::DataReaderQos q;
     if (impl_->subscriber->get_datareader_qos_from_profile(profile, q) !=
         ReturnCode_t::RETCODE_OK) {
         return "no data-reader profile '" + profile + "' in " + impl_->qos_file;
+    }
+    if (const auto& d = q.deadline().period; d != fastrtps::c_TimeInfinite) {
+        r->deadline_ms = static_cast<std::int64_t>(d.seconds) * 1000 + d.nanosec / 1000000;
     }
     r->reader = impl_->subscriber->create_datareader(std::get<fdds::Topic*>(t), q, r.get(),
                                                      fdds::StatusMask::all());
@@ -648,7 +722,8 @@ bool from_cdr(const std::uint8_t* data, std::size_t size, T& sample) {
     Participant::writer<msg::T>(const std::string&, const std::string&);                          \
     template std::variant<std::unique_ptr<Reader<msg::T>>, std::string>                           \
     Participant::reader<msg::T>(const std::string&, const std::string&, Reader<msg::T>::Callback, \
-                                Reader<msg::T>::LivelinessCallback);
+                                Reader<msg::T>::LivelinessCallback,                               \
+                                Reader<msg::T>::SilenceCallback);
 CFGUARD_INSTANTIATE(State)
 CFGUARD_INSTANTIATE(InnovationBatch)
 CFGUARD_INSTANTIATE(ImuBatch)

@@ -127,6 +127,9 @@ public:
     /// Called from a DDS thread for every valid sample.
     using Callback = std::function<void(T&&, const SampleMeta&)>;
     using LivelinessCallback = std::function<void(const LivelinessChange&)>;
+    /// A vehicle (the sample's key) fell silent: no sample within the profile's deadline
+    /// (silent = true, once per silence), or its first sample after one (false). Logged too.
+    using SilenceCallback = std::function<void(const std::string& vehicle, bool silent)>;
     ~Reader();
     Reader(const Reader&) = delete;
     Reader& operator=(const Reader&) = delete;
@@ -156,7 +159,8 @@ public:
     template <class T>
     std::variant<std::unique_ptr<Reader<T>>, std::string> reader(
         const std::string& topic, const std::string& profile, typename Reader<T>::Callback cb,
-        typename Reader<T>::LivelinessCallback on_liveliness = {});
+        typename Reader<T>::LivelinessCallback on_liveliness = {},
+        typename Reader<T>::SilenceCallback on_silence = {});
 
     [[nodiscard]] const std::string& name() const;
     [[nodiscard]] int domain() const;
