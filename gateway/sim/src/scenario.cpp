@@ -279,9 +279,10 @@ ScenarioResult parse_scenario(std::string_view text) {
     }
     JsonReader r;
     Scenario s;
-    if (r.object(*doc, "",
-                 {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks",
-                  "faults", "description", "strategy", "base_thrust", "descent_timeout_ms"})) {
+    if (r.object(
+            *doc, "",
+            {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks", "faults",
+             "description", "strategy", "base_thrust", "descent_timeout_ms", "occlusion"})) {
         r.name(*doc, "", "vehicle", s.vehicle, false);
         if (s.vehicle.size() > 11) {
             r.fail("/vehicle", "must be at most 11 characters (the DDS key bound)");
@@ -316,6 +317,25 @@ ScenarioResult parse_scenario(std::string_view text) {
             r.object(*it, "/imu", {"acc_noise_mps2", "gyro_noise_dps"})) {
             r.number(*it, "/imu", "acc_noise_mps2", s.imu.acc_noise_mps2, 0.0, 100.0);
             r.number(*it, "/imu", "gyro_noise_dps", s.imu.gyro_noise_dps, 0.0, 1000.0);
+        }
+        if (const auto it = doc->find("occlusion");
+            it != doc->end() && r.ok() && r.object(*it, "/occlusion", {"min_height_m", "area_m"})) {
+            r.number(*it, "/occlusion", "min_height_m", s.occlusion.min_height_m, 0.0, 100.0);
+            if (const auto a = it->find("area_m"); a != it->end()) {
+                std::array<double, 4> box{};
+                bool good = a->is_array() && a->size() == 4;
+                for (std::size_t i = 0; good && i < 4; ++i) {
+                    good = (*a)[i].is_number() && std::isfinite((*a)[i].get<double>());
+                    box[i] = good ? (*a)[i].get<double>() : 0.0;
+                }
+                if (!good || box[0] >= box[1] || box[2] >= box[3]) {
+                    r.fail("/occlusion/area_m",
+                           "must be [x min, x max, y min, y max] in metres, each min below its "
+                           "max");
+                } else {
+                    s.occlusion.area = box;
+                }
+            }
         }
         if (const auto it = doc->find("faults"); it != doc->end() && r.ok()) {
             if (!it->is_array()) {

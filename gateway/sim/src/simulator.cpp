@@ -359,7 +359,8 @@ bool Simulator::fault_active(FaultInjection::Type type, double t_s, double* k,
 
 void Simulator::lighthouse_result(std::ostream* telemetry) {
     const double t_s = static_cast<double>(t_us_) / 1e6;
-    if (fault_active(FaultInjection::Type::kLighthouseOutage, t_s, nullptr)) {
+    if (fault_active(FaultInjection::Type::kLighthouseOutage, t_s, nullptr) ||
+        scenario_.occlusion.blocks(quad_.state().pos_m)) {
         return;
     }
     double k = 0.0;

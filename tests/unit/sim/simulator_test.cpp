@@ -276,3 +276,74 @@ TEST(Strategies, APositionDescentToTheFloorArrivesAtThePositionLoopsLimit) {
 
 }  // namespace
 }  // namespace cfguard::gateway::sim
+
+namespace cfguard::gateway::sim {
+namespace {
+
+/// Flies `s` and returns, for every tick that produced sweep updates, the true position then.
+std::vector<Eigen::Vector3d> positions_with_sweeps(const Scenario& s, double until_s) {
+    Simulator sim(s, s.seed);
+    std::ostringstream telemetry;
+    std::vector<Eigen::Vector3d> seen;
+    std::size_t read = 0;
+    while (sim.t_us() < static_cast<std::int64_t>(until_s * 1e6)) {
+        sim.step(&telemetry, nullptr);
+        const std::string text = telemetry.str();
+        if (text.find("\"channel\":\"sweep\"", read) != std::string::npos) {
+            seen.push_back(sim.quadrotor().state().pos_m);
+        }
+        read = text.size();
+    }
+    return seen;
+}
+
+TEST(Occlusion, NoSweepsBelowTheMinimumHeight) {
+    Scenario s = load("hover.json");  // 1 m, taken off from the floor
+    s.occlusion.min_height_m = 0.5;
+    const auto seen = positions_with_sweeps(s, 8.0);
+    ASSERT_GT(seen.size(), 200u) << "sweeps in the hover above 0.5 m (about 50 a second)";
+    for (const auto& p : seen) {
+        ASSERT_GE(p.z(), 0.5) << "a sweep at z " << p.z();
+    }
+    // Without occlusion the deck sees the stations from the floor on.
+    Scenario open = load("hover.json");
+    const auto all = positions_with_sweeps(open, 8.0);
+    EXPECT_LT(std::min_element(all.begin(), all.end(),
+                               [](const auto& a, const auto& b) { return a.z() < b.z(); })
+                  ->z(),
+              0.1);
+}
+
+TEST(Occlusion, NoSweepsOutsideTheArea) {
+    // The 1.4 m circle at 1 m/s, its area cut at x = 0.7 m: every lap leaves it for a while.
+    Scenario s = load("thesis-5.3-circle-1ms.json");
+    s.faults.clear();
+    s.occlusion.area = std::array<double, 4>{-5.0, 0.7, -5.0, 5.0};
+    const auto seen = positions_with_sweeps(s, 20.0);
+    ASSERT_FALSE(seen.empty());
+    for (const auto& p : seen) {
+        ASSERT_LE(p.x(), 0.7) << "a sweep at x " << p.x();
+    }
+    const auto beyond =
+        std::count_if(seen.begin(), seen.end(), [](const auto& p) { return p.x() > 0.6; });
+    EXPECT_GT(beyond, 0) << "sweeps right up to the edge";
+}
+
+TEST(Occlusion, ScenarioErrorsNameTheKey) {
+    const auto error = [](const char* occlusion) {
+        return parse_scenario(std::string(R"({"occlusion": )") + occlusion + "}").error.pointer;
+    };
+    EXPECT_EQ(error(R"({"area_m": [1, 0, -1, 1]})"), "/occlusion/area_m");
+    EXPECT_EQ(error(R"({"area_m": [0, 1, -1]})"), "/occlusion/area_m");
+    EXPECT_EQ(error(R"({"area_m": [0, 1, -1, "x"]})"), "/occlusion/area_m");
+    EXPECT_EQ(error(R"({"min_height_m": -1})"), "/occlusion/min_height_m");
+    EXPECT_EQ(error(R"({"height": 1})"), "/occlusion/height");
+    const auto ok =
+        parse_scenario(R"({"occlusion": {"min_height_m": 0.2, "area_m": [-2, 2, -1, 1]}})");
+    ASSERT_TRUE(ok.scenario) << ok.error.pointer << " " << ok.error.reason;
+    EXPECT_DOUBLE_EQ(ok.scenario->occlusion.min_height_m, 0.2);
+    EXPECT_EQ(ok.scenario->occlusion.area, (std::array<double, 4>{-2, 2, -1, 1}));
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::sim

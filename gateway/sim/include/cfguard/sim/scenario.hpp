@@ -69,6 +69,22 @@ inline constexpr std::array<std::string_view, 9> kFaultInjectionNames{
     "unbalance", "motor_failure", "deck_detach",   "sweep_noise",   "lighthouse_outage",
     "override",  "tumble",        "heading_noise", "partial_outage"};
 
+/// Where the lab blocks the base stations' light (off by default): below min_height_m (the
+/// furniture and the floor's edge around the area), or outside the area box (the edges of what
+/// both stations see). An occluded deck gets no sweep at all, as in a total outage.
+struct Occlusion {
+    double min_height_m = 0.0;                  // 0: no floor occlusion
+    std::optional<std::array<double, 4>> area;  // x min, x max, y min, y max (m)
+
+    [[nodiscard]] bool blocks(const Eigen::Vector3d& pos_m) const {
+        if (pos_m.z() < min_height_m) {
+            return true;
+        }
+        return area && (pos_m.x() < (*area)[0] || pos_m.x() > (*area)[1] ||
+                        pos_m.y() < (*area)[2] || pos_m.y() > (*area)[3]);
+    }
+};
+
 struct Scenario {
     std::string vehicle = "cf1";
     double duration_s = 60.0;
@@ -76,6 +92,7 @@ struct Scenario {
     TrajectoryConfig trajectory;
     ImuParams imu;
     int decks = 2;  // one-wire decks at boot
+    Occlusion occlusion;
     /// How the supervisor executes overrides without a plan of their own (thesis 4.3), and the
     /// vehicle's constants for every strategy (base thrust in this simulator's units).
     core::StrategyConfig strategy;
