@@ -279,10 +279,10 @@ ScenarioResult parse_scenario(std::string_view text) {
     }
     JsonReader r;
     Scenario s;
-    if (r.object(
-            *doc, "",
-            {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks", "faults",
-             "description", "strategy", "base_thrust", "descent_timeout_ms", "occlusion"})) {
+    if (r.object(*doc, "",
+                 {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks",
+                  "faults", "description", "strategy", "base_thrust", "descent_timeout_ms",
+                  "occlusion", "basestations"})) {
         r.name(*doc, "", "vehicle", s.vehicle, false);
         if (s.vehicle.size() > 11) {
             r.fail("/vehicle", "must be at most 11 characters (the DDS key bound)");
@@ -317,6 +317,30 @@ ScenarioResult parse_scenario(std::string_view text) {
             r.object(*it, "/imu", {"acc_noise_mps2", "gyro_noise_dps"})) {
             r.number(*it, "/imu", "acc_noise_mps2", s.imu.acc_noise_mps2, 0.0, 100.0);
             r.number(*it, "/imu", "gyro_noise_dps", s.imu.gyro_noise_dps, 0.0, 1000.0);
+        }
+        if (const auto it = doc->find("basestations"); it != doc->end() && r.ok()) {
+            if (!it->is_array() || it->size() != 2) {
+                r.fail("/basestations",
+                       "expected an array of the two stations, got " + core::describe_json(*it));
+            }
+            for (std::size_t i = 0; i < 2 && r.ok(); ++i) {
+                const std::string ptr = "/basestations/" + std::to_string(i);
+                const json& st = (*it)[i];
+                StationPlacement p;
+                if (!r.object(st, ptr, {"pos_m", "target_m"}) || !r.require(st, ptr, "pos_m") ||
+                    !r.require(st, ptr, "target_m") ||
+                    !vec3(r, st["pos_m"], ptr + "/pos_m", p.pos_m) ||
+                    !vec3(r, st["target_m"], ptr + "/target_m", p.target_m)) {
+                    break;
+                }
+                if ((p.target_m - p.pos_m).head<2>().norm() < 0.1) {
+                    r.fail(ptr + "/target_m",
+                           "must be at least 0.1 m away horizontally: a station is aimed across "
+                           "the area, not straight down");
+                    break;
+                }
+                s.basestations[i] = p;
+            }
         }
         if (const auto it = doc->find("occlusion");
             it != doc->end() && r.ok() && r.object(*it, "/occlusion", {"min_height_m", "area_m"})) {

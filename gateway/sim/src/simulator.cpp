@@ -36,9 +36,8 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed)
       quad_(params_for(scenario)),
       imu_(scenario.imu, seed),
       ekf_(Eigen::Vector3d::Zero()),
-      // Two stations in opposite corners of a 4 m x 4 m area, 2.6 m up, aimed at its centre.
-      stations_{looking_at({-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5}),
-                looking_at({2.0, 2.0, 2.6}, {0.0, 0.0, 0.5})},
+      stations_{looking_at(scenario.basestations[0].pos_m, scenario.basestations[0].target_m),
+                looking_at(scenario.basestations[1].pos_m, scenario.basestations[1].target_m)},
       lighthouse_rng_(seed ^ 0x9e3779b97f4a7c15ULL),
       decks_(scenario.decks),
       fault_applied_(scenario.faults.size(), false),

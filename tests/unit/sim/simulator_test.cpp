@@ -347,3 +347,61 @@ TEST(Occlusion, ScenarioErrorsNameTheKey) {
 
 }  // namespace
 }  // namespace cfguard::gateway::sim
+
+namespace cfguard::gateway::sim {
+namespace {
+
+/// How many sweep updates of each base station a flight of `s` gives in its first seconds.
+std::array<int, 2> sweeps_per_station(const Scenario& s, double until_s) {
+    Simulator sim(s, s.seed);
+    std::ostringstream telemetry;
+    while (sim.t_us() < static_cast<std::int64_t>(until_s * 1e6)) {
+        sim.step(&telemetry, nullptr);
+    }
+    std::array<int, 2> n{};
+    std::istringstream lines(telemetry.str());
+    for (std::string line; std::getline(lines, line);) {
+        if (line.find("\"channel\":\"sweep\"") == std::string::npos) {
+            continue;
+        }
+        n[line.find("\"basestation\":1") != std::string::npos ? 1 : 0]++;
+    }
+    return n;
+}
+
+TEST(LighthouseScenario, TheStationsAreWhereTheScenarioPutsThem) {
+    const Scenario s = load("hover.json");
+    const auto both = sweeps_per_station(s, 6.0);
+    EXPECT_GT(both[0], 100);
+    EXPECT_GT(both[1], 100);
+    // Station 1 moved above (1, 0) and aimed away, to +x: the hover at the origin is behind its
+    // rotor (the vector to it makes an obtuse angle with the rotor axis), so it sees nothing.
+    Scenario moved = s;
+    moved.basestations[1] = {{1.0, 0.0, 2.6}, {5.0, 0.0, 0.5}};
+    const auto one = sweeps_per_station(moved, 6.0);
+    EXPECT_GT(one[0], 100);
+    EXPECT_EQ(one[1], 0);
+}
+
+TEST(LighthouseScenario, StationErrorsNameTheKey) {
+    const auto error = [](const char* stations) {
+        return parse_scenario(std::string(R"({"basestations": )") + stations + "}").error.pointer;
+    };
+    EXPECT_EQ(error(R"([{"pos_m": [0, 0, 2], "target_m": [1, 1, 0]}])"), "/basestations");
+    EXPECT_EQ(error(R"([{"pos_m": [0, 0, 2]}, {"pos_m": [1, 1, 2], "target_m": [0, 0, 0]}])"),
+              "/basestations/0/target_m");
+    EXPECT_EQ(error(R"([{"pos_m": [0, 0], "target_m": [1, 1, 0]},)"
+                    R"( {"pos_m": [1, 1, 2], "target_m": [0, 0, 0]}])"),
+              "/basestations/0/pos_m");
+    EXPECT_EQ(error(R"([{"pos_m": [0, 0, 2], "target_m": [0, 0.05, 0]},)"
+                    R"( {"pos_m": [1, 1, 2], "target_m": [0, 0, 0]}])"),
+              "/basestations/0/target_m");
+    const auto ok =
+        parse_scenario(R"({"basestations": [{"pos_m": [-3, 0, 2], "target_m": [0, 0, 1]},)"
+                       R"( {"pos_m": [3, 0.5, 2.2], "target_m": [0, 0, 1]}]})");
+    ASSERT_TRUE(ok.scenario) << ok.error.pointer << " " << ok.error.reason;
+    EXPECT_EQ(ok.scenario->basestations[1].pos_m, Eigen::Vector3d(3, 0.5, 2.2));
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::sim

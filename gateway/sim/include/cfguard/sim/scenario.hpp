@@ -85,6 +85,13 @@ struct Occlusion {
     }
 };
 
+/// A Lighthouse V2 base station as a scenario places it: where it is and the point its rotor
+/// axis goes through.
+struct StationPlacement {
+    Eigen::Vector3d pos_m;
+    Eigen::Vector3d target_m;
+};
+
 struct Scenario {
     std::string vehicle = "cf1";
     double duration_s = 60.0;
@@ -92,6 +99,9 @@ struct Scenario {
     TrajectoryConfig trajectory;
     ImuParams imu;
     int decks = 2;  // one-wire decks at boot
+    /// Two stations in opposite corners of a 4 m x 4 m area, 2.6 m up, aimed at its centre.
+    std::array<StationPlacement, 2> basestations{
+        {{{-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5}}, {{2.0, 2.0, 2.6}, {0.0, 0.0, 0.5}}}};
     Occlusion occlusion;
     /// How the supervisor executes overrides without a plan of their own (thesis 4.3), and the
     /// vehicle's constants for every strategy (base thrust in this simulator's units).
