@@ -61,12 +61,22 @@ if(CFGUARD_BUILD_GATEWAY)
             -DDURATION=10 -DOUT=${out}/sim_hover -DCFGUARD=$<TARGET_FILE:cfguard>
             -DSUBCOMMAND=detect "-DMATCH=^$"
             -P ${CMAKE_CURRENT_SOURCE_DIR}/sim_then.cmake)
+  # A user module's heartbeat that stops at 8 s: the 500 ms watchdog rule fires at 8.5 s.
+  add_test(NAME replay.sim_user_check_stop_through_detect
+    COMMAND ${CMAKE_COMMAND} -DSIM=$<TARGET_FILE:cfguard-sim>
+            -DSCENARIO=${PROJECT_SOURCE_DIR}/config/scenarios/user-check-stop-hover.json
+            -DDURATION=12 -DOUT=${out}/sim_user -DCFGUARD=$<TARGET_FILE:cfguard>
+            -DSUBCOMMAND=detect
+            "-DARGS=--config;${PROJECT_SOURCE_DIR}/tests/fixtures/detect/user-watchdog.json"
+            "-DMATCH=\\{\"t_us\":8500000,\"vehicle\":\"cf1\",\"detector\":\"user\",\"channel\":\"alive\",\"event\":\"fault\",\"kind\":\"user\",\"active\":true"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/sim_then.cmake)
   add_test(NAME replay.sim_bad_scenario_exits_2
     COMMAND sh -c "\"$0\" run --scenario \"$1\" --out \"$2\"; test $? -eq 2"
             $<TARGET_FILE:cfguard-sim> ${PROJECT_SOURCE_DIR}/tests/fixtures/detect/README.md
             ${out}/sim_bad)
   set_tests_properties(replay.sim_nominal_flight_through_unbalance replay.sim_hover_through_detect
-                       replay.sim_bad_scenario_exits_2 PROPERTIES LABELS replay TIMEOUT 120)
+                       replay.sim_user_check_stop_through_detect replay.sim_bad_scenario_exits_2
+                       PROPERTIES LABELS replay TIMEOUT 120)
 endif()
 
 if(CFGUARD_BUILD_GATEWAY)

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 # cmake -DSIM=cfguard-sim -DSCENARIO=f.json -DDURATION=s -DOUT=dir -DCFGUARD=cfguard
-#       -DSUBCOMMAND=unbalance -DMATCH=regex -P sim_then.cmake
-# Flies a scenario with cfguard-sim, then runs `cfguard SUBCOMMAND` on its telemetry and
+#       -DSUBCOMMAND=unbalance -DMATCH=regex [-DARGS=a;b] -P sim_then.cmake
+# Flies a scenario with cfguard-sim, then runs `cfguard SUBCOMMAND [ARGS]` on its telemetry and
 # matches the output.
 file(REMOVE_RECURSE ${OUT})
 execute_process(COMMAND ${SIM} run --scenario ${SCENARIO} --duration ${DURATION} --out ${OUT}
@@ -17,7 +17,7 @@ foreach(f telemetry.jsonl truth.csv)
     message(FATAL_ERROR "cfguard-sim wrote no ${OUT}/${f}")
   endif()
 endforeach()
-execute_process(COMMAND ${CFGUARD} ${SUBCOMMAND} --input ${OUT}/telemetry.jsonl
+execute_process(COMMAND ${CFGUARD} ${SUBCOMMAND} --input ${OUT}/telemetry.jsonl ${ARGS}
                 OUTPUT_VARIABLE out ERROR_VARIABLE err RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "cfguard ${SUBCOMMAND} failed (${rc}):\n${err}")

@@ -101,7 +101,8 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
     if (found == kFaultInjectionNames.end()) {
         return r.fail(ptr + "/type",
                       "must be one of unbalance, motor_failure, deck_detach, sweep_noise, "
-                      "lighthouse_outage, override, tumble, heading_noise, partial_outage");
+                      "lighthouse_outage, override, tumble, heading_noise, partial_outage, "
+                      "user_check_stop");
     }
     f.type = static_cast<FaultInjection::Type>(found - kFaultInjectionNames.begin());
     std::int64_t prop = f.propeller;
@@ -119,6 +120,7 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
             }
             break;
         case FaultInjection::Type::kDeckDetach:
+        case FaultInjection::Type::kUserCheckStop:
             r.object(j, ptr, {"type", "at_s"});
             break;
         case FaultInjection::Type::kSweepNoise:
@@ -282,7 +284,7 @@ ScenarioResult parse_scenario(std::string_view text) {
     if (r.object(*doc, "",
                  {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks",
                   "faults", "description", "strategy", "base_thrust", "descent_timeout_ms",
-                  "occlusion", "basestations"})) {
+                  "occlusion", "basestations", "user_counter"})) {
         r.name(*doc, "", "vehicle", s.vehicle, false);
         if (s.vehicle.size() > 11) {
             r.fail("/vehicle", "must be at most 11 characters (the DDS key bound)");
@@ -318,6 +320,7 @@ ScenarioResult parse_scenario(std::string_view text) {
             r.number(*it, "/imu", "acc_noise_mps2", s.imu.acc_noise_mps2, 0.0, 100.0);
             r.number(*it, "/imu", "gyro_noise_dps", s.imu.gyro_noise_dps, 0.0, 1000.0);
         }
+        r.name(*doc, "", "user_counter", s.user_counter, false);
         if (const auto it = doc->find("basestations"); it != doc->end() && r.ok()) {
             if (!it->is_array() || it->size() != 2) {
                 r.fail("/basestations",
@@ -371,6 +374,13 @@ ScenarioResult parse_scenario(std::string_view text) {
                         s.faults.push_back(f);
                     }
                 }
+            }
+        }
+        for (std::size_t i = 0; i < s.faults.size() && r.ok(); ++i) {
+            if (s.faults[i].type == FaultInjection::Type::kUserCheckStop &&
+                s.user_counter.empty()) {
+                r.fail("/faults/" + std::to_string(i) + "/type",
+                       "user_check_stop needs the scenario's user_counter (the variable it stops)");
             }
         }
         if (const auto it = doc->find("description"); it != doc->end() && !it->is_string()) {

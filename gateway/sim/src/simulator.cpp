@@ -464,6 +464,10 @@ void Simulator::apply_faults(double t_s) {
                 decks_ = std::max(decks_ - 1, 0);
                 label = "deck_detach";
                 break;
+            case FaultInjection::Type::kUserCheckStop:
+                user_counting_ = false;
+                label = "user_check_stop";
+                break;
             case FaultInjection::Type::kSweepNoise:
                 label = "sweep_noise";
                 break;
@@ -623,6 +627,13 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
                  R"({"t_us":%lld,"vehicle":"%s","type":"decks","count":%d})"
                  "\n",
                  t, v, decks_);
+        }
+        if (!scenario_.user_counter.empty() && tick_ % 100 == 0) {
+            user_count_ += user_counting_ ? 1 : 0;
+            emit(*telemetry,
+                 R"({"t_us":%lld,"vehicle":"%s","type":"var","name":"%s","value":%lld})"
+                 "\n",
+                 t, v, scenario_.user_counter.c_str(), user_count_);
         }
     }
     if (truth != nullptr && tick_ % 10 == 0) {

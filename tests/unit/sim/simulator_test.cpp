@@ -405,3 +405,51 @@ TEST(LighthouseScenario, StationErrorsNameTheKey) {
 
 }  // namespace
 }  // namespace cfguard::gateway::sim
+
+namespace cfguard::gateway::sim {
+namespace {
+
+TEST(UserCheck, TheHeartbeatCountsAtTenHertzUntilItStops) {
+    Scenario s = load("user-check-stop-hover.json");  // stops at 8 s
+    Simulator sim(s, s.seed);
+    std::ostringstream telemetry;
+    while (sim.t_us() < 10000000) {
+        sim.step(&telemetry, nullptr);
+    }
+    std::istringstream lines(telemetry.str());
+    std::vector<std::pair<long long, long long>> values;  // t_us, value
+    for (std::string line; std::getline(lines, line);) {
+        if (line.find("\"type\":\"var\"") != std::string::npos) {
+            ASSERT_NE(line.find("\"name\":\"user.counter\""), std::string::npos) << line;
+            const auto t = std::stoll(line.substr(line.find("\"t_us\":") + 7));
+            const auto v = std::stoll(line.substr(line.find("\"value\":") + 8));
+            values.emplace_back(t, v);
+        }
+    }
+    ASSERT_EQ(values.size(), 100u) << "10 s at 10 Hz";
+    for (std::size_t i = 1; i < values.size(); ++i) {
+        EXPECT_EQ(values[i].first - values[i - 1].first, 100000);
+        if (values[i].first <= 8000000) {
+            EXPECT_EQ(values[i].second, values[i - 1].second + 1) << "at " << values[i].first;
+        } else {
+            EXPECT_EQ(values[i].second, values[i - 1].second) << "at " << values[i].first;
+        }
+    }
+}
+
+TEST(UserCheck, AStopNeedsTheCounterItStops) {
+    const auto r = parse_scenario(R"({"faults": [{"type": "user_check_stop", "at_s": 1}]})");
+    EXPECT_FALSE(r.scenario);
+    EXPECT_EQ(r.error.pointer, "/faults/0/type");
+    EXPECT_NE(r.error.reason.find("user_counter"), std::string::npos) << r.error.reason;
+    // Without a user module there are no var lines at all.
+    Simulator sim(load("hover.json"), 1);
+    std::ostringstream telemetry;
+    while (sim.t_us() < 2000000) {
+        sim.step(&telemetry, nullptr);
+    }
+    EXPECT_EQ(telemetry.str().find("\"type\":\"var\""), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::sim

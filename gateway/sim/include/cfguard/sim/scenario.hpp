@@ -53,6 +53,7 @@ struct FaultInjection {
         kTumble,
         kHeadingNoise,
         kPartialOutage,
+        kUserCheckStop,  // the user module's counter (Scenario::user_counter) stops counting
     };
     Type type = Type::kUnbalance;
     double at_s = 0.0;
@@ -65,9 +66,9 @@ struct FaultInjection {
     int basestation = 0;                // partial_outage: the station that is lost (0 or 1)
     std::optional<double> trigger_y_m;  // start when the vehicle crosses y = this (thesis 5.1)
 };
-inline constexpr std::array<std::string_view, 9> kFaultInjectionNames{
-    "unbalance", "motor_failure", "deck_detach",   "sweep_noise",   "lighthouse_outage",
-    "override",  "tumble",        "heading_noise", "partial_outage"};
+inline constexpr std::array<std::string_view, 10> kFaultInjectionNames{
+    "unbalance", "motor_failure", "deck_detach",   "sweep_noise",    "lighthouse_outage",
+    "override",  "tumble",        "heading_noise", "partial_outage", "user_check_stop"};
 
 /// Where the lab blocks the base stations' light (off by default): below min_height_m (the
 /// furniture and the floor's edge around the area), or outside the area box (the edges of what
@@ -103,6 +104,10 @@ struct Scenario {
     std::array<StationPlacement, 2> basestations{
         {{{-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5}}, {{2.0, 2.0, 2.6}, {0.0, 0.0, 0.5}}}};
     Occlusion occlusion;
+    /// A user module's heartbeat (thesis 4.4's user-defined checks): this variable counts up at
+    /// 10 Hz in the telemetry's `var` lines, until a user_check_stop fault freezes it. Empty:
+    /// no user module.
+    std::string user_counter;
     /// How the supervisor executes overrides without a plan of their own (thesis 4.3), and the
     /// vehicle's constants for every strategy (base thrust in this simulator's units).
     core::StrategyConfig strategy;
