@@ -6,7 +6,8 @@
 #      gateway, the residual, outage and deck detectors and the arbiter, as separate processes
 #      that find each other over DDS on this machine's loopback only. cfguard watch prints a
 #      status line per vehicle every 2 s and, after 30 s, a timeline per vehicle. The demo
-#      succeeds only if the nominal vehicle had no fault and the two faulty ones landed.
+#      succeeds only if the nominal vehicle had no fault and the two faulty ones landed, and
+#      the simulator saw no crash (its summary per vehicle: touchdown under 1 m/s).
 #   2. cfguard unbalance finds a damaged propeller in a simulated flight (offline).
 #   3. cfguard evaluate flies the thesis' Table 5.1 experiment closed-loop (simulator,
 #      detectors and arbiter in one process), 5 runs per cell.
@@ -37,9 +38,11 @@ up_pid=$!
 "$cfguard" watch --duration 30 --interval 2 --json "$work/summary.json" 2>/dev/null
 wait "$up_pid" || true
 up_pid=
-python3 - "$work/summary.json" <<'PY' || { echo "--- last lines of the lab's log:"; tail -n 30 "$work/lab.log"; exit 1; }
+python3 - "$work/summary.json" "$work/lab.log" <<'PY' || { echo "--- last lines of the lab's log:"; tail -n 30 "$work/lab.log"; exit 1; }
 import json, sys
 v = json.load(open(sys.argv[1]))["vehicles"]
+# The simulator's own account of each vehicle (its summary lines, in the lab's order).
+sims = [json.loads(l[len("[sim] "):]) for l in open(sys.argv[2]) if l.startswith("[sim] {")]
 ok = True
 def check(cond, what):
     global ok
@@ -51,6 +54,10 @@ for name, kind in (("noisy", "run_test"), ("dark", "scalar_freq")):
     r = v.get(name, {})
     check(kind in r.get("faults", []) and r.get("landed", False),
           f"{name}: {kind} detected, override executed, landed at {r.get('landed_t_s', '?')} s")
+for name, r in zip(("nominal", "noisy", "dark"), sims):
+    if r.get("touchdown_mps") is not None:
+        check(not r["crashed"], f"{name}: touched down at {r['touchdown_mps']:.2f} m/s, no crash")
+check(len(sims) == 3 and not any(r["crashed"] for r in sims), "the simulator saw no crash")
 lat = [x for n in ("noisy", "dark") for x in v.get(n, {}).get("detect_to_override_sent_ms", [])]
 if lat:
     print("   detection to override sent: " + ", ".join(f"{x:.1f} ms" for x in lat))
