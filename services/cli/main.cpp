@@ -154,8 +154,9 @@ int main(int argc, char** argv) {
     watch.dds.batch_scheduling = true;
     auto* watch_cmd = app.add_subcommand(
         "watch",
-        "Live status line per vehicle from the DDS topics, then a timeline per vehicle: "
-        "faults, actions, phases, touchdown, override latencies");
+        "Live status line per vehicle from the DDS topics (flying, ground, landed; no-link when "
+        "the gateway lost its radio link, SILENT when the gateway itself fell silent), then a "
+        "timeline per vehicle: faults, actions, phases, touchdown, override latencies");
     watch_cmd->add_option("--duration", watch.duration_s, "Seconds to watch (default: Ctrl-C)")
         ->check(CLI::Range(0.0, 864000.0));
     watch_cmd->add_option("--interval", watch.interval_s, "Seconds between status lines")
