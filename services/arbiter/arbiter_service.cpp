@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "service.hpp"
@@ -202,8 +203,9 @@ int run_arbiter_service(int argc, char** argv) {
                  "the gateway only logs them (a dry run for a new configuration)");
     int warmup_ms = 1000;
     cli.add_option("--warmup-ms", warmup_ms,
-                   "At start, only the fault history is read for this long: active faults are "
-                   "recovered before anything is decided")
+                   "At start, only the fault history is read for this long (and until a fault "
+                   "writer has been matched for half of it, at most three times this): active "
+                   "faults are recovered before anything is decided")
         ->capture_default_str()
         ->check(CLI::Range(0, 10000));
     auto started_service = start_service(cli, o, argc, argv);
@@ -356,18 +358,23 @@ int run_arbiter_service(int argc, char** argv) {
     beat.service(me47);
     beat.detector("arbiter");
     auto next_beat = started;
+    std::optional<std::chrono::steady_clock::time_point> matched_since;
     while (!stop_requested().load()) {
         std::this_thread::sleep_for(10ms);
         const auto now = std::chrono::steady_clock::now();
         // Warm once the history had time to arrive: the warm-up has passed and a fault writer
-        // has matched (a busy machine may take longer to discover one), or three warm-ups have
-        // passed without any (a lab whose detectors are not up yet).
+        // has been matched for half of it (its durable history follows the match; a busy
+        // machine may take long to discover the writer and then to deliver), or three warm-ups
+        // have passed without any (a lab whose detectors are not up yet).
         const auto elapsed = now - started;
-        const bool history_source = fault_reader->matched() > 0;
+        const auto warmup = std::chrono::milliseconds(warmup_ms);
+        if (fault_reader->matched() > 0) {
+            matched_since = matched_since.value_or(now);
+        }
+        const bool history_source = matched_since && now - *matched_since >= warmup / 2;
         {
             std::lock_guard lock(mutex);
-            if (!warm && elapsed >= std::chrono::milliseconds(warmup_ms) &&
-                (history_source || elapsed >= 3 * std::chrono::milliseconds(warmup_ms))) {
+            if (!warm && elapsed >= warmup && (history_source || elapsed >= 3 * warmup)) {
                 warm = true;
                 spdlog::info("{}: {} fault events read from the durable history; deciding", me,
                              recovered);

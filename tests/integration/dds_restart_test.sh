@@ -16,6 +16,7 @@ serve() {  # serve NAME SCENARIO...
     "$bin/cfguard-sim" serve --port 0 --speed 2 --duration 14 "${args[@]}" \
         >"$tmp/$name.out" 2>"$tmp/$name.log" &
     pids+=($!)
+    printf -v "pid_$name" %s "$!"
     wait_for "$tmp/$name.log" ' on udp://' 5 || fail "$name did not start"
     sleep 0.2
 }
@@ -40,9 +41,11 @@ serve sim2 hover.json
 wait_for "$tmp/arbiter1.log" 'noisy -> levelout (run_test)' 10 || fail "no first decision"
 kill -9 "$arbiter"
 wait "$arbiter" 2>/dev/null || true
-"$bin/cfguard-arbiter" --config "$tmp/levelout.json" >"$tmp/arbiter2.log" 2>&1 &
+# A longer warm-up than the default second: under the sanitizers the durable history can take
+# most of a second to follow the match, and this checks that it is read, not when.
+"$bin/cfguard-arbiter" --config "$tmp/levelout.json" --warmup-ms 2000 >"$tmp/arbiter2.log" 2>&1 &
 pids+=($!)
-wait_for "$tmp/arbiter2.log" 'read from the durable history' 8 || fail "the new arbiter did not start"
+wait_for "$tmp/arbiter2.log" 'read from the durable history' 10 || fail "the new arbiter did not start"
 grep -q ' 0 fault events read from the durable history' "$tmp/arbiter2.log" \
     && fail "the restarted arbiter recovered nothing"
 wait_for "$tmp/arbiter2.log" 'noisy -> levelout (run_test)' 5 \
@@ -52,7 +55,9 @@ grep -q 'noisy: override .* acked by the vehicle: delivered' "$tmp/gateway1.log"
     || fail "the first gateway never delivered"
 grep -q 'noisy' "$tmp/gateway2.log" && fail "the second gateway touched the first's vehicle"
 grep -q 'calm: connected' "$tmp/gateway2.log" || fail "the second gateway did not connect"
-wait "${pids[0]}" || true
+# Both simulators end by their duration and then print their summary; the second started later.
+wait "$pid_sim1" || true
+wait "$pid_sim2" || true
 grep 't=1[0-9]s' "$tmp/sim1.log" | tail -1 | grep -q ' levelout connected' \
     || fail "the noisy vehicle is not in its levelout at the end: $(tail -1 "$tmp/sim1.log")"
 python3 - "$tmp/sim1.out" "$tmp/sim2.out" <<'PY' || fail "outcome"
