@@ -465,7 +465,7 @@ void Simulator::apply_faults(double t_s) {
                 label = "deck_detach";
                 break;
             case FaultInjection::Type::kUserCheckStop:
-                user_counting_ = false;
+                user_stopped_us_ = user_stopped_us_.value_or(t_us_);
                 label = "user_check_stop";
                 break;
             case FaultInjection::Type::kSweepNoise:
@@ -629,11 +629,12 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
                  t, v, decks_);
         }
         if (!scenario_.user_counter.empty() && tick_ % 100 == 0) {
-            user_count_ += user_counting_ ? 1 : 0;
+            // The user module counts at 10 Hz from boot, up to its stop.
+            const auto count = static_cast<long long>(user_stopped_us_.value_or(t_us_) / 100000);
             emit(*telemetry,
                  R"({"t_us":%lld,"vehicle":"%s","type":"var","name":"%s","value":%lld})"
                  "\n",
-                 t, v, scenario_.user_counter.c_str(), user_count_);
+                 t, v, scenario_.user_counter.c_str(), count);
         }
     }
     if (truth != nullptr && tick_ % 10 == 0) {

@@ -154,8 +154,7 @@ private:
     CascadedController controller_;
     OnboardEkf ekf_;
     ComplementaryFilter complementary_;
-    long long user_count_ = 0;   // the user module's heartbeat (Scenario::user_counter)
-    bool user_counting_ = true;  // until a user_check_stop fault
+    std::optional<std::int64_t> user_stopped_us_;  // when a user_check_stop fault froze the counter
     std::array<BaseStation, 2> stations_;
     LighthouseOutlierFilter outlier_filter_;
     std::mt19937_64 lighthouse_rng_;
