@@ -283,16 +283,13 @@ namespace {
 /// Flies `s` and returns, for every tick that produced sweep updates, the true position then.
 std::vector<Eigen::Vector3d> positions_with_sweeps(const Scenario& s, double until_s) {
     Simulator sim(s, s.seed);
-    std::ostringstream telemetry;
     std::vector<Eigen::Vector3d> seen;
-    std::size_t read = 0;
     while (sim.t_us() < static_cast<std::int64_t>(until_s * 1e6)) {
-        sim.step(&telemetry, nullptr);
-        const std::string text = telemetry.str();
-        if (text.find("\"channel\":\"sweep\"", read) != std::string::npos) {
+        std::ostringstream tick;  // this tick's lines only
+        sim.step(&tick, nullptr);
+        if (tick.str().find("\"channel\":\"sweep\"") != std::string::npos) {
             seen.push_back(sim.quadrotor().state().pos_m);
         }
-        read = text.size();
     }
     return seen;
 }
