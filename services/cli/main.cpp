@@ -108,9 +108,6 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.0, 864000.0));
     up_cmd->add_flag("!--no-color", up.color, "No colours in the log prefixes");
 #ifdef CFGUARD_HAVE_DDS
-    const auto add_dds = [](CLI::App* cmd, cfguard::dds::ParticipantOptions& o) {
-        cfguard::svc::add_dds_options(*cmd, o);
-    };
     cfguard::svc::DiscoveryServerOptions ds;
     auto* ds_cmd = app.add_subcommand(
         "discovery-server",
@@ -138,7 +135,7 @@ int main(int argc, char** argv) {
     echo_cmd->add_option("--count", echo.count, "Stop after N samples");
     echo_cmd->add_option("--duration", echo.duration_s, "Stop after S seconds")
         ->check(CLI::Range(0.0, 864000.0));
-    add_dds(echo_cmd, echo.dds);
+    cfguard::svc::add_dds_options(*echo_cmd, echo.dds);
     cfguard::svc::TopicsOptions topics;
     topics.dds.batch_scheduling = true;
     auto* topics_cmd = app.add_subcommand(
@@ -149,7 +146,7 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->check(CLI::Range(0.5, 3600.0));
     topics_cmd->add_flag("--json", topics.json, "One JSON document instead of the table");
-    add_dds(topics_cmd, topics.dds);
+    cfguard::svc::add_dds_options(*topics_cmd, topics.dds);
     cfguard::svc::WatchOptions watch;
     watch.dds.batch_scheduling = true;
     auto* watch_cmd = app.add_subcommand(
@@ -163,7 +160,7 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->check(CLI::Range(0.1, 3600.0));
     watch_cmd->add_option("--json", watch.json_path, "Also write the summary as JSON here");
-    add_dds(watch_cmd, watch.dds);
+    cfguard::svc::add_dds_options(*watch_cmd, watch.dds);
     cfguard::svc::ExportOptions exporting;
     auto* export_cmd = app.add_subcommand(
         "export",
@@ -198,7 +195,7 @@ int main(int argc, char** argv) {
     replay_cmd->add_option("--wait", replay.wait_s, "Seconds to wait for readers to match")
         ->capture_default_str()
         ->check(CLI::Range(0.0, 600.0));
-    add_dds(replay_cmd, replay.dds);
+    cfguard::svc::add_dds_options(*replay_cmd, replay.dds);
     cfguard::svc::WhatifOptions whatif;
     auto* whatif_cmd = app.add_subcommand(
         "whatif",
