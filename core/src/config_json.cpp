@@ -208,8 +208,8 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
     const std::string ptr = "/arbiter";
     if (!r.object(j, ptr,
                   {"actions", "strategy", "release_hold_ms", "transition_timeout_ms", "a_max",
-                   "descent_velocity", "max_z_velocity", "base_thrust", "descent_timeout_ms",
-                   "descent_timeout_margin"})) {
+                   "descent_velocity", "max_z_velocity", "base_thrust_fraction", "base_thrust",
+                   "descent_timeout_ms", "descent_timeout_margin"})) {
         return false;
     }
     if (const auto it = j.find("actions"); it != j.end()) {
@@ -251,6 +251,7 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
                       "at that speed (docs/arbiter.md)");
     }
     r.number(j, ptr, "descent_velocity", c.strategy.descent_velocity_mps, 0.0, 5.0, true);
+    r.number(j, ptr, "base_thrust_fraction", c.strategy.base_thrust_fraction, 0.0, 0.995);
     r.number(j, ptr, "base_thrust", c.strategy.base_thrust, 0.0, 65535.0);
     r.duration_ms(j, ptr, "descent_timeout_ms", c.strategy.descent_timeout_us, 1);
     r.number(j, ptr, "descent_timeout_margin", c.strategy.descent_timeout_margin, 0.0, 10.0);

@@ -3,6 +3,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
+
+#include "cfguard/core/crazyflie_model.hpp"
 
 namespace cfguard::core {
 
@@ -16,7 +19,46 @@ std::int64_t to_ms(double seconds) { return std::llround(std::max(seconds, 0.0) 
 bool acceleration_strategy(Strategy s) {
     return s == Strategy::kAcceleration || s == Strategy::kAccelerationZero;
 }
+
+bool relative_thrust(const StrategyConfig& c, const StateSnapshot& s) {
+    // A fraction of 1 or more would not sink (the configuration refuses it).
+    return c.base_thrust_fraction > 0.0 && c.base_thrust_fraction < 1.0 &&
+           s.hover_thrust.has_value();
+}
 }  // namespace
+
+double vertical_thrust(double thrust, double roll_deg, double pitch_deg) {
+    constexpr double kRad = std::numbers::pi / 180.0;
+    return thrust * std::cos(roll_deg * kRad) * std::cos(pitch_deg * kRad);
+}
+
+void HoverThrustEstimate::add(std::int64_t t_us, double thrust, bool flying) {
+    if (!flying) {
+        samples_.clear();
+        sum_ = 0.0;
+        return;
+    }
+    if (!std::isfinite(thrust) || thrust <= 0.0) {
+        return;
+    }
+    samples_.push_back({t_us, thrust});
+    sum_ += thrust;
+    while (samples_.front().t_us < t_us - kWindowUs) {
+        sum_ -= samples_.front().thrust;
+        samples_.pop_front();
+    }
+}
+
+std::optional<double> HoverThrustEstimate::value() const {
+    if (samples_.empty() || samples_.back().t_us - samples_.front().t_us < kWindowUs / 2) {
+        return std::nullopt;
+    }
+    return sum_ / static_cast<double>(samples_.size());
+}
+
+double descent_thrust(const StrategyConfig& c, const StateSnapshot& s) {
+    return relative_thrust(c, s) ? c.base_thrust_fraction * *s.hover_thrust : c.base_thrust;
+}
 
 FaultClass classify_fault(std::string_view kind) {
     if (kind == "run_test") {
@@ -43,8 +85,13 @@ std::int64_t levelout_timeout_ms(const StrategyConfig& c, const StateSnapshot& s
 std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s, AxisMode z_mode) {
     const double z = std::max(s.altitude_m, 0.0);
     switch (z_mode) {
-        case AxisMode::kRaw:
-            return c.descent_timeout_us / 1000;
+        case AxisMode::kRaw: {
+            if (!relative_thrust(c, s)) {
+                return c.descent_timeout_us / 1000;
+            }
+            const double sink_mps2 = kGravityMps2 * (1.0 - c.base_thrust_fraction);
+            return to_ms(std::sqrt(2.0 * z / sink_mps2) * (1.0 + c.descent_timeout_margin));
+        }
         case AxisMode::kAcceleration: {
             const double covered =
                 0.5 * kDescentAccelMps2 * kDescentAccelTimeS * kDescentAccelTimeS;
@@ -67,7 +114,7 @@ EmergencyPlan plan_emergency(FaultClass fault, const StrategyConfig& c, const St
         p.levelout.set(Axis::kRoll, AxisMode::kAbs, 0.0);
         p.levelout.set(Axis::kPitch, AxisMode::kAbs, 0.0);
         p.descent = p.levelout;
-        p.descent.set(Axis::kZ, AxisMode::kRaw, c.base_thrust);
+        p.descent.set(Axis::kZ, AxisMode::kRaw, descent_thrust(c, s));
     } else if (acceleration_strategy(c.strategy)) {
         p.levelout_timeout_ms = levelout_timeout_ms(c, s);
         // (4.9): a = v / (-t_levelout) brings every axis to rest at the end of the levelout.
@@ -91,7 +138,7 @@ EmergencyPlan plan_emergency(FaultClass fault, const StrategyConfig& c, const St
         if (c.strategy == Strategy::kPwm) {
             p.descent.set(Axis::kRoll, AxisMode::kAbs, 0.0);
             p.descent.set(Axis::kPitch, AxisMode::kAbs, 0.0);
-            p.descent.set(Axis::kZ, AxisMode::kRaw, c.base_thrust);
+            p.descent.set(Axis::kZ, AxisMode::kRaw, descent_thrust(c, s));
         } else if (fault == FaultClass::kScalarFreq) {
             // Algorithm 4 descends in z position mode to 0: at the position loop's 1.1 m/s
             // limit with its integral wound up by the floor (docs/arbiter.md), so a crash; a

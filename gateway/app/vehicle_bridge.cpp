@@ -170,10 +170,11 @@ void VehicleBridge::on_log(const session::LogSample& s) {
     const std::int64_t t_us = clock_.to_us(s.vehicle_ms);
     const std::string& block = *s.block;
     const auto& v = s.values;
-    if (block == "attitude" && v.size() == 5) {
+    if (block == "attitude" && v.size() == 6) {
         rpy_deg_ = {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
         supervisor_bits_ = static_cast<std::uint16_t>(v[3]);
         vbat_v_ = static_cast<float>(v[4]);
+        thrust_ = static_cast<float>(v[5]);
     } else if (block == "state" && v.size() == 6) {
         msg::State m;
         m.vehicle(name_);
@@ -186,6 +187,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.flying((supervisor_bits_ & 16u) != 0);
         m.tumbled((supervisor_bits_ & 32u) != 0);
         m.vbat_v(vbat_v_);
+        m.thrust(thrust_);
         m.received_ns(now);
         w_.state->write(m);
         if (boot_decks_pending_) {

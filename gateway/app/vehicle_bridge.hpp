@@ -98,6 +98,7 @@ private:
     std::array<float, 3> rpy_deg_{};
     std::uint16_t supervisor_bits_ = 0;
     float vbat_v_ = 0.0f;
+    float thrust_ = 0.0f;
     bool boot_decks_pending_ = false;  // stock firmware: publish the boot decks once
     msg::ImuBatch imu_batch_;
     msg::InnovationBatch innovation_batch_;  // this tick's updates

@@ -139,6 +139,8 @@ void ArbiterCore::on_state(const msg::State& s, std::vector<msg::OverrideCommand
     a.pos_m = {s.pos_m()[0], s.pos_m()[1], s.pos_m()[2]};
     a.flying = s.flying();
     a.tumbled = s.tumbled();
+    a.thrust = s.thrust();
+    a.roll_pitch_deg = {s.rpy_deg()[0], s.rpy_deg()[1]};
     scratch_.clear();
     bank_.process_state(last, vehicle, a, scratch_);
     emit(scratch_, out);

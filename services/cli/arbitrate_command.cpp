@@ -18,8 +18,9 @@ void arbitrate_stream(core::ArbiterBank& bank, std::istream& in, std::ostream& o
             if (r.type == InputRecord::Type::kFault) {
                 bank.process_fault(r.t_us, r.vehicle, r.name, r.active, decisions);
             } else if (r.type == InputRecord::Type::kState) {
-                bank.process_state(r.t_us, r.vehicle, {r.vel, r.pos, r.flying, r.tumbled},
-                                   decisions);
+                bank.process_state(
+                    r.t_us, r.vehicle,
+                    {r.vel, r.pos, r.flying, r.tumbled, r.thrust, {r.rpy[0], r.rpy[1]}}, decisions);
             } else {
                 ++summary.ignored;
                 return;

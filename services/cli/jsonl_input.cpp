@@ -177,6 +177,16 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
         }
         out.tumbled = false;
         CFGUARD_TRY(f.flag("tumbled", out.tumbled, false));
+        out.thrust.reset();
+        if (f.find("thrust") != nullptr) {
+            double thrust = 0.0;
+            CFGUARD_TRY(f.number("thrust", thrust));
+            out.thrust = thrust;
+        }
+        out.rpy = {0.0, 0.0, 0.0};
+        if (f.find("rpy") != nullptr) {
+            CFGUARD_TRY(f.numbers("rpy", out.rpy));
+        }
     } else if (t == "decks") {
         out.type = InputRecord::Type::kDecks;
         CFGUARD_TRY(f.integer("count", out.count));

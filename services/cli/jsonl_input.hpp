@@ -21,6 +21,8 @@ struct InputRecord {
     std::array<double, 3> pos{};
     std::optional<bool> flying;
     bool tumbled = false;
+    std::optional<double> thrust;  // state: the commanded thrust (PWM ratio), optional
+    std::array<double, 3> rpy{};   // state: roll, pitch, yaw estimate [deg], optional
     bool active = false;           // fault
     std::array<double, 3> acc{};   // imu [m/s^2]
     std::array<double, 3> gyro{};  // imu [deg/s], optional

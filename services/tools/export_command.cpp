@@ -45,6 +45,10 @@ std::string to_line(const InputRecord& r) {
             j["pos"] = array_of(r.pos);
             j["flying"] = r.flying.value_or(false);
             j["tumbled"] = r.tumbled;
+            if (r.thrust) {
+                j["thrust"] = *r.thrust;
+            }
+            j["rpy"] = array_of(r.rpy);
             break;
         case Type::kUpdate:
             j["type"] = "update";

@@ -51,11 +51,17 @@ json axes(const std::array<msg::AxisSetpoint, 5>& a) {
 }  // namespace
 
 json to_json(const msg::State& m) {
-    return {{"vehicle", str(m.vehicle())}, {"t_us", m.t_us()},
-            {"pos_m", m.pos_m()},          {"vel_mps", m.vel_mps()},
-            {"rpy_deg", m.rpy_deg()},      {"supervisor_bits", m.supervisor_bits()},
-            {"flying", m.flying()},        {"tumbled", m.tumbled()},
-            {"vbat_v", m.vbat_v()},        {"received_ns", m.received_ns()}};
+    return {{"vehicle", str(m.vehicle())},
+            {"t_us", m.t_us()},
+            {"pos_m", m.pos_m()},
+            {"vel_mps", m.vel_mps()},
+            {"rpy_deg", m.rpy_deg()},
+            {"supervisor_bits", m.supervisor_bits()},
+            {"flying", m.flying()},
+            {"tumbled", m.tumbled()},
+            {"vbat_v", m.vbat_v()},
+            {"thrust", m.thrust()},
+            {"received_ns", m.received_ns()}};
 }
 
 json to_json(const msg::InnovationBatch& m) {

@@ -82,6 +82,8 @@ std::optional<std::string> for_each_input(const recorder::RecordingReader& reade
                     copy_into(m.pos_m(), r.pos);
                     r.flying = m.flying();
                     r.tumbled = m.tumbled();
+                    r.thrust = m.thrust();
+                    copy_into(m.rpy_deg(), r.rpy);
                     reorder.push(std::move(r));
                 }
             } else if (s.topic == dds::topic::kInnovation && wanted(Type::kUpdate)) {

@@ -78,8 +78,10 @@ std::optional<std::string> decide(const recorder::RecordingReader& reader, const
                     engine.process(core::StateSample{r.t_us, r.vehicle, r.vel, r.pos, r.flying},
                                    events);
                     forward();
-                    arbiter.process_state(r.t_us, r.vehicle, {r.vel, r.pos, r.flying, r.tumbled},
-                                          decisions);
+                    arbiter.process_state(
+                        r.t_us, r.vehicle,
+                        {r.vel, r.pos, r.flying, r.tumbled, r.thrust, {r.rpy[0], r.rpy[1]}},
+                        decisions);
                     record_decisions();
                     break;
                 case Type::kUpdate:

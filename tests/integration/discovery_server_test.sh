@@ -15,7 +15,7 @@ server=127.0.0.1:$((11800 + CFGUARD_DOMAIN))
 
 # The simulated vehicle hovers at 48 660 in (3.13) units, without the firmware's battery
 # compensation: the default raw descent thrust (34 000) would drop it (docs/evaluation.md).
-echo '{"arbiter": {"base_thrust": 48000}}' >"$tmp/arbiter.json"
+echo '{"arbiter": {"base_thrust": 44600}}' >"$tmp/arbiter.json"
 cat >"$tmp/lab.json" <<JSON
 {
   "domain": $CFGUARD_DOMAIN,

@@ -231,7 +231,13 @@ TEST(Session, TelemetryProfileStreamsEveryBlockWithoutGaps) {
     Session s(udp(served.uri()));
     ASSERT_EQ(s.connect(), std::nullopt);
     std::map<std::string, int> per_block;
-    s.on_log = [&](const session::LogSample& x) { ++per_block[*x.block]; };
+    double max_thrust = 0.0;  // the attitude block's stabilizer.thrust, for the arbiter
+    s.on_log = [&](const session::LogSample& x) {
+        ++per_block[*x.block];
+        if (*x.block == "attitude" && x.values.size() == 6) {
+            max_thrust = std::max(max_thrust, x.values[5]);
+        }
+    };
     std::size_t innovations = 0;
     s.on_innovations = [&](const crtp::InnovationBatch& b) { innovations += b.samples.size(); };
     for (const auto& spec : session::telemetry_profile(true)) {
@@ -254,6 +260,9 @@ TEST(Session, TelemetryProfileStreamsEveryBlockWithoutGaps) {
     EXPECT_GE(per_block["imu"], 750);
     EXPECT_GE(per_block["decks"], 3);
     EXPECT_GE(innovations, 600u);  // 450 updates/s
+    // Spun up at 0.5 s and climbing: the controller commands near this vehicle's 45 540 hover.
+    EXPECT_GT(max_thrust, 30000.0);
+    EXPECT_LE(max_thrust, 65535.0);
 }
 
 TEST(Session, DrainTakesEverythingThatArrivedAndSeesTheLinkLost) {

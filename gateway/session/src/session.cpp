@@ -728,7 +728,7 @@ std::vector<LogBlockSpec> telemetry_profile(bool extension) {
                  {}});
     p.push_back({"attitude",
                  {"stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw",
-                  "supervisor.info", "pm.vbat"},
+                  "supervisor.info", "pm.vbat", "stabilizer.thrust"},
                  10,
                  {}});
     const std::string acc = extension ? "cfguard.accRaw" : "acc.";

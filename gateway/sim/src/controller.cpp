@@ -33,6 +33,24 @@ double wrap180(double deg) {
 }
 }  // namespace
 
+std::array<double, 4> battery_compensated(const std::array<double, 4>& commands) {
+    constexpr double kThrustMaxN = 0.12;       // per motor, reference §11.2
+    constexpr double kThrustMinN = 0.0128176;  // below: motor off
+    // (3.13) in grams: a p^2 + b p = f, so p = (sqrt(b^2 + 4 a f) - b) / (2 a).
+    constexpr double a = 1.65e-9;
+    constexpr double b = 9.44e-5;
+    std::array<double, 4> pwm{};
+    for (std::size_t i = 0; i < 4; ++i) {
+        const double force_n = std::clamp(commands[i], 0.0, 65535.0) / 65535.0 * kThrustMaxN;
+        if (force_n < kThrustMinN) {
+            continue;
+        }
+        const double grams = force_n / core::kGravityMps2 * 1000.0;
+        pwm[i] = std::min((std::sqrt(b * b + 4.0 * a * grams) - b) / (2.0 * a), 65535.0);
+    }
+    return pwm;
+}
+
 Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q) {
     const double roll = std::atan2(2.0 * (q.w() * q.x() + q.y() * q.z()),
                                    1.0 - 2.0 * (q.x() * q.x() + q.y() * q.y()));

@@ -107,7 +107,7 @@ std::vector<CrtpVehicle::LogVariable> make_log_toc() {
         {"stabilizer", "pitch", T::kFloat,
          [](S s, V) { return euler_deg(s.ekf().attitude()).pitch; }},
         {"stabilizer", "yaw", T::kFloat, [](S s, V) { return euler_deg(s.ekf().attitude()).yaw; }},
-        {"stabilizer", "thrust", T::kFloat, [](S s, V) { return mean_pwm(s); }},
+        {"stabilizer", "thrust", T::kFloat, [](S s, V) { return s.thrust_command(); }},
         {"acc", "x", T::kFloat, [](S s, V) { return s.imu().acc_mps2().x() / core::kGravityMps2; }},
         {"acc", "y", T::kFloat, [](S s, V) { return s.imu().acc_mps2().y() / core::kGravityMps2; }},
         {"acc", "z", T::kFloat, [](S s, V) { return s.imu().acc_mps2().z() / core::kGravityMps2; }},

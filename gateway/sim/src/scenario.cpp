@@ -281,16 +281,21 @@ ScenarioResult parse_scenario(std::string_view text) {
     }
     JsonReader r;
     Scenario s;
-    if (r.object(*doc, "",
-                 {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks",
-                  "faults", "description", "strategy", "base_thrust", "descent_timeout_ms",
-                  "occlusion", "basestations", "user_counter"})) {
+    if (r.object(
+            *doc, "",
+            {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks", "faults",
+             "description", "strategy", "base_thrust", "base_thrust_fraction", "descent_timeout_ms",
+             "occlusion", "basestations", "user_counter", "payload_g"})) {
         r.name(*doc, "", "vehicle", s.vehicle, false);
         if (s.vehicle.size() > 11) {
             r.fail("/vehicle", "must be at most 11 characters (the DDS key bound)");
         }
         r.number(*doc, "", "duration_s", s.duration_s, 0.0, 86400.0, true);
         r.number(*doc, "", "base_thrust", s.strategy.base_thrust, 0.0, 65535.0);
+        r.number(*doc, "", "base_thrust_fraction", s.strategy.base_thrust_fraction, 0.0, 0.995);
+        // Up to 10 g: the 34 g vehicle hovers at a command of 45 540 of 65 535 (0.12 N per
+        // motor), and at 58 900 (90 %) with 10 g more, with little left to control with.
+        r.number(*doc, "", "payload_g", s.payload_g, 0.0, 10.0);
         r.duration_ms(*doc, "", "descent_timeout_ms", s.strategy.descent_timeout_us, 1);
         if (const auto it = doc->find("strategy"); it != doc->end()) {
             const auto* name = it->get_ptr<const std::string*>();

@@ -18,7 +18,11 @@ constexpr double kTouchdownBumpG = 2.0;
 constexpr double kFlownAboveM = 0.05;
 constexpr std::int64_t kDescentAccelerationUs = 1000000;  // (4.10): 1 m/s^2 for 1 s
 
-QuadrotorParams params_for(const Scenario&) { return QuadrotorParams{}; }
+QuadrotorParams params_for(const Scenario& s) {
+    QuadrotorParams p;
+    p.mass_kg += s.payload_g / 1000.0;
+    return p;
+}
 
 // Deterministic text: fixed formats, no locale; the compiler checks the arguments.
 __attribute__((format(printf, 2, 3))) void emit(std::ostream& out, const char* format, ...) {
@@ -234,6 +238,7 @@ void Simulator::start_override(const FaultInjection& f) {
     const Eigen::Vector3d v = ekf_.velocity_world();
     snapshot.vel_mps = {v.x(), v.y(), v.z()};
     snapshot.altitude_m = ekf_.position().z();
+    snapshot.hover_thrust = hover_.value();
     plan_ = core::plan_emergency(core::classify_fault(f.reason), scenario_.strategy, snapshot);
 }
 
@@ -536,7 +541,7 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
                        : ekf_.attitude();
     const auto pwm = controller_.update(sp, estimate, imu_.gyro_dps(), imu_.acc_mps2());
     const bool was_airborne = !quad_.on_ground();
-    quad_.step(static_cast<double>(kTickUs) / 1e6, pwm);
+    quad_.step(static_cast<double>(kTickUs) / 1e6, battery_compensated(pwm));
     if (*std::max_element(pwm.begin(), pwm.end()) > 0.0) {
         motors_last_on_us_ = t_us_;
     }
@@ -566,6 +571,8 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     t_us_ += kTickUs;
     ++tick_;
     if (tick_ % 10 == 0) {  // EKF predict at 100 Hz on the averaged IMU (reference §8)
+        const Eigen::Vector3d att = euler_deg(ekf_.attitude());
+        hover_.add(t_us_, core::vertical_thrust(controller_.thrust(), att.x(), att.y()), flying());
         ekf_.predict(0.01, acc_sum_ / imu_count_, gyro_sum_ / imu_count_, !quad_.on_ground());
         acc_sum_.setZero();
         gyro_sum_.setZero();
@@ -600,6 +607,7 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
     const RigidState& s = quad_.state();
     const Eigen::Vector3d est_pos = ekf_.position();
     const Eigen::Vector3d est_vel = ekf_.velocity_world();
+    const Eigen::Vector3d est_rpy = euler_deg(ekf_.attitude());  // logged with pitch nose-down
     const auto t = static_cast<long long>(t_us_);
     const char* v = scenario_.vehicle.c_str();
     const bool flying = this->flying();
@@ -617,10 +625,12 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
         if (tick_ % 10 == 0) {
             emit(*telemetry,
                  R"({"t_us":%lld,"vehicle":"%s","type":"state","vel":[%.5f,%.5f,%.5f],)"
-                 R"("pos":[%.5f,%.5f,%.5f],"flying":%s,"tumbled":%s})"
+                 R"("pos":[%.5f,%.5f,%.5f],"flying":%s,"tumbled":%s,"thrust":%.0f,)"
+                 R"("rpy":[%.3f,%.3f,%.3f]})"
                  "\n",
                  t, v, est_vel.x(), est_vel.y(), est_vel.z(), est_pos.x(), est_pos.y(), est_pos.z(),
-                 flying ? "true" : "false", tumble_.tumbled() ? "true" : "false");
+                 flying ? "true" : "false", tumble_.tumbled() ? "true" : "false",
+                 controller_.thrust(), est_rpy.x(), -est_rpy.y(), est_rpy.z());
         }
         if (tick_ % 500 == 0) {
             emit(*telemetry,

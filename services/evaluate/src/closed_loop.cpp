@@ -115,7 +115,11 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             const auto pos = to_array(sim.ekf().position());
             engine.process(core::StateSample{t, vehicle, vel, pos, sim.flying()}, events);
             forward_events();
-            arbiter.process_state(t, vehicle, {vel, pos, sim.flying(), sim.tumbled()}, decisions);
+            const Eigen::Vector3d rpy = gateway::sim::euler_deg(sim.ekf().attitude());
+            arbiter.process_state(
+                t, vehicle,
+                {vel, pos, sim.flying(), sim.tumbled(), sim.thrust_command(), {rpy.x(), rpy.y()}},
+                decisions);
             if (options.trace) {
                 r.trace.push_back(
                     {seconds(t), to_array(sim.quadrotor().state().pos_m), pos, latest_unbalance});

@@ -128,7 +128,7 @@ gateway::sim::Scenario noisy_hover(double k) {
     gateway::sim::Scenario s;
     s.vehicle = "tune";
     s.duration_s = 14.0;
-    s.strategy.base_thrust = 48000.0;
+    s.strategy.base_thrust = 44600.0;
     FaultInjection f;
     f.type = FaultInjection::Type::kSweepNoise;
     f.at_s = 8.0;

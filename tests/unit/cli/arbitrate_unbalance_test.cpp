@@ -113,6 +113,29 @@ TEST(ArbitrateStream, OutageInFlightDescendsAndLands) {
     EXPECT_EQ(summary.ignored, 1u);
 }
 
+TEST(ArbitrateStream, ARunTestDescendsOnTheThrustOfTheStateLines) {
+    core::ArbiterBank bank(core::default_arbiter_config());
+    std::string lines;
+    // 1.5 s of hover at 1.2 m on 46 000, then a run test.
+    for (int i = 0; i <= 150; ++i) {
+        lines += R"({"t_us":)" + std::to_string(i * 10000) +
+                 R"(,"vehicle":"cf1","type":"state","vel":[0,0,0],"pos":[0,0,1.2],)"
+                 R"("flying":true,"thrust":46000})"
+                 "\n";
+    }
+    lines += R"({"t_us":1500000,"vehicle":"cf1","type":"fault","kind":"run_test","active":true})"
+             "\n";
+    std::istringstream in(lines);
+    std::ostringstream out;
+    std::ostringstream err;
+    RunSummary summary;
+    arbitrate_stream(bank, in, out, err, summary);
+    // Default fraction 0.985: 45 310; sink 9.81 * 0.015 = 0.14715 m/s^2, 1.2 m in
+    // sqrt(2.4 / 0.14715) = 4.0385 s, plus 50 % = 6058 ms.
+    EXPECT_THAT(out.str(), HasSubstr(R"("descent_timeout_ms":6058)"));
+    EXPECT_THAT(out.str(), HasSubstr(R"("z":{"mode":"raw","value":45310.0})"));
+}
+
 TEST(ArbitrateCommand, BadConfigExitsTwo) {
     std::ostringstream err;
     CommandOptions o;

@@ -38,6 +38,19 @@ TEST(JsonlInput, StateWithoutFlyingLeavesItUnset) {
     EXPECT_FALSE(p.record.flying.has_value());
 }
 
+TEST(JsonlInput, StateThrustIsOptional) {
+    auto p = parse(R"({"t_us":1,"vehicle":"cf1","type":"state","vel":[0,0,0],"thrust":45500})");
+    ASSERT_EQ(p.error, InputError::kNone) << p.detail;
+    ASSERT_TRUE(p.record.thrust.has_value());
+    EXPECT_DOUBLE_EQ(*p.record.thrust, 45500.0);
+    p = parse(R"({"t_us":2,"vehicle":"cf1","type":"state","vel":[0,0,0]})");
+    ASSERT_EQ(p.error, InputError::kNone);
+    EXPECT_FALSE(p.record.thrust.has_value());
+    EXPECT_EQ(
+        parse(R"({"t_us":3,"vehicle":"cf1","type":"state","vel":[0,0,0],"thrust":"high"})").error,
+        InputError::kWrongType);
+}
+
 TEST(JsonlInput, UpdateLineWithInnovationOrNis) {
     auto p = parse(R"({"t_us":1250,"vehicle":"cf1","type":"update","channel":"sweep",)"
                    R"("innovation":0.002,"variance":1e-6})");

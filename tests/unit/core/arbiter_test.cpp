@@ -270,6 +270,43 @@ TEST_F(ArbiterTest, MostSevereOfSeveralActiveFaultsWinsAtStart) {
     EXPECT_EQ(last().reason, "lost_fault");
 }
 
+TEST_F(ArbiterTest, RunTestDescendsOnTheThrustTheVehicleHoveredOn) {
+    // 2.5 s of flight at 100 Hz, the controller alternating 45 000 / 46 000, climbing at first
+    // (50 000 in the first 0.5 s, which falls out of the 2 s window).
+    cfg.strategy.base_thrust = 34000;
+    cfg.strategy.base_thrust_fraction = 0.98;
+    for (std::int64_t t = 0; t <= 2500 * kMs; t += 10 * kMs) {
+        ArbiterStateSample s;
+        s.pos_m = {0.0, 0.0, 1.0};
+        s.flying = true;
+        const std::int64_t i = t / (10 * kMs);
+        s.thrust = t < 500 * kMs ? 50000.0 : (i % 2 == 0 ? 45000.0 : 46000.0);
+        arb.on_state(t, s, out);
+    }
+    fault(2500 * kMs, "run_test");
+    ASSERT_FALSE(out.empty());
+    ASSERT_EQ(last().action, Action::kDescent);
+    const auto& z = last().plan.descent.get(Axis::kZ);
+    ASSERT_TRUE(z.has_value());
+    EXPECT_EQ(z->mode, AxisMode::kRaw);
+    // Window 0.5 .. 2.5 s: samples 50..250, 101 even (45 000) and 100 odd (46 000).
+    const double hover = (101.0 * 45000.0 + 100.0 * 46000.0) / 201.0;
+    EXPECT_NEAR(z->value, 0.98 * hover, 1e-6);
+    // 1 m at 9.81 * 0.02 m/s^2: sqrt(2 / 0.1962) = 3.193 s, plus 50 %.
+    EXPECT_EQ(last().plan.descent_timeout_ms, 4789);
+}
+
+TEST_F(ArbiterTest, RunTestFallsBackToBaseThrustWithoutThrustTelemetry) {
+    cfg.strategy.base_thrust = 34000;
+    for (std::int64_t t = 0; t <= 2500 * kMs; t += 10 * kMs) {
+        fly(t);
+    }
+    fault(2500 * kMs, "run_test");
+    ASSERT_FALSE(out.empty());
+    EXPECT_DOUBLE_EQ(last().plan.descent.get(Axis::kZ)->value, 34000.0);
+    EXPECT_EQ(last().plan.descent_timeout_ms, cfg.strategy.descent_timeout_us / 1000);
+}
+
 TEST(ArbiterBank, TimeRulesMatchTheDetectorEngine) {
     ArbiterBank bank(default_arbiter_config());
     std::vector<ArbiterBank::Output> out;

@@ -204,7 +204,7 @@ TEST(ConfigJson, ArbiterSectionMergesActionsOverDefaults) {
     const auto r = parse_config(R"({"arbiter": {"actions": {"run_test": "freefall",
         "gps_glitch": "levelout", "default": "none"}, "strategy": "acceleration_zero",
         "release_hold_ms": 800, "base_thrust": 30000, "descent_timeout_margin": 0.25,
-        "descent_velocity": 0.45}})");
+        "descent_velocity": 0.45, "base_thrust_fraction": 0.97}})");
     ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
     const auto& a = r.config->arbiter;
     EXPECT_EQ(a.action_for("run_test"), Action::kFreefall);
@@ -216,6 +216,11 @@ TEST(ConfigJson, ArbiterSectionMergesActionsOverDefaults) {
     EXPECT_DOUBLE_EQ(a.strategy.base_thrust, 30000.0);
     EXPECT_DOUBLE_EQ(a.strategy.descent_timeout_margin, 0.25);
     EXPECT_DOUBLE_EQ(a.strategy.descent_velocity_mps, 0.45);
+    EXPECT_DOUBLE_EQ(a.strategy.base_thrust_fraction, 0.97);
+    // 0 turns the relative base thrust off.
+    const auto off = parse_config(R"({"arbiter": {"base_thrust_fraction": 0}})");
+    ASSERT_TRUE(off.config);
+    EXPECT_DOUBLE_EQ(off.config->arbiter.strategy.base_thrust_fraction, 0.0);
 }
 
 TEST(ConfigJson, ArbiterErrors) {
@@ -225,6 +230,11 @@ TEST(ConfigJson, ArbiterErrors) {
               "/arbiter/strategy");
     EXPECT_EQ(parse_config(R"({"arbiter": {"base_thrust": 70000}})").error.pointer,
               "/arbiter/base_thrust");
+    // A fraction of 1 would not sink; above 0.995 the sink is too slow to model.
+    EXPECT_EQ(parse_config(R"({"arbiter": {"base_thrust_fraction": 1.0}})").error.pointer,
+              "/arbiter/base_thrust_fraction");
+    EXPECT_EQ(parse_config(R"({"arbiter": {"base_thrust_fraction": -0.5}})").error.pointer,
+              "/arbiter/base_thrust_fraction");
     EXPECT_EQ(parse_config(R"({"arbiter": {"descent_velocity": 0}})").error.pointer,
               "/arbiter/descent_velocity");
     EXPECT_EQ(parse_config(R"({"arbiter": {"descent_velocity": 5.5}})").error.pointer,

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 namespace cfguard::core {
 namespace {
 
@@ -13,7 +15,7 @@ StrategyConfig strategy(Strategy s) {
 }
 
 StateSnapshot moving(double vx, double vy, double vz, double z = 1.8) {
-    return StateSnapshot{{vx, vy, vz}, z};
+    return StateSnapshot{{vx, vy, vz}, z, std::nullopt};
 }
 
 void expect_axis(const Setpoints& s, Axis a, AxisMode m, double v) {
@@ -92,6 +94,81 @@ TEST(Algorithm4, RunTestHoldsRollPitchAndDescendsOnBaseThrust) {
     expect_axis(p.descent, Axis::kZ, AxisMode::kRaw, 34000.0);
     EXPECT_EQ(p.descent_timeout_ms, c.descent_timeout_us / 1000);
     EXPECT_EQ(p.levelout_timeout_ms, 800);
+}
+
+StateSnapshot hovering(double hover_thrust, double z) {
+    return StateSnapshot{{0, 0, 0}, z, hover_thrust};
+}
+
+TEST(Algorithm4, RunTestDescendsOnAFractionOfTheVehiclesHoverThrust) {
+    auto c = strategy(Strategy::kKalman);
+    c.base_thrust = 34000;
+    c.base_thrust_fraction = 0.98;
+    c.descent_timeout_margin = 0.5;
+    // A 34 g vehicle hovering at 45 500: 0.98 * 45 500 = 44 590, whatever base_thrust says.
+    const auto p = plan_emergency(FaultClass::kRunTest, c, hovering(45500, 1.8));
+    expect_axis(p.descent, Axis::kZ, AxisMode::kRaw, 44590.0);
+    // It sinks at 9.81 * 0.02 = 0.1962 m/s^2: 1.8 m in sqrt(3.6 / 0.1962) = 4.2835 s, * 1.5.
+    EXPECT_EQ(p.descent_timeout_ms, 6425);
+    // The pwm strategy's descent is the same raw thrust.
+    c.strategy = Strategy::kPwm;
+    expect_axis(plan_emergency(FaultClass::kOther, c, hovering(45500, 1.8)).descent, Axis::kZ,
+                AxisMode::kRaw, 44590.0);
+}
+
+TEST(Algorithm4, AbsoluteBaseThrustWithoutAHoverThrustOrAFraction) {
+    auto c = strategy(Strategy::kKalman);
+    c.base_thrust = 34000;
+    c.descent_timeout_us = 3500000;
+    c.base_thrust_fraction = 0.98;
+    const auto unknown = plan_emergency(FaultClass::kRunTest, c, moving(0, 0, 0, 1.8));
+    expect_axis(unknown.descent, Axis::kZ, AxisMode::kRaw, 34000.0);
+    EXPECT_EQ(unknown.descent_timeout_ms, 3500);
+    c.base_thrust_fraction = 0.0;
+    const auto off = plan_emergency(FaultClass::kRunTest, c, hovering(45500, 1.8));
+    expect_axis(off.descent, Axis::kZ, AxisMode::kRaw, 34000.0);
+    EXPECT_EQ(off.descent_timeout_ms, 3500);
+    // A fraction that would not sink is never modelled (the configuration refuses it).
+    c.base_thrust_fraction = 1.0;
+    EXPECT_EQ(plan_emergency(FaultClass::kRunTest, c, hovering(45500, 1.8)).descent_timeout_ms,
+              3500);
+}
+
+TEST(HoverThrust, MeanOfTheLastTwoSecondsOfFlight) {
+    HoverThrustEstimate h;
+    EXPECT_FALSE(h.value());
+    // 100 Hz: 1 s at 30 000 while climbing, then 2 s alternating 44 000 / 46 000.
+    std::int64_t t = 0;
+    for (; t <= 1000000; t += 10000) {
+        h.add(t, 30000.0, true);
+    }
+    ASSERT_TRUE(h.value());  // 0 .. 1.0 s: half the window
+    EXPECT_DOUBLE_EQ(*h.value(), 30000.0);
+    for (int i = 0; t <= 3010000; t += 10000, ++i) {
+        h.add(t, i % 2 == 0 ? 44000.0 : 46000.0, true);
+    }
+    // The window holds 1.01 .. 3.01 s: 201 samples, 101 of 44 000 and 100 of 46 000.
+    EXPECT_NEAR(*h.value(), (101.0 * 44000.0 + 100.0 * 46000.0) / 201.0, 1e-6);
+}
+
+TEST(HoverThrust, UnknownUntilHalfAWindowOfFlightAndForgottenOnLanding) {
+    HoverThrustEstimate h;
+    for (std::int64_t t = 0; t < 990000; t += 10000) {
+        h.add(t, 45000.0, true);
+    }
+    EXPECT_FALSE(h.value());  // 0 .. 0.98 s
+    h.add(1000000, 45000.0, true);
+    EXPECT_TRUE(h.value());
+    h.add(1010000, 45000.0, false);
+    EXPECT_FALSE(h.value());
+    // Samples that are no thrust at all do not count.
+    for (std::int64_t t = 2000000; t <= 4000000; t += 10000) {
+        h.add(t, t % 20000 == 0 ? 40000.0 : 0.0, true);
+        h.add(t, std::numeric_limits<double>::quiet_NaN(), true);
+        h.add(t, -5.0, true);
+    }
+    ASSERT_TRUE(h.value());
+    EXPECT_DOUBLE_EQ(*h.value(), 40000.0);
 }
 
 TEST(Algorithm4, ScalarFreqLevelsOutOnVelocityAndDescendsOnZVelocityWithRollPitchHold) {

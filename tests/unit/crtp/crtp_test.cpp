@@ -256,8 +256,8 @@ TEST(Rpyt, FourteenBytes) {
 
 Override sample_override() {
     core::StrategyConfig c;
-    const auto plan =
-        core::plan_emergency(core::FaultClass::kRunTest, c, core::StateSnapshot{{1, 0, 0}, 1.5});
+    const auto plan = core::plan_emergency(core::FaultClass::kRunTest, c,
+                                           core::StateSnapshot{{1, 0, 0}, 1.5, std::nullopt});
     return {513,
             core::Action::kDescent,
             WireReason::kRunTest,

@@ -22,7 +22,7 @@ const fs::path kSuites = fs::path(CFGUARD_SOURCE_DIR) / "config" / "suites";
 Scenario hover(double duration_s) {
     Scenario s;
     s.duration_s = duration_s;
-    s.strategy.base_thrust = 48000.0;
+    s.strategy.base_thrust = 44600.0;
     s.trajectory.type = gateway::sim::TrajectoryConfig::Type::kHover;
     return s;
 }
@@ -317,14 +317,14 @@ TEST(Evaluate, StopSkipsTheRemainingRunsAndSaysSo) {
 
 TEST(Evaluate, CellConfigTakesTheVehiclesStrategyConstants) {
     Cell cell;
-    cell.scenario.strategy.base_thrust = 48000.0;
+    cell.scenario.strategy.base_thrust = 44600.0;
     cell.scenario.strategy.descent_timeout_us = 9000000;
     cell.scenario.strategy.descent_timeout_margin = 3.0;  // not a vehicle constant: ignored
     cell.strategy = core::Strategy::kPwm;
     core::Config config = core::default_config();
     config.arbiter.strategy.descent_timeout_margin = 0.25;
     const core::Config c = cell_config(config, cell);
-    EXPECT_EQ(c.arbiter.strategy.base_thrust, 48000.0);
+    EXPECT_EQ(c.arbiter.strategy.base_thrust, 44600.0);
     EXPECT_EQ(c.arbiter.strategy.descent_timeout_us, 9000000);
     EXPECT_EQ(c.arbiter.strategy.descent_timeout_margin, 0.25);
     EXPECT_EQ(c.arbiter.strategy.strategy, core::Strategy::kPwm);

@@ -166,15 +166,19 @@ TEST_F(Recording, NeverOverwritesAndRefusesWhatIsNotARecording) {
     sqlite3_exec(db, "CREATE TABLE meta(key TEXT, value TEXT)", nullptr, nullptr, nullptr);
     sqlite3_close(db);
     EXPECT_NE(refused(path("other.sqlite")).find("not a cfguard recording"), std::string::npos);
-    // A newer format.
-    auto v = create(path("v2.sqlite"));
-    ASSERT_TRUE(v);
-    v->close();
-    ASSERT_EQ(sqlite3_open(path("v2.sqlite").c_str(), &db), SQLITE_OK);
-    sqlite3_exec(db, "UPDATE meta SET value = '2' WHERE key = 'format_version'", nullptr, nullptr,
-                 nullptr);
-    sqlite3_close(db);
-    EXPECT_NE(refused(path("v2.sqlite")).find("format version 2"), std::string::npos);
+    // A newer format, and version 1, whose State samples lack the thrust.
+    for (const char* version : {"99", "1"}) {
+        const std::string file = path((std::string("v") + version + ".sqlite").c_str());
+        auto v = create(file);
+        ASSERT_TRUE(v);
+        v->close();
+        ASSERT_EQ(sqlite3_open(file.c_str(), &db), SQLITE_OK);
+        const std::string sql =
+            std::string("UPDATE meta SET value = '") + version + "' WHERE key = 'format_version'";
+        sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr);
+        sqlite3_close(db);
+        EXPECT_NE(refused(file).find(std::string("format version ") + version), std::string::npos);
+    }
     // A bad flush interval.
     EXPECT_TRUE(std::holds_alternative<std::string>(
         RecordingWriter::create(path("d.sqlite"), {}, WriterOptions{0, 10})));

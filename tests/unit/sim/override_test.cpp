@@ -14,7 +14,7 @@ core::EmergencyPlan plan(const char* reason, core::Strategy strategy) {
     core::StrategyConfig c;
     c.strategy = strategy;
     return core::plan_emergency(core::classify_fault(reason), c,
-                                core::StateSnapshot{{1.0, 0.0, 0.0}, 1.5});
+                                core::StateSnapshot{{1.0, 0.0, 0.0}, 1.5, std::nullopt});
 }
 
 TEST(ApplyOverride, RunTestDescentHoldsRollPitchOnRawThrust) {
@@ -123,12 +123,44 @@ TEST(Override, FreefallCutsTheMotorsAtOnce) {
 
 TEST(Override, RawThrustDescentBelowHoverComesDown) {
     Scenario sc = hover_with_override(core::Action::kDescent, "run_test");
-    sc.strategy.base_thrust = 48000.0;  // 98 % of hover thrust by (3.13)
+    sc.strategy.base_thrust_fraction = 0.0;  // the absolute base thrust
+    sc.strategy.base_thrust = 44600.0;       // 98 % of the 45 540 it hovers on, so of its weight
     sc.strategy.descent_timeout_us = 6000000;
     const auto s = fly(sc);
     ASSERT_TRUE(s.landed_at_s);
     EXPECT_FALSE(s.crashed);
     EXPECT_LT(*s.landed_at_s, 6.0 + 0.3 + 6.0);
+}
+
+TEST(Override, AHeavierVehicleLandsSoftlyOnARelativeBaseThrustAndFallsOnTheAbsoluteOne) {
+    // With 6 g more, 10 g per motor: on the compensated scale (0.12 N = 12.237 g per 65 535)
+    // it hovers at 10 / 12.237 * 65535 = 53 556. The 44 600 that suits the empty vehicle (98 %
+    // of its 45 540) is then 83 % of its weight: a sink of 1.6 m/s^2, 2.2 m/s at the floor
+    // from 1.5 m.
+    Scenario sc = hover_with_override(core::Action::kDescent, "run_test");
+    sc.payload_g = 6.0;
+    sc.strategy.base_thrust = 44600.0;
+    sc.strategy.base_thrust_fraction = 0.0;
+    const auto absolute = fly(sc);
+    ASSERT_TRUE(absolute.touchdown_mps);
+    EXPECT_GT(*absolute.touchdown_mps, 1.5);
+    EXPECT_TRUE(absolute.crashed);
+
+    // 98.5 % of what it hovered on: 0.15 m/s^2 (less drag), at most 0.66 m/s from 1.5 m.
+    sc.strategy.base_thrust_fraction = 0.985;
+    Simulator sim(sc, sc.seed);
+    std::ostringstream telemetry;
+    std::ostringstream truth;
+    while (sim.t_us() < 5900000) {
+        sim.step(nullptr, nullptr);
+    }
+    EXPECT_NEAR(sim.thrust_command(), 53556.0, 0.03 * 53556.0);  // what it hovers on
+    const auto relative = sim.run(telemetry, truth);
+    ASSERT_TRUE(relative.landed_at_s);
+    ASSERT_TRUE(relative.touchdown_mps);
+    EXPECT_LT(*relative.touchdown_mps, 0.7);
+    EXPECT_GT(*relative.touchdown_mps, 0.3);
+    EXPECT_FALSE(relative.crashed);
 }
 
 TEST(ApplyOverride, AccelerationStrategyTakesEveryAxisInAccelerationMode) {

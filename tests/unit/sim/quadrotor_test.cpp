@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "cfguard/sim/controller.hpp"
 #include "cfguard/sim/imu.hpp"
 
 namespace cfguard::gateway::sim {
@@ -31,6 +32,21 @@ TEST(Quadrotor, QuarterWeightPerMotorHoldsItsAltitude) {
     }
     EXPECT_NEAR(q.state().pos_m.z(), 1.0, 1e-3);
     EXPECT_NEAR(q.specific_force_body().z(), core::kGravityMps2, 1e-3);
+}
+
+TEST(BatteryCompensation, ACommandIsAForceOfUpTo012NewtonPerMotor) {
+    // 45 540 / 65 535 * 0.12 N = 0.0834 N = 8.5 g: a quarter of the 34 g vehicle, so the PWM
+    // that hovers it by (3.13).
+    const auto hover = battery_compensated({45540.0, 45540.0, 45540.0, 45540.0});
+    EXPECT_NEAR(hover[0], pwm_for_grams(34.0 / 4.0), 3.0);  // 45 540 is 8.5003 g
+    EXPECT_NEAR(hover[3], 48660.0, 5.0);
+    // Full command: 0.12 N = 12.23 g, 62 124 of PWM; a motor command is linear in force.
+    const auto full = battery_compensated({65535.0, 20000.0, 6000.0, 0.0});
+    EXPECT_NEAR(full[0], 62123.7, 1.0);
+    EXPECT_NEAR(core::pwm_to_thrust_g(full[1]), 20000.0 / 65535.0 * 0.12 / 9.81 * 1000.0, 1e-6);
+    // Below 0.0128 N (a command of 7 000) the motor is off.
+    EXPECT_EQ(full[2], 0.0);
+    EXPECT_EQ(full[3], 0.0);
 }
 
 TEST(Quadrotor, MotorsOffFallsAtGravityAndStopsOnTheFloor) {

@@ -70,6 +70,8 @@ struct ArbiterStateSample {
     std::array<double, 3> pos_m{};
     std::optional<bool> flying;  // absent: unchanged (initially not flying)
     bool tumbled = false;
+    std::optional<double> thrust;  // the controller's commanded thrust (PWM ratio), if logged
+    std::array<double, 2> roll_pitch_deg{};  // attitude estimate: thrust * cos cos is vertical
 };
 
 /// What a vehicle is told to do. `plan` is all zero unless the action is a levelout or descent
@@ -140,6 +142,7 @@ private:
     bool tumbled_ = false;
     bool touchdown_ = false;
     StateSnapshot latest_{};
+    HoverThrustEstimate hover_;
 
     Action action_ = Action::kNone;
     std::string reason_;

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <string_view>
 
@@ -54,8 +55,15 @@ struct StrategyConfig {
     // position mode to 0, at the position loop's 1 m/s limit; that arrives at 1.1 m/s, on the
     // crash line, so the descent is a velocity one at this speed.
     double descent_velocity_mps = 0.7;
-    double base_thrust = 34000.0;  // raw descent thrust, PWM ratio 0..65535, below hover
-    std::int64_t descent_timeout_us = 4000000;  // fixed duration of a raw-thrust descent, > 0
+    // Raw descent thrust as a fraction of the vehicle's own hover thrust (the mean thrust its
+    // controller commanded over the last seconds of flight, HoverThrustEstimate), in [0, 0.995];
+    // 0: always base_thrust. A command is a force on the firmware's battery-compensated scale,
+    // so the vehicle sinks at g (1 - fraction) whatever its mass and battery.
+    double base_thrust_fraction = 0.985;
+    // Raw descent thrust, PWM ratio 0..65535, below hover: used when the fraction is 0 or the
+    // vehicle's hover thrust is not known (no thrust in its telemetry, or too short a flight).
+    double base_thrust = 34000.0;
+    std::int64_t descent_timeout_us = 4000000;  // duration of an absolute raw-thrust descent, > 0
     // Added to a modelled descent time (z abs or acceleration), as a fraction of it, >= 0:
     // the model assumes the ideal speed profile, and a timeout that ends with the vehicle
     // still in the air drops it; a touchdown report ends the descent sooner.
@@ -68,11 +76,44 @@ struct StrategyConfig {
 enum class FaultClass : std::uint8_t { kRunTest, kScalarFreq, kOther };
 FaultClass classify_fault(std::string_view kind);
 
-/// The latest state when an action starts: velocity (m/s, world frame) and altitude (m).
+/// The latest state when an action starts: velocity (m/s, world frame), altitude (m) and the
+/// vehicle's hover thrust (PWM ratio) when it is known.
 struct StateSnapshot {
     std::array<double, 3> vel_mps{};
     double altitude_m = 0.0;
+    std::optional<double> hover_thrust;
 };
+
+/// The vertical share of a body-z thrust at a roll and pitch (degrees): what holds the weight.
+/// A vehicle on a circle commands more than its hover thrust (3 m/s on 1.4 m: 1 / cos 33 deg =
+/// 1.19 times), and 98.5 % of that, levelled, would climb.
+double vertical_thrust(double thrust, double roll_deg, double pitch_deg);
+
+/// The thrust a vehicle needs to hover, from what its controller commanded (`stabilizer.thrust`,
+/// its vertical share by vertical_thrust): the mean over the last `window_us` of flight. Over a
+/// window the mean thrust balances the weight up to m * (change of vertical speed) / window, so 2 s
+/// keep a 0.3 m/s change within 1.5 %. Known once the flight has lasted half the window; landing
+/// (not flying) forgets it. Samples that are not finite or not above 0 are ignored. Not thread
+/// safe.
+class HoverThrustEstimate {
+public:
+    static constexpr std::int64_t kWindowUs = 2000000;
+
+    void add(std::int64_t t_us, double thrust, bool flying);
+    [[nodiscard]] std::optional<double> value() const;
+
+private:
+    struct Sample {
+        std::int64_t t_us;
+        double thrust;
+    };
+    std::deque<Sample> samples_;
+    double sum_ = 0.0;
+};
+
+/// The raw thrust of a descent: base_thrust_fraction of the hover thrust when both are known,
+/// else base_thrust.
+double descent_thrust(const StrategyConfig& c, const StateSnapshot& s);
 
 /// What the vehicle is told for one action: both phases' setpoints and durations.
 struct EmergencyPlan {
@@ -88,8 +129,9 @@ struct EmergencyPlan {
 /// strategies (4.7)-(4.8) ceil(max_i |v_i| / a_max) s.
 std::int64_t levelout_timeout_ms(const StrategyConfig& c, const StateSnapshot& s);
 
-/// Descent timeout for a descent whose z axis is `z_mode`: raw thrust has no model, so it gets
-/// the fixed descent_timeout; z velocity or position (Kalman) altitude / descent_velocity; z
+/// Descent timeout for a descent whose z axis is `z_mode`: an absolute raw thrust has no model,
+/// so it gets the fixed descent_timeout; a relative one sinks at g (1 - fraction) from rest,
+/// sqrt(2 altitude / that); z velocity or position (Kalman) altitude / descent_velocity; z
 /// acceleration (4.10): 1 m/s^2 for 1 s covers 0.5 m, the rest at 1 m/s. The modelled ones are
 /// lengthened by descent_timeout_margin.
 std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s, AxisMode z_mode);

@@ -70,6 +70,9 @@ public:
                                  const Eigen::Vector3d& gyro_dps, const Eigen::Vector3d& acc_mps2);
     void reset();
 
+    /// The collective thrust of the last update, before the mixer (PWM ratio): what the
+    /// firmware logs as stabilizer.thrust.
+    [[nodiscard]] double thrust() const { return thrust_; }
     /// The 1.3 Hz low-passed world-frame acceleration the acceleration mode tracks.
     [[nodiscard]] Eigen::Vector3d filtered_acceleration() const;
 
@@ -90,6 +93,13 @@ private:
     double thrust_ = 0.0;
     std::array<int, 4> modes_{-1, -1, -1, -1};  // x, y, z, raw of the last update
 };
+
+/// The firmware's battery compensation (reference §11.2, CONFIG_ENABLE_THRUST_BAT_COMPENSATED,
+/// on by default): a motor command is a force, command / 65535 * 0.12 N, below 0.0128 N none;
+/// the motor gets the PWM that gives that force, here by inverting (3.13) (this vehicle's
+/// motors have no battery voltage of their own). So a 34 g vehicle hovers at 45 540 whatever
+/// its motors, as on the real one, and thrust is linear in the command.
+std::array<double, 4> battery_compensated(const std::array<double, 4>& commands);
 
 /// Roll, pitch, yaw [deg] of a body->world quaternion (ZYX; pitch positive nose down).
 Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q);

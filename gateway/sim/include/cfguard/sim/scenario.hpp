@@ -99,7 +99,8 @@ struct Scenario {
     std::uint64_t seed = 1;
     TrajectoryConfig trajectory;
     ImuParams imu;
-    int decks = 2;  // one-wire decks at boot
+    int decks = 2;           // one-wire decks at boot
+    double payload_g = 0.0;  // carried on top of the 34 g vehicle (a deck, a marker, a battery)
     /// Two stations in opposite corners of a 4 m x 4 m area, 2.6 m up, aimed at its centre.
     std::array<StationPlacement, 2> basestations{
         {{{-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5}}, {{2.0, 2.0, 2.6}, {0.0, 0.0, 0.5}}}};
@@ -109,7 +110,8 @@ struct Scenario {
     /// no user module.
     std::string user_counter;
     /// How the supervisor executes overrides without a plan of their own (thesis 4.3), and the
-    /// vehicle's constants for every strategy (base thrust in this simulator's units).
+    /// vehicle's constants for every strategy (base thrust in this simulator's units; the
+    /// relative base thrust follows the supervisor's own hover-thrust estimate).
     core::StrategyConfig strategy;
     std::vector<FaultInjection> faults;
 };

@@ -106,6 +106,9 @@ public:
     /// The supervisor bitfield of reference §6.6 (bit 0 canBeArmed ... bit 11 deck fault).
     [[nodiscard]] std::uint16_t supervisor_bits() const;
     [[nodiscard]] const Imu& imu() const { return imu_; }
+    /// The controller's collective thrust command (PWM ratio): stabilizer.thrust, the
+    /// `thrust` of the state lines.
+    [[nodiscard]] double thrust_command() const { return controller_.thrust(); }
     [[nodiscard]] int decks() const { return decks_; }
     [[nodiscard]] const Scenario& scenario() const { return scenario_; }
     /// The scalar EKF updates made during the last step() (empty on most ticks).
@@ -173,6 +176,7 @@ private:
     bool override_landed_ = false;
     core::Action override_action_ = core::Action::kNone;
     core::EmergencyPlan plan_{};
+    core::HoverThrustEstimate hover_;  // the supervisor's, for plans of its own
     std::int64_t override_start_us_ = 0;
     Eigen::Vector3d override_start_pos_ = Eigen::Vector3d::Zero();
     std::int64_t t_us_ = 0;

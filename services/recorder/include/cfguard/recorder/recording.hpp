@@ -34,7 +34,7 @@ struct RecordedSample {
 
 /// Format of the recording files this code writes and reads.
 inline constexpr const char* kFormat = "cfguard-recording";
-inline constexpr int kFormatVersion = 1;
+inline constexpr int kFormatVersion = 2;  // 2: State carries thrust
 
 struct WriterOptions {
     int flush_ms = 200;               // a transaction at least this often (at most 1000)
