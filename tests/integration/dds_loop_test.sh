@@ -31,7 +31,11 @@ assert nominal["landed_at_s"] is None, f"the nominal vehicle came down: {nominal
 for name, r in (("noisy", noisy), ("dark", dark)):
     assert r["ground_distance_m"] is not None, f"{name}: no override reached the vehicle: {r}"
     assert r["landed_at_s"] is not None and r["landed_at_s"] < 14.0, f"{name}: did not land: {r}"
-print("landed:", noisy["landed_at_s"], dark["landed_at_s"])
+# The arbiter runs the default config, whose fallback base thrust (34 000, 75 % of this
+# vehicle's hover) would drop the noisy one at about 2.4 m/s: a soft run-test descent shows the
+# gateway's State.thrust reached the arbiter, which took 98.5 % of it.
+assert not noisy["crashed"] and noisy["touchdown_mps"] < 1.0, f"noisy fell: {noisy}"
+print("landed:", noisy["landed_at_s"], dark["landed_at_s"], "noisy at", noisy["touchdown_mps"])
 PY
 grep -q 'noisy run_test active on sweep' "$tmp/residual.log" || fail "no run_test fault for noisy"
 grep -q 'dark scalar_freq active' "$tmp/outage.log" || fail "no scalar_freq fault for dark"
