@@ -153,7 +153,11 @@ EmergencyPlan plan_emergency(FaultClass fault, const StrategyConfig& c, const St
         }
     }
     p.levelout_timeout_ms = levelout_timeout_ms(c, s);
-    p.descent_timeout_ms = descent_timeout_ms(c, s, p.descent.get(Axis::kZ)->mode);
+    const AxisMode z_mode = p.descent.get(Axis::kZ)->mode;
+    p.descent_timeout_ms = descent_timeout_ms(c, s, z_mode);
+    if (z_mode == AxisMode::kRaw && relative_thrust(c, s)) {
+        p.hover_thrust = s.hover_thrust;
+    }
     return p;
 }
 

@@ -5,6 +5,8 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cstdio>
+#include <cstring>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -62,6 +64,28 @@ std::array<msg::AxisSetpoint, 5> wire_axes(const core::Setpoints& s) {
     return out;
 }
 
+bool raw_descent(const msg::OverrideCommand& c) {
+    return (c.action() == msg::Action::ACTION_DESCENT ||
+            c.action() == msg::Action::ACTION_LEVELOUT_THEN_DESCENT) &&
+           c.descent()[4].mode() == msg::AxisMode::AXIS_RAW;
+}
+
+std::string raw_descent_note(const msg::OverrideCommand& c) {
+    if (!raw_descent(c)) {
+        return "";
+    }
+    char note[96];
+    if (c.hover_thrust() > 0.0f) {
+        std::snprintf(note, sizeof note, ", raw descent at %.0f (%.1f %% of its hover thrust %.0f)",
+                      c.descent()[4].value(), 100.0 * c.descent()[4].value() / c.hover_thrust(),
+                      c.hover_thrust());
+    } else {
+        std::snprintf(note, sizeof note, ", raw descent at the absolute base_thrust %.0f",
+                      c.descent()[4].value());
+    }
+    return note;
+}
+
 std::uint32_t clamp_ms(std::int64_t ms) {
     return static_cast<std::uint32_t>(std::clamp<std::int64_t>(ms, 0, 0xFFFFFFFF));
 }
@@ -84,6 +108,7 @@ msg::OverrideCommand to_command(const std::string& vehicle, std::int64_t t_us,
     c.descent(wire_axes(d.plan.descent));
     c.levelout_timeout_ms(clamp_ms(d.plan.levelout_timeout_ms));
     c.descent_timeout_ms(clamp_ms(d.plan.descent_timeout_ms));
+    c.hover_thrust(static_cast<float>(d.plan.hover_thrust.value_or(0.0)));
     c.t_us(t_us);
     c.rule(d.reason.empty() ? "" : ("actions." + d.reason).substr(0, 47));
     return c;
@@ -255,10 +280,19 @@ int run_arbiter_service(int argc, char** argv) {
             if (!commands->write(c)) {
                 spdlog::error("{}: could not publish the override for {}", me, c.vehicle().c_str());
             }
-            spdlog::info("{}: {} -> {} ({}), phase {}, seq {}{}", me, c.vehicle().c_str(),
+            spdlog::info("{}: {} -> {} ({}), phase {}, seq {}{}{}", me, c.vehicle().c_str(),
                          core::kActionNames[static_cast<std::size_t>(c.action())],
                          c.reason().size() == 0 ? "no fault" : c.reason().c_str(),
-                         c.phase().c_str(), c.seq(), c.shadow() ? " [shadow]" : "");
+                         c.phase().c_str(), c.seq(), c.shadow() ? " [shadow]" : "",
+                         raw_descent_note(c));
+            if (raw_descent(c) && c.hover_thrust() <= 0.0f &&
+                std::strcmp(c.phase().c_str(), "levelout") == 0) {
+                spdlog::warn(
+                    "{}: {} descends on the absolute base_thrust {:.0f}: its hover thrust is "
+                    "not known (no thrust in its state, or under 1 s of flight); check "
+                    "base_thrust against what it hovers on",
+                    me, c.vehicle().c_str(), c.descent()[4].value());
+            }
         }
     };
     // Under the lock: what the last step decided, to publish once the lock is released.

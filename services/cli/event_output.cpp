@@ -86,6 +86,9 @@ std::string decision_to_json(std::int64_t t_us, std::string_view vehicle, const 
     j["descent_timeout_ms"] = d.plan.descent_timeout_ms;
     j["levelout"] = modes_to_json(d.plan.levelout);
     j["descent"] = modes_to_json(d.plan.descent);
+    if (d.plan.hover_thrust) {
+        j["hover_thrust"] = *d.plan.hover_thrust;
+    }
     return j.dump();
 }
 

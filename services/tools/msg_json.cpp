@@ -154,6 +154,7 @@ json to_json(const msg::OverrideCommand& m) {
             {"detector", str(m.detector())},
             {"statistic", m.statistic()},
             {"threshold", m.threshold()},
+            {"hover_thrust", m.hover_thrust()},
             {"hops", hops(m.hops())}};
 }
 

@@ -41,6 +41,9 @@ grep -q 'noisy run_test active on sweep' "$tmp/residual.log" || fail "no run_tes
 grep -q 'dark scalar_freq active' "$tmp/outage.log" || fail "no scalar_freq fault for dark"
 grep -q 'nominal' "$tmp/residual.log" "$tmp/outage.log" && fail "a fault for the nominal vehicle"
 grep -q 'noisy -> descent (run_test)' "$tmp/arbiter.log" || fail "no descent decided for noisy"
+grep -q 'noisy -> descent (run_test).* raw descent at [0-9]* (98.5 % of its hover thrust' \
+    "$tmp/arbiter.log" || fail "the noisy vehicle's raw descent is not relative to its hover thrust"
+grep -q 'absolute base_thrust' "$tmp/arbiter.log" && fail "a descent on the absolute base thrust"
 grep -q 'dark -> descent (scalar_freq)' "$tmp/arbiter.log" || fail "no descent decided for dark"
 grep -q 'noisy: override .* acked by the vehicle: delivered' "$tmp/gateway.log" \
     || fail "no delivered ack for noisy"

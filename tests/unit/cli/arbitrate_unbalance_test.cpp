@@ -133,7 +133,8 @@ TEST(ArbitrateStream, ARunTestDescendsOnTheThrustOfTheStateLines) {
     // Default fraction 0.985: 45 310; sink 9.81 * 0.015 = 0.14715 m/s^2, 1.2 m in
     // sqrt(2.4 / 0.14715) = 4.0385 s, plus 50 % = 6058 ms.
     EXPECT_THAT(out.str(), HasSubstr(R"("descent_timeout_ms":6058)"));
-    EXPECT_THAT(out.str(), HasSubstr(R"("z":{"mode":"raw","value":45310.0})"));
+    EXPECT_THAT(out.str(),
+                HasSubstr(R"("z":{"mode":"raw","value":45310.0}},"hover_thrust":46000.0)"));
 }
 
 TEST(ArbitrateCommand, BadConfigExitsTwo) {

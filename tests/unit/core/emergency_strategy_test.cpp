@@ -108,8 +108,12 @@ TEST(Algorithm4, RunTestDescendsOnAFractionOfTheVehiclesHoverThrust) {
     // A 34 g vehicle hovering at 45 500: 0.98 * 45 500 = 44 590, whatever base_thrust says.
     const auto p = plan_emergency(FaultClass::kRunTest, c, hovering(45500, 1.8));
     expect_axis(p.descent, Axis::kZ, AxisMode::kRaw, 44590.0);
+    EXPECT_EQ(p.hover_thrust, 45500.0);  // where it came from, for the operator
     // It sinks at 9.81 * 0.02 = 0.1962 m/s^2: 1.8 m in sqrt(3.6 / 0.1962) = 4.2835 s, * 1.5.
     EXPECT_EQ(p.descent_timeout_ms, 6425);
+    // A velocity descent does not use it.
+    c.strategy = Strategy::kKalman;
+    EXPECT_FALSE(plan_emergency(FaultClass::kScalarFreq, c, hovering(45500, 1.8)).hover_thrust);
     // The pwm strategy's descent is the same raw thrust.
     c.strategy = Strategy::kPwm;
     expect_axis(plan_emergency(FaultClass::kOther, c, hovering(45500, 1.8)).descent, Axis::kZ,
@@ -124,10 +128,12 @@ TEST(Algorithm4, AbsoluteBaseThrustWithoutAHoverThrustOrAFraction) {
     const auto unknown = plan_emergency(FaultClass::kRunTest, c, moving(0, 0, 0, 1.8));
     expect_axis(unknown.descent, Axis::kZ, AxisMode::kRaw, 34000.0);
     EXPECT_EQ(unknown.descent_timeout_ms, 3500);
+    EXPECT_FALSE(unknown.hover_thrust);
     c.base_thrust_fraction = 0.0;
     const auto off = plan_emergency(FaultClass::kRunTest, c, hovering(45500, 1.8));
     expect_axis(off.descent, Axis::kZ, AxisMode::kRaw, 34000.0);
     EXPECT_EQ(off.descent_timeout_ms, 3500);
+    EXPECT_FALSE(off.hover_thrust);
     // A fraction that would not sink is never modelled (the configuration refuses it).
     c.base_thrust_fraction = 1.0;
     EXPECT_EQ(plan_emergency(FaultClass::kRunTest, c, hovering(45500, 1.8)).descent_timeout_ms,

@@ -121,6 +121,9 @@ struct EmergencyPlan {
     std::int64_t descent_timeout_ms;
     Setpoints levelout;
     Setpoints descent;
+    // The hover thrust a raw descent's thrust was taken from; empty when it is the absolute
+    // base_thrust (or the descent is not on raw thrust).
+    std::optional<double> hover_thrust;
 
     bool operator==(const EmergencyPlan&) const = default;
 };
