@@ -440,26 +440,32 @@ int run_discovery_server(const DiscoveryServerOptions& o, std::ostream& out, std
     out << "cfguard discovery-server: server " << o.id << " listening on udp://" << o.listen
         << "; clients use --discovery-server or CFGUARD_DISCOVERY_SERVER with "
         << std::string(static_cast<std::size_t>(o.id), ';') << o.listen << std::endl;
-    std::set<std::string> known;
+    // By GUID prefix: two instances of a tool on one host share their name.
+    std::map<std::string, std::string> known;
+    const auto label = [](const std::string& id, const std::string& name) {
+        return name.empty() ? id : name + " (" + id + ")";
+    };
     const auto start = std::chrono::steady_clock::now();
     while (!stop.load() &&
            (o.duration_s <= 0.0 || std::chrono::steady_clock::now() - start <
                                        std::chrono::duration<double>(o.duration_s))) {
-        const auto names = p->participants();
-        const std::set<std::string> now(names.begin(), names.end());
-        for (const auto& n : now) {
-            if (!known.contains(n)) {
-                out << "cfguard discovery-server: joined: " << n << " (" << now.size()
+        std::map<std::string, std::string> now;
+        for (auto& d : p->participants()) {
+            now.emplace(std::move(d.id), std::move(d.name));
+        }
+        for (const auto& [id, name] : now) {
+            if (!known.contains(id)) {
+                out << "cfguard discovery-server: joined: " << label(id, name) << " (" << now.size()
                     << " participants)" << std::endl;
             }
         }
-        for (const auto& n : known) {
-            if (!now.contains(n)) {
-                out << "cfguard discovery-server: left: " << n << " (" << now.size()
+        for (const auto& [id, name] : known) {
+            if (!now.contains(id)) {
+                out << "cfguard discovery-server: left: " << label(id, name) << " (" << now.size()
                     << " participants)" << std::endl;
             }
         }
-        known = now;
+        known = std::move(now);
         std::this_thread::sleep_for(200ms);
     }
     return 0;

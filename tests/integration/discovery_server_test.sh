@@ -34,6 +34,7 @@ JSON
 "$bin/cfguard" up --config "$tmp/lab.json" --duration 11 --no-color >"$tmp/up.log" 2>"$tmp/up-err.log" &
 pids+=($!)
 up=$!
+twins=()
 wait_for "$tmp/up.log" 'joined: cfguard-gateway@' 8 || fail "the gateway never joined the server"
 
 # Simple discovery on the same domain: the lab is invisible (exit 1: nothing discovered).
@@ -45,6 +46,17 @@ set -e
 # Through the server: the residual detector's fault topic, with its writer named.
 "$bin/cfguard" topics --duration 1.5 --json --discovery-server "$server" >"$tmp/ds.json" 2>"$tmp/ds.log" \
     || fail "cfguard topics through the server found nothing"
+# Two more of the same tool at once: one name, two participants, and the server tells them apart.
+for i in 1 2; do
+    "$bin/cfguard" topics --duration 1.5 --discovery-server "$server" >/dev/null 2>&1 &
+    twins+=($!)
+done
+wait "${twins[@]}" || true
+python3 - "$tmp/up.log" <<'PY' || fail "two cfguard topics at once were not two participants"
+import re, sys
+ids = set(re.findall(r"joined: cfguard-topics@\S+ \(([0-9a-f.]+)\)", open(sys.argv[1]).read()))
+assert len(ids) >= 3, ids  # the first topics run and the twins
+PY
 python3 - "$tmp/ds.json" <<'PY' || fail "topics through the server"
 import json, sys
 doc = json.load(open(sys.argv[1]))

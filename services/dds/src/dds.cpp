@@ -204,11 +204,11 @@ struct DiscoveryLog : fdds::DomainParticipantListener {
                  info.status == fastrtps::rtps::ReaderDiscoveryInfo::REMOVED_READER);
     }
 
-    std::vector<std::string> names() const {
+    std::vector<DiscoveredParticipant> names() const {
         const std::lock_guard lock(mutex);
-        std::vector<std::string> out;
+        std::vector<DiscoveredParticipant> out;
         for (const auto& [prefix, name] : participants) {
-            out.push_back(name.empty() ? prefix : name);
+            out.push_back({prefix, name});
         }
         return out;
     }
@@ -280,8 +280,8 @@ std::vector<DiscoveredEndpoint> Participant::discovered() const {
     return impl_->discovery ? impl_->discovery->list() : std::vector<DiscoveredEndpoint>{};
 }
 
-std::vector<std::string> Participant::participants() const {
-    return impl_->discovery ? impl_->discovery->names() : std::vector<std::string>{};
+std::vector<DiscoveredParticipant> Participant::participants() const {
+    return impl_->discovery ? impl_->discovery->names() : std::vector<DiscoveredParticipant>{};
 }
 
 namespace {

@@ -70,6 +70,13 @@ struct ParticipantOptions {
 };
 
 /// A writer or reader of another participant, as discovery announced it.
+/// A remote participant: its GUID prefix (unique) and its name (service@host, which two
+/// instances of one tool on one host share; empty when it has none).
+struct DiscoveredParticipant {
+    std::string id;
+    std::string name;
+};
+
 struct DiscoveredEndpoint {
     std::string topic;
     std::string type;
@@ -168,9 +175,8 @@ public:
     [[nodiscard]] const std::string& qos_file() const;
     /// The remote writers and readers alive now (empty unless options.track_discovery).
     [[nodiscard]] std::vector<DiscoveredEndpoint> discovered() const;
-    /// The remote participants alive now, by name (or GUID prefix when unnamed); empty unless
-    /// options.track_discovery.
-    [[nodiscard]] std::vector<std::string> participants() const;
+    /// The remote participants alive now (empty unless options.track_discovery).
+    [[nodiscard]] std::vector<DiscoveredParticipant> participants() const;
 
     struct Impl;
 
