@@ -61,9 +61,9 @@ void VehicleArbiter::on_state(std::int64_t t_us, const ArbiterStateSample& s,
     }
     if (s.thrust) {
         hover_.add(t_us, vertical_thrust(*s.thrust, s.roll_pitch_deg[0], s.roll_pitch_deg[1]),
-                   flying_);
+                   s.vel_mps[2], flying_);
     } else if (!flying_) {
-        hover_.add(t_us, 0.0, false);
+        hover_.add(t_us, 0.0, 0.0, false);
     }
     latest_.hover_thrust = hover_.value();
     tumbled_ = tumbled_ || s.tumbled;

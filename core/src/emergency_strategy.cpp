@@ -32,16 +32,16 @@ double vertical_thrust(double thrust, double roll_deg, double pitch_deg) {
     return thrust * std::cos(roll_deg * kRad) * std::cos(pitch_deg * kRad);
 }
 
-void HoverThrustEstimate::add(std::int64_t t_us, double thrust, bool flying) {
+void HoverThrustEstimate::add(std::int64_t t_us, double thrust, double vz_mps, bool flying) {
     if (!flying) {
         samples_.clear();
         sum_ = 0.0;
         return;
     }
-    if (!std::isfinite(thrust) || thrust <= 0.0) {
+    if (!std::isfinite(thrust) || thrust <= 0.0 || !std::isfinite(vz_mps)) {
         return;
     }
-    samples_.push_back({t_us, thrust});
+    samples_.push_back({t_us, thrust, vz_mps});
     sum_ += thrust;
     while (samples_.front().t_us < t_us - kWindowUs) {
         sum_ -= samples_.front().thrust;
@@ -53,7 +53,21 @@ std::optional<double> HoverThrustEstimate::value() const {
     if (samples_.empty() || samples_.back().t_us - samples_.front().t_us < kWindowUs / 2) {
         return std::nullopt;
     }
-    return sum_ / static_cast<double>(samples_.size());
+    // vz at each end as the mean over its first / last kEndUs: one noisy sample is no climb.
+    const auto end_mean = [&](auto first, auto last, std::int64_t from_us) {
+        double sum = 0.0;
+        int n = 0;
+        for (auto it = first; it != last && std::abs(it->t_us - from_us) <= kEndUs; ++it, ++n) {
+            sum += it->vz_mps;
+        }
+        return sum / std::max(n, 1);
+    };
+    const double v0 = end_mean(samples_.begin(), samples_.end(), samples_.front().t_us);
+    const double v1 = end_mean(samples_.rbegin(), samples_.rend(), samples_.back().t_us);
+    const double span_s =
+        static_cast<double>(samples_.back().t_us - samples_.front().t_us - kEndUs) / 1e6;
+    const double a = std::clamp((v1 - v0) / span_s, -kMaxAccelerationMps2, kMaxAccelerationMps2);
+    return sum_ / static_cast<double>(samples_.size()) * kGravityMps2 / (kGravityMps2 + a);
 }
 
 double descent_thrust(const StrategyConfig& c, const StateSnapshot& s) {
@@ -89,7 +103,10 @@ std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s,
             if (!relative_thrust(c, s)) {
                 return c.descent_timeout_us / 1000;
             }
-            const double sink_mps2 = kGravityMps2 * (1.0 - c.base_thrust_fraction);
+            // Modelled on half the sink g (1 - fraction): the gap is small, so a hover thrust
+            // read 0.5 % high, or the drag of the descent itself, slows it by a third; the
+            // touchdown ends the descent sooner.
+            const double sink_mps2 = kGravityMps2 * (1.0 - c.base_thrust_fraction) / 2.0;
             return to_ms(std::sqrt(2.0 * z / sink_mps2) * (1.0 + c.descent_timeout_margin));
         }
         case AxisMode::kAcceleration: {

@@ -572,7 +572,8 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     ++tick_;
     if (tick_ % 10 == 0) {  // EKF predict at 100 Hz on the averaged IMU (reference §8)
         const Eigen::Vector3d att = euler_deg(ekf_.attitude());
-        hover_.add(t_us_, core::vertical_thrust(controller_.thrust(), att.x(), att.y()), flying());
+        hover_.add(t_us_, core::vertical_thrust(controller_.thrust(), att.x(), att.y()),
+                   ekf_.velocity_world().z(), flying());
         ekf_.predict(0.01, acc_sum_ / imu_count_, gyro_sum_ / imu_count_, !quad_.on_ground());
         acc_sum_.setZero();
         gyro_sum_.setZero();

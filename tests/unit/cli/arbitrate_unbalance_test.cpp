@@ -130,9 +130,9 @@ TEST(ArbitrateStream, ARunTestDescendsOnTheThrustOfTheStateLines) {
     std::ostringstream err;
     RunSummary summary;
     arbitrate_stream(bank, in, out, err, summary);
-    // Default fraction 0.985: 45 310; sink 9.81 * 0.015 = 0.14715 m/s^2, 1.2 m in
-    // sqrt(2.4 / 0.14715) = 4.0385 s, plus 50 % = 6058 ms.
-    EXPECT_THAT(out.str(), HasSubstr(R"("descent_timeout_ms":6058)"));
+    // Default fraction 0.985: 45 310; modelled on half its sink, 9.81 * 0.015 / 2 = 0.073575
+    // m/s^2, 1.2 m in sqrt(2.4 / 0.073575) = 5.711 s, plus 50 % = 8567 ms.
+    EXPECT_THAT(out.str(), HasSubstr(R"("descent_timeout_ms":8567)"));
     EXPECT_THAT(out.str(),
                 HasSubstr(R"("z":{"mode":"raw","value":45310.0}},"hover_thrust":46000.0)"));
 }

@@ -292,8 +292,8 @@ TEST_F(ArbiterTest, RunTestDescendsOnTheThrustTheVehicleHoveredOn) {
     // Window 0.5 .. 2.5 s: samples 50..250, 101 even (45 000) and 100 odd (46 000).
     const double hover = (101.0 * 45000.0 + 100.0 * 46000.0) / 201.0;
     EXPECT_NEAR(z->value, 0.98 * hover, 1e-6);
-    // 1 m at 9.81 * 0.02 m/s^2: sqrt(2 / 0.1962) = 3.193 s, plus 50 %.
-    EXPECT_EQ(last().plan.descent_timeout_ms, 4789);
+    // 1 m at half of 9.81 * 0.02 m/s^2: sqrt(2 / 0.0981) = 4.515 s, plus 50 %.
+    EXPECT_EQ(last().plan.descent_timeout_ms, 6773);
 }
 
 TEST_F(ArbiterTest, RunTestFallsBackToBaseThrustWithoutThrustTelemetry) {

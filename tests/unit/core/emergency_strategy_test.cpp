@@ -109,8 +109,9 @@ TEST(Algorithm4, RunTestDescendsOnAFractionOfTheVehiclesHoverThrust) {
     const auto p = plan_emergency(FaultClass::kRunTest, c, hovering(45500, 1.8));
     expect_axis(p.descent, Axis::kZ, AxisMode::kRaw, 44590.0);
     EXPECT_EQ(p.hover_thrust, 45500.0);  // where it came from, for the operator
-    // It sinks at 9.81 * 0.02 = 0.1962 m/s^2: 1.8 m in sqrt(3.6 / 0.1962) = 4.2835 s, * 1.5.
-    EXPECT_EQ(p.descent_timeout_ms, 6425);
+    // Modelled on half its sink, 9.81 * 0.02 / 2 = 0.0981 m/s^2: 1.8 m in sqrt(3.6 / 0.0981) =
+    // 6.058 s, * 1.5.
+    EXPECT_EQ(p.descent_timeout_ms, 9087);
     // A velocity descent does not use it.
     c.strategy = Strategy::kKalman;
     EXPECT_FALSE(plan_emergency(FaultClass::kScalarFreq, c, hovering(45500, 1.8)).hover_thrust);
@@ -146,32 +147,64 @@ TEST(HoverThrust, MeanOfTheLastTwoSecondsOfFlight) {
     // 100 Hz: 1 s at 30 000 while climbing, then 2 s alternating 44 000 / 46 000.
     std::int64_t t = 0;
     for (; t <= 1000000; t += 10000) {
-        h.add(t, 30000.0, true);
+        h.add(t, 30000.0, 0.0, true);
     }
     ASSERT_TRUE(h.value());  // 0 .. 1.0 s: half the window
     EXPECT_DOUBLE_EQ(*h.value(), 30000.0);
     for (int i = 0; t <= 3010000; t += 10000, ++i) {
-        h.add(t, i % 2 == 0 ? 44000.0 : 46000.0, true);
+        h.add(t, i % 2 == 0 ? 44000.0 : 46000.0, 0.0, true);
     }
     // The window holds 1.01 .. 3.01 s: 201 samples, 101 of 44 000 and 100 of 46 000.
     EXPECT_NEAR(*h.value(), (101.0 * 44000.0 + 100.0 * 46000.0) / 201.0, 1e-6);
 }
 
+TEST(HoverThrust, AClimbOrASinkIsTakenOutOfTheMean) {
+    // A take-off climb from 0 to 0.5 m/s in 1 s on a vehicle that hovers at 45 000: it commands
+    // 45 000 (9.81 + 0.5) / 9.81 = 47 294 all along.
+    const double g = 9.81;
+    HoverThrustEstimate h;
+    for (std::int64_t t = 0; t <= 1000000; t += 10000) {
+        h.add(t, 45000.0 * (g + 0.5) / g, 0.5 * static_cast<double>(t) / 1e6, true);
+    }
+    ASSERT_TRUE(h.value());
+    EXPECT_NEAR(*h.value(), 45000.0, 1e-6);
+    // Then 1 s braking back to rest (0.5 m/s down to 0) at 45 000 (9.81 - 0.5) / 9.81: over the
+    // 2 s window the climb and the braking balance, and vz is back where it began.
+    for (std::int64_t t = 1010000; t <= 2010000; t += 10000) {
+        h.add(t, 45000.0 * (g - 0.5) / g, 0.5 - 0.5 * static_cast<double>(t - 1010000) / 1e6, true);
+    }
+    EXPECT_NEAR(*h.value(), 45000.0, 45000.0 * 0.0015);
+    // vz at each end is the mean of its 0.25 s: one sample of 10 m/s moves it by 10 / 26.
+    HoverThrustEstimate spike;
+    for (std::int64_t t = 0; t <= 2000000; t += 10000) {
+        spike.add(t, 45000.0, t < 2000000 ? 0.0 : 10.0, true);
+    }
+    const double a = 10.0 / 26.0 / 1.75;  // over the 1.75 s between the two ends
+    EXPECT_NEAR(*spike.value(), 45000.0 * g / (g + a), 1e-6);
+    // An estimate that jumps by 10 m/s for good counts as 1 m/s^2 at most.
+    HoverThrustEstimate jump;
+    for (std::int64_t t = 0; t <= 2000000; t += 10000) {
+        jump.add(t, 45000.0, t < 1700000 ? 0.0 : 10.0, true);
+    }
+    EXPECT_NEAR(*jump.value(), 45000.0 * g / (g + 1.0), 1e-6);
+}
+
 TEST(HoverThrust, UnknownUntilHalfAWindowOfFlightAndForgottenOnLanding) {
     HoverThrustEstimate h;
     for (std::int64_t t = 0; t < 990000; t += 10000) {
-        h.add(t, 45000.0, true);
+        h.add(t, 45000.0, 0.0, true);
     }
     EXPECT_FALSE(h.value());  // 0 .. 0.98 s
-    h.add(1000000, 45000.0, true);
+    h.add(1000000, 45000.0, 0.0, true);
     EXPECT_TRUE(h.value());
-    h.add(1010000, 45000.0, false);
+    h.add(1010000, 45000.0, 0.0, false);
     EXPECT_FALSE(h.value());
     // Samples that are no thrust at all do not count.
     for (std::int64_t t = 2000000; t <= 4000000; t += 10000) {
-        h.add(t, t % 20000 == 0 ? 40000.0 : 0.0, true);
-        h.add(t, std::numeric_limits<double>::quiet_NaN(), true);
-        h.add(t, -5.0, true);
+        h.add(t, t % 20000 == 0 ? 40000.0 : 0.0, 0.0, true);
+        h.add(t, std::numeric_limits<double>::quiet_NaN(), 0.0, true);
+        h.add(t, 40000.0, std::numeric_limits<double>::quiet_NaN(), true);
+        h.add(t, -5.0, 0.0, true);
     }
     ASSERT_TRUE(h.value());
     EXPECT_DOUBLE_EQ(*h.value(), 40000.0);
