@@ -65,7 +65,6 @@ void VehicleArbiter::on_state(std::int64_t t_us, const ArbiterStateSample& s,
     } else if (!flying_) {
         hover_.add(t_us, 0.0, 0.0, false);
     }
-    latest_.hover_thrust = hover_.value();
     tumbled_ = tumbled_ || s.tumbled;
     evaluate(t_us, out);
 }
@@ -116,6 +115,7 @@ void VehicleArbiter::start(std::int64_t now_us, const Fault& cause) {
     phase_ = Phase::kLevelout;
     start_us_ = now_us;
     snapshot_ = latest_;
+    snapshot_.hover_thrust = hover_.value();
     plan_ = plan_emergency(classify_fault(cause.kind), config_->strategy, snapshot_);
     levelout_end_us_ = now_us + plan_.levelout_timeout_ms * 1000;
 }
