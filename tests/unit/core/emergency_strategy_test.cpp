@@ -181,12 +181,12 @@ TEST(HoverThrust, AClimbOrASinkIsTakenOutOfTheMean) {
     }
     const double a = 10.0 / 26.0 / 1.75;  // over the 1.75 s between the two ends
     EXPECT_NEAR(*spike.value(), 45000.0 * g / (g + a), 1e-6);
-    // An estimate that jumps by 10 m/s for good counts as 1 m/s^2 at most.
+    // An estimate that jumps by 10 m/s for good counts as 0.5 m/s^2 at most.
     HoverThrustEstimate jump;
     for (std::int64_t t = 0; t <= 2000000; t += 10000) {
         jump.add(t, 45000.0, t < 1700000 ? 0.0 : 10.0, true);
     }
-    EXPECT_NEAR(*jump.value(), 45000.0 * g / (g + 1.0), 1e-6);
+    EXPECT_NEAR(*jump.value(), 45000.0 * g / (g + 0.5), 1e-6);
 }
 
 TEST(HoverThrust, UnknownUntilHalfAWindowOfFlightAndForgottenOnLanding) {

@@ -93,14 +93,15 @@ double vertical_thrust(double thrust, double roll_deg, double pitch_deg);
 /// its vertical share by vertical_thrust) over the last `kWindowUs` of flight. Over a window the
 /// mean thrust F is m (g + a), a the mean vertical acceleration, (vz at its end - vz at its
 /// start) / its length, so the hover thrust is F g / (g + a): without that a take-off climb
-/// (0 to 0.5 m/s in 1 s) would read 5 % high, and a descent on 98.5 % of it would climb. a is
-/// bounded to +-2 m/s^2 (an estimate that jumps is not a climb). Known once the flight has lasted
+/// (0 to 0.5 m/s in 1 s) would read 5 % high, and a descent on 98.5 % of it would climb. Each
+/// end's vz is the mean of its kEndUs, and a is bounded to +-0.5 m/s^2 (5 %, a take-off's): an
+/// estimate that jumps, as under Lighthouse noise, is not a climb. Known once the flight has lasted
 /// half the window; landing (not flying) forgets it. Samples whose thrust is not finite or not
 /// above 0, or whose vz is not finite, are ignored. Not thread safe.
 class HoverThrustEstimate {
 public:
     static constexpr std::int64_t kWindowUs = 2000000;
-    static constexpr double kMaxAccelerationMps2 = 1.0;
+    static constexpr double kMaxAccelerationMps2 = 0.5;
     static constexpr std::int64_t kEndUs = 250000;
 
     void add(std::int64_t t_us, double thrust, double vz_mps, bool flying);
