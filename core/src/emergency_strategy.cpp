@@ -71,7 +71,8 @@ std::optional<double> HoverThrustEstimate::value() const {
 }
 
 double descent_thrust(const StrategyConfig& c, const StateSnapshot& s) {
-    return relative_thrust(c, s) ? c.base_thrust_fraction * *s.hover_thrust : c.base_thrust;
+    return relative_thrust(c, s) ? std::min(c.base_thrust_fraction * *s.hover_thrust, 65535.0)
+                                 : c.base_thrust;
 }
 
 FaultClass classify_fault(std::string_view kind) {

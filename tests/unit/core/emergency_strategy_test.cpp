@@ -135,6 +135,11 @@ TEST(Algorithm4, AbsoluteBaseThrustWithoutAHoverThrustOrAFraction) {
     expect_axis(off.descent, Axis::kZ, AxisMode::kRaw, 34000.0);
     EXPECT_EQ(off.descent_timeout_ms, 3500);
     EXPECT_FALSE(off.hover_thrust);
+    // A vehicle that hovered on full thrust (a climb-corrected estimate can exceed it) is told
+    // full thrust at most: the override packet carries 0..65535.
+    c.base_thrust_fraction = 0.99;
+    expect_axis(plan_emergency(FaultClass::kRunTest, c, hovering(68000, 1.0)).descent, Axis::kZ,
+                AxisMode::kRaw, 65535.0);
     // A fraction that would not sink is never modelled (the configuration refuses it).
     c.base_thrust_fraction = 1.0;
     EXPECT_EQ(plan_emergency(FaultClass::kRunTest, c, hovering(45500, 1.8)).descent_timeout_ms,

@@ -117,8 +117,8 @@ private:
     double sum_ = 0.0;
 };
 
-/// The raw thrust of a descent: base_thrust_fraction of the hover thrust when both are known,
-/// else base_thrust.
+/// The raw thrust of a descent: base_thrust_fraction of the hover thrust when both are known
+/// (at most full thrust, 65535), else base_thrust.
 double descent_thrust(const StrategyConfig& c, const StateSnapshot& s);
 
 /// What the vehicle is told for one action: both phases' setpoints and durations.
@@ -139,10 +139,10 @@ struct EmergencyPlan {
 std::int64_t levelout_timeout_ms(const StrategyConfig& c, const StateSnapshot& s);
 
 /// Descent timeout for a descent whose z axis is `z_mode`: an absolute raw thrust has no model,
-/// so it gets the fixed descent_timeout; a relative one sinks at g (1 - fraction) from rest,
-/// sqrt(2 altitude / that); z velocity or position (Kalman) altitude / descent_velocity; z
-/// acceleration (4.10): 1 m/s^2 for 1 s covers 0.5 m, the rest at 1 m/s. The modelled ones are
-/// lengthened by descent_timeout_margin.
+/// so it gets the fixed descent_timeout; a relative one is modelled on half its sink
+/// g (1 - fraction) from rest, sqrt(2 altitude / that); z velocity or position (Kalman) altitude /
+/// descent_velocity; z acceleration (4.10): 1 m/s^2 for 1 s covers 0.5 m, the rest at 1 m/s. The
+/// modelled ones are lengthened by descent_timeout_margin.
 std::int64_t descent_timeout_ms(const StrategyConfig& c, const StateSnapshot& s, AxisMode z_mode);
 
 /// Setpoints of thesis Algorithm 4 for the fault class, with the strategy deciding the
