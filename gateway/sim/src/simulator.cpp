@@ -608,7 +608,8 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
     const RigidState& s = quad_.state();
     const Eigen::Vector3d est_pos = ekf_.position();
     const Eigen::Vector3d est_vel = ekf_.velocity_world();
-    const Eigen::Vector3d est_rpy = euler_deg(ekf_.attitude());  // logged with pitch nose-down
+    // Written as stateEstimate.roll/pitch/yaw are logged (pitch with the firmware's legacy sign).
+    const Eigen::Vector3d est_rpy = euler_deg(ekf_.attitude());
     const auto t = static_cast<long long>(t_us_);
     const char* v = scenario_.vehicle.c_str();
     const bool flying = this->flying();

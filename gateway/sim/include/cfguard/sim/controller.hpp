@@ -97,8 +97,8 @@ private:
 /// The firmware's battery compensation (reference §11.2, CONFIG_ENABLE_THRUST_BAT_COMPENSATED,
 /// on by default): a motor command is a force, command / 65535 * 0.12 N, below 0.0128 N none;
 /// the motor gets the PWM that gives that force, here by inverting (3.13) (this vehicle's
-/// motors have no battery voltage of their own). So a 34 g vehicle hovers at 45 540 whatever
-/// its motors, as on the real one, and thrust is linear in the command.
+/// motors have no battery voltage of their own). So the 34 g vehicle hovers at a command of
+/// 45 540, as a real one does, and thrust is linear in the command.
 std::array<double, 4> battery_compensated(const std::array<double, 4>& commands);
 
 /// Roll, pitch, yaw [deg] of a body->world quaternion (ZYX; pitch positive nose down).
