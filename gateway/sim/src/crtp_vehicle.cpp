@@ -947,8 +947,8 @@ void CrtpVehicle::on_app(const Packet& p, std::vector<Packet>& out) {
         status = crtp::AckStatus::kDelivered;  // nothing for the supervisor to do
     } else {
         // The packet carries the setpoints, not where a raw thrust came from.
-        core::EmergencyPlan plan{o.levelout_timeout_ms, o.descent_timeout_ms, o.levelout,
-                                 o.descent, std::nullopt};
+        core::EmergencyPlan plan{o.levelout_timeout_ms, o.descent_timeout_ms, o.levelout, o.descent,
+                                 std::nullopt};
         if (sim_.command_override(o.action, crtp::wire_reason_kind(o.reason), plan)) {
             status = crtp::AckStatus::kDelivered;
         }
