@@ -13,7 +13,8 @@ namespace {
 
 using namespace cfguard::core;
 
-// A state sample per iteration (100 Hz), with a fault starting or clearing every 50 samples so
+// A state sample per iteration (100 Hz), with its commanded thrust and attitude as the gateway
+// publishes them (the hover-thrust window), and a fault starting or clearing every 50 samples so
 // that levelouts start, time out, descend and release: the decision path, not only the
 // no-change path.
 void BM_ArbiterDecision(benchmark::State& state) {
@@ -32,6 +33,8 @@ void BM_ArbiterDecision(benchmark::State& state) {
     for (auto _ : state) {
         out.clear();
         s.vel_mps = {0.5 * std::sin(static_cast<double>(k) * 0.01), 0.2, 0.0};
+        s.thrust = 45540.0 + 300.0 * std::sin(static_cast<double>(k) * 0.1);
+        s.roll_pitch_deg = {2.0, -1.0};
         if (k % 50 == 0) {
             arb.on_fault(t, "hover_fault", (k / 50) % 2 == 0, out);
         } else {
