@@ -60,6 +60,11 @@ Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q) {
     return Eigen::Vector3d(roll, pitch, yaw) * kRad2Deg;
 }
 
+Eigen::Vector3d logged_euler_deg(const Eigen::Quaterniond& q) {
+    const Eigen::Vector3d e = euler_deg(q);
+    return {e.x(), -e.y(), e.z()};
+}
+
 // Gains and integral limits: reference §11.1 (platform_defaults_cf2.h).
 CascadedController::CascadedController()
     : pos_x_(firmware_pid(2.0, 0.0, 0.0, 5000.0, kVelocityMax, kPositionHz)),

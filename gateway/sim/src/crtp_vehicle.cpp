@@ -63,12 +63,8 @@ struct Euler {
     double roll, pitch, yaw;
 };
 Euler euler_deg(const Eigen::Quaterniond& q) {
-    const double roll = std::atan2(2.0 * (q.w() * q.x() + q.y() * q.z()),
-                                   1.0 - 2.0 * (q.x() * q.x() + q.y() * q.y()));
-    const double pitch = std::asin(std::clamp(2.0 * (q.w() * q.y() - q.z() * q.x()), -1.0, 1.0));
-    const double yaw = std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()),
-                                  1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
-    return {roll * kRad2Deg, -pitch * kRad2Deg, yaw * kRad2Deg};
+    const Eigen::Vector3d e = logged_euler_deg(q);
+    return {e.x(), e.y(), e.z()};
 }
 
 double mean_pwm(const Simulator& s) {

@@ -608,8 +608,7 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
     const RigidState& s = quad_.state();
     const Eigen::Vector3d est_pos = ekf_.position();
     const Eigen::Vector3d est_vel = ekf_.velocity_world();
-    // Written as stateEstimate.roll/pitch/yaw are logged (pitch with the firmware's legacy sign).
-    const Eigen::Vector3d est_rpy = euler_deg(ekf_.attitude());
+    const Eigen::Vector3d est_rpy = logged_euler_deg(ekf_.attitude());
     const auto t = static_cast<long long>(t_us_);
     const char* v = scenario_.vehicle.c_str();
     const bool flying = this->flying();
@@ -632,7 +631,7 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
                  "\n",
                  t, v, est_vel.x(), est_vel.y(), est_vel.z(), est_pos.x(), est_pos.y(), est_pos.z(),
                  flying ? "true" : "false", tumble_.tumbled() ? "true" : "false",
-                 controller_.thrust(), est_rpy.x(), -est_rpy.y(), est_rpy.z());
+                 controller_.thrust(), est_rpy.x(), est_rpy.y(), est_rpy.z());
         }
         if (tick_ % 500 == 0) {
             emit(*telemetry,

@@ -103,5 +103,7 @@ std::array<double, 4> battery_compensated(const std::array<double, 4>& commands)
 
 /// Roll, pitch, yaw [deg] of a body->world quaternion (ZYX; pitch positive nose down).
 Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q);
+/// The same as the firmware logs stateEstimate.roll/pitch/yaw (pitch with its legacy sign).
+Eigen::Vector3d logged_euler_deg(const Eigen::Quaterniond& q);
 
 }  // namespace cfguard::gateway::sim
