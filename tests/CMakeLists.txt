@@ -66,6 +66,12 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.discovery_server PROPERTIES RESOURCE_LOCK realtime_loop
                        LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=71")
+  # Same-host telemetry over shared memory with the shipped default profile.
+  add_test(NAME integration.shared_memory
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/shared_memory_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
+  set_tests_properties(integration.shared_memory PROPERTIES LABELS integration TIMEOUT 60
+                       ENVIRONMENT "CFGUARD_DOMAIN=73")
   add_test(NAME integration.recorder
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/recorder_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)

@@ -49,13 +49,18 @@
       </rtps>
     </participant>
 
-    <!-- telemetry/state, 100 Hz: the latest is what matters. No deadline here: at 100 Hz per
-         vehicle its per-sample timer costs a quarter of a core at 50 vehicles (the link's
-         deadline below finds a silent vehicle instead). -->
+    <!-- telemetry/state, 100 Hz: the latest is what matters, so the readers ask for best effort.
+         The writer offers RELIABLE all the same: Fast DDS 2.9 sends a best-effort writer's
+         samples to readers on the same host over loopback UDP although both ends have shared
+         memory, one datagram per reader and sample; a reliable writer uses shared memory, and
+         towards best-effort readers it still sends each sample once, with no heartbeats and no
+         acknowledgements (docs/dds.md, measured with strace). Keep last 1: write() never waits.
+         No deadline here: at 100 Hz per vehicle its per-sample timer costs a quarter of a core
+         at 50 vehicles (the link's deadline below finds a silent vehicle instead). -->
     <data_writer profile_name="state_writer">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos><resourceLimitsQos><max_samples>4096</max_samples><max_instances>4096</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>
       <qos>
-        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_writer>
@@ -83,11 +88,11 @@
       </qos>
     </data_reader>
 
-    <!-- telemetry/imu, 500 Hz in batches -->
+    <!-- telemetry/imu, 500 Hz in batches: best-effort readers, a reliable writer (see state) -->
     <data_writer profile_name="imu_writer">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos><resourceLimitsQos><max_samples>32768</max_samples><max_instances>4096</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>
       <qos>
-        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_writer>

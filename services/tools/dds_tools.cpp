@@ -475,6 +475,7 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
                const std::atomic<bool>& stop) {
     dds::ParticipantOptions po = o.dds;
     po.track_discovery = true;
+    po.count_udp_datagrams = true;
     auto p = participant_for(po, "cfguard-topics", err);
     if (!p) {
         return 1;
@@ -495,6 +496,7 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
            std::chrono::steady_clock::now() - start < std::chrono::duration<double>(o.duration_s)) {
         std::this_thread::sleep_for(20ms);
     }
+    const std::uint64_t datagrams = p->counters().udp_datagrams_received.load();
     struct Row {
         std::string type;
         std::set<std::string> writers;
@@ -507,7 +509,15 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
         (e.writer ? r.writers : r.readers).insert(e.participant);
     }
     readers.clear();  // no more callbacks into the tallies
-    json doc = {{"domain", p->domain()}, {"duration_s", o.duration_s}, {"topics", json::array()}};
+    std::uint64_t samples = 0;
+    for (const auto& [topic, t] : tallies) {
+        samples += t.samples;
+    }
+    json doc = {{"domain", p->domain()},
+                {"duration_s", o.duration_s},
+                {"samples", samples},
+                {"udp_datagrams", datagrams},
+                {"topics", json::array()}};
     for (const auto& [topic, row] : rows) {
         json j = {{"topic", topic},
                   {"type", row.type},
@@ -546,6 +556,14 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
             out << "    writers: " << joined(r.writers) << "\n    readers: " << joined(r.readers)
                 << '\n';
         }
+        // UDP carries discovery, and the data of other hosts and of participants without
+        // shared memory; between cfguard's processes on one host the data should not need it.
+        out << "received " << samples << " samples of cfguard topics and " << datagrams
+            << " UDP datagrams (discovery included)";
+        if (samples >= 100 && datagrams * 10 < samples) {
+            out << ": the data came over shared memory";
+        }
+        out << '\n';
     }
     if (rows.empty()) {
         err << "cfguard topics: nothing discovered on DDS domain " << p->domain() << " in "

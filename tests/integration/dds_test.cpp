@@ -207,9 +207,9 @@ TEST(Dds, AQosMismatchIsCountedNotSilent) {
     auto pub = make("test-pub", 43);
     auto sub = make("test-sub", 43);
     ASSERT_TRUE(pub && sub);
-    // A best-effort writer cannot serve a reliable reader.
+    // A volatile writer cannot serve a transient-local (durable) reader.
     auto writer = must(pub->writer<msg::State>(topic::kState, "state_writer"));
-    auto reader = must(sub->reader<msg::State>(topic::kState, "innovation_reader",
+    auto reader = must(sub->reader<msg::State>(topic::kState, "fault_reader",
                                                [](msg::State&&, const SampleMeta&) {}));
     ASSERT_TRUE(writer && reader);
     const auto end = std::chrono::steady_clock::now() + 5s;

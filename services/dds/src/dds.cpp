@@ -5,6 +5,9 @@
 #include <unistd.h>
 
 #include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastdds/rtps/transport/ChainingTransport.h>
+#include <fastdds/rtps/transport/ChainingTransportDescriptor.h>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -227,6 +230,48 @@ struct DiscoveryLog : fdds::DomainParticipantListener {
     }
 };
 
+/// A UDPv4 transport of the profile that counts the datagrams it hands to Fast DDS
+/// (ParticipantOptions::count_udp_datagrams); everything else is the wrapped transport's.
+class CountingUdpTransport final : public eprosima::fastdds::rtps::ChainingTransport {
+public:
+    CountingUdpTransport(const eprosima::fastdds::rtps::ChainingTransportDescriptor& d,
+                         std::atomic<std::uint64_t>& received)
+        : ChainingTransport(d), received_(received) {}
+
+    eprosima::fastdds::rtps::TransportDescriptorInterface* get_configuration() override {
+        return low_level_transport_->get_configuration();
+    }
+    bool send(fastrtps::rtps::SenderResource* low, const fastrtps::rtps::octet* buffer,
+              std::uint32_t size, fastrtps::rtps::LocatorsIterator* begin,
+              fastrtps::rtps::LocatorsIterator* end,
+              const std::chrono::steady_clock::time_point& timeout) override {
+        return low->send(buffer, size, begin, end, timeout);
+    }
+    void receive(eprosima::fastdds::rtps::TransportReceiverInterface* next,
+                 const fastrtps::rtps::octet* buffer, std::uint32_t size,
+                 const fastrtps::rtps::Locator_t& local,
+                 const fastrtps::rtps::Locator_t& remote) override {
+        received_.fetch_add(1, std::memory_order_relaxed);
+        next->OnDataReceived(buffer, size, local, remote);
+    }
+
+private:
+    std::atomic<std::uint64_t>& received_;
+};
+
+struct CountingUdpDescriptor final : public eprosima::fastdds::rtps::ChainingTransportDescriptor {
+    CountingUdpDescriptor(
+        std::shared_ptr<eprosima::fastdds::rtps::TransportDescriptorInterface> udp,
+        std::atomic<std::uint64_t>& received)
+        : ChainingTransportDescriptor(std::move(udp)), received_(&received) {}
+    [[nodiscard]] eprosima::fastdds::rtps::TransportInterface* create_transport() const override {
+        return new CountingUdpTransport(*this, *received_);
+    }
+
+private:
+    std::atomic<std::uint64_t>* received_;
+};
+
 struct Participant::Impl {
     std::unique_ptr<DiscoveryLog> discovery;  // before the participant: it outlives it
     fdds::DomainParticipant* participant = nullptr;
@@ -390,6 +435,15 @@ std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
         return "no participant profile '" + profile + "' in " + impl->qos_file;
     }
     pq.name(impl->name);
+    if (o.count_udp_datagrams) {
+        for (auto& t : pq.transport().user_transports) {
+            if (dynamic_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor*>(t.get()) !=
+                nullptr) {
+                t = std::make_shared<CountingUdpDescriptor>(t,
+                                                            impl->counters.udp_datagrams_received);
+            }
+        }
+    }
     std::string discovery = "simple discovery";
     if (auto e = set_discovery(o, discovery, pq)) {
         return *e;

@@ -55,6 +55,10 @@ struct ParticipantOptions {
     /// Keep the list of the writers and readers this participant discovers
     /// (Participant::discovered(); `cfguard topics`).
     bool track_discovery = false;
+    /// Count the datagrams the profile's UDPv4 transports receive
+    /// (Counters::udp_datagrams_received): a diagnostic, for checking that samples between
+    /// processes on one host travel over shared memory. Built-in transports are not counted.
+    bool count_udp_datagrams = false;
     /// Discover through Fast DDS discovery servers instead of the profile's simple (multicast)
     /// discovery: "ADDR:PORT", or several separated by ';' where the i-th is the server with
     /// id i (the ROS_DISCOVERY_SERVER syntax; an empty position skips an id). Empty =
@@ -92,6 +96,7 @@ struct Counters {
     std::atomic<std::uint64_t> liveliness_changed{0};  // a remote writer came or went
     std::atomic<std::uint64_t> samples_lost{0};
     std::atomic<std::uint64_t> write_failures{0};
+    std::atomic<std::uint64_t> udp_datagrams_received{0};  // with options.count_udp_datagrams
 };
 
 /// A remote writer's identity (its instance handle).
