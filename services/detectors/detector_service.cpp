@@ -9,6 +9,7 @@
 #include <atomic>
 #include <mutex>
 #include <numeric>
+#include <set>
 #include <thread>
 
 namespace cfguard::svc {
@@ -201,6 +202,9 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
         dds::SampleMeta meta;
     };
     std::map<std::string, StreamMerge<Held>> merge;
+    // The vehicles whose merge holds samples: the timer loop visits only these, so a vehicle
+    // that went away costs nothing (the latency benchmark makes a new one per trial).
+    std::set<std::string> holding;
     // The deck service reads no updates: nothing to wait for.
     const auto hold = std::chrono::milliseconds(which == DetectorService::kDeck ? 0 : reorder_ms);
     std::vector<msg::FaultEvent> out;
@@ -243,6 +247,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
                 } else {
                     const std::int64_t t = sample.t_us();
                     m.push_held(t, Held{Item(std::move(sample)), meta}, arrived, process_held);
+                    holding.insert(vehicle);
                 }
             },
             item);
@@ -287,16 +292,21 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
         const auto now = std::chrono::steady_clock::now();
         std::vector<msg::FaultEvent> events;
         std::vector<std::string> vehicles;
+        const bool beat_due = now >= next_beat;
         {
             std::lock_guard lock(mutex);
-            for (auto& [vehicle, m] : merge) {
+            for (auto it = holding.begin(); it != holding.end();) {
+                auto& m = merge.at(*it);
                 m.expire(now, process_held);
+                it = m.held() == 0 ? holding.erase(it) : std::next(it);
             }
             events.swap(out);
-            vehicles = core.vehicles();
+            if (beat_due) {
+                vehicles = core.vehicles();
+            }
         }
         publish(events);
-        if (now >= next_beat) {
+        if (beat_due) {
             beat.count(beat.count() + 1);
             set_heartbeat_vehicles(beat, vehicles);
             heartbeat->write(beat);
