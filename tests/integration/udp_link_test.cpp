@@ -5,6 +5,9 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <thread>
+
+#include "cfguard/crtp/commands.hpp"
 #include "cfguard/crtp/log.hpp"
 #include "cfguard/link/link.hpp"
 
@@ -54,6 +57,39 @@ TEST(UdpLink, DatagramsThatAreNoPacketAreCountedAndSkipped) {
     ::close(raw);
     EXPECT_EQ(s->receive(1000ms), crtp::toc_info_request());
     EXPECT_EQ(s->stats().malformed, 2u);
+}
+
+TEST(UdpLink, APacedDrainGetsEveryQueuedPacketInOrder) {
+    // More than one batch of datagrams (the link reads up to 16 per system call), with a
+    // malformed one from another sender in the middle: all good packets, in order, then none.
+    auto s = server();
+    auto c = client(s->port());
+    const int raw = ::socket(AF_INET, SOCK_DGRAM, 0);
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_port = htons(s->port());
+    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    constexpr std::uint16_t kPackets = 40;
+    for (std::uint16_t i = 0; i < kPackets; ++i) {
+        ASSERT_TRUE(c->send(crtp::param_toc_item_request(i)));
+        if (i == 20) {
+            const std::array<std::uint8_t, 40> oversize{};
+            ::sendto(raw, oversize.data(), oversize.size(), 0, reinterpret_cast<sockaddr*>(&to),
+                     sizeof to);
+        }
+    }
+    ::close(raw);
+    ASSERT_EQ(s->receive(1000ms), crtp::param_toc_item_request(0));
+    std::this_thread::sleep_for(50ms);  // the rest queued on loopback
+    for (std::uint16_t i = 1; i < kPackets; ++i) {
+        EXPECT_EQ(s->receive(0ms), crtp::param_toc_item_request(i)) << "packet " << i;
+    }
+    EXPECT_FALSE(s->receive(0ms));
+    EXPECT_EQ(s->stats().received, kPackets);
+    EXPECT_EQ(s->stats().malformed, 1u);
+    // The reply goes to the sender of the last good packet, not to the malformed one's.
+    ASSERT_TRUE(s->send(crtp::reset_log()));
+    EXPECT_EQ(c->receive(1000ms), crtp::reset_log());
 }
 
 TEST(UdpLink, ReceiveGivesUpAtItsTimeout) {

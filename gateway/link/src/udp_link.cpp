@@ -71,36 +71,33 @@ public:
         const auto deadline = std::chrono::steady_clock::now() + timeout;
         const bool wait = timeout.count() > 0;
         for (;;) {
-            if (wait) {
-                // Rounded up: truncating 0.9 ms to 0 would turn every short wait into a busy
-                // poll.
-                const auto left = std::chrono::ceil<std::chrono::milliseconds>(
-                    deadline - std::chrono::steady_clock::now());
-                pollfd pfd{socket_.fd(), POLLIN, 0};
-                const int ready =
-                    ::poll(&pfd, 1, static_cast<int>(std::max<long long>(0, left.count())));
-                if (ready <= 0) {
+            if (next_ == count_) {
+                if (wait) {
+                    // Rounded up: truncating 0.9 ms to 0 would turn every short wait into a
+                    // busy poll.
+                    const auto left = std::chrono::ceil<std::chrono::milliseconds>(
+                        deadline - std::chrono::steady_clock::now());
+                    pollfd pfd{socket_.fd(), POLLIN, 0};
+                    const int ready =
+                        ::poll(&pfd, 1, static_cast<int>(std::max<long long>(0, left.count())));
+                    if (ready <= 0) {
+                        return std::nullopt;
+                    }
+                }
+                // Whatever has queued up, in one call: a paced drain (the gateway's tick) takes
+                // a vehicle's 8 or so packets of 10 ms in one system call instead of one each.
+                if (!fill()) {
                     return std::nullopt;
                 }
             }
-            // Without a wait (a paced drain) one non-blocking call instead of poll + recvfrom.
-            std::array<std::uint8_t, kMaxDatagram> buf{};
-            sockaddr_storage src{};
-            socklen_t src_len = sizeof src;
-            const ssize_t n =
-                ::recvfrom(socket_.fd(), buf.data(), buf.size(), wait ? 0 : MSG_DONTWAIT,
-                           reinterpret_cast<sockaddr*>(&src), &src_len);
-            if (n < 0) {
-                return std::nullopt;
-            }
-            auto parsed = crtp::Packet::parse(
-                std::span<const std::uint8_t>(buf.data(), static_cast<std::size_t>(n)));
+            const Datagram& d = batch_[next_++];
+            auto parsed = crtp::Packet::parse(std::span<const std::uint8_t>(d.data.data(), d.size));
             if (const auto* p = std::get_if<crtp::Packet>(&parsed)) {
                 const std::lock_guard lock(mutex_);
                 ++stats_.received;
                 if (from != nullptr) {
-                    *from = src;
-                    *from_len = src_len;
+                    *from = d.from;
+                    *from_len = d.from_len;
                 }
                 return *p;
             }
@@ -130,7 +127,46 @@ public:
     [[nodiscard]] int fd() const { return socket_.fd(); }
 
 private:
+    static constexpr std::size_t kBatch = 16;
+    struct Datagram {
+        std::array<std::uint8_t, kMaxDatagram> data{};
+        std::size_t size = 0;
+        sockaddr_storage from{};
+        socklen_t from_len = 0;
+    };
+
+    /// Reads up to kBatch queued datagrams without waiting; false when there was none.
+    bool fill() {
+        std::array<mmsghdr, kBatch> msgs{};
+        std::array<iovec, kBatch> iov{};
+        for (std::size_t i = 0; i < kBatch; ++i) {
+            iov[i] = {batch_[i].data.data(), batch_[i].data.size()};
+            msgs[i].msg_hdr.msg_name = &batch_[i].from;
+            msgs[i].msg_hdr.msg_namelen = sizeof batch_[i].from;
+            msgs[i].msg_hdr.msg_iov = &iov[i];
+            msgs[i].msg_hdr.msg_iovlen = 1;
+        }
+        const int n = ::recvmmsg(socket_.fd(), msgs.data(), kBatch, MSG_DONTWAIT, nullptr);
+        if (n <= 0) {
+            next_ = count_ = 0;
+            return false;
+        }
+        for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
+            // A datagram longer than the buffer arrives truncated to it, and then fails to
+            // parse: more than any CRTP packet.
+            batch_[i].size = msgs[i].msg_len;
+            batch_[i].from_len = msgs[i].msg_hdr.msg_namelen;
+        }
+        next_ = 0;
+        count_ = static_cast<std::size_t>(n);
+        return true;
+    }
+
     Socket socket_;
+    // Touched by the receiving thread only (one receiver, link.hpp).
+    std::array<Datagram, kBatch> batch_{};
+    std::size_t next_ = 0;
+    std::size_t count_ = 0;
     mutable std::mutex mutex_;
     LinkStats stats_;
 };
