@@ -21,8 +21,9 @@ void add_service_options(CLI::App& app, ServiceOptions& o) {
                    "Config file (config/detectors.json format; default: built-in defaults)")
         ->check(CLI::ExistingFile);
     app.add_option("--sched", o.sched,
-                   "Scheduling policy: batch (telemetry arriving does not preempt its publisher; "
-                   "many vehicles cost about half the CPU) or normal")
+                   "Scheduling policy: normal (a sample is handled as soon as it arrives) or "
+                   "batch (arriving telemetry does not preempt its publisher: at 50 vehicles "
+                   "about a fifth less CPU, and detection-to-override tails of a few ms)")
         ->capture_default_str()
         ->check(CLI::IsMember({"batch", "normal"}));
 }

@@ -19,8 +19,8 @@ namespace cfguard::svc {
 /// The options every DDS service takes: domain, QoS file, partitions, config file, scheduling.
 struct ServiceOptions {
     dds::ParticipantOptions dds;
-    std::string config_path;      // empty: built-in defaults (identical to config/detectors.json)
-    std::string sched = "batch";  // --sched: batch or normal (dds::ParticipantOptions)
+    std::string config_path;       // empty: built-in defaults (identical to config/detectors.json)
+    std::string sched = "normal";  // --sched: normal or batch (dds::ParticipantOptions)
 };
 void add_service_options(CLI::App& app, ServiceOptions& o);
 

@@ -54,6 +54,7 @@ int run_recorder_service(int argc, char** argv) {
         "`cfguard replay` read it"};
     ServiceOptions o;
     o.dds.service = "cfguard-recorder";
+    o.sched = "batch";  // not in the fault path: fewer wake-ups for the same samples
     add_service_options(cli, o);
     cli.remove_option(cli.get_option("--config"));  // records what others decide; no config
     std::string out;

@@ -8,7 +8,10 @@
 // the round trip). Target (docs/dds.md): pipeline p99 <= 3 x one-hop p99 + 1 ms.
 //
 //   build/bench/override_latency_bench [--trials N] [--domain D] [--sched batch|normal]
-// (--sched: the services' scheduling policy, their --sched; default theirs, batch)
+//                                      [--profile cfguard_participant_udp|cfguard_participant]
+// (--sched: the services' scheduling policy, their --sched; default theirs, normal. --profile:
+// the participant profile of every process; default UDP on loopback only, cfguard_participant
+// is the shipped default with shared memory)
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -43,7 +46,9 @@ std::unique_ptr<dds::Participant> participant(const char* name, int domain) {
     dds::ParticipantOptions o;
     o.service = name;
     o.domain = domain;
-    o.participant_profile = "cfguard_participant_udp";
+    // Set by main before the children start, so the pong child inherits it.
+    const char* profile = std::getenv("CFGUARD_PARTICIPANT_PROFILE");
+    o.participant_profile = profile != nullptr ? profile : "cfguard_participant_udp";
     auto p = dds::Participant::create(o);
     if (auto* e = std::get_if<std::string>(&p)) {
         std::fprintf(stderr, "override_latency_bench: %s\n", e->c_str());
@@ -118,7 +123,8 @@ int pong(int domain) {
 int main(int argc, char** argv) {
     int trials = 1000;
     int domain = 90;
-    std::string sched = "batch";
+    std::string sched = "normal";
+    std::string profile = "cfguard_participant_udp";
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--trials" && i + 1 < argc) {
@@ -127,12 +133,14 @@ int main(int argc, char** argv) {
             domain = std::atoi(argv[++i]);
         } else if (a == "--sched" && i + 1 < argc) {
             sched = argv[++i];
+        } else if (a == "--profile" && i + 1 < argc) {
+            profile = argv[++i];
         } else if (a == "--pong" && i + 1 < argc) {
             return pong(std::atoi(argv[++i]));
         } else {
             std::fprintf(stderr,
                          "usage: override_latency_bench [--trials N] [--domain D] "
-                         "[--sched batch|normal]\n");
+                         "[--sched batch|normal] [--profile PARTICIPANT_PROFILE]\n");
             return 2;
         }
     }
@@ -141,7 +149,7 @@ int main(int argc, char** argv) {
         return 2;
     }
     ::setenv("CFGUARD_DOMAIN", std::to_string(domain).c_str(), 1);
-    ::setenv("CFGUARD_PARTICIPANT_PROFILE", "cfguard_participant_udp", 1);
+    ::setenv("CFGUARD_PARTICIPANT_PROFILE", profile.c_str(), 1);
     const std::string bin = CFGUARD_BIN_DIR;
     std::vector<pid_t> children{
         spawn(bin + "/cfguard-residual", {"--sched", sched}),

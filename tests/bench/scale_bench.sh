@@ -6,7 +6,7 @@
 # along. Reports CPU (% of one core over the run) and peak RSS per process, and whether every
 # noisy vehicle got its fault and its override (no lost fault events) and no nominal one did.
 #   tests/bench/scale_bench.sh [BIN_DIR] [VEHICLES] [SECONDS]
-# SCALE_SCHED=normal runs the subscribing services with --sched normal (default: theirs, batch).
+# SCALE_SCHED=batch runs the subscribing services with --sched batch (default: theirs, normal).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 bin=${1:-$root/build/bin}
