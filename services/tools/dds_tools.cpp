@@ -516,7 +516,7 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
     json doc = {{"domain", p->domain()},
                 {"duration_s", o.duration_s},
                 {"samples", samples},
-                {"udp_datagrams", datagrams},
+                {"udp_datagrams", p->counts_udp() ? json(datagrams) : json(nullptr)},
                 {"topics", json::array()}};
     for (const auto& [topic, row] : rows) {
         json j = {{"topic", topic},
@@ -558,10 +558,16 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
         }
         // UDP carries discovery, and the data of other hosts and of participants without
         // shared memory; between cfguard's processes on one host the data should not need it.
-        out << "received " << samples << " samples of cfguard topics and " << datagrams
-            << " UDP datagrams (discovery included)";
-        if (samples >= 100 && datagrams * 10 < samples) {
-            out << ": the data came over shared memory";
+        if (p->counts_udp()) {
+            out << "received " << samples << " samples of cfguard topics and " << datagrams
+                << " UDP datagrams (discovery included)";
+            if (samples >= 100 && datagrams * 10 < samples) {
+                out << ": the data came over shared memory";
+            }
+        } else {
+            out << "received " << samples
+                << " samples of cfguard topics (UDP not counted: the participant profile has "
+                   "no UDPv4 transport of its own)";
         }
         out << '\n';
     }

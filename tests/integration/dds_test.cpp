@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 #include <sched.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
@@ -201,6 +202,42 @@ TEST(Dds, AVehicleThatFallsSilentIsReportedOnceAndSoIsItsReturn) {
     ASSERT_EQ(events.size(), 2u);
     EXPECT_EQ(events[1], (std::pair<std::string, bool>{"b", false}));
     EXPECT_GE(sub->counters().deadline_missed.load(), 2u) << "every period is still counted";
+}
+
+TEST(Dds, UdpDatagramsAreCountedOnlyWhereTheProfileHasAUdpTransport) {
+    ParticipantOptions o;
+    o.service = "test-count";
+    o.domain = 48;
+    o.participant_profile = "cfguard_participant_udp";
+    auto plain = Participant::create(o);
+    ASSERT_TRUE(std::holds_alternative<std::unique_ptr<Participant>>(plain));
+    EXPECT_FALSE(std::get<std::unique_ptr<Participant>>(plain)->counts_udp()) << "not asked";
+    o.count_udp_datagrams = true;
+    auto counted = Participant::create(o);
+    ASSERT_TRUE(std::holds_alternative<std::unique_ptr<Participant>>(counted));
+    EXPECT_TRUE(std::get<std::unique_ptr<Participant>>(counted)->counts_udp());
+    // A profile whose only transport is shared memory: asked, but nothing to count.
+    const auto dir =
+        std::filesystem::temp_directory_path() / ("cfguard-dds-test-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    const auto file = dir / "shm-only.xml";
+    std::ofstream(file) << R"(<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>
+  <transport_descriptors><transport_descriptor><transport_id>test_shm</transport_id>
+    <type>SHM</type></transport_descriptor></transport_descriptors>
+  <participant profile_name="test_shm_only"><rtps>
+    <userTransports><transport_id>test_shm</transport_id></userTransports>
+    <useBuiltinTransports>false</useBuiltinTransports></rtps></participant>
+</profiles></dds>
+)";
+    o.qos_file = file.string();
+    o.participant_profile = "test_shm_only";
+    auto shm = Participant::create(o);
+    ASSERT_TRUE(std::holds_alternative<std::unique_ptr<Participant>>(shm))
+        << std::get<std::string>(shm);
+    EXPECT_FALSE(std::get<std::unique_ptr<Participant>>(shm)->counts_udp());
+    std::get<std::unique_ptr<Participant>>(shm).reset();
+    std::filesystem::remove_all(dir);
 }
 
 TEST(Dds, AQosMismatchIsCountedNotSilent) {

@@ -283,6 +283,7 @@ struct Participant::Impl {
     std::string qos_file;
     int domain = 0;
     Counters counters;
+    bool counts_udp = false;  // a UDPv4 transport of the profile is counted
     std::mutex mutex;
 
     /// The topic (created once) of a type (registered once).
@@ -320,6 +321,8 @@ Participant::~Participant() {
 const std::string& Participant::name() const { return impl_->name; }
 int Participant::domain() const { return impl_->domain; }
 Counters& Participant::counters() { return impl_->counters; }
+
+bool Participant::counts_udp() const { return impl_->counts_udp; }
 const std::string& Participant::qos_file() const { return impl_->qos_file; }
 std::vector<DiscoveredEndpoint> Participant::discovered() const {
     return impl_->discovery ? impl_->discovery->list() : std::vector<DiscoveredEndpoint>{};
@@ -441,6 +444,7 @@ std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
                 nullptr) {
                 t = std::make_shared<CountingUdpDescriptor>(t,
                                                             impl->counters.udp_datagrams_received);
+                impl->counts_udp = true;
             }
         }
     }

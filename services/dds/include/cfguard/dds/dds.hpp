@@ -177,6 +177,9 @@ public:
     [[nodiscard]] const std::string& name() const;
     [[nodiscard]] int domain() const;
     [[nodiscard]] Counters& counters();
+    /// Whether Counters::udp_datagrams_received counts anything: options.count_udp_datagrams
+    /// and a UDPv4 transport among the profile's own (not Fast DDS' built-in ones).
+    [[nodiscard]] bool counts_udp() const;
     [[nodiscard]] const std::string& qos_file() const;
     /// The remote writers and readers alive now (empty unless options.track_discovery).
     [[nodiscard]] std::vector<DiscoveredEndpoint> discovered() const;
