@@ -209,13 +209,13 @@ TEST(Dds, UdpDatagramsAreCountedOnlyWhereTheProfileHasAUdpTransport) {
     o.service = "test-count";
     o.domain = 48;
     o.participant_profile = "cfguard_participant_udp";
-    auto plain = Participant::create(o);
-    ASSERT_TRUE(std::holds_alternative<std::unique_ptr<Participant>>(plain));
-    EXPECT_FALSE(std::get<std::unique_ptr<Participant>>(plain)->counts_udp()) << "not asked";
+    const auto plain = must(Participant::create(o));
+    ASSERT_TRUE(plain);
+    EXPECT_FALSE(plain->counts_udp()) << "not asked";
     o.count_udp_datagrams = true;
-    auto counted = Participant::create(o);
-    ASSERT_TRUE(std::holds_alternative<std::unique_ptr<Participant>>(counted));
-    EXPECT_TRUE(std::get<std::unique_ptr<Participant>>(counted)->counts_udp());
+    const auto counted = must(Participant::create(o));
+    ASSERT_TRUE(counted);
+    EXPECT_TRUE(counted->counts_udp());
     // A profile whose only transport is shared memory: asked, but nothing to count.
     const auto dir =
         std::filesystem::temp_directory_path() / ("cfguard-dds-test-" + std::to_string(::getpid()));
@@ -232,11 +232,10 @@ TEST(Dds, UdpDatagramsAreCountedOnlyWhereTheProfileHasAUdpTransport) {
 )";
     o.qos_file = file.string();
     o.participant_profile = "test_shm_only";
-    auto shm = Participant::create(o);
-    ASSERT_TRUE(std::holds_alternative<std::unique_ptr<Participant>>(shm))
-        << std::get<std::string>(shm);
-    EXPECT_FALSE(std::get<std::unique_ptr<Participant>>(shm)->counts_udp());
-    std::get<std::unique_ptr<Participant>>(shm).reset();
+    auto shm = must(Participant::create(o));
+    ASSERT_TRUE(shm);
+    EXPECT_FALSE(shm->counts_udp());
+    shm.reset();
     std::filesystem::remove_all(dir);
 }
 
