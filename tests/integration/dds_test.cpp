@@ -249,7 +249,10 @@ TEST(Dds, AQosMismatchIsCountedNotSilent) {
                                                [](msg::State&&, const SampleMeta&) {}));
     ASSERT_TRUE(writer && reader);
     const auto end = std::chrono::steady_clock::now() + 5s;
-    while (sub->counters().incompatible_qos.load() == 0 && std::chrono::steady_clock::now() < end) {
+    // Each side learns of the mismatch on its own discovery thread: wait for both.
+    while ((sub->counters().incompatible_qos.load() == 0 ||
+            pub->counters().incompatible_qos.load() == 0) &&
+           std::chrono::steady_clock::now() < end) {
         std::this_thread::sleep_for(20ms);
     }
     EXPECT_GT(sub->counters().incompatible_qos.load(), 0u);
