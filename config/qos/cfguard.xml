@@ -10,14 +10,24 @@
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
+      <!-- Room for a reader that stalls: at 50 vehicles a reliable reader (the detectors'
+           innovations) that lost samples because its queue overflowed during a pause of 0.2 s
+           never caught up again with the defaults (512 queued messages, a 512 KiB segment,
+           the kernel's default socket buffer): Fast DDS scans every sample held back for a
+           missing one at each arrival, the scan outgrew the arrival rate, more overflowed.
+           With these, a 3 s pause over shared memory and a 1 s pause over UDP are caught up
+           (docs/dds.md). The UDP buffer is capped by net.core.rmem_max (see docs/dds.md). -->
       <transport_descriptor>
         <transport_id>cfguard_udp_loopback</transport_id>
         <type>UDPv4</type>
+        <receiveBufferSize>4194304</receiveBufferSize>
         <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>cfguard_shm</transport_id>
         <type>SHM</type>
+        <segment_size>8388608</segment_size>
+        <port_queue_capacity>8192</port_queue_capacity>
       </transport_descriptor>
     </transport_descriptors>
 
@@ -87,6 +97,7 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_reader>
+
 
     <!-- telemetry/imu, 500 Hz in batches: best-effort readers, a reliable writer (see state) -->
     <data_writer profile_name="imu_writer">
