@@ -741,7 +741,10 @@ std::variant<std::unique_ptr<Reader<T>>, std::string> Participant::reader(
 
 template <class T>
 std::vector<std::uint8_t> to_cdr(const T& sample) {
-    typename PubSub<T>::type type;
+    // The type object's constructor works out the largest serialized size and allocates a key
+    // buffer: per sample, 2 % of the recorder's time in perf went to the former alone. One per
+    // thread is enough.
+    thread_local typename PubSub<T>::type type;
     auto* data = const_cast<T*>(&sample);  // serialize() takes void*; it only reads
     eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(data)());
     if (!type.serialize(data, &payload)) {
@@ -755,7 +758,7 @@ bool from_cdr(const std::uint8_t* data, std::size_t size, T& sample) {
     if (data == nullptr || size < 4 || size > std::numeric_limits<std::uint32_t>::max()) {
         return false;
     }
-    typename PubSub<T>::type type;
+    thread_local typename PubSub<T>::type type;
     eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<std::uint32_t>(size));
     std::memcpy(payload.data, data, size);
     payload.length = static_cast<std::uint32_t>(size);
