@@ -15,7 +15,10 @@ namespace cfguard::gateway::app {
 using namespace std::chrono_literals;
 
 namespace {
-constexpr std::size_t kImuPerBatch = 5;           // 10 ms of 500 Hz
+// 40 ms of 500 Hz. The IMU feeds the unbalance estimator (seconds) and the recordings, nothing
+// in the fault path, so fewer, larger samples: each sample costs every reader the same in DDS,
+// whatever it holds (a third of the telemetry samples were IMU batches of 5, docs/benchmarks.md).
+constexpr std::size_t kImuPerBatch = 20;
 constexpr std::size_t kInnovationsPerBatch = 64;  // the IDL's bound
 constexpr auto kAckTimeout = 300ms;
 constexpr int kOverrideAttempts = 4;

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // The telemetry of N vehicles at the gateway's real rates, published on DDS for a recorder to
-// record: per vehicle and second 100 states, 100 IMU batches of 5 samples (500 Hz), 90
+// record: per vehicle and second 100 states, 25 IMU batches of 20 samples (500 Hz), 90
 // innovation batches of 5 updates (450 updates/s), 2 deck counts and 2 link statuses (the
 // rates of a recorded simulated flight). Prints what it published.
 //   recorder_load VEHICLES SECONDS [DOMAIN]
@@ -73,8 +73,8 @@ int main(int argc, char** argv) {
         name += std::to_string(v);
         names.push_back(std::move(name));
     }
-    // One tick per 10 ms: a state and an IMU batch per vehicle; innovations on 9 ticks of 10,
-    // decks and link status every 50 ticks.
+    // One tick per 10 ms: a state per vehicle, an IMU batch every 4th; innovations on 9 ticks of
+    // 10, decks and link status every 50 ticks.
     std::uint64_t published = 0;
     const auto start = Clock::now();
     const auto ticks = static_cast<long>(seconds * 100.0);
@@ -89,17 +89,20 @@ int main(int argc, char** argv) {
             s.flying(true);
             s.received_ns(dds::now_ns());
             states->write(s);
-            msg::ImuBatch b;
-            b.vehicle(s.vehicle());
-            for (int i = 0; i < 5; ++i) {
-                msg::ImuSample x;
-                x.t_us(t_us + 2000 * i);
-                x.acc_mps2({0.1F, -0.2F, 9.81F});
-                x.pwm({48000, 48100, 47900, 48050});
-                b.samples().push_back(x);
+            ++published;
+            if (tick % 4 == 3) {  // the IMU samples of the last 40 ms
+                msg::ImuBatch b;
+                b.vehicle(s.vehicle());
+                for (int i = 0; i < 20; ++i) {
+                    msg::ImuSample x;
+                    x.t_us(t_us - 30000 + 2000 * i);
+                    x.acc_mps2({0.1F, -0.2F, 9.81F});
+                    x.pwm({48000, 48100, 47900, 48050});
+                    b.samples().push_back(x);
+                }
+                imus->write(b);
+                ++published;
             }
-            imus->write(b);
-            published += 2;
             if (tick % 10 != 9) {
                 msg::InnovationBatch ib;
                 ib.vehicle(s.vehicle());
