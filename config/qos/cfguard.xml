@@ -98,6 +98,20 @@
       </qos>
     </data_reader>
 
+    <!-- the recorder's innovation reader (cfguard-recorder without lossless): best effort.
+         A reliable reader costs the recorder half as much CPU again at 50 vehicles (9 against
+         14 % of a core): Debian's Fast DDS 2.9 makes several gettid system calls per sample in
+         its reliable reader's path (WriterProxy::get_thread_id, docs/benchmarks.md). With the
+         queues above a best-effort reader loses nothing to a pause of 0.2 s at 50 vehicles;
+         what it loses, DDS counts and the recorder reports. The detectors' innovation_reader
+         stays reliable. -->
+    <data_reader profile_name="recorder_innovation_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos><resourceLimitsQos><max_samples>131072</max_samples><max_instances>4096</max_instances><max_samples_per_instance>32</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
 
     <!-- telemetry/imu, 500 Hz in batches: best-effort readers, a reliable writer (see state) -->
     <data_writer profile_name="imu_writer">

@@ -71,6 +71,13 @@ int run_recorder_service(int argc, char** argv) {
         ->check(CLI::Range(1, 1000));
     cli.add_option("--duration", duration_s, "Seconds to record (default: until SIGINT/SIGTERM)")
         ->check(CLI::Range(0.0, 864000.0));
+    bool lossless = false;
+    cli.add_flag(
+        "--lossless", lossless,
+        "Subscribe to the innovation updates reliably, as the detectors do: a pause of the "
+        "recorder shorter than the writer's history (32 batches, about 0.35 s) loses none of "
+        "them, for half as much CPU again at 50 vehicles (default: best effort, like state and "
+        "IMU; what is lost is counted and reported)");
     auto started_service = start_service(cli, o, argc, argv);
     if (const int* rc = std::get_if<int>(&started_service)) {
         return *rc;
@@ -84,14 +91,15 @@ int run_recorder_service(int argc, char** argv) {
     for (const auto& p : o.dds.partitions) {
         partitions += (partitions.empty() ? "" : ",") + p;
     }
-    auto created =
-        recorder::RecordingWriter::create(out,
-                                          {{"recorder", me},
-                                           {"domain", std::to_string(participant->domain())},
-                                           {"partitions", partitions},
-                                           {"started_ns", std::to_string(dds::now_ns())},
-                                           {"cfguard_version", CFGUARD_VERSION}},
-                                          wo);
+    auto created = recorder::RecordingWriter::create(
+        out,
+        {{"recorder", me},
+         {"domain", std::to_string(participant->domain())},
+         {"partitions", partitions},
+         {"started_ns", std::to_string(dds::now_ns())},
+         {"innovation_reception", lossless ? "reliable" : "best_effort"},
+         {"cfguard_version", CFGUARD_VERSION}},
+        wo);
     if (auto* e = std::get_if<std::string>(&created)) {
         log_fatal(*e);
         return 2;
@@ -114,10 +122,11 @@ int run_recorder_service(int argc, char** argv) {
     auto r1 = require(participant->reader<msg::State>(dds::topic::kState, "state_reader",
                                                       record(dds::topic::kState)),
                       ok);
-    auto r2 =
-        require(participant->reader<msg::InnovationBatch>(
-                    dds::topic::kInnovation, "innovation_reader", record(dds::topic::kInnovation)),
-                ok);
+    auto r2 = require(
+        participant->reader<msg::InnovationBatch>(
+            dds::topic::kInnovation, lossless ? "innovation_reader" : "recorder_innovation_reader",
+            record(dds::topic::kInnovation)),
+        ok);
     auto r3 = require(participant->reader<msg::ImuBatch>(dds::topic::kImu, "imu_reader",
                                                          record(dds::topic::kImu)),
                       ok);
@@ -148,10 +157,12 @@ int run_recorder_service(int argc, char** argv) {
         return 2;
     }
     install_stop_handlers();
-    spdlog::info("{}: recording to {} (a transaction every {} ms)", me, out, wo.flush_ms);
+    spdlog::info("{}: recording to {} (a transaction every {} ms; innovation updates {})", me, out,
+                 wo.flush_ms, lossless ? "reliable" : "best effort");
     const auto start = std::chrono::steady_clock::now();
     auto last_report = start;
     std::uint64_t last_written = 0;
+    std::uint64_t last_lost = 0;
     while (!stop_requested().load()) {
         std::this_thread::sleep_for(100ms);
         const auto now = std::chrono::steady_clock::now();
@@ -161,11 +172,20 @@ int run_recorder_service(int argc, char** argv) {
         if (now - last_report >= 5s) {
             const auto s = writer->stats();
             const double dt = std::chrono::duration<double>(now - last_report).count();
+            const auto lost = participant->counters().samples_lost.load();
             spdlog::info("{}: {} samples written ({:.0f}/s), {} dropped, {} failed{}{}", me,
                          s.written, static_cast<double>(s.written - last_written) / dt, s.dropped,
                          s.failed, s.last_error.empty() ? "" : ": ", s.last_error);
+            if (lost > last_lost) {
+                spdlog::warn(
+                    "{}: DDS reported {} samples lost in the last {:.0f} s ({} in all): "
+                    "the recorder falls behind its best-effort topics{}",
+                    me, lost - last_lost, dt, lost,
+                    lossless ? "" : "; --lossless keeps every innovation update");
+            }
             last_report = now;
             last_written = s.written;
+            last_lost = lost;
         }
     }
     // Readers first, so that nothing arrives while the writer closes.

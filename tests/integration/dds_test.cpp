@@ -260,6 +260,41 @@ TEST(Dds, AQosMismatchIsCountedNotSilent) {
     EXPECT_EQ(reader->matched(), 0);
 }
 
+TEST(Dds, TheRecordersBestEffortInnovationReaderGetsWhatTheDetectorsReliableOneGets) {
+    auto pub = make("test-gateway", 49);
+    auto sub = make("test-recorder", 49);
+    ASSERT_TRUE(pub && sub);
+    Inbox<msg::InnovationBatch> detector;
+    Inbox<msg::InnovationBatch> recorder;
+    auto reliable = must(sub->reader<msg::InnovationBatch>(
+        topic::kInnovation, "innovation_reader",
+        [&](msg::InnovationBatch&& b, const SampleMeta&) { detector.push(std::move(b)); }));
+    auto best_effort = must(sub->reader<msg::InnovationBatch>(
+        topic::kInnovation, "recorder_innovation_reader",
+        [&](msg::InnovationBatch&& b, const SampleMeta&) { recorder.push(std::move(b)); }));
+    auto writer = must(pub->writer<msg::InnovationBatch>(topic::kInnovation, "innovation_writer"));
+    ASSERT_TRUE(reliable && best_effort && writer);
+    ASSERT_TRUE(wait_matched(*writer, *reliable));
+    ASSERT_TRUE(wait_matched(*writer, *best_effort));
+    constexpr int kBatches = 20;
+    for (int i = 0; i < kBatches; ++i) {
+        msg::InnovationBatch b;
+        b.vehicle("cf" + std::to_string(i % 3));
+        msg::Innovation u;
+        u.t_us(1000 * i);
+        b.updates().push_back(u);
+        ASSERT_TRUE(writer->write(b));
+        std::this_thread::sleep_for(2ms);  // paced: a best-effort reader may drop a burst
+    }
+    ASSERT_TRUE(detector.wait_for(kBatches, 3s));
+    ASSERT_TRUE(recorder.wait_for(kBatches, 3s));
+    for (int i = 0; i < kBatches; ++i) {
+        EXPECT_EQ(recorder.items[static_cast<std::size_t>(i)].updates().front().t_us(), 1000 * i);
+    }
+    EXPECT_EQ(sub->counters().incompatible_qos.load(), 0u);
+    EXPECT_EQ(pub->counters().incompatible_qos.load(), 0u);
+}
+
 TEST(Dds, AHeartbeatWriterThatStopsAssertingIsReportedLost) {
     auto pub = make("test-detector", 44);
     auto sub = make("test-arbiter", 44);

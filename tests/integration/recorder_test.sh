@@ -9,7 +9,8 @@
 # recorder recorded), at the same vehicle times. Then, on a second domain (REPLAY_DOMAIN), fresh
 # detectors, arbiter and recorder watch `cfguard replay` of the recording: they must publish
 # the same faults at the same vehicle times, and the arbiter must decide the same sequence of
-# actions and phases, as live.
+# actions and phases, as live. The live recorder takes the innovation updates best effort (its
+# default), the second one with --lossless.
 # Usage: recorder_test.sh BIN_DIR SCENARIO_DIR  (CFGUARD_DOMAIN and REPLAY_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
@@ -56,6 +57,8 @@ last_ns = db.execute("SELECT MAX(received_ns) FROM samples").fetchone()[0]
 lost_s = (kill_ns - last_ns) / 1e9
 print(f"last sample {lost_s:.3f} s before the kill")
 assert lost_s <= 1.0, f"the last {lost_s:.2f} s before the kill are missing"
+meta = json.load(open(info))["meta"]
+assert meta.get("innovation_reception") == "best_effort", meta  # the default
 counts = json.load(open(info))["samples"]
 for topic in ("state", "innovation", "imu", "decks", "link"):
     assert counts.get("cfguard/telemetry/" + topic, 0) > 0, f"no {topic} samples: {counts}"
@@ -82,7 +85,7 @@ for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
 wait 2>/dev/null || true
 pids=()
 export CFGUARD_DOMAIN=${REPLAY_DOMAIN:?set a second test domain}
-"$bin/cfguard-recorder" --out "$tmp/replayed.sqlite" >"$tmp/recorder2.log" 2>&1 &
+"$bin/cfguard-recorder" --out "$tmp/replayed.sqlite" --lossless >"$tmp/recorder2.log" 2>&1 &
 recorder2=$!
 pids+=("$recorder2")
 wait_for "$tmp/recorder2.log" "recording to" 10 || fail "the second recorder did not start"
@@ -97,6 +100,12 @@ kill -INT "$recorder2"
 wait "$recorder2" || fail "the second recorder did not stop cleanly"
 "$bin/cfguard" export "$tmp/replayed.sqlite" --types fault --output "$tmp/replay-faults.jsonl" \
     2>>"$tmp/export.log" || fail "cfguard export of the replayed faults failed"
+"$bin/cfguard" export "$tmp/replayed.sqlite" --info >"$tmp/info2.json" 2>>"$tmp/export.log" \
+    || fail "cfguard export --info of the replayed recording failed"
+python3 -c 'import json, sys; m = json.load(open(sys.argv[1]))["meta"]
+assert m.get("innovation_reception") == "reliable", m
+assert json.load(open(sys.argv[1]))["samples"].get("cfguard/telemetry/innovation", 0) > 0' \
+    "$tmp/info2.json" || fail "the --lossless recorder did not record its innovations reliably"
 decisions() { sed -n 's/.*cfguard-arbiter@[^:]*: \([a-z]* -> .*\), seq .*/\1/p' "$1"; }
 decisions "$tmp/arbiter.log" >"$tmp/live-decisions.txt"
 decisions "$tmp/arbiter2.log" >"$tmp/replay-decisions.txt"
