@@ -16,7 +16,8 @@
            the kernel's default socket buffer): Fast DDS scans every sample held back for a
            missing one at each arrival, the scan outgrew the arrival rate, more overflowed.
            With these, a 3 s pause over shared memory and a 1 s pause over UDP are caught up
-           (docs/dds.md). The UDP buffer is capped by net.core.rmem_max (see docs/dds.md). -->
+           (docs/dds.md). An 8 MiB segment did as well but met the latency target less often
+           (docs/benchmarks.md). The UDP buffer is capped by net.core.rmem_max (docs/dds.md). -->
       <transport_descriptor>
         <transport_id>cfguard_udp_loopback</transport_id>
         <type>UDPv4</type>
@@ -26,8 +27,8 @@
       <transport_descriptor>
         <transport_id>cfguard_shm</transport_id>
         <type>SHM</type>
-        <segment_size>8388608</segment_size>
-        <port_queue_capacity>8192</port_queue_capacity>
+        <segment_size>2097152</segment_size>
+        <port_queue_capacity>4096</port_queue_capacity>
       </transport_descriptor>
     </transport_descriptors>
 
@@ -99,8 +100,8 @@
     </data_reader>
 
     <!-- the recorder's innovation reader (cfguard-recorder without lossless): best effort.
-         A reliable reader costs the recorder half as much CPU again at 50 vehicles (9 against
-         14 % of a core): Debian's Fast DDS 2.9 makes several gettid system calls per sample in
+         A reliable reader costs the recorder half as much CPU again at 50 vehicles (8–10
+         against 13 % of a core): Debian's Fast DDS 2.9 makes several gettid system calls per sample in
          its reliable reader's path (WriterProxy::get_thread_id, docs/benchmarks.md). With the
          queues above a best-effort reader loses nothing to a pause of 0.2 s at 50 vehicles;
          what it loses, DDS counts and the recorder reports. The detectors' innovation_reader
