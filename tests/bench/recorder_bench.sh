@@ -3,9 +3,9 @@
 # The recorder's cost: cfguard-recorder records the telemetry of VEHICLES vehicles at the
 # gateway's rates (recorder_load) for SECONDS; prints its CPU (% of one core over the load),
 # peak RSS, samples written and file size, and fails when its CPU exceeds MAX_CPU percent or
-# more than 0.1 % of the samples are missing (state and IMU are best-effort topics: a loaded
-# loopback may drop a few; the reliable ones must all arrive). RECORDER_ARGS adds arguments
-# (e.g. --vehicle nobody: receive everything, record nothing, the cost of DDS alone).
+# more than 0.1 % of the samples are missing (state, IMU and, unless --lossless, innovation are
+# read best effort: a loaded machine may drop a few). RECORDER_ARGS adds arguments (e.g.
+# --lossless, or --vehicle nobody: receive everything, record nothing, the cost of DDS alone).
 #   tests/bench/recorder_bench.sh [BUILD_DIR] [VEHICLES] [SECONDS] [MAX_CPU]
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
