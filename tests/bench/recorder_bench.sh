@@ -42,7 +42,7 @@ cat "$tmp/load.log"
 echo "cfguard-recorder: ${cpu} % of one core, peak RSS $((rss_kb / 1024)) MB, ${written} of" \
      "${published} samples written, ${size} kB on disk"
 missing=$((published - written))
-if [[ -z ${RECORDER_ARGS:-} ]] && (( missing * 1000 > published )); then
+if [[ ${RECORDER_ARGS:-} != *--vehicle* ]] && (( missing * 1000 > published )); then
     echo "recorder_bench: ${missing} samples missing" >&2
     exit 1
 fi
