@@ -267,12 +267,27 @@ int main(int argc, char** argv) {
     pings->write(stop);
     commands.reset();
     pongs.reset();
-    for (const pid_t c : children) {
-        ::kill(c, SIGTERM);
+    // The pong child ends on "stop" and must be let to: it has no SIGTERM handler, and killed
+    // it would leave its shared-memory port files in /dev/shm. The services stop on SIGTERM.
+    const pid_t pong_child = children.back();
+    bool pong_ended = false;
+    for (int i = 0; i < 200 && !pong_ended; ++i) {
+        int status = 0;
+        pong_ended = ::waitpid(pong_child, &status, WNOHANG) == pong_child;
+        if (!pong_ended) {
+            std::this_thread::sleep_for(10ms);
+        }
     }
     for (const pid_t c : children) {
-        int status = 0;
-        ::waitpid(c, &status, 0);
+        if (c != pong_child || !pong_ended) {
+            ::kill(c, SIGTERM);
+        }
+    }
+    for (const pid_t c : children) {
+        if (c != pong_child || !pong_ended) {
+            int status = 0;
+            ::waitpid(c, &status, 0);
+        }
     }
     const double hop_p50 = percentile(one_hop_us, 0.5) / 1000.0;
     const double hop_p99 = percentile(one_hop_us, 0.99) / 1000.0;
