@@ -72,11 +72,11 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.shared_memory PROPERTIES LABELS integration TIMEOUT 60
                        ENVIRONMENT "CFGUARD_DOMAIN=73")
-  # A detector stopped for 0.5 s at 50 vehicles catches up again (the profile's queue sizes).
+  # A detector stopped for 0.3 s at 50 vehicles catches up again (the profile's queue sizes).
   add_test(NAME integration.stall_recovery
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/stall_recovery_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_BINARY_DIR}/bench)
-  set_tests_properties(integration.stall_recovery PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
+  set_tests_properties(integration.stall_recovery PROPERTIES RUN_SERIAL TRUE LABELS integration
                        TIMEOUT 90 ENVIRONMENT "CFGUARD_DOMAIN=74")
   add_test(NAME integration.recorder
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/recorder_test.sh
