@@ -15,9 +15,10 @@
            never caught up again with the defaults (512 queued messages, a 512 KiB segment,
            the kernel's default socket buffer): Fast DDS scans every sample held back for a
            missing one at each arrival, the scan outgrew the arrival rate, more overflowed.
-           With these, a 3 s pause over shared memory and a 1 s pause over UDP are caught up
-           (docs/dds.md). An 8 MiB segment did as well but met the latency target less often
-           (docs/benchmarks.md). The UDP buffer is capped by net.core.rmem_max (docs/dds.md). -->
+           With these, on an otherwise idle machine, a 3 s pause over shared memory and a 1 s
+           pause over UDP are caught up; beside a compiler job a 0.5 s pause still collapsed,
+           a 0.3 s one did not (docs/dds.md). An 8 MiB segment met the latency target less
+           often (docs/benchmarks.md). The UDP buffer is capped by net.core.rmem_max. -->
       <transport_descriptor>
         <transport_id>cfguard_udp_loopback</transport_id>
         <type>UDPv4</type>
@@ -101,11 +102,11 @@
 
     <!-- the recorder's innovation reader (cfguard-recorder without lossless): best effort.
          A reliable reader costs the recorder half as much CPU again at 50 vehicles (8–10
-         against 13 % of a core): Debian's Fast DDS 2.9 makes several gettid system calls per sample in
-         its reliable reader's path (WriterProxy::get_thread_id, docs/benchmarks.md). With the
-         queues above a best-effort reader loses nothing to a pause of 0.2 s at 50 vehicles;
-         what it loses, DDS counts and the recorder reports. The detectors' innovation_reader
-         stays reliable. -->
+         against 13 % of a core): Debian's Fast DDS 2.9 makes several gettid system calls per
+         sample in its reliable reader's path (WriterProxy::get_thread_id, docs/benchmarks.md).
+         With the queues above a best-effort reader loses nothing to a pause of 0.2 s at 50
+         vehicles; what it loses, DDS counts and the recorder reports. The detectors'
+         innovation_reader stays reliable. -->
     <data_reader profile_name="recorder_innovation_reader">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos><resourceLimitsQos><max_samples>131072</max_samples><max_instances>4096</max_instances><max_samples_per_instance>32</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>
       <qos>
