@@ -7,6 +7,7 @@
 #include "service.hpp"
 
 #include <atomic>
+#include <cstdio>
 #include <mutex>
 #include <numeric>
 #include <set>
@@ -50,6 +51,35 @@ struct Update {
 };
 
 }  // namespace
+
+std::optional<std::string> rejection_report(const core::SampleCounters& before,
+                                            const core::SampleCounters& now, double seconds) {
+    std::uint64_t rejected = 0;
+    std::string reasons;
+    for (std::size_t i = 0; i < now.rejected.size(); ++i) {
+        const std::uint64_t n = now.rejected[i] - before.rejected[i];
+        if (n > 0) {
+            rejected += n;
+            reasons += (reasons.empty() ? "" : ", ") + std::to_string(n) + " " +
+                       std::string(core::kRejectReasonNames[i]);
+        }
+    }
+    if (rejected == 0) {
+        return std::nullopt;
+    }
+    const std::uint64_t total = rejected + (now.accepted - before.accepted);
+    char period[32];
+    std::snprintf(period, sizeof period, "%.0f", seconds);
+    std::string text = std::to_string(rejected) + " of " + std::to_string(total) +
+                       " samples of the last " + period + " s rejected (" + reasons + ")";
+    const auto backwards = static_cast<std::size_t>(core::RejectReason::kTimeBackwards);
+    if (now.rejected[backwards] > before.rejected[backwards]) {
+        text +=
+            "; time_backwards: older than samples already processed, from a vehicle whose clock "
+            "went back or to a detector that fell behind its telemetry (docs/dds.md)";
+    }
+    return text;
+}
 
 core::DetectorConfig config_for(DetectorService which, const core::DetectorConfig& all) {
     core::DetectorConfig c = all;
@@ -287,6 +317,9 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     beat.service(participant->name().substr(0, 47));
     beat.detector(detector_name(which));
     auto next_beat = std::chrono::steady_clock::now();
+    constexpr auto kReportPeriod = std::chrono::seconds(5);
+    auto next_report = next_beat + kReportPeriod;
+    core::SampleCounters reported;
     while (!stop_requested().load()) {
         std::this_thread::sleep_for(10ms);
         const auto now = std::chrono::steady_clock::now();
@@ -306,6 +339,19 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
             }
         }
         publish(events);
+        if (now >= next_report) {
+            core::SampleCounters counters;
+            {
+                std::lock_guard lock(mutex);
+                counters = core.engine().counters();
+            }
+            if (auto text = rejection_report(
+                    reported, counters, std::chrono::duration<double>(kReportPeriod).count())) {
+                spdlog::warn("{}: {}", participant->name(), *text);
+            }
+            reported = counters;
+            next_report = now + kReportPeriod;
+        }
         if (beat_due) {
             beat.count(beat.count() + 1);
             set_heartbeat_vehicles(beat, vehicles);

@@ -26,6 +26,12 @@ enum class DetectorService { kResidual, kOutage, kDeck };
 /// the user rules.
 core::DetectorConfig config_for(DetectorService which, const core::DetectorConfig& all);
 
+/// The warning a detector service logs each report period: how many of the samples since the
+/// previous counters it rejected, and why; nothing when it rejected none. Samples going back in
+/// time in numbers are also what a detector that fell behind its telemetry sees (docs/dds.md).
+std::optional<std::string> rejection_report(const core::SampleCounters& before,
+                                            const core::SampleCounters& now, double seconds);
+
 /// One vehicle's telemetry in vehicle-time order without delaying the fault path. The
 /// innovation updates (the run test's input) are processed as they arrive; state and deck
 /// samples, which the gateway publishes up to a batch ahead of the updates of the same instant

@@ -39,6 +39,30 @@ msg::FaultEvent fault(const std::string& v, const std::string& kind, bool active
     return f;
 }
 
+TEST(DetectorServiceReport, RejectionsSinceTheLastReportAreCountedByReason) {
+    core::SampleCounters before;
+    before.accepted = 100;
+    before.rejected = {0, 0, 1, 0};
+    core::SampleCounters now = before;
+    EXPECT_FALSE(rejection_report(before, now, 5.0));  // nothing new rejected: nothing to say
+    now.accepted = 190;                                // 90 accepted since
+    now.rejected = {1, 0, 3, 7};                       // 1 + 2 + 7 = 10 rejected since
+    const auto text = rejection_report(before, now, 5.0);
+    ASSERT_TRUE(text);
+    EXPECT_EQ(text->rfind("10 of 100 samples of the last 5 s rejected (1 non_finite, "
+                          "2 out_of_range, 7 time_backwards); ",
+                          0),
+              0u)
+        << *text;
+    EXPECT_NE(text->find("fell behind its telemetry"), std::string::npos) << *text;
+    // Without samples going back in time, no word of falling behind.
+    core::SampleCounters range = before;
+    range.rejected[2] += 4;
+    const auto only_range = rejection_report(before, range, 5.0);
+    ASSERT_TRUE(only_range);
+    EXPECT_EQ(*only_range, "4 of 4 samples of the last 5 s rejected (4 out_of_range)");
+}
+
 TEST(DetectorServiceConfig, EachServiceRunsOnlyItsDetectors) {
     const auto all = core::default_config().detect;
     const auto residual = config_for(DetectorService::kResidual, all);
