@@ -75,8 +75,8 @@ std::optional<std::string> rejection_report(const core::SampleCounters& before,
     const auto backwards = static_cast<std::size_t>(core::RejectReason::kTimeBackwards);
     if (now.rejected[backwards] > before.rejected[backwards]) {
         text +=
-            "; time_backwards: older than samples already processed, from a vehicle whose clock "
-            "went back or to a detector that fell behind its telemetry (docs/dds.md)";
+            "; time_backwards: older than samples already processed: a vehicle whose clock "
+            "went back, or a detector that fell behind its telemetry (docs/dds.md)";
     }
     return text;
 }
