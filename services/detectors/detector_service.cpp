@@ -9,7 +9,6 @@
 #include <atomic>
 #include <cstdio>
 #include <mutex>
-#include <numeric>
 #include <set>
 #include <thread>
 
@@ -50,20 +49,29 @@ struct Update {
     std::uint64_t received_ns;
 };
 
+/// The samples rejected between two counters: how many, and "n reason, m reason".
+struct Rejections {
+    std::uint64_t count = 0;
+    std::string reasons;
+};
+Rejections rejected_between(const core::SampleCounters& before, const core::SampleCounters& now) {
+    Rejections r;
+    for (std::size_t i = 0; i < now.rejected.size(); ++i) {
+        const std::uint64_t n = now.rejected[i] - before.rejected[i];
+        if (n > 0) {
+            r.count += n;
+            r.reasons += (r.reasons.empty() ? "" : ", ") + std::to_string(n) + " " +
+                         std::string(core::kRejectReasonNames[i]);
+        }
+    }
+    return r;
+}
+
 }  // namespace
 
 std::optional<std::string> rejection_report(const core::SampleCounters& before,
                                             const core::SampleCounters& now, double seconds) {
-    std::uint64_t rejected = 0;
-    std::string reasons;
-    for (std::size_t i = 0; i < now.rejected.size(); ++i) {
-        const std::uint64_t n = now.rejected[i] - before.rejected[i];
-        if (n > 0) {
-            rejected += n;
-            reasons += (reasons.empty() ? "" : ", ") + std::to_string(n) + " " +
-                       std::string(core::kRejectReasonNames[i]);
-        }
-    }
+    const auto [rejected, reasons] = rejected_between(before, now);
     if (rejected == 0) {
         return std::nullopt;
     }
@@ -364,17 +372,10 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     innovations.reset();
     decks.reset();
     const auto& c = core.engine().counters();
-    std::string reasons;
-    for (std::size_t i = 0; i < c.rejected.size(); ++i) {
-        if (c.rejected[i] > 0) {
-            reasons += (reasons.empty() ? " (" : ", ") + std::to_string(c.rejected[i]) + " " +
-                       std::string(core::kRejectReasonNames[i]);
-        }
-    }
+    const auto all = rejected_between(core::SampleCounters{}, c);
     spdlog::info("{}: stopping: {} samples accepted, {} rejected{}, {} vehicles, {} fault events",
-                 participant->name(), c.accepted,
-                 std::accumulate(c.rejected.begin(), c.rejected.end(), std::uint64_t{0}),
-                 reasons.empty() ? "" : reasons + ")", core.engine().vehicle_count(),
+                 participant->name(), c.accepted, all.count,
+                 all.reasons.empty() ? "" : " (" + all.reasons + ")", core.engine().vehicle_count(),
                  published.load());
     faults.reset();
     heartbeat.reset();
