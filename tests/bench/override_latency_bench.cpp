@@ -7,6 +7,11 @@
 // with the same QoS, the bare one-hop latency: a ping to a child process that sends it back (half
 // the round trip). Target (docs/dds.md): pipeline p99 <= 3 x one-hop p99 + 1 ms.
 //
+// Each trial pings first, then runs the pipeline, so both see the same minutes of the machine and
+// the same pacing: every measured sample follows a few milliseconds of idleness, as a fault does
+// in flight, and on a virtual machine waking an idle CPU costs more than the hop itself. The
+// pings sent back to back (the first figure this bench reported) are printed beside it.
+//
 //   build/bench/override_latency_bench [--trials N] [--domain D] [--sched batch|normal]
 //                                      [--profile cfguard_participant_udp|cfguard_participant]
 // (--sched: the services' scheduling policy, their --sched; default theirs, normal. --profile:
@@ -202,26 +207,37 @@ int main(int argc, char** argv) {
     }
     std::this_thread::sleep_for(500ms);
 
-    std::vector<double> one_hop_us;
-    for (int i = 0; i < trials; ++i) {
+    // One ping and the wait for its echo; the half round trip in microseconds, or < 0 if lost.
+    std::uint64_t ping_seq = 0;
+    const auto ping = [&]() -> double {
         msg::InnovationBatch b;
         b.vehicle("ping");
-        b.received_ns(static_cast<std::uint64_t>(i + 1));
+        b.received_ns(++ping_seq);
         msg::Innovation u;
         u.nis(1.0f);
         b.updates().push_back(u);
         const auto sent = Clock::now();
         pings->write(b);
         std::unique_lock lock(m);
-        if (cv.wait_for(lock, 1s, [&] { return pong_seq == static_cast<std::uint64_t>(i + 1); })) {
-            one_hop_us.push_back(std::chrono::duration<double, std::micro>(pong_at - sent).count() /
-                                 2.0);
+        if (!cv.wait_for(lock, 1s, [&] { return pong_seq == ping_seq; })) {
+            return -1.0;
+        }
+        return std::chrono::duration<double, std::micro>(pong_at - sent).count() / 2.0;
+    };
+    std::vector<double> back_to_back_us;
+    for (int i = 0; i < trials; ++i) {
+        if (const double us = ping(); us >= 0.0) {
+            back_to_back_us.push_back(us);
         }
     }
 
+    std::vector<double> one_hop_us;
     std::vector<double> pipeline_us;
     int missed = 0;
     for (int i = 0; i < trials; ++i) {
+        if (const double us = ping(); us >= 0.0) {  // after the previous trial's 5 ms pause
+            one_hop_us.push_back(us);
+        }
         std::string v = "b";
         v += std::to_string(i);
         const auto state = [&](std::int64_t t) {
@@ -289,6 +305,8 @@ int main(int argc, char** argv) {
             ::waitpid(c, &status, 0);
         }
     }
+    const double b2b_p50 = percentile(back_to_back_us, 0.5) / 1000.0;
+    const double b2b_p99 = percentile(back_to_back_us, 0.99) / 1000.0;
     const double hop_p50 = percentile(one_hop_us, 0.5) / 1000.0;
     const double hop_p99 = percentile(one_hop_us, 0.99) / 1000.0;
     const double p50 = percentile(pipeline_us, 0.5) / 1000.0;
@@ -296,12 +314,13 @@ int main(int argc, char** argv) {
     const double target = 3.0 * hop_p99 + 1.0;
     std::printf(
         "{\"trials\":%d,\"one_hop_ms\":{\"p50\":%.3f,\"p99\":%.3f,\"n\":%zu},"
+        "\"one_hop_back_to_back_ms\":{\"p50\":%.3f,\"p99\":%.3f,\"n\":%zu},"
         "\"detection_to_override_ms\":{\"p50\":%.3f,\"p99\":%.3f,\"n\":%zu,\"missed\":%d},"
         "\"hops_p50_ms\":{\"to_detected\":%.3f,\"to_arbitrated\":%.3f,\"to_gateway\":%.3f},"
         "\"target_p99_ms\":%.3f,\"met\":%s}\n",
-        trials, hop_p50, hop_p99, one_hop_us.size(), p50, p99, pipeline_us.size(), missed,
-        percentile(to_detect_us, 0.5) / 1000.0, percentile(to_arbitrate_us, 0.5) / 1000.0,
-        percentile(to_gateway_us, 0.5) / 1000.0, target,
+        trials, hop_p50, hop_p99, one_hop_us.size(), b2b_p50, b2b_p99, back_to_back_us.size(), p50,
+        p99, pipeline_us.size(), missed, percentile(to_detect_us, 0.5) / 1000.0,
+        percentile(to_arbitrate_us, 0.5) / 1000.0, percentile(to_gateway_us, 0.5) / 1000.0, target,
         p99 <= target && missed == 0 ? "true" : "false");
     return missed == 0 ? 0 : 1;
 }

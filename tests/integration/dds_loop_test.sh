@@ -61,15 +61,19 @@ rejected=$(sed -n 's/.*samples accepted, \([0-9]*\) rejected.*, 3 vehicles.*/\1/
 [[ -n $accepted && -n $rejected && $((rejected * 200)) -le $accepted ]] \
     || fail "samples out of order: $line"
 
-# A detector killed outright: the arbiter sees its heartbeat lease run out.
+# A detector killed outright: the arbiter sees its heartbeat lease (500 ms) run out and raises
+# detector_lost within 1 s. Timed by the arbiter's own log stamp, not by when this loop looks.
 killed=$(date +%s%N)
 kill -9 "$residual"
 for _ in $(seq 60); do
     grep -q 'detector cfguard-residual@.* lost' "$tmp/arbiter.log" && break
     sleep 0.05
 done
-grep -q 'detector cfguard-residual@.* lost' "$tmp/arbiter.log" || fail "detector_lost not raised"
-ms=$(( ($(date +%s%N) - killed) / 1000000 ))
-[[ $ms -le 1500 ]] || fail "detector_lost took $ms ms"
+lost=$(grep -m1 'detector cfguard-residual@.* lost' "$tmp/arbiter.log" || true)
+[[ -n $lost ]] || fail "detector_lost not raised"
+stamp=$(sed -n 's/^\[\([0-9-]* [0-9:.]*\)\].*/\1/p' <<<"$lost")
+logged=$(date -d "$stamp" +%s%N) || fail "no time stamp on: $lost"
+ms=$(( (logged - killed) / 1000000 ))
+[[ $ms -le 1000 ]] || fail "detector_lost took $ms ms"
 wait "$residual" 2>/dev/null || true
 echo "dds_loop_test: ok (detector_lost seen within $ms ms of SIGKILL)"
