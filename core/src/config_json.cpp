@@ -209,7 +209,7 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
     if (!r.object(j, ptr,
                   {"actions", "strategy", "release_hold_ms", "transition_timeout_ms", "a_max",
                    "descent_velocity", "max_z_velocity", "base_thrust_fraction", "base_thrust",
-                   "descent_timeout_ms", "descent_timeout_margin"})) {
+                   "descent_timeout_ms", "descent_timeout_margin", "velocity_observer"})) {
         return false;
     }
     if (const auto it = j.find("actions"); it != j.end()) {
@@ -255,6 +255,17 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
     r.number(j, ptr, "base_thrust", c.strategy.base_thrust, 0.0, 65535.0);
     r.duration_ms(j, ptr, "descent_timeout_ms", c.strategy.descent_timeout_us, 1);
     r.number(j, ptr, "descent_timeout_margin", c.strategy.descent_timeout_margin, 0.0, 10.0);
+    if (const auto it = j.find("velocity_observer"); it != j.end() && r.ok()) {
+        const std::string p = ptr + "/velocity_observer";
+        DragObserverConfig& o = c.velocity_observer;
+        if (!r.object(*it, p, {"enabled", "memory_s", "filter_tau_s", "error_bandwidth_hz"})) {
+            return false;
+        }
+        r.boolean(*it, p, "enabled", o.enabled);
+        r.number(*it, p, "memory_s", o.memory_s, 1.0, 3600.0);
+        r.number(*it, p, "filter_tau_s", o.filter_tau_s, 0.0, 1.0);
+        r.number(*it, p, "error_bandwidth_hz", o.error_bandwidth_hz, 0.0, 20.0, true);
+    }
     return r.ok();
 }
 

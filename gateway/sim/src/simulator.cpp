@@ -131,6 +131,15 @@ bool Simulator::command_override(core::Action action, std::string_view reason,
     return true;
 }
 
+bool Simulator::retarget_override(const core::Setpoints& levelout, const core::Setpoints& descent) {
+    if (!override_started_ || override_action_ == core::Action::kFreefall) {
+        return false;
+    }
+    plan_.levelout = levelout;
+    plan_.descent = descent;
+    return true;
+}
+
 void Simulator::emergency_stop() { emergency_stopped_ = true; }
 
 void Simulator::command_setpoint(const ControlSetpoint& sp) {

@@ -3,10 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <string_view>
 
 #include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/detector_engine.hpp"
+#include "cfguard/core/drag_observer.hpp"
 #include "cfguard/core/unbalance_ekf.hpp"
 #include "cfguard/sim/simulator.hpp"
 
@@ -79,6 +81,10 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
     SupervisorState previous_state = sim.supervisor_state();
     const auto end_us = static_cast<std::int64_t>(std::llround(flown.duration_s * 1e6));
     std::uint64_t tick = 0;
+    // What the gateway does for a running plan while positions are lost: x-y velocity setpoints
+    // corrected by the accelerometer's velocity, re-sent at 20 Hz (docs/arbiter.md).
+    core::DragVelocityObserver velocity(config.arbiter.velocity_observer);
+    std::optional<core::EmergencyPlan> running_plan;
 
     // Fault events go to the arbiter at their own time, then to the observer.
     const auto forward_events = [&] {
@@ -110,12 +116,17 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             }
         }
         forward_events();
+        if (!sim.updates().empty()) {
+            velocity.on_position_update(t);
+        }
+        velocity.on_accelerometer(t, to_array(sim.imu().acc_mps2()));
         if (tick % 10 == 0) {  // state at 100 Hz, as the simulator's state lines
             const auto vel = to_array(sim.ekf().velocity_world());
             const auto pos = to_array(sim.ekf().position());
             engine.process(core::StateSample{t, vehicle, vel, pos, sim.flying()}, events);
             forward_events();
             const Eigen::Vector3d rpy = gateway::sim::euler_deg(sim.ekf().attitude());
+            velocity.on_state(t, vel, to_array(rpy * (std::numbers::pi / 180.0)));
             arbiter.process_state(
                 t, vehicle,
                 {vel, pos, sim.flying(), sim.tumbled(), sim.thrust_command(), {rpy.x(), rpy.y()}},
@@ -147,6 +158,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             if (a >= core::Action::kLevelout && a != sent) {
                 sent = a;
                 if (sim.command_override(a, d.decision.reason, d.decision.plan) && !r.override_s) {
+                    running_plan = d.decision.plan;
                     r.override_s = seconds(t);
                     r.override_action = std::string(core::kActionNames[static_cast<int>(a)]);
                     r.override_reason = d.decision.reason;
@@ -156,6 +168,13 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             }
         }
         decisions.clear();
+        if (running_plan && tick % 50 == 0 && !velocity.positioned()) {
+            if (const auto error = velocity.estimate_error_xy()) {
+                const core::EmergencyPlan corrected =
+                    core::velocity_corrected(*running_plan, *error);
+                sim.retarget_override(corrected.levelout, corrected.descent);
+            }
+        }
 
         const SupervisorState state = sim.supervisor_state();
         if (previous_state == SupervisorState::kLevelout && state != SupervisorState::kLevelout &&

@@ -124,6 +124,27 @@ TEST(ConfigJson, OutOfRangeValuesAreRejected) {
               "/outage/timeout_ms");
 }
 
+TEST(ConfigJson, VelocityObserverIsReadAndItsBadValuesNamed) {
+    const auto r = parse_config(
+        R"({"arbiter": {"velocity_observer": {"enabled": false, "memory_s": 60,
+            "filter_tau_s": 0.1, "error_bandwidth_hz": 0.5}}})");
+    ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
+    const DragObserverConfig& o = r.config->arbiter.velocity_observer;
+    EXPECT_FALSE(o.enabled);
+    EXPECT_DOUBLE_EQ(o.memory_s, 60.0);
+    EXPECT_DOUBLE_EQ(o.filter_tau_s, 0.1);
+    EXPECT_DOUBLE_EQ(o.error_bandwidth_hz, 0.5);
+    EXPECT_TRUE(parse_config("{}").config->arbiter.velocity_observer.enabled);  // on by default
+    EXPECT_EQ(error_of(R"({"arbiter": {"velocity_observer": {"enable": true}}})").pointer,
+              "/arbiter/velocity_observer/enable");
+    EXPECT_EQ(error_of(R"({"arbiter": {"velocity_observer": {"error_bandwidth_hz": 0}}})").pointer,
+              "/arbiter/velocity_observer/error_bandwidth_hz");
+    EXPECT_EQ(error_of(R"({"arbiter": {"velocity_observer": {"memory_s": 0.5}}})").pointer,
+              "/arbiter/velocity_observer/memory_s");
+    EXPECT_EQ(error_of(R"({"arbiter": {"velocity_observer": []}})").pointer,
+              "/arbiter/velocity_observer");
+}
+
 TEST(ConfigJson, CutoffMustBeBelowNyquist) {
     const auto e =
         error_of(R"({"residual": {"velocity_filter": {"cutoff_hz": 50, "sample_hz": 100}}})");

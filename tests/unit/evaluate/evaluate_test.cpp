@@ -274,6 +274,30 @@ TEST(ClosedLoop, TotalOutageIsDetectedAfterTheTimeoutAndScriptedOverridesAreIgno
     EXPECT_TRUE(r.landed_s);
 }
 
+TEST(ClosedLoop, TheDragObserverStopsTheVehicleTheDriftingEstimateCannot) {
+    std::ifstream in(kScenarios / "thesis-5.3-circle-2ms.json");
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto parsed = gateway::sim::parse_scenario(text);
+    ASSERT_TRUE(parsed.scenario) << parsed.error.pointer << ": " << parsed.error.reason;
+    LoopOptions o;
+    o.detect = "scalar_freq";
+    core::Config with = core::default_config();
+    with.arbiter.strategy.strategy = core::Strategy::kKalman;
+    with.arbiter.strategy.base_thrust = parsed.scenario->strategy.base_thrust;
+    Scenario s = *parsed.scenario;
+    s.strategy = with.arbiter.strategy;
+    core::Config without = with;
+    without.arbiter.velocity_observer.enabled = false;
+    const RunResult corrected = run_closed_loop(s, 5, with, o);
+    const RunResult drifting = run_closed_loop(s, 5, without, o);
+    ASSERT_TRUE(corrected.ground_distance_m && drifting.ground_distance_m);
+    EXPECT_FALSE(corrected.crashed);
+    // The outage leaves the estimate about 1 m/s off by the override (docs/evaluation.md): the
+    // levelout on it leaves that speed to carry the vehicle metres; corrected, it stops.
+    EXPECT_GT(*drifting.ground_distance_m, 2.0);
+    EXPECT_LT(*corrected.ground_distance_m, 0.8);
+}
+
 // ---- the whole evaluation -------------------------------------------------------------------
 
 TEST(Evaluate, SameSeedSameJsonForAnyNumberOfJobs) {

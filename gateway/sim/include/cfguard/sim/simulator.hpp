@@ -121,6 +121,10 @@ public:
     /// plan).
     bool command_override(core::Action action, std::string_view reason,
                           const std::optional<core::EmergencyPlan>& plan = std::nullopt);
+    /// New setpoint values for the running override (the gateway re-sending its setpoints with
+    /// a velocity correction, docs/arbiter.md): the phases and their timeouts stay those of the
+    /// first plan. False when no override with a plan is running.
+    bool retarget_override(const core::Setpoints& levelout, const core::Setpoints& descent);
     /// The supervisor's emergency stop (port 9 or localization): motors off, latched.
     void emergency_stop();
     /// A setpoint from the CRTP commander (ports 3 and 7, reference §6.3): it outranks the
