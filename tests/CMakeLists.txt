@@ -48,6 +48,11 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.dds_restart PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration TIMEOUT 120
                        ENVIRONMENT "CFGUARD_DOMAIN=62")
+  add_test(NAME integration.velocity_observer
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/velocity_observer_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
+  set_tests_properties(integration.velocity_observer PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration TIMEOUT 120
+                       ENVIRONMENT "CFGUARD_DOMAIN=75")
   add_test(NAME integration.dds_stock
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_stock_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)

@@ -2,11 +2,12 @@
 # cfguard-gateway: the vehicle sessions (gateway/session) on DDS (services/dds).
 cfguard_add_library(gateway_bridge
   SOURCES vehicle_bridge.cpp ticker.cpp
-  PUBLIC_DEPS cfguard::session cfguard::dds
+  PUBLIC_DEPS cfguard::session cfguard::dds cfguard::core_arbiter
   PRIVATE_DEPS spdlog::spdlog)
 target_include_directories(gateway_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(cfguard-gateway main.cpp)
 target_link_libraries(cfguard-gateway PRIVATE cfguard::gateway_bridge cfguard::dds_options
+                                              cfguard::cli_detect
                                               CLI11::CLI11 spdlog::spdlog cfguard::warnings
                                               cfguard::sanitize)

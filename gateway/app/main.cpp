@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "cfguard/dds/dds.hpp"
+#include "command_io.hpp"
 #include "dds_options.hpp"
 #include "vehicle_bridge.hpp"
 
@@ -53,6 +54,12 @@ int main(int argc, char** argv) {
                    "setpoints stream at 50 Hz")
         ->capture_default_str()
         ->check(CLI::Range(1, 20));
+    std::string config_path;
+    cli.add_option("--config", config_path,
+                   "Config file (config/detectors.json format); the gateway uses its "
+                   "arbiter.velocity_observer, the velocity correction of a running plan while "
+                   "positions are lost (default: built-in defaults, on)")
+        ->check(CLI::ExistingFile);
     try {
         cli.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -82,6 +89,14 @@ int main(int argc, char** argv) {
         }
         vehicles.emplace_back(std::move(name), std::move(uri));
     }
+
+    auto config = cfguard::svc::load_config(config_path);
+    if (auto* e = std::get_if<std::string>(&config)) {
+        spdlog::critical("cfguard-gateway: {}", *e);
+        return 2;
+    }
+    const cfguard::core::DragObserverConfig velocity =
+        std::get<cfguard::core::Config>(config).arbiter.velocity_observer;
 
     auto created = dds::Participant::create(dds_options);
     if (auto* e = std::get_if<std::string>(&created)) {
@@ -115,8 +130,8 @@ int main(int argc, char** argv) {
     app::Ticker ticker{std::chrono::milliseconds(tick_ms)};
     std::map<std::string, std::unique_ptr<app::VehicleBridge>> bridges;
     for (const auto& [name, uri] : vehicles) {
-        bridges[name] =
-            std::make_unique<app::VehicleBridge>(name, uri, session_options, writers, ticker);
+        bridges[name] = std::make_unique<app::VehicleBridge>(name, uri, session_options, writers,
+                                                             ticker, velocity);
     }
     auto overrides =
         must(participant->reader<cfguard::msg::OverrideCommand>(

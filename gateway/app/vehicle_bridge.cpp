@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <numbers>
 #include <thread>
 
 #include "cfguard/core/crazyflie_model.hpp"
@@ -94,12 +95,14 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence) {
 }
 
 VehicleBridge::VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
-                             Writers writers, Ticker& ticker)
+                             Writers writers, Ticker& ticker, core::DragObserverConfig velocity)
     : name_(std::move(name)),
       uri_(std::move(uri)),
       options_(std::move(options)),
       w_(writers),
-      ticker_(ticker) {
+      ticker_(ticker),
+      velocity_config_(velocity),
+      velocity_(velocity) {
     imu_batch_.vehicle(name_);
     innovation_batch_.vehicle(name_);
 }
@@ -155,6 +158,9 @@ bool VehicleBridge::connect() {
     boot_decks_pending_ = !ext;
     last_sent_action_.reset();  // a rebooted vehicle runs nothing; a running one refuses twice
     stock_.reset();
+    running_.reset();
+    velocity_ = core::DragVelocityObserver(velocity_config_);  // the clock may have restarted
+    last_log_t_us_ = 0;
     std::string decks;
     for (const auto& d : session_->info().decks) {
         decks += (decks.empty() ? "" : ", ") + d.substr(2);  // bcFlow2 -> Flow2
@@ -171,6 +177,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
     const std::uint64_t now = dds::now_ns();
     last_packet_ns_ = now;
     const std::int64_t t_us = clock_.to_us(s.vehicle_ms);
+    last_log_t_us_ = t_us;
     const std::string& block = *s.block;
     const auto& v = s.values;
     if (block == "attitude" && v.size() == 6) {
@@ -193,6 +200,10 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.thrust(thrust_);
         m.received_ns(now);
         w_.state->write(m);
+        // The firmware logs pitch nose-down positive; the observer takes ZYX angles.
+        constexpr double kRad = std::numbers::pi / 180.0;
+        velocity_.on_state(t_us, {v[3], v[4], v[5]},
+                           {rpy_deg_[0] * kRad, -rpy_deg_[1] * kRad, rpy_deg_[2] * kRad});
         if (boot_decks_pending_) {
             boot_decks_pending_ = false;
             msg::Decks d;
@@ -210,6 +221,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         i.gyro_dps({static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5])});
         i.pwm({static_cast<std::uint16_t>(v[6]), static_cast<std::uint16_t>(v[7]),
                static_cast<std::uint16_t>(v[8]), static_cast<std::uint16_t>(v[9])});
+        velocity_.on_accelerometer(t_us, {v[0] * g, v[1] * g, v[2] * g});
         imu_batch_.samples().push_back(i);
         if (imu_batch_.samples().size() >= kImuPerBatch) {
             imu_batch_.raw_acc(session_->info().extension > 0);
@@ -248,6 +260,11 @@ void VehicleBridge::on_innovations(const crtp::InnovationBatch& b) {
         i.has_residual(false);
         i.nis(u.nis);
         m.updates().push_back(i);
+        if (u.accepted &&
+            (u.channel == crtp::WireChannel::kSweep || u.channel == crtp::WireChannel::kPosition)) {
+            // A position reached the filter: on the log's clock, the latest sample's time.
+            velocity_.on_position_update(last_log_t_us_);
+        }
     }
 }
 
@@ -315,6 +332,9 @@ void VehicleBridge::on_ack(const crtp::OverrideAck& a) {
     publish_ack(c, status, "extension",
                 status == msg::ACK_DELIVERED ? "" : "the vehicle's supervisor refused it",
                 a.supervisor_state);
+    if (status != msg::ACK_DELIVERED && running_ && running_->wire_sequence == a.sequence) {
+        running_.reset();  // it runs another plan, or none: nothing of ours to correct
+    }
     spdlog::info("{}: override {} ({}) acked by the vehicle: {}", name_, c.seq(),
                  core::kActionNames[static_cast<std::size_t>(action_of(c.action()))],
                  status == msg::ACK_DELIVERED ? "delivered" : "refused");
@@ -335,6 +355,7 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
         return;
     }
     if (action < core::Action::kLevelout) {
+        running_.reset();
         if (stock_) {
             // The arbiter let go: the commander that flew the vehicle before takes over again.
             stock_.reset();
@@ -366,6 +387,13 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
             return;
         }
         unacked_[seq] = Pending{c, seq, std::chrono::steady_clock::now(), 1, dds::now_ns()};
+        running_.reset();
+        if (action != core::Action::kFreefall &&
+            session_->info().extension >= crtp::kExtensionWithSetpoints) {
+            const crtp::Override o = to_wire(c, seq);
+            running_ = Running{seq, core::EmergencyPlan{o.levelout_timeout_ms, o.descent_timeout_ms,
+                                                        o.levelout, o.descent, std::nullopt}};
+        }
         spdlog::info("{}: override {} sent: {} for {}", name_, c.seq(), action_name,
                      c.reason().c_str());
         return;
@@ -430,6 +458,35 @@ void VehicleBridge::resend_unacked() {
     }
 }
 
+void VehicleBridge::send_velocity_correction() {
+    constexpr auto kPeriod = 50ms;
+    const auto now = std::chrono::steady_clock::now();
+    if (!running_ || now < next_correction_ || velocity_.positioned()) {
+        return;
+    }
+    const auto error = velocity_.estimate_error_xy();
+    if (!error) {
+        return;  // not calibrated (never flew with positions long enough), or disabled
+    }
+    next_correction_ = now + kPeriod;
+    const core::EmergencyPlan corrected = core::velocity_corrected(running_->plan, *error);
+    const auto packet = crtp::encode_override_setpoints(
+        {running_->wire_sequence, corrected.levelout, corrected.descent});
+    if (const auto* p = std::get_if<crtp::Packet>(&packet)) {
+        session_->send(*p);
+        ++corrections_sent_;
+    }
+    if (!running_->correcting) {
+        running_->correcting = true;
+        const auto c = velocity_.calibration();
+        spdlog::info(
+            "{}: positions lost during the override: correcting its x-y velocity setpoints by "
+            "({:.2f}, {:.2f}) m/s from the accelerometer's drag (fit {:.3f} / {:.3f} 1/s), 20 Hz",
+            name_, (*error)[0], (*error)[1], c ? c->axes[0].drag_per_s : 0.0,
+            c ? c->axes[1].drag_per_s : 0.0);
+    }
+}
+
 void VehicleBridge::publish_link(bool connected) {
     msg::LinkStatus l;
     l.vehicle(name_);
@@ -466,6 +523,7 @@ bool VehicleBridge::step() {
         execute(c);
     }
     resend_unacked();
+    send_velocity_correction();
     stream_stock();
     if (std::chrono::steady_clock::now() - last_link_publish_ >= kLinkPublishPeriod) {
         publish_link(true);

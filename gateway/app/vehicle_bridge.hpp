@@ -12,6 +12,7 @@
 #include <string>
 
 #include "cfguard/core/arbiter.hpp"
+#include "cfguard/core/drag_observer.hpp"
 #include "cfguard/dds/dds.hpp"
 #include "cfguard/session/session.hpp"
 #include "cfguard/session/stock_override.hpp"
@@ -59,7 +60,7 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence);
 class VehicleBridge : public Steppable {
 public:
     VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
-                  Writers writers, Ticker& ticker);
+                  Writers writers, Ticker& ticker, core::DragObserverConfig velocity = {});
 
     /// Connects, streams and reconnects until `stop`.
     void run(const std::atomic<bool>& stop);
@@ -79,6 +80,7 @@ private:
     void stream_stock();
     void publish_link(bool connected);
     void flush_innovations();
+    void send_velocity_correction();
     bool step() override;
     void released() override;
     void publish_ack(const msg::OverrideCommand& c, msg::AckStatus status, const std::string& via,
@@ -121,6 +123,21 @@ private:
     };
     std::map<std::uint16_t, Pending> unacked_;
     std::uint16_t next_wire_sequence_ = 1;
+
+    // The velocity correction of a running plan while positions are lost (docs/arbiter.md):
+    // fed by this vehicle's IMU, state and innovation stream; sent as override setpoints
+    // (extension revision 2) at 20 Hz.
+    core::DragObserverConfig velocity_config_;
+    core::DragVelocityObserver velocity_;
+    std::int64_t last_log_t_us_ = 0;
+    struct Running {
+        std::uint16_t wire_sequence;
+        core::EmergencyPlan plan;
+        bool correcting = false;  // logged once when the correction starts
+    };
+    std::optional<Running> running_;
+    std::chrono::steady_clock::time_point next_correction_{};
+    std::uint64_t corrections_sent_ = 0;
 };
 
 }  // namespace cfguard::gateway::app

@@ -26,7 +26,7 @@ uri=$(sed -n 's/.* on \(udp:\/\/[0-9.]*:[0-9]*\) .*/\1/p' "$tmp/serve.err" | hea
 # Identity on stderr, a param written and read back on stdout.
 "$bin/cfguard" link "$uri" --no-cache --param pm.lowVoltage=3.5 --param pm.lowVoltage \
     >"$tmp/param.out" 2>"$tmp/param.err"
-grep -q 'CF2.1 firmware .*protocol 12, [0-9]* log variables, [0-9]* params, cfguard extension v1' \
+grep -q 'CF2.1 firmware .*protocol 12, [0-9]* log variables, [0-9]* params, cfguard extension v2' \
     "$tmp/param.err" || fail "identity line: $(cat "$tmp/param.err")"
 [[ $(cat "$tmp/param.out") == $'pm.lowVoltage = 3.5\npm.lowVoltage = 3.5' ]] \
     || fail "param write/read: $(cat "$tmp/param.out")"

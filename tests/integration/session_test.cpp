@@ -107,7 +107,7 @@ TEST(Session, ConnectsAndCachesBothTocsByCrc) {
     ASSERT_EQ(first.connect(), std::nullopt);
     EXPECT_EQ(first.info().protocol_version, 12);
     EXPECT_EQ(first.info().device, "CF2.1");
-    EXPECT_EQ(first.info().extension, 1);
+    EXPECT_EQ(first.info().extension, 2);  // the simulator has override setpoints (revision 2)
     // The scenario's two one-wire decks at boot, read from their deck.bc* params.
     EXPECT_EQ(first.info().decks, (std::vector<std::string>{"bcLighthouse4", "bcFlow2"}));
     EXPECT_NE(first.log_toc().find("stateEstimate.x"), nullptr);

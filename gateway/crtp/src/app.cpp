@@ -199,6 +199,36 @@ Result<Override> decode_override(const Packet& p) {
     return o;
 }
 
+Result<Packet> encode_override_setpoints(const OverrideSetpoints& o) {
+    ByteWriter w;
+    begin(w, AppMessage::kOverrideSetpoints);
+    w.u16(o.sequence);
+    if (!write_setpoints(w, o.levelout) || !write_setpoints(w, o.descent)) {
+        return Error::kTooLong;
+    }
+    return close_message(w);
+}
+
+Result<OverrideSetpoints> decode_override_setpoints(const Packet& p) {
+    auto opened = open_message(p, AppMessage::kOverrideSetpoints);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
+    }
+    ByteReader r = std::get<ByteReader>(opened);
+    const auto seq = r.u16();
+    if (!seq) {
+        return Error::kTooShort;
+    }
+    OverrideSetpoints o{*seq, {}, {}};
+    if (!read_setpoints(r, o.levelout) || !read_setpoints(r, o.descent)) {
+        return Error::kBadValue;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    return o;
+}
+
 Packet encode_override_ack(const OverrideAck& a) {
     ByteWriter w;
     begin(w, AppMessage::kOverrideAck);

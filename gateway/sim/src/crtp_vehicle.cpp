@@ -162,7 +162,7 @@ std::vector<CrtpVehicle::Param> make_params(const CrtpVehicleOptions& o) {
         {"deck", "bcFlow2", kU8 | kReadOnly, 0.0, [](S s) { return s.decks() >= 2 ? 1.0 : 0.0; }},
     };
     if (o.extension) {
-        p.push_back({"cfguard", "ext", kU8 | kReadOnly, double{crtp::kAppVersion}});
+        p.push_back({"cfguard", "ext", kU8 | kReadOnly, double{crtp::kExtensionWithSetpoints}});
         p.push_back({"cfguard", "innovations", kU8, 0.0});  // 1: stream the EKF's innovations
     }
     return p;
@@ -930,6 +930,21 @@ void CrtpVehicle::on_app(const Packet& p, std::vector<Packet>& out) {
         refuse();  // stock firmware has no app on this channel
         return;
     }
+    if (p.payload().size() > 1 &&
+        p.payload()[1] == static_cast<std::uint8_t>(crtp::AppMessage::kOverrideSetpoints)) {
+        const auto s = crtp::decode_override_setpoints(p);
+        const auto* o = std::get_if<crtp::OverrideSetpoints>(&s);
+        if (o == nullptr) {
+            refuse();
+            return;
+        }
+        // Only for the override running now (a late packet for an older one is dropped).
+        if (running_override_ == o->sequence) {
+            sim_.retarget_override(o->levelout, o->descent);
+            ++stats_.override_setpoints;
+        }
+        return;
+    }
     const auto decoded = crtp::decode_override(p);
     if (const auto* e = std::get_if<crtp::Error>(&decoded)) {
         static_cast<void>(e);
@@ -947,6 +962,7 @@ void CrtpVehicle::on_app(const Packet& p, std::vector<Packet>& out) {
                                  std::nullopt};
         if (sim_.command_override(o.action, crtp::wire_reason_kind(o.reason), plan)) {
             status = crtp::AckStatus::kDelivered;
+            running_override_ = o.sequence;
         }
     }
     out.push_back(crtp::encode_override_ack(

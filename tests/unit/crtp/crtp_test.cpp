@@ -297,6 +297,31 @@ TEST(App, CorruptedVersionedAndOversizedMessagesAreRefused) {
     EXPECT_EQ(err(decode_override_ack(p)), Error::kUnknownCommand);
 }
 
+TEST(App, OverrideSetpointsRoundTripAndAreTheirOwnType) {
+    core::Setpoints levelout;
+    levelout.set(core::Axis::kX, core::AxisMode::kVelocity, 0.375);  // exact in half precision
+    levelout.set(core::Axis::kY, core::AxisMode::kVelocity, -1.25);
+    levelout.set(core::Axis::kZ, core::AxisMode::kVelocity, 0.0);
+    core::Setpoints descent = levelout;
+    descent.set(core::Axis::kZ, core::AxisMode::kVelocity, -0.5);
+    const Packet p = ok(encode_override_setpoints({513, levelout, descent}));
+    EXPECT_EQ(p.header(), 0xD2);
+    // magic+version, type 4, sequence, then 2 x (mask, modes, 3 halves), CRC
+    EXPECT_EQ(p.payload().size(), 1u + 1u + 2u + 2u * (2u + 6u) + 1u);
+    EXPECT_EQ(p.payload()[1], 4);
+    const OverrideSetpoints back = ok(decode_override_setpoints(p));
+    EXPECT_EQ(back.sequence, 513);
+    EXPECT_EQ(back.levelout, levelout);
+    EXPECT_EQ(back.descent, descent);
+    // Neither decoder takes the other's message.
+    EXPECT_EQ(err(decode_override(p)), Error::kUnknownCommand);
+    EXPECT_EQ(err(decode_override_setpoints(ok(encode_override(sample_override())))),
+              Error::kUnknownCommand);
+    std::vector<std::uint8_t> wire = bytes_of(p);
+    wire[4] ^= 0x01;
+    EXPECT_EQ(err(decode_override_setpoints(ok(Packet::parse(wire)))), Error::kBadCrc);
+}
+
 TEST(App, AckRoundTrip) {
     const auto a = ok(decode_override_ack(encode_override_ack({7, AckStatus::kDelivered, 12})));
     EXPECT_EQ(a.sequence, 7);
@@ -360,6 +385,7 @@ TEST(Robustness, RandomBytesThroughEveryDecoder) {
         decoded += std::holds_alternative<RpytSetpoint>(decode_rpyt(q)) ? 1 : 0;
         decoded += std::holds_alternative<Override>(decode_override(q)) ? 1 : 0;
         decoded += std::holds_alternative<OverrideAck>(decode_override_ack(q)) ? 1 : 0;
+        decoded += std::holds_alternative<OverrideSetpoints>(decode_override_setpoints(q)) ? 1 : 0;
         decoded += std::holds_alternative<InnovationBatch>(decode_innovations(q)) ? 1 : 0;
     }
     EXPECT_GT(decoded, 0u);  // some random packets are valid: the decoders are exercised

@@ -266,7 +266,7 @@ TEST_F(CrtpVehicleTest, SetByNameReportsEaccesAndEinval) {
 TEST_F(CrtpVehicleTest, DeckParamsFollowTheSimulatorsDecks) {
     EXPECT_EQ(*v_.param("deck.bcLighthouse4"), 1.0);
     EXPECT_EQ(*v_.param("deck.bcFlow2"), 1.0);
-    EXPECT_EQ(*v_.param("cfguard.ext"), double{crtp::kAppVersion});
+    EXPECT_EQ(*v_.param("cfguard.ext"), double{crtp::kExtensionWithSetpoints});  // revision 2
 }
 
 TEST_F(CrtpVehicleTest, MemoryCountIsZero) {
@@ -367,6 +367,33 @@ TEST_F(CrtpVehicleTest, OverrideIsAckedAndFlownWithItsPlan) {
     run_ms(3500);
     EXPECT_TRUE(sim_.summary().landed_at_s.has_value());
     EXPECT_FALSE(sim_.summary().crashed);
+}
+
+TEST_F(CrtpVehicleTest, OverrideSetpointsRetargetOnlyTheRunningOverrideAndAreNotAcked) {
+    run_ms(4000);
+    crtp::Override o{};
+    o.sequence = 41;
+    o.action = core::Action::kLevelout;
+    o.reason = crtp::WireReason::kScalarFreq;
+    o.levelout_timeout_ms = 3000;
+    o.descent_timeout_ms = 4000;
+    o.levelout.set(core::Axis::kX, core::AxisMode::kVelocity, 0.0);
+    o.levelout.set(core::Axis::kY, core::AxisMode::kVelocity, 0.0);
+    o.levelout.set(core::Axis::kZ, core::AxisMode::kVelocity, 0.0);
+    ASSERT_EQ(ok(crtp::decode_override_ack(ask_one(ok(crtp::encode_override(o))))).status,
+              crtp::AckStatus::kDelivered);
+    crtp::OverrideSetpoints sp{40, o.levelout, o.descent};  // an older override's
+    sp.levelout.set(core::Axis::kX, core::AxisMode::kVelocity, 0.5);
+    EXPECT_TRUE(ask(ok(crtp::encode_override_setpoints(sp))).empty());
+    EXPECT_EQ(v_.stats().override_setpoints, 0u);
+    run_ms(1000);
+    EXPECT_NEAR(sim_.quadrotor().state().vel_mps.x(), 0.0, 0.1);  // still holding
+    sp.sequence = 41;
+    EXPECT_TRUE(ask(ok(crtp::encode_override_setpoints(sp))).empty());
+    EXPECT_EQ(v_.stats().override_setpoints, 1u);
+    run_ms(1500);
+    EXPECT_EQ(sim_.supervisor_state(), SupervisorState::kLevelout);  // the same phase, timeout
+    EXPECT_NEAR(sim_.quadrotor().state().vel_mps.x(), 0.5, 0.1);     // at the new setpoint
 }
 
 TEST_F(CrtpVehicleTest, ABadOverrideIsRefusedWithoutAnAck) {

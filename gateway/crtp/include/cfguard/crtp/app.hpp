@@ -16,7 +16,14 @@ namespace cfguard::gateway::crtp {
 inline constexpr std::uint8_t kAppVersion = 1;
 inline constexpr std::uint8_t kAppChannel = 2;
 
-enum class AppMessage : std::uint8_t { kOverride = 1, kOverrideAck = 2, kInnovationBatch = 3 };
+enum class AppMessage : std::uint8_t {
+    kOverride = 1,
+    kOverrideAck = 2,
+    kInnovationBatch = 3,
+    kOverrideSetpoints = 4,  // from extension revision 2 (cfguard.ext >= 2)
+};
+/// The `cfguard.ext` revision from which a vehicle takes kOverrideSetpoints.
+inline constexpr std::uint8_t kExtensionWithSetpoints = 2;
 
 /// Fault kinds on the wire (the arbiter's reason).
 enum class WireReason : std::uint8_t {
@@ -41,6 +48,15 @@ struct Override {
     std::uint16_t levelout_timeout_ms;
     std::uint16_t descent_timeout_ms;
     core::Setpoints levelout;  // at most 3 axes each (Algorithm 4 never sets more)
+    core::Setpoints descent;
+};
+
+/// New setpoint values for the running override `sequence` (its phases and timeouts stay):
+/// the gateway's velocity correction during an outage (docs/arbiter.md). Not acked: it is re-sent
+/// at 20 Hz, and a vehicle not running that sequence ignores it.
+struct OverrideSetpoints {
+    std::uint16_t sequence;
+    core::Setpoints levelout;
     core::Setpoints descent;
 };
 
@@ -72,6 +88,8 @@ std::uint8_t crc8(std::span<const std::uint8_t> bytes);
 
 Result<Packet> encode_override(const Override& o);
 Result<Override> decode_override(const Packet& p);
+Result<Packet> encode_override_setpoints(const OverrideSetpoints& o);
+Result<OverrideSetpoints> decode_override_setpoints(const Packet& p);
 Packet encode_override_ack(const OverrideAck& a);
 Result<OverrideAck> decode_override_ack(const Packet& p);
 /// kTooLong beyond kInnovationsPerPacket samples or a time span over 255 ms.

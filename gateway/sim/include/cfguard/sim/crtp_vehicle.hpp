@@ -31,8 +31,9 @@ struct CrtpVehicleStats {
     std::uint64_t log_packets = 0;
     std::uint64_t innovation_packets = 0;
     std::uint64_t overrides = 0;
-    std::uint64_t link_resets = 0;  // log blocks dropped after 1 s without traffic
-    std::uint64_t setpoints = 0;    // CRTP commander setpoints flown (ports 3 and 7)
+    std::uint64_t override_setpoints = 0;  // accepted for the running override
+    std::uint64_t link_resets = 0;         // log blocks dropped after 1 s without traffic
+    std::uint64_t setpoints = 0;           // CRTP commander setpoints flown (ports 3 and 7)
 };
 
 /// A CRTP commander setpoint as the simulated controller's (reference §6.2): the four-float
@@ -127,6 +128,7 @@ private:
     bool connected_ = false;
     std::int64_t last_rx_ms_ = 0;
     std::optional<std::int64_t> estop_watchdog_ms_;
+    std::optional<std::uint16_t> running_override_;  // wire sequence of the override it runs
     CrtpVehicleStats stats_;
 };
 
