@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// One arbiter decision (target <= 1 us) and one unbalance EKF step (target <= 2 us).
+// One arbiter decision (target <= 1 us) and one unbalance EKF step (target <= 2 us); the
+// gateway's per-vehicle drag observer at its telemetry rates.
 // Results: docs/benchmarks.md.
 #include <benchmark/benchmark.h>
 
@@ -7,6 +8,7 @@
 #include <vector>
 
 #include "cfguard/core/arbiter.hpp"
+#include "cfguard/core/drag_observer.hpp"
 #include "cfguard/core/unbalance_ekf.hpp"
 
 namespace {
@@ -78,6 +80,51 @@ void BM_UnbalanceImuSample(benchmark::State& state) {
     state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_UnbalanceImuSample);
+
+// What the gateway's drag observer costs one vehicle per 10 ms of telemetry: 5 accelerometer
+// samples (500 Hz), a state sample (100 Hz), a position update, calibrating; and the same in an
+// outage with the error tracked and the plan corrected, as every 50 ms.
+void BM_DragObserverTelemetry(benchmark::State& state) {
+    const bool outage = state.range(0) != 0;
+    DragVelocityObserver o;
+    EmergencyPlan plan{};
+    plan.levelout.set(Axis::kX, AxisMode::kVelocity, 0.0);
+    plan.levelout.set(Axis::kY, AxisMode::kVelocity, 0.0);
+    plan.descent.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+    plan.descent.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+    plan.descent.set(Axis::kZ, AxisMode::kVelocity, -0.7);
+    std::int64_t t = 0;
+    const auto tick = [&](bool positioned) {
+        const double s = static_cast<double>(t) * 1e-6;
+        for (int i = 0; i < 5; ++i) {
+            o.on_accelerometer(t + i * 2000, {-0.2 * std::sin(s), -0.2 * std::cos(s), 9.81});
+        }
+        if (positioned) {
+            o.on_position_update(t);
+        }
+        o.on_state(t, {std::sin(s), std::cos(s), 0.0}, {0.0, 0.0, 0.0});
+        t += 10000;
+    };
+    for (int i = 0; i < 3000; ++i) {  // 30 s of flight: the fit is trusted
+        tick(true);
+    }
+    if (!o.calibration()) {
+        state.SkipWithError("the fit is not trusted after 30 s of flight");
+        return;
+    }
+    int n = 0;
+    for (auto _ : state) {
+        tick(!outage);
+        if (outage && ++n % 5 == 0) {
+            if (const auto e = o.estimate_error_xy()) {
+                const EmergencyPlan c = velocity_corrected(plan, *e);
+                benchmark::DoNotOptimize(c.levelout.axes.data());
+            }
+        }
+    }
+    state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_DragObserverTelemetry)->Arg(0)->Arg(1);
 
 }  // namespace
 
