@@ -116,7 +116,10 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             }
         }
         forward_events();
-        if (!sim.updates().empty()) {
+        // As the gateway: an accepted sweep update is a position reaching the filter.
+        if (std::any_of(sim.updates().begin(), sim.updates().end(), [](const UpdateRecord& u) {
+                return u.channel == UpdateRecord::Channel::kSweep;
+            })) {
             velocity.on_position_update(t);
         }
         velocity.on_accelerometer(t, to_array(sim.imu().acc_mps2()));
