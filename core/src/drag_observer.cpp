@@ -110,9 +110,12 @@ void DragVelocityObserver::track_error(double dt) {
         return;
     }
     const auto v = velocity_world_xy();
-    if (!v || !tracking_ || !(dt > 0.0) || dt > kMaxStepS) {
+    if (!v) {
         tracking_ = false;  // an outage that began before the fit was trusted: no baseline
         return;
+    }
+    if (!tracking_ || !(dt > 0.0) || dt > kMaxStepS) {
+        return;  // a gap in the state samples: not integrated over, the error held
     }
     const double w = 2.0 * std::numbers::pi * config_.error_bandwidth_hz;
     for (int i = 0; i < 2; ++i) {

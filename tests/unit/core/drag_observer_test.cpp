@@ -100,6 +100,21 @@ TEST(DragVelocityObserver, FollowsAnErrorThatGrowsWithoutLagAndIsZeroWhilePositi
     EXPECT_NEAR((*e)[1], -0.25 * 3.0, 0.03);
 }
 
+TEST(DragVelocityObserver, AGapInTheStateSamplesHoldsTheErrorInsteadOfDroppingIt) {
+    DragVelocityObserver o;
+    Motion m;
+    fly(o, m, 0.0, 20.0, true);
+    fly(o, m, 20.001, 1.0, false, {0.4, -0.3});
+    const auto before = o.estimate_error_xy();
+    ASSERT_TRUE(before.has_value());
+    // 300 ms without a state sample (a radio dropout), then the outage goes on.
+    fly(o, m, 21.3, 1.0, false, {0.4, -0.3});
+    const auto after = o.estimate_error_xy();
+    ASSERT_TRUE(after.has_value());
+    EXPECT_NEAR((*after)[0], 0.4, 0.05);
+    EXPECT_NEAR((*after)[1], -0.3, 0.05);
+}
+
 TEST(DragVelocityObserver, IsNotTrustedAfterOnlyHovering) {
     DragVelocityObserver o;
     for (int i = 0; i < 20000; ++i) {
