@@ -24,6 +24,8 @@ constexpr std::size_t kInnovationsPerBatch = 64;  // the IDL's bound
 constexpr auto kAckTimeout = 300ms;
 constexpr int kOverrideAttempts = 4;
 constexpr auto kLinkPublishPeriod = 500ms;
+constexpr std::uint16_t kIsFlying = 16u;  // supervisor bitfield (reference §6.6)
+constexpr std::uint16_t kIsTumbled = 32u;
 
 core::Action action_of(msg::Action a) {
     switch (a) {
@@ -194,8 +196,8 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.vel_mps({static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5])});
         m.rpy_deg(rpy_deg_);
         m.supervisor_bits(supervisor_bits_);
-        m.flying((supervisor_bits_ & 16u) != 0);
-        m.tumbled((supervisor_bits_ & 32u) != 0);
+        m.flying((supervisor_bits_ & kIsFlying) != 0);
+        m.tumbled((supervisor_bits_ & kIsTumbled) != 0);
         m.vbat_v(vbat_v_);
         m.thrust(thrust_);
         m.received_ns(now);
@@ -461,6 +463,9 @@ void VehicleBridge::resend_unacked() {
 void VehicleBridge::send_velocity_correction() {
     constexpr auto kPeriod = 50ms;
     const auto now = std::chrono::steady_clock::now();
+    if (running_ && (supervisor_bits_ & kIsFlying) == 0) {
+        running_.reset();  // not flying (landed, or its motors stopped): nothing left to correct
+    }
     if (!running_ || now < next_correction_ || velocity_.positioned()) {
         return;
     }
@@ -474,7 +479,6 @@ void VehicleBridge::send_velocity_correction() {
         {running_->wire_sequence, corrected.levelout, corrected.descent});
     if (const auto* p = std::get_if<crtp::Packet>(&packet)) {
         session_->send(*p);
-        ++corrections_sent_;
     }
     if (!running_->correcting) {
         running_->correcting = true;

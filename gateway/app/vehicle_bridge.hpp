@@ -137,7 +137,6 @@ private:
     };
     std::optional<Running> running_;
     std::chrono::steady_clock::time_point next_correction_{};
-    std::uint64_t corrections_sent_ = 0;
 };
 
 }  // namespace cfguard::gateway::app
