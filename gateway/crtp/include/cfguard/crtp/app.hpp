@@ -51,9 +51,9 @@ struct Override {
     core::Setpoints descent;
 };
 
-/// New setpoint values for the running override `sequence` (its phases and timeouts stay):
-/// the gateway's velocity correction during an outage (docs/arbiter.md). Not acked: it is re-sent
-/// at 20 Hz, and a vehicle not running that sequence ignores it.
+/// New setpoints (axes, modes, values) for the running override `sequence`, whose phases and
+/// timeouts stay: the gateway's velocity correction during an outage (docs/arbiter.md). Not
+/// acked: it is re-sent at 20 Hz, and a vehicle not running that sequence ignores it.
 struct OverrideSetpoints {
     std::uint16_t sequence;
     core::Setpoints levelout;

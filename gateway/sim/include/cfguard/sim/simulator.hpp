@@ -121,7 +121,7 @@ public:
     /// plan).
     bool command_override(core::Action action, std::string_view reason,
                           const std::optional<core::EmergencyPlan>& plan = std::nullopt);
-    /// New setpoint values for the running override (the gateway re-sending its setpoints with
+    /// New setpoints for the running override (the gateway re-sending its setpoints with
     /// a velocity correction, docs/arbiter.md): the phases and their timeouts stay those of the
     /// first plan. False when no override with a plan is running.
     bool retarget_override(const core::Setpoints& levelout, const core::Setpoints& descent);
