@@ -11,6 +11,8 @@
 #   2. cfguard unbalance finds a damaged propeller in a simulated flight (offline).
 #   3. cfguard evaluate flies the thesis' Table 5.1 experiment closed-loop (simulator,
 #      detectors and arbiter in one process), 5 runs per cell.
+#   4. and its Table 5.3 experiment (a total outage on a circle at 1, 2 and 3 m/s, each
+#      emergency strategy), 5 runs per cell.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 case "${1:-}" in
@@ -77,4 +79,12 @@ echo
 echo "== 3. cfguard evaluate: the thesis' Table 5.1 experiment, 5 closed-loop runs per cell"
 "$cfguard" evaluate --suite thesis-5.1 --suites-dir "$root/config/suites" --runs 5 --jobs "$(nproc)" \
     --no-progress --json "$work/thesis-5.1.json"
-echo "   (50 runs per cell and every suite, with the thesis' figures beside: docs/evaluation.md)"
+
+echo
+echo "== 4. cfguard evaluate: the thesis' Table 5.3 experiment, 5 closed-loop runs per cell"
+"$cfguard" evaluate --suite thesis-5.3 --suites-dir "$root/config/suites" --runs 5 --jobs "$(nproc)" \
+    --no-progress --json "$work/thesis-5.3.json" 2>&1 | grep -v 'missed its target'
+echo "   (ground distance from the override to touchdown; the thesis' best per speed: 0.31, 1.37"
+echo "    and 2.58 m. The Kalman strategy's velocity is corrected from the accelerometer's drag"
+echo "    while positions are lost: docs/arbiter.md. 50 runs per cell and every suite, with the"
+echo "    thesis' figures beside: docs/evaluation.md)"
