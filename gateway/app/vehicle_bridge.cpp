@@ -466,20 +466,36 @@ void VehicleBridge::send_velocity_correction() {
     if (running_ && (supervisor_bits_ & kIsFlying) == 0) {
         running_.reset();  // not flying (landed, or its motors stopped): nothing left to correct
     }
-    if (!running_ || now < next_correction_ || velocity_.positioned()) {
+    if (!running_ || now < next_correction_) {
+        return;
+    }
+    const auto send = [&](const core::EmergencyPlan& plan) {
+        next_correction_ = now + kPeriod;
+        const auto packet =
+            crtp::encode_override_setpoints({running_->wire_sequence, plan.levelout, plan.descent});
+        if (const auto* p = std::get_if<crtp::Packet>(&packet)) {
+            session_->send(*p);
+        }
+    };
+    if (velocity_.positioned()) {
+        // Positions are back: the arbiter's own setpoints again, re-sent for half a second
+        // (these messages are not acked), then nothing.
+        if (running_->restores_left > 0) {
+            --running_->restores_left;
+            send(running_->plan);
+            if (running_->restores_left == 0) {
+                spdlog::info("{}: positions back: the override's own setpoints restored", name_);
+            }
+        }
+        running_->correcting = false;
         return;
     }
     const auto error = velocity_.estimate_error_xy();
     if (!error) {
         return;  // not calibrated (never flew with positions long enough), or disabled
     }
-    next_correction_ = now + kPeriod;
-    const core::EmergencyPlan corrected = core::velocity_corrected(running_->plan, *error);
-    const auto packet = crtp::encode_override_setpoints(
-        {running_->wire_sequence, corrected.levelout, corrected.descent});
-    if (const auto* p = std::get_if<crtp::Packet>(&packet)) {
-        session_->send(*p);
-    }
+    send(core::velocity_corrected(running_->plan, *error));
+    running_->restores_left = 10;
     if (!running_->correcting) {
         running_->correcting = true;
         const auto c = velocity_.calibration();

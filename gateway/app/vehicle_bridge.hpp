@@ -134,6 +134,7 @@ private:
         std::uint16_t wire_sequence;
         core::EmergencyPlan plan;
         bool correcting = false;  // logged once when the correction starts
+        int restores_left = 0;    // sends of the plan's own setpoints once positions are back
     };
     std::optional<Running> running_;
     std::chrono::steady_clock::time_point next_correction_{};

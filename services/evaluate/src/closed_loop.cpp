@@ -85,6 +85,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
     // corrected by the accelerometer's velocity, re-sent at 20 Hz (docs/arbiter.md).
     core::DragVelocityObserver velocity(config.arbiter.velocity_observer);
     std::optional<core::EmergencyPlan> running_plan;
+    bool corrected = false;  // the simulator flies corrected setpoints
 
     // Fault events go to the arbiter at their own time, then to the observer.
     const auto forward_events = [&] {
@@ -171,11 +172,16 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             }
         }
         decisions.clear();
-        if (running_plan && tick % 50 == 0 && !velocity.positioned()) {
-            if (const auto error = velocity.estimate_error_xy()) {
-                const core::EmergencyPlan corrected =
-                    core::velocity_corrected(*running_plan, *error);
-                sim.retarget_override(corrected.levelout, corrected.descent);
+        if (running_plan && tick % 50 == 0) {
+            if (velocity.positioned()) {
+                if (corrected) {  // positions back: the arbiter's own setpoints again
+                    sim.retarget_override(running_plan->levelout, running_plan->descent);
+                    corrected = false;
+                }
+            } else if (const auto error = velocity.estimate_error_xy()) {
+                const core::EmergencyPlan c = core::velocity_corrected(*running_plan, *error);
+                sim.retarget_override(c.levelout, c.descent);
+                corrected = true;
             }
         }
 
