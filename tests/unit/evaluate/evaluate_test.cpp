@@ -298,6 +298,31 @@ TEST(ClosedLoop, TheDragObserverStopsTheVehicleTheDriftingEstimateCannot) {
     EXPECT_LT(*corrected.ground_distance_m, 0.8);
 }
 
+TEST(ClosedLoop, PositionsBackDuringTheOverrideEndTheCorrection) {
+    std::ifstream in(kScenarios / "thesis-5.3-circle-2ms.json");
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto parsed = gateway::sim::parse_scenario(text);
+    ASSERT_TRUE(parsed.scenario) << parsed.error.pointer << ": " << parsed.error.reason;
+    Scenario s = *parsed.scenario;
+    for (FaultInjection& f : s.faults) {
+        if (f.type == FaultInjection::Type::kLighthouseOutage) {
+            f.duration_s = 1.5;  // from 12 s; detected at 13.1 s: back in the levelout
+        }
+    }
+    LoopOptions o;
+    o.detect = "scalar_freq";
+    core::Config c = core::default_config();
+    c.arbiter.strategy.strategy = core::Strategy::kKalman;
+    c.arbiter.strategy.base_thrust = s.strategy.base_thrust;
+    s.strategy = c.arbiter.strategy;
+    const RunResult r = run_closed_loop(s, 5, c, o);
+    ASSERT_TRUE(r.override_s && r.ground_distance_m);
+    EXPECT_FALSE(r.crashed);
+    // Kept, the correction made for the drifted estimate (about 1 m/s) would fly the vehicle,
+    // whose estimate the positions have put right, away at that speed until it lands.
+    EXPECT_LT(*r.ground_distance_m, 1.0);
+}
+
 // ---- the whole evaluation -------------------------------------------------------------------
 
 TEST(Evaluate, SameSeedSameJsonForAnyNumberOfJobs) {
