@@ -319,8 +319,9 @@ TEST(ClosedLoop, PositionsBackDuringTheOverrideEndTheCorrection) {
     ASSERT_TRUE(r.override_s && r.ground_distance_m);
     EXPECT_FALSE(r.crashed);
     // Kept, the correction made for the drifted estimate (about 1 m/s) would fly the vehicle,
-    // whose estimate the positions have put right, away at that speed until it lands.
-    EXPECT_LT(*r.ground_distance_m, 1.0);
+    // whose estimate the positions have put right, away at that speed until it lands: 2.9 m.
+    // Restored, 0.88-1.02 m over seeds 1-20 (the levelout began on the drifted estimate).
+    EXPECT_LT(*r.ground_distance_m, 1.5);
 }
 
 // ---- the whole evaluation -------------------------------------------------------------------
