@@ -226,4 +226,27 @@ EmergencyPlan velocity_corrected(const EmergencyPlan& plan, const std::array<dou
     return out;
 }
 
+PlanCorrector::PlanCorrector(const EmergencyPlan& plan, int restore_sends)
+    : plan_(plan), setpoints_(plan), restore_sends_(restore_sends) {}
+
+PlanCorrector::Send PlanCorrector::step(const DragVelocityObserver& observer) {
+    if (observer.positioned()) {
+        correcting_ = false;
+        if (restores_left_ == 0) {
+            return Send::kNothing;
+        }
+        --restores_left_;
+        setpoints_ = plan_;
+        return Send::kRestored;
+    }
+    const auto error = observer.estimate_error_xy();
+    if (!error) {
+        return Send::kNothing;  // no trusted fit (the vehicle only hovered), or disabled
+    }
+    setpoints_ = velocity_corrected(plan_, *error);
+    restores_left_ = restore_sends_;
+    correcting_ = true;
+    return Send::kCorrected;
+}
+
 }  // namespace cfguard::core

@@ -103,7 +103,6 @@ VehicleBridge::VehicleBridge(std::string name, std::string uri, session::Session
       options_(std::move(options)),
       w_(writers),
       ticker_(ticker),
-      velocity_config_(velocity),
       velocity_(velocity) {
     imu_batch_.vehicle(name_);
     innovation_batch_.vehicle(name_);
@@ -161,7 +160,7 @@ bool VehicleBridge::connect() {
     last_sent_action_.reset();  // a rebooted vehicle runs nothing; a running one refuses twice
     stock_.reset();
     running_.reset();
-    velocity_ = core::DragVelocityObserver(velocity_config_);  // the clock may have restarted
+    velocity_.reset();  // the clock may have restarted
     last_log_t_us_ = 0;
     std::string decks;
     for (const auto& d : session_->info().decks) {
@@ -393,8 +392,12 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
         if (action != core::Action::kFreefall &&
             session_->info().extension >= crtp::kExtensionWithSetpoints) {
             const crtp::Override o = to_wire(c, seq);
-            running_ = Running{seq, core::EmergencyPlan{o.levelout_timeout_ms, o.descent_timeout_ms,
-                                                        o.levelout, o.descent, std::nullopt}};
+            // Restores re-sent for half a second: these messages are not acked.
+            running_ = Running{
+                seq,
+                core::PlanCorrector(core::EmergencyPlan{o.levelout_timeout_ms, o.descent_timeout_ms,
+                                                        o.levelout, o.descent, std::nullopt},
+                                    10)};
         }
         spdlog::info("{}: override {} sent: {} for {}", name_, c.seq(), action_name,
                      c.reason().c_str());
@@ -469,41 +472,28 @@ void VehicleBridge::send_velocity_correction() {
     if (!running_ || now < next_correction_) {
         return;
     }
-    const auto send = [&](const core::EmergencyPlan& plan) {
-        next_correction_ = now + kPeriod;
-        const auto packet =
-            crtp::encode_override_setpoints({running_->wire_sequence, plan.levelout, plan.descent});
-        if (const auto* p = std::get_if<crtp::Packet>(&packet)) {
-            session_->send(*p);
-        }
-    };
-    if (velocity_.positioned()) {
-        // Positions are back: the arbiter's own setpoints again, re-sent for half a second
-        // (these messages are not acked), then nothing.
-        if (running_->restores_left > 0) {
-            --running_->restores_left;
-            send(running_->plan);
-            if (running_->restores_left == 0) {
-                spdlog::info("{}: positions back: the override's own setpoints restored", name_);
-            }
-        }
-        running_->correcting = false;
+    core::PlanCorrector& c = running_->correction;
+    const bool was_correcting = c.correcting();
+    const auto what = c.step(velocity_);
+    if (what == core::PlanCorrector::Send::kNothing) {
         return;
     }
-    const auto error = velocity_.estimate_error_xy();
-    if (!error) {
-        return;  // not calibrated (never flew with positions long enough), or disabled
+    next_correction_ = now + kPeriod;
+    const auto packet = crtp::encode_override_setpoints(
+        {running_->wire_sequence, c.setpoints().levelout, c.setpoints().descent});
+    if (const auto* p = std::get_if<crtp::Packet>(&packet)) {
+        session_->send(*p);
     }
-    send(core::velocity_corrected(running_->plan, *error));
-    running_->restores_left = 10;
-    if (!running_->correcting) {
-        running_->correcting = true;
-        const auto c = velocity_.calibration();
+    if (what == core::PlanCorrector::Send::kRestored && c.restores_left() == 0) {
+        spdlog::info("{}: positions back: the override's own setpoints restored", name_);
+    } else if (what == core::PlanCorrector::Send::kCorrected && !was_correcting) {
+        const auto error = velocity_.estimate_error_xy().value_or(std::array<double, 2>{});
+        const auto fit = velocity_.calibration();
         spdlog::info(
             "{}: positions lost during the override: correcting its x-y velocity setpoints by "
             "({:.2f}, {:.2f}) m/s from the accelerometer's drag (fit {:.3f} / {:.3f} 1/s), 20 Hz",
-            name_, (*error)[0], (*error)[1], c ? c->axes[0].drag_per_s : 0.0,
-            c ? c->axes[1].drag_per_s : 0.0);
+            name_, error[0], error[1], fit ? fit->axes[0].drag_per_s : 0.0,
+            fit ? fit->axes[1].drag_per_s : 0.0);
     }
 }
 

@@ -127,14 +127,11 @@ private:
     // The velocity correction of a running plan while positions are lost (docs/arbiter.md):
     // fed by this vehicle's IMU, state and innovation stream; sent as override setpoints
     // (extension revision 2) at 20 Hz.
-    core::DragObserverConfig velocity_config_;
     core::DragVelocityObserver velocity_;
     std::int64_t last_log_t_us_ = 0;
     struct Running {
         std::uint16_t wire_sequence;
-        core::EmergencyPlan plan;
-        bool correcting = false;  // logged once when the correction starts
-        int restores_left = 0;    // sends of the plan's own setpoints once positions are back
+        core::PlanCorrector correction;
     };
     std::optional<Running> running_;
     std::chrono::steady_clock::time_point next_correction_{};

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "cfguard/crtp/log.hpp"
 
@@ -110,6 +111,17 @@ bool read_setpoints(ByteReader& r, core::Setpoints& s) {
     }
     return true;
 }
+/// The levelout and descent setpoints that end an override message, and nothing after them.
+std::optional<Error> read_phases(ByteReader& r, core::Setpoints& levelout,
+                                 core::Setpoints& descent) {
+    if (!read_setpoints(r, levelout) || !read_setpoints(r, descent)) {
+        return Error::kBadValue;
+    }
+    if (r.remaining() != 0) {
+        return Error::kTrailingBytes;
+    }
+    return std::nullopt;
+}
 }  // namespace
 
 std::uint8_t crc8(std::span<const std::uint8_t> bytes) {
@@ -190,11 +202,8 @@ Result<Override> decode_override(const Packet& p) {
     Override o{
         *seq, static_cast<core::Action>(*action), static_cast<WireReason>(*reason), *lt, *dt, {},
         {}};
-    if (!read_setpoints(r, o.levelout) || !read_setpoints(r, o.descent)) {
-        return Error::kBadValue;
-    }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
+    if (const auto e = read_phases(r, o.levelout, o.descent)) {
+        return *e;
     }
     return o;
 }
@@ -220,11 +229,8 @@ Result<OverrideSetpoints> decode_override_setpoints(const Packet& p) {
         return Error::kTooShort;
     }
     OverrideSetpoints o{*seq, {}, {}};
-    if (!read_setpoints(r, o.levelout) || !read_setpoints(r, o.descent)) {
-        return Error::kBadValue;
-    }
-    if (r.remaining() != 0) {
-        return Error::kTrailingBytes;
+    if (const auto e = read_phases(r, o.levelout, o.descent)) {
+        return *e;
     }
     return o;
 }

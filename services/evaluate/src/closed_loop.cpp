@@ -84,8 +84,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
     // What the gateway does for a running plan while positions are lost: x-y velocity setpoints
     // corrected by the accelerometer's velocity, re-sent at 20 Hz (docs/arbiter.md).
     core::DragVelocityObserver velocity(config.arbiter.velocity_observer);
-    std::optional<core::EmergencyPlan> running_plan;
-    bool corrected = false;  // the simulator flies corrected setpoints
+    std::optional<core::PlanCorrector> correction;  // for the override running
 
     // Fault events go to the arbiter at their own time, then to the observer.
     const auto forward_events = [&] {
@@ -162,7 +161,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             if (a >= core::Action::kLevelout && a != sent) {
                 sent = a;
                 if (sim.command_override(a, d.decision.reason, d.decision.plan) && !r.override_s) {
-                    running_plan = d.decision.plan;
+                    correction.emplace(d.decision.plan, 1);  // no message is lost here
                     r.override_s = seconds(t);
                     r.override_action = std::string(core::kActionNames[static_cast<int>(a)]);
                     r.override_reason = d.decision.reason;
@@ -172,17 +171,10 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             }
         }
         decisions.clear();
-        if (running_plan && tick % 50 == 0) {
-            if (velocity.positioned()) {
-                if (corrected) {  // positions back: the arbiter's own setpoints again
-                    sim.retarget_override(running_plan->levelout, running_plan->descent);
-                    corrected = false;
-                }
-            } else if (const auto error = velocity.estimate_error_xy()) {
-                const core::EmergencyPlan c = core::velocity_corrected(*running_plan, *error);
-                sim.retarget_override(c.levelout, c.descent);
-                corrected = true;
-            }
+        if (correction && tick % 50 == 0 &&
+            correction->step(velocity) != core::PlanCorrector::Send::kNothing) {
+            sim.retarget_override(correction->setpoints().levelout,
+                                  correction->setpoints().descent);
         }
 
         const SupervisorState state = sim.supervisor_state();

@@ -177,6 +177,39 @@ TEST(DragVelocityObserver, DisabledItTellsNothing) {
     EXPECT_FALSE(o.estimate_error_xy().has_value());
 }
 
+TEST(PlanCorrector, CorrectsWhilePositionsAreLostThenRestoresThePlanTheGivenNumberOfTimes) {
+    EmergencyPlan plan{};
+    plan.levelout.set(Axis::kX, AxisMode::kVelocity, 0.0);
+    plan.levelout.set(Axis::kY, AxisMode::kVelocity, 0.0);
+    PlanCorrector c(plan, 2);
+    DragVelocityObserver o;
+    Motion m;
+    fly(o, m, 0.0, 20.0, true);
+    EXPECT_EQ(c.step(o), PlanCorrector::Send::kNothing);  // positioned, nothing corrected yet
+    fly(o, m, 20.001, 2.0, false, {0.4, -0.3});
+    ASSERT_EQ(c.step(o), PlanCorrector::Send::kCorrected);
+    EXPECT_TRUE(c.correcting());
+    EXPECT_NEAR(c.setpoints().levelout.get(Axis::kX)->value, 0.4, 0.05);
+    EXPECT_NEAR(c.setpoints().levelout.get(Axis::kY)->value, -0.3, 0.05);
+    fly(o, m, 22.002, 0.5, true);  // positions back
+    EXPECT_EQ(c.step(o), PlanCorrector::Send::kRestored);
+    EXPECT_FALSE(c.correcting());
+    EXPECT_EQ(c.setpoints(), plan);
+    EXPECT_EQ(c.step(o), PlanCorrector::Send::kRestored);
+    EXPECT_EQ(c.restores_left(), 0);
+    EXPECT_EQ(c.step(o), PlanCorrector::Send::kNothing);
+}
+
+TEST(PlanCorrector, SendsNothingWithoutATrustedFit) {
+    EmergencyPlan plan{};
+    plan.levelout.set(Axis::kX, AxisMode::kVelocity, 0.0);
+    PlanCorrector c(plan, 10);
+    DragVelocityObserver o;
+    fly(o, Motion{}, 0.0, 2.0, false);  // never positioned: no fit
+    EXPECT_EQ(c.step(o), PlanCorrector::Send::kNothing);
+    EXPECT_FALSE(c.correcting());
+}
+
 TEST(VelocityCorrected, AddsTheErrorToVelocitySetpointsAndHoldsVelocityInsteadOfLevel) {
     EmergencyPlan p{};
     p.levelout_timeout_ms = 800;

@@ -338,17 +338,23 @@ TEST_F(CrtpVehicleTest, LinkSilenceOfOneSecondResetsTheLogBlocks) {
               LogErrno::kNoEntry);
 }
 
-TEST_F(CrtpVehicleTest, OverrideIsAckedAndFlownWithItsPlan) {
-    run_ms(4000);
+/// An outage override holding x, y, z velocity zero in the levelout (sequence 41).
+crtp::Override velocity_levelout(core::Action action, std::uint16_t levelout_ms) {
     crtp::Override o{};
     o.sequence = 41;
-    o.action = core::Action::kLeveloutThenDescent;
+    o.action = action;
     o.reason = crtp::WireReason::kScalarFreq;
-    o.levelout_timeout_ms = 500;
+    o.levelout_timeout_ms = levelout_ms;
     o.descent_timeout_ms = 4000;
     o.levelout.set(core::Axis::kX, core::AxisMode::kVelocity, 0.0);
     o.levelout.set(core::Axis::kY, core::AxisMode::kVelocity, 0.0);
     o.levelout.set(core::Axis::kZ, core::AxisMode::kVelocity, 0.0);
+    return o;
+}
+
+TEST_F(CrtpVehicleTest, OverrideIsAckedAndFlownWithItsPlan) {
+    run_ms(4000);
+    crtp::Override o = velocity_levelout(core::Action::kLeveloutThenDescent, 500);
     o.descent.set(core::Axis::kX, core::AxisMode::kVelocity, 0.0);
     o.descent.set(core::Axis::kY, core::AxisMode::kVelocity, 0.0);
     o.descent.set(core::Axis::kZ, core::AxisMode::kVelocity, -0.5);
@@ -371,15 +377,7 @@ TEST_F(CrtpVehicleTest, OverrideIsAckedAndFlownWithItsPlan) {
 
 TEST_F(CrtpVehicleTest, OverrideSetpointsRetargetOnlyTheRunningOverrideAndAreNotAcked) {
     run_ms(4000);
-    crtp::Override o{};
-    o.sequence = 41;
-    o.action = core::Action::kLevelout;
-    o.reason = crtp::WireReason::kScalarFreq;
-    o.levelout_timeout_ms = 3000;
-    o.descent_timeout_ms = 4000;
-    o.levelout.set(core::Axis::kX, core::AxisMode::kVelocity, 0.0);
-    o.levelout.set(core::Axis::kY, core::AxisMode::kVelocity, 0.0);
-    o.levelout.set(core::Axis::kZ, core::AxisMode::kVelocity, 0.0);
+    const crtp::Override o = velocity_levelout(core::Action::kLevelout, 3000);
     ASSERT_EQ(ok(crtp::decode_override_ack(ask_one(ok(crtp::encode_override(o))))).status,
               crtp::AckStatus::kDelivered);
     crtp::OverrideSetpoints sp{40, o.levelout, o.descent};  // an older override's

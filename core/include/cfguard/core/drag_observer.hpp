@@ -71,6 +71,8 @@ public:
     /// Whether position updates are fresh at the last state (the estimate is then trustworthy
     /// and needs no correction).
     [[nodiscard]] bool positioned() const;
+    /// Forgets everything but the config (a reconnected vehicle, whose clock may have restarted).
+    void reset() { *this = DragVelocityObserver(config_); }
 
 private:
     struct Sums {
@@ -106,5 +108,32 @@ private:
 /// estimate's velocity drifts) holds the corrected x-y velocity zero instead. A raw-thrust
 /// descent keeps its level hold. Timeouts and the other axes are left as they are.
 EmergencyPlan velocity_corrected(const EmergencyPlan& plan, const std::array<double, 2>& error_xy);
+
+/// The executor's side of the correction for one running plan, asked once per send period:
+/// the corrected plan while positions are lost and the observer's fit is trusted; once they are
+/// back after a correction, the plan's own setpoints `restore_sends` times (more than once where
+/// the messages may be lost), then nothing.
+class PlanCorrector {
+public:
+    enum class Send : std::uint8_t { kNothing, kCorrected, kRestored };
+
+    PlanCorrector(const EmergencyPlan& plan, int restore_sends);
+
+    /// What to send now; its setpoints are setpoints().
+    Send step(const DragVelocityObserver& observer);
+    [[nodiscard]] const EmergencyPlan& setpoints() const { return setpoints_; }
+    /// Corrected at the last step (a kCorrected after a step that was not one starts a
+    /// correction).
+    [[nodiscard]] bool correcting() const { return correcting_; }
+    /// Restores still to send.
+    [[nodiscard]] int restores_left() const { return restores_left_; }
+
+private:
+    EmergencyPlan plan_;
+    EmergencyPlan setpoints_;
+    int restore_sends_;
+    int restores_left_ = 0;
+    bool correcting_ = false;
+};
 
 }  // namespace cfguard::core
