@@ -28,3 +28,11 @@ cfguard_add_library(core_config
   SOURCES src/config_json.cpp
   PUBLIC_DEPS cfguard::core_detect cfguard::core_arbiter cfguard::core_health
               nlohmann_json::nlohmann_json)
+
+# The Crazyflie's on-board estimator (thesis 2.7, reference §9-10): the error-state EKF, the
+# Lighthouse V2 sweep model and outlier filter. The simulator flies it on board; `cfguard
+# estimate` runs it on a real flight's IMU and sweeps.
+cfguard_add_library(core_estimate
+  SOURCES src/onboard_ekf.cpp src/lighthouse_model.cpp
+  PUBLIC_DEPS Eigen3::Eigen)
+target_include_directories(core_estimate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

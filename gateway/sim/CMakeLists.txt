@@ -2,10 +2,9 @@
 # The simulated Crazyflie: a library (physics, IMU, firmware controller, scenarios) and the
 # cfguard-sim executable.
 cfguard_add_library(sim
-  SOURCES src/quadrotor.cpp src/imu.cpp src/controller.cpp src/complementary.cpp src/ekf.cpp
-          src/lighthouse.cpp src/hl_planner.cpp
+  SOURCES src/quadrotor.cpp src/imu.cpp src/controller.cpp src/complementary.cpp src/hl_planner.cpp
           src/scenario.cpp src/simulator.cpp src/supervisor.cpp
-  PUBLIC_DEPS cfguard::core_config Eigen3::Eigen
+  PUBLIC_DEPS cfguard::core_config cfguard::core_estimate Eigen3::Eigen
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 

@@ -23,6 +23,11 @@ cfguard_add_test(core_health_test
   LABELS unit)
 target_include_directories(core_health_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 
+cfguard_add_test(core_estimate_test
+  SOURCES core/lighthouse_model_test.cpp
+  LIBS cfguard::core_estimate
+  LABELS unit)
+
 cfguard_add_test(core_config_test
   SOURCES core/config_json_test.cpp
   LIBS cfguard::core_config

@@ -40,8 +40,9 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed)
       quad_(params_for(scenario)),
       imu_(scenario.imu, seed),
       ekf_(Eigen::Vector3d::Zero()),
-      stations_{looking_at(scenario.basestations[0].pos_m, scenario.basestations[0].target_m),
-                looking_at(scenario.basestations[1].pos_m, scenario.basestations[1].target_m)},
+      stations_{
+          core::looking_at(scenario.basestations[0].pos_m, scenario.basestations[0].target_m),
+          core::looking_at(scenario.basestations[1].pos_m, scenario.basestations[1].target_m)},
       lighthouse_rng_(seed ^ 0x9e3779b97f4a7c15ULL),
       decks_(scenario.decks),
       fault_applied_(scenario.faults.size(), false),
@@ -383,16 +384,17 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
     if (fault_active(FaultInjection::Type::kPartialOutage, t_s, nullptr, b)) {
         return;  // this station's light does not reach the deck
     }
-    const BaseStation& bs = stations_[b];
+    const core::BaseStation& bs = stations_[b];
     const RigidState& truth = quad_.state();
     const Eigen::Matrix3d r_true = truth.att.toRotationMatrix();
     const auto t = static_cast<long long>(t_us_);
     for (int sensor = 0; sensor < 4; ++sensor) {
-        const Eigen::Vector3d offset(kDeckSensorsXY[sensor][0], kDeckSensorsXY[sensor][1], 0.0);
+        const Eigen::Vector3d offset(core::kDeckSensorsXY[sensor][0],
+                                     core::kDeckSensorsXY[sensor][1], 0.0);
         for (int sweep = 0; sweep < 2; ++sweep) {
-            const auto real = sweep_angle(bs, truth.pos_m + r_true * offset, sweep);
+            const auto real = core::sweep_angle(bs, truth.pos_m + r_true * offset, sweep);
             const Eigen::Vector3d est_point = ekf_.position() + ekf_.attitude() * offset;
-            const auto predicted = sweep_angle(bs, est_point, sweep);
+            const auto predicted = core::sweep_angle(bs, est_point, sweep);
             if (!real || !predicted) {
                 continue;
             }
@@ -404,9 +406,9 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
             if (!outlier_filter_.validate(t_us_ / 1000, std::hypot(sr.x(), sr.y()), error)) {
                 continue;
             }
-            OnboardEkf::Vector9 h = OnboardEkf::Vector9::Zero();
+            core::OnboardEkf::Vector9 h = core::OnboardEkf::Vector9::Zero();
             h.segment<3>(0) = predicted->jacobian;
-            const ScalarUpdate u = ekf_.update(error, h, kSweepStdRad);
+            const core::ScalarUpdate u = ekf_.update(error, h, kSweepStdRad);
             updates_.push_back(
                 {UpdateRecord::Channel::kSweep, sensor, b, u.innovation, u.variance});
             if (telemetry != nullptr) {
@@ -429,9 +431,9 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
                                 kh * kHeadingStdRad * unit_(lighthouse_rng_);
     const double error =
         std::remainder(measured_yaw - yaw_of(ekf_.attitude()), 2.0 * std::numbers::pi);
-    OnboardEkf::Vector9 h = OnboardEkf::Vector9::Zero();
+    core::OnboardEkf::Vector9 h = core::OnboardEkf::Vector9::Zero();
     h[8] = 1.0;
-    const ScalarUpdate u = ekf_.update(error, h, kHeadingStdRad);
+    const core::ScalarUpdate u = ekf_.update(error, h, kHeadingStdRad);
     updates_.push_back({UpdateRecord::Channel::kHeading, 0, b, u.innovation, u.variance});
     if (telemetry != nullptr) {
         emit(*telemetry,

@@ -11,12 +11,12 @@
 #include <random>
 #include <string_view>
 
+#include "cfguard/core/lighthouse_model.hpp"
+#include "cfguard/core/onboard_ekf.hpp"
 #include "cfguard/sim/complementary.hpp"
 #include "cfguard/sim/controller.hpp"
-#include "cfguard/sim/ekf.hpp"
 #include "cfguard/sim/hl_planner.hpp"
 #include "cfguard/sim/imu.hpp"
-#include "cfguard/sim/lighthouse.hpp"
 #include "cfguard/sim/quadrotor.hpp"
 #include "cfguard/sim/scenario.hpp"
 #include "cfguard/sim/supervisor.hpp"
@@ -87,7 +87,7 @@ public:
 
     static void write_truth_header(std::ostream& truth);
 
-    [[nodiscard]] const OnboardEkf& ekf() const { return ekf_; }
+    [[nodiscard]] const core::OnboardEkf& ekf() const { return ekf_; }
 
     /// sigma_R of LH2 sweep angles (reference §9.3, thesis 5.1).
     static constexpr double kSweepStdRad = 0.001;
@@ -159,11 +159,11 @@ private:
     Quadrotor quad_;
     Imu imu_;
     CascadedController controller_;
-    OnboardEkf ekf_;
+    core::OnboardEkf ekf_;
     ComplementaryFilter complementary_;
     std::optional<std::int64_t> user_stopped_us_;  // when a user_check_stop fault froze the counter
-    std::array<BaseStation, 2> stations_;
-    LighthouseOutlierFilter outlier_filter_;
+    std::array<core::BaseStation, 2> stations_;
+    core::LighthouseOutlierFilter outlier_filter_;
     std::mt19937_64 lighthouse_rng_;
     std::normal_distribution<double> unit_{0.0, 1.0};
     Eigen::Vector3d acc_sum_ = Eigen::Vector3d::Zero();

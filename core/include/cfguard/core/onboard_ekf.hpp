@@ -4,7 +4,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-namespace cfguard::gateway::sim {
+namespace cfguard::core {
 
 /// What one scalar update did: innovation eps, its variance s = H P H' + R.
 struct ScalarUpdate {
@@ -47,4 +47,4 @@ private:
     Matrix9 p_;
 };
 
-}  // namespace cfguard::gateway::sim
+}  // namespace cfguard::core

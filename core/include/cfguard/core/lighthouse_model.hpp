@@ -2,19 +2,29 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
 #include <optional>
 
-#include "cfguard/sim/ekf.hpp"
+namespace cfguard::core {
 
-namespace cfguard::gateway::sim {
+/// The factory calibration of one LH2 sweep (the OOTX data the station broadcasts). The
+/// firmware's LH2 model uses phase, tilt and the gib terms; curve and ogee it leaves unused
+/// (reference §10.1), and so does this model.
+struct SweepCalibration {
+    double phase = 0.0;     // [rad]
+    double tilt = 0.0;      // [rad] added to the sweep plane's nominal -30 / +30 deg
+    double gibmag = 0.0;    // [rad]
+    double gibphase = 0.0;  // [rad]
+};
 
 /// A Lighthouse V2 base station: where its rotor is and how it is turned (rotor frame: x out of
-/// the station, y left, z up).
+/// the station, y left, z up), and its calibration per sweep (zero: an ideal station).
 struct BaseStation {
     Eigen::Vector3d pos_m;
     Eigen::Matrix3d rot;  // rotor frame -> world
+    std::array<SweepCalibration, 2> calib{};
 };
 
 /// A station at `pos` looking at `target` (its rotor x axis through the target, z as up as
@@ -25,9 +35,10 @@ BaseStation looking_at(const Eigen::Vector3d& pos, const Eigen::Vector3d& target
 inline constexpr std::array<std::array<double, 2>, 4> kDeckSensorsXY{
     {{-0.015, 0.0075}, {-0.015, -0.0075}, {0.015, 0.0075}, {0.015, -0.0075}}};
 
-/// The LH2 sweep angle of a point in the world for sweep 0 (t = -30 deg) or 1 (+30 deg), and
-/// its Jacobian in position (reference §10.1, no calibration terms). nullopt where the model is
-/// singular (radicand <= 1e-4 or behind the rotor axis).
+/// The LH2 sweep angle of a point in the world for sweep 0 (t = -30 deg) or 1 (+30 deg) as the
+/// station measures it, calibration included, and its Jacobian in position as the firmware
+/// takes it (of the ideal model, reference §10.1). nullopt where the model is singular
+/// (radicand <= 1e-4 or behind the rotor axis).
 struct SweepModel {
     double angle;
     Eigen::Vector3d jacobian;  // d angle / d world position
@@ -47,4 +58,4 @@ private:
     std::int64_t window_ms_ = -16;
 };
 
-}  // namespace cfguard::gateway::sim
+}  // namespace cfguard::core

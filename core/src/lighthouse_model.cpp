@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "cfguard/sim/lighthouse.hpp"
+#include "cfguard/core/lighthouse_model.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 
-namespace cfguard::gateway::sim {
+namespace cfguard::core {
 
 namespace {
 constexpr double kSweepTilt = std::numbers::pi / 6.0;
@@ -42,7 +42,10 @@ std::optional<SweepModel> sweep_angle(const BaseStation& bs, const Eigen::Vector
     if (x <= 0.0 || radicand <= 1e-4) {
         return std::nullopt;
     }
-    const double angle = std::atan2(y, x) + std::asin(std::clamp(z * tan_t / r, -1.0, 1.0));
+    const SweepCalibration& c = bs.calib[sweep == 0 ? 0 : 1];
+    const double ax = std::atan2(y, x);
+    const double angle = ax + std::asin(std::clamp(z * std::tan(t - c.tilt) / r, -1.0, 1.0)) -
+                         (c.phase - c.gibmag * std::cos(ax + c.gibphase));
     const double q = tan_t / std::sqrt(radicand);
     const Eigen::Vector3d g_rotor((-y - x * z * q) / (r * r), (x - y * z * q) / (r * r), q);
     return SweepModel{angle, bs.rot * g_rotor};
@@ -62,4 +65,4 @@ void LighthouseOutlierFilter::reset(std::int64_t now_ms) {
     opening_time_ms_ = now_ms;
 }
 
-}  // namespace cfguard::gateway::sim
+}  // namespace cfguard::core

@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "cfguard/sim/ekf.hpp"
+#include "cfguard/core/onboard_ekf.hpp"
 
 #include <algorithm>
 
 #include "cfguard/core/crazyflie_model.hpp"
 
-namespace cfguard::gateway::sim {
+namespace cfguard::core {
 
 namespace {
 // Reference §9.2 defaults.
@@ -39,7 +39,7 @@ OnboardEkf::OnboardEkf(const Eigen::Vector3d& initial_pos_m, double initial_yaw_
 void OnboardEkf::predict(double dt, const Eigen::Vector3d& acc, const Eigen::Vector3d& gyro,
                          bool flying) {
     const Eigen::Matrix3d r = att_.toRotationMatrix();
-    const Eigen::Vector3d g_body = r.transpose() * Eigen::Vector3d(0, 0, -core::kGravityMps2);
+    const Eigen::Vector3d g_body = r.transpose() * Eigen::Vector3d(0, 0, -kGravityMps2);
     const Eigen::Vector3d a = flying ? Eigen::Vector3d(0.0, 0.0, acc.z()) : acc;
 
     // Error-state Jacobian of p' = R v, v' = a - w x v + R^T g, attitude error in the body frame.
@@ -95,4 +95,4 @@ void OnboardEkf::clamp_covariance() {
     }
 }
 
-}  // namespace cfguard::gateway::sim
+}  // namespace cfguard::core
