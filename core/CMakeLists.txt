@@ -29,6 +29,10 @@ cfguard_add_library(core_config
   PUBLIC_DEPS cfguard::core_detect cfguard::core_arbiter cfguard::core_health
               nlohmann_json::nlohmann_json)
 
+# The Crazyflie uSD-card event log: bytes in, records out.
+cfguard_add_library(core_usdlog SOURCES src/usd_log.cpp)
+target_include_directories(core_usdlog PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
 # The Crazyflie's on-board estimator (thesis 2.7, reference §9-10): the error-state EKF, the
 # Lighthouse V2 sweep model and outlier filter. The simulator flies it on board; `cfguard
 # estimate` runs it on a real flight's IMU and sweeps.

@@ -10,7 +10,6 @@ namespace cfguard::svc {
 namespace {
 
 using nlohmann::json;
-constexpr std::size_t kMaxNameLength = 64;
 
 struct Fields {
     const json& obj;
@@ -100,8 +99,7 @@ struct Fields {
             return wrong(key, "a string");
         }
         const auto& s = j->get_ref<const std::string&>();
-        if (s.empty() || s.size() > kMaxNameLength ||
-            !std::all_of(s.begin(), s.end(), [](char c) { return c > ' ' && c < 127; })) {
+        if (!is_valid_name(s)) {
             detail = std::string("\"") + key + "\" must be 1 to 64 printable ASCII characters";
             return InputError::kBadName;
         }
@@ -211,6 +209,11 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
         return InputError::kUnknownType;
     }
     return InputError::kNone;
+}
+
+bool is_valid_name(std::string_view s) {
+    return !s.empty() && s.size() <= kMaxNameLength &&
+           std::all_of(s.begin(), s.end(), [](char c) { return c > ' ' && c < 127; });
 }
 
 }  // namespace cfguard::svc

@@ -48,6 +48,10 @@ enum class InputError {
 inline constexpr std::array<std::string_view, 7> kInputErrorNames{
     "", "malformed_json", "not_object", "missing_field", "wrong_type", "unknown_type", "bad_name"};
 
+/// Vehicle, channel and variable names: 1 to kMaxNameLength printable ASCII, no spaces.
+inline constexpr std::size_t kMaxNameLength = 64;
+bool is_valid_name(std::string_view s);
+
 /// Decodes one JSON line into `out` (reused between calls). On error, `detail` says which field
 /// and why. Unknown keys are ignored so that later exports can add fields. A JSON null where a
 /// number belongs reads as NaN (writers that cannot print NaN write null), and is then rejected

@@ -9,6 +9,7 @@
 
 #include "arbitrate_command.hpp"
 #include "detect_command.hpp"
+#include "import_command.hpp"
 #include "unbalance_command.hpp"
 #include "up_command.hpp"
 
@@ -95,6 +96,25 @@ int main(int argc, char** argv) {
         ->add_option("--every-ms", unbalance.every_ms,
                      "Also write an estimate every N ms of vehicle time")
         ->check(CLI::Range(1, 86400000));
+
+    cfguard::svc::ImportOptions import_opts;
+    auto* import_cmd = app.add_subcommand(
+        "import", "Turn a vehicle's own recordings into the JSON lines cfguard's commands read");
+    import_cmd->require_subcommand(1);
+    auto* usdlog_cmd = import_cmd->add_subcommand(
+        "usdlog",
+        "Decode a Crazyflie uSD-card event log (any events: its header names them) into one JSON "
+        "line per record, plus the imu and sweep lines cfguard estimate reads "
+        "(docs/real-flights.md)");
+    usdlog_cmd->add_option("file", import_opts.input_path, "The log file (e.g. log00)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    usdlog_cmd->add_option("--vehicle", import_opts.vehicle,
+                           "Vehicle name in the lines (default: the file's name)");
+    usdlog_cmd->add_option("--output", import_opts.output_path, "JSON lines file, '-' for stdout")
+        ->capture_default_str();
+    usdlog_cmd->add_flag("--sensors-only", import_opts.sensors_only,
+                         "Write only the normalised imu and sweep lines");
 
     cfguard::svc::UpOptions up;
     auto* up_cmd = app.add_subcommand(
@@ -319,6 +339,9 @@ int main(int argc, char** argv) {
     }
     if (unbalance_cmd->parsed()) {
         return cfguard::svc::run_unbalance(unbalance, std::cerr);
+    }
+    if (usdlog_cmd->parsed()) {
+        return cfguard::svc::run_import_usdlog(import_opts, std::cerr);
     }
     if (up_cmd->parsed()) {
         std::signal(SIGINT, on_signal);

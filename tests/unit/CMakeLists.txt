@@ -23,6 +23,12 @@ cfguard_add_test(core_health_test
   LABELS unit)
 target_include_directories(core_health_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 
+cfguard_add_test(core_usdlog_test
+  SOURCES core/usd_log_test.cpp
+  LIBS cfguard::core_usdlog
+  LABELS unit)
+target_include_directories(core_usdlog_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+
 cfguard_add_test(core_estimate_test
   SOURCES core/lighthouse_model_test.cpp
   LIBS cfguard::core_estimate
@@ -36,9 +42,10 @@ cfguard_add_test(core_config_test
 if(CFGUARD_BUILD_SERVICES)
   cfguard_add_test(cli_detect_test
     SOURCES cli/jsonl_input_test.cpp cli/event_output_test.cpp cli/detect_command_test.cpp
-            cli/arbitrate_unbalance_test.cpp cli/up_lab_test.cpp
+            cli/arbitrate_unbalance_test.cpp cli/up_lab_test.cpp cli/import_command_test.cpp
     LIBS cfguard::cli_detect nlohmann_json::nlohmann_json
     LABELS unit)
+  target_include_directories(cli_detect_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(cli_detect_test PRIVATE
     CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
