@@ -37,6 +37,6 @@ target_include_directories(core_usdlog PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
 # Lighthouse V2 sweep model and outlier filter. The simulator flies it on board; `cfguard
 # estimate` runs it on a real flight's IMU and sweeps.
 cfguard_add_library(core_estimate
-  SOURCES src/onboard_ekf.cpp src/lighthouse_model.cpp
+  SOURCES src/onboard_ekf.cpp src/lighthouse_model.cpp src/host_estimator.cpp
   PUBLIC_DEPS Eigen3::Eigen)
 target_include_directories(core_estimate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

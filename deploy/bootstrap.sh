@@ -36,7 +36,7 @@ packages=(
     libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
     cyclonedds-dev cyclonedds-tools
     libsqlite3-dev sqlite3 python3
-    libusb-1.0-0-dev
+    libusb-1.0-0-dev libyaml-cpp-dev
 )
 
 missing=()

@@ -51,6 +51,35 @@ std::optional<SweepModel> sweep_angle(const BaseStation& bs, const Eigen::Vector
     return SweepModel{angle, bs.rot * g_rotor};
 }
 
+std::optional<Eigen::Vector3d> beam_ray(const BaseStation& bs, double sweep0_rad,
+                                        double sweep1_rad) {
+    // For tilts of -t and +t the asin terms cancel in the sum: the mean is the azimuth of the
+    // ideal model, and a start for the calibrated one.
+    double az = 0.5 * (sweep0_rad + sweep1_rad);
+    Eigen::Vector3d d = Eigen::Vector3d::Zero();
+    constexpr int kIterations = 3;  // the gib term is ~5 mrad: each pass shrinks its error ~200x
+    for (int i = 0; i < kIterations; ++i) {
+        std::array<Eigen::Vector3d, 2> n;
+        for (int k = 0; k < 2; ++k) {
+            const SweepCalibration& c = bs.calib[static_cast<std::size_t>(k)];
+            const double measured = k == 0 ? sweep0_rad : sweep1_rad;
+            const double ideal = measured + c.phase - c.gibmag * std::cos(az + c.gibphase);
+            const double t = (k == 0 ? -kSweepTilt : kSweepTilt) - c.tilt;
+            n[static_cast<std::size_t>(k)] =
+                Eigen::Vector3d(std::sin(ideal), -std::cos(ideal), -std::tan(t));
+        }
+        d = n[0].cross(n[1]);
+        if (d.norm() < 1e-9) {
+            return std::nullopt;
+        }
+        if (d.x() < 0.0) {
+            d = -d;  // the beam leaves the station forwards
+        }
+        az = std::atan2(d.y(), d.x());
+    }
+    return bs.rot * d.normalized();
+}
+
 bool LighthouseOutlierFilter::validate(std::int64_t now_ms, double r_m, double angle_error_rad) {
     const bool good = std::abs(r_m * angle_error_rad) < kMaxErrorM;
     window_ms_ = good ? std::min(window_ms_ + kGoodStepMs, kMaxWindowMs)

@@ -2,6 +2,8 @@
 #include "cfguard/core/onboard_ekf.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <numbers>
 
 #include "cfguard/core/crazyflie_model.hpp"
 
@@ -93,6 +95,20 @@ void OnboardEkf::clamp_covariance() {
     for (int i = 0; i < 9; ++i) {
         p_(i, i) = std::clamp(p_(i, i), kMinCovariance, kMaxCovariance);
     }
+}
+
+Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q) {
+    const double roll = std::atan2(2.0 * (q.w() * q.x() + q.y() * q.z()),
+                                   1.0 - 2.0 * (q.x() * q.x() + q.y() * q.y()));
+    const double pitch = std::asin(std::clamp(2.0 * (q.w() * q.y() - q.z() * q.x()), -1.0, 1.0));
+    const double yaw = std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()),
+                                  1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
+    return Eigen::Vector3d(roll, pitch, yaw) * (180.0 / std::numbers::pi);
+}
+
+Eigen::Vector3d logged_euler_deg(const Eigen::Quaterniond& q) {
+    const Eigen::Vector3d e = euler_deg(q);
+    return {e.x(), -e.y(), e.z()};
 }
 
 }  // namespace cfguard::core

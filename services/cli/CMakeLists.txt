@@ -7,8 +7,15 @@ cfguard_add_library(cli_detect
   PRIVATE_DEPS nlohmann_json::nlohmann_json fmt::fmt)
 target_include_directories(cli_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+# `cfguard estimate`: the on-board EKF on a real flight's sensors, geometry from YAML.
+find_package(yaml-cpp REQUIRED)
+cfguard_add_library(cli_estimate SOURCES estimate_command.cpp geometry_yaml.cpp
+  PUBLIC_DEPS cfguard::cli_detect cfguard::core_estimate
+  PRIVATE_DEPS yaml-cpp fmt::fmt)
+target_include_directories(cli_estimate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
 add_executable(cfguard main.cpp)
-target_link_libraries(cfguard PRIVATE cfguard::cli_detect CLI11::CLI11 spdlog::spdlog cfguard::warnings
+target_link_libraries(cfguard PRIVATE cfguard::cli_detect cfguard::cli_estimate CLI11::CLI11 spdlog::spdlog cfguard::warnings
                                       cfguard::sanitize)
 target_compile_definitions(cfguard PRIVATE CFGUARD_VERSION="${PROJECT_VERSION}")
 

@@ -30,6 +30,7 @@ bool feed(core::DetectorEngine& engine, const InputRecord& r,
             return true;
         case InputRecord::Type::kFault:
         case InputRecord::Type::kImu:
+        case InputRecord::Type::kSweep:
             break;
     }
     return false;

@@ -199,13 +199,35 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
     } else if (t == "imu") {
         out.type = InputRecord::Type::kImu;
         CFGUARD_TRY(f.numbers("acc", out.acc));
-        CFGUARD_TRY(f.numbers("pwm", out.pwm));
+        // Optional: a real flight's log has no motor outputs; NaN keeps them out of the
+        // unbalance estimator, which counts them as non-finite.
+        out.pwm.fill(std::numeric_limits<double>::quiet_NaN());
+        if (f.find("pwm") != nullptr) {
+            CFGUARD_TRY(f.numbers("pwm", out.pwm));
+        }
         out.gyro = {0.0, 0.0, 0.0};
         if (f.find("gyro") != nullptr) {
             CFGUARD_TRY(f.numbers("gyro", out.gyro));
         }
+    } else if (t == "sweep") {
+        out.type = InputRecord::Type::kSweep;
+        std::int64_t bs = 0;
+        std::int64_t sensor = 0;
+        std::int64_t sweep = 0;
+        CFGUARD_TRY(f.integer("basestation", bs));
+        CFGUARD_TRY(f.integer("sensor", sensor));
+        CFGUARD_TRY(f.integer("sweep", sweep));
+        CFGUARD_TRY(f.number("angle", out.value));
+        // Out-of-range indices are the estimator's to reject and count; these only bound them.
+        const auto small = [](std::int64_t v) {
+            return static_cast<int>(std::clamp<std::int64_t>(v, -1, 1000));
+        };
+        out.basestation = small(bs);
+        out.sensor = small(sensor);
+        out.sweep = small(sweep);
     } else {
-        detail = "unknown type \"" + t.substr(0, 32) + "\" (state, update, decks, var, fault, imu)";
+        detail = "unknown type \"" + t.substr(0, 32) +
+                 "\" (state, update, decks, var, fault, imu, sweep)";
         return InputError::kUnknownType;
     }
     return InputError::kNone;

@@ -12,7 +12,7 @@ namespace cfguard::svc {
 /// One line of the `cfguard detect` input (docs/detect.md), decoded but not yet validated
 /// numerically: non-finite values travel on to the engine, which rejects and counts them.
 struct InputRecord {
-    enum class Type { kState, kUpdate, kDecks, kVar, kFault, kImu };
+    enum class Type { kState, kUpdate, kDecks, kVar, kFault, kImu, kSweep };
     Type type = Type::kState;
     std::int64_t t_us = 0;
     std::string vehicle;
@@ -26,12 +26,13 @@ struct InputRecord {
     bool active = false;           // fault
     std::array<double, 3> acc{};   // imu [m/s^2]
     std::array<double, 3> gyro{};  // imu [deg/s], optional
-    std::array<double, 4> pwm{};   // imu: motor PWM ratios m1..m4
+    std::array<double, 4> pwm{};   // imu: motor PWM ratios m1..m4, optional (absent: NaN)
     double innovation = 0.0;
     double variance = 1.0;
     std::optional<double> nis;
     int sensor = 0;       // update: photodiode and base station, carried from recordings (the
-    int basestation = 0;  // detectors do not use them, and the JSON reader does not read them)
+    int basestation = 0;  // detectors do not use them, and the JSON reader does not read them);
+    int sweep = 0;        // sweep: photodiode, base station, sweep 0/1, angle [rad] in `value`
     std::int64_t count = 0;
     double value = 0.0;
 };

@@ -9,6 +9,7 @@
 
 #include "arbitrate_command.hpp"
 #include "detect_command.hpp"
+#include "estimate_command.hpp"
 #include "import_command.hpp"
 #include "unbalance_command.hpp"
 #include "up_command.hpp"
@@ -115,6 +116,31 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     usdlog_cmd->add_flag("--sensors-only", import_opts.sensors_only,
                          "Write only the normalised imu and sweep lines");
+
+    cfguard::svc::EstimateOptions estimate;
+    auto* estimate_cmd = app.add_subcommand(
+        "estimate",
+        "Run the Crazyflie's on-board EKF (Lighthouse V2 sweeps, outlier filter) over a real "
+        "flight's imu and sweep lines (cfguard import usdlog) and write the state and update "
+        "lines cfguard detect reads (docs/real-flights.md)");
+    estimate_cmd->add_option("--input", estimate.input_path, "Sensor JSON lines, '-' for stdin")
+        ->capture_default_str();
+    estimate_cmd->add_option("--output", estimate.output_path, "JSON lines, '-' for stdout")
+        ->capture_default_str();
+    estimate_cmd
+        ->add_option("--geometry", estimate.geometry_path,
+                     "Lighthouse system configuration (YAML, as the official client saves it)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    estimate_cmd->add_option("--drop", estimate.drop,
+                             "START:END in seconds of vehicle time: leave out the sweeps in it "
+                             "(a total outage put into a real flight); repeatable");
+    estimate_cmd->add_option("--sweep-noise", estimate.noise,
+                             "K:FROM: add K sigma_R of Gaussian noise to every sweep angle from "
+                             "FROM seconds of vehicle time on (thesis 5.1)");
+    estimate_cmd->add_option("--seed", estimate.seed, "Seed of the added noise")
+        ->capture_default_str();
+    estimate_cmd->add_flag("!--no-progress", estimate.progress, "No progress on a terminal");
 
     cfguard::svc::UpOptions up;
     auto* up_cmd = app.add_subcommand(
@@ -339,6 +365,9 @@ int main(int argc, char** argv) {
     }
     if (unbalance_cmd->parsed()) {
         return cfguard::svc::run_unbalance(unbalance, std::cerr);
+    }
+    if (estimate_cmd->parsed()) {
+        return cfguard::svc::run_estimate(estimate, std::cerr);
     }
     if (usdlog_cmd->parsed()) {
         return cfguard::svc::run_import_usdlog(import_opts, std::cerr);

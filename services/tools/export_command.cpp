@@ -82,6 +82,13 @@ std::string to_line(const InputRecord& r) {
             j["name"] = r.name;
             j["value"] = r.value;
             break;
+        case Type::kSweep:  // recordings carry innovations, not raw angles; kept for the switch
+            j["type"] = "sweep";
+            j["basestation"] = r.basestation;
+            j["sensor"] = r.sensor;
+            j["sweep"] = r.sweep;
+            j["angle"] = r.value;
+            break;
     }
     return j.dump();
 }

@@ -30,7 +30,7 @@ cfguard_add_test(core_usdlog_test
 target_include_directories(core_usdlog_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 
 cfguard_add_test(core_estimate_test
-  SOURCES core/lighthouse_model_test.cpp
+  SOURCES core/lighthouse_model_test.cpp core/host_estimator_test.cpp
   LIBS cfguard::core_estimate
   LABELS unit)
 
@@ -46,6 +46,10 @@ if(CFGUARD_BUILD_SERVICES)
     LIBS cfguard::cli_detect nlohmann_json::nlohmann_json
     LABELS unit)
   target_include_directories(cli_detect_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+  cfguard_add_test(cli_estimate_test
+    SOURCES cli/estimate_command_test.cpp
+    LIBS cfguard::cli_estimate nlohmann_json::nlohmann_json
+    LABELS unit)
   target_compile_definitions(cli_detect_test PRIVATE
     CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

@@ -51,20 +51,6 @@ std::array<double, 4> battery_compensated(const std::array<double, 4>& commands)
     return pwm;
 }
 
-Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q) {
-    const double roll = std::atan2(2.0 * (q.w() * q.x() + q.y() * q.z()),
-                                   1.0 - 2.0 * (q.x() * q.x() + q.y() * q.y()));
-    const double pitch = std::asin(std::clamp(2.0 * (q.w() * q.y() - q.z() * q.x()), -1.0, 1.0));
-    const double yaw = std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()),
-                                  1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
-    return Eigen::Vector3d(roll, pitch, yaw) * kRad2Deg;
-}
-
-Eigen::Vector3d logged_euler_deg(const Eigen::Quaterniond& q) {
-    const Eigen::Vector3d e = euler_deg(q);
-    return {e.x(), -e.y(), e.z()};
-}
-
 // Gains and integral limits: reference §11.1 (platform_defaults_cf2.h).
 CascadedController::CascadedController()
     : pos_x_(firmware_pid(2.0, 0.0, 0.0, 5000.0, kVelocityMax, kPositionHz)),

@@ -95,5 +95,33 @@ TEST(SweepAngle, TheJacobianIsTheIdealModelsAsOnBoard) {
     EXPECT_NE(sweep_angle(calibrated, p, 0)->angle, sweep_angle(ideal, p, 0)->angle);
 }
 
+TEST(BeamRay, TheTwoSweepAnglesOfAPointGiveTheDirectionToIt) {
+    BaseStation bs = looking_at({-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5});
+    bs.calib[0] = {0.0, -0.047, -0.0039, 2.09};
+    bs.calib[1] = {-0.0053, 0.048, -0.0039, 2.10};
+    for (const Eigen::Vector3d& p :
+         {Eigen::Vector3d(0.3, -0.4, 1.1), Eigen::Vector3d(1.5, 0.5, 0.0),
+          Eigen::Vector3d(-1.0, 1.0, 2.0)}) {
+        const auto ray = beam_ray(bs, sweep_angle(bs, p, 0)->angle, sweep_angle(bs, p, 1)->angle);
+        ASSERT_TRUE(ray);
+        const Eigen::Vector3d want = (p - bs.pos_m).normalized();
+        EXPECT_LT((*ray - want).norm(), 1e-9) << p.transpose();
+    }
+}
+
+TEST(BeamRay, WithoutTheCalibrationTheRayMissesByTheCalibrationsSize) {
+    BaseStation calibrated = looking_at({-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5});
+    calibrated.calib[0] = {0.0, -0.047, -0.0039, 2.09};
+    calibrated.calib[1] = {-0.0053, 0.048, -0.0039, 2.10};
+    BaseStation ideal = calibrated;
+    ideal.calib = {};
+    const Eigen::Vector3d p(0.3, -0.4, 1.1);
+    const auto ray =
+        beam_ray(ideal, sweep_angle(calibrated, p, 0)->angle, sweep_angle(calibrated, p, 1)->angle);
+    ASSERT_TRUE(ray);
+    const double miss = std::acos(ray->dot((p - calibrated.pos_m).normalized()));
+    EXPECT_GT(miss, 0.002);  // mrad-sized terms: the inversion matters
+}
+
 }  // namespace
 }  // namespace cfguard::core

@@ -31,6 +31,11 @@ struct BaseStation {
 /// possible).
 BaseStation looking_at(const Eigen::Vector3d& pos, const Eigen::Vector3d& target);
 
+/// sigma_R of LH2 sweep angles, `lighthouse.sweepStd2` (reference §9.3, thesis 5.1).
+inline constexpr double kLh2SweepStdRad = 0.001;
+/// The yaw error measurement's std, fixed in the firmware's estimateYaw (reference §10.3).
+inline constexpr double kYawErrorStdRad = 0.01;
+
 /// The four photodiodes of the Lighthouse deck in the body frame (reference §10.1).
 inline constexpr std::array<std::array<double, 2>, 4> kDeckSensorsXY{
     {{-0.015, 0.0075}, {-0.015, -0.0075}, {0.015, 0.0075}, {0.015, -0.0075}}};
@@ -45,6 +50,15 @@ struct SweepModel {
 };
 std::optional<SweepModel> sweep_angle(const BaseStation& bs, const Eigen::Vector3d& point,
                                       int sweep);
+
+/// The beam through a photodiode, from the station's two LH2 sweep angles of it (raw, as
+/// measured): the line where the two calibrated sweep planes meet, as a unit vector in the
+/// world from the rotor. Where the firmware turns the angles into LH1-style ones and
+/// intersects those planes (lighthouseGeometryGetRay), this intersects the LH2 planes
+/// x sin(a) - y cos(a) - z tan(t) = 0 directly; the calibration is inverted by fixed-point
+/// iteration on the azimuth. nullopt where the planes are parallel.
+std::optional<Eigen::Vector3d> beam_ray(const BaseStation& bs, double sweep0_rad,
+                                        double sweep1_rad);
 
 /// The Lighthouse outlier filter of reference §10.2, in vehicle time. Not thread safe.
 class LighthouseOutlierFilter {

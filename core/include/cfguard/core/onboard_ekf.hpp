@@ -47,4 +47,10 @@ private:
     Matrix9 p_;
 };
 
+/// Roll, pitch, yaw [deg] of a body->world quaternion (ZYX; pitch positive nose down).
+Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q);
+/// The same as the firmware logs stateEstimate.roll/pitch/yaw (pitch with its legacy sign,
+/// reference §10.4).
+Eigen::Vector3d logged_euler_deg(const Eigen::Quaterniond& q);
+
 }  // namespace cfguard::core

@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "cfguard/core/biquad.hpp"
+#include "cfguard/core/onboard_ekf.hpp"
 #include "cfguard/core/pid.hpp"
 #include "cfguard/sim/quadrotor.hpp"
 
@@ -101,9 +102,7 @@ private:
 /// 45 540, as a real one does, and thrust is linear in the command.
 std::array<double, 4> battery_compensated(const std::array<double, 4>& commands);
 
-/// Roll, pitch, yaw [deg] of a body->world quaternion (ZYX; pitch positive nose down).
-Eigen::Vector3d euler_deg(const Eigen::Quaterniond& q);
-/// The same as the firmware logs stateEstimate.roll/pitch/yaw (pitch with its legacy sign).
-Eigen::Vector3d logged_euler_deg(const Eigen::Quaterniond& q);
+using core::euler_deg;
+using core::logged_euler_deg;
 
 }  // namespace cfguard::gateway::sim

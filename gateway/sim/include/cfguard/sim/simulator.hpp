@@ -90,9 +90,9 @@ public:
     [[nodiscard]] const core::OnboardEkf& ekf() const { return ekf_; }
 
     /// sigma_R of LH2 sweep angles (reference §9.3, thesis 5.1).
-    static constexpr double kSweepStdRad = 0.001;
+    static constexpr double kSweepStdRad = core::kLh2SweepStdRad;
     /// Heading (yaw error) measurement std (reference §10.3).
-    static constexpr double kHeadingStdRad = 0.01;
+    static constexpr double kHeadingStdRad = core::kYawErrorStdRad;
 
     [[nodiscard]] SupervisorState supervisor_state() const { return supervisor_; }
     /// Whether the supervisor counts the vehicle as flying (flying, warning level-out, or an

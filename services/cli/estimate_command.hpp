@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <cstdint>
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cfguard/core/host_estimator.hpp"
+#include "command_io.hpp"
+
+namespace cfguard::svc {
+
+/// A stretch of vehicle time [us], start inclusive, end exclusive.
+struct TimeWindow {
+    std::int64_t start_us = 0;
+    std::int64_t end_us = 0;
+};
+
+/// Sweep noise added to the measured angles from an instant on, as thesis 5.1 injects it:
+/// k sigma_R of white Gaussian noise on top of what the angles already carry.
+struct SweepNoise {
+    double k = 0.0;  // [sigma_R]
+    std::int64_t from_us = 0;
+    std::uint64_t seed = 1;
+};
+
+struct EstimateOptions : CommandOptions {
+    std::string geometry_path;
+    std::vector<std::string> drop;  // "START:END" [s of vehicle time]
+    std::string noise;              // "K:FROM" [sigma_R, s of vehicle time]
+    std::uint64_t seed = 1;
+};
+
+/// "START:END" in seconds into a window; nullopt (and `error`) when malformed or END <= START.
+std::optional<TimeWindow> parse_window(const std::string& text, std::string& error);
+/// "K:FROM" into sweep noise; nullopt (and `error`) when malformed, K < 0 or FROM < 0.
+std::optional<SweepNoise> parse_noise(const std::string& text, std::uint64_t seed,
+                                      std::string& error);
+
+/// What an estimate run did beyond the shared counters.
+struct EstimateCounts {
+    std::uint64_t imu = 0;
+    std::uint64_t sweeps = 0;
+    std::uint64_t dropped = 0;  // sweeps inside a --drop window
+    std::uint64_t noised = 0;   // sweeps with added noise
+    std::uint64_t states = 0;
+    std::uint64_t updates = 0;
+    std::array<std::uint64_t, core::kEstimateRejectNames.size()> rejected{};
+    std::size_t vehicles = 0;
+};
+
+/// Runs one host estimator per vehicle over imu and sweep lines (other types are counted as
+/// ignored), writing state lines at the prediction rate and an update line per accepted sweep.
+EstimateCounts estimate_stream(const core::HostEstimatorConfig& config,
+                               const core::HostEstimator::Stations& stations,
+                               const std::vector<TimeWindow>& drop,
+                               const std::optional<SweepNoise>& noise, std::istream& in,
+                               std::ostream& out, std::ostream& err, RunSummary& summary,
+                               const std::function<void(std::uint64_t)>& on_progress = {});
+
+/// `cfguard estimate`: 0 done, 1 input or output unreadable/unwritable, 2 bad geometry or
+/// command line.
+int run_estimate(const EstimateOptions& options, std::ostream& err);
+
+}  // namespace cfguard::svc
