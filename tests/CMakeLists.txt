@@ -6,6 +6,7 @@ add_subdirectory(unit)
 add_subdirectory(tools)
 if(CFGUARD_BUILD_SERVICES)
   add_subdirectory(replay)
+  add_subdirectory(real)
 endif()
 add_subdirectory(build)
 

@@ -126,6 +126,38 @@ TEST(JsonlInput, UnknownTypeAndBadNames) {
               InputError::kBadName);
 }
 
+TEST(JsonlInput, SweepLine) {
+    const auto p = parse(R"({"type":"sweep","t_us":31534104,"vehicle":"log19","basestation":3,)"
+                         R"("sensor":2,"sweep":1,"angle":-0.25011313})");
+    ASSERT_EQ(p.error, InputError::kNone) << p.detail;
+    EXPECT_EQ(p.record.type, InputRecord::Type::kSweep);
+    EXPECT_EQ(p.record.basestation, 3);
+    EXPECT_EQ(p.record.sensor, 2);
+    EXPECT_EQ(p.record.sweep, 1);
+    EXPECT_DOUBLE_EQ(p.record.value, -0.25011313);
+    EXPECT_EQ(parse(R"({"type":"sweep","t_us":1,"vehicle":"a","basestation":0,"sensor":0,)"
+                    R"("sweep":0})")
+                  .error,
+              InputError::kMissingField);
+    EXPECT_EQ(parse(R"({"type":"sweep","t_us":1,"vehicle":"a","basestation":0.5,"sensor":0,)"
+                    R"("sweep":0,"angle":0})")
+                  .error,
+              InputError::kWrongType);
+}
+
+TEST(JsonlInput, ImuWithoutPwmReadsThePwmAsNaN) {
+    // A real flight's log has no motor outputs.
+    const auto p =
+        parse(R"({"type":"imu","t_us":1,"vehicle":"a","acc":[0,0,9.81],"gyro":[1,2,3]})");
+    ASSERT_EQ(p.error, InputError::kNone) << p.detail;
+    EXPECT_DOUBLE_EQ(p.record.gyro[2], 3.0);
+    EXPECT_TRUE(std::isnan(p.record.pwm[0]));
+    const auto with = parse(R"({"type":"imu","t_us":1,"vehicle":"a","acc":[0,0,9.81],)"
+                            R"("pwm":[1,2,3,4]})");
+    ASSERT_EQ(with.error, InputError::kNone);
+    EXPECT_DOUBLE_EQ(with.record.pwm[3], 4.0);
+}
+
 TEST(JsonlInput, UnknownKeysAreIgnored) {
     const auto p = parse(R"({"t_us":1,"vehicle":"cf1","type":"decks","count":1,"extra":[1]})");
     EXPECT_EQ(p.error, InputError::kNone);

@@ -1,0 +1,300 @@
+// SPDX-License-Identifier: Apache-2.0
+// Real Crazyflie flights through cfguard: import, the host-side EKF, the detectors. The data
+// (public, not shipped: see docs/real-flights.md) is read from $CFGUARD_REAL_FLIGHTS or
+// ../shared/data/real-flights beside the source tree; without it these tests skip and say so,
+// unless CFGUARD_REQUIRE_REAL_FLIGHTS=1 (CI) makes that a failure.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "cfguard/core/detector_engine.hpp"
+#include "detect_command.hpp"
+#include "estimate_command.hpp"
+#include "geometry_yaml.hpp"
+#include "import_command.hpp"
+
+namespace cfguard::svc {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+fs::path data_dir() {
+    if (const char* env = std::getenv("CFGUARD_REAL_FLIGHTS"); env != nullptr && *env != 0) {
+        return env;
+    }
+    return fs::path(CFGUARD_SOURCE_DIR) / ".." / "shared" / "data" / "real-flights";
+}
+
+#define REQUIRE_DATA(relative)                                                                   \
+    do {                                                                                         \
+        if (!fs::exists(data_dir() / (relative))) {                                              \
+            const char* req = std::getenv("CFGUARD_REQUIRE_REAL_FLIGHTS");                       \
+            if (req != nullptr && std::string(req) == "1") {                                     \
+                FAIL() << "real flight data missing: " << (data_dir() / (relative));             \
+            }                                                                                    \
+            GTEST_SKIP() << "needs the real flight logs (" << (data_dir() / (relative))          \
+                         << "; set CFGUARD_REAL_FLIGHTS to their folder, docs/real-flights.md)"; \
+        }                                                                                        \
+    } while (false)
+
+struct Flight {
+    std::string log;       // relative to data_dir()
+    std::string geometry;  // relative to data_dir()
+};
+const Flight kLog19{"fw-kalman-core/log19", "fw-kalman-core/geometry.yaml"};
+const Flight kLog30{"fw-kalman-core/log30", "fw-kalman-core/geometry.yaml"};
+const Flight kFlight01{"positioning-dataset/lh2_kalman_flight/log01",
+                       "positioning-dataset/lh2_kalman_flight/system-config.yaml"};
+const Flight kJitter00{"positioning-dataset/lh2_kalman_jitter/log00",
+                       "positioning-dataset/lh2_kalman_jitter/system-config.yaml"};
+
+std::vector<std::uint8_t> bytes_of(const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+/// `cfguard import usdlog FILE [--sensors-only]`.
+std::string imported(const Flight& f, bool sensors_only, ImportSummary* summary = nullptr) {
+    const auto data = bytes_of(data_dir() / f.log);
+    core::UsdLogError e;
+    auto log = core::UsdLog::open(data, e);
+    EXPECT_TRUE(log) << e.what;
+    std::ostringstream out;
+    const auto s = write_usd_log(*log, "cf", sensors_only, out);
+    if (summary != nullptr) {
+        *summary = s;
+    }
+    return out.str();
+}
+
+/// `cfguard estimate --geometry ... [--drop ...] [--sweep-noise ...]` on the imported sensors.
+std::string estimated(const Flight& f, const std::vector<TimeWindow>& drop = {},
+                      const std::optional<SweepNoise>& noise = std::nullopt) {
+    const auto g = load_geometry((data_dir() / f.geometry).string());
+    EXPECT_TRUE(std::holds_alternative<core::HostEstimator::Stations>(g));
+    std::istringstream in(imported(f, true));
+    std::ostringstream out;
+    std::ostringstream err;
+    RunSummary summary;
+    estimate_stream({}, std::get<core::HostEstimator::Stations>(g), drop, noise, in, out, err,
+                    summary);
+    return out.str();
+}
+
+/// `cfguard detect` with the built-in defaults: the fault starts.
+std::vector<json> fault_starts(const std::string& telemetry) {
+    core::DetectorEngine engine(core::default_config().detect);
+    std::istringstream in(telemetry);
+    std::ostringstream out;
+    std::ostringstream err;
+    RunSummary summary;
+    detect_stream(engine, in, out, OutputFormat::kJsonl, err, summary);
+    std::vector<json> starts;
+    std::istringstream lines(out.str());
+    std::string line;
+    while (std::getline(lines, line)) {
+        const auto j = json::parse(line);
+        if (j.value("event", "") == "fault" && j.value("active", false)) {
+            starts.push_back(j);
+        }
+    }
+    return starts;
+}
+
+std::vector<json> of_kind(const std::vector<json>& events, const std::string& kind) {
+    std::vector<json> out;
+    std::copy_if(events.begin(), events.end(), std::back_inserter(out),
+                 [&](const json& j) { return j.value("kind", "") == kind; });
+    return out;
+}
+
+TEST(RealFlights, ImportCountsEveryEventOfEveryLogAndTheCrcHolds) {
+    REQUIRE_DATA(kJitter00.log);
+    // Counts from an independent decoding of the files (a Python struct reading of the
+    // format, reference §12).
+    const std::map<std::string, std::map<std::string, int>> want{
+        {kLog19.log,
+         {{"estGyroscope", 60565},
+          {"estAcceleration", 60565},
+          {"estSweepAngle", 18808},
+          {"estYawError", 2350}}},
+        {kLog30.log,
+         {{"estGyroscope", 68256},
+          {"estAcceleration", 68256},
+          {"estSweepAngle", 16175},
+          {"estYawError", 2022}}},
+        {kFlight01.log,
+         {{"lhUartFrame", 49917},
+          {"lhAngle", 30675},
+          {"fixedFrequency", 6504},
+          {"activeMarkerModeChanged", 2}}},
+        {kJitter00.log,
+         {{"lhUartFrame", 11909},
+          {"lhAngle", 10588},
+          {"fixedFrequency", 1488},
+          {"activeMarkerModeChanged", 2}}},
+    };
+    for (const auto& [log, counts] : want) {
+        ImportSummary s;
+        std::map<std::string, int> got;
+        std::istringstream lines(imported({log, ""}, false, &s));
+        std::string line;
+        while (std::getline(lines, line)) {
+            ++got[json::parse(line)["type"].get<std::string>()];
+        }
+        EXPECT_TRUE(s.crc_ok) << log;
+        EXPECT_FALSE(s.damage) << log;
+        for (const auto& [event, n] : counts) {
+            EXPECT_EQ(got[event], n) << log << " " << event;
+        }
+        // One imu line per accelerometer sample; one sweep line per angle.
+        const int acc = counts.count("estAcceleration") ? counts.at("estAcceleration")
+                                                        : counts.at("fixedFrequency");
+        const int angles =
+            counts.count("estSweepAngle") ? counts.at("estSweepAngle") : counts.at("lhAngle");
+        EXPECT_EQ(got["imu"], acc) << log;
+        EXPECT_EQ(got["sweep"], angles) << log;
+    }
+}
+
+TEST(RealFlights, EstimateReproducesItselfByteForByte) {
+    REQUIRE_DATA(kLog30.log);
+    const std::string a = estimated(kLog30);
+    EXPECT_GT(a.size(), 1000000u);
+    EXPECT_EQ(a, estimated(kLog30));
+}
+
+TEST(RealFlights, TheHostEkfFollowsTheVehiclesOwnEstimate) {
+    // log01 logs the on-board estimate (stateEstimate.x/y/z at 100 Hz) beside the sensors the
+    // on-board EKF took: the same filter on the ground must land on the same positions.
+    REQUIRE_DATA(kFlight01.log);
+    std::map<std::int64_t, std::array<double, 3>> ours;
+    std::istringstream e(estimated(kFlight01));
+    std::string line;
+    while (std::getline(e, line)) {
+        const auto j = json::parse(line);
+        if (j["type"] == "state") {
+            ours[j["t_us"].get<std::int64_t>()] = j["pos"].get<std::array<double, 3>>();
+        }
+    }
+    std::vector<double> diff;
+    std::istringstream full(imported(kFlight01, false));
+    std::int64_t first = -1;
+    while (std::getline(full, line)) {
+        const auto j = json::parse(line);
+        if (j["type"] != "fixedFrequency") {
+            continue;
+        }
+        const std::int64_t t = j["t_us"];
+        first = first < 0 ? t : first;
+        const auto it = ours.lower_bound(t);
+        if (t - first < 5000000 || it == ours.end()) {
+            continue;  // both filters converge in the first seconds, from different starts
+        }
+        const double dx = it->second[0] - j["stateEstimate.x"].get<double>();
+        const double dy = it->second[1] - j["stateEstimate.y"].get<double>();
+        const double dz = it->second[2] - j["stateEstimate.z"].get<double>();
+        diff.push_back(std::sqrt(dx * dx + dy * dy + dz * dz));
+    }
+    ASSERT_GT(diff.size(), 5000u);
+    std::sort(diff.begin(), diff.end());
+    // Measured: 6.8 mm median, 31 mm at the 99th percentile (docs/real-flights.md).
+    EXPECT_LT(diff[diff.size() / 2], 0.010);
+    EXPECT_LT(diff[diff.size() * 99 / 100], 0.050);
+}
+
+TEST(RealFlights, TheRealTotalOutagesOfLog30AreReportedAfterOnePointOneSeconds) {
+    // The data's own total outages (no sweep from any station while the IMU goes on), log
+    // time: 1.48 s from 41.17, 1.01 s from 59.44, 1.11 s from 60.55, 1.10 s from 69.79 and
+    // 2.65 s from 79.61 (docs/real-flights.md). Those over 1.1 s are outage faults 1.1 s
+    // after the last sweep, give or take one 50 ms evaluation period; 1.01 s is not.
+    REQUIRE_DATA(kLog30.log);
+    std::vector<double> sweep_starts;
+    for (const auto& j : of_kind(fault_starts(estimated(kLog30)), "scalar_freq")) {
+        if (j["channel"] == "sweep") {
+            sweep_starts.push_back(j["t_us"].get<double>() / 1e6);
+        }
+    }
+    ASSERT_EQ(sweep_starts.size(), 3u);
+    EXPECT_NEAR(sweep_starts[0], 41.17 + 1.1, 0.06);
+    EXPECT_NEAR(sweep_starts[1], 60.55 + 1.1, 0.06);
+    EXPECT_NEAR(sweep_starts[2], 79.61 + 1.1, 0.06);
+}
+
+TEST(RealFlights, NoOutageFaultWhereTheFlightHadPositions) {
+    REQUIRE_DATA(kJitter00.log);
+    for (const auto& f : {kLog19, kFlight01, kJitter00}) {
+        EXPECT_TRUE(of_kind(fault_starts(estimated(f)), "scalar_freq").empty()) << f.log;
+    }
+}
+
+TEST(RealFlights, ATwoSecondDropIsAnOutageFaultOnePointOneSecondsIn) {
+    REQUIRE_DATA(kLog19.log);
+    // Instants in flight (log time, s); at 80 s log19 is already 0.5 s into a natural gap.
+    const std::vector<std::pair<Flight, double>> drops{
+        {kLog19, 45.0},    {kLog19, 60.0},    {kLog19, 80.0}, {kFlight01, 25.0},
+        {kFlight01, 40.0}, {kFlight01, 55.0}, {kLog30, 50.0}, {kLog30, 66.0}};
+    for (const auto& [f, at] : drops) {
+        const auto start = static_cast<std::int64_t>(at * 1e6);
+        // Silence starts at the last sweep before the window (a natural gap may precede it).
+        std::int64_t last_sweep = 0;
+        std::istringstream sensors(imported(f, true));
+        std::string line;
+        while (std::getline(sensors, line)) {
+            const auto j = json::parse(line);
+            if (j["type"] == "sweep" && j["t_us"].get<std::int64_t>() < start) {
+                last_sweep = j["t_us"];
+            }
+        }
+        const auto outages =
+            of_kind(fault_starts(estimated(f, {{start, start + 2000000}})), "scalar_freq");
+        const auto it = std::find_if(outages.begin(), outages.end(), [&](const json& j) {
+            return j["channel"] == "sweep" && j["t_us"].get<std::int64_t>() >= start;
+        });
+        ASSERT_NE(it, outages.end()) << f.log << " at " << at;
+        EXPECT_NEAR(static_cast<double>((*it)["t_us"].get<std::int64_t>() - last_sweep) / 1e6, 1.1,
+                    0.05)
+            << f.log << " at " << at;
+    }
+}
+
+TEST(RealFlights, EightSigmaRSweepNoiseIsARunTestFaultWithinOneSecond) {
+    REQUIRE_DATA(kLog30.log);
+    for (const auto& [f, at] : {std::pair{kLog30, 50.0}, std::pair{kFlight01, 40.0}}) {
+        const auto from = static_cast<std::int64_t>(at * 1e6);
+        const auto faults =
+            of_kind(fault_starts(estimated(f, {}, SweepNoise{8.0, from, 1})), "run_test");
+        const auto it = std::find_if(faults.begin(), faults.end(), [&](const json& j) {
+            return j["channel"] == "sweep" && j["t_us"].get<std::int64_t>() >= from;
+        });
+        ASSERT_NE(it, faults.end()) << f.log;
+        EXPECT_LT((*it)["t_us"].get<double>() / 1e6 - at, 1.0) << f.log;
+    }
+}
+
+TEST(RealFlights, RunTestFalseAlarmsOnTheNominalFlightsWithTheDefaults) {
+    // The target is zero on every flight. log30 and the standing flight meet it; log19 and
+    // log01 do not yet (their fast stretches, docs/real-flights.md): held at the counts
+    // measured so that a change either way shows.
+    REQUIRE_DATA(kJitter00.log);
+    const std::vector<std::pair<Flight, std::size_t>> flights{
+        {kLog30, 0}, {kJitter00, 0}, {kLog19, 7}, {kFlight01, 1}};
+    for (const auto& [f, known] : flights) {
+        const auto n = of_kind(fault_starts(estimated(f)), "run_test").size();
+        EXPECT_LE(n, known) << f.log;
+        if (n < known) {
+            std::cout << f.log << ": " << n << " run-test false alarms, fewer than the " << known
+                      << " documented: update docs/real-flights.md and this test\n";
+        }
+    }
+}
+
+}  // namespace
+}  // namespace cfguard::svc
