@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <array>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iterator>
@@ -61,24 +63,31 @@ SensorPlan plan_of(const core::UsdEventType& ev) {
     return p;
 }
 
-/// A float-typed value printed as the float it was (shortest round trip), others exactly.
-void append_value(std::string& buf, double v, const core::UsdVariable& var) {
-    if (var.integral()) {
-        fmt::format_to(std::back_inserter(buf), "{}", static_cast<std::int64_t>(v));
-    } else if (!std::isfinite(v)) {
-        buf += "null";  // JSON has no NaN; the readers take null as NaN (docs/detect.md)
-    } else if (var.type == 'd') {
-        fmt::format_to(std::back_inserter(buf), "{}", v);
-    } else {
-        fmt::format_to(std::back_inserter(buf), "{}", static_cast<float>(v));
-    }
+/// Appends a number in its shortest round-trip form (std::to_chars: the import writes about
+/// eight bytes of text per byte of log, so this is its cost).
+template <typename T>
+void append_number(std::string& buf, T v) {
+    std::array<char, 32> tmp;
+    const auto r = std::to_chars(tmp.data(), tmp.data() + tmp.size(), v);
+    buf.append(tmp.data(), r.ptr);
 }
 
 void append_float(std::string& buf, double v) {
     if (std::isfinite(v)) {
-        fmt::format_to(std::back_inserter(buf), "{}", static_cast<float>(v));
+        append_number(buf, static_cast<float>(v));
     } else {
-        buf += "null";
+        buf += "null";  // JSON has no NaN; the readers take null as NaN (docs/detect.md)
+    }
+}
+
+/// A float-typed value printed as the float it was, a double as itself, integers exactly.
+void append_value(std::string& buf, double v, const core::UsdVariable& var) {
+    if (var.integral()) {
+        append_number(buf, static_cast<std::int64_t>(v));
+    } else if (var.type == 'd' && std::isfinite(v)) {
+        append_number(buf, v);
+    } else {
+        append_float(buf, v);
     }
 }
 
@@ -129,6 +138,7 @@ ImportSummary write_usd_log(core::UsdLog& log, std::string_view vehicle, bool se
     ImportSummary s;
     std::string buf;
     buf.reserve(kFlushBytes * 2);
+    const std::string vehicle_key = R"(,"vehicle":")" + std::string(vehicle) + "\"";
     // A gyro-only event (estGyroscope) pairs with the next acc-only one (estAcceleration): the
     // estimator logs them back to back from one IMU sample.
     std::optional<std::array<double, 3>> last_gyro;
@@ -138,8 +148,11 @@ ImportSummary write_usd_log(core::UsdLog& log, std::string_view vehicle, bool se
         const core::UsdEventType& ev = events[r.event];
         const SensorPlan& plan = plans[r.event];
         const auto head = [&](std::string_view quoted_type) {
-            fmt::format_to(std::back_inserter(buf), R"({{"type":{},"t_us":{},"vehicle":"{}")",
-                           quoted_type, r.t_us, vehicle);
+            buf += R"({"type":)";
+            buf += quoted_type;
+            buf += R"(,"t_us":)";
+            append_number(buf, r.t_us);
+            buf += vehicle_key;
         };
         if (!sensors_only) {
             head(keys[r.event].type);
@@ -171,10 +184,13 @@ ImportSummary write_usd_log(core::UsdLog& log, std::string_view vehicle, bool se
         }
         if (plan.has_sweep()) {
             head(R"("sweep")");
-            fmt::format_to(std::back_inserter(buf),
-                           R"(,"basestation":{},"sensor":{},"sweep":{},"angle":)",
-                           static_cast<int>(at(plan.sweep[1])), static_cast<int>(at(plan.sweep[0])),
-                           static_cast<int>(at(plan.sweep[2])));
+            buf += R"(,"basestation":)";
+            append_number(buf, static_cast<int>(at(plan.sweep[1])));
+            buf += R"(,"sensor":)";
+            append_number(buf, static_cast<int>(at(plan.sweep[0])));
+            buf += R"(,"sweep":)";
+            append_number(buf, static_cast<int>(at(plan.sweep[2])));
+            buf += R"(,"angle":)";
             append_float(buf, at(plan.sweep[3]));
             buf += "}\n";
             ++s.sweep_lines;

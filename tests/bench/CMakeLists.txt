@@ -32,6 +32,18 @@ if(CFGUARD_BUILD_SERVICES)
 endif()
 
 if(CFGUARD_BUILD_SERVICES)
+  add_executable(real_flights_bench real_flights_bench.cpp)
+  target_link_libraries(real_flights_bench PRIVATE cfguard::cli_estimate benchmark::benchmark
+                                                   cfguard::warnings cfguard::sanitize)
+  target_include_directories(real_flights_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+  target_compile_definitions(real_flights_bench PRIVATE CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  set_target_properties(real_flights_bench PROPERTIES
+                        RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_test(NAME bench.real_flights_smoke COMMAND real_flights_bench --benchmark_min_time=0.01)
+  set_tests_properties(bench.real_flights_smoke PROPERTIES LABELS bench TIMEOUT 120)
+endif()
+
+if(CFGUARD_BUILD_SERVICES)
   add_executable(override_latency_bench override_latency_bench.cpp)
   target_link_libraries(override_latency_bench PRIVATE cfguard::dds cfguard::warnings
                                                        cfguard::sanitize)

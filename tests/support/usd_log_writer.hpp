@@ -13,10 +13,9 @@ namespace cfguard::test {
 /// Writes a uSD log byte by byte as the firmware's usddeck.c lays it out (reference §12).
 class LogWriter {
 public:
-    explicit LogWriter(std::uint16_t version = 2, std::uint8_t magic = 0xBC) : version_(version) {
-        bytes_.push_back(magic);
-        u16(version);
-        u16(0);  // event type count, patched by type()
+    explicit LogWriter(std::uint16_t version = 2, std::uint8_t magic = 0xBC)
+        : version_(version), bytes_{magic, 0, 0, 0, 0} {
+        std::memcpy(&bytes_[1], &version, 2);  // the event type count is patched by type()
     }
     void type(std::uint16_t id, const std::string& name, const std::vector<std::string>& vars) {
         ++types_;
