@@ -317,7 +317,8 @@ int main(int argc, char** argv) {
     cfguard::svc::TuneCommandOptions tune;
     auto* tune_cmd = app.add_subcommand(
         "tune",
-        "Thresholds from nominal simulated flights: NIS percentiles per channel, and the sweep "
+        "Thresholds from nominal flights (simulated, recorded or JSON lines): NIS percentiles per "
+        "channel, and the sweep "
         "CUSUM drift and intercept with no false alarm that detect 4/6/8 sigma_R noise soonest, "
         "with their false-alarm run length and delays (docs/evaluation.md)");
     tune_cmd
@@ -334,6 +335,11 @@ int main(int argc, char** argv) {
         ->add_option("--recording", tune.recordings,
                      "A recording of nominal flights (cfguard-recorder), repeatable: each "
                      "vehicle's state and innovations count as one nominal flight")
+        ->check(CLI::ExistingFile);
+    tune_cmd
+        ->add_option("--input", tune.inputs,
+                     "Nominal flights as JSON lines of state and update (e.g. cfguard estimate on "
+                     "a real flight), repeatable: each vehicle counts as one nominal flight")
         ->check(CLI::ExistingFile);
     tune_cmd->add_option("--flights", tune.flights, "Nominal simulated flights (0: none)")
         ->capture_default_str()

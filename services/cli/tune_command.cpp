@@ -20,6 +20,72 @@
 namespace cfguard::svc {
 namespace {
 
+/// Nominal streams, one per vehicle, from decoded input lines (state, update, fault).
+class NominalCollector {
+public:
+    explicit NominalCollector(std::string source) : source_(std::move(source)) {}
+
+    void add(const InputRecord& r) {
+        using Type = InputRecord::Type;
+        auto& s = streams_[r.vehicle];
+        s.source = source_ + " " + r.vehicle;
+        if (r.type == Type::kFault) {
+            faults_ += r.active ? 1 : 0;
+        } else if (r.type == Type::kState) {
+            const bool flying = r.flying.value_or(false);
+            s.samples.emplace_back(evaluate::NominalStream::State{r.t_us, r.vel, r.pos, flying});
+            // Time flown: gaps between flying states, each at most 0.1 s (link losses are not
+            // flight time the detectors saw).
+            auto it = last_flying_us_.find(r.vehicle);
+            if (flying && it != last_flying_us_.end()) {
+                s.duration_s +=
+                    static_cast<double>(std::min<std::int64_t>(r.t_us - it->second, 100000)) / 1e6;
+            }
+            if (flying) {
+                last_flying_us_[r.vehicle] = r.t_us;
+            } else {
+                last_flying_us_.erase(r.vehicle);
+            }
+        } else if (r.type == Type::kUpdate) {
+            s.samples.emplace_back(
+                evaluate::NominalStream::Update{r.t_us, r.name, r.innovation, r.variance, r.nis});
+        }
+    }
+    /// Moves the streams out; warns when the input held live fault starts.
+    void finish(std::vector<evaluate::NominalStream>& out, std::ostream& err) {
+        if (faults_ > 0) {
+            err << "cfguard tune: warning: " << source_ << " holds " << faults_
+                << " fault starts decided live: is it a nominal flight?\n";
+        }
+        for (auto& [vehicle, s] : streams_) {
+            out.push_back(std::move(s));
+        }
+        streams_.clear();
+    }
+
+private:
+    std::string source_;
+    std::map<std::string, evaluate::NominalStream> streams_;
+    std::map<std::string, std::int64_t> last_flying_us_;
+    std::uint64_t faults_ = 0;
+};
+
+/// One nominal stream per vehicle of a JSON-lines file (cfguard estimate's output, an export);
+/// false (and why) when it cannot be read.
+bool nominal_from_jsonl(const std::string& path, std::vector<evaluate::NominalStream>& out,
+                        std::ostream& err) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+        err << "cfguard tune: cannot read " << path << "\n";
+        return false;
+    }
+    NominalCollector collect(path);
+    RunSummary summary;
+    for_each_record(in, err, "tune", summary, [&](const InputRecord& r) { collect.add(r); });
+    collect.finish(out, err);
+    return true;
+}
+
 #ifdef CFGUARD_HAVE_DDS
 /// One nominal stream per vehicle of a recording; false (and why) when it cannot be read.
 bool nominal_from_recording(const std::string& path, std::vector<evaluate::NominalStream>& out,
@@ -30,52 +96,17 @@ bool nominal_from_recording(const std::string& path, std::vector<evaluate::Nomin
         return false;
     }
     const auto& reader = *std::get<std::unique_ptr<recorder::RecordingReader>>(opened);
-    std::map<std::string, evaluate::NominalStream> streams;
-    std::map<std::string, std::int64_t> last_flying_us;
-    std::uint64_t faults = 0;
+    NominalCollector collect(path);
     RecordingInputStats stats;
     using Type = InputRecord::Type;
     const auto error = for_each_input(
         reader, "", {Type::kState, Type::kUpdate, Type::kFault},
-        [&](const InputRecord& r) {
-            auto& s = streams[r.vehicle];
-            s.source = path + " " + r.vehicle;
-            if (r.type == Type::kFault) {
-                faults += r.active ? 1 : 0;
-            } else if (r.type == Type::kState) {
-                const bool flying = r.flying.value_or(false);
-                s.samples.emplace_back(
-                    evaluate::NominalStream::State{r.t_us, r.vel, r.pos, flying});
-                // Time flown: gaps between flying states, each at most 0.1 s (link losses are
-                // not flight time the detectors saw).
-                auto it = last_flying_us.find(r.vehicle);
-                if (flying && it != last_flying_us.end()) {
-                    s.duration_s +=
-                        static_cast<double>(std::min<std::int64_t>(r.t_us - it->second, 100000)) /
-                        1e6;
-                }
-                if (flying) {
-                    last_flying_us[r.vehicle] = r.t_us;
-                } else {
-                    last_flying_us.erase(r.vehicle);
-                }
-            } else {
-                s.samples.emplace_back(evaluate::NominalStream::Update{r.t_us, r.name, r.innovation,
-                                                                       r.variance, r.nis});
-            }
-        },
-        stats);
+        [&](const InputRecord& r) { collect.add(r); }, stats);
     if (error) {
         err << "cfguard tune: " << path << ": " << *error << "\n";
         return false;
     }
-    if (faults > 0) {
-        err << "cfguard tune: warning: " << path << " holds " << faults
-            << " fault starts decided live: is it a nominal flight?\n";
-    }
-    for (auto& [vehicle, s] : streams) {
-        out.push_back(std::move(s));
-    }
+    collect.finish(out, err);
     return true;
 }
 #endif
@@ -126,8 +157,13 @@ int run_tune(const TuneCommandOptions& o, std::ostream& out, std::ostream& err) 
         return 2;
 #endif
     }
+    for (const auto& path : o.inputs) {
+        if (!nominal_from_jsonl(path, nominal, err)) {
+            return 1;
+        }
+    }
     if (o.flights == 0 && nominal.empty()) {
-        err << "cfguard tune: nothing to tune on: no recording and --flights 0\n";
+        err << "cfguard tune: nothing to tune on: no recording or input and --flights 0\n";
         return 2;
     }
     for (int i = 0; i < o.flights; ++i) {
@@ -180,9 +216,15 @@ int run_tune(const TuneCommandOptions& o, std::ostream& out, std::ostream& err) 
     }
     if (!r.target_shown) {
         out << "note: " << r.nominal_s << " s of nominal flight cannot show an ARL0 of "
-            << o.target_arl0_s << " s; fly --flights "
-            << static_cast<int>(std::ceil(o.target_arl0_s / std::max(r.nominal_s / o.flights, 1.0)))
-            << " or more\n";
+            << o.target_arl0_s << " s; ";
+        if (o.flights > 0) {
+            out << "fly --flights "
+                << static_cast<int>(
+                       std::ceil(o.target_arl0_s / std::max(r.nominal_s / o.flights, 1.0)))
+                << " or more\n";
+        } else {
+            out << "give more nominal flights\n";
+        }
     }
     bool ok = true;
     if (!o.fragment_path.empty()) {
