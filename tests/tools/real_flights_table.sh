@@ -1,0 +1,109 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# The figures of docs/real-flights.md from the shared real flights:
+#   tests/tools/real_flights_table.sh BIN_DIR [DATA_DIR]
+# BIN_DIR holds cfguard; DATA_DIR defaults to $CFGUARD_REAL_FLIGHTS or ../shared/data/real-flights
+# beside the source tree. Prints, per flight: the sweep and heading NIS, the run-test and outage
+# faults of the defaults, and then the detection delays of 4, 6 and 8 sigma_R sweep noise added
+# from several instants, and of 2 s total outages put in with --drop.
+set -euo pipefail
+
+bin=${1:?usage: real_flights_table.sh BIN_DIR [DATA_DIR]}
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+data=${2:-${CFGUARD_REAL_FLIGHTS:-$root/../shared/data/real-flights}}
+[ -d "$data" ] || { echo "real_flights_table.sh: no data in $data" >&2; exit 2; }
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+# name  log  geometry  noise/drop instants [s of log time, in flight]
+flights=(
+    "log19 fw-kalman-core/log19 fw-kalman-core/geometry.yaml 42,47,55,65,80"
+    "log30 fw-kalman-core/log30 fw-kalman-core/geometry.yaml 35,45,50,66,75"
+    "flight01 positioning-dataset/lh2_kalman_flight/log01 positioning-dataset/lh2_kalman_flight/system-config.yaml 25,32,40,48,55"
+    "jitter00 positioning-dataset/lh2_kalman_jitter/log00 positioning-dataset/lh2_kalman_jitter/system-config.yaml -"
+)
+
+# EVENTS KIND CHANNEL FROM_S [SENSORS]: seconds to the first such fault start at or after FROM_S,
+# counted from FROM_S or, with SENSORS, from the last sweep before it; "active" when a fault of
+# that kind was already active then (a false alarm), "-" when none came.
+first_fault() {
+    python3 - "$@" <<'PY'
+import json, sys
+path, kind, channel, start = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4])
+origin = start
+if len(sys.argv) > 5:
+    for line in open(sys.argv[5]):
+        j = json.loads(line)
+        if j["type"] == "sweep" and j["t_us"] / 1e6 < start:
+            origin = j["t_us"] / 1e6
+active = False
+for line in open(path):
+    j = json.loads(line)
+    if j.get("event") != "fault" or j.get("kind") != kind or j.get("channel") != channel:
+        continue
+    if j["t_us"] / 1e6 < start:
+        active = j["active"]
+    elif j["active"]:
+        print("active" if active else f"{j['t_us'] / 1e6 - origin:.3f}")
+        break
+else:
+    print("active" if active else "-")
+PY
+}
+
+echo "| flight | channel | updates | NIS mean | p50 | p90 | p99 | > 6.63 | run-test faults | outage faults |"
+echo "|---|---|---|---|---|---|---|---|---|---|"
+for f in "${flights[@]}"; do
+    read -r name log geo _ <<<"$f"
+    "$bin/cfguard" import usdlog "$data/$log" --vehicle "$name" --sensors-only \
+        --output "$tmp/$name.sensors" 2>/dev/null
+    "$bin/cfguard" estimate --input "$tmp/$name.sensors" --geometry "$data/$geo" \
+        --output "$tmp/$name.est" 2>/dev/null
+    "$bin/cfguard" detect --input "$tmp/$name.est" --output "$tmp/$name.events" 2>/dev/null
+    python3 - "$tmp/$name.est" "$tmp/$name.events" "$name" <<'PY'
+import json, sys
+est, events, name = sys.argv[1:]
+nis = {"sweep": [], "heading": []}
+for line in open(est):
+    j = json.loads(line)
+    if j["type"] == "update":
+        nis[j["channel"]].append(j["innovation"] ** 2 / j["variance"])
+faults = {}
+for line in open(events):
+    j = json.loads(line)
+    if j.get("event") == "fault" and j.get("active"):
+        key = (j["kind"], j["channel"])
+        faults[key] = faults.get(key, 0) + 1
+for ch, v in nis.items():
+    v.sort()
+    n = len(v)
+    q = lambda p: v[min(n - 1, int(p * n))]
+    above = 100.0 * sum(x > 6.63 for x in v) / n
+    rt = faults.get(("run_test", ch), 0)
+    out = faults.get(("scalar_freq", ch), 0)
+    print(f"| {name} | {ch} | {n} | {sum(v) / n:.2f} | {q(.5):.3f} | {q(.9):.2f} | {q(.99):.1f} "
+          f"| {above:.1f} % | {rt} | {out} |")
+PY
+done
+
+echo
+echo "| flight | from [s] | 4 sigma_R [s] | 6 sigma_R [s] | 8 sigma_R [s] | 2 s drop: outage fault after the last sweep [s] |"
+echo "|---|---|---|---|---|---|"
+for f in "${flights[@]}"; do
+    read -r name log geo instants <<<"$f"
+    [ "$instants" = "-" ] && continue
+    for at in ${instants//,/ }; do
+        row="| $name | $at |"
+        for k in 4 6 8; do
+            "$bin/cfguard" estimate --input "$tmp/$name.sensors" --geometry "$data/$geo" \
+                --sweep-noise "$k:$at" 2>/dev/null |
+                "$bin/cfguard" detect --output "$tmp/noise.events" 2>/dev/null
+            row+=" $(first_fault "$tmp/noise.events" run_test sweep "$at") |"
+        done
+        "$bin/cfguard" estimate --input "$tmp/$name.sensors" --geometry "$data/$geo" \
+            --drop "$at:$(python3 -c "print($at + 2)")" 2>/dev/null |
+            "$bin/cfguard" detect --output "$tmp/drop.events" 2>/dev/null
+        row+=" $(first_fault "$tmp/drop.events" scalar_freq sweep "$at" "$tmp/$name.sensors") |"
+        echo "$row"
+    done
+done
