@@ -36,16 +36,45 @@ void append_vec(std::string& buf, const Eigen::Vector3d& v) {
     fmt::format_to(std::back_inserter(buf), "[{:.6g},{:.6g},{:.6g}]", v.x(), v.y(), v.z());
 }
 
-void write_state(std::string& buf, const std::string& vehicle, const core::EstimateState& s) {
+void write_state(std::string& buf, const std::string& vehicle, const core::EstimateState& s,
+                 const std::optional<std::array<double, 2>>& corrected_xy) {
     fmt::format_to(std::back_inserter(buf), R"({{"t_us":{},"vehicle":"{}","type":"state","pos":)",
                    s.t_us, vehicle);
     append_vec(buf, s.pos_m);
     buf += ",\"vel\":";
     append_vec(buf, s.vel_mps);
+    if (corrected_xy) {
+        fmt::format_to(std::back_inserter(buf), R"(,"vel_corrected":[{:.6g},{:.6g}])",
+                       (*corrected_xy)[0], (*corrected_xy)[1]);
+    }
     buf += ",\"rpy\":";
     append_vec(buf, s.rpy_deg);
     buf += s.flying ? ",\"flying\":true}\n" : ",\"flying\":false}\n";
 }
+
+/// One vehicle's estimator and, with --drag-observer, the observer fed from it as the
+/// gateway feeds its own: the accelerometer, a position per accepted sweep, the estimate.
+struct VehicleEstimate {
+    core::HostEstimator estimator;
+    std::optional<core::DragVelocityObserver> drag;
+
+    /// Feeds the observer a state; the corrected x-y velocity, once its fit is trusted.
+    std::optional<std::array<double, 2>> observe(const core::EstimateState& s) {
+        if (!drag) {
+            return std::nullopt;
+        }
+        // The observer takes ZYX angles; the state holds them as the firmware logs them, pitch
+        // negated (core::logged_euler_deg).
+        drag->on_state(
+            s.t_us, {s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z()},
+            {s.rpy_deg.x() * kDegToRad, -s.rpy_deg.y() * kDegToRad, s.rpy_deg.z() * kDegToRad});
+        const auto error = drag->estimate_error_xy();
+        if (!error) {
+            return std::nullopt;
+        }
+        return std::array<double, 2>{s.vel_mps.x() - (*error)[0], s.vel_mps.y() - (*error)[1]};
+    }
+};
 
 void write_update(std::string& buf, const std::string& vehicle, const core::EstimateUpdate& u) {
     if (u.channel == core::EstimateUpdate::Channel::kHeading) {
@@ -106,31 +135,35 @@ std::optional<SweepNoise> parse_noise(const std::string& text, std::uint64_t see
     return SweepNoise{*k, to_us(*from), seed};
 }
 
-EstimateCounts estimate_stream(const core::HostEstimatorConfig& config,
-                               const core::HostEstimator::Stations& stations,
-                               const std::vector<TimeWindow>& drop,
-                               const std::optional<SweepNoise>& noise, std::istream& in,
-                               std::ostream& out, std::ostream& err, RunSummary& summary,
+EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std::ostream& out,
+                               std::ostream& err, RunSummary& summary,
                                const std::function<void(std::uint64_t)>& on_progress) {
     EstimateCounts c;
-    std::map<std::string, core::HostEstimator, std::less<>> vehicles;
+    std::map<std::string, VehicleEstimate, std::less<>> vehicles;
     core::EstimateOutput produced;
     std::string buf;
-    std::mt19937_64 rng(noise ? noise->seed : 1);
+    std::mt19937_64 rng(setup.noise ? setup.noise->seed : 1);
     std::normal_distribution<double> unit(0.0, 1.0);
-    const auto estimator_of = [&](const std::string& vehicle) -> core::HostEstimator& {
-        auto it = vehicles.find(vehicle);
+    const auto vehicle_of = [&](const std::string& name) -> VehicleEstimate& {
+        auto it = vehicles.find(name);
         if (it == vehicles.end()) {
-            it = vehicles.emplace(vehicle, core::HostEstimator(config, stations)).first;
+            VehicleEstimate v{core::HostEstimator(setup.config, setup.stations), std::nullopt};
+            if (setup.drag) {
+                v.drag.emplace(*setup.drag);
+            }
+            it = vehicles.emplace(name, std::move(v)).first;
         }
         return it->second;
     };
-    const auto write_out = [&](const std::string& vehicle) {
+    const auto write_out = [&](const std::string& name, VehicleEstimate& v) {
         for (const auto& s : produced.states) {
-            write_state(buf, vehicle, s);
+            write_state(buf, name, s, v.observe(s));
         }
         for (const auto& u : produced.updates) {
-            write_update(buf, vehicle, u);
+            write_update(buf, name, u);
+            if (v.drag && u.channel == core::EstimateUpdate::Channel::kSweep) {
+                v.drag->on_position_update(u.t_us);
+            }
         }
         c.states += produced.states.size();
         c.updates += produced.updates.size();
@@ -141,24 +174,28 @@ EstimateCounts estimate_stream(const core::HostEstimatorConfig& config,
         [&](const InputRecord& r) {
             if (r.type == InputRecord::Type::kImu) {
                 ++c.imu;
-                auto& est = estimator_of(r.vehicle);
-                est.imu(r.t_us, Eigen::Vector3d(r.acc[0], r.acc[1], r.acc[2]),
-                        Eigen::Vector3d(r.gyro[0], r.gyro[1], r.gyro[2]) * kDegToRad, produced);
-                write_out(r.vehicle);
+                auto& v = vehicle_of(r.vehicle);
+                v.estimator.imu(r.t_us, Eigen::Vector3d(r.acc[0], r.acc[1], r.acc[2]),
+                                Eigen::Vector3d(r.gyro[0], r.gyro[1], r.gyro[2]) * kDegToRad,
+                                produced);
+                write_out(r.vehicle, v);
+                if (v.drag) {
+                    v.drag->on_accelerometer(r.t_us, r.acc);
+                }
             } else if (r.type == InputRecord::Type::kSweep) {
                 ++c.sweeps;
-                if (inside(drop, r.t_us)) {
+                if (inside(setup.drop, r.t_us)) {
                     ++c.dropped;
                     return;
                 }
                 double angle = r.value;
-                if (noise && r.t_us >= noise->from_us) {
-                    angle += noise->k * config.sweep_std_rad * unit(rng);
+                if (setup.noise && r.t_us >= setup.noise->from_us) {
+                    angle += setup.noise->k * setup.config.sweep_std_rad * unit(rng);
                     ++c.noised;
                 }
-                estimator_of(r.vehicle).sweep(r.t_us, r.basestation, r.sensor, r.sweep, angle,
-                                              produced);
-                write_out(r.vehicle);
+                auto& v = vehicle_of(r.vehicle);
+                v.estimator.sweep(r.t_us, r.basestation, r.sensor, r.sweep, angle, produced);
+                write_out(r.vehicle, v);
             } else {
                 ++summary.ignored;
             }
@@ -171,9 +208,14 @@ EstimateCounts estimate_stream(const core::HostEstimatorConfig& config,
     out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
     summary.written = c.states + c.updates;
     c.vehicles = vehicles.size();
-    for (const auto& [name, est] : vehicles) {
+    for (const auto& [name, v] : vehicles) {
         for (std::size_t i = 0; i < c.rejected.size(); ++i) {
-            c.rejected[i] += est.rejected(static_cast<core::EstimateReject>(i));
+            c.rejected[i] += v.estimator.rejected(static_cast<core::EstimateReject>(i));
+        }
+        if (v.drag) {
+            if (const auto fit = v.drag->calibration()) {
+                c.drag_fits.emplace_back(name, *fit);
+            }
         }
     }
     return c;
@@ -209,9 +251,14 @@ int run_estimate(const EstimateOptions& options, std::ostream& err) {
     }
     RunSummary summary;
     const auto progress = io.progress(kCommand, options.progress, err);
-    const EstimateCounts c = estimate_stream(
-        core::HostEstimatorConfig{}, std::get<core::HostEstimator::Stations>(geometry), drop, noise,
-        io.in(), io.out(), err, summary, progress);
+    EstimateSetup setup;
+    setup.stations = std::get<core::HostEstimator::Stations>(geometry);
+    setup.drop = std::move(drop);
+    setup.noise = noise;
+    if (options.drag_observer) {
+        setup.drag = core::DragObserverConfig{};
+    }
+    const EstimateCounts c = estimate_stream(setup, io.in(), io.out(), err, summary, progress);
     if (progress) {
         err << '\n';
     }
@@ -234,6 +281,18 @@ int run_estimate(const EstimateOptions& options, std::ostream& err) {
         << " sweeps (" << c.dropped << " dropped by --drop, " << c.noised << " with noise added), "
         << c.vehicles << " vehicles; not taken: " << (reasons.empty() ? "none" : reasons) << "; "
         << c.states << " states and " << c.updates << " updates written\n";
+    for (const auto& [name, fit] : c.drag_fits) {
+        err << "cfguard " << kCommand << ": " << name
+            << fmt::format(
+                   ": drag fit x {:.3f} 1/s (bias {:.3f} m/s^2), y {:.3f} 1/s (bias {:.3f}), "
+                   "{:.0f} samples\n",
+                   fit.axes[0].drag_per_s, fit.axes[0].bias_mps2, fit.axes[1].drag_per_s,
+                   fit.axes[1].bias_mps2, fit.samples);
+    }
+    if (options.drag_observer && c.drag_fits.size() < c.vehicles) {
+        err << "cfguard " << kCommand << ": " << (c.vehicles - c.drag_fits.size())
+            << " vehicles without a trusted drag fit (too little motion, or an implausible drag)\n";
+    }
     return 0;
 }
 

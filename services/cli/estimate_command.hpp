@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "cfguard/core/drag_observer.hpp"
 #include "cfguard/core/host_estimator.hpp"
 #include "command_io.hpp"
 
@@ -31,6 +32,19 @@ struct EstimateOptions : CommandOptions {
     std::vector<std::string> drop;  // "START:END" [s of vehicle time]
     std::string noise;              // "K:FROM" [sigma_R, s of vehicle time]
     std::uint64_t seed = 1;
+    bool drag_observer = false;
+};
+
+/// What one estimate run does to its input.
+struct EstimateSetup {
+    core::HostEstimatorConfig config;
+    core::HostEstimator::Stations stations;
+    std::vector<TimeWindow> drop;
+    std::optional<SweepNoise> noise;
+    /// The drag velocity observer of docs/arbiter.md beside each estimator: state lines then
+    /// carry `vel_corrected`, the x-y velocity with the observer's estimate error taken off
+    /// (equal to `vel` while positions flow), once its fit is trusted.
+    std::optional<core::DragObserverConfig> drag;
 };
 
 /// "START:END" in seconds into a window; nullopt (and `error`) when malformed or END <= START.
@@ -49,15 +63,14 @@ struct EstimateCounts {
     std::uint64_t updates = 0;
     std::array<std::uint64_t, core::kEstimateRejectNames.size()> rejected{};
     std::size_t vehicles = 0;
+    /// Per vehicle, the drag observer's fit at the end (when --drag-observer and trusted).
+    std::vector<std::pair<std::string, core::DragVelocityObserver::Calibration>> drag_fits;
 };
 
 /// Runs one host estimator per vehicle over imu and sweep lines (other types are counted as
 /// ignored), writing state lines at the prediction rate and an update line per accepted sweep.
-EstimateCounts estimate_stream(const core::HostEstimatorConfig& config,
-                               const core::HostEstimator::Stations& stations,
-                               const std::vector<TimeWindow>& drop,
-                               const std::optional<SweepNoise>& noise, std::istream& in,
-                               std::ostream& out, std::ostream& err, RunSummary& summary,
+EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std::ostream& out,
+                               std::ostream& err, RunSummary& summary,
                                const std::function<void(std::uint64_t)>& on_progress = {});
 
 /// `cfguard estimate`: 0 done, 1 input or output unreadable/unwritable, 2 bad geometry or

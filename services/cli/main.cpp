@@ -140,6 +140,9 @@ int main(int argc, char** argv) {
                              "FROM seconds of vehicle time on (thesis 5.1)");
     estimate_cmd->add_option("--seed", estimate.seed, "Seed of the added noise")
         ->capture_default_str();
+    estimate_cmd->add_flag("--drag-observer", estimate.drag_observer,
+                           "Run the drag velocity observer (docs/arbiter.md) beside the EKF: state "
+                           "lines get vel_corrected, the x-y velocity it corrects to");
     estimate_cmd->add_flag("!--no-progress", estimate.progress, "No progress on a terminal");
 
     cfguard::svc::UpOptions up;

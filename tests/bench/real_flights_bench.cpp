@@ -117,12 +117,14 @@ void estimate_bench(benchmark::State& state, const std::vector<std::uint8_t>& da
         const auto last = text.rfind("\"t_us\":");
         flight_s = (std::stod(text.substr(last + 7)) - std::stod(text.substr(first + 7))) / 1e6;
     }
+    svc::EstimateSetup setup;
+    setup.stations = stations;
     for (auto _ : state) {
         std::istringstream in(text);
         std::ostringstream out;
         std::ostringstream err;
         svc::RunSummary summary;
-        const auto c = svc::estimate_stream({}, stations, {}, std::nullopt, in, out, err, summary);
+        const auto c = svc::estimate_stream(setup, in, out, err, summary);
         benchmark::DoNotOptimize(c.states);
     }
     state.counters["x_real_time"] = benchmark::Counter(

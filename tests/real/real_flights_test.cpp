@@ -74,17 +74,24 @@ std::string imported(const Flight& f, bool sensors_only, ImportSummary* summary 
     return out.str();
 }
 
-/// `cfguard estimate --geometry ... [--drop ...] [--sweep-noise ...]` on the imported sensors.
+/// `cfguard estimate --geometry ... [--drop ...] [--sweep-noise ...] [--drag-observer]` on the
+/// imported sensors.
 std::string estimated(const Flight& f, const std::vector<TimeWindow>& drop = {},
-                      const std::optional<SweepNoise>& noise = std::nullopt) {
+                      const std::optional<SweepNoise>& noise = std::nullopt, bool drag = false) {
     const auto g = load_geometry((data_dir() / f.geometry).string());
     EXPECT_TRUE(std::holds_alternative<core::HostEstimator::Stations>(g));
+    EstimateSetup setup;
+    setup.stations = std::get<core::HostEstimator::Stations>(g);
+    setup.drop = drop;
+    setup.noise = noise;
+    if (drag) {
+        setup.drag = core::DragObserverConfig{};
+    }
     std::istringstream in(imported(f, true));
     std::ostringstream out;
     std::ostringstream err;
     RunSummary summary;
-    estimate_stream({}, std::get<core::HostEstimator::Stations>(g), drop, noise, in, out, err,
-                    summary);
+    estimate_stream(setup, in, out, err, summary);
     return out.str();
 }
 
@@ -277,6 +284,67 @@ TEST(RealFlights, EightSigmaRSweepNoiseIsARunTestFaultWithinOneSecond) {
         ASSERT_NE(it, faults.end()) << f.log;
         EXPECT_LT((*it)["t_us"].get<double>() / 1e6 - at, 1.0) << f.log;
     }
+}
+
+/// Per state time: the world x-y velocity, and the observer's corrected one where it had one.
+struct Velocities {
+    std::map<std::int64_t, std::array<double, 2>> vel;
+    std::map<std::int64_t, std::array<double, 2>> corrected;
+};
+Velocities velocities_of(const std::string& telemetry) {
+    Velocities v;
+    std::istringstream in(telemetry);
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto j = json::parse(line);
+        if (j["type"] != "state") {
+            continue;
+        }
+        const std::int64_t t = j["t_us"];
+        v.vel[t] = {j["vel"][0].get<double>(), j["vel"][1].get<double>()};
+        if (j.contains("vel_corrected")) {
+            v.corrected[t] = j["vel_corrected"].get<std::array<double, 2>>();
+        }
+    }
+    return v;
+}
+
+TEST(RealFlights, TheDragObserverKeepsTheVelocityCloserThanDeadReckoningInADrop) {
+    // docs/arbiter.md's claim on real vehicles: fitted while positions flow, the accelerometer's
+    // rotor drag tells the velocity when they stop. The reference is the same flight's estimate
+    // with every position (a few cm/s off at most while 250-480 angles/s flow); 3 s drops at
+    // instants in flight, compared 2 s in. log19 is left out: its fit is not trusted before
+    // ~75 s (docs/real-flights.md).
+    REQUIRE_DATA(kLog30.log);
+    const std::vector<std::pair<Flight, std::vector<double>>> drops{
+        {kLog30, {35.0, 45.0, 50.0, 55.0, 66.0, 75.0}},
+        {kFlight01, {25.0, 32.0, 40.0, 48.0, 55.0}}};
+    double sum_uncorrected = 0.0;
+    double sum_corrected = 0.0;
+    int closer = 0;
+    int n = 0;
+    for (const auto& [f, instants] : drops) {
+        const Velocities ref = velocities_of(estimated(f, {}, std::nullopt, true));
+        for (const double at : instants) {
+            const auto start = static_cast<std::int64_t>(at * 1e6);
+            const Velocities d =
+                velocities_of(estimated(f, {{start, start + 3000000}}, std::nullopt, true));
+            const auto it = d.vel.lower_bound(start + 2000000);
+            ASSERT_NE(it, d.vel.end());
+            const auto c = d.corrected.find(it->first);
+            ASSERT_NE(c, d.corrected.end()) << f.log << " at " << at << ": no trusted fit";
+            const auto& r = ref.vel.at(it->first);
+            const double uncorrected = std::hypot(it->second[0] - r[0], it->second[1] - r[1]);
+            const double corrected = std::hypot(c->second[0] - r[0], c->second[1] - r[1]);
+            sum_uncorrected += uncorrected;
+            sum_corrected += corrected;
+            closer += corrected < uncorrected ? 1 : 0;
+            ++n;
+        }
+    }
+    // Measured: 0.49 m/s uncorrected, 0.18 m/s corrected on average; closer in 9 of 11.
+    EXPECT_LT(sum_corrected / n, 0.6 * sum_uncorrected / n);
+    EXPECT_GE(closer, 8);
 }
 
 TEST(RealFlights, RunTestFalseAlarmsOnTheNominalFlightsWithTheDefaults) {

@@ -107,3 +107,49 @@ for f in "${flights[@]}"; do
         echo "$row"
     done
 done
+
+echo
+echo "| flight | drop [s] | drag fit x / y at the log's end | 1.1 s: dead reckoning / corrected [m/s] | 2 s | 3 s | RMS over the drop |"
+echo "|---|---|---|---|---|---|---|"
+for f in "${flights[@]}"; do
+    read -r name log geo instants <<<"$f"
+    [ "$instants" = "-" ] && continue
+    "$bin/cfguard" estimate --input "$tmp/$name.sensors" --geometry "$data/$geo" \
+        --drag-observer --output "$tmp/$name.ref" 2>/dev/null
+    for at in ${instants//,/ }; do
+        "$bin/cfguard" estimate --input "$tmp/$name.sensors" --geometry "$data/$geo" \
+            --drag-observer --drop "$at:$(python3 -c "print($at + 3)")" \
+            --output "$tmp/drag.est" 2>"$tmp/drag.err"
+        # The reference: the same flight's estimate with every position.
+        python3 - "$tmp/$name.ref" "$tmp/drag.est" "$name" "$at" "$tmp/drag.err" <<'PY'
+import json, math, re, sys
+ref_path, est_path, name, at, log = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4]), sys.argv[5]
+def states(path):
+    out = {}
+    for line in open(path):
+        j = json.loads(line)
+        if j["type"] == "state":
+            out[j["t_us"]] = j
+    return out
+ref, est = states(ref_path), states(est_path)
+fit = re.search(r"drag fit x ([0-9.]+) 1/s .*, y ([0-9.]+) 1/s", open(log).read())
+fit = f"{float(fit.group(1)):.2f} / {float(fit.group(2)):.2f} 1/s" if fit else "none"
+def err(t, key):
+    s, r = est[t], ref[t]["vel"]
+    v = s.get(key)
+    return math.hypot(v[0] - r[0], v[1] - r[1]) if v else None
+def cell(a, b):
+    return f"{a:.2f} / {b:.2f}" if a is not None and b is not None else (f"{a:.2f} / -" if a is not None else "-")
+times = sorted(t for t in est if at * 1e6 <= t < (at + 3) * 1e6)
+row = f"| {name} | {at:g}-{at + 3:g} | {fit} |"
+for k in (1.1, 2.0, 3.0):
+    t = min(times, key=lambda x: abs(x - (at + k) * 1e6))
+    row += f" {cell(err(t, 'vel'), err(t, 'vel_corrected'))} |"
+u = [err(t, "vel") for t in times]
+c = [err(t, "vel_corrected") for t in times]
+rms = lambda v: math.sqrt(sum(x * x for x in v) / len(v))
+row += f" {cell(rms(u), rms(c) if all(x is not None for x in c) else None)} |"
+print(row)
+PY
+    done
+done

@@ -138,8 +138,11 @@ TEST(EstimateStream, DropWindowsRemoveTheSweepsInsideAndNoiseStartsWhereAsked) {
     std::ostringstream out;
     std::ostringstream err;
     RunSummary summary;
-    const EstimateCounts c = estimate_stream({}, s, {{1000000, 1500000}},
-                                             SweepNoise{8.0, 2000000, 3}, in, out, err, summary);
+    EstimateSetup setup;
+    setup.stations = s;
+    setup.drop = {{1000000, 1500000}};
+    setup.noise = SweepNoise{8.0, 2000000, 3};
+    const EstimateCounts c = estimate_stream(setup, in, out, err, summary);
     EXPECT_EQ(c.sweeps, 300u * 8u);
     EXPECT_EQ(c.dropped, 50u * 8u);  // 1.0 <= t < 1.5 s
     EXPECT_EQ(c.noised, 100u * 8u);  // t >= 2 s
