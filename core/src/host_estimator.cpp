@@ -19,18 +19,23 @@ HostEstimator::HostEstimator(const HostEstimatorConfig& config, const Stations& 
     }
 }
 
-bool HostEstimator::advance(std::int64_t t_us, std::vector<EstimateState>& states) {
+void HostEstimator::advance(std::int64_t t_us, std::vector<EstimateState>& states) {
+    if (started_ && (t_us < now_us_ - config_.max_late_us || t_us > now_us_ + config_.max_gap_us)) {
+        const auto accepted = accepted_;
+        const auto rejected = rejected_;
+        const auto restarts = restarts_ + 1;
+        *this = HostEstimator(config_, stations_);
+        accepted_ = accepted;
+        rejected_ = rejected;
+        restarts_ = restarts;
+    }
     if (!started_) {
         started_ = true;
         now_us_ = t_us;
         last_predict_us_ = t_us;
         next_predict_us_ = t_us + config_.predict_period_us;
         outlier_.reset(t_us / 1000);
-        return true;
-    }
-    if (t_us < now_us_ - config_.max_late_us) {
-        reject(EstimateReject::kLate);
-        return false;
+        return;
     }
     now_us_ = std::max(now_us_, t_us);
     while (next_predict_us_ <= now_us_) {
@@ -47,7 +52,6 @@ bool HostEstimator::advance(std::int64_t t_us, std::vector<EstimateState>& state
         states.push_back(snapshot(next_predict_us_));
         next_predict_us_ += config_.predict_period_us;
     }
-    return true;
 }
 
 EstimateState HostEstimator::snapshot(std::int64_t t_us) {
@@ -79,9 +83,7 @@ void HostEstimator::imu(std::int64_t t_us, const Eigen::Vector3d& acc_mps2,
         reject(EstimateReject::kNonFinite);
         return;
     }
-    if (!advance(t_us, out.states)) {
-        return;
-    }
+    advance(t_us, out.states);
     acc_sum_ += acc_mps2;
     gyro_sum_ += gyro_rps;
     ++imu_count_;
@@ -103,9 +105,7 @@ void HostEstimator::sweep(std::int64_t t_us, int basestation, int sensor, int sw
         reject(EstimateReject::kUnknownStation);
         return;
     }
-    if (!advance(t_us, out.states)) {
-        return;
-    }
+    advance(t_us, out.states);
     sweep_update(basestation, sensor, sweep, angle_rad, out);
     if (config_.yaw_error) {
         collect_beam(basestation, sensor, sweep, angle_rad, out);

@@ -212,6 +212,7 @@ EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std
         for (std::size_t i = 0; i < c.rejected.size(); ++i) {
             c.rejected[i] += v.estimator.rejected(static_cast<core::EstimateReject>(i));
         }
+        c.restarts += v.estimator.restarts();
         if (v.drag) {
             if (const auto fit = v.drag->calibration()) {
                 c.drag_fits.emplace_back(name, *fit);
@@ -279,8 +280,10 @@ int run_estimate(const EstimateOptions& options, std::ostream& err) {
     err << "cfguard " << kCommand << ": " << summary.lines << " lines read (" << bad_lines
         << " bad, " << summary.ignored << " of other types), " << c.imu << " imu, " << c.sweeps
         << " sweeps (" << c.dropped << " dropped by --drop, " << c.noised << " with noise added), "
-        << c.vehicles << " vehicles; not taken: " << (reasons.empty() ? "none" : reasons) << "; "
-        << c.states << " states and " << c.updates << " updates written\n";
+        << c.vehicles << " vehicles, " << c.restarts
+        << " restarts (the clock went back over 1 s or ahead over 10 s); not taken: "
+        << (reasons.empty() ? "none" : reasons) << "; " << c.states << " states and " << c.updates
+        << " updates written\n";
     for (const auto& [name, fit] : c.drag_fits) {
         err << "cfguard " << kCommand << ": " << name
             << fmt::format(

@@ -63,6 +63,7 @@ struct EstimateCounts {
     std::uint64_t updates = 0;
     std::array<std::uint64_t, core::kEstimateRejectNames.size()> rejected{};
     std::size_t vehicles = 0;
+    std::uint64_t restarts = 0;  // clocks that went back over 1 s or ahead over 10 s
     /// Per vehicle, the drag observer's fit at the end (when --drag-observer and trusted).
     std::vector<std::pair<std::string, core::DragVelocityObserver::Calibration>> drag_fits;
 };

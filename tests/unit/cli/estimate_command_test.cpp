@@ -186,5 +186,22 @@ TEST(EstimateStream, DropWindowsRemoveTheSweepsInsideAndNoiseStartsWhereAsked) {
     EXPECT_GT(nis_noisy / n_noisy, 20.0);
 }
 
+TEST(EstimateStream, ADragObserverWithoutMotionTrustsNoFitAndCorrectsNothing) {
+    // The observer needs motion on both body axes to fit the drag (docs/arbiter.md): a vehicle
+    // at rest gives it none, so no state line carries vel_corrected and no fit is reported.
+    const auto s = std::get<core::HostEstimator::Stations>(parse_geometry(kGeometry, "lab.yaml"));
+    std::istringstream in(resting_sensors(s, 5.0));
+    std::ostringstream out;
+    std::ostringstream err;
+    RunSummary summary;
+    EstimateSetup setup;
+    setup.stations = s;
+    setup.drag = core::DragObserverConfig{};
+    const EstimateCounts c = estimate_stream(setup, in, out, err, summary);
+    EXPECT_GT(c.states, 400u);
+    EXPECT_TRUE(c.drag_fits.empty());
+    EXPECT_EQ(out.str().find("vel_corrected"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace cfguard::svc

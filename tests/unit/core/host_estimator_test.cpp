@@ -171,13 +171,33 @@ TEST(HostEstimator, BadInputIsCountedByReasonAndChangesNothing) {
     est.sweep(1001000, 5, 0, 0, 0.1, out);   // no geometry for station 5
     est.sweep(1001000, 0, 4, 0, 0.1, out);   // sensor 4
     est.sweep(1001000, 0, 0, 2, 0.1, out);   // sweep 2
-    est.sweep(-1000000, 0, 0, 0, 0.1, out);  // 2 s before the newest input
     EXPECT_EQ(est.rejected(EstimateReject::kNonFinite), 2u);
     EXPECT_EQ(est.rejected(EstimateReject::kUnknownStation), 1u);
     EXPECT_EQ(est.rejected(EstimateReject::kBadIndex), 2u);
-    EXPECT_EQ(est.rejected(EstimateReject::kLate), 1u);
     EXPECT_TRUE(out.updates.empty());
     EXPECT_EQ(est.ekf().position(), before);
+    EXPECT_EQ(est.restarts(), 0u);
+}
+
+TEST(HostEstimator, AClockThatRestartsOrJumpsFarAheadRestartsTheEstimator) {
+    const auto stations = two_stations();
+    HostEstimator est({}, stations);
+    std::int64_t t = 10000000;
+    const Truth truth{{0.4, 0.3, 0.8}, 0.0};
+    hover(est, stations, truth, t, 2.0);
+    ASSERT_LT((est.ekf().position() - truth.pos).norm(), 0.01);
+    // A reboot: the clock starts again near zero. The estimate starts again from the origin.
+    EstimateOutput out;
+    est.imu(1000, {0.0, 0.0, kGravityMps2}, Eigen::Vector3d::Zero(), out);
+    EXPECT_EQ(est.restarts(), 1u);
+    EXPECT_EQ(est.ekf().position(), Eigen::Vector3d::Zero());
+    // A timestamp an hour ahead (a damaged log): a restart, not 360 000 predictions.
+    est.imu(3600000000LL, {0.0, 0.0, kGravityMps2}, Eigen::Vector3d::Zero(), out);
+    EXPECT_EQ(est.restarts(), 2u);
+    EXPECT_TRUE(out.states.empty());
+    // Half a second back is input out of order, taken as arriving now.
+    est.imu(3599500000LL, {0.0, 0.0, kGravityMps2}, Eigen::Vector3d::Zero(), out);
+    EXPECT_EQ(est.restarts(), 2u);
 }
 
 }  // namespace

@@ -25,7 +25,8 @@ struct HostEstimatorConfig {
     std::int64_t positions_fresh_us = 200000;  // [us] > 0: a sweep this recent = positions
     std::int64_t ground_after_us = 1000000;    // [us] >= 0: the ground height is the estimate's
                                                // this long after the first accepted sweep
-    std::int64_t max_late_us = 1000000;        // [us] > 0: older input than this is rejected
+    std::int64_t max_late_us = 1000000;        // [us] > 0: further back, the clock restarted
+    std::int64_t max_gap_us = 10000000;        // [us] > 0: further ahead, the log is broken
 };
 
 /// The estimate at one prediction: what `cfguard detect` reads as a state line.
@@ -63,14 +64,13 @@ struct EstimateOutput {
 /// Why an input did not reach the filter.
 enum class EstimateReject {
     kNonFinite,
-    kLate,            // older than max_late_us behind the newest input
     kUnknownStation,  // no geometry for its base station
     kBadIndex,        // sensor not 0..3 or sweep not 0..1
     kOutlier,         // the Lighthouse outlier filter refused it
     kSingular,        // the sweep model is singular there (reference §10.1)
 };
-inline constexpr std::array<std::string_view, 6> kEstimateRejectNames{
-    "non_finite", "late", "unknown_station", "bad_index", "outlier", "singular"};
+inline constexpr std::array<std::string_view, 5> kEstimateRejectNames{
+    "non_finite", "unknown_station", "bad_index", "outlier", "singular"};
 
 /// The Crazyflie's on-board estimator run on the ground over a real flight's IMU and sweep
 /// angles, as the firmware's own emulator of it runs (estimator_kalman_emulator.py): IMU
@@ -85,7 +85,10 @@ inline constexpr std::array<std::string_view, 6> kEstimateRejectNames{
 /// with positions; without positions it keeps its value, so an outage in flight stays in flight.
 ///
 /// Time is vehicle time in us; input a little out of order (the log's events interleave) is
-/// taken as arriving now. Not thread safe.
+/// taken as arriving now. Time that goes back by more than max_late_us (the vehicle rebooted)
+/// or jumps ahead by more than max_gap_us (a broken log) restarts the estimator from the
+/// firmware's initial state, as a reboot would, and is counted; nothing is predicted across
+/// the jump. Not thread safe.
 class HostEstimator {
 public:
     static constexpr int kMaxStations = 16;
@@ -105,10 +108,11 @@ public:
     [[nodiscard]] std::uint64_t rejected(EstimateReject r) const {
         return rejected_[static_cast<std::size_t>(r)];
     }
+    [[nodiscard]] std::uint64_t restarts() const { return restarts_; }
 
 private:
-    /// Runs the predictions due up to t_us; false (and counted) when t_us is too late.
-    bool advance(std::int64_t t_us, std::vector<EstimateState>& states);
+    /// Runs the predictions due up to t_us (after a restart where time jumped).
+    void advance(std::int64_t t_us, std::vector<EstimateState>& states);
     void sweep_update(int basestation, int sensor, int sweep, double angle_rad,
                       EstimateOutput& out);
     /// Collects one station's angles; at the eighth, the yaw update.
@@ -141,6 +145,7 @@ private:
     bool flying_ = false;
     std::uint64_t accepted_ = 0;
     std::array<std::uint64_t, kEstimateRejectNames.size()> rejected_{};
+    std::uint64_t restarts_ = 0;
 };
 
 }  // namespace cfguard::core
