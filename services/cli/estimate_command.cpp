@@ -36,9 +36,10 @@ void append_vec(std::string& buf, const Eigen::Vector3d& v) {
     fmt::format_to(std::back_inserter(buf), "[{:.6g},{:.6g},{:.6g}]", v.x(), v.y(), v.z());
 }
 
+// `vehicle` below is the name as a JSON string (json_string), quotes included.
 void write_state(std::string& buf, const std::string& vehicle, const core::EstimateState& s,
                  const std::optional<std::array<double, 2>>& corrected_xy) {
-    fmt::format_to(std::back_inserter(buf), R"({{"t_us":{},"vehicle":"{}","type":"state","pos":)",
+    fmt::format_to(std::back_inserter(buf), R"({{"t_us":{},"vehicle":{},"type":"state","pos":)",
                    s.t_us, vehicle);
     append_vec(buf, s.pos_m);
     buf += ",\"vel\":";
@@ -55,6 +56,7 @@ void write_state(std::string& buf, const std::string& vehicle, const core::Estim
 /// One vehicle's estimator and, with --drag-observer, the observer fed from it as the
 /// gateway feeds its own: the accelerometer, a position per accepted sweep, the estimate.
 struct VehicleEstimate {
+    std::string quoted_name;  // as written into its lines
     core::HostEstimator estimator;
     std::optional<core::DragVelocityObserver> drag;
 
@@ -79,7 +81,7 @@ struct VehicleEstimate {
 void write_update(std::string& buf, const std::string& vehicle, const core::EstimateUpdate& u) {
     if (u.channel == core::EstimateUpdate::Channel::kHeading) {
         fmt::format_to(std::back_inserter(buf),
-                       R"({{"t_us":{},"vehicle":"{}","type":"update","channel":"heading",)"
+                       R"({{"t_us":{},"vehicle":{},"type":"update","channel":"heading",)"
                        R"("basestation":{},"innovation":{:.9g},"variance":{:.9g}}})"
                        "\n",
                        u.t_us, vehicle, u.basestation, u.innovation, u.variance);
@@ -87,7 +89,7 @@ void write_update(std::string& buf, const std::string& vehicle, const core::Esti
     }
     // The simulator's update lines, and the sweep index beside them.
     fmt::format_to(std::back_inserter(buf),
-                   R"({{"t_us":{},"vehicle":"{}","type":"update","channel":"sweep",)"
+                   R"({{"t_us":{},"vehicle":{},"type":"update","channel":"sweep",)"
                    R"("sensor":{},"basestation":{},"sweep":{},"innovation":{:.9g},)"
                    R"("variance":{:.9g}}})"
                    "\n",
@@ -147,7 +149,8 @@ EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std
     const auto vehicle_of = [&](const std::string& name) -> VehicleEstimate& {
         auto it = vehicles.find(name);
         if (it == vehicles.end()) {
-            VehicleEstimate v{core::HostEstimator(setup.config, setup.stations), std::nullopt};
+            VehicleEstimate v{json_string(name), core::HostEstimator(setup.config, setup.stations),
+                              std::nullopt};
             if (setup.drag) {
                 v.drag.emplace(*setup.drag);
             }
@@ -155,12 +158,12 @@ EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std
         }
         return it->second;
     };
-    const auto write_out = [&](const std::string& name, VehicleEstimate& v) {
+    const auto write_out = [&](VehicleEstimate& v) {
         for (const auto& s : produced.states) {
-            write_state(buf, name, s, v.observe(s));
+            write_state(buf, v.quoted_name, s, v.observe(s));
         }
         for (const auto& u : produced.updates) {
-            write_update(buf, name, u);
+            write_update(buf, v.quoted_name, u);
             if (v.drag && u.channel == core::EstimateUpdate::Channel::kSweep) {
                 v.drag->on_position_update(u.t_us);
             }
@@ -178,7 +181,7 @@ EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std
                 v.estimator.imu(r.t_us, Eigen::Vector3d(r.acc[0], r.acc[1], r.acc[2]),
                                 Eigen::Vector3d(r.gyro[0], r.gyro[1], r.gyro[2]) * kDegToRad,
                                 produced);
-                write_out(r.vehicle, v);
+                write_out(v);
                 if (v.drag) {
                     v.drag->on_accelerometer(r.t_us, r.acc);
                 }
@@ -195,7 +198,7 @@ EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std
                 }
                 auto& v = vehicle_of(r.vehicle);
                 v.estimator.sweep(r.t_us, r.basestation, r.sensor, r.sweep, angle, produced);
-                write_out(r.vehicle, v);
+                write_out(v);
             } else {
                 ++summary.ignored;
             }

@@ -3,8 +3,6 @@
 
 #include <fmt/format.h>
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <array>
 #include <charconv>
@@ -12,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iterator>
+#include <limits>
 #include <ostream>
 #include <vector>
 
@@ -80,22 +79,37 @@ void append_float(std::string& buf, double v) {
     }
 }
 
+/// An integer-typed value; u64 beyond the int64 range as unsigned (doubles hold them exactly
+/// up to 2^53, so the largest ones are rounded: UsdRecord).
+void append_integer(std::string& buf, double v) {
+    constexpr double kTwo63 = 9223372036854775808.0;
+    if (v >= kTwo63) {
+        append_number(buf, v >= 2.0 * kTwo63 ? std::numeric_limits<std::uint64_t>::max()
+                                             : static_cast<std::uint64_t>(v));
+    } else {
+        append_number(buf, static_cast<std::int64_t>(std::max(v, -kTwo63)));
+    }
+}
+
+/// A sweep line's index: whatever type the header gave it, an integer, or null (which the
+/// readers reject) when it is not one.
+void append_index(std::string& buf, double v) {
+    if (std::isfinite(v) && v == std::floor(v) && std::abs(v) < 1e9) {
+        append_number(buf, static_cast<std::int64_t>(v));
+    } else {
+        buf += "null";
+    }
+}
+
 /// A float-typed value printed as the float it was, a double as itself, integers exactly.
 void append_value(std::string& buf, double v, const core::UsdVariable& var) {
     if (var.integral()) {
-        append_number(buf, static_cast<std::int64_t>(v));
+        append_integer(buf, v);
     } else if (var.type == 'd' && std::isfinite(v)) {
         append_number(buf, v);
     } else {
         append_float(buf, v);
     }
-}
-
-/// A name from the file as a JSON string: names are the file's, so they are escaped (and
-/// bytes that are not UTF-8 replaced) rather than trusted.
-std::string json_string(std::string_view s) {
-    return nlohmann::json(std::string(s))
-        .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 /// The constant text of an event's line: its type and each variable's key.
@@ -138,7 +152,7 @@ ImportSummary write_usd_log(core::UsdLog& log, std::string_view vehicle, bool se
     ImportSummary s;
     std::string buf;
     buf.reserve(kFlushBytes * 2);
-    const std::string vehicle_key = R"(,"vehicle":")" + std::string(vehicle) + "\"";
+    const std::string vehicle_key = R"(,"vehicle":)" + json_string(vehicle);
     // A gyro-only event (estGyroscope) pairs with the next acc-only one (estAcceleration): the
     // estimator logs them back to back from one IMU sample.
     std::optional<std::array<double, 3>> last_gyro;
@@ -185,11 +199,11 @@ ImportSummary write_usd_log(core::UsdLog& log, std::string_view vehicle, bool se
         if (plan.has_sweep()) {
             head(R"("sweep")");
             buf += R"(,"basestation":)";
-            append_number(buf, static_cast<int>(at(plan.sweep[1])));
+            append_index(buf, at(plan.sweep[1]));
             buf += R"(,"sensor":)";
-            append_number(buf, static_cast<int>(at(plan.sweep[0])));
+            append_index(buf, at(plan.sweep[0]));
             buf += R"(,"sweep":)";
-            append_number(buf, static_cast<int>(at(plan.sweep[2])));
+            append_index(buf, at(plan.sweep[2]));
             buf += R"(,"angle":)";
             append_float(buf, at(plan.sweep[3]));
             buf += "}\n";

@@ -233,6 +233,10 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
     return InputError::kNone;
 }
 
+std::string json_string(std::string_view s) {
+    return json(std::string(s)).dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
 bool is_valid_name(std::string_view s) {
     return !s.empty() && s.size() <= kMaxNameLength &&
            std::all_of(s.begin(), s.end(), [](char c) { return c > ' ' && c < 127; });

@@ -52,6 +52,9 @@ inline constexpr std::array<std::string_view, 7> kInputErrorNames{
 /// Vehicle, channel and variable names: 1 to kMaxNameLength printable ASCII, no spaces.
 inline constexpr std::size_t kMaxNameLength = 64;
 bool is_valid_name(std::string_view s);
+/// `s` as a JSON string, quotes included: escaped, and bytes that are not UTF-8 replaced, so a
+/// name taken from a file or a line can be written into a JSON line safely.
+std::string json_string(std::string_view s);
 
 /// Decodes one JSON line into `out` (reused between calls). On error, `detail` says which field
 /// and why. Unknown keys are ignored so that later exports can add fields. A JSON null where a

@@ -186,6 +186,28 @@ TEST(EstimateStream, DropWindowsRemoveTheSweepsInsideAndNoiseStartsWhereAsked) {
     EXPECT_GT(nis_noisy / n_noisy, 20.0);
 }
 
+TEST(EstimateStream, EveryLineIsJsonWhateverTheVehiclesName) {
+    const auto s = std::get<core::HostEstimator::Stations>(parse_geometry(kGeometry, "lab.yaml"));
+    std::string sensors = resting_sensors(s, 0.5);
+    for (std::size_t at = sensors.find(R"("cf1")"); at != std::string::npos;
+         at = sensors.find(R"("cf1")", at)) {
+        sensors.replace(at, 5, R"("c\"f")");
+    }
+    std::istringstream in(sensors);
+    std::ostringstream out;
+    std::ostringstream err;
+    RunSummary summary;
+    EstimateSetup setup;
+    setup.stations = s;
+    const EstimateCounts c = estimate_stream(setup, in, out, err, summary);
+    ASSERT_GT(c.states + c.updates, 40u);
+    std::istringstream lines(out.str());
+    std::string line;
+    while (std::getline(lines, line)) {
+        EXPECT_EQ(nlohmann::json::parse(line)["vehicle"], "c\"f");
+    }
+}
+
 TEST(EstimateStream, ADragObserverWithoutMotionTrustsNoFitAndCorrectsNothing) {
     // The observer needs motion on both body axes to fit the drag (docs/arbiter.md): a vehicle
     // at rest gives it none, so no state line carries vel_corrected and no fit is reported.

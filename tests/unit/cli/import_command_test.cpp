@@ -141,6 +141,40 @@ TEST(ImportUsdLog, NamesFromTheFileAreEscaped) {
     EXPECT_EQ(lines[0]["a\\b"], 2.0);
 }
 
+TEST(ImportUsdLog, AVehicleNameWithQuotesStaysValidJson) {
+    core::UsdLogError e;
+    const auto file = estimator_events().finish();
+    auto log = core::UsdLog::open(file, e);
+    ASSERT_TRUE(log);
+    std::ostringstream out;
+    write_usd_log(*log, "cf\"7\\", true, out);
+    const auto lines = lines_of(out.str());
+    ASSERT_EQ(lines.size(), 2u);
+    EXPECT_EQ(lines[0]["vehicle"], "cf\"7\\");
+}
+
+TEST(ImportUsdLog, IndicesAndLargeIntegersOfAnyDeclaredTypeAreWrittenSafely) {
+    // A header may give the sweep fields any type: a NaN sensor index is null (rejected by the
+    // readers), not an undefined conversion; u64 beyond int64 stays unsigned.
+    LogWriter w;
+    w.type(1, "lhAngle", {"sensor(f)", "basestation(B)", "sweep(B)", "angle(f)"});
+    w.type(2, "big", {"n(Q)", "m(q)"});
+    w.record(1, 5);
+    w.raw(std::numeric_limits<float>::quiet_NaN());
+    w.raw(std::uint8_t{1});
+    w.raw(std::uint8_t{0});
+    w.raw(0.5F);
+    w.record(2, 6);
+    w.raw(std::numeric_limits<std::uint64_t>::max());
+    w.raw(std::numeric_limits<std::int64_t>::min());
+    const auto lines = lines_of(import(w.finish(), false));
+    ASSERT_EQ(lines.size(), 3u);
+    EXPECT_TRUE(lines[1]["sensor"].is_null());
+    EXPECT_EQ(lines[1]["basestation"], 1);
+    EXPECT_EQ(lines[2]["n"].get<std::uint64_t>(), std::numeric_limits<std::uint64_t>::max());
+    EXPECT_EQ(lines[2]["m"].get<std::int64_t>(), std::numeric_limits<std::int64_t>::min());
+}
+
 TEST(ImportUsdLog, NonFiniteValuesAreWrittenAsNull) {
     LogWriter w;
     w.type(1, "ev", {"x(f)"});
