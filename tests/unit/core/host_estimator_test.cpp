@@ -168,9 +168,9 @@ TEST(HostEstimator, BadInputIsCountedByReasonAndChangesNothing) {
     const Eigen::Vector3d before = est.ekf().position();
     est.imu(1001000, {std::nan(""), 0.0, 0.0}, Eigen::Vector3d::Zero(), out);
     est.sweep(1001000, 0, 0, 0, std::nan(""), out);
-    est.sweep(1001000, 5, 0, 0, 0.1, out);   // no geometry for station 5
-    est.sweep(1001000, 0, 4, 0, 0.1, out);   // sensor 4
-    est.sweep(1001000, 0, 0, 2, 0.1, out);   // sweep 2
+    est.sweep(1001000, 5, 0, 0, 0.1, out);  // no geometry for station 5
+    est.sweep(1001000, 0, 4, 0, 0.1, out);  // sensor 4
+    est.sweep(1001000, 0, 0, 2, 0.1, out);  // sweep 2
     EXPECT_EQ(est.rejected(EstimateReject::kNonFinite), 2u);
     EXPECT_EQ(est.rejected(EstimateReject::kUnknownStation), 1u);
     EXPECT_EQ(est.rejected(EstimateReject::kBadIndex), 2u);
