@@ -18,6 +18,14 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_CLANGXX)
             -DCLANGXX=${CFGUARD_CLANGXX} -DRUNS=300000
             -P ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.cmake)
   set_tests_properties(integration.crtp_fuzz_short_run PROPERTIES LABELS integration TIMEOUT 600)
+  # The uSD-card log decoder on any bytes (the same fuzz tree, built once: RESOURCE_LOCK).
+  add_test(NAME integration.usdlog_fuzz_short_run
+    COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${CMAKE_CURRENT_BINARY_DIR}/fuzz
+            -DCLANGXX=${CFGUARD_CLANGXX} -DRUNS=2000000 -DTARGET=usd_log_fuzz -DMAX_LEN=4096
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.cmake)
+  set_tests_properties(integration.usdlog_fuzz_short_run PROPERTIES LABELS integration TIMEOUT 600
+                       RESOURCE_LOCK fuzz_tree)
+  set_tests_properties(integration.crtp_fuzz_short_run PROPERTIES RESOURCE_LOCK fuzz_tree)
 elseif(CFGUARD_BUILD_GATEWAY)
   message(STATUS "cfguard: clang++ not found; the CRTP fuzz target is not built")
 endif()

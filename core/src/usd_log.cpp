@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cfguard/core/usd_log.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -142,7 +143,6 @@ std::optional<UsdLog> UsdLog::open(std::span<const std::uint8_t> data, UsdLogErr
         return std::nullopt;
     }
     const std::uint16_t types = load<std::uint16_t>(&data[3]);
-    log.index_of_id_.assign(65536, 0);
     std::size_t pos = 5;
     const auto cut = [&](std::size_t at) {
         error = {at, "header cut short (file ends inside event type " +
@@ -196,18 +196,29 @@ std::optional<UsdLog> UsdLog::open(std::span<const std::uint8_t> data, UsdLogErr
             ev.payload_size += var.size;
             ev.variables.push_back(std::move(var));
         }
-        if (log.index_of_id_[ev.id] != 0) {
+        if (log.index_of(ev.id)) {
             error = {pos, "event id " + std::to_string(ev.id) + " appears twice in the header"};
             return std::nullopt;
         }
+        const auto at = std::lower_bound(log.ids_.begin(), log.ids_.end(),
+                                         std::pair<std::uint16_t, std::size_t>{ev.id, 0});
+        log.ids_.insert(at, {ev.id, log.events_.size()});
         log.events_.push_back(std::move(ev));
-        log.index_of_id_[log.events_.back().id] = static_cast<std::int32_t>(log.events_.size());
     }
     log.records_offset_ = pos;
     log.pos_ = pos;
     log.crc_stored_ = load<std::uint32_t>(&data[end]);
     log.crc_computed_ = crc32(data.first(end));
     return log;
+}
+
+std::optional<std::size_t> UsdLog::index_of(std::uint16_t id) const {
+    const auto it =
+        std::lower_bound(ids_.begin(), ids_.end(), std::pair<std::uint16_t, std::size_t>{id, 0});
+    if (it == ids_.end() || it->first != id) {
+        return std::nullopt;
+    }
+    return it->second;
 }
 
 bool UsdLog::next(UsdRecord& out) {
@@ -224,20 +235,20 @@ bool UsdLog::next(UsdRecord& out) {
         return false;
     }
     const std::uint16_t id = load<std::uint16_t>(&data_[pos_]);
-    const std::int32_t index = index_of_id_[id];
-    if (index == 0) {
+    const auto index = index_of(id);
+    if (!index) {
         damage_ = UsdLogError{
             pos_, "record with event id " + std::to_string(id) + " that the header does not name"};
         return false;
     }
-    const UsdEventType& ev = events_[static_cast<std::size_t>(index - 1)];
+    const UsdEventType& ev = events_[*index];
     if (left < 2 + stamp + ev.payload_size) {
         damage_ = UsdLogError{
             pos_, "last record (" + ev.name + ") cut short: " + std::to_string(left) + " of " +
                       std::to_string(2 + stamp + ev.payload_size) + " bytes before the CRC"};
         return false;
     }
-    out.event = static_cast<std::size_t>(index - 1);
+    out.event = *index;
     out.offset = pos_;
     const std::uint8_t* p = &data_[pos_ + 2];
     // Version 1 stamped milliseconds (the decoders leave them as they are), version 2 us.

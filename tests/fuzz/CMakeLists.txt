@@ -15,3 +15,8 @@ target_include_directories(crtp_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/gateway/crtp/
                                              ${CFGUARD_SOURCE_DIR}/core/include)
 target_compile_options(crtp_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
 target_link_options(crtp_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+
+add_executable(usd_log_fuzz usd_log_fuzz.cpp ${CFGUARD_SOURCE_DIR}/core/src/usd_log.cpp)
+target_include_directories(usd_log_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/core/include)
+target_compile_options(usd_log_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
+target_link_options(usd_log_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)

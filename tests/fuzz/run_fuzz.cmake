@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
-# cmake -DSRC=<repo> -DBIN=<dir> -DCLANGXX=<clang++> -DRUNS=<n> -P run_fuzz.cmake
-# Builds the libFuzzer target with clang, then fuzzes for RUNS inputs (a short, bounded run).
+# cmake -DSRC=<repo> -DBIN=<dir> -DCLANGXX=<clang++> -DRUNS=<n> [-DTARGET=crtp_fuzz]
+#       [-DMAX_LEN=31] -P run_fuzz.cmake
+# Builds the libFuzzer targets with clang, then fuzzes TARGET for RUNS inputs of at most MAX_LEN
+# bytes (a short, bounded run), from a corpus of its own.
 function(run)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   if(NOT rc EQUAL 0)
@@ -15,5 +17,11 @@ endfunction()
 run(${CMAKE_COMMAND} -S ${SRC}/tests/fuzz -B ${BIN} -DCMAKE_CXX_COMPILER=${CLANGXX}
     -DCFGUARD_SOURCE_DIR=${SRC} -DCMAKE_BUILD_TYPE=RelWithDebInfo)
 run(${CMAKE_COMMAND} --build ${BIN})
-file(MAKE_DIRECTORY ${BIN}/corpus)
-run(${BIN}/crtp_fuzz -runs=${RUNS} -max_len=31 -seed=1 ${BIN}/corpus)
+if(NOT TARGET)
+  set(TARGET crtp_fuzz)
+endif()
+if(NOT MAX_LEN)
+  set(MAX_LEN 31)
+endif()
+file(MAKE_DIRECTORY ${BIN}/corpus-${TARGET})
+run(${BIN}/${TARGET} -runs=${RUNS} -max_len=${MAX_LEN} -seed=1 ${BIN}/corpus-${TARGET})

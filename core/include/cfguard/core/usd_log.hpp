@@ -8,6 +8,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace cfguard::core {
@@ -85,7 +86,10 @@ private:
     std::span<const std::uint8_t> data_;
     int version_ = 2;
     std::vector<UsdEventType> events_;
-    std::vector<std::int32_t> index_of_id_;  // event id -> index + 1, 0: unknown
+    /// The event index of an id; nullopt for an id the header does not name.
+    [[nodiscard]] std::optional<std::size_t> index_of(std::uint16_t id) const;
+
+    std::vector<std::pair<std::uint16_t, std::size_t>> ids_;  // (id, index), sorted by id
     std::size_t records_offset_ = 0;
     std::size_t pos_ = 0;
     std::optional<UsdLogError> damage_;
