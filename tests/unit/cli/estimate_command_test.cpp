@@ -132,23 +132,34 @@ std::string resting_sensors(const core::HostEstimator::Stations& s, double secon
     return out.str();
 }
 
-TEST(EstimateStream, DropWindowsRemoveTheSweepsInsideAndNoiseStartsWhereAsked) {
-    const auto s = std::get<core::HostEstimator::Stations>(parse_geometry(kGeometry, "lab.yaml"));
-    std::istringstream in(resting_sensors(s, 3.0));
+/// `cfguard estimate` in memory: the counts and the lines written.
+struct Estimated {
+    EstimateCounts counts;
+    std::string out;
+};
+Estimated estimate(const EstimateSetup& setup, const std::string& sensors) {
+    std::istringstream in(sensors);
     std::ostringstream out;
     std::ostringstream err;
     RunSummary summary;
+    Estimated e{estimate_stream(setup, in, out, err, summary), {}};
+    e.out = out.str();
+    return e;
+}
+
+TEST(EstimateStream, DropWindowsRemoveTheSweepsInsideAndNoiseStartsWhereAsked) {
+    const auto s = std::get<core::HostEstimator::Stations>(parse_geometry(kGeometry, "lab.yaml"));
     EstimateSetup setup;
     setup.stations = s;
     setup.drop = {{1000000, 1500000}};
     setup.noise = SweepNoise{8.0, 2000000, 3};
-    const EstimateCounts c = estimate_stream(setup, in, out, err, summary);
+    const auto [c, text] = estimate(setup, resting_sensors(s, 3.0));
     EXPECT_EQ(c.sweeps, 300u * 8u);
     EXPECT_EQ(c.dropped, 50u * 8u);  // 1.0 <= t < 1.5 s
     EXPECT_EQ(c.noised, 100u * 8u);  // t >= 2 s
     EXPECT_EQ(c.vehicles, 1u);
     // No sweep update inside the window; the first after it at 1.5 s.
-    std::istringstream lines(out.str());
+    std::istringstream lines(text);
     std::string line;
     std::int64_t last_before = 0;
     std::int64_t first_after = 0;
@@ -193,15 +204,11 @@ TEST(EstimateStream, EveryLineIsJsonWhateverTheVehiclesName) {
          at = sensors.find(R"("cf1")", at)) {
         sensors.replace(at, 5, R"("c\"f")");
     }
-    std::istringstream in(sensors);
-    std::ostringstream out;
-    std::ostringstream err;
-    RunSummary summary;
     EstimateSetup setup;
     setup.stations = s;
-    const EstimateCounts c = estimate_stream(setup, in, out, err, summary);
+    const auto [c, text] = estimate(setup, sensors);
     ASSERT_GT(c.states + c.updates, 40u);
-    std::istringstream lines(out.str());
+    std::istringstream lines(text);
     std::string line;
     while (std::getline(lines, line)) {
         EXPECT_EQ(nlohmann::json::parse(line)["vehicle"], "c\"f");
@@ -212,17 +219,13 @@ TEST(EstimateStream, ADragObserverWithoutMotionTrustsNoFitAndCorrectsNothing) {
     // The observer needs motion on both body axes to fit the drag (docs/arbiter.md): a vehicle
     // at rest gives it none, so no state line carries vel_corrected and no fit is reported.
     const auto s = std::get<core::HostEstimator::Stations>(parse_geometry(kGeometry, "lab.yaml"));
-    std::istringstream in(resting_sensors(s, 5.0));
-    std::ostringstream out;
-    std::ostringstream err;
-    RunSummary summary;
     EstimateSetup setup;
     setup.stations = s;
     setup.drag = core::DragObserverConfig{};
-    const EstimateCounts c = estimate_stream(setup, in, out, err, summary);
+    const auto [c, text] = estimate(setup, resting_sensors(s, 5.0));
     EXPECT_GT(c.states, 400u);
     EXPECT_TRUE(c.drag_fits.empty());
-    EXPECT_EQ(out.str().find("vel_corrected"), std::string::npos);
+    EXPECT_EQ(text.find("vel_corrected"), std::string::npos);
 }
 
 }  // namespace
