@@ -294,8 +294,9 @@ int main(int argc, char** argv) {
         "the arbiter, no DDS, and report triggers, false alarms, time to detection and ground "
         "distance per cell beside the thesis' figures (docs/evaluation.md)");
     evaluate_cmd
-        ->add_option("--suite", evaluate.suite,
-                     "Suite name (thesis-5.1, thesis-5.3, thesis-5.4, outage, deck) or file")
+        ->add_option(
+            "--suite", evaluate.suite,
+            "Suite name (thesis-5.1, thesis-5.3, thesis-5.4, outage, deck, robustness) or file")
         ->required();
     evaluate_cmd->add_option("--suites-dir", evaluate.suites_dir, "Where suite names are found")
         ->capture_default_str();

@@ -15,6 +15,19 @@ constexpr std::array<double, 4> kYawSign{1.0, -1.0, 1.0, -1.0};
 constexpr std::array<double, 4> kSpinSign{-1.0, 1.0, -1.0, 1.0};
 }  // namespace
 
+Eigen::Vector3d drag_force(const QuadrotorParams& p, const Eigen::Vector3d& vel_mps,
+                           const Eigen::Matrix3d& body_to_world) {
+    if (!p.drag_body_ns_per_m && p.quadratic_drag_ns2_per_m2.isZero() && p.wind_mps.isZero()) {
+        return -p.drag_ns_per_m * vel_mps;  // the default, as it always was
+    }
+    const Eigen::Vector3d b = body_to_world.transpose() * (vel_mps - p.wind_mps);
+    const Eigen::Vector3d linear =
+        p.drag_body_ns_per_m.value_or(Eigen::Vector3d::Constant(p.drag_ns_per_m));
+    const Eigen::Vector3d f = -linear.cwiseProduct(b) - p.quadratic_drag_ns2_per_m2.cwiseProduct(
+                                                            b.cwiseAbs().cwiseProduct(b));
+    return body_to_world * f;
+}
+
 Quadrotor::Quadrotor(const QuadrotorParams& params) : params_(params) {
     for (int i = 0; i < 4; ++i) {
         rotor_angle_[i] = 0.5 * std::numbers::pi * i;  // distinct, fixed starting phases
@@ -45,7 +58,7 @@ void Quadrotor::step(double dt_s, const std::array<double, 4>& pwm_cmd) {
 
     const Eigen::Matrix3d r = s_.att.toRotationMatrix();
     const Eigen::Vector3d gravity(0.0, 0.0, -core::kGravityMps2);
-    const Eigen::Vector3d drag = -params_.drag_ns_per_m * s_.vel_mps;
+    const Eigen::Vector3d drag = drag_force(params_, s_.vel_mps, r);
     Eigen::Vector3d accel = (r * force_body + drag) / params_.mass_kg + gravity;
 
     // The floor: resting on it, a net downward force is cancelled by the normal force.

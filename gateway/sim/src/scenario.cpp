@@ -25,6 +25,19 @@ bool vec3(JsonReader& r, const json& j, const std::string& ptr, Eigen::Vector3d&
     return true;
 }
 
+/// vec3 with every component in [lo, hi].
+bool bounded_vec3(JsonReader& r, const json& j, const std::string& ptr, Eigen::Vector3d& out,
+                  double lo, double hi) {
+    if (!vec3(r, j, ptr, out)) {
+        return false;
+    }
+    if ((out.array() < lo).any() || (out.array() > hi).any() || !out.allFinite()) {
+        return r.fail(ptr, "each component must be in " + core::describe_json(lo) + ".." +
+                               core::describe_json(hi));
+    }
+    return true;
+}
+
 bool parse_trajectory(JsonReader& r, const json& j, TrajectoryConfig& c) {
     const std::string ptr = "/trajectory";
     if (!j.is_object()) {
@@ -285,7 +298,7 @@ ScenarioResult parse_scenario(std::string_view text) {
             *doc, "",
             {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks", "faults",
              "description", "strategy", "base_thrust", "base_thrust_fraction", "descent_timeout_ms",
-             "occlusion", "basestations", "user_counter", "payload_g"})) {
+             "occlusion", "basestations", "user_counter", "payload_g", "physics"})) {
         r.name(*doc, "", "vehicle", s.vehicle, false);
         if (s.vehicle.size() > 11) {
             r.fail("/vehicle", "must be at most 11 characters (the DDS key bound)");
@@ -321,9 +334,29 @@ ScenarioResult parse_scenario(std::string_view text) {
         }
         if (const auto it = doc->find("imu");
             it != doc->end() && r.ok() &&
-            r.object(*it, "/imu", {"acc_noise_mps2", "gyro_noise_dps"})) {
+            r.object(*it, "/imu", {"acc_noise_mps2", "gyro_noise_dps", "acc_bias_mps2"})) {
             r.number(*it, "/imu", "acc_noise_mps2", s.imu.acc_noise_mps2, 0.0, 100.0);
             r.number(*it, "/imu", "gyro_noise_dps", s.imu.gyro_noise_dps, 0.0, 1000.0);
+            if (const auto b = it->find("acc_bias_mps2"); b != it->end()) {
+                bounded_vec3(r, *b, "/imu/acc_bias_mps2", s.imu.acc_bias_mps2, -2.0, 2.0);
+            }
+        }
+        if (const auto it = doc->find("physics");
+            it != doc->end() && r.ok() &&
+            r.object(*it, "/physics", {"drag_ns_per_m", "quadratic_drag_ns2_per_m2", "wind_mps"})) {
+            if (const auto d = it->find("drag_ns_per_m"); d != it->end()) {
+                Eigen::Vector3d v;
+                if (bounded_vec3(r, *d, "/physics/drag_ns_per_m", v, 0.0, 0.1)) {
+                    s.physics.drag_body_ns_per_m = v;
+                }
+            }
+            if (const auto q = it->find("quadratic_drag_ns2_per_m2"); q != it->end()) {
+                bounded_vec3(r, *q, "/physics/quadratic_drag_ns2_per_m2",
+                             s.physics.quadratic_drag_ns2_per_m2, 0.0, 0.1);
+            }
+            if (const auto w = it->find("wind_mps"); w != it->end()) {
+                bounded_vec3(r, *w, "/physics/wind_mps", s.physics.wind_mps, -10.0, 10.0);
+            }
         }
         r.name(*doc, "", "user_counter", s.user_counter, false);
         if (const auto it = doc->find("basestations"); it != doc->end() && r.ok()) {

@@ -21,6 +21,9 @@ constexpr std::int64_t kDescentAccelerationUs = 1000000;  // (4.10): 1 m/s^2 for
 QuadrotorParams params_for(const Scenario& s) {
     QuadrotorParams p;
     p.mass_kg += s.payload_g / 1000.0;
+    p.drag_body_ns_per_m = s.physics.drag_body_ns_per_m;
+    p.quadratic_drag_ns2_per_m2 = s.physics.quadratic_drag_ns2_per_m2;
+    p.wind_mps = s.physics.wind_mps;
     return p;
 }
 

@@ -32,7 +32,8 @@ Scenario hover(double duration_s) {
 SuiteResult parse(const std::string& text) { return parse_suite(text, kSuites); }
 
 TEST(Suite, ShippedSuitesAllParse) {
-    for (const char* name : {"thesis-5.1", "thesis-5.3", "thesis-5.4", "outage", "deck"}) {
+    for (const char* name :
+         {"thesis-5.1", "thesis-5.3", "thesis-5.4", "outage", "deck", "robustness"}) {
         const SuiteResult r = load_suite(resolve_suite(name, kSuites));
         ASSERT_TRUE(r.suite) << name << ": " << r.error.pointer << " " << r.error.reason;
         EXPECT_EQ(r.suite->name, name);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "cfguard/sim/controller.hpp"
 #include "cfguard/sim/imu.hpp"
@@ -14,6 +15,36 @@ namespace {
 // Inverse of (3.13), solved here from the quadratic: the PWM giving `grams` of thrust.
 double pwm_for_grams(double grams) {
     return (-9.44e-5 + std::sqrt(9.44e-5 * 9.44e-5 + 4.0 * 1.65e-9 * grams)) / (2.0 * 1.65e-9);
+}
+
+TEST(Drag, TheDefaultIsLinearAndTheSameOnEveryAxis) {
+    const QuadrotorParams p;
+    const Eigen::Matrix3d yawed = Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()).matrix();
+    EXPECT_EQ(drag_force(p, {1.0, -2.0, 0.5}, yawed), Eigen::Vector3d(-0.007, 0.014, -0.0035));
+}
+
+TEST(Drag, PerAxisAndQuadraticTermsActOnTheBodyFrameAirspeed) {
+    QuadrotorParams p;
+    p.drag_body_ns_per_m = Eigen::Vector3d(0.01, 0.02, 0.0);
+    p.quadratic_drag_ns2_per_m2 = Eigen::Vector3d(0.001, 0.0, 0.0);
+    // Yawed 90 deg left: world x is body -y, world y is body x.
+    const Eigen::Matrix3d yaw90 =
+        Eigen::AngleAxisd(std::numbers::pi / 2.0, Eigen::Vector3d::UnitZ()).matrix();
+    // 2 m/s along world y = 2 m/s along body x: -(0.01 * 2 + 0.001 * 2 * 2) N on body x,
+    // which is world y.
+    const Eigen::Vector3d f = drag_force(p, {0.0, 2.0, 0.0}, yaw90);
+    EXPECT_NEAR(f.x(), 0.0, 1e-12);
+    EXPECT_NEAR(f.y(), -0.024, 1e-12);
+    // 2 m/s along world x = -2 m/s along body y: +0.02 * 2 N on body y, i.e. -0.04 N world x.
+    EXPECT_NEAR(drag_force(p, {2.0, 0.0, 0.0}, yaw90).x(), -0.04, 1e-12);
+}
+
+TEST(Drag, MovingWithTheWindThereIsNoneAndStillInItTheWindPushes) {
+    QuadrotorParams p;
+    p.wind_mps = Eigen::Vector3d(0.5, 0.0, 0.0);
+    const Eigen::Matrix3d level = Eigen::Matrix3d::Identity();
+    EXPECT_NEAR(drag_force(p, {0.5, 0.0, 0.0}, level).norm(), 0.0, 1e-12);
+    EXPECT_NEAR(drag_force(p, Eigen::Vector3d::Zero(), level).x(), 0.007 * 0.5, 1e-12);
 }
 
 TEST(Quadrotor, QuarterWeightPerMotorHoldsItsAltitude) {

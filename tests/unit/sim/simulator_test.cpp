@@ -161,6 +161,25 @@ TEST(Scenario, ErrorsNameTheirPointer) {
     EXPECT_EQ(parse_scenario(R"({"durations": 5})").error.pointer, "/durations");
 }
 
+TEST(Scenario, PhysicsAndTheAccelerometerBiasAreReadWithRanges) {
+    const auto r = parse_scenario(R"({"physics": {"drag_ns_per_m": [0.0035, 0.004, 0.007],
+        "quadratic_drag_ns2_per_m2": [0.002, 0.002, 0], "wind_mps": [0.5, 0, 0]},
+        "imu": {"acc_bias_mps2": [0.2, -0.1, 0]}})");
+    ASSERT_TRUE(r.scenario) << r.error.pointer << ": " << r.error.reason;
+    EXPECT_EQ(*r.scenario->physics.drag_body_ns_per_m, Eigen::Vector3d(0.0035, 0.004, 0.007));
+    EXPECT_EQ(r.scenario->physics.quadratic_drag_ns2_per_m2.x(), 0.002);
+    EXPECT_EQ(r.scenario->physics.wind_mps.x(), 0.5);
+    EXPECT_EQ(r.scenario->imu.acc_bias_mps2.x(), 0.2);
+    EXPECT_FALSE(parse_scenario("{}").scenario->physics.drag_body_ns_per_m);
+    EXPECT_EQ(parse_scenario(R"({"physics": {"drag_ns_per_m": [0.2, 0, 0]}})").error.pointer,
+              "/physics/drag_ns_per_m");
+    EXPECT_EQ(parse_scenario(R"({"physics": {"wind_mps": [1, 2]}})").error.pointer,
+              "/physics/wind_mps");
+    EXPECT_EQ(parse_scenario(R"({"physics": {"gust": 1}})").error.pointer, "/physics/gust");
+    EXPECT_EQ(parse_scenario(R"({"imu": {"acc_bias_mps2": [3, 0, 0]}})").error.pointer,
+              "/imu/acc_bias_mps2");
+}
+
 TEST(Scenario, EveryShippedScenarioParses) {
     for (const char* name : {"hover.json", "thesis-5.4-nominal.json", "thesis-5.4-prop2.json",
                              "thesis-5.4-prop4.json"}) {

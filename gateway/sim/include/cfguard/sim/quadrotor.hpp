@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
+#include <optional>
 
 #include "cfguard/core/crazyflie_model.hpp"
 
@@ -19,9 +20,19 @@ struct QuadrotorParams {
     double arm_m = 0.046;                     // centre to motor (reference §11.2)
     double thrust_to_torque_m = 0.0069929;    // yaw reaction torque per newton (reference §11.2)
     double motor_tau_s = 0.02;                // first-order motor lag
-    double drag_ns_per_m = 0.007;             // linear drag [N per m/s]
+    double drag_ns_per_m = 0.007;             // linear drag [N per m/s], the same on every axis
     std::array<double, 4> unbalance_mg_mm{};  // m*r of each propeller, (4.12)
+    // What the drag observer and the detectors assume, varied (scenario `physics`):
+    std::optional<Eigen::Vector3d> drag_body_ns_per_m;  // [N per m/s] per body axis
+    Eigen::Vector3d quadratic_drag_ns2_per_m2 = Eigen::Vector3d::Zero();  // per body axis
+    Eigen::Vector3d wind_mps = Eigen::Vector3d::Zero();  // steady, world frame: drag on airspeed
 };
+
+/// The aerodynamic drag on the vehicle in the world frame [N]: -d v with the isotropic default;
+/// with per-axis, quadratic or wind terms, on the body-frame airspeed b = R'(v - wind):
+/// R (-d_body * b - q * |b| * b).
+Eigen::Vector3d drag_force(const QuadrotorParams& p, const Eigen::Vector3d& vel_mps,
+                           const Eigen::Matrix3d& body_to_world);
 
 /// True state.
 struct RigidState {

@@ -93,6 +93,14 @@ struct StationPlacement {
     Eigen::Vector3d target_m;
 };
 
+/// The air and the airframe, where they differ from the defaults (QuadrotorParams): what the
+/// drag observer and the detectors assume, varied.
+struct Physics {
+    std::optional<Eigen::Vector3d> drag_body_ns_per_m;  // [N per m/s] per body axis, 0..0.1
+    Eigen::Vector3d quadratic_drag_ns2_per_m2 = Eigen::Vector3d::Zero();  // per body axis, 0..0.1
+    Eigen::Vector3d wind_mps = Eigen::Vector3d::Zero();  // steady, world frame, |each| <= 10
+};
+
 struct Scenario {
     std::string vehicle = "cf1";
     double duration_s = 60.0;
@@ -105,6 +113,7 @@ struct Scenario {
     std::array<StationPlacement, 2> basestations{
         {{{-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5}}, {{2.0, 2.0, 2.6}, {0.0, 0.0, 0.5}}}};
     Occlusion occlusion;
+    Physics physics;
     /// A user module's heartbeat (thesis 4.4's user-defined checks): this variable counts up at
     /// 10 Hz in the telemetry's `var` lines, until a user_check_stop fault freezes it. Empty:
     /// no user module.
