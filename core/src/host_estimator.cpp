@@ -20,7 +20,8 @@ HostEstimator::HostEstimator(const HostEstimatorConfig& config, const Stations& 
 }
 
 void HostEstimator::advance(std::int64_t t_us, std::vector<EstimateState>& states) {
-    if (started_ && (t_us < now_us_ - config_.max_late_us || t_us > now_us_ + config_.max_gap_us)) {
+    if (started_ && (clock_.check(t_us) == VehicleClock::Check::kReboot ||
+                     t_us > now_us_ + config_.max_gap_us)) {
         const auto accepted = accepted_;
         const auto rejected = rejected_;
         const auto restarts = restarts_ + 1;
@@ -35,9 +36,11 @@ void HostEstimator::advance(std::int64_t t_us, std::vector<EstimateState>& state
         last_predict_us_ = t_us;
         next_predict_us_ = t_us + config_.predict_period_us;
         outlier_.reset(t_us / 1000);
+        clock_.accept(t_us);
         return;
     }
     now_us_ = std::max(now_us_, t_us);
+    clock_.accept(now_us_);
     while (next_predict_us_ <= now_us_) {
         if (imu_count_ > 0) {
             acc_mean_ = acc_sum_ / imu_count_;
@@ -72,7 +75,7 @@ EstimateState HostEstimator::snapshot(std::int64_t t_us) {
     s.t_us = t_us;
     s.pos_m = ekf_.position();
     s.vel_mps = ekf_.velocity_world();
-    s.rpy_deg = logged_euler_deg(ekf_.attitude());
+    s.att = ekf_.attitude();
     s.flying = flying_;
     return s;
 }

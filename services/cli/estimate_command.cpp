@@ -30,6 +30,20 @@ std::optional<double> parse_seconds(const std::string& s) {
     return v;
 }
 
+/// "A:B" as two finite numbers.
+std::optional<std::pair<double, double>> parse_pair(const std::string& text) {
+    const auto colon = text.find(':');
+    if (colon == std::string::npos) {
+        return std::nullopt;
+    }
+    const auto a = parse_seconds(text.substr(0, colon));
+    const auto b = parse_seconds(text.substr(colon + 1));
+    if (!a || !b) {
+        return std::nullopt;
+    }
+    return std::pair{*a, *b};
+}
+
 std::int64_t to_us(double s) { return static_cast<std::int64_t>(std::llround(s * 1e6)); }
 
 void append_vec(std::string& buf, const Eigen::Vector3d& v) {
@@ -49,7 +63,7 @@ void write_state(std::string& buf, const std::string& vehicle, const core::Estim
                        (*corrected_xy)[0], (*corrected_xy)[1]);
     }
     buf += ",\"rpy\":";
-    append_vec(buf, s.rpy_deg);
+    append_vec(buf, core::logged_euler_deg(s.att));
     buf += s.flying ? ",\"flying\":true}\n" : ",\"flying\":false}\n";
 }
 
@@ -65,11 +79,9 @@ struct VehicleEstimate {
         if (!drag) {
             return std::nullopt;
         }
-        // The observer takes ZYX angles; the state holds them as the firmware logs them, pitch
-        // negated (core::logged_euler_deg).
-        drag->on_state(
-            s.t_us, {s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z()},
-            {s.rpy_deg.x() * kDegToRad, -s.rpy_deg.y() * kDegToRad, s.rpy_deg.z() * kDegToRad});
+        const Eigen::Vector3d rpy = core::euler_deg(s.att) * kDegToRad;  // ZYX, as it takes them
+        drag->on_state(s.t_us, {s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z()},
+                       {rpy.x(), rpy.y(), rpy.z()});
         const auto error = drag->estimate_error_xy();
         if (!error) {
             return std::nullopt;
@@ -108,33 +120,28 @@ bool inside(const std::vector<TimeWindow>& windows, std::int64_t t_us) {
 }  // namespace
 
 std::optional<TimeWindow> parse_window(const std::string& text, std::string& error) {
-    const auto colon = text.find(':');
-    const auto start = parse_seconds(text.substr(0, colon));
-    const auto end =
-        colon == std::string::npos ? std::nullopt : parse_seconds(text.substr(colon + 1));
-    if (!start || !end) {
+    const auto pair = parse_pair(text);
+    if (!pair) {
         error = "--drop '" + text + "': expected START:END in seconds of vehicle time";
         return std::nullopt;
     }
-    if (*end <= *start || *start < 0.0) {
+    const auto [start, end] = *pair;
+    if (end <= start || start < 0.0) {
         error = "--drop '" + text + "': END must be after START, START >= 0";
         return std::nullopt;
     }
-    return TimeWindow{to_us(*start), to_us(*end)};
+    return TimeWindow{to_us(start), to_us(end)};
 }
 
 std::optional<SweepNoise> parse_noise(const std::string& text, std::uint64_t seed,
                                       std::string& error) {
-    const auto colon = text.find(':');
-    const auto k = parse_seconds(text.substr(0, colon));
-    const auto from =
-        colon == std::string::npos ? std::nullopt : parse_seconds(text.substr(colon + 1));
-    if (!k || !from || *k < 0.0 || *k > 1000.0 || *from < 0.0) {
+    const auto pair = parse_pair(text);
+    if (!pair || pair->first < 0.0 || pair->first > 1000.0 || pair->second < 0.0) {
         error = "--sweep-noise '" + text +
                 "': expected K:FROM, K in sigma_R (0-1000), FROM in seconds of vehicle time";
         return std::nullopt;
     }
-    return SweepNoise{*k, to_us(*from), seed};
+    return SweepNoise{pair->first, to_us(pair->second), seed};
 }
 
 EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std::ostream& out,

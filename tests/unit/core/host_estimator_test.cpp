@@ -69,7 +69,7 @@ EstimateState hover(HostEstimator& est, const HostEstimator::Stations& stations,
     return last;
 }
 
-double yaw_of(const Eigen::Vector3d& rpy_deg) { return rpy_deg.z() * kDeg; }
+double yaw_of(const Eigen::Quaterniond& att) { return euler_deg(att).z() * kDeg; }
 
 TEST(HostEstimator, ConvergesOnTheTruePositionFromExactSweeps) {
     const auto stations = two_stations();
@@ -88,13 +88,13 @@ TEST(HostEstimator, TheBeamsYawErrorTurnsTheEstimateToTheTrueHeading) {
     const Truth truth{{0.4, 0.3, 0.8}, 40.0 * kDeg};
     HostEstimator with({}, stations);
     std::int64_t t = 0;
-    EXPECT_NEAR(yaw_of(hover(with, stations, truth, t, 3.0).rpy_deg), 40.0 * kDeg, 0.5 * kDeg);
+    EXPECT_NEAR(yaw_of(hover(with, stations, truth, t, 3.0).att), 40.0 * kDeg, 0.5 * kDeg);
 
     HostEstimatorConfig no_yaw;
     no_yaw.yaw_error = false;
     HostEstimator without(no_yaw, stations);
     t = 0;
-    EXPECT_NEAR(yaw_of(hover(without, stations, truth, t, 3.0).rpy_deg), 0.0, 0.5 * kDeg);
+    EXPECT_NEAR(yaw_of(hover(without, stations, truth, t, 3.0).att), 0.0, 0.5 * kDeg);
 }
 
 TEST(HostEstimator, HeadingUpdatesComeOncePerCompleteStationAndSayTheirInnovation) {

@@ -11,6 +11,7 @@
 #include "cfguard/core/crazyflie_model.hpp"
 #include "cfguard/core/lighthouse_model.hpp"
 #include "cfguard/core/onboard_ekf.hpp"
+#include "cfguard/core/vehicle_clock.hpp"
 
 namespace cfguard::core {
 
@@ -25,7 +26,6 @@ struct HostEstimatorConfig {
     std::int64_t positions_fresh_us = 200000;  // [us] > 0: a sweep this recent = positions
     std::int64_t ground_after_us = 1000000;    // [us] >= 0: the ground height is the estimate's
                                                // this long after the first accepted sweep
-    std::int64_t max_late_us = 1000000;        // [us] > 0: further back, the clock restarted
     std::int64_t max_gap_us = 10000000;        // [us] > 0: further ahead, the log is broken
 };
 
@@ -33,8 +33,8 @@ struct HostEstimatorConfig {
 struct EstimateState {
     std::int64_t t_us = 0;
     Eigen::Vector3d pos_m = Eigen::Vector3d::Zero();
-    Eigen::Vector3d vel_mps = Eigen::Vector3d::Zero();  // world frame
-    Eigen::Vector3d rpy_deg = Eigen::Vector3d::Zero();  // as the firmware logs it
+    Eigen::Vector3d vel_mps = Eigen::Vector3d::Zero();        // world frame
+    Eigen::Quaterniond att = Eigen::Quaterniond::Identity();  // body -> world
     bool flying = false;
 };
 
@@ -85,8 +85,9 @@ inline constexpr std::array<std::string_view, 5> kEstimateRejectNames{
 /// with positions; without positions it keeps its value, so an outage in flight stays in flight.
 ///
 /// Time is vehicle time in us; input a little out of order (the log's events interleave) is
-/// taken as arriving now. Time that goes back by more than max_late_us (the vehicle rebooted)
-/// or jumps ahead by more than max_gap_us (a broken log) restarts the estimator from the
+/// taken as arriving now. Time that goes back far enough to be a reboot (core::VehicleClock,
+/// the rule of every per-vehicle consumer) or jumps ahead by more than max_gap_us (a broken
+/// log) restarts the estimator from the
 /// firmware's initial state, as a reboot would, and is counted; nothing is predicted across
 /// the jump. Not thread safe.
 class HostEstimator {
@@ -127,6 +128,7 @@ private:
     OnboardEkf ekf_;
     LighthouseOutlierFilter outlier_;
     bool started_ = false;
+    VehicleClock clock_;  // holds the newest input time
     std::int64_t now_us_ = 0;
     std::int64_t next_predict_us_ = 0;
     std::int64_t last_predict_us_ = 0;
