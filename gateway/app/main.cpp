@@ -116,6 +116,9 @@ int main(int argc, char** argv) {
         must(participant->writer<cfguard::msg::Decks>(dds::topic::kDecks, "decks_writer"), ok);
     auto link =
         must(participant->writer<cfguard::msg::LinkStatus>(dds::topic::kLink, "link_writer"), ok);
+    auto capability = must(
+        participant->writer<cfguard::msg::Capability>(dds::topic::kCapability, "capability_writer"),
+        ok);
     auto ack =
         must(participant->writer<cfguard::msg::OverrideAck>(dds::topic::kAck, "ack_writer"), ok);
     if (!ok) {
@@ -125,8 +128,8 @@ int main(int argc, char** argv) {
     if (!toc_cache.empty()) {
         session_options.toc_cache = toc_cache;
     }
-    const app::Writers writers{state.get(), innovation.get(), imu.get(),
-                               decks.get(), link.get(),       ack.get()};
+    const app::Writers writers{state.get(), innovation.get(), imu.get(), decks.get(),
+                               link.get(),  capability.get(), ack.get()};
     app::Ticker ticker{std::chrono::milliseconds(tick_ms)};
     std::map<std::string, std::unique_ptr<app::VehicleBridge>> bridges;
     for (const auto& [name, uri] : vehicles) {

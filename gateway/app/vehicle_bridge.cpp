@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <limits>
 #include <numbers>
 #include <thread>
 
@@ -129,13 +130,7 @@ bool VehicleBridge::connect() {
         return false;
     }
     const bool ext = session_->info().extension > 0;
-    for (const auto& spec : session::telemetry_profile(ext)) {
-        const auto added = session_->add_block(spec);
-        if (auto* e = std::get_if<std::string>(&added)) {
-            spdlog::error("{}: log block {}: {}", name_, spec.name, *e);
-            return false;
-        }
-    }
+    build_profile();
     if (ext) {
         if (auto e = session_->subscribe_innovations()) {
             spdlog::warn("{}: no innovation stream: {}", name_, *e);
@@ -167,44 +162,143 @@ bool VehicleBridge::connect() {
         decks += (decks.empty() ? "" : ", ") + d.substr(2);  // bcFlow2 -> Flow2
     }
     spdlog::info("{}: connected to {} ({} firmware {}, protocol {}{}; decks: {})", name_, uri_,
-                 session_->info().device, session_->info().firmware,
-                 session_->info().protocol_version,
+                 session_->info().device.empty() ? "unnamed device" : session_->info().device,
+                 session_->info().firmware, session_->info().protocol_version,
                  ext ? ", cfguard extension v" + std::to_string(session_->info().extension) : "",
                  decks.empty() ? "none" : decks);
     return true;
 }
 
+void VehicleBridge::build_profile() {
+    profile_ = session::telemetry_profile(session_->log_toc());
+    block_fields_.clear();
+    state_block_.reset();
+    std::vector<std::string> subscribed;
+    for (const auto& b : profile_.blocks) {
+        const auto added = session_->add_block(b.spec);
+        if (const auto* e = std::get_if<std::string>(&added)) {
+            // The vehicle's refusal blinds what the block carries, not the whole vehicle.
+            for (std::size_t i = 0; i < b.fields.size(); ++i) {
+                profile_.present[static_cast<std::size_t>(b.fields[i])] = false;
+                profile_.missing.push_back({b.spec.variables[i], 0, "refused: " + *e});
+            }
+            spdlog::error("{}: log block {}: {}", name_, b.spec.name, *e);
+            continue;
+        }
+        const std::uint8_t id = std::get<std::uint8_t>(added);
+        block_fields_[id] = b.fields;
+        if (!state_block_ && (b.spec.name == "state" || b.spec.name == "attitude")) {
+            state_block_ = id;  // a State sample per sample of it
+        }
+        subscribed.insert(subscribed.end(), b.spec.variables.begin(), b.spec.variables.end());
+    }
+    for (const auto& m : profile_.missing) {
+        if (reported_missing_.insert(m.variable).second) {
+            spdlog::warn("{}: no log variable {} ({}): {} go without it", name_, m.variable, m.why,
+                         m.consumers == 0 ? std::string("its block's readers")
+                                          : session::consumer_names(m.consumers));
+        }
+    }
+    publish_capability(subscribed);
+}
+
+void VehicleBridge::publish_capability(const std::vector<std::string>& subscribed) {
+    const auto& info = session_->info();
+    msg::Capability c;
+    c.vehicle(name_);
+    c.uri(uri_.substr(0, 63));
+    c.firmware(info.firmware.substr(0, 31));
+    c.device(info.device.substr(0, 31));
+    c.protocol_version(info.protocol_version);
+    c.extension(info.extension);
+    std::string decks;
+    for (const auto& d : info.decks) {
+        decks += (decks.empty() ? "" : ", ") + d.substr(2);  // bcFlow2 -> Flow2
+    }
+    c.decks(decks.substr(0, 95));
+    const auto names = [](const auto& from, auto&& name_of) {
+        std::vector<msg::LogVariableName> out;
+        for (const auto& x : from) {
+            if (out.size() == 32) {
+                break;  // the IDL's bound; the profile has 28 variables at most
+            }
+            msg::LogVariableName n;
+            n.name(std::string(name_of(x)).substr(0, 47));
+            out.push_back(std::move(n));
+        }
+        return out;
+    };
+    c.subscribed(names(subscribed, [](const std::string& v) { return v; }));
+    c.missing(
+        names(profile_.missing, [](const session::MissingVariable& m) { return m.variable; }));
+    std::vector<msg::DetectorCoverage> detectors;
+    for (const auto& d : session::coverage(profile_, info.extension)) {
+        msg::DetectorCoverage x;
+        x.name(std::string(d.name));
+        x.coverage(d.coverage == session::Coverage::kLive      ? msg::COVERAGE_LIVE
+                   : d.coverage == session::Coverage::kPartial ? msg::COVERAGE_PARTIAL
+                                                               : msg::COVERAGE_NONE);
+        x.detail(d.detail.substr(0, 127));
+        detectors.push_back(std::move(x));
+    }
+    c.detectors(std::move(detectors));
+    c.log_packets_per_s(static_cast<float>(session_->log_load_pps()));
+    c.connected_ns(dds::now_ns());
+    w_.capability->write(c);
+}
+
+double VehicleBridge::latest(session::Field f) const {
+    return profile_.has(f) ? latest_[static_cast<std::size_t>(f)]
+                           : std::numeric_limits<double>::quiet_NaN();
+}
+
 void VehicleBridge::on_log(const session::LogSample& s) {
+    using session::Field;
     const std::uint64_t now = dds::now_ns();
     last_packet_ns_ = now;
     const std::int64_t t_us = clock_.to_us(s.vehicle_ms);
     last_log_t_us_ = t_us;
-    const std::string& block = *s.block;
-    const auto& v = s.values;
-    if (block == "attitude" && v.size() == 6) {
-        rpy_deg_ = {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
-        supervisor_bits_ = static_cast<std::uint16_t>(v[3]);
-        vbat_v_ = static_cast<float>(v[4]);
-        thrust_ = static_cast<float>(v[5]);
-    } else if (block == "state" && v.size() == 6) {
+    const auto found = block_fields_.find(s.block_id);
+    if (found == block_fields_.end() || found->second.size() != s.values.size()) {
+        return;
+    }
+    bool imu = false;
+    bool decks = false;
+    for (std::size_t i = 0; i < s.values.size(); ++i) {
+        const Field f = found->second[i];
+        latest_[static_cast<std::size_t>(f)] = s.values[i];
+        imu = imu || f == Field::kGyroX || f == Field::kAccX;
+        decks = decks || f == Field::kDecks;
+    }
+    if (profile_.has(Field::kSupervisor)) {
+        supervisor_bits_ = static_cast<std::uint16_t>(latest(Field::kSupervisor));
+    } else {
+        // Firmware without supervisor.info: its sys.* flags at the bits they have there.
+        supervisor_bits_ =
+            static_cast<std::uint16_t>((latest(Field::kIsFlying) > 0.0 ? kIsFlying : 0u) |
+                                       (latest(Field::kIsTumbled) > 0.0 ? kIsTumbled : 0u));
+    }
+    const auto f32 = [this](Field f) { return static_cast<float>(latest(f)); };
+    if (state_block_ == s.block_id) {
         msg::State m;
         m.vehicle(name_);
         m.t_us(t_us);
-        m.pos_m({static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])});
-        altitude_m_ = static_cast<float>(v[2]);
-        m.vel_mps({static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5])});
-        m.rpy_deg(rpy_deg_);
+        m.pos_m({f32(Field::kX), f32(Field::kY), f32(Field::kZ)});
+        altitude_m_ = f32(Field::kZ);
+        m.vel_mps({f32(Field::kVx), f32(Field::kVy), f32(Field::kVz)});
+        m.rpy_deg({f32(Field::kRoll), f32(Field::kPitch), f32(Field::kYaw)});
         m.supervisor_bits(supervisor_bits_);
         m.flying((supervisor_bits_ & kIsFlying) != 0);
         m.tumbled((supervisor_bits_ & kIsTumbled) != 0);
-        m.vbat_v(vbat_v_);
-        m.thrust(thrust_);
+        m.vbat_v(f32(Field::kVbat));
+        m.thrust(f32(Field::kThrust));
         m.received_ns(now);
         w_.state->write(m);
         // The firmware logs pitch nose-down positive; the observer takes ZYX angles.
         constexpr double kRad = std::numbers::pi / 180.0;
-        velocity_.on_state(t_us, {v[3], v[4], v[5]},
-                           {rpy_deg_[0] * kRad, -rpy_deg_[1] * kRad, rpy_deg_[2] * kRad});
+        velocity_.on_state(t_us, {latest(Field::kVx), latest(Field::kVy), latest(Field::kVz)},
+                           {latest(Field::kRoll) * kRad, -latest(Field::kPitch) * kRad,
+                            latest(Field::kYaw) * kRad});
         if (boot_decks_pending_) {
             boot_decks_pending_ = false;
             msg::Decks d;
@@ -213,28 +307,37 @@ void VehicleBridge::on_log(const session::LogSample& s) {
             d.count(static_cast<std::int32_t>(session_->info().decks.size()));
             w_.decks->write(d);
         }
-    } else if (block == "imu" && v.size() == 10) {
+    }
+    if (imu) {
         msg::ImuSample i;
         i.t_us(t_us);
         const double g = core::kGravityMps2;
-        i.acc_mps2({static_cast<float>(v[0] * g), static_cast<float>(v[1] * g),
-                    static_cast<float>(v[2] * g)});
-        i.gyro_dps({static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5])});
-        i.pwm({static_cast<std::uint16_t>(v[6]), static_cast<std::uint16_t>(v[7]),
-               static_cast<std::uint16_t>(v[8]), static_cast<std::uint16_t>(v[9])});
-        velocity_.on_accelerometer(t_us, {v[0] * g, v[1] * g, v[2] * g});
+        i.acc_mps2({static_cast<float>(latest(Field::kAccX) * g),
+                    static_cast<float>(latest(Field::kAccY) * g),
+                    static_cast<float>(latest(Field::kAccZ) * g)});
+        i.gyro_dps({f32(Field::kGyroX), f32(Field::kGyroY), f32(Field::kGyroZ)});
+        const auto pwm = [this](Field f) {
+            return profile_.has(f) ? static_cast<std::uint16_t>(latest(f)) : std::uint16_t{0};
+        };
+        i.pwm({pwm(Field::kM1), pwm(Field::kM2), pwm(Field::kM3), pwm(Field::kM4)});
+        if (profile_.has(Field::kAccX) && profile_.has(Field::kAccY) &&
+            profile_.has(Field::kAccZ)) {
+            velocity_.on_accelerometer(t_us, {latest(Field::kAccX) * g, latest(Field::kAccY) * g,
+                                              latest(Field::kAccZ) * g});
+        }
         imu_batch_.samples().push_back(i);
         if (imu_batch_.samples().size() >= kImuPerBatch) {
-            imu_batch_.raw_acc(session_->info().extension > 0);
+            imu_batch_.raw_acc(profile_.raw_acc);
             imu_batch_.received_ns(now);
             w_.imu->write(imu_batch_);
             imu_batch_.samples().clear();
         }
-    } else if (block == "decks" && v.size() == 1) {
+    }
+    if (decks) {
         msg::Decks d;
         d.vehicle(name_);
         d.t_us(t_us);
-        d.count(static_cast<std::int32_t>(v[0]));
+        d.count(static_cast<std::int32_t>(latest(Field::kDecks)));
         w_.decks->write(d);
     }
 }

@@ -9,11 +9,13 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 
 #include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/drag_observer.hpp"
 #include "cfguard/dds/dds.hpp"
+#include "cfguard/session/profile.hpp"
 #include "cfguard/session/session.hpp"
 #include "cfguard/session/stock_override.hpp"
 #include "ticker.hpp"
@@ -39,6 +41,7 @@ struct Writers {
     dds::Writer<msg::ImuBatch>* imu;
     dds::Writer<msg::Decks>* decks;
     dds::Writer<msg::LinkStatus>* link;
+    dds::Writer<msg::Capability>* capability;
     dds::Writer<msg::OverrideAck>* ack;
 };
 
@@ -71,6 +74,11 @@ public:
 
 private:
     bool connect();
+    /// The telemetry profile from the vehicle's TOC, its blocks started, the capability
+    /// published; what is missing logged once per vehicle.
+    void build_profile();
+    void publish_capability(const std::vector<std::string>& subscribed);
+    [[nodiscard]] double latest(session::Field f) const;  // NaN when the vehicle lacks it
     void on_log(const session::LogSample& s);
     void on_innovations(const crtp::InnovationBatch& b);
     void on_ack(const crtp::OverrideAck& a);
@@ -96,11 +104,14 @@ private:
     std::uint64_t last_packet_ns_ = 0;
     std::chrono::steady_clock::time_point last_link_publish_{};
 
-    // The latest attitude-block values, merged into each state sample.
-    std::array<float, 3> rpy_deg_{};
+    // The telemetry profile of this connection and the latest value of each of its fields,
+    // merged into each state sample.
+    session::TelemetryProfile profile_;
+    std::map<std::uint8_t, std::vector<session::Field>> block_fields_;  // by block id
+    std::optional<std::uint8_t> state_block_;
+    std::array<double, session::kFieldCount> latest_{};
+    std::set<std::string> reported_missing_;  // logged once per vehicle, not per reconnect
     std::uint16_t supervisor_bits_ = 0;
-    float vbat_v_ = 0.0f;
-    float thrust_ = 0.0f;
     bool boot_decks_pending_ = false;  // stock firmware: publish the boot decks once
     msg::ImuBatch imu_batch_;
     msg::InnovationBatch innovation_batch_;  // this tick's updates

@@ -27,6 +27,7 @@ SampleKey key_of(const msg::ImuBatch& m) {
 }
 SampleKey key_of(const msg::Decks& m) { return {m.vehicle().c_str(), m.t_us()}; }
 SampleKey key_of(const msg::LinkStatus& m) { return {m.vehicle().c_str(), std::nullopt}; }
+SampleKey key_of(const msg::Capability& m) { return {m.vehicle().c_str(), std::nullopt}; }
 SampleKey key_of(const msg::FaultEvent& m) { return {m.vehicle().c_str(), m.t_us()}; }
 SampleKey key_of(const msg::UnbalanceHealth& m) { return {m.vehicle().c_str(), m.t_us()}; }
 SampleKey key_of(const msg::Heartbeat&) { return {"", std::nullopt}; }
@@ -152,6 +153,10 @@ int run_recorder_service(int argc, char** argv) {
     auto r10 = require(participant->reader<msg::OverrideAck>(dds::topic::kAck, "ack_reader",
                                                              record(dds::topic::kAck)),
                        ok);
+    auto r11 =
+        require(participant->reader<msg::Capability>(dds::topic::kCapability, "capability_reader",
+                                                     record(dds::topic::kCapability)),
+                ok);
     if (!ok) {
         writer->close();
         return 2;

@@ -21,6 +21,7 @@ SampleKey key_of(const msg::InnovationBatch& m);
 SampleKey key_of(const msg::ImuBatch& m);
 SampleKey key_of(const msg::Decks& m);
 SampleKey key_of(const msg::LinkStatus& m);
+SampleKey key_of(const msg::Capability& m);
 SampleKey key_of(const msg::FaultEvent& m);
 SampleKey key_of(const msg::UnbalanceHealth& m);
 SampleKey key_of(const msg::Heartbeat& m);

@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <ostream>
 #include <set>
 #include <thread>
@@ -33,6 +34,7 @@ constexpr TopicName kTopics[] = {
     {"imu", dds::topic::kImu},
     {"decks", dds::topic::kDecks},
     {"link", dds::topic::kLink},
+    {"capability", dds::topic::kCapability},
     {"fault", dds::topic::kFault},
     {"unbalance", dds::topic::kUnbalance},
     {"heartbeat", dds::topic::kHeartbeat},
@@ -134,6 +136,7 @@ int run_echo(const EchoOptions& o, std::ostream& out, std::ostream& err,
     if (t == dds::topic::kImu) return echo_typed<msg::ImuBatch>(*p, o, t, out, err, stop);
     if (t == dds::topic::kDecks) return echo_typed<msg::Decks>(*p, o, t, out, err, stop);
     if (t == dds::topic::kLink) return echo_typed<msg::LinkStatus>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kCapability) return echo_typed<msg::Capability>(*p, o, t, out, err, stop);
     if (t == dds::topic::kFault) return echo_typed<msg::FaultEvent>(*p, o, t, out, err, stop);
     if (t == dds::topic::kUnbalance)
         return echo_typed<msg::UnbalanceHealth>(*p, o, t, out, err, stop);
@@ -168,6 +171,7 @@ struct VehicleView {
     std::vector<std::string> actions;
     std::vector<double> detect_to_sent_ms;
     std::vector<double> telemetry_to_acked_ms;
+    std::optional<msg::Capability> capability;
 };
 
 double ms_between(std::uint64_t a, std::uint64_t b) {
@@ -178,6 +182,41 @@ std::string fmt(const char* format, double v) {
     char buf[64];
     std::snprintf(buf, sizeof buf, format, v);
     return buf;
+}
+
+/// What a vehicle's firmware lets cfguard see, in lines for a person: identity, each detector
+/// grouped by coverage with the reason of what is not live, and the missing variables.
+std::vector<std::string> describe(const msg::Capability& c) {
+    std::vector<std::string> lines;
+    const std::string device = c.device().size() == 0 ? "unnamed device" : c.device().c_str();
+    const std::string firmware = c.firmware().size() == 0 ? "?" : c.firmware().c_str();
+    lines.push_back(device + ", firmware " + firmware + ", protocol " +
+                    std::to_string(c.protocol_version()) + ", " +
+                    (c.extension() > 0 ? "cfguard extension v" + std::to_string(c.extension())
+                                       : std::string("stock firmware")) +
+                    "; decks at boot: " + (c.decks().size() == 0 ? "none" : c.decks().c_str()) +
+                    fmt("; %.0f log packets/s", c.log_packets_per_s()));
+    std::string live;
+    for (const auto& d : c.detectors()) {
+        if (d.coverage() == msg::COVERAGE_LIVE) {
+            live += (live.empty() ? "" : ", ") + std::string(d.name().c_str());
+        }
+    }
+    lines.push_back("live: " + (live.empty() ? std::string("nothing") : live));
+    for (const auto& d : c.detectors()) {
+        if (d.coverage() != msg::COVERAGE_LIVE) {
+            lines.push_back(std::string(coverage_name(d.coverage())) + ": " + d.name().c_str() +
+                            " (" + d.detail().c_str() + ")");
+        }
+    }
+    if (!c.missing().empty()) {
+        std::string missing;
+        for (const auto& m : c.missing()) {
+            missing += (missing.empty() ? "" : ", ") + std::string(m.name().c_str());
+        }
+        lines.push_back("not in its log: " + missing);
+    }
+    return lines;
 }
 
 }  // namespace
@@ -224,6 +263,21 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
             v.timeline.push_back({v.t_us, silent ? "gateway silent (no link status within the "
                                                    "deadline)"
                                                  : "gateway heard again"});
+        });
+    // Printed as it comes: at each connect, what this vehicle's detection can see.
+    auto capabilities = p->reader<msg::Capability>(
+        dds::topic::kCapability, "capability_reader",
+        [&](msg::Capability&& c, const dds::SampleMeta&) {
+            std::lock_guard lock(m);
+            VehicleView& v = vehicles[c.vehicle().c_str()];
+            if (v.capability && v.capability->connected_ns() == c.connected_ns()) {
+                return;
+            }
+            for (const auto& line : describe(c)) {
+                out << "         " << c.vehicle().c_str() << ": " << line << '\n';
+            }
+            out.flush();
+            v.capability = std::move(c);
         });
     auto faults = p->reader<msg::FaultEvent>(
         dds::topic::kFault, "fault_reader", [&](msg::FaultEvent&& f, const dds::SampleMeta&) {
@@ -274,9 +328,10 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                          (t2a >= 0 ? fmt(", telemetry to ack %.1f ms", t2a) : "")});
             }
         });
-    for (const auto* e : {std::get_if<std::string>(&states), std::get_if<std::string>(&links),
-                          std::get_if<std::string>(&faults), std::get_if<std::string>(&commands),
-                          std::get_if<std::string>(&acks)}) {
+    for (const auto* e :
+         {std::get_if<std::string>(&states), std::get_if<std::string>(&links),
+          std::get_if<std::string>(&capabilities), std::get_if<std::string>(&faults),
+          std::get_if<std::string>(&commands), std::get_if<std::string>(&acks)}) {
         if (e != nullptr) {
             err << "cfguard watch: " << *e << '\n';
             return 1;
@@ -322,6 +377,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
     // Stop the readers before reading what they filled.
     states = std::string();
     links = std::string();
+    capabilities = std::string();
     faults = std::string();
     commands = std::string();
     acks = std::string();
@@ -346,6 +402,9 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                   {"telemetry_to_ack_ms", v.telemetry_to_acked_ms}};
         if (v.landed_t_us) {
             j["landed_t_s"] = static_cast<double>(*v.landed_t_us) / 1e6;
+        }
+        if (v.capability) {
+            j["capability"] = to_json(*v.capability);
         }
         summary[name] = std::move(j);
     }
@@ -408,6 +467,7 @@ std::optional<std::string> count_topic(dds::Participant& p, const std::string& t
     if (t == dds::topic::kImu) return count_typed<msg::ImuBatch>(p, t, tally, since, keep);
     if (t == dds::topic::kDecks) return count_typed<msg::Decks>(p, t, tally, since, keep);
     if (t == dds::topic::kLink) return count_typed<msg::LinkStatus>(p, t, tally, since, keep);
+    if (t == dds::topic::kCapability) return count_typed<msg::Capability>(p, t, tally, since, keep);
     if (t == dds::topic::kFault) return count_typed<msg::FaultEvent>(p, t, tally, since, keep);
     if (t == dds::topic::kUnbalance)
         return count_typed<msg::UnbalanceHealth>(p, t, tally, since, keep);
@@ -489,6 +549,19 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
             return 1;
         }
     }
+    // Every vehicle's capability, the durable history included: what its detection sees.
+    std::mutex capability_mutex;
+    std::map<std::string, msg::Capability> capabilities;
+    auto capability_reader =
+        p->reader<msg::Capability>(dds::topic::kCapability, "capability_reader",
+                                   [&](msg::Capability&& c, const dds::SampleMeta&) {
+                                       const std::lock_guard lock(capability_mutex);
+                                       capabilities[c.vehicle().c_str()] = std::move(c);
+                                   });
+    if (auto* e = std::get_if<std::string>(&capability_reader)) {
+        err << "cfguard topics: " << *e << '\n';
+        return 1;
+    }
     err << "cfguard topics: listening on DDS domain " << p->domain() << " for " << o.duration_s
         << " s\n";
     const auto start = std::chrono::steady_clock::now();
@@ -509,6 +582,7 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
         (e.writer ? r.writers : r.readers).insert(e.participant);
     }
     readers.clear();  // no more callbacks into the tallies
+    capability_reader = std::string();
     std::uint64_t samples = 0;
     for (const auto& [topic, t] : tallies) {
         samples += t.samples;
@@ -535,6 +609,10 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
         }
         doc["topics"].push_back(std::move(j));
     }
+    doc["vehicles"] = json::object();
+    for (const auto& [name, c] : capabilities) {
+        doc["vehicles"][name] = to_json(c);
+    }
     if (o.json) {
         out << doc.dump(2) << '\n';
     } else {
@@ -555,6 +633,12 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
             const Row& r = rows.at(j["topic"].get<std::string>());
             out << "    writers: " << joined(r.writers) << "\n    readers: " << joined(r.readers)
                 << '\n';
+        }
+        for (const auto& [name, c] : capabilities) {
+            out << "vehicle " << name << ":\n";
+            for (const auto& text : describe(c)) {
+                out << "    " << text << '\n';
+            }
         }
         // UDP carries discovery, and the data of other hosts and of participants without
         // shared memory; between cfguard's processes on one host the data should not need it.

@@ -106,6 +106,34 @@ json to_json(const msg::LinkStatus& m) {
             {"quality", m.quality()}};
 }
 
+json to_json(const msg::Capability& m) {
+    const auto names = [](const auto& seq) {
+        std::vector<std::string> out;
+        for (const auto& n : seq) {
+            out.push_back(str(n.name()));
+        }
+        return out;
+    };
+    json detectors = json::array();
+    for (const auto& d : m.detectors()) {
+        detectors.push_back({{"name", str(d.name())},
+                             {"coverage", coverage_name(d.coverage())},
+                             {"detail", str(d.detail())}});
+    }
+    return {{"vehicle", str(m.vehicle())},
+            {"uri", str(m.uri())},
+            {"firmware", str(m.firmware())},
+            {"device", str(m.device())},
+            {"protocol_version", m.protocol_version()},
+            {"extension", m.extension()},
+            {"decks", str(m.decks())},
+            {"subscribed", names(m.subscribed())},
+            {"missing", names(m.missing())},
+            {"detectors", detectors},
+            {"log_packets_per_s", m.log_packets_per_s()},
+            {"connected_ns", m.connected_ns()}};
+}
+
 json to_json(const msg::FaultEvent& m) {
     return {{"vehicle", str(m.vehicle())},
             {"kind", str(m.kind())},

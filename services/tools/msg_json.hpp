@@ -14,6 +14,7 @@ nlohmann::json to_json(const msg::InnovationBatch& m);
 nlohmann::json to_json(const msg::ImuBatch& m);
 nlohmann::json to_json(const msg::Decks& m);
 nlohmann::json to_json(const msg::LinkStatus& m);
+nlohmann::json to_json(const msg::Capability& m);
 nlohmann::json to_json(const msg::FaultEvent& m);
 nlohmann::json to_json(const msg::UnbalanceHealth& m);
 nlohmann::json to_json(const msg::Heartbeat& m);
@@ -23,5 +24,6 @@ nlohmann::json to_json(const msg::OverrideAck& m);
 using dds::ack_name;
 using dds::action_name;
 using dds::channel_name;
+using dds::coverage_name;
 
 }  // namespace cfguard::svc

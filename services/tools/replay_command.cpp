@@ -62,6 +62,7 @@ int run_replay(const ReplayOptions& o, std::ostream& out, std::ostream& err,
     Republisher<msg::ImuBatch> imu;
     Republisher<msg::Decks> decks;
     Republisher<msg::LinkStatus> link;
+    Republisher<msg::Capability> capability;
     Republisher<msg::FaultEvent> fault;
     Republisher<msg::UnbalanceHealth> health;
     Republisher<msg::OverrideCommand> command;
@@ -70,7 +71,8 @@ int run_replay(const ReplayOptions& o, std::ostream& out, std::ostream& err,
               innovation.open(p, dds::topic::kInnovation, "innovation_writer", err) &&
               imu.open(p, dds::topic::kImu, "imu_writer", err) &&
               decks.open(p, dds::topic::kDecks, "decks_writer", err) &&
-              link.open(p, dds::topic::kLink, "link_writer", err);
+              link.open(p, dds::topic::kLink, "link_writer", err) &&
+              capability.open(p, dds::topic::kCapability, "capability_writer", err);
     if (ok && o.all_topics) {
         ok = fault.open(p, dds::topic::kFault, "fault_writer", err) &&
              health.open(p, dds::topic::kUnbalance, "health_writer", err) &&
@@ -125,6 +127,8 @@ int run_replay(const ReplayOptions& o, std::ostream& out, std::ostream& err,
                 decks.publish(s);
             } else if (t == dds::topic::kLink) {
                 link.publish(s);
+            } else if (t == dds::topic::kCapability) {
+                capability.publish(s);
             } else if (o.all_topics && t == dds::topic::kFault) {
                 fault.publish(s);
             } else if (o.all_topics && t == dds::topic::kUnbalance) {

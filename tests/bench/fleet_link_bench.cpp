@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "cfguard/session/profile.hpp"
 #include "cfguard/session/session.hpp"
 #include "cfguard/sim/serve.hpp"
 
@@ -99,7 +100,7 @@ int main(int argc, char** argv) {
                 r.error = *e;
                 return;
             }
-            for (const auto& spec : session::telemetry_profile(true)) {
+            for (const auto& [spec, fields] : session::telemetry_profile(s.log_toc()).blocks) {
                 const auto added = s.add_block(spec);
                 if (const auto* e = std::get_if<std::string>(&added)) {
                     r.error = *e;

@@ -2,6 +2,7 @@
 // The gateway's vehicle session against simulated vehicles served over UDP on loopback, in
 // real time (the server runs in a thread of this process, as `cfguard-sim serve` does).
 #include "cfguard/session/session.hpp"
+#include "cfguard/session/profile.hpp"
 
 #include <gtest/gtest.h>
 
@@ -240,7 +241,7 @@ TEST(Session, TelemetryProfileStreamsEveryBlockWithoutGaps) {
     };
     std::size_t innovations = 0;
     s.on_innovations = [&](const crtp::InnovationBatch& b) { innovations += b.samples.size(); };
-    for (const auto& spec : session::telemetry_profile(true)) {
+    for (const auto& [spec, fields] : session::telemetry_profile(s.log_toc()).blocks) {
         const auto id = s.add_block(spec);
         ASSERT_TRUE(std::holds_alternative<std::uint8_t>(id)) << std::get<std::string>(id);
     }
@@ -271,7 +272,7 @@ TEST(Session, DrainTakesEverythingThatArrivedAndSeesTheLinkLost) {
     ASSERT_EQ(s.connect(), std::nullopt);
     std::map<std::string, int> per_block;
     s.on_log = [&](const session::LogSample& x) { ++per_block[*x.block]; };
-    for (const auto& spec : session::telemetry_profile(true)) {
+    for (const auto& [spec, fields] : session::telemetry_profile(s.log_toc()).blocks) {
         ASSERT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec)));
     }
     // As the gateway's ticker does: sleep, then take what queued up meanwhile.
@@ -398,7 +399,7 @@ TEST(Session, ALossyLinkIsCrossedByResending) {
     ASSERT_EQ(s.connect(), std::nullopt);
     EXPECT_GT(s.stats().resent, 0u) << "~60 round trips at 10 % loss each";
     EXPECT_GT(s.log_toc().entries.size(), 40u);
-    for (const auto& spec : session::telemetry_profile(true)) {
+    for (const auto& [spec, fields] : session::telemetry_profile(s.log_toc()).blocks) {
         EXPECT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec))) << spec.name;
     }
     // Every block decodes against its layout: no append was applied twice.
@@ -421,7 +422,7 @@ TEST(Session, StockFirmwareHasNoExtension) {
     EXPECT_EQ(s.info().extension, 0);
     EXPECT_NE(s.subscribe_innovations(), std::nullopt);
     EXPECT_NE(s.send_override(crtp::Override{}), std::nullopt);
-    for (const auto& spec : session::telemetry_profile(false)) {
+    for (const auto& [spec, fields] : session::telemetry_profile(s.log_toc()).blocks) {
         EXPECT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec))) << spec.name;
     }
 }

@@ -90,6 +90,10 @@ if(CFGUARD_BUILD_GATEWAY)
     SOURCES link/uri_memory_test.cpp link/crazyradio_test.cpp
     LIBS cfguard::link
     LABELS unit)
+  cfguard_add_test(profile_test
+    SOURCES session/profile_test.cpp
+    LIBS cfguard::session
+    LABELS unit)
   cfguard_add_test(stock_override_test
     SOURCES session/stock_override_test.cpp
     LIBS cfguard::session

@@ -718,34 +718,4 @@ bool Session::drain(std::size_t max_packets) {
     return !lost_;
 }
 
-std::vector<LogBlockSpec> telemetry_profile(bool extension) {
-    using T = crtp::LogType;
-    std::vector<LogBlockSpec> p;
-    p.push_back({"state",
-                 {"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.vx",
-                  "stateEstimate.vy", "stateEstimate.vz"},
-                 10,
-                 {}});
-    p.push_back({"attitude",
-                 {"stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw",
-                  "supervisor.info", "pm.vbat", "stabilizer.thrust"},
-                 10,
-                 {}});
-    const std::string acc = extension ? "cfguard.accRaw" : "acc.";
-    const auto axis = [&](char a) {
-        return extension ? acc + static_cast<char>(a - 'x' + 'X') : acc + a;
-    };
-    // 3 floats + 3 FP16 + 4 u16 = 26 bytes: exactly one log packet.
-    p.push_back({"imu",
-                 {axis('x'), axis('y'), axis('z'), "gyro.x", "gyro.y", "gyro.z", "motor.m1",
-                  "motor.m2", "motor.m3", "motor.m4"},
-                 2,
-                 {T::kFloat, T::kFloat, T::kFloat, T::kFp16, T::kFp16, T::kFp16, T::kUint16,
-                  T::kUint16, T::kUint16, T::kUint16}});
-    if (extension) {
-        p.push_back({"decks", {"cfguard.decks"}, 500, {}});
-    }
-    return p;
-}
-
 }  // namespace cfguard::gateway::session

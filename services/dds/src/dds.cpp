@@ -60,6 +60,7 @@ CFGUARD_PUBSUB(InnovationBatch)
 CFGUARD_PUBSUB(ImuBatch)
 CFGUARD_PUBSUB(Decks)
 CFGUARD_PUBSUB(LinkStatus)
+CFGUARD_PUBSUB(Capability)
 CFGUARD_PUBSUB(FaultEvent)
 CFGUARD_PUBSUB(UnbalanceHealth)
 CFGUARD_PUBSUB(Heartbeat)
@@ -110,6 +111,18 @@ const char* action_name(msg::Action a) {
             return "descent";
         case msg::ACTION_FREEFALL:
             return "freefall";
+    }
+    return "none";
+}
+
+const char* coverage_name(msg::Coverage c) {
+    switch (c) {
+        case msg::COVERAGE_LIVE:
+            return "live";
+        case msg::COVERAGE_PARTIAL:
+            return "partial";
+        case msg::COVERAGE_NONE:
+            return "none";
     }
     return "none";
 }
@@ -790,6 +803,7 @@ CFGUARD_INSTANTIATE(InnovationBatch)
 CFGUARD_INSTANTIATE(ImuBatch)
 CFGUARD_INSTANTIATE(Decks)
 CFGUARD_INSTANTIATE(LinkStatus)
+CFGUARD_INSTANTIATE(Capability)
 CFGUARD_INSTANTIATE(FaultEvent)
 CFGUARD_INSTANTIATE(UnbalanceHealth)
 CFGUARD_INSTANTIATE(Heartbeat)

@@ -188,9 +188,4 @@ private:
     SessionStats stats_;
 };
 
-/// The blocks cfguard's gateway asks for (state 100 Hz, attitude and supervisor 100 Hz, IMU
-/// with motors 500 Hz, decks 2 Hz); with the extension the IMU block carries the accelerometer
-/// before its low-pass (`cfguard.accRaw*`) and the deck count (`cfguard.decks`).
-std::vector<LogBlockSpec> telemetry_profile(bool extension);
-
 }  // namespace cfguard::gateway::session

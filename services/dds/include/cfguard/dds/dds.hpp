@@ -28,6 +28,7 @@ inline constexpr const char* kInnovation = "cfguard/telemetry/innovation";
 inline constexpr const char* kImu = "cfguard/telemetry/imu";
 inline constexpr const char* kDecks = "cfguard/telemetry/decks";
 inline constexpr const char* kLink = "cfguard/telemetry/link";
+inline constexpr const char* kCapability = "cfguard/telemetry/capability";
 inline constexpr const char* kFault = "cfguard/fault/event";
 inline constexpr const char* kUnbalance = "cfguard/health/unbalance";
 inline constexpr const char* kOverride = "cfguard/override/command";
@@ -202,9 +203,10 @@ std::vector<std::uint8_t> to_cdr(const T& sample);
 template <class T>
 bool from_cdr(const std::uint8_t* data, std::size_t size, T& sample);
 
-const char* channel_name(msg::Channel c);  // sweep, heading, position, other
-const char* action_name(msg::Action a);    // none, alert, levelout, ...
-const char* ack_name(msg::AckStatus s);    // delivered, rejected, ...
+const char* channel_name(msg::Channel c);    // sweep, heading, position, other
+const char* action_name(msg::Action a);      // none, alert, levelout, ...
+const char* ack_name(msg::AckStatus s);      // delivered, rejected, ...
+const char* coverage_name(msg::Coverage c);  // live, partial, none
 
 /// Host time, ns since the Unix epoch (the hops of a fault's cause chain).
 std::uint64_t now_ns();

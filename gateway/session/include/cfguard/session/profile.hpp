@@ -1,0 +1,113 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cfguard/session/session.hpp"
+
+namespace cfguard::gateway::session {
+
+/// A value the gateway reads from a vehicle's log, by the role it plays in the DDS samples.
+/// Position and velocity are the estimator's (stateEstimate.*, world frame); attitude in
+/// degrees, pitch nose-down positive; the sys.* flags are read only where supervisor.info is
+/// missing; the accelerometer in g (before the low-pass with the extension), the gyro in deg/s.
+enum class Field : std::uint8_t {
+    // clang-format off
+    kX, kY, kZ, kVx, kVy, kVz,
+    kRoll, kPitch, kYaw,
+    kSupervisor, kIsFlying, kIsTumbled,
+    kVbat, kThrust,
+    kAccX, kAccY, kAccZ, kGyroX, kGyroY, kGyroZ,
+    kM1, kM2, kM3, kM4,
+    kDecks,  // the extension's live deck count
+    kCount
+    // clang-format on
+};
+inline constexpr std::size_t kFieldCount = static_cast<std::size_t>(Field::kCount);
+
+/// Who reads a field, as bits: the detectors and actions a missing variable blinds.
+enum Consumer : std::uint8_t {
+    kResidual = 1u << 0,
+    kOutage = 1u << 1,
+    kDeck = 1u << 2,
+    kUnbalance = 1u << 3,
+    kArbiter = 1u << 4,
+    kVelocityObserver = 1u << 5,
+    kTelemetry = 1u << 6,  // published and recorded for people and tools, no detector
+};
+
+/// The log block a field travels in, and how often.
+struct BlockDef {
+    std::string_view name;
+    std::uint32_t period_ms;
+};
+inline constexpr std::array<BlockDef, 4> kBlocks{{
+    {"state", 10},
+    {"attitude", 10},
+    {"imu", 2},  // 500 Hz: the unbalance EKF's rate (thesis 4.5)
+    {"decks", 500},
+}};
+
+/// One candidate source of a field. Candidates of a field are tried in table order, the first
+/// the vehicle's TOC has wins; `unless` skips a candidate whose role another field already
+/// fills (the sys.* flags stand in for supervisor.info only where it is missing).
+struct Candidate {
+    Field field;
+    std::uint8_t block;         // index into kBlocks
+    std::string_view variable;  // group.name in the TOC
+    crtp::LogType fetch_as{};   // LogType{} (0): the TOC's own type
+    std::uint8_t consumers;     // Consumer bits
+    Field unless = Field::kCount;
+};
+
+/// A variable the profile wanted and could not have, with who goes without it.
+struct MissingVariable {
+    std::string variable;
+    std::uint8_t consumers = 0;
+    std::string why;  // "not in the log TOC", "does not fit block imu"
+};
+
+struct ProfileBlock {
+    LogBlockSpec spec;
+    std::vector<Field> fields;  // the role of each variable, in spec.variables' order
+};
+
+/// The telemetry profile for one vehicle, built from its own log TOC.
+struct TelemetryProfile {
+    std::vector<ProfileBlock> blocks;
+    std::vector<MissingVariable> missing;
+    std::array<bool, kFieldCount> present{};
+    /// The accelerometer is the extension's, before the firmware's 30 Hz low-pass.
+    bool raw_acc = false;
+    [[nodiscard]] bool has(Field f) const { return present[static_cast<std::size_t>(f)]; }
+    [[nodiscard]] double packets_per_s() const;
+};
+
+/// Every variable a detector wants that this TOC has, in the blocks of kBlocks (a block with
+/// nothing is left out; a variable whose type would push its block past a log packet's 26
+/// bytes is missing, not a reason to refuse the block); what is not there, by name and by
+/// who goes without it. With the extension's `cfguard.*` variables in the TOC they are taken
+/// over the stock ones.
+TelemetryProfile telemetry_profile(const Toc& log_toc);
+
+/// How much of a detector or action a vehicle's firmware lets run.
+enum class Coverage : std::uint8_t { kLive, kPartial, kNone };
+
+struct ConsumerCoverage {
+    std::string_view name;  // residual, outage, deck, unbalance, arbiter, velocity_observer
+    Coverage coverage;
+    std::string detail;  // what it lacks; empty when live
+};
+
+/// What runs for a vehicle with this profile: innovations and the deck count come only with
+/// the extension (`extension` > 0); the rest from the fields present.
+std::vector<ConsumerCoverage> coverage(const TelemetryProfile& profile, int extension);
+
+/// "residual, outage" for the Consumer bits set.
+[[nodiscard]] std::string consumer_names(std::uint8_t consumers);
+
+}  // namespace cfguard::gateway::session

@@ -1,0 +1,230 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "cfguard/session/profile.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <initializer_list>
+#include <string>
+
+namespace cfguard::gateway::session {
+namespace {
+
+using T = crtp::LogType;
+
+// A log TOC as a vehicle would describe it: (full name, log type) in TOC order.
+Toc toc_of(std::initializer_list<std::pair<const char*, T>> vars) {
+    Toc toc;
+    for (const auto& [full, type] : vars) {
+        const std::string s(full);
+        const auto dot = s.find('.');
+        toc.entries.push_back({static_cast<std::uint16_t>(toc.entries.size()),
+                               static_cast<std::uint8_t>(type), s.substr(0, dot),
+                               s.substr(dot + 1)});
+    }
+    return toc;
+}
+
+// What the stock firmware of 2024-2025 logs of the profile (src/modules/src/estimator,
+// supervisor.c, pm_stm32f4.c, stabilizer.c, sensors, power_distribution), in a scrambled order.
+Toc stock_toc() {
+    return toc_of({{"motor.m4", T::kUint16},
+                   {"pm.vbat", T::kFloat},
+                   {"stateEstimate.x", T::kFloat},
+                   {"stateEstimate.y", T::kFloat},
+                   {"stateEstimate.z", T::kFloat},
+                   {"stateEstimate.vx", T::kFloat},
+                   {"stateEstimate.vy", T::kFloat},
+                   {"stateEstimate.vz", T::kFloat},
+                   {"stateEstimate.roll", T::kFloat},
+                   {"stateEstimate.pitch", T::kFloat},
+                   {"stateEstimate.yaw", T::kFloat},
+                   {"supervisor.info", T::kUint16},
+                   {"sys.isFlying", T::kUint8},
+                   {"sys.isTumbled", T::kUint8},
+                   {"stabilizer.thrust", T::kFloat},
+                   {"acc.x", T::kFloat},
+                   {"acc.y", T::kFloat},
+                   {"acc.z", T::kFloat},
+                   {"gyro.x", T::kFloat},
+                   {"gyro.y", T::kFloat},
+                   {"gyro.z", T::kFloat},
+                   {"motor.m1", T::kUint16},
+                   {"motor.m2", T::kUint16},
+                   {"motor.m3", T::kUint16}});
+}
+
+Toc without(Toc toc, std::initializer_list<std::string_view> names) {
+    std::erase_if(toc.entries, [&](const TocEntry& e) {
+        return std::find(names.begin(), names.end(), e.full_name()) != names.end();
+    });
+    for (std::size_t i = 0; i < toc.entries.size(); ++i) {
+        toc.entries[i].id = static_cast<std::uint16_t>(i);
+    }
+    return toc;
+}
+
+const ProfileBlock* block(const TelemetryProfile& p, std::string_view name) {
+    for (const auto& b : p.blocks) {
+        if (b.spec.name == name) {
+            return &b;
+        }
+    }
+    return nullptr;
+}
+
+Coverage coverage_of(const std::vector<ConsumerCoverage>& all, std::string_view name) {
+    for (const auto& c : all) {
+        if (c.name == name) {
+            return c.coverage;
+        }
+    }
+    ADD_FAILURE() << "no coverage for " << name;
+    return Coverage::kNone;
+}
+
+std::size_t bytes(const ProfileBlock& b) {
+    std::size_t n = 0;
+    for (const auto t : b.spec.fetch_as) {
+        n += crtp::log_type_size(static_cast<std::uint8_t>(t));
+    }
+    return n;
+}
+
+TEST(TelemetryProfile, StockFirmwareGetsThreeBlocksOfItsOwnVariables) {
+    const auto p = telemetry_profile(stock_toc());
+    ASSERT_EQ(p.blocks.size(), 3u);
+    const auto* state = block(p, "state");
+    const auto* attitude = block(p, "attitude");
+    const auto* imu = block(p, "imu");
+    ASSERT_TRUE(state && attitude && imu);
+    EXPECT_EQ(
+        state->spec.variables,
+        (std::vector<std::string>{"stateEstimate.x", "stateEstimate.y", "stateEstimate.z",
+                                  "stateEstimate.vx", "stateEstimate.vy", "stateEstimate.vz"}));
+    EXPECT_EQ(state->spec.period_ms, 10u);
+    // supervisor.info is there, so the sys.* flags are not asked for.
+    EXPECT_EQ(
+        attitude->spec.variables,
+        (std::vector<std::string>{"stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw",
+                                  "supervisor.info", "pm.vbat", "stabilizer.thrust"}));
+    EXPECT_EQ(bytes(*attitude), 3u * 4 + 2 + 4 + 4);
+    EXPECT_EQ(imu->spec.variables,
+              (std::vector<std::string>{"acc.x", "acc.y", "acc.z", "gyro.x", "gyro.y", "gyro.z",
+                                        "motor.m1", "motor.m2", "motor.m3", "motor.m4"}));
+    EXPECT_EQ(imu->spec.period_ms, 2u);
+    // Gyro fetched as half floats so that the block is one packet: 3x4 + 3x2 + 4x2.
+    EXPECT_EQ(imu->spec.fetch_as[3], T::kFp16);
+    EXPECT_EQ(bytes(*imu), 26u);
+    EXPECT_TRUE(p.missing.empty());
+    EXPECT_FALSE(p.raw_acc);
+    EXPECT_DOUBLE_EQ(p.packets_per_s(), 100.0 + 100.0 + 500.0);
+    // The role of each value follows its variable.
+    EXPECT_EQ(attitude->fields[3], Field::kSupervisor);
+    EXPECT_EQ(imu->fields[6], Field::kM1);
+}
+
+TEST(TelemetryProfile, StockCoverageSaysWhatRunsWithoutTheExtension) {
+    const auto c = coverage(telemetry_profile(stock_toc()), 0);
+    EXPECT_EQ(coverage_of(c, "residual"), Coverage::kNone);
+    EXPECT_EQ(coverage_of(c, "outage"), Coverage::kNone);
+    EXPECT_EQ(coverage_of(c, "deck"), Coverage::kPartial);
+    EXPECT_EQ(coverage_of(c, "unbalance"), Coverage::kPartial);
+    EXPECT_EQ(coverage_of(c, "arbiter"), Coverage::kLive);
+    EXPECT_EQ(coverage_of(c, "velocity_observer"), Coverage::kNone);
+}
+
+TEST(TelemetryProfile, TheExtensionsVariablesAreTakenOverTheStockOnes) {
+    Toc t = stock_toc();
+    for (const char* v : {"accRawX", "accRawY", "accRawZ"}) {
+        t.entries.push_back({static_cast<std::uint16_t>(t.entries.size()),
+                             static_cast<std::uint8_t>(T::kFloat), "cfguard", v});
+    }
+    t.entries.push_back({static_cast<std::uint16_t>(t.entries.size()),
+                         static_cast<std::uint8_t>(T::kUint8), "cfguard", "decks"});
+    const auto p = telemetry_profile(t);
+    ASSERT_EQ(p.blocks.size(), 4u);
+    EXPECT_EQ(block(p, "imu")->spec.variables[0], "cfguard.accRawX");
+    EXPECT_TRUE(p.raw_acc);
+    ASSERT_NE(block(p, "decks"), nullptr);
+    EXPECT_EQ(block(p, "decks")->spec.period_ms, 500u);
+    EXPECT_DOUBLE_EQ(p.packets_per_s(), 702.0);
+    for (const auto& c : coverage(p, 2)) {
+        EXPECT_EQ(c.coverage, Coverage::kLive) << c.name << ": " << c.detail;
+    }
+}
+
+TEST(TelemetryProfile, AMissingBatteryVoltageBlindsNoDetector) {
+    // The 2024.04 SITL firmware has no pm group.
+    const auto p = telemetry_profile(without(stock_toc(), {"pm.vbat"}));
+    ASSERT_EQ(p.missing.size(), 1u);
+    EXPECT_EQ(p.missing[0].variable, "pm.vbat");
+    EXPECT_EQ(p.missing[0].why, "not in the log TOC");
+    EXPECT_EQ(p.missing[0].consumers, kTelemetry);
+    EXPECT_FALSE(p.has(Field::kVbat));
+    EXPECT_EQ(block(p, "attitude")->spec.variables.size(), 5u);
+    const auto c = coverage(p, 0);
+    EXPECT_EQ(coverage_of(c, "arbiter"), Coverage::kLive);
+    EXPECT_EQ(coverage_of(c, "unbalance"), Coverage::kPartial);
+}
+
+TEST(TelemetryProfile, WithoutSupervisorInfoTheSysFlagsStandIn) {
+    const auto p = telemetry_profile(without(stock_toc(), {"supervisor.info"}));
+    ASSERT_EQ(p.missing.size(), 1u);
+    EXPECT_EQ(p.missing[0].consumers, kTelemetry) << "only the bit field's other bits are lost";
+    const auto with_extension = coverage(p, 2);
+    EXPECT_EQ(coverage_of(with_extension, "outage"), Coverage::kLive);
+    EXPECT_EQ(coverage_of(with_extension, "arbiter"), Coverage::kLive);
+    EXPECT_TRUE(p.has(Field::kIsFlying));
+    EXPECT_TRUE(p.has(Field::kIsTumbled));
+    const auto& vars = block(p, "attitude")->spec.variables;
+    EXPECT_NE(std::find(vars.begin(), vars.end(), "sys.isFlying"), vars.end());
+    // And without either, the outage detector (with the extension) loses its flying gate.
+    const auto none = telemetry_profile(
+        without(stock_toc(), {"supervisor.info", "sys.isFlying", "sys.isTumbled"}));
+    ASSERT_EQ(none.missing.size(), 1u);
+    EXPECT_EQ(none.missing[0].variable, "supervisor.info");
+    const auto c = coverage(none, 2);
+    EXPECT_EQ(coverage_of(c, "outage"), Coverage::kNone);
+    EXPECT_EQ(coverage_of(c, "arbiter"), Coverage::kPartial);
+    EXPECT_EQ(coverage_of(c, "residual"), Coverage::kLive);
+}
+
+TEST(TelemetryProfile, NoMotorsMeansNoUnbalanceAndTheImuBlockStillRuns) {
+    const auto p =
+        telemetry_profile(without(stock_toc(), {"motor.m1", "motor.m2", "motor.m3", "motor.m4"}));
+    EXPECT_EQ(p.missing.size(), 4u);
+    EXPECT_EQ(block(p, "imu")->spec.variables.size(), 6u);
+    EXPECT_EQ(coverage_of(coverage(p, 0), "unbalance"), Coverage::kNone);
+}
+
+TEST(TelemetryProfile, AVariableOfAnUnknownTypeIsMissingNotFatal) {
+    Toc t = stock_toc();
+    for (auto& e : t.entries) {
+        if (e.full_name() == "stabilizer.thrust") {
+            e.type = 0x0B;  // no log type has this code
+        }
+    }
+    const auto p = telemetry_profile(t);
+    ASSERT_EQ(p.missing.size(), 1u);
+    EXPECT_EQ(p.missing[0].variable, "stabilizer.thrust");
+    EXPECT_EQ(p.missing[0].why, "of an unknown log type");
+    EXPECT_EQ(coverage_of(coverage(p, 0), "arbiter"), Coverage::kPartial);
+}
+
+TEST(TelemetryProfile, AnEmptyTocGivesNoBlockAndNamesEverything) {
+    const auto p = telemetry_profile(Toc{});
+    EXPECT_TRUE(p.blocks.empty());
+    // 6 state, roll/pitch/yaw, supervisor.info, pm.vbat, thrust, 3 acc, 3 gyro, 4 motors.
+    EXPECT_EQ(p.missing.size(), 6u + 3 + 1 + 1 + 1 + 3 + 3 + 4);
+    EXPECT_EQ(p.packets_per_s(), 0.0);
+}
+
+TEST(TelemetryProfile, ConsumerNamesReadAsASentence) {
+    EXPECT_EQ(consumer_names(kOutage | kArbiter), "outage, arbiter");
+    EXPECT_EQ(consumer_names(kTelemetry), "the telemetry samples");
+    EXPECT_EQ(consumer_names(kArbiter | kTelemetry), "arbiter and the telemetry samples");
+}
+
+}  // namespace
+}  // namespace cfguard::gateway::session
