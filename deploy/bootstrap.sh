@@ -37,6 +37,7 @@ packages=(
     cyclonedds-dev cyclonedds-tools
     libsqlite3-dev sqlite3 python3
     libusb-1.0-0-dev libyaml-cpp-dev
+    xz-utils
 )
 
 missing=()

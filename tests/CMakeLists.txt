@@ -8,6 +8,9 @@ if(CFGUARD_BUILD_SERVICES)
   add_subdirectory(replay)
   add_subdirectory(real)
 endif()
+if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
+  add_subdirectory(firmware)
+endif()
 add_subdirectory(build)
 
 # The CRTP decoders under libFuzzer: built with clang in a tree of its own, run briefly.

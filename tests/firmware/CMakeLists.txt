@@ -1,0 +1,11 @@
+# SPDX-License-Identifier: Apache-2.0
+# Against the real Crazyflie firmware, built as a Linux program from ../shared/tools/
+# crazyflie-sitl into the build tree (never shipped in it). Skipped without the tool unless
+# CFGUARD_REQUIRE_SITL=1. The firmware's POSIX port keeps half a core busy even idle: one
+# vehicle per test, and the real-time lock so that no timing test shares the machine with it.
+set(CFGUARD_SITL_DIR ${PROJECT_SOURCE_DIR}/../shared/tools/crazyflie-sitl)
+add_test(NAME firmware.gateway
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gateway_sitl_test.sh ${PROJECT_BINARY_DIR}/bin
+          ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(firmware.gateway PROPERTIES LABELS firmware TIMEOUT 180 SKIP_RETURN_CODE 77
+                     RESOURCE_LOCK realtime_loop ENVIRONMENT "CFGUARD_DOMAIN=80")
