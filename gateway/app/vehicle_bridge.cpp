@@ -507,8 +507,7 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
         return;
     }
     if (action == core::Action::kFreefall) {
-        const bool modern = session_->info().protocol_version >= 12;
-        session_->send(modern ? crtp::sup_emergency_stop() : crtp::loc_emergency_stop());
+        session_->send(session::stock_emergency_stop(session_->info().protocol_version));
         publish_ack(c, msg::ACK_DELIVERED, "stock", "emergency stop");
         return;
     }

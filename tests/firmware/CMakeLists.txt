@@ -9,3 +9,13 @@ add_test(NAME firmware.gateway
           ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(firmware.gateway PROPERTIES LABELS firmware TIMEOUT 180 SKIP_RETURN_CODE 77
                      RESOURCE_LOCK realtime_loop ENVIRONMENT "CFGUARD_DOMAIN=80")
+
+add_executable(stock_override_sitl_test stock_override_sitl_test.cpp)
+target_link_libraries(stock_override_sitl_test PRIVATE cfguard::session GTest::gtest_main)
+set_target_properties(stock_override_sitl_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                      ${PROJECT_BINARY_DIR}/tests)
+add_test(NAME firmware.stock_overrides
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stock_override_sitl_test.sh
+          $<TARGET_FILE:stock_override_sitl_test> ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(firmware.stock_overrides PROPERTIES LABELS firmware TIMEOUT 240
+                     SKIP_RETURN_CODE 77 RESOURCE_LOCK realtime_loop)

@@ -396,6 +396,18 @@ Packet hl_go_to(float x, float y, float z, float yaw_rad, float duration_s, bool
     return build(Port::kHighLevel, 0, w);
 }
 
+Packet hl_go_to_v1(float x, float y, float z, float yaw_rad, float duration_s, bool relative,
+                   std::uint8_t group) {
+    ByteWriter w;
+    w.u8(4);
+    w.u8(group);
+    w.u8(relative ? 1 : 0);
+    for (const float v : {x, y, z, yaw_rad, duration_s}) {
+        w.f32(v);
+    }
+    return build(Port::kHighLevel, 0, w);
+}
+
 Result<HlCommand> decode_hl_command(const Packet& p) {
     auto opened = open_payload(p, Port::kHighLevel, 0);
     if (const auto* e = std::get_if<Error>(&opened)) {
@@ -430,6 +442,23 @@ Result<HlCommand> decode_hl_command(const Packet& p) {
             }
             c.kind = HlCommand::Kind::kStop;
             c.group = std::get<0>(std::get<0>(f));
+            break;
+        }
+        case 4: {  // group, relative, x, y, z, yaw, duration
+            const auto f =
+                read_exact<std::uint8_t, std::uint8_t, float, float, float, float, float>(r);
+            if (const auto* e = std::get_if<Error>(&f)) {
+                return *e;
+            }
+            const auto [group, relative, x, y, z, yaw, duration] = std::get<0>(f);
+            c.kind = HlCommand::Kind::kGoTo;
+            c.group = group;
+            c.relative = relative != 0;
+            c.x = x;
+            c.y = y;
+            c.z = z;
+            c.yaw_rad = yaw;
+            c.duration_s = duration;
             break;
         }
         case 12: {  // group, relative, linear, x, y, z, yaw, duration

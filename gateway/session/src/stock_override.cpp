@@ -98,6 +98,10 @@ bool fits_high_level_land(const core::Setpoints& d) {
     return down && held(Axis::kX) && held(Axis::kY);
 }
 
+crtp::Packet stock_emergency_stop(int protocol_version) {
+    return protocol_version >= 12 ? crtp::sup_emergency_stop() : crtp::loc_emergency_stop();
+}
+
 StockOverride::StockOverride(const crtp::Override& o, float altitude_m, int protocol_version,
                              Clock::time_point start)
     : action_(o.action),
@@ -105,8 +109,9 @@ StockOverride::StockOverride(const crtp::Override& o, float altitude_m, int prot
       descent_(stock_setpoint(o.descent, altitude_m, protocol_version)),
       start_(start),
       levelout_for_(std::chrono::milliseconds(o.levelout_timeout_ms)),
-      descent_for_(std::chrono::milliseconds(o.descent_timeout_ms)) {
-    if (protocol_version >= 8 && fits_high_level_land(o.descent)) {
+      descent_for_(std::chrono::milliseconds(o.descent_timeout_ms)),
+      go_to_command_(protocol_version >= 8 ? 12 : 4) {
+    if (fits_high_level_land(o.descent)) {
         handover_ = Handover::kPending;
         land_duration_s_ =
             static_cast<float>(std::max(1.0, std::max(0.0, double{altitude_m}) / kLandSpeed));
@@ -115,7 +120,7 @@ StockOverride::StockOverride(const crtp::Override& o, float altitude_m, int prot
 
 std::optional<crtp::Packet> StockOverride::on_hl_reply(std::uint8_t command, std::uint8_t result,
                                                        Clock::time_point now) {
-    if (handover_ == Handover::kGoTo && command == 12) {
+    if (handover_ == Handover::kGoTo && command == go_to_command_) {
         if (result != 0) {
             handover_ = Handover::kFailed;
             return std::nullopt;
@@ -181,7 +186,9 @@ std::optional<crtp::Packet> StockOverride::due(Clock::time_point now) {
                     handover_ = Handover::kGoTo;
                     handover_sent_ = now;
                     last_ = now;
-                    return crtp::hl_go_to(0.0f, 0.0f, 0.0f, 0.0f, 0.5f, true);
+                    return go_to_command_ == 12
+                               ? crtp::hl_go_to(0.0f, 0.0f, 0.0f, 0.0f, 0.5f, true)
+                               : crtp::hl_go_to_v1(0.0f, 0.0f, 0.0f, 0.0f, 0.5f, true);
                 case Handover::kGoTo:
                 case Handover::kLand:
                     if (now - handover_sent_ < kReplyWait) {

@@ -112,6 +112,15 @@ TEST(HighLevel, TakeoffLandStopGoToAndReply) {
     const Packet g = hl_go_to(1, 2, 3, 0.5f, 4, false);
     EXPECT_EQ(g.payload().size(), 24u);  // GO_TO_2
     EXPECT_EQ(g.payload()[0], 12);
+    const Packet g1 = hl_go_to_v1(1, 2, 3, 0.5f, 4, true);
+    EXPECT_EQ(g1.payload().size(), 23u);  // GO_TO: command, group, relative, 5 floats
+    EXPECT_EQ(g1.payload()[0], 4);
+    const auto d1 = ok(decode_hl_command(g1));
+    EXPECT_EQ(d1.kind, HlCommand::Kind::kGoTo);
+    EXPECT_TRUE(d1.relative);
+    EXPECT_FALSE(d1.linear);
+    EXPECT_EQ(d1.z, 3.0f);
+    EXPECT_EQ(d1.duration_s, 4.0f);
     const auto r = ok(decode_hl_reply(pkt({0x80, 7, 0, 0, 16})));
     EXPECT_EQ(r.command, 7);
     EXPECT_EQ(r.result, 16);  // EBUSY: the supervisor does not allow flying

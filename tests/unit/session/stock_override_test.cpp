@@ -273,9 +273,24 @@ TEST(StockOverride, ARefusedOrUnansweredHandOverStreamsTheDescentInstead) {
     EXPECT_EQ(four_of(*late).type, SetpointType::kVelocityWorld);
     EXPECT_EQ(silent.handover(), StockOverride::Handover::kFailed);
     EXPECT_FALSE(silent.on_hl_reply(12, 0, t0 + 700ms)) << "a late reply changes nothing";
+}
 
+TEST(StockOverride, BelowProtocol8TheHandOverWakesThePlannerWithGoToVersion1) {
+    // Firmware 2024.04 (protocol 7) has no GO_TO_2; its GO_TO (4) plans from where the
+    // vehicle is the same way (crtp_commander_high_level.c, go_to).
+    const auto t0 = StockOverride::Clock::time_point{} + 100s;
     StockOverride old(straight_down(core::Action::kDescent), 1.0f, 7, t0);
-    EXPECT_EQ(old.handover(), StockOverride::Handover::kNone) << "no GO_TO_2 below protocol 8";
+    EXPECT_EQ(old.handover(), StockOverride::Handover::kPending);
+    ASSERT_TRUE(old.due(t0));
+    const auto go = old.due(t0 + 520ms);
+    ASSERT_TRUE(go);
+    EXPECT_EQ(go->payload()[0], 4);
+    EXPECT_EQ(go->payload().size(), 23u);
+    EXPECT_FALSE(old.on_hl_reply(12, 0, t0 + 530ms)) << "GO_TO_2 was not sent";
+    const auto land = old.on_hl_reply(4, 0, t0 + 530ms);
+    ASSERT_TRUE(land);
+    EXPECT_EQ(std::get<crtp::HlCommand>(crtp::decode_hl_command(*land)).kind,
+              crtp::HlCommand::Kind::kLand);
 }
 
 }  // namespace

@@ -86,10 +86,14 @@ Packet hl_land(float height_m, float yaw_rad, bool use_current_yaw, float durati
                std::uint8_t group = 0);  // LAND_2
 Packet hl_stop(std::uint8_t group = 0);
 Packet hl_go_to(float x, float y, float z, float yaw_rad, float duration_s, bool relative,
-                bool linear = false, std::uint8_t group = 0);  // GO_TO_2
+                bool linear = false, std::uint8_t group = 0);  // GO_TO_2, protocol >= 8
+/// GO_TO (4), the only go-to below protocol 8 (GO_TO_2 came with 8, firmware 2024.09; GO_TO is
+/// deprecated since and still answered).
+Packet hl_go_to_v1(float x, float y, float z, float yaw_rad, float duration_s, bool relative,
+                   std::uint8_t group = 0);
 /// A high-level commander request as the firmware reads it: the commands cflib sends
-/// (TAKEOFF_2, LAND_2, STOP, GO_TO_2). Other command bytes are kUnknownCommand (the firmware
-/// answers them ENOEXEC); a non-finite number is kBadValue.
+/// (TAKEOFF_2, LAND_2, STOP, GO_TO_2, and GO_TO as kGoTo with linear false). Other command bytes
+/// are kUnknownCommand (the firmware answers them ENOEXEC); a non-finite number is kBadValue.
 struct HlCommand {
     enum class Kind : std::uint8_t { kTakeoff = 7, kLand = 8, kStop = 3, kGoTo = 12 };
     Kind kind = Kind::kStop;

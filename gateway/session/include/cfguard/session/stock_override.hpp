@@ -25,15 +25,20 @@ crtp::Packet stock_setpoint(const core::Setpoints& phase, float altitude_m, int 
 /// attitude hold, no raw thrust): what the high-level commander's LAND_2 flies.
 bool fits_high_level_land(const core::Setpoints& descent);
 
+/// Freefall on stock firmware: the supervisor port's EMERGENCY_STOP from protocol 12, the
+/// localization port's below (it moved in 12). Latches until the vehicle reboots.
+crtp::Packet stock_emergency_stop(int protocol_version);
+
 /// An override executed on stock firmware: the setpoints of its phases streamed from the
 /// gateway, at 50 Hz (well inside the commander's 500 ms watchdog), for the plan's timeouts:
 /// levelout, descent, then the stop setpoint (motors off) for 300 ms, then nothing. A levelout
 /// alone is held for ever, and so is the levelout of levelout-then-descent until the arbiter
 /// moves it on (descend_now(): its faults did not clear in time). Time is an argument. Pure.
 ///
-/// Where it fits (fits_high_level_land, protocol >= 8) the descent is handed to the vehicle's
+/// Where it fits (fits_high_level_land) the descent is handed to the vehicle's
 /// high-level commander instead, which plans a landing at rest on the floor: the stream
-/// stops (a CRTP setpoint would stop the planner again), GO_TO_2 to where the vehicle is wakes
+/// stops (a CRTP setpoint would stop the planner again), GO_TO_2 (GO_TO below protocol 8,
+/// which has no GO_TO_2) to where the vehicle is wakes
 /// the planner the stream stopped, LAND_2 over altitude / kLandSpeed (at least 1 s), and
 /// NOTIFY_SETPOINT_STOP hands control over, each sent once the reply to the one before says
 /// 0. A refusal, or no reply within kReplyWait, and the descent is streamed as without it.
@@ -78,6 +83,7 @@ private:
     Handover handover_ = Handover::kNone;
     Clock::time_point handover_sent_{};
     Clock::time_point landed_by_{};  // a handed-over landing's end
+    std::uint8_t go_to_command_;     // GO_TO_2 (12) from protocol 8, GO_TO (4) below
     float land_duration_s_ = 1.0f;
 };
 

@@ -1,0 +1,244 @@
+// SPDX-License-Identifier: Apache-2.0
+// The stock override path on the real Crazyflie firmware (SITL): the vehicle is taken off with
+// the high-level commander (its motors spin), then given each stock override the gateway can
+// send, executed as the gateway executes it (session::StockOverride, the emergency stop the
+// gateway picks for the protocol); the test reads the firmware's own motor outputs and
+// supervisor bits. Each case needs a fresh firmware process (the supervisor locks after a
+// landing): stock_override_sitl_test.sh starts one per case and passes its URI in
+// CFGUARD_SITL_URI. Each case prints one `truth:` line for docs/protocol.md's table.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "cfguard/crtp/commands.hpp"
+#include "cfguard/crtp/setpoint.hpp"
+#include "cfguard/link/link.hpp"
+#include "cfguard/session/session.hpp"
+#include "cfguard/session/stock_override.hpp"
+
+namespace cfguard::gateway {
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+using core::Axis;
+using core::AxisMode;
+
+constexpr std::uint16_t kArmed = 1u << 1;  // supervisor.info bits (reference §6.6)
+constexpr std::uint16_t kFlying = 1u << 4;
+constexpr std::uint16_t kLocked = 1u << 6;
+
+/// One vehicle: its session, the latest motors and supervisor bits, and the high-level
+/// commander's replies handed to a StockOverride when one runs.
+struct Vehicle {
+    std::unique_ptr<session::Session> s;
+    std::array<double, 4> motors{};
+    std::uint16_t bits = 0;
+    session::StockOverride* stock = nullptr;
+
+    [[nodiscard]] bool spinning() const {
+        return std::all_of(motors.begin(), motors.end(), [](double m) { return m > 0.0; });
+    }
+    [[nodiscard]] bool stopped() const {
+        return std::all_of(motors.begin(), motors.end(), [](double m) { return m == 0.0; });
+    }
+    /// Polls (and runs the override's stream) until `done` or `timeout`; false on timeout.
+    bool run_until(const std::function<bool()>& done, std::chrono::milliseconds timeout) {
+        const auto end = Clock::now() + timeout;
+        while (Clock::now() < end) {
+            if (stock != nullptr) {
+                if (auto p = stock->due(Clock::now())) {
+                    s->send(*p);
+                }
+            }
+            if (!s->poll(2ms)) {
+                ADD_FAILURE() << "link lost";
+                return false;
+            }
+            if (done()) {
+                return true;
+            }
+        }
+        return false;
+    }
+};
+
+std::optional<Vehicle> connect_and_take_off() {
+    const char* uri = std::getenv("CFGUARD_SITL_URI");
+    if (uri == nullptr) {
+        return std::nullopt;
+    }
+    auto opened = link::open_link(uri);
+    if (!std::holds_alternative<std::unique_ptr<link::Link>>(opened)) {
+        ADD_FAILURE() << std::get<std::string>(opened);
+        return std::nullopt;
+    }
+    Vehicle v;
+    v.s = std::make_unique<session::Session>(
+        std::move(std::get<std::unique_ptr<link::Link>>(opened)));
+    if (auto e = v.s->connect()) {
+        ADD_FAILURE() << *e;
+        return std::nullopt;
+    }
+    const auto block = v.s->add_block(
+        {"truth", {"motor.m1", "motor.m2", "motor.m3", "motor.m4", "supervisor.info"}, 10, {}});
+    if (const auto* e = std::get_if<std::string>(&block)) {
+        ADD_FAILURE() << *e;
+        return std::nullopt;
+    }
+    return v;
+}
+
+/// Takes off to 0.5 m over 1 s and waits until every motor spins and the supervisor says
+/// flying.
+bool take_off(Vehicle& v) {
+    v.s->on_log = [&v](const session::LogSample& x) {
+        for (std::size_t i = 0; i < 4; ++i) {
+            v.motors[i] = x.values[i];
+        }
+        v.bits = static_cast<std::uint16_t>(x.values[4]);
+    };
+    v.s->on_other = [&v](const crtp::Packet& p) {
+        const auto r = crtp::decode_hl_reply(p);
+        if (const auto* reply = std::get_if<crtp::HlReply>(&r); reply && v.stock) {
+            if (auto next = v.stock->on_hl_reply(reply->command, reply->result, Clock::now())) {
+                v.s->send(*next);
+            }
+        }
+    };
+    // The stationary IMU has to calibrate the gyro bias before the supervisor lets it arm.
+    if (!v.run_until([&] { return (v.bits & kArmed) != 0; }, 10s)) {
+        ADD_FAILURE() << "never armed, supervisor.info " << v.bits;
+        return false;
+    }
+    v.s->send(crtp::hl_takeoff(0.5f, 0.0f, true, 1.0f));
+    if (!v.run_until([&] { return v.spinning() && (v.bits & kFlying) != 0; }, 3s)) {
+        ADD_FAILURE() << "no take-off: motors " << v.motors[0] << ", supervisor.info " << v.bits;
+        return false;
+    }
+    return v.run_until([] { return false; }, 1500ms) || true;  // into the hover
+}
+
+void truth(const char* override, const char* sent, double stop_s, const Vehicle& v) {
+    std::printf("truth: %s | %s | %s | supervisor.info %u%s\n", override, sent,
+                stop_s < 0
+                    ? "motors still spinning"
+                    : ("all motors 0 after " + std::to_string(stop_s).substr(0, 4) + " s").c_str(),
+                v.bits, (v.bits & kLocked) != 0 ? " (locked)" : "");
+}
+
+crtp::Override straight_down() {
+    crtp::Override o{};
+    o.action = core::Action::kDescent;
+    o.levelout_timeout_ms = 0;
+    o.descent_timeout_ms = 3000;
+    o.descent.set(Axis::kX, AxisMode::kVelocity, 0.0);
+    o.descent.set(Axis::kY, AxisMode::kVelocity, 0.0);
+    o.descent.set(Axis::kZ, AxisMode::kAbs, 0.0);
+    return o;
+}
+
+TEST(FirmwareStockOverride, AStraightDescentLandsUnderTheHighLevelCommander) {
+    auto v = connect_and_take_off();
+    if (!v) {
+        GTEST_SKIP() << "CFGUARD_SITL_URI not set (run by stock_override_sitl_test.sh)";
+    }
+    ASSERT_TRUE(take_off(*v));
+    const auto start = Clock::now();
+    session::StockOverride stock(straight_down(), 0.5f, v->s->info().protocol_version, start);
+    v->stock = &stock;
+    // The planner lands from wherever the estimate is (the SITL has no physics), over at least
+    // 1 s, and stops the motors at the end of the landing.
+    const bool stopped = v->run_until([&] { return v->stopped(); }, 5s);
+    EXPECT_EQ(stock.handover(), session::StockOverride::Handover::kLanding)
+        << "the firmware answered GO_TO and LAND_2";
+    EXPECT_TRUE(stopped) << "motors " << v->motors[0];
+    truth("descent, straight down", "GO_TO (v1 below protocol 8), LAND_2, NOTIFY_SETPOINT_STOP",
+          stopped ? std::chrono::duration<double>(Clock::now() - start).count() : -1.0, *v);
+}
+
+TEST(FirmwareStockOverride, AStreamedDescentFliesUntilItsStopSetpoint) {
+    auto v = connect_and_take_off();
+    if (!v) {
+        GTEST_SKIP() << "CFGUARD_SITL_URI not set";
+    }
+    ASSERT_TRUE(take_off(*v));
+    // Roll and pitch held level, z velocity down: altHold, which LAND_2 cannot fly.
+    crtp::Override o{};
+    o.action = core::Action::kLeveloutThenDescent;
+    o.levelout_timeout_ms = 1000;
+    o.descent_timeout_ms = 1500;
+    o.levelout.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+    o.levelout.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+    o.descent.set(Axis::kRoll, AxisMode::kAbs, 0.0);
+    o.descent.set(Axis::kPitch, AxisMode::kAbs, 0.0);
+    o.descent.set(Axis::kZ, AxisMode::kVelocity, -0.3);
+    const auto start = Clock::now();
+    session::StockOverride stock(o, 0.5f, v->s->info().protocol_version, start);
+    stock.descend_now(start + 1000ms);
+    v->stock = &stock;
+    ASSERT_EQ(stock.handover(), session::StockOverride::Handover::kNone);
+    // While the stream runs (levelout, then descent) the commander flies it: motors on.
+    bool spun_throughout = true;
+    v->run_until(
+        [&] {
+            spun_throughout = spun_throughout && v->spinning();
+            return Clock::now() - start > 2300ms;
+        },
+        3s);
+    EXPECT_TRUE(spun_throughout) << "the streamed setpoints keep the motors running";
+    EXPECT_NE(v->bits & kFlying, 0) << "still flying while streamed";
+    // Then the stop setpoint (2.5 s in, for 300 ms): motors off.
+    const bool stopped = v->run_until([&] { return v->stopped(); }, 2s);
+    EXPECT_TRUE(stopped) << "motors " << v->motors[0];
+    truth("levelout then descent, streamed (zDistance, then altHold)",
+          "setpoints at 50 Hz for 2.5 s, then the stop setpoint",
+          stopped ? std::chrono::duration<double>(Clock::now() - start).count() : -1.0, *v);
+}
+
+TEST(FirmwareStockOverride, TheStopSetpointCutsTheMotorsAtOnce) {
+    auto v = connect_and_take_off();
+    if (!v) {
+        GTEST_SKIP() << "CFGUARD_SITL_URI not set";
+    }
+    ASSERT_TRUE(take_off(*v));
+    const auto start = Clock::now();
+    const auto stop = std::get<crtp::Packet>(crtp::encode_setpoint(crtp::StopSetpoint{}));
+    v->s->send(stop);
+    const bool stopped = v->run_until([&] { return v->stopped(); }, 1s);
+    EXPECT_TRUE(stopped) << "motors " << v->motors[0];
+    truth("the stop setpoint alone", "commander setpoint type 0",
+          stopped ? std::chrono::duration<double>(Clock::now() - start).count() : -1.0, *v);
+}
+
+TEST(FirmwareStockOverride, FreefallIsTheEmergencyStopAndLocksTheSupervisor) {
+    auto v = connect_and_take_off();
+    if (!v) {
+        GTEST_SKIP() << "CFGUARD_SITL_URI not set";
+    }
+    ASSERT_TRUE(take_off(*v));
+    const int protocol = v->s->info().protocol_version;
+    const auto start = Clock::now();
+    v->s->send(session::stock_emergency_stop(protocol));
+    const bool stopped = v->run_until([&] { return v->stopped(); }, 1s);
+    const double stop_s = std::chrono::duration<double>(Clock::now() - start).count();
+    EXPECT_TRUE(stopped) << "motors " << v->motors[0];
+    const bool locked = v->run_until([&] { return (v->bits & kLocked) != 0; }, 3s);
+    EXPECT_TRUE(locked) << "supervisor.info " << v->bits;
+    std::printf("truth-note: freefall: motors 0 after %.2f s, the supervisor locked after %.2f s\n",
+                stop_s, std::chrono::duration<double>(Clock::now() - start).count());
+    // Latched: a take-off is refused now.
+    v->s->send(crtp::hl_takeoff(0.5f, 0.0f, true, 1.0f));
+    EXPECT_FALSE(v->run_until([&] { return v->spinning(); }, 1s)) << "no take-off once locked";
+    truth("freefall", protocol >= 12 ? "supervisor EMERGENCY_STOP" : "localization EMERGENCY_STOP",
+          stopped ? stop_s : -1.0, *v);
+}
+
+}  // namespace
+}  // namespace cfguard::gateway

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# The stock override path on the real Crazyflie firmware: each case of
+# stock_override_sitl_test on a fresh SITL process (its supervisor locks after a landing), and
+# the truth table of docs/protocol.md from their `truth:` lines.
+# Usage: stock_override_sitl_test.sh TEST_BINARY SITL_DIR BUILD_DIR
+set -euo pipefail
+test_bin=$1
+export CFGUARD_DOMAIN=0  # processes.sh wants one; nothing here uses DDS
+source "$(dirname "${BASH_SOURCE[0]}")/../integration/processes.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/sitl.sh"
+sitl_require "$2" "$3"
+cases=(AStraightDescentLandsUnderTheHighLevelCommander AStreamedDescentFliesUntilItsStopSetpoint
+       TheStopSetpointCutsTheMotorsAtOnce FreefallIsTheEmergencyStopAndLocksTheSupervisor)
+for c in "${cases[@]}"; do
+    sitl_start "$c" 29870 29970
+    CFGUARD_SITL_URI=udp://127.0.0.1:29870 "$test_bin" --gtest_filter="FirmwareStockOverride.$c" \
+        >"$tmp/$c.log" 2>&1 || fail "$c: $(tail -30 "$tmp/$c.log")"
+    grep -q '\[  SKIPPED \]' "$tmp/$c.log" && fail "$c skipped"
+    grep "^truth: " "$tmp/$c.log" >>"$tmp/truth.txt" || fail "$c printed no truth line"
+    grep "^truth-note: " "$tmp/$c.log" >>"$tmp/notes.txt" || true
+    sitl_stop "$c"
+done
+echo "override | what the gateway sends | what the firmware did | after"
+sed 's/^truth: //' "$tmp/truth.txt"
+if [[ -f $tmp/notes.txt ]]; then sed 's/^truth-note: //' "$tmp/notes.txt"; fi
