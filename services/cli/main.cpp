@@ -178,7 +178,7 @@ int main(int argc, char** argv) {
     auto* echo_cmd = app.add_subcommand(
         "echo",
         "Print each sample of a cfguard topic as one JSON line (state, innovation, imu, "
-        "decks, link, fault, unbalance, heartbeat, override, ack)");
+        "decks, link, capability, fault, unbalance, heartbeat, override, ack)");
     echo_cmd->add_option("topic", echo.topic, "Topic: short name or cfguard/... name")->required();
     echo_cmd->add_option("--vehicle", echo.vehicle, "Only this vehicle");
     echo_cmd->add_option("--count", echo.count, "Stop after N samples");
