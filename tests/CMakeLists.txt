@@ -70,6 +70,11 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.dds_stock PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration TIMEOUT 120
                        ENVIRONMENT "CFGUARD_DOMAIN=68")
+  add_test(NAME integration.dds_stock_outage
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_stock_outage_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
+  set_tests_properties(integration.dds_stock_outage PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
+                       TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=81")
   # Two hosts in network namespaces the test creates (needs root; skipped without).
   add_test(NAME integration.multihost
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/multihost_test.sh

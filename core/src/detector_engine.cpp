@@ -155,6 +155,16 @@ bool DetectorEngine::process(const StateSample& s, std::vector<DetectionEvent>& 
         v.outage.on_flying(s.t_us, *s.flying, outage_scratch_);
         emit_outage(v, out);
     }
+    if (s.bs_active) {
+        const std::size_t cid = channel_id(kLighthouseChannel);
+        if (s.lighthouse_deck) {
+            v.outage.expect(cid, kLighthouseChannel);
+        }
+        if (*s.bs_active != 0) {
+            v.outage.on_update(s.t_us, cid, kLighthouseChannel, outage_scratch_);
+            emit_outage(v, out);
+        }
+    }
     finish(v, s.t_us, out);
     return true;
 }

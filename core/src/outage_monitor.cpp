@@ -43,6 +43,15 @@ void OutageMonitor::on_update(std::int64_t t_us, std::size_t channel, std::strin
     if (!config_.enabled) {
         return;
     }
+    Slot& s = slot(channel, name);
+    s.last_update_us = t_us;
+    if (s.active) {
+        s.active = false;
+        out.push_back({t_us, channel, false, 0.0, to_seconds(s.timeout_us)});
+    }
+}
+
+OutageMonitor::Slot& OutageMonitor::slot(std::size_t channel, std::string_view name) {
     if (channel >= slots_.size()) {
         slots_.resize(channel + 1);
     }
@@ -58,10 +67,12 @@ void OutageMonitor::on_update(std::int64_t t_us, std::size_t channel, std::strin
             }
         }
     }
-    s.last_update_us = t_us;
-    if (s.active) {
-        s.active = false;
-        out.push_back({t_us, channel, false, 0.0, to_seconds(s.timeout_us)});
+    return s;
+}
+
+void OutageMonitor::expect(std::size_t channel, std::string_view name) {
+    if (config_.enabled) {
+        slot(channel, name);  // last_update_us 0: silent since take-off
     }
 }
 

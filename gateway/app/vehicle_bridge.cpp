@@ -199,6 +199,8 @@ void VehicleBridge::build_profile() {
                                           : session::consumer_names(m.consumers));
         }
     }
+    const auto& decks = session_->info().decks;
+    lighthouse_deck_ = std::find(decks.begin(), decks.end(), "bcLighthouse4") != decks.end();
     publish_capability(subscribed);
 }
 
@@ -292,6 +294,11 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.tumbled((supervisor_bits_ & kIsTumbled) != 0);
         m.vbat_v(f32(Field::kVbat));
         m.thrust(f32(Field::kThrust));
+        // The stock outage path; the extension's innovations say more, and sooner.
+        m.bs_active_valid(profile_.has(Field::kBsActive) && session_->info().extension == 0);
+        m.bs_active(m.bs_active_valid() ? static_cast<std::uint16_t>(latest(Field::kBsActive))
+                                        : std::uint16_t{0});
+        m.lighthouse_deck(lighthouse_deck_);
         m.received_ns(now);
         w_.state->write(m);
         // The firmware logs pitch nose-down positive; the observer takes ZYX angles.

@@ -112,6 +112,7 @@ private:
     std::array<double, session::kFieldCount> latest_{};
     std::set<std::string> reported_missing_;  // logged once per vehicle, not per reconnect
     std::uint16_t supervisor_bits_ = 0;
+    bool lighthouse_deck_ = false;  // found at connect
     bool boot_decks_pending_ = false;  // stock firmware: publish the boot decks once
     msg::ImuBatch imu_batch_;
     msg::InnovationBatch innovation_batch_;  // this tick's updates

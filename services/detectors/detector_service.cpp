@@ -160,6 +160,10 @@ void DetectorCore::on_state(const msg::State& s, const dds::SampleMeta& meta,
                         {s.vel_mps()[0], s.vel_mps()[1], s.vel_mps()[2]},
                         {s.pos_m()[0], s.pos_m()[1], s.pos_m()[2]},
                         s.flying()};
+    if (s.bs_active_valid()) {
+        c.bs_active = s.bs_active();
+        c.lighthouse_deck = s.lighthouse_deck();
+    }
     engine_.process(c, scratch_);
     publish(scratch_, s.received_ns(), meta, out);
 }

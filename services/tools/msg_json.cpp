@@ -61,6 +61,8 @@ json to_json(const msg::State& m) {
             {"tumbled", m.tumbled()},
             {"vbat_v", m.vbat_v()},
             {"thrust", m.thrust()},
+            {"bs_active", m.bs_active_valid() ? json(m.bs_active()) : json(nullptr)},
+            {"lighthouse_deck", m.lighthouse_deck()},
             {"received_ns", m.received_ns()}};
 }
 

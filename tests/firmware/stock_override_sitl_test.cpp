@@ -133,6 +133,19 @@ void truth(const char* override, const char* sent, double stop_s, const Vehicle&
                 v.bits, (v.bits & kLocked) != 0 ? " (locked)" : "");
 }
 
+/// Each case: a vehicle connected, armed and hovering after a high-level take-off.
+class FirmwareStockOverride : public ::testing::Test {
+protected:
+    void SetUp() override {
+        vehicle_ = connect_and_take_off();
+        if (!vehicle_) {
+            GTEST_SKIP() << "CFGUARD_SITL_URI not set (run by stock_override_sitl_test.sh)";
+        }
+        ASSERT_TRUE(take_off(*vehicle_));
+    }
+    std::optional<Vehicle> vehicle_;
+};
+
 crtp::Override straight_down() {
     crtp::Override o{};
     o.action = core::Action::kDescent;
@@ -144,12 +157,8 @@ crtp::Override straight_down() {
     return o;
 }
 
-TEST(FirmwareStockOverride, AStraightDescentLandsUnderTheHighLevelCommander) {
-    auto v = connect_and_take_off();
-    if (!v) {
-        GTEST_SKIP() << "CFGUARD_SITL_URI not set (run by stock_override_sitl_test.sh)";
-    }
-    ASSERT_TRUE(take_off(*v));
+TEST_F(FirmwareStockOverride, AStraightDescentLandsUnderTheHighLevelCommander) {
+    auto& v = vehicle_;
     const auto start = Clock::now();
     session::StockOverride stock(straight_down(), 0.5f, v->s->info().protocol_version, start);
     v->stock = &stock;
@@ -163,12 +172,8 @@ TEST(FirmwareStockOverride, AStraightDescentLandsUnderTheHighLevelCommander) {
           stopped ? std::chrono::duration<double>(Clock::now() - start).count() : -1.0, *v);
 }
 
-TEST(FirmwareStockOverride, AStreamedDescentFliesUntilItsStopSetpoint) {
-    auto v = connect_and_take_off();
-    if (!v) {
-        GTEST_SKIP() << "CFGUARD_SITL_URI not set";
-    }
-    ASSERT_TRUE(take_off(*v));
+TEST_F(FirmwareStockOverride, AStreamedDescentFliesUntilItsStopSetpoint) {
+    auto& v = vehicle_;
     // Roll and pitch held level, z velocity down: altHold, which LAND_2 cannot fly.
     crtp::Override o{};
     o.action = core::Action::kLeveloutThenDescent;
@@ -202,12 +207,8 @@ TEST(FirmwareStockOverride, AStreamedDescentFliesUntilItsStopSetpoint) {
           stopped ? std::chrono::duration<double>(Clock::now() - start).count() : -1.0, *v);
 }
 
-TEST(FirmwareStockOverride, TheStopSetpointCutsTheMotorsAtOnce) {
-    auto v = connect_and_take_off();
-    if (!v) {
-        GTEST_SKIP() << "CFGUARD_SITL_URI not set";
-    }
-    ASSERT_TRUE(take_off(*v));
+TEST_F(FirmwareStockOverride, TheStopSetpointCutsTheMotorsAtOnce) {
+    auto& v = vehicle_;
     const auto start = Clock::now();
     const auto stop = std::get<crtp::Packet>(crtp::encode_setpoint(crtp::StopSetpoint{}));
     v->s->send(stop);
@@ -217,12 +218,8 @@ TEST(FirmwareStockOverride, TheStopSetpointCutsTheMotorsAtOnce) {
           stopped ? std::chrono::duration<double>(Clock::now() - start).count() : -1.0, *v);
 }
 
-TEST(FirmwareStockOverride, FreefallIsTheEmergencyStopAndLocksTheSupervisor) {
-    auto v = connect_and_take_off();
-    if (!v) {
-        GTEST_SKIP() << "CFGUARD_SITL_URI not set";
-    }
-    ASSERT_TRUE(take_off(*v));
+TEST_F(FirmwareStockOverride, FreefallIsTheEmergencyStopAndLocksTheSupervisor) {
+    auto& v = vehicle_;
     const int protocol = v->s->info().protocol_version;
     const auto start = Clock::now();
     v->s->send(session::stock_emergency_stop(protocol));

@@ -235,8 +235,11 @@ TEST(Session, TelemetryProfileStreamsEveryBlockWithoutGaps) {
     double max_thrust = 0.0;  // the attitude block's stabilizer.thrust, for the arbiter
     s.on_log = [&](const session::LogSample& x) {
         ++per_block[*x.block];
-        if (*x.block == "attitude" && x.values.size() == 6) {
-            max_thrust = std::max(max_thrust, x.values[5]);
+        const auto& names = *x.variables;
+        const auto thrust = std::find(names.begin(), names.end(), "stabilizer.thrust");
+        if (thrust != names.end()) {
+            max_thrust = std::max(max_thrust, x.values[static_cast<std::size_t>(
+                                                  thrust - names.begin())]);
         }
     };
     std::size_t innovations = 0;

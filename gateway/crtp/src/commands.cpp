@@ -444,34 +444,24 @@ Result<HlCommand> decode_hl_command(const Packet& p) {
             c.group = std::get<0>(std::get<0>(f));
             break;
         }
-        case 4: {  // group, relative, x, y, z, yaw, duration
-            const auto f =
-                read_exact<std::uint8_t, std::uint8_t, float, float, float, float, float>(r);
+        case 4:     // GO_TO: group, relative, x, y, z, yaw, duration
+        case 12: {  // GO_TO_2: group, relative, linear, x, y, z, yaw, duration
+            const auto group = r.read<std::uint8_t>();
+            const auto relative = r.read<std::uint8_t>();
+            const auto linear =
+                *cmd == 12 ? r.read<std::uint8_t>() : std::optional<std::uint8_t>(0);
+            const auto f = read_exact<float, float, float, float, float>(r);
             if (const auto* e = std::get_if<Error>(&f)) {
                 return *e;
             }
-            const auto [group, relative, x, y, z, yaw, duration] = std::get<0>(f);
-            c.kind = HlCommand::Kind::kGoTo;
-            c.group = group;
-            c.relative = relative != 0;
-            c.x = x;
-            c.y = y;
-            c.z = z;
-            c.yaw_rad = yaw;
-            c.duration_s = duration;
-            break;
-        }
-        case 12: {  // group, relative, linear, x, y, z, yaw, duration
-            const auto f = read_exact<std::uint8_t, std::uint8_t, std::uint8_t, float, float, float,
-                                      float, float>(r);
-            if (const auto* e = std::get_if<Error>(&f)) {
-                return *e;
+            if (!group || !relative || !linear) {
+                return Error::kTooShort;
             }
-            const auto [group, relative, linear, x, y, z, yaw, duration] = std::get<0>(f);
+            const auto [x, y, z, yaw, duration] = std::get<0>(f);
             c.kind = HlCommand::Kind::kGoTo;
-            c.group = group;
-            c.relative = relative != 0;
-            c.linear = linear != 0;
+            c.group = *group;
+            c.relative = *relative != 0;
+            c.linear = *linear != 0;
             c.x = x;
             c.y = y;
             c.z = z;

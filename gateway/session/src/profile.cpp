@@ -13,9 +13,10 @@ using F = Field;
 constexpr std::uint8_t kState = 0, kAttitude = 1, kImu = 2, kDeckBlock = 3;
 constexpr std::uint8_t kMotion = kArbiter | kVelocityObserver | kTelemetry;
 
-// Everything the gateway asks a vehicle for, in block order. The attitude block is 22 bytes
-// with every candidate of stock firmware (3 floats, supervisor.info u16, pm.vbat and
-// stabilizer.thrust floats); the IMU block exactly 26 (3 floats, 3 FP16, 4 u16).
+// Everything the gateway asks a vehicle for, in block order. The attitude block is exactly 26
+// bytes with every candidate of stock firmware (3 floats, supervisor.info u16, pm.vbat and
+// stabilizer.thrust floats, the two lighthouse u16 bit fields); the IMU block exactly 26 (3
+// floats, 3 FP16, 4 u16).
 constexpr Candidate kCandidates[] = {
     {F::kX, kState, "stateEstimate.x", {}, kTelemetry},
     {F::kY, kState, "stateEstimate.y", {}, kTelemetry},
@@ -31,6 +32,9 @@ constexpr Candidate kCandidates[] = {
     {F::kIsTumbled, kAttitude, "sys.isTumbled", {}, kArbiter | kTelemetry, F::kSupervisor},
     {F::kVbat, kAttitude, "pm.vbat", {}, kTelemetry},
     {F::kThrust, kAttitude, "stabilizer.thrust", {}, kArbiter | kTelemetry},
+    // The stock outage path: an outage consumer only without the extension (coverage()).
+    {F::kBsActive, kAttitude, "lighthouse.bsActive", {}, kTelemetry},
+    {F::kBsReceive, kAttitude, "lighthouse.bsReceive", {}, kTelemetry},
     {F::kAccX, kImu, "cfguard.accRawX", T::kFloat, kUnbalance | kVelocityObserver},
     {F::kAccX, kImu, "acc.x", T::kFloat, kUnbalance | kVelocityObserver},
     {F::kAccY, kImu, "cfguard.accRawY", T::kFloat, kUnbalance | kVelocityObserver},
@@ -220,7 +224,11 @@ std::vector<ConsumerCoverage> coverage(const TelemetryProfile& profile, int exte
         ConsumerCoverage r{c.name, Coverage::kLive, ""};
         // The deck count's only source is the extension's variable: it counts as missing
         // only where the extension should have it.
-        if (extension == 0) {
+        if (extension == 0 && c.bit == kOutage && profile.has(Field::kBsActive)) {
+            r = {c.name, Coverage::kPartial,
+                 "stock firmware: total Lighthouse outages from lighthouse.bsActive (100 Hz); "
+                 "the other channels need the innovation stream"};
+        } else if (extension == 0) {
             r.coverage = c.stock;
             r.detail = std::string(c.stock_detail);
         } else if (c.bit == kDeck && !profile.has(Field::kDecks)) {

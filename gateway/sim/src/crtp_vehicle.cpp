@@ -128,6 +128,10 @@ std::vector<CrtpVehicle::LogVariable> make_log_toc() {
         {"radio", "rssi", T::kUint8, [](S, V) { return 40.0; }},
         {"lighthouse", "bsReceive", T::kUint16,
          [](S, V v) { return static_cast<double>(v.basestations_received()); }},
+        // Every received station's sweeps reach the estimator here (no missing geometry or
+        // calibration is modelled), so the stations in use are the stations received.
+        {"lighthouse", "bsActive", T::kUint16,
+         [](S, V v) { return static_cast<double>(v.basestations_received()); }},
         {"lighthouse", "status", T::kUint8,
          [](S, V v) { return v.basestations_received() != 0 ? 2.0 : 0.0; }},
         // cfguard's extension: the accelerometer before the 30 Hz low-pass (what the unbalance

@@ -157,6 +157,51 @@ TEST_F(EngineTest, UnconfiguredChannelIsIgnoredByResidualButWatchedForOutage) {
     EXPECT_EQ(out[0].kind, FaultKind::kScalarFreq);
 }
 
+TEST_F(EngineTest, AStockVehiclesActiveStationsAreTheLighthouseOutageChannel) {
+    const auto stock = [&](std::int64_t t, std::uint16_t bs, bool deck) {
+        StateSample s{t, "cf1", {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true};
+        s.bs_active = bs;
+        s.lighthouse_deck = deck;
+        return engine.process(s, out);
+    };
+    // Stations in use until 2 s, then none: the outage 1.1 s after the last one in use.
+    for (std::int64_t t = 0; t <= 2000 * kMs; t += 10 * kMs) {
+        stock(t, 0b11, false);
+    }
+    for (std::int64_t t = 2010 * kMs; t <= 3200 * kMs; t += 10 * kMs) {
+        stock(t, 0, false);
+    }
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].detector, Detector::kOutage);
+    EXPECT_EQ(out[0].channel, kLighthouseChannel);
+    EXPECT_TRUE(out[0].active);
+    EXPECT_EQ(out[0].t_us, 3100 * kMs);
+    stock(3300 * kMs, 0b01, false);  // one station back: cleared
+    ASSERT_EQ(out.size(), 2u);
+    EXPECT_FALSE(out[1].active);
+}
+
+TEST_F(EngineTest, ALighthouseDeckThatNeverSeesAStationIsAnOutageFromTakeOff) {
+    const auto stock = [&](std::int64_t t, bool deck) {
+        StateSample s{t, "cf2", {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true};
+        s.bs_active = 0;
+        s.lighthouse_deck = deck;
+        return engine.process(s, out);
+    };
+    for (std::int64_t t = 0; t <= 1200 * kMs; t += 10 * kMs) {
+        stock(t, false);
+    }
+    EXPECT_TRUE(out.empty()) << "no deck, no station ever in use: nothing to lose";
+    for (std::int64_t t = 1210 * kMs; t <= 2400 * kMs; t += 10 * kMs) {
+        stock(t, true);
+    }
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].channel, kLighthouseChannel);
+    // At the first sample with the deck known: silent since take-off for more than 1.1 s.
+    EXPECT_EQ(out[0].t_us, 1210 * kMs);
+    EXPECT_DOUBLE_EQ(out[0].statistic, 1.21);
+}
+
 TEST_F(EngineTest, PeriodicEventsPrecedeTheSampleThatRevealsThem) {
     state(0);
     nis(0, 0.0);

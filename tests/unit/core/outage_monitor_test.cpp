@@ -46,6 +46,41 @@ TEST(OutageMonitor, ActiveAtExactlyTheTimeoutOfSilence) {
     EXPECT_DOUBLE_EQ(d.out[0].timeout_s, 1.1);
 }
 
+TEST(OutageMonitor, AnExpectedChannelIsAnOutageWithoutEverUpdating) {
+    // A Lighthouse deck that never saw light: 1.1 s after take-off, not after an update.
+    Driver d(OutageConfig{});
+    d.m.expect(kSweep, "lighthouse");
+    d.other_sample(5000 * kMs);
+    EXPECT_TRUE(d.out.empty()) << "not flying";
+    d.flying(6000 * kMs, true);
+    d.other_sample(7099 * kMs);
+    EXPECT_TRUE(d.out.empty());
+    d.other_sample(7100 * kMs);
+    ASSERT_EQ(d.out.size(), 1u);
+    EXPECT_TRUE(d.out[0].active);
+    EXPECT_DOUBLE_EQ(d.out[0].silent_s, 1.1);
+    // Its first update clears it; expecting it again changes nothing.
+    d.update(7200 * kMs, kSweep, "lighthouse");
+    d.m.expect(kSweep, "lighthouse");
+    ASSERT_EQ(d.out.size(), 2u);
+    EXPECT_FALSE(d.out[1].active);
+    d.other_sample(8299 * kMs);
+    EXPECT_EQ(d.out.size(), 2u) << "silence counts from the update at 7.2 s";
+    d.other_sample(8300 * kMs);
+    EXPECT_EQ(d.out.size(), 3u);
+}
+
+TEST(OutageMonitor, ExpectingAChannelNotOnTheListWatchesNothing) {
+    OutageConfig c;
+    c.all_channels = false;
+    c.channels = {{"sweep", 1100 * kMs}};
+    Driver d(c);
+    d.m.expect(kHeading, "lighthouse");
+    d.flying(0, true);
+    d.other_sample(5000 * kMs);
+    EXPECT_TRUE(d.out.empty());
+}
+
 TEST(OutageMonitor, PeriodicEvaluationDetectsBetweenSamples) {
     // Last update at 10 ms: deadline 1.11 s; the 20 Hz module sees it at 1.15 s, long before
     // the next sample at 3 s.

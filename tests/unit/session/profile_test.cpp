@@ -26,7 +26,8 @@ Toc toc_of(std::initializer_list<std::pair<const char*, T>> vars) {
 }
 
 // What the stock firmware of 2024-2025 logs of the profile (src/modules/src/estimator,
-// supervisor.c, pm_stm32f4.c, stabilizer.c, sensors, power_distribution), in a scrambled order.
+// supervisor.c, pm_stm32f4.c, stabilizer.c, sensors, power_distribution, lighthouse_core.c), in a
+// scrambled order.
 Toc stock_toc() {
     return toc_of({{"motor.m4", T::kUint16},
                    {"pm.vbat", T::kFloat},
@@ -51,7 +52,9 @@ Toc stock_toc() {
                    {"gyro.z", T::kFloat},
                    {"motor.m1", T::kUint16},
                    {"motor.m2", T::kUint16},
-                   {"motor.m3", T::kUint16}});
+                   {"motor.m3", T::kUint16},
+                   {"lighthouse.bsReceive", T::kUint16},
+                   {"lighthouse.bsActive", T::kUint16}});
 }
 
 Toc without(Toc toc, std::initializer_list<std::string_view> names) {
@@ -107,8 +110,9 @@ TEST(TelemetryProfile, StockFirmwareGetsThreeBlocksOfItsOwnVariables) {
     EXPECT_EQ(
         attitude->spec.variables,
         (std::vector<std::string>{"stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw",
-                                  "supervisor.info", "pm.vbat", "stabilizer.thrust"}));
-    EXPECT_EQ(bytes(*attitude), 3u * 4 + 2 + 4 + 4);
+                                  "supervisor.info", "pm.vbat", "stabilizer.thrust",
+                                  "lighthouse.bsActive", "lighthouse.bsReceive"}));
+    EXPECT_EQ(bytes(*attitude), 3u * 4 + 2 + 4 + 4 + 2 + 2) << "exactly one log packet";
     EXPECT_EQ(imu->spec.variables,
               (std::vector<std::string>{"acc.x", "acc.y", "acc.z", "gyro.x", "gyro.y", "gyro.z",
                                         "motor.m1", "motor.m2", "motor.m3", "motor.m4"}));
@@ -127,11 +131,23 @@ TEST(TelemetryProfile, StockFirmwareGetsThreeBlocksOfItsOwnVariables) {
 TEST(TelemetryProfile, StockCoverageSaysWhatRunsWithoutTheExtension) {
     const auto c = coverage(telemetry_profile(stock_toc()), 0);
     EXPECT_EQ(coverage_of(c, "residual"), Coverage::kNone);
-    EXPECT_EQ(coverage_of(c, "outage"), Coverage::kNone);
+    EXPECT_EQ(coverage_of(c, "outage"), Coverage::kPartial) << "total outages from bsActive";
     EXPECT_EQ(coverage_of(c, "deck"), Coverage::kPartial);
     EXPECT_EQ(coverage_of(c, "unbalance"), Coverage::kPartial);
     EXPECT_EQ(coverage_of(c, "arbiter"), Coverage::kLive);
     EXPECT_EQ(coverage_of(c, "velocity_observer"), Coverage::kNone);
+}
+
+TEST(TelemetryProfile, TheLighthouseBitFieldsMakeTheStockOutagePartlyLive) {
+    const auto p = telemetry_profile(stock_toc());
+    EXPECT_EQ(coverage_of(coverage(p, 0), "outage"), Coverage::kPartial);
+    EXPECT_EQ(coverage_of(coverage(p, 2), "outage"), Coverage::kLive);
+    // Without them a stock vehicle's outages go unseen; the extension does not need them.
+    const auto without_lighthouse =
+        telemetry_profile(without(stock_toc(), {"lighthouse.bsActive", "lighthouse.bsReceive"}));
+    EXPECT_EQ(without_lighthouse.missing.size(), 2u);
+    EXPECT_EQ(coverage_of(coverage(without_lighthouse, 0), "outage"), Coverage::kNone);
+    EXPECT_EQ(coverage_of(coverage(without_lighthouse, 2), "outage"), Coverage::kLive);
 }
 
 TEST(TelemetryProfile, TheExtensionsVariablesAreTakenOverTheStockOnes) {
@@ -162,7 +178,7 @@ TEST(TelemetryProfile, AMissingBatteryVoltageBlindsNoDetector) {
     EXPECT_EQ(p.missing[0].why, "not in the log TOC");
     EXPECT_EQ(p.missing[0].consumers, kTelemetry);
     EXPECT_FALSE(p.has(Field::kVbat));
-    EXPECT_EQ(block(p, "attitude")->spec.variables.size(), 5u);
+    EXPECT_EQ(block(p, "attitude")->spec.variables.size(), 7u);
     const auto c = coverage(p, 0);
     EXPECT_EQ(coverage_of(c, "arbiter"), Coverage::kLive);
     EXPECT_EQ(coverage_of(c, "unbalance"), Coverage::kPartial);
@@ -215,8 +231,9 @@ TEST(TelemetryProfile, AVariableOfAnUnknownTypeIsMissingNotFatal) {
 TEST(TelemetryProfile, AnEmptyTocGivesNoBlockAndNamesEverything) {
     const auto p = telemetry_profile(Toc{});
     EXPECT_TRUE(p.blocks.empty());
-    // 6 state, roll/pitch/yaw, supervisor.info, pm.vbat, thrust, 3 acc, 3 gyro, 4 motors.
-    EXPECT_EQ(p.missing.size(), 6u + 3 + 1 + 1 + 1 + 3 + 3 + 4);
+    // 6 state, roll/pitch/yaw, supervisor.info, pm.vbat, thrust, bsActive and bsReceive, 3 acc,
+    // 3 gyro, 4 motors.
+    EXPECT_EQ(p.missing.size(), 6u + 3 + 1 + 1 + 1 + 2 + 3 + 3 + 4);
     EXPECT_EQ(p.packets_per_s(), 0.0);
 }
 

@@ -18,12 +18,22 @@
 
 namespace cfguard::core {
 
+/// The outage channel of a stock vehicle's Lighthouse stations (StateSample::bs_active).
+inline constexpr std::string_view kLighthouseChannel = "lighthouse";
+
 struct StateSample {
     std::int64_t t_us;
     std::string_view vehicle;
     std::array<double, 3> vel_mps;
     std::array<double, 3> pos_m;
     std::optional<bool> flying;  // absent: unchanged (initially not flying)
+    /// Stock firmware's Lighthouse stations in use by its estimator (lighthouse.bsActive bits):
+    /// a sample with any bit set is an update of the `lighthouse` outage channel. Absent where
+    /// the vehicle sends its innovations (the sweep channel then says more, and sooner).
+    std::optional<std::uint16_t> bs_active = std::nullopt;
+    /// The vehicle carries a Lighthouse deck: the channel is watched from take-off even if no
+    /// station was ever in use (a deck that sees no light flies blind).
+    bool lighthouse_deck = false;
 };
 
 /// One scalar EKF update: innovation and variance, or an already computed NIS.

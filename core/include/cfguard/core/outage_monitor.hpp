@@ -52,6 +52,10 @@ public:
     void on_update(std::int64_t t_us, std::size_t channel, std::string_view name,
                    std::vector<OutageChange>& out);
     void on_flying(std::int64_t t_us, bool flying, std::vector<OutageChange>& out);
+    /// A channel that must update while flying even before its first update (a stock
+    /// vehicle's Lighthouse deck, whose stations may never come into use): from now on it is
+    /// watched as one that updated, its silence counted from take-off. No-op once it updated.
+    void expect(std::size_t channel, std::string_view name);
     void evaluate(std::int64_t t_us, std::vector<OutageChange>& out);
     void reset();
 
@@ -67,6 +71,8 @@ private:
         std::int64_t last_update_us = 0;
     };
     [[nodiscard]] std::int64_t deadline(const Slot& s) const;
+    /// The channel's slot, configured on first sight (watched or not, its timeout).
+    Slot& slot(std::size_t channel, std::string_view name);
     void activate(Slot& s, std::size_t channel, std::int64_t at_us,
                   std::vector<OutageChange>& out) const;
 

@@ -24,6 +24,7 @@ enum class Field : std::uint8_t {
     kAccX, kAccY, kAccZ, kGyroX, kGyroY, kGyroZ,
     kM1, kM2, kM3, kM4,
     kDecks,  // the extension's live deck count
+    kBsActive, kBsReceive,  // lighthouse.* bit fields: the stock outage path
     kCount
     // clang-format on
 };

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# The outage detector live on stock firmware: cfguard-sim serve --stock (no innovation stream)
+# with a nominal vehicle and one whose Lighthouse goes dark at 8 s; cfguard-gateway publishes
+# each vehicle's lighthouse.bsActive in its state, cfguard-outage watches it as the
+# `lighthouse` channel, cfguard-arbiter decides, the gateway lands the dark one with stock
+# commands. The outage must come 1.1 s after the last station in use (8.0 s plus the
+# firmware's 100 ms map), for the dark vehicle only.
+# Usage: dds_stock_outage_test.sh BIN_DIR SCENARIO_DIR  (CFGUARD_DOMAIN set by ctest)
+set -euo pipefail
+bin=$1
+scenarios=$2
+source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
+
+serve_vehicles 2 --stock --speed 2 --duration 16 --scenario "$scenarios/hover.json" \
+    --scenario "$scenarios/outage-hover.json"
+"$bin/cfguard-outage" >"$tmp/outage.log" 2>&1 & pids+=($!)
+"$bin/cfguard-arbiter" >"$tmp/arbiter.log" 2>&1 & pids+=($!)
+"$bin/cfguard" echo fault >"$tmp/faults.jsonl" 2>"$tmp/echo.log" & pids+=($!)
+"$bin/cfguard-gateway" --uri "nominal=${uris[0]}" --uri "dark=${uris[1]}" \
+    >"$tmp/gateway.log" 2>&1 & pids+=($!)
+
+wait "$sim" || fail "cfguard-sim serve failed"
+sleep 0.5
+python3 - "$tmp/sim.out" "$tmp/faults.jsonl" <<'PY' || fail "stock outage checks"
+import json, sys
+nominal, dark = [json.loads(l) for l in open(sys.argv[1])]
+faults = [json.loads(l) for l in open(sys.argv[2])]
+assert all(f["vehicle"] == "dark" for f in faults), f"a fault for the nominal vehicle: {faults}"
+outages = [f for f in faults if f["detector"] == "outage" and f["active"]]
+assert outages, f"no outage for dark: {faults}"
+first = outages[0]
+assert first["channel"] == "lighthouse", first
+t = first["t_us"] / 1e6
+assert 9.1 <= t <= 9.4, f"outage at {t} s, expected 1.1 s after the last station at ~8.1 s"
+assert nominal["landed_at_s"] is None and nominal["ground_distance_m"] is None, nominal
+# Overridden and down: the outage's descent is the thesis' blind raw-thrust descent, which this
+# vehicle ends at about 1 m/s on the extension path too (dds_loop asserts no softness for it).
+assert dark["landed_at_s"] is not None and dark["landed_at_s"] < 12.0, f"dark did not land: {dark}"
+print(f"dark: outage at {t:.2f} s, landed at {dark['landed_at_s']} s")
+PY
+grep -q 'dark -> descent (scalar_freq)' "$tmp/arbiter.log" || fail "no descent decided for dark"
