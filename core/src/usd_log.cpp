@@ -11,19 +11,6 @@ namespace cfguard::core {
 
 namespace {
 
-constexpr std::array<std::uint32_t, 256> make_crc_table() {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-        std::uint32_t c = i;
-        for (int k = 0; k < 8; ++k) {
-            c = (c & 1U) != 0 ? 0xEDB88320U ^ (c >> 1U) : c >> 1U;
-        }
-        t[i] = c;
-    }
-    return t;
-}
-constexpr auto kCrcTable = make_crc_table();
-
 template <typename T>
 T load(const std::uint8_t* p) {
     T v;
@@ -92,14 +79,6 @@ std::optional<std::string_view> read_string(std::span<const std::uint8_t> d, std
 }
 
 }  // namespace
-
-std::uint32_t crc32(std::span<const std::uint8_t> data, std::uint32_t crc) {
-    crc = ~crc;
-    for (const std::uint8_t b : data) {
-        crc = kCrcTable[(crc ^ b) & 0xFFU] ^ (crc >> 8U);
-    }
-    return ~crc;
-}
 
 std::size_t usd_type_size(char type) {
     switch (type) {

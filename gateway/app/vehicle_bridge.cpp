@@ -157,10 +157,7 @@ bool VehicleBridge::connect() {
     running_.reset();
     velocity_.reset();  // the clock may have restarted
     last_log_t_us_ = 0;
-    std::string decks;
-    for (const auto& d : session_->info().decks) {
-        decks += (decks.empty() ? "" : ", ") + d.substr(2);  // bcFlow2 -> Flow2
-    }
+    const std::string decks = session_->info().deck_names();
     spdlog::info("{}: connected to {} ({} firmware {}, protocol {}{}; decks: {})", name_, uri_,
                  session_->info().device.empty() ? "unnamed device" : session_->info().device,
                  session_->info().firmware, session_->info().protocol_version,
@@ -199,8 +196,10 @@ void VehicleBridge::build_profile() {
                                           : session::consumer_names(m.consumers));
         }
     }
-    const auto& decks = session_->info().decks;
-    lighthouse_deck_ = std::find(decks.begin(), decks.end(), "bcLighthouse4") != decks.end();
+    lighthouse_deck_ = session_->info().has_lighthouse_deck();
+    for (const auto& e : session_->info().deck_memory_errors) {
+        spdlog::warn("{}: {}", name_, e);
+    }
     publish_capability(subscribed);
 }
 
@@ -213,11 +212,7 @@ void VehicleBridge::publish_capability(const std::vector<std::string>& subscribe
     c.device(info.device.substr(0, 31));
     c.protocol_version(info.protocol_version);
     c.extension(info.extension);
-    std::string decks;
-    for (const auto& d : info.decks) {
-        decks += (decks.empty() ? "" : ", ") + d.substr(2);  // bcFlow2 -> Flow2
-    }
-    c.decks(decks.substr(0, 95));
+    c.decks(info.deck_names().substr(0, 95));
     const auto names = [](const auto& from, auto&& name_of) {
         std::vector<msg::LogVariableName> out;
         for (const auto& x : from) {
@@ -311,7 +306,10 @@ void VehicleBridge::on_log(const session::LogSample& s) {
             msg::Decks d;
             d.vehicle(name_);
             d.t_us(t_us);
-            d.count(static_cast<std::int32_t>(session_->info().decks.size()));
+            // The firmware's own enumeration where it lets us read it, else its deck params.
+            const auto& info = session_->info();
+            d.count(static_cast<std::int32_t>(
+                info.deck_memories.empty() ? info.decks.size() : info.deck_memories.size()));
             w_.decks->write(d);
         }
     }

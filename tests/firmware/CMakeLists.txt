@@ -11,7 +11,8 @@ set_tests_properties(firmware.gateway PROPERTIES LABELS firmware TIMEOUT 180 SKI
                      RESOURCE_LOCK realtime_loop ENVIRONMENT "CFGUARD_DOMAIN=80")
 
 add_executable(stock_override_sitl_test stock_override_sitl_test.cpp)
-target_link_libraries(stock_override_sitl_test PRIVATE cfguard::session GTest::gtest_main)
+target_link_libraries(stock_override_sitl_test PRIVATE cfguard::session cfguard::core_detect
+                      GTest::gtest_main)
 set_target_properties(stock_override_sitl_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY
                       ${PROJECT_BINARY_DIR}/tests)
 add_test(NAME firmware.stock_overrides

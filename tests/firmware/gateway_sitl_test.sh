@@ -24,7 +24,7 @@ grep -q 'firmware 2024.04, protocol 7, 387 log variables, 213 params' "$tmp/link
 "$bin/cfguard-gateway" --uri "real=$uri" >"$tmp/gateway.log" 2>&1 & pids+=($!)
 timeout 20 "$bin/cfguard" echo capability --count 1 >"$tmp/capability.json" 2>"$tmp/echo.log" ||
     fail "no capability record within 20 s"
-timeout 10 "$bin/cfguard" echo state --count 50 >"$tmp/state.jsonl" 2>>"$tmp/echo.log" ||
+timeout 10 "$bin/cfguard" echo state --count 150 >"$tmp/state.jsonl" 2>>"$tmp/echo.log" ||
     fail "no state samples"
 timeout 10 "$bin/cfguard" echo imu --count 5 >"$tmp/imu.jsonl" 2>>"$tmp/echo.log" ||
     fail "no imu batches"
@@ -34,16 +34,18 @@ cap = json.loads(open(sys.argv[1]).readline())
 assert cap["vehicle"] == "real" and cap["protocol_version"] == 7, cap
 assert cap["firmware"] == "2024.04" and cap["extension"] == 0, cap
 assert cap["missing"] == ["pm.vbat"], cap["missing"]
+# No deck.bc* params in this build: the decks come from the one-wire memories.
+assert cap["decks"] == "Lighthouse4, Flow2", cap["decks"]
 for v in ("stateEstimate.x", "stateEstimate.vz", "supervisor.info", "stabilizer.thrust",
-          "acc.x", "gyro.z", "motor.m1", "motor.m4"):
+          "acc.x", "gyro.z", "motor.m1", "motor.m4", "lighthouse.bsActive"):
     assert v in cap["subscribed"], (v, cap["subscribed"])
 cov = {d["name"]: d["coverage"] for d in cap["detectors"]}
-assert cov == {"residual": "none", "outage": "none", "deck": "partial", "unbalance": "partial",
+assert cov == {"residual": "none", "outage": "partial", "deck": "partial", "unbalance": "partial",
                "arbiter": "live", "velocity_observer": "none"}, cov
 # 100 (state) + 100 (attitude) + 500 (imu) packets/s
 assert abs(cap["log_packets_per_s"] - 700.0) < 1e-3, cap["log_packets_per_s"]
 states = [json.loads(l) for l in open(sys.argv[2])]
-assert len(states) == 50
+assert len(states) == 150
 for s in states:
     assert s["vehicle"] == "real"
     assert s["vbat_v"] is None, s          # no pm.vbat: unknown, not 0 V
@@ -52,10 +54,12 @@ for s in states:
     assert all(math.isfinite(v) for v in s["pos_m"] + s["vel_mps"] + s["rpy_deg"]), s
     assert s["supervisor_bits"] & 8, s     # canFly with the stationary IMU (bit 3)
     assert not s["flying"] and not s["tumbled"], s
+    assert s["bs_active"] == 0 and s["lighthouse_deck"], s  # a Lighthouse deck that sees no light
 ts = [s["t_us"] for s in states]
 gaps = [b - a for a, b in zip(ts, ts[1:])]
-# Never backwards; 10 ms apart once the block runs (the POSIX port fires a just-started log
-# timer several times in one tick: a few equal stamps at the start are the firmware's own).
+# Never backwards; 10 ms apart in the median. The firmware's POSIX port fires a log timer that
+# fell behind several times in one tick: runs of equal stamps (up to 50 seen in the first
+# second after connect on a loaded machine) are the firmware's own.
 assert min(gaps) >= 0, ("vehicle time went back", gaps)
 assert sorted(gaps)[len(gaps) // 2] == 10000, ("not 100 Hz", gaps)
 samples = [x for l in open(sys.argv[3]) for x in json.loads(l)["samples"]]

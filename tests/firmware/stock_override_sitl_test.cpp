@@ -16,6 +16,7 @@
 #include <optional>
 #include <string>
 
+#include "cfguard/core/detector_engine.hpp"
 #include "cfguard/crtp/commands.hpp"
 #include "cfguard/crtp/setpoint.hpp"
 #include "cfguard/link/link.hpp"
@@ -99,6 +100,9 @@ std::optional<Vehicle> connect_and_take_off() {
 /// flying.
 bool take_off(Vehicle& v) {
     v.s->on_log = [&v](const session::LogSample& x) {
+        if (*x.block != "truth") {
+            return;
+        }
         for (std::size_t i = 0; i < 4; ++i) {
             v.motors[i] = x.values[i];
         }
@@ -235,6 +239,57 @@ TEST_F(FirmwareStockOverride, FreefallIsTheEmergencyStopAndLocksTheSupervisor) {
     EXPECT_FALSE(v->run_until([&] { return v->spinning(); }, 1s)) << "no take-off once locked";
     truth("freefall", protocol >= 12 ? "supervisor EMERGENCY_STOP" : "localization EMERGENCY_STOP",
           stopped ? stop_s : -1.0, *v);
+}
+
+// Not an override: the stock outage path's inputs as the real firmware gives them. Its deck
+// memory names a Lighthouse deck, its log says no station is in use (the deck sees no light),
+// and the detector engine fed with them, as cfguard-outage is, reports the total outage 1.1 s
+// after it first sees the vehicle flying (fed from the hover on).
+TEST(FirmwareStockOutage, AFlyingVehicleWhoseDeckSeesNoLightIsATotalOutage) {
+    auto v = connect_and_take_off();
+    if (!v) {
+        GTEST_SKIP() << "CFGUARD_SITL_URI not set";
+    }
+    const auto& info = v->s->info();
+    EXPECT_TRUE(info.deck_memory_errors.empty()) << info.deck_memory_errors.front();
+    EXPECT_EQ(info.deck_names(), "Lighthouse4, Flow2") << "from the one-wire memories";
+    ASSERT_TRUE(info.has_lighthouse_deck());
+    const auto lighthouse = v->s->add_block({"lighthouse", {"lighthouse.bsActive"}, 10, {}});
+    ASSERT_TRUE(std::holds_alternative<std::uint8_t>(lighthouse));
+    core::DetectorEngine engine(core::default_detector_config());
+    std::vector<core::DetectionEvent> events;
+    std::optional<std::int64_t> took_off_us;
+    std::optional<std::uint16_t> bs_active;
+    ASSERT_TRUE(take_off(*v));
+    const auto on_motors = v->s->on_log;
+    v->s->on_log = [&](const session::LogSample& x) {
+        if (*x.block == "lighthouse") {
+            bs_active = static_cast<std::uint16_t>(x.values[0]);
+            return;
+        }
+        on_motors(x);
+        const bool flying = (v->bits & kFlying) != 0;
+        const std::int64_t t_us = std::int64_t{x.vehicle_ms} * 1000;
+        if (flying && !took_off_us) {
+            took_off_us = t_us;
+        }
+        core::StateSample s{t_us, "sitl", {0.0, 0.0, 0.0}, {0.0, 0.0, 0.5}, flying};
+        s.bs_active = bs_active;
+        s.lighthouse_deck = info.has_lighthouse_deck();
+        engine.process(s, events);
+    };
+    v->run_until([&] { return !events.empty(); }, 3s);
+    ASSERT_TRUE(bs_active.has_value());
+    EXPECT_EQ(*bs_active, 0) << "no light, no station in use";
+    ASSERT_EQ(events.size(), 1u);
+    EXPECT_EQ(events[0].detector, core::Detector::kOutage);
+    EXPECT_EQ(events[0].channel, core::kLighthouseChannel);
+    EXPECT_TRUE(events[0].active);
+    ASSERT_TRUE(took_off_us);
+    const double after_s = static_cast<double>(events[0].t_us - *took_off_us) / 1e6;
+    EXPECT_GE(after_s, 1.1);
+    EXPECT_LE(after_s, 1.2) << "the 20 Hz evaluation after 1.1 s of silence while flying";
+    std::printf("truth-note: no light: the lighthouse outage %.2f s into the flight\n", after_s);
 }
 
 }  // namespace

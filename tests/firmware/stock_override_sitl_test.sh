@@ -11,13 +11,18 @@ source "$(dirname "${BASH_SOURCE[0]}")/../integration/processes.sh"
 source "$(dirname "${BASH_SOURCE[0]}")/sitl.sh"
 sitl_require "$2" "$3"
 cases=(AStraightDescentLandsUnderTheHighLevelCommander AStreamedDescentFliesUntilItsStopSetpoint
-       TheStopSetpointCutsTheMotorsAtOnce FreefallIsTheEmergencyStopAndLocksTheSupervisor)
+       TheStopSetpointCutsTheMotorsAtOnce FreefallIsTheEmergencyStopAndLocksTheSupervisor
+       Outage:AFlyingVehicleWhoseDeckSeesNoLightIsATotalOutage)
 for c in "${cases[@]}"; do
     sitl_start "$c" 29870 29970
-    CFGUARD_SITL_URI=udp://127.0.0.1:29870 "$test_bin" --gtest_filter="FirmwareStockOverride.$c" \
+    # A case is FirmwareStockOverride.NAME, or SUITE:NAME for FirmwareStockSUITE.NAME.
+    filter="FirmwareStockOverride.$c"
+    [[ $c == *:* ]] && filter="FirmwareStock${c%%:*}.${c#*:}"
+    CFGUARD_SITL_URI=udp://127.0.0.1:29870 "$test_bin" --gtest_filter="$filter" \
         >"$tmp/$c.log" 2>&1 || fail "$c: $(tail -30 "$tmp/$c.log")"
     grep -q '\[  SKIPPED \]' "$tmp/$c.log" && fail "$c skipped"
-    grep "^truth: " "$tmp/$c.log" >>"$tmp/truth.txt" || fail "$c printed no truth line"
+    grep "^truth: " "$tmp/$c.log" >>"$tmp/truth.txt" || [[ $c == *:* ]] ||
+        fail "$c printed no truth line"
     grep "^truth-note: " "$tmp/$c.log" >>"$tmp/notes.txt" || true
     sitl_stop "$c"
 done

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "cfguard/core/crc32.hpp"
 #include "cfguard/crtp/log.hpp"
 
 namespace cfguard::gateway::crtp {
@@ -564,6 +565,52 @@ Result<std::uint8_t> decode_mem_count(const Packet& p) {
 }
 
 Packet mem_info_request(std::uint8_t id) { return bytes(Port::kMemory, 0, {0x02, id}); }
+
+Result<DeckMemory> decode_deck_memory(std::span<const std::uint8_t> raw) {
+    constexpr std::size_t kHeader = 7;  // header, used pins, vid, pid
+    constexpr std::size_t kTlv = 8;     // TLV version, length, elements, CRC byte
+    if (raw.size() < kDeckMemorySize) {
+        return Error::kTooShort;
+    }
+    if (raw[0] != 0xEB) {
+        return Error::kBadValue;
+    }
+    if ((core::crc32(raw.first(kHeader)) & 0xFFU) != raw[kHeader]) {
+        return Error::kBadCrc;
+    }
+    if (raw[kTlv] != 0) {
+        return Error::kUnknownVersion;
+    }
+    const std::size_t length = raw[kTlv + 1];
+    if (kTlv + 2 + length >= kDeckMemorySize) {
+        return Error::kBadValue;
+    }
+    if ((core::crc32(raw.subspan(kTlv, length + 2)) & 0xFFU) != raw[kTlv + 2 + length]) {
+        return Error::kBadCrc;
+    }
+    DeckMemory d;
+    d.used_pins = static_cast<std::uint32_t>(raw[1]) | static_cast<std::uint32_t>(raw[2]) << 8 |
+                  static_cast<std::uint32_t>(raw[3]) << 16 |
+                  static_cast<std::uint32_t>(raw[4]) << 24;
+    d.vid = raw[5];
+    d.pid = raw[6];
+    const auto elements = raw.subspan(kTlv + 2, length);
+    for (std::size_t i = 0; i + 2 <= elements.size();) {
+        const std::uint8_t type = elements[i];
+        const std::size_t len = elements[i + 1];
+        if (i + 2 + len > elements.size()) {
+            return Error::kBadValue;
+        }
+        const std::string value(reinterpret_cast<const char*>(elements.data() + i + 2), len);
+        if (type == 1) {
+            d.name = value;
+        } else if (type == 2) {
+            d.revision = value;
+        }
+        i += 2 + len;
+    }
+    return d;
+}
 
 Result<MemInfo> decode_mem_info(const Packet& p) {
     const auto fields =

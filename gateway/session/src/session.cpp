@@ -408,6 +408,10 @@ std::optional<std::string> Session::connect() {
     if (!mem) {
         return "no reply to the memory count request";
     }
+    if (const auto count = crtp::decode_mem_count(*mem);
+        std::holds_alternative<std::uint8_t>(count)) {
+        read_deck_memories(std::get<std::uint8_t>(count));
+    }
     if (auto e = fetch_toc(false)) {
         return e;
     }
@@ -437,6 +441,80 @@ std::optional<std::string> Session::connect() {
         }
     }
     return std::nullopt;
+}
+
+bool VehicleInfo::has_lighthouse_deck() const {
+    if (std::find(decks.begin(), decks.end(), "bcLighthouse4") != decks.end()) {
+        return true;
+    }
+    return std::any_of(deck_memories.begin(), deck_memories.end(),
+                       [](const crtp::DeckMemory& d) { return d.vid == 0xBC && d.pid == 0x10; });
+}
+
+std::string VehicleInfo::deck_names() const {
+    std::vector<std::string> names = decks;
+    if (names.empty()) {
+        for (const auto& d : deck_memories) {
+            names.push_back(d.name.empty()
+                                ? "vid " + std::to_string(d.vid) + " pid " + std::to_string(d.pid)
+                                : d.name);
+        }
+    }
+    std::string s;
+    for (const auto& n : names) {
+        s += (s.empty() ? "" : ", ") + (n.starts_with("bc") ? n.substr(2) : n);
+    }
+    return s;
+}
+
+void Session::read_deck_memories(std::uint8_t count) {
+    for (std::uint8_t id = 0; id < count; ++id) {
+        const auto info_reply = request(crtp::mem_info_request(id), [id](const Packet& p) {
+            const auto b = p.payload();
+            return on(p, Port::kMemory, 0) && b.size() >= 2 && b[0] == 0x02 && b[1] == id;
+        });
+        const auto info = info_reply ? crtp::decode_mem_info(*info_reply)
+                                     : crtp::Result<crtp::MemInfo>(crtp::Error::kTooShort);
+        const auto* mi = std::get_if<crtp::MemInfo>(&info);
+        if (mi == nullptr) {
+            info_.deck_memory_errors.push_back("memory " + std::to_string(id) +
+                                               ": no readable info reply");
+            continue;
+        }
+        if (mi->type != crtp::kMemTypeOneWire) {
+            continue;
+        }
+        std::vector<std::uint8_t> raw;
+        while (raw.size() < crtp::kDeckMemorySize) {
+            const auto address = static_cast<std::uint32_t>(raw.size());
+            const auto length = static_cast<std::uint8_t>(
+                std::min(crtp::kMemReadMax, crtp::kDeckMemorySize - raw.size()));
+            const auto reply =
+                request(std::get<Packet>(crtp::mem_read_request(id, address, length)),
+                        [id, address](const Packet& p) {
+                            const auto b = p.payload();
+                            return on(p, Port::kMemory, 1) && b.size() >= 5 && b[0] == id &&
+                                   (b[1] | b[2] << 8 | b[3] << 16 |
+                                    static_cast<std::uint32_t>(b[4]) << 24) == address;
+                        });
+            const auto read = reply ? crtp::decode_mem_read(*reply)
+                                    : crtp::Result<crtp::MemReply>(crtp::Error::kTooShort);
+            const auto* r = std::get_if<crtp::MemReply>(&read);
+            if (r == nullptr || r->status != 0 || r->data.size() != length) {
+                break;
+            }
+            raw.insert(raw.end(), r->data.begin(), r->data.end());
+        }
+        const auto deck = crtp::decode_deck_memory(raw);
+        if (const auto* d = std::get_if<crtp::DeckMemory>(&deck)) {
+            info_.deck_memories.push_back(*d);
+        } else {
+            info_.deck_memory_errors.push_back("deck memory " + std::to_string(id) + ": " +
+                                               (raw.size() < crtp::kDeckMemorySize
+                                                    ? std::string("could not be read")
+                                                    : error_name(std::get<crtp::Error>(deck))));
+        }
+    }
 }
 
 std::optional<std::string> Session::reconnect() {

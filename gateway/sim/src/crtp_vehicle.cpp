@@ -15,17 +15,6 @@ using crtp::LogType;
 using crtp::Packet;
 using crtp::Port;
 
-std::uint32_t crc32(std::span<const std::uint8_t> bytes) {
-    std::uint32_t crc = 0xFFFFFFFFu;
-    for (const std::uint8_t b : bytes) {
-        crc ^= b;
-        for (int i = 0; i < 8; ++i) {
-            crc = (crc & 1u) != 0 ? (crc >> 1) ^ 0xEDB88320u : crc >> 1;
-        }
-    }
-    return ~crc;
-}
-
 namespace {
 
 constexpr double kRad2Deg = 180.0 / std::numbers::pi;

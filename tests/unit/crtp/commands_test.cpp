@@ -247,6 +247,49 @@ TEST(Memory, CountAndInfo) {
     EXPECT_EQ(err(decode_mem_count(pkt({0x40, 0x01, 3, 4}))), Error::kTrailingBytes);
 }
 
+// A Lighthouse deck's memory as the firmware's emulated one-wire bus writes it (vid 0xBC,
+// pid 0x10, name "bcLighthouse4", revision "C", the rest 0xFF). The two check bytes were
+// computed with Python's zlib.crc32: 0x43 over the 7 header bytes, 0x0F over the 20 TLV bytes.
+std::vector<std::uint8_t> lighthouse_deck_memory() {
+    std::vector<std::uint8_t> m(kDeckMemorySize, 0xFF);
+    const std::vector<std::uint8_t> head{0xEB, 0, 0, 0, 0, 0xBC, 0x10, 0x43, 0, 18, 1, 13};
+    std::copy(head.begin(), head.end(), m.begin());
+    const std::string name = "bcLighthouse4";
+    std::copy(name.begin(), name.end(), m.begin() + 12);
+    m[25] = 2;
+    m[26] = 1;
+    m[27] = 'C';
+    m[28] = 0x0F;
+    return m;
+}
+
+TEST(Memory, ADeckMemoryDecodesAsTheFirmwareReadsIt) {
+    const auto d = ok(decode_deck_memory(lighthouse_deck_memory()));
+    EXPECT_EQ(d.vid, 0xBC);
+    EXPECT_EQ(d.pid, 0x10);
+    EXPECT_EQ(d.used_pins, 0u);
+    EXPECT_EQ(d.name, "bcLighthouse4");
+    EXPECT_EQ(d.revision, "C");
+}
+
+TEST(Memory, ADamagedDeckMemoryIsAnErrorNotADeck) {
+    auto m = lighthouse_deck_memory();
+    m[5] = 0xBD;  // vid changed under its check byte
+    EXPECT_EQ(err(decode_deck_memory(m)), Error::kBadCrc);
+    m = lighthouse_deck_memory();
+    m[15] = 'X';  // a name byte
+    EXPECT_EQ(err(decode_deck_memory(m)), Error::kBadCrc);
+    m = lighthouse_deck_memory();
+    m[0] = 0xFF;  // an empty (erased) memory
+    EXPECT_EQ(err(decode_deck_memory(m)), Error::kBadValue);
+    m = lighthouse_deck_memory();
+    m[9] = 120;  // elements past the 112 bytes
+    EXPECT_EQ(err(decode_deck_memory(m)), Error::kBadValue);
+    m = lighthouse_deck_memory();
+    m.resize(100);
+    EXPECT_EQ(err(decode_deck_memory(m)), Error::kTooShort);
+}
+
 TEST(Memory, ReadAndWrite) {
     // ch1 read [id, addr u32, len] -> [id, addr u32, status, data...]; ch2 write
     // [id, addr u32, data...] -> [id, addr u32, status].

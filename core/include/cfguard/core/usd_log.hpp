@@ -11,6 +11,8 @@
 #include <utility>
 #include <vector>
 
+#include "cfguard/core/crc32.hpp"
+
 namespace cfguard::core {
 
 /// The Crazyflie uSD-card event log (reference §12; the firmware's `usddeck.c` writes it):
@@ -96,9 +98,6 @@ private:
     std::uint32_t crc_stored_ = 0;
     std::uint32_t crc_computed_ = 0;
 };
-
-/// CRC-32 as zlib computes it (reflected, polynomial 0xEDB88320), continued from `crc`.
-std::uint32_t crc32(std::span<const std::uint8_t> data, std::uint32_t crc = 0);
 
 /// The size in bytes of a type letter, 0 for a letter the format does not have.
 std::size_t usd_type_size(char type);

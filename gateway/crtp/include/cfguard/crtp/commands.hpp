@@ -166,6 +166,24 @@ struct MemReply {
     std::vector<std::uint8_t> data;  // read replies only; empty when status is not 0
 };
 Result<MemReply> decode_mem_read(const Packet& p);  // ch1 [id, addr u32, status, data...]
+
+/// A one-wire deck memory (MEM_TYPE_OW, 112 bytes) as the firmware decodes it at boot
+/// (`deck_info.c` infoDecode): header 0xEB, the used pins u32, vid, pid, the low byte of the
+/// CRC-32 of those 7 bytes; then TLV version 0, its length L, L bytes of elements (type,
+/// length, value: 1 the board name, 2 its revision), the low CRC-32 byte of version, length and
+/// elements. kBadValue for another header byte or an element past the area, kBadCrc for either
+/// check, kUnknownVersion for another TLV version, kTooShort below 112 bytes.
+inline constexpr std::uint8_t kMemTypeOneWire = 0x01;
+inline constexpr std::size_t kDeckMemorySize = 112;
+struct DeckMemory {
+    std::uint32_t used_pins = 0;
+    std::uint8_t vid = 0;
+    std::uint8_t pid = 0;
+    std::string name;      // e.g. "bcLighthouse4"; empty when the memory names none
+    std::string revision;  // e.g. "C"
+};
+Result<DeckMemory> decode_deck_memory(std::span<const std::uint8_t> raw);
+
 /// ch2 [id, addr u32, data...]; kBadValue when data is empty or above kMemWriteMax.
 Result<Packet> mem_write_request(std::uint8_t id, std::uint32_t address,
                                  std::span<const std::uint8_t> data);

@@ -75,6 +75,15 @@ struct VehicleInfo {
     int extension = 0;
     /// The decks found at boot: the `deck.bc*` params that read non-zero, by name (`bcFlow2`).
     std::vector<std::string> decks;
+    /// The one-wire deck memories read over the memory port at connect (what the firmware
+    /// enumerated at boot), and a sentence per memory that could not be read or decoded.
+    std::vector<crtp::DeckMemory> deck_memories;
+    std::vector<std::string> deck_memory_errors;
+    /// A Lighthouse deck, by its param or its memory (vid 0xBC, pid 0x10).
+    [[nodiscard]] bool has_lighthouse_deck() const;
+    /// "Lighthouse4, Flow2": the deck params' names, or where the firmware has no deck
+    /// params, the memories' board names (without their "bc"); empty for none.
+    [[nodiscard]] std::string deck_names() const;
 };
 
 struct SessionOptions {
@@ -172,6 +181,8 @@ private:
     void count_error(crtp::Error e);
     void keep_alive();
     std::optional<std::string> fetch_toc(bool log);
+    /// The one-wire deck memories of the `count` memories the vehicle has.
+    void read_deck_memories(std::uint8_t count);
     std::optional<crtp::Packet> receive_until(std::chrono::steady_clock::time_point deadline);
 
     std::unique_ptr<link::Link> link_;

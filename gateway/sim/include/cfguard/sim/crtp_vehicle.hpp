@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "cfguard/core/crc32.hpp"
 #include "cfguard/crtp/app.hpp"
 #include "cfguard/crtp/commands.hpp"
 #include "cfguard/crtp/log.hpp"
@@ -132,7 +133,6 @@ private:
     CrtpVehicleStats stats_;
 };
 
-/// CRC-32 as zlib computes it (reflected 0xEDB88320, init and final XOR 0xFFFFFFFF).
-std::uint32_t crc32(std::span<const std::uint8_t> bytes);
+using core::crc32;  // the TOC CRCs' (cfguard/core/crc32.hpp)
 
 }  // namespace cfguard::gateway::sim
