@@ -27,6 +27,9 @@ constexpr int kOverrideAttempts = 4;
 constexpr auto kLinkPublishPeriod = 500ms;
 constexpr std::uint16_t kIsFlying = 16u;  // supervisor bitfield (reference §6.6)
 constexpr std::uint16_t kIsTumbled = 32u;
+constexpr std::array kObserverFields{session::Field::kVx,    session::Field::kVy,
+                                     session::Field::kVz,    session::Field::kRoll,
+                                     session::Field::kPitch, session::Field::kYaw};
 
 core::Action action_of(msg::Action a) {
     switch (a) {
@@ -168,8 +171,11 @@ bool VehicleBridge::connect() {
 
 void VehicleBridge::build_profile() {
     profile_ = session::telemetry_profile(session_->log_toc());
+    latest_.fill(0.0);  // nothing of the last connection; 0 until a field's first sample
     block_fields_.clear();
     state_block_.reset();
+    state_blocks_.clear();
+    state_blocks_seen_.clear();
     std::vector<std::string> subscribed;
     for (const auto& b : profile_.blocks) {
         const auto added = session_->add_block(b.spec);
@@ -184,8 +190,11 @@ void VehicleBridge::build_profile() {
         }
         const std::uint8_t id = std::get<std::uint8_t>(added);
         block_fields_[id] = b.fields;
-        if (!state_block_ && (b.spec.name == "state" || b.spec.name == "attitude")) {
-            state_block_ = id;  // a State sample per sample of it
+        if (b.spec.name == "state" || b.spec.name == "attitude") {
+            if (!state_block_) {
+                state_block_ = id;  // a State sample per sample of it
+            }
+            state_blocks_.push_back(id);
         }
         subscribed.insert(subscribed.end(), b.spec.variables.begin(), b.spec.variables.end());
     }
@@ -276,7 +285,12 @@ void VehicleBridge::on_log(const session::LogSample& s) {
                                        (latest(Field::kIsTumbled) > 0.0 ? kIsTumbled : 0u));
     }
     const auto f32 = [this](Field f) { return static_cast<float>(latest(f)); };
-    if (state_block_ == s.block_id) {
+    if (std::find(state_blocks_.begin(), state_blocks_.end(), s.block_id) != state_blocks_.end()) {
+        state_blocks_seen_.insert(s.block_id);
+    }
+    // A State once every block it is made of has delivered: no supervisor bits of 0 before the
+    // attitude block's first sample.
+    if (state_block_ == s.block_id && state_blocks_seen_.size() == state_blocks_.size()) {
         msg::State m;
         m.vehicle(name_);
         m.t_us(t_us);
@@ -296,11 +310,15 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.lighthouse_deck(lighthouse_deck_);
         m.received_ns(now);
         w_.state->write(m);
-        // The firmware logs pitch nose-down positive; the observer takes ZYX angles.
+        // The firmware logs pitch nose-down positive; the observer takes ZYX angles. It is fed
+        // only with every value it needs (a firmware without one leaves it without a fit).
         constexpr double kRad = std::numbers::pi / 180.0;
-        velocity_.on_state(t_us, {latest(Field::kVx), latest(Field::kVy), latest(Field::kVz)},
-                           {latest(Field::kRoll) * kRad, -latest(Field::kPitch) * kRad,
-                            latest(Field::kYaw) * kRad});
+        if (std::all_of(kObserverFields.begin(), kObserverFields.end(),
+                        [this](Field f) { return profile_.has(f); })) {
+            velocity_.on_state(t_us, {latest(Field::kVx), latest(Field::kVy), latest(Field::kVz)},
+                               {latest(Field::kRoll) * kRad, -latest(Field::kPitch) * kRad,
+                                latest(Field::kYaw) * kRad});
+        }
         if (boot_decks_pending_) {
             boot_decks_pending_ = false;
             msg::Decks d;

@@ -109,10 +109,12 @@ private:
     session::TelemetryProfile profile_;
     std::map<std::uint8_t, std::vector<session::Field>> block_fields_;  // by block id
     std::optional<std::uint8_t> state_block_;
+    std::vector<std::uint8_t> state_blocks_;  // the blocks a State is made of
+    std::set<std::uint8_t> state_blocks_seen_;
     std::array<double, session::kFieldCount> latest_{};
     std::set<std::string> reported_missing_;  // logged once per vehicle, not per reconnect
     std::uint16_t supervisor_bits_ = 0;
-    bool lighthouse_deck_ = false;  // found at connect
+    bool lighthouse_deck_ = false;     // found at connect
     bool boot_decks_pending_ = false;  // stock firmware: publish the boot decks once
     msg::ImuBatch imu_batch_;
     msg::InnovationBatch innovation_batch_;  // this tick's updates

@@ -24,6 +24,13 @@ grep -q 'firmware 2024.04, protocol 7, 387 log variables, 213 params' "$tmp/link
 "$bin/cfguard-gateway" --uri "real=$uri" >"$tmp/gateway.log" 2>&1 & pids+=($!)
 timeout 20 "$bin/cfguard" echo capability --count 1 >"$tmp/capability.json" 2>"$tmp/echo.log" ||
     fail "no capability record within 20 s"
+# The stationary IMU calibrates the gyro bias first (seconds; longer on a loaded machine).
+for _ in $(seq 30); do
+    timeout 5 "$bin/cfguard" echo state --count 1 2>>"$tmp/echo.log" |
+        python3 -c 'import json,sys; sys.exit(0 if json.loads(sys.stdin.readline())["supervisor_bits"] & 8 else 1)' &&
+        break
+    sleep 1
+done
 timeout 10 "$bin/cfguard" echo state --count 150 >"$tmp/state.jsonl" 2>>"$tmp/echo.log" ||
     fail "no state samples"
 timeout 10 "$bin/cfguard" echo imu --count 5 >"$tmp/imu.jsonl" 2>>"$tmp/echo.log" ||
