@@ -14,11 +14,17 @@ sitl_require() {
         exit 77
     fi
     cf2=$("$sitl_dir/build.sh" "$2/sitl") || fail "the SITL firmware did not build (see $2/sitl)"
+    cf2=$(realpath "$cf2")  # run.sh starts it from its run directory
 }
 sitl_start() {
-    "$sitl_dir/run.sh" "$cf2" "$tmp/sitl-$1" "$2" "$3" 1000 >"$tmp/sitl-$1.log" 2>&1 ||
-        fail "the SITL firmware $1 did not start: $(cat "$tmp/sitl-$1.log" "$tmp/sitl-$1/cf2.log")"
-    pids+=("$(cat "$tmp/sitl-$1/cf2.pid")" "$(cat "$tmp/sitl-$1/bridge.pid")")
+    local ok=0
+    "$sitl_dir/run.sh" "$cf2" "$tmp/sitl-$1" "$2" "$3" 1000 >"$tmp/sitl-$1.log" 2>&1 || ok=$?
+    # Stopped on exit whether or not it came up (run.sh leaves both running when it gives up).
+    for f in cf2 bridge; do
+        [[ -f $tmp/sitl-$1/$f.pid ]] && pids+=("$(cat "$tmp/sitl-$1/$f.pid")")
+    done
+    [[ $ok -eq 0 ]] || fail "the SITL firmware $1 did not start: $(cat "$tmp/sitl-$1.log" \
+        "$tmp/sitl-$1/bridge.log" "$tmp/sitl-$1/cf2.log" 2>/dev/null | tail -20)"
 }
 sitl_stop() {
     kill "$(cat "$tmp/sitl-$1/cf2.pid")" "$(cat "$tmp/sitl-$1/bridge.pid")" 2>/dev/null || true
