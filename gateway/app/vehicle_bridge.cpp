@@ -183,7 +183,7 @@ void VehicleBridge::build_profile() {
             // The vehicle's refusal blinds what the block carries, not the whole vehicle.
             for (std::size_t i = 0; i < b.fields.size(); ++i) {
                 profile_.present[static_cast<std::size_t>(b.fields[i])] = false;
-                profile_.missing.push_back({b.spec.variables[i], 0, "refused: " + *e});
+                profile_.missing.push_back({b.spec.variables[i], b.consumers[i], "refused: " + *e});
             }
             spdlog::error("{}: log block {}: {}", name_, b.spec.name, *e);
             continue;
@@ -201,8 +201,7 @@ void VehicleBridge::build_profile() {
     for (const auto& m : profile_.missing) {
         if (reported_missing_.insert(m.variable).second) {
             spdlog::warn("{}: no log variable {} ({}): {} go without it", name_, m.variable, m.why,
-                         m.consumers == 0 ? std::string("its block's readers")
-                                          : session::consumer_names(m.consumers));
+                         session::consumer_names(m.consumers));
         }
     }
     lighthouse_deck_ = session_->info().has_lighthouse_deck();

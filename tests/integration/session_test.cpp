@@ -238,13 +238,14 @@ TEST(Session, TelemetryProfileStreamsEveryBlockWithoutGaps) {
         const auto& names = *x.variables;
         const auto thrust = std::find(names.begin(), names.end(), "stabilizer.thrust");
         if (thrust != names.end()) {
-            max_thrust = std::max(max_thrust, x.values[static_cast<std::size_t>(
-                                                  thrust - names.begin())]);
+            max_thrust =
+                std::max(max_thrust, x.values[static_cast<std::size_t>(thrust - names.begin())]);
         }
     };
     std::size_t innovations = 0;
     s.on_innovations = [&](const crtp::InnovationBatch& b) { innovations += b.samples.size(); };
-    for (const auto& [spec, fields] : session::telemetry_profile(s.log_toc()).blocks) {
+    for (const auto& block : session::telemetry_profile(s.log_toc()).blocks) {
+        const auto& spec = block.spec;
         const auto id = s.add_block(spec);
         ASSERT_TRUE(std::holds_alternative<std::uint8_t>(id)) << std::get<std::string>(id);
     }
@@ -275,7 +276,8 @@ TEST(Session, DrainTakesEverythingThatArrivedAndSeesTheLinkLost) {
     ASSERT_EQ(s.connect(), std::nullopt);
     std::map<std::string, int> per_block;
     s.on_log = [&](const session::LogSample& x) { ++per_block[*x.block]; };
-    for (const auto& [spec, fields] : session::telemetry_profile(s.log_toc()).blocks) {
+    for (const auto& block : session::telemetry_profile(s.log_toc()).blocks) {
+        const auto& spec = block.spec;
         ASSERT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec)));
     }
     // As the gateway's ticker does: sleep, then take what queued up meanwhile.
@@ -402,7 +404,8 @@ TEST(Session, ALossyLinkIsCrossedByResending) {
     ASSERT_EQ(s.connect(), std::nullopt);
     EXPECT_GT(s.stats().resent, 0u) << "~60 round trips at 10 % loss each";
     EXPECT_GT(s.log_toc().entries.size(), 40u);
-    for (const auto& [spec, fields] : session::telemetry_profile(s.log_toc()).blocks) {
+    for (const auto& block : session::telemetry_profile(s.log_toc()).blocks) {
+        const auto& spec = block.spec;
         EXPECT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec))) << spec.name;
     }
     // Every block decodes against its layout: no append was applied twice.
@@ -425,7 +428,8 @@ TEST(Session, StockFirmwareHasNoExtension) {
     EXPECT_EQ(s.info().extension, 0);
     EXPECT_NE(s.subscribe_innovations(), std::nullopt);
     EXPECT_NE(s.send_override(crtp::Override{}), std::nullopt);
-    for (const auto& [spec, fields] : session::telemetry_profile(s.log_toc()).blocks) {
+    for (const auto& block : session::telemetry_profile(s.log_toc()).blocks) {
+        const auto& spec = block.spec;
         EXPECT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec))) << spec.name;
     }
 }

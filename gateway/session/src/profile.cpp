@@ -152,6 +152,7 @@ TelemetryProfile telemetry_profile(const Toc& log_toc) {
         block.spec.variables.emplace_back(chosen->variable);
         block.spec.fetch_as.push_back(type);
         block.fields.push_back(chosen->field);
+        block.consumers.push_back(chosen->consumers);
         p.present[static_cast<std::size_t>(chosen->field)] = true;
         if (chosen->field == Field::kAccX) {
             p.raw_acc = chosen->variable.starts_with("cfguard.");

@@ -126,6 +126,8 @@ TEST(TelemetryProfile, StockFirmwareGetsThreeBlocksOfItsOwnVariables) {
     // The role of each value follows its variable.
     EXPECT_EQ(attitude->fields[3], Field::kSupervisor);
     EXPECT_EQ(imu->fields[6], Field::kM1);
+    ASSERT_EQ(imu->consumers.size(), imu->fields.size());
+    EXPECT_EQ(imu->consumers[6], kUnbalance) << "a refused block says who goes without it";
 }
 
 TEST(TelemetryProfile, StockCoverageSaysWhatRunsWithoutTheExtension) {

@@ -74,7 +74,8 @@ struct MissingVariable {
 
 struct ProfileBlock {
     LogBlockSpec spec;
-    std::vector<Field> fields;  // the role of each variable, in spec.variables' order
+    std::vector<Field> fields;            // the role of each variable, in spec.variables' order
+    std::vector<std::uint8_t> consumers;  // who reads each (Consumer bits), in the same order
 };
 
 /// The telemetry profile for one vehicle, built from its own log TOC.
