@@ -8,6 +8,15 @@
 
 namespace cfguard::svc {
 
+namespace {}  // namespace
+
+core::StateSample state_sample(const InputRecord& r) {
+    core::StateSample s{r.t_us, r.vehicle, r.vel, r.pos, r.flying};
+    s.bs_active = r.bs_active;
+    s.lighthouse_deck = r.lighthouse_deck;
+    return s;
+}
+
 namespace {
 
 /// false when the record is not one the detectors use.
@@ -15,7 +24,7 @@ bool feed(core::DetectorEngine& engine, const InputRecord& r,
           std::vector<core::DetectionEvent>& events) {
     switch (r.type) {
         case InputRecord::Type::kState:
-            engine.process(core::StateSample{r.t_us, r.vehicle, r.vel, r.pos, r.flying}, events);
+            engine.process(state_sample(r), events);
             return true;
         case InputRecord::Type::kUpdate:
             engine.process(

@@ -185,6 +185,18 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
         if (f.find("rpy") != nullptr) {
             CFGUARD_TRY(f.numbers("rpy", out.rpy));
         }
+        out.bs_active.reset();
+        if (f.find("bs_active") != nullptr) {
+            std::int64_t bits = 0;
+            CFGUARD_TRY(f.integer("bs_active", bits));
+            if (bits < 0 || bits > 0xFFFF) {
+                detail = "\"bs_active\" must be a 16-bit field (0..65535)";
+                return InputError::kWrongType;
+            }
+            out.bs_active = static_cast<std::uint16_t>(bits);
+        }
+        out.lighthouse_deck = false;
+        CFGUARD_TRY(f.flag("lighthouse_deck", out.lighthouse_deck, false));
     } else if (t == "decks") {
         out.type = InputRecord::Type::kDecks;
         CFGUARD_TRY(f.integer("count", out.count));

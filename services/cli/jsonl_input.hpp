@@ -21,12 +21,14 @@ struct InputRecord {
     std::array<double, 3> pos{};
     std::optional<bool> flying;
     bool tumbled = false;
-    std::optional<double> thrust;  // state: the commanded thrust (PWM ratio), optional
-    std::array<double, 3> rpy{};   // state: roll, pitch, yaw estimate [deg], optional
-    bool active = false;           // fault
-    std::array<double, 3> acc{};   // imu [m/s^2]
-    std::array<double, 3> gyro{};  // imu [deg/s], optional
-    std::array<double, 4> pwm{};   // imu: motor PWM ratios m1..m4, optional (absent: NaN)
+    std::optional<double> thrust;            // state: the commanded thrust (PWM ratio), optional
+    std::array<double, 3> rpy{};             // state: roll, pitch, yaw estimate [deg], optional
+    std::optional<std::uint16_t> bs_active;  // state: stock firmware's lighthouse.bsActive
+    bool lighthouse_deck = false;            // state: the vehicle carries a Lighthouse deck
+    bool active = false;                     // fault
+    std::array<double, 3> acc{};             // imu [m/s^2]
+    std::array<double, 3> gyro{};            // imu [deg/s], optional
+    std::array<double, 4> pwm{};             // imu: motor PWM ratios m1..m4, optional (absent: NaN)
     double innovation = 0.0;
     double variance = 1.0;
     std::optional<double> nis;

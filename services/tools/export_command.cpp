@@ -49,6 +49,10 @@ std::string to_line(const InputRecord& r) {
                 j["thrust"] = *r.thrust;
             }
             j["rpy"] = array_of(r.rpy);
+            if (r.bs_active) {
+                j["bs_active"] = *r.bs_active;
+                j["lighthouse_deck"] = r.lighthouse_deck;
+            }
             break;
         case Type::kUpdate:
             j["type"] = "update";

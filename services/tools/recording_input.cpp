@@ -84,6 +84,10 @@ std::optional<std::string> for_each_input(const recorder::RecordingReader& reade
                     r.tumbled = m.tumbled();
                     r.thrust = m.thrust();
                     copy_into(m.rpy_deg(), r.rpy);
+                    if (m.bs_active_valid()) {
+                        r.bs_active = m.bs_active();
+                        r.lighthouse_deck = m.lighthouse_deck();
+                    }
                     reorder.push(std::move(r));
                 }
             } else if (s.topic == dds::topic::kInnovation && wanted(Type::kUpdate)) {

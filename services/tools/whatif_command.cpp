@@ -10,6 +10,7 @@
 #include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/detector_engine.hpp"
 #include "command_io.hpp"
+#include "detect_command.hpp"
 #include "recording_input.hpp"
 
 namespace cfguard::svc {
@@ -75,8 +76,7 @@ std::optional<std::string> decide(const recorder::RecordingReader& reader, const
         [&](const InputRecord& r) {
             switch (r.type) {
                 case Type::kState:
-                    engine.process(core::StateSample{r.t_us, r.vehicle, r.vel, r.pos, r.flying},
-                                   events);
+                    engine.process(state_sample(r), events);
                     forward();
                     arbiter.process_state(
                         r.t_us, r.vehicle,

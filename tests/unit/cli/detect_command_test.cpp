@@ -91,6 +91,26 @@ TEST(DetectCommand, StreamWritesEventsAndCountsBadLines) {
               "bad_variance 1, time_backwards 1), 1 vehicles, 0 reboots, 1 events written");
 }
 
+TEST(DetectCommand, AStockVehiclesStateLinesCarryItsLighthouseOutage) {
+    // bs_active 3 until 1.0 s, then 0: the lighthouse channel silent for 1.1 s at 2.1 s.
+    core::DetectorEngine engine(core::default_detector_config());
+    std::string lines;
+    for (int t_ms = 0; t_ms <= 2200; t_ms += 100) {
+        lines += R"({"t_us":)" + std::to_string(t_ms * 1000) +
+                 R"(,"vehicle":"cf1","type":"state","vel":[0,0,0],"flying":true,"bs_active":)" +
+                 (t_ms <= 1000 ? "3" : "0") + "}\n";
+    }
+    std::istringstream in(lines);
+    std::ostringstream out;
+    std::ostringstream err;
+    RunSummary summary;
+    detect_stream(engine, in, out, OutputFormat::kJsonl, err, summary);
+    EXPECT_EQ(out.str(), R"({"t_us":2100000,"vehicle":"cf1","detector":"outage","channel":)"
+                         R"("lighthouse","event":"fault","kind":"scalar_freq","active":true,)"
+                         R"("silent_s":1.1,"timeout_s":1.1})"
+                         "\n");
+}
+
 TEST(DetectCommand, TableFormatListsFaultsAndSummarisesViolations) {
     core::DetectorEngine engine(core::default_detector_config());
     std::istringstream in(

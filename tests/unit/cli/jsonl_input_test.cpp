@@ -51,6 +51,21 @@ TEST(JsonlInput, StateThrustIsOptional) {
         InputError::kWrongType);
 }
 
+TEST(JsonlInput, StockLighthouseBitsAreOptionalAndSixteenBits) {
+    const auto p = parse(R"({"t_us":1,"vehicle":"cf1","type":"state","vel":[0,0,0],)"
+                         R"("bs_active":5,"lighthouse_deck":true})");
+    ASSERT_EQ(p.error, InputError::kNone) << p.detail;
+    EXPECT_EQ(p.record.bs_active, std::optional<std::uint16_t>(5));
+    EXPECT_TRUE(p.record.lighthouse_deck);
+    const auto none = parse(R"({"t_us":1,"vehicle":"cf1","type":"state","vel":[0,0,0]})");
+    EXPECT_FALSE(none.record.bs_active.has_value());
+    EXPECT_FALSE(none.record.lighthouse_deck);
+    const auto big = parse(R"({"t_us":1,"vehicle":"cf1","type":"state","vel":[0,0,0],)"
+                           R"("bs_active":65536})");
+    EXPECT_EQ(big.error, InputError::kWrongType);
+    EXPECT_EQ(big.detail, "\"bs_active\" must be a 16-bit field (0..65535)");
+}
+
 TEST(JsonlInput, UpdateLineWithInnovationOrNis) {
     auto p = parse(R"({"t_us":1250,"vehicle":"cf1","type":"update","channel":"sweep",)"
                    R"("innovation":0.002,"variance":1e-6})");
