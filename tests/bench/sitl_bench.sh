@@ -27,6 +27,8 @@ connect_s() {  # prints the wall time of one `cfguard link URI ARGS` connect
     awk -v s="$s" -v e="$e" 'BEGIN { printf "%.3f\n", e - s }'
 }
 median() { sort -n | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
+# Not timed: until the firmware's CRTP tasks answer (run.sh returns at its handshake).
+for _ in $(seq 10); do "$bin/cfguard" link "$uri" --no-cache >/dev/null 2>&1 && break; sleep 0.5; done
 for _ in $(seq "$runs"); do connect_s --no-cache; done >"$tmp/uncached"
 connect_s --toc-cache "$tmp/toc" >/dev/null  # fills the cache
 for _ in $(seq "$runs"); do connect_s --toc-cache "$tmp/toc"; done >"$tmp/cached"

@@ -15,6 +15,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "cfguard/core/detector_engine.hpp"
 #include "cfguard/crtp/commands.hpp"
@@ -83,8 +84,15 @@ std::optional<Vehicle> connect_and_take_off() {
     Vehicle v;
     v.s = std::make_unique<session::Session>(
         std::move(std::get<std::unique_ptr<link::Link>>(opened)));
-    if (auto e = v.s->connect()) {
-        ADD_FAILURE() << *e;
+    // run.sh returns at the firmware's handshake; its CRTP tasks may still be starting (seconds
+    // on a loaded machine): connect as the gateway does, again until it answers.
+    std::optional<std::string> error = v.s->connect();
+    for (int attempt = 1; error && attempt < 10; ++attempt) {
+        std::this_thread::sleep_for(500ms);
+        error = v.s->connect();
+    }
+    if (error) {
+        ADD_FAILURE() << *error;
         return std::nullopt;
     }
     const auto block = v.s->add_block(
