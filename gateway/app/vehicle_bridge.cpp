@@ -173,7 +173,6 @@ void VehicleBridge::build_profile() {
     profile_ = session::telemetry_profile(session_->log_toc());
     latest_.fill(0.0);  // nothing of the last connection; 0 until a field's first sample
     block_fields_.clear();
-    state_block_.reset();
     state_blocks_.clear();
     state_blocks_seen_.clear();
     std::vector<std::string> subscribed;
@@ -191,10 +190,7 @@ void VehicleBridge::build_profile() {
         const std::uint8_t id = std::get<std::uint8_t>(added);
         block_fields_[id] = b.fields;
         if (b.spec.name == "state" || b.spec.name == "attitude") {
-            if (!state_block_) {
-                state_block_ = id;  // a State sample per sample of it
-            }
-            state_blocks_.push_back(id);
+            state_blocks_.push_back(id);  // the first: a State sample per sample of it
         }
         subscribed.insert(subscribed.end(), b.spec.variables.begin(), b.spec.variables.end());
     }
@@ -289,7 +285,8 @@ void VehicleBridge::on_log(const session::LogSample& s) {
     }
     // A State once every block it is made of has delivered: no supervisor bits of 0 before the
     // attitude block's first sample.
-    if (state_block_ == s.block_id && state_blocks_seen_.size() == state_blocks_.size()) {
+    if (!state_blocks_.empty() && state_blocks_.front() == s.block_id &&
+        state_blocks_seen_.size() == state_blocks_.size()) {
         msg::State m;
         m.vehicle(name_);
         m.t_us(t_us);
@@ -323,10 +320,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
             msg::Decks d;
             d.vehicle(name_);
             d.t_us(t_us);
-            // The firmware's own enumeration where it lets us read it, else its deck params.
-            const auto& info = session_->info();
-            d.count(static_cast<std::int32_t>(
-                info.deck_memories.empty() ? info.decks.size() : info.deck_memories.size()));
+            d.count(static_cast<std::int32_t>(session_->info().deck_count()));
             w_.decks->write(d);
         }
     }

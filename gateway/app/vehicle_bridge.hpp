@@ -108,8 +108,7 @@ private:
     // merged into each state sample.
     session::TelemetryProfile profile_;
     std::map<std::uint8_t, std::vector<session::Field>> block_fields_;  // by block id
-    std::optional<std::uint8_t> state_block_;
-    std::vector<std::uint8_t> state_blocks_;  // the blocks a State is made of
+    std::vector<std::uint8_t> state_blocks_;  // the blocks a State is made of, its trigger first
     std::set<std::uint8_t> state_blocks_seen_;
     std::array<double, session::kFieldCount> latest_{};
     std::set<std::string> reported_missing_;  // logged once per vehicle, not per reconnect

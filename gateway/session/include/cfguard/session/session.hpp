@@ -84,6 +84,11 @@ struct VehicleInfo {
     /// "Lighthouse4, Flow2": the deck params' names, or where the firmware has no deck
     /// params, the memories' board names (without their "bc"); empty for none.
     [[nodiscard]] std::string deck_names() const;
+    /// The decks found at boot: the firmware's own enumeration (its memories) where it lets us
+    /// read it, else its deck params.
+    [[nodiscard]] std::size_t deck_count() const {
+        return deck_memories.empty() ? decks.size() : deck_memories.size();
+    }
 };
 
 struct SessionOptions {
