@@ -36,6 +36,7 @@ packages=(
     libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
     cyclonedds-dev cyclonedds-tools
     libsqlite3-dev sqlite3 python3
+    python3-usb python3-numpy python3-scipy python3-yaml python3-packaging
     libusb-1.0-0-dev libyaml-cpp-dev
     xz-utils
 )

@@ -94,6 +94,10 @@ if(CFGUARD_BUILD_GATEWAY)
     SOURCES session/profile_test.cpp
     LIBS cfguard::session
     LABELS unit)
+  cfguard_add_test(relay_test
+    SOURCES session/relay_test.cpp
+    LIBS cfguard::session
+    LABELS unit)
   cfguard_add_test(stock_override_test
     SOURCES session/stock_override_test.cpp
     LIBS cfguard::session

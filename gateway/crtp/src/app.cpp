@@ -10,7 +10,6 @@
 namespace cfguard::gateway::crtp {
 
 namespace {
-constexpr std::uint8_t kMagic = 0xC0;
 constexpr std::size_t kMaxAxesPerPhase = 4;  // 2 mode bits each in one byte
 
 bool on_app(const Packet& p) {
@@ -26,7 +25,7 @@ Result<ByteReader> open_message(const Packet& p, AppMessage type) {
     if (b.size() < 3) {
         return Error::kTooShort;
     }
-    if ((b[0] & 0xF0) != kMagic || (b[0] & 0x0F) != kAppVersion) {
+    if ((b[0] & 0xF0) != kAppMagic || (b[0] & 0x0F) != kAppVersion) {
         return Error::kUnknownVersion;
     }
     if (b[1] != static_cast<std::uint8_t>(type)) {
@@ -47,7 +46,7 @@ Result<Packet> close_message(ByteWriter& w) {
 }
 
 void begin(ByteWriter& w, AppMessage type) {
-    w.u8(kMagic | kAppVersion);
+    w.u8(kAppMagic | kAppVersion);
     w.u8(static_cast<std::uint8_t>(type));
 }
 

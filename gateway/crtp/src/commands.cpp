@@ -219,6 +219,14 @@ Packet param_toc_item_request(std::uint16_t id) {
                  {0x02, static_cast<std::uint8_t>(id), static_cast<std::uint8_t>(id >> 8)});
 }
 
+Packet param_toc_info_reply(const ParamTocInfo& info) {
+    ByteWriter w;
+    w.u8(0x03);
+    w.u16(info.count);
+    w.u32(info.crc);
+    return std::get<Packet>(w.packet(Port::kParam, 0));  // 7 bytes
+}
+
 Result<ParamTocInfo> decode_param_toc_info(const Packet& p) {
     const auto fields = open_fields<std::uint16_t, std::uint32_t>(p, Port::kParam, 0, 0x03);
     if (const auto* e = std::get_if<Error>(&fields)) {

@@ -124,6 +124,37 @@ Result<TocInfo> decode_toc_info(const Packet& p) {
     return TocInfo{count, crc, blocks, ops};
 }
 
+Packet toc_info_reply(const TocInfo& info) {
+    ByteWriter w;
+    w.u8(kCmdGetInfoV2);
+    w.u16(info.count);
+    w.u32(info.crc);
+    w.u8(info.max_blocks);
+    w.u8(info.max_ops);
+    return must(w.packet(Port::kLog, kTocChannel));
+}
+
+Result<Packet> toc_item_reply(Port port, std::uint16_t id, std::uint8_t type,
+                              std::string_view group, std::string_view name) {
+    if (group.empty() || name.empty()) {
+        return Error::kBadName;
+    }
+    ByteWriter w;
+    w.u8(kCmdGetItemV2);
+    w.u16(id);
+    w.u8(type);
+    w.bytes({reinterpret_cast<const std::uint8_t*>(group.data()), group.size()});
+    w.u8(0);
+    w.bytes({reinterpret_cast<const std::uint8_t*>(name.data()), name.size()});
+    w.u8(0);
+    return w.packet(port, kTocChannel);
+}
+
+Packet toc_item_absent(Port port) {
+    const std::array<std::uint8_t, 1> b{kCmdGetItemV2};
+    return must(Packet::make(port, kTocChannel, b));
+}
+
 Result<std::optional<TocItem>> decode_toc_item(const Packet& p) {
     auto opened = open_payload(p, Port::kLog, kTocChannel, kCmdGetItemV2);
     if (const auto* e = std::get_if<Error>(&opened)) {

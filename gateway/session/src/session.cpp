@@ -176,7 +176,7 @@ std::optional<Packet> Session::request(const Packet& req, const Match& match) {
 }
 
 void Session::dispatch(const Packet& p) {
-    if (p.is_null()) {
+    if (p.is_null() || (intercept && intercept(p))) {
         return;
     }
     if (on(p, Port::kLog, 2)) {
@@ -249,6 +249,7 @@ std::optional<std::string> Session::fetch_toc(bool log) {
     const char* kind = log ? "log" : "param";
     const Port port = log ? Port::kLog : Port::kParam;
     // The TOC's size and CRC, asked again after a download to see it did not change meanwhile.
+    crtp::TocInfo limits{};
     const auto toc_info =
         [&]() -> std::variant<std::pair<std::uint16_t, std::uint32_t>, std::string> {
         const auto info_reply = request(
@@ -263,8 +264,8 @@ std::optional<std::string> Session::fetch_toc(bool log) {
             if (const auto* e = std::get_if<crtp::Error>(&info)) {
                 return "malformed log TOC info: " + error_name(*e);
             }
-            return std::pair{std::get<crtp::TocInfo>(info).count,
-                             std::get<crtp::TocInfo>(info).crc};
+            limits = std::get<crtp::TocInfo>(info);
+            return std::pair{limits.count, limits.crc};
         }
         const auto info = crtp::decode_param_toc_info(*info_reply);
         if (const auto* e = std::get_if<crtp::Error>(&info)) {
@@ -284,11 +285,13 @@ std::optional<std::string> Session::fetch_toc(bool log) {
         cache.emplace(*options_.toc_cache);
         if (auto cached = cache->load(kind, crc); cached && cached->entries.size() == count) {
             toc = std::move(*cached);
+            toc.max_blocks = limits.max_blocks;
+            toc.max_ops = limits.max_ops;
             ++stats_.toc_cache_hits;
             return std::nullopt;
         }
     }
-    toc = Toc{crc, {}};
+    toc = Toc{crc, {}, limits.max_blocks, limits.max_ops};
     for (std::uint16_t id = 0; id < count; ++id) {
         const auto reply =
             request(log ? crtp::toc_item_request(id) : crtp::param_toc_item_request(id),
@@ -718,6 +721,14 @@ std::optional<std::string> Session::stop_block(std::uint8_t id) {
     }
     blocks_.erase(id);
     return std::nullopt;
+}
+
+std::vector<std::uint8_t> Session::block_ids() const {
+    std::vector<std::uint8_t> ids;
+    for (const auto& [id, b] : blocks_) {
+        ids.push_back(id);
+    }
+    return ids;
 }
 
 double Session::log_load_pps() const {

@@ -178,16 +178,6 @@ std::uint32_t toc_crc(const Entries& entries, TypeOf type_of) {
     return crc;
 }
 
-bool write_toc_item(ByteWriter& w, std::uint16_t id, std::uint8_t type, const char* group,
-                    const char* name) {
-    w.u8(0x02);
-    w.u16(id);
-    w.u8(type);
-    w.bytes({reinterpret_cast<const std::uint8_t*>(group), std::string_view(group).size() + 1});
-    w.bytes({reinterpret_cast<const std::uint8_t*>(name), std::string_view(name).size() + 1});
-    return w.ok();
-}
-
 }  // namespace
 
 CrtpVehicle::CrtpVehicle(Simulator& sim, CrtpVehicleOptions options)
@@ -397,13 +387,9 @@ void CrtpVehicle::on_log_toc(const Packet& p, std::vector<Packet>& out) {
     ByteReader r(p.payload());
     const auto cmd = r.u8();
     if (cmd == 0x03 && r.remaining() == 0) {
-        ByteWriter w;
-        w.u8(0x03);
-        w.u16(static_cast<std::uint16_t>(log_toc_.size()));
-        w.u32(log_crc_);
-        w.u8(static_cast<std::uint8_t>(kMaxBlocks));
-        w.u8(static_cast<std::uint8_t>(kMaxOps));
-        out.push_back(reply(Port::kLog, 0, w));
+        out.push_back(crtp::toc_info_reply(crtp::TocInfo{
+            static_cast<std::uint16_t>(log_toc_.size()), log_crc_,
+            static_cast<std::uint8_t>(kMaxBlocks), static_cast<std::uint8_t>(kMaxOps)}));
         return;
     }
     const auto id = cmd == 0x02 ? r.u16() : std::nullopt;
@@ -411,14 +397,13 @@ void CrtpVehicle::on_log_toc(const Packet& p, std::vector<Packet>& out) {
         refuse();  // v1 TOC commands are gone in 2026.04+ firmware, as here
         return;
     }
-    ByteWriter w;
     if (*id >= log_toc_.size()) {
-        w.u8(0x02);
+        out.push_back(crtp::toc_item_absent(Port::kLog));
     } else {
         const LogVariable& v = log_toc_[*id];
-        write_toc_item(w, *id, static_cast<std::uint8_t>(v.type), v.group, v.name);
+        out.push_back(std::get<Packet>(crtp::toc_item_reply(
+            Port::kLog, *id, static_cast<std::uint8_t>(v.type), v.group, v.name)));
     }
-    out.push_back(reply(Port::kLog, 0, w));
 }
 
 bool CrtpVehicle::add_variables(Block& b, ByteReader& r, std::uint8_t& error) {
@@ -563,11 +548,8 @@ void CrtpVehicle::on_param(const Packet& p, std::vector<Packet>& out) {
     if (p.channel() == 0) {
         const auto cmd = r.u8();
         if (cmd == 0x03 && r.remaining() == 0) {
-            ByteWriter w;
-            w.u8(0x03);
-            w.u16(static_cast<std::uint16_t>(params_.size()));
-            w.u32(param_crc_);
-            out.push_back(reply(Port::kParam, 0, w));
+            out.push_back(crtp::param_toc_info_reply(
+                crtp::ParamTocInfo{static_cast<std::uint16_t>(params_.size()), param_crc_}));
             return;
         }
         const auto id = cmd == 0x02 ? r.u16() : std::nullopt;
@@ -575,13 +557,12 @@ void CrtpVehicle::on_param(const Packet& p, std::vector<Packet>& out) {
             refuse();
             return;
         }
-        ByteWriter w;
         if (*id >= params_.size()) {
-            w.u8(0x02);
+            out.push_back(crtp::toc_item_absent(Port::kParam));
         } else {
-            write_toc_item(w, *id, params_[*id].type, params_[*id].group, params_[*id].name);
+            out.push_back(std::get<Packet>(crtp::toc_item_reply(
+                Port::kParam, *id, params_[*id].type, params_[*id].group, params_[*id].name)));
         }
-        out.push_back(reply(Port::kParam, 0, w));
         return;
     }
     const auto id = r.u16();

@@ -14,6 +14,8 @@ namespace cfguard::gateway::crtp {
 /// extension, on the platform port's app channel (port 13, channel 2). Byte layouts and
 /// versioning: docs/protocol.md. Every message: [0xC0 | version][type] ... [CRC-8].
 inline constexpr std::uint8_t kAppVersion = 1;
+/// The high nibble of every message's first byte.
+inline constexpr std::uint8_t kAppMagic = 0xC0;
 inline constexpr std::uint8_t kAppChannel = 2;
 
 enum class AppMessage : std::uint8_t {

@@ -58,6 +58,8 @@ struct ParamTocItem {
 Packet param_toc_info_request();
 Packet param_toc_item_request(std::uint16_t id);
 Result<ParamTocInfo> decode_param_toc_info(const Packet& p);
+/// The vehicle's side: [0x03, count u16, crc u32] (items: toc_item_reply in log.hpp).
+Packet param_toc_info_reply(const ParamTocInfo& info);
 Result<std::optional<ParamTocItem>> decode_param_toc_item(const Packet& p);
 
 /// A param value as a double, encoded and decoded by its type (int, unsigned, float, FP16).

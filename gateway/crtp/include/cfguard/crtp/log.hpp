@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "cfguard/crtp/packet.hpp"
@@ -47,6 +48,17 @@ Packet toc_item_request(std::uint16_t id);  // [0x02, id]
 Result<TocInfo> decode_toc_info(const Packet& p);
 /// nullopt item: the vehicle's reply for an id beyond the TOC ([0x02] alone).
 Result<std::optional<TocItem>> decode_toc_item(const Packet& p);
+
+/// The vehicle's side, for whoever answers from a TOC it holds (the simulator, the gateway's
+/// relay): [0x03, count u16, crc u32, maxBlocks, maxOps].
+Packet toc_info_reply(const TocInfo& info);
+/// [0x02, id u16, type, group\0, name\0] on the TOC channel of `port` (the log and the param
+/// TOC items share the layout; `type` is the TOC's type byte); kTooLong for names over 26
+/// bytes together, kBadName for an empty one.
+Result<Packet> toc_item_reply(Port port, std::uint16_t id, std::uint8_t type,
+                              std::string_view group, std::string_view name);
+/// [0x02] alone: the reply for an id beyond the TOC.
+Packet toc_item_absent(Port port);
 
 // ---- control, channel 1 ----
 /// errno replies of the log control channel (reference §3.3).

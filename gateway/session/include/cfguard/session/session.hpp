@@ -32,6 +32,9 @@ struct TocEntry {
 struct Toc {
     std::uint32_t crc = 0;
     std::vector<TocEntry> entries;
+    /// The log TOC's limits as its info reply gives them (blocks, operations); 0 for params.
+    std::uint8_t max_blocks = 0;
+    std::uint8_t max_ops = 0;
     [[nodiscard]] const TocEntry* find(std::string_view full_name) const;
 };
 
@@ -143,6 +146,9 @@ public:
     std::optional<std::string> stop_block(std::uint8_t id);
     /// Packets per second the started blocks cost.
     [[nodiscard]] double log_load_pps() const;
+    /// The ids of the blocks this session made.
+    [[nodiscard]] std::vector<std::uint8_t> block_ids() const;
+    [[nodiscard]] const SessionOptions& options() const { return options_; }
     /// A sentence when the blocks (plus the innovation stream) exceed the link budget.
     [[nodiscard]] std::optional<std::string> budget_warning() const;
 
@@ -162,6 +168,8 @@ public:
     bool drain(std::size_t max_packets = 1024);
     [[nodiscard]] bool link_lost() const { return lost_; }
 
+    /// Sees every packet first (the relay's client's blocks and echoes): true = taken.
+    std::function<bool(const crtp::Packet&)> intercept;
     std::function<void(const LogSample&)> on_log;
     std::function<void(const crtp::InnovationBatch&)> on_innovations;
     std::function<void(const crtp::OverrideAck&)> on_ack;
