@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 # cfguard-gateway: the vehicle sessions (gateway/session) on DDS (services/dds).
 cfguard_add_library(gateway_bridge
-  SOURCES vehicle_bridge.cpp ticker.cpp
+  SOURCES vehicle_bridge.cpp ticker.cpp relay_endpoint.cpp
   PUBLIC_DEPS cfguard::session cfguard::dds cfguard::core_arbiter
   PRIVATE_DEPS spdlog::spdlog)
 target_include_directories(gateway_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <map>
@@ -45,6 +46,17 @@ int main(int argc, char** argv) {
     dds::ParticipantOptions dds_options;
     dds_options.service = "cfguard-gateway";
     cfguard::svc::add_dds_options(cli, dds_options);
+    std::vector<std::string> relays;
+    cli.add_option("--relay", relays,
+                   "A CRTP relay for the lab's own clients: NAME=PORT, where cflib and cfclient "
+                   "connect to udp://ADDRESS:PORT as to the vehicle NAME (TOCs from the "
+                   "gateway's copy, their setpoints held back while an override runs); "
+                   "repeatable");
+    std::string relay_address = "127.0.0.1";
+    cli.add_option("--relay-address", relay_address,
+                   "Address the relays listen on; another than loopback lets other machines "
+                   "fly the vehicles")
+        ->capture_default_str();
     std::string toc_cache;
     cli.add_option("--toc-cache", toc_cache, "TOC cache directory (default: none)");
     int tick_ms = 10;
@@ -90,6 +102,38 @@ int main(int argc, char** argv) {
         vehicles.emplace_back(std::move(name), std::move(uri));
     }
 
+    std::map<std::string, std::uint16_t> relay_ports;
+    for (const auto& r : relays) {
+        const auto eq = r.find('=');
+        const std::string name = r.substr(0, eq);
+        int port = 0;
+        try {
+            std::size_t used = 0;
+            port = eq == std::string::npos ? -1 : std::stoi(r.substr(eq + 1), &used);
+            if (eq != std::string::npos && used != r.size() - eq - 1) {
+                port = -1;
+            }
+        } catch (const std::exception&) {
+            port = -1;
+        }
+        if (port < 1 || port > 65535) {
+            spdlog::critical("cfguard-gateway: --relay {}: expected NAME=PORT with PORT 1..65535",
+                             r);
+            return 2;
+        }
+        if (std::none_of(vehicles.begin(), vehicles.end(),
+                         [&](const auto& v) { return v.first == name; })) {
+            spdlog::critical("cfguard-gateway: --relay {}: no vehicle {} (--uri NAME=URI)", r,
+                             name);
+            return 2;
+        }
+        if (!relay_ports.emplace(name, static_cast<std::uint16_t>(port)).second) {
+            spdlog::critical("cfguard-gateway: --relay {}: vehicle {} has a relay already", r,
+                             name);
+            return 2;
+        }
+    }
+
     auto config = cfguard::svc::load_config(config_path);
     if (auto* e = std::get_if<std::string>(&config)) {
         spdlog::critical("cfguard-gateway: {}", *e);
@@ -133,8 +177,17 @@ int main(int argc, char** argv) {
     app::Ticker ticker{std::chrono::milliseconds(tick_ms)};
     std::map<std::string, std::unique_ptr<app::VehicleBridge>> bridges;
     for (const auto& [name, uri] : vehicles) {
+        std::unique_ptr<app::RelayEndpoint> relay;
+        if (const auto port = relay_ports.find(name); port != relay_ports.end()) {
+            relay = must(app::RelayEndpoint::open(name, relay_address, port->second,
+                                                  [&ticker] { ticker.wake(); }),
+                         ok);
+            if (!ok) {
+                return 2;
+            }
+        }
         bridges[name] = std::make_unique<app::VehicleBridge>(name, uri, session_options, writers,
-                                                             ticker, velocity);
+                                                             ticker, velocity, std::move(relay));
     }
     auto overrides =
         must(participant->reader<cfguard::msg::OverrideCommand>(

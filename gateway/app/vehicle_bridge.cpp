@@ -101,13 +101,15 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence) {
 }
 
 VehicleBridge::VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
-                             Writers writers, Ticker& ticker, core::DragObserverConfig velocity)
+                             Writers writers, Ticker& ticker, core::DragObserverConfig velocity,
+                             std::unique_ptr<RelayEndpoint> relay)
     : name_(std::move(name)),
       uri_(std::move(uri)),
       options_(std::move(options)),
       w_(writers),
       ticker_(ticker),
-      velocity_(velocity) {
+      velocity_(velocity),
+      relay_(std::move(relay)) {
     imu_batch_.vehicle(name_);
     innovation_batch_.vehicle(name_);
 }
@@ -151,6 +153,9 @@ bool VehicleBridge::connect() {
     session_->on_innovations = [this](const crtp::InnovationBatch& b) { on_innovations(b); };
     session_->on_ack = [this](const crtp::OverrideAck& a) { on_ack(a); };
     session_->on_other = [this](const crtp::Packet& p) { on_other(p); };
+    session_->intercept = [this](const crtp::Packet& p) {
+        return relay_ && relay_->relay().claim(p, relay_out_);
+    };
     clock_.reset();
     // Stock firmware has no deck count in its logs: the decks found at boot, published once
     // with the first state sample's time (deck.bc* params are only set at boot).
@@ -166,7 +171,50 @@ bool VehicleBridge::connect() {
                  session_->info().firmware, session_->info().protocol_version,
                  ext ? ", cfguard extension v" + std::to_string(session_->info().extension) : "",
                  decks.empty() ? "none" : decks);
+    attach_relay();
     return true;
+}
+
+void VehicleBridge::attach_relay() {
+    if (!relay_) {
+        return;
+    }
+    // What the client sent while the vehicle was away is stale: a setpoint of seconds ago.
+    for (const auto& a : relay_->take()) {
+        relay_->relay().from_client(a.packet, a.at, relay_out_);  // counted, not forwarded
+    }
+    session::RelayVehicle v;
+    v.log_toc = session_->log_toc();
+    v.param_toc = session_->param_toc();
+    v.gateway_blocks = session_->block_ids();
+    v.gateway_pps = session_->log_load_pps();
+    v.budget_pps = options_.downlink_budget_pps;
+    relay_->relay().attach(std::move(v), relay_out_);
+    spdlog::info("{}: relay on udp port {} for the lab's own clients", name_, relay_->port());
+}
+
+void VehicleBridge::serve_relay() {
+    if (!relay_) {
+        return;
+    }
+    session::Relay& r = relay_->relay();
+    if (r.holding()) {
+        // The action ended when the vehicle, having flown, is down.
+        if ((supervisor_bits_ & kIsFlying) != 0) {
+            hold_seen_flying_ = true;
+        } else if (hold_seen_flying_) {
+            r.release(relay_out_);
+            spdlog::info("{}: landed; the relay's client may command it again", name_);
+        }
+    }
+    for (const auto& a : relay_->take()) {
+        r.from_client(a.packet, a.at, relay_out_);
+    }
+    for (const auto& p : relay_out_.to_vehicle) {
+        session_->send(p);
+    }
+    relay_out_.to_vehicle.clear();
+    relay_->send(relay_out_.to_client);
 }
 
 void VehicleBridge::build_profile() {
@@ -397,6 +445,9 @@ void VehicleBridge::flush_innovations() {
 }
 
 void VehicleBridge::on_other(const crtp::Packet& p) {
+    if (relay_) {
+        relay_->relay().forward(p, std::chrono::steady_clock::now(), relay_out_);
+    }
     const auto reply = crtp::decode_hl_reply(p);
     const auto* r = std::get_if<crtp::HlReply>(&reply);
     if (r == nullptr || !stock_) {
@@ -473,6 +524,16 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
                      c.reason().c_str(), c.phase().c_str());
         publish_ack(c, msg::ACK_SHADOW, "none", "shadow mode: logged, not executed");
         return;
+    }
+    if (relay_) {
+        if (action >= core::Action::kLevelout) {
+            if (!relay_->relay().holding()) {
+                hold_seen_flying_ = (supervisor_bits_ & kIsFlying) != 0;
+                relay_->relay().hold(action_name, relay_out_);
+            }
+        } else {
+            relay_->relay().release(relay_out_);
+        }
     }
     if (action < core::Action::kLevelout) {
         running_.reset();
@@ -631,6 +692,13 @@ void VehicleBridge::publish_link(bool connected) {
         l.gaps(session_->stats().log_gaps);
         l.malformed(session_->stats().malformed);
     }
+    if (relay_) {
+        const auto& r = relay_->relay();
+        l.relay_port(relay_->port());
+        l.client_attached(r.client_attached(std::chrono::steady_clock::now()));
+        l.client_packets(r.stats().from_client);
+        l.client_held(r.stats().held);
+    }
     w_.link->write(l);
     last_link_publish_ = std::chrono::steady_clock::now();
 }
@@ -640,6 +708,10 @@ bool VehicleBridge::step() {
     flush_innovations();
     if (!alive) {
         spdlog::warn("{}: link lost (nothing for 500 ms); reconnecting", name_);
+        if (relay_) {
+            relay_->relay().detach();
+            relay_out_ = {};
+        }
         return false;
     }
     std::deque<msg::OverrideCommand> commands;
@@ -653,6 +725,7 @@ bool VehicleBridge::step() {
     resend_unacked();
     send_velocity_correction();
     stream_stock();
+    serve_relay();
     if (std::chrono::steady_clock::now() - last_link_publish_ >= kLinkPublishPeriod) {
         publish_link(true);
     }

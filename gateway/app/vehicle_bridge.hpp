@@ -18,6 +18,7 @@
 #include "cfguard/session/profile.hpp"
 #include "cfguard/session/session.hpp"
 #include "cfguard/session/stock_override.hpp"
+#include "relay_endpoint.hpp"
 #include "ticker.hpp"
 
 namespace cfguard::gateway::app {
@@ -62,8 +63,10 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence);
 /// reconnects. Telemetry waits at most one tick; an override wakes the ticker at once.
 class VehicleBridge : public Steppable {
 public:
+    /// `relay`: the vehicle's CRTP relay, or none.
     VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
-                  Writers writers, Ticker& ticker, core::DragObserverConfig velocity = {});
+                  Writers writers, Ticker& ticker, core::DragObserverConfig velocity = {},
+                  std::unique_ptr<RelayEndpoint> relay = nullptr);
 
     /// Connects, streams and reconnects until `stop`.
     void run(const std::atomic<bool>& stop);
@@ -87,6 +90,10 @@ private:
     void resend_unacked();
     void stream_stock();
     void publish_link(bool connected);
+    /// The relay's client: its packets routed (after this tick's overrides, so none slips
+    /// past one), its hold-back ended when the vehicle has landed, what is due sent.
+    void serve_relay();
+    void attach_relay();
     void flush_innovations();
     void send_velocity_correction();
     bool step() override;
@@ -141,6 +148,9 @@ private:
     // fed by this vehicle's IMU, state and innovation stream; sent as override setpoints
     // (extension revision 2) at 20 Hz.
     core::DragVelocityObserver velocity_;
+    std::unique_ptr<RelayEndpoint> relay_;
+    session::Relay::Out relay_out_;
+    bool hold_seen_flying_ = false;  // the vehicle flew during the relay's hold-back
     std::int64_t last_log_t_us_ = 0;
     struct Running {
         std::uint16_t wire_sequence;

@@ -272,9 +272,13 @@ std::variant<LabConfig, std::string> parse_lab(const std::string& text,
                 if (!v.is_object()) {
                     throw LabError{at, "must be an object"};
                 }
-                check_keys(v, at, {"name", "scenario"});
+                check_keys(v, at, {"name", "scenario", "relay_port"});
                 LabVehicle lv{string_at(v.value("name", json()), at + "/name"),
                               string_at(v.value("scenario", json()), at + "/scenario")};
+                if (v.contains("relay_port")) {
+                    lv.relay_port =
+                        static_cast<int>(number_at(v["relay_port"], at + "/relay_port", 1, 65535));
+                }
                 if (lv.name.size() > 11) {
                     throw LabError{at + "/name", "at most 11 characters (the DDS key)"};
                 }
@@ -364,6 +368,7 @@ int run_up(const UpOptions& o, const std::string& bin_dir, std::ostream& out, st
 
     std::vector<Child> children;
     std::vector<std::string> uris;
+    std::vector<std::string> relays;
     if (!lab.vehicles.empty()) {
         LabService sim{"sim",
                        "cfguard-sim",
@@ -376,6 +381,10 @@ int run_up(const UpOptions& o, const std::string& bin_dir, std::ostream& out, st
             sim.args.insert(sim.args.end(), {"--scenario", lab.vehicles[i].scenario});
             uris.push_back(lab.vehicles[i].name + "=udp://127.0.0.1:" +
                            std::to_string(lab.sim_port + static_cast<int>(i)));
+            if (lab.vehicles[i].relay_port > 0) {
+                relays.push_back(lab.vehicles[i].name + "=" +
+                                 std::to_string(lab.vehicles[i].relay_port));
+            }
         }
         sim.args.insert(sim.args.end(), lab.sim_args.begin(), lab.sim_args.end());
         children.emplace_back(std::move(sim));
@@ -390,6 +399,9 @@ int run_up(const UpOptions& o, const std::string& bin_dir, std::ostream& out, st
         if (s.program == "cfguard-gateway") {
             for (const auto& u : uris) {
                 c.service.args.insert(c.service.args.end(), {"--uri", u});
+            }
+            for (const auto& r : relays) {
+                c.service.args.insert(c.service.args.end(), {"--relay", r});
             }
         }
         children.push_back(std::move(c));

@@ -22,6 +22,9 @@ struct LabService {
 struct LabVehicle {
     std::string name;
     std::string scenario;
+    /// The gateway's CRTP relay for this vehicle (--relay NAME=PORT): where the lab's own
+    /// clients connect, udp://127.0.0.1:PORT. 0: none.
+    int relay_port = 0;
 };
 
 /// A lab file (config/lab-sim.json; schema config/lab.schema.json).

@@ -159,6 +159,9 @@ struct VehicleView {
     std::optional<std::int64_t> landed_t_us;
     bool silent = false;  // no link status within the profile's deadline
     bool link_up = true;  // the gateway's radio link to it
+    bool client = false;  // a client flies it through the gateway's relay
+    bool client_seen = false;
+    std::uint64_t client_held = 0;
     int silences = 0;
     std::int64_t t_us = 0;
     float z = 0.0f;
@@ -253,6 +256,15 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                 v.timeline.push_back({v.t_us, "radio link lost"});
             }
             v.link_up = l.connected();
+            if (l.client_attached() != v.client) {
+                v.timeline.push_back({v.t_us, l.client_attached()
+                                                  ? "client attached through the relay (udp port " +
+                                                        std::to_string(l.relay_port()) + ")"
+                                                  : "relay client gone"});
+            }
+            v.client = l.client_attached();
+            v.client_seen = v.client_seen || v.client;
+            v.client_held = l.client_held();
         },
         {},
         [&](const std::string& vehicle, bool silent) {
@@ -355,9 +367,15 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                         active += (active.empty() ? "" : ",") + kind;
                     }
                 }
-                char line[200];
+                std::string client;
+                if (v.client) {
+                    client = v.client_held > 0
+                                 ? "  client (" + std::to_string(v.client_held) + " held)"
+                                 : "  client";
+                }
+                char line[240];
                 std::snprintf(line, sizeof line,
-                              "%6.1f s  %-11s %-9s z %5.2f m  faults %-14s action %s (%s)", t,
+                              "%6.1f s  %-11s %-9s z %5.2f m  faults %-14s action %s (%s)%s", t,
                               name.c_str(),
                               v.silent        ? "SILENT"
                               : !v.link_up    ? "no-link"
@@ -365,7 +383,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                               : v.flying      ? "flying"
                                               : "ground",
                               static_cast<double>(v.z), active.empty() ? "-" : active.c_str(),
-                              v.action.c_str(), v.phase.c_str());
+                              v.action.c_str(), v.phase.c_str(), client.c_str());
                 out << line << '\n';
             }
             out.flush();
@@ -398,6 +416,8 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                   {"faults", v.fault_kinds_seen},
                   {"actions", v.actions},
                   {"silences", v.silences},
+                  {"relay_client", v.client_seen},
+                  {"client_held", v.client_held},
                   {"detect_to_override_sent_ms", v.detect_to_sent_ms},
                   {"telemetry_to_ack_ms", v.telemetry_to_acked_ms}};
         if (v.landed_t_us) {

@@ -100,12 +100,21 @@ json to_json(const msg::Decks& m) {
 }
 
 json to_json(const msg::LinkStatus& m) {
-    return {{"vehicle", str(m.vehicle())},    {"uri", str(m.uri())},
-            {"connected", m.connected()},     {"protocol_version", m.protocol_version()},
-            {"extension", m.extension()},     {"last_packet_ns", m.last_packet_ns()},
-            {"log_samples", m.log_samples()}, {"gaps", m.gaps()},
-            {"malformed", m.malformed()},     {"reconnects", m.reconnects()},
-            {"quality", m.quality()}};
+    return {{"vehicle", str(m.vehicle())},
+            {"uri", str(m.uri())},
+            {"connected", m.connected()},
+            {"protocol_version", m.protocol_version()},
+            {"extension", m.extension()},
+            {"last_packet_ns", m.last_packet_ns()},
+            {"log_samples", m.log_samples()},
+            {"gaps", m.gaps()},
+            {"malformed", m.malformed()},
+            {"reconnects", m.reconnects()},
+            {"quality", m.quality()},
+            {"relay_port", m.relay_port()},
+            {"client_attached", m.client_attached()},
+            {"client_packets", m.client_packets()},
+            {"client_held", m.client_held()}};
 }
 
 json to_json(const msg::Capability& m) {

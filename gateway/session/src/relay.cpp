@@ -362,7 +362,7 @@ bool Relay::claim(const Packet& p, Out& out) {
 }
 
 void Relay::forward(const Packet& p, Clock::time_point now, Out& out) {
-    if (!client_attached(now)) {
+    if (!vehicle_attached_ || !client_attached(now)) {
         return;
     }
     ++stats_.to_client;

@@ -45,7 +45,7 @@ bool parse_trajectory(JsonReader& r, const json& j, TrajectoryConfig& c) {
     }
     const auto type = j.find("type");
     if (type == j.end() || !type->is_string()) {
-        return r.fail(ptr + "/type", "must be one of hover, circle, waypoints");
+        return r.fail(ptr + "/type", "must be one of hover, circle, waypoints, commanded");
     }
     const auto& name = type->get_ref<const std::string&>();
     if (name == "hover") {
@@ -86,9 +86,13 @@ bool parse_trajectory(JsonReader& r, const json& j, TrajectoryConfig& c) {
             last_t = w.t_s;
             c.waypoints.push_back(w);
         }
+    } else if (name == "commanded") {
+        // On the floor until a client's setpoints or high-level commands fly it.
+        c.type = TrajectoryConfig::Type::kCommanded;
+        return r.object(j, ptr, {"type"});
     } else {
         return r.fail(ptr + "/type",
-                      "must be one of hover, circle, waypoints, got \"" + name + "\"");
+                      "must be one of hover, circle, waypoints, commanded, got \"" + name + "\"");
     }
     r.number(j, ptr, "altitude_m", c.altitude_m, 0.0, 10.0, true);
     r.number(j, ptr, "start_s", c.start_s, 0.0, 3600.0);
@@ -200,7 +204,7 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
 
 ControlSetpoint setpoint_at(const TrajectoryConfig& c, double t) {
     ControlSetpoint sp;
-    if (t < c.start_s) {
+    if (t < c.start_s || c.type == TrajectoryConfig::Type::kCommanded) {
         sp.motors_off = true;
         return sp;
     }
@@ -222,6 +226,7 @@ ControlSetpoint setpoint_at(const TrajectoryConfig& c, double t) {
     const double tau = t - climb_end;
     switch (c.type) {
         case TrajectoryConfig::Type::kHover:
+        case TrajectoryConfig::Type::kCommanded:  // returned above: never flies on its own
             sp.pos_m = first;
             break;
         case TrajectoryConfig::Type::kCircle: {

@@ -71,6 +71,21 @@ TEST(LabFile, DiscoveryServersAreAListOfAddressesAndPorts) {
     }
 }
 
+TEST(LabFile, AVehiclesRelayPortIsReadAndChecked) {
+    auto r = parse_lab(R"({"services": [{"program": "a"}], "simulator": {"vehicles": [
+                            {"name": "cf1", "scenario": "scenarios/commanded.json",
+                             "relay_port": 19900},
+                            {"name": "cf2", "scenario": "scenarios/hover.json"}]}})",
+                       CFGUARD_SOURCE_DIR "/config");
+    ASSERT_TRUE(std::holds_alternative<LabConfig>(r)) << std::get<std::string>(r);
+    EXPECT_EQ(std::get<LabConfig>(r).vehicles[0].relay_port, 19900);
+    EXPECT_EQ(std::get<LabConfig>(r).vehicles[1].relay_port, 0) << "none unless asked";
+    EXPECT_EQ(error_of(R"({"services": [{"program": "a"}], "simulator": {"vehicles": [
+                           {"name": "cf1", "scenario": "scenarios/hover.json",
+                            "relay_port": 70000}]}})"),
+              "/simulator/vehicles/0/relay_port: must be a number in 1..65535");
+}
+
 TEST(LabFile, ErrorsNameThePointerAndTheReason) {
     EXPECT_EQ(error_of("[1]"), "not a JSON object");
     EXPECT_EQ(error_of("{}"), "/services: must be a non-empty array");

@@ -107,6 +107,26 @@ TEST(SimulatorHighLevel, ALandFromTheScenariosHoverTouchesDownSoftlyAndStopsTheM
     EXPECT_NEAR(sim.quadrotor().state().pos_m.z(), 0.8, 0.1);
 }
 
+TEST(SimulatorHighLevel, ACommandedVehicleWaitsOnTheFloorUntilItIsToldToTakeOff) {
+    Scenario s;
+    s.trajectory.type = TrajectoryConfig::Type::kCommanded;
+    Simulator sim(s, 6);
+    run_to(sim, 5.0);
+    EXPECT_LT(sim.quadrotor().state().pos_m.z(), 0.01) << "nothing flew it";
+    for (const double pwm : sim.quadrotor().pwm()) {
+        EXPECT_LT(pwm, 1.0);
+    }
+    EXPECT_FALSE(sim.summary().crashed);
+    EXPECT_EQ(sim.high_level(request(HlRequest::Kind::kTakeoff, 0.5, 2.0)), 0);
+    run_to(sim, 9.0);
+    EXPECT_NEAR(sim.quadrotor().state().pos_m.z(), 0.5, 0.05);
+    EXPECT_EQ(sim.high_level(request(HlRequest::Kind::kLand, 0.0, 2.0)), 0);
+    run_to(sim, 13.0);
+    EXPECT_LT(sim.quadrotor().state().pos_m.z(), 0.02);
+    EXPECT_TRUE(sim.summary().landed_at_s);
+    EXPECT_FALSE(sim.summary().crashed);
+}
+
 TEST(SimulatorHighLevel, ACrtpSetpointStopsThePlannerSoOnlyAGoToRestartsIt) {
     Simulator sim(Scenario{}, 4);
     run_to(sim, 6.0);

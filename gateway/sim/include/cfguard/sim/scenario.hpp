@@ -24,9 +24,11 @@ struct Waypoint {
 
 /// Where the vehicle is told to be. Every trajectory starts on the ground at the origin (or the
 /// first waypoint), spins the motors up at start_s, climbs for takeoff_s, and lands at land_s
-/// (when set) at 0.5 m/s before cutting the motors.
+/// (when set) at 0.5 m/s before cutting the motors. A commanded vehicle sits on the floor,
+/// motors off, until commands arrive over CRTP (setpoints, the high-level commander): a
+/// client's mission flies it, as it flies a real one.
 struct TrajectoryConfig {
-    enum class Type { kHover, kCircle, kWaypoints };
+    enum class Type { kHover, kCircle, kWaypoints, kCommanded };
     Type type = Type::kHover;
     double altitude_m = 1.0;  // hover and circle altitude
     double radius_m = 1.4;    // circle, centred on the origin, entered at (radius, 0)
