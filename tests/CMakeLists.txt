@@ -75,6 +75,27 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.dds_stock_outage PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
                        TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=81")
+  # The official Python client through the gateway's relay (skipped without cflib), with the
+  # extension and on stock firmware.
+  foreach(mode IN ITEMS extension stock)
+    if(mode STREQUAL "stock")
+      set(suffix _stock)
+      set(port 29881)
+      set(domain 83)
+    else()
+      set(suffix "")
+      set(port 29880)
+      set(domain 82)
+    endif()
+    add_test(NAME integration.relay_cflib${suffix}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/relay_cflib_test.sh
+              ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios
+              ${PROJECT_SOURCE_DIR}/config ${PROJECT_SOURCE_DIR}/../shared/tools/cflib ${mode}
+              ${port})
+    set_tests_properties(integration.relay_cflib${suffix} PROPERTIES RESOURCE_LOCK realtime_loop
+                         LABELS integration TIMEOUT 150 SKIP_RETURN_CODE 77
+                         ENVIRONMENT "CFGUARD_DOMAIN=${domain}")
+  endforeach()
   # Two hosts in network namespaces the test creates (needs root; skipped without).
   add_test(NAME integration.multihost
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/multihost_test.sh

@@ -268,9 +268,12 @@ void Simulator::run_supervisor() {
     c |= emergency_stopped_ ? kEmergencyStop : 0u;
     const std::int64_t in_state = t_us_ - state_entered_us_;
     if (external_) {  // the commander watchdog (reference §7.2 bits 3, 4)
+        // Its timeout is no emergency stop (bit 5 is the e-stop watchdog's): on the floor a
+        // stale setpoint, as cflib's zero RPYT at disconnect, locks nothing; in flight the
+        // timeout itself ends the flight (supervisor_state_machine.c).
         const std::int64_t age = t_us_ - external_at_us_;
         c |= age > 500000 ? kWdtWarning : 0u;
-        c |= age > 2000000 ? kWdtTimeout | kEmergencyStop : 0u;
+        c |= age > 2000000 ? kWdtTimeout : 0u;
     }
     c |=
         supervisor_ == SupervisorState::kReadyToFly && in_state > 30000000 ? kPreflightTimeout : 0u;
