@@ -38,6 +38,11 @@ void Ticker::wake() {
     cv_.notify_one();
 }
 
+void Ticker::hurry(std::chrono::milliseconds window) {
+    const std::lock_guard lock(mutex_);
+    hurry_until_ = std::max(hurry_until_, Clock::now() + window);
+}
+
 void Ticker::run(const std::atomic<bool>& stop) {
     std::vector<Steppable*> active;
     auto next = next_multiple(Clock::now(), tick_);
@@ -45,7 +50,10 @@ void Ticker::run(const std::atomic<bool>& stop) {
         {
             std::unique_lock lock(mutex_);
             // Bounded so that a stop request (a signal handler's flag) is seen within a tick.
-            cv_.wait_until(lock, next, [&] { return woken_ || stop.load(); });
+            const auto now = Clock::now();
+            const auto until =
+                now < hurry_until_ ? std::min<Clock::time_point>(next, now + kHurryStep) : next;
+            cv_.wait_until(lock, until, [&] { return woken_ || stop.load(); });
             woken_ = false;
             active.insert(active.end(), added_.begin(), added_.end());
             added_.clear();

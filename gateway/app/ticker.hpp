@@ -38,6 +38,10 @@ public:
     bool add(Steppable* s);
     /// Steps everything now (an override for one of them is waiting).
     void wake();
+    /// Steps everything every kHurryStep for `window`: a relay's client waits for the reply to
+    /// what was just forwarded, which a tick would hold back for up to a tick.
+    void hurry(std::chrono::milliseconds window);
+    static constexpr std::chrono::microseconds kHurryStep{100};
 
     [[nodiscard]] std::chrono::milliseconds tick() const { return tick_; }
 
@@ -45,9 +49,10 @@ private:
     std::chrono::milliseconds tick_;
     std::mutex mutex_;
     std::condition_variable cv_;
-    std::vector<Steppable*> added_;  // under mutex_
-    bool woken_ = false;             // under mutex_
-    bool stopped_ = false;           // under mutex_
+    std::vector<Steppable*> added_;                        // under mutex_
+    bool woken_ = false;                                   // under mutex_
+    std::chrono::steady_clock::time_point hurry_until_{};  // under mutex_
+    bool stopped_ = false;                                 // under mutex_
 };
 
 }  // namespace cfguard::gateway::app

@@ -25,6 +25,8 @@ constexpr std::size_t kInnovationsPerBatch = 64;  // the IDL's bound
 constexpr auto kAckTimeout = 300ms;
 constexpr int kOverrideAttempts = 4;
 constexpr auto kLinkPublishPeriod = 500ms;
+// A vehicle answers a request within a few ms on a good link; later replies wait for a tick.
+constexpr auto kRelayReplyWindow = 5ms;
 constexpr std::uint16_t kIsFlying = 16u;  // supervisor bitfield (reference §6.6)
 constexpr std::uint16_t kIsTumbled = 32u;
 constexpr std::array kObserverFields{session::Field::kVx,    session::Field::kVy,
@@ -209,6 +211,9 @@ void VehicleBridge::serve_relay() {
     }
     for (const auto& a : relay_->take()) {
         r.from_client(a.packet, a.at, relay_out_);
+    }
+    if (!relay_out_.to_vehicle.empty()) {
+        ticker_.hurry(kRelayReplyWindow);  // its reply leaves at once, not a tick later
     }
     for (const auto& p : relay_out_.to_vehicle) {
         session_->send(p);

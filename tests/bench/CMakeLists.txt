@@ -80,6 +80,16 @@ if(CFGUARD_BUILD_GATEWAY)
   add_test(NAME bench.sim_smoke COMMAND sim_bench --benchmark_min_time=0.01)
   set_tests_properties(bench.sim_smoke PROPERTIES LABELS bench TIMEOUT 120)
 
+  add_executable(relay_bench relay_bench.cpp)
+  target_link_libraries(relay_bench PRIVATE cfguard::crtp cfguard::link cfguard::warnings
+                                            cfguard::sanitize)
+  set_target_properties(relay_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  # The relay benchmark's script at 2 vehicles for 4 s: it runs, every client gets its samples.
+  add_test(NAME bench.relay_smoke
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/relay_bench.sh ${PROJECT_BINARY_DIR} 200 2 4)
+  set_tests_properties(bench.relay_smoke PROPERTIES RESOURCE_LOCK realtime_loop LABELS bench TIMEOUT 90
+                       ENVIRONMENT "CFGUARD_DOMAIN=84;CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp")
+
   add_executable(fleet_link_bench fleet_link_bench.cpp)
   target_link_libraries(fleet_link_bench PRIVATE cfguard::session cfguard::sim_crtp
                                                  cfguard::warnings cfguard::sanitize)

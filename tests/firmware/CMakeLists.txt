@@ -21,3 +21,10 @@ add_test(NAME firmware.stock_overrides
           $<TARGET_FILE:stock_override_sitl_test> ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(firmware.stock_overrides PROPERTIES LABELS firmware TIMEOUT 240
                      SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+
+# The official client through the gateway's relay (skipped without cflib).
+add_test(NAME firmware.relay
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/relay_sitl_test.sh ${PROJECT_BINARY_DIR}/bin
+          ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/../shared/tools/cflib)
+set_tests_properties(firmware.relay PROPERTIES LABELS firmware TIMEOUT 240 SKIP_RETURN_CODE 77
+                     RUN_SERIAL TRUE ENVIRONMENT "CFGUARD_DOMAIN=85")
