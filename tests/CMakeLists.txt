@@ -75,6 +75,10 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.dds_stock_outage PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
                        TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=81")
+  add_test(NAME integration.gateway_cli
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/gateway_cli_test.sh ${PROJECT_BINARY_DIR}/bin)
+  set_tests_properties(integration.gateway_cli PROPERTIES LABELS integration TIMEOUT 120
+                       ENVIRONMENT "CFGUARD_DOMAIN=86")
   # The official Python client through the gateway's relay (skipped without cflib), with the
   # extension and on stock firmware.
   foreach(mode IN ITEMS extension stock)

@@ -189,7 +189,7 @@ void VehicleBridge::attach_relay() {
     v.log_toc = session_->log_toc();
     v.param_toc = session_->param_toc();
     v.gateway_blocks = session_->block_ids();
-    v.gateway_pps = session_->log_load_pps();
+    v.gateway_pps = session_->downlink_pps();
     v.budget_pps = options_.downlink_budget_pps;
     relay_->relay().attach(std::move(v), relay_out_);
     spdlog::info("{}: relay on udp port {} for the lab's own clients", name_, relay_->port());

@@ -739,9 +739,13 @@ double Session::log_load_pps() const {
     return pps;
 }
 
-std::optional<std::string> Session::budget_warning() const {
+double Session::downlink_pps() const {
     // The innovation stream: 50 Lighthouse results/s of up to 9 updates, 5 per packet.
-    const double pps = log_load_pps() + (innovations_ ? 90.0 : 0.0);
+    return log_load_pps() + (innovations_ ? 90.0 : 0.0);
+}
+
+std::optional<std::string> Session::budget_warning() const {
+    const double pps = downlink_pps();
     if (pps <= options_.downlink_budget_pps) {
         return std::nullopt;
     }

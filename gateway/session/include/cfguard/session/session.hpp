@@ -146,6 +146,8 @@ public:
     std::optional<std::string> stop_block(std::uint8_t id);
     /// Packets per second the started blocks cost.
     [[nodiscard]] double log_load_pps() const;
+    /// What the vehicle sends: the blocks and the innovation stream [packets/s].
+    [[nodiscard]] double downlink_pps() const;
     /// The ids of the blocks this session made.
     [[nodiscard]] std::vector<std::uint8_t> block_ids() const;
     [[nodiscard]] const SessionOptions& options() const { return options_; }
