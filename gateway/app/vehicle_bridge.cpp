@@ -689,8 +689,12 @@ void VehicleBridge::publish_link(bool connected) {
     l.reconnects(reconnects_);
     l.last_packet_ns(last_packet_ns_);
     l.quality(-1.0f);
+    l.rssi_dbm(std::numeric_limits<float>::quiet_NaN());
     if (session_) {
         l.quality(static_cast<float>(session_->link_quality().value_or(-1.0)));
+        if (const auto rssi = session_->link_rssi_dbm()) {
+            l.rssi_dbm(static_cast<float>(*rssi));
+        }
         l.protocol_version(session_->info().protocol_version);
         l.extension(session_->info().extension);
         l.log_samples(session_->stats().log_samples);

@@ -4,8 +4,10 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -157,8 +159,10 @@ struct VehicleView {
     bool flew = false;
     bool flying = false;
     std::optional<std::int64_t> landed_t_us;
-    bool silent = false;  // no link status within the profile's deadline
-    bool link_up = true;  // the gateway's radio link to it
+    bool silent = false;    // no link status within the profile's deadline
+    bool link_up = true;    // the gateway's radio link to it
+    float quality = -1.0f;  // the radio's, cfclient's definition; -1 over UDP
+    float rssi_dbm = std::numeric_limits<float>::quiet_NaN();
     bool client = false;  // a client flies it through the gateway's relay
     bool client_seen = false;
     std::uint64_t client_held = 0;
@@ -263,6 +267,8 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                                                   : "relay client gone"});
             }
             v.client = l.client_attached();
+            v.quality = l.quality();
+            v.rssi_dbm = l.rssi_dbm();
             v.client_seen = v.client_seen || v.client;
             v.client_held = l.client_held();
         },
@@ -368,10 +374,16 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                     }
                 }
                 std::string client;
+                if (v.quality >= 0.0f) {
+                    client += fmt("  link %.0f %%", 100.0 * static_cast<double>(v.quality));
+                    if (!std::isnan(v.rssi_dbm)) {
+                        client += fmt(" %.0f dBm", static_cast<double>(v.rssi_dbm));
+                    }
+                }
                 if (v.client) {
-                    client = v.client_held > 0
-                                 ? "  client (" + std::to_string(v.client_held) + " held)"
-                                 : "  client";
+                    client += v.client_held > 0
+                                  ? "  client (" + std::to_string(v.client_held) + " held)"
+                                  : "  client";
                 }
                 char line[240];
                 std::snprintf(line, sizeof line,

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "msg_json.hpp"
 
+#include <cmath>
+
 namespace cfguard::svc {
 
 using nlohmann::json;

@@ -4,21 +4,61 @@
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
 #include <deque>
 #include <map>
 #include <mutex>
 #include <thread>
 #include <tuple>
 
+#include "cfguard/crtp/app.hpp"
+
 namespace cfguard::gateway::link {
 
 namespace {
-constexpr std::chrono::milliseconds kUsbTimeout{100};
-constexpr std::size_t kQueueLimit = 1000;     // uplink packets waiting for the air
-constexpr std::size_t kDeliveryLimit = 4096;  // downlink packets waiting for receive()
-constexpr std::size_t kQualityWindow = 100;   // exchanges the quality averages over
-constexpr std::array<std::uint8_t, 3> kSafelinkHello{0xFF, 0x05, 0x01};
-constexpr int kMaxRetries = 3;  // ARC as configured: the dongle's own retransmissions
+constexpr std::chrono::milliseconds kUsbTimeout{1000};  // cflib's
+constexpr std::size_t kQueueLimit = 1000;               // bulk uplink packets waiting for the air
+constexpr std::size_t kDeliveryLimit = 4096;            // downlink packets waiting for receive()
+constexpr std::size_t kQualityWindow = 100;             // exchanges the quality averages over
+constexpr std::array<std::uint8_t, 3> kSafelinkOn{0xFF, 0x05, 0x01};
+constexpr std::array<std::uint8_t, 3> kSafelinkOff{0xFF, 0x05, 0x00};
+constexpr std::uint8_t kLinkBits = 0x0C;  // cflib's header bits 3..2 without safelink
+
+/// Which lane of the uplink a packet waits in (RadioLink): what may not wait behind others.
+enum class Lane : std::uint8_t { kUrgent, kCommander, kBulk };
+struct LaneRule {
+    std::uint8_t port;
+    int channel;  // -1: any
+    int first;    // -1: any first payload byte
+    Lane lane;
+    bool setpoint;  // a newer one replaces it while it waits
+};
+// First match wins; everything else is bulk (reference §1.2, §6).
+constexpr std::array<LaneRule, 9> kLanes{{
+    {6, 1, 3, Lane::kUrgent, false},  // localization EMERGENCY_STOP
+    {6, 1, 4, Lane::kUrgent, false},  // its watchdog
+    {9, 1, 3, Lane::kUrgent, false},  // supervisor EMERGENCY_STOP (protocol 12)
+    {9, 1, 4, Lane::kUrgent, false},  // its watchdog
+    {13, crtp::kAppChannel, crtp::kAppMagic | crtp::kAppVersion, Lane::kUrgent, false},
+    {3, 0, -1, Lane::kCommander, true},    // legacy RPYT setpoint
+    {7, 0, -1, Lane::kCommander, true},    // generic setpoint
+    {7, 1, -1, Lane::kCommander, false},   // NOTIFY_SETPOINT_STOP: after what came before
+    {8, -1, -1, Lane::kCommander, false},  // high-level commander
+}};
+constexpr const LaneRule* lane_rule(std::uint8_t header, std::optional<std::uint8_t> first) {
+    for (const auto& r : kLanes) {
+        if ((header >> 4) == r.port && (r.channel < 0 || (header & 0x03) == r.channel) &&
+            (r.first < 0 || (first && *first == r.first))) {
+            return &r;
+        }
+    }
+    return nullptr;
+}
+static_assert(lane_rule(0x60 | 1, std::uint8_t{3})->lane == Lane::kUrgent);
+static_assert(lane_rule(0x70, std::uint8_t{10})->setpoint);
+static_assert(!lane_rule(0x71, std::uint8_t{0})->setpoint);
+static_assert(lane_rule(0x21, std::uint8_t{0}) == nullptr, "param reads are bulk");
 
 std::uint16_t rate_code(LinkUri::DataRate r) {
     switch (r) {
@@ -44,6 +84,12 @@ std::array<std::uint8_t, 5> address_bytes(std::uint64_t address) {
 bool is_null_header(std::uint8_t header) { return (header & 0xF3) == 0xF3; }
 }  // namespace
 
+double dongle_version(std::uint16_t bcd_device) {
+    char text[16];
+    std::snprintf(text, sizeof text, "%x.%x", bcd_device >> 8, bcd_device & 0xFF);
+    return std::strtod(text, nullptr);
+}
+
 std::optional<std::string> Crazyradio::setting(std::uint8_t request, std::uint16_t value,
                                                std::span<const std::uint8_t> data) {
     if (auto e = usb_->control_out(request, value, 0, data)) {
@@ -55,16 +101,25 @@ std::optional<std::string> Crazyradio::setting(std::uint8_t request, std::uint16
 
 std::optional<std::string> Crazyradio::configure(const LinkUri& uri) {
     namespace rq = radio_request;
+    const double v = version();
+    if (v < 0.3) {
+        char text[96];
+        std::snprintf(text, sizeof text,
+                      "the Crazyradio's firmware is %.2g; 0.3 or later is needed (update it)", v);
+        return std::string(text);
+    }
     // cflib's defaults first (reference §1.4), one request at a time, stopping at a failure...
     const auto default_address = address_bytes(0xE7E7E7E7E7ull);
-    const std::tuple<std::uint8_t, std::uint16_t, std::span<const std::uint8_t>> defaults[] = {
-        {rq::kSetDataRate, 2, {}},
-        {rq::kSetChannel, 2, {}},
-        {rq::kSetAddress, 0, default_address},
-        {rq::kSetPower, 3, {}},
-        {rq::kSetArc, kMaxRetries, {}},
-        {rq::kSetArd, 0x80 | 32, {}},
-        {rq::kAckEnable, 1, {}}};
+    using Setting = std::tuple<std::uint8_t, std::uint16_t, std::span<const std::uint8_t>>;
+    std::vector<Setting> defaults{{rq::kSetDataRate, 2, {}}, {rq::kSetChannel, 2, {}}};
+    if (v >= 0.4) {  // what older dongle firmware has not
+        defaults.insert(defaults.end(), {{rq::kSetContCarrier, 0, {}},
+                                         {rq::kSetAddress, 0, default_address},
+                                         {rq::kSetPower, 3, {}},
+                                         {rq::kSetArc, kArc, {}},
+                                         {rq::kSetArd, 0x80 | 32, {}},
+                                         {rq::kAckEnable, 1, {}}});
+    }
     for (const auto& [request, value, data] : defaults) {
         if (auto e = setting(request, value, data)) {
             return e;
@@ -113,11 +168,13 @@ std::variant<RadioAck, std::string> Crazyradio::exchange(std::span<const std::ui
     const std::size_t n = std::get<std::size_t>(r);
     RadioAck ack;
     if (n == 0) {
-        return ack;  // no status byte: nothing acknowledged
+        ack.retries = kArc;
+        return ack;  // no status byte (timed out): nothing acknowledged
     }
     ack.acked = (in[0] & 0x01) != 0;
     ack.power_detector = (in[0] & 0x02) != 0;
-    ack.retries = in[0] >> 4;
+    // A lost packet's status is 0x00 after every retry: counted as ARC retries, as cflib does.
+    ack.retries = in[0] == 0 ? kArc : in[0] >> 4;
     if (ack.acked) {
         ack.payload.assign(in.begin() + 1, in.begin() + static_cast<std::ptrdiff_t>(n));
     }
@@ -125,10 +182,16 @@ std::variant<RadioAck, std::string> Crazyradio::exchange(std::span<const std::ui
 }
 
 struct RadioLink::Peer {
+    struct Waiting {
+        std::vector<std::uint8_t> bytes;
+        std::chrono::steady_clock::time_point queued;
+        bool setpoint = false;
+    };
     RadioTarget target;
     bool safelink = false;
+    std::chrono::microseconds min_interval{};
     // Shared with the link's users, under Hub::mutex.
-    std::deque<std::vector<std::uint8_t>> uplink;
+    std::array<std::deque<Waiting>, 3> lanes;  // by Lane
     std::deque<crtp::Packet> downlink;
     std::condition_variable delivered;
     LinkStats stats;
@@ -137,13 +200,27 @@ struct RadioLink::Peer {
     double quality_sum = 0.0;
     bool detached = false;
     // The hub thread's own.
-    std::optional<std::vector<std::uint8_t>> current;  // resent until acknowledged
+    std::optional<Waiting> current;  // resent until acknowledged
     bool current_is_data = false;
     int empty_acks = 0;
     int lost_in_a_row = 0;
     bool up = false;
     bool down = false;
+    std::chrono::steady_clock::time_point next_allowed{};
 
+    [[nodiscard]] bool has_queued() const {
+        return std::any_of(lanes.begin(), lanes.end(), [](const auto& l) { return !l.empty(); });
+    }
+    std::optional<Waiting> pop() {
+        for (auto& l : lanes) {
+            if (!l.empty()) {
+                Waiting w = std::move(l.front());
+                l.pop_front();
+                return w;
+            }
+        }
+        return std::nullopt;
+    }
     void score(double v) {
         quality.push_back(v);
         quality_sum += v;
@@ -183,28 +260,36 @@ struct RadioLink::Hub {
     std::vector<std::shared_ptr<Peer>> peers;
     std::size_t next = 0;
     bool stop = false;
+    int usb_errors_in_a_row = 0;
     std::optional<std::string> usb_failure;
     std::thread thread;
 
     [[nodiscard]] bool idle(const Peer& p) const {
         return p.radio_stats.failed ||
-               (p.uplink.empty() && !p.current && p.empty_acks > options.empty_acks_before_wait);
+               (!p.has_queued() && !p.current && p.empty_acks > options.empty_acks_before_wait);
     }
 
-    // Under `mutex`: the next vehicle to talk to, round-robin over the live ones.
-    std::shared_ptr<Peer> pick() {
+    // Under `mutex`: the next vehicle to talk to, round-robin over the live ones whose rate
+    // limit lets them; `wait_until` says when the first held back one may go.
+    std::shared_ptr<Peer> pick(std::chrono::steady_clock::time_point now,
+                               std::optional<std::chrono::steady_clock::time_point>& wait_until) {
         for (std::size_t k = 0; k < peers.size(); ++k) {
             const std::size_t i = (next + k) % peers.size();
-            if (!peers[i]->radio_stats.failed) {
-                next = i + 1;
-                return peers[i];
+            Peer& p = *peers[i];
+            if (p.radio_stats.failed) {
+                continue;
             }
+            if (now < p.next_allowed) {
+                wait_until = std::min(wait_until.value_or(p.next_allowed), p.next_allowed);
+                continue;
+            }
+            next = i + 1;
+            return peers[i];
         }
         return nullptr;
     }
 
     void fail_all(const std::string& why) {
-        const std::lock_guard lock(mutex);
         usb_failure = why;
         for (auto& p : peers) {
             p->fail(why);
@@ -223,33 +308,46 @@ struct RadioLink::Hub {
                 if (all_idle && !stop) {
                     const auto wait = peers.empty() || usb_failure ? std::chrono::milliseconds(100)
                                                                    : options.wait_when_idle;
+                    for (auto& p : peers) {
+                        ++p->radio_stats.idle_waits;
+                    }
                     to_send.wait_for(lock, wait, [this] {
                         return stop || std::any_of(peers.begin(), peers.end(), [](const auto& p) {
-                                   return !p->uplink.empty() && !p->radio_stats.failed;
+                                   return p->has_queued() && !p->radio_stats.failed;
                                });
                     });
                 }
                 if (stop) {
                     return;
                 }
-                if (usb_failure || (peer = pick()) == nullptr) {
+                std::optional<std::chrono::steady_clock::time_point> wait_until;
+                const auto now = std::chrono::steady_clock::now();
+                if (usb_failure) {
                     continue;
                 }
+                if ((peer = pick(now, wait_until)) == nullptr) {
+                    if (wait_until) {
+                        to_send.wait_until(lock, *wait_until, [this] { return stop; });
+                    }
+                    continue;
+                }
+                if (peer->min_interval.count() > 0) {
+                    peer->next_allowed = now + peer->min_interval;
+                }
                 if (!peer->current) {
-                    if (!peer->uplink.empty()) {
-                        peer->current = std::move(peer->uplink.front());
-                        peer->uplink.pop_front();
+                    if (auto w = peer->pop()) {
+                        peer->current = std::move(*w);
                         peer->current_is_data = true;
                     } else {
-                        peer->current = std::vector<std::uint8_t>{0xFF};
+                        peer->current = Peer::Waiting{{0xFF}, now, false};
                         peer->current_is_data = false;
                     }
                 }
-                air = *peer->current;
-                if (peer->safelink) {
-                    air[0] = static_cast<std::uint8_t>((air[0] & 0xF3) | (peer->up ? 0x08 : 0) |
-                                                       (peer->down ? 0x04 : 0));
-                }
+                air = peer->current->bytes;
+                air[0] = peer->safelink
+                             ? static_cast<std::uint8_t>((air[0] & 0xF3) | (peer->up ? 0x08 : 0) |
+                                                         (peer->down ? 0x04 : 0))
+                             : static_cast<std::uint8_t>(air[0] | kLinkBits);
             }
             std::variant<RadioAck, std::string> r;
             {
@@ -260,11 +358,20 @@ struct RadioLink::Hub {
                     r = radio->exchange(air);
                 }
             }
+            const std::lock_guard lock(mutex);
             if (const auto* e = std::get_if<std::string>(&r)) {
-                fail_all(*e);
+                // cflib takes a USB error as a lost exchange; many in a row: the dongle is gone.
+                ++peer->radio_stats.usb_errors;
+                if (++usb_errors_in_a_row >= options.usb_errors_in_a_row_limit) {
+                    fail_all(*e + " (" + std::to_string(usb_errors_in_a_row) + " in a row)");
+                    continue;
+                }
+                RadioAck lost;
+                lost.retries = Crazyradio::kArc;
+                handle(*peer, lost);
                 continue;
             }
-            const std::lock_guard lock(mutex);
+            usb_errors_in_a_row = 0;
             handle(*peer, std::get<RadioAck>(r));
         }
     }
@@ -273,9 +380,9 @@ struct RadioLink::Hub {
     void handle(Peer& p, const RadioAck& ack) {
         ++p.radio_stats.exchanges;
         p.radio_stats.retries += static_cast<std::uint64_t>(ack.retries);
+        p.score(static_cast<double>(10 - std::min(ack.retries, 10)) / 10.0);
         if (!ack.acked) {
             ++p.radio_stats.lost;
-            p.score(0.0);
             if (++p.lost_in_a_row >= options.lost_in_a_row_limit) {
                 p.fail("too many packets lost: " + std::to_string(p.lost_in_a_row) +
                        " in a row without an acknowledgement (vehicle off or out of range?)");
@@ -284,29 +391,41 @@ struct RadioLink::Hub {
         }
         p.lost_in_a_row = 0;
         ++p.radio_stats.acks;
-        p.score(1.0 - static_cast<double>(std::min(ack.retries, kMaxRetries + 1)) /
-                          static_cast<double>(kMaxRetries + 1));
         if (p.current_is_data) {
             ++p.stats.sent;
+            if (p.current->setpoint) {
+                const auto age = std::chrono::duration_cast<std::chrono::microseconds>(
+                                     std::chrono::steady_clock::now() - p.current->queued)
+                                     .count();
+                p.radio_stats.setpoint_age_us = age;
+                p.radio_stats.setpoint_age_max_us =
+                    std::max(p.radio_stats.setpoint_age_max_us, age);
+            }
         }
         p.current.reset();
         p.up = p.safelink ? !p.up : p.up;
         if (ack.payload.empty()) {
-            ++p.empty_acks;
+            ++p.empty_acks;  // no payload at all: nothing of the vehicle's came with it
             return;
         }
+        p.empty_acks = 0;  // the vehicle answered, even if only its null ACK
         if (p.safelink && ((ack.payload[0] & 0x04) != 0) != p.down) {
             ++p.radio_stats.duplicates;
-            ++p.empty_acks;
             return;
         }
         p.down = p.safelink ? !p.down : p.down;
-        if (is_null_header(ack.payload[0])) {
-            ++p.empty_acks;
-            return;
-        }
-        p.empty_acks = 0;
         std::vector<std::uint8_t> bytes = ack.payload;
+        if (is_null_header(bytes[0])) {
+            if (bytes.size() >= 3 && bytes[1] == 0x01) {
+                // An nRF built with RSSI_ACK_PACKET: F3 01 RSSI, the uplink's strength in -dBm.
+                p.radio_stats.rssi_dbm = -static_cast<double>(bytes[2]);
+                return;
+            }
+            if (bytes.size() == 1) {
+                return;  // the null ACK
+            }
+            // Anything else on the null header (bootloader replies) is the reader's.
+        }
         bytes[0] &= 0xF3;  // the link bits are the carrier's, not the packet's
         auto parsed = crtp::Packet::parse(bytes);
         if (const auto* packet = std::get_if<crtp::Packet>(&parsed)) {
@@ -327,31 +446,36 @@ RadioLink::RadioLink(std::shared_ptr<Hub> hub, std::shared_ptr<Peer> peer)
     : hub_(std::move(hub)), peer_(std::move(peer)) {}
 
 std::variant<std::unique_ptr<RadioLink>, std::string> RadioLink::attach(
-    const std::shared_ptr<Hub>& hub, const RadioTarget& target, bool safelink) {
+    const std::shared_ptr<Hub>& hub, const RadioTarget& target, LinkUri::Safelink safelink,
+    std::chrono::microseconds min_interval) {
     auto peer = std::make_shared<Peer>();
     peer->target = target;
-    peer->safelink = safelink;
-    if (safelink) {
-        bool echoed = false;
+    peer->min_interval = min_interval;
+    // The handshake both ways: the vehicle echoes FF 05 x and resets its counters.
+    const auto& hello = safelink == LinkUri::Safelink::kOff ? kSafelinkOff : kSafelinkOn;
+    bool echoed = false;
+    {
         const std::lock_guard radio_lock(hub->radio_mutex);
         for (int i = 0; i < hub->options.safelink_attempts && !echoed; ++i) {
             if (auto e = hub->radio->tune(target)) {
                 return *e;
             }
-            auto r = hub->radio->exchange(kSafelinkHello);
+            auto r = hub->radio->exchange(hello);
             if (const auto* e = std::get_if<std::string>(&r)) {
                 return *e;
             }
             const RadioAck& ack = std::get<RadioAck>(r);
-            echoed = ack.acked && std::equal(ack.payload.begin(), ack.payload.end(),
-                                             kSafelinkHello.begin(), kSafelinkHello.end());
-        }
-        if (!echoed) {
-            return "the vehicle did not answer the safelink handshake in " +
-                   std::to_string(hub->options.safelink_attempts) +
-                   " tries (off, out of range, or firmware without safelink: try safelink=0)";
+            echoed = ack.acked &&
+                     std::equal(ack.payload.begin(), ack.payload.end(), hello.begin(), hello.end());
         }
     }
+    if (!echoed && safelink == LinkUri::Safelink::kOn) {
+        return "the vehicle did not answer the safelink handshake in " +
+               std::to_string(hub->options.safelink_attempts) +
+               " tries (off, out of range, or firmware without safelink: try safelink=0)";
+    }
+    peer->safelink = echoed && safelink != LinkUri::Safelink::kOff;
+    peer->radio_stats.safelink = peer->safelink;
     {
         const std::lock_guard lock(hub->mutex);
         if (hub->usb_failure) {
@@ -364,7 +488,7 @@ std::variant<std::unique_ptr<RadioLink>, std::string> RadioLink::attach(
 }
 
 std::variant<std::unique_ptr<RadioLink>, std::string> RadioLink::start(
-    std::unique_ptr<Crazyradio> radio, bool safelink, RadioLinkOptions options) {
+    std::unique_ptr<Crazyradio> radio, LinkUri::Safelink safelink, RadioLinkOptions options) {
     const RadioTarget target = radio->tuned().value_or(RadioTarget{});
     auto hub = std::make_shared<Hub>(std::move(radio), options);
     return attach(hub, target, safelink);
@@ -381,13 +505,31 @@ RadioLink::~RadioLink() {
 bool RadioLink::send(const crtp::Packet& p) {
     std::array<std::uint8_t, crtp::Packet::kMaxPayload + 1> buf{};
     const std::size_t n = p.serialize(buf);
+    const auto payload = p.payload();
+    const LaneRule* rule = lane_rule(
+        p.header(), payload.empty() ? std::nullopt : std::optional<std::uint8_t>(payload[0]));
+    const Lane lane = rule != nullptr ? rule->lane : Lane::kBulk;
+    Peer::Waiting w{{buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n)},
+                    std::chrono::steady_clock::now(),
+                    rule != nullptr && rule->setpoint};
     {
         const std::lock_guard lock(hub_->mutex);
-        if (peer_->radio_stats.failed || peer_->uplink.size() >= kQueueLimit) {
+        auto& queue = peer_->lanes[static_cast<std::size_t>(lane)];
+        if (peer_->radio_stats.failed || (lane == Lane::kBulk && queue.size() >= kQueueLimit)) {
             ++peer_->stats.send_errors;
             return false;
         }
-        peer_->uplink.emplace_back(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
+        // The newest setpoint replaces one of its kind still waiting at the lane's end: the
+        // vehicle flies what the sender wants now (and it keeps its place, so no command that
+        // came after the old one is overtaken).
+        if (w.setpoint && !queue.empty() && queue.back().setpoint &&
+            (queue.back().bytes[0] & 0xF3) == (w.bytes[0] & 0xF3)) {
+            w.queued = queue.back().queued;  // its age is the oldest wish it stands for
+            queue.back() = std::move(w);
+            ++peer_->radio_stats.setpoints_replaced;
+        } else {
+            queue.push_back(std::move(w));
+        }
     }
     hub_->to_send.notify_all();
     return true;
@@ -418,19 +560,20 @@ RadioStats RadioLink::radio_stats() const {
 RadioHub::RadioHub(std::unique_ptr<Crazyradio> radio, RadioLinkOptions options)
     : hub_(std::make_shared<RadioLink::Hub>(std::move(radio), options)) {}
 
-std::variant<std::unique_ptr<RadioLink>, std::string> RadioHub::attach(const RadioTarget& target,
-                                                                       bool safelink) {
-    return RadioLink::attach(hub_, target, safelink);
+std::variant<std::unique_ptr<RadioLink>, std::string> RadioHub::attach(
+    const RadioTarget& target, LinkUri::Safelink safelink, std::chrono::microseconds min_interval) {
+    return RadioLink::attach(hub_, target, safelink, min_interval);
 }
 
 std::variant<std::unique_ptr<Link>, std::string> open_radio(const LinkUri& uri) {
     // One hub per dongle in this process: every link on dongle N shares its air time.
     static std::mutex registry_mutex;
-    static std::map<int, std::weak_ptr<RadioLink::Hub>> registry;
+    static std::map<std::string, std::weak_ptr<RadioLink::Hub>> registry;
+    const std::string key = uri.serial.empty() ? std::to_string(uri.dongle) : uri.serial;
     std::shared_ptr<RadioLink::Hub> hub;
     {
         const std::lock_guard lock(registry_mutex);
-        hub = registry[uri.dongle].lock();
+        hub = registry[key].lock();
         if (hub) {
             const std::lock_guard hub_lock(hub->mutex);
             if (hub->usb_failure) {
@@ -438,7 +581,7 @@ std::variant<std::unique_ptr<Link>, std::string> open_radio(const LinkUri& uri) 
             }
         }
         if (!hub) {
-            auto usb = open_usb_crazyradio(uri.dongle);
+            auto usb = open_usb_crazyradio(uri.dongle, uri.serial);
             if (auto* e = std::get_if<std::string>(&usb)) {
                 return *e;
             }
@@ -447,11 +590,13 @@ std::variant<std::unique_ptr<Link>, std::string> open_radio(const LinkUri& uri) 
                 return *e;
             }
             hub = std::make_shared<RadioLink::Hub>(std::move(radio), RadioLinkOptions{});
-            registry[uri.dongle] = hub;
+            registry[key] = hub;
         }
     }
-    auto link =
-        RadioLink::attach(hub, RadioTarget{uri.channel, uri.rate, uri.address}, uri.safelink);
+    const auto min_interval = uri.rate_limit ? std::chrono::microseconds(1000000 / *uri.rate_limit)
+                                             : std::chrono::microseconds(0);
+    auto link = RadioLink::attach(hub, RadioTarget{uri.channel, uri.rate, uri.address},
+                                  uri.safelink, min_interval);
     if (auto* e = std::get_if<std::string>(&link)) {
         return *e;
     }

@@ -1,4 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
+#include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <string>
 
@@ -59,9 +61,22 @@ std::variant<LinkUri, std::string> parse_uri(std::string_view uri) {
         return "radio link URI is radio://DONGLE/CHANNEL/RATE/ADDRESS, got '" + std::string(uri) +
                "'";
     }
-    if (!number(parts[0], u.dongle) || u.dongle < 0 || u.dongle > 15) {
-        return "radio dongle must be 0..15, got '" + std::string(parts[0]) + "'";
+    // cflib: fewer than 10 digits is an index, anything else a serial number.
+    if (parts[0].size() < 10 && number(parts[0], u.dongle)) {
+        if (u.dongle < 0 || u.dongle > 15) {
+            return "radio dongle must be 0..15 or a serial number, got '" + std::string(parts[0]) +
+                   "'";
+        }
+    } else if (!parts[0].empty() && std::all_of(parts[0].begin(), parts[0].end(), [](char c) {
+                   return std::isxdigit(static_cast<unsigned char>(c));
+               })) {
+        u.serial = std::string(parts[0]);
+        std::transform(u.serial.begin(), u.serial.end(), u.serial.begin(),
+                       [](char c) { return static_cast<char>(std::toupper(c)); });
+    } else {
+        return "radio dongle must be 0..15 or a serial number, got '" + std::string(parts[0]) + "'";
     }
+    u.channel = 2;  // cflib's default when the URI names none
     if (n > 1 && (!number(parts[1], u.channel) || u.channel < 0 || u.channel > 125)) {
         return "radio channel must be 0..125, got '" + std::string(parts[1]) + "'";
     }
@@ -83,12 +98,26 @@ std::variant<LinkUri, std::string> parse_uri(std::string_view uri) {
     while (!query.empty()) {
         const auto amp = query.find('&');
         const std::string_view kv = query.substr(0, amp);
-        if (kv == "safelink=1") {
-            u.safelink = true;
-        } else if (kv == "safelink=0") {
-            u.safelink = false;
+        const auto eq = kv.find('=');
+        const std::string_view key = kv.substr(0, eq);
+        const std::string_view value = eq == std::string_view::npos ? "" : kv.substr(eq + 1);
+        const bool flag = value == "0" || value == "1";
+        if (key == "safelink" && flag) {
+            u.safelink = value == "1" ? LinkUri::Safelink::kOn : LinkUri::Safelink::kOff;
+        } else if (key == "autoping" && flag) {
+            u.autoping = value == "1";
+        } else if (key == "ackfilter" && flag) {
+            u.ackfilter = value == "1";
+        } else if (key == "rate_limit") {
+            int pps = 0;
+            if (!number(value, pps) || pps < 1 || pps > 10000) {
+                return "radio rate_limit must be 1..10000 packets/s, got '" + std::string(value) +
+                       "'";
+            }
+            u.rate_limit = pps;
         } else if (!kv.empty()) {
-            return "unknown radio link option '" + std::string(kv) + "' (safelink=0|1)";
+            return "unknown radio link option '" + std::string(kv) +
+                   "' (safelink=0|1, autoping=0|1, ackfilter=0|1, rate_limit=N)";
         }
         query = amp == std::string_view::npos ? std::string_view{} : query.substr(amp + 1);
     }

@@ -15,19 +15,31 @@
 namespace cfguard::gateway::link {
 
 /// A link URI as the official client writes them (reference §13-§14):
-///   udp://HOST:PORT                                   one CRTP packet per datagram
-///   radio://DONGLE/CHANNEL/RATE/ADDRESS[?safelink=1]  Crazyradio PA / 2.0
+///   udp://HOST:PORT                          one CRTP packet per datagram
+///   radio://DONGLE/CHANNEL/RATE/ADDRESS[?…]  Crazyradio PA / 2.0; DONGLE is an index (0..15) or
+///                                            a serial number; a missing CHANNEL is 2, as in
+///                                            cflib; options safelink=0|1, autoping=0|1,
+///                                            ackfilter=0|1 (as crazyflie-link-cpp, which
+///                                            cfclient writes) and rate_limit=N (cflib)
 struct LinkUri {
     enum class Scheme { kUdp, kRadio };
     enum class DataRate { k250K, k1M, k2M };
+    /// kAuto: the handshake is tried and the link falls back without it, as cflib does; kOn:
+    /// a vehicle that does not answer it is an error; kOff: turned off on the vehicle too.
+    enum class Safelink { kAuto, kOn, kOff };
     Scheme scheme = Scheme::kUdp;
     std::string host;        // udp
     std::uint16_t port = 0;  // udp
-    int dongle = 0;          // radio
-    int channel = 80;        // radio, 0..125
+    int dongle = 0;          // radio: the index, when `serial` is empty
+    std::string serial;      // radio: the dongle's USB serial number, upper case
+    int channel = 80;        // radio, 0..125 (parse_uri: 2 when the URI has none)
     DataRate rate = DataRate::k2M;
     std::uint64_t address = 0xE7E7E7E7E7ull;  // radio, 40 bits
-    bool safelink = false;
+    Safelink safelink = Safelink::kAuto;
+    bool autoping = true;           // null packets when there is nothing to send (always: the
+                                    // Crazyflie answers only inside an ACK)
+    bool ackfilter = true;          // empty ACKs are not delivered (never are)
+    std::optional<int> rate_limit;  // packets/s on the air for this vehicle (cflib's rate_limit)
 };
 
 /// Parses a URI; on failure a sentence saying which part is wrong.
@@ -51,6 +63,8 @@ public:
     [[nodiscard]] virtual LinkStats stats() const = 0;
     /// 0..1 for a link that measures it (a radio's acks and retries); none for UDP.
     [[nodiscard]] virtual std::optional<double> quality() const { return std::nullopt; }
+    /// The vehicle's uplink RSSI [dBm] where its radio reports one; none otherwise.
+    [[nodiscard]] virtual std::optional<double> rssi_dbm() const { return std::nullopt; }
 };
 
 /// Two ends of an in-memory link: what one sends the other receives, in order.

@@ -181,6 +181,7 @@ public:
     [[nodiscard]] const SessionStats& stats() const { return stats_; }
     [[nodiscard]] link::LinkStats link_stats() const { return link_->stats(); }
     [[nodiscard]] std::optional<double> link_quality() const { return link_->quality(); }
+    [[nodiscard]] std::optional<double> link_rssi_dbm() const { return link_->rssi_dbm(); }
 
 private:
     struct Block {
