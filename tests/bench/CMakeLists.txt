@@ -80,6 +80,14 @@ if(CFGUARD_BUILD_GATEWAY)
   add_test(NAME bench.sim_smoke COMMAND sim_bench --benchmark_min_time=0.01)
   set_tests_properties(bench.sim_smoke PROPERTIES LABELS bench TIMEOUT 120)
 
+  add_executable(radio_setpoint_bench radio_setpoint_bench.cpp)
+  target_link_libraries(radio_setpoint_bench PRIVATE cfguard::link cfguard::warnings
+                                                     cfguard::sanitize)
+  set_target_properties(radio_setpoint_bench PROPERTIES
+                        RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_test(NAME bench.radio_setpoint_smoke COMMAND radio_setpoint_bench 1)
+  set_tests_properties(bench.radio_setpoint_smoke PROPERTIES LABELS bench TIMEOUT 60)
+
   add_executable(relay_bench relay_bench.cpp)
   target_link_libraries(relay_bench PRIVATE cfguard::crtp cfguard::link cfguard::warnings
                                             cfguard::sanitize)

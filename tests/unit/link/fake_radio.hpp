@@ -134,6 +134,8 @@ struct Air {
     int usb_failures = 0;
     /// Holds every bulk OUT while false (the test fills queues meanwhile).
     bool flowing = true;
+    /// How long one bulk OUT takes (a real dongle: a USB frame and the air), outside the lock.
+    std::chrono::microseconds exchange_time{0};
     int exchanges = 0;
     std::vector<std::uint64_t> delivery_order;  // the address of each packet an nRF passed on
     std::optional<Bytes> answer;                // for the next bulk IN
@@ -189,6 +191,12 @@ public:
                                         std::chrono::milliseconds) override {
         std::unique_lock lock(air_->m);
         Air& a = *air_;
+        if (a.exchange_time.count() > 0) {
+            const auto t = a.exchange_time;
+            lock.unlock();
+            std::this_thread::sleep_for(t);
+            lock.lock();
+        }
         if (!a.flowing) {
             lock.unlock();
             for (;;) {  // the test holds the air; poll until it lets go
