@@ -75,6 +75,12 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.dds_stock_outage PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
                        TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=81")
+  # No false silences (issue of Fast DDS 2.9's reader deadline): the demo lab and ten vehicles.
+  add_test(NAME integration.silence
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/silence_test.sh ${PROJECT_BINARY_DIR}/bin
+            ${PROJECT_SOURCE_DIR}/config 2 30)
+  set_tests_properties(integration.silence PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
+                       TIMEOUT 400 ENVIRONMENT "CFGUARD_DOMAIN=87")
   add_test(NAME integration.gateway_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/gateway_cli_test.sh ${PROJECT_BINARY_DIR}/bin)
   set_tests_properties(integration.gateway_cli PROPERTIES LABELS integration TIMEOUT 120

@@ -131,6 +131,10 @@ if(CFGUARD_BUILD_SERVICES)
     SOURCES services/whatif_test.cpp
     LIBS cfguard::cli_dds
     LABELS unit)
+  cfguard_add_test(freshness_test
+    SOURCES services/freshness_test.cpp
+    LIBS cfguard::dds
+    LABELS unit)
   cfguard_add_test(topics_test
     SOURCES services/topics_test.cpp
     LIBS cfguard::cli_dds

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cfguard/dds/dds.hpp"
+#include "cfguard/dds/freshness.hpp"
 
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -10,6 +11,7 @@
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <fastdds/dds/core/status/StatusMask.hpp>
@@ -27,8 +29,10 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include <sched.h>
 
@@ -594,41 +598,69 @@ struct Reader<T>::Impl : fdds::DataReaderListener {
     LivelinessCallback on_liveliness;
     SilenceCallback on_silence;
     std::int64_t deadline_ms = 0;  // the profile's, 0 when infinite
-    // The deadline fires on a timer thread, data arrives on another. Fast DDS 2.9 cannot give a
-    // reader an instance's key (get_key_value is unsupported), so the samples name them.
-    std::mutex instances_mutex;
-    struct Instance {
-        std::string vehicle;
-        std::optional<std::chrono::steady_clock::time_point> silent_since;
-    };
-    std::map<Handle, Instance> instances;
 
     static constexpr bool kKeyed = requires(const T& s) { s.vehicle(); };
+
+    // Silence on the arrival clock (freshness.hpp): samples arrive on a DDS thread, the check
+    // runs on its own; Fast DDS 2.9's deadline callback is only counted (docs/dds.md).
+    std::mutex freshness_mutex;
+    std::optional<Freshness> freshness;
+    std::condition_variable checker_cv;
+    bool stopping = false;  // under freshness_mutex
+    std::thread checker;
+
+    void start_checker() {
+        if constexpr (kKeyed) {
+            if (deadline_ms == 0 || !on_silence) {
+                return;
+            }
+            freshness.emplace(std::chrono::milliseconds(deadline_ms));
+            // A tenth of the deadline: a silence is reported at most that late.
+            const auto period =
+                std::chrono::milliseconds(std::max<std::int64_t>(deadline_ms / 10, 10));
+            checker = std::thread([this, period] {
+                std::unique_lock lock(freshness_mutex);
+                while (!checker_cv.wait_for(lock, period, [this] { return stopping; })) {
+                    const auto silent = freshness->expired(std::chrono::steady_clock::now());
+                    lock.unlock();
+                    for (const auto& vehicle : silent) {
+                        spdlog::warn("{}: {} silent on {}: nothing for {} ms", service, vehicle,
+                                     topic, deadline_ms);
+                        on_silence(vehicle, true);
+                    }
+                    lock.lock();
+                }
+            });
+        }
+    }
+    void stop_checker() {
+        {
+            const std::lock_guard lock(freshness_mutex);
+            stopping = true;
+        }
+        checker_cv.notify_all();
+        if (checker.joinable()) {
+            checker.join();
+        }
+    }
 
     struct Return {
         std::string vehicle;
         std::int64_t silent_ms;
     };
-    /// Notes the sample's instance; a vehicle back from a silence is returned, to be reported
+    /// Notes the sample's arrival; a vehicle back from a silence is returned, to be reported
     /// once its sample has been delivered.
-    std::optional<Return> seen(const T& sample, const fdds::SampleInfo& info) {
+    std::optional<Return> seen(const T& sample) {
         if constexpr (kKeyed) {
-            if (deadline_ms == 0) {
+            const std::lock_guard lock(freshness_mutex);
+            if (!freshness) {
                 return std::nullopt;
             }
-            const std::lock_guard lock(instances_mutex);
-            auto [it, inserted] = instances.try_emplace(handle_of(info.instance_handle));
-            if (inserted) {
-                it->second.vehicle = sample.vehicle().c_str();
+            std::string vehicle = sample.vehicle().c_str();
+            if (auto was = freshness->seen(vehicle, std::chrono::steady_clock::now())) {
+                return Return{std::move(vehicle), was->count()};
             }
-            if (!it->second.silent_since) {
-                return std::nullopt;
-            }
-            const auto was = std::chrono::steady_clock::now() - *it->second.silent_since;
-            it->second.silent_since.reset();
-            return Return{
-                it->second.vehicle,
-                std::chrono::duration_cast<std::chrono::milliseconds>(was).count() + deadline_ms};
+            return std::nullopt;
         } else {
             return std::nullopt;
         }
@@ -649,7 +681,7 @@ struct Reader<T>::Impl : fdds::DataReaderListener {
             if (!info.valid_data) {
                 continue;  // an instance state change: meaning travels in fields, not disposes
             }
-            const auto returned = seen(sample, info);
+            const auto returned = seen(sample);
             const auto ts = info.source_timestamp;
             callback(std::move(sample),
                      SampleMeta{handle_of(info.publication_handle),
@@ -670,24 +702,10 @@ struct Reader<T>::Impl : fdds::DataReaderListener {
             service, topic, s.last_policy_id);
     }
     void on_requested_deadline_missed(fdds::DataReader*,
-                                      const fdds::RequestedDeadlineMissedStatus& s) override {
+                                      const fdds::RequestedDeadlineMissedStatus&) override {
+        // Counted only: Fast DDS 2.9 reports its timer's owner instance, which is not always
+        // the one that missed (docs/dds.md, "Silence"); Freshness decides.
         ++counters->deadline_missed;
-        if constexpr (kKeyed) {
-            std::string id;
-            {
-                const std::lock_guard lock(instances_mutex);
-                const auto it = instances.find(handle_of(s.last_instance_handle));
-                if (it == instances.end() || it->second.silent_since) {
-                    return;  // unknown, or still silent: the deadline fires every period
-                }
-                it->second.silent_since = std::chrono::steady_clock::now();
-                id = it->second.vehicle;
-            }
-            spdlog::warn("{}: {} silent on {}: nothing for {} ms", service, id, topic, deadline_ms);
-            if (on_silence) {
-                on_silence(id, true);
-            }
-        }
     }
     void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override {
         ++counters->liveliness_changed;
@@ -706,6 +724,9 @@ Reader<T>::Reader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
 template <class T>
 Reader<T>::~Reader() {
+    if (impl_) {
+        impl_->stop_checker();  // before the callbacks it calls go
+    }
     if (impl_ && impl_->reader != nullptr) {
         impl_->reader->set_listener(nullptr);
         impl_->subscriber->delete_datareader(impl_->reader);
@@ -744,9 +765,11 @@ std::variant<std::unique_ptr<Reader<T>>, std::string> Participant::reader(
     if (const auto& d = q.deadline().period; d != fastrtps::c_TimeInfinite) {
         r->deadline_ms = static_cast<std::int64_t>(d.seconds) * 1000 + d.nanosec / 1000000;
     }
+    r->start_checker();
     r->reader = impl_->subscriber->create_datareader(std::get<fdds::Topic*>(t), q, r.get(),
                                                      fdds::StatusMask::all());
     if (r->reader == nullptr) {
+        r->stop_checker();
         return "cannot create a reader on " + topic + " with profile " + profile;
     }
     return std::unique_ptr<Reader<T>>(new Reader<T>(std::move(r)));

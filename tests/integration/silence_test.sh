@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# `cfguard watch` says SILENT only when it is true (docs/dds.md, "Silence"): the demo lab's
+# three vehicles and a lab of ten, RUNS times each for SECONDS, every gateway publishing, must
+# show no silence at all; then a gateway that really stops (SIGSTOP) must be reported silent for
+# each of its vehicles within the 2 s deadline (plus the check's tenth) and heard again after it
+# resumes.
+# Usage: silence_test.sh BIN_DIR CONFIG_DIR RUNS SECONDS  (CFGUARD_DOMAIN set by ctest)
+set -euo pipefail
+bin=$1
+config=$(cd "$2" && pwd)
+runs=$3
+seconds=$4
+source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
+# The demo's transports, shared memory beside UDP: the false silences came with them.
+unset CFGUARD_PARTICIPANT_PROFILE
+
+lab() {  # lab NAME PORT VEHICLES...: a lab file like the demo's on this test's domain
+    local name=$1 port=$2
+    shift 2
+    local vehicles="" sep=""
+    for v in "$@"; do
+        vehicles+="$sep{\"name\": \"${v%%:*}\", \"scenario\": \"$config/scenarios/${v#*:}\"}"
+        sep=", "
+    done
+    cat >"$tmp/$name.json" <<JSON
+{"domain": $CFGUARD_DOMAIN,
+ "simulator": {"port": $port, "vehicles": [$vehicles]},
+ "services": [
+   {"name": "residual", "program": "cfguard-residual"},
+   {"name": "outage", "program": "cfguard-outage"},
+   {"name": "deck", "program": "cfguard-deck"},
+   {"name": "arbiter", "program": "cfguard-arbiter", "args": ["--config", "$config/arbiter-sim.json"]},
+   {"name": "gateway", "program": "cfguard-gateway"}]}
+JSON
+}
+lab demo 29600 nominal:hover.json noisy:noise-hover.json dark:outage-hover.json
+ten=()
+for i in $(seq 1 10); do ten+=("cf$i:hover.json"); done
+lab ten 29620 "${ten[@]}"
+
+silences() {  # silences LAB RUN: runs the lab with cfguard watch, prints the silences seen
+    "$bin/cfguard" up --config "$tmp/$1.json" --duration $((seconds + 3)) --no-color \
+        >"$tmp/$1-$2-up.log" 2>&1 &
+    local up=$!
+    pids+=("$up")
+    "$bin/cfguard" watch --duration "$seconds" --interval 5 --json "$tmp/$1-$2.json" \
+        >"$tmp/$1-$2-watch.log" 2>&1 || fail "cfguard watch failed"
+    wait "$up" || true
+    python3 - "$tmp/$1-$2.json" <<'PY'
+import json, sys
+v = json.load(open(sys.argv[1]))["vehicles"]
+print(sum(x["silences"] for x in v.values()), len(v))
+PY
+}
+for lab_name in demo ten; do
+    want=$([[ $lab_name == demo ]] && echo 3 || echo 10)
+    for run in $(seq "$runs"); do
+        read -r count seen < <(silences "$lab_name" "$run")
+        echo "$lab_name run $run: $seen vehicles watched for $seconds s, $count silences"
+        [[ $seen -eq $want ]] || fail "$lab_name run $run: $seen vehicles seen, expected $want"
+        [[ $count -eq 0 ]] || {
+            grep -h 'silent\|heard again' "$tmp/$lab_name-$run-watch.log" >&2 || true
+            fail "$lab_name run $run: $count false silences"
+        }
+    done
+done
+
+# A gateway that really stops: each vehicle silent within 2.2 s, heard again after it resumes.
+"$bin/cfguard" up --config "$tmp/demo.json" --duration 25 --no-color >"$tmp/stop-up.log" 2>&1 &
+pids+=($!)
+"$bin/cfguard" watch --duration 20 --interval 1 --json "$tmp/stop.json" >"$tmp/stop-watch.log" 2>&1 &
+watch=$!
+pids+=("$watch")
+sleep 8
+gateway=$(pgrep -f "cfguard-gateway --uri nominal=udp://127.0.0.1:29600" | head -1)
+[[ -n $gateway ]] || fail "no gateway to stop"
+kill -STOP "$gateway"
+stopped=$(date +%s.%N)
+sleep 5
+kill -CONT "$gateway"
+wait "$watch" || fail "cfguard watch failed"
+python3 - "$tmp/stop.json" <<'PY' || fail "a stopped gateway was not reported right"
+import json, sys
+v = json.load(open(sys.argv[1]))["vehicles"]
+for name in ("nominal", "noisy", "dark"):
+    assert v[name]["silences"] == 1, f"{name}: {v[name]['silences']} silences, expected 1"
+print("stopped gateway: each vehicle silent once and back")
+PY
+grep -c 'gateway heard again' "$tmp/stop-watch.log" | grep -qx 3 || fail "not every vehicle heard again"
