@@ -8,7 +8,8 @@
 #      status line per vehicle every 2 s and, after 30 s, a timeline per vehicle. The demo
 #      succeeds only if the nominal vehicle had no fault and the two faulty ones landed, and
 #      the simulator saw no crash (its summary per vehicle: touchdown under 1 m/s).
-#   2. cfguard unbalance finds a damaged propeller in a simulated flight (offline).
+#   2. cfguard unbalance on a simulated flight with a damaged propeller (offline): the total it
+#      finds, and (not yet) which propeller.
 #   3. cfguard evaluate flies the thesis' Table 5.1 experiment closed-loop (simulator,
 #      detectors and arbiter in one process), 5 runs per cell.
 #   4. and its Table 5.3 experiment (a total outage on a circle at 1, 2 and 3 m/s, each
@@ -69,11 +70,26 @@ PY
 echo
 echo "== 2. cfguard unbalance on a simulated flight with a 17 mg tip cut from propeller 2 (374 mg mm)"
 "$sim" run --scenario "$root/config/scenarios/thesis-5.4-prop2.json" --out "$work/prop2" >/dev/null
-"$cfguard" unbalance --input "$work/prop2/telemetry.jsonl"
-echo "   (through simulated flights the total is right; which propeller carries it is weakly"
-echo "    determined: docs/simulator.md. Synthetic flights with livelier manoeuvres name it:"
-"$dir/tests/make_imu_flight" 2 17 30 5 | "$cfguard" unbalance --input - 2>/dev/null
-echo "   )"
+"$cfguard" unbalance --input "$work/prop2/telemetry.jsonl" 2>/dev/null | tee "$work/prop2.json"
+"$dir/tests/make_imu_flight" 2 17 30 5 | "$cfguard" unbalance --input - 2>/dev/null >"$work/synthetic.json"
+python3 - "$work/prop2.json" "$work/synthetic.json" <<'PY' || exit 1
+import json, math, sys
+sim, synthetic = (json.loads(open(p).read().strip().splitlines()[-1]) for p in sys.argv[1:])
+rss = math.sqrt(sum(x * x for x in sim["unbalance_mg_mm"]))
+ok = True
+def check(cond, what):
+    global ok
+    print(("   ok    " if cond else "   FAIL  ") + what)
+    ok = ok and cond
+check(abs(rss - 374) <= 0.2 * 374,
+      f"simulated flight: the four estimates' root-sum-square is {rss:.0f} mg mm (true 374, 20 %)")
+print(f"   NOT   simulated flight: which propeller carries it is not found (named: "
+      f"{sim['damaged'] or 'none'}; it is weakly determined through these flights, docs/simulator.md)")
+check(synthetic["damaged"] == 2,
+      f"a synthetic flight with livelier manoeuvres (the estimator's own model): propeller "
+      f"{synthetic['damaged']} named, {synthetic['unbalance_mg_mm'][1]:.0f} mg mm")
+sys.exit(0 if ok else 1)
+PY
 
 echo
 echo "== 3. cfguard evaluate: the thesis' Table 5.1 experiment, 5 closed-loop runs per cell"
@@ -83,7 +99,7 @@ echo "== 3. cfguard evaluate: the thesis' Table 5.1 experiment, 5 closed-loop ru
 echo
 echo "== 4. cfguard evaluate: the thesis' Table 5.3 experiment, 5 closed-loop runs per cell"
 "$cfguard" evaluate --suite thesis-5.3 --suites-dir "$root/config/suites" --runs 5 --jobs "$(nproc)" \
-    --no-progress --json "$work/thesis-5.3.json" 2>&1 | grep -v 'missed its target'
+    --no-progress --json "$work/thesis-5.3.json" 2>&1
 echo "   (ground distance from the override to touchdown; the thesis' best per speed: 0.31, 1.37"
 echo "    and 2.58 m. The Kalman strategy's velocity is corrected from the accelerometer's drag"
 echo "    while positions are lost: docs/arbiter.md. 50 runs per cell and every suite, with the"

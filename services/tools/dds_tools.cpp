@@ -150,37 +150,6 @@ int run_echo(const EchoOptions& o, std::ostream& out, std::ostream& err,
 
 namespace {
 
-struct TimelineEntry {
-    std::int64_t t_us;
-    std::string text;
-};
-
-struct VehicleView {
-    bool flew = false;
-    bool flying = false;
-    std::optional<std::int64_t> landed_t_us;
-    bool silent = false;    // no link status within the profile's deadline
-    bool link_up = true;    // the gateway's radio link to it
-    float quality = -1.0f;  // the radio's, cfclient's definition; -1 over UDP
-    float rssi_dbm = std::numeric_limits<float>::quiet_NaN();
-    bool client = false;  // a client flies it through the gateway's relay
-    bool client_seen = false;
-    std::uint64_t client_held = 0;
-    int silences = 0;
-    std::int64_t t_us = 0;
-    float z = 0.0f;
-    std::map<std::string, bool> faults;  // kind → active
-    std::vector<std::string> fault_kinds_seen;
-    std::string action = "none";
-    std::string phase = "-";
-    std::int64_t command_t_us = 0;
-    std::vector<TimelineEntry> timeline;
-    std::vector<std::string> actions;
-    std::vector<double> detect_to_sent_ms;
-    std::vector<double> telemetry_to_acked_ms;
-    std::optional<msg::Capability> capability;
-};
-
 double ms_between(std::uint64_t a, std::uint64_t b) {
     return a == 0 || b == 0 || b < a ? -1.0 : static_cast<double>(b - a) / 1e6;
 }
@@ -228,6 +197,51 @@ std::vector<std::string> describe(const msg::Capability& c) {
 
 }  // namespace
 
+std::string watch_status_line(const std::string& name, const WatchVehicle& v, double t_s) {
+    std::string active;
+    for (const auto& [kind, on] : v.faults) {
+        if (on) {
+            active += (active.empty() ? "" : ",") + kind;
+        }
+    }
+    const auto no_positions_s = [&] {
+        return static_cast<double>(v.t_us - *v.positions_lost_t_us) / 1e6;
+    };
+    std::string where;
+    if (v.landed_t_us) {
+        where = fmt(v.touchdown_estimated ? "at ~(%.2f, " : "at (%.2f, ",
+                    static_cast<double>(v.touchdown[0])) +
+                fmt("%.2f) m", static_cast<double>(v.touchdown[1]));
+    } else if (v.positions_lost_t_us) {
+        where = fmt("z ~%.2f m", static_cast<double>(v.z)) +
+                fmt(" (no positions %.0f s)", no_positions_s());
+    } else {
+        where = fmt("z %5.2f m", static_cast<double>(v.z));
+    }
+    std::string extra;
+    if (v.quality >= 0.0f) {
+        extra += fmt("  link %.0f %%", 100.0 * static_cast<double>(v.quality));
+        if (!std::isnan(v.rssi_dbm)) {
+            extra += fmt(" %.0f dBm", static_cast<double>(v.rssi_dbm));
+        }
+    }
+    if (v.client) {
+        extra += v.client_held > 0 ? "  client (" + std::to_string(v.client_held) + " held)"
+                                   : "  client";
+    }
+    char line[320];
+    std::snprintf(line, sizeof line, "%6.1f s  %-11s %-9s %s  faults %-14s action %s (%s)%s", t_s,
+                  name.c_str(),
+                  v.silent        ? "SILENT"
+                  : !v.link_up    ? "no-link"
+                  : v.landed_t_us ? "landed"
+                  : v.flying      ? "flying"
+                                  : "ground",
+                  where.c_str(), active.empty() ? "-" : active.c_str(), v.action.c_str(),
+                  v.phase.c_str(), extra.c_str());
+    return line;
+}
+
 int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
               const std::atomic<bool>& stop) {
     auto p = participant_for(o.dds, "cfguard-watch", err);
@@ -235,27 +249,31 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
         return 1;
     }
     std::mutex m;
-    std::map<std::string, VehicleView> vehicles;
-    auto states = p->reader<msg::State>(dds::topic::kState, "state_reader",
-                                        [&](msg::State&& s, const dds::SampleMeta&) {
-                                            std::lock_guard lock(m);
-                                            VehicleView& v = vehicles[s.vehicle().c_str()];
-                                            v.t_us = s.t_us();
-                                            v.z = s.pos_m()[2];
-                                            if (v.flying && !s.flying() && !v.landed_t_us) {
-                                                v.landed_t_us = s.t_us();
-                                                v.timeline.push_back({s.t_us(), "on the ground"});
-                                            }
-                                            v.flew = v.flew || s.flying();
-                                            v.flying = s.flying();
-                                        });
+    std::map<std::string, WatchVehicle> vehicles;
+    auto states = p->reader<msg::State>(
+        dds::topic::kState, "state_reader", [&](msg::State&& s, const dds::SampleMeta&) {
+            std::lock_guard lock(m);
+            WatchVehicle& v = vehicles[s.vehicle().c_str()];
+            v.t_us = s.t_us();
+            v.x = s.pos_m()[0];
+            v.y = s.pos_m()[1];
+            v.z = s.pos_m()[2];
+            if (v.flying && !s.flying() && !v.landed_t_us) {
+                v.landed_t_us = s.t_us();
+                v.touchdown = {v.x, v.y};
+                v.touchdown_estimated = v.positions_lost_t_us.has_value();
+                v.timeline.push_back({s.t_us(), "on the ground"});
+            }
+            v.flew = v.flew || s.flying();
+            v.flying = s.flying();
+        });
     // The gateway's link status: a lost radio link says so; a vehicle whose gateway falls
     // silent misses the link profile's deadline.
     auto links = p->reader<msg::LinkStatus>(
         dds::topic::kLink, "link_reader",
         [&](msg::LinkStatus&& l, const dds::SampleMeta&) {
             std::lock_guard lock(m);
-            VehicleView& v = vehicles[l.vehicle().c_str()];
+            WatchVehicle& v = vehicles[l.vehicle().c_str()];
             if (v.link_up && !l.connected()) {
                 v.timeline.push_back({v.t_us, "radio link lost"});
             }
@@ -275,7 +293,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
         {},
         [&](const std::string& vehicle, bool silent) {
             std::lock_guard lock(m);
-            VehicleView& v = vehicles[vehicle];
+            WatchVehicle& v = vehicles[vehicle];
             v.silent = silent;
             v.silences += silent ? 1 : 0;
             v.timeline.push_back({v.t_us, silent ? "gateway silent (no link status within the "
@@ -287,7 +305,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
         dds::topic::kCapability, "capability_reader",
         [&](msg::Capability&& c, const dds::SampleMeta&) {
             std::lock_guard lock(m);
-            VehicleView& v = vehicles[c.vehicle().c_str()];
+            WatchVehicle& v = vehicles[c.vehicle().c_str()];
             if (v.capability && v.capability->connected_ns() == c.connected_ns()) {
                 return;
             }
@@ -300,9 +318,17 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
     auto faults = p->reader<msg::FaultEvent>(
         dds::topic::kFault, "fault_reader", [&](msg::FaultEvent&& f, const dds::SampleMeta&) {
             std::lock_guard lock(m);
-            VehicleView& v = vehicles[f.vehicle().c_str()];
+            WatchVehicle& v = vehicles[f.vehicle().c_str()];
             const std::string kind = f.kind().c_str();
             v.faults[kind] = f.active();
+            if (std::string(f.detector().c_str()) == "outage") {
+                // The estimate goes on without positions: printed as one from here on.
+                if (f.active() && !v.positions_lost_t_us) {
+                    v.positions_lost_t_us = f.t_us();
+                } else if (!f.active()) {
+                    v.positions_lost_t_us.reset();
+                }
+            }
             if (f.active()) {
                 v.fault_kinds_seen.push_back(kind);
             }
@@ -316,7 +342,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
         dds::topic::kOverride, "override_reader",
         [&](msg::OverrideCommand&& c, const dds::SampleMeta&) {
             std::lock_guard lock(m);
-            VehicleView& v = vehicles[c.vehicle().c_str()];
+            WatchVehicle& v = vehicles[c.vehicle().c_str()];
             v.action = action_name(c.action());
             v.phase = c.phase().c_str();
             v.actions.push_back(v.action);
@@ -328,7 +354,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
     auto acks = p->reader<msg::OverrideAck>(
         dds::topic::kAck, "ack_reader", [&](msg::OverrideAck&& a, const dds::SampleMeta&) {
             std::lock_guard lock(m);
-            VehicleView& v = vehicles[a.vehicle().c_str()];
+            WatchVehicle& v = vehicles[a.vehicle().c_str()];
             const auto& h = a.hops();
             const double d2s = ms_between(h.detected_ns(), h.override_sent_ns());
             const double t2a = ms_between(h.telemetry_received_ns(), h.acked_ns());
@@ -367,36 +393,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
             std::lock_guard lock(m);
             const double t = std::chrono::duration<double>(now - start).count();
             for (const auto& [name, v] : vehicles) {
-                std::string active;
-                for (const auto& [kind, on] : v.faults) {
-                    if (on) {
-                        active += (active.empty() ? "" : ",") + kind;
-                    }
-                }
-                std::string client;
-                if (v.quality >= 0.0f) {
-                    client += fmt("  link %.0f %%", 100.0 * static_cast<double>(v.quality));
-                    if (!std::isnan(v.rssi_dbm)) {
-                        client += fmt(" %.0f dBm", static_cast<double>(v.rssi_dbm));
-                    }
-                }
-                if (v.client) {
-                    client += v.client_held > 0
-                                  ? "  client (" + std::to_string(v.client_held) + " held)"
-                                  : "  client";
-                }
-                char line[240];
-                std::snprintf(line, sizeof line,
-                              "%6.1f s  %-11s %-9s z %5.2f m  faults %-14s action %s (%s)%s", t,
-                              name.c_str(),
-                              v.silent        ? "SILENT"
-                              : !v.link_up    ? "no-link"
-                              : v.landed_t_us ? "landed"
-                              : v.flying      ? "flying"
-                                              : "ground",
-                              static_cast<double>(v.z), active.empty() ? "-" : active.c_str(),
-                              v.action.c_str(), v.phase.c_str(), client.c_str());
-                out << line << '\n';
+                out << watch_status_line(name, v, t) << '\n';
             }
             out.flush();
             next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(

@@ -1,10 +1,15 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <array>
 #include <atomic>
+#include <cstdint>
 #include <iosfwd>
+#include <limits>
+#include <map>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "cfguard/dds/dds.hpp"
 
@@ -29,6 +34,50 @@ struct WatchOptions {
     double interval_s = 1.0;
     std::string json_path;  // the summary as JSON (for scripts), empty: none
 };
+
+/// One line of a vehicle's timeline in `cfguard watch` (vehicle time).
+struct TimelineEntry {
+    std::int64_t t_us;
+    std::string text;
+};
+
+/// What `cfguard watch` knows of one vehicle from the topics.
+struct WatchVehicle {
+    bool flew = false;
+    bool flying = false;
+    std::optional<std::int64_t> landed_t_us;
+    bool silent = false;    // no link status within the profile's deadline
+    bool link_up = true;    // the gateway's radio link to it
+    float quality = -1.0f;  // the radio's, cfclient's definition; -1 over UDP
+    float rssi_dbm = std::numeric_limits<float>::quiet_NaN();
+    bool client = false;  // a client flies it through the gateway's relay
+    bool client_seen = false;
+    std::uint64_t client_held = 0;
+    int silences = 0;
+    std::int64_t t_us = 0;
+    float x = 0.0f;
+    float y = 0.0f;
+    float z = 0.0f;
+    /// Since when (vehicle time) an outage fault says its estimate has no positions behind it.
+    std::optional<std::int64_t> positions_lost_t_us;
+    std::array<float, 2> touchdown{};    // where it landed (x, y), by its estimate then
+    bool touchdown_estimated = false;    // ... which had no positions behind it
+    std::map<std::string, bool> faults;  // kind → active
+    std::vector<std::string> fault_kinds_seen;
+    std::string action = "none";
+    std::string phase = "-";
+    std::int64_t command_t_us = 0;
+    std::vector<TimelineEntry> timeline;
+    std::vector<std::string> actions;
+    std::vector<double> detect_to_sent_ms;
+    std::vector<double> telemetry_to_acked_ms;
+    std::optional<msg::Capability> capability;
+};
+
+/// A vehicle's status line: its state; z, marked as an estimate without positions (`z ~3.62 m
+/// (no positions 15 s)`) while an outage fault is active, or where it landed; its faults, the
+/// action and its phase, the radio's quality and a relay client.
+std::string watch_status_line(const std::string& name, const WatchVehicle& v, double t_s);
 
 /// `cfguard watch`: one status line per vehicle every interval, then a timeline per vehicle:
 /// faults, actions and phases, touchdown, and the latency of each hop of the override.

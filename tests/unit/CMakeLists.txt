@@ -135,6 +135,10 @@ if(CFGUARD_BUILD_SERVICES)
     SOURCES services/freshness_test.cpp
     LIBS cfguard::dds
     LABELS unit)
+  cfguard_add_test(watch_line_test
+    SOURCES services/watch_line_test.cpp
+    LIBS cfguard::cli_dds
+    LABELS unit)
   cfguard_add_test(topics_test
     SOURCES services/topics_test.cpp
     LIBS cfguard::cli_dds
