@@ -37,11 +37,14 @@ int main(int argc, char** argv) {
     namespace app = cfguard::gateway::app;
     namespace dds = cfguard::dds;
     CLI::App cli{
-        "cfguard-gateway: connects to Crazyflies (udp://HOST:PORT, e.g. cfguard-sim "
-        "serve), publishes their telemetry on DDS and executes the arbiter's overrides"};
+        "cfguard-gateway: connects to Crazyflies (udp://HOST:PORT, e.g. cfguard-sim serve or the "
+        "firmware's SITL; radio://DONGLE/CHANNEL/RATE/ADDRESS through a Crazyradio), publishes "
+        "their telemetry on DDS, executes the arbiter's overrides, and relays the lab's own "
+        "clients to them (--relay)"};
     std::vector<std::string> uris;
     cli.add_option("--uri", uris,
-                   "Vehicle link, NAME=URI or URI (then named cf1, cf2, ... in order); repeatable")
+                   "Vehicle link, NAME=URI or URI (then named cf1, cf2, ... in order); radio URIs "
+                   "as cfclient writes them (docs/protocol.md); repeatable")
         ->required();
     dds::ParticipantOptions dds_options;
     dds_options.service = "cfguard-gateway";
