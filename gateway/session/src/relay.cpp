@@ -12,15 +12,16 @@ namespace {
 using crtp::Packet;
 using crtp::Port;
 
-constexpr std::uint8_t kCreate = 0x00;
-constexpr std::uint8_t kAppend = 0x01;
-constexpr std::uint8_t kDelete = 0x02;
-constexpr std::uint8_t kStart = 0x03;
-constexpr std::uint8_t kStop = 0x04;
-constexpr std::uint8_t kReset = 0x05;
-constexpr std::uint8_t kCreateV2 = 0x06;
-constexpr std::uint8_t kAppendV2 = 0x07;
-constexpr std::uint8_t kStartV2 = 0x08;
+constexpr std::uint8_t code(crtp::LogCommand c) { return static_cast<std::uint8_t>(c); }
+constexpr std::uint8_t kCreate = code(crtp::LogCommand::kCreateBlock);
+constexpr std::uint8_t kAppend = code(crtp::LogCommand::kAppendBlock);
+constexpr std::uint8_t kDelete = code(crtp::LogCommand::kDeleteBlock);
+constexpr std::uint8_t kStart = code(crtp::LogCommand::kStartBlock);
+constexpr std::uint8_t kStop = code(crtp::LogCommand::kStopBlock);
+constexpr std::uint8_t kReset = code(crtp::LogCommand::kReset);
+constexpr std::uint8_t kCreateV2 = code(crtp::LogCommand::kCreateBlockV2);
+constexpr std::uint8_t kAppendV2 = code(crtp::LogCommand::kAppendBlockV2);
+constexpr std::uint8_t kStartV2 = code(crtp::LogCommand::kStartBlockV2);
 constexpr std::uint8_t kEnoent = static_cast<std::uint8_t>(crtp::LogErrno::kNoEntry);
 constexpr std::uint8_t kEnomem = static_cast<std::uint8_t>(crtp::LogErrno::kNoMemory);
 constexpr std::uint8_t kEexist = static_cast<std::uint8_t>(crtp::LogErrno::kExists);

@@ -71,6 +71,8 @@ enum class LogErrno : std::uint8_t {
     kExists = 17,    // EEXIST
 };
 enum class LogCommand : std::uint8_t {
+    kCreateBlock = 0,  // v1 (8-bit variable ids), gone in 2026.04+; a client may still send it
+    kAppendBlock = 1,  // v1
     kDeleteBlock = 2,
     kStartBlock = 3,
     kStopBlock = 4,
