@@ -695,6 +695,14 @@ void VehicleBridge::publish_link(bool connected) {
         if (const auto rssi = session_->link_rssi_dbm()) {
             l.rssi_dbm(static_cast<float>(*rssi));
         }
+        const auto counts = session_->link_stats();
+        l.packets_up(counts.sent);
+        l.packets_down(counts.received);
+        if (const auto air = session_->link_air_stats()) {
+            l.radio_exchanges(air->exchanges);
+            l.radio_lost(air->lost);
+            l.radio_retries(air->retries);
+        }
         l.protocol_version(session_->info().protocol_version);
         l.extension(session_->info().extension);
         l.log_samples(session_->stats().log_samples);

@@ -224,6 +224,9 @@ std::string watch_status_line(const std::string& name, const WatchVehicle& v, do
         if (!std::isnan(v.rssi_dbm)) {
             extra += fmt(" %.0f dBm", static_cast<double>(v.rssi_dbm));
         }
+        if (v.up_pps >= 0.0) {
+            extra += fmt(" %.0f", v.up_pps) + fmt("/%.0f pkt/s", v.down_pps);
+        }
     }
     if (v.client) {
         extra += v.client_held > 0 ? "  client (" + std::to_string(v.client_held) + " held)"
@@ -271,9 +274,18 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
     // silent misses the link profile's deadline.
     auto links = p->reader<msg::LinkStatus>(
         dds::topic::kLink, "link_reader",
-        [&](msg::LinkStatus&& l, const dds::SampleMeta&) {
+        [&](msg::LinkStatus&& l, const dds::SampleMeta& meta) {
             std::lock_guard lock(m);
             WatchVehicle& v = vehicles[l.vehicle().c_str()];
+            if (v.link_status_ns > 0 && meta.source_ns > v.link_status_ns &&
+                l.packets_up() >= v.packets_up && l.packets_down() >= v.packets_down) {
+                const double dt = static_cast<double>(meta.source_ns - v.link_status_ns) / 1e9;
+                v.up_pps = static_cast<double>(l.packets_up() - v.packets_up) / dt;
+                v.down_pps = static_cast<double>(l.packets_down() - v.packets_down) / dt;
+            }
+            v.link_status_ns = meta.source_ns;
+            v.packets_up = l.packets_up();
+            v.packets_down = l.packets_down();
             if (v.link_up && !l.connected()) {
                 v.timeline.push_back({v.t_us, "radio link lost"});
             }

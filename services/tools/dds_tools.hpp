@@ -50,7 +50,13 @@ struct WatchVehicle {
     bool link_up = true;    // the gateway's radio link to it
     float quality = -1.0f;  // the radio's, cfclient's definition; -1 over UDP
     float rssi_dbm = std::numeric_limits<float>::quiet_NaN();
-    bool client = false;  // a client flies it through the gateway's relay
+    /// Packets a second to and from the vehicle, between its last two link statuses; -1: not yet.
+    double up_pps = -1.0;
+    double down_pps = -1.0;
+    std::uint64_t packets_up = 0;
+    std::uint64_t packets_down = 0;
+    std::int64_t link_status_ns = 0;  // the last one's source time
+    bool client = false;              // a client flies it through the gateway's relay
     bool client_seen = false;
     std::uint64_t client_held = 0;
     int silences = 0;

@@ -214,6 +214,10 @@ TEST(RadioLink, LinkQualityIsCfclientsTenLessTheRetries) {
     ASSERT_TRUE(eventually([&] { return link->radio_stats().exchanges > 150; }));
     EXPECT_NEAR(link->radio_stats().quality, 0.9, 1e-12);
     EXPECT_NEAR(link->quality().value_or(0.0), 0.9, 1e-12) << "what the gateway publishes";
+    const auto counted = link->air_stats();
+    ASSERT_TRUE(counted);
+    EXPECT_GE(counted->retries, counted->exchanges - 1) << "one retry per exchange";
+    EXPECT_EQ(counted->lost, 0u);
 }
 
 TEST(RadioLink, SafelinkIsTriedAndUsedWhereTheVehicleAnswersIt) {

@@ -54,10 +54,13 @@ TEST(WatchLine, ARadioLinkAndARelayClientAreShown) {
     WatchVehicle v = flying_at(0.5f);
     v.quality = 0.9f;
     v.rssi_dbm = -45.0f;
+    v.up_pps = 160.0;
+    v.down_pps = 702.4;
     v.client = true;
     v.client_held = 12;
     const std::string line = watch_status_line("cf1", v, 1.0);
-    EXPECT_NE(line.find("  link 90 % -45 dBm  client (12 held)"), std::string::npos) << line;
+    EXPECT_NE(line.find("  link 90 % -45 dBm 160/702 pkt/s  client (12 held)"), std::string::npos)
+        << line;
 }
 
 }  // namespace

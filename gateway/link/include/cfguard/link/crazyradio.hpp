@@ -161,6 +161,10 @@ public:
     [[nodiscard]] RadioStats radio_stats() const;
     [[nodiscard]] std::optional<double> quality() const override { return radio_stats().quality; }
     [[nodiscard]] std::optional<double> rssi_dbm() const override { return radio_stats().rssi_dbm; }
+    [[nodiscard]] std::optional<AirStats> air_stats() const override {
+        const auto s = radio_stats();
+        return AirStats{s.exchanges, s.lost, s.retries};
+    }
 
     struct Peer;
     struct Hub;  // opaque: made by RadioHub and open_radio

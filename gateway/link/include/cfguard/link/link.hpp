@@ -65,6 +65,13 @@ public:
     [[nodiscard]] virtual std::optional<double> quality() const { return std::nullopt; }
     /// The vehicle's uplink RSSI [dBm] where its radio reports one; none otherwise.
     [[nodiscard]] virtual std::optional<double> rssi_dbm() const { return std::nullopt; }
+    /// What a radio link counts on the air (none for UDP).
+    struct AirStats {
+        std::uint64_t exchanges = 0;  // packets put on the air, null polls included
+        std::uint64_t lost = 0;       // not acknowledged after the dongle's retries
+        std::uint64_t retries = 0;    // the dongle's retransmissions
+    };
+    [[nodiscard]] virtual std::optional<AirStats> air_stats() const { return std::nullopt; }
 };
 
 /// Two ends of an in-memory link: what one sends the other receives, in order.

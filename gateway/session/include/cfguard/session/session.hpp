@@ -182,6 +182,9 @@ public:
     [[nodiscard]] link::LinkStats link_stats() const { return link_->stats(); }
     [[nodiscard]] std::optional<double> link_quality() const { return link_->quality(); }
     [[nodiscard]] std::optional<double> link_rssi_dbm() const { return link_->rssi_dbm(); }
+    [[nodiscard]] std::optional<link::Link::AirStats> link_air_stats() const {
+        return link_->air_stats();
+    }
 
 private:
     struct Block {
