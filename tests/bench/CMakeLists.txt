@@ -103,7 +103,7 @@ if(CFGUARD_BUILD_GATEWAY)
                                                  cfguard::warnings cfguard::sanitize)
   set_target_properties(fleet_link_bench PROPERTIES
                         RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
-  add_test(NAME bench.fleet_link_smoke COMMAND fleet_link_bench --vehicles 2 --seconds 1)
+  add_test(NAME bench.fleet_link_smoke COMMAND fleet_link_bench --vehicles 2 --seconds 1 --check)
   # The scale benchmark's script with 5 vehicles (one noisy) for 12 s: it runs, and nothing is
   # lost at that size.
   add_test(NAME bench.scale_smoke
@@ -120,3 +120,11 @@ if(TARGET cfguard::evaluate)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/evaluate_bench.sh ${PROJECT_BINARY_DIR}/bin 2 2 20)
   set_tests_properties(bench.evaluate_smoke PROPERTIES LABELS bench TIMEOUT 120)
 endif()
+
+# Google Benchmark exits 0 after a SkipWithError: its report says so, and that fails the smoke.
+foreach(t IN ITEMS bench.crtp_smoke bench.decision_smoke bench.detect_throughput_smoke
+                   bench.detector_smoke bench.real_flights_smoke bench.sim_smoke)
+  if(TEST ${t})
+    set_tests_properties(${t} PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED")
+  endif()
+endforeach()

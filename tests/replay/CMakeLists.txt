@@ -80,11 +80,13 @@ if(CFGUARD_BUILD_GATEWAY)
 endif()
 
 if(CFGUARD_BUILD_GATEWAY)
-  # Table 5.3 scenario: an outage on the circle, the override, a landing with its ground
-  # distance in the summary (the distances themselves are evaluated in docs/simulator.md).
+  # Table 5.3 scenario: an outage on the circle at 1 m/s, the override, a landing: not crashed,
+  # touching down below the 1 m/s crash line, within 4 m of the override (1 m/s for the 4 s a
+  # blind descent from 1 m may take); the distances per strategy are evaluated in
+  # docs/evaluation.md.
   foreach(strategy kalman velocity-pwm)
     add_test(NAME replay.sim_thesis53_1ms_${strategy}_lands
-      COMMAND sh -c "\"$0\" run --scenario \"$1\" --strategy $2 --out \"$3\" | grep -q '\"landed_at_s\":[0-9].*\"ground_distance_m\":[0-9]'"
+      COMMAND sh -c "\"$0\" run --scenario \"$1\" --strategy $2 --out \"$3\" | python3 -c 'import json, sys; d = json.loads(sys.stdin.read()); print(d); sys.exit(0 if d[\"landed_at_s\"] is not None and not d[\"crashed\"] and d[\"touchdown_mps\"] < 1.0 and d[\"ground_distance_m\"] <= 4.0 else 1)'"
               $<TARGET_FILE:cfguard-sim>
               ${PROJECT_SOURCE_DIR}/config/scenarios/thesis-5.3-circle-1ms.json ${strategy}
               ${out}/sim53_${strategy})

@@ -32,12 +32,18 @@ Scenario hover(double duration_s) {
 SuiteResult parse(const std::string& text) { return parse_suite(text, kSuites); }
 
 TEST(Suite, ShippedSuitesAllParse) {
-    for (const char* name :
-         {"thesis-5.1", "thesis-5.3", "thesis-5.4", "outage", "deck", "robustness"}) {
+    std::size_t n = 0;
+    for (const auto& e : std::filesystem::directory_iterator(kSuites)) {
+        if (e.path().extension() != ".json") {
+            continue;
+        }
+        const std::string name = e.path().stem().string();
         const SuiteResult r = load_suite(resolve_suite(name, kSuites));
         ASSERT_TRUE(r.suite) << name << ": " << r.error.pointer << " " << r.error.reason;
         EXPECT_EQ(r.suite->name, name);
+        ++n;
     }
+    EXPECT_GE(n, 6u) << "config/suites/ read";
 }
 
 TEST(Suite, CellNamesOfTheThesisSuitesAreTheOnesChecksRead) {

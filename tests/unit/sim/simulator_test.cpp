@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -181,10 +182,14 @@ TEST(Scenario, PhysicsAndTheAccelerometerBiasAreReadWithRanges) {
 }
 
 TEST(Scenario, EveryShippedScenarioParses) {
-    for (const char* name : {"hover.json", "thesis-5.4-nominal.json", "thesis-5.4-prop2.json",
-                             "thesis-5.4-prop4.json"}) {
-        load(name);
+    std::size_t n = 0;
+    for (const auto& e : std::filesystem::directory_iterator(kScenarios)) {
+        if (e.path().extension() == ".json") {
+            load(e.path().filename().string());
+            ++n;
+        }
     }
+    EXPECT_GE(n, 29u) << "config/scenarios/ read";
 }
 
 }  // namespace
