@@ -100,7 +100,8 @@ echo
 echo "== 4. cfguard evaluate: the thesis' Table 5.3 experiment, 5 closed-loop runs per cell"
 "$cfguard" evaluate --suite thesis-5.3 --suites-dir "$root/config/suites" --runs 5 --jobs "$(nproc)" \
     --no-progress --json "$work/thesis-5.3.json" 2>&1
-echo "   (ground distance from the override to touchdown; the thesis' best per speed: 0.31, 1.37"
+echo "   (ground distance from the override to touchdown, as the thesis measures it, and from where the"
+echo "    positions were lost, 1.1 s earlier; the thesis' best per speed: 0.31, 1.37"
 echo "    and 2.58 m. The Kalman strategy's velocity is corrected from the accelerometer's drag"
 echo "    while positions are lost: docs/arbiter.md. 50 runs per cell and every suite, with the"
 echo "    thesis' figures beside: docs/evaluation.md)"

@@ -27,9 +27,10 @@ std::string cell_line(const evaluate::CellResult& c) {
     };
     std::snprintf(buf, sizeof buf,
                   "%-26s %3d/%-3d triggers  %3d false  ttd %6s s  p90 %6s s  "
-                  "ground %6s m  crashes %d%s",
+                  "ground %6s m (from loss %6s m)  crashes %d%s",
                   c.name.c_str(), c.triggers, c.runs, c.false_alarms, opt(c.ttd_mean_s).c_str(),
-                  opt(c.ttd_p90_s).c_str(), opt(c.ground_distance_m).c_str(), c.crashes,
+                  opt(c.ttd_p90_s).c_str(), opt(c.ground_distance_m).c_str(),
+                  opt(c.ground_distance_from_loss_m).c_str(), c.crashes,
                   c.missed.empty() ? "" : "  target missed");
     return buf;
 }

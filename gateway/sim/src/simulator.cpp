@@ -494,6 +494,9 @@ void Simulator::apply_faults(double t_s) {
                 label = "sweep_noise";
                 break;
             case FaultInjection::Type::kLighthouseOutage:
+                if (!positions_lost_pos_) {
+                    positions_lost_pos_ = quad_.state().pos_m;
+                }
                 label = "lighthouse_outage";
                 break;
             case FaultInjection::Type::kOverride:
@@ -609,6 +612,10 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
                 const Eigen::Vector3d d = quad_.state().pos_m - override_start_pos_;
                 summary_.ground_distance_m = std::hypot(d.x(), d.y());
             }
+            if (positions_lost_pos_) {
+                const Eigen::Vector3d d = quad_.state().pos_m - *positions_lost_pos_;
+                summary_.ground_distance_from_loss_m = std::hypot(d.x(), d.y());
+            }
         }
     }
     const Eigen::Vector3d up = quad_.state().att * Eigen::Vector3d::UnitZ();
@@ -687,7 +694,7 @@ SimSummary Simulator::run(std::ostream& telemetry, std::ostream& truth,
 }
 
 std::string summary_to_json(const SimSummary& s) {
-    char buf[256];
+    char buf[320];
     char landed[32] = "null";
     if (s.landed_at_s) {
         std::snprintf(landed, sizeof landed, "%.3f", *s.landed_at_s);
@@ -696,15 +703,19 @@ std::string summary_to_json(const SimSummary& s) {
     if (s.ground_distance_m) {
         std::snprintf(distance, sizeof distance, "%.3f", *s.ground_distance_m);
     }
+    char from_loss[32] = "null";
+    if (s.ground_distance_from_loss_m) {
+        std::snprintf(from_loss, sizeof from_loss, "%.3f", *s.ground_distance_from_loss_m);
+    }
     char touchdown[32] = "null";
     if (s.touchdown_mps) {
         std::snprintf(touchdown, sizeof touchdown, "%.3f", *s.touchdown_mps);
     }
     std::snprintf(buf, sizeof buf,
                   R"({"vehicle":"%s","flight_s":%.3f,"landed_at_s":%s,"crashed":%s,)"
-                  R"("ground_distance_m":%s,"touchdown_mps":%s})",
+                  R"("ground_distance_m":%s,"ground_distance_from_loss_m":%s,"touchdown_mps":%s})",
                   s.vehicle.c_str(), s.flight_s, landed, s.crashed ? "true" : "false", distance,
-                  touchdown);
+                  from_loss, touchdown);
     return buf;
 }
 

@@ -198,6 +198,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
     r.touchdown_mps = summary.touchdown_mps;
     r.crashed = summary.crashed;
     r.ground_distance_m = summary.ground_distance_m;
+    r.ground_distance_from_loss_m = summary.ground_distance_from_loss_m;
     if (unbalance) {
         for (const auto& rep : unbalance->final_estimates()) {
             r.unbalance_damaged = rep.estimate.damaged;

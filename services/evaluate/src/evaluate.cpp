@@ -92,6 +92,7 @@ CellResult summarise(const Cell& cell, std::vector<RunResult> runs) {
     c.runs = static_cast<int>(runs.size());
     std::vector<double> ttd;
     std::vector<double> distance;
+    std::vector<double> from_loss;
     std::vector<double> v_true;
     std::vector<double> v_est;
     const bool health = cell.detect == "unbalance";
@@ -120,6 +121,9 @@ CellResult summarise(const Cell& cell, std::vector<RunResult> runs) {
         if (r.ground_distance_m) {
             distance.push_back(*r.ground_distance_m);
         }
+        if (r.ground_distance_from_loss_m) {
+            from_loss.push_back(*r.ground_distance_from_loss_m);
+        }
         if (r.levelout_end_s) {
             v_true.push_back(r.v_true_levelout_mps);
             v_est.push_back(r.v_est_levelout_mps);
@@ -128,6 +132,7 @@ CellResult summarise(const Cell& cell, std::vector<RunResult> runs) {
     c.ttd_mean_s = mean(ttd);
     c.ttd_p90_s = percentile(ttd, 90.0);
     c.ground_distance_m = mean(distance);
+    c.ground_distance_from_loss_m = mean(from_loss);
     c.v_true_levelout_mps = mean(v_true);
     c.v_est_levelout_mps = mean(v_est);
     check_targets(cell, c);
@@ -232,6 +237,7 @@ std::string to_json(const Suite& suite, const Evaluation& e) {
         j["ttd_mean_s"] = number_or_null(c.ttd_mean_s);
         j["ttd_p90_s"] = number_or_null(c.ttd_p90_s);
         j["ground_distance_m"] = number_or_null(c.ground_distance_m);
+        j["ground_distance_from_loss_m"] = number_or_null(c.ground_distance_from_loss_m);
         j["crashes"] = c.crashes;
         j["overrides"] = c.overrides;
         j["landed"] = c.landed;
@@ -263,6 +269,7 @@ std::string to_json(const Suite& suite, const Evaluation& e) {
                 k["v_est_override_mps"] = r.v_est_override_mps;
             }
             k["ground_distance_m"] = number_or_null(r.ground_distance_m);
+            k["ground_distance_from_loss_m"] = number_or_null(r.ground_distance_from_loss_m);
             if (suite.unbalance) {
                 k["damaged"] = r.unbalance_damaged;
                 k["unbalance_mg_mm"] = r.unbalance_mg_mm;
@@ -289,8 +296,9 @@ std::string to_markdown(const Suite& suite, const Evaluation& e, const std::stri
           (e.complete ? "" : " (**interrupted: incomplete**)") + ".\n\n";
     md +=
         "| cell | runs | triggers | false alarms | TTD mean [s] | TTD p90 [s] | ground distance "
-        "[m] | v̄_d est. / true [m/s] | crashes | thesis | target |\n";
-    md += "|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "from the override [m] | … from the positions' loss [m] | v̄_d est. / true [m/s] | "
+        "crashes | thesis | target |\n";
+    md += "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (std::size_t i = 0; i < e.cells.size(); ++i) {
         const CellResult& c = e.cells[i];
         const Cell& cell = suite.cells[i];
@@ -317,9 +325,9 @@ std::string to_markdown(const Suite& suite, const Evaluation& e, const std::stri
         }
         md += "| " + c.name + " | " + std::to_string(c.runs) + " | " + std::to_string(c.triggers) +
               " | " + std::to_string(c.false_alarms) + " | " + fixed(c.ttd_mean_s) + " | " +
-              fixed(c.ttd_p90_s) + " | " + fixed(c.ground_distance_m) + " | " + v + " | " +
-              std::to_string(c.crashes) + " | " + (thesis.empty() ? "–" : thesis) + " | " + target +
-              " |\n";
+              fixed(c.ttd_p90_s) + " | " + fixed(c.ground_distance_m) + " | " +
+              fixed(c.ground_distance_from_loss_m) + " | " + v + " | " + std::to_string(c.crashes) +
+              " | " + (thesis.empty() ? "–" : thesis) + " | " + target + " |\n";
     }
     md += "\nTriggers: runs whose `" +
           (suite.cells.empty() ? std::string("detect") : suite.cells.front().detect) +

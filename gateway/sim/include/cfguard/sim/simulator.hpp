@@ -30,6 +30,9 @@ struct SimSummary {
     std::optional<double> touchdown_mps;      // fastest vertical impact with the floor in flight
     bool crashed = false;                     // an impact faster than 1 m/s, or tilted over 90 deg
     std::optional<double> ground_distance_m;  // first override to touchdown, horizontal (truth)
+    /// From where the first total Lighthouse outage began (the positions' loss, before the
+    /// detector's wait) to touchdown, horizontal (truth); none without an outage.
+    std::optional<double> ground_distance_from_loss_m;
 };
 
 /// One scalar EKF update of the last tick, as the innovation stream reports it.
@@ -183,6 +186,7 @@ private:
     core::HoverThrustEstimate hover_;  // the supervisor's, for plans of its own
     std::int64_t override_start_us_ = 0;
     Eigen::Vector3d override_start_pos_ = Eigen::Vector3d::Zero();
+    std::optional<Eigen::Vector3d> positions_lost_pos_;  // where the first total outage began
     std::int64_t t_us_ = 0;
     std::uint64_t tick_ = 0;
     int decks_;

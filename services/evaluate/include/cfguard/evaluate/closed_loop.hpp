@@ -53,13 +53,14 @@ struct RunResult {
     std::optional<double> landed_s;
     std::optional<double> touchdown_mps;  // vertical speed at the first touchdown
     bool crashed = false;
-    std::optional<double> ground_distance_m;      // override to touchdown, horizontal (truth)
-    std::optional<double> levelout_end_s;         // the supervisor left its levelout state
-    double v_true_levelout_mps = 0.0;             // |v| at that moment, truth
-    double v_est_levelout_mps = 0.0;              // ... and the on-board estimate
-    std::array<double, 3> v_true_override_mps{};  // velocity when the override began, truth
-    std::array<double, 3> v_est_override_mps{};   // ... and the on-board estimate
-    int unbalance_damaged = 0;                    // the estimator's verdict at the end
+    std::optional<double> ground_distance_m;            // override to touchdown, horizontal (truth)
+    std::optional<double> ground_distance_from_loss_m;  // positions' loss to touchdown (truth)
+    std::optional<double> levelout_end_s;               // the supervisor left its levelout state
+    double v_true_levelout_mps = 0.0;                   // |v| at that moment, truth
+    double v_est_levelout_mps = 0.0;                    // ... and the on-board estimate
+    std::array<double, 3> v_true_override_mps{};        // velocity when the override began, truth
+    std::array<double, 3> v_est_override_mps{};         // ... and the on-board estimate
+    int unbalance_damaged = 0;                          // the estimator's verdict at the end
     std::array<double, 4> unbalance_mg_mm{};
     std::vector<TracePoint> trace;
     std::vector<NisPoint> sweep_nis;

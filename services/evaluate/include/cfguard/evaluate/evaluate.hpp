@@ -30,7 +30,8 @@ struct CellResult {
     int crashes = 0;
     std::optional<double> ttd_mean_s;
     std::optional<double> ttd_p90_s;
-    std::optional<double> ground_distance_m;
+    std::optional<double> ground_distance_m;            // from the override to touchdown
+    std::optional<double> ground_distance_from_loss_m;  // from the positions' loss (outage)
     std::optional<double> v_true_levelout_mps;
     std::optional<double> v_est_levelout_mps;
     std::vector<std::string> missed;  // the targets this cell missed, as sentences
