@@ -81,6 +81,11 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_SOURCE_DIR}/config 2 30)
   set_tests_properties(integration.silence PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
                        TIMEOUT 400 ENVIRONMENT "CFGUARD_DOMAIN=87")
+  add_test(NAME integration.detector_deaf
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/detector_deaf_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
+  set_tests_properties(integration.detector_deaf PROPERTIES RESOURCE_LOCK realtime_loop
+                       LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=88")
   add_test(NAME integration.help
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/help_test.sh ${PROJECT_BINARY_DIR}/bin)
   set_tests_properties(integration.help PROPERTIES LABELS integration TIMEOUT 120)

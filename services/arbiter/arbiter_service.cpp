@@ -11,6 +11,7 @@
 #include <optional>
 #include <thread>
 
+#include "reception_watch.hpp"
 #include "service.hpp"
 
 namespace cfguard::svc {
@@ -268,6 +269,21 @@ int run_arbiter_service(int argc, char** argv) {
     std::vector<msg::OverrideCommand> out;
     std::vector<msg::FaultEvent> lost_faults;
     std::uint64_t recovered = 0;
+    ReceptionWatch reception;  // a live detector that stopped hearing
+    // Applies what the reception watch found (under the lock).
+    const auto deafness = [&](const std::vector<ReceptionWatch::Change>& changes) {
+        for (const auto& c : changes) {
+            if (c.deaf) {
+                spdlog::warn(
+                    "{}: detector {} no longer hears {} although its telemetry flows (a stalled "
+                    "or collapsed reader); raising detector_lost",
+                    me, c.service, c.vehicle);
+            } else {
+                spdlog::info("{}: detector {} hears {} again", me, c.service, c.vehicle);
+            }
+            core.on_detector(c.service, {c.vehicle}, c.deaf, lost_faults, out);
+        }
+    };
     const std::string me47 = me.substr(0, 47);
     // Written after the lock is released: the arbiter reads its own fault and heartbeat topics,
     // and Fast DDS delivers to a reader of the same participant inside write().
@@ -327,6 +343,7 @@ int run_arbiter_service(int argc, char** argv) {
         Decided d;
         {
             std::lock_guard lock(mutex);
+            reception.telemetry(s.vehicle().c_str(), std::chrono::steady_clock::now());
             if (!warm) {
                 return;
             }
@@ -344,6 +361,17 @@ int run_arbiter_service(int argc, char** argv) {
         Service& svc = services[meta.publication];
         svc.name = h.service().c_str();
         svc.vehicles.assign(h.vehicles().begin(), h.vehicles().end());
+        // The detectors that read the state topic, as the arbiter does, are judged on what they
+        // received of it.
+        const std::string detector = h.detector().c_str();
+        if ((detector == "residual" || detector == "outage") &&
+            h.received().size() == h.vehicles().size()) {
+            std::vector<std::pair<std::string, std::uint32_t>> received;
+            for (std::size_t i = 0; i < h.vehicles().size(); ++i) {
+                received.emplace_back(h.vehicles()[i].c_str(), h.received()[i]);
+            }
+            deafness(reception.heartbeat(svc.name, received, std::chrono::steady_clock::now()));
+        }
         if (svc.lost) {
             svc.lost = false;
             spdlog::info("{}: detector {} is back", me, svc.name);
@@ -367,6 +395,7 @@ int run_arbiter_service(int argc, char** argv) {
             return;
         }
         found->second.lost = true;
+        reception.forget(found->second.name);
         spdlog::warn(
             "{}: detector {} lost (no heartbeat within its lease); raising detector_lost for {} "
             "vehicle(s)",
@@ -415,6 +444,17 @@ int run_arbiter_service(int argc, char** argv) {
                 spdlog::info("{}: {} fault events read from the durable history; deciding", me,
                              recovered);
             }
+        }
+        {
+            Decided d;
+            {
+                std::lock_guard lock(mutex);
+                if (warm) {
+                    deafness(reception.check(now));
+                }
+                d = take();
+            }
+            publish(d.lost, d.commands);
         }
         if (now >= next_beat) {  // outside the lock: our own heartbeat reader gets it
             beat.count(beat.count() + 1);

@@ -59,13 +59,15 @@ std::variant<Started, int> start_service(CLI::App& cli, const ServiceOptions& o,
                    std::move(std::get<core::Config>(config))};
 }
 
-void set_heartbeat_vehicles(msg::Heartbeat& beat, const std::vector<std::string>& vehicles) {
+void set_heartbeat_vehicles(msg::Heartbeat& beat, const std::vector<std::string>& vehicles,
+                            const std::vector<std::uint32_t>& received) {
     beat.vehicles().clear();
-    for (const auto& v : vehicles) {
-        if (beat.vehicles().size() >= 64) {
-            break;
+    beat.received().clear();
+    for (std::size_t i = 0; i < vehicles.size() && i < 64; ++i) {
+        beat.vehicles().push_back(vehicles[i]);
+        if (received.size() == vehicles.size()) {
+            beat.received().push_back(received[i]);
         }
-        beat.vehicles().push_back(v);
     }
 }
 

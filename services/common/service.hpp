@@ -2,6 +2,7 @@
 #pragma once
 
 #include <atomic>
+#include <cstdint>
 #include <string>
 #include <variant>
 #include <vector>
@@ -38,8 +39,11 @@ struct Started {
 std::variant<Started, int> start_service(CLI::App& cli, const ServiceOptions& o, int argc,
                                          char** argv);
 
-/// The heartbeat's list of covered vehicles (at most the 64 the type holds).
-void set_heartbeat_vehicles(msg::Heartbeat& beat, const std::vector<std::string>& vehicles);
+/// The vehicles a service covers (at most the 64 the type holds), and (when given, in the same
+/// order) the samples it took of each since its last heartbeat: what lets the arbiter see a
+/// reader that stopped hearing.
+void set_heartbeat_vehicles(msg::Heartbeat& beat, const std::vector<std::string>& vehicles,
+                            const std::vector<std::uint32_t>& received = {});
 
 void log_fatal(const std::string& what);
 

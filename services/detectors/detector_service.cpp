@@ -7,12 +7,20 @@
 #include "service.hpp"
 
 #include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <mutex>
 #include <set>
 #include <thread>
 
 namespace cfguard::svc {
+
+namespace {
+// A reader-collapse drill: SIGUSR1 makes the service drop what it receives while its
+// heartbeats go on, a second one ends it; the arbiter must see it stop hearing (docs/dds.md).
+std::atomic<bool> g_deaf{false};
+extern "C" void toggle_deaf(int) { g_deaf.store(!g_deaf.load()); }
+}  // namespace
 
 using namespace std::chrono_literals;
 
@@ -272,7 +280,12 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
             ++published;
         }
     };
+    std::signal(SIGUSR1, toggle_deaf);
+    std::map<std::string, std::uint32_t> taken;  // per vehicle since the last heartbeat
     const auto handle = [&](Item&& item, const dds::SampleMeta& meta) {
+        if (g_deaf.load()) {
+            return;
+        }
         const auto arrived = std::chrono::steady_clock::now();
         std::vector<msg::FaultEvent> events;
         std::unique_lock lock(mutex);
@@ -280,6 +293,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
             [&](auto& sample) {
                 using T = std::decay_t<decltype(sample)>;
                 const std::string vehicle = sample.vehicle().c_str();
+                ++taken[vehicle];
                 auto& m = merge.try_emplace(vehicle, hold).first->second;
                 if constexpr (std::is_same_v<T, msg::InnovationBatch>) {
                     for (const auto& u : sample.updates()) {
@@ -337,6 +351,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
         const auto now = std::chrono::steady_clock::now();
         std::vector<msg::FaultEvent> events;
         std::vector<std::string> vehicles;
+        std::vector<std::uint32_t> received;
         const bool beat_due = now >= next_beat;
         {
             std::lock_guard lock(mutex);
@@ -348,6 +363,11 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
             events.swap(out);
             if (beat_due) {
                 vehicles = core.vehicles();
+                for (const auto& v : vehicles) {
+                    const auto n = taken.find(v);
+                    received.push_back(n == taken.end() ? 0 : n->second);
+                }
+                taken.clear();
             }
         }
         publish(events);
@@ -366,7 +386,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
         }
         if (beat_due) {
             beat.count(beat.count() + 1);
-            set_heartbeat_vehicles(beat, vehicles);
+            set_heartbeat_vehicles(beat, vehicles, received);
             heartbeat->write(beat);
             next_beat = now + std::chrono::milliseconds(heartbeat_ms);
         }

@@ -153,6 +153,10 @@ if(CFGUARD_BUILD_SERVICES)
 endif()
 
 if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
+  cfguard_add_test(reception_watch_test
+    SOURCES services/reception_watch_test.cpp
+    LIBS cfguard::arbiter_service
+    LABELS unit)
   cfguard_add_test(service_core_test
     SOURCES services/service_core_test.cpp
     LIBS cfguard::detector_service cfguard::arbiter_service cfguard::gateway_bridge
