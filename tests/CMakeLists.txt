@@ -86,6 +86,10 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.detector_deaf PROPERTIES RESOURCE_LOCK realtime_loop
                        LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=88")
+  add_test(NAME integration.readme
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/readme_test.sh ${PROJECT_SOURCE_DIR}
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/../shared/data/real-flights)
+  set_tests_properties(integration.readme PROPERTIES LABELS integration TIMEOUT 180)
   add_test(NAME integration.help
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/help_test.sh ${PROJECT_BINARY_DIR}/bin)
   set_tests_properties(integration.help PROPERTIES LABELS integration TIMEOUT 120)
