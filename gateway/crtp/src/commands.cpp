@@ -620,6 +620,34 @@ Result<DeckMemory> decode_deck_memory(std::span<const std::uint8_t> raw) {
     return d;
 }
 
+std::array<std::uint8_t, kDeckMemorySize> encode_deck_memory(const DeckMemory& d) {
+    std::array<std::uint8_t, kDeckMemorySize> raw{};
+    raw.fill(0xFF);
+    raw[0] = 0xEB;
+    for (int i = 0; i < 4; ++i) {
+        raw[static_cast<std::size_t>(1 + i)] = static_cast<std::uint8_t>(d.used_pins >> (8 * i));
+    }
+    raw[5] = d.vid;
+    raw[6] = d.pid;
+    raw[7] = static_cast<std::uint8_t>(core::crc32(std::span<const std::uint8_t>(raw).first(7)));
+    std::vector<std::uint8_t> elements;
+    for (const auto& [type, value] :
+         {std::pair<std::uint8_t, const std::string*>{1, &d.name},
+          std::pair<std::uint8_t, const std::string*>{2, &d.revision}}) {
+        if (!value->empty()) {
+            elements.push_back(type);
+            elements.push_back(static_cast<std::uint8_t>(value->size()));
+            elements.insert(elements.end(), value->begin(), value->end());
+        }
+    }
+    raw[8] = 0;  // TLV version
+    raw[9] = static_cast<std::uint8_t>(elements.size());
+    std::copy(elements.begin(), elements.end(), raw.begin() + 10);
+    raw[10 + elements.size()] = static_cast<std::uint8_t>(
+        core::crc32(std::span<const std::uint8_t>(raw).subspan(8, elements.size() + 2)));
+    return raw;
+}
+
 Result<MemInfo> decode_mem_info(const Packet& p) {
     const auto fields =
         open_fields<std::uint8_t, std::uint8_t, std::uint32_t, std::uint32_t, std::uint32_t>(

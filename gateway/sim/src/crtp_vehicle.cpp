@@ -189,6 +189,13 @@ CrtpVehicle::CrtpVehicle(Simulator& sim, CrtpVehicleOptions options)
                        [](const LogVariable& v) { return static_cast<std::uint8_t>(v.type); })),
       param_crc_(toc_crc(params_, [](const Param& p) { return p.type; })) {
     options_.protocol_version = std::clamp(options_.protocol_version, 8, 12);
+    // The decks at boot, in the order the deck params list them (vid 0xBC, pid from the
+    // firmware's deck drivers: lighthouse4 0x10, flow2 0x0F).
+    const std::array<crtp::DeckMemory, 2> kDecks{
+        {{0, 0xBC, 0x10, "bcLighthouse4", "C"}, {0, 0xBC, 0x0F, "bcFlow2", "A"}}};
+    for (int i = 0; i < std::min<int>(sim_.decks(), static_cast<int>(kDecks.size())); ++i) {
+        deck_memories_.push_back(crtp::encode_deck_memory(kDecks[static_cast<std::size_t>(i)]));
+    }
 }
 
 std::int64_t CrtpVehicle::now_ms() const { return sim_.t_us() / 1000; }
@@ -262,12 +269,7 @@ void CrtpVehicle::receive(const Packet& p, std::vector<Packet>& out) {
             }
             return;
         case Port::kMemory:
-            // No memories: the count is 0 and cflib's memory step ends at once (reference §5).
-            if (p.channel() == 0 && p.payload().size() == 1 && p.payload()[0] == 0x01) {
-                out.push_back(reply(Port::kMemory, 0, {0x01, 0x00}));
-            } else {
-                refuse();
-            }
+            on_memory(p, out);
             return;
         case Port::kSupervisor:
             if (options_.protocol_version >= 12) {
@@ -404,6 +406,54 @@ void CrtpVehicle::on_log_toc(const Packet& p, std::vector<Packet>& out) {
         out.push_back(std::get<Packet>(crtp::toc_item_reply(
             Port::kLog, *id, static_cast<std::uint8_t>(v.type), v.group, v.name)));
     }
+}
+
+void CrtpVehicle::on_memory(const Packet& p, std::vector<Packet>& out) {
+    // The one-wire deck memories only (reference §5): count, info, reads.
+    ByteReader r(p.payload());
+    const auto cmd = r.u8();
+    if (p.channel() == 0 && cmd == 0x01 && r.remaining() == 0) {
+        out.push_back(
+            reply(Port::kMemory, 0, {0x01, static_cast<std::uint8_t>(deck_memories_.size())}));
+        return;
+    }
+    if (p.channel() == 0 && cmd == 0x02) {
+        const auto id = r.u8();
+        if (!id || r.remaining() != 0 || *id >= deck_memories_.size()) {
+            refuse();
+            return;
+        }
+        ByteWriter w;
+        w.u8(0x02);
+        w.u8(*id);
+        w.u8(crtp::kMemTypeOneWire);
+        w.u32(static_cast<std::uint32_t>(crtp::kDeckMemorySize));
+        w.u32(0xBC000000u + *id);  // the EEPROM's one-wire serial, low then high word
+        w.u32(0);
+        out.push_back(reply(Port::kMemory, 0, w));
+        return;
+    }
+    if (p.channel() == 1) {
+        const auto id = cmd;
+        const auto address = r.u32();
+        const auto length = r.u8();
+        if (!id || !address || !length || r.remaining() != 0 || *id >= deck_memories_.size()) {
+            refuse();
+            return;
+        }
+        ByteWriter w;
+        w.u8(*id);
+        w.u32(*address);
+        if (*length > crtp::kMemReadMax || *address + *length > crtp::kDeckMemorySize) {
+            w.u8(5);  // EIO, as crtp_mem.c answers a read beyond the memory
+        } else {
+            w.u8(0);
+            w.bytes(std::span<const std::uint8_t>(deck_memories_[*id]).subspan(*address, *length));
+        }
+        out.push_back(reply(Port::kMemory, 1, w));
+        return;
+    }
+    refuse();
 }
 
 bool CrtpVehicle::add_variables(Block& b, ByteReader& r, std::uint8_t& error) {

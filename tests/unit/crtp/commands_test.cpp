@@ -272,6 +272,12 @@ TEST(Memory, ADeckMemoryDecodesAsTheFirmwareReadsIt) {
     EXPECT_EQ(d.revision, "C");
 }
 
+TEST(Memory, AnEncodedDeckMemoryIsTheFirmwaresBytes) {
+    // The simulator's memories: the same 112 bytes as the fixture (CRCs from Python's zlib).
+    const auto raw = encode_deck_memory(DeckMemory{0, 0xBC, 0x10, "bcLighthouse4", "C"});
+    EXPECT_EQ(std::vector<std::uint8_t>(raw.begin(), raw.end()), lighthouse_deck_memory());
+}
+
 TEST(Memory, ADamagedDeckMemoryIsAnErrorNotADeck) {
     auto m = lighthouse_deck_memory();
     m[5] = 0xBD;  // vid changed under its check byte

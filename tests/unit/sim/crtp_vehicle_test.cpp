@@ -97,6 +97,32 @@ TEST_F(CrtpVehicleTest, PlatformReportsProtocolTwelveFirmwareAndDevice) {
         ok(crtp::decode_firmware_version(ask_one(crtp::firmware_version_request()))).empty());
 }
 
+TEST_F(CrtpVehicleTest, TheBootDecksAreOneWireMemoriesAsTheFirmwareListsThem) {
+    // The default scenario boots with two decks: the Lighthouse and the Flow deck.
+    EXPECT_EQ(ok(crtp::decode_mem_count(ask_one(crtp::mem_count_request()))), 2);
+    std::vector<std::string> names;
+    for (std::uint8_t id = 0; id < 2; ++id) {
+        const auto info = ok(crtp::decode_mem_info(ask_one(crtp::mem_info_request(id))));
+        EXPECT_EQ(info.type, crtp::kMemTypeOneWire);
+        EXPECT_EQ(info.size, 112u);
+        std::vector<std::uint8_t> raw;
+        for (std::uint32_t at = 0; at < 112; at += 24) {
+            const auto n = static_cast<std::uint8_t>(std::min<std::uint32_t>(24, 112 - at));
+            const auto r =
+                ok(crtp::decode_mem_read(ask_one(ok(crtp::mem_read_request(id, at, n)))));
+            ASSERT_EQ(r.status, 0);
+            raw.insert(raw.end(), r.data.begin(), r.data.end());
+        }
+        const auto d = ok(crtp::decode_deck_memory(raw));
+        EXPECT_EQ(d.vid, 0xBC);
+        names.push_back(d.name);
+    }
+    EXPECT_EQ(names, (std::vector<std::string>{"bcLighthouse4", "bcFlow2"}));
+    // Beyond the memory: EIO, no data.
+    const auto beyond = ok(crtp::decode_mem_read(ask_one(ok(crtp::mem_read_request(0, 100, 24)))));
+    EXPECT_EQ(beyond.status, 5);
+}
+
 TEST_F(CrtpVehicleTest, LogTocInfoAndItemsDescribeTheTable) {
     const auto info = ok(crtp::decode_toc_info(ask_one(crtp::toc_info_request())));
     ASSERT_EQ(info.count, v_.log_toc().size());
@@ -269,9 +295,9 @@ TEST_F(CrtpVehicleTest, DeckParamsFollowTheSimulatorsDecks) {
     EXPECT_EQ(*v_.param("cfguard.ext"), double{crtp::kExtensionWithSetpoints});  // revision 2
 }
 
-TEST_F(CrtpVehicleTest, MemoryCountIsZero) {
+TEST_F(CrtpVehicleTest, MemoryCountIsTheBootDecks) {
     const Packet r = ask_one(pkt({0x4C, 0x01}));
-    EXPECT_EQ(bytes_of(r), (std::vector<std::uint8_t>{0x40, 0x01, 0x00}));
+    EXPECT_EQ(bytes_of(r), (std::vector<std::uint8_t>{0x40, 0x01, 0x02}));
 }
 
 TEST_F(CrtpVehicleTest, SupervisorStateBitfieldAndQueries) {

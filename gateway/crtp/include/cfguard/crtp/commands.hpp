@@ -185,6 +185,10 @@ struct DeckMemory {
     std::string revision;  // e.g. "C"
 };
 Result<DeckMemory> decode_deck_memory(std::span<const std::uint8_t> raw);
+/// The 112 bytes a deck's EEPROM holds, as decode_deck_memory reads them (for the simulated
+/// vehicle's memories): the header and its CRC byte, the TLV elements name (1) and revision (2)
+/// and their CRC byte, the rest 0xFF as unwritten EEPROM.
+std::array<std::uint8_t, kDeckMemorySize> encode_deck_memory(const DeckMemory& d);
 
 /// ch2 [id, addr u32, data...]; kBadValue when data is empty or above kMemWriteMax.
 Result<Packet> mem_write_request(std::uint8_t id, std::uint32_t address,

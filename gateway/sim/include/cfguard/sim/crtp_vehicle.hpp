@@ -103,6 +103,7 @@ private:
     void on_link(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_platform(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_log_toc(const crtp::Packet& p, std::vector<crtp::Packet>& out);
+    void on_memory(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_log_control(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_param(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_param_misc(const crtp::Packet& p, std::vector<crtp::Packet>& out);
@@ -124,6 +125,9 @@ private:
     std::uint32_t log_crc_ = 0;
     std::uint32_t param_crc_ = 0;
     std::map<std::uint8_t, Block> blocks_;
+    /// The one-wire deck EEPROMs the firmware enumerated at boot (they stay listed when a deck
+    /// comes loose in flight, as on the firmware).
+    std::vector<std::array<std::uint8_t, crtp::kDeckMemorySize>> deck_memories_;
     std::vector<crtp::InnovationSample> pending_innovations_;
     std::array<std::int64_t, 2> basestation_seen_ms_{-1000000, -1000000};
     bool connected_ = false;
