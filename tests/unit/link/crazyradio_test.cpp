@@ -72,6 +72,19 @@ void vehicle_sends(const std::shared_ptr<fake::Air>& air, const RadioLink& link,
     }
 }
 
+/// Holds the air and returns once the link's thread waits in an exchange (a null poll, since
+/// nothing is queued yet): what the test queues next is all still waiting when it lets go.
+void hold_air(const std::shared_ptr<fake::Air>& air) {
+    {
+        const std::lock_guard lock(air->m);
+        air->flowing = false;
+    }
+    ASSERT_TRUE(eventually([&] {
+        const std::lock_guard lock(air->m);
+        return air->held > 0;
+    }));
+}
+
 std::size_t delivered(const std::shared_ptr<fake::Air>& air, std::uint64_t a = kDefaultAddress) {
     const std::lock_guard lock(air->m);
     return air->v(a).delivered().size();
@@ -364,10 +377,7 @@ TEST(RadioLink, TheNewestSetpointReplacesAWaitingOneAndCommandsKeepTheirOrder) {
     auto air = std::make_shared<fake::Air>();
     auto link = start(air, Safelink::kAuto);
     ASSERT_TRUE(link);
-    {
-        const std::lock_guard lock(air->m);
-        air->flowing = false;  // the air is busy: everything below waits
-    }
+    hold_air(air);  // the air is busy: everything below waits
     const auto hover = [](std::uint8_t z) { return packet(7, 0, {10, 0, 0, 0, 0, z}); };
     ASSERT_TRUE(link->send(packet(2, 1, {0x05, 0x00})));  // a param read (bulk)
     for (std::uint8_t z = 1; z <= 5; ++z) {
@@ -399,10 +409,7 @@ TEST(RadioLink, CfguardsOwnOverrideGoesBeforeQueuedTraffic) {
     auto air = std::make_shared<fake::Air>();
     auto link = start(air, Safelink::kAuto);
     ASSERT_TRUE(link);
-    {
-        const std::lock_guard lock(air->m);
-        air->flowing = false;
-    }
+    hold_air(air);
     for (std::uint8_t i = 0; i < 20; ++i) {
         ASSERT_TRUE(link->send(numbered(2, i)));  // a TOC download's worth of requests
     }
@@ -489,10 +496,7 @@ TEST(RadioHub, ALongQueueDoesNotStarveTheOtherVehicle) {
         hub.attach({80, LinkUri::DataRate::k2M, kA}, Safelink::kAuto));
     auto b = std::get<std::unique_ptr<RadioLink>>(
         hub.attach({80, LinkUri::DataRate::k2M, kB}, Safelink::kAuto));
-    {
-        const std::lock_guard lock(air->m);
-        air->flowing = false;  // hold the air still while both queues fill
-    }
+    hold_air(air);  // hold the air still while both queues fill
     for (int i = 0; i < 200; ++i) {
         ASSERT_TRUE(a->send(numbered(2, static_cast<std::uint8_t>(i))));
     }

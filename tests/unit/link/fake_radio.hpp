@@ -132,8 +132,10 @@ struct Air {
     /// USB: bulk OUT fails with this sentence for the next `usb_failures` transfers.
     std::string usb_error = "LIBUSB_ERROR_IO";
     int usb_failures = 0;
-    /// Holds every bulk OUT while false (the test fills queues meanwhile).
+    /// Holds every bulk OUT while false (the test fills queues meanwhile); `held` says how many
+    /// are waiting there.
     bool flowing = true;
+    int held = 0;
     /// How long one bulk OUT takes (a real dongle: a USB frame and the air), outside the lock.
     std::chrono::microseconds exchange_time{0};
     int exchanges = 0;
@@ -198,6 +200,7 @@ public:
             lock.lock();
         }
         if (!a.flowing) {
+            ++a.held;
             lock.unlock();
             for (;;) {  // the test holds the air; poll until it lets go
                 std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -207,6 +210,7 @@ public:
                 }
                 lock.unlock();
             }
+            --a.held;
         }
         if (a.usb_failures > 0) {
             --a.usb_failures;
