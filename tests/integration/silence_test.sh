@@ -67,9 +67,12 @@ for lab_name in demo ten; do
 done
 
 # A gateway that really stops: each vehicle silent within 2.2 s, heard again after it resumes.
-"$bin/cfguard" up --config "$tmp/demo.json" --duration 25 --no-color >"$tmp/stop-up.log" 2>&1 &
+# Stopped for 5 s, longer than the participants' 3 s lease: the others drop it and must discover
+# it again before they hear it, which took more than 6 s on a loaded machine; the watch gives
+# it 27 s.
+"$bin/cfguard" up --config "$tmp/demo.json" --duration 45 --no-color >"$tmp/stop-up.log" 2>&1 &
 pids+=($!)
-"$bin/cfguard" watch --duration 20 --interval 1 --json "$tmp/stop.json" >"$tmp/stop-watch.log" 2>&1 &
+"$bin/cfguard" watch --duration 40 --interval 1 --json "$tmp/stop.json" >"$tmp/stop-watch.log" 2>&1 &
 watch=$!
 pids+=("$watch")
 sleep 8
