@@ -438,13 +438,20 @@ TEST(RadioLink, NullHeaderPayloadsAreReadRssiAndOtherwiseDelivered) {
     EXPECT_DOUBLE_EQ(link->rssi_dbm().value_or(0.0), -45.0);
 }
 
-TEST(RadioHub, SeveralVehiclesOnOneDongleEachGetTheirOwnPackets) {
+constexpr std::uint64_t kA = 0xE7E7E7E701ull;
+constexpr std::uint64_t kB = 0xE7E7E7E702ull;
+
+/// The air with two Crazyflies on it, at addresses kA and kB, and nobody else.
+std::shared_ptr<fake::Air> two_vehicles() {
     auto air = std::make_shared<fake::Air>();
-    constexpr std::uint64_t kA = 0xE7E7E7E701ull;
-    constexpr std::uint64_t kB = 0xE7E7E7E702ull;
     air->vehicles.clear();
     air->v(kA);
     air->v(kB);
+    return air;
+}
+
+TEST(RadioHub, SeveralVehiclesOnOneDongleEachGetTheirOwnPackets) {
+    auto air = two_vehicles();
     RadioHub hub(radio_on(air));
     auto a = std::get<std::unique_ptr<RadioLink>>(
         hub.attach({80, LinkUri::DataRate::k2M, kA}, Safelink::kAuto));
@@ -485,12 +492,7 @@ TEST(RadioHub, SeveralVehiclesOnOneDongleEachGetTheirOwnPackets) {
 TEST(RadioHub, ALongQueueDoesNotStarveTheOtherVehicle) {
     // A has 200 packets queued alongside B's 10: round-robin, B's are all through after about
     // 10 of A's, not after A's 200.
-    auto air = std::make_shared<fake::Air>();
-    constexpr std::uint64_t kA = 0xE7E7E7E701ull;
-    constexpr std::uint64_t kB = 0xE7E7E7E702ull;
-    air->vehicles.clear();
-    air->v(kA);
-    air->v(kB);
+    auto air = two_vehicles();
     RadioHub hub(radio_on(air));
     auto a = std::get<std::unique_ptr<RadioLink>>(
         hub.attach({80, LinkUri::DataRate::k2M, kA}, Safelink::kAuto));
