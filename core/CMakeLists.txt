@@ -38,5 +38,6 @@ target_include_directories(core_usdlog PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
 # estimate` runs it on a real flight's IMU and sweeps.
 cfguard_add_library(core_estimate
   SOURCES src/onboard_ekf.cpp src/lighthouse_model.cpp src/host_estimator.cpp
+          src/mocap_alignment.cpp
   PUBLIC_DEPS Eigen3::Eigen)
 target_include_directories(core_estimate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

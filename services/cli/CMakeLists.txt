@@ -9,7 +9,7 @@ target_include_directories(cli_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # `cfguard estimate`: the on-board EKF on a real flight's sensors, geometry from YAML.
 find_package(yaml-cpp REQUIRED)
-cfguard_add_library(cli_estimate SOURCES estimate_command.cpp geometry_yaml.cpp
+cfguard_add_library(cli_estimate SOURCES estimate_command.cpp geometry_yaml.cpp truth_command.cpp
   PUBLIC_DEPS cfguard::cli_detect cfguard::core_estimate cfguard::core_arbiter
   PRIVATE_DEPS yaml-cpp fmt::fmt)
 target_include_directories(cli_estimate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

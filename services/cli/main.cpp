@@ -11,6 +11,7 @@
 #include "detect_command.hpp"
 #include "estimate_command.hpp"
 #include "import_command.hpp"
+#include "truth_command.hpp"
 #include "unbalance_command.hpp"
 #include "up_command.hpp"
 
@@ -144,6 +145,33 @@ int main(int argc, char** argv) {
                            "Run the drag velocity observer (docs/arbiter.md) beside the EKF: state "
                            "lines get vel_corrected, the x-y velocity it corrects to");
     estimate_cmd->add_flag("!--no-progress", estimate.progress, "No progress on a terminal");
+
+    cfguard::svc::TruthOptions truth;
+    auto* truth_cmd = app.add_subcommand(
+        "truth",
+        "Align a motion-capture track with a real flight: fit the mocap clock's offset and rate "
+        "from the flight's own sweep angles and write the track in vehicle time as truth lines "
+        "(pos, vel, rpy; docs/real-flights.md)");
+    truth_cmd
+        ->add_option("--input", truth.input_path,
+                     "Sensor JSON lines (cfguard import usdlog), '-' for stdin")
+        ->capture_default_str();
+    truth_cmd->add_option("--output", truth.output_path, "Truth JSON lines, '-' for stdout")
+        ->capture_default_str();
+    truth_cmd
+        ->add_option("--geometry", truth.geometry_path,
+                     "Lighthouse system configuration (YAML, as the official client saves it)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    truth_cmd
+        ->add_option("--mocap", truth.mocap_path,
+                     "Motion capture in the Lighthouse frame: CSV with timestamp (s, ms, us or ns, "
+                     "told from the sample interval), x, y, z [m], q0..q3 (quaternion x, y, z, w)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    truth_cmd->add_flag("--residuals", truth.residuals,
+                        "Also write a sweep_residual line per sweep: the measured angle minus the "
+                        "one predicted from the mocap pose [rad]");
 
     cfguard::svc::UpOptions up;
     auto* up_cmd = app.add_subcommand(
@@ -378,6 +406,9 @@ int main(int argc, char** argv) {
     }
     if (estimate_cmd->parsed()) {
         return cfguard::svc::run_estimate(estimate, std::cerr);
+    }
+    if (truth_cmd->parsed()) {
+        return cfguard::svc::run_truth(truth, std::cerr);
     }
     if (usdlog_cmd->parsed()) {
         return cfguard::svc::run_import_usdlog(import_opts, std::cerr);

@@ -31,6 +31,7 @@ target_include_directories(core_usdlog_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/
 
 cfguard_add_test(core_estimate_test
   SOURCES core/lighthouse_model_test.cpp core/host_estimator_test.cpp
+          core/mocap_alignment_test.cpp
   LIBS cfguard::core_estimate
   LABELS unit)
 
@@ -47,7 +48,7 @@ if(CFGUARD_BUILD_SERVICES)
     LABELS unit)
   target_include_directories(cli_detect_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   cfguard_add_test(cli_estimate_test
-    SOURCES cli/estimate_command_test.cpp
+    SOURCES cli/estimate_command_test.cpp cli/truth_command_test.cpp
     LIBS cfguard::cli_estimate nlohmann_json::nlohmann_json
     LABELS unit)
   target_compile_definitions(cli_detect_test PRIVATE
