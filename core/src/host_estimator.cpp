@@ -25,10 +25,14 @@ void HostEstimator::advance(std::int64_t t_us, std::vector<EstimateState>& state
         const auto accepted = accepted_;
         const auto rejected = rejected_;
         const auto restarts = restarts_ + 1;
+        const auto predictions = predictions_;
+        const auto carried = carried_predictions_;
         *this = HostEstimator(config_, stations_);
         accepted_ = accepted;
         rejected_ = rejected;
         restarts_ = restarts;
+        predictions_ = predictions;
+        carried_predictions_ = carried;
     }
     if (!started_) {
         started_ = true;
@@ -50,11 +54,33 @@ void HostEstimator::advance(std::int64_t t_us, std::vector<EstimateState>& state
         gyro_sum_.setZero();
         imu_count_ = 0;
         const double dt_s = static_cast<double>(next_predict_us_ - last_predict_us_) * 1e-6;
-        ekf_.predict(dt_s, acc_mean_, gyro_mean_, true);
+        ekf_.predict(dt_s, acc_mean_, gyro_mean_, thrust_only(dt_s));
         last_predict_us_ = next_predict_us_;
         states.push_back(snapshot(next_predict_us_));
         next_predict_us_ += config_.predict_period_us;
     }
+}
+
+bool HostEstimator::thrust_only(double dt_s) {
+    ++predictions_;
+    switch (config_.motion) {
+        case HostEstimatorConfig::Motion::kFlying:
+            return true;
+        case HostEstimatorConfig::Motion::kCarried:
+            ++carried_predictions_;
+            return false;
+        case HostEstimatorConfig::Motion::kAuto:
+            break;
+    }
+    const double lateral = std::hypot(acc_mean_.x(), acc_mean_.y());
+    lateral_lp_mps2_ += dt_s / (config_.lateral_tau_s + dt_s) * (lateral - lateral_lp_mps2_);
+    if (!carried_ && lateral_lp_mps2_ > config_.carried_above_mps2) {
+        carried_ = true;
+    } else if (carried_ && lateral_lp_mps2_ < config_.flying_below_mps2) {
+        carried_ = false;
+    }
+    carried_predictions_ += carried_ ? 1U : 0U;
+    return !carried_;
 }
 
 EstimateState HostEstimator::snapshot(std::int64_t t_us) {

@@ -144,6 +144,22 @@ std::optional<SweepNoise> parse_noise(const std::string& text, std::uint64_t see
     return SweepNoise{pair->first, to_us(pair->second), seed};
 }
 
+std::optional<core::HostEstimatorConfig::Motion> parse_motion(const std::string& text,
+                                                              std::string& error) {
+    using Motion = core::HostEstimatorConfig::Motion;
+    if (text == "auto") {
+        return Motion::kAuto;
+    }
+    if (text == "flying") {
+        return Motion::kFlying;
+    }
+    if (text == "carried") {
+        return Motion::kCarried;
+    }
+    error = "--motion '" + text + "': expected auto, flying or carried";
+    return std::nullopt;
+}
+
 EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std::ostream& out,
                                std::ostream& err, RunSummary& summary,
                                const std::function<void(std::uint64_t)>& on_progress) {
@@ -223,6 +239,7 @@ EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std
             c.rejected[i] += v.estimator.rejected(static_cast<core::EstimateReject>(i));
         }
         c.restarts += v.estimator.restarts();
+        c.motion.push_back({name, v.estimator.predictions(), v.estimator.carried_predictions()});
         if (v.drag) {
             if (const auto fit = v.drag->calibration()) {
                 c.drag_fits.emplace_back(name, *fit);
@@ -251,6 +268,11 @@ int run_estimate(const EstimateOptions& options, std::ostream& err) {
             return 2;
         }
     }
+    const auto motion = parse_motion(options.motion, error);
+    if (!motion) {
+        err << "cfguard " << kCommand << ": " << error << '\n';
+        return 2;
+    }
     auto geometry = load_geometry(options.geometry_path);
     if (const auto* msg = std::get_if<std::string>(&geometry)) {
         err << "cfguard " << kCommand << ": " << *msg << '\n';
@@ -263,6 +285,7 @@ int run_estimate(const EstimateOptions& options, std::ostream& err) {
     RunSummary summary;
     const auto progress = io.progress(kCommand, options.progress, err);
     EstimateSetup setup;
+    setup.config.motion = *motion;
     setup.stations = std::get<core::HostEstimator::Stations>(geometry);
     setup.drop = std::move(drop);
     setup.noise = noise;
@@ -294,6 +317,13 @@ int run_estimate(const EstimateOptions& options, std::ostream& err) {
         << " restarts (the clock went back over 1 s or ahead over 10 s); not taken: "
         << (reasons.empty() ? "none" : reasons) << "; " << c.states << " states and " << c.updates
         << " updates written\n";
+    const double period_s = static_cast<double>(setup.config.predict_period_us) * 1e-6;
+    for (const auto& m : c.motion) {
+        err << "cfguard " << kCommand << ": " << m.vehicle
+            << fmt::format(": modelled as carried (whole accelerometer) for {:.1f} s of {:.1f} s\n",
+                           static_cast<double>(m.carried) * period_s,
+                           static_cast<double>(m.predictions) * period_s);
+    }
     for (const auto& [name, fit] : c.drag_fits) {
         err << "cfguard " << kCommand << ": " << name
             << fmt::format(

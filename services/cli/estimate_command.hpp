@@ -33,6 +33,7 @@ struct EstimateOptions : CommandOptions {
     std::string noise;              // "K:FROM" [sigma_R, s of vehicle time]
     std::uint64_t seed = 1;
     bool drag_observer = false;
+    std::string motion = "auto";  // auto | flying | carried (HostEstimatorConfig::Motion)
 };
 
 /// What one estimate run does to its input.
@@ -49,6 +50,9 @@ struct EstimateSetup {
 
 /// "START:END" in seconds into a window; nullopt (and `error`) when malformed or END <= START.
 std::optional<TimeWindow> parse_window(const std::string& text, std::string& error);
+/// "auto", "flying" or "carried" into the estimator's motion; nullopt (and `error`) otherwise.
+std::optional<core::HostEstimatorConfig::Motion> parse_motion(const std::string& text,
+                                                              std::string& error);
 /// "K:FROM" into sweep noise; nullopt (and `error`) when malformed, K < 0 or FROM < 0.
 std::optional<SweepNoise> parse_noise(const std::string& text, std::uint64_t seed,
                                       std::string& error);
@@ -66,6 +70,13 @@ struct EstimateCounts {
     std::uint64_t restarts = 0;  // clocks that went back over 1 s or ahead over 10 s
     /// Per vehicle, the drag observer's fit at the end (when --drag-observer and trusted).
     std::vector<std::pair<std::string, core::DragVelocityObserver::Calibration>> drag_fits;
+    /// Per vehicle, predictions made and those made as carried (whole accelerometer).
+    struct Motion {
+        std::string vehicle;
+        std::uint64_t predictions = 0;
+        std::uint64_t carried = 0;
+    };
+    std::vector<Motion> motion;
 };
 
 /// Runs one host estimator per vehicle over imu and sweep lines (other types are counted as

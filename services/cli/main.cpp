@@ -144,6 +144,13 @@ int main(int argc, char** argv) {
     estimate_cmd->add_flag("--drag-observer", estimate.drag_observer,
                            "Run the drag velocity observer (docs/arbiter.md) beside the EKF: state "
                            "lines get vel_corrected, the x-y velocity it corrects to");
+    estimate_cmd
+        ->add_option("--motion", estimate.motion,
+                     "What the EKF is told of the vehicle: flying (only the body-z accelerometer "
+                     "drives velocity, as on board with the motors on), carried (the whole "
+                     "accelerometer), or auto (carried while the low-passed lateral specific "
+                     "force exceeds 1 m/s^2, which rotor drag alone does not reach)")
+        ->capture_default_str();
     estimate_cmd->add_flag("!--no-progress", estimate.progress, "No progress on a terminal");
 
     cfguard::svc::TruthOptions truth;

@@ -65,4 +65,29 @@ rc=0
 echo '' | "$bin/cfguard" estimate --geometry "$geo" --drop 5:3 2>"$tmp/drop.err" >/dev/null || rc=$?
 [[ $rc == 2 ]] || fail "--drop 5:3 exits $rc, not 2"
 grep -q "END must be after START" "$tmp/drop.err" || fail "drop: $(cat "$tmp/drop.err")"
+# The mocap aligned with log30 from its sweeps: the clock's rate error and the residuals said,
+# truth lines inside the flight. Then a mocap file that is not one, and an unknown --motion.
+"$bin/cfguard" import usdlog "$log" --sensors-only --vehicle cf30 2>/dev/null |
+    "$bin/cfguard" truth --geometry "$geo" --mocap "$data/fw-kalman-core/pose_data30.csv" \
+        --output "$tmp/truth.jsonl" 2>"$tmp/truth.err" || fail "truth: $(cat "$tmp/truth.err")"
+grep -q 'timestamps in us); mocap time = .* (rate error +1\.1[0-9]* %); 16175 sweeps' "$tmp/truth.err" ||
+    fail "truth summary: $(cat "$tmp/truth.err")"
+grep -q 'warning' "$tmp/truth.err" && fail "truth warned on the matching track: $(cat "$tmp/truth.err")"
+python3 - "$tmp/truth.jsonl" <<'PY' || fail "truth lines: $(head -3 "$tmp/truth.jsonl")"
+import json, sys
+lines = [json.loads(l) for l in open(sys.argv[1])]
+assert len(lines) > 10000, len(lines)
+assert all(j["type"] == "truth" and j["vehicle"] == "cf30" for j in lines)
+t = [j["t_us"] / 1e6 for j in lines]
+assert t == sorted(t) and 22.0 < t[0] and t[-1] < 96.0, (t[0], t[-1])
+PY
+printf 'time,x,y,z\n1,2,3,4\n' >"$tmp/bad.csv"
+rc=0
+echo '' | "$bin/cfguard" truth --geometry "$geo" --mocap "$tmp/bad.csv" 2>"$tmp/mocap.err" >/dev/null || rc=$?
+[[ $rc == 2 ]] || fail "a mocap without timestamps exits $rc, not 2"
+grep -q "bad.csv: line 1: no column timestamp" "$tmp/mocap.err" || fail "mocap: $(cat "$tmp/mocap.err")"
+rc=0
+echo '' | "$bin/cfguard" estimate --geometry "$geo" --motion hover 2>"$tmp/motion.err" >/dev/null || rc=$?
+[[ $rc == 2 ]] || fail "--motion hover exits $rc, not 2"
+grep -q "expected auto, flying or carried" "$tmp/motion.err" || fail "motion: $(cat "$tmp/motion.err")"
 echo "real_cli: ok"

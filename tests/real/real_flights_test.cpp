@@ -18,6 +18,7 @@
 #include "estimate_command.hpp"
 #include "geometry_yaml.hpp"
 #include "import_command.hpp"
+#include "truth_command.hpp"
 
 namespace cfguard::svc {
 namespace {
@@ -77,10 +78,13 @@ std::string imported(const Flight& f, bool sensors_only, ImportSummary* summary 
 /// `cfguard estimate --geometry ... [--drop ...] [--sweep-noise ...] [--drag-observer]` on the
 /// imported sensors.
 std::string estimated(const Flight& f, const std::vector<TimeWindow>& drop = {},
-                      const std::optional<SweepNoise>& noise = std::nullopt, bool drag = false) {
+                      const std::optional<SweepNoise>& noise = std::nullopt, bool drag = false,
+                      core::HostEstimatorConfig::Motion motion = {},
+                      EstimateCounts* counts = nullptr) {
     const auto g = load_geometry((data_dir() / f.geometry).string());
     EXPECT_TRUE(std::holds_alternative<core::HostEstimator::Stations>(g));
     EstimateSetup setup;
+    setup.config.motion = motion;
     setup.stations = std::get<core::HostEstimator::Stations>(g);
     setup.drop = drop;
     setup.noise = noise;
@@ -91,7 +95,10 @@ std::string estimated(const Flight& f, const std::vector<TimeWindow>& drop = {},
     std::ostringstream out;
     std::ostringstream err;
     RunSummary summary;
-    estimate_stream(setup, in, out, err, summary);
+    const auto c = estimate_stream(setup, in, out, err, summary);
+    if (counts != nullptr) {
+        *counts = c;
+    }
     return out.str();
 }
 
@@ -348,12 +355,12 @@ TEST(RealFlights, TheDragObserverKeepsTheVelocityCloserThanDeadReckoningInADrop)
 }
 
 TEST(RealFlights, RunTestFalseAlarmsOnTheNominalFlightsWithTheDefaults) {
-    // The target is zero on every flight. log30 and the standing flight meet it; log19 and
-    // log01 do not yet (their fast stretches, docs/real-flights.md): held at the counts
-    // measured so that a change either way shows.
+    // The target is zero on every flight. log30, log19 (carried, modelled so) and the standing
+    // flight meet it; log01 does not yet (its fast stretch, docs/real-flights.md): held at the
+    // count measured so that a change either way shows.
     REQUIRE_DATA(kJitter00.log);
     const std::vector<std::pair<Flight, std::size_t>> flights{
-        {kLog30, 0}, {kJitter00, 0}, {kLog19, 7}, {kFlight01, 1}};
+        {kLog30, 0}, {kJitter00, 0}, {kLog19, 0}, {kFlight01, 1}};
     for (const auto& [f, known] : flights) {
         const auto n = of_kind(fault_starts(estimated(f)), "run_test").size();
         EXPECT_LE(n, known) << f.log;
@@ -362,6 +369,120 @@ TEST(RealFlights, RunTestFalseAlarmsOnTheNominalFlightsWithTheDefaults) {
                       << " documented: update docs/real-flights.md and this test\n";
         }
     }
+}
+
+/// A mocap track and its clock fitted to the flight's own sweeps (`cfguard truth`).
+struct Aligned {
+    core::MocapTrack track{{}};
+    core::ClockFit fit;
+};
+Aligned aligned(const Flight& f, const std::string& mocap) {
+    std::ifstream file(data_dir() / mocap);
+    std::stringstream text;
+    text << file.rdbuf();
+    std::string unit;
+    auto poses = parse_mocap_csv(text.str(), mocap, unit);
+    EXPECT_TRUE(std::holds_alternative<std::vector<core::MocapPose>>(poses));
+    Aligned a{core::MocapTrack(std::move(std::get<std::vector<core::MocapPose>>(poses))), {}};
+    std::vector<core::SweepObservation> sweeps;
+    std::istringstream in(imported(f, true));
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto j = json::parse(line);
+        if (j["type"] == "sweep") {
+            sweeps.push_back({j["t_us"], j["basestation"], j["sensor"], j["sweep"], j["angle"]});
+        }
+    }
+    const auto g = load_geometry((data_dir() / f.geometry).string());
+    const auto fit = core::fit_mocap_clock(sweeps, std::get<core::HostEstimator::Stations>(g),
+                                           a.track, core::ClockFitConfig{});
+    EXPECT_TRUE(fit);
+    if (fit) {
+        a.fit = *fit;
+    }
+    return a;
+}
+
+/// |estimated position - mocap position| [m] at every state the track covers, sorted.
+std::vector<double> errors_against(const Aligned& truth, const std::string& telemetry) {
+    std::vector<double> err;
+    std::istringstream in(telemetry);
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto j = json::parse(line);
+        if (j["type"] != "state") {
+            continue;
+        }
+        const double t = j["t_us"].get<double>() * 1e-6;
+        if (const auto p = truth.track.at(truth.fit.map.to_mocap(t))) {
+            const auto pos = j["pos"].get<std::array<double, 3>>();
+            err.push_back((Eigen::Vector3d(pos[0], pos[1], pos[2]) - p->pos_m).norm());
+        }
+    }
+    std::sort(err.begin(), err.end());
+    return err;
+}
+double quantile_of(const std::vector<double>& sorted, double q) {
+    return sorted.empty()
+               ? 0.0
+               : sorted[static_cast<std::size_t>(q * static_cast<double>(sorted.size() - 1))];
+}
+
+TEST(RealFlights, TheMocapClockIsFittedFromTheSweepsAndExplainsThemToAMilliradian) {
+    // Both fw-kalman-core flights were taken by the same mocap clock: the same rate error on
+    // both (+1.15 % and +1.17 % measured), and their angles predicted from the mocap poses to
+    // about the LH2 noise and calibration remainder (0.9 and 1.2 mrad median measured).
+    REQUIRE_DATA(kLog30.log);
+    const Aligned a19 = aligned(kLog19, "fw-kalman-core/pose_data11.csv");
+    const Aligned a30 = aligned(kLog30, "fw-kalman-core/pose_data30.csv");
+    for (const auto* a : {&a19, &a30}) {
+        EXPECT_NEAR(a->fit.map.rate, 1.0116, 0.001);
+        EXPECT_LT(a->fit.median_abs_residual_rad, 0.0015);
+        EXPECT_LT(a->fit.p90_abs_residual_rad, 0.005);
+    }
+    EXPECT_NEAR(a19.fit.map.rate, a30.fit.map.rate, 0.0005);
+    EXPECT_GT(a19.fit.residuals, 17000u);  // of 18808 sweeps
+    EXPECT_GT(a30.fit.residuals, 15000u);  // of 16175
+}
+
+TEST(RealFlights, TheHostEkfFollowsTheMotionCaptureAndLog19IsModelledCarried) {
+    // log19's vehicle was carried: 1-3 m/s^2 of lateral specific force at walking speeds, which
+    // rotor drag cannot give. Told it flies (thrust only), the EKF dead-reckons that force
+    // wrong through every sweep gap; told what the accelerometer says, it follows the mocap.
+    REQUIRE_DATA(kLog19.log);
+    using Motion = core::HostEstimatorConfig::Motion;
+    const Aligned a19 = aligned(kLog19, "fw-kalman-core/pose_data11.csv");
+    EstimateCounts counts;
+    const auto auto19 =
+        errors_against(a19, estimated(kLog19, {}, std::nullopt, false, Motion::kAuto, &counts));
+    const auto flying19 =
+        errors_against(a19, estimated(kLog19, {}, std::nullopt, false, Motion::kFlying));
+    ASSERT_GT(auto19.size(), 4000u);
+    ASSERT_EQ(counts.motion.size(), 1u);
+    EXPECT_GT(counts.motion[0].carried, counts.motion[0].predictions / 2);
+    // Measured: auto 12 mm median, 23 mm p90; flying 26 mm and 173 mm.
+    EXPECT_LT(quantile_of(auto19, 0.5), 0.020);
+    EXPECT_LT(quantile_of(auto19, 0.9), 0.040);
+    EXPECT_GT(quantile_of(flying19, 0.9), 3.0 * quantile_of(auto19, 0.9));
+
+    // The flights that fly are modelled flying throughout.
+    for (const auto& f : {kLog30, kFlight01, kJitter00}) {
+        EstimateCounts c;
+        estimated(f, {}, std::nullopt, false, Motion::kAuto, &c);
+        ASSERT_EQ(c.motion.size(), 1u);
+        EXPECT_EQ(c.motion[0].carried, 0u) << f.log;
+    }
+    // log30 follows its mocap to 18 mm median; its p90 (156 mm measured) lies in its 7 s of real
+    // outages, dead-reckoned on thrust alone. The whole accelerometer holds the rotor drag that
+    // thrust alone leaves out and dead-reckons closer (56 mm measured; docs/real-flights.md).
+    const Aligned a30 = aligned(kLog30, "fw-kalman-core/pose_data30.csv");
+    const auto flying30 = errors_against(a30, estimated(kLog30));
+    const auto carried30 =
+        errors_against(a30, estimated(kLog30, {}, std::nullopt, false, Motion::kCarried));
+    ASSERT_GT(flying30.size(), 4000u);
+    EXPECT_LT(quantile_of(flying30, 0.5), 0.025);
+    EXPECT_LT(quantile_of(flying30, 0.9), 0.200);
+    EXPECT_LT(quantile_of(carried30, 0.9), 0.6 * quantile_of(flying30, 0.9));
 }
 
 }  // namespace

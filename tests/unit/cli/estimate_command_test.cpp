@@ -84,6 +84,16 @@ TEST(Geometry, ErrorsNameTheFileTheKeyAndTheReason) {
     EXPECT_NE(error_of("geos: [unclosed\n").find("geometry error: lab.yaml: "), std::string::npos);
 }
 
+TEST(EstimateOptions, MotionIsOneOfThreeWordsOrRefused) {
+    using Motion = core::HostEstimatorConfig::Motion;
+    std::string e;
+    EXPECT_EQ(parse_motion("auto", e), Motion::kAuto);
+    EXPECT_EQ(parse_motion("flying", e), Motion::kFlying);
+    EXPECT_EQ(parse_motion("carried", e), Motion::kCarried);
+    EXPECT_FALSE(parse_motion("Flying", e));
+    EXPECT_EQ(e, "--motion 'Flying': expected auto, flying or carried");
+}
+
 TEST(EstimateOptions, WindowsAndNoiseAreParsedOrRefusedWithTheOption) {
     std::string e;
     const auto w = parse_window("41.2:43.5", e);

@@ -160,6 +160,60 @@ TEST(HostEstimator, FlyingFollowsTheHeightWithPositionsAndHoldsWithoutThem) {
     EXPECT_FALSE(hover(est, stations, {{0.2, 0.1, 0.0}, 0.0}, t, 1.0).flying);
 }
 
+/// Feeds `seconds` of IMU alone (1 kHz) reading `acc` [body, m/s^2] on a level vehicle with
+/// yaw 0; returns the last state.
+EstimateState push(HostEstimator& est, const Eigen::Vector3d& acc, std::int64_t& t_us,
+                   double seconds) {
+    EstimateOutput out;
+    EstimateState last;
+    const auto end = t_us + static_cast<std::int64_t>(seconds * 1e6);
+    for (; t_us < end; t_us += 1000) {
+        est.imu(t_us, acc, Eigen::Vector3d::Zero(), out);
+        if (!out.states.empty()) {
+            last = out.states.back();
+        }
+        out.clear();
+    }
+    return last;
+}
+
+TEST(HostEstimator, CarriedTakesTheWholeAccelerometerAndFlyingTheThrustAxisOnly) {
+    // 1 s of 2 m/s^2 along body x on a level vehicle without positions: carried, the
+    // velocity integrates it to 2 m/s; flying, thrust cannot push sideways and it stays still.
+    const auto stations = two_stations();
+    for (const auto motion :
+         {HostEstimatorConfig::Motion::kCarried, HostEstimatorConfig::Motion::kFlying}) {
+        HostEstimatorConfig c;
+        c.motion = motion;
+        HostEstimator est(c, stations);
+        std::int64_t t = 1000000;
+        hover(est, stations, {{0.0, 0.0, 0.8}, 0.0}, t, 3.0);
+        const EstimateState s = push(est, {2.0, 0.0, kGravityMps2}, t, 1.0);
+        const bool carried = motion == HostEstimatorConfig::Motion::kCarried;
+        EXPECT_NEAR(s.vel_mps.x(), carried ? 2.0 : 0.0, 0.05) << carried;
+        EXPECT_EQ(est.carried_predictions(), carried ? est.predictions() : 0U);
+    }
+}
+
+TEST(HostEstimator, AutoCallsALowPassedLateralForceOverOneMetrePerSecondSquaredCarried) {
+    const auto stations = two_stations();
+    HostEstimator est({}, stations);  // kAuto, carried above 1.0, flying below 0.5, tau 0.5 s
+    std::int64_t t = 1000000;
+    hover(est, stations, {{0.0, 0.0, 0.8}, 0.0}, t, 3.0);
+    // 0.8 m/s^2, a fast flight's rotor drag: flying however long it lasts.
+    push(est, {0.8, 0.0, kGravityMps2}, t, 3.0);
+    EXPECT_EQ(est.carried_predictions(), 0U);
+    // 2 m/s^2 from 0.8: the low pass 2 - 1.2 exp(-t / 0.5 s) passes 1.0 at
+    // t = 0.5 ln(1.2) = 0.091 s; 100 predictions in the second, 91 of them carried.
+    push(est, {2.0, 0.0, kGravityMps2}, t, 1.0);
+    EXPECT_NEAR(static_cast<double>(est.carried_predictions()), 91.0, 2.0);
+    // Back to 0 from 2 - 1.2 exp(-2) = 1.84: 1.84 exp(-t / 0.5 s) falls below 0.5 (not 1.0)
+    // at t = 0.5 ln(1.84 / 0.5) = 0.65 s.
+    const auto before = est.carried_predictions();
+    push(est, {0.0, 0.0, kGravityMps2}, t, 2.0);
+    EXPECT_NEAR(static_cast<double>(est.carried_predictions() - before), 65.0, 2.0);
+}
+
 TEST(HostEstimator, BadInputIsCountedByReasonAndChangesNothing) {
     const auto stations = two_stations();
     HostEstimator est({}, stations);

@@ -16,6 +16,16 @@
 namespace cfguard::core {
 
 struct HostEstimatorConfig {
+    /// What the EKF is told of the vehicle: flying (only the body-z accelerometer drives the
+    /// velocity, as on board while the motors run) or carried (the whole accelerometer, as on
+    /// board with the motors off). A log holds no motor state; kAuto decides from the
+    /// accelerometer: thrust alone leaves a flying vehicle no lateral specific force beyond its
+    /// rotor drag (under 1 m/s^2 at a Crazyflie's speeds), a hand that carries it does.
+    enum class Motion { kAuto, kFlying, kCarried };
+    Motion motion = Motion::kAuto;
+    double carried_above_mps2 = 1.0;  // [m/s^2] > flying_below: low-passed lateral force, carried
+    double flying_below_mps2 = 0.5;   // [m/s^2] >= 0: below it, flying again
+    double lateral_tau_s = 0.5;       // [s] > 0: the lateral force's low-pass time constant
     std::int64_t predict_period_us = 10000;  // [us] 1000..100000: the firmware predicts at 100 Hz
     double sweep_std_rad = kLh2SweepStdRad;  // [rad] > 0, R of a sweep update (sigma_R)
     bool yaw_error = true;                   // the heading update from the beams (reference §10.3)
@@ -79,10 +89,11 @@ inline constexpr std::array<std::string_view, 5> kEstimateRejectNames{
 /// the outlier filter (reference §10). Once a base station has given all four sensors both
 /// sweeps, the yaw error of its beams enters as the firmware's estimateYaw makes it
 /// (reference §10.3; `yaw_error`): the sweep update's H holds position only, so without it
-/// yaw would follow the gyro alone. Like that emulator the EKF is told the vehicle flies
-/// throughout (only the body-z accelerometer drives velocity). `flying` in the output is the
-/// estimate's own: above the ground height by takeoff_height_m, back below landing_height_m
-/// with positions; without positions it keeps its value, so an outage in flight stays in flight.
+/// yaw would follow the gyro alone. Where that emulator tells the EKF the vehicle flies
+/// throughout, this tells it what the vehicle's supervisor would have (`motion`). `flying` in the
+/// output is the estimate's own: above the ground height by takeoff_height_m, back below
+/// landing_height_m with positions; without positions it keeps its value, so an outage in flight
+/// stays in flight.
 ///
 /// Time is vehicle time in us; input a little out of order (the log's events interleave) is
 /// taken as arriving now. Time that goes back far enough to be a reboot (core::VehicleClock,
@@ -110,6 +121,9 @@ public:
         return rejected_[static_cast<std::size_t>(r)];
     }
     [[nodiscard]] std::uint64_t restarts() const { return restarts_; }
+    /// Predictions made with the whole accelerometer (Motion::kCarried, or kAuto deciding so).
+    [[nodiscard]] std::uint64_t carried_predictions() const { return carried_predictions_; }
+    [[nodiscard]] std::uint64_t predictions() const { return predictions_; }
 
 private:
     /// Runs the predictions due up to t_us (after a restart where time jumped).
@@ -121,6 +135,8 @@ private:
                       EstimateOutput& out);
     std::optional<double> beam_yaw_error(const BaseStation& bs) const;
     void reject(EstimateReject r) { ++rejected_[static_cast<std::size_t>(r)]; }
+    /// Whether this prediction takes the body-z accelerometer only (config_.motion).
+    bool thrust_only(double dt_s);
     EstimateState snapshot(std::int64_t t_us);
 
     HostEstimatorConfig config_;
@@ -148,6 +164,10 @@ private:
     std::uint64_t accepted_ = 0;
     std::array<std::uint64_t, kEstimateRejectNames.size()> rejected_{};
     std::uint64_t restarts_ = 0;
+    double lateral_lp_mps2_ = 0.0;
+    bool carried_ = false;
+    std::uint64_t carried_predictions_ = 0;
+    std::uint64_t predictions_ = 0;
 };
 
 }  // namespace cfguard::core
