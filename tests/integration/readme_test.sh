@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 # The README's example commands run as written (every `build/bin/…` line of its sh blocks),
 # on a simulated flight for flight.jsonl, imu.jsonl and faults_and_states.jsonl, and on the
-# shared real log for log19 and lighthouse.yaml: each must exit 0 and print or write something.
+# shared real log for log19, lighthouse.yaml and log19-mocap.csv: each must exit 0 and print or
+# write something.
 # Usage: readme_test.sh SOURCE_DIR BIN_DIR DATA_DIR  (the real-flight lines are skipped without
 # the data, unless CFGUARD_REQUIRE_REAL_FLIGHTS=1)
 set -euo pipefail
@@ -36,6 +37,7 @@ have_real=0
 if [[ -f $data/fw-kalman-core/log19 ]]; then
     ln -s "$data/fw-kalman-core/log19" "$tmp/log19"
     ln -s "$data/fw-kalman-core/geometry.yaml" "$tmp/lighthouse.yaml"
+    ln -s "$data/fw-kalman-core/pose_data11.csv" "$tmp/log19-mocap.csv"
     have_real=1
 elif [[ ${CFGUARD_REQUIRE_REAL_FLIGHTS:-} == 1 ]]; then
     fail "no real flight data in $data"
