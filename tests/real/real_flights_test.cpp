@@ -485,5 +485,37 @@ TEST(RealFlights, TheHostEkfFollowsTheMotionCaptureAndLog19IsModelledCarried) {
     EXPECT_LT(quantile_of(carried30, 0.9), 0.6 * quantile_of(flying30, 0.9));
 }
 
+TEST(RealFlights, TheDragObserverIsCloserToTheMocapVelocityThanDeadReckoningInADrop) {
+    // The issue's own measure of docs/arbiter.md's claim: against the mocap's velocity (in
+    // vehicle time: the track's rate times the clock's), 2 s into 3 s drops of log30.
+    REQUIRE_DATA(kLog30.log);
+    const Aligned truth = aligned(kLog30, "fw-kalman-core/pose_data30.csv");
+    double sum_uncorrected = 0.0;
+    double sum_corrected = 0.0;
+    int closer = 0;
+    int n = 0;
+    for (const double at : {35.0, 45.0, 50.0, 55.0, 66.0, 75.0}) {
+        const auto start = static_cast<std::int64_t>(at * 1e6);
+        const Velocities d =
+            velocities_of(estimated(kLog30, {{start, start + 3000000}}, std::nullopt, true));
+        const auto it = d.vel.lower_bound(start + 2000000);
+        ASSERT_NE(it, d.vel.end());
+        const auto c = d.corrected.find(it->first);
+        ASSERT_NE(c, d.corrected.end()) << "at " << at << ": no trusted fit";
+        const auto m = truth.track.velocity(truth.fit.map.to_mocap(it->first * 1e-6));
+        ASSERT_TRUE(m) << "at " << at << ": no mocap";
+        const Eigen::Vector2d v = m->head<2>() * truth.fit.map.rate;
+        const double uncorrected = std::hypot(it->second[0] - v.x(), it->second[1] - v.y());
+        const double corrected = std::hypot(c->second[0] - v.x(), c->second[1] - v.y());
+        sum_uncorrected += uncorrected;
+        sum_corrected += corrected;
+        closer += corrected < uncorrected ? 1 : 0;
+        ++n;
+    }
+    // Measured: 0.69 m/s uncorrected, 0.25 m/s corrected on average; closer in 6 of 6.
+    EXPECT_LT(sum_corrected / n, 0.6 * sum_uncorrected / n);
+    EXPECT_GE(closer, 5);
+}
+
 }  // namespace
 }  // namespace cfguard::svc
