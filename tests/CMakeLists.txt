@@ -118,6 +118,12 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
                          LABELS integration TIMEOUT 150 SKIP_RETURN_CODE 77
                          ENVIRONMENT "CFGUARD_DOMAIN=${domain}")
   endforeach()
+  # The Lighthouse memory fixture of the crtp unit tests is what cflib packs (no network).
+  add_test(NAME interop.lighthouse_memory_cflib
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fixtures/lighthouse_memory/check_cflib.sh
+            ${PROJECT_SOURCE_DIR}/../shared/tools/cflib)
+  set_tests_properties(interop.lighthouse_memory_cflib PROPERTIES LABELS unit TIMEOUT 60
+                       SKIP_RETURN_CODE 77)
   # Two hosts in network namespaces the test creates (needs root; skipped without).
   add_test(NAME integration.multihost
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/multihost_test.sh

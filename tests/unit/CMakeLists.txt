@@ -84,6 +84,7 @@ if(CFGUARD_BUILD_GATEWAY)
     SOURCES crtp/crtp_test.cpp crtp/commands_test.cpp
     LIBS cfguard::crtp
     LABELS unit)
+  target_compile_definitions(crtp_test PRIVATE CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 if(CFGUARD_BUILD_GATEWAY)

@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "cfguard/core/crc32.hpp"
 #include "cfguard/crtp/log.hpp"
@@ -618,6 +619,111 @@ Result<DeckMemory> decode_deck_memory(std::span<const std::uint8_t> raw) {
         i += 2 + len;
     }
     return d;
+}
+
+namespace {
+
+/// Little-endian floats and words of the firmware's packed structs.
+std::uint32_t u32_at(std::span<const std::uint8_t> raw, std::size_t at) {
+    return static_cast<std::uint32_t>(raw[at]) | static_cast<std::uint32_t>(raw[at + 1]) << 8 |
+           static_cast<std::uint32_t>(raw[at + 2]) << 16 |
+           static_cast<std::uint32_t>(raw[at + 3]) << 24;
+}
+float f32_at(std::span<const std::uint8_t> raw, std::size_t at) {
+    return std::bit_cast<float>(u32_at(raw, at));
+}
+void put_u32(std::span<std::uint8_t> raw, std::size_t at, std::uint32_t v) {
+    for (std::size_t i = 0; i < 4; ++i) {
+        raw[at + i] = static_cast<std::uint8_t>(v >> (8 * i));
+    }
+}
+void put_f32(std::span<std::uint8_t> raw, std::size_t at, float v) {
+    put_u32(raw, at, std::bit_cast<std::uint32_t>(v));
+}
+std::optional<bool> bool_at(std::span<const std::uint8_t> raw, std::size_t at) {
+    return raw[at] <= 1 ? std::optional<bool>(raw[at] == 1) : std::nullopt;
+}
+
+/// The seven floats of one lighthouseCalibrationSweep_t, in the struct's order.
+std::array<float*, 7> fields(LighthouseSweepCalibration& s) {
+    return {&s.phase, &s.tilt, &s.curve, &s.gibmag, &s.gibphase, &s.ogeemag, &s.ogeephase};
+}
+
+}  // namespace
+
+Result<LighthouseGeometry> decode_lighthouse_geometry(std::span<const std::uint8_t> raw) {
+    if (raw.size() < kLighthouseGeometrySize) {
+        return Error::kTooShort;
+    }
+    const auto valid = bool_at(raw, 48);
+    if (!valid) {
+        return Error::kBadValue;
+    }
+    LighthouseGeometry g;
+    for (std::size_t i = 0; i < 3; ++i) {
+        g.origin[i] = f32_at(raw, 4 * i);
+        for (std::size_t j = 0; j < 3; ++j) {
+            g.rotation[i][j] = f32_at(raw, 12 + 12 * i + 4 * j);
+        }
+    }
+    g.valid = *valid;
+    return g;
+}
+
+std::array<std::uint8_t, kLighthouseGeometrySize> encode_lighthouse_geometry(
+    const LighthouseGeometry& g) {
+    std::array<std::uint8_t, kLighthouseGeometrySize> raw{};
+    for (std::size_t i = 0; i < 3; ++i) {
+        put_f32(raw, 4 * i, g.origin[i]);
+        for (std::size_t j = 0; j < 3; ++j) {
+            put_f32(raw, 12 + 12 * i + 4 * j, g.rotation[i][j]);
+        }
+    }
+    raw[48] = g.valid ? 1 : 0;
+    return raw;
+}
+
+Result<LighthouseCalibration> decode_lighthouse_calibration(std::span<const std::uint8_t> raw) {
+    if (raw.size() < kLighthouseCalibrationSize) {
+        return Error::kTooShort;
+    }
+    const auto valid = bool_at(raw, 60);
+    if (!valid) {
+        return Error::kBadValue;
+    }
+    LighthouseCalibration c;
+    for (std::size_t s = 0; s < 2; ++s) {
+        const auto f = fields(c.sweep[s]);
+        for (std::size_t i = 0; i < f.size(); ++i) {
+            *f[i] = f32_at(raw, 28 * s + 4 * i);
+        }
+    }
+    c.uid = u32_at(raw, 56);
+    c.valid = *valid;
+    return c;
+}
+
+std::array<std::uint8_t, kLighthouseCalibrationSize> encode_lighthouse_calibration(
+    const LighthouseCalibration& c) {
+    std::array<std::uint8_t, kLighthouseCalibrationSize> raw{};
+    for (std::size_t s = 0; s < 2; ++s) {
+        auto copy = c.sweep[s];
+        const auto f = fields(copy);
+        for (std::size_t i = 0; i < f.size(); ++i) {
+            put_f32(raw, 28 * s + 4 * i, *f[i]);
+        }
+    }
+    put_u32(raw, 56, c.uid);
+    raw[60] = c.valid ? 1 : 0;
+    return raw;
+}
+
+std::size_t lighthouse_station_count(std::uint32_t size) {
+    if (size <= kLighthouseCalibrationAddress ||
+        (size - kLighthouseCalibrationAddress) % kLighthouseCalibrationSize != 0) {
+        return 0;
+    }
+    return (size - kLighthouseCalibrationAddress) / kLighthouseCalibrationSize;
 }
 
 std::array<std::uint8_t, kDeckMemorySize> encode_deck_memory(const DeckMemory& d) {

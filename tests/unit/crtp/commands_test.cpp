@@ -6,7 +6,9 @@
 
 #include "crtp_test_support.hpp"
 
+#include <algorithm>
 #include <bit>
+#include <fstream>
 #include <limits>
 #include <random>
 
@@ -294,6 +296,78 @@ TEST(Memory, ADamagedDeckMemoryIsAnErrorNotADeck) {
     m = lighthouse_deck_memory();
     m.resize(100);
     EXPECT_EQ(err(decode_deck_memory(m)), Error::kTooShort);
+}
+
+/// The bytes the official client packs (tests/fixtures/lighthouse_memory): "geometry HEX" or
+/// "calibration HEX".
+std::vector<std::uint8_t> cflib_bytes(const std::string& what) {
+    std::ifstream f(std::string(CFGUARD_SOURCE_DIR) +
+                    "/tests/fixtures/lighthouse_memory/cflib_bytes.txt");
+    std::string key;
+    std::string hex;
+    while (f >> key >> hex) {
+        if (key == what) {
+            std::vector<std::uint8_t> out;
+            for (std::size_t i = 0; i + 1 < hex.size(); i += 2) {
+                out.push_back(static_cast<std::uint8_t>(std::stoi(hex.substr(i, 2), nullptr, 16)));
+            }
+            return out;
+        }
+    }
+    ADD_FAILURE() << "no " << what << " line in the fixture";
+    return {};
+}
+
+TEST(LighthouseMemory, GeometryDecodesAsTheOfficialClientPackedIt) {
+    const auto raw = cflib_bytes("geometry");
+    ASSERT_EQ(raw.size(), kLighthouseGeometrySize);
+    const auto g = ok(decode_lighthouse_geometry(raw));
+    // cflib_bytes.py's values.
+    EXPECT_FLOAT_EQ(g.origin[0], -1.9F);
+    EXPECT_EQ(g.origin[1], 2.25F);
+    EXPECT_FLOAT_EQ(g.origin[2], 2.6F);
+    EXPECT_EQ(g.rotation[0][1], -0.25F);  // rows: [0][1] is the first row's second element
+    EXPECT_EQ(g.rotation[1][2], -2.0F);
+    EXPECT_EQ(g.rotation[2][0], 3.5F);
+    EXPECT_TRUE(g.valid);
+    const auto again = encode_lighthouse_geometry(g);
+    EXPECT_EQ(std::vector<std::uint8_t>(again.begin(), again.end()), raw);
+}
+
+TEST(LighthouseMemory, CalibrationDecodesAsTheOfficialClientPackedIt) {
+    const auto raw = cflib_bytes("calibration");
+    ASSERT_EQ(raw.size(), kLighthouseCalibrationSize);
+    const auto c = ok(decode_lighthouse_calibration(raw));
+    for (int i = 0; i < 2; ++i) {
+        const auto& s = c.sweep[static_cast<std::size_t>(i)];
+        EXPECT_FLOAT_EQ(s.phase, -0.005F - i);
+        EXPECT_FLOAT_EQ(s.tilt, 0.04F + i);
+        EXPECT_EQ(s.curve, 0.25F + i);
+        EXPECT_FLOAT_EQ(s.gibmag, -0.0035F - i);
+        EXPECT_FLOAT_EQ(s.gibphase, 2.1F + i);
+        EXPECT_EQ(s.ogeemag, 0.5F + i);
+        EXPECT_EQ(s.ogeephase, -1.25F - i);
+    }
+    EXPECT_EQ(c.uid, 0xC0FFEE42U);
+    EXPECT_TRUE(c.valid);
+    const auto again = encode_lighthouse_calibration(c);
+    EXPECT_EQ(std::vector<std::uint8_t>(again.begin(), again.end()), raw);
+}
+
+TEST(LighthouseMemory, ShortOrDamagedBytesAreErrorsAndTheSizeTellsTheStations) {
+    auto raw = cflib_bytes("geometry");
+    EXPECT_EQ(err(decode_lighthouse_geometry(std::span(raw).first(48))), Error::kTooShort);
+    raw[48] = 7;  // a bool the firmware never stores
+    EXPECT_EQ(err(decode_lighthouse_geometry(raw)), Error::kBadValue);
+    auto cal = cflib_bytes("calibration");
+    EXPECT_EQ(err(decode_lighthouse_calibration(std::span(cal).first(60))), Error::kTooShort);
+    cal[60] = 2;
+    EXPECT_EQ(err(decode_lighthouse_calibration(cal)), Error::kBadValue);
+    // handleMemGetSize: 0x1000 + stations * 61 (4 in the firmware of 2024.04, 16 today).
+    EXPECT_EQ(lighthouse_station_count(0x1000 + 4 * 61), 4u);
+    EXPECT_EQ(lighthouse_station_count(0x1000 + 16 * 61), 16u);
+    EXPECT_EQ(lighthouse_station_count(0x1000 + 61 + 3), 0u);
+    EXPECT_EQ(lighthouse_station_count(112), 0u);
 }
 
 TEST(Memory, ReadAndWrite) {

@@ -190,6 +190,44 @@ Result<DeckMemory> decode_deck_memory(std::span<const std::uint8_t> raw);
 /// and their CRC byte, the rest 0xFF as unwritten EEPROM.
 std::array<std::uint8_t, kDeckMemorySize> encode_deck_memory(const DeckMemory& d);
 
+/// The Lighthouse memory (MEM_TYPE_LH): the geometry and calibration of each base station the
+/// vehicle knows, as the firmware holds them (`lighthouse_position_est.c` handleMemRead; the
+/// official client's `LighthouseMemory`). Station n's geometry is at n * kLighthousePage, its
+/// calibration at kLighthouseCalibrationAddress + n * kLighthousePage; the memory's size is
+/// kLighthouseCalibrationAddress + stations * kLighthouseCalibrationSize.
+inline constexpr std::uint8_t kMemTypeLighthouse = 0x14;
+inline constexpr std::uint32_t kLighthousePage = 0x100;
+inline constexpr std::uint32_t kLighthouseCalibrationAddress = 0x1000;
+/// baseStationGeometry_t, packed: origin (3 float), the rotation matrix by rows (9 float: the
+/// station's rotor frame to the world), valid (bool).
+inline constexpr std::size_t kLighthouseGeometrySize = 49;
+struct LighthouseGeometry {
+    std::array<float, 3> origin{};
+    std::array<std::array<float, 3>, 3> rotation{};
+    bool valid = false;
+};
+Result<LighthouseGeometry> decode_lighthouse_geometry(std::span<const std::uint8_t> raw);
+std::array<std::uint8_t, kLighthouseGeometrySize> encode_lighthouse_geometry(
+    const LighthouseGeometry& g);
+/// lighthouseCalibration_t, packed: per sweep phase, tilt, curve, gibmag, gibphase, ogeemag,
+/// ogeephase (7 float); then the station's uid (u32) and valid (bool).
+inline constexpr std::size_t kLighthouseCalibrationSize = 61;
+struct LighthouseSweepCalibration {
+    float phase = 0, tilt = 0, curve = 0, gibmag = 0, gibphase = 0, ogeemag = 0, ogeephase = 0;
+};
+struct LighthouseCalibration {
+    std::array<LighthouseSweepCalibration, 2> sweep{};
+    std::uint32_t uid = 0;
+    bool valid = false;
+};
+/// kTooShort below the size, kBadValue for a valid byte other than 0 or 1 (the bool as the
+/// firmware stores it); bytes past the size are ignored, as the firmware never reads them.
+Result<LighthouseCalibration> decode_lighthouse_calibration(std::span<const std::uint8_t> raw);
+std::array<std::uint8_t, kLighthouseCalibrationSize> encode_lighthouse_calibration(
+    const LighthouseCalibration& c);
+/// The base stations a Lighthouse memory of `size` bytes holds (0 for a size that is not one).
+std::size_t lighthouse_station_count(std::uint32_t size);
+
 /// ch2 [id, addr u32, data...]; kBadValue when data is empty or above kMemWriteMax.
 Result<Packet> mem_write_request(std::uint8_t id, std::uint32_t address,
                                  std::span<const std::uint8_t> data);
