@@ -254,7 +254,15 @@ void VehicleBridge::build_profile() {
         }
     }
     lighthouse_deck_ = session_->info().has_lighthouse_deck();
-    for (const auto& e : session_->info().deck_memory_errors) {
+    if (lighthouse_deck_) {
+        const auto& stations = session_->info().lighthouse;
+        spdlog::info(
+            "{}: {} base stations in its Lighthouse memory ({} calibrated)", name_, stations.size(),
+            std::count_if(
+                stations.begin(), stations.end(),
+                [](const session::LighthouseStation& b) { return b.calibration.has_value(); }));
+    }
+    for (const auto& e : session_->info().memory_errors) {
         spdlog::warn("{}: {}", name_, e);
     }
     publish_capability(subscribed);

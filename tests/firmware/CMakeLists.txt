@@ -18,7 +18,8 @@ set_target_properties(stock_override_sitl_test PROPERTIES RUNTIME_OUTPUT_DIRECTO
                       ${PROJECT_BINARY_DIR}/tests)
 add_test(NAME firmware.stock_overrides
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stock_override_sitl_test.sh
-          $<TARGET_FILE:stock_override_sitl_test> ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR})
+          $<TARGET_FILE:stock_override_sitl_test> ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR}
+          ${PROJECT_SOURCE_DIR}/../shared/tools/cflib)
 set_tests_properties(firmware.stock_overrides PROPERTIES LABELS firmware TIMEOUT 240
                      SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 

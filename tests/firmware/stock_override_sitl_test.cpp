@@ -259,7 +259,7 @@ TEST(FirmwareStockOutage, AFlyingVehicleWhoseDeckSeesNoLightIsATotalOutage) {
         GTEST_SKIP() << "CFGUARD_SITL_URI not set";
     }
     const auto& info = v->s->info();
-    EXPECT_TRUE(info.deck_memory_errors.empty()) << info.deck_memory_errors.front();
+    EXPECT_TRUE(info.memory_errors.empty()) << info.memory_errors.front();
     EXPECT_EQ(info.deck_names(), "Lighthouse4, Flow2") << "from the one-wire memories";
     ASSERT_TRUE(info.has_lighthouse_deck());
     const auto lighthouse = v->s->add_block({"lighthouse", {"lighthouse.bsActive"}, 10, {}});
@@ -298,6 +298,41 @@ TEST(FirmwareStockOutage, AFlyingVehicleWhoseDeckSeesNoLightIsATotalOutage) {
     EXPECT_GE(after_s, 1.1);
     EXPECT_LE(after_s, 1.2) << "the 20 Hz evaluation after 1.1 s of silence while flying";
     std::printf("truth-note: no light: the lighthouse outage %.2f s into the flight\n", after_s);
+}
+
+// Not an override: what a stock vehicle's sweep angles are predicted from. The official client
+// wrote base station 1's geometry and calibration into the firmware's Lighthouse memory
+// (lighthouse_write_sitl.py, the values of tests/fixtures/lighthouse_memory/cflib_bytes.py);
+// the session reads them back at connect, and no other station (the firmware's 4 pages, the
+// other three never given a geometry).
+TEST(FirmwareStockLighthouse, TheStationTheOfficialClientWroteIsReadAtConnect) {
+    if (std::getenv("CFGUARD_SITL_LIGHTHOUSE_WRITTEN") == nullptr) {
+        GTEST_SKIP() << "needs lighthouse_write_sitl.py run first";
+    }
+    auto opened = link::open_link(std::getenv("CFGUARD_SITL_URI"));
+    ASSERT_TRUE(std::holds_alternative<std::unique_ptr<link::Link>>(opened));
+    session::Session s(std::move(std::get<std::unique_ptr<link::Link>>(opened)));
+    std::optional<std::string> error = s.connect();
+    for (int attempt = 1; error && attempt < 10; ++attempt) {
+        std::this_thread::sleep_for(500ms);
+        error = s.connect();
+    }
+    ASSERT_FALSE(error) << *error;
+    const auto& info = s.info();
+    EXPECT_TRUE(info.memory_errors.empty()) << info.memory_errors.front();
+    ASSERT_EQ(info.lighthouse.size(), 1u);
+    const auto& bs = info.lighthouse[0];
+    EXPECT_EQ(bs.id, 1);
+    EXPECT_FLOAT_EQ(bs.geometry.origin[0], -1.9F);
+    EXPECT_EQ(bs.geometry.origin[1], 2.25F);
+    EXPECT_EQ(bs.geometry.rotation[1][2], -2.0F);
+    EXPECT_EQ(bs.geometry.rotation[2][0], 3.5F);
+    ASSERT_TRUE(bs.calibration);
+    EXPECT_FLOAT_EQ(bs.calibration->sweep[0].phase, -0.005F);
+    EXPECT_FLOAT_EQ(bs.calibration->sweep[1].tilt, 1.04F);
+    EXPECT_FLOAT_EQ(bs.calibration->sweep[1].gibphase, 3.1F);
+    EXPECT_EQ(bs.calibration->uid, 0xC0FFEE42U);
+    std::printf("truth-note: lighthouse memory: the station cflib wrote read back at connect\n");
 }
 
 }  // namespace

@@ -3,18 +3,39 @@
 # The stock override path on the real Crazyflie firmware: each case of
 # stock_override_sitl_test on a fresh SITL process (its supervisor locks after a landing), and
 # the truth table of docs/protocol.md from their `truth:` lines.
-# Usage: stock_override_sitl_test.sh TEST_BINARY SITL_DIR BUILD_DIR
+# The Lighthouse case first has the official client write a base station into the firmware.
+# Usage: stock_override_sitl_test.sh TEST_BINARY SITL_DIR BUILD_DIR CFLIB_DIR
 set -euo pipefail
 test_bin=$1
+cflib=$4
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 export CFGUARD_DOMAIN=0  # processes.sh wants one; nothing here uses DDS
 source "$(dirname "${BASH_SOURCE[0]}")/../integration/processes.sh"
 source "$(dirname "${BASH_SOURCE[0]}")/sitl.sh"
 sitl_require "$2" "$3"
 cases=(AStraightDescentLandsUnderTheHighLevelCommander AStreamedDescentFliesUntilItsStopSetpoint
        TheStopSetpointCutsTheMotorsAtOnce FreefallIsTheEmergencyStopAndLocksTheSupervisor
-       Outage:AFlyingVehicleWhoseDeckSeesNoLightIsATotalOutage)
+       Outage:AFlyingVehicleWhoseDeckSeesNoLightIsATotalOutage
+       Lighthouse:TheStationTheOfficialClientWroteIsReadAtConnect)
 for c in "${cases[@]}"; do
     sitl_start "$c" 29870 29970
+    unset CFGUARD_SITL_LIGHTHOUSE_WRITTEN
+    if [[ $c == Lighthouse:* ]]; then
+        if [[ ! -f $cflib/cflib/crazyflie/mem/lighthouse_memory.py ]]; then
+            [[ ${CFGUARD_REQUIRE_CFLIB:-} == 1 ]] && fail "no cflib in $cflib"
+            echo "skipped $c: no cflib in $cflib"
+            sitl_stop "$c"
+            continue
+        fi
+        written=
+        for attempt in 1 2 3 4 5; do  # the firmware's CRTP tasks may still be starting
+            written=$(PYTHONPATH=$cflib:$cflib/shim /usr/bin/python3 "$here/lighthouse_write_sitl.py" \
+                udp://127.0.0.1:29870 "$here/../fixtures/lighthouse_memory" 2>"$tmp/$c.cflib") && break
+            sleep 1
+        done
+        [[ $written == written ]] || fail "$c: cflib could not write: $(tail -5 "$tmp/$c.cflib")"
+        export CFGUARD_SITL_LIGHTHOUSE_WRITTEN=1
+    fi
     # A case is FirmwareStockOverride.NAME, or SUITE:NAME for FirmwareStockSUITE.NAME.
     filter="FirmwareStockOverride.$c"
     [[ $c == *:* ]] && filter="FirmwareStock${c%%:*}.${c#*:}"

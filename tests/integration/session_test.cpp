@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
@@ -431,6 +434,32 @@ TEST(Session, StockFirmwareHasNoExtension) {
     for (const auto& block : session::telemetry_profile(s.log_toc()).blocks) {
         const auto& spec = block.spec;
         EXPECT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec))) << spec.name;
+    }
+}
+
+TEST(Session, TheBaseStationsAreReadFromTheLighthouseMemoryAtConnect) {
+    // The default scenario's two stations, 2.6 m up in opposite corners of a 4 m square, aimed
+    // at (0, 0, 0.5): the memory's first two of four pages, the other two never given one.
+    Served served(1);
+    Session s(udp(served.uri()));
+    ASSERT_EQ(s.connect(), std::nullopt);
+    EXPECT_TRUE(s.info().memory_errors.empty()) << s.info().memory_errors.front();
+    ASSERT_EQ(s.info().lighthouse.size(), 2u);
+    const std::array<std::array<float, 3>, 2> origins{{{-2.0F, -2.0F, 2.6F}, {2.0F, 2.0F, 2.6F}}};
+    for (std::size_t b = 0; b < 2; ++b) {
+        const auto& bs = s.info().lighthouse[b];
+        EXPECT_EQ(bs.id, static_cast<int>(b));
+        EXPECT_EQ(bs.geometry.origin, origins[b]);
+        // The rotor's x axis (the rotation's first column) points at the area's centre.
+        const Eigen::Vector3f x(bs.geometry.rotation[0][0], bs.geometry.rotation[1][0],
+                                bs.geometry.rotation[2][0]);
+        const Eigen::Vector3f to_centre =
+            (Eigen::Vector3f(0.0F, 0.0F, 0.5F) -
+             Eigen::Vector3f(origins[b][0], origins[b][1], origins[b][2]))
+                .normalized();
+        EXPECT_NEAR(x.dot(to_centre), 1.0F, 1e-6F);
+        ASSERT_TRUE(bs.calibration);  // ideal stations: calibrated, every term 0
+        EXPECT_EQ(bs.calibration->sweep[1].tilt, 0.0F);
     }
 }
 

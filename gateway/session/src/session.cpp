@@ -413,7 +413,7 @@ std::optional<std::string> Session::connect() {
     }
     if (const auto count = crtp::decode_mem_count(*mem);
         std::holds_alternative<std::uint8_t>(count)) {
-        read_deck_memories(std::get<std::uint8_t>(count));
+        read_memories(std::get<std::uint8_t>(count));
     }
     if (auto e = fetch_toc(false)) {
         return e;
@@ -470,7 +470,7 @@ std::string VehicleInfo::deck_names() const {
     return s;
 }
 
-void Session::read_deck_memories(std::uint8_t count) {
+void Session::read_memories(std::uint8_t count) {
     for (std::uint8_t id = 0; id < count; ++id) {
         const auto info_reply = request(crtp::mem_info_request(id), [id](const Packet& p) {
             const auto b = p.payload();
@@ -480,43 +480,99 @@ void Session::read_deck_memories(std::uint8_t count) {
                                      : crtp::Result<crtp::MemInfo>(crtp::Error::kTooShort);
         const auto* mi = std::get_if<crtp::MemInfo>(&info);
         if (mi == nullptr) {
-            info_.deck_memory_errors.push_back("memory " + std::to_string(id) +
-                                               ": no readable info reply");
+            info_.memory_errors.push_back("memory " + std::to_string(id) +
+                                          ": no readable info reply");
+            continue;
+        }
+        if (mi->type == crtp::kMemTypeLighthouse) {
+            read_lighthouse_memory(id, mi->size);
             continue;
         }
         if (mi->type != crtp::kMemTypeOneWire) {
             continue;
         }
-        std::vector<std::uint8_t> raw;
-        while (raw.size() < crtp::kDeckMemorySize) {
-            const auto address = static_cast<std::uint32_t>(raw.size());
-            const auto length = static_cast<std::uint8_t>(
-                std::min(crtp::kMemReadMax, crtp::kDeckMemorySize - raw.size()));
-            const auto reply =
-                request(std::get<Packet>(crtp::mem_read_request(id, address, length)),
-                        [id, address](const Packet& p) {
-                            const auto b = p.payload();
-                            return on(p, Port::kMemory, 1) && b.size() >= 5 && b[0] == id &&
-                                   (b[1] | b[2] << 8 | b[3] << 16 |
-                                    static_cast<std::uint32_t>(b[4]) << 24) == address;
-                        });
-            const auto read = reply ? crtp::decode_mem_read(*reply)
-                                    : crtp::Result<crtp::MemReply>(crtp::Error::kTooShort);
-            const auto* r = std::get_if<crtp::MemReply>(&read);
-            if (r == nullptr || r->status != 0 || r->data.size() != length) {
-                break;
-            }
-            raw.insert(raw.end(), r->data.begin(), r->data.end());
-        }
-        const auto deck = crtp::decode_deck_memory(raw);
+        const auto raw = read_memory(id, 0, crtp::kDeckMemorySize);
+        const auto deck = raw ? crtp::decode_deck_memory(*raw)
+                              : crtp::Result<crtp::DeckMemory>(crtp::Error::kTooShort);
         if (const auto* d = std::get_if<crtp::DeckMemory>(&deck)) {
             info_.deck_memories.push_back(*d);
         } else {
-            info_.deck_memory_errors.push_back("deck memory " + std::to_string(id) + ": " +
-                                               (raw.size() < crtp::kDeckMemorySize
-                                                    ? std::string("could not be read")
-                                                    : error_name(std::get<crtp::Error>(deck))));
+            info_.memory_errors.push_back(
+                "deck memory " + std::to_string(id) + ": " +
+                (raw ? error_name(std::get<crtp::Error>(deck)) : std::string("could not be read")));
         }
+    }
+}
+
+std::optional<std::vector<std::uint8_t>> Session::read_memory(std::uint8_t id,
+                                                              std::uint32_t address,
+                                                              std::size_t length) {
+    std::vector<std::uint8_t> raw;
+    while (raw.size() < length) {
+        const auto at = static_cast<std::uint32_t>(address + raw.size());
+        const auto n = static_cast<std::uint8_t>(std::min(crtp::kMemReadMax, length - raw.size()));
+        const auto reply =
+            request(std::get<Packet>(crtp::mem_read_request(id, at, n)), [id, at](const Packet& p) {
+                const auto b = p.payload();
+                return on(p, Port::kMemory, 1) && b.size() >= 5 && b[0] == id &&
+                       (b[1] | b[2] << 8 | b[3] << 16 | static_cast<std::uint32_t>(b[4]) << 24) ==
+                           at;
+            });
+        const auto read = reply ? crtp::decode_mem_read(*reply)
+                                : crtp::Result<crtp::MemReply>(crtp::Error::kTooShort);
+        const auto* r = std::get_if<crtp::MemReply>(&read);
+        if (r == nullptr || r->status != 0 || r->data.size() != n) {
+            return std::nullopt;
+        }
+        raw.insert(raw.end(), r->data.begin(), r->data.end());
+    }
+    return raw;
+}
+
+void Session::read_lighthouse_memory(std::uint8_t id, std::uint32_t size) {
+    info_.lighthouse.clear();
+    const std::size_t stations = crtp::lighthouse_station_count(size);
+    if (stations == 0) {
+        info_.memory_errors.push_back("lighthouse memory " + std::to_string(id) + ": size " +
+                                      std::to_string(size) + " is no whole number of stations");
+        return;
+    }
+    const auto fail = [&](std::size_t bs, const std::string& what) {
+        info_.memory_errors.push_back("lighthouse memory " + std::to_string(id) +
+                                      ", base station " + std::to_string(bs) + ": " + what);
+    };
+    // Geometry first, the calibration only where there is a station to calibrate.
+    for (std::size_t bs = 0; bs < stations; ++bs) {
+        const auto page = static_cast<std::uint32_t>(bs) * crtp::kLighthousePage;
+        const auto geo_raw = read_memory(id, page, crtp::kLighthouseGeometrySize);
+        if (!geo_raw) {
+            fail(bs, "the geometry could not be read");
+            continue;
+        }
+        const auto geo = crtp::decode_lighthouse_geometry(*geo_raw);
+        if (const auto* e = std::get_if<crtp::Error>(&geo)) {
+            fail(bs, "geometry " + error_name(*e));
+            continue;
+        }
+        LighthouseStation station{static_cast<int>(bs), std::get<crtp::LighthouseGeometry>(geo),
+                                  std::nullopt};
+        if (!station.geometry.valid) {
+            continue;
+        }
+        const auto cal_raw = read_memory(id, crtp::kLighthouseCalibrationAddress + page,
+                                         crtp::kLighthouseCalibrationSize);
+        const auto cal = cal_raw
+                             ? crtp::decode_lighthouse_calibration(*cal_raw)
+                             : crtp::Result<crtp::LighthouseCalibration>(crtp::Error::kTooShort);
+        if (const auto* c = std::get_if<crtp::LighthouseCalibration>(&cal)) {
+            if (c->valid) {
+                station.calibration = *c;
+            }
+        } else {
+            fail(bs, cal_raw ? "calibration " + error_name(std::get<crtp::Error>(cal))
+                             : std::string("the calibration could not be read"));
+        }
+        info_.lighthouse.push_back(station);
     }
 }
 

@@ -196,6 +196,36 @@ CrtpVehicle::CrtpVehicle(Simulator& sim, CrtpVehicleOptions options)
     for (int i = 0; i < std::min<int>(sim_.decks(), static_cast<int>(kDecks.size())); ++i) {
         deck_memories_.push_back(crtp::encode_deck_memory(kDecks[static_cast<std::size_t>(i)]));
     }
+    // The firmware registers its Lighthouse memory with the Lighthouse deck (lighthouseCoreInit),
+    // CONFIG_DECK_LIGHTHOUSE_MAX_N_BS stations (4 by default), those it was given valid.
+    if (sim_.decks() >= 1) {
+        constexpr std::size_t kStations = 4;
+        lighthouse_geometry_.resize(kStations, crtp::encode_lighthouse_geometry({}));
+        lighthouse_calibration_.resize(kStations, crtp::encode_lighthouse_calibration({}));
+        for (std::size_t b = 0; b < sim_.stations().size(); ++b) {
+            const core::BaseStation& bs = sim_.stations()[b];
+            crtp::LighthouseGeometry g;
+            for (int i = 0; i < 3; ++i) {
+                g.origin[static_cast<std::size_t>(i)] = static_cast<float>(bs.pos_m[i]);
+                for (int j = 0; j < 3; ++j) {
+                    g.rotation[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] =
+                        static_cast<float>(bs.rot(i, j));
+                }
+            }
+            g.valid = true;
+            lighthouse_geometry_[b] = crtp::encode_lighthouse_geometry(g);
+            crtp::LighthouseCalibration c;
+            for (std::size_t s = 0; s < 2; ++s) {
+                c.sweep[s].phase = static_cast<float>(bs.calib[s].phase);
+                c.sweep[s].tilt = static_cast<float>(bs.calib[s].tilt);
+                c.sweep[s].gibmag = static_cast<float>(bs.calib[s].gibmag);
+                c.sweep[s].gibphase = static_cast<float>(bs.calib[s].gibphase);
+            }
+            c.uid = 0x5117B500u + static_cast<std::uint32_t>(b);
+            c.valid = true;
+            lighthouse_calibration_[b] = crtp::encode_lighthouse_calibration(c);
+        }
+    }
 }
 
 std::int64_t CrtpVehicle::now_ms() const { return sim_.t_us() / 1000; }
@@ -409,26 +439,32 @@ void CrtpVehicle::on_log_toc(const Packet& p, std::vector<Packet>& out) {
 }
 
 void CrtpVehicle::on_memory(const Packet& p, std::vector<Packet>& out) {
-    // The one-wire deck memories only (reference §5): count, info, reads.
+    // The one-wire deck memories, then the Lighthouse memory (reference §5): count, info, reads.
+    const std::size_t lighthouse_id = deck_memories_.size();
+    const std::size_t count = lighthouse_id + (lighthouse_geometry_.empty() ? 0 : 1);
     ByteReader r(p.payload());
     const auto cmd = r.u8();
     if (p.channel() == 0 && cmd == 0x01 && r.remaining() == 0) {
-        out.push_back(
-            reply(Port::kMemory, 0, {0x01, static_cast<std::uint8_t>(deck_memories_.size())}));
+        out.push_back(reply(Port::kMemory, 0, {0x01, static_cast<std::uint8_t>(count)}));
         return;
     }
     if (p.channel() == 0 && cmd == 0x02) {
         const auto id = r.u8();
-        if (!id || r.remaining() != 0 || *id >= deck_memories_.size()) {
+        if (!id || r.remaining() != 0 || *id >= count) {
             refuse();
             return;
         }
+        const bool lighthouse = *id == lighthouse_id;
         ByteWriter w;
         w.u8(0x02);
         w.u8(*id);
-        w.u8(crtp::kMemTypeOneWire);
-        w.u32(static_cast<std::uint32_t>(crtp::kDeckMemorySize));
-        w.u32(0xBC000000u + *id);  // the EEPROM's one-wire serial, low then high word
+        w.u8(lighthouse ? crtp::kMemTypeLighthouse : crtp::kMemTypeOneWire);
+        // handleMemGetSize: the calibration pages' start and the calibrations themselves.
+        w.u32(lighthouse ? static_cast<std::uint32_t>(crtp::kLighthouseCalibrationAddress +
+                                                      lighthouse_calibration_.size() *
+                                                          crtp::kLighthouseCalibrationSize)
+                         : static_cast<std::uint32_t>(crtp::kDeckMemorySize));
+        w.u32(lighthouse ? 0 : 0xBC000000u + *id);  // a one-wire EEPROM's serial, low word
         w.u32(0);
         out.push_back(reply(Port::kMemory, 0, w));
         return;
@@ -437,23 +473,54 @@ void CrtpVehicle::on_memory(const Packet& p, std::vector<Packet>& out) {
         const auto id = cmd;
         const auto address = r.u32();
         const auto length = r.u8();
-        if (!id || !address || !length || r.remaining() != 0 || *id >= deck_memories_.size()) {
+        if (!id || !address || !length || r.remaining() != 0 || *id >= count) {
             refuse();
             return;
         }
+        const auto data = *id == lighthouse_id ? lighthouse_read(*address, *length)
+                                               : deck_read(*id, *address, *length);
         ByteWriter w;
         w.u8(*id);
         w.u32(*address);
-        if (*length > crtp::kMemReadMax || *address + *length > crtp::kDeckMemorySize) {
-            w.u8(5);  // EIO, as crtp_mem.c answers a read beyond the memory
+        if (!data) {
+            w.u8(5);  // EIO, as crtp_mem.c answers a read its handler refuses
         } else {
             w.u8(0);
-            w.bytes(std::span<const std::uint8_t>(deck_memories_[*id]).subspan(*address, *length));
+            w.bytes(*data);
         }
         out.push_back(reply(Port::kMemory, 1, w));
         return;
     }
     refuse();
+}
+
+std::optional<std::span<const std::uint8_t>> CrtpVehicle::deck_read(std::uint8_t id,
+                                                                    std::uint32_t address,
+                                                                    std::uint8_t length) const {
+    if (length > crtp::kMemReadMax || address + length > crtp::kDeckMemorySize) {
+        return std::nullopt;
+    }
+    return std::span<const std::uint8_t>(deck_memories_[id]).subspan(address, length);
+}
+
+std::optional<std::span<const std::uint8_t>> CrtpVehicle::lighthouse_read(
+    std::uint32_t address, std::uint8_t length) const {
+    // handleMemRead: a page per station; a read must stay inside its page's struct.
+    const bool calibration = address >= crtp::kLighthouseCalibrationAddress;
+    const std::uint32_t offset =
+        calibration ? address - crtp::kLighthouseCalibrationAddress : address;
+    const std::size_t index = offset / crtp::kLighthousePage;
+    const std::size_t in_page = offset % crtp::kLighthousePage;
+    const std::size_t size =
+        calibration ? crtp::kLighthouseCalibrationSize : crtp::kLighthouseGeometrySize;
+    if (length > crtp::kMemReadMax || index >= lighthouse_geometry_.size() ||
+        in_page + length > size) {
+        return std::nullopt;
+    }
+    const std::span<const std::uint8_t> page =
+        calibration ? std::span<const std::uint8_t>(lighthouse_calibration_[index])
+                    : std::span<const std::uint8_t>(lighthouse_geometry_[index]);
+    return page.subspan(in_page, length);
 }
 
 bool CrtpVehicle::add_variables(Block& b, ByteReader& r, std::uint8_t& error) {

@@ -98,8 +98,11 @@ TEST_F(CrtpVehicleTest, PlatformReportsProtocolTwelveFirmwareAndDevice) {
 }
 
 TEST_F(CrtpVehicleTest, TheBootDecksAreOneWireMemoriesAsTheFirmwareListsThem) {
-    // The default scenario boots with two decks: the Lighthouse and the Flow deck.
-    EXPECT_EQ(ok(crtp::decode_mem_count(ask_one(crtp::mem_count_request()))), 2);
+    // The default scenario boots with two decks: the Lighthouse and the Flow deck; the
+    // Lighthouse deck's driver adds the Lighthouse memory after them.
+    EXPECT_EQ(ok(crtp::decode_mem_count(ask_one(crtp::mem_count_request()))), 3);
+    EXPECT_EQ(ok(crtp::decode_mem_info(ask_one(crtp::mem_info_request(2)))).type,
+              crtp::kMemTypeLighthouse);
     std::vector<std::string> names;
     for (std::uint8_t id = 0; id < 2; ++id) {
         const auto info = ok(crtp::decode_mem_info(ask_one(crtp::mem_info_request(id))));
@@ -295,9 +298,9 @@ TEST_F(CrtpVehicleTest, DeckParamsFollowTheSimulatorsDecks) {
     EXPECT_EQ(*v_.param("cfguard.ext"), double{crtp::kExtensionWithSetpoints});  // revision 2
 }
 
-TEST_F(CrtpVehicleTest, MemoryCountIsTheBootDecks) {
+TEST_F(CrtpVehicleTest, MemoryCountIsTheBootDecksAndTheLighthouseMemory) {
     const Packet r = ask_one(pkt({0x4C, 0x01}));
-    EXPECT_EQ(bytes_of(r), (std::vector<std::uint8_t>{0x40, 0x01, 0x02}));
+    EXPECT_EQ(bytes_of(r), (std::vector<std::uint8_t>{0x40, 0x01, 0x03}));
 }
 
 TEST_F(CrtpVehicleTest, SupervisorStateBitfieldAndQueries) {

@@ -70,6 +70,14 @@ struct LogSample {
     std::vector<double> values;
 };
 
+/// One base station as the vehicle holds it in its Lighthouse memory (crtp::kMemTypeLighthouse):
+/// its geometry, and its calibration where the vehicle has a valid one.
+struct LighthouseStation {
+    int id = 0;
+    crtp::LighthouseGeometry geometry;
+    std::optional<crtp::LighthouseCalibration> calibration;
+};
+
 struct VehicleInfo {
     int protocol_version = -1;
     std::string firmware;
@@ -79,9 +87,13 @@ struct VehicleInfo {
     /// The decks found at boot: the `deck.bc*` params that read non-zero, by name (`bcFlow2`).
     std::vector<std::string> decks;
     /// The one-wire deck memories read over the memory port at connect (what the firmware
-    /// enumerated at boot), and a sentence per memory that could not be read or decoded.
+    /// enumerated at boot).
     std::vector<crtp::DeckMemory> deck_memories;
-    std::vector<std::string> deck_memory_errors;
+    /// The base stations with a valid geometry in the vehicle's Lighthouse memory, read at
+    /// connect (none without a Lighthouse deck: the firmware registers the memory with it).
+    std::vector<LighthouseStation> lighthouse;
+    /// A sentence per memory (or base station) that could not be read or decoded.
+    std::vector<std::string> memory_errors;
     /// A Lighthouse deck, by its param or its memory (vid 0xBC, pid 0x10).
     [[nodiscard]] bool has_lighthouse_deck() const;
     /// "Lighthouse4, Flow2": the deck params' names, or where the firmware has no deck
@@ -200,8 +212,13 @@ private:
     void count_error(crtp::Error e);
     void keep_alive();
     std::optional<std::string> fetch_toc(bool log);
-    /// The one-wire deck memories of the `count` memories the vehicle has.
-    void read_deck_memories(std::uint8_t count);
+    /// The deck and Lighthouse memories of the `count` memories the vehicle has.
+    void read_memories(std::uint8_t count);
+    /// `length` bytes of memory `id` from `address`, in reads of at most crtp::kMemReadMax;
+    /// nullopt when a read fails (no reply, an error status, a short reply).
+    std::optional<std::vector<std::uint8_t>> read_memory(std::uint8_t id, std::uint32_t address,
+                                                         std::size_t length);
+    void read_lighthouse_memory(std::uint8_t id, std::uint32_t size);
     std::optional<crtp::Packet> receive_until(std::chrono::steady_clock::time_point deadline);
 
     std::unique_ptr<link::Link> link_;

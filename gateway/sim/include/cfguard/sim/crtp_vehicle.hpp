@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -104,6 +105,12 @@ private:
     void on_platform(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_log_toc(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_memory(const crtp::Packet& p, std::vector<crtp::Packet>& out);
+    /// A read of a deck memory or of the Lighthouse memory; nullopt where the firmware's
+    /// handler refuses it (EIO).
+    std::optional<std::span<const std::uint8_t>> deck_read(std::uint8_t id, std::uint32_t address,
+                                                           std::uint8_t length) const;
+    std::optional<std::span<const std::uint8_t>> lighthouse_read(std::uint32_t address,
+                                                                 std::uint8_t length) const;
     void on_log_control(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_param(const crtp::Packet& p, std::vector<crtp::Packet>& out);
     void on_param_misc(const crtp::Packet& p, std::vector<crtp::Packet>& out);
@@ -128,6 +135,10 @@ private:
     /// The one-wire deck EEPROMs the firmware enumerated at boot (they stay listed when a deck
     /// comes loose in flight, as on the firmware).
     std::vector<std::array<std::uint8_t, crtp::kDeckMemorySize>> deck_memories_;
+    /// With a Lighthouse deck, the Lighthouse memory (id: after the deck memories) as the
+    /// firmware's default build holds it: 4 stations' geometry and calibration pages.
+    std::vector<std::array<std::uint8_t, crtp::kLighthouseGeometrySize>> lighthouse_geometry_;
+    std::vector<std::array<std::uint8_t, crtp::kLighthouseCalibrationSize>> lighthouse_calibration_;
     std::vector<crtp::InnovationSample> pending_innovations_;
     std::array<std::int64_t, 2> basestation_seen_ms_{-1000000, -1000000};
     bool connected_ = false;

@@ -113,6 +113,8 @@ public:
     /// `thrust` of the state lines.
     [[nodiscard]] double thrust_command() const { return controller_.thrust(); }
     [[nodiscard]] int decks() const { return decks_; }
+    /// The base stations the vehicle's Lighthouse deck sees (geometry and calibration).
+    [[nodiscard]] const std::array<core::BaseStation, 2>& stations() const { return stations_; }
     [[nodiscard]] const Scenario& scenario() const { return scenario_; }
     /// The scalar EKF updates made during the last step() (empty on most ticks).
     [[nodiscard]] const std::vector<UpdateRecord>& updates() const { return updates_; }
