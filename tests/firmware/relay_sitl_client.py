@@ -4,6 +4,7 @@
 # supervisor, takes off with the high-level commander and stops with the emergency stop.
 # Prints one JSON line of what it measured; the test script checks it.
 # Usage: relay_sitl_client.py URI CACHE_DIR
+import faulthandler
 import json
 import sys
 import threading
@@ -15,6 +16,8 @@ from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
 uri, cache = sys.argv[1], sys.argv[2]
+# A hang shows where it hangs (the test prints this script's stderr), before the test's timeout.
+faulthandler.dump_traceback_later(100, exit=True)
 cflib.crtp.init_drivers()
 out = {}
 lock = threading.Lock()
