@@ -35,9 +35,10 @@ target_include_directories(core_usdlog PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
 
 # The Crazyflie's on-board estimator (thesis 2.7, reference §9-10): the error-state EKF, the
 # Lighthouse V2 sweep model and outlier filter. The simulator flies it on board; `cfguard
-# estimate` runs it on a real flight's IMU and sweeps.
+# estimate` runs it on a real flight's IMU and sweeps; the gateway predicts a stock vehicle's
+# logged angles with its model (host_residual).
 cfguard_add_library(core_estimate
   SOURCES src/onboard_ekf.cpp src/lighthouse_model.cpp src/host_estimator.cpp
-          src/mocap_alignment.cpp
+          src/mocap_alignment.cpp src/host_residual.cpp
   PUBLIC_DEPS Eigen3::Eigen)
 target_include_directories(core_estimate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -198,8 +198,10 @@ bool DetectorEngine::process(const UpdateSample& s, std::vector<DetectionEvent>&
         return false;
     }
     const std::size_t cid = channel_id(s.channel);
-    v.outage.on_update(s.t_us, cid, s.channel, outage_scratch_);
-    emit_outage(v, out);
+    if (!s.predicted) {
+        v.outage.on_update(s.t_us, cid, s.channel, outage_scratch_);
+        emit_outage(v, out);
+    }
 
     if (cid >= v.residual_slot.size()) {
         v.residual_slot.resize(cid + 1, kUnknownSlot);

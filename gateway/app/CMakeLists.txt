@@ -1,8 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
-# cfguard-gateway: the vehicle sessions (gateway/session) on DDS (services/dds).
+# cfguard-gateway: the vehicle sessions (gateway/session) on DDS (services/dds); a stock
+# vehicle's host residual (core_estimate's sweep model).
 cfguard_add_library(gateway_bridge
   SOURCES vehicle_bridge.cpp ticker.cpp relay_endpoint.cpp
-  PUBLIC_DEPS cfguard::session cfguard::dds cfguard::core_arbiter
+  PUBLIC_DEPS cfguard::session cfguard::dds cfguard::core_arbiter cfguard::core_estimate
   PRIVATE_DEPS spdlog::spdlog)
 target_include_directories(gateway_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 

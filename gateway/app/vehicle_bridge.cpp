@@ -3,6 +3,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <limits>
 #include <numbers>
@@ -32,6 +33,24 @@ constexpr std::uint16_t kIsTumbled = 32u;
 constexpr std::array kObserverFields{session::Field::kVx,    session::Field::kVy,
                                      session::Field::kVz,    session::Field::kRoll,
                                      session::Field::kPitch, session::Field::kYaw};
+
+// A base station as the vehicle's Lighthouse memory holds it, in the sweep model's terms
+// (the memory's rotation rows are the rotor-to-world matrix's, as in the geometry files).
+core::BaseStation base_station(const session::LighthouseStation& s) {
+    core::BaseStation bs;
+    for (int i = 0; i < 3; ++i) {
+        const auto r = static_cast<std::size_t>(i);
+        bs.pos_m[i] = s.geometry.origin[r];
+        for (int j = 0; j < 3; ++j) {
+            bs.rot(i, j) = s.geometry.rotation[r][static_cast<std::size_t>(j)];
+        }
+    }
+    for (std::size_t k = 0; k < 2 && s.calibration; ++k) {
+        const auto& c = s.calibration->sweep[k];
+        bs.calib[k] = {c.phase, c.tilt, c.gibmag, c.gibphase};
+    }
+    return bs;
+}
 
 core::Action action_of(msg::Action a) {
     switch (a) {
@@ -223,8 +242,38 @@ void VehicleBridge::serve_relay() {
 }
 
 void VehicleBridge::build_profile() {
-    profile_ = session::telemetry_profile(session_->log_toc());
+    profile_ = session::telemetry_profile(session_->log_toc(), session_->info().extension > 0);
     latest_.fill(0.0);  // nothing of the last connection; 0 until a field's first sample
+    // The stock residual predicts the angles of stations 0 and 1 with their geometry and
+    // calibration (the firmware, too, uses a station's sweeps only with its calibration):
+    // without either station its block is not asked for.
+    host_residual_.reset();
+    if (profile_.has(session::Field::kAngle0Sweep0)) {
+        std::array<std::optional<core::BaseStation>, 2> first_two;
+        for (const auto& b : session_->info().lighthouse) {
+            if (b.id < 2 && b.calibration) {
+                first_two[static_cast<std::size_t>(b.id)] = base_station(b);
+            }
+        }
+        if (first_two[0] || first_two[1]) {
+            core::HostResidualStreamConfig c;
+            c.log_period_s = session::kBlocks[4].period_ms / 1000.0;
+            host_residual_.emplace(first_two, c);
+        } else {
+            const std::string why =
+                session_->info().has_lighthouse_deck()
+                    ? "neither base station 0 nor 1 has a geometry and calibration in the "
+                      "Lighthouse memory"
+                    : "no Lighthouse deck";
+            const std::size_t before = profile_.missing.size();
+            session::drop_stock_residual(profile_, why);
+            for (std::size_t i = before; i < profile_.missing.size(); ++i) {
+                reported_missing_.insert(profile_.missing[i].variable);  // said once, here
+            }
+            spdlog::warn("{}: {}: no residual (stock firmware logs the angles of those two only)",
+                         name_, why);
+        }
+    }
     block_fields_.clear();
     state_blocks_.clear();
     state_blocks_seen_.clear();
@@ -326,11 +375,16 @@ void VehicleBridge::on_log(const session::LogSample& s) {
     }
     bool imu = false;
     bool decks = false;
+    bool angles = false;
     for (std::size_t i = 0; i < s.values.size(); ++i) {
         const Field f = found->second[i];
         latest_[static_cast<std::size_t>(f)] = s.values[i];
         imu = imu || f == Field::kGyroX || f == Field::kAccX;
         decks = decks || f == Field::kDecks;
+        angles = angles || f == Field::kAngle0Sweep0;
+    }
+    if (angles && host_residual_) {
+        predict_angles(t_us, now);
     }
     if (profile_.has(Field::kSupervisor)) {
         supervisor_bits_ = static_cast<std::uint16_t>(latest(Field::kSupervisor));
@@ -422,15 +476,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
 void VehicleBridge::on_innovations(const crtp::InnovationBatch& b) {
     const std::uint64_t now = dds::now_ns();
     last_packet_ns_ = now;
-    msg::InnovationBatch& m = innovation_batch_;
-    if (m.updates().empty()) {
-        m.received_ns(now);
-    }
     for (const auto& u : b.samples) {
-        if (m.updates().size() == kInnovationsPerBatch) {
-            flush_innovations();
-            m.received_ns(now);
-        }
         msg::Innovation i;
         // The stream's times are the vehicle's ms clock (32 bits, not wrapped like the log's).
         i.t_us(static_cast<std::int64_t>(u.t_ms) * 1000);
@@ -440,12 +486,55 @@ void VehicleBridge::on_innovations(const crtp::InnovationBatch& b) {
         i.accepted(u.accepted);
         i.has_residual(false);
         i.nis(u.nis);
-        m.updates().push_back(i);
+        push_innovation(i, now);
         if (u.accepted &&
             (u.channel == crtp::WireChannel::kSweep || u.channel == crtp::WireChannel::kPosition)) {
             // A position reached the filter: on the log's clock, the latest sample's time.
             velocity_.on_position_update(last_log_t_us_);
         }
+    }
+}
+
+void VehicleBridge::push_innovation(const msg::Innovation& i, std::uint64_t now_ns) {
+    if (innovation_batch_.updates().size() == kInnovationsPerBatch) {
+        flush_innovations();
+    }
+    if (innovation_batch_.updates().empty()) {
+        innovation_batch_.received_ns(now_ns);
+    }
+    innovation_batch_.updates().push_back(i);
+}
+
+void VehicleBridge::predict_angles(std::int64_t t_us, std::uint64_t now_ns) {
+    using session::Field;
+    constexpr double kRad = std::numbers::pi / 180.0;
+    core::LoggedEstimate e;
+    e.pos_m = {latest(Field::kX), latest(Field::kY), latest(Field::kZ)};
+    e.vel_mps = {latest(Field::kVx), latest(Field::kVy), latest(Field::kVz)};
+    // ZYX from the logged angles, pitch nose-down positive as the firmware logs it.
+    e.att = Eigen::AngleAxisd(latest(Field::kYaw) * kRad, Eigen::Vector3d::UnitZ()) *
+            Eigen::AngleAxisd(-latest(Field::kPitch) * kRad, Eigen::Vector3d::UnitY()) *
+            Eigen::AngleAxisd(latest(Field::kRoll) * kRad, Eigen::Vector3d::UnitX());
+    e.var_pos_m2 = {latest(Field::kVarPX), latest(Field::kVarPY), latest(Field::kVarPZ)};
+    host_updates_.clear();
+    host_residual_->on_sample(t_us,
+                              {latest(Field::kAngle0Sweep0), latest(Field::kAngle0Sweep1),
+                               latest(Field::kAngle1Sweep0), latest(Field::kAngle1Sweep1)},
+                              e, host_updates_);
+    for (const auto& u : host_updates_) {
+        msg::Innovation i;
+        i.t_us(t_us);
+        i.channel(msg::CHANNEL_SWEEP);
+        i.sensor(0);
+        i.basestation(static_cast<std::uint8_t>(u.basestation));
+        i.accepted(true);
+        i.has_residual(true);
+        i.epsilon(static_cast<float>(u.residual.innovation));
+        i.variance(static_cast<float>(u.residual.variance));
+        i.nis(static_cast<float>(u.residual.innovation * u.residual.innovation /
+                                 u.residual.variance));
+        i.predicted(true);
+        push_innovation(i, now_ns);
     }
 }
 

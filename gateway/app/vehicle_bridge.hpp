@@ -14,6 +14,7 @@
 
 #include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/drag_observer.hpp"
+#include "cfguard/core/host_residual.hpp"
 #include "cfguard/dds/dds.hpp"
 #include "cfguard/session/profile.hpp"
 #include "cfguard/session/session.hpp"
@@ -98,6 +99,9 @@ private:
     void send_velocity_correction();
     bool step() override;
     void released() override;
+    /// The stock host residual of the lighthouse block's sample at t_us, into this tick's batch.
+    void predict_angles(std::int64_t t_us, std::uint64_t now_ns);
+    void push_innovation(const msg::Innovation& i, std::uint64_t now_ns);
     void publish_ack(const msg::OverrideCommand& c, msg::AckStatus status, const std::string& via,
                      const std::string& detail, std::uint8_t supervisor_state = 255);
 
@@ -124,6 +128,10 @@ private:
     bool boot_decks_pending_ = false;  // stock firmware: publish the boot decks once
     msg::ImuBatch imu_batch_;
     msg::InnovationBatch innovation_batch_;  // this tick's updates
+    // Stock firmware: the sweep channel predicted here from the logged angles (built at connect
+    // from the Lighthouse memory's stations 0 and 1; none without them).
+    std::optional<core::HostResidualStream> host_residual_;
+    std::vector<core::HostSweepUpdate> host_updates_;
 
     Ticker& ticker_;
     std::mutex mutex_;

@@ -27,9 +27,9 @@ bool feed(core::DetectorEngine& engine, const InputRecord& r,
             engine.process(state_sample(r), events);
             return true;
         case InputRecord::Type::kUpdate:
-            engine.process(
-                core::UpdateSample{r.t_us, r.vehicle, r.name, r.innovation, r.variance, r.nis},
-                events);
+            engine.process(core::UpdateSample{r.t_us, r.vehicle, r.name, r.innovation, r.variance,
+                                              r.nis, r.predicted},
+                           events);
             return true;
         case InputRecord::Type::kDecks:
             engine.process(core::DeckSample{r.t_us, r.vehicle, r.count}, events);

@@ -159,6 +159,8 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
             CFGUARD_TRY(f.number("innovation", out.innovation));
             CFGUARD_TRY(f.number("variance", out.variance));
         }
+        out.predicted = false;
+        CFGUARD_TRY(f.flag("predicted", out.predicted, false));
     } else if (t == "state") {
         out.type = InputRecord::Type::kState;
         CFGUARD_TRY(f.numbers("vel", out.vel));

@@ -32,9 +32,10 @@ struct InputRecord {
     double innovation = 0.0;
     double variance = 1.0;
     std::optional<double> nis;
-    int sensor = 0;       // update: photodiode and base station, carried from recordings (the
-    int basestation = 0;  // detectors do not use them, and the JSON reader does not read them);
-    int sweep = 0;        // sweep: photodiode, base station, sweep 0/1, angle [rad] in `value`
+    bool predicted = false;  // update: a stock vehicle's host residual (UpdateSample::predicted)
+    int sensor = 0;          // update: photodiode and base station, carried from recordings (the
+    int basestation = 0;     // detectors do not use them, and the JSON reader does not read them);
+    int sweep = 0;           // sweep: photodiode, base station, sweep 0/1, angle [rad] in `value`
     std::int64_t count = 0;
     double value = 0.0;
 };

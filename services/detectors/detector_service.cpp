@@ -188,6 +188,7 @@ void DetectorCore::on_update(const std::string& vehicle, const msg::Innovation& 
     } else {
         c.nis = u.nis();
     }
+    c.predicted = u.predicted();
     engine_.process(c, scratch_);
     publish(scratch_, received_ns, meta, out);
 }

@@ -65,6 +65,9 @@ std::string to_line(const InputRecord& r) {
                 j["innovation"] = r.innovation;
                 j["variance"] = r.variance;
             }
+            if (r.predicted) {
+                j["predicted"] = true;
+            }
             break;
         case Type::kImu:
             j["type"] = "imu";

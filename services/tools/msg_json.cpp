@@ -78,6 +78,9 @@ json to_json(const msg::InnovationBatch& m) {
             j["innovation"] = u.epsilon();
             j["variance"] = u.variance();
         }
+        if (u.predicted()) {
+            j["predicted"] = true;
+        }
         updates.push_back(std::move(j));
     }
     return {{"vehicle", str(m.vehicle())}, {"updates", updates}, {"received_ns", m.received_ns()}};

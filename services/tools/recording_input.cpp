@@ -107,6 +107,7 @@ std::optional<std::string> for_each_input(const recorder::RecordingReader& reade
                         } else {
                             x.nis = u.nis();
                         }
+                        x.predicted = u.predicted();
                         reorder.push(std::move(x));
                     }
                 }

@@ -2,7 +2,8 @@
 find_package(benchmark REQUIRED)
 
 add_executable(detector_bench detector_bench.cpp)
-target_link_libraries(detector_bench PRIVATE cfguard::core_detect benchmark::benchmark
+target_link_libraries(detector_bench PRIVATE cfguard::core_detect cfguard::core_estimate
+                                             benchmark::benchmark
                                              cfguard::warnings cfguard::sanitize)
 set_target_properties(detector_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 

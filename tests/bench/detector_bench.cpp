@@ -1,12 +1,14 @@
 // SPDX-License-Identifier: Apache-2.0
-// Per-update cost of the residual path (target: NIS + CUSUM-RLS + run test <= 50 ns) and of
-// the whole engine per update sample. Results: docs/benchmarks.md.
+// Per-update cost of the residual path (target: NIS + CUSUM-RLS + run test <= 50 ns), of the
+// whole engine per update sample, and of a stock vehicle's host residual per angle (target
+// <= 200 ns). Results: docs/benchmarks.md.
 #include <benchmark/benchmark.h>
 
 #include <random>
 #include <vector>
 
 #include "cfguard/core/detector_engine.hpp"
+#include "cfguard/core/host_residual.hpp"
 #include "cfguard/core/nis.hpp"
 #include "cfguard/core/residual_detector.hpp"
 
@@ -67,6 +69,57 @@ void BM_EngineUpdateSample(benchmark::State& state) {
     state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_EngineUpdateSample);
+
+// A station 3 m away, calibrated as a real one is (flight01's station 1), the vehicle moving.
+BaseStation bench_station() {
+    BaseStation bs = looking_at({-1.5, 2.0, 2.5}, {0.0, 0.0, 0.5});
+    bs.calib[0] = {0.0, -0.0478, 0.0047, 0.0836};
+    bs.calib[1] = {0.0032, 0.0497, 0.0021, 1.2354};
+    return bs;
+}
+
+LoggedEstimate bench_estimate() {
+    LoggedEstimate e;
+    e.pos_m = {0.3, -0.2, 0.9};
+    e.vel_mps = {0.8, 0.3, -0.1};
+    e.att = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()));
+    e.var_pos_m2 = {1e-5, 1.2e-5, 0.8e-5};
+    return e;
+}
+
+void BM_HostSweepInnovation(benchmark::State& state) {
+    const BaseStation bs = bench_station();
+    LoggedEstimate e = bench_estimate();
+    const Eigen::Vector3d sensor(kDeckSensorsXY[0][0], kDeckSensorsXY[0][1], 0.0);
+    double angle = 0.1;
+    for (auto _ : state) {
+        angle = -angle;
+        const auto r =
+            host_sweep_innovation(bs, e, sensor, angle > 0 ? 0 : 1, angle, {0.005, 0.01});
+        benchmark::DoNotOptimize(r);
+    }
+}
+BENCHMARK(BM_HostSweepInnovation);
+
+// One log sample of the gateway's lighthouse block with all four angles fresh: per angle,
+// freshness, the prediction and the outlier filter.
+void BM_HostResidualStreamPerAngle(benchmark::State& state) {
+    HostResidualStream stream({bench_station(), bench_station()});
+    const LoggedEstimate e = bench_estimate();
+    std::vector<HostSweepUpdate> out;
+    out.reserve(kLoggedAngles);
+    std::int64_t t = 0;
+    double d = 1e-4;
+    for (auto _ : state) {
+        t += 10'000;
+        d = -d;
+        out.clear();
+        stream.on_sample(t, {0.31 + d, -0.05 + d, 0.31 - d, -0.05 - d}, e, out);
+        benchmark::DoNotOptimize(out.data());
+    }
+    state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kLoggedAngles));
+}
+BENCHMARK(BM_HostResidualStreamPerAngle);
 
 }  // namespace
 

@@ -100,7 +100,8 @@ int main(int argc, char** argv) {
                 r.error = *e;
                 return;
             }
-            for (const auto& block : session::telemetry_profile(s.log_toc()).blocks) {
+            for (const auto& block :
+                 session::telemetry_profile(s.log_toc(), s.info().extension > 0).blocks) {
                 const auto& spec = block.spec;
                 const auto added = s.add_block(spec);
                 if (const auto* e = std::get_if<std::string>(&added)) {

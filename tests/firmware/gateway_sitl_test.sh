@@ -44,7 +44,11 @@ import json, math, sys
 cap = json.loads(open(sys.argv[1]).readline())
 assert cap["vehicle"] == "real" and cap["protocol_version"] == 7, cap
 assert cap["firmware"] == "2024.04" and cap["extension"] == 0, cap
-assert cap["missing"] == ["pm.vbat"], cap["missing"]
+# The firmware logs the stock residual's angles and variances, but with no base station in its
+# Lighthouse memory the gateway does not ask for them (the residual is none, for that reason).
+assert cap["missing"] == ["pm.vbat", "lighthouse.rawAngle0xlh2", "lighthouse.rawAngle0ylh2",
+                          "lighthouse.rawAngle1xlh2", "lighthouse.rawAngle1ylh2",
+                          "kalman.varPX", "kalman.varPY", "kalman.varPZ"], cap["missing"]
 # No deck.bc* params in this build: the decks come from the one-wire memories.
 assert cap["decks"] == "Lighthouse4, Flow2", cap["decks"]
 for v in ("stateEstimate.x", "stateEstimate.vz", "supervisor.info", "stabilizer.thrust",
@@ -107,7 +111,7 @@ timeout 10 "$bin/cfguard" watch --duration 2 --interval 1 --json "$tmp/watch.jso
     >"$tmp/watch.out" 2>>"$tmp/echo.log" || fail "cfguard watch"
 grep -q 'real: .*firmware 2024.04, protocol 7, stock firmware' "$tmp/watch.out" ||
     fail "watch: $(cat "$tmp/watch.out")"
-grep -q 'real: none: residual (stock firmware: no innovation stream)' "$tmp/watch.out" ||
+grep -q 'real: none: residual (stock firmware: no innovation stream' "$tmp/watch.out" ||
     fail "watch: no residual coverage line"
 grep -q 'real: not in its log: pm.vbat' "$tmp/watch.out" || fail "watch: no missing line"
 timeout 10 "$bin/cfguard" topics --duration 2 >"$tmp/topics.out" 2>>"$tmp/echo.log" ||

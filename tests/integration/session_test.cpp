@@ -247,7 +247,8 @@ TEST(Session, TelemetryProfileStreamsEveryBlockWithoutGaps) {
     };
     std::size_t innovations = 0;
     s.on_innovations = [&](const crtp::InnovationBatch& b) { innovations += b.samples.size(); };
-    for (const auto& block : session::telemetry_profile(s.log_toc()).blocks) {
+    for (const auto& block :
+         session::telemetry_profile(s.log_toc(), s.info().extension > 0).blocks) {
         const auto& spec = block.spec;
         const auto id = s.add_block(spec);
         ASSERT_TRUE(std::holds_alternative<std::uint8_t>(id)) << std::get<std::string>(id);
@@ -279,7 +280,8 @@ TEST(Session, DrainTakesEverythingThatArrivedAndSeesTheLinkLost) {
     ASSERT_EQ(s.connect(), std::nullopt);
     std::map<std::string, int> per_block;
     s.on_log = [&](const session::LogSample& x) { ++per_block[*x.block]; };
-    for (const auto& block : session::telemetry_profile(s.log_toc()).blocks) {
+    for (const auto& block :
+         session::telemetry_profile(s.log_toc(), s.info().extension > 0).blocks) {
         const auto& spec = block.spec;
         ASSERT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec)));
     }
@@ -407,7 +409,8 @@ TEST(Session, ALossyLinkIsCrossedByResending) {
     ASSERT_EQ(s.connect(), std::nullopt);
     EXPECT_GT(s.stats().resent, 0u) << "~60 round trips at 10 % loss each";
     EXPECT_GT(s.log_toc().entries.size(), 40u);
-    for (const auto& block : session::telemetry_profile(s.log_toc()).blocks) {
+    for (const auto& block :
+         session::telemetry_profile(s.log_toc(), s.info().extension > 0).blocks) {
         const auto& spec = block.spec;
         EXPECT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec))) << spec.name;
     }
@@ -431,7 +434,8 @@ TEST(Session, StockFirmwareHasNoExtension) {
     EXPECT_EQ(s.info().extension, 0);
     EXPECT_NE(s.subscribe_innovations(), std::nullopt);
     EXPECT_NE(s.send_override(crtp::Override{}), std::nullopt);
-    for (const auto& block : session::telemetry_profile(s.log_toc()).blocks) {
+    for (const auto& block :
+         session::telemetry_profile(s.log_toc(), s.info().extension > 0).blocks) {
         const auto& spec = block.spec;
         EXPECT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block(spec))) << spec.name;
     }

@@ -11,9 +11,11 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <sstream>
 
 #include "cfguard/core/detector_engine.hpp"
+#include "cfguard/core/host_residual.hpp"
 #include "detect_command.hpp"
 #include "estimate_command.hpp"
 #include "geometry_yaml.hpp"
@@ -502,7 +504,8 @@ TEST(RealFlights, TheDragObserverIsCloserToTheMocapVelocityThanDeadReckoningInAD
         ASSERT_NE(it, d.vel.end());
         const auto c = d.corrected.find(it->first);
         ASSERT_NE(c, d.corrected.end()) << "at " << at << ": no trusted fit";
-        const auto m = truth.track.velocity(truth.fit.map.to_mocap(it->first * 1e-6));
+        const auto m =
+            truth.track.velocity(truth.fit.map.to_mocap(static_cast<double>(it->first) * 1e-6));
         ASSERT_TRUE(m) << "at " << at << ": no mocap";
         const Eigen::Vector2d v = m->head<2>() * truth.fit.map.rate;
         const double uncorrected = std::hypot(it->second[0] - v.x(), it->second[1] - v.y());
@@ -515,6 +518,131 @@ TEST(RealFlights, TheDragObserverIsCloserToTheMocapVelocityThanDeadReckoningInAD
     // Measured: 0.69 m/s uncorrected, 0.25 m/s corrected on average; closer in 6 of 6.
     EXPECT_LT(sum_corrected / n, 0.6 * sum_uncorrected / n);
     EXPECT_GE(closer, 5);
+}
+
+// What a stock vehicle's host residual sees: flight01 logs the on-board estimate (100 Hz) and
+// the raw angles; each photodiode-0 angle predicted from the estimate before it, moved on by
+// the time between them at the estimate's own velocity (the positions' difference), level
+// and facing +x (the log has no attitude; the photodiode is 1.7 cm from the centre).
+TEST(RealFlights, AStockVehiclesLoggedAnglesArePredictedFromItsLoggedEstimateToAFewMrad) {
+    REQUIRE_DATA(kFlight01.log);
+    const auto g = load_geometry((data_dir() / kFlight01.geometry).string());
+    ASSERT_TRUE(std::holds_alternative<core::HostEstimator::Stations>(g));
+    const auto& stations = std::get<core::HostEstimator::Stations>(g);
+    std::istringstream in(imported(kFlight01, false));
+    std::string line;
+    std::optional<std::pair<std::int64_t, Eigen::Vector3d>> state;
+    std::optional<std::pair<std::int64_t, Eigen::Vector3d>> previous;
+    std::vector<double> error_mrad;
+    const Eigen::Vector3d sensor0(core::kDeckSensorsXY[0][0], core::kDeckSensorsXY[0][1], 0.0);
+    while (std::getline(in, line)) {
+        const auto j = json::parse(line);
+        const std::string type = j["type"];
+        const std::int64_t t = j["t_us"];
+        if (type == "fixedFrequency") {
+            previous = state;
+            state = {t, Eigen::Vector3d(j["stateEstimate.x"].get<double>(),
+                                        j["stateEstimate.y"].get<double>(),
+                                        j["stateEstimate.z"].get<double>())};
+            continue;
+        }
+        if (type != "lhAngle" || j["sensor"] != 0 || !state || !previous ||
+            state->second.z() < 0.3) {
+            continue;
+        }
+        const int bs = j["basestation"];
+        ASSERT_LT(static_cast<std::size_t>(bs), stations.size());
+        core::LoggedEstimate e;
+        e.pos_m = state->second;
+        e.vel_mps =
+            (state->second - previous->second) / (1e-6 * double(state->first - previous->first));
+        const core::AngleAge age{-1e-6 * double(t - state->first), 0.0};
+        const auto i =
+            core::host_sweep_innovation(*stations[static_cast<std::size_t>(bs)], e, sensor0,
+                                        j["sweep"].get<int>(), j["angle"].get<double>(), age);
+        if (i) {
+            error_mrad.push_back(std::abs(i->innovation) * 1e3);
+        }
+    }
+    ASSERT_GT(error_mrad.size(), 3000u);
+    std::sort(error_mrad.begin(), error_mrad.end());
+    const auto at = [&](double q) {
+        return error_mrad[static_cast<std::size_t>(q * static_cast<double>(error_mrad.size() - 1))];
+    };
+    std::cout << error_mrad.size() << " angles in flight: |residual| median " << at(0.5) << ", p90 "
+              << at(0.9) << ", p99 " << at(0.99) << " mrad\n";
+    // Measured: median 0.41, p90 1.18, p99 4.4 mrad (4520 angles).
+    EXPECT_LT(at(0.5), 1.0);
+    EXPECT_LT(at(0.9), 3.0);
+}
+
+// The stock path on a real flight: flight01 as the gateway would see it from a stock vehicle,
+// the latest photodiode-0 angles and the estimate at the log's 100 Hz (no position variance in
+// this log: sigma_R and the age's share only), through the host residual into the detectors.
+TEST(RealFlights, TheStockHostResidualOnFlight01HasNoRunTestFault) {
+    REQUIRE_DATA(kFlight01.log);
+    const auto g = load_geometry((data_dir() / kFlight01.geometry).string());
+    ASSERT_TRUE(std::holds_alternative<core::HostEstimator::Stations>(g));
+    const auto& stations = std::get<core::HostEstimator::Stations>(g);
+    ASSERT_GE(stations.size(), 2u);
+    core::HostResidualStream host({*stations[0], *stations[1]});
+    std::istringstream in(imported(kFlight01, false));
+    std::array<double, core::kLoggedAngles> latest{};
+    std::optional<std::pair<std::int64_t, Eigen::Vector3d>> previous;
+    std::vector<core::HostSweepUpdate> updates;
+    std::ostringstream telemetry;
+    std::vector<double> nis;
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto j = json::parse(line);
+        const std::string type = j["type"];
+        const std::int64_t t = j["t_us"];
+        if (type == "lhAngle" && j["sensor"] == 0 && j["basestation"].get<int>() < 2) {
+            latest[static_cast<std::size_t>(2 * j["basestation"].get<int>() +
+                                            j["sweep"].get<int>())] = j["angle"].get<double>();
+        }
+        if (type != "fixedFrequency") {
+            continue;
+        }
+        core::LoggedEstimate e;
+        e.pos_m = {j["stateEstimate.x"].get<double>(), j["stateEstimate.y"].get<double>(),
+                   j["stateEstimate.z"].get<double>()};
+        if (previous) {
+            e.vel_mps = (e.pos_m - previous->second) / (1e-6 * double(t - previous->first));
+        }
+        previous = {t, e.pos_m};
+        telemetry << json{{"t_us", t},
+                          {"vehicle", "cf"},
+                          {"type", "state"},
+                          {"vel", {e.vel_mps.x(), e.vel_mps.y(), e.vel_mps.z()}},
+                          {"pos", {e.pos_m.x(), e.pos_m.y(), e.pos_m.z()}},
+                          {"flying", e.pos_m.z() > 0.1}}
+                         .dump()
+                  << "\n";
+        updates.clear();
+        host.on_sample(t, latest, e, updates);
+        for (const auto& u : updates) {
+            nis.push_back(u.residual.innovation * u.residual.innovation / u.residual.variance);
+            telemetry << json{{"t_us", t},
+                              {"vehicle", "cf"},
+                              {"type", "update"},
+                              {"channel", "sweep"},
+                              {"innovation", u.residual.innovation},
+                              {"variance", u.residual.variance}}
+                             .dump()
+                      << "\n";
+        }
+    }
+    // Two stations' two sweeps, each fresh about every other 10 ms sample over ~60 s.
+    ASSERT_GT(nis.size(), 5000u);
+    std::sort(nis.begin(), nis.end());
+    const double mean = std::accumulate(nis.begin(), nis.end(), 0.0) / double(nis.size());
+    const double above =
+        double(nis.end() - std::upper_bound(nis.begin(), nis.end(), 6.63)) / double(nis.size());
+    std::cout << nis.size() << " host updates: NIS mean " << mean << ", p99 "
+              << nis[static_cast<std::size_t>(0.99 * double(nis.size() - 1))] << ", "
+              << 100.0 * above << " % above 6.63\n";
+    EXPECT_EQ(of_kind(fault_starts(telemetry.str()), "run_test").size(), 0u);
 }
 
 }  // namespace

@@ -31,7 +31,7 @@ target_include_directories(core_usdlog_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/
 
 cfguard_add_test(core_estimate_test
   SOURCES core/lighthouse_model_test.cpp core/host_estimator_test.cpp
-          core/mocap_alignment_test.cpp
+          core/mocap_alignment_test.cpp core/host_residual_test.cpp
   LIBS cfguard::core_estimate
   LABELS unit)
 

@@ -10,13 +10,14 @@ namespace {
 using T = crtp::LogType;
 using F = Field;
 
-constexpr std::uint8_t kState = 0, kAttitude = 1, kImu = 2, kDeckBlock = 3;
+constexpr std::uint8_t kState = 0, kAttitude = 1, kImu = 2, kDeckBlock = 3, kLighthouse = 4;
 constexpr std::uint8_t kMotion = kArbiter | kVelocityObserver | kTelemetry;
 
 // Everything the gateway asks a vehicle for, in block order. The attitude block is exactly 26
 // bytes with every candidate of stock firmware (3 floats, supervisor.info u16, pm.vbat and
 // stabilizer.thrust floats, the two lighthouse u16 bit fields); the IMU block exactly 26 (3
-// floats, 3 FP16, 4 u16).
+// floats, 3 FP16, 4 u16); the lighthouse block 22 (4 floats, 3 FP16: a variance of 1e-5 m^2
+// keeps 3 digits as a half float, and the innovation variance is dominated by sigma_R^2).
 constexpr Candidate kCandidates[] = {
     {F::kX, kState, "stateEstimate.x", {}, kTelemetry},
     {F::kY, kState, "stateEstimate.y", {}, kTelemetry},
@@ -49,6 +50,13 @@ constexpr Candidate kCandidates[] = {
     {F::kM3, kImu, "motor.m3", T::kUint16, kUnbalance},
     {F::kM4, kImu, "motor.m4", T::kUint16, kUnbalance},
     {F::kDecks, kDeckBlock, "cfguard.decks", {}, kDeck},
+    {F::kAngle0Sweep0, kLighthouse, "lighthouse.rawAngle0xlh2", {}, kResidual, F::kCount, true},
+    {F::kAngle0Sweep1, kLighthouse, "lighthouse.rawAngle0ylh2", {}, kResidual, F::kCount, true},
+    {F::kAngle1Sweep0, kLighthouse, "lighthouse.rawAngle1xlh2", {}, kResidual, F::kCount, true},
+    {F::kAngle1Sweep1, kLighthouse, "lighthouse.rawAngle1ylh2", {}, kResidual, F::kCount, true},
+    {F::kVarPX, kLighthouse, "kalman.varPX", T::kFp16, kResidual, F::kCount, true},
+    {F::kVarPY, kLighthouse, "kalman.varPY", T::kFp16, kResidual, F::kCount, true},
+    {F::kVarPZ, kLighthouse, "kalman.varPZ", T::kFp16, kResidual, F::kCount, true},
 };
 
 // Candidates are grouped by field and each field's block is fixed: the table's own order is
@@ -102,7 +110,7 @@ double TelemetryProfile::packets_per_s() const {
     return pps;
 }
 
-TelemetryProfile telemetry_profile(const Toc& log_toc) {
+TelemetryProfile telemetry_profile(const Toc& log_toc, bool innovation_stream) {
     TelemetryProfile p;
     std::array<ProfileBlock, kBlocks.size()> blocks;
     std::array<std::size_t, kBlocks.size()> bytes{};
@@ -128,6 +136,10 @@ TelemetryProfile telemetry_profile(const Toc& log_toc) {
             }
         }
         const Candidate& wanted = kCandidates[end - 1];  // the stock name, when several
+        if (wanted.stock_only && innovation_stream) {
+            i = end;
+            continue;
+        }
         const bool skipped = wanted.unless != Field::kCount && p.has(wanted.unless);
         if (chosen == nullptr) {
             if (!skipped && !optional_candidate(wanted)) {
@@ -175,6 +187,29 @@ TelemetryProfile telemetry_profile(const Toc& log_toc) {
         }
     }
     return p;
+}
+
+void drop_stock_residual(TelemetryProfile& profile, const std::string& why) {
+    for (auto& b : profile.blocks) {
+        for (std::size_t i = 0; i < b.fields.size();) {
+            const auto f = static_cast<std::size_t>(b.fields[i]);
+            const bool stock_only = std::any_of(
+                std::begin(kCandidates), std::end(kCandidates), [&](const Candidate& c) {
+                    return static_cast<std::size_t>(c.field) == f && c.stock_only;
+                });
+            if (!stock_only) {
+                ++i;
+                continue;
+            }
+            profile.present[f] = false;
+            profile.missing.push_back({b.spec.variables[i], b.consumers[i], why});
+            b.spec.variables.erase(b.spec.variables.begin() + static_cast<std::ptrdiff_t>(i));
+            b.spec.fetch_as.erase(b.spec.fetch_as.begin() + static_cast<std::ptrdiff_t>(i));
+            b.fields.erase(b.fields.begin() + static_cast<std::ptrdiff_t>(i));
+            b.consumers.erase(b.consumers.begin() + static_cast<std::ptrdiff_t>(i));
+        }
+    }
+    std::erase_if(profile.blocks, [](const ProfileBlock& b) { return b.fields.empty(); });
 }
 
 namespace {
@@ -229,6 +264,10 @@ std::vector<ConsumerCoverage> coverage(const TelemetryProfile& profile, int exte
             r = {c.name, Coverage::kPartial,
                  "stock firmware: total Lighthouse outages from lighthouse.bsActive (100 Hz); "
                  "the other channels need the innovation stream"};
+        } else if (extension == 0 && c.bit == kResidual && profile.has(Field::kAngle0Sweep0)) {
+            r = {c.name, Coverage::kPartial,
+                 "stock firmware: the sweep channel predicted here from photodiode 0's angles of "
+                 "stations 0 and 1 (100 Hz) and the logged estimate; no heading channel"};
         } else if (extension == 0) {
             r.coverage = c.stock;
             r.detail = std::string(c.stock_detail);

@@ -68,9 +68,9 @@ double vbat(const Simulator& s) { return 4.1 - 0.5 * mean_pwm(s) / 65535.0; }
 using S = const Simulator&;
 using V = const CrtpVehicle&;
 
-std::vector<CrtpVehicle::LogVariable> make_log_toc() {
+std::vector<CrtpVehicle::LogVariable> make_log_toc(const CrtpVehicleOptions& o) {
     using T = LogType;
-    return {
+    std::vector<CrtpVehicle::LogVariable> toc = {
         {"stateEstimate", "x", T::kFloat, [](S s, V) { return s.ekf().position().x(); }},
         {"stateEstimate", "y", T::kFloat, [](S s, V) { return s.ekf().position().y(); }},
         {"stateEstimate", "z", T::kFloat, [](S s, V) { return s.ekf().position().z(); }},
@@ -123,6 +123,12 @@ std::vector<CrtpVehicle::LogVariable> make_log_toc() {
          [](S, V v) { return static_cast<double>(v.basestations_received()); }},
         {"lighthouse", "status", T::kUint8,
          [](S, V v) { return v.basestations_received() != 0 ? 2.0 : 0.0; }},
+        // Photodiode 0's raw LH2 sweep angles of stations 0 and 1 (lighthouse_core.c: "x" is
+        // the first sweep, "y" the second).
+        {"lighthouse", "rawAngle0xlh2", T::kFloat, [](S s, V) { return s.raw_angle(0, 0); }},
+        {"lighthouse", "rawAngle0ylh2", T::kFloat, [](S s, V) { return s.raw_angle(0, 1); }},
+        {"lighthouse", "rawAngle1xlh2", T::kFloat, [](S s, V) { return s.raw_angle(1, 0); }},
+        {"lighthouse", "rawAngle1ylh2", T::kFloat, [](S s, V) { return s.raw_angle(1, 1); }},
         // cfguard's extension: the accelerometer before the 30 Hz low-pass (what the unbalance
         // estimator needs, docs/unbalance.md) and the one-wire deck count.
         {"cfguard", "accRawX", T::kFloat,
@@ -133,6 +139,13 @@ std::vector<CrtpVehicle::LogVariable> make_log_toc() {
          [](S s, V) { return s.imu().acc_raw_mps2().z() / core::kGravityMps2; }},
         {"cfguard", "decks", T::kUint8, [](S s, V) { return double(s.decks()); }},
     };
+    if (!o.extension) {
+        // Stock firmware has none of the extension's variables.
+        std::erase_if(toc, [](const CrtpVehicle::LogVariable& v) {
+            return std::string_view(v.group) == "cfguard";
+        });
+    }
+    return toc;
 }
 
 std::vector<CrtpVehicle::Param> make_params(const CrtpVehicleOptions& o) {
@@ -183,7 +196,7 @@ std::uint32_t toc_crc(const Entries& entries, TypeOf type_of) {
 CrtpVehicle::CrtpVehicle(Simulator& sim, CrtpVehicleOptions options)
     : sim_(sim),
       options_(options),
-      log_toc_(make_log_toc()),
+      log_toc_(make_log_toc(options)),
       params_(make_params(options)),
       log_crc_(toc_crc(log_toc_,
                        [](const LogVariable& v) { return static_cast<std::uint8_t>(v.type); })),

@@ -407,6 +407,10 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
             // Thesis 5.1: the injected noise enters before the outlier filter.
             const double measured = real->angle + kSweepStdRad * unit_(lighthouse_rng_) +
                                     k * kSweepStdRad * unit_(lighthouse_rng_);
+            if (sensor == 0) {
+                raw_angles_[static_cast<std::size_t>(b)][static_cast<std::size_t>(sweep)] =
+                    measured;
+            }
             const double error = measured - predicted->angle;
             const Eigen::Vector3d sr = bs.rot.transpose() * (est_point - bs.pos_m);
             if (!outlier_filter_.validate(t_us_ / 1000, std::hypot(sr.x(), sr.y()), error)) {

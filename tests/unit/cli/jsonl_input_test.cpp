@@ -51,6 +51,26 @@ TEST(JsonlInput, StateThrustIsOptional) {
         InputError::kWrongType);
 }
 
+TEST(JsonlInput, AnUpdateMayBePredictedAndARecordReusedForgetsIt) {
+    InputRecord r;
+    std::string detail;
+    ASSERT_EQ(parse_input_line(R"({"t_us":1,"vehicle":"cf1","type":"update","channel":"sweep",)"
+                               R"("innovation":0.001,"variance":2e-6,"predicted":true})",
+                               r, detail),
+              InputError::kNone)
+        << detail;
+    EXPECT_TRUE(r.predicted);
+    ASSERT_EQ(
+        parse_input_line(R"({"t_us":2,"vehicle":"cf1","type":"update","channel":"sweep","nis":1})",
+                         r, detail),
+        InputError::kNone);
+    EXPECT_FALSE(r.predicted);
+    EXPECT_EQ(parse(R"({"t_us":3,"vehicle":"cf1","type":"update","channel":"sweep","nis":1,)"
+                    R"("predicted":1})")
+                  .error,
+              InputError::kWrongType);
+}
+
 TEST(JsonlInput, StockLighthouseBitsAreOptionalAndSixteenBits) {
     const auto p = parse(R"({"t_us":1,"vehicle":"cf1","type":"state","vel":[0,0,0],)"
                          R"("bs_active":5,"lighthouse_deck":true})");

@@ -181,6 +181,32 @@ TEST_F(EngineTest, AStockVehiclesActiveStationsAreTheLighthouseOutageChannel) {
     EXPECT_FALSE(out[1].active);
 }
 
+TEST_F(EngineTest, PredictedUpdatesFeedTheRunTestButNotTheOutageWatch) {
+    // A stock vehicle's host residual: large predicted NIS raise the run test as measured ones
+    // do, but its sweep channel is never an outage channel, however the predictions stop.
+    state(0);
+    const auto predicted = [&](std::int64_t t, double eta) {
+        UpdateSample u{t, "cf1", "sweep", 0.0, 1.0, eta};
+        u.predicted = true;
+        return engine.process(u, out);
+    };
+    predicted(10 * kMs, 50.0);
+    predicted(100 * kMs, 100.0);
+    ASSERT_EQ(count(EventType::kFault), 1u);
+    EXPECT_EQ(out.back().kind, FaultKind::kRunTest);
+    out.clear();
+    state(3000 * kMs);  // nothing on the sweep channel for 2.9 s
+    for (const auto& e : out) {
+        EXPECT_NE(e.detector, Detector::kOutage) << "at " << e.t_us;
+    }
+    // The same silence after a measured update is an outage.
+    nis(3010 * kMs, 0.5);
+    out.clear();
+    state(4200 * kMs);
+    ASSERT_FALSE(out.empty());
+    EXPECT_EQ(out[0].detector, Detector::kOutage);
+}
+
 TEST_F(EngineTest, ALighthouseDeckThatNeverSeesAStationIsAnOutageFromTakeOff) {
     const auto stock = [&](std::int64_t t, bool deck) {
         StateSample s{t, "cf2", {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true};

@@ -54,6 +54,13 @@ Toc stock_toc() {
                    {"motor.m2", T::kUint16},
                    {"motor.m3", T::kUint16},
                    {"lighthouse.bsReceive", T::kUint16},
+                   {"lighthouse.rawAngle1ylh2", T::kFloat},
+                   {"lighthouse.rawAngle0xlh2", T::kFloat},
+                   {"lighthouse.rawAngle0ylh2", T::kFloat},
+                   {"lighthouse.rawAngle1xlh2", T::kFloat},
+                   {"kalman.varPX", T::kFloat},
+                   {"kalman.varPY", T::kFloat},
+                   {"kalman.varPZ", T::kFloat},
                    {"lighthouse.bsActive", T::kUint16}});
 }
 
@@ -94,9 +101,9 @@ std::size_t bytes(const ProfileBlock& b) {
     return n;
 }
 
-TEST(TelemetryProfile, StockFirmwareGetsThreeBlocksOfItsOwnVariables) {
-    const auto p = telemetry_profile(stock_toc());
-    ASSERT_EQ(p.blocks.size(), 3u);
+TEST(TelemetryProfile, StockFirmwareGetsFourBlocksOfItsOwnVariables) {
+    const auto p = telemetry_profile(stock_toc(), false);
+    ASSERT_EQ(p.blocks.size(), 4u);
     const auto* state = block(p, "state");
     const auto* attitude = block(p, "attitude");
     const auto* imu = block(p, "imu");
@@ -122,7 +129,17 @@ TEST(TelemetryProfile, StockFirmwareGetsThreeBlocksOfItsOwnVariables) {
     EXPECT_EQ(bytes(*imu), 26u);
     EXPECT_TRUE(p.missing.empty());
     EXPECT_FALSE(p.raw_acc);
-    EXPECT_DOUBLE_EQ(p.packets_per_s(), 100.0 + 100.0 + 500.0);
+    // The stock residual's angles beside the position variance, as half floats: 4x4 + 3x2.
+    const auto* lighthouse = block(p, "lighthouse");
+    ASSERT_NE(lighthouse, nullptr);
+    EXPECT_EQ(lighthouse->spec.variables,
+              (std::vector<std::string>{"lighthouse.rawAngle0xlh2", "lighthouse.rawAngle0ylh2",
+                                        "lighthouse.rawAngle1xlh2", "lighthouse.rawAngle1ylh2",
+                                        "kalman.varPX", "kalman.varPY", "kalman.varPZ"}));
+    EXPECT_EQ(lighthouse->spec.fetch_as[4], T::kFp16);
+    EXPECT_EQ(bytes(*lighthouse), 22u);
+    EXPECT_EQ(lighthouse->spec.period_ms, 10u);
+    EXPECT_DOUBLE_EQ(p.packets_per_s(), 100.0 + 100.0 + 500.0 + 100.0);
     // The role of each value follows its variable.
     EXPECT_EQ(attitude->fields[3], Field::kSupervisor);
     EXPECT_EQ(imu->fields[6], Field::kM1);
@@ -131,8 +148,8 @@ TEST(TelemetryProfile, StockFirmwareGetsThreeBlocksOfItsOwnVariables) {
 }
 
 TEST(TelemetryProfile, StockCoverageSaysWhatRunsWithoutTheExtension) {
-    const auto c = coverage(telemetry_profile(stock_toc()), 0);
-    EXPECT_EQ(coverage_of(c, "residual"), Coverage::kNone);
+    const auto c = coverage(telemetry_profile(stock_toc(), false), 0);
+    EXPECT_EQ(coverage_of(c, "residual"), Coverage::kPartial) << "the sweep channel, on the host";
     EXPECT_EQ(coverage_of(c, "outage"), Coverage::kPartial) << "total outages from bsActive";
     EXPECT_EQ(coverage_of(c, "deck"), Coverage::kPartial);
     EXPECT_EQ(coverage_of(c, "unbalance"), Coverage::kPartial);
@@ -141,12 +158,12 @@ TEST(TelemetryProfile, StockCoverageSaysWhatRunsWithoutTheExtension) {
 }
 
 TEST(TelemetryProfile, TheLighthouseBitFieldsMakeTheStockOutagePartlyLive) {
-    const auto p = telemetry_profile(stock_toc());
+    const auto p = telemetry_profile(stock_toc(), false);
     EXPECT_EQ(coverage_of(coverage(p, 0), "outage"), Coverage::kPartial);
     EXPECT_EQ(coverage_of(coverage(p, 2), "outage"), Coverage::kLive);
     // Without them a stock vehicle's outages go unseen; the extension does not need them.
-    const auto without_lighthouse =
-        telemetry_profile(without(stock_toc(), {"lighthouse.bsActive", "lighthouse.bsReceive"}));
+    const auto without_lighthouse = telemetry_profile(
+        without(stock_toc(), {"lighthouse.bsActive", "lighthouse.bsReceive"}), false);
     EXPECT_EQ(without_lighthouse.missing.size(), 2u);
     EXPECT_EQ(coverage_of(coverage(without_lighthouse, 0), "outage"), Coverage::kNone);
     EXPECT_EQ(coverage_of(coverage(without_lighthouse, 2), "outage"), Coverage::kLive);
@@ -160,8 +177,9 @@ TEST(TelemetryProfile, TheExtensionsVariablesAreTakenOverTheStockOnes) {
     }
     t.entries.push_back({static_cast<std::uint16_t>(t.entries.size()),
                          static_cast<std::uint8_t>(T::kUint8), "cfguard", "decks"});
-    const auto p = telemetry_profile(t);
+    const auto p = telemetry_profile(t, true);
     ASSERT_EQ(p.blocks.size(), 4u);
+    EXPECT_EQ(block(p, "lighthouse"), nullptr) << "the innovation stream says more";
     EXPECT_EQ(block(p, "imu")->spec.variables[0], "cfguard.accRawX");
     EXPECT_TRUE(p.raw_acc);
     ASSERT_NE(block(p, "decks"), nullptr);
@@ -174,7 +192,7 @@ TEST(TelemetryProfile, TheExtensionsVariablesAreTakenOverTheStockOnes) {
 
 TEST(TelemetryProfile, AMissingBatteryVoltageBlindsNoDetector) {
     // The 2024.04 SITL firmware has no pm group.
-    const auto p = telemetry_profile(without(stock_toc(), {"pm.vbat"}));
+    const auto p = telemetry_profile(without(stock_toc(), {"pm.vbat"}), false);
     ASSERT_EQ(p.missing.size(), 1u);
     EXPECT_EQ(p.missing[0].variable, "pm.vbat");
     EXPECT_EQ(p.missing[0].why, "not in the log TOC");
@@ -187,7 +205,7 @@ TEST(TelemetryProfile, AMissingBatteryVoltageBlindsNoDetector) {
 }
 
 TEST(TelemetryProfile, WithoutSupervisorInfoTheSysFlagsStandIn) {
-    const auto p = telemetry_profile(without(stock_toc(), {"supervisor.info"}));
+    const auto p = telemetry_profile(without(stock_toc(), {"supervisor.info"}), false);
     ASSERT_EQ(p.missing.size(), 1u);
     EXPECT_EQ(p.missing[0].consumers, kTelemetry) << "only the bit field's other bits are lost";
     const auto with_extension = coverage(p, 2);
@@ -199,7 +217,7 @@ TEST(TelemetryProfile, WithoutSupervisorInfoTheSysFlagsStandIn) {
     EXPECT_NE(std::find(vars.begin(), vars.end(), "sys.isFlying"), vars.end());
     // And without either, the outage detector (with the extension) loses its flying gate.
     const auto none = telemetry_profile(
-        without(stock_toc(), {"supervisor.info", "sys.isFlying", "sys.isTumbled"}));
+        without(stock_toc(), {"supervisor.info", "sys.isFlying", "sys.isTumbled"}), false);
     ASSERT_EQ(none.missing.size(), 1u);
     EXPECT_EQ(none.missing[0].variable, "supervisor.info");
     const auto c = coverage(none, 2);
@@ -209,8 +227,8 @@ TEST(TelemetryProfile, WithoutSupervisorInfoTheSysFlagsStandIn) {
 }
 
 TEST(TelemetryProfile, NoMotorsMeansNoUnbalanceAndTheImuBlockStillRuns) {
-    const auto p =
-        telemetry_profile(without(stock_toc(), {"motor.m1", "motor.m2", "motor.m3", "motor.m4"}));
+    const auto p = telemetry_profile(
+        without(stock_toc(), {"motor.m1", "motor.m2", "motor.m3", "motor.m4"}), false);
     EXPECT_EQ(p.missing.size(), 4u);
     EXPECT_EQ(block(p, "imu")->spec.variables.size(), 6u);
     EXPECT_EQ(coverage_of(coverage(p, 0), "unbalance"), Coverage::kNone);
@@ -223,7 +241,7 @@ TEST(TelemetryProfile, AVariableOfAnUnknownTypeIsMissingNotFatal) {
             e.type = 0x0B;  // no log type has this code
         }
     }
-    const auto p = telemetry_profile(t);
+    const auto p = telemetry_profile(t, false);
     ASSERT_EQ(p.missing.size(), 1u);
     EXPECT_EQ(p.missing[0].variable, "stabilizer.thrust");
     EXPECT_EQ(p.missing[0].why, "of an unknown log type");
@@ -231,18 +249,43 @@ TEST(TelemetryProfile, AVariableOfAnUnknownTypeIsMissingNotFatal) {
 }
 
 TEST(TelemetryProfile, AnEmptyTocGivesNoBlockAndNamesEverything) {
-    const auto p = telemetry_profile(Toc{});
+    const auto p = telemetry_profile(Toc{}, true);
     EXPECT_TRUE(p.blocks.empty());
     // 6 state, roll/pitch/yaw, supervisor.info, pm.vbat, thrust, bsActive and bsReceive, 3 acc,
-    // 3 gyro, 4 motors.
+    // 3 gyro, 4 motors; without the innovation stream also 4 angles and 3 variances.
     EXPECT_EQ(p.missing.size(), 6u + 3 + 1 + 1 + 1 + 2 + 3 + 3 + 4);
     EXPECT_EQ(p.packets_per_s(), 0.0);
+    EXPECT_EQ(telemetry_profile(Toc{}, false).missing.size(), p.missing.size() + 4 + 3);
+}
+
+TEST(TelemetryProfile, WithoutTheLoggedAnglesAStockVehicleHasNoResidual) {
+    const auto p = telemetry_profile(
+        without(stock_toc(), {"lighthouse.rawAngle0xlh2", "lighthouse.rawAngle0ylh2",
+                              "lighthouse.rawAngle1xlh2", "lighthouse.rawAngle1ylh2"}),
+        false);
+    ASSERT_EQ(p.missing.size(), 4u);
+    EXPECT_EQ(p.missing[0].variable, "lighthouse.rawAngle0xlh2");
+    EXPECT_EQ(p.missing[0].consumers, kResidual);
+    EXPECT_EQ(coverage_of(coverage(p, 0), "residual"), Coverage::kNone);
 }
 
 TEST(TelemetryProfile, ConsumerNamesReadAsASentence) {
     EXPECT_EQ(consumer_names(kOutage | kArbiter), "outage, arbiter");
     EXPECT_EQ(consumer_names(kTelemetry), "the telemetry samples");
     EXPECT_EQ(consumer_names(kArbiter | kTelemetry), "arbiter and the telemetry samples");
+}
+
+TEST(TelemetryProfile, DroppingTheStockResidualTakesItsBlockAndSaysWhy) {
+    auto p = telemetry_profile(stock_toc(), false);
+    drop_stock_residual(p, "no Lighthouse deck");
+    EXPECT_EQ(block(p, "lighthouse"), nullptr);
+    EXPECT_EQ(p.blocks.size(), 3u);
+    ASSERT_EQ(p.missing.size(), 7u);
+    EXPECT_EQ(p.missing[0].why, "no Lighthouse deck");
+    EXPECT_FALSE(p.has(Field::kVarPZ));
+    EXPECT_DOUBLE_EQ(p.packets_per_s(), 700.0);
+    EXPECT_EQ(coverage_of(coverage(p, 0), "residual"), Coverage::kNone);
+    EXPECT_EQ(coverage_of(coverage(p, 0), "outage"), Coverage::kPartial) << "bsActive stays";
 }
 
 }  // namespace

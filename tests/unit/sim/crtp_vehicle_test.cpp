@@ -154,7 +154,8 @@ TEST_F(CrtpVehicleTest, TocCrcChangesWhenTheTableChanges) {
     Simulator other_sim(Scenario{}, 7);
     CrtpVehicle stock(other_sim, CrtpVehicleOptions{12, false});
     EXPECT_NE(stock.param_crc(), v_.param_crc());
-    EXPECT_EQ(stock.log_crc(), v_.log_crc());
+    EXPECT_NE(stock.log_crc(), v_.log_crc()) << "stock firmware logs no cfguard.* variable";
+    EXPECT_EQ(stock.log_crc(), CrtpVehicle(other_sim, CrtpVehicleOptions{12, false}).log_crc());
     EXPECT_NE(v_.log_crc(), v_.param_crc());
     // zlib's CRC-32 of "123456789" is the standard check value.
     const std::string check = "123456789";
@@ -207,6 +208,31 @@ TEST_F(CrtpVehicleTest, LogValuesAreTheSimulatorsStateInFirmwareUnits) {
     EXPECT_GT(d.values[3], 3500.0);      // millivolts of a 1S battery
     EXPECT_LT(d.values[3], 4300.0);
     EXPECT_TRUE(run_ms(50).empty()) << "period 0 sends one sample only";
+}
+
+TEST_F(CrtpVehicleTest, StockFirmwareLogsTheLighthouseAnglesAndNoExtensionVariable) {
+    Simulator other_sim(Scenario{}, 7);
+    CrtpVehicle stock(other_sim, CrtpVehicleOptions{12, false});
+    const auto has = [](const CrtpVehicle& v, std::string_view group, std::string_view name) {
+        return std::any_of(v.log_toc().begin(), v.log_toc().end(), [&](const auto& e) {
+            return group == e.group && (name.empty() || name == e.name);
+        });
+    };
+    EXPECT_FALSE(has(stock, "cfguard", ""));
+    EXPECT_TRUE(has(v_, "cfguard", "accRawX"));
+    for (const auto* name : {"rawAngle0xlh2", "rawAngle0ylh2", "rawAngle1xlh2", "rawAngle1ylh2"}) {
+        EXPECT_TRUE(has(stock, "lighthouse", name)) << name;
+    }
+    // The logged angle is the simulator's latest raw angle of photodiode 0.
+    run_ms(500);
+    ASSERT_EQ(create(3, {f("lighthouse.rawAngle1ylh2")}).result, LogErrno::kOk);
+    std::vector<Packet> out;
+    v_.receive(crtp::start_block_v2(3, 0), out);
+    v_.tick(out);
+    ASSERT_EQ(out.size(), 2u);
+    const auto d = ok(crtp::decode_log_data(out[1], {LogType::kFloat}));
+    EXPECT_NE(d.values[0], 0.0) << "the station was seen by 500 ms";
+    EXPECT_FLOAT_EQ(static_cast<float>(d.values[0]), static_cast<float>(sim_.raw_angle(1, 1)));
 }
 
 TEST_F(CrtpVehicleTest, BlockErrorsAreTheFirmwaresErrnos) {

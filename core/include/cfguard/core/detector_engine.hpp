@@ -44,6 +44,9 @@ struct UpdateSample {
     double innovation = 0.0;
     double variance = 1.0;
     std::optional<double> nis;
+    /// Predicted on the ground (a stock vehicle's host residual), not an update the vehicle's
+    /// filter made: it feeds the residual detector, not the channel's outage watch.
+    bool predicted = false;
 };
 
 struct DeckSample {

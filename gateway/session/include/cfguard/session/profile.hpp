@@ -25,6 +25,10 @@ enum class Field : std::uint8_t {
     kM1, kM2, kM3, kM4,
     kDecks,  // the extension's live deck count
     kBsActive, kBsReceive,  // lighthouse.* bit fields: the stock outage path
+    // The stock residual path (without the innovation stream): photodiode 0's raw LH2 angles
+    // of stations 0 and 1 (sweep 0, sweep 1) and the estimate's position variance.
+    kAngle0Sweep0, kAngle0Sweep1, kAngle1Sweep0, kAngle1Sweep1,
+    kVarPX, kVarPY, kVarPZ,
     kCount
     // clang-format on
 };
@@ -46,11 +50,12 @@ struct BlockDef {
     std::string_view name;
     std::uint32_t period_ms;
 };
-inline constexpr std::array<BlockDef, 4> kBlocks{{
+inline constexpr std::array<BlockDef, 5> kBlocks{{
     {"state", 10},
     {"attitude", 10},
     {"imu", 2},  // 500 Hz: the unbalance EKF's rate (thesis 4.5)
     {"decks", 500},
+    {"lighthouse", 10},  // the stock residual's angles, at the state's rate
 }};
 
 /// One candidate source of a field. Candidates of a field are tried in table order, the first
@@ -63,6 +68,8 @@ struct Candidate {
     crtp::LogType fetch_as{};   // LogType{} (0): the TOC's own type
     std::uint8_t consumers;     // Consumer bits
     Field unless = Field::kCount;
+    /// Only for a vehicle without the innovation stream, which says the same and more.
+    bool stock_only = false;
 };
 
 /// A variable the profile wanted and could not have, with who goes without it.
@@ -93,8 +100,14 @@ struct TelemetryProfile {
 /// nothing is left out; a variable whose type would push its block past a log packet's 26
 /// bytes is missing, not a reason to refuse the block); what is not there, by name and by
 /// who goes without it. With the extension's `cfguard.*` variables in the TOC they are taken
-/// over the stock ones.
-TelemetryProfile telemetry_profile(const Toc& log_toc);
+/// over the stock ones; with its innovation stream the stock residual's variables are not
+/// asked for.
+TelemetryProfile telemetry_profile(const Toc& log_toc, bool innovation_stream);
+
+/// Takes the stock residual's variables out of the profile (they are then missing, for `why`):
+/// for a vehicle whose logged angles cannot be predicted, e.g. without base stations 0 and 1 in
+/// its Lighthouse memory.
+void drop_stock_residual(TelemetryProfile& profile, const std::string& why);
 
 /// How much of a detector or action a vehicle's firmware lets run.
 enum class Coverage : std::uint8_t { kLive, kPartial, kNone };
@@ -106,7 +119,8 @@ struct ConsumerCoverage {
 };
 
 /// What runs for a vehicle with this profile: innovations and the deck count come only with
-/// the extension (`extension` > 0); the rest from the fields present.
+/// the extension (`extension` > 0); the rest, and the stock residual and outage paths, from the
+/// fields present.
 std::vector<ConsumerCoverage> coverage(const TelemetryProfile& profile, int extension);
 
 /// "residual, outage" for the Consumer bits set.

@@ -118,6 +118,14 @@ public:
     [[nodiscard]] const Scenario& scenario() const { return scenario_; }
     /// The scalar EKF updates made during the last step() (empty on most ticks).
     [[nodiscard]] const std::vector<UpdateRecord>& updates() const { return updates_; }
+    /// The latest raw sweep angle of photodiode 0 from station `basestation` (0, 1), as the
+    /// deck measured it before the outlier filter: what stock firmware logs as
+    /// `lighthouse.rawAngle{bs}{x,y}lh2` (x: sweep 0). 0 until the station was first seen; it
+    /// keeps its value while the station is not (the firmware's does too).
+    [[nodiscard]] double raw_angle(int basestation, int sweep) const {
+        return raw_angles_[static_cast<std::size_t>(basestation & 1)]
+                          [static_cast<std::size_t>(sweep & 1)];
+    }
 
     /// An override from outside (the arbiter, through the gateway): the action with `plan`
     /// (its setpoints and timeouts) or, without one, the Algorithm-4 plan for the fault
@@ -175,6 +183,7 @@ private:
     Eigen::Vector3d gyro_sum_ = Eigen::Vector3d::Zero();
     int imu_count_ = 0;
     int next_station_ = 0;
+    std::array<std::array<double, 2>, 2> raw_angles_{};  // [station][sweep], photodiode 0
     SupervisorState supervisor_ = SupervisorState::kNotInitialized;
     TumbleDetector tumble_;
     bool armed_ = false;
