@@ -12,6 +12,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
+#include <random>
 #include <sstream>
 
 #include "cfguard/core/detector_engine.hpp"
@@ -578,28 +579,39 @@ TEST(RealFlights, AStockVehiclesLoggedAnglesArePredictedFromItsLoggedEstimateToA
 
 // The stock path on a real flight: flight01 as the gateway would see it from a stock vehicle,
 // the latest photodiode-0 angles and the estimate at the log's 100 Hz (no position variance in
-// this log: sigma_R and the age's share only), through the host residual into the detectors.
-TEST(RealFlights, TheStockHostResidualOnFlight01HasNoRunTestFault) {
-    REQUIRE_DATA(kFlight01.log);
+// this log: sigma_R and the age's share only), through the host residual into detect's lines.
+// With `noise` (k, from [s of vehicle time]), k sigma_R of white noise is added to every angle
+// the deck measured from then on, before it is logged.
+struct StockPath {
+    std::string telemetry;
+    std::vector<double> nis;
+};
+StockPath stock_host_path(std::optional<std::pair<double, double>> noise = std::nullopt) {
+    StockPath out;
     const auto g = load_geometry((data_dir() / kFlight01.geometry).string());
-    ASSERT_TRUE(std::holds_alternative<core::HostEstimator::Stations>(g));
+    EXPECT_TRUE(std::holds_alternative<core::HostEstimator::Stations>(g));
     const auto& stations = std::get<core::HostEstimator::Stations>(g);
-    ASSERT_GE(stations.size(), 2u);
+    EXPECT_GE(stations.size(), 2u);
     core::HostResidualStream host({*stations[0], *stations[1]});
     std::istringstream in(imported(kFlight01, false));
     std::array<double, core::kLoggedAngles> latest{};
     std::optional<std::pair<std::int64_t, Eigen::Vector3d>> previous;
     std::vector<core::HostSweepUpdate> updates;
     std::ostringstream telemetry;
-    std::vector<double> nis;
+    std::mt19937_64 rng(7);
+    std::normal_distribution<double> unit(0.0, 1.0);
     std::string line;
     while (std::getline(in, line)) {
         const auto j = json::parse(line);
         const std::string type = j["type"];
         const std::int64_t t = j["t_us"];
         if (type == "lhAngle" && j["sensor"] == 0 && j["basestation"].get<int>() < 2) {
+            double angle = j["angle"].get<double>();
+            if (noise && static_cast<double>(t) * 1e-6 >= noise->second) {
+                angle += noise->first * core::kLh2SweepStdRad * unit(rng);
+            }
             latest[static_cast<std::size_t>(2 * j["basestation"].get<int>() +
-                                            j["sweep"].get<int>())] = j["angle"].get<double>();
+                                            j["sweep"].get<int>())] = angle;
         }
         if (type != "fixedFrequency") {
             continue;
@@ -622,17 +634,26 @@ TEST(RealFlights, TheStockHostResidualOnFlight01HasNoRunTestFault) {
         updates.clear();
         host.on_sample(t, latest, e, updates);
         for (const auto& u : updates) {
-            nis.push_back(u.residual.innovation * u.residual.innovation / u.residual.variance);
+            out.nis.push_back(u.residual.innovation * u.residual.innovation / u.residual.variance);
             telemetry << json{{"t_us", t},
                               {"vehicle", "cf"},
                               {"type", "update"},
                               {"channel", "sweep"},
                               {"innovation", u.residual.innovation},
-                              {"variance", u.residual.variance}}
+                              {"variance", u.residual.variance},
+                              {"predicted", true}}
                              .dump()
                       << "\n";
         }
     }
+    out.telemetry = telemetry.str();
+    return out;
+}
+
+TEST(RealFlights, TheStockHostResidualOnFlight01HasNoRunTestFault) {
+    REQUIRE_DATA(kFlight01.log);
+    auto path = stock_host_path();
+    auto& nis = path.nis;
     // Two stations' two sweeps, each fresh about every other 10 ms sample over ~60 s.
     ASSERT_GT(nis.size(), 5000u);
     std::sort(nis.begin(), nis.end());
@@ -642,7 +663,26 @@ TEST(RealFlights, TheStockHostResidualOnFlight01HasNoRunTestFault) {
     std::cout << nis.size() << " host updates: NIS mean " << mean << ", p99 "
               << nis[static_cast<std::size_t>(0.99 * double(nis.size() - 1))] << ", "
               << 100.0 * above << " % above 6.63\n";
-    EXPECT_EQ(of_kind(fault_starts(telemetry.str()), "run_test").size(), 0u);
+    EXPECT_EQ(of_kind(fault_starts(path.telemetry), "run_test").size(), 0u);
+}
+
+TEST(RealFlights, EightSigmaRNoiseOnAStockVehiclesLoggedAnglesIsARunTestFaultWithinOneSecond) {
+    REQUIRE_DATA(kFlight01.log);
+    for (const double k : {4.0, 6.0, 8.0}) {
+        for (const double from : {25.0, 40.0, 55.0}) {
+            const auto runs =
+                of_kind(fault_starts(stock_host_path({{k, from}}).telemetry), "run_test");
+            const double delay = runs.empty() ? -1.0 : runs[0]["t_us"].get<double>() * 1e-6 - from;
+            std::cout << k << " sigma_R from " << from << " s: "
+                      << (runs.empty() ? std::string("not detected") : std::to_string(delay) + " s")
+                      << "\n";
+            if (k == 8.0) {
+                ASSERT_FALSE(runs.empty()) << "8 sigma_R from " << from << " s";
+                EXPECT_GE(delay, 0.0);
+                EXPECT_LT(delay, 1.0) << "8 sigma_R from " << from << " s";
+            }
+        }
+    }
 }
 
 }  // namespace
