@@ -132,6 +132,23 @@ std::vector<json> of_kind(const std::vector<json>& events, const std::string& ki
     return out;
 }
 
+/// The drag observer's corrected velocity against the uncorrected one, over a test's drops:
+/// the mean of each's error and how often the corrected was closer.
+struct VelocityScore {
+    double uncorrected = 0.0;  // [m/s] summed
+    double corrected = 0.0;
+    int closer = 0;
+    int n = 0;
+    void add(double u, double c) {
+        uncorrected += u;
+        corrected += c;
+        closer += c < u ? 1 : 0;
+        ++n;
+    }
+    [[nodiscard]] double uncorrected_mean() const { return uncorrected / n; }
+    [[nodiscard]] double corrected_mean() const { return corrected / n; }
+};
+
 TEST(RealFlights, ImportCountsEveryEventOfEveryLogAndTheCrcHolds) {
     REQUIRE_DATA(kJitter00.log);
     // Counts from an independent decoding of the files (a Python struct reading of the
@@ -329,10 +346,7 @@ TEST(RealFlights, TheDragObserverKeepsTheVelocityCloserThanDeadReckoningInADrop)
     const std::vector<std::pair<Flight, std::vector<double>>> drops{
         {kLog30, {35.0, 45.0, 50.0, 55.0, 66.0, 75.0}},
         {kFlight01, {25.0, 32.0, 40.0, 48.0, 55.0}}};
-    double sum_uncorrected = 0.0;
-    double sum_corrected = 0.0;
-    int closer = 0;
-    int n = 0;
+    VelocityScore score;
     for (const auto& [f, instants] : drops) {
         const Velocities ref = velocities_of(estimated(f, {}, std::nullopt, true));
         for (const double at : instants) {
@@ -346,15 +360,12 @@ TEST(RealFlights, TheDragObserverKeepsTheVelocityCloserThanDeadReckoningInADrop)
             const auto& r = ref.vel.at(it->first);
             const double uncorrected = std::hypot(it->second[0] - r[0], it->second[1] - r[1]);
             const double corrected = std::hypot(c->second[0] - r[0], c->second[1] - r[1]);
-            sum_uncorrected += uncorrected;
-            sum_corrected += corrected;
-            closer += corrected < uncorrected ? 1 : 0;
-            ++n;
+            score.add(uncorrected, corrected);
         }
     }
     // Measured: 0.49 m/s uncorrected, 0.18 m/s corrected on average; closer in 9 of 11.
-    EXPECT_LT(sum_corrected / n, 0.6 * sum_uncorrected / n);
-    EXPECT_GE(closer, 8);
+    EXPECT_LT(score.corrected_mean(), 0.6 * score.uncorrected_mean());
+    EXPECT_GE(score.closer, 8);
 }
 
 TEST(RealFlights, RunTestFalseAlarmsOnTheNominalFlightsWithTheDefaults) {
@@ -493,10 +504,7 @@ TEST(RealFlights, TheDragObserverIsCloserToTheMocapVelocityThanDeadReckoningInAD
     // vehicle time: the track's rate times the clock's), 2 s into 3 s drops of log30.
     REQUIRE_DATA(kLog30.log);
     const Aligned truth = aligned(kLog30, "fw-kalman-core/pose_data30.csv");
-    double sum_uncorrected = 0.0;
-    double sum_corrected = 0.0;
-    int closer = 0;
-    int n = 0;
+    VelocityScore score;
     for (const double at : {35.0, 45.0, 50.0, 55.0, 66.0, 75.0}) {
         const auto start = static_cast<std::int64_t>(at * 1e6);
         const Velocities d =
@@ -511,14 +519,11 @@ TEST(RealFlights, TheDragObserverIsCloserToTheMocapVelocityThanDeadReckoningInAD
         const Eigen::Vector2d v = m->head<2>() * truth.fit.map.rate;
         const double uncorrected = std::hypot(it->second[0] - v.x(), it->second[1] - v.y());
         const double corrected = std::hypot(c->second[0] - v.x(), c->second[1] - v.y());
-        sum_uncorrected += uncorrected;
-        sum_corrected += corrected;
-        closer += corrected < uncorrected ? 1 : 0;
-        ++n;
+        score.add(uncorrected, corrected);
     }
     // Measured: 0.69 m/s uncorrected, 0.25 m/s corrected on average; closer in 6 of 6.
-    EXPECT_LT(sum_corrected / n, 0.6 * sum_uncorrected / n);
-    EXPECT_GE(closer, 5);
+    EXPECT_LT(score.corrected_mean(), 0.6 * score.uncorrected_mean());
+    EXPECT_GE(score.closer, 5);
 }
 
 // What a stock vehicle's host residual sees: flight01 logs the on-board estimate (100 Hz) and

@@ -34,6 +34,7 @@ cfguard_add_test(core_estimate_test
           core/mocap_alignment_test.cpp core/host_residual_test.cpp
   LIBS cfguard::core_estimate
   LABELS unit)
+target_include_directories(core_estimate_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 
 cfguard_add_test(core_config_test
   SOURCES core/config_json_test.cpp

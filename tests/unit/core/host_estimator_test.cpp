@@ -6,19 +6,14 @@
 #include <cmath>
 #include <numbers>
 
+#include "two_stations.hpp"
+
 namespace cfguard::core {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-HostEstimator::Stations two_stations() {
-    HostEstimator::Stations s;
-    s[0] = looking_at({-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5});
-    s[1] = looking_at({2.0, -2.0, 2.6}, {0.0, 0.0, 0.5});
-    s[1]->calib[0] = {0.002, 0.04, -0.004, 2.1};
-    s[1]->calib[1] = {-0.005, 0.045, -0.0035, 1.4};
-    return s;
-}
+using test_support::two_stations;
 
 /// A vehicle at rest at `pos` with heading `yaw`: what its IMU reads and its sensors see.
 struct Truth {
