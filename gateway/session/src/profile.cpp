@@ -266,8 +266,8 @@ std::vector<ConsumerCoverage> coverage(const TelemetryProfile& profile, int exte
                  "the other channels need the innovation stream"};
         } else if (extension == 0 && c.bit == kResidual && profile.has(Field::kAngle0Sweep0)) {
             r = {c.name, Coverage::kPartial,
-                 "stock firmware: the sweep channel predicted here from photodiode 0's angles of "
-                 "stations 0 and 1 (100 Hz) and the logged estimate; no heading channel"};
+                 "stock firmware: the sweep channel, predicted by the gateway from the logged "
+                 "angles of stations 0 and 1; no heading channel"};
         } else if (extension == 0) {
             r.coverage = c.stock;
             r.detail = std::string(c.stock_detail);

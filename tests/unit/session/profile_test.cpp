@@ -157,6 +157,13 @@ TEST(TelemetryProfile, StockCoverageSaysWhatRunsWithoutTheExtension) {
     EXPECT_EQ(coverage_of(c, "velocity_observer"), Coverage::kNone);
 }
 
+TEST(TelemetryProfile, EveryStockCoverageDetailFitsTheCapabilityTopic) {
+    // DetectorCoverage.detail is a string<127> (idl/telemetry.idl).
+    for (const auto& c : coverage(telemetry_profile(stock_toc(), false), 0)) {
+        EXPECT_LE(c.detail.size(), 127u) << c.name << ": " << c.detail;
+    }
+}
+
 TEST(TelemetryProfile, TheLighthouseBitFieldsMakeTheStockOutagePartlyLive) {
     const auto p = telemetry_profile(stock_toc(), false);
     EXPECT_EQ(coverage_of(coverage(p, 0), "outage"), Coverage::kPartial);
