@@ -35,11 +35,6 @@ HostResidualStream::HostResidualStream(std::array<std::optional<BaseStation>, 2>
                                        HostResidualStreamConfig config)
     : stations_(std::move(stations)), config_(config) {}
 
-void HostResidualStream::reset() {
-    primed_.fill(false);
-    outlier_ = LighthouseOutlierFilter{};
-}
-
 void HostResidualStream::on_sample(std::int64_t t_us,
                                    const std::array<double, kLoggedAngles>& raw_rad,
                                    const LoggedEstimate& estimate,

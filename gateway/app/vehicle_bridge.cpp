@@ -255,9 +255,14 @@ void VehicleBridge::build_profile() {
                 first_two[static_cast<std::size_t>(b.id)] = base_station(b);
             }
         }
+        const auto block = std::find_if(
+            profile_.blocks.begin(), profile_.blocks.end(), [](const session::ProfileBlock& b) {
+                return std::find(b.fields.begin(), b.fields.end(), session::Field::kAngle0Sweep0) !=
+                       b.fields.end();
+            });
         if (first_two[0] || first_two[1]) {
             core::HostResidualStreamConfig c;
-            c.log_period_s = session::kBlocks[4].period_ms / 1000.0;
+            c.log_period_s = block->spec.period_ms / 1000.0;  // the angles' own block
             host_residual_.emplace(first_two, c);
         } else {
             const std::string why =
@@ -358,6 +363,13 @@ void VehicleBridge::publish_capability(const std::vector<std::string>& subscribe
     w_.capability->write(c);
 }
 
+std::array<double, 3> VehicleBridge::zyx_rad() const {
+    // The firmware logs degrees, pitch nose-down positive.
+    constexpr double kRad = std::numbers::pi / 180.0;
+    return {latest(session::Field::kRoll) * kRad, -latest(session::Field::kPitch) * kRad,
+            latest(session::Field::kYaw) * kRad};
+}
+
 double VehicleBridge::latest(session::Field f) const {
     return profile_.has(f) ? latest_[static_cast<std::size_t>(f)]
                            : std::numeric_limits<double>::quiet_NaN();
@@ -421,14 +433,12 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.lighthouse_deck(lighthouse_deck_);
         m.received_ns(now);
         w_.state->write(m);
-        // The firmware logs pitch nose-down positive; the observer takes ZYX angles. It is fed
-        // only with every value it needs (a firmware without one leaves it without a fit).
-        constexpr double kRad = std::numbers::pi / 180.0;
+        // The observer is fed only with every value it needs (a firmware without one leaves it
+        // without a fit).
         if (std::all_of(kObserverFields.begin(), kObserverFields.end(),
                         [this](Field f) { return profile_.has(f); })) {
             velocity_.on_state(t_us, {latest(Field::kVx), latest(Field::kVy), latest(Field::kVz)},
-                               {latest(Field::kRoll) * kRad, -latest(Field::kPitch) * kRad,
-                                latest(Field::kYaw) * kRad});
+                               zyx_rad());
         }
         if (boot_decks_pending_) {
             boot_decks_pending_ = false;
@@ -507,14 +517,13 @@ void VehicleBridge::push_innovation(const msg::Innovation& i, std::uint64_t now_
 
 void VehicleBridge::predict_angles(std::int64_t t_us, std::uint64_t now_ns) {
     using session::Field;
-    constexpr double kRad = std::numbers::pi / 180.0;
     core::LoggedEstimate e;
     e.pos_m = {latest(Field::kX), latest(Field::kY), latest(Field::kZ)};
     e.vel_mps = {latest(Field::kVx), latest(Field::kVy), latest(Field::kVz)};
-    // ZYX from the logged angles, pitch nose-down positive as the firmware logs it.
-    e.att = Eigen::AngleAxisd(latest(Field::kYaw) * kRad, Eigen::Vector3d::UnitZ()) *
-            Eigen::AngleAxisd(-latest(Field::kPitch) * kRad, Eigen::Vector3d::UnitY()) *
-            Eigen::AngleAxisd(latest(Field::kRoll) * kRad, Eigen::Vector3d::UnitX());
+    const auto [roll, pitch, yaw] = zyx_rad();
+    e.att = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+            Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+            Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX());
     e.var_pos_m2 = {latest(Field::kVarPX), latest(Field::kVarPY), latest(Field::kVarPZ)};
     host_updates_.clear();
     host_residual_->on_sample(t_us,

@@ -82,6 +82,8 @@ private:
     /// published; what is missing logged once per vehicle.
     void build_profile();
     void publish_capability(const std::vector<std::string>& subscribed);
+    /// The logged roll, pitch and yaw as ZYX angles in radians.
+    [[nodiscard]] std::array<double, 3> zyx_rad() const;
     [[nodiscard]] double latest(session::Field f) const;  // NaN when the vehicle lacks it
     void on_log(const session::LogSample& s);
     void on_innovations(const crtp::InnovationBatch& b);

@@ -83,7 +83,6 @@ public:
     /// Appends the updates of this sample's fresh angles (raw_rad by slot) to `out`.
     void on_sample(std::int64_t t_us, const std::array<double, kLoggedAngles>& raw_rad,
                    const LoggedEstimate& estimate, std::vector<HostSweepUpdate>& out);
-    void reset();
 
 private:
     std::array<std::optional<BaseStation>, 2> stations_;
