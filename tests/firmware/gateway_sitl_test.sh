@@ -17,9 +17,9 @@ sitl_start real 29850 29950
 
 # The firmware's identity as the official client reads it.
 # run.sh returns at the firmware's handshake; its CRTP tasks may still be starting.
-for attempt in $(seq 30); do  # ~45 s at most: a fresh build's first start can be slow
+for attempt in $(seq 10); do
     "$bin/cfguard" link "$uri" --no-cache >"$tmp/link.out" 2>"$tmp/link.log" && break
-    [[ $attempt -eq 30 ]] && fail "cfguard link: $(cat "$tmp/link.log")"
+    [[ $attempt -eq 10 ]] && fail "cfguard link: $(cat "$tmp/link.log")"
     sleep 0.5
 done
 grep -q 'firmware 2024.04, protocol 7, 387 log variables, 213 params' "$tmp/link.log" ||

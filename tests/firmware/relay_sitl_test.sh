@@ -19,10 +19,12 @@ if [[ ! -f $cflib/cflib/crtp/udpdriver.py ]] || ! "$python" -c 'import usb, nump
     exit 77
 fi
 sitl_require "$2" "$3"
-sitl_start real 29860 29960
-for attempt in $(seq 30); do  # until the firmware's CRTP tasks answer (~45 s at most)
+# The official client resends nothing over UDP: a slower IMU keeps the SITL's input queue from
+# dropping its requests (sitl.sh).
+sitl_start real 29860 29960 200
+for attempt in $(seq 10); do  # until the firmware's CRTP tasks answer
     "$bin/cfguard" link udp://127.0.0.1:29860 --no-cache >/dev/null 2>"$tmp/link.log" && break
-    [[ $attempt -eq 30 ]] && fail "cfguard link: $(cat "$tmp/link.log")"
+    [[ $attempt -eq 10 ]] && fail "cfguard link: $(cat "$tmp/link.log")"
     sleep 0.5
 done
 "$bin/cfguard-gateway" --uri real=udp://127.0.0.1:29860 --relay real=29861 \

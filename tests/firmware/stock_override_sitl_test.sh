@@ -28,8 +28,12 @@ for c in "${cases[@]}"; do
             continue
         fi
         written=
-        for attempt in 1 2 3 4 5; do  # the firmware's CRTP tasks may still be starting
-            written=$(PYTHONPATH=$cflib:$cflib/shim /usr/bin/python3 "$here/lighthouse_write_sitl.py" \
+        # The firmware's CRTP tasks may still be starting, and the official client, which resends
+        # nothing over UDP, waits for good on a request the SITL dropped (sitl.sh): each try
+        # gets 20 s.
+        for attempt in 1 2 3 4 5; do
+            written=$(PYTHONPATH=$cflib:$cflib/shim timeout 20 /usr/bin/python3 \
+                "$here/lighthouse_write_sitl.py" \
                 udp://127.0.0.1:29870 "$here/../fixtures/lighthouse_memory" 2>"$tmp/$c.cflib") && break
             sleep 1
         done
