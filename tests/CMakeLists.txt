@@ -80,6 +80,11 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.dds_stock_residual PROPERTIES RESOURCE_LOCK realtime_loop
                        LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=77")
+  add_test(NAME integration.dds_stock_rules
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_stock_rules_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios ${PROJECT_SOURCE_DIR}/config)
+  set_tests_properties(integration.dds_stock_rules PROPERTIES RESOURCE_LOCK realtime_loop
+                       LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=96")
   # No false silences (issue of Fast DDS 2.9's reader deadline): the demo lab and ten vehicles.
   add_test(NAME integration.silence
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/silence_test.sh ${PROJECT_BINARY_DIR}/bin

@@ -147,6 +147,22 @@
       </qos>
     </data_reader>
 
+    <!-- telemetry/values, 10 Hz: the watched log variables; a rule decides on every value -->
+    <data_writer profile_name="values_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos><resourceLimitsQos><max_samples>32768</max_samples><max_instances>4096</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="values_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos><resourceLimitsQos><max_samples>32768</max_samples><max_instances>4096</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
+
     <!-- telemetry/capability, at each connect: a late joiner learns what each vehicle's
          firmware lets cfguard see -->
     <data_writer profile_name="capability_writer">

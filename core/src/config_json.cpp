@@ -342,8 +342,9 @@ ConfigResult parse_config(std::string_view text) {
             parse_outage(r, *it, config.outage);
         }
         if (const auto it = doc.find("deck"); it != doc.end() && r.ok()) {
-            if (r.object(*it, "/deck", {"enabled"})) {
+            if (r.object(*it, "/deck", {"enabled", "stuck_timeout_s"})) {
                 r.boolean(*it, "/deck", "enabled", config.deck.enabled);
+                r.number(*it, "/deck", "stuck_timeout_s", config.deck.stuck_timeout_s, 0.1, 60.0);
             }
         }
         if (const auto it = doc.find("user_rules"); it != doc.end() && r.ok()) {

@@ -21,17 +21,20 @@ bool all_finite(const std::array<double, 3>& a) {
 }  // namespace
 
 struct DetectorEngine::Vehicle {
-    Vehicle(std::string vehicle_id, const DetectorConfig& c)
+    Vehicle(std::string vehicle_id, const DetectorConfig& c,
+            const std::vector<UserRule>& deck_rules)
         : id(std::move(vehicle_id)),
           residual(c.residual),
           outage(c.outage),
-          user(c.user_rules, c.outage.evaluate_hz) {}
+          user(c.user_rules, c.outage.evaluate_hz),
+          deck_live(deck_rules, c.outage.evaluate_hz) {}
 
     void reset() {
         residual.reset();
         outage.reset();
         deck.reset();
         user.reset();
+        deck_live.reset();
     }
 
     std::string id;
@@ -40,10 +43,14 @@ struct DetectorEngine::Vehicle {
     OutageMonitor outage;
     DeckMonitor deck;
     UserRuleMonitor user;
+    UserRuleMonitor deck_live;       // the stock deck liveness watchdogs (kDeckLiveness)
     std::vector<int> residual_slot;  // by channel id
 };
 
-DetectorEngine::DetectorEngine(DetectorConfig config) : config_(std::move(config)) {}
+DetectorEngine::DetectorEngine(DetectorConfig config)
+    : config_(std::move(config)),
+      deck_rules_(config_.deck.enabled ? deck_liveness_rules(config_.deck)
+                                       : std::vector<UserRule>{}) {}
 DetectorEngine::~DetectorEngine() = default;
 
 std::size_t DetectorEngine::channel_id(std::string_view name) {
@@ -79,6 +86,15 @@ void DetectorEngine::emit_user(const Vehicle& v, std::vector<DetectionEvent>& ou
     user_scratch_.clear();
 }
 
+void DetectorEngine::emit_deck_live(const Vehicle& v, std::vector<DetectionEvent>& out) {
+    for (const auto& c : deck_scratch_) {
+        const UserRule& r = deck_rules_[c.rule];
+        out.push_back({c.t_us, v.id, Detector::kDeck, r.name, EventType::kFault, FaultKind::kOw,
+                       c.active, c.statistic, to_seconds(r.timeout_us), false});
+    }
+    deck_scratch_.clear();
+}
+
 bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out) {
     const std::int64_t previous_us = v.clock.last_us();
     const auto check = admit_time(v.clock, t_us, counters_);
@@ -110,22 +126,25 @@ bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionE
                                EventType::kFault, FaultKind::kUser, false, 0.0, 0.0, true});
             }
         }
+        for (std::size_t r = 0; r < v.deck_live.size(); ++r) {
+            if (v.deck_live.active(r)) {
+                out.push_back({t_us, v.id, Detector::kDeck, deck_rules_[r].name, EventType::kFault,
+                               FaultKind::kOw, false, 0.0, 0.0, true});
+            }
+        }
         v.reset();
     }
     // Periodic evaluations that fell between the previous sample and this one, in time order.
     v.outage.advance(t_us, outage_scratch_);
     v.user.advance(t_us, user_scratch_);
-    if (!outage_scratch_.empty() && !user_scratch_.empty()) {
-        const auto merged_from = out.size();
-        emit_outage(v, out);
-        emit_user(v, out);
-        std::stable_sort(
-            out.begin() + static_cast<std::ptrdiff_t>(merged_from), out.end(),
-            [](const DetectionEvent& a, const DetectionEvent& b) { return a.t_us < b.t_us; });
-    } else {
-        emit_outage(v, out);
-        emit_user(v, out);
-    }
+    v.deck_live.advance(t_us, deck_scratch_);
+    const auto merged_from = out.size();
+    emit_outage(v, out);
+    emit_user(v, out);
+    emit_deck_live(v, out);
+    std::stable_sort(
+        out.begin() + static_cast<std::ptrdiff_t>(merged_from), out.end(),
+        [](const DetectionEvent& a, const DetectionEvent& b) { return a.t_us < b.t_us; });
     return true;
 }
 
@@ -134,6 +153,8 @@ void DetectorEngine::finish(Vehicle& v, std::int64_t t_us, std::vector<Detection
     emit_outage(v, out);
     v.user.evaluate(t_us, user_scratch_);
     emit_user(v, out);
+    v.deck_live.evaluate(t_us, deck_scratch_);
+    emit_deck_live(v, out);
     v.clock.accept(t_us);
     ++counters_.accepted;
 }
@@ -146,7 +167,7 @@ bool DetectorEngine::process(const StateSample& s, std::vector<DetectionEvent>& 
     if (!std::isfinite(speed)) {
         return counters_.reject(RejectReason::kNonFinite);
     }
-    Vehicle& v = vehicles_.get(s.vehicle, config_);
+    Vehicle& v = vehicles_.get(s.vehicle, config_, deck_rules_);
     if (!admit(v, s.t_us, out)) {
         return false;
     }
@@ -193,7 +214,7 @@ bool DetectorEngine::process(const UpdateSample& s, std::vector<DetectionEvent>&
         }
         eta = *n;
     }
-    Vehicle& v = vehicles_.get(s.vehicle, config_);
+    Vehicle& v = vehicles_.get(s.vehicle, config_, deck_rules_);
     if (!admit(v, s.t_us, out)) {
         return false;
     }
@@ -233,7 +254,7 @@ bool DetectorEngine::process(const DeckSample& s, std::vector<DetectionEvent>& o
     if (s.count < 0 || s.count > kMaxDeckCount) {
         return counters_.reject(RejectReason::kOutOfRange);
     }
-    Vehicle& v = vehicles_.get(s.vehicle, config_);
+    Vehicle& v = vehicles_.get(s.vehicle, config_, deck_rules_);
     if (!admit(v, s.t_us, out)) {
         return false;
     }
@@ -253,12 +274,14 @@ bool DetectorEngine::process(const VarSample& s, std::vector<DetectionEvent>& ou
     if (!std::isfinite(s.value)) {
         return counters_.reject(RejectReason::kNonFinite);
     }
-    Vehicle& v = vehicles_.get(s.vehicle, config_);
+    Vehicle& v = vehicles_.get(s.vehicle, config_, deck_rules_);
     if (!admit(v, s.t_us, out)) {
         return false;
     }
     v.user.on_value(s.t_us, s.name, s.value, user_scratch_);
     emit_user(v, out);
+    v.deck_live.on_value(s.t_us, s.name, s.value, deck_scratch_);
+    emit_deck_live(v, out);
     finish(v, s.t_us, out);
     return true;
 }

@@ -144,6 +144,14 @@ int main(int argc, char** argv) {
     }
     const cfguard::core::DragObserverConfig velocity =
         std::get<cfguard::core::Config>(config).arbiter.velocity_observer;
+    // The user rules' variables ride along, by name, for cfguard-deck.
+    std::vector<std::string> rule_variables;
+    for (const auto& r : std::get<cfguard::core::Config>(config).detect.user_rules) {
+        if (std::find(rule_variables.begin(), rule_variables.end(), r.variable) ==
+            rule_variables.end()) {
+            rule_variables.push_back(r.variable);
+        }
+    }
 
     auto created = dds::Participant::create(dds_options);
     if (auto* e = std::get_if<std::string>(&created)) {
@@ -161,6 +169,8 @@ int main(int argc, char** argv) {
         must(participant->writer<cfguard::msg::ImuBatch>(dds::topic::kImu, "imu_writer"), ok);
     auto decks =
         must(participant->writer<cfguard::msg::Decks>(dds::topic::kDecks, "decks_writer"), ok);
+    auto values = must(
+        participant->writer<cfguard::msg::NamedValues>(dds::topic::kValues, "values_writer"), ok);
     auto link =
         must(participant->writer<cfguard::msg::LinkStatus>(dds::topic::kLink, "link_writer"), ok);
     auto capability = must(
@@ -175,8 +185,8 @@ int main(int argc, char** argv) {
     if (!toc_cache.empty()) {
         session_options.toc_cache = toc_cache;
     }
-    const app::Writers writers{state.get(), innovation.get(), imu.get(), decks.get(),
-                               link.get(),  capability.get(), ack.get()};
+    const app::Writers writers{state.get(),  innovation.get(), imu.get(),        decks.get(),
+                               values.get(), link.get(),       capability.get(), ack.get()};
     app::Ticker ticker{std::chrono::milliseconds(tick_ms)};
     std::map<std::string, std::unique_ptr<app::VehicleBridge>> bridges;
     for (const auto& [name, uri] : vehicles) {
@@ -189,8 +199,9 @@ int main(int argc, char** argv) {
                 return 2;
             }
         }
-        bridges[name] = std::make_unique<app::VehicleBridge>(name, uri, session_options, writers,
-                                                             ticker, velocity, std::move(relay));
+        bridges[name] =
+            std::make_unique<app::VehicleBridge>(name, uri, session_options, writers, ticker,
+                                                 velocity, rule_variables, std::move(relay));
     }
     auto overrides =
         must(participant->reader<cfguard::msg::OverrideCommand>(

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "cfguard/core/crazyflie_model.hpp"
+#include "cfguard/core/deck_monitor.hpp"
 #include "cfguard/crtp/commands.hpp"
 #include "cfguard/crtp/setpoint.hpp"
 
@@ -123,6 +124,7 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence) {
 
 VehicleBridge::VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
                              Writers writers, Ticker& ticker, core::DragObserverConfig velocity,
+                             std::vector<std::string> rule_variables,
                              std::unique_ptr<RelayEndpoint> relay)
     : name_(std::move(name)),
       uri_(std::move(uri)),
@@ -133,6 +135,36 @@ VehicleBridge::VehicleBridge(std::string name, std::string uri, session::Session
       relay_(std::move(relay)) {
     imu_batch_.vehicle(name_);
     innovation_batch_.vehicle(name_);
+    rule_variables_ = std::move(rule_variables);
+}
+
+std::vector<session::WatchedVariable> VehicleBridge::watched_variables() const {
+    std::vector<session::WatchedVariable> w;
+    const auto add = [&w](std::string_view variable, std::uint8_t consumer) {
+        const auto known =
+            std::find_if(w.begin(), w.end(), [&](const auto& x) { return x.variable == variable; });
+        if (known != w.end()) {
+            known->consumers |= consumer;
+        } else {
+            w.push_back({std::string(variable), consumer});
+        }
+    };
+    for (const auto& v : rule_variables_) {
+        add(v, session::kUserRules);
+    }
+    // The extension counts its decks live; stock firmware only at boot.
+    if (session_->info().extension == 0) {
+        std::vector<std::string> decks = session_->info().decks;
+        for (const auto& m : session_->info().deck_memories) {
+            decks.push_back(m.name);
+        }
+        for (const auto& d : core::kDeckLiveness) {
+            if (std::find(decks.begin(), decks.end(), d.deck) != decks.end()) {
+                add(d.variable, session::kDeck);
+            }
+        }
+    }
+    return w;
 }
 
 void VehicleBridge::enqueue(const msg::OverrideCommand& c) {
@@ -279,7 +311,11 @@ void VehicleBridge::build_profile() {
                          name_, why);
         }
     }
+    session::add_watched(
+        profile_, session_->log_toc(), watched_variables(), options_.downlink_budget_pps,
+        session_->info().extension > 0 ? session::Session::kInnovationStreamPps : 0.0);
     block_fields_.clear();
+    watched_blocks_.clear();
     state_blocks_.clear();
     state_blocks_seen_.clear();
     std::vector<std::string> subscribed;
@@ -288,7 +324,9 @@ void VehicleBridge::build_profile() {
         if (const auto* e = std::get_if<std::string>(&added)) {
             // The vehicle's refusal blinds what the block carries, not the whole vehicle.
             for (std::size_t i = 0; i < b.fields.size(); ++i) {
-                profile_.present[static_cast<std::size_t>(b.fields[i])] = false;
+                if (!b.watched()) {
+                    profile_.present[static_cast<std::size_t>(b.fields[i])] = false;
+                }
                 profile_.missing.push_back({b.spec.variables[i], b.consumers[i], "refused: " + *e});
             }
             spdlog::error("{}: log block {}: {}", name_, b.spec.name, *e);
@@ -296,6 +334,9 @@ void VehicleBridge::build_profile() {
         }
         const std::uint8_t id = std::get<std::uint8_t>(added);
         block_fields_[id] = b.fields;
+        if (b.watched()) {
+            watched_blocks_[id] = b.spec.variables;
+        }
         if (b.spec.name == "state" || b.spec.name == "attitude") {
             state_blocks_.push_back(id);  // the first: a State sample per sample of it
         }
@@ -383,6 +424,20 @@ void VehicleBridge::on_log(const session::LogSample& s) {
     last_log_t_us_ = t_us;
     const auto found = block_fields_.find(s.block_id);
     if (found == block_fields_.end() || found->second.size() != s.values.size()) {
+        return;
+    }
+    if (const auto w = watched_blocks_.find(s.block_id); w != watched_blocks_.end()) {
+        msg::NamedValues m;
+        m.vehicle(name_);
+        m.t_us(t_us);
+        for (std::size_t i = 0; i < s.values.size(); ++i) {
+            msg::NamedValue v;
+            v.name(w->second[i]);
+            v.value(s.values[i]);
+            m.values().push_back(std::move(v));
+        }
+        m.received_ns(now);
+        w_.values->write(m);
         return;
     }
     bool imu = false;

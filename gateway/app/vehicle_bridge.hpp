@@ -42,6 +42,7 @@ struct Writers {
     dds::Writer<msg::InnovationBatch>* innovation;
     dds::Writer<msg::ImuBatch>* imu;
     dds::Writer<msg::Decks>* decks;
+    dds::Writer<msg::NamedValues>* values;
     dds::Writer<msg::LinkStatus>* link;
     dds::Writer<msg::Capability>* capability;
     dds::Writer<msg::OverrideAck>* ack;
@@ -64,9 +65,11 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence);
 /// reconnects. Telemetry waits at most one tick; an override wakes the ticker at once.
 class VehicleBridge : public Steppable {
 public:
-    /// `relay`: the vehicle's CRTP relay, or none.
+    /// `relay`: the vehicle's CRTP relay, or none. `rule_variables`: the log variables the
+    /// lab's user rules read, published by name on the values topic.
     VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
                   Writers writers, Ticker& ticker, core::DragObserverConfig velocity = {},
+                  std::vector<std::string> rule_variables = {},
                   std::unique_ptr<RelayEndpoint> relay = nullptr);
 
     /// Connects, streams and reconnects until `stop`.
@@ -82,6 +85,9 @@ private:
     /// published; what is missing logged once per vehicle.
     void build_profile();
     void publish_capability(const std::vector<std::string>& subscribed);
+    /// The user rules' variables and, on stock firmware, the liveness variable of each boot
+    /// deck that has one (core::kDeckLiveness), each once.
+    [[nodiscard]] std::vector<session::WatchedVariable> watched_variables() const;
     /// The logged roll, pitch and yaw as ZYX angles in radians.
     [[nodiscard]] std::array<double, 3> zyx_rad() const;
     [[nodiscard]] double latest(session::Field f) const;  // NaN when the vehicle lacks it
@@ -121,6 +127,8 @@ private:
     // merged into each state sample.
     session::TelemetryProfile profile_;
     std::map<std::uint8_t, std::vector<session::Field>> block_fields_;  // by block id
+    std::map<std::uint8_t, std::vector<std::string>> watched_blocks_;   // their names, by id
+    std::vector<std::string> rule_variables_;
     std::vector<std::uint8_t> state_blocks_;  // the blocks a State is made of, its trigger first
     std::set<std::uint8_t> state_blocks_seen_;
     std::array<double, session::kFieldCount> latest_{};

@@ -258,7 +258,7 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     export_cmd
         ->add_option("--types", exporting.types,
-                     "Line types to write: state,update,imu,decks,fault (default: all)")
+                     "Line types to write: state,update,imu,decks,var,fault (default: all)")
         ->delimiter(',');
     export_cmd->add_flag("--info", exporting.info,
                          "Print the recording's meta data and samples per topic instead");

@@ -210,6 +210,17 @@ void DetectorCore::on_decks(const msg::Decks& d, const dds::SampleMeta& meta,
     publish(scratch_, 0, meta, out);
 }
 
+void DetectorCore::on_values(const msg::NamedValues& v, const dds::SampleMeta& meta,
+                             std::vector<msg::FaultEvent>& out) {
+    scratch_.clear();
+    const std::string vehicle = v.vehicle().c_str();
+    seq_.try_emplace(vehicle, 0);
+    for (const auto& x : v.values()) {
+        engine_.process(core::VarSample{v.t_us(), vehicle, x.name().c_str(), x.value()}, scratch_);
+    }
+    publish(scratch_, v.received_ns(), meta, out);
+}
+
 int run_detector_service(DetectorService which, int argc, char** argv) {
     const std::string name = service_name(which);
     CLI::App cli{name + ": the " + detector_name(which) +
@@ -235,7 +246,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     auto& [participant, config] = std::get<Started>(started_service);
     DetectorCore core(which, config.detect, participant->name());
 
-    using Item = std::variant<msg::State, msg::InnovationBatch, msg::Decks>;
+    using Item = std::variant<msg::State, msg::InnovationBatch, msg::Decks, msg::NamedValues>;
     bool ok = true;
     auto faults =
         require(participant->writer<msg::FaultEvent>(dds::topic::kFault, "fault_writer"), ok);
@@ -265,6 +276,8 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
             core.on_state(*s, h.meta, out);
         } else if (const auto* d = std::get_if<msg::Decks>(&h.item)) {
             core.on_decks(*d, h.meta, out);
+        } else if (const auto* v = std::get_if<msg::NamedValues>(&h.item)) {
+            core.on_values(*v, h.meta, out);
         }
     };
     // Published outside the lock, like everything written while samples may arrive.
@@ -315,6 +328,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     std::unique_ptr<dds::Reader<msg::State>> states;
     std::unique_ptr<dds::Reader<msg::InnovationBatch>> innovations;
     std::unique_ptr<dds::Reader<msg::Decks>> decks;
+    std::unique_ptr<dds::Reader<msg::NamedValues>> values;
     if (which != DetectorService::kDeck) {
         states =
             require(participant->reader<msg::State>(
@@ -333,6 +347,11 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
                         dds::topic::kDecks, "decks_reader",
                         [&](msg::Decks&& d, const dds::SampleMeta& m) { handle(std::move(d), m); }),
                     ok);
+        values = require(
+            participant->reader<msg::NamedValues>(
+                dds::topic::kValues, "values_reader",
+                [&](msg::NamedValues&& v, const dds::SampleMeta& m) { handle(std::move(v), m); }),
+            ok);
     }
     if (!ok) {
         return 2;
@@ -396,6 +415,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     states.reset();
     innovations.reset();
     decks.reset();
+    values.reset();
     const auto& c = core.engine().counters();
     const auto all = rejected_between(core::SampleCounters{}, c);
     spdlog::info("{}: stopping: {} samples accepted, {} rejected{}, {} vehicles, {} fault events",

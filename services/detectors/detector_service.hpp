@@ -109,6 +109,9 @@ public:
     /// One update of a batch (`vehicle`, `received_ns` from the batch).
     void on_update(const std::string& vehicle, const msg::Innovation& u, std::uint64_t received_ns,
                    const dds::SampleMeta& meta, std::vector<msg::FaultEvent>& out);
+    /// The watched log variables: the user rules' and, on stock firmware, the decks' own.
+    void on_values(const msg::NamedValues& v, const dds::SampleMeta& meta,
+                   std::vector<msg::FaultEvent>& out);
     void on_decks(const msg::Decks& d, const dds::SampleMeta& meta,
                   std::vector<msg::FaultEvent>& out);
 

@@ -26,6 +26,7 @@ SampleKey key_of(const msg::ImuBatch& m) {
             m.samples().empty() ? std::nullopt : std::optional(m.samples().front().t_us())};
 }
 SampleKey key_of(const msg::Decks& m) { return {m.vehicle().c_str(), m.t_us()}; }
+SampleKey key_of(const msg::NamedValues& m) { return {m.vehicle().c_str(), m.t_us()}; }
 SampleKey key_of(const msg::LinkStatus& m) { return {m.vehicle().c_str(), std::nullopt}; }
 SampleKey key_of(const msg::Capability& m) { return {m.vehicle().c_str(), std::nullopt}; }
 SampleKey key_of(const msg::FaultEvent& m) { return {m.vehicle().c_str(), m.t_us()}; }
@@ -157,6 +158,9 @@ int run_recorder_service(int argc, char** argv) {
         require(participant->reader<msg::Capability>(dds::topic::kCapability, "capability_reader",
                                                      record(dds::topic::kCapability)),
                 ok);
+    auto r12 = require(participant->reader<msg::NamedValues>(dds::topic::kValues, "values_reader",
+                                                             record(dds::topic::kValues)),
+                       ok);
     if (!ok) {
         writer->close();
         return 2;

@@ -20,6 +20,7 @@ SampleKey key_of(const msg::State& m);
 SampleKey key_of(const msg::InnovationBatch& m);
 SampleKey key_of(const msg::ImuBatch& m);
 SampleKey key_of(const msg::Decks& m);
+SampleKey key_of(const msg::NamedValues& m);
 SampleKey key_of(const msg::LinkStatus& m);
 SampleKey key_of(const msg::Capability& m);
 SampleKey key_of(const msg::FaultEvent& m);

@@ -35,6 +35,7 @@ constexpr TopicName kTopics[] = {
     {"innovation", dds::topic::kInnovation},
     {"imu", dds::topic::kImu},
     {"decks", dds::topic::kDecks},
+    {"values", dds::topic::kValues},
     {"link", dds::topic::kLink},
     {"capability", dds::topic::kCapability},
     {"fault", dds::topic::kFault},
@@ -137,6 +138,7 @@ int run_echo(const EchoOptions& o, std::ostream& out, std::ostream& err,
         return echo_typed<msg::InnovationBatch>(*p, o, t, out, err, stop);
     if (t == dds::topic::kImu) return echo_typed<msg::ImuBatch>(*p, o, t, out, err, stop);
     if (t == dds::topic::kDecks) return echo_typed<msg::Decks>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kValues) return echo_typed<msg::NamedValues>(*p, o, t, out, err, stop);
     if (t == dds::topic::kLink) return echo_typed<msg::LinkStatus>(*p, o, t, out, err, stop);
     if (t == dds::topic::kCapability) return echo_typed<msg::Capability>(*p, o, t, out, err, stop);
     if (t == dds::topic::kFault) return echo_typed<msg::FaultEvent>(*p, o, t, out, err, stop);
@@ -507,6 +509,7 @@ std::optional<std::string> count_topic(dds::Participant& p, const std::string& t
         return count_typed<msg::InnovationBatch>(p, t, tally, since, keep);
     if (t == dds::topic::kImu) return count_typed<msg::ImuBatch>(p, t, tally, since, keep);
     if (t == dds::topic::kDecks) return count_typed<msg::Decks>(p, t, tally, since, keep);
+    if (t == dds::topic::kValues) return count_typed<msg::NamedValues>(p, t, tally, since, keep);
     if (t == dds::topic::kLink) return count_typed<msg::LinkStatus>(p, t, tally, since, keep);
     if (t == dds::topic::kCapability) return count_typed<msg::Capability>(p, t, tally, since, keep);
     if (t == dds::topic::kFault) return count_typed<msg::FaultEvent>(p, t, tally, since, keep);

@@ -18,11 +18,9 @@ namespace {
 using nlohmann::json;
 using Type = InputRecord::Type;
 
-const std::map<std::string, Type> kTypes{{"state", Type::kState},
-                                         {"update", Type::kUpdate},
-                                         {"imu", Type::kImu},
-                                         {"decks", Type::kDecks},
-                                         {"fault", Type::kFault}};
+const std::map<std::string, Type> kTypes{{"state", Type::kState}, {"update", Type::kUpdate},
+                                         {"imu", Type::kImu},     {"decks", Type::kDecks},
+                                         {"var", Type::kVar},     {"fault", Type::kFault}};
 
 template <std::size_t N>
 json array_of(const std::array<double, N>& a) {
@@ -108,7 +106,7 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream& err) {
         const auto it = kTypes.find(t);
         if (it == kTypes.end()) {
             err << "cfguard export: unknown line type '" << t
-                << "' (state, update, imu, decks, fault)\n";
+                << "' (state, update, imu, decks, var, fault)\n";
             return 2;
         }
         types.insert(it->second);

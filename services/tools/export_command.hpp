@@ -11,7 +11,7 @@ struct ExportOptions {
     std::string recording;
     std::string vehicle;               // empty: all
     std::string output = "-";          // JSON lines; "-": stdout
-    std::vector<std::string> types{};  // state, update, imu, decks, fault; empty: all five
+    std::vector<std::string> types{};  // state, update, imu, decks, var, fault; empty: all
     bool info = false;                 // print the recording's meta and counts instead
 };
 

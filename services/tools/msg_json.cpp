@@ -104,6 +104,17 @@ json to_json(const msg::Decks& m) {
     return {{"vehicle", str(m.vehicle())}, {"t_us", m.t_us()}, {"count", m.count()}};
 }
 
+json to_json(const msg::NamedValues& m) {
+    json values = json::object();
+    for (const auto& v : m.values()) {
+        values[str(v.name())] = v.value();
+    }
+    return {{"vehicle", str(m.vehicle())},
+            {"t_us", m.t_us()},
+            {"values", values},
+            {"received_ns", m.received_ns()}};
+}
+
 json to_json(const msg::LinkStatus& m) {
     return {{"vehicle", str(m.vehicle())},
             {"uri", str(m.uri())},

@@ -13,6 +13,7 @@ nlohmann::json to_json(const msg::State& m);
 nlohmann::json to_json(const msg::InnovationBatch& m);
 nlohmann::json to_json(const msg::ImuBatch& m);
 nlohmann::json to_json(const msg::Decks& m);
+nlohmann::json to_json(const msg::NamedValues& m);
 nlohmann::json to_json(const msg::LinkStatus& m);
 nlohmann::json to_json(const msg::Capability& m);
 nlohmann::json to_json(const msg::FaultEvent& m);

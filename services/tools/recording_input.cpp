@@ -133,6 +133,19 @@ std::optional<std::string> for_each_input(const recorder::RecordingReader& reade
                     r.count = m.count();
                     reorder.push(std::move(r));
                 }
+            } else if (s.topic == dds::topic::kValues && wanted(Type::kVar)) {
+                msg::NamedValues m;
+                if (decode(s, m)) {
+                    for (const auto& v : m.values()) {
+                        InputRecord x;
+                        x.type = Type::kVar;
+                        x.vehicle = s.vehicle;
+                        x.t_us = m.t_us();
+                        x.name = v.name().c_str();
+                        x.value = v.value();
+                        reorder.push(std::move(x));
+                    }
+                }
             } else if (s.topic == dds::topic::kFault && wanted(Type::kFault)) {
                 msg::FaultEvent m;
                 if (decode(s, m)) {

@@ -61,6 +61,7 @@ int run_replay(const ReplayOptions& o, std::ostream& out, std::ostream& err,
     Republisher<msg::InnovationBatch> innovation;
     Republisher<msg::ImuBatch> imu;
     Republisher<msg::Decks> decks;
+    Republisher<msg::NamedValues> values;
     Republisher<msg::LinkStatus> link;
     Republisher<msg::Capability> capability;
     Republisher<msg::FaultEvent> fault;
@@ -71,6 +72,7 @@ int run_replay(const ReplayOptions& o, std::ostream& out, std::ostream& err,
               innovation.open(p, dds::topic::kInnovation, "innovation_writer", err) &&
               imu.open(p, dds::topic::kImu, "imu_writer", err) &&
               decks.open(p, dds::topic::kDecks, "decks_writer", err) &&
+              values.open(p, dds::topic::kValues, "values_writer", err) &&
               link.open(p, dds::topic::kLink, "link_writer", err) &&
               capability.open(p, dds::topic::kCapability, "capability_writer", err);
     if (ok && o.all_topics) {
@@ -125,6 +127,8 @@ int run_replay(const ReplayOptions& o, std::ostream& out, std::ostream& err,
                 imu.publish(s);
             } else if (t == dds::topic::kDecks) {
                 decks.publish(s);
+            } else if (t == dds::topic::kValues) {
+                values.publish(s);
             } else if (t == dds::topic::kLink) {
                 link.publish(s);
             } else if (t == dds::topic::kCapability) {

@@ -72,7 +72,7 @@ std::optional<std::string> decide(const recorder::RecordingReader& reader, const
     };
     RecordingInputStats stats;
     return for_each_input(
-        reader, vehicle, {Type::kState, Type::kUpdate, Type::kDecks},
+        reader, vehicle, {Type::kState, Type::kUpdate, Type::kDecks, Type::kVar},
         [&](const InputRecord& r) {
             switch (r.type) {
                 case Type::kState:
@@ -86,12 +86,16 @@ std::optional<std::string> decide(const recorder::RecordingReader& reader, const
                     break;
                 case Type::kUpdate:
                     engine.process(core::UpdateSample{r.t_us, r.vehicle, r.name, r.innovation,
-                                                      r.variance, r.nis},
+                                                      r.variance, r.nis, r.predicted},
                                    events);
                     forward();
                     break;
                 case Type::kDecks:
                     engine.process(core::DeckSample{r.t_us, r.vehicle, r.count}, events);
+                    forward();
+                    break;
+                case Type::kVar:
+                    engine.process(core::VarSample{r.t_us, r.vehicle, r.name, r.value}, events);
                     forward();
                     break;
                 default:

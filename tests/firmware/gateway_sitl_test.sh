@@ -46,9 +46,12 @@ assert cap["vehicle"] == "real" and cap["protocol_version"] == 7, cap
 assert cap["firmware"] == "2024.04" and cap["extension"] == 0, cap
 # The firmware logs the stock residual's angles and variances, but with no base station in its
 # Lighthouse memory the gateway does not ask for them (the residual is none, for that reason).
+# Its one-wire bus lists a Flow deck, whose ranger the deck check would watch, but this build has
+# no range group (no range.c): a lost Flow deck goes unseen here, and the capability says so.
 assert cap["missing"] == ["pm.vbat", "lighthouse.rawAngle0xlh2", "lighthouse.rawAngle0ylh2",
                           "lighthouse.rawAngle1xlh2", "lighthouse.rawAngle1ylh2",
-                          "kalman.varPX", "kalman.varPY", "kalman.varPZ"], cap["missing"]
+                          "kalman.varPX", "kalman.varPY", "kalman.varPZ",
+                          "range.zrange"], cap["missing"]
 # No deck.bc* params in this build: the decks come from the one-wire memories.
 assert cap["decks"] == "Lighthouse4, Flow2", cap["decks"]
 for v in ("stateEstimate.x", "stateEstimate.vz", "supervisor.info", "stabilizer.thrust",

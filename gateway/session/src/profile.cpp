@@ -2,6 +2,7 @@
 #include "cfguard/session/profile.hpp"
 
 #include <algorithm>
+#include <cstdio>
 
 namespace cfguard::gateway::session {
 
@@ -189,6 +190,63 @@ TelemetryProfile telemetry_profile(const Toc& log_toc, bool innovation_stream) {
     return p;
 }
 
+void add_watched(TelemetryProfile& profile, const Toc& log_toc,
+                 const std::vector<WatchedVariable>& watched, double budget_pps,
+                 double reserved_pps, std::size_t max_variables) {
+    std::vector<ProfileBlock> added;
+    std::size_t bytes = kLogPacketValueBytes;  // a new block first
+    std::size_t carried = 0;
+    const double block_pps = 1000.0 / kWatchedPeriodMs;
+    for (const auto& w : watched) {
+        const TocEntry* e = log_toc.find(w.variable);
+        const std::size_t size =
+            e == nullptr ? 0 : crtp::log_type_size(static_cast<std::uint8_t>(e->type));
+        std::string why;
+        if (e == nullptr) {
+            why = "not in the log TOC";
+        } else if (size == 0) {
+            why = "of an unknown log type";
+        } else if (carried == max_variables) {
+            why = "more than the " + std::to_string(max_variables) +
+                  " watched variables a values sample carries";
+        } else if (bytes + size > kLogPacketValueBytes &&
+                   profile.packets_per_s() + block_pps * static_cast<double>(added.size() + 1) +
+                           reserved_pps >
+                       budget_pps) {
+            char buf[120];
+            std::snprintf(buf, sizeof buf,
+                          "over the link's budget: another block of %.0f packets/s on %.0f "
+                          "would pass %.0f",
+                          block_pps,
+                          profile.packets_per_s() + block_pps * static_cast<double>(added.size()) +
+                              reserved_pps,
+                          budget_pps);
+            why = buf;
+        }
+        if (!why.empty()) {
+            profile.missing.push_back({w.variable, w.consumers, why});
+            continue;
+        }
+        if (bytes + size > kLogPacketValueBytes) {
+            added.emplace_back();
+            added.back().spec.name =
+                "values" + (added.size() == 1 ? std::string() : std::to_string(added.size()));
+            added.back().spec.period_ms = kWatchedPeriodMs;
+            bytes = 0;
+        }
+        ProfileBlock& b = added.back();
+        b.spec.variables.push_back(w.variable);
+        b.spec.fetch_as.push_back(T{e->type});
+        b.fields.push_back(Field::kCount);
+        b.consumers.push_back(w.consumers);
+        bytes += size;
+        ++carried;
+    }
+    for (auto& b : added) {
+        profile.blocks.push_back(std::move(b));
+    }
+}
+
 void drop_stock_residual(TelemetryProfile& profile, const std::string& why) {
     for (auto& b : profile.blocks) {
         for (std::size_t i = 0; i < b.fields.size();) {
@@ -229,8 +287,8 @@ constexpr ConsumerDef kConsumers[] = {
     {kOutage, "outage", Coverage::kNone,
      "stock firmware: no innovation stream; only a silent link is seen", true},
     {kDeck, "deck", Coverage::kPartial,
-     "stock firmware: the boot deck count only, from the deck.bc* params; a deck lost in "
-     "flight is not seen",
+     "stock firmware: the boot decks only (deck.bc* params or one-wire memories); a deck lost "
+     "in flight is not seen",
      true},
     {kUnbalance, "unbalance", Coverage::kPartial,
      "stock firmware: the accelerometer after its 30 Hz low-pass", true},
@@ -247,6 +305,9 @@ std::string consumer_names(std::uint8_t consumers) {
         if ((consumers & c.bit) != 0) {
             s += (s.empty() ? "" : ", ") + std::string(c.name);
         }
+    }
+    if ((consumers & kUserRules) != 0) {
+        s += (s.empty() ? "" : ", ") + std::string("the user rules");
     }
     if ((consumers & kTelemetry) != 0) {
         s += s.empty() ? "the telemetry samples" : " and the telemetry samples";
@@ -268,6 +329,22 @@ std::vector<ConsumerCoverage> coverage(const TelemetryProfile& profile, int exte
             r = {c.name, Coverage::kPartial,
                  "stock firmware: the sweep channel, predicted by the gateway from the logged "
                  "angles of stations 0 and 1; no heading channel"};
+        } else if (extension == 0 && c.bit == kDeck) {
+            // The boot count, and the decks whose own variable is watched (add_watched).
+            std::string watched;
+            for (const auto& b : profile.blocks) {
+                for (std::size_t i = 0; b.watched() && i < b.fields.size(); ++i) {
+                    if ((b.consumers[i] & kDeck) != 0) {
+                        watched += (watched.empty() ? "" : ", ") + b.spec.variables[i];
+                    }
+                }
+            }
+            r = {c.name, Coverage::kPartial,
+                 watched.empty()
+                     ? std::string(c.stock_detail)
+                     : "stock firmware: boot decks; lost in flight: a still " + watched + " only"};
+            out.push_back(std::move(r));
+            continue;
         } else if (extension == 0) {
             r.coverage = c.stock;
             r.detail = std::string(c.stock_detail);

@@ -796,8 +796,7 @@ double Session::log_load_pps() const {
 }
 
 double Session::downlink_pps() const {
-    // The innovation stream: 50 Lighthouse results/s of up to 9 updates, 5 per packet.
-    return log_load_pps() + (innovations_ ? 90.0 : 0.0);
+    return log_load_pps() + (innovations_ ? kInnovationStreamPps : 0.0);
 }
 
 std::optional<std::string> Session::budget_warning() const {

@@ -63,12 +63,13 @@ double mean_pwm(const Simulator& s) {
 
 // A 1S LiPo at rest near 4.1 V that sags linearly with the mean motor command: enough for the
 // battery topic and its low-voltage rules, not a battery model.
-double vbat(const Simulator& s) { return 4.1 - 0.5 * mean_pwm(s) / 65535.0; }
+double vbat(const Simulator& s) { return 4.1 - 0.5 * mean_pwm(s) / 65535.0 - s.battery_sag_v(); }
 
 using S = const Simulator&;
 using V = const CrtpVehicle&;
 
-std::vector<CrtpVehicle::LogVariable> make_log_toc(const CrtpVehicleOptions& o) {
+std::vector<CrtpVehicle::LogVariable> make_log_toc(const CrtpVehicleOptions& o,
+                                                   const Simulator& sim) {
     using T = LogType;
     std::vector<CrtpVehicle::LogVariable> toc = {
         {"stateEstimate", "x", T::kFloat, [](S s, V) { return s.ekf().position().x(); }},
@@ -113,6 +114,9 @@ std::vector<CrtpVehicle::LogVariable> make_log_toc(const CrtpVehicleOptions& o) 
         {"kalman", "varPX", T::kFloat, [](S s, V) { return s.ekf().covariance()(0, 0); }},
         {"kalman", "varPY", T::kFloat, [](S s, V) { return s.ekf().covariance()(1, 1); }},
         {"kalman", "varPZ", T::kFloat, [](S s, V) { return s.ekf().covariance()(2, 2); }},
+        // The firmware's range group is in every build (range.c); zrange stays 0 without a
+        // ranger deck.
+        {"range", "zrange", T::kUint16, [](S s, V) { return s.range_mm(); }},
         {"radio", "isConnected", T::kUint8, [](S, V v) { return v.connected() ? 1.0 : 0.0; }},
         {"radio", "rssi", T::kUint8, [](S, V) { return 40.0; }},
         {"lighthouse", "bsReceive", T::kUint16,
@@ -139,6 +143,10 @@ std::vector<CrtpVehicle::LogVariable> make_log_toc(const CrtpVehicleOptions& o) 
          [](S s, V) { return s.imu().acc_raw_mps2().z() / core::kGravityMps2; }},
         {"cfguard", "decks", T::kUint8, [](S s, V) { return double(s.decks()); }},
     };
+    if (const auto& [group, name] = sim.user_counter_toc_name(); !group.empty()) {
+        toc.push_back({group.c_str(), name.c_str(), T::kUint32,
+                       [](S s, V) { return s.user_counter_value(); }});
+    }
     if (!o.extension) {
         // Stock firmware has none of the extension's variables.
         std::erase_if(toc, [](const CrtpVehicle::LogVariable& v) {
@@ -163,9 +171,11 @@ std::vector<CrtpVehicle::Param> make_params(const CrtpVehicleOptions& o) {
         {"cpu", "flash", kU16 | kReadOnly, 1024.0},
         {"firmware", "revision0", kU32 | kReadOnly, 0.0},
         // One-wire decks in the order the scenario loses them: Lighthouse first attached.
+        // Set by the deck drivers at boot (their isInit): a deck lost later still reads 1.
         {"deck", "bcLighthouse4", kU8 | kReadOnly, 0.0,
-         [](S s) { return s.decks() >= 1 ? 1.0 : 0.0; }},
-        {"deck", "bcFlow2", kU8 | kReadOnly, 0.0, [](S s) { return s.decks() >= 2 ? 1.0 : 0.0; }},
+         [](S s) { return s.scenario().decks >= 1 ? 1.0 : 0.0; }},
+        {"deck", "bcFlow2", kU8 | kReadOnly, 0.0,
+         [](S s) { return s.scenario().decks >= 2 ? 1.0 : 0.0; }},
     };
     if (o.extension) {
         p.push_back({"cfguard", "ext", kU8 | kReadOnly, double{crtp::kExtensionWithSetpoints}});
@@ -196,7 +206,7 @@ std::uint32_t toc_crc(const Entries& entries, TypeOf type_of) {
 CrtpVehicle::CrtpVehicle(Simulator& sim, CrtpVehicleOptions options)
     : sim_(sim),
       options_(options),
-      log_toc_(make_log_toc(options)),
+      log_toc_(make_log_toc(options, sim)),
       params_(make_params(options)),
       log_crc_(toc_crc(log_toc_,
                        [](const LogVariable& v) { return static_cast<std::uint8_t>(v.type); })),

@@ -119,7 +119,7 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
         return r.fail(ptr + "/type",
                       "must be one of unbalance, motor_failure, deck_detach, sweep_noise, "
                       "lighthouse_outage, override, tumble, heading_noise, partial_outage, "
-                      "user_check_stop");
+                      "user_check_stop, battery_sag");
     }
     f.type = static_cast<FaultInjection::Type>(found - kFaultInjectionNames.begin());
     std::int64_t prop = f.propeller;
@@ -164,6 +164,11 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
                 std::int64_t b = 0;
                 r.integer(j, ptr, "basestation", b, 0, 1);
                 f.basestation = static_cast<int>(b);
+            }
+            break;
+        case FaultInjection::Type::kBatterySag:
+            if (r.object(j, ptr, {"type", "at_s", "volts"}) && r.require(j, ptr, "volts")) {
+                r.number(j, ptr, "volts", f.volts, 0.0, 4.0);
             }
             break;
         case FaultInjection::Type::kOverride:
@@ -418,6 +423,12 @@ ScenarioResult parse_scenario(std::string_view text) {
                     }
                 }
             }
+        }
+        if (const auto dot = s.user_counter.find('.');
+            r.ok() && !s.user_counter.empty() &&
+            (dot == std::string::npos || dot == 0 || dot + 1 == s.user_counter.size() ||
+             s.user_counter.find('.', dot + 1) != std::string::npos)) {
+            r.fail("/user_counter", "must be group.name, as a log TOC names a variable");
         }
         for (std::size_t i = 0; i < s.faults.size() && r.ok(); ++i) {
             if (s.faults[i].type == FaultInjection::Type::kUserCheckStop &&

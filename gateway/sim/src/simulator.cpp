@@ -43,6 +43,7 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed)
       quad_(params_for(scenario)),
       imu_(scenario.imu, seed),
       ekf_(Eigen::Vector3d::Zero()),
+      range_rng_(seed ^ 0xc2b2ae3d27d4eb4fULL),
       stations_{
           core::looking_at(scenario.basestations[0].pos_m, scenario.basestations[0].target_m),
           core::looking_at(scenario.basestations[1].pos_m, scenario.basestations[1].target_m)},
@@ -52,6 +53,10 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed)
       fault_started_s_(scenario.faults.size(), -1.0) {
     summary_.vehicle = scenario.vehicle;
     outlier_filter_.reset(0);
+    if (const auto dot = scenario.user_counter.find('.'); dot != std::string::npos) {
+        user_counter_toc_name_ = {scenario.user_counter.substr(0, dot),
+                                  scenario.user_counter.substr(dot + 1)};
+    }
 }
 
 bool holds_roll_pitch(const core::Setpoints& s) {
@@ -494,6 +499,10 @@ void Simulator::apply_faults(double t_s) {
                 user_stopped_us_ = user_stopped_us_.value_or(t_us_);
                 label = "user_check_stop";
                 break;
+            case FaultInjection::Type::kBatterySag:
+                battery_sag_v_ += f.volts;
+                label = "battery_sag";
+                break;
             case FaultInjection::Type::kSweepNoise:
                 label = "sweep_noise";
                 break;
@@ -589,6 +598,16 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
             summary_.crashed = summary_.crashed || v > kCrashSpeedMps;
         }
     }
+    // The Flow deck's VL53L1x (the second boot deck) reads every 25 ms, to 1 mm with ~2 mm of
+    // noise, from under the vehicle (standing, it sees the floor at about 15 mm: this
+    // simulator's assumption, so that a standing vehicle's reading is noise, not a clamped 0);
+    // once the deck is gone the value stays.
+    if (tick_ % 25 == 0 && scenario_.decks >= 2 && decks_ >= 2) {
+        constexpr double kRangeNoiseMm = 2.0;
+        constexpr double kStandingMm = 15.0;
+        range_mm_ = std::max(0.0, std::round(quad_.state().pos_m.z() * 1000.0 + kStandingMm +
+                                             kRangeNoiseMm * range_unit_(range_rng_)));
+    }
     acc_sum_ += imu_.acc_mps2();
     gyro_sum_ += imu_.gyro_dps() * (std::numbers::pi / 180.0);
     ++imu_count_;
@@ -669,7 +688,7 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
         }
         if (!scenario_.user_counter.empty() && tick_ % 100 == 0) {
             // The user module counts at 10 Hz from boot, up to its stop.
-            const auto count = static_cast<long long>(user_stopped_us_.value_or(t_us_) / 100000);
+            const auto count = static_cast<long long>(user_counter_value());
             emit(*telemetry,
                  R"({"t_us":%lld,"vehicle":"%s","type":"var","name":"%s","value":%lld})"
                  "\n",

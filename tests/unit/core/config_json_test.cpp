@@ -213,6 +213,11 @@ TEST(ConfigJson, OutageChannelsAndDeck) {
     EXPECT_EQ(error_of(R"({"outage": {"channels": {"sweep": {"timeout": 800}}}})").pointer,
               "/outage/channels/sweep/timeout");
     EXPECT_EQ(error_of(R"({"deck": {"enabled": true, "count": 2}})").pointer, "/deck/count");
+    const auto stuck = parse_config(R"({"deck": {"stuck_timeout_s": 2.5}})");
+    ASSERT_TRUE(stuck.config);
+    EXPECT_DOUBLE_EQ(stuck.config->detect.deck.stuck_timeout_s, 2.5);
+    EXPECT_DOUBLE_EQ(parse_config("{}").config->detect.deck.stuck_timeout_s, 1.0);
+    EXPECT_EQ(error_of(R"({"deck": {"stuck_timeout_s": 0.05}})").pointer, "/deck/stuck_timeout_s");
 }
 
 }  // namespace

@@ -257,5 +257,43 @@ TEST_F(EngineTest, UserRulesReachTheEngine) {
     EXPECT_DOUBLE_EQ(out[0].threshold, 60.0);
 }
 
+// The Flow deck's ranger (kDeckLiveness): a zrange that stops changing for the stuck timeout is
+// a lost deck, fault kind ow on the deck detector, cleared by the next change. Evaluated at
+// 20 Hz (every 50 ms), so the fault comes at the first evaluation instant >= last change + 1 s.
+TEST_F(EngineTest, AStillRangerIsALostDeck) {
+    DetectorConfig c = test_config();
+    c.deck.stuck_timeout_s = 1.0;
+    DetectorEngine e(c);
+    // 500, 501, 502, 503, 500, ... every 100 ms up to 2.0 s (500 there), then 500 for good.
+    for (int i = 0; i <= 20; ++i) {
+        e.process(VarSample{i * 100 * kMs, "cf1", "range.zrange", 500.0 + (i % 4)}, out);
+    }
+    EXPECT_TRUE(out.empty());
+    for (int i = 21; i <= 40; ++i) {
+        e.process(VarSample{i * 100 * kMs, "cf1", "range.zrange", 500.0}, out);
+    }
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].detector, Detector::kDeck);
+    EXPECT_EQ(out[0].kind, FaultKind::kOw);
+    EXPECT_EQ(out[0].channel, "range.zrange");
+    EXPECT_TRUE(out[0].active);
+    // The last change was 503 -> 500 at 2.0 s: still for 1 s at 3.0 s.
+    EXPECT_EQ(out[0].t_us, 3000 * kMs);
+    EXPECT_DOUBLE_EQ(out[0].threshold, 1.0);
+    e.process(VarSample{4100 * kMs, "cf1", "range.zrange", 640.0}, out);
+    ASSERT_EQ(out.size(), 2u);
+    EXPECT_FALSE(out[1].active);
+}
+
+TEST_F(EngineTest, NoDeckLivenessWithTheDeckDetectorOff) {
+    DetectorConfig c = test_config();
+    c.deck.enabled = false;
+    DetectorEngine e(c);
+    for (int i = 0; i <= 40; ++i) {
+        e.process(VarSample{i * 100 * kMs, "cf1", "range.zrange", 500.0}, out);
+    }
+    EXPECT_TRUE(out.empty());
+}
+
 }  // namespace
 }  // namespace cfguard::core

@@ -295,5 +295,95 @@ TEST(TelemetryProfile, DroppingTheStockResidualTakesItsBlockAndSaysWhy) {
     EXPECT_EQ(coverage_of(coverage(p, 0), "outage"), Coverage::kPartial) << "bsActive stays";
 }
 
+// The watched variables ride in their own 10 Hz blocks, by name: as many as their TOC types
+// need (26 bytes a packet), what the TOC lacks is missing with who goes without it.
+TEST(TelemetryProfile, WatchedVariablesGetBlocksOfTheirOwn) {
+    Toc toc = stock_toc();
+    for (const auto& [name, type] :
+         std::initializer_list<std::pair<const char*, T>>{{"range.zrange", T::kUint16},
+                                                          {"user.a", T::kFloat},
+                                                          {"user.b", T::kFloat},
+                                                          {"user.c", T::kFloat},
+                                                          {"user.d", T::kFloat},
+                                                          {"user.e", T::kFloat},
+                                                          {"user.f", T::kFloat}}) {
+        const std::string full(name);
+        toc.entries.push_back({static_cast<std::uint16_t>(toc.entries.size()),
+                               static_cast<std::uint8_t>(type), full.substr(0, full.find('.')),
+                               full.substr(full.find('.') + 1)});
+    }
+    auto p = telemetry_profile(toc, false);
+    const double before = p.packets_per_s();
+    add_watched(p, toc,
+                {{"range.zrange", kDeck},
+                 {"pm.vbat", kUserRules},
+                 {"user.a", kUserRules},
+                 {"user.b", kUserRules},
+                 {"user.c", kUserRules},
+                 {"user.d", kUserRules},
+                 {"user.e", kUserRules},
+                 {"user.f", kUserRules},
+                 {"nope.x", kUserRules}},
+                1000.0, 0.0);
+    // 2 + 4 + 4 x 5 = 26 bytes in the first block; user.f in a second.
+    const auto* values = block(p, "values");
+    const auto* values2 = block(p, "values2");
+    ASSERT_TRUE(values && values2);
+    EXPECT_EQ(values->spec.variables,
+              (std::vector<std::string>{"range.zrange", "pm.vbat", "user.a", "user.b", "user.c",
+                                        "user.d", "user.e"}));
+    EXPECT_EQ(bytes(*values), 26u);
+    EXPECT_EQ(values2->spec.variables, (std::vector<std::string>{"user.f"}));
+    EXPECT_EQ(values->spec.period_ms, 100u);
+    EXPECT_TRUE(values->watched());
+    EXPECT_FALSE(block(p, "state")->watched());
+    EXPECT_EQ(values->consumers[0], kDeck);
+    EXPECT_DOUBLE_EQ(p.packets_per_s(), before + 20.0);
+    ASSERT_EQ(p.missing.size(), 1u);
+    EXPECT_EQ(p.missing[0].variable, "nope.x");
+    EXPECT_EQ(p.missing[0].why, "not in the log TOC");
+    EXPECT_EQ(consumer_names(p.missing[0].consumers), "the user rules");
+}
+
+// The stock profile costs 800 packets/s; with 190 reserved, one 10 Hz block fits in 1000 and a
+// second does not: its variable is refused, never a detector's.
+TEST(TelemetryProfile, AWatchedBlockBeyondTheBudgetIsRefused) {
+    Toc toc = stock_toc();
+    auto p = telemetry_profile(toc, false);
+    ASSERT_DOUBLE_EQ(p.packets_per_s(), 800.0);
+    std::vector<WatchedVariable> w;
+    for (const char* v :
+         {"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.vx",
+          "stateEstimate.vy", "stateEstimate.vz", "stateEstimate.roll"}) {
+        w.push_back({v, kUserRules});
+    }
+    add_watched(p, toc, w, 1000.0, 190.0);
+    const auto* values = block(p, "values");
+    ASSERT_NE(values, nullptr);
+    EXPECT_EQ(values->spec.variables.size(), 6u) << "six floats fill a packet";
+    EXPECT_EQ(block(p, "values2"), nullptr);
+    ASSERT_EQ(p.missing.size(), 1u);
+    EXPECT_EQ(p.missing[0].variable, "stateEstimate.roll");
+    EXPECT_NE(p.missing[0].why.find("over the link's budget"), std::string::npos)
+        << p.missing[0].why;
+    EXPECT_DOUBLE_EQ(p.packets_per_s(), 810.0);
+}
+
+// A stock vehicle's deck coverage names the deck variables it watches.
+TEST(TelemetryProfile, AWatchedRangerMakesTheStockDeckCheckSeeALostFlowDeck) {
+    Toc toc = stock_toc();
+    toc.entries.push_back(
+        {static_cast<std::uint16_t>(toc.entries.size()), 0x02, "range", "zrange"});
+    auto p = telemetry_profile(toc, false);
+    add_watched(p, toc, {{"range.zrange", kDeck}}, 1000.0, 0.0);
+    for (const auto& c : coverage(p, 0)) {
+        if (c.name == "deck") {
+            EXPECT_EQ(c.coverage, Coverage::kPartial);
+            EXPECT_NE(c.detail.find("range.zrange"), std::string::npos) << c.detail;
+            EXPECT_LE(c.detail.size(), 127u);
+        }
+    }
+}
+
 }  // namespace
 }  // namespace cfguard::gateway::session

@@ -324,6 +324,46 @@ TEST_F(CrtpVehicleTest, DeckParamsFollowTheSimulatorsDecks) {
     EXPECT_EQ(*v_.param("cfguard.ext"), double{crtp::kExtensionWithSetpoints});  // revision 2
 }
 
+// The deck drivers set their params at boot; a deck lost later still reads 1 there (and in
+// its one-wire memory, which stock firmware reads at boot only).
+TEST_F(CrtpVehicleTest, DeckParamsAndMemoriesStayTheBootDecksAfterADetach) {
+    Scenario s;
+    FaultInjection detach;
+    detach.type = FaultInjection::Type::kDeckDetach;
+    detach.at_s = 0.1;
+    s.faults = {detach, detach};
+    Simulator sim(s, 7);
+    CrtpVehicle v(sim, CrtpVehicleOptions{12, false});
+    for (int i = 0; i < 300; ++i) {
+        sim.step(nullptr, nullptr);
+    }
+    ASSERT_EQ(sim.decks(), 0);
+    EXPECT_EQ(*v.param("deck.bcLighthouse4"), 1.0);
+    EXPECT_EQ(*v.param("deck.bcFlow2"), 1.0);
+    std::vector<Packet> out;
+    v.receive(pkt({0x4C, 0x01}).with_link_bits(3), out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(bytes_of(out[0]), (std::vector<std::uint8_t>{0x40, 0x01, 0x03}));
+}
+
+// The range group is in every firmware build; a scenario's user counter is a uint32 there.
+TEST_F(CrtpVehicleTest, TheRangerAndTheUserCounterAreLogVariables) {
+    Scenario s;
+    s.user_counter = "userMod.beat";
+    Simulator sim(s, 7);
+    CrtpVehicle v(sim, CrtpVehicleOptions{12, false});
+    const auto type_of = [&](std::string_view group, std::string_view name) {
+        for (const auto& e : v.log_toc()) {
+            if (group == e.group && name == e.name) {
+                return static_cast<int>(e.type);
+            }
+        }
+        return -1;
+    };
+    EXPECT_EQ(type_of("range", "zrange"), static_cast<int>(LogType::kUint16));
+    EXPECT_EQ(type_of("userMod", "beat"), static_cast<int>(LogType::kUint32));
+}
+
 TEST_F(CrtpVehicleTest, MemoryCountIsTheBootDecksAndTheLighthouseMemory) {
     const Packet r = ask_one(pkt({0x4C, 0x01}));
     EXPECT_EQ(bytes_of(r), (std::vector<std::uint8_t>{0x40, 0x01, 0x03}));

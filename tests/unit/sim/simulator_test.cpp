@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "cfguard/core/unbalance_ekf.hpp"
@@ -103,6 +104,76 @@ TEST(Simulator, DeckDetachDropsTheCount) {
     EXPECT_THAT(telemetry.str(),
                 HasSubstr(R"({"t_us":1000000,"vehicle":"cf1","type":"decks","count":1})"));
     EXPECT_THAT(truth.str(), HasSubstr(",deck_detach\n"));
+}
+
+// The Flow deck's ranger: the height in mm, moving with its noise while the deck is on; once
+// the deck is lost (the second boot deck goes first) it holds its last reading, as the
+// firmware's ranger task does waiting for a device that is gone.
+TEST(Simulator, TheRangerFollowsTheHeightAndFreezesWhenTheFlowDeckIsLost) {
+    Scenario s = load("hover.json");
+    FaultInjection detach;
+    detach.type = FaultInjection::Type::kDeckDetach;
+    detach.at_s = 4.0;
+    s.faults.push_back(detach);
+    Simulator sim(s, 1);
+    std::set<double> readings;
+    while (sim.t_us() < 4000000) {
+        sim.step(nullptr, nullptr);
+        if (sim.t_us() > 3000000) {
+            readings.insert(sim.range_mm());
+        }
+    }
+    // Hovering at 1 m from 2.5 s: a second of readings near 1015 mm, most of them different.
+    EXPECT_GT(readings.size(), 10u);
+    EXPECT_NEAR(*readings.begin(), 1015.0, 60.0);
+    EXPECT_NEAR(*readings.rbegin(), 1015.0, 60.0);
+    sim.step(nullptr, nullptr);
+    const double frozen = sim.range_mm();
+    while (sim.t_us() < 6000000) {
+        sim.step(nullptr, nullptr);
+        ASSERT_EQ(sim.range_mm(), frozen) << "at " << sim.t_us() << " us";
+    }
+    // Without a Flow deck at boot it reads 0, as the firmware's range array starts.
+    Scenario one = load("hover.json");
+    one.decks = 1;
+    Simulator lighthouse_only(one, 1);
+    while (lighthouse_only.t_us() < 3000000) {
+        lighthouse_only.step(nullptr, nullptr);
+        ASSERT_EQ(lighthouse_only.range_mm(), 0.0);
+    }
+}
+
+TEST(Simulator, BatterySagLowersTheVoltageByItsVolts) {
+    const auto r =
+        parse_scenario(R"({"faults": [{"type": "battery_sag", "at_s": 1.0, "volts": 0.7}]})");
+    ASSERT_TRUE(r.scenario) << r.error.reason;
+    Simulator sim(*r.scenario, 1);
+    while (sim.t_us() < 900000) {
+        sim.step(nullptr, nullptr);
+    }
+    EXPECT_EQ(sim.battery_sag_v(), 0.0);
+    while (sim.t_us() < 1100000) {
+        sim.step(nullptr, nullptr);
+    }
+    EXPECT_DOUBLE_EQ(sim.battery_sag_v(), 0.7);
+    EXPECT_EQ(parse_scenario(R"({"faults": [{"type": "battery_sag", "at_s": 1}]})").error.pointer,
+              "/faults/0/volts");
+    EXPECT_EQ(parse_scenario(R"({"faults": [{"type": "battery_sag", "at_s": 1, "volts": 5}]})")
+                  .error.pointer,
+              "/faults/0/volts");
+}
+
+TEST(Simulator, AUserCounterIsNamedAsALogTocNamesAVariable) {
+    for (const char* bad : {"counter", ".counter", "user.", "a.b.c"}) {
+        const auto r = parse_scenario(std::string(R"({"user_counter": ")") + bad + "\"}");
+        EXPECT_FALSE(r.scenario) << bad;
+        EXPECT_EQ(r.error.pointer, "/user_counter") << bad;
+    }
+    const auto r = parse_scenario(R"({"user_counter": "user.counter"})");
+    ASSERT_TRUE(r.scenario);
+    Simulator sim(*r.scenario, 1);
+    EXPECT_EQ(sim.user_counter_toc_name().first, "user");
+    EXPECT_EQ(sim.user_counter_toc_name().second, "counter");
 }
 
 // The simulated flights make the total unbalance power observable: the root-sum-square of the

@@ -99,13 +99,16 @@ private:
     void finish(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out);
     void emit_outage(const Vehicle& v, std::vector<DetectionEvent>& out);
     void emit_user(const Vehicle& v, std::vector<DetectionEvent>& out);
+    void emit_deck_live(const Vehicle& v, std::vector<DetectionEvent>& out);
 
     DetectorConfig config_;
+    std::vector<UserRule> deck_rules_;  // deck_liveness_rules(config_.deck) when enabled
     VehicleTable<Vehicle> vehicles_;
     std::unordered_map<std::string, std::size_t, StringHash, std::equal_to<>> channel_ids_;
     std::vector<std::string_view> channel_names_;
     std::vector<OutageChange> outage_scratch_;
     std::vector<UserRuleChange> user_scratch_;
+    std::vector<UserRuleChange> deck_scratch_;
 };
 
 }  // namespace cfguard::core

@@ -43,6 +43,7 @@ enum Consumer : std::uint8_t {
     kArbiter = 1u << 4,
     kVelocityObserver = 1u << 5,
     kTelemetry = 1u << 6,  // published and recorded for people and tools, no detector
+    kUserRules = 1u << 7,  // a lab's user rules (cfguard-deck)
 };
 
 /// The log block a field travels in, and how often.
@@ -81,8 +82,11 @@ struct MissingVariable {
 
 struct ProfileBlock {
     LogBlockSpec spec;
-    std::vector<Field> fields;            // the role of each variable, in spec.variables' order
+    /// The role of each variable, in spec.variables' order; Field::kCount for a watched
+    /// variable, published by name (add_watched).
+    std::vector<Field> fields;
     std::vector<std::uint8_t> consumers;  // who reads each (Consumer bits), in the same order
+    [[nodiscard]] bool watched() const { return !fields.empty() && fields[0] == Field::kCount; }
 };
 
 /// The telemetry profile for one vehicle, built from its own log TOC.
@@ -108,6 +112,26 @@ TelemetryProfile telemetry_profile(const Toc& log_toc, bool innovation_stream);
 /// for a vehicle whose logged angles cannot be predicted, e.g. without base stations 0 and 1 in
 /// its Lighthouse memory.
 void drop_stock_residual(TelemetryProfile& profile, const std::string& why);
+
+/// A log variable carried by name on the values topic, and who watches it.
+struct WatchedVariable {
+    std::string variable;    // group.name in the TOC
+    std::uint8_t consumers;  // kUserRules, kDeck
+};
+
+/// The period of the watched variables' blocks: a user rule decides on each value, a
+/// watchdog's timeout is a second or more.
+inline constexpr std::uint32_t kWatchedPeriodMs = 100;
+
+/// Adds `values` blocks (kWatchedPeriodMs) with each watched variable the TOC has, as its TOC
+/// type, as many blocks as 26 bytes each need; a variable already in a block of the profile is
+/// carried again here, by name. Not in the TOC, of a type a log block cannot carry, or beyond
+/// the link's budget (the profile's packets/s plus `reserved_pps` plus this block's over
+/// `budget_pps`), a variable is missing with the reason: the detection profile is never what
+/// makes room. At most `max_variables` (the values topic's bound).
+void add_watched(TelemetryProfile& profile, const Toc& log_toc,
+                 const std::vector<WatchedVariable>& watched, double budget_pps,
+                 double reserved_pps, std::size_t max_variables = 16);
 
 /// How much of a detector or action a vehicle's firmware lets run.
 enum class Coverage : std::uint8_t { kLive, kPartial, kNone };

@@ -160,6 +160,8 @@ public:
     [[nodiscard]] double log_load_pps() const;
     /// What the vehicle sends: the blocks and the innovation stream [packets/s].
     [[nodiscard]] double downlink_pps() const;
+    /// The innovation stream: 50 Lighthouse results/s of up to 9 updates, 5 per packet.
+    static constexpr double kInnovationStreamPps = 90.0;
     /// The ids of the blocks this session made.
     [[nodiscard]] std::vector<std::uint8_t> block_ids() const;
     [[nodiscard]] const SessionOptions& options() const { return options_; }

@@ -56,6 +56,7 @@ struct FaultInjection {
         kHeadingNoise,
         kPartialOutage,
         kUserCheckStop,  // the user module's counter (Scenario::user_counter) stops counting
+        kBatterySag,     // pm.vbat drops by `volts` (a cell failing under load)
     };
     Type type = Type::kUnbalance;
     double at_s = 0.0;
@@ -67,10 +68,12 @@ struct FaultInjection {
     std::string reason = "scalar_freq";            // override: the fault kind (Algorithm 4)
     int basestation = 0;                // partial_outage: the station that is lost (0 or 1)
     std::optional<double> trigger_y_m;  // start when the vehicle crosses y = this (thesis 5.1)
+    double volts = 0.0;                 // battery_sag: the drop of pm.vbat [V], 0..4
 };
-inline constexpr std::array<std::string_view, 10> kFaultInjectionNames{
-    "unbalance", "motor_failure", "deck_detach",   "sweep_noise",    "lighthouse_outage",
-    "override",  "tumble",        "heading_noise", "partial_outage", "user_check_stop"};
+inline constexpr std::array<std::string_view, 11> kFaultInjectionNames{
+    "unbalance",         "motor_failure",   "deck_detach", "sweep_noise",
+    "lighthouse_outage", "override",        "tumble",      "heading_noise",
+    "partial_outage",    "user_check_stop", "battery_sag"};
 
 /// Where the lab blocks the base stations' light (off by default): below min_height_m (the
 /// furniture and the floor's edge around the area), or outside the area box (the edges of what
@@ -116,9 +119,9 @@ struct Scenario {
         {{{-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5}}, {{2.0, 2.0, 2.6}, {0.0, 0.0, 0.5}}}};
     Occlusion occlusion;
     Physics physics;
-    /// A user module's heartbeat (thesis 4.4's user-defined checks): this variable counts up at
-    /// 10 Hz in the telemetry's `var` lines, until a user_check_stop fault freezes it. Empty:
-    /// no user module.
+    /// A user module's heartbeat (thesis 4.4's user-defined checks), `group.name`: this variable
+    /// counts up at 10 Hz in the telemetry's `var` lines and in the served log TOC (uint32),
+    /// until a user_check_stop fault freezes it. Empty: no user module.
     std::string user_counter;
     /// How the supervisor executes overrides without a plan of their own (thesis 4.3), and the
     /// vehicle's constants for every strategy (base thrust in this simulator's units; the

@@ -5,6 +5,7 @@
 #include <iosfwd>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <array>
@@ -113,6 +114,20 @@ public:
     /// `thrust` of the state lines.
     [[nodiscard]] double thrust_command() const { return controller_.thrust(); }
     [[nodiscard]] int decks() const { return decks_; }
+    /// The Flow deck's down ranger as the firmware logs it (`range.zrange`, mm): the height
+    /// with the sensor's noise every 25 ms; 0 without the deck at boot. After the deck is lost
+    /// it keeps its last value: the firmware's ranger task waits for a reading that never comes.
+    [[nodiscard]] double range_mm() const { return range_mm_; }
+    /// The battery's sag injected by battery_sag faults [V].
+    [[nodiscard]] double battery_sag_v() const { return battery_sag_v_; }
+    /// The user counter's group and name in the log TOC; empty without one.
+    [[nodiscard]] const std::pair<std::string, std::string>& user_counter_toc_name() const {
+        return user_counter_toc_name_;
+    }
+    /// The user module's counter (Scenario::user_counter): counts at 10 Hz from boot.
+    [[nodiscard]] double user_counter_value() const {
+        return static_cast<double>(user_stopped_us_.value_or(t_us_) / 100000);
+    }
     /// The base stations the vehicle's Lighthouse deck sees (geometry and calibration).
     [[nodiscard]] const std::array<core::BaseStation, 2>& stations() const { return stations_; }
     [[nodiscard]] const Scenario& scenario() const { return scenario_; }
@@ -175,6 +190,13 @@ private:
     core::OnboardEkf ekf_;
     ComplementaryFilter complementary_;
     std::optional<std::int64_t> user_stopped_us_;  // when a user_check_stop fault froze the counter
+    double battery_sag_v_ = 0.0;
+    std::pair<std::string, std::string> user_counter_toc_name_;
+    double range_mm_ = 0.0;
+    // Their own stream and distribution (a normal distribution caches its second value): the
+    // ranger changes no other draw.
+    std::mt19937_64 range_rng_;
+    std::normal_distribution<double> range_unit_{0.0, 1.0};
     std::array<core::BaseStation, 2> stations_;
     core::LighthouseOutlierFilter outlier_filter_;
     std::mt19937_64 lighthouse_rng_;

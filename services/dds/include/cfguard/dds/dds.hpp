@@ -27,6 +27,7 @@ inline constexpr const char* kState = "cfguard/telemetry/state";
 inline constexpr const char* kInnovation = "cfguard/telemetry/innovation";
 inline constexpr const char* kImu = "cfguard/telemetry/imu";
 inline constexpr const char* kDecks = "cfguard/telemetry/decks";
+inline constexpr const char* kValues = "cfguard/telemetry/values";
 inline constexpr const char* kLink = "cfguard/telemetry/link";
 inline constexpr const char* kCapability = "cfguard/telemetry/capability";
 inline constexpr const char* kFault = "cfguard/fault/event";
