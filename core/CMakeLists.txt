@@ -10,7 +10,7 @@ target_include_directories(core_signal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
 # Detectors of thesis 4.2 and 4.4 and the multi-vehicle engine that runs them.
 cfguard_add_library(core_detect
   SOURCES src/run_test.cpp src/residual_detector.cpp src/outage_monitor.cpp src/user_rules.cpp
-          src/deck_monitor.cpp
+          src/deck_monitor.cpp src/station_monitor.cpp
           src/detector_config.cpp src/detector_engine.cpp
   PUBLIC_DEPS cfguard::core_signal)
 

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "cfguard/core/nis.hpp"
+#include "cfguard/core/station_monitor.hpp"
 
 namespace cfguard::core {
 
@@ -14,6 +15,11 @@ constexpr int kUnknownSlot = -2;
 constexpr int kNotMonitored = -1;
 // The one-wire bus identifies up to 100 slaves (thesis 2.3); a larger count is corrupt.
 constexpr std::int64_t kMaxDeckCount = 100;
+
+// The channel names of lost stations: the bits of lighthouse.bsActive.
+constexpr std::array<std::string_view, 16> kStationChannels{
+    "bs0", "bs1", "bs2",  "bs3",  "bs4",  "bs5",  "bs6",  "bs7",
+    "bs8", "bs9", "bs10", "bs11", "bs12", "bs13", "bs14", "bs15"};
 
 bool all_finite(const std::array<double, 3>& a) {
     return std::isfinite(a[0]) && std::isfinite(a[1]) && std::isfinite(a[2]);
@@ -27,7 +33,8 @@ struct DetectorEngine::Vehicle {
           residual(c.residual),
           outage(c.outage),
           user(c.user_rules, c.outage.evaluate_hz),
-          deck_live(deck_rules, c.outage.evaluate_hz) {}
+          deck_live(deck_rules, c.outage.evaluate_hz),
+          stations(c.outage.timeout_us) {}
 
     void reset() {
         residual.reset();
@@ -35,6 +42,8 @@ struct DetectorEngine::Vehicle {
         deck.reset();
         user.reset();
         deck_live.reset();
+        stations.reset();
+        flying = false;
     }
 
     std::string id;
@@ -43,7 +52,9 @@ struct DetectorEngine::Vehicle {
     OutageMonitor outage;
     DeckMonitor deck;
     UserRuleMonitor user;
-    UserRuleMonitor deck_live;       // the stock deck liveness watchdogs (kDeckLiveness)
+    UserRuleMonitor deck_live;  // the stock deck liveness watchdogs (kDeckLiveness)
+    StationMonitor stations;    // a stock vehicle's base stations one by one
+    bool flying = false;
     std::vector<int> residual_slot;  // by channel id
 };
 
@@ -126,6 +137,13 @@ bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionE
                                EventType::kFault, FaultKind::kUser, false, 0.0, 0.0, true});
             }
         }
+        for (int b = 0; b < 16; ++b) {
+            if (v.stations.active(b)) {
+                out.push_back({t_us, v.id, Detector::kOutage,
+                               kStationChannels[static_cast<std::size_t>(b)], EventType::kFault,
+                               FaultKind::kStationLost, false, 0.0, 0.0, true});
+            }
+        }
         for (std::size_t r = 0; r < v.deck_live.size(); ++r) {
             if (v.deck_live.active(r)) {
                 out.push_back({t_us, v.id, Detector::kDeck, deck_rules_[r].name, EventType::kFault,
@@ -173,6 +191,7 @@ bool DetectorEngine::process(const StateSample& s, std::vector<DetectionEvent>& 
     }
     v.residual.on_state(speed);
     if (s.flying) {
+        v.flying = *s.flying;
         v.outage.on_flying(s.t_us, *s.flying, outage_scratch_);
         emit_outage(v, out);
     }
@@ -184,6 +203,16 @@ bool DetectorEngine::process(const StateSample& s, std::vector<DetectionEvent>& 
         if (*s.bs_active != 0) {
             v.outage.on_update(s.t_us, cid, kLighthouseChannel, outage_scratch_);
             emit_outage(v, out);
+        }
+        if (config_.outage.enabled) {
+            station_scratch_.clear();
+            v.stations.on_sample(s.t_us, *s.bs_active, v.flying, station_scratch_);
+            for (const auto& c : station_scratch_) {
+                out.push_back({c.t_us, v.id, Detector::kOutage,
+                               kStationChannels[static_cast<std::size_t>(c.station)],
+                               EventType::kFault, FaultKind::kStationLost, c.active, c.silent_s,
+                               to_seconds(v.stations.timeout_us()), false});
+            }
         }
     }
     finish(v, s.t_us, out);

@@ -66,6 +66,7 @@ int run_evaluate(const EvaluateOptions& o, std::ostream& out, std::ostream& err,
     eo.runs = o.runs;
     eo.seed = o.seed;
     eo.jobs = o.jobs;
+    eo.stock = o.stock;
     eo.stop = &stop;
     if (o.progress) {
         eo.progress = [&](int done, int total) {
@@ -122,10 +123,10 @@ int run_evaluate(const EvaluateOptions& o, std::ostream& out, std::ostream& err,
     }
     char line[200];
     std::snprintf(line, sizeof line,
-                  "cfguard evaluate %s: %d runs, %.0f s of flight in %.2f s on %d %s (%.0fx real "
-                  "time per job)\n",
-                  suite.name.c_str(), runs, simulated_s, elapsed, o.jobs,
-                  o.jobs == 1 ? "job" : "jobs",
+                  "cfguard evaluate %s%s: %d runs, %.0f s of flight in %.2f s on %d %s (%.0fx "
+                  "real time per job)\n",
+                  suite.name.c_str(), o.stock ? " (stock firmware)" : "", runs, simulated_s,
+                  elapsed, o.jobs, o.jobs == 1 ? "job" : "jobs",
                   elapsed > 0.0 ? simulated_s / (elapsed * o.jobs) : 0.0);
     err << line;
     if (!e.complete) {

@@ -18,6 +18,7 @@ struct EvaluateOptions {
     std::string report_path;  // Markdown; plots beside it
     bool progress = true;
     bool check = false;        // exit 3 when a cell misses its target
+    bool stock = false;        // watch the vehicles as stock firmware (LoopOptions::stock)
     std::string command_line;  // how it was called, for the report
 };
 

@@ -352,6 +352,10 @@ int main(int argc, char** argv) {
     evaluate_cmd->add_option("--report", evaluate.report_path,
                              "Write a Markdown report, with SVG plots beside it");
     evaluate_cmd->add_flag("--check", evaluate.check, "Exit 3 when a cell misses its target");
+    evaluate_cmd->add_flag("--stock", evaluate.stock,
+                           "Watch the vehicles as stock firmware: the sweep channel predicted "
+                           "from the logged angles and estimate (100 Hz), outages from the "
+                           "stations in use; overrides still flown by the simulated plan");
     evaluate_cmd->add_flag("!--no-progress", evaluate.progress, "No progress on stderr");
     cfguard::svc::TuneCommandOptions tune;
     auto* tune_cmd = app.add_subcommand(

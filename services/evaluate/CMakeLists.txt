@@ -4,5 +4,5 @@
 cfguard_add_library(evaluate
   SOURCES src/closed_loop.cpp src/suite.cpp src/evaluate.cpp src/plot.cpp src/tune.cpp
   PUBLIC_DEPS cfguard::sim cfguard::core_config
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS nlohmann_json::nlohmann_json cfguard::core_estimate)
 target_include_directories(evaluate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

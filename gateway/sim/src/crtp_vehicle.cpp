@@ -120,13 +120,11 @@ std::vector<CrtpVehicle::LogVariable> make_log_toc(const CrtpVehicleOptions& o,
         {"radio", "isConnected", T::kUint8, [](S, V v) { return v.connected() ? 1.0 : 0.0; }},
         {"radio", "rssi", T::kUint8, [](S, V) { return 40.0; }},
         {"lighthouse", "bsReceive", T::kUint16,
-         [](S, V v) { return static_cast<double>(v.basestations_received()); }},
-        // Every received station's sweeps reach the estimator here (no missing geometry or
-        // calibration is modelled), so the stations in use are the stations received.
+         [](S s, V) { return static_cast<double>(s.basestations_active()); }},
         {"lighthouse", "bsActive", T::kUint16,
-         [](S, V v) { return static_cast<double>(v.basestations_received()); }},
+         [](S s, V) { return static_cast<double>(s.basestations_active()); }},
         {"lighthouse", "status", T::kUint8,
-         [](S, V v) { return v.basestations_received() != 0 ? 2.0 : 0.0; }},
+         [](S s, V) { return s.basestations_active() != 0 ? 2.0 : 0.0; }},
         // Photodiode 0's raw LH2 sweep angles of stations 0 and 1 (lighthouse_core.c: "x" is
         // the first sweep, "y" the second).
         {"lighthouse", "rawAngle0xlh2", T::kFloat, [](S s, V) { return s.raw_angle(0, 0); }},
@@ -252,16 +250,6 @@ CrtpVehicle::CrtpVehicle(Simulator& sim, CrtpVehicleOptions options)
 }
 
 std::int64_t CrtpVehicle::now_ms() const { return sim_.t_us() / 1000; }
-
-std::uint16_t CrtpVehicle::basestations_received() const {
-    std::uint16_t mask = 0;
-    for (std::size_t b = 0; b < basestation_seen_ms_.size(); ++b) {
-        if (now_ms() - basestation_seen_ms_[b] <= 100) {
-            mask |= static_cast<std::uint16_t>(1u << b);
-        }
-    }
-    return mask;
-}
 
 std::optional<double> CrtpVehicle::param(const std::string& full_name) const {
     for (std::size_t i = 0; i < params_.size(); ++i) {
@@ -1085,11 +1073,6 @@ void CrtpVehicle::on_app(const Packet& p, std::vector<Packet>& out) {
 
 void CrtpVehicle::tick(std::vector<Packet>& out) {
     const std::int64_t t = now_ms();
-    for (const UpdateRecord& u : sim_.updates()) {
-        if (u.basestation >= 0 && u.basestation < 2) {
-            basestation_seen_ms_[static_cast<std::size_t>(u.basestation)] = t;
-        }
-    }
     if (connected_ && t - last_rx_ms_ > kLinkTimeoutMs) {
         // The firmware's log subsystem resets itself when the link goes quiet (reference §1.4).
         connected_ = false;

@@ -647,6 +647,11 @@ void Simulator::step(std::ostream* telemetry, std::ostream* truth) {
     }
     if (tick_ % 20 == 0) {
         lighthouse_result(telemetry);
+        for (const UpdateRecord& u : updates_) {
+            if (u.basestation >= 0 && u.basestation < 2) {
+                station_used_us_[static_cast<std::size_t>(u.basestation)] = t_us_;
+            }
+        }
     }
     write_lines(telemetry, truth);
 }

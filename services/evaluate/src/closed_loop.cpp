@@ -9,6 +9,7 @@
 #include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/detector_engine.hpp"
 #include "cfguard/core/drag_observer.hpp"
+#include "cfguard/core/host_residual.hpp"
 #include "cfguard/core/unbalance_ekf.hpp"
 #include "cfguard/sim/simulator.hpp"
 
@@ -25,6 +26,7 @@ std::array<double, 3> to_array(const Eigen::Vector3d& v) { return {v.x(), v.y(),
 double seconds(std::int64_t t_us) { return static_cast<double>(t_us) / 1e6; }
 
 constexpr std::int64_t kUnbalanceReportUs = 100000;  // the verdict is read at 10 Hz
+const std::vector<UpdateRecord> kNoUpdates;
 
 /// The fault events and decisions of one vehicle, folded into a RunResult as they come.
 class Observer {
@@ -85,6 +87,15 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
     // corrected by the accelerometer's velocity, re-sent at 20 Hz (docs/arbiter.md).
     core::DragVelocityObserver velocity(config.arbiter.velocity_observer);
     std::optional<core::PlanCorrector> correction;  // for the override running
+    // A stock vehicle's sweep channel, predicted as the gateway predicts it from the log (the
+    // log's floats; the variances' half floats are not modelled).
+    std::optional<core::HostResidualStream> host;
+    std::vector<core::HostSweepUpdate> predicted;
+    if (options.stock) {
+        host.emplace(
+            std::array<std::optional<core::BaseStation>, 2>{sim.stations()[0], sim.stations()[1]});
+    }
+    const auto logged = [](double v) { return static_cast<double>(static_cast<float>(v)); };
 
     // Fault events go to the arbiter at their own time, then to the observer.
     const auto forward_events = [&] {
@@ -105,7 +116,8 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
         sim.step(nullptr, nullptr);
         ++tick;
         const std::int64_t t = sim.t_us();
-        for (const UpdateRecord& u : sim.updates()) {
+        // A stock vehicle streams no updates: its sweep channel is predicted below.
+        for (const UpdateRecord& u : options.stock ? kNoUpdates : sim.updates()) {
             const bool sweep = u.channel == UpdateRecord::Channel::kSweep;
             engine.process(core::UpdateSample{t, vehicle, sweep ? "sweep" : "heading", u.innovation,
                                               u.variance, std::nullopt},
@@ -117,7 +129,8 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
         }
         forward_events();
         // As the gateway: an accepted sweep update is a position reaching the filter.
-        if (std::any_of(sim.updates().begin(), sim.updates().end(), [](const UpdateRecord& u) {
+        if (!options.stock &&
+            std::any_of(sim.updates().begin(), sim.updates().end(), [](const UpdateRecord& u) {
                 return u.channel == UpdateRecord::Channel::kSweep;
             })) {
             velocity.on_position_update(t);
@@ -126,8 +139,40 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
         if (tick % 10 == 0) {  // state at 100 Hz, as the simulator's state lines
             const auto vel = to_array(sim.ekf().velocity_world());
             const auto pos = to_array(sim.ekf().position());
-            engine.process(core::StateSample{t, vehicle, vel, pos, sim.flying()}, events);
+            core::StateSample state{t, vehicle, vel, pos, sim.flying()};
+            if (options.stock) {
+                state.bs_active = sim.basestations_active();
+                state.lighthouse_deck = flown.decks >= 1;
+            }
+            engine.process(state, events);
             forward_events();
+            if (host) {
+                core::LoggedEstimate e;
+                e.pos_m = {logged(pos[0]), logged(pos[1]), logged(pos[2])};
+                e.vel_mps = {logged(vel[0]), logged(vel[1]), logged(vel[2])};
+                e.att = sim.ekf().attitude();
+                const auto& p = sim.ekf().covariance();
+                e.var_pos_m2 = {logged(p(0, 0)), logged(p(1, 1)), logged(p(2, 2))};
+                predicted.clear();
+                host->on_sample(t,
+                                {logged(sim.raw_angle(0, 0)), logged(sim.raw_angle(0, 1)),
+                                 logged(sim.raw_angle(1, 0)), logged(sim.raw_angle(1, 1))},
+                                e, predicted);
+                for (const auto& u : predicted) {
+                    core::UpdateSample s{
+                        t,           vehicle, "sweep", u.residual.innovation, u.residual.variance,
+                        std::nullopt};
+                    s.predicted = true;
+                    engine.process(s, events);
+                    if (options.trace) {
+                        r.sweep_nis.push_back(
+                            {seconds(t),
+                             static_cast<float>(u.residual.innovation * u.residual.innovation /
+                                                u.residual.variance)});
+                    }
+                }
+                forward_events();
+            }
             const Eigen::Vector3d rpy = gateway::sim::euler_deg(sim.ekf().attitude());
             velocity.on_state(t, vel, to_array(rpy * (std::numbers::pi / 180.0)));
             arbiter.process_state(
@@ -161,7 +206,9 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             if (a >= core::Action::kLevelout && a != sent) {
                 sent = a;
                 if (sim.command_override(a, d.decision.reason, d.decision.plan) && !r.override_s) {
-                    correction.emplace(d.decision.plan, 1);  // no message is lost here
+                    if (!options.stock) {  // stock firmware: no position-update times
+                        correction.emplace(d.decision.plan, 1);  // no message is lost here
+                    }
                     r.override_s = seconds(t);
                     r.override_action = std::string(core::kActionNames[static_cast<int>(a)]);
                     r.override_reason = d.decision.reason;

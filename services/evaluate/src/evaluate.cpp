@@ -171,6 +171,7 @@ Evaluation evaluate(const Suite& suite, const core::Config& config,
             loop.detect = cell.detect;
             loop.unbalance = suite.unbalance;
             loop.trace = run == 0 && suite.plot != Plot::kNone;
+            loop.stock = options.stock;
             gateway::sim::Scenario scenario = cell.scenario;
             scenario.strategy = configs[cell_index].arbiter.strategy;
             RunResult r = run_closed_loop(scenario, options.seed + static_cast<std::uint64_t>(run),
@@ -199,6 +200,7 @@ Evaluation evaluate(const Suite& suite, const core::Config& config,
     e.suite = suite.name;
     e.runs_per_cell = runs;
     e.seed = options.seed;
+    e.stock = options.stock;
     e.complete = done.load() == total;
     for (std::size_t i = 0; i < suite.cells.size(); ++i) {
         std::vector<RunResult> finished;
@@ -217,6 +219,7 @@ std::string to_json(const Suite& suite, const Evaluation& e) {
     doc["suite"] = e.suite;
     doc["runs_per_cell"] = e.runs_per_cell;
     doc["seed"] = e.seed;
+    doc["stock"] = e.stock;
     doc["complete"] = e.complete;
     double simulated = 0.0;
     for (const CellResult& c : e.cells) {
@@ -294,6 +297,13 @@ std::string to_markdown(const Suite& suite, const Evaluation& e, const std::stri
           std::to_string(e.seed) + "…" +
           std::to_string(e.seed + static_cast<std::uint64_t>(std::max(e.runs_per_cell, 1)) - 1) +
           (e.complete ? "" : " (**interrupted: incomplete**)") + ".\n\n";
+    if (e.stock) {
+        md +=
+            "Watched as **stock firmware**: the sweep channel predicted on the ground from the "
+            "logged angles of photodiode 0 and the logged estimate at 100 Hz, outages from the "
+            "stations in use (`lighthouse.bsActive`); the overrides are flown by the simulated "
+            "supervisor's plan, not streamed as the gateway streams them to stock firmware.\n\n";
+    }
     md +=
         "| cell | runs | triggers | false alarms | TTD mean [s] | TTD p90 [s] | ground distance "
         "from the override [m] | … from the positions' loss [m] | v̄_d est. / true [m/s] | "

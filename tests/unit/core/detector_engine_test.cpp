@@ -181,6 +181,40 @@ TEST_F(EngineTest, AStockVehiclesActiveStationsAreTheLighthouseOutageChannel) {
     EXPECT_FALSE(out[1].active);
 }
 
+// One station of two unused for 1.1 s while the other stays: station_lost on bs1 from the
+// outage detector, a warning of its own, and no outage.
+TEST_F(EngineTest, AStockVehiclesSingleLostStationIsAWarningNotAnOutage) {
+    const auto stock = [&](std::int64_t t, std::uint16_t bits) {
+        StateSample s{t, "cf1", {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true};
+        s.bs_active = bits;
+        return engine.process(s, out);
+    };
+    for (std::int64_t t = 0; t <= 2000 * kMs; t += 10 * kMs) {
+        stock(t, 0b11);
+    }
+    for (std::int64_t t = 2010 * kMs; t <= 3200 * kMs; t += 10 * kMs) {
+        stock(t, 0b01);
+    }
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].detector, Detector::kOutage);
+    EXPECT_EQ(out[0].kind, FaultKind::kStationLost);
+    EXPECT_EQ(out[0].channel, "bs1");
+    EXPECT_EQ(out[0].t_us, 3100 * kMs);
+    EXPECT_DOUBLE_EQ(out[0].statistic, 1.1);
+    EXPECT_DOUBLE_EQ(out[0].threshold, 1.1);
+    // The residual service's engine (outage off) says nothing of it.
+    DetectorConfig c = test_config();
+    c.outage.enabled = false;
+    DetectorEngine residual_only(c);
+    std::vector<DetectionEvent> none;
+    for (std::int64_t t = 0; t <= 3200 * kMs; t += 10 * kMs) {
+        StateSample s{t, "cf1", {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true};
+        s.bs_active = t <= 2000 * kMs ? 0b11 : 0b01;
+        residual_only.process(s, none);
+    }
+    EXPECT_TRUE(none.empty());
+}
+
 TEST_F(EngineTest, PredictedUpdatesFeedTheRunTestButNotTheOutageWatch) {
     // A stock vehicle's host residual: large predicted NIS raise the run test as measured ones
     // do, but its sweep channel is never an outage channel, however the predictions stop.

@@ -281,6 +281,48 @@ TEST(ClosedLoop, TotalOutageIsDetectedAfterTheTimeoutAndScriptedOverridesAreIgno
     EXPECT_TRUE(r.landed_s);
 }
 
+// Watched as stock firmware: no innovation stream. A total outage is then seen from the stations
+// in use (bsActive holds a station 100 ms after its last sweep, so 1.1 s after that), and 8 sigma_R
+// of sweep noise from the predicted angles; a nominal hover raises nothing.
+TEST(ClosedLoop, StockModeSeesOutagesFromTheStationsInUseAndNoiseFromPredictedAngles) {
+    LoopOptions o;
+    o.stock = true;
+    const RunResult nominal = run_closed_loop(hover(20.0), 7, core::default_config(), o);
+    EXPECT_FALSE(nominal.first_fault_s) << nominal.first_fault_kind;
+
+    Scenario dark = hover(30.0);
+    FaultInjection outage;
+    outage.type = FaultInjection::Type::kLighthouseOutage;
+    outage.at_s = 8.0;
+    dark.faults = {outage};
+    o.detect = "scalar_freq";
+    const RunResult r = run_closed_loop(dark, 3, core::default_config(), o);
+    ASSERT_TRUE(r.detected_s);
+    // The last result came at or before 8.0 s (every 20 ms), bsActive holds it 100 ms, then
+    // the 1.1 s timeout on the next 100 Hz state sample (20 Hz evaluation in between).
+    EXPECT_GE(*r.detected_s - 8.0, 1.1 + 0.1 - 0.02 - 1e-9);
+    EXPECT_LE(*r.detected_s - 8.0, 1.1 + 0.1 + 0.05 + 1e-9);
+    EXPECT_TRUE(r.landed_s);
+
+    Scenario noisy = hover(20.0);
+    FaultInjection noise;
+    noise.type = FaultInjection::Type::kSweepNoise;
+    noise.at_s = 8.0;
+    noise.sigma_multiple = 8.0;
+    noisy.faults = {noise};
+    o.detect = "run_test";
+    const RunResult n = run_closed_loop(noisy, 3, core::default_config(), o);
+    ASSERT_TRUE(n.detected_s);
+    EXPECT_FALSE(n.false_alarm);
+    EXPECT_LT(*n.detected_s - 8.0, 3.0);
+    // Without the stream the extension's own updates never reach the engine: the same flight
+    // with them is caught sooner.
+    o.stock = false;
+    const RunResult with = run_closed_loop(noisy, 3, core::default_config(), o);
+    ASSERT_TRUE(with.detected_s);
+    EXPECT_LT(*with.detected_s, *n.detected_s);
+}
+
 TEST(ClosedLoop, TheDragObserverStopsTheVehicleTheDriftingEstimateCannot) {
     std::ifstream in(kScenarios / "thesis-5.3-circle-2ms.json");
     const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -15,9 +15,11 @@ enum class EventType : std::uint8_t { kViolation, kFault, kReboot };
 inline constexpr std::array<std::string_view, 3> kEventTypeNames{"violation", "fault", "reboot"};
 
 /// Fault kinds as the arbiter's config names them (thesis 4.4).
-enum class FaultKind : std::uint8_t { kRunTest, kScalarFreq, kOw, kUser };
-inline constexpr std::array<std::string_view, 4> kFaultKindNames{"run_test", "scalar_freq", "ow",
-                                                                 "user"};
+/// station_lost: one of a stock vehicle's base stations unused while another is in use (a
+/// warning: its positions still flow).
+enum class FaultKind : std::uint8_t { kRunTest, kScalarFreq, kOw, kUser, kStationLost };
+inline constexpr std::array<std::string_view, 5> kFaultKindNames{"run_test", "scalar_freq", "ow",
+                                                                 "user", "station_lost"};
 
 template <typename E, std::size_t N>
 constexpr std::string_view name_of(E e, const std::array<std::string_view, N>& names) {
@@ -31,9 +33,9 @@ inline constexpr std::string_view to_string(FaultKind k) { return name_of(k, kFa
 /// event and stay valid for its lifetime.
 ///
 /// statistic / threshold by detector: residual: CUSUM g and threshold h at the step;
-/// outage: silence and timeout [s]; deck: count now and count at boot; user: the statistic of
-/// the rule (value, or seconds without change) and its threshold; vehicle reboot: the previous
-/// vehicle time [s] and 0.
+/// outage: silence and timeout [s] (a lost station too); deck: count now and count at boot; user:
+/// the statistic of the rule (value, or seconds without change) and its threshold; vehicle reboot:
+/// the previous vehicle time [s] and 0.
 struct DetectionEvent {
     std::int64_t t_us;
     std::string_view vehicle;

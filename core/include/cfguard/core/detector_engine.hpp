@@ -13,6 +13,7 @@
 
 #include "cfguard/core/detection_event.hpp"
 #include "cfguard/core/detector_config.hpp"
+#include "cfguard/core/station_monitor.hpp"
 #include "cfguard/core/vehicle_clock.hpp"
 #include "cfguard/core/vehicle_table.hpp"
 
@@ -109,6 +110,7 @@ private:
     std::vector<OutageChange> outage_scratch_;
     std::vector<UserRuleChange> user_scratch_;
     std::vector<UserRuleChange> deck_scratch_;
+    std::vector<StationChange> station_scratch_;
 };
 
 }  // namespace cfguard::core

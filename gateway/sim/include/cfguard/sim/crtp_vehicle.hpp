@@ -80,8 +80,6 @@ public:
     [[nodiscard]] const std::vector<Param>& params() const { return params_; }
     [[nodiscard]] std::uint32_t log_crc() const { return log_crc_; }
     [[nodiscard]] std::uint32_t param_crc() const { return param_crc_; }
-    /// Base stations (bit mask) whose sweeps reached the EKF in the last 100 ms.
-    [[nodiscard]] std::uint16_t basestations_received() const;
     [[nodiscard]] bool connected() const { return connected_; }
     /// The value of a param by "group.name" (tests, the serve status line).
     [[nodiscard]] std::optional<double> param(const std::string& full_name) const;
@@ -140,7 +138,6 @@ private:
     std::vector<std::array<std::uint8_t, crtp::kLighthouseGeometrySize>> lighthouse_geometry_;
     std::vector<std::array<std::uint8_t, crtp::kLighthouseCalibrationSize>> lighthouse_calibration_;
     std::vector<crtp::InnovationSample> pending_innovations_;
-    std::array<std::int64_t, 2> basestation_seen_ms_{-1000000, -1000000};
     bool connected_ = false;
     std::int64_t last_rx_ms_ = 0;
     std::optional<std::int64_t> estop_watchdog_ms_;

@@ -118,6 +118,18 @@ public:
     /// with the sensor's noise every 25 ms; 0 without the deck at boot. After the deck is lost
     /// it keeps its last value: the firmware's ranger task waits for a reading that never comes.
     [[nodiscard]] double range_mm() const { return range_mm_; }
+    /// The stations whose sweeps reached the estimator within the last 100 ms, as bits: what
+    /// stock firmware logs as lighthouse.bsReceive and bsActive (every received station's
+    /// sweeps reach the estimator here: no missing geometry or calibration is modelled).
+    [[nodiscard]] std::uint16_t basestations_active() const {
+        std::uint16_t mask = 0;
+        for (std::size_t b = 0; b < station_used_us_.size(); ++b) {
+            if (t_us_ - station_used_us_[b] <= 100000) {
+                mask = static_cast<std::uint16_t>(mask | (1u << b));
+            }
+        }
+        return mask;
+    }
     /// The battery's sag injected by battery_sag faults [V].
     [[nodiscard]] double battery_sag_v() const { return battery_sag_v_; }
     /// The user counter's group and name in the log TOC; empty without one.
@@ -191,6 +203,7 @@ private:
     ComplementaryFilter complementary_;
     std::optional<std::int64_t> user_stopped_us_;  // when a user_check_stop fault froze the counter
     double battery_sag_v_ = 0.0;
+    std::array<std::int64_t, 2> station_used_us_{-100000000, -100000000};
     std::pair<std::string, std::string> user_counter_toc_name_;
     double range_mm_ = 0.0;
     // Their own stream and distribution (a normal distribution caches its second value): the

@@ -23,6 +23,12 @@ struct LoopOptions {
     bool trace = false;
     /// The flight ends this long after touchdown (or at the scenario's duration).
     double after_touchdown_s = 0.5;
+    /// As a stock vehicle is watched (no innovation stream): the sweep channel predicted from
+    /// the logged angles and estimate at 100 Hz (core::HostResidualStream, as the gateway
+    /// does), the outage from the stations in use (bsActive), no velocity correction. The
+    /// arbiter's overrides are still executed by the simulated supervisor's plan, not streamed
+    /// as the gateway streams them to stock firmware: detection is what this mode compares.
+    bool stock = false;
 };
 
 struct TracePoint {
@@ -67,8 +73,9 @@ struct RunResult {
 };
 
 /// One simulated flight with cfguard in the loop, in one thread and without DDS: the
-/// simulator's telemetry goes sample by sample (state 100 Hz, every EKF scalar update, decks
-/// 2 Hz, IMU 500 Hz when the estimator runs) into the detector engine, its fault events into
+/// simulator's telemetry goes sample by sample (state 100 Hz, every EKF scalar update or, in
+/// stock mode, the predicted ones, decks 2 Hz, IMU 500 Hz when the estimator runs) into the
+/// detector engine, its fault events into
 /// the arbiter, and each decision of the arbiter with an action of levelout or more (with its
 /// Algorithm-4 plan) to the simulated supervisor at the next tick, as the gateway would send it.
 /// Scripted overrides of the scenario are left out: the arbiter decides. Deterministic for a

@@ -46,12 +46,14 @@ struct EvaluationOptions {
     std::function<void(int, int)> progress;
     /// Set to stop early (SIGINT): remaining runs are skipped and the result is incomplete.
     const std::atomic<bool>* stop = nullptr;
+    bool stock = false;  // LoopOptions::stock for every run
 };
 
 struct Evaluation {
     std::string suite;
     int runs_per_cell = 0;
     std::uint64_t seed = 0;
+    bool stock = false;
     bool complete = true;
     std::vector<CellResult> cells;
 };
