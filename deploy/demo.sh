@@ -11,17 +11,21 @@
 #   2. cfguard unbalance on a simulated flight with a damaged propeller (offline): the total it
 #      finds, and (not yet) which propeller.
 #   3. cfguard evaluate flies the thesis' Table 5.1 experiment closed-loop (simulator,
-#      detectors and arbiter in one process), 5 runs per cell.
+#      detectors and arbiter in one process), 5 runs per cell, then the same cells watched as
+#      stock firmware is watched (--stock: no innovation stream).
+# --no-build runs the build as it is (the tests run the demo so).
 #   4. and its Table 5.3 experiment (a total outage on a circle at 1, 2 and 3 m/s, each
 #      emergency strategy), 5 runs per cell.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 case "${1:-}" in
-    -h|--help) echo "usage: deploy/demo.sh   (writes its files to a temporary directory)"; exit 0 ;;
+    -h|--help) echo "usage: deploy/demo.sh [--no-build]   (writes its files to a temporary directory;"
+               echo "       --no-build: use the build as it is, no package check, no build)"; exit 0 ;;
+    --no-build) no_build=1 ;;
     "") ;;
     *) echo "demo.sh: unknown argument '$1'" >&2; exit 2 ;;
 esac
-"$root/deploy/bootstrap.sh"
+[[ -n ${no_build:-} ]] || "$root/deploy/bootstrap.sh"
 dir=${CFGUARD_BUILD_DIR:-$root/build}
 cfguard=$dir/bin/cfguard
 sim=$dir/bin/cfguard-sim
@@ -95,6 +99,12 @@ echo
 echo "== 3. cfguard evaluate: the thesis' Table 5.1 experiment, 5 closed-loop runs per cell"
 "$cfguard" evaluate --suite thesis-5.1 --suites-dir "$root/config/suites" --runs 5 --jobs "$(nproc)" \
     --no-progress --json "$work/thesis-5.1.json"
+
+echo
+echo "== 3b. The same cells watched as stock firmware (no innovation stream: the sweep channel"
+echo "       predicted from the logged angles at 100 Hz; docs/evaluation.md has 50 runs of both)"
+"$cfguard" evaluate --suite thesis-5.1 --suites-dir "$root/config/suites" --runs 5 --jobs "$(nproc)" \
+    --no-progress --stock --json "$work/thesis-5.1-stock.json" 2>&1
 
 echo
 echo "== 4. cfguard evaluate: the thesis' Table 5.3 experiment, 5 closed-loop runs per cell"

@@ -100,6 +100,12 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/readme_test.sh ${PROJECT_SOURCE_DIR}
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/../shared/data/real-flights)
   set_tests_properties(integration.readme PROPERTIES LABELS integration TIMEOUT 180)
+  # The demo as a user runs it (domain 0 and the lab file's ports, as shipped).
+  add_test(NAME integration.demo
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/demo_test.sh ${PROJECT_SOURCE_DIR}
+            ${PROJECT_BINARY_DIR})
+  set_tests_properties(integration.demo PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
+                       TIMEOUT 300)
   add_test(NAME integration.help
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/help_test.sh ${PROJECT_BINARY_DIR}/bin)
   set_tests_properties(integration.help PROPERTIES LABELS integration TIMEOUT 120)
