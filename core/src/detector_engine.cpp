@@ -200,7 +200,15 @@ bool DetectorEngine::process(const StateSample& s, std::vector<DetectionEvent>& 
         if (s.lighthouse_deck) {
             v.outage.expect(cid, kLighthouseChannel);
         }
-        if (*s.bs_active != 0) {
+        // Positions reach the filter when a station is in use, and where its logged angles
+        // can tell, they move: a frozen bsActive over frozen angles is a deck gone silent.
+        std::uint16_t in_use = *s.bs_active;
+        if (s.stations_fresh) {
+            constexpr std::uint16_t kLogged = 0b11;
+            in_use = static_cast<std::uint16_t>((in_use & ~kLogged) |
+                                                (in_use & kLogged & *s.stations_fresh));
+        }
+        if (in_use != 0) {
             v.outage.on_update(s.t_us, cid, kLighthouseChannel, outage_scratch_);
             emit_outage(v, out);
         }

@@ -445,6 +445,10 @@ void VehicleBridge::on_log(const session::LogSample& s) {
     bool angles = false;
     for (std::size_t i = 0; i < s.values.size(); ++i) {
         const Field f = found->second[i];
+        if (const int station = logged_angle_station(f);
+            station >= 0 && latest_[static_cast<std::size_t>(f)] != s.values[i]) {
+            stations_fresh_ = static_cast<std::uint16_t>(stations_fresh_ | (1u << station));
+        }
         latest_[static_cast<std::size_t>(f)] = s.values[i];
         imu = imu || f == Field::kGyroX || f == Field::kAccX;
         decks = decks || f == Field::kDecks;
@@ -486,6 +490,9 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.bs_active(m.bs_active_valid() ? static_cast<std::uint16_t>(latest(Field::kBsActive))
                                         : std::uint16_t{0});
         m.lighthouse_deck(lighthouse_deck_);
+        m.stations_fresh_valid(m.bs_active_valid() && profile_.has(Field::kAngle0Sweep0));
+        m.stations_fresh(m.stations_fresh_valid() ? stations_fresh_ : std::uint16_t{0});
+        stations_fresh_ = 0;
         m.received_ns(now);
         w_.state->write(m);
         // The observer is fed only with every value it needs (a firmware without one leaves it

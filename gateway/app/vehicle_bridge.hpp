@@ -134,8 +134,9 @@ private:
     std::array<double, session::kFieldCount> latest_{};
     std::set<std::string> reported_missing_;  // logged once per vehicle, not per reconnect
     std::uint16_t supervisor_bits_ = 0;
-    bool lighthouse_deck_ = false;     // found at connect
-    bool boot_decks_pending_ = false;  // stock firmware: publish the boot decks once
+    std::uint16_t stations_fresh_ = 0;  // stations 0/1 whose logged angle moved since the State
+    bool lighthouse_deck_ = false;      // found at connect
+    bool boot_decks_pending_ = false;   // stock firmware: publish the boot decks once
     msg::ImuBatch imu_batch_;
     msg::InnovationBatch innovation_batch_;  // this tick's updates
     // Stock firmware: the sweep channel predicted here from the logged angles (built at connect

@@ -14,6 +14,7 @@ core::StateSample state_sample(const InputRecord& r) {
     core::StateSample s{r.t_us, r.vehicle, r.vel, r.pos, r.flying};
     s.bs_active = r.bs_active;
     s.lighthouse_deck = r.lighthouse_deck;
+    s.stations_fresh = r.stations_fresh;
     return s;
 }
 

@@ -199,6 +199,16 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
         }
         out.lighthouse_deck = false;
         CFGUARD_TRY(f.flag("lighthouse_deck", out.lighthouse_deck, false));
+        out.stations_fresh.reset();
+        if (f.find("stations_fresh") != nullptr) {
+            std::int64_t bits = 0;
+            CFGUARD_TRY(f.integer("stations_fresh", bits));
+            if (bits < 0 || bits > 0b11) {
+                detail = "\"stations_fresh\" must be bits of stations 0 and 1 (0..3)";
+                return InputError::kWrongType;
+            }
+            out.stations_fresh = static_cast<std::uint16_t>(bits);
+        }
     } else if (t == "decks") {
         out.type = InputRecord::Type::kDecks;
         CFGUARD_TRY(f.integer("count", out.count));

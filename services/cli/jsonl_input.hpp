@@ -25,10 +25,11 @@ struct InputRecord {
     std::array<double, 3> rpy{};             // state: roll, pitch, yaw estimate [deg], optional
     std::optional<std::uint16_t> bs_active;  // state: stock firmware's lighthouse.bsActive
     bool lighthouse_deck = false;            // state: the vehicle carries a Lighthouse deck
-    bool active = false;                     // fault
-    std::array<double, 3> acc{};             // imu [m/s^2]
-    std::array<double, 3> gyro{};            // imu [deg/s], optional
-    std::array<double, 4> pwm{};             // imu: motor PWM ratios m1..m4, optional (absent: NaN)
+    std::optional<std::uint16_t> stations_fresh;  // state: stations 0/1 whose angles moved
+    bool active = false;                          // fault
+    std::array<double, 3> acc{};                  // imu [m/s^2]
+    std::array<double, 3> gyro{};                 // imu [deg/s], optional
+    std::array<double, 4> pwm{};  // imu: motor PWM ratios m1..m4, optional (absent: NaN)
     double innovation = 0.0;
     double variance = 1.0;
     std::optional<double> nis;

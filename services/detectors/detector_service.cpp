@@ -171,6 +171,9 @@ void DetectorCore::on_state(const msg::State& s, const dds::SampleMeta& meta,
     if (s.bs_active_valid()) {
         c.bs_active = s.bs_active();
         c.lighthouse_deck = s.lighthouse_deck();
+        if (s.stations_fresh_valid()) {
+            c.stations_fresh = s.stations_fresh();
+        }
     }
     engine_.process(c, scratch_);
     publish(scratch_, s.received_ns(), meta, out);

@@ -51,6 +51,9 @@ std::string to_line(const InputRecord& r) {
                 j["bs_active"] = *r.bs_active;
                 j["lighthouse_deck"] = r.lighthouse_deck;
             }
+            if (r.stations_fresh) {
+                j["stations_fresh"] = *r.stations_fresh;
+            }
             break;
         case Type::kUpdate:
             j["type"] = "update";

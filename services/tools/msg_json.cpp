@@ -65,6 +65,7 @@ json to_json(const msg::State& m) {
             {"thrust", m.thrust()},
             {"bs_active", m.bs_active_valid() ? json(m.bs_active()) : json(nullptr)},
             {"lighthouse_deck", m.lighthouse_deck()},
+            {"stations_fresh", m.stations_fresh_valid() ? json(m.stations_fresh()) : json(nullptr)},
             {"received_ns", m.received_ns()}};
 }
 

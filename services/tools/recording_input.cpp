@@ -88,6 +88,9 @@ std::optional<std::string> for_each_input(const recorder::RecordingReader& reade
                         r.bs_active = m.bs_active();
                         r.lighthouse_deck = m.lighthouse_deck();
                     }
+                    if (m.stations_fresh_valid()) {
+                        r.stations_fresh = m.stations_fresh();
+                    }
                     reorder.push(std::move(r));
                 }
             } else if (s.topic == dds::topic::kInnovation && wanted(Type::kUpdate)) {

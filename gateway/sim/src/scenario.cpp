@@ -304,11 +304,11 @@ ScenarioResult parse_scenario(std::string_view text) {
     }
     JsonReader r;
     Scenario s;
-    if (r.object(
-            *doc, "",
-            {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks", "faults",
-             "description", "strategy", "base_thrust", "base_thrust_fraction", "descent_timeout_ms",
-             "occlusion", "basestations", "user_counter", "payload_g", "physics"})) {
+    if (r.object(*doc, "",
+                 {"$schema", "vehicle", "duration_s", "seed", "trajectory", "imu", "decks",
+                  "faults", "description", "strategy", "base_thrust", "base_thrust_fraction",
+                  "descent_timeout_ms", "occlusion", "basestations", "user_counter", "payload_g",
+                  "physics", "sweep_noise_ar1"})) {
         r.name(*doc, "", "vehicle", s.vehicle, false);
         if (s.vehicle.size() > 11) {
             r.fail("/vehicle", "must be at most 11 characters (the DDS key bound)");
@@ -319,6 +319,7 @@ ScenarioResult parse_scenario(std::string_view text) {
         // Up to 10 g: the 34 g vehicle hovers at a command of 45 540 of 65 535 (0.12 N per
         // motor), and at 58 900 (90 %) with 10 g more, with little left to control with.
         r.number(*doc, "", "payload_g", s.payload_g, 0.0, 10.0);
+        r.number(*doc, "", "sweep_noise_ar1", s.sweep_noise_ar1, 0.0, 0.99);
         r.duration_ms(*doc, "", "descent_timeout_ms", s.strategy.descent_timeout_us, 1);
         if (const auto it = doc->find("strategy"); it != doc->end()) {
             const auto* name = it->get_ptr<const std::string*>();

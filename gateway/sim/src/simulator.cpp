@@ -385,7 +385,7 @@ bool Simulator::fault_active(FaultInjection::Type type, double t_s, double* k,
 void Simulator::lighthouse_result(std::ostream* telemetry) {
     const double t_s = static_cast<double>(t_us_) / 1e6;
     if (fault_active(FaultInjection::Type::kLighthouseOutage, t_s, nullptr) ||
-        scenario_.occlusion.blocks(quad_.state().pos_m)) {
+        scenario_.occlusion.blocks(quad_.state().pos_m) || lighthouse_deck_lost()) {
         return;
     }
     double k = 0.0;
@@ -409,9 +409,13 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
             if (!real || !predicted) {
                 continue;
             }
-            // Thesis 5.1: the injected noise enters before the outlier filter.
-            const double measured = real->angle + kSweepStdRad * unit_(lighthouse_rng_) +
-                                    k * kSweepStdRad * unit_(lighthouse_rng_);
+            // The measurement noise, white or AR(1) with the same variance (with phi = 0 the very
+            // draws of the white noise); thesis 5.1: the injected noise enters before the
+            // outlier filter.
+            const double phi = scenario_.sweep_noise_ar1;
+            double& e = sweep_noise_[static_cast<std::size_t>(b * 8 + sensor * 2 + sweep)];
+            e = phi * e + std::sqrt(1.0 - phi * phi) * kSweepStdRad * unit_(lighthouse_rng_);
+            const double measured = real->angle + e + k * kSweepStdRad * unit_(lighthouse_rng_);
             if (sensor == 0) {
                 raw_angles_[static_cast<std::size_t>(b)][static_cast<std::size_t>(sweep)] =
                     measured;
@@ -492,6 +496,12 @@ void Simulator::apply_faults(double t_s) {
                 label = "motor_failure_p" + std::to_string(f.propeller);
                 break;
             case FaultInjection::Type::kDeckDetach:
+                if (decks_ == 1) {
+                    // The Lighthouse deck (the first attached) goes: the firmware refreshes its
+                    // station maps only while the deck's frames arrive, so they stay as they
+                    // were, and no sweep reaches the estimator any more.
+                    frozen_stations_ = basestations_active();
+                }
                 decks_ = std::max(decks_ - 1, 0);
                 label = "deck_detach";
                 break;

@@ -96,6 +96,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             std::array<std::optional<core::BaseStation>, 2>{sim.stations()[0], sim.stations()[1]});
     }
     const auto logged = [](double v) { return static_cast<double>(static_cast<float>(v)); };
+    std::array<double, 4> last_angles{};  // stock mode: the raw angles at the previous sample
 
     // Fault events go to the arbiter at their own time, then to the observer.
     const auto forward_events = [&] {
@@ -143,6 +144,18 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             if (options.stock) {
                 state.bs_active = sim.basestations_active();
                 state.lighthouse_deck = flown.decks >= 1;
+                // The stations whose logged angle moved since the previous sample.
+                std::uint16_t fresh = 0;
+                for (int b = 0; b < 2; ++b) {
+                    for (int w = 0; w < 2; ++w) {
+                        auto& last = last_angles[static_cast<std::size_t>(2 * b + w)];
+                        if (sim.raw_angle(b, w) != last) {
+                            fresh = static_cast<std::uint16_t>(fresh | (1u << b));
+                            last = sim.raw_angle(b, w);
+                        }
+                    }
+                }
+                state.stations_fresh = fresh;
             }
             engine.process(state, events);
             forward_events();
@@ -184,8 +197,15 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
                     {seconds(t), to_array(sim.quadrotor().state().pos_m), pos, latest_unbalance});
             }
         }
-        if (tick % 500 == 0) {
-            engine.process(core::DeckSample{t, vehicle, sim.decks()}, events);
+        // The deck check: the extension's live count at 2 Hz; stock firmware's boot count once
+        // and the Flow deck's ranger at 10 Hz (the gateway's values block).
+        if (tick % 500 == 0 && (!options.stock || tick == 500)) {
+            engine.process(core::DeckSample{t, vehicle, options.stock ? flown.decks : sim.decks()},
+                           events);
+            forward_events();
+        }
+        if (options.stock && flown.decks >= 2 && tick % 100 == 0) {
+            engine.process(core::VarSample{t, vehicle, "range.zrange", sim.range_mm()}, events);
             forward_events();
         }
         if (unbalance && tick % 2 == 0) {

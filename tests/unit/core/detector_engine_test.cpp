@@ -181,6 +181,45 @@ TEST_F(EngineTest, AStockVehiclesActiveStationsAreTheLighthouseOutageChannel) {
     EXPECT_FALSE(out[1].active);
 }
 
+// The firmware refreshes bsActive, and its logged angles, only while its deck's frames arrive:
+// a deck gone leaves both bits set and the angles still. With the angles' freshness, the
+// lighthouse channel's last update is the last sample with a moving angle, 2.0 s, and the
+// outage comes 1.1 s later although every sample still says 0b11.
+TEST_F(EngineTest, AFrozenStationMapOverFrozenAnglesIsAnOutage) {
+    const auto stock = [&](DetectorEngine& e, std::int64_t t, std::uint16_t bits,
+                           std::uint16_t fresh) {
+        StateSample s{t, "cf1", {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true};
+        s.bs_active = bits;
+        s.stations_fresh = fresh;
+        return e.process(s, out);
+    };
+    // Each station's angles move every 40 ms, alternately: most samples have none fresh.
+    const auto flowing = [](std::int64_t t) {
+        const auto k = (t / (10 * kMs)) % 4;
+        return static_cast<std::uint16_t>(k == 0 ? 0b01 : k == 2 ? 0b10 : 0);
+    };
+    for (std::int64_t t = 0; t <= 2000 * kMs; t += 10 * kMs) {
+        stock(engine, t, 0b11, flowing(t));
+    }
+    EXPECT_TRUE(out.empty());
+    for (std::int64_t t = 2010 * kMs; t <= 3200 * kMs; t += 10 * kMs) {
+        stock(engine, t, 0b11, 0);
+    }
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].channel, kLighthouseChannel);
+    EXPECT_EQ(out[0].kind, FaultKind::kScalarFreq);
+    EXPECT_EQ(out[0].t_us, 3100 * kMs);
+    stock(engine, 3210 * kMs, 0b11, 0b01);  // an angle moves again: positions, cleared
+    ASSERT_EQ(out.size(), 2u);
+    EXPECT_FALSE(out[1].active);
+    // Stations 2 and up log no angles: bsActive is taken as it is for them.
+    DetectorEngine other(test_config());
+    for (std::int64_t t = 0; t <= 3200 * kMs; t += 10 * kMs) {
+        stock(other, t, 0b100, 0);
+    }
+    EXPECT_EQ(out.size(), 2u);
+}
+
 // One station of two unused for 1.1 s while the other stays: station_lost on bs1 from the
 // outage detector, a warning of its own, and no outage.
 TEST_F(EngineTest, AStockVehiclesSingleLostStationIsAWarningNotAnOutage) {

@@ -282,8 +282,8 @@ TEST(ClosedLoop, TotalOutageIsDetectedAfterTheTimeoutAndScriptedOverridesAreIgno
 }
 
 // Watched as stock firmware: no innovation stream. A total outage is then seen from the stations
-// in use (bsActive holds a station 100 ms after its last sweep, so 1.1 s after that), and 8 sigma_R
-// of sweep noise from the predicted angles; a nominal hover raises nothing.
+// in use and their logged angles, and 8 sigma_R of sweep noise from the predicted angles; a
+// nominal hover raises nothing.
 TEST(ClosedLoop, StockModeSeesOutagesFromTheStationsInUseAndNoiseFromPredictedAngles) {
     LoopOptions o;
     o.stock = true;
@@ -298,10 +298,11 @@ TEST(ClosedLoop, StockModeSeesOutagesFromTheStationsInUseAndNoiseFromPredictedAn
     o.detect = "scalar_freq";
     const RunResult r = run_closed_loop(dark, 3, core::default_config(), o);
     ASSERT_TRUE(r.detected_s);
-    // The last result came at or before 8.0 s (every 20 ms), bsActive holds it 100 ms, then
-    // the 1.1 s timeout on the next 100 Hz state sample (20 Hz evaluation in between).
-    EXPECT_GE(*r.detected_s - 8.0, 1.1 + 0.1 - 0.02 - 1e-9);
-    EXPECT_LE(*r.detected_s - 8.0, 1.1 + 0.1 + 0.05 + 1e-9);
+    // The last result came at or before 8.0 s (every 20 ms); bsActive holds it 100 ms, but the
+    // logged angles stop at once: the 1.1 s count from the last one that moved (evaluated at
+    // 20 Hz and on the 100 Hz state samples).
+    EXPECT_GE(*r.detected_s - 8.0, 1.1 - 0.02 - 1e-9);
+    EXPECT_LE(*r.detected_s - 8.0, 1.1 + 0.05 + 1e-9);
     EXPECT_TRUE(r.landed_s);
 
     Scenario noisy = hover(20.0);
@@ -321,6 +322,32 @@ TEST(ClosedLoop, StockModeSeesOutagesFromTheStationsInUseAndNoiseFromPredictedAn
     const RunResult with = run_closed_loop(noisy, 3, core::default_config(), o);
     ASSERT_TRUE(with.detected_s);
     EXPECT_LT(*with.detected_s, *n.detected_s);
+}
+
+// Stock firmware, both decks lost at 8 s: the Flow deck's ranger stands still (ow after 1 s of
+// it, at the next 10 Hz sample) and the Lighthouse deck's station map freezes at both stations:
+// only its logged angles standing still make it an outage, 1.1 s after the last that moved.
+TEST(ClosedLoop, StockModeSeesALostDeckStackByItsRangerAndItsVariance) {
+    Scenario s = hover(20.0);
+    FaultInjection detach;
+    detach.type = FaultInjection::Type::kDeckDetach;
+    detach.at_s = 8.0;
+    s.faults = {detach, detach};
+    LoopOptions o;
+    o.stock = true;
+    o.detect = "scalar_freq";
+    const RunResult r = run_closed_loop(s, 3, core::default_config(), o);
+    ASSERT_TRUE(r.detected_s);
+    EXPECT_GE(*r.detected_s - 8.0, 1.1 - 0.02 - 1e-9);
+    EXPECT_LE(*r.detected_s - 8.0, 1.1 + 0.05 + 1e-9);
+    EXPECT_FALSE(r.false_alarm);
+    o.detect = "ow";
+    const RunResult d = run_closed_loop(s, 3, core::default_config(), o);
+    ASSERT_TRUE(d.detected_s);
+    // The last reading before 8.0 s was sampled at 7.9 or 8.0 s; still for 1 s.
+    EXPECT_GE(*d.detected_s, 8.9 - 1e-9);
+    EXPECT_LE(*d.detected_s, 9.1 + 1e-9);
+    EXPECT_EQ(d.first_fault_kind, "ow");
 }
 
 TEST(ClosedLoop, TheDragObserverStopsTheVehicleTheDriftingEstimateCannot) {

@@ -143,6 +143,31 @@ TEST(Simulator, TheRangerFollowsTheHeightAndFreezesWhenTheFlowDeckIsLost) {
     }
 }
 
+// The Lighthouse deck lost in flight: no sweep reaches the estimator, and the station maps keep
+// what they said when it went (the firmware refreshes them only while the deck's frames come).
+TEST(Simulator, ALostLighthouseDeckStopsTheSweepsAndFreezesTheStationMaps) {
+    Scenario s = load("hover.json");
+    s.decks = 1;
+    FaultInjection detach;
+    detach.type = FaultInjection::Type::kDeckDetach;
+    detach.at_s = 4.0;
+    s.faults.push_back(detach);
+    Simulator sim(s, 1);
+    while (sim.t_us() < 3990000) {
+        sim.step(nullptr, nullptr);
+    }
+    EXPECT_EQ(sim.basestations_active(), 0b11);
+    EXPECT_FALSE(sim.lighthouse_deck_lost());
+    while (sim.t_us() < 6000000) {
+        sim.step(nullptr, nullptr);
+        if (sim.t_us() > 4001000) {
+            ASSERT_TRUE(sim.updates().empty()) << "at " << sim.t_us();
+            ASSERT_EQ(sim.basestations_active(), 0b11) << "at " << sim.t_us();
+        }
+    }
+    EXPECT_TRUE(sim.lighthouse_deck_lost());
+}
+
 TEST(Simulator, BatterySagLowersTheVoltageByItsVolts) {
     const auto r =
         parse_scenario(R"({"faults": [{"type": "battery_sag", "at_s": 1.0, "volts": 0.7}]})");

@@ -35,6 +35,13 @@ struct StateSample {
     /// The vehicle carries a Lighthouse deck: the channel is watched from take-off even if no
     /// station was ever in use (a deck that sees no light flies blind).
     bool lighthouse_deck = false;
+    /// Of stations 0 and 1 (the ones stock firmware logs raw angles of), those whose logged
+    /// angle changed since the previous state sample, as bits: the cross-check of bs_active,
+    /// which the firmware refreshes only while its deck delivers frames (a deck gone leaves it,
+    /// and the angles, at their last values). With it, a station 0 or 1 in bs_active counts as
+    /// positions only while its angles move; stations 2 and up cannot be checked and count as
+    /// bs_active says. Absent where the angles are not logged.
+    std::optional<std::uint16_t> stations_fresh = std::nullopt;
 };
 
 /// One scalar EKF update: innovation and variance, or an already computed NIS.

@@ -114,6 +114,10 @@ struct Scenario {
     ImuParams imu;
     int decks = 2;           // one-wire decks at boot
     double payload_g = 0.0;  // carried on top of the 34 g vehicle (a deck, a marker, a battery)
+    /// 0..0.99: the correlation of each photodiode's sweep-angle noise from one result of its
+    /// station to the next (AR(1), its variance still sigma_R^2); 0, the default, is white.
+    /// Real angles are not white (docs/real-flights.md); the detectors' thresholds assume so.
+    double sweep_noise_ar1 = 0.0;
     /// Two stations in opposite corners of a 4 m x 4 m area, 2.6 m up, aimed at its centre.
     std::array<StationPlacement, 2> basestations{
         {{{-2.0, -2.0, 2.6}, {0.0, 0.0, 0.5}}, {{2.0, 2.0, 2.6}, {0.0, 0.0, 0.5}}}};

@@ -122,6 +122,9 @@ public:
     /// stock firmware logs as lighthouse.bsReceive and bsActive (every received station's
     /// sweeps reach the estimator here: no missing geometry or calibration is modelled).
     [[nodiscard]] std::uint16_t basestations_active() const {
+        if (lighthouse_deck_lost()) {
+            return frozen_stations_;
+        }
         std::uint16_t mask = 0;
         for (std::size_t b = 0; b < station_used_us_.size(); ++b) {
             if (t_us_ - station_used_us_[b] <= 100000) {
@@ -130,6 +133,9 @@ public:
         }
         return mask;
     }
+    /// The Lighthouse deck (the first boot deck) was lost in flight: no sweeps from then on,
+    /// and the station maps keep the value they had.
+    [[nodiscard]] bool lighthouse_deck_lost() const { return scenario_.decks >= 1 && decks_ < 1; }
     /// The battery's sag injected by battery_sag faults [V].
     [[nodiscard]] double battery_sag_v() const { return battery_sag_v_; }
     /// The user counter's group and name in the log TOC; empty without one.
@@ -204,6 +210,7 @@ private:
     std::optional<std::int64_t> user_stopped_us_;  // when a user_check_stop fault froze the counter
     double battery_sag_v_ = 0.0;
     std::array<std::int64_t, 2> station_used_us_{-100000000, -100000000};
+    std::uint16_t frozen_stations_ = 0;  // the maps when the Lighthouse deck went
     std::pair<std::string, std::string> user_counter_toc_name_;
     double range_mm_ = 0.0;
     // Their own stream and distribution (a normal distribution caches its second value): the
@@ -219,6 +226,7 @@ private:
     int imu_count_ = 0;
     int next_station_ = 0;
     std::array<std::array<double, 2>, 2> raw_angles_{};  // [station][sweep], photodiode 0
+    std::array<double, 16> sweep_noise_{};  // [station][sensor][sweep]: the AR(1) state [rad]
     SupervisorState supervisor_ = SupervisorState::kNotInitialized;
     TumbleDetector tumble_;
     bool armed_ = false;

@@ -25,7 +25,9 @@ struct LoopOptions {
     double after_touchdown_s = 0.5;
     /// As a stock vehicle is watched (no innovation stream): the sweep channel predicted from
     /// the logged angles and estimate at 100 Hz (core::HostResidualStream, as the gateway
-    /// does), the outage from the stations in use (bsActive), no velocity correction. The
+    /// does), the outage from the stations in use (bsActive) cross-checked by the logged angles
+    /// moving, the decks from the boot count and the Flow deck's range.zrange at 10 Hz, no
+    /// velocity correction. The
     /// arbiter's overrides are still executed by the simulated supervisor's plan, not streamed
     /// as the gateway streams them to stock firmware: detection is what this mode compares.
     bool stock = false;
