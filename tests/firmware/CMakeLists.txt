@@ -29,3 +29,10 @@ add_test(NAME firmware.relay
           ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/../shared/tools/cflib)
 set_tests_properties(firmware.relay PROPERTIES LABELS firmware TIMEOUT 240 SKIP_RETURN_CODE 77
                      RUN_SERIAL TRUE ENVIRONMENT "CFGUARD_DOMAIN=85")
+
+# Two firmwares behind one gateway (two SITLs: about a core between them).
+add_test(NAME firmware.two_vehicles
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/two_vehicles_sitl_test.sh ${PROJECT_BINARY_DIR}/bin
+          ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(firmware.two_vehicles PROPERTIES LABELS firmware TIMEOUT 240
+                     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE ENVIRONMENT "CFGUARD_DOMAIN=89")
