@@ -187,28 +187,27 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
         if (f.find("rpy") != nullptr) {
             CFGUARD_TRY(f.numbers("rpy", out.rpy));
         }
-        out.bs_active.reset();
-        if (f.find("bs_active") != nullptr) {
-            std::int64_t bits = 0;
-            CFGUARD_TRY(f.integer("bs_active", bits));
-            if (bits < 0 || bits > 0xFFFF) {
-                detail = "\"bs_active\" must be a 16-bit field (0..65535)";
+        // Optional bit fields, each with the bits it may have.
+        const auto bits = [&](const char* key, std::int64_t max, const char* what,
+                              std::optional<std::uint16_t>& into) {
+            into.reset();
+            if (f.find(key) == nullptr) {
+                return InputError::kNone;
+            }
+            std::int64_t v = 0;
+            CFGUARD_TRY(f.integer(key, v));
+            if (v < 0 || v > max) {
+                detail = "\"" + std::string(key) + "\" must be " + what;
                 return InputError::kWrongType;
             }
-            out.bs_active = static_cast<std::uint16_t>(bits);
-        }
+            into = static_cast<std::uint16_t>(v);
+            return InputError::kNone;
+        };
+        CFGUARD_TRY(bits("bs_active", 0xFFFF, "a 16-bit field (0..65535)", out.bs_active));
         out.lighthouse_deck = false;
         CFGUARD_TRY(f.flag("lighthouse_deck", out.lighthouse_deck, false));
-        out.stations_fresh.reset();
-        if (f.find("stations_fresh") != nullptr) {
-            std::int64_t bits = 0;
-            CFGUARD_TRY(f.integer("stations_fresh", bits));
-            if (bits < 0 || bits > 0b11) {
-                detail = "\"stations_fresh\" must be bits of stations 0 and 1 (0..3)";
-                return InputError::kWrongType;
-            }
-            out.stations_fresh = static_cast<std::uint16_t>(bits);
-        }
+        CFGUARD_TRY(
+            bits("stations_fresh", 0b11, "bits of stations 0 and 1 (0..3)", out.stations_fresh));
     } else if (t == "decks") {
         out.type = InputRecord::Type::kDecks;
         CFGUARD_TRY(f.integer("count", out.count));

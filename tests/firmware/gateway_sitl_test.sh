@@ -94,11 +94,7 @@ first_connect=$(python3 -c 'import json,sys; print(json.loads(open(sys.argv[1]).
 sitl_stop real
 wait_for "$tmp/gateway.log" 'link lost' 5 || fail "the gateway did not see the firmware stop"
 sitl_start real 29850 29950
-for _ in $(seq 200); do
-    [[ $(grep -c 'connected to udp' "$tmp/gateway.log") -ge 2 ]] && break
-    sleep 0.1
-done
-[[ $(grep -c 'connected to udp' "$tmp/gateway.log") -ge 2 ]] || fail "no reconnect"
+wait_count "$tmp/gateway.log" 'connected to udp' 2 20 || fail "no reconnect"
 timeout 10 "$bin/cfguard" echo capability --count 1 >"$tmp/capability2.json" 2>>"$tmp/echo.log" ||
     fail "no capability after the reconnect"
 second_connect=$(python3 -c 'import json,sys; print(json.loads(open(sys.argv[1]).readline())["connected_ns"])' "$tmp/capability2.json")

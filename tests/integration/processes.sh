@@ -18,6 +18,13 @@ wait_for() {  # wait_for FILE PATTERN SECONDS
     for _ in $(seq $(( $3 * 20 ))); do grep -q "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
     return 1
 }
+wait_count() {  # wait_count FILE PATTERN N SECONDS: until N lines match
+    for _ in $(seq $(( $4 * 20 ))); do
+        [[ $(grep -c "$2" "$1" 2>/dev/null) -ge $3 ]] && return 0
+        sleep 0.05
+    done
+    return 1
+}
 : "${CFGUARD_DOMAIN:?set a test domain}"
 export CFGUARD_PARTICIPANT_PROFILE=cfguard_participant_udp  # no shared-memory files
 # serve_vehicles N ARGS...: cfguard-sim serve ARGS (on free ports) in the background, logging to

@@ -86,6 +86,19 @@ TEST(JsonlInput, StockLighthouseBitsAreOptionalAndSixteenBits) {
     EXPECT_EQ(big.detail, "\"bs_active\" must be a 16-bit field (0..65535)");
 }
 
+TEST(JsonlInput, FreshStationsAreBitsOfStationsZeroAndOne) {
+    const auto p = parse(R"({"t_us":1,"vehicle":"cf1","type":"state","vel":[0,0,0],)"
+                         R"("bs_active":3,"stations_fresh":2})");
+    ASSERT_EQ(p.error, InputError::kNone) << p.detail;
+    EXPECT_EQ(p.record.stations_fresh, std::optional<std::uint16_t>(2));
+    const auto none = parse(R"({"t_us":1,"vehicle":"cf1","type":"state","vel":[0,0,0]})");
+    EXPECT_FALSE(none.record.stations_fresh.has_value());
+    const auto bad = parse(R"({"t_us":1,"vehicle":"cf1","type":"state","vel":[0,0,0],)"
+                           R"("stations_fresh":4})");
+    EXPECT_EQ(bad.error, InputError::kWrongType);
+    EXPECT_EQ(bad.detail, "\"stations_fresh\" must be bits of stations 0 and 1 (0..3)");
+}
+
 TEST(JsonlInput, UpdateLineWithInnovationOrNis) {
     auto p = parse(R"({"t_us":1250,"vehicle":"cf1","type":"update","channel":"sweep",)"
                    R"("innovation":0.002,"variance":1e-6})");
