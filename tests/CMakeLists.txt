@@ -29,6 +29,15 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_CLANGXX)
   set_tests_properties(integration.usdlog_fuzz_short_run PROPERTIES LABELS integration TIMEOUT 600
                        RESOURCE_LOCK fuzz_tree)
   set_tests_properties(integration.crtp_fuzz_short_run PROPERTIES RESOURCE_LOCK fuzz_tree)
+  # The detectors config and the JSON lines, from the shipped config and a recorded flight's
+  # lines (head of the demo fixture) as seeds.
+  add_test(NAME integration.json_fuzz_short_run
+    COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${CMAKE_CURRENT_BINARY_DIR}/fuzz
+            -DCLANGXX=${CFGUARD_CLANGXX} -DRUNS=40000 -DTARGET=json_fuzz -DMAX_LEN=4096
+            "-DSEEDS=${PROJECT_SOURCE_DIR}/config/detectors.json;${PROJECT_SOURCE_DIR}/config/examples/user-rules.json;${PROJECT_SOURCE_DIR}/tests/fixtures/detect/user-watchdog.json;${PROJECT_SOURCE_DIR}/tests/fuzz/seeds/lines.jsonl"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.cmake)
+  set_tests_properties(integration.json_fuzz_short_run PROPERTIES LABELS integration TIMEOUT 900
+                       RESOURCE_LOCK fuzz_tree)
 elseif(CFGUARD_BUILD_GATEWAY)
   message(STATUS "cfguard: clang++ not found; the CRTP fuzz target is not built")
 endif()

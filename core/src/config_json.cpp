@@ -230,8 +230,10 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
                 c.default_action = action;
                 continue;
             }
-            auto rule = std::find_if(c.actions.begin(), c.actions.end(),
-                                     [&](const ArbiterConfig::Rule& x) { return x.kind == kind; });
+            // An init-capture: clang before 16 cannot capture a structured binding.
+            auto rule = std::find_if(
+                c.actions.begin(), c.actions.end(),
+                [&name = kind](const ArbiterConfig::Rule& x) { return x.kind == name; });
             if (rule == c.actions.end()) {
                 c.actions.push_back({kind, action});
             } else {

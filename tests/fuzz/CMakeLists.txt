@@ -20,3 +20,15 @@ add_executable(usd_log_fuzz usd_log_fuzz.cpp ${CFGUARD_SOURCE_DIR}/core/src/usd_
 target_include_directories(usd_log_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/core/include)
 target_compile_options(usd_log_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
 target_link_options(usd_log_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+
+# The JSON that users write: the detectors config and the JSON lines of detect/arbitrate/unbalance.
+file(GLOB core_sources ${CFGUARD_SOURCE_DIR}/core/src/*.cpp)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json REQUIRED)
+add_executable(json_fuzz json_fuzz.cpp ${core_sources}
+                         ${CFGUARD_SOURCE_DIR}/services/cli/jsonl_input.cpp)
+target_include_directories(json_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/core/include
+                                             ${CFGUARD_SOURCE_DIR}/services/cli)
+target_link_libraries(json_fuzz PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_compile_options(json_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
+target_link_options(json_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 # cmake -DSRC=<repo> -DBIN=<dir> -DCLANGXX=<clang++> -DRUNS=<n> [-DTARGET=crtp_fuzz]
-#       [-DMAX_LEN=31] -P run_fuzz.cmake
+#       [-DMAX_LEN=31] [-DSEEDS=file;file] -P run_fuzz.cmake
 # Builds the libFuzzer targets with clang, then fuzzes TARGET for RUNS inputs of at most MAX_LEN
 # bytes (a short, bounded run), from a corpus of its own.
 function(run)
@@ -24,4 +24,8 @@ if(NOT MAX_LEN)
   set(MAX_LEN 31)
 endif()
 file(MAKE_DIRECTORY ${BIN}/corpus-${TARGET})
+# Seeds (a ;-list of files) join the corpus: a JSON reader is reached from real documents.
+foreach(seed IN LISTS SEEDS)
+  file(COPY ${seed} DESTINATION ${BIN}/corpus-${TARGET})
+endforeach()
 run(${BIN}/${TARGET} -runs=${RUNS} -max_len=${MAX_LEN} -seed=1 ${BIN}/corpus-${TARGET})
