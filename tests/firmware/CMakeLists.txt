@@ -8,7 +8,7 @@ set(CFGUARD_SITL_DIR ${PROJECT_SOURCE_DIR}/../shared/tools/crazyflie-sitl)
 add_test(NAME firmware.gateway
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gateway_sitl_test.sh ${PROJECT_BINARY_DIR}/bin
           ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(firmware.gateway PROPERTIES LABELS firmware TIMEOUT 180 SKIP_RETURN_CODE 77
+set_tests_properties(firmware.gateway PROPERTIES LABELS firmware TIMEOUT 300 SKIP_RETURN_CODE 77
                      RUN_SERIAL TRUE ENVIRONMENT "CFGUARD_DOMAIN=80")
 
 add_executable(stock_override_sitl_test stock_override_sitl_test.cpp)
@@ -20,14 +20,14 @@ add_test(NAME firmware.stock_overrides
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stock_override_sitl_test.sh
           $<TARGET_FILE:stock_override_sitl_test> ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR}
           ${PROJECT_SOURCE_DIR}/../shared/tools/cflib)
-set_tests_properties(firmware.stock_overrides PROPERTIES LABELS firmware TIMEOUT 240
+set_tests_properties(firmware.stock_overrides PROPERTIES LABELS firmware TIMEOUT 400
                      SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 
 # The official client through the gateway's relay (skipped without cflib).
 add_test(NAME firmware.relay
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/relay_sitl_test.sh ${PROJECT_BINARY_DIR}/bin
           ${CFGUARD_SITL_DIR} ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/../shared/tools/cflib)
-set_tests_properties(firmware.relay PROPERTIES LABELS firmware TIMEOUT 240 SKIP_RETURN_CODE 77
+set_tests_properties(firmware.relay PROPERTIES LABELS firmware TIMEOUT 360 SKIP_RETURN_CODE 77
                      RUN_SERIAL TRUE ENVIRONMENT "CFGUARD_DOMAIN=85")
 
 # Two firmwares behind one gateway (two SITLs: about a core between them).

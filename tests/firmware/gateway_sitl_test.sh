@@ -26,8 +26,10 @@ grep -q 'firmware 2024.04, protocol 7, 387 log variables, 213 params' "$tmp/link
     fail "identity: $(cat "$tmp/link.log")"
 
 "$bin/cfguard-gateway" --uri "real=$uri" >"$tmp/gateway.log" 2>&1 & pids+=($!)
-timeout 20 "$bin/cfguard" echo capability --count 1 >"$tmp/capability.json" 2>"$tmp/echo.log" ||
-    fail "no capability record within 20 s"
+# The first connect downloads both TOCs; the firmware's lossy link queue (sitl.sh) has made that
+# take over 20 s.
+timeout 60 "$bin/cfguard" echo capability --count 1 >"$tmp/capability.json" 2>"$tmp/echo.log" ||
+    fail "no capability record within 60 s"
 # The stationary IMU calibrates the gyro bias first (seconds; longer on a loaded machine).
 for _ in $(seq 30); do
     timeout 5 "$bin/cfguard" echo state --count 1 2>>"$tmp/echo.log" |
@@ -94,7 +96,9 @@ first_connect=$(python3 -c 'import json,sys; print(json.loads(open(sys.argv[1]).
 sitl_stop real
 wait_for "$tmp/gateway.log" 'link lost' 5 || fail "the gateway did not see the firmware stop"
 sitl_start real 29850 29950
-wait_count "$tmp/gateway.log" 'connected to udp' 2 20 || fail "no reconnect"
+# A restarted firmware drops requests while its tasks start (its link's queue of 5 takes the
+# 1 kHz IMU too): a reconnect with its TOC download has taken 20 s and more under load.
+wait_count "$tmp/gateway.log" 'connected to udp' 2 60 || fail "no reconnect within 60 s"
 timeout 10 "$bin/cfguard" echo capability --count 1 >"$tmp/capability2.json" 2>>"$tmp/echo.log" ||
     fail "no capability after the reconnect"
 second_connect=$(python3 -c 'import json,sys; print(json.loads(open(sys.argv[1]).readline())["connected_ns"])' "$tmp/capability2.json")

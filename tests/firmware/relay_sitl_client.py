@@ -17,7 +17,7 @@ from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
 uri, cache = sys.argv[1], sys.argv[2]
 # A hang shows where it hangs (the test prints this script's stderr), before the test's timeout.
-faulthandler.dump_traceback_later(100, exit=True)
+faulthandler.dump_traceback_later(55, exit=True)
 cflib.crtp.init_drivers()
 out = {}
 lock = threading.Lock()

@@ -31,9 +31,20 @@ done
     >"$tmp/gateway.log" 2>&1 & pids+=($!)
 wait_for "$tmp/gateway.log" "relay on udp port 29861" 30 || fail "the gateway did not connect"
 
-PYTHONPATH="$cflib:$cflib/shim" timeout 120 "$python" "$here/relay_sitl_client.py" \
-    udp://127.0.0.1:29861 "$tmp/cache" >"$tmp/client.out" 2>"$tmp/client.log" ||
-    fail "the cflib script failed"
+# Even so the SITL's link queue drops a request now and then, and the official client then waits
+# for good: a client that hangs gets a fresh firmware and another try, three in all (each try's
+# traceback is kept in client-N.log).
+for attempt in 1 2 3; do
+    PYTHONPATH="$cflib:$cflib/shim" timeout 60 "$python" "$here/relay_sitl_client.py" \
+        udp://127.0.0.1:29861 "$tmp/cache" >"$tmp/client.out" 2>"$tmp/client.log" && break
+    [[ $attempt -eq 3 ]] && fail "the cflib script failed three times"
+    cp "$tmp/client.log" "$tmp/client-$attempt.log"
+    connects=$(grep -c 'connected to udp' "$tmp/gateway.log")
+    sitl_stop real
+    sitl_start real 29860 29960 200
+    wait_count "$tmp/gateway.log" 'connected to udp' $((connects + 1)) 60 ||
+        fail "the gateway did not reconnect to the restarted firmware"
+done
 timeout 10 "$bin/cfguard" echo state --count 20 >"$tmp/state.jsonl" 2>"$tmp/echo.log" ||
     fail "the gateway stopped publishing the vehicle"
 "$python" - "$tmp/client.out" <<'PY' || fail "relay checks on the firmware"

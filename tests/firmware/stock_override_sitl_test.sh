@@ -18,7 +18,11 @@ cases=(AStraightDescentLandsUnderTheHighLevelCommander AStreamedDescentFliesUnti
        Outage:AFlyingVehicleWhoseDeckSeesNoLightIsATotalOutage
        Lighthouse:TheStationTheOfficialClientWroteIsReadAtConnect)
 for c in "${cases[@]}"; do
-    sitl_start "$c" 29870 29970
+    # The official client's case gets a 200 Hz IMU, as the relay's: at 1 kHz the SITL's link
+    # queue drops one of its requests often enough that five tries of 20 s have all failed.
+    imu_hz=1000
+    [[ $c == Lighthouse:* ]] && imu_hz=200
+    sitl_start "$c" 29870 29970 "$imu_hz"
     unset CFGUARD_SITL_LIGHTHOUSE_WRITTEN
     if [[ $c == Lighthouse:* ]]; then
         if [[ ! -f $cflib/cflib/crazyflie/mem/lighthouse_memory.py ]]; then

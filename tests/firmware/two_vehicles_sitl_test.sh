@@ -50,7 +50,7 @@ assert vehicles == {"alpha"}, vehicles
 PY
 grep -q 'alpha: link lost' "$tmp/gateway.log" && fail "alpha's link was lost with beta's"
 sitl_start beta 29902 29903 200
-wait_count "$tmp/gateway.log" 'beta: connected to udp' 2 30 || fail "beta did not reconnect"
+wait_count "$tmp/gateway.log" 'beta: connected to udp' 2 60 || fail "beta did not reconnect within 60 s"
 timeout 20 "$bin/cfguard" echo state --count 300 >"$tmp/state3.jsonl" 2>>"$tmp/echo.log" ||
     fail "no state samples after beta's restart"
 python3 - "$tmp/state3.jsonl" <<'PY' || fail "both again"
