@@ -156,13 +156,19 @@ bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionE
     v.outage.advance(t_us, outage_scratch_);
     v.user.advance(t_us, user_scratch_);
     v.deck_live.advance(t_us, deck_scratch_);
+    // Each list is in time order; only events of more than one need merging.
+    const bool merge = (outage_scratch_.empty() ? 0 : 1) + (user_scratch_.empty() ? 0 : 1) +
+                           (deck_scratch_.empty() ? 0 : 1) >
+                       1;
     const auto merged_from = out.size();
     emit_outage(v, out);
     emit_user(v, out);
     emit_deck_live(v, out);
-    std::stable_sort(
-        out.begin() + static_cast<std::ptrdiff_t>(merged_from), out.end(),
-        [](const DetectionEvent& a, const DetectionEvent& b) { return a.t_us < b.t_us; });
+    if (merge) {
+        std::stable_sort(
+            out.begin() + static_cast<std::ptrdiff_t>(merged_from), out.end(),
+            [](const DetectionEvent& a, const DetectionEvent& b) { return a.t_us < b.t_us; });
+    }
     return true;
 }
 

@@ -411,6 +411,12 @@ std::array<double, 3> VehicleBridge::zyx_rad() const {
             latest(session::Field::kYaw) * kRad};
 }
 
+std::array<double, core::kLoggedAngles> VehicleBridge::logged_angles() const {
+    using session::Field;
+    return {latest(Field::kAngle0Sweep0), latest(Field::kAngle0Sweep1),
+            latest(Field::kAngle1Sweep0), latest(Field::kAngle1Sweep1)};
+}
+
 double VehicleBridge::latest(session::Field f) const {
     return profile_.has(f) ? latest_[static_cast<std::size_t>(f)]
                            : std::numeric_limits<double>::quiet_NaN();
@@ -445,17 +451,17 @@ void VehicleBridge::on_log(const session::LogSample& s) {
     bool angles = false;
     for (std::size_t i = 0; i < s.values.size(); ++i) {
         const Field f = found->second[i];
-        if (const int station = logged_angle_station(f);
-            station >= 0 && latest_[static_cast<std::size_t>(f)] != s.values[i]) {
-            stations_fresh_ = static_cast<std::uint16_t>(stations_fresh_ | (1u << station));
-        }
         latest_[static_cast<std::size_t>(f)] = s.values[i];
         imu = imu || f == Field::kGyroX || f == Field::kAccX;
         decks = decks || f == Field::kDecks;
         angles = angles || f == Field::kAngle0Sweep0;
     }
-    if (angles && host_residual_) {
-        predict_angles(t_us, now);
+    if (angles) {
+        stations_fresh_ = static_cast<std::uint16_t>(stations_fresh_ |
+                                                     angle_freshness_.on_sample(logged_angles()));
+        if (host_residual_) {
+            predict_angles(t_us, now);
+        }
     }
     if (profile_.has(Field::kSupervisor)) {
         supervisor_bits_ = static_cast<std::uint16_t>(latest(Field::kSupervisor));
@@ -588,10 +594,7 @@ void VehicleBridge::predict_angles(std::int64_t t_us, std::uint64_t now_ns) {
             Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX());
     e.var_pos_m2 = {latest(Field::kVarPX), latest(Field::kVarPY), latest(Field::kVarPZ)};
     host_updates_.clear();
-    host_residual_->on_sample(t_us,
-                              {latest(Field::kAngle0Sweep0), latest(Field::kAngle0Sweep1),
-                               latest(Field::kAngle1Sweep0), latest(Field::kAngle1Sweep1)},
-                              e, host_updates_);
+    host_residual_->on_sample(t_us, logged_angles(), e, host_updates_);
     for (const auto& u : host_updates_) {
         msg::Innovation i;
         i.t_us(t_us);

@@ -91,6 +91,8 @@ private:
     /// The logged roll, pitch and yaw as ZYX angles in radians.
     [[nodiscard]] std::array<double, 3> zyx_rad() const;
     [[nodiscard]] double latest(session::Field f) const;  // NaN when the vehicle lacks it
+    /// The lighthouse block's raw angles, in core::kLoggedAngles' slot order.
+    [[nodiscard]] std::array<double, core::kLoggedAngles> logged_angles() const;
     void on_log(const session::LogSample& s);
     void on_innovations(const crtp::InnovationBatch& b);
     void on_ack(const crtp::OverrideAck& a);
@@ -135,8 +137,9 @@ private:
     std::set<std::string> reported_missing_;  // logged once per vehicle, not per reconnect
     std::uint16_t supervisor_bits_ = 0;
     std::uint16_t stations_fresh_ = 0;  // stations 0/1 whose logged angle moved since the State
-    bool lighthouse_deck_ = false;      // found at connect
-    bool boot_decks_pending_ = false;   // stock firmware: publish the boot decks once
+    core::LoggedAngleFreshness angle_freshness_;
+    bool lighthouse_deck_ = false;     // found at connect
+    bool boot_decks_pending_ = false;  // stock firmware: publish the boot decks once
     msg::ImuBatch imu_batch_;
     msg::InnovationBatch innovation_batch_;  // this tick's updates
     // Stock firmware: the sweep channel predicted here from the logged angles (built at connect

@@ -13,7 +13,9 @@ source "$(dirname "${BASH_SOURCE[0]}")/../integration/processes.sh"
 source "$(dirname "${BASH_SOURCE[0]}")/sitl.sh"
 sitl_require "$2" "$3"
 uri=udp://127.0.0.1:29850
-sitl_start real 29850 29950
+# A 200 Hz IMU: at 1 kHz the firmware's link queue (sitl.sh) drops the TOC download's requests
+# often enough that a reconnect has taken over 60 s.
+sitl_start real 29850 29950 200
 
 # The firmware's identity as the official client reads it.
 # run.sh returns at the firmware's handshake; its CRTP tasks may still be starting.
@@ -95,7 +97,7 @@ PY
 first_connect=$(python3 -c 'import json,sys; print(json.loads(open(sys.argv[1]).readline())["connected_ns"])' "$tmp/capability.json")
 sitl_stop real
 wait_for "$tmp/gateway.log" 'link lost' 5 || fail "the gateway did not see the firmware stop"
-sitl_start real 29850 29950
+sitl_start real 29850 29950 200
 # A restarted firmware drops requests while its tasks start (its link's queue of 5 takes the
 # 1 kHz IMU too): a reconnect with its TOC download has taken 20 s and more under load.
 wait_count "$tmp/gateway.log" 'connected to udp' 2 60 || fail "no reconnect within 60 s"

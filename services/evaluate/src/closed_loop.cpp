@@ -96,7 +96,12 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             std::array<std::optional<core::BaseStation>, 2>{sim.stations()[0], sim.stations()[1]});
     }
     const auto logged = [](double v) { return static_cast<double>(static_cast<float>(v)); };
-    std::array<double, 4> last_angles{};  // stock mode: the raw angles at the previous sample
+    const auto logged_angles = [&] {
+        return std::array<double, core::kLoggedAngles>{
+            logged(sim.raw_angle(0, 0)), logged(sim.raw_angle(0, 1)), logged(sim.raw_angle(1, 0)),
+            logged(sim.raw_angle(1, 1))};
+    };
+    core::LoggedAngleFreshness freshness;  // stock mode: which stations' logged angles moved
 
     // Fault events go to the arbiter at their own time, then to the observer.
     const auto forward_events = [&] {
@@ -144,18 +149,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
             if (options.stock) {
                 state.bs_active = sim.basestations_active();
                 state.lighthouse_deck = flown.decks >= 1;
-                // The stations whose logged angle moved since the previous sample.
-                std::uint16_t fresh = 0;
-                for (int b = 0; b < 2; ++b) {
-                    for (int w = 0; w < 2; ++w) {
-                        auto& last = last_angles[static_cast<std::size_t>(2 * b + w)];
-                        if (sim.raw_angle(b, w) != last) {
-                            fresh = static_cast<std::uint16_t>(fresh | (1u << b));
-                            last = sim.raw_angle(b, w);
-                        }
-                    }
-                }
-                state.stations_fresh = fresh;
+                state.stations_fresh = freshness.on_sample(logged_angles());
             }
             engine.process(state, events);
             forward_events();
@@ -167,10 +161,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
                 const auto& p = sim.ekf().covariance();
                 e.var_pos_m2 = {logged(p(0, 0)), logged(p(1, 1)), logged(p(2, 2))};
                 predicted.clear();
-                host->on_sample(t,
-                                {logged(sim.raw_angle(0, 0)), logged(sim.raw_angle(0, 1)),
-                                 logged(sim.raw_angle(1, 0)), logged(sim.raw_angle(1, 1))},
-                                e, predicted);
+                host->on_sample(t, logged_angles(), e, predicted);
                 for (const auto& u : predicted) {
                     core::UpdateSample s{
                         t,           vehicle, "sweep", u.residual.innovation, u.residual.variance,

@@ -148,3 +148,19 @@ TEST(HostResidualStream, TheOutlierFilterRejectsAFarAngleAfterGoodOnesAsOnBoard)
 
 }  // namespace
 }  // namespace cfguard::core
+
+namespace cfguard::core {
+namespace {
+
+// Slots 0/1 are station 0's sweeps, 2/3 station 1's: a station is fresh when either changed.
+TEST(LoggedAngleFreshness, AStationIsFreshWhenOneOfItsAnglesChanged) {
+    LoggedAngleFreshness f;
+    EXPECT_EQ(f.on_sample({0.1, 0.2, 0.3, 0.4}), 0b11);  // first values: all changed from 0
+    EXPECT_EQ(f.on_sample({0.1, 0.2, 0.3, 0.4}), 0);     // nothing moved
+    EXPECT_EQ(f.on_sample({0.1, 0.25, 0.3, 0.4}), 0b01);
+    EXPECT_EQ(f.on_sample({0.1, 0.25, 0.35, 0.4}), 0b10);
+    EXPECT_EQ(f.on_sample({0.1, 0.25, 0.35, 0.4}), 0);
+}
+
+}  // namespace
+}  // namespace cfguard::core

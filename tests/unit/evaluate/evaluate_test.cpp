@@ -327,7 +327,7 @@ TEST(ClosedLoop, StockModeSeesOutagesFromTheStationsInUseAndNoiseFromPredictedAn
 // Stock firmware, both decks lost at 8 s: the Flow deck's ranger stands still (ow after 1 s of
 // it, at the next 10 Hz sample) and the Lighthouse deck's station map freezes at both stations:
 // only its logged angles standing still make it an outage, 1.1 s after the last that moved.
-TEST(ClosedLoop, StockModeSeesALostDeckStackByItsRangerAndItsVariance) {
+TEST(ClosedLoop, StockModeSeesALostDeckStackByItsRangerAndItsAngles) {
     Scenario s = hover(20.0);
     FaultInjection detach;
     detach.type = FaultInjection::Type::kDeckDetach;

@@ -57,6 +57,26 @@ std::optional<HostInnovation> host_sweep_innovation(const BaseStation& bs,
 /// the first sweep). Slot = 2 * station + sweep.
 inline constexpr std::size_t kLoggedAngles = 4;
 
+/// Which of stations 0 and 1 had a logged angle change since the previous sample, as bits (slot
+/// 2 * station + sweep, as kLoggedAngles): the evidence that the deck still delivers frames,
+/// for the stock outage path (StateSample::stations_fresh). The first sample changes all.
+class LoggedAngleFreshness {
+public:
+    std::uint16_t on_sample(const std::array<double, kLoggedAngles>& raw_rad) {
+        std::uint16_t fresh = 0;
+        for (std::size_t i = 0; i < kLoggedAngles; ++i) {
+            if (raw_rad[i] != last_[i]) {
+                fresh = static_cast<std::uint16_t>(fresh | (1u << (i / 2)));
+                last_[i] = raw_rad[i];
+            }
+        }
+        return fresh;
+    }
+
+private:
+    std::array<double, kLoggedAngles> last_{};
+};
+
 struct HostResidualStreamConfig {
     HostResidualConfig residual;
     double log_period_s = 0.010;  // [s] > 0: the period of the block the angles come in

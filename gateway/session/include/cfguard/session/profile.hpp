@@ -34,20 +34,6 @@ enum class Field : std::uint8_t {
 };
 inline constexpr std::size_t kFieldCount = static_cast<std::size_t>(Field::kCount);
 
-/// The base station whose logged raw angle a field is (0 or 1), -1 for any other field.
-constexpr int logged_angle_station(Field f) {
-    switch (f) {
-        case Field::kAngle0Sweep0:
-        case Field::kAngle0Sweep1:
-            return 0;
-        case Field::kAngle1Sweep0:
-        case Field::kAngle1Sweep1:
-            return 1;
-        default:
-            return -1;
-    }
-}
-
 /// Who reads a field, as bits: the detectors and actions a missing variable blinds.
 enum Consumer : std::uint8_t {
     kResidual = 1u << 0,
