@@ -223,10 +223,20 @@ TEST_F(FirmwareStockOverride, TheStopSetpointCutsTheMotorsAtOnce) {
     auto& v = vehicle_;
     const auto start = Clock::now();
     const auto stop = std::get<crtp::Packet>(crtp::encode_setpoint(crtp::StopSetpoint{}));
-    v->s->send(stop);
-    const bool stopped = v->run_until([&] { return v->stopped(); }, 1s);
+    // Repeated at 50 Hz until the motors stop, as the gateway streams its stop setpoint: the
+    // SITL's link queue drops a single packet now and then (sitl.sh).
+    auto sent = start - 1s;
+    const bool stopped = v->run_until(
+        [&] {
+            if (Clock::now() - sent >= 20ms) {
+                v->s->send(stop);
+                sent = Clock::now();
+            }
+            return v->stopped();
+        },
+        1s);
     EXPECT_TRUE(stopped) << "motors " << v->motors[0];
-    truth("the stop setpoint alone", "commander setpoint type 0",
+    truth("the stop setpoint alone", "commander setpoint type 0, at 50 Hz until stopped",
           stopped ? std::chrono::duration<double>(Clock::now() - start).count() : -1.0, *v);
 }
 
