@@ -10,6 +10,9 @@
 #     packet is lost now and then, which the gateway's requests survive (they are resent) and
 #     the official client's over UDP do not.
 #   sitl_stop NAME: kills that vehicle's firmware and bridge.
+#   sitl_traffic NAME: "CLIENT_TO_FIRMWARE FIRMWARE_TO_CLIENT", the packets its bridge relayed
+#     by its last 5-second count: tells a firmware that hears and never answers from a client
+#     that never sent.
 # The firmware's POSIX port can outlive a SIGTERM by seconds or for good: a stopped firmware
 # then goes on talking to the next one's bridge on the same ports, and costs half a core for
 # every test after it. Its processes get TERM, then KILL, and are waited for.
@@ -66,4 +69,10 @@ sitl_stop() {
         [[ " ${stopped[*]} " == *" $p "* ]] || kept+=("$p")
     done
     sitl_pids=("${kept[@]}")
+}
+sitl_traffic() {
+    local line
+    line=$(grep "stats" "$tmp/sitl-$1/bridge.log" 2>/dev/null | tail -1)
+    [[ $line =~ \'fw2cl\':\ ([0-9]+).*\'cl2fw\':\ ([0-9]+) ]] || { echo "0 0"; return; }
+    echo "${BASH_REMATCH[2]} ${BASH_REMATCH[1]}"
 }

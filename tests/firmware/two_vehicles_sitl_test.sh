@@ -50,7 +50,20 @@ assert vehicles == {"alpha"}, vehicles
 PY
 grep -q 'alpha: link lost' "$tmp/gateway.log" && fail "alpha's link was lost with beta's"
 sitl_start beta 29902 29903 200
-wait_count "$tmp/gateway.log" 'beta: connected to udp' 2 60 || fail "beta did not reconnect within 60 s"
+# A freshly started SITL now and then never answers on its link. That is told apart from a
+# gateway that stopped trying by what beta's bridge relayed: requests in and nothing out is the
+# firmware's, and gets one more fresh firmware; no request in is the gateway's, and fails.
+for attempt in 1 2; do
+    wait_count "$tmp/gateway.log" 'beta: connected to udp' 2 45 && break
+    read -r asked answered < <(sitl_traffic beta)
+    [[ $asked -gt 0 ]] || fail "the gateway sent beta's restarted firmware nothing in 45 s"
+    [[ $attempt -eq 1 && $answered -eq 0 ]] ||
+        fail "beta did not reconnect (bridge: $asked packets to the firmware, $answered back)"
+    echo "beta's restarted firmware heard $asked packets and answered none: started again"
+    cp "$tmp/sitl-beta/cf2.log" "$tmp/cf2-beta-mute.log"
+    sitl_stop beta
+    sitl_start beta 29902 29903 200
+done
 timeout 20 "$bin/cfguard" echo state --count 300 >"$tmp/state3.jsonl" 2>>"$tmp/echo.log" ||
     fail "no state samples after beta's restart"
 python3 - "$tmp/state3.jsonl" <<'PY' || fail "both again"

@@ -11,7 +11,10 @@ cleanup() {
 trap cleanup EXIT
 fail() {
     echo "FAIL: $*" >&2
-    for f in "$tmp"/*.log; do echo "== $f" >&2; tail -20 "$f" >&2; done
+    local f
+    for f in "$tmp"/*.log "$tmp"/*/*.log; do  # a vehicle's run directory keeps its own logs
+        [[ -f $f ]] && { echo "== $f" >&2; tail -20 "$f" >&2; }
+    done
     exit 1
 }
 wait_for() {  # wait_for FILE PATTERN SECONDS
