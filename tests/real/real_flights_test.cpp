@@ -368,20 +368,12 @@ TEST(RealFlights, TheDragObserverKeepsTheVelocityCloserThanDeadReckoningInADrop)
     EXPECT_GE(score.closer, 8);
 }
 
-TEST(RealFlights, RunTestFalseAlarmsOnTheNominalFlightsWithTheDefaults) {
-    // The target is zero on every flight. log30, log19 (carried, modelled so) and the standing
-    // flight meet it; log01 does not yet (its fast stretch, docs/real-flights.md): held at the
-    // count measured so that a change either way shows.
+TEST(RealFlights, NoRunTestFalseAlarmOnAnyNominalFlightWithTheDefaults) {
+    // log19 as the carried vehicle it was; flight01's fast stretch is why the sweep drift is 4
+    // (docs/real-flights.md): with 2 it had one.
     REQUIRE_DATA(kJitter00.log);
-    const std::vector<std::pair<Flight, std::size_t>> flights{
-        {kLog30, 0}, {kJitter00, 0}, {kLog19, 0}, {kFlight01, 1}};
-    for (const auto& [f, known] : flights) {
-        const auto n = of_kind(fault_starts(estimated(f)), "run_test").size();
-        EXPECT_LE(n, known) << f.log;
-        if (n < known) {
-            std::cout << f.log << ": " << n << " run-test false alarms, fewer than the " << known
-                      << " documented: update docs/real-flights.md and this test\n";
-        }
+    for (const auto& f : {kLog30, kJitter00, kLog19, kFlight01}) {
+        EXPECT_EQ(of_kind(fault_starts(estimated(f)), "run_test").size(), 0u) << f.log;
     }
 }
 

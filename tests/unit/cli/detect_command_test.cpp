@@ -59,8 +59,8 @@ TEST(DetectCommand, BadConfigExitsTwoAndMissingInputExitsOne) {
 
 TEST(DetectCommand, StreamWritesEventsAndCountsBadLines) {
     core::DetectorEngine engine(core::default_detector_config());
-    // Default sweep channel: lambda = 0.95, v = 2, h = 30 at rest. A NIS of 100 after a quiet
-    // start gives s = 0.95 * 100 = 95, g = 93 > 30: one violation each.
+    // Default sweep channel: lambda = 0.95, v = 4, h = 30 at rest. A NIS of 100 after a quiet
+    // start gives s = 0.95 * 100 = 95, g = 91 > 30: one violation each.
     std::istringstream in(
         R"({"t_us":0,"vehicle":"cf1","type":"state","vel":[0,0,0],"flying":true})"
         "\n"
@@ -77,7 +77,7 @@ TEST(DetectCommand, StreamWritesEventsAndCountsBadLines) {
     RunSummary summary;
     detect_stream(engine, in, out, OutputFormat::kJsonl, err, summary);
     EXPECT_EQ(out.str(), R"({"t_us":1000,"vehicle":"cf1","detector":"residual","channel":"sweep",)"
-                         R"("event":"violation","g":93.0,"h":30.0})"
+                         R"("event":"violation","g":91.0,"h":30.0})"
                          "\n");
     EXPECT_EQ(summary.lines, 6u);
     EXPECT_EQ(summary.blank, 1u);
