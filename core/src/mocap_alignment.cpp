@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cfguard/core/mocap_alignment.hpp"
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "cfguard/core/lighthouse_model.hpp"
 
@@ -193,6 +196,365 @@ std::optional<ClockFit> fit_mocap_clock(const std::vector<SweepObservation>& swe
     if (fit.residuals == 0) {
         return std::nullopt;
     }
+    return fit;
+}
+
+std::optional<RigidMap> fit_rigid(std::span<const Eigen::Vector3d> from,
+                                  std::span<const Eigen::Vector3d> to) {
+    if (from.size() != to.size() || from.size() < 3) {
+        return std::nullopt;
+    }
+    Eigen::Vector3d from_mean = Eigen::Vector3d::Zero();
+    Eigen::Vector3d to_mean = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < from.size(); ++i) {
+        from_mean += from[i];
+        to_mean += to[i];
+    }
+    from_mean /= static_cast<double>(from.size());
+    to_mean /= static_cast<double>(to.size());
+    Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+    for (std::size_t i = 0; i < from.size(); ++i) {
+        h += (from[i] - from_mean) * (to[i] - to_mean).transpose();
+    }
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const auto& sv = svd.singularValues();
+    // Collinear points leave the rotation about their line free: the second value vanishes.
+    if (!(sv(0) > 0.0) || sv(1) < 1e-9 * sv(0)) {
+        return std::nullopt;
+    }
+    const Eigen::Matrix3d u = svd.matrixU();
+    const Eigen::Matrix3d v = svd.matrixV();
+    Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+    d(2, 2) = (v * u.transpose()).determinant() < 0.0 ? -1.0 : 1.0;  // a rotation, not a mirror
+    RigidMap map;
+    map.rotation = v * d * u.transpose();
+    map.translation = to_mean - map.rotation * from_mean;
+    return map;
+}
+
+std::vector<CentreSweep> centre_sweeps(const std::vector<SweepObservation>& sweeps) {
+    constexpr std::int64_t kFrameUs = 2000;
+    std::vector<const SweepObservation*> sorted;
+    sorted.reserve(sweeps.size());
+    for (const auto& o : sweeps) {
+        if (o.basestation >= 0 && o.basestation < HostEstimator::kMaxStations && o.sensor >= 0 &&
+            o.sensor <= 3 && o.sweep >= 0 && o.sweep <= 1 && std::isfinite(o.angle_rad)) {
+            sorted.push_back(&o);
+        }
+    }
+    std::stable_sort(sorted.begin(), sorted.end(),
+                     [](const auto* a, const auto* b) { return a->t_us < b->t_us; });
+    struct Pending {
+        std::int64_t start_us = 0;
+        unsigned sensors = 0;  // bit per photodiode
+        std::int64_t t_sum_us = 0;
+        double angle_sum = 0.0;
+    };
+    std::array<Pending, 2 * HostEstimator::kMaxStations> pending{};
+    std::vector<CentreSweep> out;
+    const auto flush = [&](std::size_t key) {
+        Pending& p = pending[key];
+        if (p.sensors == 0xF) {
+            out.push_back({p.t_sum_us / 4, static_cast<int>(key / 2), static_cast<int>(key % 2),
+                           p.angle_sum / 4.0});
+        }
+        p = Pending{};
+    };
+    for (const auto* o : sorted) {
+        const auto key = static_cast<std::size_t>(o->basestation * 2 + o->sweep);
+        Pending& p = pending[key];
+        const unsigned bit = 1U << static_cast<unsigned>(o->sensor);
+        if (p.sensors != 0 && (o->t_us - p.start_us > kFrameUs || (p.sensors & bit) != 0)) {
+            flush(key);
+        }
+        if (p.sensors == 0) {
+            p.start_us = o->t_us;
+        }
+        p.sensors |= bit;
+        p.t_sum_us += o->t_us;
+        p.angle_sum += o->angle_rad;
+    }
+    for (std::size_t key = 0; key < pending.size(); ++key) {
+        flush(key);
+    }
+    std::stable_sort(out.begin(), out.end(),
+                     [](const auto& a, const auto& b) { return a.t_us < b.t_us; });
+    return out;
+}
+
+std::vector<CentreFix> triangulate_centres(const std::vector<CentreSweep>& sweeps,
+                                           const HostEstimator::Stations& stations) {
+    constexpr std::int64_t kBeamUs = 2000;   // both sweeps of one frame
+    constexpr std::int64_t kPairUs = 10000;  // two stations' beams of one instant
+    constexpr double kMaxMissM = 0.05;       // beams further apart are not of one point
+    struct Beam {
+        std::int64_t t_us = 0;
+        Eigen::Vector3d dir = Eigen::Vector3d::Zero();
+        bool valid = false;
+    };
+    struct Last {
+        std::int64_t t_us = 0;
+        double angle = 0.0;
+        bool valid = false;
+    };
+    std::array<std::array<Last, 2>, HostEstimator::kMaxStations> last{};
+    std::array<Beam, HostEstimator::kMaxStations> beams{};
+    std::vector<CentreFix> fixes;
+    for (const auto& c : sweeps) {
+        const auto bs = static_cast<std::size_t>(c.basestation);
+        if (bs >= stations.size() || !stations[bs] || c.sweep < 0 || c.sweep > 1) {
+            continue;
+        }
+        last[bs][static_cast<std::size_t>(c.sweep)] = {c.t_us, c.angle_rad, true};
+        const auto& other = last[bs][static_cast<std::size_t>(1 - c.sweep)];
+        if (!other.valid || std::abs(c.t_us - other.t_us) > kBeamUs) {
+            continue;
+        }
+        const double s0 = c.sweep == 0 ? c.angle_rad : other.angle;
+        const double s1 = c.sweep == 1 ? c.angle_rad : other.angle;
+        const auto dir = beam_ray(*stations[bs], s0, s1);
+        last[bs][0].valid = last[bs][1].valid = false;  // one beam per frame
+        if (!dir) {
+            continue;
+        }
+        const std::int64_t t_us = (c.t_us + other.t_us) / 2;
+        beams[bs] = {t_us, *dir, true};
+        // The other station's beam nearest in time.
+        std::size_t partner = bs;
+        for (std::size_t k = 0; k < beams.size(); ++k) {
+            if (k != bs && beams[k].valid && std::abs(beams[k].t_us - t_us) <= kPairUs &&
+                (partner == bs ||
+                 std::abs(beams[k].t_us - t_us) < std::abs(beams[partner].t_us - t_us))) {
+                partner = k;
+            }
+        }
+        if (partner == bs) {
+            continue;
+        }
+        const Eigen::Vector3d& p1 = stations[bs]->pos_m;
+        const Eigen::Vector3d& p2 = stations[partner]->pos_m;
+        const Eigen::Vector3d& d1 = beams[bs].dir;
+        const Eigen::Vector3d& d2 = beams[partner].dir;
+        const Eigen::Vector3d w = p1 - p2;
+        const double b = d1.dot(d2);
+        const double denom = 1.0 - b * b;  // unit directions
+        if (denom < 1e-9) {
+            continue;  // parallel beams meet nowhere in particular
+        }
+        const double s = (b * d2.dot(w) - d1.dot(w)) / denom;
+        const double u = (d2.dot(w) - b * d1.dot(w)) / denom;
+        if (s <= 0.0 || u <= 0.0) {
+            continue;  // behind a station
+        }
+        const Eigen::Vector3d q1 = p1 + s * d1;
+        const Eigen::Vector3d q2 = p2 + u * d2;
+        if ((q1 - q2).norm() > kMaxMissM) {
+            continue;
+        }
+        fixes.push_back(
+            {static_cast<double>(t_us + beams[partner].t_us) * 0.5e-6, 0.5 * (q1 + q2)});
+    }
+    return fixes;
+}
+
+std::optional<double> predicted_centre_angle(const CentreSweep& o,
+                                             const HostEstimator::Stations& stations,
+                                             const MocapTrack& track, const ClockMap& map,
+                                             const RigidMap& frame) {
+    if (o.basestation < 0 || o.basestation >= HostEstimator::kMaxStations || o.sweep < 0 ||
+        o.sweep > 1) {
+        return std::nullopt;
+    }
+    const auto& bs = stations[static_cast<std::size_t>(o.basestation)];
+    if (!bs) {
+        return std::nullopt;
+    }
+    const auto pose = track.at(map.to_mocap(static_cast<double>(o.t_us) * 1e-6));
+    if (!pose) {
+        return std::nullopt;
+    }
+    const auto model = sweep_angle(*bs, frame.apply(pose->pos_m), o.sweep);
+    if (!model) {
+        return std::nullopt;
+    }
+    return model->angle;
+}
+
+namespace {
+
+double centre_cost(const std::vector<CentreSweep>& sweeps, const HostEstimator::Stations& stations,
+                   const MocapTrack& track, const ClockMap& map, const RigidMap& frame,
+                   double clip) {
+    const double cap = clip * clip;
+    double sum = 0.0;
+    for (const auto& o : sweeps) {
+        const auto p = predicted_centre_angle(o, stations, track, map, frame);
+        sum += p ? std::min(cap, (o.angle_rad - *p) * (o.angle_rad - *p)) : cap;
+    }
+    return sweeps.empty() ? cap : sum / static_cast<double>(sweeps.size());
+}
+
+/// The best rigid map of the track onto the fixes under one clock map, and its cost: the mean
+/// of min(distance^2, clip^2), a fix off the track counting clip^2.
+std::pair<double, RigidMap> rigid_cost(const std::vector<CentreFix>& fixes, const MocapTrack& track,
+                                       const ClockMap& map, double clip_m) {
+    const double cap = clip_m * clip_m;
+    std::vector<Eigen::Vector3d> from;
+    std::vector<Eigen::Vector3d> to;
+    for (const auto& f : fixes) {
+        if (const auto pose = track.at(map.to_mocap(f.t_s))) {
+            from.push_back(pose->pos_m);
+            to.push_back(f.pos_m);
+        }
+    }
+    const auto rigid = fit_rigid(from, to);
+    if (!rigid || from.size() < fixes.size() / 2) {
+        return {cap, RigidMap{}};
+    }
+    double sum = static_cast<double>(fixes.size() - from.size()) * cap;
+    for (std::size_t i = 0; i < from.size(); ++i) {
+        sum += std::min(cap, (rigid->apply(from[i]) - to[i]).squaredNorm());
+    }
+    return {sum / static_cast<double>(fixes.size()), *rigid};
+}
+
+}  // namespace
+
+std::variant<FrameFit, std::string> fit_mocap_frame(const std::vector<SweepObservation>& sweeps,
+                                                    const HostEstimator::Stations& stations,
+                                                    const MocapTrack& track,
+                                                    const ClockFitConfig& config) {
+    constexpr std::size_t kMinFixes = 10;
+    constexpr double kMinSpreadM = 0.1;
+    constexpr double kCoarseClipM = 0.1;
+    const auto centres = centre_sweeps(sweeps);
+    const auto fixes = triangulate_centres(centres, stations);
+    if (fixes.size() < kMinFixes || track.empty()) {
+        return "only " + std::to_string(fixes.size()) +
+               " positions triangulated (frames where two stations saw all four photodiodes "
+               "within 10 ms): at least 10 are needed";
+    }
+    {
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        for (const auto& f : fixes) {
+            mean += f.pos_m;
+        }
+        mean /= static_cast<double>(fixes.size());
+        Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+        for (const auto& f : fixes) {
+            cov += (f.pos_m - mean) * (f.pos_m - mean).transpose();
+        }
+        cov /= static_cast<double>(fixes.size());
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+        const double second = std::sqrt(std::max(0.0, eig.eigenvalues()(1)));  // ascending
+        if (second < kMinSpreadM) {
+            char text[200];
+            std::snprintf(text, sizeof text,
+                          "the flight spreads %.3f m RMS in its second direction (%.3f m in its "
+                          "first): under %.1f m a rotation of the frame stays free",
+                          second, std::sqrt(std::max(0.0, eig.eigenvalues()(2))), kMinSpreadM);
+            return std::string(text);
+        }
+    }
+    const double t0 = static_cast<double>(centres.front().t_us) * 1e-6;
+    const double t1 = static_cast<double>(centres.back().t_us) * 1e-6;
+    const double centre = 0.5 * (t0 + t1);
+    const double half_span = std::max(0.5 * (t1 - t0), 1.0);
+
+    // Coarse, as fit_mocap_clock's grid, with the rigid map each clock map implies.
+    std::vector<CentreFix> subset;
+    const std::size_t stride = std::max<std::size_t>(1, fixes.size() / config.coarse_samples);
+    for (std::size_t i = 0; i < fixes.size(); i += stride) {
+        subset.push_back(fixes[i]);
+    }
+    constexpr double kMaxOffsetSteps = 20000.0;
+    const double offset_step =
+        std::max(config.coarse_offset_step_s, (track.end_s() - track.start_s()) / kMaxOffsetSteps);
+    const double rate_step = offset_step / half_span;
+    const int rate_steps = static_cast<int>(std::ceil(config.max_rate_error / rate_step));
+    const int offset_steps =
+        static_cast<int>(std::ceil((track.end_s() - track.start_s()) / offset_step));
+    ClockMap best{centre, track.start_s(), 1.0};
+    auto [best_cost, frame] = rigid_cost(subset, track, best, kCoarseClipM);
+    for (int k = -rate_steps; k <= rate_steps; ++k) {
+        for (int i = 0; i <= offset_steps; ++i) {
+            const ClockMap m{centre, track.start_s() + i * offset_step, 1.0 + k * rate_step};
+            const auto [c, r] = rigid_cost(subset, track, m, kCoarseClipM);
+            if (c < best_cost) {
+                best_cost = c;
+                best = m;
+                frame = r;
+            }
+        }
+    }
+
+    // Fine, on the angles: offset, rate, three small rotations (about the Lighthouse frame's
+    // axes through the flight's centroid, so that a turn does not also move the flight) and
+    // the translation, every step halved together.
+    Eigen::Vector3d pivot = Eigen::Vector3d::Zero();
+    for (const auto& f : fixes) {
+        pivot += f.pos_m;
+    }
+    pivot /= static_cast<double>(fixes.size());
+    double step_offset = offset_step;
+    double step_rate = rate_step;
+    double step_rotation = 0.01;     // [rad]
+    double step_translation = 0.01;  // [m]
+    best_cost = centre_cost(centres, stations, track, best, frame, config.clip_rad);
+    while (step_offset >= config.final_offset_step_s) {
+        bool moved = false;
+        for (int axis = 0; axis < 8; ++axis) {
+            for (const double sign : {1.0, -1.0}) {
+                ClockMap m = best;
+                RigidMap r = frame;
+                if (axis == 0) {
+                    m.offset_s += sign * step_offset;
+                } else if (axis == 1) {
+                    m.rate += sign * step_rate;
+                    if (std::abs(m.rate - 1.0) > config.max_rate_error) {
+                        continue;
+                    }
+                } else if (axis < 5) {
+                    const Eigen::Matrix3d turn =
+                        Eigen::AngleAxisd(sign * step_rotation, Eigen::Vector3d::Unit(axis - 2))
+                            .toRotationMatrix();
+                    r.rotation = turn * r.rotation;
+                    r.translation = turn * (r.translation - pivot) + pivot;
+                } else {
+                    r.translation(axis - 5) += sign * step_translation;
+                }
+                const double c = centre_cost(centres, stations, track, m, r, config.clip_rad);
+                if (c < best_cost) {
+                    best_cost = c;
+                    best = m;
+                    frame = r;
+                    moved = true;
+                }
+            }
+        }
+        if (!moved) {
+            step_offset *= 0.5;
+            step_rate *= 0.5;
+            step_rotation *= 0.5;
+            step_translation *= 0.5;
+        }
+    }
+    std::vector<double> abs_residuals;
+    for (const auto& o : centres) {
+        if (const auto p = predicted_centre_angle(o, stations, track, best, frame)) {
+            abs_residuals.push_back(std::abs(o.angle_rad - *p));
+        }
+    }
+    if (abs_residuals.empty()) {
+        return std::string("no clock and frame put a sweep on the mocap track");
+    }
+    FrameFit fit;
+    fit.map = best;
+    fit.frame = frame;
+    fit.fixes = fixes.size();
+    fit.residuals = abs_residuals.size();
+    fit.median_abs_residual_rad = quantile(abs_residuals, 0.5);
+    fit.p90_abs_residual_rad = quantile(abs_residuals, 0.9);
     return fit;
 }
 

@@ -157,8 +157,8 @@ int main(int argc, char** argv) {
     auto* truth_cmd = app.add_subcommand(
         "truth",
         "Align a motion-capture track with a real flight: fit the mocap clock's offset and rate "
-        "from the flight's own sweep angles and write the track in vehicle time as truth lines "
-        "(pos, vel, rpy; docs/real-flights.md)");
+        "(and, for a track in its own frame, the frame) from the flight's own sweep angles and "
+        "write the track in vehicle time as truth lines (pos, vel, rpy; docs/real-flights.md)");
     truth_cmd
         ->add_option("--input", truth.input_path,
                      "Sensor JSON lines (cfguard import usdlog), '-' for stdin")
@@ -172,13 +172,16 @@ int main(int argc, char** argv) {
         ->check(CLI::ExistingFile);
     truth_cmd
         ->add_option("--mocap", truth.mocap_path,
-                     "Motion capture in the Lighthouse frame: CSV with timestamp (s, ms, us or ns, "
-                     "told from the sample interval), x, y, z [m], q0..q3 (quaternion x, y, z, w)")
+                     "Motion capture: CSV in the Lighthouse frame with timestamp (s, ms, us or ns, "
+                     "told from the sample interval), x, y, z [m], q0..q3 (quaternion x, y, z, w); "
+                     "or a NumPy .npy (N x 4: t, x, y, z; NaN where lost) in the mocap's own "
+                     "frame, whose rotation and translation are then fitted too")
         ->required()
         ->check(CLI::ExistingFile);
     truth_cmd->add_flag("--residuals", truth.residuals,
                         "Also write a sweep_residual line per sweep: the measured angle minus the "
-                        "one predicted from the mocap pose [rad]");
+                        "one predicted from the mocap pose [rad] (for a .npy, per centre sweep: "
+                        "the four photodiodes' mean, marked \"centre\": true)");
 
     cfguard::svc::UpOptions up;
     auto* up_cmd = app.add_subcommand(

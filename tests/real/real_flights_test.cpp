@@ -382,14 +382,7 @@ struct Aligned {
     core::MocapTrack track{{}};
     core::ClockFit fit;
 };
-Aligned aligned(const Flight& f, const std::string& mocap) {
-    std::ifstream file(data_dir() / mocap);
-    std::stringstream text;
-    text << file.rdbuf();
-    std::string unit;
-    auto poses = parse_mocap_csv(text.str(), mocap, unit);
-    EXPECT_TRUE(std::holds_alternative<std::vector<core::MocapPose>>(poses));
-    Aligned a{core::MocapTrack(std::move(std::get<std::vector<core::MocapPose>>(poses))), {}};
+std::vector<core::SweepObservation> sweeps_of(const Flight& f) {
     std::vector<core::SweepObservation> sweeps;
     std::istringstream in(imported(f, true));
     std::string line;
@@ -399,13 +392,60 @@ Aligned aligned(const Flight& f, const std::string& mocap) {
             sweeps.push_back({j["t_us"], j["basestation"], j["sensor"], j["sweep"], j["angle"]});
         }
     }
-    const auto g = load_geometry((data_dir() / f.geometry).string());
-    const auto fit = core::fit_mocap_clock(sweeps, std::get<core::HostEstimator::Stations>(g),
-                                           a.track, core::ClockFitConfig{});
+    return sweeps;
+}
+core::HostEstimator::Stations stations_of(const Flight& f) {
+    auto g = load_geometry((data_dir() / f.geometry).string());
+    EXPECT_TRUE(std::holds_alternative<core::HostEstimator::Stations>(g));
+    return std::get<core::HostEstimator::Stations>(g);
+}
+std::string text_of(const fs::path& p) {
+    std::ifstream file(p, std::ios::binary);
+    std::stringstream text;
+    text << file.rdbuf();
+    return text.str();
+}
+Aligned aligned(const Flight& f, const std::string& mocap) {
+    std::string unit;
+    auto poses = parse_mocap_csv(text_of(data_dir() / mocap), mocap, unit);
+    EXPECT_TRUE(std::holds_alternative<std::vector<core::MocapPose>>(poses));
+    Aligned a{core::MocapTrack(std::move(std::get<std::vector<core::MocapPose>>(poses))), {}};
+    const auto fit =
+        core::fit_mocap_clock(sweeps_of(f), stations_of(f), a.track, core::ClockFitConfig{});
     EXPECT_TRUE(fit);
     if (fit) {
         a.fit = *fit;
     }
+    return a;
+}
+
+/// A positions-only mocap in its own frame (.npy): clock and frame fitted from the sweeps
+/// (`cfguard truth`), the track then taken into the Lighthouse frame.
+std::variant<Aligned, std::string> aligned_own_frame(const Flight& f, const std::string& mocap,
+                                                     core::FrameFit* frame_fit = nullptr) {
+    std::string unit;
+    auto poses = parse_mocap_npy(text_of(data_dir() / mocap), mocap, unit);
+    if (const auto* e = std::get_if<std::string>(&poses)) {
+        return *e;
+    }
+    const core::MocapTrack own(std::move(std::get<std::vector<core::MocapPose>>(poses)));
+    const auto result = core::fit_mocap_frame(sweeps_of(f), stations_of(f), own, {});
+    if (const auto* e = std::get_if<std::string>(&result)) {
+        return *e;
+    }
+    const auto& fit = std::get<core::FrameFit>(result);
+    if (frame_fit != nullptr) {
+        *frame_fit = fit;
+    }
+    std::vector<core::MocapPose> lighthouse;
+    for (const auto& p : own.poses()) {
+        lighthouse.push_back({p.t_s, fit.frame.apply(p.pos_m), Eigen::Quaterniond::Identity()});
+    }
+    Aligned a{core::MocapTrack(std::move(lighthouse)), {}};
+    a.fit.map = fit.map;
+    a.fit.residuals = fit.residuals;
+    a.fit.median_abs_residual_rad = fit.median_abs_residual_rad;
+    a.fit.p90_abs_residual_rad = fit.p90_abs_residual_rad;
     return a;
 }
 
@@ -449,6 +489,55 @@ TEST(RealFlights, TheMocapClockIsFittedFromTheSweepsAndExplainsThemToAMilliradia
     EXPECT_NEAR(a19.fit.map.rate, a30.fit.map.rate, 0.0005);
     EXPECT_GT(a19.fit.residuals, 17000u);  // of 18808 sweeps
     EXPECT_GT(a30.fit.residuals, 15000u);  // of 16175
+}
+
+TEST(RealFlights,
+     ThePositioningDataSetsMocapFrameIsFittedFromTheAnglesAndTheVehiclesOwnEstimateFollowsIt) {
+    // flight01's mocap is in a frame of its own, positions only. Clock and frame are fitted from
+    // the angles alone (1.12 mrad median measured, rate +1.08 % as the other mocap's); the
+    // vehicle's own estimate, which the fit never saw, then follows the track to 14 mm at the
+    // median (31 mm p90), and the host EKF to 16 mm (31 mm).
+    REQUIRE_DATA(kFlight01.log);
+    core::FrameFit frame;
+    const auto result =
+        aligned_own_frame(kFlight01, "positioning-dataset/lh2_kalman_flight/mocap01.npy", &frame);
+    ASSERT_TRUE(std::holds_alternative<Aligned>(result)) << std::get<std::string>(result);
+    const auto& a = std::get<Aligned>(result);
+    EXPECT_LT(a.fit.median_abs_residual_rad, 0.0015);
+    EXPECT_LT(a.fit.p90_abs_residual_rad, 0.005);
+    EXPECT_NEAR(a.fit.map.rate, 1.0116, 0.002);
+    EXPECT_GT(frame.fixes, 1000u);
+    EXPECT_GT(a.fit.residuals, 6000u);  // of 7668 centre sweeps
+
+    // The vehicle's own estimate, after both filters' first 5 s.
+    std::vector<double> onboard;
+    std::istringstream in(imported(kFlight01, false));
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto j = json::parse(line);
+        const double t = j["t_us"].get<double>() * 1e-6;
+        if (j["type"] != "fixedFrequency" || t < 16.0) {
+            continue;
+        }
+        if (const auto p = a.track.at(a.fit.map.to_mocap(t))) {
+            const Eigen::Vector3d est(j["stateEstimate.x"], j["stateEstimate.y"],
+                                      j["stateEstimate.z"]);
+            onboard.push_back((est - p->pos_m).norm());
+        }
+    }
+    std::sort(onboard.begin(), onboard.end());
+    ASSERT_GT(onboard.size(), 4000u);
+    EXPECT_LT(quantile_of(onboard, 0.5), 0.025);
+    EXPECT_LT(quantile_of(onboard, 0.9), 0.050);
+    const auto host = errors_against(a, estimated(kFlight01));
+    EXPECT_LT(quantile_of(host, 0.5), 0.025);
+    EXPECT_LT(quantile_of(host, 0.9), 0.050);
+
+    // jitter00 stood still: no frame can be told from it.
+    const auto still =
+        aligned_own_frame(kJitter00, "positioning-dataset/lh2_kalman_jitter/mocap00.npy");
+    ASSERT_TRUE(std::holds_alternative<std::string>(still));
+    EXPECT_NE(std::get<std::string>(still).find("stays free"), std::string::npos);
 }
 
 TEST(RealFlights, TheHostEkfFollowsTheMotionCaptureAndLog19IsModelledCarried) {

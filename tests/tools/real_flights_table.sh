@@ -16,11 +16,12 @@ data=${2:-${CFGUARD_REAL_FLIGHTS:-$root/../shared/data/real-flights}}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
-# name  log  geometry  noise/drop instants [s of log time, in flight]  (mocap in the Lighthouse frame)
+# name  log  geometry  noise/drop instants [s of log time, in flight]  (mocap: CSV in the Lighthouse
+# frame, or .npy in its own)
 flights=(
     "log19 fw-kalman-core/log19 fw-kalman-core/geometry.yaml 42,47,55,65,80 fw-kalman-core/pose_data11.csv"
     "log30 fw-kalman-core/log30 fw-kalman-core/geometry.yaml 35,45,50,66,75 fw-kalman-core/pose_data30.csv"
-    "flight01 positioning-dataset/lh2_kalman_flight/log01 positioning-dataset/lh2_kalman_flight/system-config.yaml 25,32,40,48,55"
+    "flight01 positioning-dataset/lh2_kalman_flight/log01 positioning-dataset/lh2_kalman_flight/system-config.yaml 25,32,40,48,55 positioning-dataset/lh2_kalman_flight/mocap01.npy"
     "jitter00 positioning-dataset/lh2_kalman_jitter/log00 positioning-dataset/lh2_kalman_jitter/system-config.yaml -"
 )
 

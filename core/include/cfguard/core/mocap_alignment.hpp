@@ -6,6 +6,9 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <span>
+#include <string>
+#include <variant>
 #include <vector>
 
 #include "cfguard/core/host_estimator.hpp"
@@ -103,5 +106,77 @@ std::optional<ClockFit> fit_mocap_clock(const std::vector<SweepObservation>& swe
 ClockFit judge_clock(const std::vector<SweepObservation>& sweeps,
                      const HostEstimator::Stations& stations, const MocapTrack& track,
                      const ClockMap& map);
+
+/// A motion capture's own frame into the Lighthouse frame: p = rotation * p_mocap + translation.
+struct RigidMap {
+    Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+
+    [[nodiscard]] Eigen::Vector3d apply(const Eigen::Vector3d& p) const {
+        return rotation * p + translation;
+    }
+};
+
+/// The proper rigid map (no reflection) that takes `from` onto `to` pair by pair in least
+/// squares (Kabsch). nullopt for fewer than 3 pairs, spans of different sizes, or points all
+/// on one line (the rotation about it is then undefined).
+std::optional<RigidMap> fit_rigid(std::span<const Eigen::Vector3d> from,
+                                  std::span<const Eigen::Vector3d> to);
+
+/// One station's sweep of the deck's centre: the mean angle of the four photodiodes in one
+/// frame. The photodiodes sit symmetrically about the centre, 1.5 cm out, so the mean is the
+/// centre's angle to within the model's curvature over that spread (well under 0.1 mrad at a
+/// metre): what a track of positions without attitude can be compared with.
+struct CentreSweep {
+    std::int64_t t_us = 0;  // vehicle time, the four photodiodes' mean
+    int basestation = 0;
+    int sweep = 0;
+    double angle_rad = 0.0;
+};
+
+/// The centre sweeps of a flight: each station's sweep seen by all four photodiodes within
+/// 2 ms (a frame the deck decoded); frames missing a photodiode are left out. Time order.
+std::vector<CentreSweep> centre_sweeps(const std::vector<SweepObservation>& sweeps);
+
+/// Where two stations' beams through the deck's centre pass closest (the mean of their
+/// closest points), at instants where both stations have both sweeps within 10 ms: the
+/// vehicle's position from the angles alone, estimator-free. Beams that miss each other by
+/// over 5 cm (an outlier, a reflection) give no fix.
+struct CentreFix {
+    double t_s = 0.0;  // vehicle time
+    Eigen::Vector3d pos_m = Eigen::Vector3d::Zero();
+};
+std::vector<CentreFix> triangulate_centres(const std::vector<CentreSweep>& sweeps,
+                                           const HostEstimator::Stations& stations);
+
+/// A mocap of positions only, in its own frame: its clock and frame fitted together.
+struct FrameFit {
+    ClockMap map;
+    RigidMap frame;
+    std::size_t fixes = 0;                 // triangulated positions the coarse fit used
+    std::size_t residuals = 0;             // centre sweeps with a mocap position and a model
+    double median_abs_residual_rad = 0.0;  // |centre angle - predicted| over those
+    double p90_abs_residual_rad = 0.0;
+};
+
+/// The centre sweep's angle predicted from the mocap position at the vehicle time it maps
+/// to, taken into the Lighthouse frame. nullopt without a position, a station or a model.
+std::optional<double> predicted_centre_angle(const CentreSweep& o,
+                                             const HostEstimator::Stations& stations,
+                                             const MocapTrack& track, const ClockMap& map,
+                                             const RigidMap& frame);
+
+/// Fits a positions-only mocap's clock and frame from the data alone. Coarse: the flight's
+/// positions triangulated from its angles, against the track at every offset and rate of a
+/// grid as fit_mocap_clock's, each with its best rigid map (clipped at 0.1 m). Fine: a pattern
+/// search of offset, rate, rotation and translation on every centre sweep, least clipped
+/// squares of the angles. The track's attitudes are not used. A reason instead where the
+/// data cannot fix a frame: fewer than 10 fixes, a flight that does not spread over 0.1 m RMS
+/// in a second direction (standing still, or along one line, leaves a rotation free), or no
+/// map that puts a sweep on the track.
+std::variant<FrameFit, std::string> fit_mocap_frame(const std::vector<SweepObservation>& sweeps,
+                                                    const HostEstimator::Stations& stations,
+                                                    const MocapTrack& track,
+                                                    const ClockFitConfig& config);
 
 }  // namespace cfguard::core
