@@ -342,6 +342,9 @@ void VehicleBridge::build_profile() {
         }
         subscribed.insert(subscribed.end(), b.spec.variables.begin(), b.spec.variables.end());
     }
+    // The vehicle holds 16 blocks and 128 variables in all (log.c): what a relay client has left.
+    spdlog::info("{}: logging {} variables in {} blocks", name_, subscribed.size(),
+                 session_->block_ids().size());
     for (const auto& m : profile_.missing) {
         if (reported_missing_.insert(m.variable).second) {
             spdlog::warn("{}: no log variable {} ({}): {} go without it", name_, m.variable, m.why,
@@ -883,7 +886,18 @@ void VehicleBridge::publish_link(bool connected) {
     if (relay_) {
         const auto& r = relay_->relay();
         l.relay_port(relay_->port());
-        l.client_attached(r.client_attached(std::chrono::steady_clock::now()));
+        const bool attached = r.client_attached(std::chrono::steady_clock::now());
+        if (attached != relay_client_told_) {
+            // What a client that hangs did, for whoever reads the log afterwards.
+            const auto& st = r.stats();
+            spdlog::info(
+                "{}: relay client {}: {} packets from it, {} to the vehicle, {} to it, {} "
+                "answered here, {} held, {} blocks refused",
+                name_, attached ? "attached" : "gone", st.from_client, st.to_vehicle, st.to_client,
+                st.answered, st.held, st.refused_blocks);
+            relay_client_told_ = attached;
+        }
+        l.client_attached(attached);
         l.client_packets(r.stats().from_client);
         l.client_held(r.stats().held);
     }

@@ -171,6 +171,7 @@ private:
     // (extension revision 2) at 20 Hz.
     core::DragVelocityObserver velocity_;
     std::unique_ptr<RelayEndpoint> relay_;
+    bool relay_client_told_ = false;  // its attach was logged, its leave is still to be
     session::Relay::Out relay_out_;
     bool hold_seen_flying_ = false;  // the vehicle flew during the relay's hold-back
     std::int64_t last_log_t_us_ = 0;

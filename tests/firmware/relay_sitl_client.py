@@ -53,6 +53,32 @@ with SyncCrazyflie(uri, cf=cf) as scf:
 
     # The stationary IMU calibrates first: "can fly" (bit 3) within seconds.
     out["can_fly_s"] = first(time.time(), lambda s: s[2] & 8, 30.0)
+
+    # More blocks than the firmware holds (16, the gateway's among them): the firmware itself
+    # refuses one, through the relay, and the blocks that run go on running.
+    out["fill_created"] = 0
+    out["fill_refused"] = None
+    for i in range(14):  # cflib keeps 16 of its own at most; "sup" is one
+        block = LogConfig(name=f"fill{i}", period_in_ms=1000)
+        block.add_variable("stabilizer.roll", "float")
+        done = threading.Event()
+        result = {}
+        block.started_cb.add_callback(lambda *a, r=result, e=done: (r.update(ok=a[-1]), e.set()))
+        block.error_cb.add_callback(lambda b, msg, r=result, e=done: (r.update(msg=msg), e.set()))
+        cf.log.add_config(block)
+        block.start()
+        if not done.wait(5.0):
+            out["fill_timeout_at"] = i
+            break
+        if "msg" in result:
+            out["fill_refused"] = result["msg"]
+            break
+        out["fill_created"] += 1
+    with lock:
+        before = len(samples)
+    time.sleep(0.5)
+    with lock:
+        out["sup_samples_after_refusal"] = len(samples) - before
     cf.commander.send_notify_setpoint_stop()
     t = time.time()
     cf.high_level_commander.takeoff(0.5, 2.0)

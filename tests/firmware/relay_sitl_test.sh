@@ -4,7 +4,8 @@
 # 2024.04, protocol 7): cflib connects to the relay with an empty cache (the TOCs served from
 # the gateway's copy), reads and writes a param, logs, takes off with the high-level commander
 # (the firmware's motors spin) and stops with the emergency stop (the firmware locks), while
-# the gateway keeps publishing the vehicle.
+# the gateway keeps publishing the vehicle. It also asks for more log blocks than the firmware
+# holds: the firmware refuses one itself, and what runs goes on.
 # Usage: relay_sitl_test.sh BIN_DIR SITL_DIR BUILD_DIR CFLIB_DIR  (CFGUARD_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
@@ -47,9 +48,13 @@ for attempt in 1 2 3; do
 done
 timeout 10 "$bin/cfguard" echo state --count 20 >"$tmp/state.jsonl" 2>"$tmp/echo.log" ||
     fail "the gateway stopped publishing the vehicle"
-"$python" - "$tmp/client.out" <<'PY' || fail "relay checks on the firmware"
+gateway_blocks=$(grep -o 'logging [0-9]* variables in [0-9]* blocks' "$tmp/gateway.log" |
+    tail -1 | awk '{print $5}')
+[[ -n $gateway_blocks ]] || fail "the gateway did not say how many log blocks it holds"
+"$python" - "$tmp/client.out" "$gateway_blocks" <<'PY' || fail "relay checks on the firmware"
 import json, sys
 c = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+gateway_blocks = int(sys.argv[2])
 print(json.dumps(c))
 def check(cond, what):
     assert cond, f"{what}: {c}"
@@ -59,4 +64,10 @@ check(c["en_high_level"] == 1, "param written and read back")
 check(c["can_fly_s"] is not None, "the firmware never said it can fly")
 check(c["motors_on_after_takeoff_s"] is not None, "the take-off did not spin the motors")
 check(c["locked_after_estop_s"] is not None, "the emergency stop did not lock the firmware")
+# The firmware holds 16 log blocks (log.c LOG_MAX_BLOCKS): the gateway's, the client's "sup",
+# then as many of the client's as fit; the next one is the firmware's own ENOMEM, and "sup"
+# goes on at its 50 Hz.
+check(c["fill_refused"] == "No more memory available", "the firmware's refusal of a block")
+check(gateway_blocks + 1 + c["fill_created"] == 16, f"16 blocks with the gateway's {gateway_blocks}")
+check(c["sup_samples_after_refusal"] >= 10, "the client's running block after the refusal")
 PY
