@@ -6,18 +6,27 @@ set -euo pipefail
 
 usage() {
     cat <<'TXT'
-usage: deploy/test.sh [--sanitize] [-- CTEST_ARGS...]
-  --sanitize   run the suite built with AddressSanitizer and UndefinedBehaviorSanitizer
-  CTEST_ARGS   passed to ctest, e.g. -- -L unit
+usage: deploy/test.sh [--sanitize] [--fuzz SECONDS] [-- CTEST_ARGS...]
+  --sanitize        run the suite built with AddressSanitizer and UndefinedBehaviorSanitizer
+  --fuzz SECONDS    instead of the suite, run every libFuzzer target (tests/fuzz/targets.cmake)
+                    for SECONDS each, from the corpora earlier runs left in build/tests/fuzz;
+                    a crash input is kept there as crash-* (needs clang)
+  CTEST_ARGS        passed to ctest, e.g. -- -L unit
 TXT
 }
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 boot_args=()
 ctest_args=()
+fuzz_seconds=
 while [ $# -gt 0 ]; do
     case "$1" in
         --sanitize) boot_args+=(--sanitize) ;;
+        --fuzz)
+            fuzz_seconds=${2:-}
+            [[ $fuzz_seconds =~ ^[1-9][0-9]*$ ]] ||
+                { echo "test.sh: --fuzz needs a whole number of seconds" >&2; usage >&2; exit 2; }
+            shift ;;
         -h|--help) usage; exit 0 ;;
         --) shift; ctest_args=("$@"); break ;;
         *) echo "test.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
@@ -26,6 +35,12 @@ while [ $# -gt 0 ]; do
 done
 
 "$root/deploy/bootstrap.sh" "${boot_args[@]}"
+if [ -n "$fuzz_seconds" ]; then
+    clangxx=$(command -v clang++ || command -v clang++-14 || true)
+    [ -n "$clangxx" ] || { echo "test.sh: --fuzz needs clang++ (deploy/bootstrap.sh installs it)" >&2; exit 2; }
+    exec cmake -DSRC="$root" -DBIN="${CFGUARD_BUILD_DIR:-$root/build}/tests/fuzz" \
+        -DCLANGXX="$clangxx" -DSECONDS="$fuzz_seconds" -P "$root/tests/fuzz/fuzz_all.cmake"
+fi
 if [ ${#boot_args[@]} -gt 0 ]; then
     dir=${CFGUARD_BUILD_DIR:-$root/build-sanitize}
     # new_delete_type_mismatch=0: Debian's libfastrtps 2.9.1 itself deletes its statistics

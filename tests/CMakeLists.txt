@@ -13,33 +13,26 @@ if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
 endif()
 add_subdirectory(build)
 
-# The CRTP decoders under libFuzzer: built with clang in a tree of its own, run briefly.
+# The libFuzzer targets (tests/fuzz/targets.cmake): built with clang in a tree of its own, each
+# run briefly here; `deploy/test.sh --fuzz SECONDS` runs them longer. One tree, built once:
+# RESOURCE_LOCK.
 find_program(CFGUARD_CLANGXX NAMES clang++ clang++-14)
 if(CFGUARD_BUILD_GATEWAY AND CFGUARD_CLANGXX)
-  add_test(NAME integration.crtp_fuzz_short_run
-    COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${CMAKE_CURRENT_BINARY_DIR}/fuzz
-            -DCLANGXX=${CFGUARD_CLANGXX} -DRUNS=300000
-            -P ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.cmake)
-  set_tests_properties(integration.crtp_fuzz_short_run PROPERTIES LABELS integration TIMEOUT 600)
-  # The uSD-card log decoder on any bytes (the same fuzz tree, built once: RESOURCE_LOCK).
-  add_test(NAME integration.usdlog_fuzz_short_run
-    COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${CMAKE_CURRENT_BINARY_DIR}/fuzz
-            -DCLANGXX=${CFGUARD_CLANGXX} -DRUNS=2000000 -DTARGET=usd_log_fuzz -DMAX_LEN=4096
-            -P ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.cmake)
-  set_tests_properties(integration.usdlog_fuzz_short_run PROPERTIES LABELS integration TIMEOUT 600
-                       RESOURCE_LOCK fuzz_tree)
-  set_tests_properties(integration.crtp_fuzz_short_run PROPERTIES RESOURCE_LOCK fuzz_tree)
-  # The detectors config and the JSON lines, from the shipped config and a recorded flight's
-  # lines (head of the demo fixture) as seeds.
-  add_test(NAME integration.json_fuzz_short_run
-    COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${CMAKE_CURRENT_BINARY_DIR}/fuzz
-            -DCLANGXX=${CFGUARD_CLANGXX} -DRUNS=40000 -DTARGET=json_fuzz -DMAX_LEN=4096
-            "-DSEEDS=${PROJECT_SOURCE_DIR}/config/detectors.json;${PROJECT_SOURCE_DIR}/config/examples/user-rules.json;${PROJECT_SOURCE_DIR}/tests/fixtures/detect/user-watchdog.json;${PROJECT_SOURCE_DIR}/tests/fuzz/seeds/lines.jsonl"
-            -P ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.cmake)
-  set_tests_properties(integration.json_fuzz_short_run PROPERTIES LABELS integration TIMEOUT 900
-                       RESOURCE_LOCK fuzz_tree)
+  set(FUZZ_SRC ${PROJECT_SOURCE_DIR})
+  include(${CMAKE_CURRENT_SOURCE_DIR}/fuzz/targets.cmake)
+  foreach(target IN LISTS CFGUARD_FUZZ_TARGETS)
+    string(REGEX REPLACE "_fuzz$" "" short ${target})
+    string(REPLACE "usd_log" "usdlog" short ${short})
+    add_test(NAME integration.${short}_fuzz_short_run
+      COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${CMAKE_CURRENT_BINARY_DIR}/fuzz
+              -DCLANGXX=${CFGUARD_CLANGXX} -DRUNS=${${target}_RUNS} -DTARGET=${target}
+              -DMAX_LEN=${${target}_MAX_LEN} "-DSEEDS=${${target}_SEEDS}"
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.cmake)
+    set_tests_properties(integration.${short}_fuzz_short_run PROPERTIES LABELS integration
+                         TIMEOUT 900 RESOURCE_LOCK fuzz_tree)
+  endforeach()
 elseif(CFGUARD_BUILD_GATEWAY)
-  message(STATUS "cfguard: clang++ not found; the CRTP fuzz target is not built")
+  message(STATUS "cfguard: clang++ not found; the fuzz targets are not built")
 endif()
 if(CFGUARD_BUILD_BENCH)
   add_subdirectory(bench)

@@ -32,3 +32,18 @@ target_include_directories(json_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/core/include
 target_link_libraries(json_fuzz PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
 target_compile_options(json_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
 target_link_options(json_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+
+# The scenario, suite and lab loaders, fed from the shipped files (seeds) and reaching them (the
+# suites' scenarios, the labs' scenario paths) under this tree's config/.
+add_executable(loaders_fuzz loaders_fuzz.cpp ${core_sources}
+                            ${CFGUARD_SOURCE_DIR}/gateway/sim/src/scenario.cpp
+                            ${CFGUARD_SOURCE_DIR}/services/evaluate/src/suite.cpp
+                            ${CFGUARD_SOURCE_DIR}/services/cli/up_command.cpp)
+target_include_directories(loaders_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/core/include
+                                                ${CFGUARD_SOURCE_DIR}/gateway/sim/include
+                                                ${CFGUARD_SOURCE_DIR}/services/evaluate/include
+                                                ${CFGUARD_SOURCE_DIR}/services/cli)
+target_compile_definitions(loaders_fuzz PRIVATE CFGUARD_SOURCE_DIR="${CFGUARD_SOURCE_DIR}")
+target_link_libraries(loaders_fuzz PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_compile_options(loaders_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
+target_link_options(loaders_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -1,8 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
-# cmake -DSRC=<repo> -DBIN=<dir> -DCLANGXX=<clang++> -DRUNS=<n> [-DTARGET=crtp_fuzz]
-#       [-DMAX_LEN=31] [-DSEEDS=file;file] -P run_fuzz.cmake
-# Builds the libFuzzer targets with clang, then fuzzes TARGET for RUNS inputs of at most MAX_LEN
-# bytes (a short, bounded run), from a corpus of its own.
+# cmake -DSRC=<repo> -DBIN=<dir> -DCLANGXX=<clang++> -DRUNS=<n> | -DSECONDS=<n>
+#       [-DTARGET=crtp_fuzz] [-DMAX_LEN=31] [-DSEEDS=file;file] -P run_fuzz.cmake
+# Builds the libFuzzer targets with clang, then fuzzes TARGET for RUNS inputs (or SECONDS) of at
+# most MAX_LEN bytes, from a corpus of its own, and prints libFuzzer's last status line (inputs
+# run, edges covered).
 function(run)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   if(NOT rc EQUAL 0)
@@ -13,6 +14,7 @@ function(run)
     endif()
     message(FATAL_ERROR "failed (${rc}): ${ARGN}\n${out}\n${err}")
   endif()
+  set(last_err "${err}" PARENT_SCOPE)
 endfunction()
 run(${CMAKE_COMMAND} -S ${SRC}/tests/fuzz -B ${BIN} -DCMAKE_CXX_COMPILER=${CLANGXX}
     -DCFGUARD_SOURCE_DIR=${SRC} -DCMAKE_BUILD_TYPE=RelWithDebInfo)
@@ -28,4 +30,15 @@ file(MAKE_DIRECTORY ${BIN}/corpus-${TARGET})
 foreach(seed IN LISTS SEEDS)
   file(COPY ${seed} DESTINATION ${BIN}/corpus-${TARGET})
 endforeach()
-run(${BIN}/${TARGET} -runs=${RUNS} -max_len=${MAX_LEN} -seed=1 ${BIN}/corpus-${TARGET})
+if(SECONDS)
+  set(bound -max_total_time=${SECONDS})
+else()
+  set(bound -runs=${RUNS})
+endif()
+run(${BIN}/${TARGET} ${bound} -max_len=${MAX_LEN} -seed=1 -artifact_prefix=${BIN}/
+    ${BIN}/corpus-${TARGET})
+# libFuzzer's closing line (inputs run, edges, corpus), whether it stopped on runs or time.
+string(REGEX MATCH "#[0-9]+[ \t]+DONE[^\n]*" done "${last_err}")
+if(done)
+  message(STATUS "${TARGET}: ${done}")
+endif()

@@ -80,6 +80,15 @@ TEST(ConfigJson, SyntaxErrorNamesLineAndColumn) {
     EXPECT_THAT(e.reason, HasSubstr("syntax error at line 2, column 16"));
 }
 
+TEST(ConfigJson, ANumberBeyondADoubleIsAnErrorNotACrash) {
+    // Found by loaders_fuzz: the JSON parser reports 1e999 as out of range, not as a syntax
+    // error, and that escaped as an exception.
+    const auto e = error_of(R"({"residual": {"clear_after_ms": 1e999}})");
+    EXPECT_EQ(e.pointer, "");
+    EXPECT_THAT(e.reason, HasSubstr("not valid JSON"));
+    EXPECT_THAT(e.reason, HasSubstr("number overflow parsing '1e999'"));
+}
+
 TEST(ConfigJson, UnknownKeyIsRejectedWithItsPointer) {
     const auto e = error_of(R"({"residual": {"channels": {"sweep": {"drfit": 2}}}})");
     EXPECT_EQ(e.pointer, "/residual/channels/sweep/drfit");

@@ -60,6 +60,10 @@ public:
             error = {"", "syntax error at line " + std::to_string(line) + ", column " +
                              std::to_string(col) + ": " + e.what()};
             return std::nullopt;
+        } catch (const json::exception& e) {
+            // A number beyond a double's range (1e999) is out_of_range, not a parse_error.
+            error = {"", std::string("not valid JSON: ") + e.what()};
+            return std::nullopt;
         }
     }
 
