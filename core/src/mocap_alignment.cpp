@@ -41,6 +41,47 @@ double clipped_cost(const std::vector<SweepObservation>& sweeps,
     return sweeps.empty() ? cap : sum / static_cast<double>(sweeps.size());
 }
 
+/// Up to n elements spread evenly over `all` (all of them when there are fewer).
+template <class T>
+std::vector<T> spread(const std::vector<T>& all, std::size_t n) {
+    std::vector<T> out;
+    const std::size_t stride = std::max<std::size_t>(1, all.size() / std::max<std::size_t>(1, n));
+    for (std::size_t i = 0; i < all.size(); i += stride) {
+        out.push_back(all[i]);
+    }
+    return out;
+}
+
+/// The coarse grid of clock maps both fits search: every offset that puts the flight's centre
+/// on the track, every rate whose drift over half the flight stays within one offset step of
+/// the next rate's. A track of hours would make it too fine to search: at most 20 000 offsets.
+struct ClockGrid {
+    double centre_s = 0.0;
+    double start_s = 0.0;
+    double offset_step_s = 0.0;
+    double rate_step = 0.0;
+    int offset_steps = 0;
+    int rate_steps = 0;
+
+    ClockGrid(double t0_s, double t1_s, const MocapTrack& track, const ClockFitConfig& config)
+        : centre_s(0.5 * (t0_s + t1_s)), start_s(track.start_s()) {
+        constexpr double kMaxOffsetSteps = 20000.0;
+        const double span = track.end_s() - track.start_s();
+        offset_step_s = std::max(config.coarse_offset_step_s, span / kMaxOffsetSteps);
+        rate_step = offset_step_s / std::max(0.5 * (t1_s - t0_s), 1.0);
+        rate_steps = static_cast<int>(std::ceil(config.max_rate_error / rate_step));
+        offset_steps = static_cast<int>(std::ceil(span / offset_step_s));
+    }
+    template <class F>
+    void for_each(F&& f) const {
+        for (int k = -rate_steps; k <= rate_steps; ++k) {
+            for (int i = 0; i <= offset_steps; ++i) {
+                f(ClockMap{centre_s, start_s + i * offset_step_s, 1.0 + k * rate_step});
+            }
+        }
+    }
+};
+
 }  // namespace
 
 MocapTrack::MocapTrack(std::vector<MocapPose> poses, double max_gap_s) : max_gap_s_(max_gap_s) {
@@ -134,49 +175,30 @@ std::optional<ClockFit> fit_mocap_clock(const std::vector<SweepObservation>& swe
     const auto [first, last] = std::minmax_element(
         sweeps.begin(), sweeps.end(),
         [](const SweepObservation& a, const SweepObservation& b) { return a.t_us < b.t_us; });
-    const double t0 = static_cast<double>(first->t_us) * 1e-6;
-    const double t1 = static_cast<double>(last->t_us) * 1e-6;
-    const double centre = 0.5 * (t0 + t1);
-    const double half_span = std::max(0.5 * (t1 - t0), 1.0);
-
-    // Coarse: every offset that puts the vehicle's centre on the track, every rate whose drift
-    // over half the flight stays within one offset step of the next rate's.
-    std::vector<SweepObservation> subset;
-    const std::size_t stride = std::max<std::size_t>(1, sweeps.size() / config.coarse_samples);
-    for (std::size_t i = 0; i < sweeps.size(); i += stride) {
-        subset.push_back(sweeps[i]);
-    }
-    // A track of hours would make the grid too fine to search: at most kMaxOffsetSteps.
-    constexpr double kMaxOffsetSteps = 20000.0;
-    const double offset_step =
-        std::max(config.coarse_offset_step_s, (track.end_s() - track.start_s()) / kMaxOffsetSteps);
-    const double rate_step = offset_step / half_span;
-    const int rate_steps = static_cast<int>(std::ceil(config.max_rate_error / rate_step));
-    const int offset_steps =
-        static_cast<int>(std::ceil((track.end_s() - track.start_s()) / offset_step));
-    ClockMap best{centre, track.start_s(), 1.0};
+    const ClockGrid grid(static_cast<double>(first->t_us) * 1e-6,
+                         static_cast<double>(last->t_us) * 1e-6, track, config);
+    const auto subset = spread(sweeps, config.coarse_samples);
+    ClockMap best{grid.centre_s, track.start_s(), 1.0};
     double best_cost = clipped_cost(subset, stations, track, best, config.clip_rad);
-    for (int k = -rate_steps; k <= rate_steps; ++k) {
-        for (int i = 0; i <= offset_steps; ++i) {
-            const ClockMap m{centre, track.start_s() + i * offset_step, 1.0 + k * rate_step};
-            const double c = clipped_cost(subset, stations, track, m, config.clip_rad);
-            if (c < best_cost) {
-                best_cost = c;
-                best = m;
-            }
+    grid.for_each([&](const ClockMap& m) {
+        const double c = clipped_cost(subset, stations, track, m, config.clip_rad);
+        if (c < best_cost) {
+            best_cost = c;
+            best = m;
         }
-    }
+    });
 
     // Refine on every sweep: a pattern search in offset and rate, halving the steps until the
     // offset step is below the final one.
-    double step_offset = offset_step;
-    double step_rate = rate_step;
+    double step_offset = grid.offset_step_s;
+    double step_rate = grid.rate_step;
     best_cost = clipped_cost(sweeps, stations, track, best, config.clip_rad);
     while (step_offset >= config.final_offset_step_s) {
         bool moved = false;
         for (const auto& [da, db] : {std::pair{1.0, 0.0}, std::pair{-1.0, 0.0}, std::pair{0.0, 1.0},
                                      std::pair{0.0, -1.0}}) {
-            const ClockMap m{centre, best.offset_s + da * step_offset, best.rate + db * step_rate};
+            const ClockMap m{best.centre_s, best.offset_s + da * step_offset,
+                             best.rate + db * step_rate};
             if (std::abs(m.rate - 1.0) > config.max_rate_error) {
                 continue;
             }
@@ -429,17 +451,20 @@ std::variant<FrameFit, std::string> fit_mocap_frame(const std::vector<SweepObser
     constexpr double kCoarseClipM = 0.1;
     const auto centres = centre_sweeps(sweeps);
     const auto fixes = triangulate_centres(centres, stations);
-    if (fixes.size() < kMinFixes || track.empty()) {
+    if (track.empty()) {
+        return std::string("the mocap track has no finite sample");
+    }
+    if (fixes.size() < kMinFixes) {
         return "only " + std::to_string(fixes.size()) +
                " positions triangulated (frames where two stations saw all four photodiodes "
                "within 10 ms): at least 10 are needed";
     }
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& f : fixes) {
+        mean += f.pos_m;
+    }
+    mean /= static_cast<double>(fixes.size());
     {
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-        for (const auto& f : fixes) {
-            mean += f.pos_m;
-        }
-        mean /= static_cast<double>(fixes.size());
         Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
         for (const auto& f : fixes) {
             cov += (f.pos_m - mean) * (f.pos_m - mean).transpose();
@@ -456,48 +481,26 @@ std::variant<FrameFit, std::string> fit_mocap_frame(const std::vector<SweepObser
             return std::string(text);
         }
     }
-    const double t0 = static_cast<double>(centres.front().t_us) * 1e-6;
-    const double t1 = static_cast<double>(centres.back().t_us) * 1e-6;
-    const double centre = 0.5 * (t0 + t1);
-    const double half_span = std::max(0.5 * (t1 - t0), 1.0);
-
-    // Coarse, as fit_mocap_clock's grid, with the rigid map each clock map implies.
-    std::vector<CentreFix> subset;
-    const std::size_t stride = std::max<std::size_t>(1, fixes.size() / config.coarse_samples);
-    for (std::size_t i = 0; i < fixes.size(); i += stride) {
-        subset.push_back(fixes[i]);
-    }
-    constexpr double kMaxOffsetSteps = 20000.0;
-    const double offset_step =
-        std::max(config.coarse_offset_step_s, (track.end_s() - track.start_s()) / kMaxOffsetSteps);
-    const double rate_step = offset_step / half_span;
-    const int rate_steps = static_cast<int>(std::ceil(config.max_rate_error / rate_step));
-    const int offset_steps =
-        static_cast<int>(std::ceil((track.end_s() - track.start_s()) / offset_step));
-    ClockMap best{centre, track.start_s(), 1.0};
+    // Coarse, on fit_mocap_clock's grid, with the rigid map each clock map implies.
+    const ClockGrid grid(static_cast<double>(centres.front().t_us) * 1e-6,
+                         static_cast<double>(centres.back().t_us) * 1e-6, track, config);
+    const auto subset = spread(fixes, config.coarse_samples);
+    ClockMap best{grid.centre_s, track.start_s(), 1.0};
     auto [best_cost, frame] = rigid_cost(subset, track, best, kCoarseClipM);
-    for (int k = -rate_steps; k <= rate_steps; ++k) {
-        for (int i = 0; i <= offset_steps; ++i) {
-            const ClockMap m{centre, track.start_s() + i * offset_step, 1.0 + k * rate_step};
-            const auto [c, r] = rigid_cost(subset, track, m, kCoarseClipM);
-            if (c < best_cost) {
-                best_cost = c;
-                best = m;
-                frame = r;
-            }
+    grid.for_each([&](const ClockMap& m) {
+        const auto [c, r] = rigid_cost(subset, track, m, kCoarseClipM);
+        if (c < best_cost) {
+            best_cost = c;
+            best = m;
+            frame = r;
         }
-    }
+    });
 
     // Fine, on the angles: offset, rate, three small rotations (about the Lighthouse frame's
-    // axes through the flight's centroid, so that a turn does not also move the flight) and
+    // axes through the flight's centroid `mean`, so that a turn does not also move it) and
     // the translation, every step halved together.
-    Eigen::Vector3d pivot = Eigen::Vector3d::Zero();
-    for (const auto& f : fixes) {
-        pivot += f.pos_m;
-    }
-    pivot /= static_cast<double>(fixes.size());
-    double step_offset = offset_step;
-    double step_rate = rate_step;
+    double step_offset = grid.offset_step_s;
+    double step_rate = grid.rate_step;
     double step_rotation = 0.01;     // [rad]
     double step_translation = 0.01;  // [m]
     best_cost = centre_cost(centres, stations, track, best, frame, config.clip_rad);
@@ -519,7 +522,7 @@ std::variant<FrameFit, std::string> fit_mocap_frame(const std::vector<SweepObser
                         Eigen::AngleAxisd(sign * step_rotation, Eigen::Vector3d::Unit(axis - 2))
                             .toRotationMatrix();
                     r.rotation = turn * r.rotation;
-                    r.translation = turn * (r.translation - pivot) + pivot;
+                    r.translation = turn * (r.translation - mean) + mean;
                 } else {
                     r.translation(axis - 5) += sign * step_translation;
                 }

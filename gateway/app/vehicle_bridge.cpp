@@ -891,8 +891,9 @@ void VehicleBridge::publish_link(bool connected) {
             // What a client that hangs did, for whoever reads the log afterwards.
             const auto& st = r.stats();
             spdlog::info(
-                "{}: relay client {}: {} packets from it, {} to the vehicle, {} to it, {} "
-                "answered here, {} held, {} blocks refused",
+                "{}: relay client {}; since the gateway started: {} packets from "
+                "clients, {} to the vehicle, {} back, {} answered here, {} held, {} "
+                "blocks refused",
                 name_, attached ? "attached" : "gone", st.from_client, st.to_vehicle, st.to_client,
                 st.answered, st.held, st.refused_blocks);
             relay_client_told_ = attached;

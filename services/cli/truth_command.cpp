@@ -412,31 +412,28 @@ int run_truth(const TruthOptions& options, std::ostream& err) {
         buf += "}\n";
         ++summary.written;
     }
+    // One sweep_residual line; `which` names the photodiode, or the centre of a .npy's fit.
+    const auto residual = [&](std::int64_t t_us, int basestation, const std::string& which,
+                              int sweep, double r) {
+        fmt::format_to(std::back_inserter(buf),
+                       R"({{"t_us":{},"vehicle":{},"type":"sweep_residual","basestation":{},)"
+                       R"({},"sweep":{},"residual":{:.6g}}})"
+                       "\n",
+                       t_us, quoted, basestation, which, sweep, r);
+        ++summary.written;
+    };
     if (options.residuals && positions_only) {
         for (const auto& o : core::centre_sweeps(sweeps)) {
-            const auto p = core::predicted_centre_angle(o, stations, track, map, frame);
-            if (!p) {
-                continue;
+            if (const auto p = core::predicted_centre_angle(o, stations, track, map, frame)) {
+                residual(o.t_us, o.basestation, "\"centre\":true", o.sweep, o.angle_rad - *p);
             }
-            fmt::format_to(std::back_inserter(buf),
-                           R"({{"t_us":{},"vehicle":{},"type":"sweep_residual","basestation":{},)"
-                           R"("centre":true,"sweep":{},"residual":{:.6g}}})"
-                           "\n",
-                           o.t_us, quoted, o.basestation, o.sweep, o.angle_rad - *p);
-            ++summary.written;
         }
     } else if (options.residuals) {
         for (const auto& o : sweeps) {
-            const auto p = core::predicted_angle(o, stations, track, map);
-            if (!p) {
-                continue;
+            if (const auto p = core::predicted_angle(o, stations, track, map)) {
+                residual(o.t_us, o.basestation, "\"sensor\":" + std::to_string(o.sensor), o.sweep,
+                         o.angle_rad - *p);
             }
-            fmt::format_to(std::back_inserter(buf),
-                           R"({{"t_us":{},"vehicle":{},"type":"sweep_residual","basestation":{},)"
-                           R"("sensor":{},"sweep":{},"residual":{:.6g}}})"
-                           "\n",
-                           o.t_us, quoted, o.basestation, o.sensor, o.sweep, o.angle_rad - *p);
-            ++summary.written;
         }
     }
     io.out().write(buf.data(), static_cast<std::streamsize>(buf.size()));

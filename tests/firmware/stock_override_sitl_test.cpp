@@ -149,10 +149,13 @@ void truth(const char* override, const char* sent, double stop_s, const Vehicle&
 class FirmwareStockOverride : public ::testing::Test {
 protected:
     void SetUp() override {
-        vehicle_ = connect_and_take_off();
-        if (!vehicle_) {
+        if (std::getenv("CFGUARD_SITL_URI") == nullptr) {
             GTEST_SKIP() << "CFGUARD_SITL_URI not set (run by stock_override_sitl_test.sh)";
         }
+        // Fatal, so that no test body runs without its vehicle (a skip after a failure would
+        // not stop it).
+        vehicle_ = connect_and_take_off();
+        ASSERT_TRUE(vehicle_) << "no vehicle at CFGUARD_SITL_URI";
         ASSERT_TRUE(take_off(*vehicle_));
     }
     std::optional<Vehicle> vehicle_;
@@ -264,10 +267,11 @@ TEST_F(FirmwareStockOverride, FreefallIsTheEmergencyStopAndLocksTheSupervisor) {
 // and the detector engine fed with them, as cfguard-outage is, reports the total outage 1.1 s
 // after it first sees the vehicle flying (fed from the hover on).
 TEST(FirmwareStockOutage, AFlyingVehicleWhoseDeckSeesNoLightIsATotalOutage) {
-    auto v = connect_and_take_off();
-    if (!v) {
+    if (std::getenv("CFGUARD_SITL_URI") == nullptr) {
         GTEST_SKIP() << "CFGUARD_SITL_URI not set";
     }
+    auto v = connect_and_take_off();
+    ASSERT_TRUE(v) << "no vehicle at CFGUARD_SITL_URI";
     const auto& info = v->s->info();
     EXPECT_TRUE(info.memory_errors.empty()) << info.memory_errors.front();
     EXPECT_EQ(info.deck_names(), "Lighthouse4, Flow2") << "from the one-wire memories";

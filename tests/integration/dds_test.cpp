@@ -332,6 +332,12 @@ TEST(Dds, AHeartbeatWriterThatStopsAssertingIsReportedLost) {
     }
     EXPECT_TRUE(lost);
     EXPECT_LT(std::chrono::steady_clock::now() - silent_at, 1500ms);
+    // The writer's own lease timer is not the reader's: its callback may come a little later.
+    const auto reader_saw = std::chrono::steady_clock::now();
+    while (pub->counters().liveliness_lost.load() == 0 &&
+           std::chrono::steady_clock::now() - reader_saw < 1s) {
+        std::this_thread::sleep_for(10ms);
+    }
     EXPECT_GT(pub->counters().liveliness_lost.load(), 0u);
 }
 
