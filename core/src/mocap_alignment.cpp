@@ -41,6 +41,30 @@ double clipped_cost(const std::vector<SweepObservation>& sweeps,
     return sweeps.empty() ? cap : sum / static_cast<double>(sweeps.size());
 }
 
+/// A station's model angle, for one sweep, of the point `where` makes of the mocap pose at
+/// vehicle time t_us; nullopt without the station, the pose or a defined model.
+template <class Where>
+std::optional<double> model_angle(const HostEstimator::Stations& stations, int basestation,
+                                  int sweep, std::int64_t t_us, const MocapTrack& track,
+                                  const ClockMap& map, Where&& where) {
+    if (basestation < 0 || basestation >= HostEstimator::kMaxStations || sweep < 0 || sweep > 1) {
+        return std::nullopt;
+    }
+    const auto& bs = stations[static_cast<std::size_t>(basestation)];
+    if (!bs) {
+        return std::nullopt;
+    }
+    const auto pose = track.at(map.to_mocap(static_cast<double>(t_us) * 1e-6));
+    if (!pose) {
+        return std::nullopt;
+    }
+    const auto model = sweep_angle(*bs, where(*pose), sweep);
+    if (!model) {
+        return std::nullopt;
+    }
+    return model->angle;
+}
+
 /// Up to n elements spread evenly over `all` (all of them when there are fewer).
 template <class T>
 std::vector<T> spread(const std::vector<T>& all, std::size_t n) {
@@ -127,25 +151,14 @@ std::optional<Eigen::Vector3d> MocapTrack::velocity(double t_s, double half_wind
 std::optional<double> predicted_angle(const SweepObservation& o,
                                       const HostEstimator::Stations& stations,
                                       const MocapTrack& track, const ClockMap& map) {
-    if (o.basestation < 0 || o.basestation >= HostEstimator::kMaxStations || o.sensor < 0 ||
-        o.sensor > 3 || o.sweep < 0 || o.sweep > 1) {
-        return std::nullopt;
-    }
-    const auto& bs = stations[static_cast<std::size_t>(o.basestation)];
-    if (!bs) {
-        return std::nullopt;
-    }
-    const auto pose = track.at(map.to_mocap(static_cast<double>(o.t_us) * 1e-6));
-    if (!pose) {
+    if (o.sensor < 0 || o.sensor > 3) {
         return std::nullopt;
     }
     const auto& xy = kDeckSensorsXY[static_cast<std::size_t>(o.sensor)];
-    const Eigen::Vector3d point = pose->pos_m + pose->att * Eigen::Vector3d(xy[0], xy[1], 0.0);
-    const auto model = sweep_angle(*bs, point, o.sweep);
-    if (!model) {
-        return std::nullopt;
-    }
-    return model->angle;
+    return model_angle(stations, o.basestation, o.sweep, o.t_us, track, map,
+                       [&](const MocapPose& pose) -> Eigen::Vector3d {
+                           return pose.pos_m + pose.att * Eigen::Vector3d(xy[0], xy[1], 0.0);
+                       });
 }
 
 ClockFit judge_clock(const std::vector<SweepObservation>& sweeps,
@@ -383,23 +396,8 @@ std::optional<double> predicted_centre_angle(const CentreSweep& o,
                                              const HostEstimator::Stations& stations,
                                              const MocapTrack& track, const ClockMap& map,
                                              const RigidMap& frame) {
-    if (o.basestation < 0 || o.basestation >= HostEstimator::kMaxStations || o.sweep < 0 ||
-        o.sweep > 1) {
-        return std::nullopt;
-    }
-    const auto& bs = stations[static_cast<std::size_t>(o.basestation)];
-    if (!bs) {
-        return std::nullopt;
-    }
-    const auto pose = track.at(map.to_mocap(static_cast<double>(o.t_us) * 1e-6));
-    if (!pose) {
-        return std::nullopt;
-    }
-    const auto model = sweep_angle(*bs, frame.apply(pose->pos_m), o.sweep);
-    if (!model) {
-        return std::nullopt;
-    }
-    return model->angle;
+    return model_angle(stations, o.basestation, o.sweep, o.t_us, track, map,
+                       [&](const MocapPose& pose) { return frame.apply(pose.pos_m); });
 }
 
 namespace {
@@ -486,7 +484,10 @@ std::variant<FrameFit, std::string> fit_mocap_frame(const std::vector<SweepObser
                          static_cast<double>(centres.back().t_us) * 1e-6, track, config);
     const auto subset = spread(fixes, config.coarse_samples);
     ClockMap best{grid.centre_s, track.start_s(), 1.0};
-    auto [best_cost, frame] = rigid_cost(subset, track, best, kCoarseClipM);
+    // Not a structured binding: clang 14 (the fuzz tree's compiler) cannot capture one.
+    auto [start_cost, start_frame] = rigid_cost(subset, track, best, kCoarseClipM);
+    double best_cost = start_cost;
+    RigidMap frame = start_frame;
     grid.for_each([&](const ClockMap& m) {
         const auto [c, r] = rigid_cost(subset, track, m, kCoarseClipM);
         if (c < best_cost) {

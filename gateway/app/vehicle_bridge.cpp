@@ -27,6 +27,9 @@ constexpr std::size_t kInnovationsPerBatch = 64;  // the IDL's bound
 constexpr auto kAckTimeout = 300ms;
 constexpr int kOverrideAttempts = 4;
 constexpr auto kLinkPublishPeriod = 500ms;
+// The stock emergency stop's repeats: at the 50 Hz of the streamed setpoints, for 0.5 s.
+constexpr auto kEmergencyStopRepeatPeriod = 20ms;
+constexpr auto kEmergencyStopRepeatFor = 500ms;
 // A vehicle answers a request within a few ms on a good link; later replies wait for a tick.
 constexpr auto kRelayReplyWindow = 5ms;
 constexpr std::uint16_t kIsFlying = 16u;  // supervisor bitfield (reference §6.6)
@@ -764,7 +767,10 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
     }
     if (action == core::Action::kFreefall) {
         session_->send(session::stock_emergency_stop(session_->info().protocol_version));
-        publish_ack(c, msg::ACK_DELIVERED, "stock", "emergency stop");
+        const auto now = std::chrono::steady_clock::now();
+        estop_ =
+            EmergencyStopRepeat{now + kEmergencyStopRepeatPeriod, now + kEmergencyStopRepeatFor};
+        publish_ack(c, msg::ACK_DELIVERED, "stock", "emergency stop, repeated for 0.5 s");
         return;
     }
     stock_.emplace(to_wire(c, 0), altitude_m_, session_->info().protocol_version,
@@ -773,6 +779,18 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
     publish_ack(c, msg::ACK_DELIVERED, "stock", "streaming setpoints at 50 Hz");
     spdlog::info("{}: override {} on stock firmware: {} for {}, streaming setpoints", name_,
                  c.seq(), action_name, c.reason().c_str());
+}
+
+void VehicleBridge::repeat_emergency_stop() {
+    const auto now = std::chrono::steady_clock::now();
+    if (!estop_ || now < estop_->next) {
+        return;
+    }
+    session_->send(session::stock_emergency_stop(session_->info().protocol_version));
+    estop_->next = now + kEmergencyStopRepeatPeriod;
+    if (now >= estop_->until) {
+        estop_.reset();
+    }
 }
 
 void VehicleBridge::stream_stock() {
@@ -928,6 +946,7 @@ bool VehicleBridge::step() {
     resend_unacked();
     send_velocity_correction();
     stream_stock();
+    repeat_emergency_stop();
     serve_relay();
     if (std::chrono::steady_clock::now() - last_link_publish_ >= kLinkPublishPeriod) {
         publish_link(true);

@@ -100,6 +100,7 @@ private:
     void execute(const msg::OverrideCommand& c);
     void resend_unacked();
     void stream_stock();
+    void repeat_emergency_stop();
     void publish_link(bool connected);
     /// The relay's client: its packets routed (after this tick's overrides, so none slips
     /// past one), its hold-back ended when the vehicle has landed, what is due sent.
@@ -155,7 +156,15 @@ private:
     std::optional<std::uint32_t> last_executed_seq_;
     std::optional<core::Action> last_sent_action_;
     std::optional<session::StockOverride> stock_;  // streaming on stock firmware
-    float altitude_m_ = 0.0f;                      // the latest state sample's z
+    // A stock freefall's emergency stop, sent again every 20 ms until `until`: it is one
+    // unacknowledged packet that a lossy link can drop, and the firmware takes it any number
+    // of times.
+    struct EmergencyStopRepeat {
+        std::chrono::steady_clock::time_point next;
+        std::chrono::steady_clock::time_point until;
+    };
+    std::optional<EmergencyStopRepeat> estop_;
+    float altitude_m_ = 0.0f;  // the latest state sample's z
     struct Pending {
         msg::OverrideCommand command;
         std::uint16_t wire_sequence;

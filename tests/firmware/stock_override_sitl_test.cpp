@@ -247,8 +247,18 @@ TEST_F(FirmwareStockOverride, FreefallIsTheEmergencyStopAndLocksTheSupervisor) {
     auto& v = vehicle_;
     const int protocol = v->s->info().protocol_version;
     const auto start = Clock::now();
-    v->s->send(session::stock_emergency_stop(protocol));
-    const bool stopped = v->run_until([&] { return v->stopped(); }, 1s);
+    // Sent as the gateway sends it: again every 20 ms for 0.5 s, since one packet can be lost.
+    const auto estop = session::stock_emergency_stop(protocol);
+    auto sent = start - 1s;
+    const bool stopped = v->run_until(
+        [&] {
+            if (Clock::now() - start <= 500ms && Clock::now() - sent >= 20ms) {
+                v->s->send(estop);
+                sent = Clock::now();
+            }
+            return v->stopped();
+        },
+        1s);
     const double stop_s = std::chrono::duration<double>(Clock::now() - start).count();
     EXPECT_TRUE(stopped) << "motors " << v->motors[0];
     const bool locked = v->run_until([&] { return (v->bits & kLocked) != 0; }, 3s);
@@ -258,7 +268,9 @@ TEST_F(FirmwareStockOverride, FreefallIsTheEmergencyStopAndLocksTheSupervisor) {
     // Latched: a take-off is refused now.
     v->s->send(crtp::hl_takeoff(0.5f, 0.0f, true, 1.0f));
     EXPECT_FALSE(v->run_until([&] { return v->spinning(); }, 1s)) << "no take-off once locked";
-    truth("freefall", protocol >= 12 ? "supervisor EMERGENCY_STOP" : "localization EMERGENCY_STOP",
+    truth("freefall",
+          protocol >= 12 ? "supervisor EMERGENCY_STOP, every 20 ms for 0.5 s"
+                         : "localization EMERGENCY_STOP, every 20 ms for 0.5 s",
           stopped ? stop_s : -1.0, *v);
 }
 
