@@ -1,6 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
 # Pure algorithms: no DDS, no I/O, no clocks. One library per concern.
 
+# The vocabulary of a fault action (plan.hpp): header only, so the CRTP codec and the plan's
+# executors carry actions and setpoints without linking the arbiter.
+add_library(core_plan INTERFACE)
+add_library(cfguard::core_plan ALIAS core_plan)
+target_include_directories(core_plan INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
 # Signal processing of thesis 2.6, 4.1, 4.2: filters, NIS, CUSUM.
 cfguard_add_library(core_signal
   SOURCES src/biquad.cpp src/nis.cpp src/cusum.cpp

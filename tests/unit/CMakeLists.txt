@@ -84,7 +84,7 @@ endif()
 if(CFGUARD_BUILD_GATEWAY)
   cfguard_add_test(crtp_test
     SOURCES crtp/crtp_test.cpp crtp/commands_test.cpp
-    LIBS cfguard::crtp
+    LIBS cfguard::crtp cfguard::core_arbiter
     LABELS unit)
   target_compile_definitions(crtp_test PRIVATE CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <random>
 
+#include "cfguard/core/emergency_strategy.hpp"
 #include "cfguard/crtp/app.hpp"
 #include "cfguard/crtp/log.hpp"
 #include "cfguard/crtp/setpoint.hpp"

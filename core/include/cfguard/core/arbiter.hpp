@@ -17,19 +17,6 @@
 
 namespace cfguard::core {
 
-/// Fault actions of thesis 4.4, in ascending severity: with several active faults the largest
-/// wins, and a running action is only ever replaced by a larger one.
-enum class Action : std::uint8_t {
-    kNone,
-    kAlert,
-    kLevelout,
-    kLeveloutThenDescent,  // the thesis' "Levelout & (Descent or Transition)"
-    kDescent,
-    kFreefall,
-};
-inline constexpr std::array<std::string_view, 6> kActionNames{
-    "none", "alert", "levelout", "levelout_then_descent", "descent", "freefall"};
-
 /// Supervisor phases (thesis Fig. 4.14). flying: the user is in control; released: control
 /// given back after a levelout; landed and freefall end the flight (until a reboot).
 enum class Phase : std::uint8_t {

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "cfguard/core/arbiter.hpp"
+#include "cfguard/core/plan.hpp"
 #include "cfguard/crtp/packet.hpp"
 
 namespace cfguard::gateway::crtp {
