@@ -3,7 +3,7 @@
 # vehicle's host residual (core_estimate's sweep model).
 cfguard_add_library(gateway_bridge
   SOURCES vehicle_bridge.cpp ticker.cpp relay_endpoint.cpp
-  PUBLIC_DEPS cfguard::session cfguard::dds cfguard::core_arbiter cfguard::core_estimate
+  PUBLIC_DEPS cfguard::session cfguard::dds cfguard::wire cfguard::core_arbiter cfguard::core_estimate
   PRIVATE_DEPS spdlog::spdlog)
 target_include_directories(gateway_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 

@@ -13,6 +13,7 @@
 #include "cfguard/core/deck_monitor.hpp"
 #include "cfguard/crtp/commands.hpp"
 #include "cfguard/crtp/setpoint.hpp"
+#include "cfguard/wire/wire.hpp"
 
 namespace cfguard::gateway::app {
 
@@ -56,48 +57,6 @@ core::BaseStation base_station(const session::LighthouseStation& s) {
     return bs;
 }
 
-core::Action action_of(msg::Action a) {
-    switch (a) {
-        case msg::ACTION_NONE:
-            return core::Action::kNone;
-        case msg::ACTION_ALERT:
-            return core::Action::kAlert;
-        case msg::ACTION_LEVELOUT:
-            return core::Action::kLevelout;
-        case msg::ACTION_LEVELOUT_THEN_DESCENT:
-            return core::Action::kLeveloutThenDescent;
-        case msg::ACTION_DESCENT:
-            return core::Action::kDescent;
-        case msg::ACTION_FREEFALL:
-            return core::Action::kFreefall;
-    }
-    return core::Action::kNone;
-}
-
-core::Setpoints setpoints_of(const std::array<msg::AxisSetpoint, 5>& axes) {
-    core::Setpoints s;
-    for (std::size_t i = 0; i < axes.size(); ++i) {
-        const auto axis = static_cast<core::Axis>(i);
-        switch (axes[i].mode()) {
-            case msg::AXIS_ABS:
-                s.set(axis, core::AxisMode::kAbs, axes[i].value());
-                break;
-            case msg::AXIS_VELOCITY:
-                s.set(axis, core::AxisMode::kVelocity, axes[i].value());
-                break;
-            case msg::AXIS_RAW:
-                s.set(axis, core::AxisMode::kRaw, axes[i].value());
-                break;
-            case msg::AXIS_ACCELERATION:
-                s.set(axis, core::AxisMode::kAcceleration, axes[i].value());
-                break;
-            case msg::AXIS_UNSET:
-                break;
-        }
-    }
-    return s;
-}
-
 std::uint16_t clamp_ms(std::uint32_t ms) {
     return static_cast<std::uint16_t>(std::min<std::uint32_t>(ms, 0xFFFF));
 }
@@ -116,12 +75,12 @@ std::int64_t TimeUnwrapper::to_us(std::uint32_t ms24) {
 crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence) {
     crtp::Override o{};
     o.sequence = sequence;
-    o.action = action_of(c.action());
+    o.action = wire::to_core(c.action());
     o.reason = crtp::wire_reason(c.reason().c_str());
     o.levelout_timeout_ms = clamp_ms(c.levelout_timeout_ms());
     o.descent_timeout_ms = clamp_ms(c.descent_timeout_ms());
-    o.levelout = setpoints_of(c.levelout());
-    o.descent = setpoints_of(c.descent());
+    o.levelout = wire::to_core(c.levelout());
+    o.descent = wire::to_core(c.descent());
     return o;
 }
 
@@ -373,12 +332,12 @@ void VehicleBridge::publish_capability(const std::vector<std::string>& subscribe
     const auto& info = session_->info();
     msg::Capability c;
     c.vehicle(name_);
-    c.uri(uri_.substr(0, 63));
-    c.firmware(info.firmware.substr(0, 31));
-    c.device(info.device.substr(0, 31));
+    wire::put(c.uri(), uri_);
+    wire::put(c.firmware(), info.firmware);
+    wire::put(c.device(), info.device);
     c.protocol_version(info.protocol_version);
     c.extension(info.extension);
-    c.decks(info.deck_names().substr(0, 95));
+    wire::put(c.decks(), info.deck_names());
     const auto names = [](const auto& from, auto&& name_of) {
         std::vector<msg::LogVariableName> out;
         for (const auto& x : from) {
@@ -386,7 +345,7 @@ void VehicleBridge::publish_capability(const std::vector<std::string>& subscribe
                 break;  // the IDL's bound; the profile has 28 variables at most
             }
             msg::LogVariableName n;
-            n.name(std::string(name_of(x)).substr(0, 47));
+            wire::put(n.name(), name_of(x));
             out.push_back(std::move(n));
         }
         return out;
@@ -401,7 +360,7 @@ void VehicleBridge::publish_capability(const std::vector<std::string>& subscribe
         x.coverage(d.coverage == session::Coverage::kLive      ? msg::COVERAGE_LIVE
                    : d.coverage == session::Coverage::kPartial ? msg::COVERAGE_PARTIAL
                                                                : msg::COVERAGE_NONE);
-        x.detail(d.detail.substr(0, 127));
+        wire::put(x.detail(), d.detail);
         detectors.push_back(std::move(x));
     }
     c.detectors(std::move(detectors));
@@ -662,7 +621,7 @@ void VehicleBridge::publish_ack(const msg::OverrideCommand& c, msg::AckStatus st
     a.seq(c.seq());
     a.status(status);
     a.via(via);
-    a.detail(detail.substr(0, 63));
+    wire::put(a.detail(), detail);
     a.supervisor_state(supervisor_state);
     a.hops(c.hops());
     if (a.hops().override_sent_ns() == 0 && status != msg::ACK_SHADOW) {
@@ -689,8 +648,7 @@ void VehicleBridge::on_ack(const crtp::OverrideAck& a) {
         running_.reset();  // it runs another plan, or none: nothing of ours to correct
     }
     spdlog::info("{}: override {} ({}) acked by the vehicle: {}", name_, c.seq(),
-                 core::kActionNames[static_cast<std::size_t>(action_of(c.action()))],
-                 status == msg::ACK_DELIVERED ? "delivered" : "refused");
+                 wire::name(c.action()), status == msg::ACK_DELIVERED ? "delivered" : "refused");
     unacked_.erase(found);
 }
 
@@ -699,7 +657,7 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
         return;  // the durable topic's history, or a repeat
     }
     last_executed_seq_ = c.seq();
-    const core::Action action = action_of(c.action());
+    const core::Action action = wire::to_core(c.action());
     const auto action_name = core::kActionNames[static_cast<std::size_t>(action)];
     if (c.shadow()) {
         spdlog::info("{}: [shadow] would execute {} ({}), phase {}", name_, action_name,
@@ -876,7 +834,7 @@ void VehicleBridge::send_velocity_correction() {
 void VehicleBridge::publish_link(bool connected) {
     msg::LinkStatus l;
     l.vehicle(name_);
-    l.uri(uri_.substr(0, 63));
+    wire::put(l.uri(), uri_);
     l.connected(connected);
     l.reconnects(reconnects_);
     l.last_packet_ns(last_packet_ns_);

@@ -11,6 +11,7 @@
 #include <optional>
 #include <thread>
 
+#include "cfguard/wire/wire.hpp"
 #include "reception_watch.hpp"
 #include "service.hpp"
 
@@ -19,51 +20,6 @@ namespace cfguard::svc {
 using namespace std::chrono_literals;
 
 namespace {
-
-msg::Action wire_action(core::Action a) {
-    switch (a) {
-        case core::Action::kNone:
-            return msg::ACTION_NONE;
-        case core::Action::kAlert:
-            return msg::ACTION_ALERT;
-        case core::Action::kLevelout:
-            return msg::ACTION_LEVELOUT;
-        case core::Action::kLeveloutThenDescent:
-            return msg::ACTION_LEVELOUT_THEN_DESCENT;
-        case core::Action::kDescent:
-            return msg::ACTION_DESCENT;
-        case core::Action::kFreefall:
-            return msg::ACTION_FREEFALL;
-    }
-    return msg::ACTION_NONE;
-}
-
-std::array<msg::AxisSetpoint, 5> wire_axes(const core::Setpoints& s) {
-    std::array<msg::AxisSetpoint, 5> out{};
-    for (std::size_t i = 0; i < out.size(); ++i) {
-        const auto& a = s.get(static_cast<core::Axis>(i));
-        if (!a) {
-            out[i].mode(msg::AXIS_UNSET);
-            continue;
-        }
-        switch (a->mode) {
-            case core::AxisMode::kAbs:
-                out[i].mode(msg::AXIS_ABS);
-                break;
-            case core::AxisMode::kVelocity:
-                out[i].mode(msg::AXIS_VELOCITY);
-                break;
-            case core::AxisMode::kRaw:
-                out[i].mode(msg::AXIS_RAW);
-                break;
-            case core::AxisMode::kAcceleration:
-                out[i].mode(msg::AXIS_ACCELERATION);
-                break;
-        }
-        out[i].value(static_cast<float>(a->value));
-    }
-    return out;
-}
 
 bool raw_descent(const msg::OverrideCommand& c) {
     return (c.action() == msg::Action::ACTION_DESCENT ||
@@ -102,16 +58,16 @@ msg::OverrideCommand to_command(const std::string& vehicle, std::int64_t t_us,
                                 const core::Decision& d) {
     msg::OverrideCommand c;
     c.vehicle(vehicle);
-    c.action(wire_action(d.action));
-    c.reason(d.reason.substr(0, 23));
+    c.action(wire::to_wire(d.action));
+    wire::put(c.reason(), d.reason);
     c.phase(std::string(core::kPhaseNames[static_cast<std::size_t>(d.phase)]));
-    c.levelout(wire_axes(d.plan.levelout));
-    c.descent(wire_axes(d.plan.descent));
+    c.levelout(wire::to_wire(d.plan.levelout));
+    c.descent(wire::to_wire(d.plan.descent));
     c.levelout_timeout_ms(clamp_ms(d.plan.levelout_timeout_ms));
     c.descent_timeout_ms(clamp_ms(d.plan.descent_timeout_ms));
     c.hover_thrust(static_cast<float>(d.plan.hover_thrust.value_or(0.0)));
     c.t_us(t_us);
-    c.rule(d.reason.empty() ? "" : ("actions." + d.reason).substr(0, 47));
+    wire::put(c.rule(), d.reason.empty() ? "" : ("actions." + d.reason));
     return c;
 }
 
@@ -208,8 +164,8 @@ void ArbiterCore::on_detector(const std::string& service, const std::vector<std:
         f.vehicle(vehicle);
         f.kind("detector_lost");
         f.detector("arbiter");
-        f.channel(service.substr(0, 31));
-        f.source(source_.substr(0, 47));
+        wire::put(f.channel(), service);
+        wire::put(f.source(), source_);
         f.active(any);
         f.t_us(last_t_us_[vehicle]);
         f.hops().detected_ns(dds::now_ns());
@@ -284,7 +240,12 @@ int run_arbiter_service(int argc, char** argv) {
             core.on_detector(c.service, {c.vehicle}, c.deaf, lost_faults, out);
         }
     };
-    const std::string me47 = me.substr(0, 47);
+    // Our own samples as the topics carry them: the arbiter reads the topics it writes.
+    msg::FaultEvent own;
+    wire::put(own.source(), me);
+    msg::Heartbeat beat;
+    wire::put(beat.service(), me);
+    beat.detector("arbiter");
     // Written after the lock is released: the arbiter reads its own fault and heartbeat topics,
     // and Fast DDS delivers to a reader of the same participant inside write().
     const auto publish = [&](std::vector<msg::FaultEvent>& lost,
@@ -323,7 +284,7 @@ int run_arbiter_service(int argc, char** argv) {
         return d;
     };
     const auto on_fault = [&](msg::FaultEvent&& f, const dds::SampleMeta&) {
-        if (std::string(f.source().c_str()) == me47) {
+        if (f.source() == own.source()) {
             return;  // our own detector_lost, echoed
         }
         Decided d;
@@ -353,7 +314,7 @@ int run_arbiter_service(int argc, char** argv) {
         publish(d.lost, d.commands);
     };
     const auto on_heartbeat = [&](msg::Heartbeat&& h, const dds::SampleMeta& meta) {
-        if (std::string(h.service().c_str()) == me47) {
+        if (h.service() == beat.service()) {
             return;
         }
         Decided d;
@@ -419,9 +380,6 @@ int run_arbiter_service(int argc, char** argv) {
     install_stop_handlers();
     spdlog::info("{}: running{}", me, shadow ? " in shadow mode (overrides are not executed)" : "");
 
-    msg::Heartbeat beat;
-    beat.service(me47);
-    beat.detector("arbiter");
     auto next_beat = started;
     std::optional<std::chrono::steady_clock::time_point> matched_since;
     while (!stop_requested().load()) {

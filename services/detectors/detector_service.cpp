@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "cfguard/wire/wire.hpp"
 #include "service.hpp"
 
 #include <atomic>
@@ -141,8 +142,8 @@ void DetectorCore::publish(const std::vector<core::DetectionEvent>& events,
         f.vehicle(std::string(ev.vehicle));
         f.kind(std::string(core::to_string(ev.kind)));
         f.detector(std::string(core::to_string(ev.detector)));
-        f.channel(std::string(ev.channel).substr(0, 31));
-        f.source(source_.substr(0, 47));
+        wire::put(f.channel(), ev.channel);
+        wire::put(f.source(), source_);
         f.active(ev.active);
         f.statistic(ev.statistic);
         f.threshold(ev.threshold);
@@ -184,7 +185,7 @@ void DetectorCore::on_update(const std::string& vehicle, const msg::Innovation& 
                              std::vector<msg::FaultEvent>& out) {
     seq_.try_emplace(vehicle, 0);
     scratch_.clear();
-    core::UpdateSample c{u.t_us(), vehicle, dds::channel_name(u.channel()), 0.0, 1.0, std::nullopt};
+    core::UpdateSample c{u.t_us(), vehicle, wire::name(u.channel()), 0.0, 1.0, std::nullopt};
     if (u.has_residual()) {
         c.innovation = u.epsilon();
         c.variance = u.variance();
@@ -363,7 +364,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     spdlog::info("{}: running ({} detector)", participant->name(), detector_name(which));
 
     msg::Heartbeat beat;
-    beat.service(participant->name().substr(0, 47));
+    wire::put(beat.service(), participant->name());
     beat.detector(detector_name(which));
     auto next_beat = std::chrono::steady_clock::now();
     constexpr auto kReportPeriod = std::chrono::seconds(5);

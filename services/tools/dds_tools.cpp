@@ -183,8 +183,8 @@ std::vector<std::string> describe(const msg::Capability& c) {
     lines.push_back("live: " + (live.empty() ? std::string("nothing") : live));
     for (const auto& d : c.detectors()) {
         if (d.coverage() != msg::COVERAGE_LIVE) {
-            lines.push_back(std::string(coverage_name(d.coverage())) + ": " + d.name().c_str() +
-                            " (" + d.detail().c_str() + ")");
+            lines.push_back(std::string(wire::name(d.coverage())) + ": " + d.name().c_str() + " (" +
+                            d.detail().c_str() + ")");
         }
     }
     if (!c.missing().empty()) {
@@ -357,7 +357,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
         [&](msg::OverrideCommand&& c, const dds::SampleMeta&) {
             std::lock_guard lock(m);
             WatchVehicle& v = vehicles[c.vehicle().c_str()];
-            v.action = action_name(c.action());
+            v.action = wire::name(c.action());
             v.phase = c.phase().c_str();
             v.actions.push_back(v.action);
             v.command_t_us = c.t_us();
@@ -381,7 +381,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
                 }
                 v.timeline.push_back(
                     {v.command_t_us,
-                     std::string("override ") + ack_name(a.status()) + " by the vehicle" +
+                     "override " + std::string(wire::name(a.status())) + " by the vehicle" +
                          (d2s >= 0 ? fmt(": detection to override sent %.1f ms", d2s) : "") +
                          (t2a >= 0 ? fmt(", telemetry to ack %.1f ms", t2a) : "")});
             }

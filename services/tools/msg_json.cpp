@@ -23,28 +23,12 @@ json hops(const msg::Hops& h) {
             {"acked_ns", h.acked_ns()}};
 }
 
-const char* mode_name(msg::AxisMode m) {
-    switch (m) {
-        case msg::AXIS_UNSET:
-            return "unset";
-        case msg::AXIS_ABS:
-            return "abs";
-        case msg::AXIS_VELOCITY:
-            return "velocity";
-        case msg::AXIS_RAW:
-            return "raw";
-        case msg::AXIS_ACCELERATION:
-            return "acceleration";
-    }
-    return "unset";
-}
-
-json axes(const std::array<msg::AxisSetpoint, 5>& a) {
-    static constexpr const char* kAxes[] = {"roll", "pitch", "x", "y", "z"};
+json axes(const wire::WireAxes& a) {
     json out = json::object();
     for (std::size_t i = 0; i < a.size(); ++i) {
         if (a[i].mode() != msg::AXIS_UNSET) {
-            out[kAxes[i]] = {{"mode", mode_name(a[i].mode())}, {"value", a[i].value()}};
+            out[std::string(core::kAxisNames[i])] = {{"mode", wire::name(a[i].mode())},
+                                                     {"value", a[i].value()}};
         }
     }
     return out;
@@ -72,7 +56,7 @@ json to_json(const msg::State& m) {
 json to_json(const msg::InnovationBatch& m) {
     json updates = json::array();
     for (const auto& u : m.updates()) {
-        json j = {{"t_us", u.t_us()},         {"channel", channel_name(u.channel())},
+        json j = {{"t_us", u.t_us()},         {"channel", wire::name(u.channel())},
                   {"sensor", u.sensor()},     {"basestation", u.basestation()},
                   {"accepted", u.accepted()}, {"nis", u.nis()}};
         if (u.has_residual()) {
@@ -150,7 +134,7 @@ json to_json(const msg::Capability& m) {
     json detectors = json::array();
     for (const auto& d : m.detectors()) {
         detectors.push_back({{"name", str(d.name())},
-                             {"coverage", coverage_name(d.coverage())},
+                             {"coverage", wire::name(d.coverage())},
                              {"detail", str(d.detail())}});
     }
     return {{"vehicle", str(m.vehicle())},
@@ -202,7 +186,7 @@ json to_json(const msg::Heartbeat& m) {
 json to_json(const msg::OverrideCommand& m) {
     return {{"vehicle", str(m.vehicle())},
             {"seq", m.seq()},
-            {"action", action_name(m.action())},
+            {"action", wire::name(m.action())},
             {"reason", str(m.reason())},
             {"phase", str(m.phase())},
             {"levelout", axes(m.levelout())},
@@ -222,7 +206,7 @@ json to_json(const msg::OverrideCommand& m) {
 json to_json(const msg::OverrideAck& m) {
     return {{"vehicle", str(m.vehicle())},
             {"seq", m.seq()},
-            {"status", ack_name(m.status())},
+            {"status", wire::name(m.status())},
             {"via", str(m.via())},
             {"supervisor_state", m.supervisor_state()},
             {"detail", str(m.detail())},

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cfguard/dds/dds.hpp"
+#include "cfguard/wire/wire.hpp"
 
 namespace cfguard::svc {
 
@@ -21,10 +22,5 @@ nlohmann::json to_json(const msg::UnbalanceHealth& m);
 nlohmann::json to_json(const msg::Heartbeat& m);
 nlohmann::json to_json(const msg::OverrideCommand& m);
 nlohmann::json to_json(const msg::OverrideAck& m);
-
-using dds::ack_name;
-using dds::action_name;
-using dds::channel_name;
-using dds::coverage_name;
 
 }  // namespace cfguard::svc

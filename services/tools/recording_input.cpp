@@ -4,6 +4,7 @@
 #include <map>
 
 #include "cfguard/dds/dds.hpp"
+#include "cfguard/wire/wire.hpp"
 
 namespace cfguard::svc {
 namespace {
@@ -101,7 +102,7 @@ std::optional<std::string> for_each_input(const recorder::RecordingReader& reade
                         x.type = Type::kUpdate;
                         x.vehicle = s.vehicle;
                         x.t_us = u.t_us();
-                        x.name = dds::channel_name(u.channel());
+                        x.name = wire::name(u.channel());
                         x.sensor = u.sensor();
                         x.basestation = u.basestation();
                         if (u.has_residual()) {

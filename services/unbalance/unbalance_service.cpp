@@ -7,6 +7,7 @@
 #include <mutex>
 #include <thread>
 
+#include "cfguard/wire/wire.hpp"
 #include "service.hpp"
 
 namespace cfguard::svc {
@@ -57,7 +58,7 @@ void UnbalanceCore::on_imu(const msg::ImuBatch& b, const dds::SampleMeta& meta,
             f.detector("unbalance");
             f.channel(r.estimate.damaged != 0 ? "propeller " + std::to_string(r.estimate.damaged)
                                               : "propeller " + std::to_string(last));
-            f.source(source_.substr(0, 47));
+            wire::put(f.source(), source_);
             f.active(r.estimate.damaged != 0);
             const int prop = r.estimate.damaged != 0 ? r.estimate.damaged : last;
             f.statistic(r.estimate.unbalance_mg_mm[static_cast<std::size_t>(prop - 1)]);
@@ -125,7 +126,7 @@ int run_unbalance_service(int argc, char** argv) {
     install_stop_handlers();
     spdlog::info("{}: running (unbalance estimator)", me);
     msg::Heartbeat beat;
-    beat.service(me.substr(0, 47));
+    wire::put(beat.service(), me);
     beat.detector("unbalance");
     while (!stop_requested().load()) {
         std::this_thread::sleep_for(100ms);

@@ -135,6 +135,10 @@ if(CFGUARD_BUILD_SERVICES)
     SOURCES services/whatif_test.cpp
     LIBS cfguard::cli_dds
     LABELS unit)
+  cfguard_add_test(wire_test
+    SOURCES services/wire_test.cpp
+    LIBS cfguard::wire
+    LABELS unit)
   cfguard_add_test(freshness_test
     SOURCES services/freshness_test.cpp
     LIBS cfguard::dds

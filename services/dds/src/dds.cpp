@@ -88,66 +88,6 @@ const char* env(const char* name) {
 
 }  // namespace
 
-const char* channel_name(msg::Channel c) {
-    switch (c) {
-        case msg::CHANNEL_SWEEP:
-            return "sweep";
-        case msg::CHANNEL_HEADING:
-            return "heading";
-        case msg::CHANNEL_POSITION:
-            return "position";
-        case msg::CHANNEL_OTHER:
-            break;
-    }
-    return "other";
-}
-
-const char* action_name(msg::Action a) {
-    switch (a) {
-        case msg::ACTION_NONE:
-            return "none";
-        case msg::ACTION_ALERT:
-            return "alert";
-        case msg::ACTION_LEVELOUT:
-            return "levelout";
-        case msg::ACTION_LEVELOUT_THEN_DESCENT:
-            return "levelout_then_descent";
-        case msg::ACTION_DESCENT:
-            return "descent";
-        case msg::ACTION_FREEFALL:
-            return "freefall";
-    }
-    return "none";
-}
-
-const char* coverage_name(msg::Coverage c) {
-    switch (c) {
-        case msg::COVERAGE_LIVE:
-            return "live";
-        case msg::COVERAGE_PARTIAL:
-            return "partial";
-        case msg::COVERAGE_NONE:
-            return "none";
-    }
-    return "none";
-}
-
-const char* ack_name(msg::AckStatus s) {
-    switch (s) {
-        case msg::ACK_DELIVERED:
-            return "delivered";
-        case msg::ACK_REJECTED:
-            return "rejected";
-        case msg::ACK_UNSUPPORTED:
-            return "unsupported";
-        case msg::ACK_SHADOW:
-            return "shadow";
-        case msg::ACK_FAILED:
-            return "failed";
-    }
-    return "failed";
-}
-
 std::uint64_t now_ns() {
     return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
                                           std::chrono::system_clock::now().time_since_epoch())

@@ -204,11 +204,6 @@ std::vector<std::uint8_t> to_cdr(const T& sample);
 template <class T>
 bool from_cdr(const std::uint8_t* data, std::size_t size, T& sample);
 
-const char* channel_name(msg::Channel c);    // sweep, heading, position, other
-const char* action_name(msg::Action a);      // none, alert, levelout, ...
-const char* ack_name(msg::AckStatus s);      // delivered, rejected, ...
-const char* coverage_name(msg::Coverage c);  // live, partial, none
-
 /// Host time, ns since the Unix epoch (the hops of a fault's cause chain).
 std::uint64_t now_ns();
 /// The machine's host name, for service names.
