@@ -33,8 +33,7 @@ constexpr auto kEmergencyStopRepeatPeriod = 20ms;
 constexpr auto kEmergencyStopRepeatFor = 500ms;
 // A vehicle answers a request within a few ms on a good link; later replies wait for a tick.
 constexpr auto kRelayReplyWindow = 5ms;
-constexpr std::uint16_t kIsFlying = 16u;  // supervisor bitfield (reference §6.6)
-constexpr std::uint16_t kIsTumbled = 32u;
+namespace info = crtp::supervisor_info;
 constexpr std::array kObserverFields{session::Field::kVx,    session::Field::kVy,
                                      session::Field::kVz,    session::Field::kRoll,
                                      session::Field::kPitch, session::Field::kYaw};
@@ -215,7 +214,7 @@ void VehicleBridge::serve_relay() {
     session::Relay& r = relay_->relay();
     if (r.holding()) {
         // The action ended when the vehicle, having flown, is down.
-        if ((supervisor_bits_ & kIsFlying) != 0) {
+        if ((supervisor_bits_ & info::kIsFlying) != 0) {
             hold_seen_flying_ = true;
         } else if (hold_seen_flying_) {
             r.release(relay_out_);
@@ -433,8 +432,8 @@ void VehicleBridge::on_log(const session::LogSample& s) {
     } else {
         // Firmware without supervisor.info: its sys.* flags at the bits they have there.
         supervisor_bits_ =
-            static_cast<std::uint16_t>((latest(Field::kIsFlying) > 0.0 ? kIsFlying : 0u) |
-                                       (latest(Field::kIsTumbled) > 0.0 ? kIsTumbled : 0u));
+            static_cast<std::uint16_t>((latest(Field::kIsFlying) > 0.0 ? info::kIsFlying : 0u) |
+                                       (latest(Field::kIsTumbled) > 0.0 ? info::kIsTumbled : 0u));
     }
     const auto f32 = [this](Field f) { return static_cast<float>(latest(f)); };
     if (std::find(state_blocks_.begin(), state_blocks_.end(), s.block_id) != state_blocks_.end()) {
@@ -452,8 +451,8 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.vel_mps({f32(Field::kVx), f32(Field::kVy), f32(Field::kVz)});
         m.rpy_deg({f32(Field::kRoll), f32(Field::kPitch), f32(Field::kYaw)});
         m.supervisor_bits(supervisor_bits_);
-        m.flying((supervisor_bits_ & kIsFlying) != 0);
-        m.tumbled((supervisor_bits_ & kIsTumbled) != 0);
+        m.flying((supervisor_bits_ & info::kIsFlying) != 0);
+        m.tumbled((supervisor_bits_ & info::kIsTumbled) != 0);
         m.vbat_v(f32(Field::kVbat));
         m.thrust(f32(Field::kThrust));
         // The stock outage path; the extension's innovations say more, and sooner.
@@ -668,7 +667,7 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
     if (relay_) {
         if (action >= core::Action::kLevelout) {
             if (!relay_->relay().holding()) {
-                hold_seen_flying_ = (supervisor_bits_ & kIsFlying) != 0;
+                hold_seen_flying_ = (supervisor_bits_ & info::kIsFlying) != 0;
                 relay_->relay().hold(action_name, relay_out_);
             }
         } else {
@@ -800,7 +799,7 @@ void VehicleBridge::resend_unacked() {
 void VehicleBridge::send_velocity_correction() {
     constexpr auto kPeriod = 50ms;
     const auto now = std::chrono::steady_clock::now();
-    if (running_ && (supervisor_bits_ & kIsFlying) == 0) {
+    if (running_ && (supervisor_bits_ & info::kIsFlying) == 0) {
         running_.reset();  // not flying (landed, or its motors stopped): nothing left to correct
     }
     if (!running_ || now < next_correction_) {

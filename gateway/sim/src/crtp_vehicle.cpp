@@ -110,7 +110,9 @@ std::vector<CrtpVehicle::LogVariable> make_log_toc(const CrtpVehicleOptions& o,
         {"supervisor", "info", T::kUint16,
          [](S s, V) { return static_cast<double>(s.supervisor_bits()); }},
         {"sys", "canfly", T::kUint8,
-         [](S s, V) { return (s.supervisor_bits() & 8u) != 0 ? 1.0 : 0.0; }},
+         [](S s, V) {
+             return (s.supervisor_bits() & crtp::supervisor_info::kCanFly) != 0 ? 1.0 : 0.0;
+         }},
         {"kalman", "varPX", T::kFloat, [](S s, V) { return s.ekf().covariance()(0, 0); }},
         {"kalman", "varPY", T::kFloat, [](S s, V) { return s.ekf().covariance()(1, 1); }},
         {"kalman", "varPZ", T::kFloat, [](S s, V) { return s.ekf().covariance()(2, 2); }},
@@ -399,7 +401,7 @@ void CrtpVehicle::on_platform(const Packet& p, std::vector<Packet>& out) {
     switch (b[0]) {
         case 0x01:  // deprecated arm: the simulator auto-arms, so only the current state succeeds
             if (b.size() == 2) {
-                const bool armed = (bits & 2u) != 0;
+                const bool armed = (bits & crtp::supervisor_info::kIsArmed) != 0;
                 out.push_back(
                     reply(Port::kPlatform, 0,
                           {0x01, static_cast<std::uint8_t>((b[1] != 0) == armed), armed}));
@@ -408,7 +410,7 @@ void CrtpVehicle::on_platform(const Packet& p, std::vector<Packet>& out) {
             break;
         case 0x02:  // deprecated recover: nothing to recover unless crashed, which is final here
             if (b.size() == 1) {
-                const bool crashed = (bits & 128u) != 0;
+                const bool crashed = (bits & crtp::supervisor_info::kIsCrashed) != 0;
                 out.push_back(reply(Port::kPlatform, 0,
                                     {0x02, static_cast<std::uint8_t>(!crashed), !crashed}));
                 return;
@@ -818,7 +820,7 @@ void CrtpVehicle::on_supervisor(const Packet& p, std::vector<Packet>& out) {
     switch (b[0]) {
         case 0x01:
             if (b.size() == 2) {
-                const bool armed = (bits & 2u) != 0;
+                const bool armed = (bits & crtp::supervisor_info::kIsArmed) != 0;
                 out.push_back(reply(Port::kSupervisor, 1,
                                     {cmd, static_cast<std::uint8_t>((b[1] != 0) == armed), armed}));
                 return;
@@ -826,7 +828,7 @@ void CrtpVehicle::on_supervisor(const Packet& p, std::vector<Packet>& out) {
             break;
         case 0x02:
             if (b.size() == 1) {
-                const bool crashed = (bits & 128u) != 0;
+                const bool crashed = (bits & crtp::supervisor_info::kIsCrashed) != 0;
                 out.push_back(reply(Port::kSupervisor, 1,
                                     {cmd, static_cast<std::uint8_t>(!crashed), !crashed}));
                 return;

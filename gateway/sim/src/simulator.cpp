@@ -7,6 +7,8 @@
 #include <numbers>
 #include <ostream>
 
+#include "cfguard/crtp/commands.hpp"
+
 namespace cfguard::gateway::sim {
 
 namespace {
@@ -226,17 +228,18 @@ std::optional<double> Simulator::fault_onset_s() const {
 }
 
 std::uint16_t Simulator::supervisor_bits() const {
+    namespace bit = gateway::crtp::supervisor_info;
     const SupervisorState s = supervisor_;
     unsigned b = 0;
-    b |= s == SupervisorState::kPreFlChecksPassed ? 1u : 0u;
-    b |= armed_ ? 2u : 0u;
-    b |= 4u;  // auto-arm, the CF2.x default
-    b |= s == SupervisorState::kReadyToFly || s == SupervisorState::kFlying ? 8u : 0u;
-    b |= flying() ? 16u : 0u;
-    b |= tumble_.tumbled() ? 32u : 0u;
-    b |= s == SupervisorState::kLocked ? 64u : 0u;
-    b |= s == SupervisorState::kCrashed ? 128u : 0u;
-    b |= decks_ < scenario_.decks ? 2048u : 0u;
+    b |= s == SupervisorState::kPreFlChecksPassed ? bit::kCanBeArmed : 0u;
+    b |= armed_ ? bit::kIsArmed : 0u;
+    b |= bit::kAutoArm;  // the CF2.x default
+    b |= s == SupervisorState::kReadyToFly || s == SupervisorState::kFlying ? bit::kCanFly : 0u;
+    b |= flying() ? bit::kIsFlying : 0u;
+    b |= tumble_.tumbled() ? bit::kIsTumbled : 0u;
+    b |= s == SupervisorState::kLocked ? bit::kIsLocked : 0u;
+    b |= s == SupervisorState::kCrashed ? bit::kIsCrashed : 0u;
+    b |= decks_ < scenario_.decks ? bit::kDeckFault : 0u;
     return static_cast<std::uint16_t>(b);
 }
 

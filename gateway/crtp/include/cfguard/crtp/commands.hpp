@@ -131,17 +131,35 @@ struct SupCommandReply {
     bool state;  // isArmed (arm) or !isCrashed (recover)
 };
 Result<SupCommandReply> decode_sup_command_reply(const Packet& p);
-/// The supervisor state bitfield (bit 0 canBeArmed ... bit 11 deck fault).
+/// The supervisor state bitfield (reference §6.6, the firmware's supervisor.c): the [0x0C]
+/// answer and the log variable supervisor.info carry the same bits. The one copy of the layout
+/// for the gateway, which reads it, and the simulator, which writes it.
+namespace supervisor_info {
+inline constexpr std::uint16_t kCanBeArmed = 1u << 0;
+inline constexpr std::uint16_t kIsArmed = 1u << 1;
+inline constexpr std::uint16_t kAutoArm = 1u << 2;
+inline constexpr std::uint16_t kCanFly = 1u << 3;
+inline constexpr std::uint16_t kIsFlying = 1u << 4;
+inline constexpr std::uint16_t kIsTumbled = 1u << 5;
+inline constexpr std::uint16_t kIsLocked = 1u << 6;
+inline constexpr std::uint16_t kIsCrashed = 1u << 7;
+inline constexpr std::uint16_t kHlFlying = 1u << 8;
+inline constexpr std::uint16_t kHlFinished = 1u << 9;
+inline constexpr std::uint16_t kHlDisabled = 1u << 10;
+inline constexpr std::uint16_t kDeckFault = 1u << 11;
+}  // namespace supervisor_info
+
 struct SupervisorBits {
     std::uint16_t bits;
-    [[nodiscard]] bool can_be_armed() const { return (bits & 1u) != 0; }
-    [[nodiscard]] bool armed() const { return (bits & 2u) != 0; }
-    [[nodiscard]] bool can_fly() const { return (bits & 8u) != 0; }
-    [[nodiscard]] bool flying() const { return (bits & 16u) != 0; }
-    [[nodiscard]] bool tumbled() const { return (bits & 32u) != 0; }
-    [[nodiscard]] bool locked() const { return (bits & 64u) != 0; }
-    [[nodiscard]] bool crashed() const { return (bits & 128u) != 0; }
-    [[nodiscard]] bool deck_fault() const { return (bits & 2048u) != 0; }
+    [[nodiscard]] bool can_be_armed() const { return has(supervisor_info::kCanBeArmed); }
+    [[nodiscard]] bool armed() const { return has(supervisor_info::kIsArmed); }
+    [[nodiscard]] bool can_fly() const { return has(supervisor_info::kCanFly); }
+    [[nodiscard]] bool flying() const { return has(supervisor_info::kIsFlying); }
+    [[nodiscard]] bool tumbled() const { return has(supervisor_info::kIsTumbled); }
+    [[nodiscard]] bool locked() const { return has(supervisor_info::kIsLocked); }
+    [[nodiscard]] bool crashed() const { return has(supervisor_info::kIsCrashed); }
+    [[nodiscard]] bool deck_fault() const { return has(supervisor_info::kDeckFault); }
+    [[nodiscard]] bool has(std::uint16_t bit) const { return (bits & bit) != 0; }
 };
 Result<SupervisorBits> decode_sup_state(const Packet& p);
 
