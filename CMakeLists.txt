@@ -34,6 +34,7 @@ if(CFGUARD_BUILD_SERVICES)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(services/runtime)  # every program's stop flag and config file, DDS or not
 if(CFGUARD_BUILD_GATEWAY)
   add_subdirectory(gateway)
 endif()

@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 add_subdirectory(dds)
 add_subdirectory(wire)
-add_subdirectory(common)
 add_subdirectory(recorder)
 add_subdirectory(tools)
 if(TARGET cfguard::sim)

@@ -8,7 +8,6 @@ cfguard_add_library(gateway_bridge
 target_include_directories(gateway_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(cfguard-gateway main.cpp)
-target_link_libraries(cfguard-gateway PRIVATE cfguard::gateway_bridge cfguard::dds_options
-                                              cfguard::cli_detect
+target_link_libraries(cfguard-gateway PRIVATE cfguard::gateway_bridge cfguard::service_runtime
                                               CLI11::CLI11 spdlog::spdlog cfguard::warnings
                                               cfguard::sanitize)

@@ -6,32 +6,12 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
-#include <atomic>
-#include <csignal>
 #include <map>
 #include <thread>
 
 #include "cfguard/dds/dds.hpp"
-#include "command_io.hpp"
-#include "dds_options.hpp"
+#include "service.hpp"
 #include "vehicle_bridge.hpp"
-
-namespace {
-
-std::atomic<bool> g_stop{false};
-extern "C" void on_signal(int) { g_stop.store(true); }
-
-template <class T>
-std::unique_ptr<T> must(std::variant<std::unique_ptr<T>, std::string> v, bool& ok) {
-    if (auto* e = std::get_if<std::string>(&v)) {
-        spdlog::critical("cfguard-gateway: {}", *e);
-        ok = false;
-        return nullptr;
-    }
-    return std::move(std::get<std::unique_ptr<T>>(v));
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
     namespace app = cfguard::gateway::app;
@@ -160,24 +140,24 @@ int main(int argc, char** argv) {
     }
     auto participant = std::move(std::get<std::unique_ptr<dds::Participant>>(created));
     bool ok = true;
-    auto state =
-        must(participant->writer<cfguard::msg::State>(dds::topic::kState, "state_writer"), ok);
-    auto innovation = must(participant->writer<cfguard::msg::InnovationBatch>(
-                               dds::topic::kInnovation, "innovation_writer"),
-                           ok);
-    auto imu =
-        must(participant->writer<cfguard::msg::ImuBatch>(dds::topic::kImu, "imu_writer"), ok);
-    auto decks =
-        must(participant->writer<cfguard::msg::Decks>(dds::topic::kDecks, "decks_writer"), ok);
-    auto values = must(
+    auto state = cfguard::svc::require(
+        participant->writer<cfguard::msg::State>(dds::topic::kState, "state_writer"), ok);
+    auto innovation = cfguard::svc::require(participant->writer<cfguard::msg::InnovationBatch>(
+                                                dds::topic::kInnovation, "innovation_writer"),
+                                            ok);
+    auto imu = cfguard::svc::require(
+        participant->writer<cfguard::msg::ImuBatch>(dds::topic::kImu, "imu_writer"), ok);
+    auto decks = cfguard::svc::require(
+        participant->writer<cfguard::msg::Decks>(dds::topic::kDecks, "decks_writer"), ok);
+    auto values = cfguard::svc::require(
         participant->writer<cfguard::msg::NamedValues>(dds::topic::kValues, "values_writer"), ok);
-    auto link =
-        must(participant->writer<cfguard::msg::LinkStatus>(dds::topic::kLink, "link_writer"), ok);
-    auto capability = must(
+    auto link = cfguard::svc::require(
+        participant->writer<cfguard::msg::LinkStatus>(dds::topic::kLink, "link_writer"), ok);
+    auto capability = cfguard::svc::require(
         participant->writer<cfguard::msg::Capability>(dds::topic::kCapability, "capability_writer"),
         ok);
-    auto ack =
-        must(participant->writer<cfguard::msg::OverrideAck>(dds::topic::kAck, "ack_writer"), ok);
+    auto ack = cfguard::svc::require(
+        participant->writer<cfguard::msg::OverrideAck>(dds::topic::kAck, "ack_writer"), ok);
     if (!ok) {
         return 2;
     }
@@ -192,9 +172,10 @@ int main(int argc, char** argv) {
     for (const auto& [name, uri] : vehicles) {
         std::unique_ptr<app::RelayEndpoint> relay;
         if (const auto port = relay_ports.find(name); port != relay_ports.end()) {
-            relay = must(app::RelayEndpoint::open(name, relay_address, port->second,
-                                                  [&ticker] { ticker.wake(); }),
-                         ok);
+            relay =
+                cfguard::svc::require(app::RelayEndpoint::open(name, relay_address, port->second,
+                                                               [&ticker] { ticker.wake(); }),
+                                      ok);
             if (!ok) {
                 return 2;
             }
@@ -203,25 +184,25 @@ int main(int argc, char** argv) {
             std::make_unique<app::VehicleBridge>(name, uri, session_options, writers, ticker,
                                                  velocity, rule_variables, std::move(relay));
     }
-    auto overrides =
-        must(participant->reader<cfguard::msg::OverrideCommand>(
-                 dds::topic::kOverride, "override_reader",
-                 [&bridges](cfguard::msg::OverrideCommand&& c, const dds::SampleMeta&) {
-                     const auto found = bridges.find(c.vehicle().c_str());
-                     if (found != bridges.end()) {
-                         found->second->enqueue(c);
-                     }
-                 }),
-             ok);
+    auto overrides = cfguard::svc::require(
+        participant->reader<cfguard::msg::OverrideCommand>(
+            dds::topic::kOverride, "override_reader",
+            [&bridges](cfguard::msg::OverrideCommand&& c, const dds::SampleMeta&) {
+                const auto found = bridges.find(c.vehicle().c_str());
+                if (found != bridges.end()) {
+                    found->second->enqueue(c);
+                }
+            }),
+        ok);
     if (!ok) {
         return 2;
     }
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
+    cfguard::svc::install_stop_handlers();
+    const auto& stop = cfguard::svc::stop_requested();
     std::vector<std::thread> threads;
-    threads.emplace_back([&ticker] { ticker.run(g_stop); });
+    threads.emplace_back([&ticker, &stop] { ticker.run(stop); });
     for (auto& [name, bridge] : bridges) {
-        threads.emplace_back([&b = *bridge] { b.run(g_stop); });
+        threads.emplace_back([&b = *bridge, &stop] { b.run(stop); });
     }
     for (auto& t : threads) {
         t.join();

@@ -14,5 +14,5 @@ cfguard_add_library(sim_crtp
   PUBLIC_DEPS cfguard::sim cfguard::crtp cfguard::link)
 
 add_executable(cfguard-sim src/main.cpp)
-target_link_libraries(cfguard-sim PRIVATE cfguard::sim cfguard::sim_crtp CLI11::CLI11
+target_link_libraries(cfguard-sim PRIVATE cfguard::sim cfguard::sim_crtp cfguard::runtime CLI11::CLI11
                                           cfguard::warnings cfguard::sanitize)

@@ -3,7 +3,7 @@
 cfguard_add_library(arbiter_service
   SOURCES arbiter_service.cpp
   PUBLIC_DEPS cfguard::dds cfguard::core_arbiter cfguard::core_config
-  PRIVATE_DEPS cfguard::wire cfguard::service_common CLI11::CLI11 spdlog::spdlog)
+  PRIVATE_DEPS cfguard::wire cfguard::service_runtime CLI11::CLI11 spdlog::spdlog)
 target_include_directories(arbiter_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(cfguard-arbiter main.cpp)

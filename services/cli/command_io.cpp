@@ -15,25 +15,6 @@ constexpr std::uint64_t kMaxLineWarnings = 10;
 constexpr std::uint64_t kProgressEveryLines = 1u << 20;
 }  // namespace
 
-std::variant<core::Config, std::string> load_config(const std::string& path) {
-    if (path.empty()) {
-        return core::default_config();
-    }
-    std::ifstream f(path, std::ios::binary);
-    if (!f) {
-        return "config error: " + path + ": cannot read: " + std::strerror(errno);
-    }
-    std::ostringstream text;
-    text << f.rdbuf();
-    auto result = core::parse_config(text.str());
-    if (!result.config) {
-        const auto& e = result.error;
-        return "config error: " + path + ": " + (e.pointer.empty() ? "" : e.pointer + ": ") +
-               e.reason;
-    }
-    return std::move(*result.config);
-}
-
 std::string format_summary(std::string_view command, const RunSummary& s, const CoreCounts& c,
                            std::string_view written_what) {
     std::uint64_t rejected = 0;

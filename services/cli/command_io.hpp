@@ -13,6 +13,7 @@
 #include "cfguard/core/config_json.hpp"
 #include "cfguard/core/vehicle_clock.hpp"
 #include "jsonl_input.hpp"
+#include "runtime.hpp"
 
 namespace cfguard::svc {
 
@@ -46,10 +47,6 @@ struct CoreCounts {
                 c.counters().reboots};
     }
 };
-
-/// Reads and validates a config file (empty path: defaults); on failure the message names the
-/// file, the JSON pointer and the reason.
-std::variant<core::Config, std::string> load_config(const std::string& path);
 
 /// "cfguard CMD: N lines read, N samples accepted, N rejected (reasons), N vehicles,
 /// N reboots, N <what> written".

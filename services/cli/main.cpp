@@ -15,8 +15,6 @@
 #include "unbalance_command.hpp"
 #include "up_command.hpp"
 
-#include <atomic>
-#include <csignal>
 #include <filesystem>
 #ifdef CFGUARD_HAVE_LINK
 #include "link_command.hpp"
@@ -46,9 +44,6 @@ void add_common(CLI::App* cmd, cfguard::svc::CommandOptions& o) {
         ->capture_default_str();
     cmd->add_flag("!--no-progress", o.progress, "Do not show progress on a terminal");
 }
-
-std::atomic<bool> g_stop{false};
-extern "C" void on_signal(int) { g_stop.store(true); }
 
 /// The directory of this executable: the services are beside it.
 std::string bin_dir() {
@@ -428,9 +423,9 @@ int main(int argc, char** argv) {
         return cfguard::svc::run_import_usdlog(import_opts, std::cerr);
     }
     if (up_cmd->parsed()) {
-        std::signal(SIGINT, on_signal);
-        std::signal(SIGTERM, on_signal);
-        return cfguard::svc::run_up(up, bin_dir(), std::cout, std::cerr, g_stop);
+        cfguard::svc::install_stop_handlers();
+        return cfguard::svc::run_up(up, bin_dir(), std::cout, std::cerr,
+                                    cfguard::svc::stop_requested());
     }
 #ifdef CFGUARD_HAVE_DDS
     if (export_cmd->parsed()) {
@@ -440,35 +435,36 @@ int main(int argc, char** argv) {
         return cfguard::svc::run_whatif(whatif, std::cout, std::cerr);
     }
     if (replay_cmd->parsed()) {
-        std::signal(SIGINT, on_signal);
-        std::signal(SIGTERM, on_signal);
-        return cfguard::svc::run_replay(replay, std::cout, std::cerr, g_stop);
+        cfguard::svc::install_stop_handlers();
+        return cfguard::svc::run_replay(replay, std::cout, std::cerr,
+                                        cfguard::svc::stop_requested());
     }
     if (ds_cmd->parsed()) {
-        std::signal(SIGINT, on_signal);
-        std::signal(SIGTERM, on_signal);
-        return cfguard::svc::run_discovery_server(ds, std::cout, std::cerr, g_stop);
+        cfguard::svc::install_stop_handlers();
+        return cfguard::svc::run_discovery_server(ds, std::cout, std::cerr,
+                                                  cfguard::svc::stop_requested());
     }
     if (topics_cmd->parsed()) {
-        std::signal(SIGINT, on_signal);
-        std::signal(SIGTERM, on_signal);
-        return cfguard::svc::run_topics(topics, std::cout, std::cerr, g_stop);
+        cfguard::svc::install_stop_handlers();
+        return cfguard::svc::run_topics(topics, std::cout, std::cerr,
+                                        cfguard::svc::stop_requested());
     }
     if (echo_cmd->parsed() || watch_cmd->parsed()) {
-        std::signal(SIGINT, on_signal);
-        std::signal(SIGTERM, on_signal);
-        return echo_cmd->parsed() ? cfguard::svc::run_echo(echo, std::cout, std::cerr, g_stop)
-                                  : cfguard::svc::run_watch(watch, std::cout, std::cerr, g_stop);
+        cfguard::svc::install_stop_handlers();
+        return echo_cmd->parsed() ? cfguard::svc::run_echo(echo, std::cout, std::cerr,
+                                                           cfguard::svc::stop_requested())
+                                  : cfguard::svc::run_watch(watch, std::cout, std::cerr,
+                                                            cfguard::svc::stop_requested());
     }
 #endif
 #ifdef CFGUARD_HAVE_EVALUATE
     if (evaluate_cmd->parsed()) {
-        std::signal(SIGINT, on_signal);
-        std::signal(SIGTERM, on_signal);
+        cfguard::svc::install_stop_handlers();
         for (int i = 0; i < argc; ++i) {
             evaluate.command_line += (i == 0 ? "cfguard" : std::string(" ") + argv[i]);
         }
-        return cfguard::svc::run_evaluate(evaluate, std::cout, std::cerr, g_stop);
+        return cfguard::svc::run_evaluate(evaluate, std::cout, std::cerr,
+                                          cfguard::svc::stop_requested());
     }
     if (tune_cmd->parsed()) {
         for (int i = 0; i < argc; ++i) {
@@ -483,9 +479,8 @@ int main(int argc, char** argv) {
 #endif
 #ifdef CFGUARD_HAVE_LINK
     if (link_cmd->parsed()) {
-        std::signal(SIGINT, on_signal);
-        std::signal(SIGTERM, on_signal);
-        return cfguard::svc::run_link(link, std::cout, std::cerr, g_stop);
+        cfguard::svc::install_stop_handlers();
+        return cfguard::svc::run_link(link, std::cout, std::cerr, cfguard::svc::stop_requested());
     }
 #endif
     return 1;

@@ -4,7 +4,7 @@
 cfguard_add_library(detector_service
   SOURCES detector_service.cpp
   PUBLIC_DEPS cfguard::dds cfguard::core_detect cfguard::core_config
-  PRIVATE_DEPS cfguard::wire cfguard::service_common CLI11::CLI11 spdlog::spdlog)
+  PRIVATE_DEPS cfguard::wire cfguard::service_runtime CLI11::CLI11 spdlog::spdlog)
 target_include_directories(detector_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 foreach(kind residual outage deck)

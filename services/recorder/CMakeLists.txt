@@ -9,7 +9,7 @@ target_include_directories(recording PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 cfguard_add_library(recorder_service
   SOURCES recorder_service.cpp
   PUBLIC_DEPS cfguard::dds cfguard::recording
-  PRIVATE_DEPS cfguard::service_common CLI11::CLI11 spdlog::spdlog)
+  PRIVATE_DEPS cfguard::service_runtime CLI11::CLI11 spdlog::spdlog)
 target_include_directories(recorder_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(recorder_service PRIVATE CFGUARD_VERSION="${PROJECT_VERSION}")
 

@@ -8,16 +8,11 @@
 #include <iostream>
 #include <sstream>
 
-#include <atomic>
-#include <csignal>
-
 #include "cfguard/sim/serve.hpp"
 #include "cfguard/sim/simulator.hpp"
+#include "runtime.hpp"
 
 namespace {
-
-std::atomic<bool> g_stop{false};
-extern "C" void on_signal(int) { g_stop.store(true); }
 
 std::optional<cfguard::gateway::sim::Scenario> load_scenario(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
@@ -54,9 +49,8 @@ int serve(const std::vector<std::string>& paths, const cfguard::gateway::sim::Se
                   << ':' << server.vehicles()[i]->socket->port() << " (protocol "
                   << options.vehicle.protocol_version << ")\n";
     }
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
-    server.run(g_stop, duration_s, [](const sim::SimServer& s) {
+    cfguard::svc::install_stop_handlers();
+    server.run(cfguard::svc::stop_requested(), duration_s, [](const sim::SimServer& s) {
         for (const auto& v : s.vehicles()) {
             const auto& st = v->crtp->stats();
             std::cerr

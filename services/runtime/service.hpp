@@ -10,6 +10,7 @@
 #include "cfguard/core/config_json.hpp"
 #include "cfguard/dds/dds.hpp"
 #include "dds_options.hpp"
+#include "runtime.hpp"
 
 namespace CLI {
 class App;
@@ -24,10 +25,6 @@ struct ServiceOptions {
     std::string sched = "normal";  // --sched: normal or batch (dds::ParticipantOptions)
 };
 void add_service_options(CLI::App& app, ServiceOptions& o);
-
-/// SIGINT and SIGTERM set the flag; services stop their loop and shut down in order.
-void install_stop_handlers();
-const std::atomic<bool>& stop_requested();
 
 /// What every service has once it runs: its participant and its configuration.
 struct Started {

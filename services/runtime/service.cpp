@@ -1,19 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "service.hpp"
 
-#include "command_io.hpp"
-
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
-#include <csignal>
-
 namespace cfguard::svc {
-
-namespace {
-std::atomic<bool> g_stop{false};
-extern "C" void on_stop_signal(int) { g_stop.store(true); }
-}  // namespace
 
 void add_service_options(CLI::App& app, ServiceOptions& o) {
     add_dds_options(app, o.dds);
@@ -27,13 +18,6 @@ void add_service_options(CLI::App& app, ServiceOptions& o) {
         ->capture_default_str()
         ->check(CLI::IsMember({"batch", "normal"}));
 }
-
-void install_stop_handlers() {
-    std::signal(SIGINT, on_stop_signal);
-    std::signal(SIGTERM, on_stop_signal);
-}
-
-const std::atomic<bool>& stop_requested() { return g_stop; }
 
 std::variant<Started, int> start_service(CLI::App& cli, const ServiceOptions& o, int argc,
                                          char** argv) {

@@ -1,0 +1,24 @@
+# SPDX-License-Identifier: Apache-2.0
+# What every cfguard program shares. Added before gateway/: the simulator's program uses it too.
+
+# The stop flag and the config file, without DDS (runtime.hpp).
+cfguard_add_library(runtime
+  SOURCES runtime.cpp
+  PUBLIC_DEPS cfguard::core_config)
+target_include_directories(runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+if(CFGUARD_BUILD_SERVICES)
+  # The DDS command-line options of every program on the domain.
+  cfguard_add_library(dds_options
+    SOURCES dds_options.cpp
+    PUBLIC_DEPS cfguard::dds
+    PRIVATE_DEPS CLI11::CLI11)
+  target_include_directories(dds_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+  # A DDS service's start-up (options, config, participant), its heartbeat's vehicle list and
+  # the unwrapping of its readers and writers (service.hpp).
+  cfguard_add_library(service_runtime
+    SOURCES service.cpp
+    PUBLIC_DEPS cfguard::runtime cfguard::dds cfguard::dds_options cfguard::core_config
+    PRIVATE_DEPS CLI11::CLI11 spdlog::spdlog)
+endif()
