@@ -22,7 +22,8 @@ cfguard_add_library(core_detect
 
 # Decisions of thesis 4.3, 4.4 and Algorithm 4: strategies, PID, arbiter.
 cfguard_add_library(core_arbiter
-  SOURCES src/pid.cpp src/emergency_strategy.cpp src/arbiter.cpp src/drag_observer.cpp
+  SOURCES src/pid.cpp src/emergency_strategy.cpp src/arbiter_phases.cpp src/arbiter.cpp
+          src/drag_observer.cpp
   PUBLIC_DEPS cfguard::core_signal)
 
 # Health: the propeller-unbalance EKF of thesis 4.5.

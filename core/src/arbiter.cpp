@@ -129,88 +129,70 @@ void VehicleArbiter::escalate(const Fault& cause) {
     levelout_end_us_ = start_us_ + plan_.levelout_timeout_ms * 1000;
 }
 
-bool VehicleArbiter::step(std::int64_t now_us) {
-    const Fault* cause = nullptr;
-    for (const auto& f : faults_) {
-        if (f.active && f.action == desired_ && f.action != Action::kNone &&
-            (cause == nullptr || f.since_us < cause->since_us)) {
-            cause = &f;
+std::uint32_t VehicleArbiter::conditions(std::int64_t now_us) const {
+    namespace c = phase_condition;
+    std::uint32_t b = 0;
+    b |= tumbled_ ? c::kTumbled : 0u;
+    b |= desired_ == Action::kFreefall ? c::kFreefallWanted : 0u;
+    b |= flying_ ? c::kAirborne : 0u;
+    b |= ow_active_ ? c::kOwActive : 0u;
+    b |= controlling_active_ ? c::kControlWanted : 0u;
+    b |= now_us >= levelout_end_us_ ? c::kLeveloutOver : 0u;
+    b |= release_due(now_us) ? c::kReleaseDue : 0u;
+    b |= action_ == Action::kLevelout ? c::kRunsLevelout : 0u;
+    b |= action_ == Action::kLeveloutThenDescent ? c::kRunsLeveloutThenDescent : 0u;
+    const std::int64_t transition_end =
+        start_us_ + std::max(plan_.levelout_timeout_ms * 1000, config_->transition_timeout_us);
+    b |= now_us >= transition_end ? c::kTransitionOver : 0u;
+    b |= now_us >= descent_end_us_ ? c::kDescentOver : 0u;
+    return b;
+}
+
+bool VehicleArbiter::step(std::int64_t now_us, const Fault* cause) {
+    const bool running = phase_ == Phase::kLevelout || phase_ == Phase::kDescent;
+    if (running && !tumbled_ && desired_ != Action::kFreefall && desired_ > action_) {
+        // A more severe fault takes over the running plan: its setpoints, the same timeouts.
+        const std::int64_t descent_start = descent_end_us_ - plan_.descent_timeout_ms * 1000;
+        escalate(*cause);
+        if (phase_ == Phase::kDescent) {
+            descent_end_us_ = descent_start + plan_.descent_timeout_ms * 1000;
         }
     }
-    if (phase_ == Phase::kFreefall || phase_ == Phase::kLanded) {
-        return false;
-    }
-    if (tumbled_ || desired_ == Action::kFreefall) {
-        action_ = Action::kFreefall;
-        reason_ = tumbled_ ? "tumble" : cause->kind;
-        phase_ = Phase::kFreefall;
-        return true;
-    }
-    switch (phase_) {
-        case Phase::kFlying:
-        case Phase::kReleased:
-            if (!flying_ && ow_active_) {
-                phase_ = Phase::kLocked;
-                action_ = Action::kNone;
-                reason_ = "ow";
-                return true;
-            }
-            if (flying_ && desired_ >= Action::kLevelout) {
-                start(now_us, *cause);
-                return true;
-            }
-            // On the ground nothing takes control; alerts are reported anywhere.
+    const auto s = next(phase_, conditions(now_us));
+    if (!s) {
+        if (phase_ == Phase::kFlying || phase_ == Phase::kReleased) {
             action_ = desired_ == Action::kAlert ? Action::kAlert : Action::kNone;
             reason_ = action_ == Action::kAlert ? cause->kind : "";
-            return false;
-        case Phase::kLocked:
-            if (!ow_active_ || flying_) {
-                phase_ = Phase::kFlying;
-                reason_.clear();
-                return true;
-            }
-            return false;
-        case Phase::kLevelout:
-            if (desired_ > action_) {
-                escalate(*cause);
-            }
-            if (now_us < levelout_end_us_) {
-                return false;
-            }
-            if (action_ == Action::kLevelout || action_ == Action::kLeveloutThenDescent) {
-                if (release_due(now_us)) {
-                    phase_ = action_ == Action::kLevelout ? Phase::kReleased : Phase::kFlying;
-                    action_ = Action::kNone;
-                    reason_.clear();
-                    return true;
-                }
-                const bool transition_over =
-                    now_us >= start_us_ + std::max(plan_.levelout_timeout_ms * 1000,
-                                                   config_->transition_timeout_us);
-                if (action_ == Action::kLevelout || !controlling_active_ || !transition_over) {
-                    return false;
-                }
-            }
-            phase_ = Phase::kDescent;
+        }
+        return false;
+    }
+    switch (s->effect) {
+        case PhaseEffect::kFreefall:
+            action_ = Action::kFreefall;
+            reason_ = tumbled_ ? "tumble" : cause->kind;
+            break;
+        case PhaseEffect::kLock:
+            action_ = Action::kNone;
+            reason_ = "ow";
+            break;
+        case PhaseEffect::kUnlock:
+            reason_.clear();
+            break;
+        case PhaseEffect::kStart:
+            start(now_us, *cause);
+            break;
+        case PhaseEffect::kRelease:
+            action_ = Action::kNone;
+            reason_.clear();
+            break;
+        case PhaseEffect::kDescend:
             descent_end_us_ = now_us + plan_.descent_timeout_ms * 1000;
-            return true;
-        case Phase::kDescent:
-            if (desired_ > action_) {
-                const std::int64_t descent_start =
-                    descent_end_us_ - plan_.descent_timeout_ms * 1000;
-                escalate(*cause);
-                descent_end_us_ = descent_start + plan_.descent_timeout_ms * 1000;
-            }
-            if (now_us >= descent_end_us_ || !flying_) {
-                phase_ = Phase::kLanded;
-                return true;
-            }
-            return false;
-        case Phase::kLanded:
-        case Phase::kFreefall:
+            break;
+        case PhaseEffect::kLand:
             break;
     }
-    return false;
+    phase_ = s->to;
+    return true;
 }
 
 void VehicleArbiter::evaluate(std::int64_t now_us, std::vector<TimedDecision>& out) {
@@ -230,7 +212,15 @@ void VehicleArbiter::evaluate(std::int64_t now_us, std::vector<TimedDecision>& o
         last_clear_us_ = now_us;
     }
     controlling_active_ = controlling;
-    for (int i = 0; i < kMaxStepsPerInstant && step(now_us); ++i) {
+    // The cause: the earliest of the active faults whose action is the most severe.
+    const Fault* cause = nullptr;
+    for (const auto& f : faults_) {
+        if (f.active && f.action == desired_ && f.action != Action::kNone &&
+            (cause == nullptr || f.since_us < cause->since_us)) {
+            cause = &f;
+        }
+    }
+    for (int i = 0; i < kMaxStepsPerInstant && step(now_us, cause); ++i) {
     }
     // Setpoints and timeouts exist only while a levelout or descent is commanded.
     const bool planned = action_ >= Action::kLevelout && action_ != Action::kFreefall;

@@ -10,26 +10,13 @@
 #include <unordered_map>
 #include <vector>
 
+#include "cfguard/core/arbiter_phases.hpp"
 #include "cfguard/core/drag_observer.hpp"
 #include "cfguard/core/emergency_strategy.hpp"
 #include "cfguard/core/vehicle_clock.hpp"
 #include "cfguard/core/vehicle_table.hpp"
 
 namespace cfguard::core {
-
-/// Supervisor phases (thesis Fig. 4.14). flying: the user is in control; released: control
-/// given back after a levelout; landed and freefall end the flight (until a reboot).
-enum class Phase : std::uint8_t {
-    kFlying,
-    kLevelout,
-    kDescent,
-    kLanded,
-    kReleased,
-    kFreefall,
-    kLocked,
-};
-inline constexpr std::array<std::string_view, 7> kPhaseNames{
-    "flying", "levelout", "descent", "landed", "released", "freefall", "locked"};
 
 struct ArbiterConfig {
     struct Rule {
@@ -115,7 +102,8 @@ private:
     };
     void advance(std::int64_t t_us, std::vector<TimedDecision>& out);
     void evaluate(std::int64_t now_us, std::vector<TimedDecision>& out);
-    bool step(std::int64_t now_us);
+    [[nodiscard]] std::uint32_t conditions(std::int64_t now_us) const;
+    bool step(std::int64_t now_us, const Fault* cause);
     void start(std::int64_t now_us, const Fault& cause);
     void escalate(const Fault& cause);
     [[nodiscard]] std::optional<std::int64_t> next_deadline() const;
@@ -123,7 +111,6 @@ private:
 
     const ArbiterConfig* config_;
     std::vector<Fault> faults_;
-    const Fault* cause_ = nullptr;  // most severe active fault, set by evaluate()
     Action desired_ = Action::kNone;
     bool controlling_active_ = false;  // an active fault with action >= levelout
     bool ow_active_ = false;
