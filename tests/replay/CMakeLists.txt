@@ -38,6 +38,35 @@ foreach(prop 0 2 4)
                        LABELS replay TIMEOUT 120)
 endforeach()
 
+# Recorded numeric outputs (tests/fixtures/numeric/README.md): any change in the unbalance EKF,
+# cfguard tune or the closed loop's drag velocity observer shows up as a diff in review.
+set(numeric ${PROJECT_SOURCE_DIR}/tests/fixtures/numeric)
+foreach(prop 0 2)
+  add_test(NAME replay.unbalance_damaged_${prop}_matches_golden
+    COMMAND ${CMAKE_COMMAND} "-DPRODUCER=$<TARGET_FILE:make_imu_flight>;${prop};17;30;5"
+            "-DCMD=$<TARGET_FILE:cfguard>;unbalance;--input;-"
+            -DACTUAL=${out}/unbalance-damaged${prop}.jsonl
+            -DEXPECTED=${numeric}/unbalance-damaged${prop}.jsonl
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/run_and_compare.cmake)
+  set_tests_properties(replay.unbalance_damaged_${prop}_matches_golden PROPERTIES
+                       LABELS replay TIMEOUT 120)
+endforeach()
+if(TARGET cfguard::evaluate)
+  add_test(NAME replay.tune_hover_matches_golden
+    COMMAND ${CMAKE_COMMAND}
+            "-DCMD=$<TARGET_FILE:cfguard>;tune;--scenario;${PROJECT_SOURCE_DIR}/config/scenarios/hover.json;--flights;3;--delay-runs;1;--no-progress"
+            -DACTUAL=${out}/tune-hover.txt -DEXPECTED=${numeric}/tune-hover.txt
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/run_and_compare.cmake)
+  add_test(NAME replay.drag_observer_closed_loop_matches_golden
+    COMMAND ${CMAKE_COMMAND}
+            "-DCMD=$<TARGET_FILE:cfguard>;evaluate;--suite;robustness;--suites-dir;${PROJECT_SOURCE_DIR}/config/suites;--runs;1;--seed;5;--jobs;2;--json;-;--no-progress"
+            -DACTUAL=${out}/robustness.evaluate.json -DEXPECTED=${numeric}/robustness.evaluate.json
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/run_and_compare.cmake)
+  set_tests_properties(replay.tune_hover_matches_golden
+                       replay.drag_observer_closed_loop_matches_golden
+                       PROPERTIES LABELS replay TIMEOUT 120)
+endif()
+
 add_test(NAME replay.arbitrate_scenario_matches_golden
   COMMAND ${CMAKE_COMMAND}
           "-DCMD=$<TARGET_FILE:cfguard>;arbitrate;--input;${PROJECT_SOURCE_DIR}/tests/fixtures/arbitrate/scenario.jsonl"

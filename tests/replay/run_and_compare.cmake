@@ -1,11 +1,20 @@
 # SPDX-License-Identifier: Apache-2.0
-# cmake -DCMD="exe;args" -DACTUAL=out -DEXPECTED=golden -P run_and_compare.cmake
-# Runs CMD with stdout to ACTUAL, fails on a non-zero exit or any difference from EXPECTED
-# (printed as a unified diff: a numeric change shows in review, not as silence).
-execute_process(COMMAND ${CMD} OUTPUT_FILE ${ACTUAL} ERROR_VARIABLE err RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "command failed (${rc}): ${CMD}\n${err}")
+# cmake -DCMD="exe;args" [-DPRODUCER="exe;args"] -DACTUAL=out -DEXPECTED=golden
+#       -P run_and_compare.cmake
+# Runs CMD (fed by PRODUCER's stdout, when given) with stdout to ACTUAL, fails on a non-zero
+# exit or any difference from EXPECTED (printed as a unified diff: a numeric change shows in
+# review, not as silence).
+if(PRODUCER)
+  execute_process(COMMAND ${PRODUCER} COMMAND ${CMD} OUTPUT_FILE ${ACTUAL} ERROR_VARIABLE err
+                  RESULTS_VARIABLE rcs)
+else()
+  execute_process(COMMAND ${CMD} OUTPUT_FILE ${ACTUAL} ERROR_VARIABLE err RESULTS_VARIABLE rcs)
 endif()
+foreach(rc IN LISTS rcs)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "command failed (${rcs}): ${PRODUCER} | ${CMD}\n${err}")
+  endif()
+endforeach()
 message(STATUS "${err}")
 execute_process(COMMAND ${CMAKE_COMMAND} -E compare_files ${ACTUAL} ${EXPECTED} RESULT_VARIABLE same)
 if(NOT same EQUAL 0)
