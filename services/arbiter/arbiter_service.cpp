@@ -243,9 +243,7 @@ int run_arbiter_service(int argc, char** argv) {
     // Our own samples as the topics carry them: the arbiter reads the topics it writes.
     msg::FaultEvent own;
     wire::put(own.source(), me);
-    msg::Heartbeat beat;
-    wire::put(beat.service(), me);
-    beat.detector("arbiter");
+    HeartbeatWriter beat(std::move(heartbeat), me, "arbiter", 100ms, started);
     // Written after the lock is released: the arbiter reads its own fault and heartbeat topics,
     // and Fast DDS delivers to a reader of the same participant inside write().
     const auto publish = [&](std::vector<msg::FaultEvent>& lost,
@@ -257,11 +255,10 @@ int run_arbiter_service(int argc, char** argv) {
             if (!commands->write(c)) {
                 spdlog::error("{}: could not publish the override for {}", me, c.vehicle().c_str());
             }
-            spdlog::info("{}: {} -> {} ({}), phase {}, seq {}{}{}", me, c.vehicle().c_str(),
-                         core::kActionNames[static_cast<std::size_t>(c.action())],
-                         c.reason().size() == 0 ? "no fault" : c.reason().c_str(),
-                         c.phase().c_str(), c.seq(), c.shadow() ? " [shadow]" : "",
-                         raw_descent_note(c));
+            spdlog::info(
+                "{}: {} -> {} ({}), phase {}, seq {}{}{}", me, c.vehicle().c_str(),
+                wire::name(c.action()), c.reason().size() == 0 ? "no fault" : c.reason().c_str(),
+                c.phase().c_str(), c.seq(), c.shadow() ? " [shadow]" : "", raw_descent_note(c));
             if (raw_descent(c) && c.hover_thrust() <= 0.0f &&
                 std::strcmp(c.phase().c_str(), "levelout") == 0) {
                 spdlog::warn(
@@ -314,7 +311,7 @@ int run_arbiter_service(int argc, char** argv) {
         publish(d.lost, d.commands);
     };
     const auto on_heartbeat = [&](msg::Heartbeat&& h, const dds::SampleMeta& meta) {
-        if (h.service() == beat.service()) {
+        if (h.service() == beat.identity().service()) {
             return;
         }
         Decided d;
@@ -380,7 +377,6 @@ int run_arbiter_service(int argc, char** argv) {
     install_stop_handlers();
     spdlog::info("{}: running{}", me, shadow ? " in shadow mode (overrides are not executed)" : "");
 
-    auto next_beat = started;
     std::optional<std::chrono::steady_clock::time_point> matched_since;
     while (!stop_requested().load()) {
         std::this_thread::sleep_for(10ms);
@@ -414,10 +410,8 @@ int run_arbiter_service(int argc, char** argv) {
             }
             publish(d.lost, d.commands);
         }
-        if (now >= next_beat) {  // outside the lock: our own heartbeat reader gets it
-            beat.count(beat.count() + 1);
-            heartbeat->write(beat);
-            next_beat = now + 100ms;
+        if (beat.due(now)) {  // outside the lock: our own heartbeat reader gets it
+            beat.beat(now);
         }
     }
     fault_reader.reset();
@@ -425,7 +419,7 @@ int run_arbiter_service(int argc, char** argv) {
     beat_reader.reset();
     commands.reset();
     faults.reset();
-    heartbeat.reset();
+    beat.close();
     spdlog::info("{}: stopped", me);
     return 0;
 }

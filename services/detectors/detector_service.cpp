@@ -363,12 +363,11 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
     install_stop_handlers();
     spdlog::info("{}: running ({} detector)", participant->name(), detector_name(which));
 
-    msg::Heartbeat beat;
-    wire::put(beat.service(), participant->name());
-    beat.detector(detector_name(which));
-    auto next_beat = std::chrono::steady_clock::now();
+    const auto started = std::chrono::steady_clock::now();
+    HeartbeatWriter beat(std::move(heartbeat), participant->name(), detector_name(which),
+                         std::chrono::milliseconds(heartbeat_ms), started);
     constexpr auto kReportPeriod = std::chrono::seconds(5);
-    auto next_report = next_beat + kReportPeriod;
+    auto next_report = started + kReportPeriod;
     core::SampleCounters reported;
     while (!stop_requested().load()) {
         std::this_thread::sleep_for(10ms);
@@ -376,7 +375,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
         std::vector<msg::FaultEvent> events;
         std::vector<std::string> vehicles;
         std::vector<std::uint32_t> received;
-        const bool beat_due = now >= next_beat;
+        const bool beat_due = beat.due(now);
         {
             std::lock_guard lock(mutex);
             for (auto it = holding.begin(); it != holding.end();) {
@@ -409,10 +408,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
             next_report = now + kReportPeriod;
         }
         if (beat_due) {
-            beat.count(beat.count() + 1);
-            set_heartbeat_vehicles(beat, vehicles, received);
-            heartbeat->write(beat);
-            next_beat = now + std::chrono::milliseconds(heartbeat_ms);
+            beat.beat(now, vehicles, received);
         }
     }
     // Readers first: no callback may run while the rest goes.
@@ -427,7 +423,7 @@ int run_detector_service(DetectorService which, int argc, char** argv) {
                  all.reasons.empty() ? "" : " (" + all.reasons + ")", core.engine().vehicle_count(),
                  published.load());
     faults.reset();
-    heartbeat.reset();
+    beat.close();
     return 0;
 }
 

@@ -20,5 +20,5 @@ if(CFGUARD_BUILD_SERVICES)
   cfguard_add_library(service_runtime
     SOURCES service.cpp
     PUBLIC_DEPS cfguard::runtime cfguard::dds cfguard::dds_options cfguard::core_config
-    PRIVATE_DEPS CLI11::CLI11 spdlog::spdlog)
+    PRIVATE_DEPS cfguard::wire CLI11::CLI11 spdlog::spdlog)
 endif()

@@ -4,6 +4,8 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "cfguard/wire/wire.hpp"
+
 namespace cfguard::svc {
 
 void add_service_options(CLI::App& app, ServiceOptions& o) {
@@ -53,6 +55,23 @@ void set_heartbeat_vehicles(msg::Heartbeat& beat, const std::vector<std::string>
             beat.received().push_back(received[i]);
         }
     }
+}
+
+HeartbeatWriter::HeartbeatWriter(std::unique_ptr<dds::Writer<msg::Heartbeat>> writer,
+                                 std::string_view service, std::string_view detector,
+                                 Clock::duration period, Clock::time_point first)
+    : writer_(std::move(writer)), period_(period), next_(first) {
+    wire::put(identity_.service(), service);
+    wire::put(identity_.detector(), detector);
+    beat_ = identity_;
+}
+
+void HeartbeatWriter::beat(Clock::time_point now, const std::vector<std::string>& vehicles,
+                           const std::vector<std::uint32_t>& received) {
+    beat_.count(beat_.count() + 1);
+    set_heartbeat_vehicles(beat_, vehicles, received);
+    writer_->write(beat_);
+    next_ = now + period_;
 }
 
 void log_fatal(const std::string& what) { spdlog::critical("{}", what); }

@@ -2,8 +2,10 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <variant>
 #include <vector>
 
@@ -41,6 +43,34 @@ std::variant<Started, int> start_service(CLI::App& cli, const ServiceOptions& o,
 /// reader that stopped hearing.
 void set_heartbeat_vehicles(msg::Heartbeat& beat, const std::vector<std::string>& vehicles,
                             const std::vector<std::uint32_t>& received = {});
+
+/// A service's heartbeat (cfguard/service/heartbeat), written from its processing loop with
+/// MANUAL_BY_TOPIC liveliness, so that a hung loop is seen as well as a dead process. Time is
+/// passed in (the loop's steady clock). Not thread safe but for `service()`.
+class HeartbeatWriter {
+public:
+    using Clock = std::chrono::steady_clock;
+    HeartbeatWriter(std::unique_ptr<dds::Writer<msg::Heartbeat>> writer, std::string_view service,
+                    std::string_view detector, Clock::duration period, Clock::time_point first);
+
+    [[nodiscard]] bool due(Clock::time_point now) const { return now >= next_; }
+    /// Writes the next beat (count + 1) with the vehicles covered and, when given, what was
+    /// received of each; the one after is due a period after `now`.
+    void beat(Clock::time_point now, const std::vector<std::string>& vehicles = {},
+              const std::vector<std::uint32_t>& received = {});
+    /// The service name as the topic carries it (cut to the IDL bound): how a service that reads
+    /// the heartbeats knows its own. Fixed at construction.
+    [[nodiscard]] const msg::Heartbeat& identity() const { return identity_; }
+    /// Ordered shutdown: the writer goes before the participant.
+    void close() { writer_.reset(); }
+
+private:
+    std::unique_ptr<dds::Writer<msg::Heartbeat>> writer_;
+    msg::Heartbeat identity_;
+    msg::Heartbeat beat_;
+    Clock::duration period_;
+    Clock::time_point next_;
+};
 
 void log_fatal(const std::string& what);
 

@@ -125,26 +125,27 @@ int run_unbalance_service(int argc, char** argv) {
     }
     install_stop_handlers();
     spdlog::info("{}: running (unbalance estimator)", me);
-    msg::Heartbeat beat;
-    wire::put(beat.service(), me);
-    beat.detector("unbalance");
+    HeartbeatWriter beat(std::move(heartbeat), me, "unbalance", 100ms,
+                         std::chrono::steady_clock::now());
     while (!stop_requested().load()) {
         std::this_thread::sleep_for(100ms);
+        const auto now = std::chrono::steady_clock::now();
+        if (!beat.due(now)) {
+            continue;
+        }
         std::vector<std::string> vehicles;
         {
             std::lock_guard lock(mutex);
             vehicles = core.vehicles();
         }
-        beat.count(beat.count() + 1);
-        set_heartbeat_vehicles(beat, vehicles);
-        heartbeat->write(beat);
+        beat.beat(now, vehicles);
     }
     imu.reset();
     spdlog::info("{}: stopping: {} IMU samples accepted, {} vehicles", me,
                  core.bank().counters().accepted, core.bank().vehicle_count());
     health.reset();
     faults.reset();
-    heartbeat.reset();
+    beat.close();
     return 0;
 }
 
