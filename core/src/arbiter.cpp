@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cfguard/core/arbiter.hpp"
 
+#include "cfguard/core/fault_kind.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -169,11 +171,11 @@ bool VehicleArbiter::step(std::int64_t now_us, const Fault* cause) {
     switch (s->effect) {
         case PhaseEffect::kFreefall:
             action_ = Action::kFreefall;
-            reason_ = tumbled_ ? "tumble" : cause->kind;
+            reason_ = tumbled_ ? to_string(FaultKind::kTumble) : cause->kind;
             break;
         case PhaseEffect::kLock:
             action_ = Action::kNone;
-            reason_ = "ow";
+            reason_ = to_string(FaultKind::kOw);
             break;
         case PhaseEffect::kUnlock:
             reason_.clear();
@@ -206,7 +208,7 @@ void VehicleArbiter::evaluate(std::int64_t now_us, std::vector<TimedDecision>& o
         }
         desired_ = std::max(desired_, f.action);
         controlling = controlling || f.action >= Action::kLevelout;
-        ow_active_ = ow_active_ || f.kind == "ow";
+        ow_active_ = ow_active_ || f.kind == to_string(FaultKind::kOw);
     }
     if (controlling_active_ && !controlling) {
         last_clear_us_ = now_us;
@@ -252,7 +254,7 @@ ArbiterBank::Vehicle* ArbiterBank::admit(std::int64_t t_us, std::string_view veh
         v.arb = VehicleArbiter(config_);
         if (!was_default) {
             Decision reset;
-            reset.reason = "reboot";
+            reset.reason = to_string(FaultKind::kReboot);
             scratch_.push_back({t_us, reset});
         }
     }

@@ -113,7 +113,7 @@ bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionE
         return false;
     }
     if (check == VehicleClock::Check::kReboot) {
-        out.push_back({t_us, v.id, Detector::kVehicle, "", EventType::kReboot, FaultKind::kRunTest,
+        out.push_back({t_us, v.id, Detector::kVehicle, "", EventType::kReboot, FaultKind::kReboot,
                        false, to_seconds(previous_us), 0.0, false});
         for (std::size_t i = 0; i < v.residual.channel_count(); ++i) {
             if (v.residual.channel(i).active()) {

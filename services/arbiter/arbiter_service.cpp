@@ -11,6 +11,7 @@
 #include <optional>
 #include <thread>
 
+#include "cfguard/core/fault_kind.hpp"
 #include "cfguard/wire/wire.hpp"
 #include "reception_watch.hpp"
 #include "service.hpp"
@@ -162,7 +163,7 @@ void ArbiterCore::on_detector(const std::string& service, const std::vector<std:
         }
         msg::FaultEvent f;
         f.vehicle(vehicle);
-        f.kind("detector_lost");
+        wire::put(f.kind(), core::to_string(core::FaultKind::kDetectorLost));
         f.detector("arbiter");
         wire::put(f.channel(), service);
         wire::put(f.source(), source_);

@@ -140,7 +140,7 @@ void DetectorCore::publish(const std::vector<core::DetectionEvent>& events,
         }
         msg::FaultEvent f;
         f.vehicle(std::string(ev.vehicle));
-        f.kind(std::string(core::to_string(ev.kind)));
+        wire::put(f.kind(), core::to_string(ev.kind));
         f.detector(std::string(core::to_string(ev.detector)));
         wire::put(f.channel(), ev.channel);
         wire::put(f.source(), source_);

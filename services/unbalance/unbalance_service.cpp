@@ -7,6 +7,7 @@
 #include <mutex>
 #include <thread>
 
+#include "cfguard/core/fault_kind.hpp"
 #include "cfguard/wire/wire.hpp"
 #include "service.hpp"
 
@@ -54,7 +55,7 @@ void UnbalanceCore::on_imu(const msg::ImuBatch& b, const dds::SampleMeta& meta,
             }
             msg::FaultEvent f;
             f.vehicle(vehicle);
-            f.kind("unbalance");
+            wire::put(f.kind(), core::to_string(core::FaultKind::kUnbalance));
             f.detector("unbalance");
             f.channel(r.estimate.damaged != 0 ? "propeller " + std::to_string(r.estimate.damaged)
                                               : "propeller " + std::to_string(last));

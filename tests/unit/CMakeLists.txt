@@ -7,7 +7,7 @@ cfguard_add_test(core_signal_test
 cfguard_add_test(core_detect_test
   SOURCES core/run_test_test.cpp core/residual_detector_test.cpp core/outage_monitor_test.cpp
           core/deck_user_test.cpp core/detector_engine_test.cpp core/evaluation_clock_test.cpp
-          core/station_monitor_test.cpp
+          core/station_monitor_test.cpp core/fault_kind_test.cpp
           core/default_tuning_test.cpp
   LIBS cfguard::core_detect
   LABELS unit)

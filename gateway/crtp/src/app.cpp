@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <utility>
 
 #include "cfguard/crtp/log.hpp"
 
@@ -11,6 +12,18 @@ namespace cfguard::gateway::crtp {
 
 namespace {
 constexpr std::size_t kMaxAxesPerPhase = 4;  // 2 mode bits each in one byte
+
+// The fault kinds the extension's override carries as a code (docs/protocol.md); the others
+// (station_lost, reboot: never an override's reason) go as kOther.
+constexpr std::array<std::pair<core::FaultKind, WireReason>, 7> kReasons{{
+    {core::FaultKind::kRunTest, WireReason::kRunTest},
+    {core::FaultKind::kScalarFreq, WireReason::kScalarFreq},
+    {core::FaultKind::kOw, WireReason::kOw},
+    {core::FaultKind::kUser, WireReason::kUser},
+    {core::FaultKind::kUnbalance, WireReason::kUnbalance},
+    {core::FaultKind::kDetectorLost, WireReason::kDetectorLost},
+    {core::FaultKind::kTumble, WireReason::kTumble},
+}};
 
 bool on_app(const Packet& p) {
     return p.port() == static_cast<std::uint8_t>(Port::kPlatform) && p.channel() == kAppChannel;
@@ -135,36 +148,17 @@ std::uint8_t crc8(std::span<const std::uint8_t> bytes) {
 }
 
 WireReason wire_reason(std::string_view kind) {
-    if (kind == "run_test") return WireReason::kRunTest;
-    if (kind == "scalar_freq") return WireReason::kScalarFreq;
-    if (kind == "ow") return WireReason::kOw;
-    if (kind == "user") return WireReason::kUser;
-    if (kind == "unbalance") return WireReason::kUnbalance;
-    if (kind == "detector_lost") return WireReason::kDetectorLost;
-    if (kind == "tumble") return WireReason::kTumble;
-    return WireReason::kOther;
+    const auto k = core::fault_kind(kind);
+    const auto* row = k ? std::find_if(kReasons.begin(), kReasons.end(),
+                                       [&](const auto& r) { return r.first == *k; })
+                        : kReasons.end();
+    return row == kReasons.end() ? WireReason::kOther : row->second;
 }
 
 std::string_view wire_reason_kind(WireReason r) {
-    switch (r) {
-        case WireReason::kRunTest:
-            return "run_test";
-        case WireReason::kScalarFreq:
-            return "scalar_freq";
-        case WireReason::kOw:
-            return "ow";
-        case WireReason::kUser:
-            return "user";
-        case WireReason::kUnbalance:
-            return "unbalance";
-        case WireReason::kDetectorLost:
-            return "detector_lost";
-        case WireReason::kTumble:
-            return "tumble";
-        case WireReason::kOther:
-            break;
-    }
-    return "other";
+    const auto* row = std::find_if(kReasons.begin(), kReasons.end(),
+                                   [&](const auto& x) { return x.second == r; });
+    return row == kReasons.end() ? "other" : core::to_string(row->first);
 }
 
 Result<Packet> encode_override(const Override& o) {

@@ -103,6 +103,7 @@ TEST_F(EngineTest, TimeGoingBackMoreThanOneSecondIsAReboot) {
     EXPECT_TRUE(engine.process(DeckSample{100 * kMs, "cf1", 1}, out));
     ASSERT_EQ(out.size(), 2u);
     EXPECT_EQ(out[0].type, EventType::kReboot);
+    EXPECT_EQ(out[0].kind, FaultKind::kReboot);  // its own kind, not a run-test fault
     EXPECT_DOUBLE_EQ(out[0].statistic, 5.0);
     EXPECT_EQ(out[1].detector, Detector::kDeck);
     EXPECT_FALSE(out[1].active);

@@ -268,6 +268,25 @@ Override sample_override() {
             plan.descent};
 }
 
+// Codes from docs/protocol.md's override layout (byte 5).
+TEST(App, FaultKindsGoAsTheReasonCodesOfTheProtocol) {
+    EXPECT_EQ(static_cast<int>(wire_reason("run_test")), 0);
+    EXPECT_EQ(static_cast<int>(wire_reason("scalar_freq")), 1);
+    EXPECT_EQ(static_cast<int>(wire_reason("ow")), 2);
+    EXPECT_EQ(static_cast<int>(wire_reason("user")), 3);
+    EXPECT_EQ(static_cast<int>(wire_reason("unbalance")), 4);
+    EXPECT_EQ(static_cast<int>(wire_reason("detector_lost")), 5);
+    EXPECT_EQ(static_cast<int>(wire_reason("tumble")), 6);
+    // Kinds the protocol has no code for, and names outside the vocabulary.
+    EXPECT_EQ(static_cast<int>(wire_reason("station_lost")), 255);
+    EXPECT_EQ(static_cast<int>(wire_reason("reboot")), 255);
+    EXPECT_EQ(static_cast<int>(wire_reason("battery")), 255);
+    EXPECT_EQ(wire_reason_kind(WireReason::kDetectorLost), "detector_lost");
+    EXPECT_EQ(wire_reason_kind(WireReason::kTumble), "tumble");
+    EXPECT_EQ(wire_reason_kind(WireReason::kOther), "other");
+    EXPECT_EQ(wire_reason_kind(static_cast<WireReason>(9)), "other");
+}
+
 TEST(App, OverrideRoundTripsExactlyForAlgorithm4Plans) {
     const Override o = sample_override();
     const Packet p = ok(encode_override(o));

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <string_view>
 
+#include "cfguard/core/fault_kind.hpp"
+
 namespace cfguard::core {
 
 enum class Detector : std::uint8_t { kResidual, kOutage, kDeck, kUser, kVehicle };
@@ -14,20 +16,12 @@ inline constexpr std::array<std::string_view, 5> kDetectorNames{"residual", "out
 enum class EventType : std::uint8_t { kViolation, kFault, kReboot };
 inline constexpr std::array<std::string_view, 3> kEventTypeNames{"violation", "fault", "reboot"};
 
-/// Fault kinds as the arbiter's config names them (thesis 4.4).
-/// station_lost: one of a stock vehicle's base stations unused while another is in use (a
-/// warning: its positions still flow).
-enum class FaultKind : std::uint8_t { kRunTest, kScalarFreq, kOw, kUser, kStationLost };
-inline constexpr std::array<std::string_view, 5> kFaultKindNames{"run_test", "scalar_freq", "ow",
-                                                                 "user", "station_lost"};
-
 template <typename E, std::size_t N>
 constexpr std::string_view name_of(E e, const std::array<std::string_view, N>& names) {
     return names[static_cast<std::size_t>(e)];
 }
 inline constexpr std::string_view to_string(Detector d) { return name_of(d, kDetectorNames); }
 inline constexpr std::string_view to_string(EventType e) { return name_of(e, kEventTypeNames); }
-inline constexpr std::string_view to_string(FaultKind k) { return name_of(k, kFaultKindNames); }
 
 /// One decision of the detectors. The string views point into the engine that produced the
 /// event and stay valid for its lifetime.

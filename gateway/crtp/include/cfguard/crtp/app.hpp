@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "cfguard/core/fault_kind.hpp"
 #include "cfguard/core/plan.hpp"
 #include "cfguard/crtp/packet.hpp"
 
@@ -27,7 +28,7 @@ enum class AppMessage : std::uint8_t {
 /// The `cfguard.ext` revision from which a vehicle takes kOverrideSetpoints.
 inline constexpr std::uint8_t kExtensionWithSetpoints = 2;
 
-/// Fault kinds on the wire (the arbiter's reason).
+/// Fault kinds on the wire (the arbiter's reason): core::FaultKind's codes.
 enum class WireReason : std::uint8_t {
     kRunTest = 0,
     kScalarFreq = 1,
@@ -38,6 +39,7 @@ enum class WireReason : std::uint8_t {
     kTumble = 6,
     kOther = 255,
 };
+/// The code of a fault kind's name (core::kFaultKindNames); kOther for any other name.
 WireReason wire_reason(std::string_view kind);
 /// The fault kind a wire reason stands for ("other" for kOther and unknown codes).
 std::string_view wire_reason_kind(WireReason r);

@@ -1,0 +1,52 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+namespace cfguard::core {
+
+/// Every kind of fault cfguard names: what a detector raises, what the arbiter's config keys
+/// (thesis 4.4), what a decision gives as its reason and what the IDL's `kind` and `reason`
+/// strings carry. One vocabulary for core, the wire and the codec.
+///   run_test, scalar_freq, ow, user: thesis 4.2 and 4.4;
+///   station_lost: one of a stock vehicle's base stations unused while another is in use (a
+///     warning: its positions still flow);
+///   unbalance: the propeller-unbalance estimator's verdict (thesis 4.5);
+///   detector_lost: a detector that died, hung or stopped hearing a vehicle (the arbiter's);
+///   tumble: the vehicle's own tumble detection (a decision's reason, never a detector's);
+///   reboot: the vehicle's time jumped back: its faults cleared, its arbiter restarted.
+enum class FaultKind : std::uint8_t {
+    kRunTest,
+    kScalarFreq,
+    kOw,
+    kUser,
+    kStationLost,
+    kUnbalance,
+    kDetectorLost,
+    kTumble,
+    kReboot,
+};
+inline constexpr std::array<std::string_view, 9> kFaultKindNames{
+    "run_test",  "scalar_freq",   "ow",     "user",  "station_lost",
+    "unbalance", "detector_lost", "tumble", "reboot"};
+static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kReboot) + 1,
+              "one name per fault kind");
+
+inline constexpr std::string_view to_string(FaultKind k) {
+    return kFaultKindNames[static_cast<std::size_t>(k)];
+}
+
+/// The kind a name stands for; none for a name outside the vocabulary (a lab's own kind).
+inline constexpr std::optional<FaultKind> fault_kind(std::string_view name) {
+    const auto* found = std::find(kFaultKindNames.begin(), kFaultKindNames.end(), name);
+    if (found == kFaultKindNames.end()) {
+        return std::nullopt;
+    }
+    return static_cast<FaultKind>(found - kFaultKindNames.begin());
+}
+
+}  // namespace cfguard::core
