@@ -47,3 +47,34 @@ target_compile_definitions(loaders_fuzz PRIVATE CFGUARD_SOURCE_DIR="${CFGUARD_SO
 target_link_libraries(loaders_fuzz PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
 target_compile_options(loaders_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
 target_link_options(loaders_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+
+# What `cfguard export` makes of a recording: the SQLite reader, the CDR decoding of every topic
+# and the JSON lines, on the shipped IDL types (generated here by fastddsgen, as in the build).
+find_package(fastcdr REQUIRED)
+find_package(fastrtps 2.9 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(spdlog REQUIRED)
+include(${CFGUARD_SOURCE_DIR}/cmake/fastdds_generate.cmake)
+fastdds_generate(fuzz_idl
+  IDLS ${CFGUARD_SOURCE_DIR}/idl/common.idl ${CFGUARD_SOURCE_DIR}/idl/telemetry.idl
+       ${CFGUARD_SOURCE_DIR}/idl/fault.idl ${CFGUARD_SOURCE_DIR}/idl/override.idl
+  INCLUDE_DIRS ${CFGUARD_SOURCE_DIR}/idl)
+add_executable(recording_fuzz recording_fuzz.cpp ${core_sources}
+                              ${CFGUARD_SOURCE_DIR}/services/tools/export_command.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/tools/recording_input.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/cli/jsonl_input.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/recorder/src/recording.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/dds/src/dds.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/wire/src/wire.cpp)
+target_include_directories(recording_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/core/include
+                                                  ${CFGUARD_SOURCE_DIR}/services/tools
+                                                  ${CFGUARD_SOURCE_DIR}/services/cli
+                                                  ${CFGUARD_SOURCE_DIR}/services/recorder/include
+                                                  ${CFGUARD_SOURCE_DIR}/services/dds/include
+                                                  ${CFGUARD_SOURCE_DIR}/services/wire/include)
+target_compile_definitions(recording_fuzz PRIVATE
+  CFGUARD_QOS_FILE="${CFGUARD_SOURCE_DIR}/config/qos/cfguard.xml")
+target_link_libraries(recording_fuzz PRIVATE fuzz_idl SQLite::SQLite3 spdlog::spdlog
+                                             Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_compile_options(recording_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
+target_link_options(recording_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)

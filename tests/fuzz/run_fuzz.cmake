@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 # cmake -DSRC=<repo> -DBIN=<dir> -DCLANGXX=<clang++> -DRUNS=<n> | -DSECONDS=<n>
 #       [-DTARGET=crtp_fuzz] [-DMAX_LEN=31] [-DSEEDS=file;file] -P run_fuzz.cmake
-# Builds the libFuzzer targets with clang, then fuzzes TARGET for RUNS inputs (or SECONDS) of at
+# Builds the libFuzzer target with clang, then fuzzes TARGET for RUNS inputs (or SECONDS) of at
 # most MAX_LEN bytes, from a corpus of its own, and prints libFuzzer's last status line (inputs
 # run, edges covered).
 function(run)
@@ -18,10 +18,12 @@ function(run)
 endfunction()
 run(${CMAKE_COMMAND} -S ${SRC}/tests/fuzz -B ${BIN} -DCMAKE_CXX_COMPILER=${CLANGXX}
     -DCFGUARD_SOURCE_DIR=${SRC} -DCMAKE_BUILD_TYPE=RelWithDebInfo)
-run(${CMAKE_COMMAND} --build ${BIN})
 if(NOT TARGET)
   set(TARGET crtp_fuzz)
 endif()
+# Only the target run: each short run in the suite builds what it needs, and no run waits for
+# the others' (the recording target alone compiles the IDL types and the DDS layer).
+run(${CMAKE_COMMAND} --build ${BIN} --target ${TARGET} --parallel 2)
 if(NOT MAX_LEN)
   set(MAX_LEN 31)
 endif()

@@ -6,7 +6,7 @@
 # (inputs that once crashed a target) seeds every JSON target.
 file(GLOB _fuzz_regressions ${FUZZ_SRC}/tests/fuzz/regressions/*)
 list(FILTER _fuzz_regressions EXCLUDE REGEX "/README.md$")
-set(CFGUARD_FUZZ_TARGETS crtp_fuzz usd_log_fuzz json_fuzz loaders_fuzz)
+set(CFGUARD_FUZZ_TARGETS crtp_fuzz usd_log_fuzz json_fuzz loaders_fuzz recording_fuzz)
 
 set(crtp_fuzz_MAX_LEN 31)
 set(crtp_fuzz_RUNS 300000)
@@ -30,3 +30,11 @@ set(loaders_fuzz_MAX_LEN 4096)
 set(loaders_fuzz_RUNS 40000)
 set(loaders_fuzz_SEEDS ${_fuzz_scenarios} ${_fuzz_suites} ${FUZZ_SRC}/config/lab-sim.json
                        ${_fuzz_regressions})
+
+# Recordings: samples of every topic with any CDR put into a well-formed file, and whole files
+# (a small recording of the shipped schema, with 512-byte pages, as the seed to damage). Each
+# input writes and reads an SQLite file: about 170 inputs/s.
+set(recording_fuzz_MAX_LEN 8192)
+set(recording_fuzz_RUNS 3000)
+set(recording_fuzz_SEEDS ${FUZZ_SRC}/tests/fuzz/seeds/recording-small.bin
+                         ${FUZZ_SRC}/tests/fuzz/seeds/recording-samples.bin)
