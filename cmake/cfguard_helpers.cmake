@@ -40,6 +40,17 @@ function(cfguard_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock
                                         cfguard::warnings cfguard::sanitize)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
-  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
-                       DISCOVERY_TIMEOUT 30)
+  gtest_discover_tests(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} DISCOVERY_TIMEOUT 30
+                       TEST_LIST ${name}_TESTS)
+  # The labels after discovery, by a file CTest includes after the discovered tests: through
+  # gtest_discover_tests' PROPERTIES a list of labels would reach only its first.
+  set(labels_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+  file(WRITE ${labels_file}
+       "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${ARG_LABELS}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
+  # Label tsan: the multi-threaded parts' tests, which `deploy/test.sh --tsan` builds (target
+  # tsan_tests) and runs under ThreadSanitizer.
+  if("tsan" IN_LIST ARG_LABELS)
+    set_property(GLOBAL APPEND PROPERTY CFGUARD_TSAN_TARGETS ${name})
+  endif()
 endfunction()

@@ -7,9 +7,11 @@ set -euo pipefail
 
 usage() {
     cat <<'TXT'
-usage: deploy/bootstrap.sh [--sanitize] [--no-build]
+usage: deploy/bootstrap.sh [--sanitize | --tsan] [--no-build]
   --sanitize   build with -DCFGUARD_SANITIZE=address,undefined into build-sanitize/
                (or $CFGUARD_BUILD_DIR)
+  --tsan       build the tests labelled tsan (target tsan_tests) with ThreadSanitizer into
+               build-tsan/ (or $CFGUARD_BUILD_DIR)
   --no-build   install packages only
 environment: CFGUARD_BUILD_DIR   build directory (default: build/ beside deploy/)
 TXT
@@ -17,10 +19,12 @@ TXT
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 sanitize=""
+tsan=0
 build=1
 while [ $# -gt 0 ]; do
     case "$1" in
         --sanitize) sanitize="address,undefined" ;;
+        --tsan) sanitize="thread"; tsan=1 ;;
         --no-build) build=0 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "bootstrap.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
@@ -60,7 +64,12 @@ fi
 
 [ "$build" -eq 1 ] || exit 0
 
-if [ -n "$sanitize" ]; then
+targets=()
+if [ "$tsan" -eq 1 ]; then
+    dir=${CFGUARD_BUILD_DIR:-$root/build-tsan}
+    type=RelWithDebInfo
+    targets=(--target tsan_tests)
+elif [ -n "$sanitize" ]; then
     dir=${CFGUARD_BUILD_DIR:-$root/build-sanitize}
     type=RelWithDebInfo
 else
@@ -71,5 +80,5 @@ generator=()
 [ -f "$dir/CMakeCache.txt" ] || generator=(-G Ninja)
 cmake -S "$root" -B "$dir" "${generator[@]}" -DCMAKE_BUILD_TYPE="$type" \
     -DCFGUARD_SANITIZE="$sanitize" >/dev/null
-cmake --build "$dir" --parallel "$(nproc)"
+cmake --build "$dir" --parallel "$(nproc)" "${targets[@]}"
 echo "bootstrap.sh: built in $dir"

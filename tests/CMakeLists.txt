@@ -55,8 +55,13 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
   add_test(NAME integration.dds_loop
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_loop_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
-  set_tests_properties(integration.dds_loop PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration TIMEOUT 120
-                       ENVIRONMENT "CFGUARD_DOMAIN=61")
+  set_tests_properties(integration.dds_loop PROPERTIES RESOURCE_LOCK realtime_loop
+                       LABELS "integration;tsan" TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=61")
+  # Under --tsan the whole loop runs as instrumented processes: the gateway's bridges and
+  # ticker, the detectors' and the arbiter's DDS callbacks.
+  set_property(GLOBAL APPEND PROPERTY CFGUARD_TSAN_TARGETS cfguard-sim cfguard-gateway
+                                                         cfguard-residual cfguard-outage
+                                                         cfguard-arbiter)
   add_test(NAME integration.dds_restart
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_restart_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
@@ -195,4 +200,11 @@ if(CFGUARD_BUILD_SERVICES)
   else()
     message(STATUS "cfguard: Cyclone DDS not found; the interop test is not built")
   endif()
+endif()
+
+# What `deploy/test.sh --tsan` builds: the binaries of the tests labelled tsan.
+get_property(tsan_targets GLOBAL PROPERTY CFGUARD_TSAN_TARGETS)
+add_custom_target(tsan_tests)
+if(tsan_targets)
+  add_dependencies(tsan_tests ${tsan_targets})
 endif()

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <mutex>
 #include <sstream>
 #include <string>
@@ -105,6 +106,45 @@ TEST(Dds, FaultEventsArriveWithEveryField) {
     EXPECT_EQ(got.t_us(), 12345678);
     EXPECT_EQ(got.hops().detected_ns(), e.hops().detected_ns());
     EXPECT_EQ(sub->counters().incompatible_qos.load(), 0u);
+}
+
+// The gateway's bridges write one keyed writer from a thread each. The generated type computes
+// a sample's key in one buffer of its own; unlocked, two threads corrupted each other's key, a
+// race `deploy/test.sh --tsan` reports here. Delivery is checked in every build.
+TEST(Dds, TwoThreadsWritingOneKeyedTopicDeliverEverySampleOfEachVehicle) {
+    auto pub = make("test-pub", 40);
+    auto sub = make("test-sub", 40);
+    ASSERT_TRUE(pub && sub);
+    Inbox<msg::FaultEvent> inbox;
+    auto reader = must(sub->reader<msg::FaultEvent>(
+        topic::kFault, "fault_reader",
+        [&](msg::FaultEvent&& e, const SampleMeta&) { inbox.push(std::move(e)); }));
+    auto writer = must(pub->writer<msg::FaultEvent>(topic::kFault, "fault_writer"));
+    ASSERT_TRUE(reader && writer);
+    ASSERT_TRUE(wait_matched(*writer, *reader));
+    constexpr int kPerVehicle = 200;
+    const auto write_all = [&](const char* vehicle) {
+        for (int i = 1; i <= kPerVehicle; ++i) {
+            msg::FaultEvent e;
+            e.vehicle(vehicle);
+            e.kind("run_test");
+            e.seq(static_cast<std::uint64_t>(i));
+            EXPECT_TRUE(writer->write(e));
+        }
+    };
+    std::thread a(write_all, "cf1");
+    std::thread b(write_all, "cf2");
+    a.join();
+    b.join();
+    ASSERT_TRUE(inbox.wait_for(2 * kPerVehicle, 10s)) << inbox.items.size();
+    std::map<std::string, std::uint64_t> last;
+    for (const auto& e : inbox.items) {
+        auto& seq = last[e.vehicle().c_str()];
+        EXPECT_EQ(e.seq(), seq + 1) << e.vehicle().c_str();  // in order, none lost per vehicle
+        seq = e.seq();
+    }
+    EXPECT_EQ(last["cf1"], static_cast<std::uint64_t>(kPerVehicle));
+    EXPECT_EQ(last["cf2"], static_cast<std::uint64_t>(kPerVehicle));
 }
 
 TEST(Dds, ALateReaderGetsTheDurableFaultHistory) {

@@ -109,7 +109,7 @@ if(CFGUARD_BUILD_GATEWAY)
   cfguard_add_test(session_test
     SOURCES ../integration/session_test.cpp
     LIBS cfguard::session cfguard::sim_crtp
-    LABELS integration
+    LABELS integration tsan
     TIMEOUT 120)
   cfguard_add_test(udp_link_test
     SOURCES ../integration/udp_link_test.cpp
@@ -121,7 +121,7 @@ if(CFGUARD_BUILD_SERVICES)
   cfguard_add_test(dds_test
     SOURCES ../integration/dds_test.cpp
     LIBS cfguard::dds
-    LABELS integration
+    LABELS integration tsan
     TIMEOUT 60)
 endif()
 
@@ -130,7 +130,7 @@ if(CFGUARD_BUILD_SERVICES)
   cfguard_add_test(recording_test
     SOURCES services/recording_test.cpp
     LIBS cfguard::recorder_service SQLite::SQLite3
-    LABELS unit)
+    LABELS unit tsan)
   cfguard_add_test(whatif_test
     SOURCES services/whatif_test.cpp
     LIBS cfguard::cli_dds
@@ -174,5 +174,5 @@ if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
   cfguard_add_test(ticker_test
     SOURCES gateway/ticker_test.cpp
     LIBS cfguard::gateway_bridge
-    LABELS unit)
+    LABELS unit tsan)
 endif()

@@ -73,6 +73,24 @@ CFGUARD_PUBSUB(OverrideCommand)
 CFGUARD_PUBSUB(OverrideAck)
 #undef CFGUARD_PUBSUB
 
+/// The type a participant registers: the generated one, with its instance key computed under a
+/// lock. The generated getKey() serializes the key into one buffer of the type object's own,
+/// and Fast DDS 2.9 calls it outside any writer lock, so two threads writing one keyed topic
+/// (the gateway's bridges on the state, link and ack topics; the arbiter's callbacks on the
+/// override topic) corrupted each other's key, and a sample could land in another vehicle's
+/// instance. Found by ThreadSanitizer (`deploy/test.sh --tsan`, docs/dds.md).
+template <class T>
+class KeyLockedType : public PubSub<T>::type {
+public:
+    bool getKey(void* data, fastrtps::rtps::InstanceHandle_t* handle, bool force_md5) override {
+        const std::lock_guard lock(mutex_);
+        return PubSub<T>::type::getKey(data, handle, force_md5);
+    }
+
+private:
+    std::mutex mutex_;
+};
+
 Handle handle_of(const fdds::InstanceHandle_t& h) {
     Handle out{};
     for (std::size_t i = 0; i < out.size(); ++i) {
@@ -248,7 +266,7 @@ struct Participant::Impl {
     template <class T>
     std::variant<fdds::Topic*, std::string> topic_for(const std::string& topic) {
         std::lock_guard lock(mutex);
-        fdds::TypeSupport type(new typename PubSub<T>::type());
+        fdds::TypeSupport type(new KeyLockedType<T>());
         const std::string type_name = type.get_type_name();
         if (types.insert(type_name).second &&
             type.register_type(participant) != ReturnCode_t::RETCODE_OK) {
