@@ -74,17 +74,32 @@ bool wait_matched(const W& w, const R& r, std::chrono::milliseconds limit = 5s) 
     return false;
 }
 
-TEST(Dds, FaultEventsArriveWithEveryField) {
-    auto pub = make("test-pub", 41);
-    auto sub = make("test-sub", 41);
-    ASSERT_TRUE(pub && sub);
+/// A fault-event writer and a reader that fills an inbox, on two participants of one domain.
+struct FaultLink {
+    std::unique_ptr<Participant> pub;
+    std::unique_ptr<Participant> sub;
     Inbox<msg::FaultEvent> inbox;
-    auto reader = must(sub->reader<msg::FaultEvent>(
-        topic::kFault, "fault_reader",
-        [&](msg::FaultEvent&& e, const SampleMeta&) { inbox.push(std::move(e)); }));
-    auto writer = must(pub->writer<msg::FaultEvent>(topic::kFault, "fault_writer"));
-    ASSERT_TRUE(reader && writer);
-    ASSERT_TRUE(wait_matched(*writer, *reader));
+    std::unique_ptr<Reader<msg::FaultEvent>> reader;
+    std::unique_ptr<Writer<msg::FaultEvent>> writer;
+
+    /// True once both ends are matched.
+    bool open(int domain) {
+        pub = make("test-pub", domain);
+        sub = make("test-sub", domain);
+        if (!pub || !sub) {
+            return false;
+        }
+        reader = must(sub->reader<msg::FaultEvent>(
+            topic::kFault, "fault_reader",
+            [this](msg::FaultEvent&& e, const SampleMeta&) { inbox.push(std::move(e)); }));
+        writer = must(pub->writer<msg::FaultEvent>(topic::kFault, "fault_writer"));
+        return reader && writer && wait_matched(*writer, *reader);
+    }
+};
+
+TEST(Dds, FaultEventsArriveWithEveryField) {
+    FaultLink link;
+    ASSERT_TRUE(link.open(41));
     msg::FaultEvent e;
     e.vehicle("cf7");
     e.kind("run_test");
@@ -96,40 +111,33 @@ TEST(Dds, FaultEventsArriveWithEveryField) {
     e.t_us(12345678);
     e.seq(3);
     e.hops().detected_ns(now_ns());
-    ASSERT_TRUE(writer->write(e));
-    ASSERT_TRUE(inbox.wait_for(1, 3s));
-    const auto& got = inbox.items.front();
+    ASSERT_TRUE(link.writer->write(e));
+    ASSERT_TRUE(link.inbox.wait_for(1, 3s));
+    const auto& got = link.inbox.items.front();
     EXPECT_STREQ(got.vehicle().c_str(), "cf7");
     EXPECT_STREQ(got.kind().c_str(), "run_test");
     EXPECT_TRUE(got.active());
     EXPECT_DOUBLE_EQ(got.statistic(), 41.5);
     EXPECT_EQ(got.t_us(), 12345678);
     EXPECT_EQ(got.hops().detected_ns(), e.hops().detected_ns());
-    EXPECT_EQ(sub->counters().incompatible_qos.load(), 0u);
+    EXPECT_EQ(link.sub->counters().incompatible_qos.load(), 0u);
 }
 
 // The gateway's bridges write one keyed writer from a thread each. The generated type computes
 // a sample's key in one buffer of its own; unlocked, two threads corrupted each other's key, a
 // race `deploy/test.sh --tsan` reports here. Delivery is checked in every build.
 TEST(Dds, TwoThreadsWritingOneKeyedTopicDeliverEverySampleOfEachVehicle) {
-    auto pub = make("test-pub", 40);
-    auto sub = make("test-sub", 40);
-    ASSERT_TRUE(pub && sub);
-    Inbox<msg::FaultEvent> inbox;
-    auto reader = must(sub->reader<msg::FaultEvent>(
-        topic::kFault, "fault_reader",
-        [&](msg::FaultEvent&& e, const SampleMeta&) { inbox.push(std::move(e)); }));
-    auto writer = must(pub->writer<msg::FaultEvent>(topic::kFault, "fault_writer"));
-    ASSERT_TRUE(reader && writer);
-    ASSERT_TRUE(wait_matched(*writer, *reader));
+    FaultLink link;
+    ASSERT_TRUE(link.open(40));
+    auto& inbox = link.inbox;
     constexpr int kPerVehicle = 200;
-    const auto write_all = [&](const char* vehicle) {
+    const auto write_all = [&link](const char* vehicle) {
         for (int i = 1; i <= kPerVehicle; ++i) {
             msg::FaultEvent e;
             e.vehicle(vehicle);
             e.kind("run_test");
             e.seq(static_cast<std::uint64_t>(i));
-            EXPECT_TRUE(writer->write(e));
+            EXPECT_TRUE(link.writer->write(e));
         }
     };
     std::thread a(write_all, "cf1");
