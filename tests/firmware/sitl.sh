@@ -5,7 +5,7 @@
 #     CFGUARD_REQUIRE_SITL=1, and fails when the build fails.
 #   sitl_start NAME CLIENT_PORT FIRMWARE_PORT [IMU_HZ]: one vehicle on udp://127.0.0.1:CLIENT_PORT
 #     with a stationary IMU (so its supervisor reaches "can fly"), 1000 Hz unless given, booted
-#     (its self test passed; one that hangs in its boot is started again); stopped on exit. The SITL's socket link delivers every datagram it receives, the IMU's included,
+#     (its stabilizer loop started; one that hangs in its boot is started again); stopped on exit. The SITL's socket link delivers every datagram it receives, the IMU's included,
 #     through a queue of 5 that drops when full (src/hal/src/socketlink.c): at 1 kHz a client
 #     packet is lost now and then, which the gateway's requests survive (they are resent) and
 #     the official client's over UDP do not.
@@ -42,14 +42,15 @@ sitl_require() {
     cf2=$(realpath "$cf2")  # run.sh starts it from its run directory
 }
 sitl_start() {
-    # A fresh firmware now and then hangs in its boot after the handshake: its log stops at the
-    # socket, it sends nothing (not even its motors), and it answers nothing for as long as it
-    # runs. It is up once its self test passed (seconds); one that does not get there is
-    # stopped and started again, three starts in all.
+    # A fresh firmware now and then hangs in its boot, and then answers nothing for as long as it
+    # runs: its log stops at the socket after the handshake, or after its self test at "Wait
+    # for sensor calibration" (no gyro bias found, the stabilizer never starts; it took 106
+    # client packets and sent none). It is up once its stabilizer loop started (seconds); one
+    # that does not get there is stopped and started again, three starts in all.
     local start
     for start in 1 2 3; do
         sitl_launch "$@"
-        wait_for "$tmp/sitl-$1/cf2.log" 'Self test passed' 20 && return 0
+        wait_for "$tmp/sitl-$1/cf2.log" 'Starting stabilizer loop' 20 && return 0
         echo "sitl: $1 hung in its boot (start $start): $(tail -2 "$tmp/sitl-$1/cf2.log" |
             tr '\n' ' ')" >&2
         cp "$tmp/sitl-$1/cf2.log" "$tmp/cf2-$1-hung-$start.log"
