@@ -46,7 +46,7 @@ void set_heartbeat_vehicles(msg::Heartbeat& beat, const std::vector<std::string>
 
 /// A service's heartbeat (cfguard/service/heartbeat), written from its processing loop with
 /// MANUAL_BY_TOPIC liveliness, so that a hung loop is seen as well as a dead process. Time is
-/// passed in (the loop's steady clock). Not thread safe but for `service()`.
+/// passed in (the loop's steady clock). Not thread safe but for `identity()`.
 class HeartbeatWriter {
 public:
     using Clock = std::chrono::steady_clock;
