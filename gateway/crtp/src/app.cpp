@@ -6,6 +6,7 @@
 #include <optional>
 #include <utility>
 
+#include "cfguard/core/pair_table.hpp"
 #include "cfguard/crtp/log.hpp"
 
 namespace cfguard::gateway::crtp {
@@ -149,16 +150,12 @@ std::uint8_t crc8(std::span<const std::uint8_t> bytes) {
 
 WireReason wire_reason(std::string_view kind) {
     const auto k = core::fault_kind(kind);
-    const auto* row = k ? std::find_if(kReasons.begin(), kReasons.end(),
-                                       [&](const auto& r) { return r.first == *k; })
-                        : kReasons.end();
-    return row == kReasons.end() ? WireReason::kOther : row->second;
+    return k ? core::second_of(kReasons, *k).value_or(WireReason::kOther) : WireReason::kOther;
 }
 
 std::string_view wire_reason_kind(WireReason r) {
-    const auto* row = std::find_if(kReasons.begin(), kReasons.end(),
-                                   [&](const auto& x) { return x.second == r; });
-    return row == kReasons.end() ? "other" : core::to_string(row->first);
+    const auto k = core::first_of(kReasons, r);
+    return k ? core::to_string(*k) : "other";
 }
 
 Result<Packet> encode_override(const Override& o) {

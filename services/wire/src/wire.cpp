@@ -1,13 +1,17 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "cfguard/wire/wire.hpp"
 
-#include <algorithm>
+#include "cfguard/core/pair_table.hpp"
+
 #include <optional>
 #include <utility>
 
 namespace cfguard::wire {
 
 namespace {
+
+using core::first_of;
+using core::second_of;
 
 // One row per value, in the IDL's order: the tables are the mappings, the functions only look
 // them up.
@@ -58,29 +62,9 @@ constexpr std::array<std::pair<msg::Coverage, std::string_view>, 3> kCoverages{{
     {msg::COVERAGE_NONE, "none"},
 }};
 
-/// The first of a row whose second is `key`.
-template <class Table, class Key>
-constexpr std::optional<typename Table::value_type::first_type> first_of(const Table& t, Key key) {
-    const auto row =
-        std::find_if(t.begin(), t.end(), [&](const auto& r) { return r.second == key; });
-    if (row == t.end()) {
-        return std::nullopt;
-    }
-    return row->first;
-}
-
-/// The second of a row whose first is `key`, or `fallback`.
-template <class Table, class Key>
-constexpr auto second_of(const Table& t, Key key,
-                         typename Table::value_type::second_type fallback) {
-    const auto row =
-        std::find_if(t.begin(), t.end(), [&](const auto& r) { return r.first == key; });
-    return row == t.end() ? fallback : row->second;
-}
-
 }  // namespace
 
-msg::Action to_wire(core::Action a) { return second_of(kActions, a, msg::ACTION_NONE); }
+msg::Action to_wire(core::Action a) { return second_of(kActions, a).value_or(msg::ACTION_NONE); }
 
 core::Action to_core(msg::Action a) { return first_of(kActions, a).value_or(core::Action::kNone); }
 
@@ -88,7 +72,8 @@ WireAxes to_wire(const core::Setpoints& s) {
     WireAxes out{};
     for (std::size_t i = 0; i < out.size(); ++i) {
         const auto& axis = s.axes[i];
-        out[i].mode(axis ? second_of(kModes, axis->mode, msg::AXIS_UNSET) : msg::AXIS_UNSET);
+        out[i].mode(axis ? second_of(kModes, axis->mode).value_or(msg::AXIS_UNSET)
+                         : msg::AXIS_UNSET);
         out[i].value(axis ? static_cast<float>(axis->value) : 0.0f);
     }
     return out;
@@ -113,10 +98,10 @@ std::string_view name(msg::AxisMode m) {
     return mode ? core::kAxisModeNames[static_cast<std::size_t>(*mode)] : "unset";
 }
 
-std::string_view name(msg::Channel c) { return second_of(kChannels, c, "other"); }
+std::string_view name(msg::Channel c) { return second_of(kChannels, c).value_or("other"); }
 
-std::string_view name(msg::AckStatus s) { return second_of(kAcks, s, "failed"); }
+std::string_view name(msg::AckStatus s) { return second_of(kAcks, s).value_or("failed"); }
 
-std::string_view name(msg::Coverage c) { return second_of(kCoverages, c, "none"); }
+std::string_view name(msg::Coverage c) { return second_of(kCoverages, c).value_or("none"); }
 
 }  // namespace cfguard::wire
