@@ -165,8 +165,10 @@ int main(int argc, char** argv) {
     if (!toc_cache.empty()) {
         session_options.toc_cache = toc_cache;
     }
-    const app::Writers writers{state.get(),  innovation.get(), imu.get(),        decks.get(),
-                               values.get(), link.get(),       capability.get(), ack.get()};
+    const app::Writers writers{app::publish_to(*state),      app::publish_to(*innovation),
+                               app::publish_to(*imu),        app::publish_to(*decks),
+                               app::publish_to(*values),     app::publish_to(*link),
+                               app::publish_to(*capability), app::publish_to(*ack)};
     app::Ticker ticker{std::chrono::milliseconds(tick_ms)};
     std::map<std::string, std::unique_ptr<app::VehicleBridge>> bridges;
     for (const auto& [name, uri] : vehicles) {

@@ -5,18 +5,22 @@ namespace cfguard::gateway::app {
 
 std::variant<std::unique_ptr<RelayEndpoint>, std::string> RelayEndpoint::open(
     const std::string& vehicle, const std::string& address, std::uint16_t port,
-    std::function<void()> wake) {
+    std::function<void()> wake, const session::Clock& clock) {
     auto bound = link::UdpServer::bind(address, port);
     if (auto* e = std::get_if<std::string>(&bound)) {
         return "relay for " + vehicle + " on " + address + ":" + std::to_string(port) + ": " + *e;
     }
-    return std::unique_ptr<RelayEndpoint>(new RelayEndpoint(
-        vehicle, std::move(std::get<std::unique_ptr<link::UdpServer>>(bound)), std::move(wake)));
+    return std::unique_ptr<RelayEndpoint>(
+        new RelayEndpoint(vehicle, std::move(std::get<std::unique_ptr<link::UdpServer>>(bound)),
+                          std::move(wake), clock));
 }
 
 RelayEndpoint::RelayEndpoint(std::string vehicle, std::unique_ptr<link::UdpServer> server,
-                             std::function<void()> wake)
-    : relay_(std::move(vehicle)), server_(std::move(server)), wake_(std::move(wake)) {
+                             std::function<void()> wake, const session::Clock& clock)
+    : relay_(std::move(vehicle)),
+      server_(std::move(server)),
+      wake_(std::move(wake)),
+      clock_(clock) {
     thread_ = std::thread([this] { receive_loop(); });
 }
 
@@ -38,7 +42,7 @@ void RelayEndpoint::receive_loop() {
                 queue_.erase(queue_.begin());
                 overflowed_.fetch_add(1);
             }
-            queue_.push_back({*p, Clock::now()});
+            queue_.push_back({*p, clock_.now()});
         }
         wake_();
     }

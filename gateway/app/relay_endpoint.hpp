@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "cfguard/link/link.hpp"
+#include "cfguard/session/clock.hpp"
 #include "cfguard/session/relay.hpp"
 
 namespace cfguard::gateway::app {
@@ -22,18 +23,18 @@ namespace cfguard::gateway::app {
 /// relay's routing (session::Relay), which only the thread stepping the vehicle touches.
 class RelayEndpoint {
 public:
-    using Clock = std::chrono::steady_clock;
     struct Arrival {
         crtp::Packet packet;
-        Clock::time_point at;
+        session::Clock::time_point at;  // on the clock the endpoint was opened with
     };
     /// Packets kept for the vehicle's next step; beyond it the oldest are dropped (counted).
     static constexpr std::size_t kQueued = 1024;
 
-    /// Binds ADDRESS:PORT; on failure a sentence saying why.
+    /// Binds ADDRESS:PORT; on failure a sentence saying why. `clock`: the one the vehicle's
+    /// bridge steps the relay with (it must outlive the endpoint).
     static std::variant<std::unique_ptr<RelayEndpoint>, std::string> open(
         const std::string& vehicle, const std::string& address, std::uint16_t port,
-        std::function<void()> wake);
+        std::function<void()> wake, const session::Clock& clock = session::machine_clock());
     ~RelayEndpoint();
     RelayEndpoint(const RelayEndpoint&) = delete;
     RelayEndpoint& operator=(const RelayEndpoint&) = delete;
@@ -49,12 +50,13 @@ public:
 
 private:
     RelayEndpoint(std::string vehicle, std::unique_ptr<link::UdpServer> server,
-                  std::function<void()> wake);
+                  std::function<void()> wake, const session::Clock& clock);
     void receive_loop();
 
     session::Relay relay_;
     std::unique_ptr<link::UdpServer> server_;
     std::function<void()> wake_;
+    const session::Clock& clock_;
     std::mutex mutex_;
     std::vector<Arrival> queue_;  // under mutex_
     std::atomic<std::uint64_t> overflowed_{0};

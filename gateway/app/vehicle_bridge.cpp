@@ -86,11 +86,14 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence) {
 VehicleBridge::VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
                              Writers writers, Ticker& ticker, core::DragObserverConfig velocity,
                              std::vector<std::string> rule_variables,
-                             std::unique_ptr<RelayEndpoint> relay)
+                             std::unique_ptr<RelayEndpoint> relay, const session::Clock& clock,
+                             OpenLink open)
     : name_(std::move(name)),
       uri_(std::move(uri)),
       options_(std::move(options)),
-      w_(writers),
+      w_(std::move(writers)),
+      clock_(clock),
+      open_(std::move(open)),
       ticker_(ticker),
       velocity_(velocity),
       relay_(std::move(relay)) {
@@ -137,13 +140,13 @@ void VehicleBridge::enqueue(const msg::OverrideCommand& c) {
 }
 
 bool VehicleBridge::connect() {
-    auto opened = link::open_link(uri_);
+    auto opened = open_(uri_);
     if (auto* e = std::get_if<std::string>(&opened)) {
         spdlog::error("{}: {}", name_, *e);
         return false;
     }
     session_ = std::make_unique<session::Session>(
-        std::move(std::get<std::unique_ptr<link::Link>>(opened)), options_);
+        std::move(std::get<std::unique_ptr<link::Link>>(opened)), options_, clock_);
     if (auto e = session_->connect()) {
         spdlog::warn("{}: {}: {}", name_, uri_, *e);
         return false;
@@ -170,7 +173,7 @@ bool VehicleBridge::connect() {
     session_->intercept = [this](const crtp::Packet& p) {
         return relay_ && relay_->relay().claim(p, relay_out_);
     };
-    clock_.reset();
+    vehicle_time_.reset();
     // Stock firmware has no deck count in its logs: the decks found at boot, published once
     // with the first state sample's time (deck.bc* params are only set at boot).
     boot_decks_pending_ = !ext;
@@ -364,8 +367,8 @@ void VehicleBridge::publish_capability(const std::vector<std::string>& subscribe
     }
     c.detectors(std::move(detectors));
     c.log_packets_per_s(static_cast<float>(session_->log_load_pps()));
-    c.connected_ns(dds::now_ns());
-    w_.capability->write(c);
+    c.connected_ns(clock_.stamp_ns());
+    w_.capability(c);
 }
 
 std::array<double, 3> VehicleBridge::zyx_rad() const {
@@ -388,9 +391,9 @@ double VehicleBridge::latest(session::Field f) const {
 
 void VehicleBridge::on_log(const session::LogSample& s) {
     using session::Field;
-    const std::uint64_t now = dds::now_ns();
+    const std::uint64_t now = clock_.stamp_ns();
     last_packet_ns_ = now;
-    const std::int64_t t_us = clock_.to_us(s.vehicle_ms);
+    const std::int64_t t_us = vehicle_time_.to_us(s.vehicle_ms);
     last_log_t_us_ = t_us;
     const auto found = block_fields_.find(s.block_id);
     if (found == block_fields_.end() || found->second.size() != s.values.size()) {
@@ -407,7 +410,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
             m.values().push_back(std::move(v));
         }
         m.received_ns(now);
-        w_.values->write(m);
+        w_.values(m);
         return;
     }
     bool imu = false;
@@ -464,7 +467,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.stations_fresh(m.stations_fresh_valid() ? stations_fresh_ : std::uint16_t{0});
         stations_fresh_ = 0;
         m.received_ns(now);
-        w_.state->write(m);
+        w_.state(m);
         // The observer is fed only with every value it needs (a firmware without one leaves it
         // without a fit).
         if (std::all_of(kObserverFields.begin(), kObserverFields.end(),
@@ -478,7 +481,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
             d.vehicle(name_);
             d.t_us(t_us);
             d.count(static_cast<std::int32_t>(session_->info().deck_count()));
-            w_.decks->write(d);
+            w_.decks(d);
         }
     }
     if (imu) {
@@ -502,7 +505,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         if (imu_batch_.samples().size() >= kImuPerBatch) {
             imu_batch_.raw_acc(profile_.raw_acc);
             imu_batch_.received_ns(now);
-            w_.imu->write(imu_batch_);
+            w_.imu(imu_batch_);
             imu_batch_.samples().clear();
         }
     }
@@ -511,12 +514,12 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         d.vehicle(name_);
         d.t_us(t_us);
         d.count(static_cast<std::int32_t>(latest(Field::kDecks)));
-        w_.decks->write(d);
+        w_.decks(d);
     }
 }
 
 void VehicleBridge::on_innovations(const crtp::InnovationBatch& b) {
-    const std::uint64_t now = dds::now_ns();
+    const std::uint64_t now = clock_.stamp_ns();
     last_packet_ns_ = now;
     for (const auto& u : b.samples) {
         msg::Innovation i;
@@ -580,13 +583,13 @@ void VehicleBridge::flush_innovations() {
     if (innovation_batch_.updates().empty()) {
         return;
     }
-    w_.innovation->write(innovation_batch_);
+    w_.innovation(innovation_batch_);
     innovation_batch_.updates().clear();
 }
 
 void VehicleBridge::on_other(const crtp::Packet& p) {
     if (relay_) {
-        relay_->relay().forward(p, std::chrono::steady_clock::now(), relay_out_);
+        relay_->relay().forward(p, clock_.now(), relay_out_);
     }
     const auto reply = crtp::decode_hl_reply(p);
     const auto* r = std::get_if<crtp::HlReply>(&reply);
@@ -594,7 +597,7 @@ void VehicleBridge::on_other(const crtp::Packet& p) {
         return;
     }
     const auto before = stock_->handover();
-    if (auto next = stock_->on_hl_reply(r->command, r->result, std::chrono::steady_clock::now())) {
+    if (auto next = stock_->on_hl_reply(r->command, r->result, clock_.now())) {
         session_->send(*next);
     }
     const auto after = stock_->handover();
@@ -624,10 +627,10 @@ void VehicleBridge::publish_ack(const msg::OverrideCommand& c, msg::AckStatus st
     a.supervisor_state(supervisor_state);
     a.hops(c.hops());
     if (a.hops().override_sent_ns() == 0 && status != msg::ACK_SHADOW) {
-        a.hops().override_sent_ns(dds::now_ns());
+        a.hops().override_sent_ns(clock_.stamp_ns());
     }
-    a.hops().acked_ns(dds::now_ns());
-    w_.ack->write(a);
+    a.hops().acked_ns(clock_.stamp_ns());
+    w_.ack(a);
 }
 
 void VehicleBridge::on_ack(const crtp::OverrideAck& a) {
@@ -690,7 +693,7 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
     }
     if (last_sent_action_ == action && stock_ && c.phase() == "descent") {
         // Stock firmware has no supervisor of its own to move on: the gateway is it.
-        stock_->descend_now(std::chrono::steady_clock::now());
+        stock_->descend_now(clock_.now());
         publish_ack(c, msg::ACK_DELIVERED, "stock", "descending");
         return;
     }
@@ -706,7 +709,7 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
             publish_ack(c, msg::ACK_FAILED, "extension", *e);
             return;
         }
-        unacked_[seq] = Pending{c, seq, std::chrono::steady_clock::now(), 1, dds::now_ns()};
+        unacked_[seq] = Pending{c, seq, clock_.now(), 1, clock_.stamp_ns()};
         running_.reset();
         if (action != core::Action::kFreefall &&
             session_->info().extension >= crtp::kExtensionWithSetpoints) {
@@ -724,14 +727,13 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
     }
     if (action == core::Action::kFreefall) {
         session_->send(session::stock_emergency_stop(session_->info().protocol_version));
-        const auto now = std::chrono::steady_clock::now();
+        const auto now = clock_.now();
         estop_ =
             EmergencyStopRepeat{now + kEmergencyStopRepeatPeriod, now + kEmergencyStopRepeatFor};
         publish_ack(c, msg::ACK_DELIVERED, "stock", "emergency stop, repeated for 0.5 s");
         return;
     }
-    stock_.emplace(to_wire(c, 0), altitude_m_, session_->info().protocol_version,
-                   std::chrono::steady_clock::now());
+    stock_.emplace(to_wire(c, 0), altitude_m_, session_->info().protocol_version, clock_.now());
     stream_stock();
     publish_ack(c, msg::ACK_DELIVERED, "stock", "streaming setpoints at 50 Hz");
     spdlog::info("{}: override {} on stock firmware: {} for {}, streaming setpoints", name_,
@@ -739,7 +741,7 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
 }
 
 void VehicleBridge::repeat_emergency_stop() {
-    const auto now = std::chrono::steady_clock::now();
+    const auto now = clock_.now();
     if (!estop_ || now < estop_->next) {
         return;
     }
@@ -754,7 +756,7 @@ void VehicleBridge::stream_stock() {
     if (!stock_) {
         return;
     }
-    const auto now = std::chrono::steady_clock::now();
+    const auto now = clock_.now();
     const auto before = stock_->handover();
     const auto packet = stock_->due(now);
     if (packet) {
@@ -774,7 +776,7 @@ void VehicleBridge::stream_stock() {
 }
 
 void VehicleBridge::resend_unacked() {
-    const auto now = std::chrono::steady_clock::now();
+    const auto now = clock_.now();
     for (auto it = unacked_.begin(); it != unacked_.end();) {
         Pending& p = it->second;
         if (now - p.sent < kAckTimeout) {
@@ -798,7 +800,7 @@ void VehicleBridge::resend_unacked() {
 
 void VehicleBridge::send_velocity_correction() {
     constexpr auto kPeriod = 50ms;
-    const auto now = std::chrono::steady_clock::now();
+    const auto now = clock_.now();
     if (running_ && (supervisor_bits_ & info::kIsFlying) == 0) {
         running_.reset();  // not flying (landed, or its motors stopped): nothing left to correct
     }
@@ -861,7 +863,7 @@ void VehicleBridge::publish_link(bool connected) {
     if (relay_) {
         const auto& r = relay_->relay();
         l.relay_port(relay_->port());
-        const bool attached = r.client_attached(std::chrono::steady_clock::now());
+        const bool attached = r.client_attached(clock_.now());
         if (attached != relay_client_told_) {
             // What a client that hangs did, for whoever reads the log afterwards.
             const auto& st = r.stats();
@@ -877,8 +879,8 @@ void VehicleBridge::publish_link(bool connected) {
         l.client_packets(r.stats().from_client);
         l.client_held(r.stats().held);
     }
-    w_.link->write(l);
-    last_link_publish_ = std::chrono::steady_clock::now();
+    w_.link(l);
+    last_link_publish_ = clock_.now();
 }
 
 bool VehicleBridge::step() {
@@ -905,7 +907,7 @@ bool VehicleBridge::step() {
     stream_stock();
     repeat_emergency_stop();
     serve_relay();
-    if (std::chrono::steady_clock::now() - last_link_publish_ >= kLinkPublishPeriod) {
+    if (clock_.now() - last_link_publish_ >= kLinkPublishPeriod) {
         publish_link(true);
     }
     return true;
@@ -926,7 +928,7 @@ void VehicleBridge::run(const std::atomic<bool>& stop) {
             publish_link(false);
             for (int i = 0; i < 10 && !stop.load(); ++i) {
                 std::this_thread::sleep_for(100ms);  // retry once a second
-                if (std::chrono::steady_clock::now() - last_link_publish_ >= kLinkPublishPeriod) {
+                if (clock_.now() - last_link_publish_ >= kLinkPublishPeriod) {
                     publish_link(false);  // still 2 Hz: silence on the link means the gateway
                 }
             }

@@ -6,6 +6,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -16,6 +17,7 @@
 #include "cfguard/core/drag_observer.hpp"
 #include "cfguard/core/host_residual.hpp"
 #include "cfguard/dds/dds.hpp"
+#include "cfguard/session/clock.hpp"
 #include "cfguard/session/profile.hpp"
 #include "cfguard/session/session.hpp"
 #include "cfguard/session/stock_override.hpp"
@@ -36,17 +38,31 @@ private:
     std::int64_t epochs_ = 0;
 };
 
-/// The writers every vehicle shares (DataWriter::write is thread safe).
+/// Where a bridge's samples go: a DDS writer in the gateway (publish_to), a list in a test.
+template <class T>
+using Publish = std::function<void(const T&)>;
+
+/// The writer as a Publish (it must outlive the bridge).
+template <class T>
+Publish<T> publish_to(dds::Writer<T>& w) {
+    return [&w](const T& sample) { w.write(sample); };
+}
+
+/// The topics every vehicle publishes on, shared by all (DataWriter::write is thread safe).
 struct Writers {
-    dds::Writer<msg::State>* state;
-    dds::Writer<msg::InnovationBatch>* innovation;
-    dds::Writer<msg::ImuBatch>* imu;
-    dds::Writer<msg::Decks>* decks;
-    dds::Writer<msg::NamedValues>* values;
-    dds::Writer<msg::LinkStatus>* link;
-    dds::Writer<msg::Capability>* capability;
-    dds::Writer<msg::OverrideAck>* ack;
+    Publish<msg::State> state;
+    Publish<msg::InnovationBatch> innovation;
+    Publish<msg::ImuBatch> imu;
+    Publish<msg::Decks> decks;
+    Publish<msg::NamedValues> values;
+    Publish<msg::LinkStatus> link;
+    Publish<msg::Capability> capability;
+    Publish<msg::OverrideAck> ack;
 };
+
+/// How a bridge turns its URI into a link: link::open_link in the gateway.
+using OpenLink =
+    std::function<std::variant<std::unique_ptr<link::Link>, std::string>(std::string_view uri)>;
 
 /// The override as the vehicle's extension wants it (docs/protocol.md), from the DDS command.
 crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence);
@@ -66,21 +82,29 @@ crtp::Override to_wire(const msg::OverrideCommand& c, std::uint16_t sequence);
 class VehicleBridge : public Steppable {
 public:
     /// `relay`: the vehicle's CRTP relay, or none. `rule_variables`: the log variables the
-    /// lab's user rules read, published by name on the values topic.
+    /// lab's user rules read, published by name on the values topic. `clock` times everything
+    /// the bridge and its sessions do (it must outlive the bridge); `open` makes their links.
     VehicleBridge(std::string name, std::string uri, session::SessionOptions options,
                   Writers writers, Ticker& ticker, core::DragObserverConfig velocity = {},
                   std::vector<std::string> rule_variables = {},
-                  std::unique_ptr<RelayEndpoint> relay = nullptr);
+                  std::unique_ptr<RelayEndpoint> relay = nullptr,
+                  const session::Clock& clock = session::machine_clock(),
+                  OpenLink open = link::open_link);
 
     /// Connects, streams and reconnects until `stop`.
     void run(const std::atomic<bool>& stop);
+    /// One connection attempt: the session, its telemetry profile, the capability published.
+    /// run() calls it; a test calls it and then step(), on its own clock.
+    bool connect();
+    /// One tick of a connected vehicle (the ticker's): what arrived dispatched and published,
+    /// the queued overrides executed, what is due sent. False once the link is lost.
+    bool step() override;
     /// A command for this vehicle (from the DDS reader's thread).
     void enqueue(const msg::OverrideCommand& c);
 
     [[nodiscard]] const std::string& name() const { return name_; }
 
 private:
-    bool connect();
     /// The telemetry profile from the vehicle's TOC, its blocks started, the capability
     /// published; what is missing logged once per vehicle.
     void build_profile();
@@ -108,7 +132,6 @@ private:
     void attach_relay();
     void flush_innovations();
     void send_velocity_correction();
-    bool step() override;
     void released() override;
     /// The stock host residual of the lighthouse block's sample at t_us, into this tick's batch.
     void predict_angles(std::int64_t t_us, std::uint64_t now_ns);
@@ -120,11 +143,13 @@ private:
     std::string uri_;
     session::SessionOptions options_;
     Writers w_;
+    const session::Clock& clock_;
+    OpenLink open_;
     std::unique_ptr<session::Session> session_;
-    TimeUnwrapper clock_;
+    TimeUnwrapper vehicle_time_;
     std::uint64_t reconnects_ = 0;
     std::uint64_t last_packet_ns_ = 0;
-    std::chrono::steady_clock::time_point last_link_publish_{};
+    session::Clock::time_point last_link_publish_{};
 
     // The telemetry profile of this connection and the latest value of each of its fields,
     // merged into each state sample.
@@ -160,15 +185,15 @@ private:
     // unacknowledged packet that a lossy link can drop, and the firmware takes it any number
     // of times.
     struct EmergencyStopRepeat {
-        std::chrono::steady_clock::time_point next;
-        std::chrono::steady_clock::time_point until;
+        session::Clock::time_point next;
+        session::Clock::time_point until;
     };
     std::optional<EmergencyStopRepeat> estop_;
     float altitude_m_ = 0.0f;  // the latest state sample's z
     struct Pending {
         msg::OverrideCommand command;
         std::uint16_t wire_sequence;
-        std::chrono::steady_clock::time_point sent;
+        session::Clock::time_point sent;
         int attempts;
         std::uint64_t sent_ns;
     };
@@ -189,7 +214,7 @@ private:
         core::PlanCorrector correction;
     };
     std::optional<Running> running_;
-    std::chrono::steady_clock::time_point next_correction_{};
+    session::Clock::time_point next_correction_{};
 };
 
 }  // namespace cfguard::gateway::app

@@ -175,4 +175,9 @@ if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
     SOURCES gateway/ticker_test.cpp
     LIBS cfguard::gateway_bridge
     LABELS unit tsan)
+  cfguard_add_test(vehicle_bridge_test
+    SOURCES gateway/vehicle_bridge_test.cpp
+    LIBS cfguard::gateway_bridge cfguard::sim_crtp
+    LABELS unit)
+  target_compile_definitions(vehicle_bridge_test PRIVATE CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

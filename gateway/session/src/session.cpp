@@ -9,7 +9,6 @@
 
 namespace cfguard::gateway::session {
 
-using Clock = std::chrono::steady_clock;
 using crtp::Packet;
 using crtp::Port;
 
@@ -121,9 +120,9 @@ bool TocCache::store(std::string_view kind, const Toc& toc, std::string* error) 
 
 // ---- session ----
 
-Session::Session(std::unique_ptr<link::Link> link, SessionOptions options)
-    : link_(std::move(link)), options_(std::move(options)) {
-    last_rx_ = Clock::now();
+Session::Session(std::unique_ptr<link::Link> link, SessionOptions options, const Clock& clock)
+    : link_(std::move(link)), options_(std::move(options)), clock_(clock) {
+    last_rx_ = clock_.now();
     last_ping_ = last_rx_;
 }
 
@@ -132,7 +131,7 @@ void Session::count_error(crtp::Error) { ++stats_.malformed; }
 bool Session::send(const Packet& p) { return link_->send(p.with_link_bits(3)); }
 
 void Session::keep_alive() {
-    const auto now = Clock::now();
+    const auto now = clock_.now();
     if (now - last_ping_ >= options_.ping_interval) {
         last_ping_ = now;
         const double t = std::chrono::duration<double>(now.time_since_epoch()).count();
@@ -143,7 +142,7 @@ void Session::keep_alive() {
 std::optional<Packet> Session::receive_until(Clock::time_point deadline) {
     for (;;) {
         keep_alive();
-        const auto now = Clock::now();
+        const auto now = clock_.now();
         if (now >= deadline) {
             return std::nullopt;
         }
@@ -151,7 +150,7 @@ std::optional<Packet> Session::receive_until(Clock::time_point deadline) {
         const auto wait =
             std::min(std::max(left, std::chrono::milliseconds(1)), options_.ping_interval);
         if (auto p = link_->receive(wait)) {
-            last_rx_ = Clock::now();
+            last_rx_ = clock_.now();
             lost_ = false;
             return p;
         }
@@ -164,7 +163,7 @@ std::optional<Packet> Session::request(const Packet& req, const Match& match) {
             ++stats_.resent;
         }
         send(req);
-        const auto deadline = Clock::now() + options_.request_timeout;
+        const auto deadline = clock_.now() + options_.request_timeout;
         while (auto p = receive_until(deadline)) {
             if (match(*p)) {
                 return p;
@@ -354,7 +353,7 @@ std::optional<std::string> Session::fetch_toc(bool log) {
 std::optional<std::string> Session::connect() {
     info_ = VehicleInfo{};
     lost_ = false;
-    last_rx_ = Clock::now();
+    last_rx_ = clock_.now();
     const auto source =
         request(crtp::link_source_request(), [](const Packet& p) { return on(p, Port::kLink, 1); });
     if (!source) {
@@ -839,11 +838,11 @@ std::optional<std::string> Session::send_override(const crtp::Override& o) {
 }
 
 bool Session::poll(std::chrono::milliseconds timeout) {
-    const auto deadline = Clock::now() + timeout;
+    const auto deadline = clock_.now() + timeout;
     while (auto p = receive_until(deadline)) {
         dispatch(*p);
     }
-    if (Clock::now() - last_rx_ > options_.link_timeout) {
+    if (clock_.now() - last_rx_ > options_.link_timeout) {
         lost_ = true;
     }
     return !lost_;
@@ -856,11 +855,11 @@ bool Session::drain(std::size_t max_packets) {
         if (!p) {
             break;
         }
-        last_rx_ = Clock::now();
+        last_rx_ = clock_.now();
         lost_ = false;
         dispatch(*p);
     }
-    if (Clock::now() - last_rx_ > options_.link_timeout) {
+    if (clock_.now() - last_rx_ > options_.link_timeout) {
         lost_ = true;
     }
     return !lost_;

@@ -17,6 +17,7 @@
 #include "cfguard/crtp/commands.hpp"
 #include "cfguard/crtp/log.hpp"
 #include "cfguard/link/link.hpp"
+#include "cfguard/session/clock.hpp"
 
 namespace cfguard::gateway::session {
 
@@ -138,7 +139,9 @@ struct SessionStats {
 /// waits keeps dispatching what arrives meanwhile (log data, acks) to the handlers.
 class Session {
 public:
-    Session(std::unique_ptr<link::Link> link, SessionOptions options = {});
+    /// `clock`: what its timeouts and pings are measured by (it must outlive the session).
+    Session(std::unique_ptr<link::Link> link, SessionOptions options = {},
+            const Clock& clock = machine_clock());
 
     /// The connection sequence. Nullopt on success, else a sentence saying which step failed.
     std::optional<std::string> connect();
@@ -221,10 +224,11 @@ private:
     std::optional<std::vector<std::uint8_t>> read_memory(std::uint8_t id, std::uint32_t address,
                                                          std::size_t length);
     void read_lighthouse_memory(std::uint8_t id, std::uint32_t size);
-    std::optional<crtp::Packet> receive_until(std::chrono::steady_clock::time_point deadline);
+    std::optional<crtp::Packet> receive_until(Clock::time_point deadline);
 
     std::unique_ptr<link::Link> link_;
     SessionOptions options_;
+    const Clock& clock_;
     VehicleInfo info_;
     Toc log_toc_;
     Toc param_toc_;
@@ -232,8 +236,8 @@ private:
     std::uint8_t next_block_id_ = 1;
     bool innovations_ = false;
     bool lost_ = false;
-    std::chrono::steady_clock::time_point last_rx_;
-    std::chrono::steady_clock::time_point last_ping_;
+    Clock::time_point last_rx_;
+    Clock::time_point last_ping_;
     SessionStats stats_;
 };
 
