@@ -204,7 +204,7 @@ bool enum_value(Reader& r, const json& j, const std::string& ptr,
     return true;
 }
 
-bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
+bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c, DragObserverConfig& observer) {
     const std::string ptr = "/arbiter";
     if (!r.object(j, ptr,
                   {"actions", "strategy", "release_hold_ms", "transition_timeout_ms", "a_max",
@@ -259,7 +259,7 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c) {
     r.number(j, ptr, "descent_timeout_margin", c.strategy.descent_timeout_margin, 0.0, 10.0);
     if (const auto it = j.find("velocity_observer"); it != j.end() && r.ok()) {
         const std::string p = ptr + "/velocity_observer";
-        DragObserverConfig& o = c.velocity_observer;
+        DragObserverConfig& o = observer;
         if (!r.object(*it, p, {"enabled", "memory_s", "filter_tau_s", "error_bandwidth_hz"})) {
             return false;
         }
@@ -318,7 +318,8 @@ std::string json_pointer_append(const std::string& base, std::string_view token)
 }
 
 Config default_config() {
-    return {default_detector_config(), default_arbiter_config(), UnbalanceConfig{}};
+    return {default_detector_config(), default_arbiter_config(), UnbalanceConfig{},
+            DragObserverConfig{}};
 }
 
 ConfigResult parse_config(std::string_view text) {
@@ -353,7 +354,7 @@ ConfigResult parse_config(std::string_view text) {
             parse_user_rules(r, *it, config.user_rules);
         }
         if (const auto it = doc.find("arbiter"); it != doc.end() && r.ok()) {
-            parse_arbiter(r, *it, all.arbiter);
+            parse_arbiter(r, *it, all.arbiter, all.velocity_observer);
         }
         if (const auto it = doc.find("unbalance"); it != doc.end() && r.ok()) {
             parse_unbalance(r, *it, all.unbalance);

@@ -123,7 +123,7 @@ int main(int argc, char** argv) {
         return 2;
     }
     const cfguard::core::DragObserverConfig velocity =
-        std::get<cfguard::core::Config>(config).arbiter.velocity_observer;
+        std::get<cfguard::core::Config>(config).velocity_observer;
     // The user rules' variables ride along, by name, for cfguard-deck.
     std::vector<std::string> rule_variables;
     for (const auto& r : std::get<cfguard::core::Config>(config).detect.user_rules) {

@@ -85,7 +85,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
     std::uint64_t tick = 0;
     // What the gateway does for a running plan while positions are lost: x-y velocity setpoints
     // corrected by the accelerometer's velocity, re-sent at 20 Hz (docs/arbiter.md).
-    core::DragVelocityObserver velocity(config.arbiter.velocity_observer);
+    core::DragVelocityObserver velocity(config.velocity_observer);
     std::optional<core::PlanCorrector> correction;  // for the override running
     // A stock vehicle's sweep channel, predicted as the gateway predicts it from the log (the
     // log's floats; the variances' half floats are not modelled).

@@ -138,12 +138,12 @@ TEST(ConfigJson, VelocityObserverIsReadAndItsBadValuesNamed) {
         R"({"arbiter": {"velocity_observer": {"enabled": false, "memory_s": 60,
             "filter_tau_s": 0.1, "error_bandwidth_hz": 0.5}}})");
     ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
-    const DragObserverConfig& o = r.config->arbiter.velocity_observer;
+    const DragObserverConfig& o = r.config->velocity_observer;
     EXPECT_FALSE(o.enabled);
     EXPECT_DOUBLE_EQ(o.memory_s, 60.0);
     EXPECT_DOUBLE_EQ(o.filter_tau_s, 0.1);
     EXPECT_DOUBLE_EQ(o.error_bandwidth_hz, 0.5);
-    EXPECT_TRUE(parse_config("{}").config->arbiter.velocity_observer.enabled);  // on by default
+    EXPECT_TRUE(parse_config("{}").config->velocity_observer.enabled);  // on by default
     EXPECT_EQ(error_of(R"({"arbiter": {"velocity_observer": {"enable": true}}})").pointer,
               "/arbiter/velocity_observer/enable");
     EXPECT_EQ(error_of(R"({"arbiter": {"velocity_observer": {"error_bandwidth_hz": 0}}})").pointer,

@@ -363,7 +363,7 @@ TEST(ClosedLoop, TheDragObserverStopsTheVehicleTheDriftingEstimateCannot) {
     Scenario s = *parsed.scenario;
     s.strategy = with.arbiter.strategy;
     core::Config without = with;
-    without.arbiter.velocity_observer.enabled = false;
+    without.velocity_observer.enabled = false;
     const RunResult corrected = run_closed_loop(s, 5, with, o);
     const RunResult drifting = run_closed_loop(s, 5, without, o);
     ASSERT_TRUE(corrected.ground_distance_m && drifting.ground_distance_m);

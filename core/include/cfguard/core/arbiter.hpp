@@ -11,7 +11,6 @@
 #include <vector>
 
 #include "cfguard/core/arbiter_phases.hpp"
-#include "cfguard/core/drag_observer.hpp"
 #include "cfguard/core/emergency_strategy.hpp"
 #include "cfguard/core/vehicle_clock.hpp"
 #include "cfguard/core/vehicle_table.hpp"
@@ -29,9 +28,6 @@ struct ArbiterConfig {
     StrategyConfig strategy;
     std::int64_t release_hold_us = 500000;         // [us] >= 0, thesis 4.4: 500 ms
     std::int64_t transition_timeout_us = 3000000;  // [us] > 0, from the start of the action
-    // Corrects the x-y velocity setpoints of a running plan while positions are lost (applied
-    // by whoever executes the plan: the gateway, the simulator's closed loop).
-    DragObserverConfig velocity_observer;
 
     [[nodiscard]] Action action_for(std::string_view kind) const;
     bool operator==(const ArbiterConfig&) const = default;

@@ -7,6 +7,7 @@
 
 #include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/detector_config.hpp"
+#include "cfguard/core/drag_observer.hpp"
 #include "cfguard/core/unbalance_ekf.hpp"
 
 namespace cfguard::core {
@@ -23,6 +24,9 @@ struct Config {
     DetectorConfig detect;      // sections residual, outage, deck, user_rules
     ArbiterConfig arbiter;      // section arbiter
     UnbalanceConfig unbalance;  // section unbalance
+    // Section arbiter.velocity_observer, where a lab writes it beside the plans it corrects; read
+    // by whoever executes a plan (the gateway, the closed loop), not by the arbiter.
+    DragObserverConfig velocity_observer;
 
     bool operator==(const Config&) const = default;
 };
