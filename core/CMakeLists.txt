@@ -26,15 +26,15 @@ cfguard_add_library(core_arbiter
           src/drag_observer.cpp
   PUBLIC_DEPS cfguard::core_signal)
 
-# Health: the propeller-unbalance EKF of thesis 4.5.
-cfguard_add_library(core_health
+# The propeller-unbalance EKF of thesis 4.5 and its per-vehicle bank.
+cfguard_add_library(core_unbalance
   SOURCES src/unbalance_ekf.cpp
   PUBLIC_DEPS cfguard::core_signal)
 
 # config/detectors.json -> DetectorConfig, with JSON-pointer errors.
 cfguard_add_library(core_config
   SOURCES src/config_json.cpp
-  PUBLIC_DEPS cfguard::core_detect cfguard::core_arbiter cfguard::core_health
+  PUBLIC_DEPS cfguard::core_detect cfguard::core_arbiter cfguard::core_unbalance
               nlohmann_json::nlohmann_json)
 
 # The Crazyflie uSD-card event log: bytes in, records out.

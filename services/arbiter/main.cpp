@@ -1,4 +1,4 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "arbiter_service.hpp"
+#include "arbiter_node.hpp"
 
-int main(int argc, char** argv) { return cfguard::svc::run_arbiter_service(argc, argv); }
+int main(int argc, char** argv) { return cfguard::svc::run_arbiter_node(argc, argv); }

@@ -1,21 +1,24 @@
 # SPDX-License-Identifier: Apache-2.0
-# The `cfguard` umbrella CLI. The adapter code is a library so tests drive it directly.
-cfguard_add_library(cli_detect
+# The `cfguard` umbrella CLI. Its commands are libraries so tests drive them directly:
+# cli_commands the ones on files and processes (detect, arbitrate, unbalance, import, up and
+# their readers and writers); cli_estimate, cli_link, cli_evaluate, cli_dds those that need
+# more.
+cfguard_add_library(cli_commands
   SOURCES jsonl_input.cpp event_output.cpp command_io.cpp detect_command.cpp
           arbitrate_command.cpp unbalance_command.cpp up_command.cpp import_command.cpp
   PUBLIC_DEPS cfguard::runtime cfguard::core_config cfguard::core_usdlog
   PRIVATE_DEPS nlohmann_json::nlohmann_json fmt::fmt)
-target_include_directories(cli_detect PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(cli_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # `cfguard estimate`: the on-board EKF on a real flight's sensors, geometry from YAML.
 find_package(yaml-cpp REQUIRED)
 cfguard_add_library(cli_estimate SOURCES estimate_command.cpp geometry_yaml.cpp truth_command.cpp
-  PUBLIC_DEPS cfguard::cli_detect cfguard::core_estimate cfguard::core_arbiter
+  PUBLIC_DEPS cfguard::cli_commands cfguard::core_estimate cfguard::core_arbiter
   PRIVATE_DEPS yaml-cpp fmt::fmt)
 target_include_directories(cli_estimate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(cfguard main.cpp)
-target_link_libraries(cfguard PRIVATE cfguard::cli_detect cfguard::cli_estimate CLI11::CLI11 spdlog::spdlog cfguard::warnings
+target_link_libraries(cfguard PRIVATE cfguard::cli_commands cfguard::cli_estimate CLI11::CLI11 spdlog::spdlog cfguard::warnings
                                       cfguard::sanitize)
 target_compile_definitions(cfguard PRIVATE CFGUARD_VERSION="${PROJECT_VERSION}")
 
@@ -30,7 +33,7 @@ endif()
 # `cfguard evaluate` flies the simulator in the loop.
 if(TARGET cfguard::evaluate)
   cfguard_add_library(cli_evaluate SOURCES evaluate_command.cpp tune_command.cpp
-    PUBLIC_DEPS cfguard::evaluate PRIVATE_DEPS cfguard::cli_detect)
+    PUBLIC_DEPS cfguard::evaluate PRIVATE_DEPS cfguard::cli_commands)
   target_include_directories(cli_evaluate PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(cfguard PRIVATE cfguard::cli_evaluate)
   target_compile_definitions(cfguard PRIVATE CFGUARD_HAVE_EVALUATE=1)

@@ -1,4 +1,4 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "recorder_service.hpp"
+#include "recorder_node.hpp"
 
-int main(int argc, char** argv) { return cfguard::svc::run_recorder_service(argc, argv); }
+int main(int argc, char** argv) { return cfguard::svc::run_recorder_node(argc, argv); }

@@ -4,6 +4,6 @@
 cfguard_add_library(cli_dds
   SOURCES msg_json.cpp dds_tools.cpp recording_input.cpp export_command.cpp replay_command.cpp
           whatif_command.cpp
-  PUBLIC_DEPS cfguard::dds cfguard::wire cfguard::recording cfguard::cli_detect nlohmann_json::nlohmann_json
+  PUBLIC_DEPS cfguard::dds cfguard::wire cfguard::recording cfguard::cli_commands nlohmann_json::nlohmann_json
   PRIVATE_DEPS spdlog::spdlog)
 target_include_directories(cli_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,4 +1,4 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "unbalance_service.hpp"
+#include "unbalance_node.hpp"
 
-int main(int argc, char** argv) { return cfguard::svc::run_unbalance_service(argc, argv); }
+int main(int argc, char** argv) { return cfguard::svc::run_unbalance_node(argc, argv); }

@@ -8,7 +8,7 @@ target_link_libraries(detector_bench PRIVATE cfguard::core_detect cfguard::core_
 set_target_properties(detector_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 
 add_executable(decision_bench decision_bench.cpp)
-target_link_libraries(decision_bench PRIVATE cfguard::core_arbiter cfguard::core_health
+target_link_libraries(decision_bench PRIVATE cfguard::core_arbiter cfguard::core_unbalance
                                              benchmark::benchmark cfguard::warnings
                                              cfguard::sanitize)
 set_target_properties(decision_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
@@ -21,7 +21,7 @@ set_tests_properties(bench.detector_smoke PROPERTIES LABELS bench TIMEOUT 120)
 
 if(CFGUARD_BUILD_SERVICES)
   add_executable(detect_throughput_bench detect_throughput_bench.cpp)
-  target_link_libraries(detect_throughput_bench PRIVATE cfguard::cli_detect benchmark::benchmark
+  target_link_libraries(detect_throughput_bench PRIVATE cfguard::cli_commands benchmark::benchmark
                                                         cfguard::warnings cfguard::sanitize)
   target_compile_definitions(detect_throughput_bench PRIVATE
     CFGUARD_FIXTURE="${PROJECT_SOURCE_DIR}/tests/fixtures/detect/demo_flight.jsonl")

@@ -5,6 +5,6 @@ set_target_properties(make_detect_fixture PROPERTIES RUNTIME_OUTPUT_DIRECTORY
                                                      ${PROJECT_BINARY_DIR}/tests)
 
 add_executable(make_imu_flight make_imu_flight.cpp)
-target_link_libraries(make_imu_flight PRIVATE cfguard::core_health cfguard::warnings)
+target_link_libraries(make_imu_flight PRIVATE cfguard::core_unbalance cfguard::warnings)
 target_include_directories(make_imu_flight PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 set_target_properties(make_imu_flight PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)

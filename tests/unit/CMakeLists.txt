@@ -20,7 +20,7 @@ cfguard_add_test(core_arbiter_test
 
 cfguard_add_test(core_health_test
   SOURCES core/unbalance_ekf_test.cpp
-  LIBS cfguard::core_health
+  LIBS cfguard::core_unbalance
   LABELS unit)
 target_include_directories(core_health_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 
@@ -46,7 +46,7 @@ if(CFGUARD_BUILD_SERVICES)
   cfguard_add_test(cli_detect_test
     SOURCES cli/jsonl_input_test.cpp cli/event_output_test.cpp cli/detect_command_test.cpp
             cli/arbitrate_unbalance_test.cpp cli/up_lab_test.cpp cli/import_command_test.cpp
-    LIBS cfguard::cli_detect nlohmann_json::nlohmann_json
+    LIBS cfguard::cli_commands nlohmann_json::nlohmann_json
     LABELS unit)
   target_include_directories(cli_detect_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   cfguard_add_test(cli_estimate_test
@@ -129,7 +129,7 @@ if(CFGUARD_BUILD_SERVICES)
   find_package(SQLite3 REQUIRED)
   cfguard_add_test(recording_test
     SOURCES services/recording_test.cpp
-    LIBS cfguard::recorder_service SQLite::SQLite3
+    LIBS cfguard::recorder_node SQLite::SQLite3
     LABELS unit tsan)
   cfguard_add_test(whatif_test
     SOURCES services/whatif_test.cpp
@@ -163,14 +163,14 @@ endif()
 if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
   cfguard_add_test(reception_watch_test
     SOURCES services/reception_watch_test.cpp
-    LIBS cfguard::arbiter_service
+    LIBS cfguard::arbiter_adapter
     LABELS unit)
-  cfguard_add_test(service_core_test
-    SOURCES services/service_core_test.cpp
-    LIBS cfguard::detector_service cfguard::arbiter_service cfguard::gateway_bridge
-         cfguard::unbalance_service
+  cfguard_add_test(service_adapter_test
+    SOURCES services/service_adapter_test.cpp
+    LIBS cfguard::detector_adapter cfguard::arbiter_adapter cfguard::gateway_bridge
+         cfguard::unbalance_adapter
     LABELS unit)
-  target_include_directories(service_core_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+  target_include_directories(service_adapter_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   cfguard_add_test(ticker_test
     SOURCES gateway/ticker_test.cpp
     LIBS cfguard::gateway_bridge

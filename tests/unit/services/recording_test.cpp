@@ -15,7 +15,7 @@
 
 #include "cfguard/dds/dds.hpp"
 #include "cfguard/recorder/recording.hpp"
-#include "recorder_service.hpp"
+#include "recorder_node.hpp"
 
 namespace cfguard::recorder {
 namespace {

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "recorder_service.hpp"
+#include "recorder_node.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -48,7 +48,7 @@ std::string default_file_name() {
 
 }  // namespace
 
-int run_recorder_service(int argc, char** argv) {
+int run_recorder_node(int argc, char** argv) {
     CLI::App cli{
         "cfguard-recorder: writes every cfguard topic (telemetry, faults, health, overrides, "
         "acks, heartbeats) of the selected vehicles to one SQLite recording (WAL; schema in "

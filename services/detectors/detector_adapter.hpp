@@ -26,6 +26,13 @@ enum class DetectorService { kResidual, kOutage, kDeck };
 /// the user rules.
 core::DetectorConfig config_for(DetectorService which, const core::DetectorConfig& all);
 
+/// The samples rejected between two counters: how many, and "n reason, m reason".
+struct Rejections {
+    std::uint64_t count = 0;
+    std::string reasons;
+};
+Rejections rejected_between(const core::SampleCounters& before, const core::SampleCounters& now);
+
 /// The warning a detector service logs each report period: how many of the samples since the
 /// previous counters it rejected, and why; nothing when it rejected none. Samples going back in
 /// time in numbers are also what a detector that fell behind its telemetry sees (docs/dds.md).
@@ -97,10 +104,11 @@ private:
     std::deque<Held> held_;
 };
 
-/// The processing of a detector service without DDS: DDS samples in, fault events out.
-class DetectorCore {
+/// A detector service on the DDS messages, without a participant (the node has it): samples in,
+/// fault events out.
+class DetectorAdapter {
 public:
-    DetectorCore(DetectorService which, const core::DetectorConfig& config, std::string source);
+    DetectorAdapter(DetectorService which, const core::DetectorConfig& config, std::string source);
 
     void on_state(const msg::State& s, const dds::SampleMeta& meta,
                   std::vector<msg::FaultEvent>& out);
@@ -127,8 +135,5 @@ private:
     std::map<std::string, std::uint64_t> seq_;
     std::vector<core::DetectionEvent> scratch_;
 };
-
-/// `cfguard-residual`, `cfguard-outage`, `cfguard-deck`: returns the exit code.
-int run_detector_service(DetectorService which, int argc, char** argv);
 
 }  // namespace cfguard::svc

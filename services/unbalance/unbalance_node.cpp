@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "unbalance_service.hpp"
+#include "unbalance_node.hpp"
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -7,75 +7,15 @@
 #include <mutex>
 #include <thread>
 
-#include "cfguard/core/fault_kind.hpp"
 #include "cfguard/wire/wire.hpp"
 #include "service.hpp"
+#include "unbalance_adapter.hpp"
 
 namespace cfguard::svc {
 
 using namespace std::chrono_literals;
 
-UnbalanceCore::UnbalanceCore(const core::UnbalanceConfig& config, std::string source)
-    : bank_(config, 1000000), source_(std::move(source)) {}
-
-std::vector<std::string> UnbalanceCore::vehicles() const {
-    std::vector<std::string> v;
-    for (const auto& [name, seq] : seq_) {
-        v.push_back(name);
-    }
-    return v;
-}
-
-void UnbalanceCore::on_imu(const msg::ImuBatch& b, const dds::SampleMeta& meta,
-                           std::vector<msg::UnbalanceHealth>& health,
-                           std::vector<msg::FaultEvent>& faults) {
-    const std::string vehicle = b.vehicle().c_str();
-    seq_.try_emplace(vehicle, 0);
-    for (const auto& s : b.samples()) {
-        scratch_.clear();
-        const auto& a = s.acc_mps2();
-        const auto& p = s.pwm();
-        bank_.process(s.t_us(), vehicle, {a[0], a[1], a[2]},
-                      {static_cast<double>(p[0]), static_cast<double>(p[1]),
-                       static_cast<double>(p[2]), static_cast<double>(p[3])},
-                      scratch_);
-        for (const auto& r : scratch_) {
-            msg::UnbalanceHealth h;
-            h.vehicle(vehicle);
-            h.t_us(r.t_us);
-            for (const double mr : r.estimate.unbalance_mg_mm) {
-                h.mr_mg_mm().push_back(static_cast<float>(mr));
-            }
-            h.flagged(r.estimate.damaged);
-            h.confidence(static_cast<float>(r.estimate.confidence));
-            health.push_back(h);
-            int& last = flagged_[vehicle];
-            if (r.estimate.damaged == last) {
-                continue;
-            }
-            msg::FaultEvent f;
-            f.vehicle(vehicle);
-            wire::put(f.kind(), core::to_string(core::FaultKind::kUnbalance));
-            f.detector("unbalance");
-            f.channel(r.estimate.damaged != 0 ? "propeller " + std::to_string(r.estimate.damaged)
-                                              : "propeller " + std::to_string(last));
-            wire::put(f.source(), source_);
-            f.active(r.estimate.damaged != 0);
-            const int prop = r.estimate.damaged != 0 ? r.estimate.damaged : last;
-            f.statistic(r.estimate.unbalance_mg_mm[static_cast<std::size_t>(prop - 1)]);
-            f.threshold(r.estimate.confidence);
-            f.t_us(r.t_us);
-            f.seq(++seq_[vehicle]);
-            f.hops().telemetry_received_ns(b.received_ns());
-            f.hops().telemetry_published_ns(static_cast<std::uint64_t>(meta.source_ns));
-            f.hops().detected_ns(dds::now_ns());
-            faults.push_back(std::move(f));
-            last = r.estimate.damaged;
-        }
-    }
-}
-
-int run_unbalance_service(int argc, char** argv) {
+int run_unbalance_node(int argc, char** argv) {
     CLI::App cli{
         "cfguard-unbalance: the propeller-unbalance estimator of thesis 4.5 on DDS: "
         "subscribes IMU batches, publishes the estimate once a second "
@@ -90,7 +30,7 @@ int run_unbalance_service(int argc, char** argv) {
     }
     auto& [participant, config] = std::get<Started>(started_service);
     const std::string me = participant->name();
-    UnbalanceCore core(config.unbalance, me);
+    UnbalanceAdapter core(config.unbalance, me);
     bool ok = true;
     auto health = require(
         participant->writer<msg::UnbalanceHealth>(dds::topic::kUnbalance, "health_writer"), ok);

@@ -10,12 +10,13 @@
 
 namespace cfguard::svc {
 
-/// The unbalance service without DDS: IMU batches in; once a second of vehicle time per vehicle
+/// The unbalance service on the DDS messages, without a participant (the node has it): IMU
+/// batches in; once a second of vehicle time per vehicle
 /// the estimate (UnbalanceHealth), and an `unbalance` fault event when the verdict names a
 /// damaged propeller (cleared when it no longer does).
-class UnbalanceCore {
+class UnbalanceAdapter {
 public:
-    UnbalanceCore(const core::UnbalanceConfig& config, std::string source);
+    UnbalanceAdapter(const core::UnbalanceConfig& config, std::string source);
     void on_imu(const msg::ImuBatch& b, const dds::SampleMeta& meta,
                 std::vector<msg::UnbalanceHealth>& health, std::vector<msg::FaultEvent>& faults);
     [[nodiscard]] std::vector<std::string> vehicles() const;
@@ -28,8 +29,5 @@ private:
     std::map<std::string, std::uint64_t> seq_;
     std::vector<core::UnbalanceBank::Report> scratch_;
 };
-
-/// `cfguard-unbalance`: returns the exit code.
-int run_unbalance_service(int argc, char** argv);
 
 }  // namespace cfguard::svc

@@ -1,13 +1,14 @@
 // SPDX-License-Identifier: Apache-2.0
-// The DDS services' processing without DDS: detector and arbiter cores, time ordering, the
+// The DDS services on their messages without a participant: the detector, arbiter and
+// unbalance adapters, time ordering, the
 // gateway's conversions.
 #include <gtest/gtest.h>
 
-#include "arbiter_service.hpp"
+#include "arbiter_adapter.hpp"
 #include "cfguard/core/config_json.hpp"
-#include "detector_service.hpp"
+#include "detector_adapter.hpp"
 #include "synthetic_flight.hpp"
-#include "unbalance_service.hpp"
+#include "unbalance_adapter.hpp"
 #include "vehicle_bridge.hpp"
 
 namespace cfguard::svc {
@@ -133,8 +134,8 @@ TEST(StreamMerge, AStateWaitsAtMostTheHold) {
     EXPECT_EQ(out, (std::vector<int>{500}));
 }
 
-TEST(DetectorCore, AnOutageBecomesOneFaultEventWithItsCauseChain) {
-    DetectorCore core(DetectorService::kOutage, core::default_config().detect, "test@host");
+TEST(DetectorAdapter, AnOutageBecomesOneFaultEventWithItsCauseChain) {
+    DetectorAdapter core(DetectorService::kOutage, core::default_config().detect, "test@host");
     std::vector<msg::FaultEvent> out;
     dds::SampleMeta meta{{}, 7};
     // Flying, a sweep update every 20 ms for 1 s, then silence while state keeps coming.
@@ -168,14 +169,14 @@ TEST(DetectorCore, AnOutageBecomesOneFaultEventWithItsCauseChain) {
     EXPECT_EQ(core.vehicles(), (std::vector<std::string>{"cf1"}));
 }
 
-TEST(DetectorCore, AResidualFaultCarriesTheArl0OfItsChannelsConfiguration) {
+TEST(DetectorAdapter, AResidualFaultCarriesTheArl0OfItsChannelsConfiguration) {
     core::DetectorConfig config = core::default_config().detect;
     for (auto& ch : config.residual.channels) {
         if (ch.name == "sweep") {
             ch.arl0_s = 1234.5;
         }
     }
-    DetectorCore core(DetectorService::kResidual, config, "test@host");
+    DetectorAdapter core(DetectorService::kResidual, config, "test@host");
     std::vector<msg::FaultEvent> out;
     dds::SampleMeta meta{{}, 7};
     // Nominal updates, then outlier, normal, outlier 20 ms apart: two CUSUM alarms in 150 ms.
@@ -198,8 +199,8 @@ TEST(DetectorCore, AResidualFaultCarriesTheArl0OfItsChannelsConfiguration) {
     EXPECT_DOUBLE_EQ(out.front().arl0_s(), 1234.5);
 }
 
-TEST(ArbiterCore, AFaultWhileFlyingGivesADescentCommandWithThePlan) {
-    ArbiterCore core(core::default_config().arbiter, "arb@host", false);
+TEST(ArbiterAdapter, AFaultWhileFlyingGivesADescentCommandWithThePlan) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false);
     std::vector<msg::OverrideCommand> out;
     for (std::int64_t t = 0; t <= 1000000; t += 10000) {
         core.on_state(state("cf1", t, true), out);
@@ -224,8 +225,8 @@ TEST(ArbiterCore, AFaultWhileFlyingGivesADescentCommandWithThePlan) {
     EXPECT_FLOAT_EQ(c.descent()[4].value(), -0.7f);
 }
 
-TEST(ArbiterCore, ShadowModeMarksEveryCommand) {
-    ArbiterCore core(core::default_config().arbiter, "arb@host", true);
+TEST(ArbiterAdapter, ShadowModeMarksEveryCommand) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", true);
     std::vector<msg::OverrideCommand> out;
     core.on_state(state("cf1", 0, true), out);
     core.on_fault(fault("cf1", "run_test", true, 0), out);
@@ -235,8 +236,8 @@ TEST(ArbiterCore, ShadowModeMarksEveryCommand) {
     }
 }
 
-TEST(ArbiterCore, ALostDetectorRaisesDetectorLostForItsVehiclesAndClearsOnReturn) {
-    ArbiterCore core(core::default_config().arbiter, "arb@host", false);
+TEST(ArbiterAdapter, ALostDetectorRaisesDetectorLostForItsVehiclesAndClearsOnReturn) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false);
     std::vector<msg::OverrideCommand> out;
     std::vector<msg::FaultEvent> faults;
     core.on_state(state("cf1", 0, true), out);
@@ -261,8 +262,8 @@ TEST(ArbiterCore, ALostDetectorRaisesDetectorLostForItsVehiclesAndClearsOnReturn
     EXPECT_STREQ(faults[0].vehicle().c_str(), "cf1");
 }
 
-TEST(ArbiterCore, ARestartedArbiterAppliesTheRecoveredFaultsAfterTheFirstState) {
-    ArbiterCore core(core::default_config().arbiter, "arb@host", false);
+TEST(ArbiterAdapter, ARestartedArbiterAppliesTheRecoveredFaultsAfterTheFirstState) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false);
     std::vector<msg::OverrideCommand> out;
     // The durable history: a fault raised, and another raised then cleared.
     core.recover(fault("cf1", "scalar_freq", true, 5000000));
@@ -279,7 +280,7 @@ TEST(ArbiterCore, ARestartedArbiterAppliesTheRecoveredFaultsAfterTheFirstState) 
     EXPECT_TRUE(out.empty()) << "applied once";
 }
 
-TEST(ArbiterCore, SequenceNumbersKeepIncreasingAcrossRestarts) {
+TEST(ArbiterAdapter, SequenceNumbersKeepIncreasingAcrossRestarts) {
     const std::uint64_t t = 1'800'000'000'000'000'000ull;  // ns since the epoch
     const std::uint32_t a = next_sequence(0, t);
     EXPECT_EQ(a, static_cast<std::uint32_t>(t / 10'000'000u));
@@ -287,8 +288,8 @@ TEST(ArbiterCore, SequenceNumbersKeepIncreasingAcrossRestarts) {
     EXPECT_GT(next_sequence(0, t + 20'000'000), a + 1) << "a restarted arbiter starts above";
 }
 
-TEST(UnbalanceCore, ADamagedPropellerBecomesOneFaultAndHealthOnceASecond) {
-    UnbalanceCore core(core::default_config().unbalance, "unb@host");
+TEST(UnbalanceAdapter, ADamagedPropellerBecomesOneFaultAndHealthOnceASecond) {
+    UnbalanceAdapter core(core::default_config().unbalance, "unb@host");
     cfguard::testing::SyntheticFlight fl;
     fl.seconds = 40.0;
     fl.mr_mg_mm[1] = 17.0 * 22.0;  // a 17 mg tip cut on propeller 2 (22 mm)

@@ -30,6 +30,6 @@ SampleKey key_of(const msg::OverrideCommand& m);
 SampleKey key_of(const msg::OverrideAck& m);
 
 /// `cfguard-recorder`: every cfguard topic (of the selected vehicles) into one recording.
-int run_recorder_service(int argc, char** argv);
+int run_recorder_node(int argc, char** argv);
 
 }  // namespace cfguard::svc

@@ -12,11 +12,11 @@
 
 namespace cfguard::svc {
 
-/// The arbiter's processing without DDS: fault events, states and lost detectors in, override
+/// The arbiter on the DDS messages, without a participant (the node has it): fault events, states and lost detectors in, override
 /// commands (and detector_lost fault events) out. One ArbiterBank for every vehicle.
-class ArbiterCore {
+class ArbiterAdapter {
 public:
-    ArbiterCore(const core::ArbiterConfig& config, std::string source, bool shadow);
+    ArbiterAdapter(const core::ArbiterConfig& config, std::string source, bool shadow);
 
     /// A detector's fault event; decided at the vehicle's latest known time (a fault cannot be
     /// older than what the arbiter already decided on).
@@ -56,8 +56,5 @@ std::uint32_t next_sequence(std::uint32_t last, std::uint64_t now_ns);
 /// The DDS form of a decision.
 msg::OverrideCommand to_command(const std::string& vehicle, std::int64_t t_us,
                                 const core::Decision& d);
-
-/// `cfguard-arbiter`: returns the exit code.
-int run_arbiter_service(int argc, char** argv);
 
 }  // namespace cfguard::svc

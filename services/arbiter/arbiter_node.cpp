@@ -1,17 +1,16 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "arbiter_service.hpp"
+#include "arbiter_node.hpp"
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
-#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <mutex>
 #include <optional>
 #include <thread>
 
-#include "cfguard/core/fault_kind.hpp"
+#include "arbiter_adapter.hpp"
 #include "cfguard/wire/wire.hpp"
 #include "reception_watch.hpp"
 #include "service.hpp"
@@ -44,138 +43,9 @@ std::string raw_descent_note(const msg::OverrideCommand& c) {
     return note;
 }
 
-std::uint32_t clamp_ms(std::int64_t ms) {
-    return static_cast<std::uint32_t>(std::clamp<std::int64_t>(ms, 0, 0xFFFFFFFF));
-}
-
 }  // namespace
 
-std::uint32_t next_sequence(std::uint32_t last, std::uint64_t now_ns) {
-    const auto tick = static_cast<std::uint32_t>(now_ns / 10000000u);
-    return tick > last ? tick : last + 1;
-}
-
-msg::OverrideCommand to_command(const std::string& vehicle, std::int64_t t_us,
-                                const core::Decision& d) {
-    msg::OverrideCommand c;
-    c.vehicle(vehicle);
-    c.action(wire::to_wire(d.action));
-    wire::put(c.reason(), d.reason);
-    c.phase(std::string(core::kPhaseNames[static_cast<std::size_t>(d.phase)]));
-    c.levelout(wire::to_wire(d.plan.levelout));
-    c.descent(wire::to_wire(d.plan.descent));
-    c.levelout_timeout_ms(clamp_ms(d.plan.levelout_timeout_ms));
-    c.descent_timeout_ms(clamp_ms(d.plan.descent_timeout_ms));
-    c.hover_thrust(static_cast<float>(d.plan.hover_thrust.value_or(0.0)));
-    c.t_us(t_us);
-    wire::put(c.rule(), d.reason.empty() ? "" : ("actions." + d.reason));
-    return c;
-}
-
-ArbiterCore::ArbiterCore(const core::ArbiterConfig& config, std::string source, bool shadow)
-    : bank_(config), source_(std::move(source)), shadow_(shadow) {}
-
-void ArbiterCore::emit(const std::vector<core::ArbiterBank::Output>& outputs,
-                       std::vector<msg::OverrideCommand>& out) {
-    for (const auto& o : outputs) {
-        const std::string vehicle(o.vehicle);
-        msg::OverrideCommand c = to_command(vehicle, o.t_us, o.decision);
-        const std::uint64_t now = dds::now_ns();
-        std::uint32_t& last = last_seq_[vehicle];
-        last = next_sequence(last, now);
-        c.seq(last);
-        c.shadow(shadow_);
-        const auto& causes = causes_[vehicle];
-        if (const auto found = causes.find(o.decision.reason); found != causes.end()) {
-            c.detector(found->second.detector());
-            c.statistic(found->second.statistic());
-            c.threshold(found->second.threshold());
-            c.hops(found->second.hops());
-        }
-        c.hops().arbitrated_ns(now);
-        out.push_back(std::move(c));
-    }
-}
-
-void ArbiterCore::on_fault(const msg::FaultEvent& f, std::vector<msg::OverrideCommand>& out) {
-    const std::string vehicle = f.vehicle().c_str();
-    const std::string kind = f.kind().c_str();
-    std::int64_t& last = last_t_us_[vehicle];
-    last = std::max(last, f.t_us());
-    if (f.active()) {
-        causes_[vehicle][kind] = f;
-    }
-    scratch_.clear();
-    bank_.process_fault(last, vehicle, kind, f.active(), scratch_);
-    emit(scratch_, out);
-}
-
-void ArbiterCore::on_state(const msg::State& s, std::vector<msg::OverrideCommand>& out) {
-    const std::string vehicle = s.vehicle().c_str();
-    std::int64_t& last = last_t_us_[vehicle];
-    if (s.t_us() < last) {
-        return;  // best-effort telemetry overtaken by a fault decided later
-    }
-    last = s.t_us();
-    core::ArbiterStateSample a;
-    a.vel_mps = {s.vel_mps()[0], s.vel_mps()[1], s.vel_mps()[2]};
-    a.pos_m = {s.pos_m()[0], s.pos_m()[1], s.pos_m()[2]};
-    a.flying = s.flying();
-    a.tumbled = s.tumbled();
-    a.thrust = s.thrust();
-    a.roll_pitch_deg = {s.rpy_deg()[0], s.rpy_deg()[1]};
-    scratch_.clear();
-    bank_.process_state(last, vehicle, a, scratch_);
-    emit(scratch_, out);
-    if (const auto found = recovered_.find(vehicle); found != recovered_.end()) {
-        const auto faults = std::move(found->second);
-        recovered_.erase(found);
-        for (auto [kind, f] : faults) {
-            if (f.active()) {
-                f.t_us(last);
-                on_fault(f, out);
-            }
-        }
-    }
-}
-
-void ArbiterCore::recover(const msg::FaultEvent& f) {
-    recovered_[f.vehicle().c_str()][f.kind().c_str()] = f;
-}
-
-void ArbiterCore::on_detector(const std::string& service, const std::vector<std::string>& vehicles,
-                              bool lost, std::vector<msg::FaultEvent>& faults,
-                              std::vector<msg::OverrideCommand>& out) {
-    for (const auto& vehicle : vehicles) {
-        const auto key = std::make_pair(service, vehicle);
-        if (lost == (lost_.count(key) > 0)) {
-            continue;  // no change
-        }
-        if (lost) {
-            lost_.insert(key);
-        } else {
-            lost_.erase(key);
-        }
-        // Raised while any service covering the vehicle is lost, cleared when none is.
-        bool any = false;
-        for (const auto& [s, v] : lost_) {
-            any = any || v == vehicle;
-        }
-        msg::FaultEvent f;
-        f.vehicle(vehicle);
-        wire::put(f.kind(), core::to_string(core::FaultKind::kDetectorLost));
-        f.detector("arbiter");
-        wire::put(f.channel(), service);
-        wire::put(f.source(), source_);
-        f.active(any);
-        f.t_us(last_t_us_[vehicle]);
-        f.hops().detected_ns(dds::now_ns());
-        faults.push_back(f);
-        on_fault(f, out);
-    }
-}
-
-int run_arbiter_service(int argc, char** argv) {
+int run_arbiter_node(int argc, char** argv) {
     CLI::App cli{
         "cfguard-arbiter: turns fault events into one severity-ordered action per vehicle "
         "(thesis 4.4, Algorithm 4) and publishes overrides (cfguard/override/command)"};
@@ -199,7 +69,7 @@ int run_arbiter_service(int argc, char** argv) {
     }
     auto& [participant, config] = std::get<Started>(started_service);
     const std::string me = participant->name();
-    ArbiterCore core(config.arbiter, me, shadow);
+    ArbiterAdapter core(config.arbiter, me, shadow);
 
     bool ok = true;
     auto commands = require(
