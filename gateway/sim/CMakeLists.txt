@@ -10,7 +10,9 @@ target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
 # The firmware side of CRTP over a simulated vehicle (what `cfguard-sim serve` puts on UDP).
 cfguard_add_library(sim_crtp
-  SOURCES src/crtp_vehicle.cpp src/serve.cpp
+  SOURCES src/crtp_vehicle.cpp src/crtp_vehicle_tables.cpp src/crtp_vehicle_log.cpp
+          src/crtp_vehicle_params.cpp src/crtp_vehicle_memory.cpp src/crtp_vehicle_setpoints.cpp
+          src/serve.cpp
   PUBLIC_DEPS cfguard::sim cfguard::crtp cfguard::link)
 
 add_executable(cfguard-sim src/main.cpp)
