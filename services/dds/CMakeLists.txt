@@ -2,7 +2,7 @@
 # The only code that includes Fast DDS (beside the generated types): participants, typed
 # writers and readers, QoS profiles from config/qos/, status counters.
 cfguard_add_library(dds
-  SOURCES src/dds.cpp
+  SOURCES src/participant.cpp src/writer.cpp src/reader.cpp src/cdr.cpp
   PUBLIC_DEPS cfguard::idl
   PRIVATE_DEPS spdlog::spdlog)
 target_include_directories(dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -64,7 +64,10 @@ add_executable(recording_fuzz recording_fuzz.cpp ${core_sources}
                               ${CFGUARD_SOURCE_DIR}/services/tools/recording_input.cpp
                               ${CFGUARD_SOURCE_DIR}/services/cli/jsonl_input.cpp
                               ${CFGUARD_SOURCE_DIR}/services/recorder/src/recording.cpp
-                              ${CFGUARD_SOURCE_DIR}/services/dds/src/dds.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/dds/src/participant.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/dds/src/writer.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/dds/src/reader.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/dds/src/cdr.cpp
                               ${CFGUARD_SOURCE_DIR}/services/wire/src/wire.cpp)
 target_include_directories(recording_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/core/include
                                                   ${CFGUARD_SOURCE_DIR}/services/tools
