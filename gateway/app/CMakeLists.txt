@@ -2,7 +2,8 @@
 # cfguard-gateway: the vehicle sessions (gateway/session) on DDS (services/dds); a stock
 # vehicle's host residual (core_estimate's sweep model).
 cfguard_add_library(gateway_bridge
-  SOURCES vehicle_bridge.cpp ticker.cpp relay_endpoint.cpp
+  SOURCES vehicle_bridge.cpp bridge_telemetry.cpp bridge_overrides.cpp ticker.cpp
+          relay_endpoint.cpp
   PUBLIC_DEPS cfguard::session cfguard::dds cfguard::wire cfguard::core_arbiter cfguard::core_estimate
   PRIVATE_DEPS spdlog::spdlog)
 target_include_directories(gateway_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
