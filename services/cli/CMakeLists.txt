@@ -5,7 +5,8 @@
 # more.
 cfguard_add_library(cli_commands
   SOURCES jsonl_input.cpp event_output.cpp command_io.cpp detect_command.cpp
-          arbitrate_command.cpp unbalance_command.cpp up_command.cpp import_command.cpp
+          arbitrate_command.cpp unbalance_command.cpp lab_file.cpp up_command.cpp
+          import_command.cpp
   PUBLIC_DEPS cfguard::runtime cfguard::core_config cfguard::core_usdlog
   PRIVATE_DEPS nlohmann_json::nlohmann_json fmt::fmt)
 target_include_directories(cli_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -38,7 +38,7 @@ target_link_options(json_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
 add_executable(loaders_fuzz loaders_fuzz.cpp ${core_sources}
                             ${CFGUARD_SOURCE_DIR}/gateway/sim/src/scenario.cpp
                             ${CFGUARD_SOURCE_DIR}/services/evaluate/src/suite.cpp
-                            ${CFGUARD_SOURCE_DIR}/services/cli/up_command.cpp)
+                            ${CFGUARD_SOURCE_DIR}/services/cli/lab_file.cpp)
 target_include_directories(loaders_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/core/include
                                                 ${CFGUARD_SOURCE_DIR}/gateway/sim/include
                                                 ${CFGUARD_SOURCE_DIR}/services/evaluate/include

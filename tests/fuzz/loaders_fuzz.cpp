@@ -12,7 +12,7 @@
 
 #include "cfguard/evaluate/suite.hpp"
 #include "cfguard/sim/scenario.hpp"
-#include "up_command.hpp"
+#include "lab_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     const std::string text(reinterpret_cast<const char*>(data), size);

@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "up_command.hpp"
+#include "lab_file.hpp"
 
 namespace cfguard::svc {
 namespace {
