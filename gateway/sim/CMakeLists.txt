@@ -3,7 +3,8 @@
 # cfguard-sim executable.
 cfguard_add_library(sim
   SOURCES src/quadrotor.cpp src/imu.cpp src/controller.cpp src/complementary.cpp src/hl_planner.cpp
-          src/scenario.cpp src/simulator.cpp src/supervisor.cpp
+          src/scenario.cpp src/simulator.cpp src/simulator_supervision.cpp src/simulator_faults.cpp
+          src/simulator_output.cpp src/supervisor.cpp
   PUBLIC_DEPS cfguard::core_config cfguard::core_estimate Eigen3::Eigen
   PRIVATE_DEPS cfguard::crtp nlohmann_json::nlohmann_json)
 target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
