@@ -8,7 +8,11 @@ cfguard_add_library(gateway_bridge
   PRIVATE_DEPS spdlog::spdlog)
 target_include_directories(gateway_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+cfguard_add_library(gateway_node
+  SOURCES gateway_node.cpp
+  PUBLIC_DEPS cfguard::gateway_bridge
+  PRIVATE_DEPS cfguard::service_runtime CLI11::CLI11 spdlog::spdlog)
+
 add_executable(cfguard-gateway main.cpp)
-target_link_libraries(cfguard-gateway PRIVATE cfguard::gateway_bridge cfguard::service_runtime
-                                              CLI11::CLI11 spdlog::spdlog cfguard::warnings
+target_link_libraries(cfguard-gateway PRIVATE cfguard::gateway_node cfguard::warnings
                                               cfguard::sanitize)
