@@ -29,6 +29,23 @@ function(cfguard_add_library name)
                         PRIVATE ${ARG_PRIVATE_DEPS} cfguard::warnings cfguard::sanitize)
 endfunction()
 
+# cfguard_add_service(NAME ADAPTER_DEPS ...): a DDS service's two libraries from the files of
+# its folder: NAME_adapter (NAME_adapter.cpp: its core on the DDS messages, no participant; what
+# the tests link) and NAME_node (NAME_node.cpp: options, participant, readers, writers, timer on
+# the runtime; what its main.cpp calls).
+function(cfguard_add_service name)
+  cmake_parse_arguments(ARG "" "" "ADAPTER_DEPS" ${ARGN})
+  cfguard_add_library(${name}_adapter
+    SOURCES ${name}_adapter.cpp
+    PUBLIC_DEPS cfguard::dds ${ARG_ADAPTER_DEPS}
+    PRIVATE_DEPS cfguard::wire)
+  target_include_directories(${name}_adapter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  cfguard_add_library(${name}_node
+    SOURCES ${name}_node.cpp
+    PUBLIC_DEPS cfguard::${name}_adapter
+    PRIVATE_DEPS cfguard::wire cfguard::service_runtime CLI11::CLI11 spdlog::spdlog)
+endfunction()
+
 # cfguard_add_test(NAME SOURCES ... LIBS ... LABELS ... [TIMEOUT s]): one GoogleTest binary,
 # each test discovered into CTest with the labels and a timeout.
 function(cfguard_add_test name)

@@ -72,12 +72,9 @@ int run_arbiter_node(int argc, char** argv) {
     ArbiterAdapter core(config.arbiter, me, shadow);
 
     bool ok = true;
+    FaultWriters writers = fault_writers(*participant, ok);
     auto commands = require(
         participant->writer<msg::OverrideCommand>(dds::topic::kOverride, "override_writer"), ok);
-    auto faults =
-        require(participant->writer<msg::FaultEvent>(dds::topic::kFault, "fault_writer"), ok);
-    auto heartbeat = require(
-        participant->writer<msg::Heartbeat>(dds::topic::kHeartbeat, "heartbeat_writer"), ok);
     if (!ok) {
         return 2;
     }
@@ -114,13 +111,13 @@ int run_arbiter_node(int argc, char** argv) {
     // Our own samples as the topics carry them: the arbiter reads the topics it writes.
     msg::FaultEvent own;
     wire::put(own.source(), me);
-    HeartbeatWriter beat(std::move(heartbeat), me, "arbiter", 100ms, started);
+    HeartbeatWriter beat(std::move(writers.heartbeat), me, "arbiter", 100ms, started);
     // Written after the lock is released: the arbiter reads its own fault and heartbeat topics,
     // and Fast DDS delivers to a reader of the same participant inside write().
     const auto publish = [&](std::vector<msg::FaultEvent>& lost,
                              std::vector<msg::OverrideCommand>& cmds) {
         for (const auto& f : lost) {
-            faults->write(f);
+            writers.faults->write(f);
         }
         for (const auto& c : cmds) {
             if (!commands->write(c)) {
@@ -289,7 +286,7 @@ int run_arbiter_node(int argc, char** argv) {
     state_reader.reset();
     beat_reader.reset();
     commands.reset();
-    faults.reset();
+    writers.faults.reset();
     beat.close();
     spdlog::info("{}: stopped", me);
     return 0;

@@ -88,10 +88,7 @@ int run_detector_node(DetectorService which, int argc, char** argv) {
 
     using Item = std::variant<msg::State, msg::InnovationBatch, msg::Decks, msg::NamedValues>;
     bool ok = true;
-    auto faults =
-        require(participant->writer<msg::FaultEvent>(dds::topic::kFault, "fault_writer"), ok);
-    auto heartbeat = require(
-        participant->writer<msg::Heartbeat>(dds::topic::kHeartbeat, "heartbeat_writer"), ok);
+    FaultWriters writers = fault_writers(*participant, ok);
     if (!ok) {
         return 2;
     }
@@ -123,7 +120,7 @@ int run_detector_node(DetectorService which, int argc, char** argv) {
     // Published outside the lock, like everything written while samples may arrive.
     const auto publish = [&](const std::vector<msg::FaultEvent>& events) {
         for (const auto& f : events) {
-            if (!faults->write(f)) {
+            if (!writers.faults->write(f)) {
                 spdlog::error("{}: could not publish a fault event for {}", participant->name(),
                               f.vehicle().c_str());
             }
@@ -200,7 +197,7 @@ int run_detector_node(DetectorService which, int argc, char** argv) {
     spdlog::info("{}: running ({} detector)", participant->name(), detector_name(which));
 
     const auto started = std::chrono::steady_clock::now();
-    HeartbeatWriter beat(std::move(heartbeat), participant->name(), detector_name(which),
+    HeartbeatWriter beat(std::move(writers.heartbeat), participant->name(), detector_name(which),
                          std::chrono::milliseconds(heartbeat_ms), started);
     constexpr auto kReportPeriod = std::chrono::seconds(5);
     auto next_report = started + kReportPeriod;
@@ -258,7 +255,7 @@ int run_detector_node(DetectorService which, int argc, char** argv) {
                  participant->name(), c.accepted, all.count,
                  all.reasons.empty() ? "" : " (" + all.reasons + ")", core.engine().vehicle_count(),
                  published.load());
-    faults.reset();
+    writers.faults.reset();
     beat.close();
     return 0;
 }

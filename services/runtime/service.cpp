@@ -76,4 +76,12 @@ void HeartbeatWriter::beat(Clock::time_point now, const std::vector<std::string>
 
 void log_fatal(const std::string& what) { spdlog::critical("{}", what); }
 
+FaultWriters fault_writers(dds::Participant& participant, bool& ok) {
+    FaultWriters w;
+    w.faults = require(participant.writer<msg::FaultEvent>(dds::topic::kFault, "fault_writer"), ok);
+    w.heartbeat =
+        require(participant.writer<msg::Heartbeat>(dds::topic::kHeartbeat, "heartbeat_writer"), ok);
+    return w;
+}
+
 }  // namespace cfguard::svc

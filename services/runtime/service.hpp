@@ -74,6 +74,14 @@ private:
 
 void log_fatal(const std::string& what);
 
+/// The writers every fault-raising service has: its fault events and its heartbeat.
+struct FaultWriters {
+    std::unique_ptr<dds::Writer<msg::FaultEvent>> faults;
+    std::unique_ptr<dds::Writer<msg::Heartbeat>> heartbeat;
+};
+/// Both created; `ok` cleared (the reason logged) when either cannot be.
+FaultWriters fault_writers(dds::Participant& participant, bool& ok);
+
 /// Unwraps a writer/reader creation result, logging the reason on failure.
 template <class T>
 std::unique_ptr<T> require(std::variant<std::unique_ptr<T>, std::string> v, bool& ok) {

@@ -32,12 +32,9 @@ int run_unbalance_node(int argc, char** argv) {
     const std::string me = participant->name();
     UnbalanceAdapter core(config.unbalance, me);
     bool ok = true;
+    FaultWriters writers = fault_writers(*participant, ok);
     auto health = require(
         participant->writer<msg::UnbalanceHealth>(dds::topic::kUnbalance, "health_writer"), ok);
-    auto faults =
-        require(participant->writer<msg::FaultEvent>(dds::topic::kFault, "fault_writer"), ok);
-    auto heartbeat = require(
-        participant->writer<msg::Heartbeat>(dds::topic::kHeartbeat, "heartbeat_writer"), ok);
     if (!ok) {
         return 2;
     }
@@ -53,7 +50,7 @@ int run_unbalance_node(int argc, char** argv) {
             health->write(x);
         }
         for (const auto& x : f) {
-            faults->write(x);
+            writers.faults->write(x);
             spdlog::info("{}: {} unbalance {} on {} ({:.0f} mg mm, confidence {:.2f})", me,
                          x.vehicle().c_str(), x.active() ? "active" : "cleared",
                          x.channel().c_str(), x.statistic(), x.threshold());
@@ -66,7 +63,7 @@ int run_unbalance_node(int argc, char** argv) {
     }
     install_stop_handlers();
     spdlog::info("{}: running (unbalance estimator)", me);
-    HeartbeatWriter beat(std::move(heartbeat), me, "unbalance", 100ms,
+    HeartbeatWriter beat(std::move(writers.heartbeat), me, "unbalance", 100ms,
                          std::chrono::steady_clock::now());
     while (!stop_requested().load()) {
         std::this_thread::sleep_for(100ms);
@@ -85,7 +82,7 @@ int run_unbalance_node(int argc, char** argv) {
     spdlog::info("{}: stopping: {} IMU samples accepted, {} vehicles", me,
                  core.bank().counters().accepted, core.bank().vehicle_count());
     health.reset();
-    faults.reset();
+    writers.faults.reset();
     beat.close();
     return 0;
 }

@@ -238,11 +238,7 @@ Result<ParamTocInfo> decode_param_toc_info(const Packet& p) {
 }
 
 Result<std::optional<ParamTocItem>> decode_param_toc_item(const Packet& p) {
-    auto opened = open_payload(p, Port::kParam, 0, 0x02);
-    if (const auto* e = std::get_if<Error>(&opened)) {
-        return *e;
-    }
-    auto entry = read_toc_entry(std::get<ByteReader>(opened));
+    auto entry = open_toc_entry(p, Port::kParam, 0, 0x02);
     if (const auto* e = std::get_if<Error>(&entry)) {
         return *e;
     }

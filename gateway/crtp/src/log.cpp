@@ -156,11 +156,7 @@ Packet toc_item_absent(Port port) {
 }
 
 Result<std::optional<TocItem>> decode_toc_item(const Packet& p) {
-    auto opened = open_payload(p, Port::kLog, kTocChannel, kCmdGetItemV2);
-    if (const auto* e = std::get_if<Error>(&opened)) {
-        return *e;
-    }
-    auto entry = read_toc_entry(std::get<ByteReader>(opened));
+    auto entry = open_toc_entry(p, Port::kLog, kTocChannel, kCmdGetItemV2);
     if (const auto* e = std::get_if<Error>(&entry)) {
         return *e;
     }

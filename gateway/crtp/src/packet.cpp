@@ -173,6 +173,15 @@ Result<std::optional<TocEntry>> read_toc_entry(ByteReader& r) {
     return std::optional<TocEntry>(TocEntry{*id, *type, std::string(*group), std::string(*name)});
 }
 
+Result<std::optional<TocEntry>> open_toc_entry(const Packet& p, Port port, std::uint8_t channel,
+                                               std::uint8_t command) {
+    auto opened = open_payload(p, port, channel, command);
+    if (const auto* e = std::get_if<Error>(&opened)) {
+        return *e;
+    }
+    return read_toc_entry(std::get<ByteReader>(opened));
+}
+
 bool valid_utf8(std::string_view s) {
     std::size_t i = 0;
     while (i < s.size()) {

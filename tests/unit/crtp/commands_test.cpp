@@ -338,8 +338,9 @@ TEST(LighthouseMemory, CalibrationDecodesAsTheOfficialClientPackedIt) {
     const auto raw = cflib_bytes("calibration");
     ASSERT_EQ(raw.size(), kLighthouseCalibrationSize);
     const auto c = ok(decode_lighthouse_calibration(raw));
-    for (int i = 0; i < 2; ++i) {
-        const auto& s = c.sweep[static_cast<std::size_t>(i)];
+    for (std::size_t k = 0; k < 2; ++k) {
+        const auto& s = c.sweep[k];
+        const float i = static_cast<float>(k);  // cflib packed sweep k with values k apart
         EXPECT_FLOAT_EQ(s.phase, -0.005F - i);
         EXPECT_FLOAT_EQ(s.tilt, 0.04F + i);
         EXPECT_EQ(s.curve, 0.25F + i);

@@ -180,6 +180,9 @@ struct TocEntry {
     std::string name;
 };
 Result<std::optional<TocEntry>> read_toc_entry(ByteReader& r);
+/// open_payload followed by read_toc_entry: a TOC item reply, log or param.
+Result<std::optional<TocEntry>> open_toc_entry(const Packet& p, Port port, std::uint8_t channel,
+                                               std::uint8_t command);
 
 /// True when the bytes are structurally valid UTF-8 (lead and continuation bytes).
 bool valid_utf8(std::string_view s);
