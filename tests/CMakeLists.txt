@@ -98,6 +98,12 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_SOURCE_DIR}/config 2 30)
   set_tests_properties(integration.silence PROPERTIES RESOURCE_LOCK realtime_loop LABELS integration
                        TIMEOUT 400 ENVIRONMENT "CFGUARD_DOMAIN=87")
+  # Chaos: kills, a stopped detector and a lossy, corrupting link around a 3-vehicle lab.
+  add_test(NAME integration.chaos
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/chaos_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_BINARY_DIR}/tests ${PROJECT_SOURCE_DIR}/config)
+  set_tests_properties(integration.chaos PROPERTIES RESOURCE_LOCK realtime_loop
+                       LABELS "integration;chaos" TIMEOUT 180 ENVIRONMENT "CFGUARD_DOMAIN=97")
   add_test(NAME integration.detector_deaf
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/detector_deaf_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)

@@ -152,6 +152,10 @@ bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionE
         }
         v.reset();
     }
+    if (check == VehicleClock::Check::kInOrder && v.clock.has_time() &&
+        t_us - previous_us > kTelemetryGapUs) {
+        v.outage.resume(t_us);  // a gap in the telemetry is not silence of its channels
+    }
     // Periodic evaluations that fell between the previous sample and this one, in time order.
     v.outage.advance(t_us, outage_scratch_);
     v.user.advance(t_us, user_scratch_);

@@ -9,14 +9,16 @@ namespace cfguard::core {
 OutageMonitor::OutageMonitor(const OutageConfig& config)
     : config_(config), clock_(config.evaluate_hz) {}
 
-std::int64_t OutageMonitor::deadline(const Slot& s) const {
-    return std::max(s.last_update_us, flying_since_us_) + s.timeout_us;
+std::int64_t OutageMonitor::silent_since(const Slot& s) const {
+    return std::max({s.last_update_us, flying_since_us_, gap_end_us_});
 }
+
+std::int64_t OutageMonitor::deadline(const Slot& s) const { return silent_since(s) + s.timeout_us; }
 
 void OutageMonitor::activate(Slot& s, std::size_t channel, std::int64_t at_us,
                              std::vector<OutageChange>& out) const {
     s.active = true;
-    const auto silent_us = at_us - std::max(s.last_update_us, flying_since_us_);
+    const auto silent_us = at_us - silent_since(s);
     out.push_back({at_us, channel, true, to_seconds(silent_us), to_seconds(s.timeout_us)});
 }
 
@@ -103,10 +105,13 @@ void OutageMonitor::evaluate(std::int64_t t_us, std::vector<OutageChange>& out) 
     }
 }
 
+void OutageMonitor::resume(std::int64_t t_us) { gap_end_us_ = std::max(gap_end_us_, t_us); }
+
 void OutageMonitor::reset() {
     slots_.clear();
     flying_ = false;
     flying_since_us_ = 0;
+    gap_end_us_ = 0;
 }
 
 bool OutageMonitor::active(std::size_t channel) const {

@@ -114,7 +114,9 @@ bool VehicleBridge::connect() {
         return false;
     }
     const bool ext = session_->info().extension > 0;
-    build_profile();
+    const std::uint64_t unanswered = session_->stats().unanswered;  // of the connect sequence
+    std::vector<std::string> subscribed;
+    build_profile(subscribed);
     if (ext) {
         if (auto e = session_->subscribe_innovations()) {
             spdlog::warn("{}: no innovation stream: {}", name_, *e);
@@ -125,6 +127,17 @@ bool VehicleBridge::connect() {
             "streaming setpoints from here, so they need the link",
             name_);
     }
+    // A request lost on every attempt leaves a block or the innovation stream unset: detectors
+    // blind until the next connect. A lossy link costs a connect more, not coverage. (The
+    // connect sequence's own losses fail it, or are memories it reports as unread.)
+    if (const auto n = session_->stats().unanswered - unanswered; n > 0) {
+        spdlog::warn(
+            "{}: {} request(s) unanswered while setting up its telemetry (a lossy link); "
+            "connecting again",
+            name_, n);
+        return false;
+    }
+    publish_capability(subscribed);
     if (auto w = session_->budget_warning()) {
         spdlog::warn("{}: {}", name_, *w);
     }
@@ -199,7 +212,7 @@ void VehicleBridge::serve_relay() {
     relay_->send(relay_out_.to_client);
 }
 
-void VehicleBridge::build_profile() {
+void VehicleBridge::build_profile(std::vector<std::string>& subscribed) {
     profile_ = session::telemetry_profile(session_->log_toc(), session_->info().extension > 0);
     latest_.fill(0.0);  // nothing of the last connection; 0 until a field's first sample
     // The stock residual predicts the angles of stations 0 and 1 with their geometry and
@@ -244,7 +257,6 @@ void VehicleBridge::build_profile() {
     watched_blocks_.clear();
     state_blocks_.clear();
     state_blocks_seen_.clear();
-    std::vector<std::string> subscribed;
     for (const auto& b : profile_.blocks) {
         const auto added = session_->add_block(b.spec);
         if (const auto* e = std::get_if<std::string>(&added)) {
@@ -289,7 +301,6 @@ void VehicleBridge::build_profile() {
     for (const auto& e : session_->info().memory_errors) {
         spdlog::warn("{}: {}", name_, e);
     }
-    publish_capability(subscribed);
 }
 
 void VehicleBridge::publish_capability(const std::vector<std::string>& subscribed) {

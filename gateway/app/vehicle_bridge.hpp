@@ -105,9 +105,9 @@ public:
     [[nodiscard]] const std::string& name() const { return name_; }
 
 private:
-    /// The telemetry profile from the vehicle's TOC, its blocks started, the capability
-    /// published; what is missing logged once per vehicle.
-    void build_profile();
+    /// The telemetry profile from the vehicle's TOC, its blocks started, their variables in
+    /// `subscribed`; what is missing logged once per vehicle.
+    void build_profile(std::vector<std::string>& subscribed);
     void publish_capability(const std::vector<std::string>& subscribed);
     /// The user rules' variables and, on stock firmware, the liveness variable of each boot
     /// deck that has one (core::kDeckLiveness), each once.

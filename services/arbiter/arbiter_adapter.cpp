@@ -136,6 +136,7 @@ void ArbiterAdapter::on_detector(const std::string& service,
         wire::put(f.source(), source_);
         f.active(any);
         f.t_us(last_t_us_[vehicle]);
+        f.seq(++fault_seq_[vehicle]);  // numbered per vehicle from 1, as a detector's are
         f.hops().detected_ns(dds::now_ns());
         faults.push_back(f);
         on_fault(f, out);

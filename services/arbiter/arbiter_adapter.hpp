@@ -12,8 +12,9 @@
 
 namespace cfguard::svc {
 
-/// The arbiter on the DDS messages, without a participant (the node has it): fault events, states and lost detectors in, override
-/// commands (and detector_lost fault events) out. One ArbiterBank for every vehicle.
+/// The arbiter on the DDS messages, without a participant (the node has it): fault events, states
+/// and lost detectors in, override commands (and detector_lost fault events) out. One ArbiterBank
+/// for every vehicle.
 class ArbiterAdapter {
 public:
     ArbiterAdapter(const core::ArbiterConfig& config, std::string source, bool shadow);
@@ -44,6 +45,7 @@ private:
     std::map<std::string, std::map<std::string, msg::FaultEvent>>
         causes_;  // vehicle → kind → event
     std::map<std::string, std::uint32_t> last_seq_;
+    std::map<std::string, std::uint64_t> fault_seq_;      // its own fault events, per vehicle
     std::set<std::pair<std::string, std::string>> lost_;  // (service, vehicle)
     std::map<std::string, std::map<std::string, msg::FaultEvent>> recovered_;
     std::vector<core::ArbiterBank::Output> scratch_;

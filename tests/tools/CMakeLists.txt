@@ -8,3 +8,8 @@ add_executable(make_imu_flight make_imu_flight.cpp)
 target_link_libraries(make_imu_flight PRIVATE cfguard::core_unbalance cfguard::warnings)
 target_include_directories(make_imu_flight PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 set_target_properties(make_imu_flight PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+
+# The chaos test's lossy link between the simulator and the gateway (loopback only).
+add_executable(lossy_udp_proxy lossy_udp_proxy.cpp)
+target_link_libraries(lossy_udp_proxy PRIVATE cfguard::warnings)
+set_target_properties(lossy_udp_proxy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)

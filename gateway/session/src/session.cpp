@@ -65,6 +65,7 @@ std::optional<Packet> Session::request(const Packet& req, const Match& match) {
             dispatch(*p);
         }
     }
+    ++stats_.unanswered;
     return std::nullopt;
 }
 

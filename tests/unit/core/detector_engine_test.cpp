@@ -28,6 +28,12 @@ struct EngineTest : ::testing::Test {
     bool state(std::int64_t t, const char* v = "cf1", bool flying = true) {
         return engine.process(StateSample{t, v, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, flying}, out);
     }
+    /// States every 100 ms from `from` to `to`: telemetry flowing, nothing else.
+    void states(std::int64_t from, std::int64_t to) {
+        for (std::int64_t t = from; t <= to; t += 100 * kMs) {
+            state(t);
+        }
+    }
     bool nis(std::int64_t t, double eta, const char* v = "cf1", const char* ch = "sweep") {
         return engine.process(UpdateSample{t, v, ch, 0.0, 1.0, eta}, out);
     }
@@ -122,7 +128,7 @@ TEST_F(EngineTest, RebootClearsActiveResidualAndOutageFaults) {
     state(0);
     nis(10 * kMs, 50.0);
     nis(20 * kMs, 100.0);
-    state(3000 * kMs);  // sweep silent since 20 ms: outage active at the 1.15 s tick
+    states(100 * kMs, 3000 * kMs);  // sweep silent since 20 ms: outage active at the 1.15 s tick
     out.clear();
     state(0);
     ASSERT_EQ(out.size(), 3u);
@@ -151,7 +157,7 @@ TEST_F(EngineTest, UnconfiguredChannelIsIgnoredByResidualButWatchedForOutage) {
     state(0);
     nis(0, 1e6, "cf1", "position");
     EXPECT_TRUE(out.empty());
-    state(1100 * kMs);
+    states(100 * kMs, 1100 * kMs);
     ASSERT_EQ(out.size(), 1u);
     EXPECT_EQ(out[0].detector, Detector::kOutage);
     EXPECT_EQ(out[0].channel, "position");
@@ -269,14 +275,14 @@ TEST_F(EngineTest, PredictedUpdatesFeedTheRunTestButNotTheOutageWatch) {
     ASSERT_EQ(count(EventType::kFault), 1u);
     EXPECT_EQ(out.back().kind, FaultKind::kRunTest);
     out.clear();
-    state(3000 * kMs);  // nothing on the sweep channel for 2.9 s
+    states(200 * kMs, 3000 * kMs);  // nothing on the sweep channel for 2.9 s
     for (const auto& e : out) {
         EXPECT_NE(e.detector, Detector::kOutage) << "at " << e.t_us;
     }
     // The same silence after a measured update is an outage.
     nis(3010 * kMs, 0.5);
     out.clear();
-    state(4200 * kMs);
+    states(3100 * kMs, 4200 * kMs);
     ASSERT_FALSE(out.empty());
     EXPECT_EQ(out[0].detector, Detector::kOutage);
 }
@@ -305,13 +311,41 @@ TEST_F(EngineTest, ALighthouseDeckThatNeverSeesAStationIsAnOutageFromTakeOff) {
 TEST_F(EngineTest, PeriodicEventsPrecedeTheSampleThatRevealsThem) {
     state(0);
     nis(0, 0.0);
-    nis(3000 * kMs, 50.0);  // the outage at 1.1 s is reported before this update's events
+    state(400 * kMs);
+    state(800 * kMs);
+    nis(1200 * kMs, 50.0);  // the outage at 1.1 s is reported before this update's events
     ASSERT_EQ(out.size(), 3u);
     EXPECT_EQ(out[0].t_us, 1100 * kMs);
     EXPECT_TRUE(out[0].active);
-    EXPECT_EQ(out[1].t_us, 3000 * kMs);
+    EXPECT_EQ(out[1].t_us, 1200 * kMs);
     EXPECT_FALSE(out[1].active);  // updates returned
     EXPECT_EQ(out[2].type, EventType::kViolation);
+}
+
+TEST_F(EngineTest, AGapInTheTelemetryIsNotAnOutage) {
+    // Telemetry stops at 0.3 s of vehicle time (a gateway restarting) and resumes at 10 s: the
+    // sweep updates of the gap were not seen, not missing. Silence counts from 10 s: the outage
+    // comes 1.1 s later, at 11.1 s, unless an update comes first.
+    state(0);
+    nis(0, 0.0);
+    states(100 * kMs, 300 * kMs);
+    states(10000 * kMs, 11000 * kMs);
+    EXPECT_TRUE(out.empty()) << "an outage decided for the gap, at " << out[0].t_us;
+    states(11100 * kMs, 11200 * kMs);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].t_us, 11100 * kMs);
+    EXPECT_EQ(out[0].kind, FaultKind::kScalarFreq);
+    EXPECT_DOUBLE_EQ(out[0].statistic, 1.1);  // the silence seen
+}
+
+TEST_F(EngineTest, AGapShorterThanHalfASecondIsSilenceAsAnyOther) {
+    state(0);
+    nis(0, 0.0);
+    state(450 * kMs);  // 450 ms without a sample: within kTelemetryGapUs
+    state(900 * kMs);
+    states(1000 * kMs, 1100 * kMs);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].t_us, 1100 * kMs);
 }
 
 TEST_F(EngineTest, UserRulesReachTheEngine) {

@@ -63,7 +63,7 @@ public:
         }
         scratch_.clear();
         vehicle_.receive(p, scratch_);
-        inbox_.insert(inbox_.end(), scratch_.begin(), scratch_.end());
+        to_inbox();
     }
     /// The next packet for the bridge; an empty inbox waits (the clock moves) up to `wait`.
     std::optional<Packet> to_bridge(Ms wait) {
@@ -86,16 +86,24 @@ public:
     [[nodiscard]] const sim::Simulator& sim() const { return sim_; }
     [[nodiscard]] const sim::CrtpVehicle& vehicle() const { return vehicle_; }
     SteppedClock& clock() { return clock_; }
-    /// Packets from the bridge this drops (a lossy link), none when unset.
+    /// Packets from the bridge, and to it, this drops (a lossy link); none when unset.
     std::function<bool(const Packet&)> drop;
+    std::function<bool(const Packet&)> drop_to_bridge;
 
 private:
     void step_once() {
         sim_.step(nullptr, nullptr);
         scratch_.clear();
         vehicle_.tick(scratch_);
-        inbox_.insert(inbox_.end(), scratch_.begin(), scratch_.end());
+        to_inbox();
         clock_.advance(1ms);
+    }
+    void to_inbox() {
+        for (const auto& p : scratch_) {
+            if (!drop_to_bridge || !drop_to_bridge(p)) {
+                inbox_.push_back(p);
+            }
+        }
     }
 
     sim::Simulator sim_;
@@ -128,6 +136,7 @@ private:
 };
 
 struct Published {
+    std::vector<msg::InnovationBatch> innovations;
     std::vector<msg::OverrideAck> acks;
     std::vector<msg::State> states;
     std::vector<msg::Capability> capabilities;
@@ -209,6 +218,15 @@ public:
         world_.run_until(t_s);
         ASSERT_TRUE(bridge_.connect());
     }
+    /// One connection attempt now; then a second of the vehicle's time passes whatever came
+    /// of it (the gateway's own thread retries once a second).
+    bool try_connect() {
+        const bool connected = bridge_.connect();
+        if (!connected) {
+            world_.run(1000ms);
+        }
+        return connected;
+    }
     /// `n` ticks of 10 ms, the bridge stepped after each, as the gateway's ticker does.
     void tick(int n = 1) {
         for (int i = 0; i < n; ++i) {
@@ -237,7 +255,7 @@ public:
 private:
     Writers writers() {
         return {[this](const msg::State& s) { out_.states.push_back(s); },
-                [](const msg::InnovationBatch&) {},
+                [this](const msg::InnovationBatch& b) { out_.innovations.push_back(b); },
                 [](const msg::ImuBatch&) {},
                 [](const msg::Decks&) {},
                 [](const msg::NamedValues&) {},
@@ -463,6 +481,28 @@ TEST(VehicleBridge, PositionsLostDuringAnOverrideCorrectItsVelocityAndTheirRetur
         EXPECT_TRUE(restored(decoded[i])) << i;
         EXPECT_EQ(decoded[i].sequence, decoded[0].sequence);
     }
+}
+
+TEST(VehicleBridge, AConnectWhoseBlockStartWentUnansweredDoesNotCountAndTheNextHasEverything) {
+    // A lossy link can lose a request on every attempt. Here every reply to a block's start
+    // (log control, reference §3: START_BLOCK 3 or START_BLOCK_V2 8) is lost during the first
+    // connect: it must fail, publish no capability, and the next connect must have every block.
+    Rig rig;
+    bool lose_starts = true;
+    rig.world().drop_to_bridge = [&lose_starts](const Packet& p) {
+        return lose_starts && p.port() == 5 && p.channel() == 1 && !p.payload().empty() &&
+               (p.payload()[0] == 3 || p.payload()[0] == 8);
+    };
+    rig.world().run_until(3.0);
+    EXPECT_FALSE(rig.try_connect());
+    EXPECT_TRUE(rig.out().capabilities.empty()) << "a capability from a connect that failed";
+    lose_starts = false;
+    ASSERT_TRUE(rig.try_connect());
+    ASSERT_EQ(rig.out().capabilities.size(), 1u);
+    EXPECT_TRUE(rig.out().capabilities[0].missing().empty());
+    rig.tick(100);
+    EXPECT_NEAR(static_cast<double>(rig.out().states.size()), 100.0, 1.0);
+    EXPECT_FALSE(rig.out().innovations.empty()) << "no innovation stream";
 }
 
 TEST(VehicleBridge, AShadowCommandIsAckedAsShadowAndNothingIsSent) {

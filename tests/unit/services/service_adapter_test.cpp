@@ -247,6 +247,7 @@ TEST(ArbiterAdapter, ALostDetectorRaisesDetectorLostForItsVehiclesAndClearsOnRet
     for (const auto& f : faults) {
         EXPECT_STREQ(f.kind().c_str(), "detector_lost");
         EXPECT_TRUE(f.active());
+        EXPECT_EQ(f.seq(), 1u) << "numbered per vehicle from 1, as a detector's events";
         EXPECT_STREQ(f.channel().c_str(), "cfguard-residual@a");
     }
     // The default action for detector_lost is levelout_then_descent.
@@ -260,6 +261,7 @@ TEST(ArbiterAdapter, ALostDetectorRaisesDetectorLostForItsVehiclesAndClearsOnRet
     ASSERT_EQ(faults.size(), 1u);
     EXPECT_FALSE(faults[0].active());
     EXPECT_STREQ(faults[0].vehicle().c_str(), "cf1");
+    EXPECT_EQ(faults[0].seq(), 2u) << "cf1's second event of this arbiter: raised, cleared";
 }
 
 TEST(ArbiterAdapter, ARestartedArbiterAppliesTheRecoveredFaultsAfterTheFirstState) {

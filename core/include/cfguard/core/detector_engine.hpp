@@ -70,13 +70,20 @@ struct VarSample {
     double value;
 };
 
+/// No sample of a vehicle at all for this long of its own time [us] is a gap in what reached the
+/// ground: its gateway restarted, or its radio link was lost and came back. The outage monitor
+/// then counts silence from the first sample after it (OutageMonitor::resume). Telemetry comes
+/// at 100 Hz or more; the gateway itself gives up on a link after 500 ms of nothing.
+inline constexpr std::int64_t kTelemetryGapUs = 500000;
+
 /// All detectors of thesis 4.1-4.4 for any number of vehicles, fed one sample at a time in
 /// vehicle-time order per vehicle (vehicles may interleave). Each process() call appends the
 /// events it decides, in time order, and returns false when it rejects the sample.
 ///
 /// A vehicle whose time goes back by more than VehicleClock::kRebootJumpUs is taken as rebooted:
 /// its active faults are cleared (flagged cleared_by_reboot), a reboot event is emitted and its
-/// detector state starts afresh. Not thread safe; one engine per processing thread.
+/// detector state starts afresh. After a gap of kTelemetryGapUs no outage is decided for the
+/// gap. Not thread safe; one engine per processing thread.
 class DetectorEngine : public CountsSamples {
 public:
     explicit DetectorEngine(DetectorConfig config);

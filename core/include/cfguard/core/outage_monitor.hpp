@@ -39,8 +39,9 @@ struct OutageChange {
 
 /// Scalar-update tick monitor of thesis 4.4, one per vehicle. A channel that has updated becomes
 /// active at the first evaluation instant (a sample, or a multiple of 1/evaluate_hz) at which it
-/// has been silent for >= its timeout while flying; silence counts from its last update or from
-/// take-off, whichever is later. An update clears it; so does landing.
+/// has been silent for >= its timeout while flying; silence counts from its last update, from
+/// take-off or from the last resume(), whichever is latest. An update clears it; so does
+/// landing.
 ///
 /// Per sample at t: advance(t) (periodic instants before t), then on_update/on_flying, then
 /// evaluate(t). Channel ids are small dense integers chosen by the caller. Not thread safe.
@@ -57,6 +58,11 @@ public:
     /// watched as one that updated, its silence counted from take-off. No-op once it updated.
     void expect(std::size_t channel, std::string_view name);
     void evaluate(std::int64_t t_us, std::vector<OutageChange>& out);
+    /// The vehicle's telemetry resumes at t after a gap in what reached the ground (a gateway
+    /// restarted, a radio link lost and connected again): no instant before t is evaluated, and
+    /// silence counts from t. Nothing says the channels fell silent in the gap, only that none
+    /// of it was seen; on board (thesis 4.4) there are no such gaps.
+    void resume(std::int64_t t_us);
     void reset();
 
     [[nodiscard]] bool active(std::size_t channel) const;
@@ -71,6 +77,8 @@ private:
         std::int64_t last_update_us = 0;
     };
     [[nodiscard]] std::int64_t deadline(const Slot& s) const;
+    /// Where a channel's silence counts from.
+    [[nodiscard]] std::int64_t silent_since(const Slot& s) const;
     /// The channel's slot, configured on first sight (watched or not, its timeout).
     Slot& slot(std::size_t channel, std::string_view name);
     void activate(Slot& s, std::size_t channel, std::int64_t at_us,
@@ -81,6 +89,7 @@ private:
     std::vector<Slot> slots_;
     bool flying_ = false;
     std::int64_t flying_since_us_ = 0;
+    std::int64_t gap_end_us_ = 0;  // the last resume()
 };
 
 }  // namespace cfguard::core

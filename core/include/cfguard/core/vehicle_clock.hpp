@@ -40,6 +40,7 @@ public:
     }
     void reset() { has_time_ = false; }
     [[nodiscard]] std::int64_t last_us() const { return last_us_; }
+    [[nodiscard]] bool has_time() const { return has_time_; }
 
 private:
     std::int64_t last_us_ = 0;

@@ -127,6 +127,7 @@ struct SessionStats {
     std::uint64_t unexpected = 0;  // well-formed packets nobody asked for
     std::uint64_t malformed = 0;   // packets that failed to decode (by the codec's error)
     std::uint64_t resent = 0;      // requests sent again after a timeout
+    std::uint64_t unanswered = 0;  // requests that got no reply to any of their attempts
     std::uint64_t toc_cache_hits = 0;
     std::uint64_t toc_changed = 0;  // a TOC whose CRC or size changed during its download
     std::uint64_t log_gaps = 0;     // a block's sample came later than 1.5 periods after the last
