@@ -154,6 +154,10 @@ for v, (kind, at) in expected.items():
         detected += 1
     else:
         problems.append(f"{v}: no active {kind} fault event")
+    # Its configured action (config/detectors.json: run_test, scalar_freq and ow descend).
+    if not any(o["vehicle"] == v and o["reason"] == kind and o["action"] == "descent"
+               for o in overrides):
+        problems.append(f"{v}: no descent override for {kind}")
 # Fault events: per source and vehicle, each run of the detector numbers them 1, 2, 3, ...
 runs = {}
 for f in faults:
