@@ -125,7 +125,14 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.rpy_deg({f32(Field::kRoll), f32(Field::kPitch), f32(Field::kYaw)});
         m.supervisor_bits(supervisor_bits_);
         m.flying((supervisor_bits_ & info::kIsFlying) != 0);
-        m.tumbled((supervisor_bits_ & info::kIsTumbled) != 0);
+        // Tumbled only when two states in a row say so: a log packet has no checksum, so one
+        // corrupted byte could set the bit, and the arbiter answers a tumble with freefall. A
+        // tumbled vehicle's supervisor holds the bit (it locks), so a real one shows in every
+        // state that follows: 10 ms later at 100 Hz. (The chaos test's corrupting link found
+        // a freefall for a vehicle that flew level.)
+        const bool tumbled = (supervisor_bits_ & info::kIsTumbled) != 0;
+        m.tumbled(tumbled && tumbled_before_);
+        tumbled_before_ = tumbled;
         m.vbat_v(f32(Field::kVbat));
         m.thrust(f32(Field::kThrust));
         // The stock outage path; the extension's innovations say more, and sooner.

@@ -157,6 +157,7 @@ bool VehicleBridge::connect() {
     running_.reset();
     velocity_.reset();  // the clock may have restarted
     last_log_t_us_ = 0;
+    tumbled_before_ = false;
     const std::string decks = session_->info().deck_names();
     spdlog::info("{}: connected to {} ({} firmware {}, protocol {}{}; decks: {})", name_, uri_,
                  session_->info().device.empty() ? "unnamed device" : session_->info().device,
@@ -400,6 +401,14 @@ bool VehicleBridge::step() {
     flush_innovations();
     if (!alive) {
         spdlog::warn("{}: link lost (nothing for 500 ms); reconnecting", name_);
+        // An override the vehicle had not acked: failed, and said so, not forgotten.
+        for (auto& [seq, p] : unacked_) {
+            p.command.hops().override_sent_ns(p.sent_ns);
+            publish_ack(
+                p.command, msg::ACK_FAILED, "extension",
+                "link lost before the vehicle acked it (" + std::to_string(p.attempts) + " sends)");
+        }
+        unacked_.clear();
         if (relay_) {
             relay_->relay().detach();
             relay_out_ = {};
@@ -459,6 +468,14 @@ void VehicleBridge::run(const std::atomic<bool>& stop) {
             // The ticker owns the session now; it lets go when the link is lost or on stop.
             std::unique_lock lock(mutex_);
             released_cv_.wait(lock, [this] { return !stepped_; });
+        }
+        // An override the vehicle had not acked when the link went: failed, and said so (a
+        // reconnect starts the vehicle's extension afresh; the arbiter decides again).
+        for (auto& [seq, p] : unacked_) {
+            p.command.hops().override_sent_ns(p.sent_ns);
+            publish_ack(
+                p.command, msg::ACK_FAILED, "extension",
+                "link lost before the vehicle acked it (" + std::to_string(p.attempts) + " sends)");
         }
         unacked_.clear();
         innovation_batch_.updates().clear();

@@ -162,6 +162,7 @@ private:
     std::array<double, session::kFieldCount> latest_{};
     std::set<std::string> reported_missing_;  // logged once per vehicle, not per reconnect
     std::uint16_t supervisor_bits_ = 0;
+    bool tumbled_before_ = false;       // the previous state's tumbled bit
     std::uint16_t stations_fresh_ = 0;  // stations 0/1 whose logged angle moved since the State
     core::LoggedAngleFreshness angle_freshness_;
     bool lighthouse_deck_ = false;     // found at connect

@@ -2,8 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 # Chaos (ctest label chaos, loopback only): three simulated vehicles for 90 s, each with its
 # fault (8 sigma_R sweep noise at 45 s, a total Lighthouse outage at 53 s, a deck coming loose at
-# 61 s), behind a lossy UDP link that drops 20 % of the packets each way and corrupts 1 % (a bit
-# flipped or the datagram cut short), while `cfguard up` runs the services and each service in
+# 61 s), behind a lossy UDP link that drops 20 % of the packets each way and corrupts 1 % of
+# those toward the gateway (a bit flipped or the datagram cut short: what cfguard reads; see
+# tests/tools/lossy_udp_proxy.cpp for why not toward the vehicle), while `cfguard up` runs the services and each service in
 # turn is SIGKILLed (and restarted by it) and one detector is SIGSTOPped for 3 s. Asserts: every
 # vehicle lands after its own fault, not crashed; every fault is detected; no fault event is
 # lost (each detector run's sequence numbers contiguous from 1, as an independent subscriber

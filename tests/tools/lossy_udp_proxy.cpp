@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // A lossy link for the chaos test: UDP on loopback between a client (the gateway) and a server
-// (a simulated vehicle), each datagram in either direction dropped with probability --drop and
-// corrupted with probability --corrupt (half a flipped bit, half a truncation), reproducibly
-// for a seed. Replies go to the client that sent last, so a restarted gateway is served too.
+// (a simulated vehicle), each datagram in either direction dropped with probability --drop, and
+// each toward the client corrupted with probability --corrupt (half a flipped bit, half a
+// truncation), reproducibly for a seed. Replies go to the client that sent last, so a restarted
+// gateway is served too. Corruption is what cfguard reads; toward the vehicle a flipped bit is
+// the firmware's to obey (the gateway's link ping, port 15, becomes a stop setpoint, port 7
+// type 0, with one bit of its header), and a real radio's CRC keeps such packets off the air.
 //
 //   lossy_udp_proxy --pair LISTEN=TARGET [--pair ...] [--drop P] [--corrupt P] [--seed N]
 //
@@ -72,13 +75,13 @@ public:
     Chaos(double drop, double corrupt, std::uint64_t seed)
         : drop_(drop), corrupt_(corrupt), rng_(seed) {}
 
-    /// False when the datagram is dropped; else it may come out changed.
-    bool pass(std::vector<std::uint8_t>& d, Counts& c) {
+    /// False when the datagram is dropped; else it may come out changed, where `corruptible`.
+    bool pass(std::vector<std::uint8_t>& d, Counts& c, bool corruptible) {
         if (uniform_(rng_) < drop_) {
             ++c.dropped;
             return false;
         }
-        if (!d.empty() && uniform_(rng_) < corrupt_) {
+        if (corruptible && !d.empty() && uniform_(rng_) < corrupt_) {
             if (uniform_(rng_) < 0.5) {
                 const auto byte = static_cast<std::size_t>(rng_() % d.size());
                 d[byte] = static_cast<std::uint8_t>(d[byte] ^ (1u << (rng_() % 8)));
@@ -201,7 +204,7 @@ int main(int argc, char** argv) {
             if (from_client) {
                 p.client = from;
             }
-            if (!chaos.pass(d, from_client ? up : down)) {
+            if (!chaos.pass(d, from_client ? up : down, !from_client)) {
                 continue;
             }
             if (from_client) {

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// What the parts of CrtpVehicle (crtp_vehicle*.cpp) share: the firmware's error codes and type
-// bytes, the reply helper, and the TOC and param tables the constructor builds.
+// What the parts of CrtpVehicle (crtp_vehicle*.cpp) share: the firmware's type bytes, the
+// reply helper, and the TOC and param tables the constructor builds.
 #pragma once
 
 #include <cstdint>
@@ -19,11 +19,10 @@ using crtp::Packet;
 using crtp::Port;
 
 inline constexpr double kRad2Deg = 180.0 / std::numbers::pi;
-inline constexpr std::uint8_t kEnoent = 2;
-inline constexpr std::uint8_t kE2big = 7;
-inline constexpr std::uint8_t kEnoexec = 8;
-inline constexpr std::uint8_t kEnomem = 12;
-inline constexpr std::uint8_t kEexist = 17;
+/// An error code as the firmware's log and param replies carry it (errno values, reference §3),
+/// in the codec's vocabulary.
+inline constexpr std::uint8_t code(crtp::LogErrno e) { return static_cast<std::uint8_t>(e); }
+using crtp::LogErrno;
 inline constexpr std::uint8_t kReadOnly = 0x40;
 inline constexpr std::size_t kMaxBlockBytes = 26;  // 30 minus block id and 24-bit timestamp
 inline constexpr std::int64_t kInnovationFlushMs = 20;

@@ -37,12 +37,12 @@ bool CrtpVehicle::add_variables(Block& b, ByteReader& r, std::uint8_t& error) {
         const auto type = r.u8();
         const auto id = r.u16();
         if (!type || !id) {
-            error = kEnoent;  // a truncated variable
+            error = code(LogErrno::kNoEntry);  // a truncated variable
             return false;
         }
         const std::size_t size = crtp::log_type_size(*type & 0x0F);
         if (*id >= log_toc_.size() || size == 0) {
-            error = kEnoent;  // raw-memory variables (0xFFFF) are not simulated
+            error = code(LogErrno::kNoEntry);  // raw-memory variables (0xFFFF) are not simulated
             return false;
         }
         next.vars.push_back(*id);
@@ -50,7 +50,7 @@ bool CrtpVehicle::add_variables(Block& b, ByteReader& r, std::uint8_t& error) {
         next.bytes += size;
     }
     if (next.bytes > kMaxBlockBytes) {
-        error = kE2big;
+        error = code(LogErrno::kTooBig);
         return false;
     }
     std::size_t ops = 0;
@@ -58,7 +58,7 @@ bool CrtpVehicle::add_variables(Block& b, ByteReader& r, std::uint8_t& error) {
         ops += block.vars.size();
     }
     if (ops - b.vars.size() + next.vars.size() > kMaxOps) {
-        error = kEnomem;
+        error = code(LogErrno::kNoMemory);
         return false;
     }
     b = std::move(next);
@@ -91,11 +91,11 @@ void CrtpVehicle::on_log_control(const Packet& p, std::vector<Packet>& out) {
     switch (*cmd) {
         case 0x06: {  // CREATE_BLOCK_V2
             if (found != blocks_.end()) {
-                answer(kEexist);
+                answer(code(LogErrno::kExists));
                 return;
             }
             if (blocks_.size() >= kMaxBlocks) {
-                answer(kEnomem);
+                answer(code(LogErrno::kNoMemory));
                 return;
             }
             Block b;
@@ -110,7 +110,7 @@ void CrtpVehicle::on_log_control(const Packet& p, std::vector<Packet>& out) {
         }
         case 0x07: {  // APPEND_BLOCK_V2
             if (found == blocks_.end()) {
-                answer(kEnoent);
+                answer(code(LogErrno::kNoEntry));
                 return;
             }
             std::uint8_t error = 0;
@@ -122,7 +122,7 @@ void CrtpVehicle::on_log_control(const Packet& p, std::vector<Packet>& out) {
                 break;
             }
             if (found == blocks_.end()) {
-                answer(kEnoent);
+                answer(code(LogErrno::kNoEntry));
                 return;
             }
             blocks_.erase(found);
@@ -139,7 +139,7 @@ void CrtpVehicle::on_log_control(const Packet& p, std::vector<Packet>& out) {
                 break;
             }
             if (found == blocks_.end()) {
-                answer(kEnoent);
+                answer(code(LogErrno::kNoEntry));
                 return;
             }
             found->second.period_ms = *period;
@@ -155,14 +155,14 @@ void CrtpVehicle::on_log_control(const Packet& p, std::vector<Packet>& out) {
                 break;
             }
             if (found == blocks_.end()) {
-                answer(kEnoent);
+                answer(code(LogErrno::kNoEntry));
                 return;
             }
             found->second.running = false;
             answer(0);
             return;
         default:
-            answer(kEnoexec);  // v1 CREATE/APPEND are gone in 2026.04+ firmware
+            answer(code(LogErrno::kNoExec));  // v1 CREATE/APPEND are gone in 2026.04+ firmware
             return;
     }
     refuse();

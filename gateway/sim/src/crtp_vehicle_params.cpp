@@ -67,7 +67,7 @@ void CrtpVehicle::on_param(const Packet& p, std::vector<Packet>& out) {
             refuse();
             return;
         }
-        w.u8(kEnoent);
+        w.u8(code(LogErrno::kNoEntry));
         out.push_back(reply(Port::kParam, p.channel(), w));
         return;
     }
@@ -104,7 +104,7 @@ void CrtpVehicle::on_param_misc(const Packet& p, std::vector<Packet>& out) {
             refuse();
             return;
         }
-        std::uint8_t result = kEnoent;
+        std::uint8_t result = code(LogErrno::kNoEntry);
         for (std::size_t i = 0; i < params_.size(); ++i) {
             if (*group != params_[i].group || *name != params_[i].name) {
                 continue;
@@ -139,7 +139,7 @@ void CrtpVehicle::on_param_misc(const Packet& p, std::vector<Packet>& out) {
         w.u8(*cmd);
         w.u16(*id);
         if (*cmd == 0x07) {
-            w.u8(*id < params_.size() ? 0 : kEnoent);
+            w.u8(*id < params_.size() ? 0 : code(LogErrno::kNoEntry));
         }
         w.u8(0);
         out.push_back(reply(Port::kParam, 3, w));

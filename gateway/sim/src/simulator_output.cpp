@@ -4,6 +4,8 @@
 #include "cfguard/sim/simulator.hpp"
 
 #include <cmath>
+#include <optional>
+#include <string>
 
 #include "simulator_internal.hpp"
 
@@ -70,29 +72,27 @@ void Simulator::write_lines(std::ostream* telemetry, std::ostream* truth) {
     }
 }
 
+namespace {
+/// A figure with three decimals, or null when there is none.
+std::string json_or_null(const std::optional<double>& v) {
+    if (!v) {
+        return "null";
+    }
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3f", *v);
+    return text;
+}
+}  // namespace
+
 std::string summary_to_json(const SimSummary& s) {
     char buf[320];
-    char landed[32] = "null";
-    if (s.landed_at_s) {
-        std::snprintf(landed, sizeof landed, "%.3f", *s.landed_at_s);
-    }
-    char distance[32] = "null";
-    if (s.ground_distance_m) {
-        std::snprintf(distance, sizeof distance, "%.3f", *s.ground_distance_m);
-    }
-    char from_loss[32] = "null";
-    if (s.ground_distance_from_loss_m) {
-        std::snprintf(from_loss, sizeof from_loss, "%.3f", *s.ground_distance_from_loss_m);
-    }
-    char touchdown[32] = "null";
-    if (s.touchdown_mps) {
-        std::snprintf(touchdown, sizeof touchdown, "%.3f", *s.touchdown_mps);
-    }
     std::snprintf(buf, sizeof buf,
                   R"({"vehicle":"%s","flight_s":%.3f,"landed_at_s":%s,"crashed":%s,)"
                   R"("ground_distance_m":%s,"ground_distance_from_loss_m":%s,"touchdown_mps":%s})",
-                  s.vehicle.c_str(), s.flight_s, landed, s.crashed ? "true" : "false", distance,
-                  from_loss, touchdown);
+                  s.vehicle.c_str(), s.flight_s, json_or_null(s.landed_at_s).c_str(),
+                  s.crashed ? "true" : "false", json_or_null(s.ground_distance_m).c_str(),
+                  json_or_null(s.ground_distance_from_loss_m).c_str(),
+                  json_or_null(s.touchdown_mps).c_str());
     return buf;
 }
 

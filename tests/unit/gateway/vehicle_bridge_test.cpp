@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <deque>
 #include <fstream>
@@ -250,6 +251,7 @@ public:
     [[nodiscard]] std::size_t sent_count() const { return world_.sent().size(); }
     [[nodiscard]] std::int64_t t_us() const { return world_.sim().t_us(); }
     World& world() { return world_; }
+    VehicleBridge& bridge() { return bridge_; }
     Published& out() { return out_; }
 
 private:
@@ -325,6 +327,23 @@ TEST(VehicleBridge, AnUnackedOverrideIsSentFourTimes300msApartThenReportedFailed
     EXPECT_EQ(rig.out().acks[0].status(), msg::ACK_FAILED);
     EXPECT_EQ(rig.out().acks[0].detail(), "no ack from the vehicle after 4 sends");
     EXPECT_EQ(rig.sent(is_override, before).size(), 4u);
+}
+
+TEST(VehicleBridge, AnOverrideUnackedWhenTheLinkIsLostIsReportedFailed) {
+    Rig rig;
+    rig.connect_at(3.0);
+    rig.world().drop_to_bridge = [](const Packet&) { return true; };  // the vehicle goes away
+    rig.send(command(1, msg::ACTION_DESCENT, "descent"));
+    // Sent at 10 ms and again at 310 ms; nothing heard since 0: the link is lost at 510 ms.
+    for (int i = 0; i < 60; ++i) {
+        rig.world().run(10ms);
+        if (!rig.bridge().step()) {
+            break;
+        }
+    }
+    ASSERT_EQ(rig.out().acks.size(), 1u);
+    EXPECT_EQ(rig.out().acks[0].status(), msg::ACK_FAILED);
+    EXPECT_EQ(rig.out().acks[0].detail(), "link lost before the vehicle acked it (2 sends)");
 }
 
 TEST(VehicleBridge, StockFirmwareFliesTheLeveloutAsSetpointsAt50Hz) {
@@ -503,6 +522,31 @@ TEST(VehicleBridge, AConnectWhoseBlockStartWentUnansweredDoesNotCountAndTheNextH
     rig.tick(100);
     EXPECT_NEAR(static_cast<double>(rig.out().states.size()), 100.0, 1.0);
     EXPECT_FALSE(rig.out().innovations.empty()) << "no innovation stream";
+}
+
+TEST(VehicleBridge, ATumbleIsPublishedFromTheSecondStateThatCarriesTheBit) {
+    // One state's bit could be one corrupted byte (log packets have no checksum); a tumbled
+    // vehicle's supervisor holds it (reference §7.4), so the next state confirms it.
+    sim::Scenario s;
+    sim::FaultInjection tumble;
+    tumble.type = sim::FaultInjection::Type::kTumble;
+    tumble.at_s = 4.0;
+    s.faults.push_back(tumble);
+    Rig rig({}, s);
+    rig.connect_at(3.0);
+    rig.tick(300);
+    const auto& states = rig.out().states;
+    constexpr std::uint16_t kTumbledBit = 1u << 5;  // supervisor.info, reference §6.6
+    const auto first = std::find_if(states.begin(), states.end(), [](const msg::State& m) {
+        return (m.supervisor_bits() & kTumbledBit) != 0;
+    });
+    ASSERT_NE(first, states.end()) << "the simulated vehicle never tumbled";
+    ASSERT_NE(first + 1, states.end());
+    EXPECT_FALSE(first->tumbled()) << "one state's bit is not yet a tumble";
+    EXPECT_NE((first + 1)->supervisor_bits() & kTumbledBit, 0);
+    EXPECT_TRUE((first + 1)->tumbled());
+    EXPECT_TRUE(
+        std::none_of(states.begin(), first, [](const msg::State& m) { return m.tumbled(); }));
 }
 
 TEST(VehicleBridge, AShadowCommandIsAckedAsShadowAndNothingIsSent) {
