@@ -195,6 +195,9 @@ bool DetectorEngine::process(const StateSample& s, std::vector<DetectionEvent>& 
     if (!std::isfinite(speed)) {
         return counters_.reject(RejectReason::kNonFinite);
     }
+    if (speed > kMaxSpeedMps) {
+        return counters_.reject(RejectReason::kOutOfRange);
+    }
     Vehicle& v = vehicles_.get(s.vehicle, config_, deck_rules_);
     if (!admit(v, s.t_us, out)) {
         return false;

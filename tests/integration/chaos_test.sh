@@ -112,7 +112,11 @@ echo "chaos: $(printf '%5.1f' "$(since)") s: residual SIGSTOPped for 3 s"
 at 70 && kill_service arbiter cfguard-arbiter
 
 wait "$sim" || fail "cfguard-sim serve failed"
-sleep 1  # the last acks
+# The overrides decided while the vehicles flew: each must be acked (delivered, refused, or
+# failed after its resends or with the link). What the arbiter decides after the simulator
+# ended, or while cfguard up stops the lab, no vehicle is there to take.
+cp "$tmp/up.log" "$tmp/up-flown.log"
+sleep 2
 kill -TERM "$up"
 wait "$up" || true
 kill -TERM "$proxy"
@@ -173,7 +177,7 @@ for key, seqs in runs.items():
             problems.append(f"fault events of {key}: sequence {run}")
 # Overrides: every one the arbiter logged reached the topic, and each got an ack.
 logged = set()
-for l in open(f"{tmp}/up.log"):
+for l in open(f"{tmp}/up-flown.log"):
     m = re.match(r"\[arbiter\] .*: (\S+) -> .* seq (\d+)", l)
     if m:
         logged.add((m.group(1), int(m.group(2))))
@@ -181,14 +185,14 @@ seen = {(o["vehicle"], o["seq"]) for o in overrides}
 acked = {(a["vehicle"], a["seq"]) for a in acks}
 for o in sorted(logged - seen):
     problems.append(f"override {o} logged by the arbiter, never received")
-for o in sorted(seen - acked):
+for o in sorted(logged - acked):
     problems.append(f"override {o} never acked")
 proxy = json.loads(open(f"{tmp}/proxy.out").read().splitlines()[-1])
 dropped = proxy["to_vehicle"]["dropped"] + proxy["to_gateway"]["dropped"]
 corrupted = sum(proxy[d][k] for d in ("to_vehicle", "to_gateway") for k in ("flipped", "truncated"))
 passed = proxy["to_vehicle"]["forwarded"] + proxy["to_gateway"]["forwarded"]
 print(f"chaos: faults injected 3, detected {detected}; fault events {len(faults)}; "
-      f"overrides sent {len(logged)}, received {len(seen & logged)}, acked {len(acked & seen)}; "
+      f"overrides sent {len(logged)}, received {len(seen & logged)}, acked {len(acked & logged)}; "
       f"restarts {kills} (by SIGKILL), 1 SIGSTOP of 3 s; packets dropped {dropped} and "
       f"corrupted {corrupted} of {dropped + passed}; recordings {recordings}")
 for v in expected:

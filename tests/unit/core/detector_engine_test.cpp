@@ -322,6 +322,17 @@ TEST_F(EngineTest, PeriodicEventsPrecedeTheSampleThatRevealsThem) {
     EXPECT_EQ(out[2].type, EventType::kViolation);
 }
 
+TEST_F(EngineTest, AStateFasterThan30MetresPerSecondIsOutOfRangeAndChangesNothing) {
+    // As a corrupted log packet would carry it: one velocity with its exponent flipped.
+    state(0);
+    EXPECT_FALSE(
+        engine.process(StateSample{10 * kMs, "cf1", {3e30, 0.0, 0.0}, {0.0, 0.0, 1.0}, true}, out));
+    EXPECT_EQ(engine.counters().rejected[static_cast<std::size_t>(RejectReason::kOutOfRange)], 1u);
+    EXPECT_TRUE(
+        engine.process(StateSample{20 * kMs, "cf1", {29.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true}, out))
+        << "29 m/s is in range";
+}
+
 TEST_F(EngineTest, AGapInTheTelemetryIsNotAnOutage) {
     // Telemetry stops at 0.3 s of vehicle time (a gateway restarting) and resumes at 10 s: the
     // sweep updates of the gap were not seen, not missing. Silence counts from 10 s: the outage
