@@ -469,15 +469,7 @@ void VehicleBridge::run(const std::atomic<bool>& stop) {
             std::unique_lock lock(mutex_);
             released_cv_.wait(lock, [this] { return !stepped_; });
         }
-        // An override the vehicle had not acked when the link went: failed, and said so (a
-        // reconnect starts the vehicle's extension afresh; the arbiter decides again).
-        for (auto& [seq, p] : unacked_) {
-            p.command.hops().override_sent_ns(p.sent_ns);
-            publish_ack(
-                p.command, msg::ACK_FAILED, "extension",
-                "link lost before the vehicle acked it (" + std::to_string(p.attempts) + " sends)");
-        }
-        unacked_.clear();
+        unacked_.clear();  // step() failed them when the link went; on stop nobody waits
         innovation_batch_.updates().clear();
         imu_batch_.samples().clear();
         publish_link(false);
