@@ -81,7 +81,7 @@ int echo_typed(dds::Participant& p, const EchoOptions& o, const std::string& top
         if (o.count > 0 && printed >= o.count) {
             return;
         }
-        out << j.dump() << '\n';
+        out << json_text(j) << '\n';
         out.flush();
         ++printed;
     });
@@ -453,7 +453,7 @@ int run_watch(const WatchOptions& o, std::ostream& out, std::ostream& err,
     }
     if (!o.json_path.empty()) {
         std::ofstream f(o.json_path, std::ios::trunc);
-        f << json{{"vehicles", summary}}.dump(2) << '\n';
+        f << json_text(json{{"vehicles", summary}}, 2) << '\n';
         if (!f) {
             err << "cfguard watch: cannot write " << o.json_path << '\n';
             return 1;
@@ -658,7 +658,7 @@ int run_topics(const TopicsOptions& o, std::ostream& out, std::ostream& err,
         doc["vehicles"][name] = to_json(c);
     }
     if (o.json) {
-        out << doc.dump(2) << '\n';
+        out << json_text(doc, 2) << '\n';
     } else {
         char line[256];
         std::snprintf(line, sizeof line, "%-32s %-28s %7s %7s %10s %8s\n", "topic", "type",

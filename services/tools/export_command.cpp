@@ -10,6 +10,7 @@
 
 #include "cfguard/dds/dds.hpp"
 #include "cfguard/recorder/recording.hpp"
+#include "msg_json.hpp"
 #include "recording_input.hpp"
 
 namespace cfguard::svc {
@@ -98,7 +99,7 @@ std::string to_line(const InputRecord& r) {
             j["angle"] = r.value;
             break;
     }
-    return j.dump();
+    return json_text(j);
 }
 
 }  // namespace
@@ -129,7 +130,7 @@ int run_export(const ExportOptions& o, std::ostream& out, std::ostream& err) {
         json j;
         j["meta"] = reader.meta();
         j["samples"] = reader.counts();
-        out << j.dump(2) << "\n";
+        out << json_text(j, 2) << "\n";
         return 0;
     }
     std::ofstream file;

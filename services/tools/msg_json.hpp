@@ -23,4 +23,10 @@ nlohmann::json to_json(const msg::Heartbeat& m);
 nlohmann::json to_json(const msg::OverrideCommand& m);
 nlohmann::json to_json(const msg::OverrideAck& m);
 
+/// A document as the tools print it: bytes that are not UTF-8 (a string from another
+/// participant, a damaged recording) replaced by U+FFFD, never an exception.
+inline std::string json_text(const nlohmann::json& j, int indent = -1) {
+    return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 }  // namespace cfguard::svc

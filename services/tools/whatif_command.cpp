@@ -11,6 +11,7 @@
 #include "cfguard/core/detector_engine.hpp"
 #include "command_io.hpp"
 #include "detect_command.hpp"
+#include "msg_json.hpp"
 #include "recording_input.hpp"
 
 namespace cfguard::svc {
@@ -186,7 +187,7 @@ int run_whatif(const WhatifOptions& o, std::ostream& out, std::ostream& err) {
             }
             j["changes"].push_back(std::move(e));
         }
-        out << j.dump(2) << "\n";
+        out << json_text(j, 2) << "\n";
         return 0;
     }
     out << "cfguard whatif " << o.recording << ": " << base_name << " -> " << o.config_path << "\n";

@@ -37,4 +37,5 @@ set(loaders_fuzz_SEEDS ${_fuzz_scenarios} ${_fuzz_suites} ${FUZZ_SRC}/config/lab
 set(recording_fuzz_MAX_LEN 8192)
 set(recording_fuzz_RUNS 3000)
 set(recording_fuzz_SEEDS ${FUZZ_SRC}/tests/fuzz/seeds/recording-small.bin
-                         ${FUZZ_SRC}/tests/fuzz/seeds/recording-samples.bin)
+                         ${FUZZ_SRC}/tests/fuzz/seeds/recording-samples.bin
+                         ${FUZZ_SRC}/tests/fuzz/regressions/recording-invalid-utf8-meta.bin)
