@@ -128,8 +128,7 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         // Tumbled only when two states in a row say so: a log packet has no checksum, so one
         // corrupted byte could set the bit, and the arbiter answers a tumble with freefall. A
         // tumbled vehicle's supervisor holds the bit (it locks), so a real one shows in every
-        // state that follows: 10 ms later at 100 Hz. (The chaos test's corrupting link found
-        // a freefall for a vehicle that flew level.)
+        // state that follows: 10 ms later at 100 Hz.
         const bool tumbled = (supervisor_bits_ & info::kIsTumbled) != 0;
         m.tumbled(tumbled && tumbled_before_);
         tumbled_before_ = tumbled;

@@ -79,7 +79,7 @@ inline constexpr std::int64_t kTelemetryGapUs = 500000;
 /// A state whose speed is above this [m/s] is out of range (RejectReason::kOutOfRange): no
 /// Crazyflie flies at it, and one such sample (a corrupted log packet: they carry no checksum)
 /// would hold the residual detector's low-passed speed, hence its threshold, far off for
-/// seconds. Found by the chaos test's corrupting link (threshold -5.8e31, run_test raised).
+/// seconds.
 inline constexpr double kMaxSpeedMps = 30.0;
 
 /// All detectors of thesis 4.1-4.4 for any number of vehicles, fed one sample at a time in
