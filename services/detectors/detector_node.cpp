@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <array>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -28,28 +29,11 @@ using namespace std::chrono_literals;
 
 namespace {
 
-const char* service_name(DetectorService which) {
-    switch (which) {
-        case DetectorService::kResidual:
-            return "cfguard-residual";
-        case DetectorService::kOutage:
-            return "cfguard-outage";
-        case DetectorService::kDeck:
-            return "cfguard-deck";
-    }
-    return "cfguard-detector";
-}
+// Each service's detector, in DetectorService order; its program is cfguard-<detector>.
+constexpr std::array<const char*, 3> kDetectorNames{"residual", "outage", "deck"};
 
 const char* detector_name(DetectorService which) {
-    switch (which) {
-        case DetectorService::kResidual:
-            return "residual";
-        case DetectorService::kOutage:
-            return "outage";
-        case DetectorService::kDeck:
-            return "deck";
-    }
-    return "detector";
+    return kDetectorNames[static_cast<std::size_t>(which)];
 }
 
 /// One update of a batch, ordered on its own.
@@ -62,7 +46,7 @@ struct Update {
 }  // namespace
 
 int run_detector_node(DetectorService which, int argc, char** argv) {
-    const std::string name = service_name(which);
+    const std::string name = std::string("cfguard-") + detector_name(which);
     CLI::App cli{name + ": the " + detector_name(which) +
                  " detector of cfguard on DDS: subscribes telemetry, publishes fault events "
                  "(cfguard/fault/event) and a heartbeat"};
