@@ -1,62 +1,24 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "lab_file.hpp"
 
-#include <cstdio>
+#include <array>
 #include <filesystem>
-#include <nlohmann/json.hpp>
+#include <utility>
+
+#include "cfguard/core/json_reader.hpp"
 
 namespace cfguard::svc {
 
-using json = nlohmann::json;
+using core::JsonReader;
+using json = JsonReader::json;
 
 namespace {
 
-struct LabError {
-    std::string pointer;
-    std::string reason;
-};
-
-void check_keys(const json& j, const std::string& at, std::initializer_list<const char*> keys) {
-    for (const auto& [k, v] : j.items()) {
-        bool known = k == "$schema" || k == "description";
-        for (const char* key : keys) {
-            known = known || k == key;
-        }
-        if (!known) {
-            throw LabError{at + "/" + k, "unknown key"};
-        }
-    }
-}
-
-std::string string_at(const json& j, const std::string& at) {
-    if (!j.is_string() || j.get<std::string>().empty()) {
-        throw LabError{at, "must be a non-empty string"};
-    }
-    return j.get<std::string>();
-}
-
-std::vector<std::string> strings_at(const json& j, const std::string& at) {
-    if (!j.is_array()) {
-        throw LabError{at, "must be an array of strings"};
-    }
-    std::vector<std::string> out;
-    for (std::size_t i = 0; i < j.size(); ++i) {
-        if (!j[i].is_string()) {
-            throw LabError{at + "/" + std::to_string(i), "must be a string"};
-        }
-        out.push_back(j[i].get<std::string>());
-    }
-    return out;
-}
-
-double number_at(const json& j, const std::string& at, double lo, double hi) {
-    if (!j.is_number() || j.get<double>() < lo || j.get<double>() > hi) {
-        char range[64];
-        std::snprintf(range, sizeof range, "must be a number in %g..%g", lo, hi);
-        throw LabError{at, range};
-    }
-    return j.get<double>();
-}
+constexpr std::array<std::pair<RestartPolicy, std::string_view>, 3> kRestart{{
+    {RestartPolicy::kNever, "never"},
+    {RestartPolicy::kOnFailure, "on-failure"},
+    {RestartPolicy::kAlways, "always"},
+}};
 
 /// "HOST:PORT" items separated by ';' (an empty item skips a server id), as the services take
 /// them; the address itself is checked by each service when it starts.
@@ -85,122 +47,121 @@ bool valid_server_list(const std::string& list) {
     return any;
 }
 
+/// "{lab}" stands for the lab file's directory, so that a lab names its own files wherever it
+/// is started from.
+void expand_lab_dir(std::string& arg, const std::string& base_dir) {
+    for (auto pos = arg.find("{lab}"); pos != std::string::npos;
+         pos = arg.find("{lab}", pos + base_dir.size())) {
+        arg.replace(pos, 5, base_dir);
+    }
+}
+
+void parse_vehicle(JsonReader& r, const json& v, const std::string& at, const std::string& base_dir,
+                   LabConfig& lab) {
+    if (!r.object(v, at, {"$schema", "description", "name", "scenario", "relay_port"})) {
+        return;
+    }
+    LabVehicle lv;
+    std::int64_t relay = 0;
+    if (!r.text(v, at, "name", lv.name, true) || !r.text(v, at, "scenario", lv.scenario, true) ||
+        !r.integer(v, at, "relay_port", relay, 1, 65535)) {
+        return;
+    }
+    lv.relay_port = static_cast<int>(relay);
+    if (lv.name.size() > 11) {
+        r.fail(at + "/name", "at most 11 characters (the DDS key)");
+        return;
+    }
+    std::filesystem::path p(lv.scenario);
+    if (p.is_relative()) {
+        p = std::filesystem::path(base_dir) / p;
+    }
+    if (!std::filesystem::exists(p)) {
+        r.fail(at + "/scenario", "no such file: " + p.string());
+        return;
+    }
+    lv.scenario = p.string();
+    lab.vehicles.push_back(std::move(lv));
+}
+
+void parse_simulator(JsonReader& r, const json& s, const std::string& base_dir, LabConfig& lab) {
+    const std::string at = "/simulator";
+    if (!r.object(s, at, {"$schema", "description", "port", "speed", "args", "vehicles"})) {
+        return;
+    }
+    std::int64_t port = lab.sim_port;
+    r.integer(s, at, "port", port, 1, 65000);
+    lab.sim_port = static_cast<int>(port);
+    r.number(s, at, "speed", lab.sim_speed, 0.01, 100);
+    r.texts(s, at, "args", lab.sim_args);
+    if (const json* vehicles = r.ok() ? r.items(s, at, "vehicles") : nullptr) {
+        for (std::size_t i = 0; i < vehicles->size() && r.ok(); ++i) {
+            parse_vehicle(r, (*vehicles)[i], at + "/vehicles/" + std::to_string(i), base_dir, lab);
+        }
+    }
+}
+
+void parse_service(JsonReader& r, const json& s, const std::string& at, const std::string& base_dir,
+                   LabConfig& lab) {
+    if (!r.object(s, at, {"$schema", "description", "name", "program", "args", "restart"})) {
+        return;
+    }
+    LabService svc;
+    if (!r.text(s, at, "program", svc.program, true) || !r.text(s, at, "name", svc.name) ||
+        !r.texts(s, at, "args", svc.args) || !r.choice(s, at, "restart", svc.restart, kRestart)) {
+        return;
+    }
+    if (svc.name.empty()) {
+        svc.name = svc.program;
+    }
+    for (auto& a : svc.args) {
+        expand_lab_dir(a, base_dir);
+    }
+    lab.services.push_back(std::move(svc));
+}
+
 }  // namespace
 
 std::variant<LabConfig, std::string> parse_lab(const std::string& text,
                                                const std::string& base_dir) {
-    const json j = json::parse(text, nullptr, false);
-    if (j.is_discarded() || !j.is_object()) {
-        return std::string("not a JSON object");
-    }
-    LabConfig lab;
-    try {
-        check_keys(j, "",
-                   {"domain", "qos_file", "participant_profile", "discovery_server", "partitions",
-                    "simulator", "services"});
-        if (j.contains("domain")) {
-            lab.domain = static_cast<int>(number_at(j["domain"], "/domain", 0, 232));
-        }
-        if (j.contains("qos_file")) {
-            lab.qos_file = string_at(j["qos_file"], "/qos_file");
-        }
-        if (j.contains("participant_profile")) {
-            lab.participant_profile = string_at(j["participant_profile"], "/participant_profile");
-        }
-        if (j.contains("discovery_server")) {
-            lab.discovery_server = string_at(j["discovery_server"], "/discovery_server");
-            if (!valid_server_list(lab.discovery_server)) {
-                throw LabError{"/discovery_server", "must be ADDR:PORT, several separated by ';'"};
-            }
-        }
-        if (j.contains("partitions")) {
-            lab.partitions = strings_at(j["partitions"], "/partitions");
-        }
-        if (j.contains("simulator")) {
-            const json& s = j["simulator"];
-            if (!s.is_object()) {
-                throw LabError{"/simulator", "must be an object"};
-            }
-            check_keys(s, "/simulator", {"port", "speed", "args", "vehicles"});
-            if (s.contains("port")) {
-                lab.sim_port = static_cast<int>(number_at(s["port"], "/simulator/port", 1, 65000));
-            }
-            if (s.contains("speed")) {
-                lab.sim_speed = number_at(s["speed"], "/simulator/speed", 0.01, 100);
-            }
-            if (s.contains("args")) {
-                lab.sim_args = strings_at(s["args"], "/simulator/args");
-            }
-            if (!s.contains("vehicles") || !s["vehicles"].is_array() || s["vehicles"].empty()) {
-                throw LabError{"/simulator/vehicles", "must be a non-empty array"};
-            }
-            for (std::size_t i = 0; i < s["vehicles"].size(); ++i) {
-                const std::string at = "/simulator/vehicles/" + std::to_string(i);
-                const json& v = s["vehicles"][i];
-                if (!v.is_object()) {
-                    throw LabError{at, "must be an object"};
-                }
-                check_keys(v, at, {"name", "scenario", "relay_port"});
-                LabVehicle lv{string_at(v.value("name", json()), at + "/name"),
-                              string_at(v.value("scenario", json()), at + "/scenario")};
-                if (v.contains("relay_port")) {
-                    lv.relay_port =
-                        static_cast<int>(number_at(v["relay_port"], at + "/relay_port", 1, 65535));
-                }
-                if (lv.name.size() > 11) {
-                    throw LabError{at + "/name", "at most 11 characters (the DDS key)"};
-                }
-                std::filesystem::path p(lv.scenario);
-                if (p.is_relative()) {
-                    p = std::filesystem::path(base_dir) / p;
-                }
-                if (!std::filesystem::exists(p)) {
-                    throw LabError{at + "/scenario", "no such file: " + p.string()};
-                }
-                lv.scenario = p.string();
-                lab.vehicles.push_back(std::move(lv));
-            }
-        }
-        if (!j.contains("services") || !j["services"].is_array() || j["services"].empty()) {
-            throw LabError{"/services", "must be a non-empty array"};
-        }
-        for (std::size_t i = 0; i < j["services"].size(); ++i) {
-            const std::string at = "/services/" + std::to_string(i);
-            const json& s = j["services"][i];
-            if (!s.is_object()) {
-                throw LabError{at, "must be an object"};
-            }
-            check_keys(s, at, {"name", "program", "args", "restart"});
-            LabService svc;
-            svc.program = string_at(s.value("program", json()), at + "/program");
-            svc.name = s.contains("name") ? string_at(s["name"], at + "/name") : svc.program;
-            if (s.contains("args")) {
-                svc.args = strings_at(s["args"], at + "/args");
-                // "{lab}" stands for the lab file's directory, so that a lab names its own
-                // files wherever it is started from.
-                for (auto& a : svc.args) {
-                    for (auto pos = a.find("{lab}"); pos != std::string::npos;
-                         pos = a.find("{lab}", pos + base_dir.size())) {
-                        a.replace(pos, 5, base_dir);
-                    }
-                }
-            }
-            if (s.contains("restart")) {
-                const std::string r = string_at(s["restart"], at + "/restart");
-                if (r == "never") {
-                    svc.restart = RestartPolicy::kNever;
-                } else if (r == "on-failure") {
-                    svc.restart = RestartPolicy::kOnFailure;
-                } else if (r == "always") {
-                    svc.restart = RestartPolicy::kAlways;
-                } else {
-                    throw LabError{at + "/restart", "must be never, on-failure or always"};
-                }
-            }
-            lab.services.push_back(std::move(svc));
-        }
-    } catch (const LabError& e) {
+    const auto report = [](const core::ConfigError& e) {
         return (e.pointer.empty() ? std::string("/") : e.pointer) + ": " + e.reason;
+    };
+    core::ConfigError syntax;
+    const auto doc = JsonReader::parse(text, syntax);
+    if (!doc) {
+        return report(syntax);
+    }
+    const json& j = *doc;
+    JsonReader r;
+    LabConfig lab;
+    if (r.object(j, "",
+                 {"$schema", "description", "domain", "qos_file", "participant_profile",
+                  "discovery_server", "partitions", "simulator", "services"})) {
+        std::int64_t domain = lab.domain;
+        r.integer(j, "", "domain", domain, 0, 232);
+        lab.domain = static_cast<int>(domain);
+        std::string qos;
+        if (r.text(j, "", "qos_file", qos) && !qos.empty()) {
+            lab.qos_file = qos;
+        }
+        r.text(j, "", "participant_profile", lab.participant_profile);
+        if (r.text(j, "", "discovery_server", lab.discovery_server) &&
+            !lab.discovery_server.empty() && !valid_server_list(lab.discovery_server)) {
+            r.fail("/discovery_server", "must be ADDR:PORT, several separated by ';'");
+        }
+        r.texts(j, "", "partitions", lab.partitions);
+        if (const auto s = j.find("simulator"); r.ok() && s != j.end()) {
+            parse_simulator(r, *s, base_dir, lab);
+        }
+        if (const json* services = r.ok() ? r.items(j, "", "services") : nullptr) {
+            for (std::size_t i = 0; i < services->size() && r.ok(); ++i) {
+                parse_service(r, (*services)[i], "/services/" + std::to_string(i), base_dir, lab);
+            }
+        }
+    }
+    if (!r.ok()) {
+        return report(r.error());
     }
     return lab;
 }

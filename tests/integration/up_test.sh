@@ -41,7 +41,7 @@ set +e
 "$bin/cfguard" up --config "$tmp/bad.json" 2>"$tmp/bad.err"; rc=$?
 set -e
 [[ $rc -eq 2 ]] || fail "bad restart policy: rc $rc"
-grep -q '/services/0/restart: must be never, on-failure or always' "$tmp/bad.err" || fail "$(cat "$tmp/bad.err")"
+grep -q '/services/0/restart: must be one of never, on-failure, always, got string "sometimes"' "$tmp/bad.err" || fail "$(cat "$tmp/bad.err")"
 echo '{"services": [{"program": "/bin/true"}], "domian": 3}' >"$tmp/typo.json"
 set +e
 "$bin/cfguard" up --config "$tmp/typo.json" 2>"$tmp/typo.err"; rc=$?

@@ -42,26 +42,6 @@ std::optional<std::string> read_text(const std::filesystem::path& file) {
     return s.str();
 }
 
-bool one_of(JsonReader& r, const json& obj, const std::string& ptr, const char* key,
-            std::string& out, const auto& allowed) {
-    const auto it = obj.find(key);
-    if (it == obj.end()) {
-        return true;
-    }
-    const auto* s = it->template get_ptr<const std::string*>();
-    const auto match = [&](std::string_view a) { return s != nullptr && *s == a; };
-    if (std::none_of(allowed.begin(), allowed.end(), match)) {
-        std::string list;
-        for (const std::string_view a : allowed) {
-            list += (list.empty() ? "" : ", ") + std::string(a);
-        }
-        return r.fail(core::json_pointer_append(ptr, key),
-                      "must be one of " + list + ", got " + core::describe_json(*it));
-    }
-    out = *s;
-    return true;
-}
-
 void parse_target(JsonReader& r, const json& j, const std::string& ptr, Target& t) {
     if (!r.object(j, ptr,
                   {"max_triggers", "min_trigger_fraction", "max_false_alarms", "max_ttd_mean_s",
@@ -99,14 +79,8 @@ void parse_cell(JsonReader& r, const json& j, const std::string& ptr,
     std::string scenario;
     r.name(j, ptr, "scenario", scenario, true);
     c.detect = detect;
-    one_of(r, j, ptr, "detect", c.detect, kDetectKinds);
-    std::string strategy;
-    std::array<std::string_view, kStrategyLabels.size()> labels{};
-    std::transform(kStrategyLabels.begin(), kStrategyLabels.end(), labels.begin(),
-                   [](const auto& p) { return p.second; });
-    if (one_of(r, j, ptr, "strategy", strategy, labels) && !strategy.empty()) {
-        c.strategy = parse_strategy_label(strategy);
-    }
+    r.one_of(j, ptr, "detect", c.detect, kDetectKinds);
+    r.choice(j, ptr, "strategy", c.strategy, kStrategyLabels);
     std::int64_t damaged = 0;
     if (r.integer(j, ptr, "damaged", damaged, 0, 4)) {
         c.damaged = static_cast<int>(damaged);
@@ -187,16 +161,8 @@ SuiteResult parse_suite(std::string_view text, const std::filesystem::path& dire
         if (const auto it = doc->find("description"); it != doc->end() && it->is_string()) {
             s.description = it->get<std::string>();
         }
-        one_of(r, *doc, "", "detect", detect, kDetectKinds);
-        std::string plot = "none";
-        std::array<std::string_view, kPlots.size()> plots{};
-        std::transform(kPlots.begin(), kPlots.end(), plots.begin(),
-                       [](const auto& p) { return p.second; });
-        if (one_of(r, *doc, "", "plot", plot, plots)) {
-            for (const auto& [p, label] : kPlots) {
-                s.plot = label == plot ? p : s.plot;
-            }
-        }
+        r.one_of(*doc, "", "detect", detect, kDetectKinds);
+        r.choice(*doc, "", "plot", s.plot, kPlots);
         r.boolean(*doc, "", "unbalance", s.unbalance);
         const auto cells = doc->find("cells");
         if (r.ok() && (cells == doc->end() || !cells->is_array() || cells->empty())) {

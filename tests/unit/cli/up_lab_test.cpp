@@ -61,7 +61,7 @@ TEST(LabFile, DiscoveryServersAreAListOfAddressesAndPorts) {
         error_of(R"({"discovery_server": ";127.0.0.1:11812", "services": [{"program": "a"}]})"),
         "");
     EXPECT_EQ(error_of(R"({"discovery_server": "", "services": [{"program": "a"}]})"),
-              "/discovery_server: must be a non-empty string");
+              R"(/discovery_server: expected a non-empty string, got string "")");
     for (const char* bad :
          {"127.0.0.1", "127.0.0.1:", ":11811", "127.0.0.1:70000", "127.0.0.1:11a", "a b:1", ";;"}) {
         EXPECT_EQ(error_of(std::string(R"({"discovery_server": ")") + bad +
@@ -83,23 +83,36 @@ TEST(LabFile, AVehiclesRelayPortIsReadAndChecked) {
     EXPECT_EQ(error_of(R"({"services": [{"program": "a"}], "simulator": {"vehicles": [
                            {"name": "cf1", "scenario": "scenarios/hover.json",
                             "relay_port": 70000}]}})"),
-              "/simulator/vehicles/0/relay_port: must be a number in 1..65535");
+              "/simulator/vehicles/0/relay_port: must be in [1, 65535], got 70000");
 }
 
 TEST(LabFile, ErrorsNameThePointerAndTheReason) {
-    EXPECT_EQ(error_of("[1]"), "not a JSON object");
-    EXPECT_EQ(error_of("{}"), "/services: must be a non-empty array");
+    EXPECT_EQ(error_of("[1]"), "/: expected an object, got array [1]");
+    EXPECT_EQ(
+        error_of("{\n  \"services\": [,]}").rfind("/: syntax error at line 2, column 16: ", 0), 0u)
+        << error_of("{\n  \"services\": [,]}");
+    EXPECT_EQ(error_of("{}"), R"(/services: missing required key "services")");
+    EXPECT_EQ(error_of(R"({"services": []})"),
+              "/services: expected a non-empty array, got array []");
+    EXPECT_EQ(error_of(R"({"services": [{"program": "a"}], "domain": 1.5})"),
+              "/domain: expected an integer, got number 1.5");
     EXPECT_EQ(error_of(R"({"services": [{"program": "a"}], "domain": 300})"),
-              "/domain: must be a number in 0..232");
+              "/domain: must be in [0, 232], got 300");
     EXPECT_EQ(error_of(R"({"services": [{"program": "a", "args": [1]}]})"),
-              "/services/0/args/0: must be a string");
+              "/services/0/args/0: expected a string, got number 1");
     EXPECT_EQ(error_of(R"({"services": [{"program": ""}]})"),
-              "/services/0/program: must be a non-empty string");
+              R"(/services/0/program: expected a non-empty string, got string "")");
     EXPECT_EQ(error_of(R"({"services": [{"program": "a"}], "simulator": {"vehicles": []}})"),
-              "/simulator/vehicles: must be a non-empty array");
+              "/simulator/vehicles: expected a non-empty array, got array []");
     EXPECT_EQ(error_of(R"({"services": [{"program": "a"}],
                            "simulator": {"vehicles": [{"name": "twelve_chars", "scenario": "x"}]}})"),
               "/simulator/vehicles/0/name: at most 11 characters (the DDS key)");
+    EXPECT_EQ(error_of(R"({"services": [{"program": "a", "restart": "sometimes"}]})"),
+              "/services/0/restart: must be one of never, on-failure, always, got string "
+              "\"sometimes\"");
+    EXPECT_EQ(error_of(R"({"services": [{"program": "a", "retry": 3}]})"),
+              "/services/0/retry: unknown key \"retry\" (allowed: $schema, description, name, "
+              "program, args, restart)");
     EXPECT_NE(error_of(R"({"services": [{"program": "a"}],
                            "simulator": {"vehicles": [{"name": "cf1", "scenario": "nope.json"}]}})")
                   .find("/simulator/vehicles/0/scenario: no such file"),

@@ -9,6 +9,8 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "cfguard/core/config_json.hpp"
 
@@ -183,6 +185,99 @@ public:
         return true;
     }
 
+    /// A non-empty string of any characters (a path, a program, an argument) if the key is
+    /// present; a missing key is an error only when `required`.
+    bool text(const json& obj, const std::string& ptr, const char* key, std::string& out,
+              bool required = false) {
+        const auto it = obj.find(key);
+        const std::string p = json_pointer_append(ptr, key);
+        if (it == obj.end()) {
+            return required ? fail(p, std::string("missing required key \"") + key + "\"") : true;
+        }
+        if (!it->is_string() || it->get_ref<const std::string&>().empty()) {
+            return fail(p, "expected a non-empty string, got " + describe_json(*it));
+        }
+        out = it->get<std::string>();
+        return true;
+    }
+
+    /// An array of strings (empty strings allowed: an argument may be one) if the key is present.
+    bool texts(const json& obj, const std::string& ptr, const char* key,
+               std::vector<std::string>& out) {
+        const auto it = obj.find(key);
+        if (it == obj.end()) {
+            return true;
+        }
+        const std::string p = json_pointer_append(ptr, key);
+        if (!it->is_array()) {
+            return fail(p, "expected an array of strings, got " + describe_json(*it));
+        }
+        std::vector<std::string> read;
+        for (std::size_t i = 0; i < it->size(); ++i) {
+            if (!(*it)[i].is_string()) {
+                return fail(p + "/" + std::to_string(i),
+                            "expected a string, got " + describe_json((*it)[i]));
+            }
+            read.push_back((*it)[i].get<std::string>());
+        }
+        out = std::move(read);
+        return true;
+    }
+
+    /// The non-empty array under a required key, or nullptr (and the error) when it is not one.
+    const json* items(const json& obj, const std::string& ptr, const char* key) {
+        const auto it = obj.find(key);
+        const std::string p = json_pointer_append(ptr, key);
+        if (it == obj.end()) {
+            fail(p, std::string("missing required key \"") + key + "\"");
+            return nullptr;
+        }
+        if (!it->is_array() || it->empty()) {
+            fail(p, "expected a non-empty array, got " + describe_json(*it));
+            return nullptr;
+        }
+        return &*it;
+    }
+
+    /// A string that is one of `allowed` if the key is present. `allowed` is a range of names
+    /// (string_view) or of {value, name} pairs, a file format's one table of its labels.
+    template <class Names>
+    bool one_of(const json& obj, const std::string& ptr, const char* key, std::string& out,
+                const Names& allowed) {
+        const auto it = obj.find(key);
+        if (it == obj.end()) {
+            return true;
+        }
+        const auto* s = it->template get_ptr<const std::string*>();
+        const auto match = [&](const auto& a) { return s != nullptr && *s == label_of(a); };
+        if (std::none_of(std::begin(allowed), std::end(allowed), match)) {
+            std::string list;
+            for (const auto& a : allowed) {
+                list += (list.empty() ? "" : ", ") + std::string(label_of(a));
+            }
+            return fail(json_pointer_append(ptr, key),
+                        "must be one of " + list + ", got " + describe_json(*it));
+        }
+        out = *s;
+        return true;
+    }
+
+    /// one_of() for a table of {value, name} pairs: sets `out` to the value named.
+    template <class Value, class Table>
+    bool choice(const json& obj, const std::string& ptr, const char* key, Value& out,
+                const Table& table) {
+        std::string label;
+        if (!one_of(obj, ptr, key, label, table)) {
+            return false;
+        }
+        for (const auto& [value, name] : table) {
+            if (name == label) {
+                out = value;
+            }
+        }
+        return true;
+    }
+
     static bool valid_name(std::string_view s) {
         return !s.empty() && s.size() <= kMaxNameLength &&
                std::all_of(s.begin(), s.end(), [](char c) { return c > ' ' && c < 127; });
@@ -197,6 +292,12 @@ public:
     }
 
 private:
+    static std::string_view label_of(std::string_view name) { return name; }
+    template <class Value>
+    static std::string_view label_of(const std::pair<Value, std::string_view>& entry) {
+        return entry.second;
+    }
+
     std::optional<ConfigError> error_;
 };
 
