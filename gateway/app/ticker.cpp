@@ -9,11 +9,24 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 /// The first multiple of `tick` on the steady clock after `now`.
-Clock::time_point next_multiple(Clock::time_point now, std::chrono::milliseconds tick) {
-    const auto period = std::chrono::duration_cast<Clock::duration>(tick);
-    return Clock::time_point((now.time_since_epoch() / period + 1) * period);
+Clock::time_point next_multiple(Clock::time_point now, Clock::duration tick) {
+    return Clock::time_point((now.time_since_epoch() / tick + 1) * tick);
 }
 }  // namespace
+
+TickSchedule::TickSchedule(duration tick, time_point start)
+    : tick_(tick), next_(next_multiple(start, tick)) {}
+
+TickSchedule::time_point TickSchedule::wait_until(time_point now, time_point hurry_until,
+                                                  duration hurry_step) const {
+    return now < hurry_until ? std::min(next_, now + hurry_step) : next_;
+}
+
+void TickSchedule::woke(time_point now) {
+    if (now >= next_) {
+        next_ = next_multiple(now, tick_);  // late: no burst of catch-up ticks
+    }
+}
 
 Ticker::Ticker(std::chrono::milliseconds tick)
     : tick_(std::max(tick, std::chrono::milliseconds(1))) {}
@@ -45,14 +58,12 @@ void Ticker::hurry(std::chrono::milliseconds window) {
 
 void Ticker::run(const std::atomic<bool>& stop) {
     std::vector<Steppable*> active;
-    auto next = next_multiple(Clock::now(), tick_);
+    TickSchedule schedule(tick_, Clock::now());
     while (!stop.load()) {
         {
             std::unique_lock lock(mutex_);
             // Bounded so that a stop request (a signal handler's flag) is seen within a tick.
-            const auto now = Clock::now();
-            const auto until =
-                now < hurry_until_ ? std::min<Clock::time_point>(next, now + kHurryStep) : next;
+            const auto until = schedule.wait_until(Clock::now(), hurry_until_, kHurryStep);
             cv_.wait_until(lock, until, [&] { return woken_ || stop.load(); });
             woken_ = false;
             active.insert(active.end(), added_.begin(), added_.end());
@@ -61,9 +72,7 @@ void Ticker::run(const std::atomic<bool>& stop) {
         if (stop.load()) {
             break;  // woken to stop: release, do not step once more
         }
-        if (const auto now = Clock::now(); now >= next) {
-            next = next_multiple(now, tick_);  // late: no burst of catch-up ticks
-        }
+        schedule.woke(Clock::now());
         for (auto it = active.begin(); it != active.end();) {
             if ((*it)->step()) {
                 ++it;

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
 #include <mutex>
 #include <thread>
 
@@ -124,6 +125,45 @@ TEST(Ticker, RefusesAVehicleOnceStopped) {
     r.finish();
     EXPECT_FALSE(r.ticker.add(&late));  // its thread must not wait for a release
     EXPECT_EQ(late.releases(), 0);
+}
+
+// TickSchedule, on instants given in ms since the steady clock's epoch.
+TickSchedule::time_point at_ms(std::int64_t ms) {
+    return TickSchedule::time_point(std::chrono::milliseconds(ms));
+}
+constexpr auto kNotHurried = TickSchedule::time_point{};
+
+TEST(TickSchedule, TicksFallOnMultiplesOfTheTickWhenEverItStarted) {
+    const TickSchedule started_mid_tick(20ms, at_ms(1007));
+    EXPECT_EQ(started_mid_tick.next(), at_ms(1020));
+    const TickSchedule started_on_a_tick(20ms, at_ms(1020));
+    EXPECT_EQ(started_on_a_tick.next(), at_ms(1040)) << "the first tick is after the start";
+}
+
+TEST(TickSchedule, WaitsForTheNextTickAndMovesOnOnceItCame) {
+    TickSchedule s(20ms, at_ms(1007));
+    EXPECT_EQ(s.wait_until(at_ms(1008), kNotHurried, 100us), at_ms(1020));
+    s.woke(at_ms(1012));  // woken early (an override): the tick still comes at 1020
+    EXPECT_EQ(s.next(), at_ms(1020));
+    s.woke(at_ms(1020));
+    EXPECT_EQ(s.next(), at_ms(1040));
+}
+
+TEST(TickSchedule, ALateTickerSkipsTheTicksItMissed) {
+    TickSchedule s(20ms, at_ms(1007));
+    s.woke(at_ms(1093));  // held up for four ticks: 1020, 1040, 1060 and 1080 are gone
+    EXPECT_EQ(s.next(), at_ms(1100));
+    EXPECT_EQ(s.wait_until(at_ms(1093), kNotHurried, 100us), at_ms(1100));
+}
+
+TEST(TickSchedule, HurriedItStepsEveryHurryStepButNeverPastTheTick) {
+    const TickSchedule s(20ms, at_ms(1007));
+    const auto hurry_until = at_ms(1015);
+    EXPECT_EQ(s.wait_until(at_ms(1010), hurry_until, 100us), at_ms(1010) + 100us);
+    EXPECT_EQ(s.wait_until(at_ms(1014) + 950us, hurry_until, 100us), at_ms(1015) + 50us);
+    EXPECT_EQ(s.wait_until(at_ms(1016), hurry_until, 100us), at_ms(1020)) << "hurry is over";
+    const auto hurried_across_the_tick = at_ms(1030);
+    EXPECT_EQ(s.wait_until(at_ms(1019) + 950us, hurried_across_the_tick, 100us), at_ms(1020));
 }
 
 }  // namespace
