@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cstdlib>
 #include <limits>
 #include <numbers>
 
@@ -25,6 +26,9 @@ namespace {
 // whatever it holds (a third of the telemetry samples were IMU batches of 5, docs/benchmarks.md).
 constexpr std::size_t kImuPerBatch = 20;
 constexpr std::size_t kInnovationsPerBatch = 64;  // the IDL's bound
+// [us] How far an innovation's time may be from the latest log sample's: the extension sends
+// its batch every tick, so its updates are tens of ms old.
+constexpr std::int64_t kInnovationSkewUs = 250000;
 namespace info = crtp::supervisor_info;
 constexpr std::array kObserverFields{session::Field::kVx,    session::Field::kVy,
                                      session::Field::kVz,    session::Field::kRoll,
@@ -32,13 +36,28 @@ constexpr std::array kObserverFields{session::Field::kVx,    session::Field::kVy
 
 }  // namespace
 
-std::int64_t TimeUnwrapper::to_us(std::uint32_t ms24) {
+std::optional<std::int64_t> TimeUnwrapper::to_us(std::uint32_t ms24) {
     constexpr std::int64_t kRange = 1 << 24;
-    if (last_ && static_cast<std::int64_t>(*last_) - static_cast<std::int64_t>(ms24) > kRange / 2) {
-        ++epochs_;
+    // ms24 on the epoch of `ref`, or the next one when it is more than half the range behind.
+    const auto unwrap = [&](std::int64_t ref) {
+        const std::int64_t epoch = ref - ref % kRange;
+        const std::int64_t t = epoch + static_cast<std::int64_t>(ms24 & 0xFFFFFFu);
+        return ref - t > kRange / 2 ? t + kRange : t;
+    };
+    const auto follows = [](std::int64_t from, std::int64_t t) {
+        return t >= from && t - from <= kMaxStepMs;
+    };
+    if (last_ms_ && follows(*last_ms_, unwrap(*last_ms_))) {
+        last_ms_ = unwrap(*last_ms_);
+    } else if (suspect_ms_ && follows(*suspect_ms_, unwrap(*suspect_ms_))) {
+        last_ms_ = unwrap(*suspect_ms_);  // a new timeline: a reboot, a silent link, the start
+    } else {
+        // Off the timeline: on the timeline's epoch, so that a reboot confirms as a step back.
+        suspect_ms_ = last_ms_ ? unwrap(*last_ms_) : static_cast<std::int64_t>(ms24 & 0xFFFFFFu);
+        return std::nullopt;
     }
-    last_ = ms24;
-    return (epochs_ * kRange + static_cast<std::int64_t>(ms24)) * 1000;
+    suspect_ms_.reset();
+    return *last_ms_ * 1000;
 }
 
 std::array<double, 3> VehicleBridge::zyx_rad() const {
@@ -63,7 +82,13 @@ void VehicleBridge::on_log(const session::LogSample& s) {
     using session::Field;
     const std::uint64_t now = clock_.stamp_ns();
     last_packet_ns_ = now;
-    const std::int64_t t_us = vehicle_time_.to_us(s.vehicle_ms);
+    const bool had_timeline = vehicle_time_.has_timeline();
+    const auto vehicle_us = vehicle_time_.to_us(s.vehicle_ms);
+    if (!vehicle_us) {
+        implausible_ += had_timeline ? 1 : 0;  // the first after a connect waits, uncounted
+        return;
+    }
+    const std::int64_t t_us = *vehicle_us;
     last_log_t_us_ = t_us;
     const auto found = block_fields_.find(s.block_id);
     if (found == block_fields_.end() || found->second.size() != s.values.size()) {
@@ -186,11 +211,21 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         }
     }
     if (decks) {
-        msg::Decks d;
-        d.vehicle(name_);
-        d.t_us(t_us);
-        d.count(static_cast<std::int32_t>(latest(Field::kDecks)));
-        w_.decks(d);
+        // A count is published once the next sample repeats it (500 ms later): the first count
+        // is the deck monitor's reference for the whole flight, and one corrupted byte must not
+        // set it or raise `ow`. A deck that really went stays gone in every count after.
+        const auto count = static_cast<std::int32_t>(latest(Field::kDecks));
+        if (deck_count_heard_ == count) {
+            msg::Decks d;
+            d.vehicle(name_);
+            d.t_us(t_us);
+            d.count(count);
+            w_.decks(d);
+            deck_count_published_ = count;
+        } else if (deck_count_heard_ && deck_count_heard_ != deck_count_published_) {
+            ++implausible_;  // the count held back was not repeated: it was a corrupted one
+        }
+        deck_count_heard_ = count;
     }
 }
 
@@ -198,9 +233,19 @@ void VehicleBridge::on_innovations(const crtp::InnovationBatch& b) {
     const std::uint64_t now = clock_.stamp_ns();
     last_packet_ns_ = now;
     for (const auto& u : b.samples) {
-        msg::Innovation i;
         // The stream's times are the vehicle's ms clock (32 bits, not wrapped like the log's).
-        i.t_us(static_cast<std::int64_t>(u.t_ms) * 1000);
+        const std::int64_t t_us = static_cast<std::int64_t>(u.t_ms) * 1000;
+        if (last_log_t_us_ == 0) {
+            continue;  // no timeline yet to check it against: the log's first sample comes soon
+        }
+        // An update is from the last few ticks; a time further from the log's is a corrupted
+        // one (no checksum here either), which would move the vehicle's clock as a log's would.
+        if (std::abs(t_us - last_log_t_us_) > kInnovationSkewUs) {
+            ++implausible_;
+            continue;
+        }
+        msg::Innovation i;
+        i.t_us(t_us);
         i.channel(static_cast<msg::Channel>(static_cast<int>(u.channel)));
         i.sensor(u.sensor);
         i.basestation(u.basestation);

@@ -158,6 +158,8 @@ bool VehicleBridge::connect() {
     velocity_.reset();  // the clock may have restarted
     last_log_t_us_ = 0;
     tumbled_before_ = false;
+    deck_count_heard_.reset();
+    deck_count_published_.reset();
     const std::string decks = session_->info().deck_names();
     spdlog::info("{}: connected to {} ({} firmware {}, protocol {}{}; decks: {})", name_, uri_,
                  session_->info().device.empty() ? "unnamed device" : session_->info().device,
@@ -372,6 +374,7 @@ void VehicleBridge::publish_link(bool connected) {
         l.log_samples(session_->stats().log_samples);
         l.gaps(session_->stats().log_gaps);
         l.malformed(session_->stats().malformed);
+        l.implausible(implausible_);
     }
     if (relay_) {
         const auto& r = relay_->relay();

@@ -27,15 +27,26 @@
 namespace cfguard::gateway::app {
 
 /// The 24-bit millisecond log timestamp as a monotonic vehicle time in microseconds: a step
-/// back of more than half the range is a wrap (every 4.66 h), a small one stays a small one.
+/// back of more than half the range is a wrap (every 4.66 h). A log packet has no checksum, and
+/// one corrupted timestamp taken at its word would move the vehicle's clock for every service:
+/// hours ahead (every later sample then "in the past"), or back (a reboot). So a timestamp that
+/// leaves the timeline, back or more than kMaxStepMs ahead, is believed only when the next one
+/// follows on from it, as after a real reboot or a silent link every sample does; until then
+/// its sample is dropped. The first timestamp after a reset needs its follower too.
 class TimeUnwrapper {
 public:
-    std::int64_t to_us(std::uint32_t ms24);
-    void reset() { last_.reset(), epochs_ = 0; }
+    /// The vehicle time of a sample stamped `ms24`, or nullopt: not believed (yet).
+    std::optional<std::int64_t> to_us(std::uint32_t ms24);
+    void reset() { last_ms_.reset(), suspect_ms_.reset(); }
+    /// A timestamp was believed since the reset: one not believed now is off the timeline.
+    [[nodiscard]] bool has_timeline() const { return last_ms_.has_value(); }
+    /// [ms] The furthest one sample follows on from the one before: the profile's blocks send
+    /// every 2 to 10 ms, so this is ten or more packets lost in a row.
+    static constexpr std::int64_t kMaxStepMs = 100;
 
 private:
-    std::optional<std::uint32_t> last_;
-    std::int64_t epochs_ = 0;
+    std::optional<std::int64_t> last_ms_;     // the timeline's latest, unwrapped
+    std::optional<std::int64_t> suspect_ms_;  // a timestamp off the timeline, unwrapped
 };
 
 /// Where a bridge's samples go: a DDS writer in the gateway (publish_to), a list in a test.
@@ -149,6 +160,7 @@ private:
     TimeUnwrapper vehicle_time_;
     std::uint64_t reconnects_ = 0;
     std::uint64_t last_packet_ns_ = 0;
+    std::uint64_t implausible_ = 0;  // log samples dropped as corrupted (LinkStatus.implausible)
     session::Clock::time_point last_link_publish_{};
 
     // The telemetry profile of this connection and the latest value of each of its fields,
@@ -162,7 +174,9 @@ private:
     std::array<double, session::kFieldCount> latest_{};
     std::set<std::string> reported_missing_;  // logged once per vehicle, not per reconnect
     std::uint16_t supervisor_bits_ = 0;
-    bool tumbled_before_ = false;       // the previous state's tumbled bit
+    bool tumbled_before_ = false;                       // the previous state's tumbled bit
+    std::optional<std::int32_t> deck_count_heard_;      // the last deck count received
+    std::optional<std::int32_t> deck_count_published_;  // and the last one repeated
     std::uint16_t stations_fresh_ = 0;  // stations 0/1 whose logged angle moved since the State
     core::LoggedAngleFreshness angle_freshness_;
     bool lighthouse_deck_ = false;     // found at connect

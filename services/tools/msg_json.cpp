@@ -110,6 +110,7 @@ json to_json(const msg::LinkStatus& m) {
             {"log_samples", m.log_samples()},
             {"gaps", m.gaps()},
             {"malformed", m.malformed()},
+            {"implausible", m.implausible()},
             {"reconnects", m.reconnects()},
             {"quality", m.quality()},
             {"packets_up", m.packets_up()},

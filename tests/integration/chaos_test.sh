@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 # Chaos (ctest label chaos, loopback only): three simulated vehicles for 90 s, each with its
 # fault (8 sigma_R sweep noise at 45 s, a total Lighthouse outage at 53 s, a deck coming loose at
-# 61 s), behind a lossy UDP link that drops 20 % of the packets each way (and, with
-# CHAOS_CORRUPT, corrupts some of those toward the gateway: below), while `cfguard up` runs the services and each service in
+# 61 s), behind a lossy UDP link that drops 20 % of the packets each way and corrupts 1 % of
+# those toward the gateway (below), while `cfguard up` runs the services and each service in
 # turn is SIGKILLed (and restarted by it) and one detector is SIGSTOPped for 3 s. Asserts: every
 # vehicle lands after its own fault, not crashed; every fault is detected; no fault event is
 # lost (each detector run's sequence numbers contiguous from 1, as an independent subscriber
@@ -14,10 +14,13 @@
 # and with the default (levelout, then descent after 3 s) a slow restart would land the vehicles
 # before their own faults; detector_lost's own path is tested by integration.detector_deaf.
 #
-# CHAOS_CORRUPT (default 0) corrupts that share of the datagrams toward the gateway as well. At
-# 0.01 the test does not pass yet: log packets carry no checksum, and a corrupted deck count
-# raises a false `ow` (a descent), and a vehicle has fallen (docs/benchmarks.md). The suite runs
-# the kills, the stop and the 20 % loss.
+# The proxy also corrupts 1 % of the datagrams toward the gateway (CHAOS_CORRUPT, a share;
+# CHAOS_SEED seeds the proxy): a bit flipped or the datagram cut short. Log packets carry no
+# checksum: the gateway believes a log timestamp only when the next one follows on from it, an
+# innovation's only near the log's, a deck count only when the next repeats it, a tumble only
+# from two states (docs/protocol.md). Toward the vehicles it only drops: a flipped header bit
+# turns the gateway's link ping into a stop setpoint, which any firmware flies; a real radio's
+# CRC keeps such packets off the air.
 # Usage: chaos_test.sh BIN_DIR TOOLS_DIR CONFIG_DIR  (CFGUARD_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
@@ -53,14 +56,14 @@ at() {  # at SECONDS: sleep until that long after the simulator started
 ports=()
 for u in "${uris[@]}"; do ports+=("${u##*:}"); done
 "$tools/lossy_udp_proxy" --pair "29910=${ports[0]}" --pair "29911=${ports[1]}" \
-    --pair "29912=${ports[2]}" --drop 0.2 --corrupt "${CHAOS_CORRUPT:-0}" --seed 7 \
+    --pair "29912=${ports[2]}" --drop 0.2 --corrupt "${CHAOS_CORRUPT:-0.01}" --seed "${CHAOS_SEED:-7}" \
     >"$tmp/proxy.out" 2>&1 &
 proxy=$!
 pids+=("$proxy")
 wait_count "$tmp/proxy.out" '^proxy ' 3 5 || fail "the proxy did not start"
 
 # The independent subscribers: never killed, they see what reached the topics.
-for topic in fault override ack; do
+for topic in fault override ack link; do
     "$bin/cfguard" echo "$topic" >"$tmp/$topic.jsonl" 2>"$tmp/echo-$topic.log" &
     pids+=($!)
 done
@@ -151,6 +154,12 @@ def lines(name):
             out.append(json.loads(l))
     return out
 faults, overrides, acks = lines("fault"), lines("override"), lines("ack")
+# Samples the gateway dropped as corrupted: each bridge counts from 0 again after a restart.
+implausible, last = 0, {}
+for l in lines("link"):
+    n, before = l["implausible"], last.get(l["vehicle"], 0)
+    implausible += n - before if n >= before else n
+    last[l["vehicle"]] = n
 summaries = {s["vehicle"]: s for s in (json.loads(l) for l in open(f"{tmp}/sim.out")
                                         if l.startswith("{"))}
 expected = {"noisy": ("run_test", 45.0), "dark": ("scalar_freq", 53.0), "loose": ("ow", 61.0)}
@@ -199,7 +208,8 @@ passed = proxy["to_vehicle"]["forwarded"] + proxy["to_gateway"]["forwarded"]
 print(f"chaos: faults injected 3, detected {detected}; fault events {len(faults)}; "
       f"overrides sent {len(logged)}, received {len(seen & logged)}, acked {len(acked & logged)}; "
       f"restarts {kills} (by SIGKILL), 1 SIGSTOP of 3 s; packets dropped {dropped} and "
-      f"corrupted {corrupted} of {dropped + passed}; recordings {recordings}")
+      f"corrupted {corrupted} of {dropped + passed}, samples dropped as corrupted by the "
+      f"gateway {implausible}; recordings {recordings}")
 for v in expected:
     s = summaries[v]
     print(f"chaos: {v} landed at {s['landed_at_s']} s, touchdown {s['touchdown_mps']} m/s")

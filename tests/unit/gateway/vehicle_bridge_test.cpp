@@ -90,6 +90,8 @@ public:
     /// Packets from the bridge, and to it, this drops (a lossy link); none when unset.
     std::function<bool(const Packet&)> drop;
     std::function<bool(const Packet&)> drop_to_bridge;
+    /// What becomes of a packet to the bridge on its way (a link without a checksum).
+    std::function<Packet(const Packet&)> corrupt_to_bridge;
 
 private:
     void step_once() {
@@ -102,7 +104,7 @@ private:
     void to_inbox() {
         for (const auto& p : scratch_) {
             if (!drop_to_bridge || !drop_to_bridge(p)) {
-                inbox_.push_back(p);
+                inbox_.push_back(corrupt_to_bridge ? corrupt_to_bridge(p) : p);
             }
         }
     }
@@ -141,6 +143,8 @@ struct Published {
     std::vector<msg::OverrideAck> acks;
     std::vector<msg::State> states;
     std::vector<msg::Capability> capabilities;
+    std::vector<msg::Decks> decks;
+    std::vector<msg::LinkStatus> links;
 };
 
 // Packets as reference §6 and docs/protocol.md lay them out.
@@ -162,6 +166,19 @@ float float_at(std::span<const std::uint8_t> bytes, std::size_t at) {  // little
     float f = 0.0f;
     std::memcpy(&f, bytes.data() + at, sizeof f);
     return f;
+}
+/// A log data packet: block id, 24-bit ms timestamp (little-endian), values (reference §2).
+bool is_log_data(const Packet& p) {
+    return p.port() == 5 && p.channel() == 2 && p.payload().size() >= 4;
+}
+/// The decks block's: its only variable, cfguard.decks, is one uint8 (docs/protocol.md).
+bool is_deck_count(const Packet& p) { return is_log_data(p) && p.payload().size() == 5; }
+/// `p` with byte `at` of its payload xor'ed with `mask`: one corrupted byte.
+Packet with_byte_flipped(const Packet& p, std::size_t at, std::uint8_t mask) {
+    std::array<std::uint8_t, Packet::kMaxPayload + 1> raw{};
+    const std::size_t n = p.serialize(raw);
+    raw[1 + at] ^= mask;
+    return std::get<Packet>(Packet::parse(std::span<const std::uint8_t>(raw.data(), n)));
 }
 constexpr std::uint8_t kLand2 = 8;
 constexpr std::uint8_t kGoTo2 = 12;
@@ -259,9 +276,9 @@ private:
         return {[this](const msg::State& s) { out_.states.push_back(s); },
                 [this](const msg::InnovationBatch& b) { out_.innovations.push_back(b); },
                 [](const msg::ImuBatch&) {},
-                [](const msg::Decks&) {},
+                [this](const msg::Decks& d) { out_.decks.push_back(d); },
                 [](const msg::NamedValues&) {},
-                [](const msg::LinkStatus&) {},
+                [this](const msg::LinkStatus& l) { out_.links.push_back(l); },
                 [this](const msg::Capability& c) { out_.capabilities.push_back(c); },
                 [this](const msg::OverrideAck& a) { out_.acks.push_back(a); }};
     }
@@ -284,7 +301,7 @@ TEST(VehicleBridge, ConnectsToTheSimulatedVehicleAndPublishesItsStateEveryLogPer
     ASSERT_EQ(rig.out().capabilities.size(), 1u);
     EXPECT_GT(rig.out().capabilities[0].extension(), 0);
     rig.tick(100);  // 1 s
-    // The state block is logged at 100 Hz (docs/telemetry.md): 100 samples in 1 s, give or
+    // The state block is logged at 100 Hz (docs/protocol.md): 100 samples in 1 s, give or
     // take the one on the edge.
     EXPECT_NEAR(static_cast<double>(rig.out().states.size()), 100.0, 1.0);
     ASSERT_FALSE(rig.out().states.empty());
@@ -547,6 +564,110 @@ TEST(VehicleBridge, ATumbleIsPublishedFromTheSecondStateThatCarriesTheBit) {
     EXPECT_TRUE((first + 1)->tumbled());
     EXPECT_TRUE(
         std::none_of(states.begin(), first, [](const msg::State& m) { return m.tumbled(); }));
+}
+
+TEST(VehicleBridge, ACorruptedLogTimestampMovesNoSamplesTime) {
+    Rig rig;
+    rig.connect_at(3.0);
+    rig.tick(10);
+    const std::size_t states_before = rig.out().states.size();
+    int log_packets = 0;
+    rig.world().corrupt_to_bridge = [&](const Packet& p) {
+        if (!is_log_data(p)) {
+            return p;
+        }
+        ++log_packets;
+        if (log_packets == 20) {
+            return with_byte_flipped(p, 3, 0x10);  // bit 20: 1048.6 s ahead
+        }
+        if (log_packets == 60) {
+            return with_byte_flipped(p, 2, 0x80);  // bit 15: 32.8 s back, or ahead
+        }
+        return p;
+    };
+    rig.tick(100);  // 1 s
+    const auto& states = rig.out().states;
+    for (std::size_t i = states_before; i < states.size(); ++i) {
+        ASSERT_GE(states[i].t_us(), states[i - 1].t_us()) << "state " << i << " went back";
+        ASSERT_LE(states[i].t_us(), rig.t_us()) << "state " << i << " is ahead of the vehicle";
+    }
+    // 100 states in the second; the two whose packets were corrupted (at most) are dropped.
+    EXPECT_GE(states.size() - states_before, 97u);
+    ASSERT_FALSE(rig.out().links.empty());
+    EXPECT_EQ(rig.out().links.back().implausible(), 2u) << "the two samples dropped, counted";
+}
+
+TEST(TimeUnwrapper, ARebootMovesTheTimeBackFromTheSecondSampleOn) {
+    TimeUnwrapper u;
+    EXPECT_EQ(u.to_us(60000), std::nullopt) << "the first timestamp waits for its follower";
+    EXPECT_EQ(u.to_us(60010), 60'010'000);
+    EXPECT_EQ(u.to_us(3), std::nullopt) << "back: one corrupted timestamp, or a reboot";
+    EXPECT_EQ(u.to_us(13), 13'000) << "its follower confirms the reboot";
+    EXPECT_EQ(u.to_us(23), 23'000);
+}
+
+TEST(TimeUnwrapper, ALinkSilentForSecondsResumesFromTheSecondSample) {
+    TimeUnwrapper u;
+    u.to_us(60000);
+    EXPECT_EQ(u.to_us(60010), 60'010'000);
+    EXPECT_EQ(u.to_us(62010), std::nullopt) << "2 s ahead";
+    EXPECT_EQ(u.to_us(62020), 62'020'000);
+}
+
+TEST(TimeUnwrapper, OneCorruptedTimestampIsDroppedAndTheTimelineGoesOn) {
+    TimeUnwrapper u;
+    u.to_us(5000);
+    EXPECT_EQ(u.to_us(5010), 5'010'000);
+    EXPECT_EQ(u.to_us(5010 + (1 << 20)), std::nullopt) << "bit 20 flipped: 1048 s ahead";
+    EXPECT_EQ(u.to_us(5020), 5'020'000);
+    EXPECT_EQ(u.to_us(5030 - (1 << 12)), std::nullopt) << "bit 12 flipped: 4 s back";
+    EXPECT_EQ(u.to_us(5040), 5'040'000);
+    EXPECT_EQ(u.to_us(5040 + 101), std::nullopt) << "kMaxStepMs is 100";
+    EXPECT_EQ(u.to_us(5040 + 100), 5'140'000);
+    EXPECT_EQ(u.to_us(5140), 5'140'000) << "blocks logged on the same ms";
+}
+
+TEST(TimeUnwrapper, LogTimestampsUnwrapAcrossTheTwentyFourBitRange) {
+    TimeUnwrapper u;
+    u.to_us(0xFFFFC0);
+    EXPECT_EQ(u.to_us(0xFFFFF0), 0xFFFFF0LL * 1000);
+    EXPECT_EQ(u.to_us(0x10), (0x1000000LL + 0x10) * 1000) << "wrapped after 4.66 h";
+    EXPECT_EQ(u.to_us(0x0F), std::nullopt) << "a step back";
+    EXPECT_EQ(u.to_us(0x20), (0x1000000LL + 0x20) * 1000);
+}
+
+TEST(VehicleBridge, ACorruptedDeckCountIsNotPublishedAndARealChangeIs) {
+    sim::Scenario s;
+    sim::FaultInjection detach;
+    detach.type = sim::FaultInjection::Type::kDeckDetach;
+    detach.at_s = 6.0;
+    s.faults.push_back(detach);
+    Rig rig({}, s);
+    int deck_packets = 0;
+    rig.world().corrupt_to_bridge = [&](const Packet& p) {
+        if (!is_deck_count(p) || ++deck_packets != 3) {
+            return p;
+        }
+        return with_byte_flipped(p, 4, 0x04);  // the third count read 4 more
+    };
+    rig.connect_at(3.0);
+    rig.tick(500);  // to 8 s
+    const auto& decks = rig.out().decks;
+    ASSERT_GE(deck_packets, 8) << "the decks block is logged at 2 Hz";
+    ASSERT_FALSE(decks.empty());
+    const int boot = decks.front().count();
+    EXPECT_GT(decks.front().t_us(), 3'000'000);
+    const auto changed = std::find_if(decks.begin(), decks.end(),
+                                      [&](const msg::Decks& d) { return d.count() != boot; });
+    ASSERT_NE(changed, decks.end()) << "the deck that came loose was never published";
+    EXPECT_EQ(changed->count(), boot - 1);
+    // The first count after 6 s shows the loss; the next, 500 ms later, confirms it.
+    EXPECT_GT(changed->t_us(), 6'400'000);
+    EXPECT_LE(changed->t_us(), 7'100'000);
+    EXPECT_TRUE(std::all_of(changed, decks.end(),
+                            [&](const msg::Decks& d) { return d.count() == boot - 1; }));
+    ASSERT_FALSE(rig.out().links.empty());
+    EXPECT_EQ(rig.out().links.back().implausible(), 1u) << "the corrupted count, not the change";
 }
 
 TEST(VehicleBridge, AShadowCommandIsAckedAsShadowAndNothingIsSent) {

@@ -349,13 +349,5 @@ TEST(GatewayConversions, TheCommandBecomesTheExtensionsOverride) {
     EXPECT_EQ(o.descent.get(core::Axis::kZ)->mode, core::AxisMode::kAbs);
 }
 
-TEST(GatewayConversions, LogTimestampsUnwrapAcrossTheTwentyFourBitRange) {
-    gateway::app::TimeUnwrapper u;
-    EXPECT_EQ(u.to_us(1000), 1'000'000);
-    EXPECT_EQ(u.to_us(0xFFFFF0), 0xFFFFF0LL * 1000);
-    EXPECT_EQ(u.to_us(0x10), (0x1000000LL + 0x10) * 1000) << "wrapped after 4.66 h";
-    EXPECT_EQ(u.to_us(0x0F), (0x1000000LL + 0x0F) * 1000) << "a small step back stays small";
-}
-
 }  // namespace
 }  // namespace cfguard::svc
