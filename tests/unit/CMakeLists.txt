@@ -98,6 +98,10 @@ if(CFGUARD_BUILD_GATEWAY)
     SOURCES session/profile_test.cpp
     LIBS cfguard::session
     LABELS unit)
+  cfguard_add_test(request_timer_test
+    SOURCES session/request_timer_test.cpp
+    LIBS cfguard::session
+    LABELS unit)
   cfguard_add_test(relay_test
     SOURCES session/relay_test.cpp
     LIBS cfguard::session

@@ -15,7 +15,10 @@ using namespace detail;
 // ---- session ----
 
 Session::Session(std::unique_ptr<link::Link> link, SessionOptions options, const Clock& clock)
-    : link_(std::move(link)), options_(std::move(options)), clock_(clock) {
+    : link_(std::move(link)),
+      options_(std::move(options)),
+      clock_(clock),
+      request_timer_(options_.request_timeout) {
     last_rx_ = clock_.now();
     last_ping_ = last_rx_;
 }
@@ -52,18 +55,28 @@ std::optional<Packet> Session::receive_until(Clock::time_point deadline) {
 }
 
 std::optional<Packet> Session::request(const Packet& req, const Match& match) {
-    for (int attempt = 0; attempt < options_.attempts; ++attempt) {
-        if (attempt > 0) {
+    const auto give_up = clock_.now() + options_.attempts * options_.request_timeout;
+    for (int sends = 0;; ++sends) {
+        if (sends > 0) {
             ++stats_.resent;
         }
         send(req);
-        const auto deadline = clock_.now() + options_.request_timeout;
+        const auto sent_at = clock_.now();
+        const auto deadline = std::min(give_up, sent_at + request_timer_.wait());
         while (auto p = receive_until(deadline)) {
             if (match(*p)) {
+                if (sends == 0) {  // a reply after a resend could answer either send
+                    request_timer_.on_round_trip(
+                        std::chrono::duration_cast<RequestTimer::duration>(clock_.now() - sent_at));
+                }
                 return p;
             }
             dispatch(*p);
         }
+        if (clock_.now() >= give_up) {
+            break;
+        }
+        request_timer_.on_timeout();
     }
     ++stats_.unanswered;
     return std::nullopt;

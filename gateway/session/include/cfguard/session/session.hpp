@@ -18,6 +18,7 @@
 #include "cfguard/crtp/log.hpp"
 #include "cfguard/link/link.hpp"
 #include "cfguard/session/clock.hpp"
+#include "cfguard/session/request_timer.hpp"
 
 namespace cfguard::gateway::session {
 
@@ -108,7 +109,9 @@ struct VehicleInfo {
 };
 
 struct SessionOptions {
-    /// How long one request waits for its reply before it is sent again.
+    /// A request is waited for attempts x request_timeout in all (1 s), as the official client
+    /// waits; within it, it is sent again after RequestTimer's wait: request_timeout until the
+    /// link's round trip is measured, then a few round trips, doubling at each timeout.
     std::chrono::milliseconds request_timeout{200};
     int attempts = 5;
     /// No packet from the vehicle for this long: the link is lost (pings run every 100 ms).
@@ -230,6 +233,7 @@ private:
     std::unique_ptr<link::Link> link_;
     SessionOptions options_;
     const Clock& clock_;
+    RequestTimer request_timer_;
     VehicleInfo info_;
     Toc log_toc_;
     Toc param_toc_;
