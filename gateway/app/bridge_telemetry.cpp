@@ -111,12 +111,14 @@ void VehicleBridge::on_log(const session::LogSample& s) {
     bool imu = false;
     bool decks = false;
     bool angles = false;
+    bool supervisor = false;
     for (std::size_t i = 0; i < s.values.size(); ++i) {
         const Field f = found->second[i];
         latest_[static_cast<std::size_t>(f)] = s.values[i];
         imu = imu || f == Field::kGyroX || f == Field::kAccX;
         decks = decks || f == Field::kDecks;
         angles = angles || f == Field::kAngle0Sweep0;
+        supervisor = supervisor || f == Field::kSupervisor || f == Field::kIsTumbled;
     }
     if (angles) {
         stations_fresh_ = static_cast<std::uint16_t>(stations_fresh_ |
@@ -132,6 +134,11 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         supervisor_bits_ =
             static_cast<std::uint16_t>((latest(Field::kIsFlying) > 0.0 ? info::kIsFlying : 0u) |
                                        (latest(Field::kIsTumbled) > 0.0 ? info::kIsTumbled : 0u));
+    }
+    if (supervisor) {
+        // Readings, not states: a state repeats the last reading when the next one was lost.
+        const bool bit = (supervisor_bits_ & info::kIsTumbled) != 0;
+        tumbled_readings_ = bit ? std::min(tumbled_readings_ + 1, 2) : 0;
     }
     const auto f32 = [this](Field f) { return static_cast<float>(latest(f)); };
     if (std::find(state_blocks_.begin(), state_blocks_.end(), s.block_id) != state_blocks_.end()) {
@@ -150,13 +157,11 @@ void VehicleBridge::on_log(const session::LogSample& s) {
         m.rpy_deg({f32(Field::kRoll), f32(Field::kPitch), f32(Field::kYaw)});
         m.supervisor_bits(supervisor_bits_);
         m.flying((supervisor_bits_ & info::kIsFlying) != 0);
-        // Tumbled only when two states in a row say so: a log packet has no checksum, so one
-        // corrupted byte could set the bit, and the arbiter answers a tumble with freefall. A
-        // tumbled vehicle's supervisor holds the bit (it locks), so a real one shows in every
-        // state that follows: 10 ms later at 100 Hz.
-        const bool tumbled = (supervisor_bits_ & info::kIsTumbled) != 0;
-        m.tumbled(tumbled && tumbled_before_);
-        tumbled_before_ = tumbled;
+        // Tumbled only when two supervisor readings in a row say so: a log packet has no
+        // checksum, so one corrupted byte could set the bit, and the arbiter answers a tumble
+        // with freefall. A tumbled vehicle's supervisor holds the bit (it locks), so a real one
+        // shows in every reading that follows: 10 ms later at 100 Hz.
+        m.tumbled(tumbled_readings_ >= 2);
         m.vbat_v(f32(Field::kVbat));
         m.thrust(f32(Field::kThrust));
         // The stock outage path; the extension's innovations say more, and sooner.

@@ -157,7 +157,7 @@ bool VehicleBridge::connect() {
     running_.reset();
     velocity_.reset();  // the clock may have restarted
     last_log_t_us_ = 0;
-    tumbled_before_ = false;
+    tumbled_readings_ = 0;
     deck_count_heard_.reset();
     deck_count_published_.reset();
     const std::string decks = session_->info().deck_names();

@@ -174,7 +174,7 @@ private:
     std::array<double, session::kFieldCount> latest_{};
     std::set<std::string> reported_missing_;  // logged once per vehicle, not per reconnect
     std::uint16_t supervisor_bits_ = 0;
-    bool tumbled_before_ = false;                       // the previous state's tumbled bit
+    int tumbled_readings_ = 0;  // supervisor readings in a row with the tumbled bit (to 2)
     std::optional<std::int32_t> deck_count_heard_;      // the last deck count received
     std::optional<std::int32_t> deck_count_published_;  // and the last one repeated
     std::uint16_t stations_fresh_ = 0;  // stations 0/1 whose logged angle moved since the State

@@ -173,6 +173,16 @@ bool is_log_data(const Packet& p) {
 }
 /// The decks block's: its only variable, cfguard.decks, is one uint8 (docs/protocol.md).
 bool is_deck_count(const Packet& p) { return is_log_data(p) && p.payload().size() == 5; }
+/// The attitude block's (docs/protocol.md): roll, pitch, yaw as floats, supervisor.info (u16,
+/// payload bytes 16-17), pm.vbat, stabilizer.thrust, bsActive, bsReceive: 26 bytes of values,
+/// as many as the IMU block's, which has no battery voltage at bytes 18-21.
+bool is_attitude(const Packet& p) {
+    if (!is_log_data(p) || p.payload().size() != 30) {
+        return false;
+    }
+    const float vbat = float_at(p.payload(), 18);
+    return vbat > 3.0f && vbat < 4.5f;
+}
 /// `p` with byte `at` of its payload xor'ed with `mask`: one corrupted byte.
 Packet with_byte_flipped(const Packet& p, std::size_t at, std::uint8_t mask) {
     std::array<std::uint8_t, Packet::kMaxPayload + 1> raw{};
@@ -668,6 +678,32 @@ TEST(VehicleBridge, ACorruptedDeckCountIsNotPublishedAndARealChangeIs) {
                             [&](const msg::Decks& d) { return d.count() == boot - 1; }));
     ASSERT_FALSE(rig.out().links.empty());
     EXPECT_EQ(rig.out().links.back().implausible(), 1u) << "the corrupted count, not the change";
+}
+
+TEST(VehicleBridge, ATumbledBitInOneCorruptedReadingIsNoTumbleWhenTheNextReadingIsLost) {
+    Rig rig;
+    rig.connect_at(3.0);
+    rig.tick(50);
+    int attitudes = 0;
+    rig.world().drop_to_bridge = [&](const Packet& p) {
+        attitudes += is_attitude(p) ? 1 : 0;
+        return is_attitude(p) && attitudes == 11;  // the reading after the corrupted one
+    };
+    rig.world().corrupt_to_bridge = [&](const Packet& p) {
+        // supervisor.info bit 5, is tumbled (reference §6.6), in the tenth reading
+        return is_attitude(p) && attitudes == 10 ? with_byte_flipped(p, 16, 0x20) : p;
+    };
+    const std::size_t before = rig.out().states.size();
+    rig.tick(100);
+    ASSERT_GE(attitudes, 90) << "the attitude block is logged at 100 Hz";
+    const auto& states = rig.out().states;
+    constexpr std::uint16_t kTumbledBit = 1u << 5;
+    const auto with_bit =
+        std::count_if(states.begin() + static_cast<std::ptrdiff_t>(before), states.end(),
+                      [](const msg::State& m) { return (m.supervisor_bits() & kTumbledBit) != 0; });
+    EXPECT_GE(with_bit, 2) << "both states before the next reading carry the corrupted bit";
+    EXPECT_TRUE(std::none_of(states.begin(), states.end(),
+                             [](const msg::State& m) { return m.tumbled(); }));
 }
 
 TEST(VehicleBridge, AShadowCommandIsAckedAsShadowAndNothingIsSent) {
