@@ -18,7 +18,7 @@
 # CHAOS_SEED seeds the proxy): a bit flipped or the datagram cut short. Log packets carry no
 # checksum: the gateway believes a log timestamp only when the next one follows on from it, an
 # innovation's only near the log's, a deck count only when the next repeats it, a tumble only
-# from two states (docs/protocol.md). Toward the vehicles it only drops: a flipped header bit
+# from two supervisor readings (docs/protocol.md). Toward the vehicles it only drops: a flipped header bit
 # turns the gateway's link ping into a stop setpoint, which any firmware flies; a real radio's
 # CRC keeps such packets off the air.
 # Usage: chaos_test.sh BIN_DIR TOOLS_DIR CONFIG_DIR  (CFGUARD_DOMAIN set by ctest)
