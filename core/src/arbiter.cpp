@@ -202,9 +202,14 @@ void VehicleArbiter::evaluate(std::int64_t now_us, std::vector<TimedDecision>& o
     desired_ = Action::kNone;
     bool controlling = false;
     ow_active_ = false;
+    // The cause: the earliest of the active faults whose action is the most severe.
+    const Fault* cause = nullptr;
     for (const auto& f : faults_) {
         if (!f.active || f.action == Action::kNone) {
             continue;
+        }
+        if (f.action > desired_ || (f.action == desired_ && f.since_us < cause->since_us)) {
+            cause = &f;
         }
         desired_ = std::max(desired_, f.action);
         controlling = controlling || f.action >= Action::kLevelout;
@@ -214,14 +219,6 @@ void VehicleArbiter::evaluate(std::int64_t now_us, std::vector<TimedDecision>& o
         last_clear_us_ = now_us;
     }
     controlling_active_ = controlling;
-    // The cause: the earliest of the active faults whose action is the most severe.
-    const Fault* cause = nullptr;
-    for (const auto& f : faults_) {
-        if (f.active && f.action == desired_ && f.action != Action::kNone &&
-            (cause == nullptr || f.since_us < cause->since_us)) {
-            cause = &f;
-        }
-    }
     for (int i = 0; i < kMaxStepsPerInstant && step(now_us, cause); ++i) {
     }
     // Setpoints and timeouts exist only while a levelout or descent is commanded.
