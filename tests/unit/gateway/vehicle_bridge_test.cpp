@@ -299,6 +299,16 @@ private:
     VehicleBridge bridge_;
 };
 
+/// The default hover with one fault injected at `at_s`.
+sim::Scenario with_fault(sim::FaultInjection::Type type, double at_s) {
+    sim::Scenario s;
+    sim::FaultInjection f;
+    f.type = type;
+    f.at_s = at_s;
+    s.faults.push_back(f);
+    return s;
+}
+
 sim::CrtpVehicleOptions stock() {
     sim::CrtpVehicleOptions o;
     o.extension = false;
@@ -554,12 +564,7 @@ TEST(VehicleBridge, AConnectWhoseBlockStartWentUnansweredDoesNotCountAndTheNextH
 TEST(VehicleBridge, ATumbleIsPublishedFromTheSecondStateThatCarriesTheBit) {
     // One state's bit could be one corrupted byte (log packets have no checksum); a tumbled
     // vehicle's supervisor holds it (reference §7.4), so the next state confirms it.
-    sim::Scenario s;
-    sim::FaultInjection tumble;
-    tumble.type = sim::FaultInjection::Type::kTumble;
-    tumble.at_s = 4.0;
-    s.faults.push_back(tumble);
-    Rig rig({}, s);
+    Rig rig({}, with_fault(sim::FaultInjection::Type::kTumble, 4.0));
     rig.connect_at(3.0);
     rig.tick(300);
     const auto& states = rig.out().states;
@@ -647,12 +652,7 @@ TEST(TimeUnwrapper, LogTimestampsUnwrapAcrossTheTwentyFourBitRange) {
 }
 
 TEST(VehicleBridge, ACorruptedDeckCountIsNotPublishedAndARealChangeIs) {
-    sim::Scenario s;
-    sim::FaultInjection detach;
-    detach.type = sim::FaultInjection::Type::kDeckDetach;
-    detach.at_s = 6.0;
-    s.faults.push_back(detach);
-    Rig rig({}, s);
+    Rig rig({}, with_fault(sim::FaultInjection::Type::kDeckDetach, 6.0));
     int deck_packets = 0;
     rig.world().corrupt_to_bridge = [&](const Packet& p) {
         if (!is_deck_count(p) || ++deck_packets != 3) {
