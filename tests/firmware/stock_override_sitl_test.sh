@@ -47,8 +47,20 @@ for c in "${cases[@]}"; do
     # A case is FirmwareStockOverride.NAME, or SUITE:NAME for FirmwareStockSUITE.NAME.
     filter="FirmwareStockOverride.$c"
     [[ $c == *:* ]] && filter="FirmwareStock${c%%:*}.${c#*:}"
-    CFGUARD_SITL_URI=udp://127.0.0.1:29870 "$test_bin" --gtest_filter="$filter" \
-        >"$tmp/$c.log" 2>&1 || fail "$c: $(tail -30 "$tmp/$c.log")"
+    if ! CFGUARD_SITL_URI=udp://127.0.0.1:29870 "$test_bin" --gtest_filter="$filter" \
+        >"$tmp/$c.log" 2>&1; then
+        # The cases time the firmware's replies (the landing hand-over waits 150 ms for one),
+        # and a SITL here runs behind real time: its Kalman filter reports prediction rates of
+        # 91-98 of its 100 Hz even idle (10 warnings in 15 s), and once in a full suite's run
+        # the hand-over's reply came too late. So a case (not a SUITE: one, whose firmware was
+        # prepared first) runs once more on a fresh SITL; a second failure fails.
+        [[ $c != *:* ]] || fail "$c: $(tail -30 "$tmp/$c.log")"
+        echo "sitl: $c failed ($(grep -m1 -A3 'Failure' "$tmp/$c.log" | tr '\n' ' ')); running it again"
+        sitl_stop "$c"
+        sitl_start "$c" 29870 29970 "$imu_hz"
+        CFGUARD_SITL_URI=udp://127.0.0.1:29870 "$test_bin" --gtest_filter="$filter" \
+            >"$tmp/$c.log" 2>&1 || fail "$c: $(tail -30 "$tmp/$c.log")"
+    fi
     grep -q '\[  SKIPPED \]' "$tmp/$c.log" && fail "$c skipped"
     grep "^truth: " "$tmp/$c.log" >>"$tmp/truth.txt" || [[ $c == *:* ]] ||
         fail "$c printed no truth line"
