@@ -47,13 +47,15 @@ std::optional<std::int64_t> TimeUnwrapper::to_us(std::uint32_t ms24) {
     const auto follows = [](std::int64_t from, std::int64_t t) {
         return t >= from && t - from <= kMaxStepMs;
     };
-    if (last_ms_ && follows(*last_ms_, unwrap(*last_ms_))) {
-        last_ms_ = unwrap(*last_ms_);
+    // On the timeline's epoch (ms24 itself before there is one), so that a reboot's timestamps
+    // confirm as a step back.
+    const std::int64_t on_timeline = unwrap(last_ms_.value_or(0));
+    if (last_ms_ && follows(*last_ms_, on_timeline)) {
+        last_ms_ = on_timeline;
     } else if (suspect_ms_ && follows(*suspect_ms_, unwrap(*suspect_ms_))) {
         last_ms_ = unwrap(*suspect_ms_);  // a new timeline: a reboot, a silent link, the start
     } else {
-        // Off the timeline: on the timeline's epoch, so that a reboot confirms as a step back.
-        suspect_ms_ = last_ms_ ? unwrap(*last_ms_) : static_cast<std::int64_t>(ms24 & 0xFFFFFFu);
+        suspect_ms_ = on_timeline;  // off the timeline
         return std::nullopt;
     }
     suspect_ms_.reset();
@@ -240,7 +242,7 @@ void VehicleBridge::on_innovations(const crtp::InnovationBatch& b) {
     for (const auto& u : b.samples) {
         // The stream's times are the vehicle's ms clock (32 bits, not wrapped like the log's).
         const std::int64_t t_us = static_cast<std::int64_t>(u.t_ms) * 1000;
-        if (last_log_t_us_ == 0) {
+        if (!vehicle_time_.has_timeline()) {
             continue;  // no timeline yet to check it against: the log's first sample comes soon
         }
         // An update is from the last few ticks; a time further from the log's is a corrupted

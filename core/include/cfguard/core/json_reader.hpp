@@ -172,7 +172,7 @@ public:
         const auto it = obj.find(key);
         const std::string p = json_pointer_append(ptr, key);
         if (it == obj.end()) {
-            return required ? fail(p, std::string("missing required key \"") + key + "\"") : true;
+            return required ? missing(p, key) : true;
         }
         if (!it->is_string()) {
             return fail(p, "expected a string, got " + describe_json(*it));
@@ -192,7 +192,7 @@ public:
         const auto it = obj.find(key);
         const std::string p = json_pointer_append(ptr, key);
         if (it == obj.end()) {
-            return required ? fail(p, std::string("missing required key \"") + key + "\"") : true;
+            return required ? missing(p, key) : true;
         }
         if (!it->is_string() || it->get_ref<const std::string&>().empty()) {
             return fail(p, "expected a non-empty string, got " + describe_json(*it));
@@ -229,7 +229,7 @@ public:
         const auto it = obj.find(key);
         const std::string p = json_pointer_append(ptr, key);
         if (it == obj.end()) {
-            fail(p, std::string("missing required key \"") + key + "\"");
+            missing(p, key);
             return nullptr;
         }
         if (!it->is_array() || it->empty()) {
@@ -292,6 +292,9 @@ public:
     }
 
 private:
+    bool missing(const std::string& pointer, const char* key) {
+        return fail(pointer, std::string("missing required key \"") + key + "\"");
+    }
     static std::string_view label_of(std::string_view name) { return name; }
     template <class Value>
     static std::string_view label_of(const std::pair<Value, std::string_view>& entry) {
