@@ -17,6 +17,9 @@ cases=(AStraightDescentLandsUnderTheHighLevelCommander AStreamedDescentFliesUnti
        TheStopSetpointCutsTheMotorsAtOnce FreefallIsTheEmergencyStopAndLocksTheSupervisor
        Outage:AFlyingVehicleWhoseDeckSeesNoLightIsATotalOutage
        Lighthouse:TheStationTheOfficialClientWroteIsReadAtConnect)
+run_case() {  # run_case FILTER CASE: the test binary on the SITL, its output in $tmp/CASE.log
+    CFGUARD_SITL_URI=udp://127.0.0.1:29870 "$test_bin" --gtest_filter="$1" >"$tmp/$2.log" 2>&1
+}
 for c in "${cases[@]}"; do
     # The official client's case gets a 200 Hz IMU, as the relay's: at 1 kHz the SITL's link
     # queue drops one of its requests often enough that five tries of 20 s have all failed.
@@ -47,8 +50,7 @@ for c in "${cases[@]}"; do
     # A case is FirmwareStockOverride.NAME, or SUITE:NAME for FirmwareStockSUITE.NAME.
     filter="FirmwareStockOverride.$c"
     [[ $c == *:* ]] && filter="FirmwareStock${c%%:*}.${c#*:}"
-    if ! CFGUARD_SITL_URI=udp://127.0.0.1:29870 "$test_bin" --gtest_filter="$filter" \
-        >"$tmp/$c.log" 2>&1; then
+    if ! run_case "$filter" "$c"; then
         # The cases time the firmware's replies (the landing hand-over waits 150 ms for one),
         # and a SITL here runs behind real time: its Kalman filter reports prediction rates of
         # 91-98 of its 100 Hz even idle (10 warnings in 15 s), and once in a full suite's run
@@ -58,8 +60,7 @@ for c in "${cases[@]}"; do
         echo "sitl: $c failed ($(grep -m1 -A3 'Failure' "$tmp/$c.log" | tr '\n' ' ')); running it again"
         sitl_stop "$c"
         sitl_start "$c" 29870 29970 "$imu_hz"
-        CFGUARD_SITL_URI=udp://127.0.0.1:29870 "$test_bin" --gtest_filter="$filter" \
-            >"$tmp/$c.log" 2>&1 || fail "$c: $(tail -30 "$tmp/$c.log")"
+        run_case "$filter" "$c" || fail "$c: $(tail -30 "$tmp/$c.log")"
     fi
     grep -q '\[  SKIPPED \]' "$tmp/$c.log" && fail "$c skipped"
     grep "^truth: " "$tmp/$c.log" >>"$tmp/truth.txt" || [[ $c == *:* ]] ||
