@@ -31,6 +31,9 @@ if(CFGUARD_BUILD_SERVICES)
   find_package(fastcdr REQUIRED)
   find_package(fastrtps 2.9 REQUIRED)
   message(STATUS "cfguard: Fast DDS ${fastrtps_VERSION}, Fast CDR ${fastcdr_VERSION}")
+  # Asio and Beast (header-only) for the dashboard's HTTP and WebSocket server.
+  find_package(Boost 1.74 REQUIRED)
+  find_package(Threads REQUIRED)
 endif()
 
 add_subdirectory(core)

@@ -43,7 +43,13 @@ packages=(
     python3-usb python3-numpy python3-scipy python3-yaml python3-packaging
     libusb-1.0-0-dev libyaml-cpp-dev
     xz-utils
+    chromium
 )
+# The dashboard's page is bundled with npm at build time (its lock file); a machine that has
+# Node.js and npm from elsewhere keeps them, one without gets Debian's.
+if ! command -v npm >/dev/null || ! command -v node >/dev/null; then
+    packages+=(nodejs npm)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -3,7 +3,9 @@
 # Builds cfguard if needed, then runs the main job on simulated Crazyflies:
 #   1. cfguard up starts the lab of config/lab-sim.json: cfguard-sim serve with three vehicles
 #      (nominal; 8 sigma_R sweep noise from 8 s; a total Lighthouse outage from 8 s), the
-#      gateway, the residual, outage and deck detectors and the arbiter, as separate processes
+#      gateway, the residual, outage and deck detectors, the arbiter and the dashboard
+#      (http://127.0.0.1:8080/; --keep keeps the lab up after its checks until Ctrl-C, for the
+#      page), as separate processes
 #      that find each other over DDS on this machine's loopback only. cfguard watch prints a
 #      status line per vehicle every 2 s and, after 30 s, a timeline per vehicle. The demo
 #      succeeds only if the nominal vehicle had no fault and the two faulty ones landed, and
@@ -18,13 +20,16 @@
 #      emergency strategy), 5 runs per cell.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-case "${1:-}" in
-    -h|--help) echo "usage: deploy/demo.sh [--no-build]   (writes its files to a temporary directory;"
-               echo "       --no-build: use the build as it is, no package check, no build)"; exit 0 ;;
-    --no-build) no_build=1 ;;
-    "") ;;
-    *) echo "demo.sh: unknown argument '$1'" >&2; exit 2 ;;
-esac
+for arg in "$@"; do
+    case "$arg" in
+        -h|--help) echo "usage: deploy/demo.sh [--no-build] [--keep]   (writes its files to a temporary directory)"
+                   echo "       --no-build: use the build as it is, no package check, no build"
+                   echo "       --keep: after the lab's checks, keep it up for the dashboard until Ctrl-C"; exit 0 ;;
+        --no-build) no_build=1 ;;
+        --keep) keep=1 ;;
+        *) echo "demo.sh: unknown argument '$arg'" >&2; exit 2 ;;
+    esac
+done
 [[ -n ${no_build:-} ]] || "$root/deploy/bootstrap.sh"
 dir=${CFGUARD_BUILD_DIR:-$root/build}
 cfguard=$dir/bin/cfguard
@@ -38,10 +43,11 @@ cleanup() {
 trap cleanup EXIT
 
 echo
-echo "== 1. The lab over DDS: 3 simulated Crazyflies, gateway, detectors, arbiter (30 s)"
+echo "== 1. The lab over DDS: 3 simulated Crazyflies, gateway, detectors, arbiter, dashboard (30 s)"
 "$cfguard" up --config "$root/config/lab-sim.json" --duration 32 --no-color \
     >"$work/lab.log" 2>&1 &
 up_pid=$!
+echo "   the dashboard: http://127.0.0.1:8080/ (open it in a browser on this machine)"
 "$cfguard" watch --duration 30 --interval 2 --json "$work/summary.json" 2>/dev/null
 wait "$up_pid" || true
 up_pid=
@@ -70,6 +76,17 @@ if lat:
     print("   detection to override sent: " + ", ".join(f"{x:.1f} ms" for x in lat))
 sys.exit(0 if ok else 1)
 PY
+if [[ -n ${keep:-} ]]; then
+    # The same lab again, without an end, for the page; its faults come again at 8 s.
+    echo "   --keep: the lab runs again, for the dashboard at http://127.0.0.1:8080/;" \
+         "Ctrl-C stops it and the demo goes on"
+    "$cfguard" up --config "$root/config/lab-sim.json" --no-color >"$work/lab-kept.log" 2>&1 &
+    up_pid=$!
+    trap 'kill -INT "$up_pid" 2>/dev/null' INT
+    wait "$up_pid" || true
+    trap - INT
+    up_pid=
+fi
 
 echo
 echo "== 2. cfguard unbalance on a simulated flight with a 17 mg tip cut from propeller 2 (374 mg mm)"

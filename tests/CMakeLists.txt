@@ -185,6 +185,18 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
                        ENVIRONMENT "CFGUARD_DOMAIN=65;REPLAY_DOMAIN=67")
 endif()
 
+# The dashboard in headless Chromium (Debian's) driven by playwright-core from the page's own
+# npm lock file, against the demo lab on a test domain and ports. Screenshots go to
+# tests/artefacts/browser in the build tree.
+if(TARGET dashboard_web AND TARGET cfguard-gateway)
+  add_test(NAME browser.dashboard
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard_test.sh ${PROJECT_BINARY_DIR}/bin
+            ${PROJECT_SOURCE_DIR}/config ${CFGUARD_DASHBOARD_NODE_MODULES}
+            ${CMAKE_CURRENT_BINARY_DIR}/artefacts/browser 29580 29590)
+  set_tests_properties(browser.dashboard PROPERTIES RESOURCE_LOCK realtime_loop
+                       LABELS "browser;integration" TIMEOUT 180 ENVIRONMENT "CFGUARD_DOMAIN=92")
+endif()
+
 # cfguard up as a process supervisor (no DDS involved).
 if(CFGUARD_BUILD_SERVICES)
   add_test(NAME integration.up

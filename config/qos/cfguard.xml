@@ -265,6 +265,22 @@
       </qos>
     </data_reader>
 
+    <!-- operator/request: volatile, so a restarted arbiter never acts on an old request -->
+    <data_writer profile_name="operator_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos><resourceLimitsQos><max_samples>32768</max_samples><max_instances>4096</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="operator_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos><resourceLimitsQos><max_samples>32768</max_samples><max_instances>4096</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
+
     <!-- service/heartbeat: written from each loop, lease 500 ms, so a hung loop is caught too -->
     <data_writer profile_name="heartbeat_writer">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos><resourceLimitsQos><max_samples>4096</max_samples><max_instances>4096</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>100</allocated_samples></resourceLimitsQos></topic>

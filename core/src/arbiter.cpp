@@ -29,10 +29,15 @@ Action ArbiterConfig::action_for(std::string_view kind) const {
 
 ArbiterConfig default_arbiter_config() {
     ArbiterConfig c;
-    c.actions = {{"run_test", Action::kDescent},  {"scalar_freq", Action::kDescent},
-                 {"ow", Action::kDescent},        {"user", Action::kLeveloutThenDescent},
-                 {"unbalance", Action::kAlert},   {"detector_lost", Action::kLeveloutThenDescent},
-                 {"station_lost", Action::kAlert}};
+    c.actions = {{"run_test", Action::kDescent},
+                 {"scalar_freq", Action::kDescent},
+                 {"ow", Action::kDescent},
+                 {"user", Action::kLeveloutThenDescent},
+                 {"unbalance", Action::kAlert},
+                 {"detector_lost", Action::kLeveloutThenDescent},
+                 {"station_lost", Action::kAlert},
+                 {"operator_land", Action::kDescent},
+                 {"operator_stop", Action::kFreefall}};
     return c;
 }
 

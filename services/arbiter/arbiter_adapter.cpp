@@ -71,6 +71,10 @@ void ArbiterAdapter::on_fault(const msg::FaultEvent& f, std::vector<msg::Overrid
     if (f.active()) {
         causes_[vehicle][kind] = f;
     }
+    if (const auto k = core::fault_kind(kind);
+        k == core::FaultKind::kOperatorLand || k == core::FaultKind::kOperatorStop) {
+        operator_active_[vehicle][*k == core::FaultKind::kOperatorStop] = f.active();
+    }
     scratch_.clear();
     bank_.process_fault(last, vehicle, kind, f.active(), scratch_);
     emit(scratch_, out);
@@ -140,6 +144,59 @@ void ArbiterAdapter::on_detector(const std::string& service,
         f.hops().detected_ns(dds::now_ns());
         faults.push_back(f);
         on_fault(f, out);
+    }
+}
+
+void ArbiterAdapter::on_operator(const msg::OperatorRequest& r,
+                                 std::vector<msg::FaultEvent>& faults,
+                                 std::vector<msg::OverrideCommand>& out, std::string* refused) {
+    const std::string vehicle = r.vehicle().c_str();
+    const auto last = last_t_us_.find(vehicle);
+    if (last == last_t_us_.end()) {
+        // No state nor fault of it yet: no time to decide at, and perhaps a name mistyped.
+        if (refused != nullptr) {
+            *refused = "no state of vehicle '" + vehicle + "' yet";
+        }
+        return;
+    }
+    const auto raise = [&](core::FaultKind kind, bool on) {
+        if (operator_active_[vehicle][kind == core::FaultKind::kOperatorStop] == on) {
+            return;
+        }
+        msg::FaultEvent f;
+        f.vehicle(vehicle);
+        wire::put(f.kind(), core::to_string(kind));
+        f.detector("operator");
+        wire::put(f.channel(), r.who().size() == 0 ? "operator" : r.who().c_str());
+        wire::put(f.source(), source_);
+        f.active(on);
+        f.t_us(last->second);
+        f.seq(++fault_seq_[vehicle]);
+        f.hops().detected_ns(r.requested_ns());
+        faults.push_back(f);
+        on_fault(f, out);
+    };
+    const std::size_t before = faults.size();
+    switch (r.action()) {
+        case msg::OPERATOR_LAND:
+            raise(core::FaultKind::kOperatorLand, true);
+            break;
+        case msg::OPERATOR_STOP:
+            raise(core::FaultKind::kOperatorStop, true);
+            break;
+        case msg::OPERATOR_RELEASE:
+            raise(core::FaultKind::kOperatorLand, false);
+            raise(core::FaultKind::kOperatorStop, false);
+            break;
+        default:
+            if (refused != nullptr) {
+                *refused = "unknown operator action " + std::to_string(r.action());
+            }
+            return;
+    }
+    if (faults.size() == before && refused != nullptr) {
+        *refused = std::string("already ") +
+                   (r.action() == msg::OPERATOR_RELEASE ? "released" : "requested");
     }
 }
 

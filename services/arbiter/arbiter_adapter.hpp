@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <set>
@@ -32,6 +33,14 @@ public:
                      bool lost, std::vector<msg::FaultEvent>& faults,
                      std::vector<msg::OverrideCommand>& out);
 
+    /// An operator's request (cfguard/operator/request): land raises operator_land, stop
+    /// operator_stop, as the arbiter's own fault events with the operator as their cause
+    /// (detector "operator", channel: who asked), decided at the vehicle's latest known time
+    /// like any fault; release clears both. A vehicle never heard of, or a request that changes
+    /// nothing, gives nothing, and `refused` (when given) says why.
+    void on_operator(const msg::OperatorRequest& r, std::vector<msg::FaultEvent>& faults,
+                     std::vector<msg::OverrideCommand>& out, std::string* refused = nullptr);
+
     [[nodiscard]] const core::ArbiterBank& bank() const { return bank_; }
 
 private:
@@ -47,6 +56,7 @@ private:
     std::map<std::string, std::uint32_t> last_seq_;
     std::map<std::string, std::uint64_t> fault_seq_;      // its own fault events, per vehicle
     std::set<std::pair<std::string, std::string>> lost_;  // (service, vehicle)
+    std::map<std::string, std::array<bool, 2>> operator_active_;  // vehicle → land, stop
     std::map<std::string, std::map<std::string, msg::FaultEvent>> recovered_;
     std::vector<core::ArbiterBank::Output> scratch_;
 };

@@ -231,6 +231,28 @@ int run_arbiter_node(int argc, char** argv) {
         lock.unlock();
         publish(d.lost, d.commands);
     };
+    const auto on_operator = [&](msg::OperatorRequest&& r, const dds::SampleMeta&) {
+        Decided d;
+        std::string refused;
+        {
+            std::lock_guard lock(mutex);
+            if (warm) {
+                core.on_operator(r, lost_faults, out, &refused);
+            } else {
+                refused = "still reading the fault history";
+            }
+            d = take();
+        }
+        const std::string_view action = wire::name(r.action());
+        if (refused.empty()) {
+            spdlog::warn("{}: operator {} ({}) asks {} for {}", me, r.who().c_str(),
+                         r.source().c_str(), action, r.vehicle().c_str());
+        } else {
+            spdlog::warn("{}: operator {} ({}) asks {} for {}: nothing to do, {}", me,
+                         r.who().c_str(), r.source().c_str(), action, r.vehicle().c_str(), refused);
+        }
+        publish(d.lost, d.commands);
+    };
     auto fault_reader = require(
         participant->reader<msg::FaultEvent>(dds::topic::kFault, "fault_reader", on_fault), ok);
     auto state_reader =
@@ -239,6 +261,9 @@ int run_arbiter_node(int argc, char** argv) {
         require(participant->reader<msg::Heartbeat>(dds::topic::kHeartbeat, "heartbeat_reader",
                                                     on_heartbeat, on_liveliness),
                 ok);
+    auto operator_reader = require(participant->reader<msg::OperatorRequest>(
+                                       dds::topic::kOperator, "operator_reader", on_operator),
+                                   ok);
     if (!ok) {
         return 2;
     }
@@ -285,6 +310,7 @@ int run_arbiter_node(int argc, char** argv) {
     fault_reader.reset();
     state_reader.reset();
     beat_reader.reset();
+    operator_reader.reset();
     commands.reset();
     writers.faults.reset();
     beat.close();

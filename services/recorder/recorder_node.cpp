@@ -34,6 +34,7 @@ SampleKey key_of(const msg::UnbalanceHealth& m) { return {m.vehicle().c_str(), m
 SampleKey key_of(const msg::Heartbeat&) { return {"", std::nullopt}; }
 SampleKey key_of(const msg::OverrideCommand& m) { return {m.vehicle().c_str(), m.t_us()}; }
 SampleKey key_of(const msg::OverrideAck& m) { return {m.vehicle().c_str(), std::nullopt}; }
+SampleKey key_of(const msg::OperatorRequest& m) { return {m.vehicle().c_str(), std::nullopt}; }
 
 namespace {
 
@@ -160,6 +161,9 @@ int run_recorder_node(int argc, char** argv) {
                 ok);
     auto r12 = require(participant->reader<msg::NamedValues>(dds::topic::kValues, "values_reader",
                                                              record(dds::topic::kValues)),
+                       ok);
+    auto r13 = require(participant->reader<msg::OperatorRequest>(
+                           dds::topic::kOperator, "operator_reader", record(dds::topic::kOperator)),
                        ok);
     if (!ok) {
         writer->close();

@@ -28,6 +28,7 @@ SampleKey key_of(const msg::UnbalanceHealth& m);
 SampleKey key_of(const msg::Heartbeat& m);
 SampleKey key_of(const msg::OverrideCommand& m);
 SampleKey key_of(const msg::OverrideAck& m);
+SampleKey key_of(const msg::OperatorRequest& m);
 
 /// `cfguard-recorder`: every cfguard topic (of the selected vehicles) into one recording.
 int run_recorder_node(int argc, char** argv);

@@ -43,6 +43,7 @@ constexpr TopicName kTopics[] = {
     {"heartbeat", dds::topic::kHeartbeat},
     {"override", dds::topic::kOverride},
     {"ack", dds::topic::kAck},
+    {"operator", dds::topic::kOperator},
 };
 
 const char* profile_of(const std::string& full) {
@@ -147,6 +148,8 @@ int run_echo(const EchoOptions& o, std::ostream& out, std::ostream& err,
     if (t == dds::topic::kHeartbeat) return echo_typed<msg::Heartbeat>(*p, o, t, out, err, stop);
     if (t == dds::topic::kOverride)
         return echo_typed<msg::OverrideCommand>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kOperator)
+        return echo_typed<msg::OperatorRequest>(*p, o, t, out, err, stop);
     return echo_typed<msg::OverrideAck>(*p, o, t, out, err, stop);
 }
 
@@ -518,6 +521,8 @@ std::optional<std::string> count_topic(dds::Participant& p, const std::string& t
     if (t == dds::topic::kHeartbeat) return count_typed<msg::Heartbeat>(p, t, tally, since, keep);
     if (t == dds::topic::kOverride)
         return count_typed<msg::OverrideCommand>(p, t, tally, since, keep);
+    if (t == dds::topic::kOperator)
+        return count_typed<msg::OperatorRequest>(p, t, tally, since, keep);
     return count_typed<msg::OverrideAck>(p, t, tally, since, keep);
 }
 

@@ -214,4 +214,13 @@ json to_json(const msg::OverrideAck& m) {
             {"hops", hops(m.hops())}};
 }
 
+json to_json(const msg::OperatorRequest& m) {
+    return {{"vehicle", str(m.vehicle())},
+            {"action", wire::name(m.action())},
+            {"who", str(m.who())},
+            {"source", str(m.source())},
+            {"seq", m.seq()},
+            {"requested_ns", m.requested_ns()}};
+}
+
 }  // namespace cfguard::svc

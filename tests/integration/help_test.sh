@@ -23,7 +23,7 @@ check() {  # check PROGRAM ARGS...: --help and a bogus option ($required: what i
     echo "ok  $*"
 }
 for p in cfguard-residual cfguard-outage cfguard-deck cfguard-unbalance cfguard-arbiter \
-    cfguard-recorder; do
+    cfguard-recorder cfguard-dashboard; do
     check "$bin/$p"
 done
 required="--uri udp://127.0.0.1:9" check "$bin/cfguard-gateway"

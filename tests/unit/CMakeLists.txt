@@ -151,6 +151,14 @@ if(CFGUARD_BUILD_SERVICES)
     SOURCES services/watch_line_test.cpp
     LIBS cfguard::cli_dds
     LABELS unit)
+  cfguard_add_test(dashboard_test
+    SOURCES services/dashboard_test.cpp
+    LIBS cfguard::dashboard_view
+    LABELS unit)
+  cfguard_add_test(dashboard_server_test
+    SOURCES services/dashboard_server_test.cpp
+    LIBS cfguard::dashboard_server Boost::headers
+    LABELS unit)
   cfguard_add_test(topics_test
     SOURCES services/topics_test.cpp
     LIBS cfguard::cli_dds

@@ -39,7 +39,8 @@
     X(UnbalanceHealth)         \
     X(Heartbeat)               \
     X(OverrideCommand)         \
-    X(OverrideAck)
+    X(OverrideAck)             \
+    X(OperatorRequest)
 
 namespace cfguard::dds {
 

@@ -61,6 +61,11 @@ constexpr std::array<std::pair<msg::Coverage, std::string_view>, 3> kCoverages{{
     {msg::COVERAGE_PARTIAL, "partial"},
     {msg::COVERAGE_NONE, "none"},
 }};
+constexpr std::array<std::pair<msg::OperatorAction, std::string_view>, 3> kOperatorActions{{
+    {msg::OPERATOR_LAND, "land"},
+    {msg::OPERATOR_STOP, "stop"},
+    {msg::OPERATOR_RELEASE, "release"},
+}};
 
 }  // namespace
 
@@ -103,5 +108,13 @@ std::string_view name(msg::Channel c) { return second_of(kChannels, c).value_or(
 std::string_view name(msg::AckStatus s) { return second_of(kAcks, s).value_or("failed"); }
 
 std::string_view name(msg::Coverage c) { return second_of(kCoverages, c).value_or("none"); }
+
+std::string_view name(msg::OperatorAction a) {
+    return second_of(kOperatorActions, a).value_or("unknown");
+}
+
+std::optional<msg::OperatorAction> operator_action(std::string_view name) {
+    return first_of(kOperatorActions, name);
+}
 
 }  // namespace cfguard::wire

@@ -31,8 +31,9 @@ TEST(LabFile, TheShippedDemoLabParses) {
     ASSERT_EQ(lab.vehicles.size(), 3u);
     EXPECT_EQ(lab.vehicles[0].name, "nominal");
     EXPECT_EQ(lab.vehicles[1].scenario, CFGUARD_SOURCE_DIR "/config/scenarios/noise-hover.json");
-    ASSERT_EQ(lab.services.size(), 5u);
+    ASSERT_EQ(lab.services.size(), 6u);
     EXPECT_EQ(lab.services[4].program, "cfguard-gateway");
+    EXPECT_EQ(lab.services[5].program, "cfguard-dashboard");
     // {lab}: the lab file's directory.
     EXPECT_EQ(lab.services[3].args, (std::vector<std::string>{"--config", CFGUARD_SOURCE_DIR
                                                               "/config/arbiter-sim.json"}));

@@ -9,7 +9,7 @@ namespace cfguard::core {
 namespace {
 
 TEST(FaultKind, EveryNameReadsBackAsItsKind) {
-    const std::array<std::pair<std::string_view, FaultKind>, 9> expected{{
+    const std::array<std::pair<std::string_view, FaultKind>, 11> expected{{
         {"run_test", FaultKind::kRunTest},
         {"scalar_freq", FaultKind::kScalarFreq},
         {"ow", FaultKind::kOw},
@@ -17,6 +17,8 @@ TEST(FaultKind, EveryNameReadsBackAsItsKind) {
         {"station_lost", FaultKind::kStationLost},
         {"unbalance", FaultKind::kUnbalance},
         {"detector_lost", FaultKind::kDetectorLost},
+        {"operator_land", FaultKind::kOperatorLand},
+        {"operator_stop", FaultKind::kOperatorStop},
         {"tumble", FaultKind::kTumble},
         {"reboot", FaultKind::kReboot},
     }};

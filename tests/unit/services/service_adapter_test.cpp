@@ -282,6 +282,97 @@ TEST(ArbiterAdapter, ARestartedArbiterAppliesTheRecoveredFaultsAfterTheFirstStat
     EXPECT_TRUE(out.empty()) << "applied once";
 }
 
+msg::OperatorRequest operator_request(const std::string& v, msg::OperatorAction a) {
+    msg::OperatorRequest r;
+    r.vehicle(v);
+    r.action(a);
+    r.who("alice");
+    r.source("cfguard-dashboard@lab");
+    r.seq(1);
+    r.requested_ns(77);
+    return r;
+}
+
+TEST(ArbiterAdapter, AnOperatorsLandIsAFaultOfItsOwnKindThatDescendsAndAReleaseClearsIt) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    for (std::int64_t t = 0; t <= 1000000; t += 10000) {
+        core.on_state(state("cf1", t, true), out);
+    }
+    std::string refused;
+    core.on_operator(operator_request("cf1", msg::OPERATOR_LAND), faults, out, &refused);
+    EXPECT_EQ(refused, "");
+    ASSERT_EQ(faults.size(), 1u);
+    const auto& f = faults[0];
+    EXPECT_STREQ(f.kind().c_str(), "operator_land");
+    EXPECT_STREQ(f.detector().c_str(), "operator");
+    EXPECT_STREQ(f.channel().c_str(), "alice") << "who asked";
+    EXPECT_STREQ(f.source().c_str(), "arb@host") << "the arbiter decided";
+    EXPECT_TRUE(f.active());
+    EXPECT_EQ(f.t_us(), 1000000) << "at the vehicle's latest time";
+    EXPECT_EQ(f.hops().detected_ns(), 77u) << "the request's time starts the cause chain";
+    ASSERT_EQ(out.size(), 1u);
+    // Defaults: operator_land -> descent, which begins with its levelout phase.
+    EXPECT_EQ(out[0].action(), msg::ACTION_DESCENT);
+    EXPECT_STREQ(out[0].reason().c_str(), "operator_land");
+    EXPECT_STREQ(out[0].rule().c_str(), "actions.operator_land");
+    EXPECT_STREQ(out[0].detector().c_str(), "operator");
+    // Asked again: nothing new, and the reason says so.
+    faults.clear();
+    out.clear();
+    core.on_operator(operator_request("cf1", msg::OPERATOR_LAND), faults, out, &refused);
+    EXPECT_TRUE(faults.empty());
+    EXPECT_EQ(refused, "already requested");
+    refused.clear();
+    core.on_operator(operator_request("cf1", msg::OPERATOR_RELEASE), faults, out, &refused);
+    EXPECT_EQ(refused, "");
+    ASSERT_EQ(faults.size(), 1u);
+    EXPECT_STREQ(faults[0].kind().c_str(), "operator_land");
+    EXPECT_FALSE(faults[0].active());
+}
+
+TEST(ArbiterAdapter, AnOperatorsStopOutranksADetectorsDescent) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    core.on_state(state("cf1", 0, true), out);
+    core.on_fault(fault("cf1", "scalar_freq", true, 0), out);
+    ASSERT_FALSE(out.empty());
+    EXPECT_EQ(out.back().action(), msg::ACTION_DESCENT);
+    out.clear();
+    core.on_operator(operator_request("cf1", msg::OPERATOR_STOP), faults, out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].action(), msg::ACTION_FREEFALL) << "freefall is more severe than descent";
+    EXPECT_STREQ(out[0].reason().c_str(), "operator_stop");
+}
+
+TEST(ArbiterAdapter, AnOperatorRequestForAVehicleNeverHeardOfIsRefused) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::string refused;
+    core.on_operator(operator_request("cf9", msg::OPERATOR_LAND), faults, out, &refused);
+    EXPECT_TRUE(faults.empty());
+    EXPECT_TRUE(out.empty());
+    EXPECT_EQ(refused, "no state of vehicle 'cf9' yet");
+}
+
+TEST(ArbiterAdapter, ARecoveredOperatorFaultCanBeReleased) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    core.on_state(state("cf1", 0, true), out);
+    msg::FaultEvent land = fault("cf1", "operator_land", true, 0);
+    land.detector("operator");
+    core.on_fault(land, out);  // as from a predecessor's durable history
+    std::string refused;
+    core.on_operator(operator_request("cf1", msg::OPERATOR_RELEASE), faults, out, &refused);
+    EXPECT_EQ(refused, "");
+    ASSERT_EQ(faults.size(), 1u);
+    EXPECT_FALSE(faults[0].active());
+}
+
 TEST(ArbiterAdapter, SequenceNumbersKeepIncreasingAcrossRestarts) {
     const std::uint64_t t = 1'800'000'000'000'000'000ull;  // ns since the epoch
     const std::uint32_t a = next_sequence(0, t);

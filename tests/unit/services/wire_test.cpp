@@ -86,6 +86,17 @@ TEST(Wire, StatusNamesAsTheToolsPrintThem) {
     EXPECT_EQ(name(static_cast<msg::Coverage>(8)), "none");
 }
 
+TEST(Wire, OperatorActionsByNameAndBack) {
+    EXPECT_EQ(name(msg::OPERATOR_LAND), "land");
+    EXPECT_EQ(name(msg::OPERATOR_STOP), "stop");
+    EXPECT_EQ(name(msg::OPERATOR_RELEASE), "release");
+    EXPECT_EQ(name(static_cast<msg::OperatorAction>(8)), "unknown");
+    EXPECT_EQ(operator_action("land"), msg::OPERATOR_LAND);
+    EXPECT_EQ(operator_action("release"), msg::OPERATOR_RELEASE);
+    EXPECT_FALSE(operator_action("Land")) << "names are exact";
+    EXPECT_FALSE(operator_action(""));
+}
+
 TEST(Wire, PutCutsTextToTheFieldsIdlBound) {
     msg::FaultEvent f;  // source: string<47>, channel: string<31>
     const std::string long_text(60, 'x');

@@ -17,6 +17,8 @@ namespace cfguard::core {
 ///     warning: its positions still flow);
 ///   unbalance: the propeller-unbalance estimator's verdict (thesis 4.5);
 ///   detector_lost: a detector that died, hung or stopped hearing a vehicle (the arbiter's);
+///   operator_land, operator_stop: an operator's request from a dashboard (the arbiter's, from
+///     cfguard/operator/request), ordered with the detectors' faults by their actions;
 ///   tumble: the vehicle's own tumble detection (a decision's reason, never a detector's);
 ///   reboot: the vehicle's time jumped back: its faults cleared, its arbiter restarted.
 enum class FaultKind : std::uint8_t {
@@ -27,12 +29,16 @@ enum class FaultKind : std::uint8_t {
     kStationLost,
     kUnbalance,
     kDetectorLost,
+    kOperatorLand,
+    kOperatorStop,
     kTumble,
     kReboot,
 };
-inline constexpr std::array<std::string_view, 9> kFaultKindNames{
-    "run_test",  "scalar_freq",   "ow",     "user",  "station_lost",
-    "unbalance", "detector_lost", "tumble", "reboot"};
+inline constexpr std::array<std::string_view, 11> kFaultKindNames{
+    "run_test",      "scalar_freq",   "ow",
+    "user",          "station_lost",  "unbalance",
+    "detector_lost", "operator_land", "operator_stop",
+    "tumble",        "reboot"};
 static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kReboot) + 1,
               "one name per fault kind");
 

@@ -35,6 +35,7 @@ inline constexpr const char* kUnbalance = "cfguard/health/unbalance";
 inline constexpr const char* kOverride = "cfguard/override/command";
 inline constexpr const char* kAck = "cfguard/override/ack";
 inline constexpr const char* kHeartbeat = "cfguard/service/heartbeat";
+inline constexpr const char* kOperator = "cfguard/operator/request";
 }  // namespace topic
 
 struct ParticipantOptions {

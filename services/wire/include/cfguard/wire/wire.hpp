@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -27,9 +28,12 @@ core::Setpoints to_core(const WireAxes& axes);
 /// ("unset" for AXIS_UNSET), the IDL's comments for the rest. An unknown code has a name too.
 std::string_view name(msg::Action a);
 std::string_view name(msg::AxisMode m);
-std::string_view name(msg::Channel c);    // sweep, heading, position, other
-std::string_view name(msg::AckStatus s);  // delivered, rejected, unsupported, shadow, failed
-std::string_view name(msg::Coverage c);   // live, partial, none
+std::string_view name(msg::Channel c);         // sweep, heading, position, other
+std::string_view name(msg::AckStatus s);       // delivered, rejected, unsupported, shadow, failed
+std::string_view name(msg::Coverage c);        // live, partial, none
+std::string_view name(msg::OperatorAction a);  // land, stop, release
+/// The operator action a name stands for; none for any other name.
+std::optional<msg::OperatorAction> operator_action(std::string_view name);
 
 /// A bounded IDL string set from any text, cut to the bound the IDL declares for that field, so
 /// no caller repeats a bound.

@@ -1,0 +1,177 @@
+// SPDX-License-Identifier: Apache-2.0
+// The page: cards, timeline and detail plots drawn from the model (model.js), kept live over
+// /ws; operator requests posted to /api/operator after a confirmation.
+import uPlot from "uplot";
+import "uplot/dist/uPlot.min.css";
+import "./style.css";
+import { activeFaults, apply, describeFault, newLab, stale, status, summary } from "./model.js";
+
+const lab = newLab();
+// What a test or a benchmark reads: every event with the page time it was painted.
+const painted = [];
+window.cfguard = { lab, painted, connects: 0 };
+
+const $ = (id) => document.getElementById(id);
+const el = (tag, attrs = {}, ...children) => {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === "class") e.className = v;
+    else if (k.startsWith("on")) e.addEventListener(k.slice(2), v);
+    else e.setAttribute(k, v);
+  }
+  for (const c of children) e.append(c);
+  return e;
+};
+
+// ---- the connection -------------------------------------------------------------------------
+let socket = null;
+let retryMs = 250;
+let waiting = []; // events received but not yet painted
+
+function connect() {
+  const connection = $("connection");
+  connection.textContent = "connecting";
+  connection.className = "connection";
+  socket = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`);
+  socket.onopen = () => {
+    window.cfguard.connects++;
+    retryMs = 250;
+    connection.textContent = "live";
+    connection.className = "connection live";
+  };
+  socket.onmessage = (e) => {
+    const now = performance.now();
+    for (const m of JSON.parse(e.data)) {
+      const outcome = apply(lab, m, now);
+      if (m.seq !== undefined && m.type !== "snapshot") waiting.push(m);
+      if (outcome === "resync" || outcome === "dropped") {
+        connection.textContent = outcome === "dropped" ? "fell behind; reloading" : "resync";
+        socket.close();
+        return;
+      }
+    }
+    schedule();
+  };
+  socket.onclose = () => {
+    connection.textContent = "reconnecting";
+    connection.className = "connection lost";
+    setTimeout(connect, retryMs);
+    retryMs = Math.min(retryMs * 2, 5000);
+  };
+}
+
+// ---- operator requests ----------------------------------------------------------------------
+async function request(action, vehicle) {
+  const what = vehicle === "*" ? `${action} ALL vehicles` : `${action} ${vehicle}`;
+  if (!window.confirm(`Really ${what}? The arbiter orders it with the vehicle's faults.`)) return;
+  const res = await fetch("/api/operator", {
+    method: "POST",
+    headers: { "Content-Type": "application/json" },
+    body: JSON.stringify({ action, vehicle, who: $("who").value || "operator", confirm: true }),
+  });
+  const body = await res.json().catch(() => ({}));
+  if (!res.ok) window.alert(`${what}: refused (${res.status}): ${body.error || ""}`);
+}
+
+// ---- drawing --------------------------------------------------------------------------------
+let scheduled = false;
+function schedule() {
+  if (!scheduled) {
+    scheduled = true;
+    requestAnimationFrame(render);
+  }
+}
+
+function card(v, now) {
+  const faults = Object.values(v.faults);
+  const active = activeFaults(v);
+  const o = v.override;
+  const s = v.state;
+  const word = status(v);
+  const classes = ["card"];
+  if (active.length > 0) classes.push(active.some((f) => f.kind !== "station_lost" && f.kind !== "unbalance") ? "fault" : "alert");
+  if (v.silent) classes.push("silent");
+  if (stale(v, now)) classes.push("stale");
+  const age = v.stateAt == null ? "never" : `${((now - v.stateAt) / 1000).toFixed(1)} s ago`;
+  const quality = v.link && v.link.quality >= 0 ? `${Math.round(v.link.quality * 100)} %` : v.link ? (v.link.connected ? "up (UDP)" : "down") : "?";
+  const operatorActive = active.some((f) => f.detector === "operator");
+  return el("article", { class: classes.join(" "), "data-vehicle": v.name, "data-status": word },
+    el("h3", { onclick: () => showDetail(v.name) }, el("span", { class: "name" }, v.name),
+      el("span", { class: `badge${v.silent ? " silent" : ""}`, "data-testid": "status" }, word)),
+    el("dl", {},
+      el("dt", {}, "position"), el("dd", {}, s ? `z ${s.pos_m[2].toFixed(2)} m at (${s.pos_m[0].toFixed(2)}, ${s.pos_m[1].toFixed(2)})` : "-"),
+      el("dt", {}, "battery"), el("dd", {}, s ? `${s.vbat_v.toFixed(2)} V` : "-"),
+      el("dt", {}, "link"), el("dd", {}, quality),
+      el("dt", {}, "telemetry"), el("dd", { "data-testid": "age" }, age),
+      el("dt", {}, "action"), el("dd", { "data-testid": "action" }, o ? `${o.action} (${o.phase})${o.reason ? ` for ${o.reason}` : ""}${o.rule ? ` by ${o.rule}` : ""}${v.ack ? `, ${v.ack.status} via ${v.ack.via}` : ""}` : "none")),
+    el("ul", { class: "faults", "data-testid": "faults" },
+      ...faults.map((f) => el("li", { class: f.active ? "active" : "cleared", "data-kind": f.kind, "data-channel": f.channel }, describeFault(f)))),
+    el("div", { class: "actions" },
+      el("button", { class: "danger", onclick: () => request("land", v.name) }, "Land"),
+      el("button", { class: "danger", onclick: () => request("stop", v.name) }, "Stop"),
+      ...(operatorActive ? [el("button", { onclick: () => request("release", v.name) }, "Release")] : [])));
+}
+
+function timelineEntry(m) {
+  const d = m.data;
+  let text;
+  switch (m.type) {
+    case "fault": text = `${d.active ? "fault" : "cleared"} ${describeFault(d)}`; break;
+    case "override": text = `action ${d.action} (${d.reason || "no fault"}), phase ${d.phase}${d.shadow ? " [shadow]" : ""}`; break;
+    case "ack": text = `override ${d.seq} ${d.status} via ${d.via}${d.detail ? `: ${d.detail}` : ""}`; break;
+    case "silence": text = d.silent ? "SILENT: no link status within the deadline" : "heard again"; break;
+    case "capability": text = `connected: ${d.device || "device"}, firmware ${d.firmware || "?"}, ${d.extension > 0 ? "extension" : "stock firmware"}`; break;
+    default: text = m.type;
+  }
+  const t = d && d.t_us !== undefined ? `${(d.t_us / 1e6).toFixed(2)} s` : "";
+  return el("li", { class: m.type, "data-seq": m.seq }, `#${m.seq} ${m.vehicle} ${t} ${text}`);
+}
+
+let detailName = null;
+const plots = {};
+
+function showDetail(name) {
+  detailName = name;
+  $("detail").hidden = false;
+  $("detail-title").textContent = name;
+  for (const p of Object.values(plots)) p.destroy();
+  for (const k of Object.keys(plots)) delete plots[k];
+  const width = Math.max(320, $("plot-nis").parentElement.clientWidth - 8);
+  const opts = (series) => ({ width, height: 180, scales: { x: { time: false } }, series: [{ label: "t [s]" }, ...series] });
+  plots.nis = new uPlot(opts([{ label: "NIS", stroke: "#b3261e", points: { show: false } }]), [[], []], $("plot-nis"));
+  plots.vel = new uPlot(opts([{ label: "vx", stroke: "#0b57d0" }, { label: "vy", stroke: "#1b7f3b" }, { label: "vz", stroke: "#b36b00" }]), [[], [], [], []], $("plot-vel"));
+  plots.unbalance = null;
+}
+
+function drawDetail() {
+  const v = detailName && lab.vehicles.get(detailName);
+  if (!v) return;
+  const h = v.history;
+  plots.nis.setData([h.nisT, h.nis]);
+  plots.vel.setData([h.t, ...h.vel]);
+  if (h.u.length > 0 && !plots.unbalance) {
+    const width = plots.vel.width;
+    plots.unbalance = new uPlot({ width, height: 180, scales: { x: { time: false } }, series: [{ label: "t [s]" }, ...h.u.map((_, i) => ({ label: `propeller ${i + 1}`, stroke: ["#0b57d0", "#1b7f3b", "#b36b00", "#b3261e"][i % 4] }))] }, [h.uT, ...h.u], $("plot-unbalance"));
+  } else if (plots.unbalance) {
+    plots.unbalance.setData([h.uT, ...h.u]);
+  }
+}
+
+function render() {
+  scheduled = false;
+  const now = performance.now();
+  $("summary").textContent = summary(lab, now);
+  $("cards").replaceChildren(...[...lab.vehicles.values()].map((v) => card(v, now)));
+  const timeline = $("timeline");
+  timeline.replaceChildren(...lab.events.slice(-200).reverse().map(timelineEntry));
+  drawDetail();
+  const paintedAt = Date.now();
+  for (const m of waiting) painted.push({ seq: m.seq, type: m.type, vehicle: m.vehicle, at_ms: paintedAt, detected_ns: m.data && m.data.hops ? m.data.hops.detected_ns : 0 });
+  waiting = [];
+  if (painted.length > 5000) painted.splice(0, painted.length - 5000);
+}
+
+$("land-all").addEventListener("click", () => request("land", "*"));
+$("detail-close").addEventListener("click", () => { $("detail").hidden = true; detailName = null; });
+setInterval(schedule, 250); // ages and greying advance without messages too
+connect();

@@ -1,0 +1,451 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "web_server.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "cfguard/dds/dds.hpp"
+
+namespace cfguard::dash {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+using namespace std::chrono_literals;
+
+namespace {
+
+constexpr std::size_t kBodyLimit = 8192;
+constexpr std::size_t kHeaderLimit = 8192;
+
+struct File {
+    std::string type;
+    std::string body;
+};
+
+std::string content_type(const std::filesystem::path& p) {
+    static const std::map<std::string, std::string> kTypes = {
+        {".html", "text/html; charset=utf-8"},
+        {".js", "text/javascript; charset=utf-8"},
+        {".mjs", "text/javascript; charset=utf-8"},
+        {".css", "text/css; charset=utf-8"},
+        {".json", "application/json"},
+        {".svg", "image/svg+xml"},
+        {".png", "image/png"},
+        {".ico", "image/x-icon"},
+        {".map", "application/json"},
+        {".txt", "text/plain; charset=utf-8"}};
+    const auto found = kTypes.find(p.extension().string());
+    return found == kTypes.end() ? "application/octet-stream" : found->second;
+}
+
+/// Every regular file under the root, by its URL path ("/assets/app.js"): the only paths served,
+/// so no request can name a file outside them.
+std::variant<std::map<std::string, File>, std::string> load_root(const std::string& root) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    if (root.empty() || !fs::is_directory(root, ec)) {
+        return "web root '" + root + "' is not a directory (build the page: cmake --build)";
+    }
+    std::map<std::string, File> files;
+    for (auto it = fs::recursive_directory_iterator(root, ec); !ec && it != fs::end(it);
+         it.increment(ec)) {
+        if (!it->is_regular_file()) {
+            continue;
+        }
+        std::ifstream in(it->path(), std::ios::binary);
+        std::ostringstream body;
+        body << in.rdbuf();
+        if (!in) {
+            return "cannot read " + it->path().string();
+        }
+        files["/" + fs::relative(it->path(), root).generic_string()] = {content_type(it->path()),
+                                                                        body.str()};
+    }
+    if (ec) {
+        return "cannot list web root '" + root + "': " + ec.message();
+    }
+    if (files.count("/index.html") == 0) {
+        return "web root '" + root + "' has no index.html";
+    }
+    return files;
+}
+
+std::string error_body(std::string_view text) {
+    std::string escaped;
+    for (const char c : text) {
+        if (c == '"' || c == '\\') {
+            escaped += '\\';
+        }
+        escaped += c;
+    }
+    return "{\"error\":\"" + escaped + "\"}";
+}
+
+std::int64_t now_ns() { return static_cast<std::int64_t>(dds::now_ns()); }
+
+}  // namespace
+
+struct WebServer::Impl {
+    Hub& hub;
+    WebServerOptions options;
+    std::map<std::string, File> files;
+    std::atomic<std::size_t> pages{0};  // before ioc: its sessions count down as it goes
+    net::io_context ioc{1};
+    tcp::acceptor acceptor{ioc};
+    std::thread thread;
+
+    Impl(Hub& h, WebServerOptions o) : hub(h), options(std::move(o)) {}
+    void accept();
+    http::response<http::string_body> answer(const http::request<http::string_body>& req) const;
+};
+
+namespace {
+
+/// One page's WebSocket: the snapshot, then what the hub queues for it, written one frame at a
+/// time; a tick writes the decimated bulk. Lives on the server's one thread.
+class PageSession : public std::enable_shared_from_this<PageSession> {
+public:
+    PageSession(tcp::socket socket, WebServer::Impl& server)
+        : ws_(std::move(socket)), server_(server), timer_(ws_.get_executor()) {}
+    ~PageSession() { --server_.pages; }
+
+    void run(http::request<http::string_body> req) {
+        ++server_.pages;
+        websocket::stream_base::timeout t{};
+        t.handshake_timeout = std::chrono::seconds(10);
+        t.idle_timeout = std::chrono::seconds(5);  // a vanished page: no pong within 5 s
+        t.keep_alive_pings = true;
+        ws_.set_option(t);
+        ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& res) {
+            res.set(http::field::server, "cfguard-dashboard");
+        }));
+        ws_.text(true);
+        ws_.async_accept(req,
+                         beast::bind_front_handler(&PageSession::on_accept, shared_from_this()));
+    }
+
+private:
+    void on_accept(beast::error_code ec) {
+        if (ec) {
+            return;
+        }
+        client_ = server_.hub.join(now_ns());
+        std::weak_ptr<PageSession> weak = shared_from_this();
+        auto executor = ws_.get_executor();
+        client_->set_wake([weak, executor] {
+            net::post(executor, [weak] {
+                if (auto self = weak.lock()) {
+                    self->flush();
+                }
+            });
+        });
+        read();
+        tick();
+        flush();
+    }
+
+    void read() {
+        ws_.async_read(in_, beast::bind_front_handler(&PageSession::on_read, shared_from_this()));
+    }
+    void on_read(beast::error_code ec, std::size_t) {
+        if (ec) {
+            finish();
+            return;
+        }
+        in_.consume(in_.size());  // a page has nothing to say here: requests are HTTP POSTs
+        read();
+    }
+
+    void tick() {
+        timer_.expires_after(std::chrono::nanoseconds(server_.options.flush_interval_ns));
+        timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+            if (!ec && !self->closing_) {
+                self->flush();
+                self->tick();
+            }
+        });
+    }
+
+    void flush() {
+        if (closing_ || !client_) {
+            return;
+        }
+        if (client_->fallen_behind()) {
+            spdlog::warn(
+                "cfguard-dashboard: a page fell behind (more events waiting than "
+                "--max-events); dropped, told to reload");
+            finish();
+            if (writing_) {
+                beast::get_lowest_layer(ws_).close();  // its last write never ends: no goodbye
+                return;
+            }
+            // The goodbye, given a second: a page that reads nothing never takes it.
+            out_ =
+                R"([{"type":"dropped","reason":"fell behind: too many events waiting; reload"}])";
+            ws_.async_write(net::buffer(out_),
+                            [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                                if (!ec) {
+                                    self->ws_.async_close(websocket::close_code::try_again_later,
+                                                          [](beast::error_code) {});
+                                }
+                            });
+            timer_.expires_after(std::chrono::seconds(1));
+            timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+                if (!ec) {
+                    beast::get_lowest_layer(self->ws_).close();
+                }
+            });
+            return;
+        }
+        if (writing_) {
+            return;
+        }
+        out_ = client_->take(now_ns());
+        if (out_.empty()) {
+            return;
+        }
+        writing_ = true;
+        ws_.async_write(net::buffer(out_),
+                        beast::bind_front_handler(&PageSession::on_write, shared_from_this()));
+    }
+    void on_write(beast::error_code ec, std::size_t) {
+        writing_ = false;
+        if (ec) {
+            finish();
+            return;
+        }
+        flush();
+    }
+
+    /// Leaves the hub (at once: the DDS side stops queueing for this page) and stops the tick.
+    void finish() {
+        closing_ = true;
+        timer_.cancel();
+        if (client_) {
+            server_.hub.leave(client_);
+            client_->set_wake({});
+            client_.reset();
+        }
+    }
+
+    websocket::stream<beast::tcp_stream> ws_;
+    WebServer::Impl& server_;
+    net::steady_timer timer_;
+    std::shared_ptr<Hub::Client> client_;
+    beast::flat_buffer in_;
+    std::string out_;
+    bool writing_ = false;
+    bool closing_ = false;
+};
+
+/// One HTTP connection: requests answered in turn, or handed to a PageSession on an upgrade.
+class HttpSession : public std::enable_shared_from_this<HttpSession> {
+public:
+    HttpSession(tcp::socket socket, WebServer::Impl& server)
+        : stream_(std::move(socket)), server_(server) {}
+
+    void run() { read(); }
+
+private:
+    void read() {
+        parser_.emplace();
+        parser_->body_limit(kBodyLimit);
+        parser_->header_limit(kHeaderLimit);
+        stream_.expires_after(30s);
+        http::async_read(stream_, buffer_, *parser_,
+                         beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
+    }
+
+    void on_read(beast::error_code ec, std::size_t) {
+        if (ec == http::error::end_of_stream || ec == beast::error::timeout) {
+            beast::error_code ignored;
+            stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+            return;
+        }
+        if (ec) {
+            // A request that does not parse, or too large: answered, then the connection closed.
+            const int status =
+                ec == http::error::body_limit || ec == http::error::header_limit ? 413 : 400;
+            auto res = std::make_shared<http::response<http::string_body>>(
+                static_cast<http::status>(status), 11);
+            res->set(http::field::content_type, "application/json");
+            res->set(http::field::connection, "close");
+            res->body() =
+                error_body(status == 413 ? "request too large" : "bad request: " + ec.message());
+            res->prepare_payload();
+            write(std::move(res), true);
+            return;
+        }
+        http::request<http::string_body> req = parser_->release();
+        if (websocket::is_upgrade(req)) {
+            if (req.target() != "/ws") {
+                respond(req, {404, error_body("no WebSocket at this path; the page's is /ws")});
+                return;
+            }
+            if (server_.pages.load() >= server_.options.max_pages) {
+                respond(req, {503, error_body("too many pages open")});
+                return;
+            }
+            stream_.expires_never();
+            std::make_shared<PageSession>(stream_.release_socket(), server_)->run(std::move(req));
+            return;
+        }
+        auto res = std::make_shared<http::response<http::string_body>>(server_.answer(req));
+        write(std::move(res), !req.keep_alive());
+    }
+
+    void respond(const http::request<http::string_body>& req, const Reply& r) {
+        auto res = std::make_shared<http::response<http::string_body>>(
+            static_cast<http::status>(r.status), req.version());
+        res->set(http::field::content_type, "application/json");
+        res->body() = r.body;
+        res->prepare_payload();
+        write(std::move(res), true);
+    }
+
+    void write(std::shared_ptr<http::response<http::string_body>> res, bool close) {
+        http::async_write(
+            stream_, *res,
+            [self = shared_from_this(), res, close](beast::error_code ec, std::size_t) {
+                if (ec || close) {
+                    beast::error_code ignored;
+                    self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+                    return;
+                }
+                self->read();
+            });
+    }
+
+    beast::tcp_stream stream_;
+    WebServer::Impl& server_;
+    beast::flat_buffer buffer_;
+    std::optional<http::request_parser<http::string_body>> parser_;
+};
+
+}  // namespace
+
+http::response<http::string_body> WebServer::Impl::answer(
+    const http::request<http::string_body>& req) const {
+    http::response<http::string_body> res{http::status::ok, req.version()};
+    res.set(http::field::server, "cfguard-dashboard");
+    res.keep_alive(req.keep_alive());
+    const auto json_reply = [&](const Reply& r) {
+        res.result(static_cast<http::status>(r.status));
+        res.set(http::field::content_type, "application/json");
+        res.set(http::field::cache_control, "no-store");
+        res.body() = r.body;
+    };
+    std::string path(req.target());
+    if (const auto q = path.find('?'); q != std::string::npos) {
+        path.resize(q);
+    }
+    if (path == "/api/operator") {
+        if (req.method() != http::verb::post) {
+            res.set(http::field::allow, "POST");
+            json_reply({405, error_body("POST a JSON request here")});
+        } else if (req[http::field::content_type].find("application/json") ==
+                   beast::string_view::npos) {
+            // A JSON content type cannot be sent across origins without the browser asking
+            // first, which this server never answers: no other site can post a request.
+            json_reply({415, error_body("Content-Type must be application/json")});
+        } else {
+            json_reply(options.on_operator ? options.on_operator(req.body())
+                                           : Reply{503, error_body("no operator requests here")});
+        }
+    } else if (path == "/api/snapshot") {
+        if (req.method() != http::verb::get && req.method() != http::verb::head) {
+            res.set(http::field::allow, "GET, HEAD");
+            json_reply({405, error_body("only GET")});
+        } else {
+            json_reply({200, hub.snapshot(now_ns())});
+        }
+    } else if (req.method() != http::verb::get && req.method() != http::verb::head) {
+        res.set(http::field::allow, "GET, HEAD");
+        json_reply({405, error_body("only GET and HEAD")});
+    } else if (const auto found = files.find(path == "/" ? "/index.html" : path);
+               found != files.end()) {
+        res.set(http::field::content_type, found->second.type);
+        res.set(http::field::cache_control, "no-cache");
+        res.body() = found->second.body;
+    } else {
+        json_reply({404, error_body("not found")});
+    }
+    res.prepare_payload();
+    if (req.method() == http::verb::head) {
+        res.body().clear();  // the length stays the GET's
+    }
+    return res;
+}
+
+void WebServer::Impl::accept() {
+    acceptor.async_accept(net::make_strand(ioc), [this](beast::error_code ec, tcp::socket socket) {
+        if (ec == net::error::operation_aborted) {
+            return;
+        }
+        if (!ec) {
+            std::make_shared<HttpSession>(std::move(socket), *this)->run();
+        }
+        accept();
+    });
+}
+
+std::variant<std::unique_ptr<WebServer>, std::string> WebServer::start(Hub& hub,
+                                                                       WebServerOptions options) {
+    auto impl = std::make_unique<Impl>(hub, std::move(options));
+    auto files = load_root(impl->options.web_root);
+    if (auto* e = std::get_if<std::string>(&files)) {
+        return *e;
+    }
+    impl->files = std::move(std::get<0>(files));
+    beast::error_code ec;
+    const auto address = net::ip::make_address(impl->options.bind, ec);
+    if (ec) {
+        return "--bind '" + impl->options.bind + "' is not an IP address";
+    }
+    const tcp::endpoint endpoint{address, static_cast<unsigned short>(impl->options.port)};
+    impl->acceptor.open(endpoint.protocol(), ec);
+    if (!ec) {
+        impl->acceptor.set_option(net::socket_base::reuse_address(true), ec);
+    }
+    if (!ec) {
+        impl->acceptor.bind(endpoint, ec);
+    }
+    if (!ec) {
+        impl->acceptor.listen(net::socket_base::max_listen_connections, ec);
+    }
+    if (ec) {
+        return "cannot listen on " + impl->options.bind + ":" + std::to_string(impl->options.port) +
+               ": " + ec.message();
+    }
+    impl->accept();
+    impl->thread = std::thread([raw = impl.get()] { raw->ioc.run(); });
+    return std::unique_ptr<WebServer>(new WebServer(std::move(impl)));
+}
+
+WebServer::WebServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+WebServer::~WebServer() {
+    impl_->ioc.stop();
+    if (impl_->thread.joinable()) {
+        impl_->thread.join();
+    }
+}
+
+int WebServer::port() const { return impl_->acceptor.local_endpoint().port(); }
+
+std::size_t WebServer::files() const { return impl_->files.size(); }
+
+}  // namespace cfguard::dash

@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# The dashboard in a real browser: the demo lab (config/lab-sim.json on a test domain and test
+# ports) with cfguard-dashboard, and headless Chromium (Debian's) driven by playwright-core
+# (dashboard.test.mjs). Independent witnesses on DDS: `cfguard echo` of the fault and override
+# topics, and `cfguard watch` for SILENT.
+# Usage: dashboard_test.sh BIN_DIR CONFIG_DIR NODE_MODULES ARTEFACT_DIR HTTP_PORT SIM_PORT
+#        (CFGUARD_DOMAIN set by ctest)
+set -euo pipefail
+bin=$1
+config=$2
+node_modules=$3
+artefacts=$4
+http_port=$5
+sim_port=$6
+here=$(dirname "${BASH_SOURCE[0]}")
+source "$here/../integration/processes.sh"
+[[ -x /usr/bin/chromium ]] || fail "no /usr/bin/chromium (deploy/bootstrap.sh installs it)"
+[[ -d $node_modules/playwright-core ]] || fail "no playwright-core in $node_modules (the build's npm ci)"
+mkdir -p "$artefacts"
+
+# The demo lab as shipped, but on this test's domain and ports.
+python3 - "$config/lab-sim.json" "$tmp/lab.json" "$CFGUARD_DOMAIN" "$http_port" "$sim_port" <<'PY'
+import json, os, sys
+src, dst, domain, http_port, sim_port = sys.argv[1:]
+base = os.path.dirname(os.path.abspath(src))
+lab = json.load(open(src))
+lab.pop("$schema", None)
+lab["domain"] = int(domain)
+lab["simulator"]["port"] = int(sim_port)
+for v in lab["simulator"]["vehicles"]:
+    v["scenario"] = os.path.join(base, v["scenario"])
+names = [s["program"] for s in lab["services"]]
+assert "cfguard-dashboard" in names, "the demo lab has no dashboard"
+for s in lab["services"]:
+    s["args"] = [a.replace("{lab}", base) for a in s.get("args", [])]
+    if s["program"] == "cfguard-dashboard":
+        s["args"] += ["--port", http_port]
+json.dump(lab, open(dst, "w"), indent=1)
+PY
+
+"$bin/cfguard" echo fault >"$tmp/faults.jsonl" 2>"$tmp/echo-fault.log" &
+pids+=($!)
+"$bin/cfguard" echo override --vehicle nominal >"$tmp/nominal-overrides.jsonl" 2>"$tmp/echo-override.log" &
+pids+=($!)
+"$bin/cfguard" watch --duration 45 --json "$tmp/watch.json" >"$tmp/watch.out" 2>"$tmp/watch.log" &
+watch=$!
+pids+=("$watch")
+"$bin/cfguard" up --config "$tmp/lab.json" --no-color >"$tmp/up.out" 2>"$tmp/up.log" &
+pids+=($!)
+wait_for "$tmp/up.out" "serving http://127.0.0.1:$http_port/" 20 || fail "the dashboard did not start"
+
+node "$here/dashboard.test.mjs" "http://127.0.0.1:$http_port/" "$node_modules" "$artefacts" \
+    "$tmp/faults.jsonl" >"$tmp/browser.log" 2>&1 || { cat "$tmp/browser.log" >&2; fail "the browser test failed"; }
+cat "$tmp/browser.log"
+
+# The witnesses: the land the page asked for reached the arbiter as an operator's, and the
+# nominal vehicle was never SILENT for cfguard watch either.
+grep -q '"reason":"operator_land"' "$tmp/nominal-overrides.jsonl" ||
+    fail "no override for nominal with reason operator_land on DDS"
+grep -q '"kind":"operator_land".*"detector":"operator"\|"detector":"operator".*"kind":"operator_land"' \
+    "$tmp/faults.jsonl" || fail "no operator_land fault event on DDS"
+wait "$watch" || fail "cfguard watch failed"
+python3 - "$tmp/watch.json" <<'PY' || fail "cfguard watch disagrees"
+import json, sys
+v = json.load(open(sys.argv[1]))["vehicles"]
+assert v["nominal"]["silences"] == 0, f"watch saw nominal SILENT {v['nominal']['silences']} times"
+assert "run_test" in v["noisy"]["faults"], v["noisy"]["faults"]
+assert "scalar_freq" in v["dark"]["faults"], v["dark"]["faults"]
+PY
+echo "dashboard_test: ok"
