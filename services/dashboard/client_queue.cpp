@@ -14,34 +14,35 @@ bool ClientQueue::push(const Message& m) {
             bulk_.clear();
             return false;
         }
-        events_.push_back(m.text);
+        events_.push_back(m);
         return true;
     }
-    auto& waiting = bulk_[m.stream];
-    replaced_ += waiting ? 1 : 0;
-    waiting = m.text;
+    const auto [waiting, added] = bulk_.insert_or_assign(m.stream, m);
+    replaced_ += added ? 0 : 1;
     return true;
 }
 
-std::string ClientQueue::take(std::int64_t now_ns) {
-    std::string out;
-    const auto append = [&out](const std::string& text) {
-        out += out.empty() ? "[" : ",";
-        out += text;
-    };
-    for (const auto& e : events_) {
-        append(*e);
-    }
+std::vector<Message> ClientQueue::take_messages(std::int64_t now_ns) {
+    std::vector<Message> out(events_.begin(), events_.end());
     events_.clear();
     for (auto it = bulk_.begin(); it != bulk_.end();) {
         auto [sent, first] = sent_ns_.try_emplace(it->first, now_ns);
         if (first || now_ns - sent->second >= config_.bulk_interval_ns) {
             sent->second = now_ns;
-            append(*it->second);
+            out.push_back(std::move(it->second));
             it = bulk_.erase(it);
         } else {
             ++it;
         }
+    }
+    return out;
+}
+
+std::string ClientQueue::take(std::int64_t now_ns) {
+    std::string out;
+    for (const auto& m : take_messages(now_ns)) {
+        out += out.empty() ? "[" : ",";
+        out += *m.text;
     }
     if (!out.empty()) {
         out += "]";

@@ -10,6 +10,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "fleet_view.hpp"
 
@@ -30,9 +31,10 @@ public:
 
     /// Queues a message. False once the page has fallen behind (and from then on).
     bool push(const Message& m);
-    /// What to write now, as one JSON array: every queued event in order, then each bulk
-    /// stream's waiting message whose stream was last sent at least the interval before
-    /// `now_ns`. Empty when nothing is due.
+    /// What to write now: every queued event in order, then each bulk stream's waiting message
+    /// whose stream was last sent at least the interval before `now_ns`.
+    std::vector<Message> take_messages(std::int64_t now_ns);
+    /// The same as a page is sent it: one JSON array of their texts; empty when nothing is due.
     std::string take(std::int64_t now_ns);
 
     [[nodiscard]] bool fallen_behind() const { return fallen_behind_; }
@@ -42,9 +44,9 @@ public:
 
 private:
     ClientQueueConfig config_;
-    std::deque<std::shared_ptr<const std::string>> events_;
-    std::map<std::string, std::shared_ptr<const std::string>> bulk_;  // stream → waiting
-    std::map<std::string, std::int64_t> sent_ns_;                     // stream → last sent
+    std::deque<Message> events_;
+    std::map<std::string, Message> bulk_;          // stream → waiting
+    std::map<std::string, std::int64_t> sent_ns_;  // stream → last sent
     bool fallen_behind_ = false;
     std::uint64_t replaced_ = 0;
 };

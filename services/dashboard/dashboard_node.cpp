@@ -43,6 +43,12 @@ int run_dashboard_node(int argc, char** argv) {
         ->capture_default_str();
     cli.add_option("--web-root", web.web_root, "Directory of the built page")
         ->capture_default_str();
+    cli.add_option("--foxglove-port", web.foxglove_port,
+                   "Also serve the Foxglove WebSocket protocol (foxglove.websocket.v1, JSON "
+                   "with JSON Schema) on this port: fault, override, ack, unbalance, state and "
+                   "link, one channel each (-1: off)")
+        ->capture_default_str()
+        ->check(CLI::Range(-1, 65535));
     double bulk_hz = 20.0;
     cli.add_option("--bulk-hz", bulk_hz,
                    "Telemetry updates a page gets per second and vehicle, at most (events are "
@@ -137,40 +143,42 @@ int run_dashboard_node(int argc, char** argv) {
                          })),
                      ok);
     // The link reader's deadline is `cfguard watch`'s: SILENT on the page exactly when there.
-    auto r_link = svc::require(
-        participant->reader<msg::LinkStatus>(
-            dds::topic::kLink, "link_reader",
-            feed([](FleetView& v, const msg::LinkStatus& l, auto& out) { v.on_link(l, out); }), {},
-            [&hub](const std::string& vehicle, bool silent) {
-                hub.update([&](FleetView& v, std::vector<Message>& out) {
-                    v.on_silence(vehicle, silent, out);
-                });
-            }),
-        ok);
+    auto r_link = svc::require(participant->reader<msg::LinkStatus>(
+                                   dds::topic::kLink, "link_reader",
+                                   feed([](FleetView& v, const msg::LinkStatus& l, auto& out) {
+                                       v.on_link(l, now_ns(), out);
+                                   }),
+                                   {},
+                                   [&hub](const std::string& vehicle, bool silent) {
+                                       hub.update([&](FleetView& v, std::vector<Message>& out) {
+                                           v.on_silence(vehicle, silent, out);
+                                       });
+                                   }),
+                               ok);
     auto r_capability = svc::require(
         participant->reader<msg::Capability>(dds::topic::kCapability, "capability_reader",
                                              feed([](FleetView& v, const msg::Capability& c,
                                                      auto& out) { v.on_capability(c, out); })),
         ok);
     auto r_fault = svc::require(
-        participant->reader<msg::FaultEvent>(
-            dds::topic::kFault, "fault_reader",
-            feed([](FleetView& v, const msg::FaultEvent& f, auto& out) { v.on_fault(f, out); })),
+        participant->reader<msg::FaultEvent>(dds::topic::kFault, "fault_reader",
+                                             feed([](FleetView& v, const msg::FaultEvent& f,
+                                                     auto& out) { v.on_fault(f, now_ns(), out); })),
         ok);
     auto r_override = svc::require(participant->reader<msg::OverrideCommand>(
                                        dds::topic::kOverride, "override_reader",
                                        feed([](FleetView& v, const msg::OverrideCommand& c,
-                                               auto& out) { v.on_override(c, out); })),
+                                               auto& out) { v.on_override(c, now_ns(), out); })),
                                    ok);
     auto r_ack = svc::require(
-        participant->reader<msg::OverrideAck>(
-            dds::topic::kAck, "ack_reader",
-            feed([](FleetView& v, const msg::OverrideAck& a, auto& out) { v.on_ack(a, out); })),
+        participant->reader<msg::OverrideAck>(dds::topic::kAck, "ack_reader",
+                                              feed([](FleetView& v, const msg::OverrideAck& a,
+                                                      auto& out) { v.on_ack(a, now_ns(), out); })),
         ok);
     auto r_unbalance = svc::require(participant->reader<msg::UnbalanceHealth>(
                                         dds::topic::kUnbalance, "health_reader",
                                         feed([](FleetView& v, const msg::UnbalanceHealth& h,
-                                                auto& out) { v.on_unbalance(h, out); })),
+                                                auto& out) { v.on_unbalance(h, now_ns(), out); })),
                                     ok);
     if (!ok) {
         return 2;
@@ -185,6 +193,10 @@ int run_dashboard_node(int argc, char** argv) {
     spdlog::info("{}: serving http://{}:{}/ ({} files from {}); operator requests {}", me, web.bind,
                  http->port(), http->files(), web.web_root,
                  read_only ? "refused (--read-only)" : "go to the arbiter");
+    if (http->foxglove_port() >= 0) {
+        spdlog::info("{}: Foxglove WebSocket protocol on ws://{}:{}/", me, web.bind,
+                     http->foxglove_port());
+    }
     const auto start = std::chrono::steady_clock::now();
     while (!svc::stop_requested().load()) {
         std::this_thread::sleep_for(100ms);

@@ -2,6 +2,7 @@
 #include "fleet_view.hpp"
 
 #include <array>
+#include <optional>
 #include <utility>
 
 #include "cfguard/crtp/commands.hpp"
@@ -50,20 +51,45 @@ FleetView::Card& FleetView::card(const std::string& vehicle) {
     return it->second;
 }
 
-void FleetView::event(const std::string& type, const std::string& vehicle, json data,
-                      std::vector<Message>& out) {
-    auto text = text_of({{"type", type}, {"seq", ++seq_}, {"vehicle", vehicle}, {"data", data}});
+namespace {
+
+/// {"type":…,"seq":…,"vehicle":…,"data":PAYLOAD}: the sample's JSON is serialized once and
+/// spliced in, for the pages and for Foxglove.
+std::shared_ptr<const std::string> envelope(const std::string& type,
+                                            std::optional<std::uint64_t> seq,
+                                            const std::string& vehicle,
+                                            const std::string& payload) {
+    json head = {{"type", type}, {"vehicle", vehicle}};
+    if (seq) {
+        head["seq"] = *seq;
+    }
+    std::string text = svc::json_text(head);
+    text.pop_back();  // the closing brace
+    text += ",\"data\":";
+    text += payload;
+    text += '}';
+    return std::make_shared<const std::string>(std::move(text));
+}
+
+}  // namespace
+
+void FleetView::event(const std::string& type, const std::string& vehicle, const json& data,
+                      std::vector<Message>& out, const char* topic, std::int64_t now_ns) {
+    auto payload = text_of(data);
+    auto text = envelope(type, ++seq_, vehicle, *payload);
     recent_.push_back(text);
     while (recent_.size() > config_.recent_events) {
         recent_.pop_front();
     }
-    out.push_back({Lane::kEvent, "", std::move(text)});
+    out.push_back({Lane::kEvent, "", std::move(text), topic, std::move(payload), now_ns});
 }
 
 void FleetView::bulk(const std::string& type, const std::string& vehicle, const json& data,
-                     std::vector<Message>& out) {
+                     std::vector<Message>& out, const char* topic, std::int64_t now_ns) {
+    auto payload = text_of(data);
     out.push_back({Lane::kBulk, type + "/" + vehicle,
-                   text_of({{"type", type}, {"vehicle", vehicle}, {"data", data}})});
+                   envelope(type, std::nullopt, vehicle, *payload), topic, std::move(payload),
+                   now_ns});
 }
 
 void FleetView::on_state(const msg::State& s, std::int64_t now_ns, std::vector<Message>& out) {
@@ -77,7 +103,8 @@ void FleetView::on_state(const msg::State& s, std::int64_t now_ns, std::vector<M
         return;
     }
     c.state_sent_ns = now_ns;
-    json data = {{"t_us", s.t_us()},
+    json data = {{"vehicle", vehicle},
+                 {"t_us", s.t_us()},
                  {"pos_m", s.pos_m()},
                  {"vel_mps", s.vel_mps()},
                  {"rpy_deg", s.rpy_deg()},
@@ -87,7 +114,7 @@ void FleetView::on_state(const msg::State& s, std::int64_t now_ns, std::vector<M
                  {"supervisor_bits", s.supervisor_bits()},
                  {"phase", supervisor_phase(s.supervisor_bits())}};
     c.json["state"] = data;
-    bulk("state", vehicle, data, out);
+    bulk("state", vehicle, data, out, dds::topic::kState, now_ns);
 }
 
 void FleetView::on_innovation(const msg::InnovationBatch& b, std::int64_t now_ns,
@@ -114,55 +141,62 @@ void FleetView::on_innovation(const msg::InnovationBatch& b, std::int64_t now_ns
     bulk("nis", vehicle, {{"t_us", std::move(t)}, {"nis", std::move(nis)}}, out);
 }
 
-void FleetView::on_link(const msg::LinkStatus& l, std::vector<Message>& out) {
+void FleetView::on_link(const msg::LinkStatus& l, std::int64_t now_ns, std::vector<Message>& out) {
     const std::string vehicle = l.vehicle().c_str();
-    json data = {{"uri", l.uri().c_str()},         {"connected", l.connected()},
-                 {"extension", l.extension()},     {"quality", l.quality()},
-                 {"reconnects", l.reconnects()},   {"gaps", l.gaps()},
-                 {"implausible", l.implausible()}, {"client_attached", l.client_attached()}};
+    json data = {{"vehicle", vehicle},
+                 {"uri", l.uri().c_str()},
+                 {"connected", l.connected()},
+                 {"extension", l.extension()},
+                 {"quality", l.quality()},
+                 {"reconnects", l.reconnects()},
+                 {"gaps", l.gaps()},
+                 {"implausible", l.implausible()},
+                 {"client_attached", l.client_attached()}};
     card(vehicle).json["link"] = data;
-    bulk("link", vehicle, data, out);
+    bulk("link", vehicle, data, out, dds::topic::kLink, now_ns);
 }
 
 void FleetView::on_silence(const std::string& vehicle, bool silent, std::vector<Message>& out) {
     card(vehicle).json["silent"] = silent;
-    event("silence", vehicle, {{"silent", silent}}, out);
+    event("silence", vehicle, json{{"silent", silent}}, out);
 }
 
 void FleetView::on_capability(const msg::Capability& c, std::vector<Message>& out) {
     const std::string vehicle = c.vehicle().c_str();
     json data = svc::to_json(c);
     card(vehicle).json["capability"] = data;
-    event("capability", vehicle, std::move(data), out);
+    event("capability", vehicle, data, out);
 }
 
-void FleetView::on_fault(const msg::FaultEvent& f, std::vector<Message>& out) {
+void FleetView::on_fault(const msg::FaultEvent& f, std::int64_t now_ns, std::vector<Message>& out) {
     const std::string vehicle = f.vehicle().c_str();
     json data = svc::to_json(f);
     // One entry per kind and channel: an outage of the sweeps and one of the headings are two.
     card(vehicle).json["faults"][std::string(f.kind().c_str()) + "/" + f.channel().c_str()] = data;
-    event("fault", vehicle, std::move(data), out);
+    event("fault", vehicle, data, out, dds::topic::kFault, now_ns);
 }
 
-void FleetView::on_override(const msg::OverrideCommand& c, std::vector<Message>& out) {
+void FleetView::on_override(const msg::OverrideCommand& c, std::int64_t now_ns,
+                            std::vector<Message>& out) {
     const std::string vehicle = c.vehicle().c_str();
     json data = svc::to_json(c);
     card(vehicle).json["override"] = data;
-    event("override", vehicle, std::move(data), out);
+    event("override", vehicle, data, out, dds::topic::kOverride, now_ns);
 }
 
-void FleetView::on_ack(const msg::OverrideAck& a, std::vector<Message>& out) {
+void FleetView::on_ack(const msg::OverrideAck& a, std::int64_t now_ns, std::vector<Message>& out) {
     const std::string vehicle = a.vehicle().c_str();
     json data = svc::to_json(a);
     card(vehicle).json["ack"] = data;
-    event("ack", vehicle, std::move(data), out);
+    event("ack", vehicle, data, out, dds::topic::kAck, now_ns);
 }
 
-void FleetView::on_unbalance(const msg::UnbalanceHealth& h, std::vector<Message>& out) {
+void FleetView::on_unbalance(const msg::UnbalanceHealth& h, std::int64_t now_ns,
+                             std::vector<Message>& out) {
     const std::string vehicle = h.vehicle().c_str();
     json data = svc::to_json(h);
     card(vehicle).json["unbalance"] = data;
-    bulk("unbalance", vehicle, data, out);
+    bulk("unbalance", vehicle, data, out, dds::topic::kUnbalance, now_ns);
 }
 
 std::string FleetView::snapshot(std::int64_t now_ns) const {

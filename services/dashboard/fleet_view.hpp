@@ -24,11 +24,16 @@ namespace cfguard::dash {
 enum class Lane : std::uint8_t { kEvent, kBulk };
 
 /// One message for every page, serialized once. `stream` names a bulk message's decimation
-/// stream ("state/cf1"); empty for events.
+/// stream ("state/cf1"); empty for events. A message of a DDS topic also names the topic and
+/// keeps its sample's JSON alone (`payload`, what a Foxglove client is sent) and the host time
+/// it was received.
 struct Message {
     Lane lane = Lane::kEvent;
     std::string stream;
     std::shared_ptr<const std::string> text;
+    const char* topic = nullptr;
+    std::shared_ptr<const std::string> payload;
+    std::int64_t t_ns = 0;
 };
 
 /// The firmware supervisor's state as one word for a person, from its bits (reference §6.6):
@@ -52,14 +57,15 @@ public:
     void on_state(const msg::State& s, std::int64_t now_ns, std::vector<Message>& out);
     void on_innovation(const msg::InnovationBatch& b, std::int64_t now_ns,
                        std::vector<Message>& out);
-    void on_link(const msg::LinkStatus& l, std::vector<Message>& out);
+    void on_link(const msg::LinkStatus& l, std::int64_t now_ns, std::vector<Message>& out);
     /// The link reader's deadline: what `cfguard watch` prints as SILENT.
     void on_silence(const std::string& vehicle, bool silent, std::vector<Message>& out);
     void on_capability(const msg::Capability& c, std::vector<Message>& out);
-    void on_fault(const msg::FaultEvent& f, std::vector<Message>& out);
-    void on_override(const msg::OverrideCommand& c, std::vector<Message>& out);
-    void on_ack(const msg::OverrideAck& a, std::vector<Message>& out);
-    void on_unbalance(const msg::UnbalanceHealth& h, std::vector<Message>& out);
+    void on_fault(const msg::FaultEvent& f, std::int64_t now_ns, std::vector<Message>& out);
+    void on_override(const msg::OverrideCommand& c, std::int64_t now_ns, std::vector<Message>& out);
+    void on_ack(const msg::OverrideAck& a, std::int64_t now_ns, std::vector<Message>& out);
+    void on_unbalance(const msg::UnbalanceHealth& h, std::int64_t now_ns,
+                      std::vector<Message>& out);
 
     /// What a page is sent first: every card (with each vehicle's age of telemetry at `now_ns`),
     /// the recent events in order, and the sequence number of the last event, after which the
@@ -78,10 +84,12 @@ private:
         std::int64_t nis_sent_ns = 0;
     };
     Card& card(const std::string& vehicle);
-    void event(const std::string& type, const std::string& vehicle, nlohmann::json data,
-               std::vector<Message>& out);
+    /// `now_ns` and `topic` for a message of a DDS topic; 0 and nullptr for the dashboard's own.
+    void event(const std::string& type, const std::string& vehicle, const nlohmann::json& data,
+               std::vector<Message>& out, const char* topic = nullptr, std::int64_t now_ns = 0);
     static void bulk(const std::string& type, const std::string& vehicle,
-                     const nlohmann::json& data, std::vector<Message>& out);
+                     const nlohmann::json& data, std::vector<Message>& out,
+                     const char* topic = nullptr, std::int64_t now_ns = 0);
 
     FleetViewConfig config_;
     std::map<std::string, Card> cards_;

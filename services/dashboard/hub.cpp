@@ -25,6 +25,12 @@ std::string Hub::Client::take(std::int64_t now_ns) {
     return queue_.take(now_ns);
 }
 
+std::vector<Message> Hub::Client::take_messages(std::int64_t now_ns) {
+    std::lock_guard lock(mutex_);
+    wake_armed_ = true;
+    return queue_.take_messages(now_ns);
+}
+
 bool Hub::Client::fallen_behind() const {
     std::lock_guard lock(mutex_);
     return queue_.fallen_behind();
@@ -61,10 +67,13 @@ void Hub::update(const std::function<void(FleetView&, std::vector<Message>&)>& f
     }
 }
 
-std::shared_ptr<Hub::Client> Hub::join(std::int64_t now_ns) {
+std::shared_ptr<Hub::Client> Hub::join(std::int64_t now_ns, bool snapshot) {
     auto client = std::make_shared<Client>(queue_config_);
     std::lock_guard lock(mutex_);
-    client->push({Lane::kEvent, "", std::make_shared<const std::string>(view_.snapshot(now_ns))});
+    if (snapshot) {
+        client->push(
+            {Lane::kEvent, "", std::make_shared<const std::string>(view_.snapshot(now_ns))});
+    }
     clients_.insert(client);
     return client;
 }

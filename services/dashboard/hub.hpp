@@ -28,8 +28,9 @@ public:
     public:
         explicit Client(ClientQueueConfig config) : queue_(config) {}
         void set_wake(std::function<void()> wake);
-        /// What to write now (ClientQueue::take); re-arms the wake.
+        /// What to write now (ClientQueue::take, take_messages); re-arms the wake.
         std::string take(std::int64_t now_ns);
+        std::vector<Message> take_messages(std::int64_t now_ns);
         [[nodiscard]] bool fallen_behind() const;
         [[nodiscard]] std::uint64_t replaced() const;
 
@@ -47,8 +48,9 @@ public:
 
     /// Runs `f(view, messages)` under the lock and queues the messages for every page.
     void update(const std::function<void(FleetView&, std::vector<Message>&)>& f);
-    /// A new page, its snapshot at `now_ns` queued as its first event.
-    std::shared_ptr<Client> join(std::int64_t now_ns);
+    /// A new page, its snapshot at `now_ns` queued as its first event (unless `snapshot` is
+    /// false: a Foxglove client, which gets the topics' samples only).
+    std::shared_ptr<Client> join(std::int64_t now_ns, bool snapshot = true);
     void leave(const std::shared_ptr<Client>& client);
 
     [[nodiscard]] std::string snapshot(std::int64_t now_ns) const;

@@ -7,6 +7,7 @@
 #include <boost/asio.hpp>
 #include <boost/beast.hpp>
 #include <chrono>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -15,6 +16,7 @@
 #include <thread>
 
 #include "cfguard/dds/dds.hpp"
+#include "foxglove.hpp"
 
 namespace cfguard::dash {
 
@@ -105,10 +107,11 @@ struct WebServer::Impl {
     std::atomic<std::size_t> pages{0};  // before ioc: its sessions count down as it goes
     net::io_context ioc{1};
     tcp::acceptor acceptor{ioc};
+    tcp::acceptor foxglove_acceptor{ioc};
     std::thread thread;
 
     Impl(Hub& h, WebServerOptions o) : hub(h), options(std::move(o)) {}
-    void accept();
+    void accept(tcp::acceptor& a, bool foxglove);
     http::response<http::string_body> answer(const http::request<http::string_body>& req) const;
 };
 
@@ -251,11 +254,148 @@ private:
     bool closing_ = false;
 };
 
+/// One Foxglove client: server info and the channels, then a binary frame per sample of each
+/// subscribed channel, from the same hub queue as a page (events all, bulk decimated).
+class FoxgloveSession : public std::enable_shared_from_this<FoxgloveSession> {
+public:
+    FoxgloveSession(tcp::socket socket, WebServer::Impl& server)
+        : ws_(std::move(socket)), server_(server), timer_(ws_.get_executor()) {}
+    ~FoxgloveSession() { --server_.pages; }
+
+    void run(http::request<http::string_body> req) {
+        ++server_.pages;
+        websocket::stream_base::timeout t{};
+        t.handshake_timeout = std::chrono::seconds(10);
+        t.idle_timeout = std::chrono::seconds(5);
+        t.keep_alive_pings = true;
+        ws_.set_option(t);
+        ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& res) {
+            res.set(http::field::server, "cfguard-dashboard");
+            res.set(http::field::sec_websocket_protocol, std::string(foxglove::kSubprotocol));
+        }));
+        ws_.async_accept(
+            req, beast::bind_front_handler(&FoxgloveSession::on_accept, shared_from_this()));
+    }
+
+private:
+    void on_accept(beast::error_code ec) {
+        if (ec) {
+            return;
+        }
+        client_ = server_.hub.join(now_ns(), false);
+        std::weak_ptr<FoxgloveSession> weak = shared_from_this();
+        auto executor = ws_.get_executor();
+        client_->set_wake([weak, executor] {
+            net::post(executor, [weak] {
+                if (auto self = weak.lock()) {
+                    self->flush();
+                }
+            });
+        });
+        send(true, foxglove::server_info("cfguard-dashboard", std::to_string(now_ns())));
+        send(true, foxglove::advertise());
+        read();
+        tick();
+    }
+
+    void read() {
+        ws_.async_read(in_,
+                       beast::bind_front_handler(&FoxgloveSession::on_read, shared_from_this()));
+    }
+    void on_read(beast::error_code ec, std::size_t) {
+        if (ec) {
+            finish();
+            return;
+        }
+        if (ws_.got_text()) {
+            const std::string answer = subscriptions_.on_text(beast::buffers_to_string(in_.data()));
+            if (!answer.empty()) {
+                send(true, answer);
+            }
+        }  // a binary frame would be client publishing, which this server does not offer
+        in_.consume(in_.size());
+        read();
+    }
+
+    void tick() {
+        timer_.expires_after(std::chrono::nanoseconds(server_.options.flush_interval_ns));
+        timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+            if (!ec && !self->closing_) {
+                self->flush();
+                self->tick();
+            }
+        });
+    }
+
+    void flush() {
+        if (closing_ || !client_) {
+            return;
+        }
+        if (client_->fallen_behind()) {
+            spdlog::warn("cfguard-dashboard: a Foxglove client fell behind; dropped");
+            finish();
+            beast::get_lowest_layer(ws_).close();
+            return;
+        }
+        for (const auto& m : client_->take_messages(now_ns())) {
+            if (m.topic == nullptr || !m.payload) {
+                continue;  // the dashboard's own messages: no topic's sample
+            }
+            for (const auto sub : subscriptions_.of(m.topic)) {
+                send(false,
+                     foxglove::message_data(sub, static_cast<std::uint64_t>(m.t_ns), *m.payload));
+            }
+        }
+    }
+
+    void send(bool text, std::string frame) {
+        out_.emplace_back(text, std::move(frame));
+        write();
+    }
+    void write() {
+        if (writing_ || out_.empty() || closing_) {
+            return;
+        }
+        writing_ = true;
+        ws_.text(out_.front().first);
+        ws_.async_write(net::buffer(out_.front().second),
+                        [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                            self->writing_ = false;
+                            self->out_.pop_front();
+                            if (ec) {
+                                self->finish();
+                                return;
+                            }
+                            self->write();
+                        });
+    }
+
+    void finish() {
+        closing_ = true;
+        timer_.cancel();
+        if (client_) {
+            server_.hub.leave(client_);
+            client_->set_wake({});
+            client_.reset();
+        }
+    }
+
+    websocket::stream<beast::tcp_stream> ws_;
+    WebServer::Impl& server_;
+    net::steady_timer timer_;
+    std::shared_ptr<Hub::Client> client_;
+    foxglove::Subscriptions subscriptions_;
+    beast::flat_buffer in_;
+    std::deque<std::pair<bool, std::string>> out_;  // (text, frame), the front being written
+    bool writing_ = false;
+    bool closing_ = false;
+};
+
 /// One HTTP connection: requests answered in turn, or handed to a PageSession on an upgrade.
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
 public:
-    HttpSession(tcp::socket socket, WebServer::Impl& server)
-        : stream_(std::move(socket)), server_(server) {}
+    HttpSession(tcp::socket socket, WebServer::Impl& server, bool foxglove)
+        : stream_(std::move(socket)), server_(server), foxglove_(foxglove) {}
 
     void run() { read(); }
 
@@ -290,6 +430,10 @@ private:
             return;
         }
         http::request<http::string_body> req = parser_->release();
+        if (foxglove_) {
+            upgrade_foxglove(std::move(req));
+            return;
+        }
         if (websocket::is_upgrade(req)) {
             if (req.target() != "/ws") {
                 respond(req, {404, error_body("no WebSocket at this path; the page's is /ws")});
@@ -305,6 +449,28 @@ private:
         }
         auto res = std::make_shared<http::response<http::string_body>>(server_.answer(req));
         write(std::move(res), !req.keep_alive());
+    }
+
+    void upgrade_foxglove(http::request<http::string_body> req) {
+        if (!websocket::is_upgrade(req)) {
+            respond(req, {426, error_body("this port speaks the Foxglove WebSocket protocol (" +
+                                          std::string(foxglove::kSubprotocol) + ")")});
+            return;
+        }
+        const auto offered = req[http::field::sec_websocket_protocol];
+        if (offered.find(
+                beast::string_view(foxglove::kSubprotocol.data(), foxglove::kSubprotocol.size())) ==
+            beast::string_view::npos) {
+            respond(req, {400, error_body("no subprotocol " + std::string(foxglove::kSubprotocol) +
+                                          " offered")});
+            return;
+        }
+        if (server_.pages.load() >= server_.options.max_pages) {
+            respond(req, {503, error_body("too many clients")});
+            return;
+        }
+        stream_.expires_never();
+        std::make_shared<FoxgloveSession>(stream_.release_socket(), server_)->run(std::move(req));
     }
 
     void respond(const http::request<http::string_body>& req, const Reply& r) {
@@ -333,6 +499,7 @@ private:
     WebServer::Impl& server_;
     beast::flat_buffer buffer_;
     std::optional<http::request_parser<http::string_body>> parser_;
+    bool foxglove_;
 };
 
 }  // namespace
@@ -390,17 +557,42 @@ http::response<http::string_body> WebServer::Impl::answer(
     return res;
 }
 
-void WebServer::Impl::accept() {
-    acceptor.async_accept(net::make_strand(ioc), [this](beast::error_code ec, tcp::socket socket) {
-        if (ec == net::error::operation_aborted) {
-            return;
-        }
-        if (!ec) {
-            std::make_shared<HttpSession>(std::move(socket), *this)->run();
-        }
-        accept();
-    });
+void WebServer::Impl::accept(tcp::acceptor& a, bool foxglove) {
+    a.async_accept(net::make_strand(ioc),
+                   [this, &a, foxglove](beast::error_code ec, tcp::socket socket) {
+                       if (ec == net::error::operation_aborted) {
+                           return;
+                       }
+                       if (!ec) {
+                           std::make_shared<HttpSession>(std::move(socket), *this, foxglove)->run();
+                       }
+                       accept(a, foxglove);
+                   });
 }
+
+namespace {
+
+std::optional<std::string> listen(tcp::acceptor& a, const net::ip::address& address, int port,
+                                  const std::string& bind) {
+    const tcp::endpoint endpoint{address, static_cast<unsigned short>(port)};
+    beast::error_code ec;
+    a.open(endpoint.protocol(), ec);
+    if (!ec) {
+        a.set_option(net::socket_base::reuse_address(true), ec);
+    }
+    if (!ec) {
+        a.bind(endpoint, ec);
+    }
+    if (!ec) {
+        a.listen(net::socket_base::max_listen_connections, ec);
+    }
+    if (ec) {
+        return "cannot listen on " + bind + ":" + std::to_string(port) + ": " + ec.message();
+    }
+    return std::nullopt;
+}
+
+}  // namespace
 
 std::variant<std::unique_ptr<WebServer>, std::string> WebServer::start(Hub& hub,
                                                                        WebServerOptions options) {
@@ -415,22 +607,17 @@ std::variant<std::unique_ptr<WebServer>, std::string> WebServer::start(Hub& hub,
     if (ec) {
         return "--bind '" + impl->options.bind + "' is not an IP address";
     }
-    const tcp::endpoint endpoint{address, static_cast<unsigned short>(impl->options.port)};
-    impl->acceptor.open(endpoint.protocol(), ec);
-    if (!ec) {
-        impl->acceptor.set_option(net::socket_base::reuse_address(true), ec);
+    if (auto e = listen(impl->acceptor, address, impl->options.port, impl->options.bind)) {
+        return *e;
     }
-    if (!ec) {
-        impl->acceptor.bind(endpoint, ec);
+    impl->accept(impl->acceptor, false);
+    if (impl->options.foxglove_port >= 0) {
+        if (auto e = listen(impl->foxglove_acceptor, address, impl->options.foxglove_port,
+                            impl->options.bind)) {
+            return "Foxglove: " + *e;
+        }
+        impl->accept(impl->foxglove_acceptor, true);
     }
-    if (!ec) {
-        impl->acceptor.listen(net::socket_base::max_listen_connections, ec);
-    }
-    if (ec) {
-        return "cannot listen on " + impl->options.bind + ":" + std::to_string(impl->options.port) +
-               ": " + ec.message();
-    }
-    impl->accept();
     impl->thread = std::thread([raw = impl.get()] { raw->ioc.run(); });
     return std::unique_ptr<WebServer>(new WebServer(std::move(impl)));
 }
@@ -445,6 +632,11 @@ WebServer::~WebServer() {
 }
 
 int WebServer::port() const { return impl_->acceptor.local_endpoint().port(); }
+
+int WebServer::foxglove_port() const {
+    return impl_->foxglove_acceptor.is_open() ? impl_->foxglove_acceptor.local_endpoint().port()
+                                              : -1;
+}
 
 std::size_t WebServer::files() const { return impl_->files.size(); }
 

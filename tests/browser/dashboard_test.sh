@@ -4,7 +4,9 @@
 # ports) with cfguard-dashboard, and headless Chromium (Debian's) driven by playwright-core
 # (dashboard.test.mjs). Independent witnesses on DDS: `cfguard echo` of the fault and override
 # topics, and `cfguard watch` for SILENT.
+# A Foxglove client (foxglove.test.mjs) subscribes to the same lab meanwhile.
 # Usage: dashboard_test.sh BIN_DIR CONFIG_DIR NODE_MODULES ARTEFACT_DIR HTTP_PORT SIM_PORT
+#        (the Foxglove port is HTTP_PORT + 1)
 #        (CFGUARD_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
@@ -20,9 +22,11 @@ source "$here/../integration/processes.sh"
 mkdir -p "$artefacts"
 
 # The demo lab as shipped, but on this test's domain and ports.
-python3 - "$config/lab-sim.json" "$tmp/lab.json" "$CFGUARD_DOMAIN" "$http_port" "$sim_port" <<'PY'
+foxglove_port=$((http_port + 1))
+python3 - "$config/lab-sim.json" "$tmp/lab.json" "$CFGUARD_DOMAIN" "$http_port" "$sim_port" \
+    "$foxglove_port" <<'PY'
 import json, os, sys
-src, dst, domain, http_port, sim_port = sys.argv[1:]
+src, dst, domain, http_port, sim_port, foxglove_port = sys.argv[1:]
 base = os.path.dirname(os.path.abspath(src))
 lab = json.load(open(src))
 lab.pop("$schema", None)
@@ -35,6 +39,8 @@ assert "cfguard-dashboard" in names, "the demo lab has no dashboard"
 for s in lab["services"]:
     s["args"] = [a.replace("{lab}", base) for a in s.get("args", [])]
     if s["program"] == "cfguard-dashboard":
+        assert "--foxglove-port" in s["args"], "the demo lab's dashboard serves no Foxglove"
+        s["args"][s["args"].index("--foxglove-port") + 1] = foxglove_port
         s["args"] += ["--port", http_port]
 json.dump(lab, open(dst, "w"), indent=1)
 PY
@@ -50,9 +56,15 @@ pids+=("$watch")
 pids+=($!)
 wait_for "$tmp/up.out" "serving http://127.0.0.1:$http_port/" 20 || fail "the dashboard did not start"
 
+node "$here/foxglove.test.mjs" "ws://127.0.0.1:$foxglove_port/" "$node_modules" 40 \
+    >"$tmp/foxglove.log" 2>&1 &
+foxglove=$!
+pids+=("$foxglove")
 node "$here/dashboard.test.mjs" "http://127.0.0.1:$http_port/" "$node_modules" "$artefacts" \
     "$tmp/faults.jsonl" >"$tmp/browser.log" 2>&1 || { cat "$tmp/browser.log" >&2; fail "the browser test failed"; }
 cat "$tmp/browser.log"
+wait "$foxglove" || { cat "$tmp/foxglove.log" >&2; fail "the Foxglove client test failed"; }
+cat "$tmp/foxglove.log"
 
 # The witnesses: the land the page asked for reached the arbiter as an operator's, and the
 # nominal vehicle was never SILENT for cfguard watch either.

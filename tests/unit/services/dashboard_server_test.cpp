@@ -198,7 +198,7 @@ TEST_F(DashboardServer, APageThatStopsReadingIsDroppedAndNeverHoldsTheDdsSideUp)
     f.channel("a-channel-name-of-31-characters");
     f.source("cfguard-outage@a-host-name-as-long-as-the-idl-holds");
     for (int i = 0; i < 200000 && hub_.clients() > 0; ++i) {
-        hub_.update([&f](FleetView& v, std::vector<Message>& out) { v.on_fault(f, out); });
+        hub_.update([&f](FleetView& v, std::vector<Message>& out) { v.on_fault(f, 0, out); });
     }
     for (int i = 0; i < 500 && hub_.clients() > 0; ++i) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));

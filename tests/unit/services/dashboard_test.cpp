@@ -8,6 +8,7 @@
 
 #include "client_queue.hpp"
 #include "fleet_view.hpp"
+#include "foxglove.hpp"
 #include "hub.hpp"
 #include "operator_request.hpp"
 
@@ -65,12 +66,12 @@ TEST(SupervisorPhase, TheMostTellingBitNamesTheState) {
 TEST(FleetView, EventsAreNumberedInOrderAndCarryTheirSample) {
     FleetView view;
     std::vector<Message> out;
-    view.on_fault(fault("dark", "scalar_freq", "sweep", true), out);
+    view.on_fault(fault("dark", "scalar_freq", "sweep", true), 0, out);
     msg::OverrideCommand c;
     c.vehicle("dark");
     c.action(msg::ACTION_DESCENT);
     c.reason("scalar_freq");
-    view.on_override(c, out);
+    view.on_override(c, 0, out);
     ASSERT_EQ(out.size(), 2u);
     EXPECT_EQ(out[0].lane, Lane::kEvent);
     const json f = parse(out[0]);
@@ -91,10 +92,10 @@ TEST(FleetView, TheSnapshotHasEveryCardAndTheRecentEventsInOrder) {
     FleetView view(FleetViewConfig{2, 100 * kMs, 50 * kMs});
     std::vector<Message> out;
     view.on_state(state("dark", 1000, true), 10 * kMs, out);
-    view.on_fault(fault("dark", "scalar_freq", "sweep", true), out);    // seq 1
-    view.on_fault(fault("dark", "scalar_freq", "heading", true), out);  // seq 2
-    view.on_fault(fault("dark", "scalar_freq", "sweep", false), out);   // seq 3
-    view.on_silence("nominal", true, out);                              // seq 4
+    view.on_fault(fault("dark", "scalar_freq", "sweep", true), 0, out);    // seq 1
+    view.on_fault(fault("dark", "scalar_freq", "heading", true), 0, out);  // seq 2
+    view.on_fault(fault("dark", "scalar_freq", "sweep", false), 0, out);   // seq 3
+    view.on_silence("nominal", true, out);                                 // seq 4
     const json s = json::parse(view.snapshot(40 * kMs));
     EXPECT_EQ(s["type"], "snapshot");
     EXPECT_EQ(s["seq"], 4);
@@ -190,13 +191,13 @@ TEST(ClientQueue, APageTooFarBehindIsToldSoAndGetsNothingMore) {
 TEST(Hub, APageGetsItsSnapshotFirstThenEveryLaterEventOnce) {
     Hub hub({}, {64, 50 * kMs});
     hub.update([](FleetView& v, std::vector<Message>& out) {
-        v.on_fault(fault("dark", "scalar_freq", "sweep", true), out);
+        v.on_fault(fault("dark", "scalar_freq", "sweep", true), 0, out);
     });
     auto page = hub.join(0);
     int wakes = 0;
     page->set_wake([&wakes] { ++wakes; });
     hub.update([](FleetView& v, std::vector<Message>& out) {
-        v.on_fault(fault("dark", "scalar_freq", "heading", true), out);
+        v.on_fault(fault("dark", "scalar_freq", "heading", true), 0, out);
         v.on_state(state("dark", 0, true), 0, out);
     });
     EXPECT_EQ(wakes, 1) << "an event wakes the page";
@@ -295,6 +296,59 @@ TEST(OperatorRequest, BadRequestsAreRefusedWithTheirReason) {
     auto none = read_operator_request(R"({"action": "land", "vehicle": "*", "confirm": true})", {});
     ASSERT_TRUE(std::holds_alternative<Reply>(none));
     EXPECT_EQ(std::get<Reply>(none).status, 404);
+}
+
+TEST(Foxglove, AMessageDataFrameIsOpcodeSubscriptionTimeThenPayloadLittleEndian) {
+    const std::string frame = foxglove::message_data(0x01020304u, 0x1122334455667788ull, "{}");
+    const std::string expected{"\x01\x04\x03\x02\x01\x88\x77\x66\x55\x44\x33\x22\x11{}", 15};
+    EXPECT_EQ(frame, expected);
+}
+
+TEST(Foxglove, EveryTopicIsAdvertisedAsJsonWithItsJsonSchema) {
+    const json a = json::parse(foxglove::advertise());
+    EXPECT_EQ(a["op"], "advertise");
+    ASSERT_EQ(a["channels"].size(), 6u);
+    std::vector<std::string> topics;
+    for (const auto& c : a["channels"]) {
+        topics.push_back(c["topic"]);
+        EXPECT_EQ(c["encoding"], "json");
+        EXPECT_EQ(c["schemaEncoding"], "jsonschema");
+        EXPECT_EQ(json::parse(c["schema"].get<std::string>())["type"], "object");
+    }
+    EXPECT_EQ(topics,
+              (std::vector<std::string>{"cfguard/fault/event", "cfguard/override/command",
+                                        "cfguard/override/ack", "cfguard/health/unbalance",
+                                        "cfguard/telemetry/state", "cfguard/telemetry/link"}));
+    const json fault = json::parse(a["channels"][0]["schema"].get<std::string>());
+    EXPECT_EQ(fault["title"], "cfguard.msg.FaultEvent");
+    EXPECT_EQ(fault["required"].size(), 12u) << "every field of to_json(FaultEvent)";
+    EXPECT_EQ(fault["properties"]["active"]["type"], "boolean");
+    const json ack = json::parse(a["channels"][2]["schema"].get<std::string>());
+    EXPECT_EQ(ack["properties"]["status"]["enum"],
+              json::array({"delivered", "rejected", "unsupported", "shadow", "failed"}));
+}
+
+TEST(Foxglove, SubscriptionsByChannelAndWhatIsRefused) {
+    foxglove::Subscriptions subs;
+    EXPECT_EQ(subs.on_text(R"({"op":"subscribe","subscriptions":[{"id":5,"channelId":1},)"
+                           R"({"id":6,"channelId":5}]})"),
+              "");
+    EXPECT_EQ(subs.of("cfguard/fault/event"), std::vector<std::uint32_t>{5});
+    EXPECT_EQ(subs.of("cfguard/telemetry/state"), std::vector<std::uint32_t>{6});
+    EXPECT_TRUE(subs.of("cfguard/override/ack").empty());
+    json r =
+        json::parse(subs.on_text(R"({"op":"subscribe","subscriptions":[{"id":5,"channelId":2},)"
+                                 R"({"id":7,"channelId":99}]})"));
+    EXPECT_EQ(r["op"], "status");
+    EXPECT_EQ(r["level"], 1);
+    EXPECT_EQ(r["message"], "subscribe: ignored (subscription 5 already in use) (no channel 99)");
+    EXPECT_EQ(subs.size(), 2u);
+    EXPECT_EQ(subs.on_text(R"({"op":"unsubscribe","subscriptionIds":[5]})"), "");
+    EXPECT_TRUE(subs.of("cfguard/fault/event").empty());
+    EXPECT_EQ(json::parse(subs.on_text("not json"))["level"], 2);
+    EXPECT_EQ(json::parse(subs.on_text(R"({"op":"subscribe"})"))["level"], 2);
+    r = json::parse(subs.on_text(R"({"op":"getParameters","parameterNames":[]})"));
+    EXPECT_EQ(r["message"], "\"getParameters\" is not supported by this server");
 }
 
 }  // namespace
