@@ -49,7 +49,7 @@ int run_dashboard_node(int argc, char** argv) {
                    "link, one channel each (-1: off)")
         ->capture_default_str()
         ->check(CLI::Range(-1, 65535));
-    double bulk_hz = 20.0;
+    double bulk_hz = 10.0;
     cli.add_option("--bulk-hz", bulk_hz,
                    "Telemetry updates a page gets per second and vehicle, at most (events are "
                    "never decimated)")

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "fleet_view.hpp"
 
+#include <algorithm>
 #include <array>
 #include <optional>
 #include <utility>
@@ -57,11 +58,14 @@ namespace {
 /// spliced in, for the pages and for Foxglove.
 std::shared_ptr<const std::string> envelope(const std::string& type,
                                             std::optional<std::uint64_t> seq,
-                                            const std::string& vehicle,
-                                            const std::string& payload) {
+                                            const std::string& vehicle, const std::string& payload,
+                                            std::int64_t now_ns) {
     json head = {{"type", type}, {"vehicle", vehicle}};
     if (seq) {
         head["seq"] = *seq;
+    }
+    if (now_ns != 0) {
+        head["at_ns"] = now_ns;  // when the dashboard received the sample: where a delay lives
     }
     std::string text = svc::json_text(head);
     text.pop_back();  // the closing brace
@@ -76,7 +80,7 @@ std::shared_ptr<const std::string> envelope(const std::string& type,
 void FleetView::event(const std::string& type, const std::string& vehicle, const json& data,
                       std::vector<Message>& out, const char* topic, std::int64_t now_ns) {
     auto payload = text_of(data);
-    auto text = envelope(type, ++seq_, vehicle, *payload);
+    auto text = envelope(type, ++seq_, vehicle, *payload, now_ns);
     recent_.push_back(text);
     while (recent_.size() > config_.recent_events) {
         recent_.pop_front();
@@ -88,7 +92,7 @@ void FleetView::bulk(const std::string& type, const std::string& vehicle, const 
                      std::vector<Message>& out, const char* topic, std::int64_t now_ns) {
     auto payload = text_of(data);
     out.push_back({Lane::kBulk, type + "/" + vehicle,
-                   envelope(type, std::nullopt, vehicle, *payload), topic, std::move(payload),
+                   envelope(type, std::nullopt, vehicle, *payload, now_ns), topic, std::move(payload),
                    now_ns});
 }
 
@@ -112,7 +116,8 @@ void FleetView::on_state(const msg::State& s, std::int64_t now_ns, std::vector<M
                  {"flying", s.flying()},
                  {"tumbled", s.tumbled()},
                  {"supervisor_bits", s.supervisor_bits()},
-                 {"phase", supervisor_phase(s.supervisor_bits())}};
+                 {"phase", supervisor_phase(s.supervisor_bits())},
+                 {"received_ns", s.received_ns()}};
     c.json["state"] = data;
     bulk("state", vehicle, data, out, dds::topic::kState, now_ns);
 }
@@ -123,8 +128,14 @@ void FleetView::on_innovation(const msg::InnovationBatch& b, std::int64_t now_ns
     Card& c = card(vehicle);
     for (const auto& u : b.updates()) {
         // The gateway's predicted angles of a stock vehicle carry no measurement's NIS.
-        if (u.channel() == msg::CHANNEL_SWEEP && !u.predicted()) {
+        if (u.channel() != msg::CHANNEL_SWEEP || u.predicted()) {
+            continue;
+        }
+        if (c.nis.empty() || u.t_us() - c.nis.back().first >= config_.nis_bin_us ||
+            u.t_us() < c.nis.back().first) {
             c.nis.emplace_back(u.t_us(), u.nis());
+        } else {
+            c.nis.back().second = std::max(c.nis.back().second, u.nis());
         }
     }
     if (c.nis.empty() || now_ns - c.nis_sent_ns < config_.nis_window_ns) {

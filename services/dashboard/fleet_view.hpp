@@ -47,6 +47,9 @@ struct FleetViewConfig {
     /// [ns] >= 0: a vehicle's state is serialized for the pages at most this often (its card
     /// keeps the last one sent; its age of telemetry counts every sample)
     std::int64_t state_interval_ns = 50'000'000;
+    /// [us] > 0: the sweep NIS sent is the largest of each bin this long (vehicle time), from
+    /// the bin's first update: 400 updates a second would be more than a page draws
+    std::int64_t nis_bin_us = 20'000;
 };
 
 class FleetView {
@@ -80,7 +83,7 @@ private:
         nlohmann::json json = nlohmann::json::object();
         std::int64_t last_state_ns = 0;
         std::int64_t state_sent_ns = 0;
-        std::vector<std::pair<std::int64_t, float>> nis;  // sweep NIS points not yet sent
+        std::vector<std::pair<std::int64_t, float>> nis;  // sweep NIS bins not yet sent
         std::int64_t nis_sent_ns = 0;
     };
     Card& card(const std::string& vehicle);

@@ -127,7 +127,8 @@ json body(std::string_view topic) {
                        {"flying", boolean()},
                        {"tumbled", boolean()},
                        {"supervisor_bits", integer()},
-                       {"phase", text()}});
+                       {"phase", text()},
+                       {"received_ns", integer()}});
     }
     return object({{"vehicle", text()},
                    {"uri", text()},

@@ -132,8 +132,8 @@ TEST(FleetView, StatesAreSentAtMostOncePerIntervalButAgeCountsEverySample) {
     EXPECT_EQ(s["vehicles"][0]["state"]["t_us"], 50000) << "the card keeps the last one sent";
 }
 
-TEST(FleetView, SweepNisOfMeasuredUpdatesIsSentPerWindow) {
-    FleetView view(FleetViewConfig{256, 100 * kMs, 50 * kMs});
+TEST(FleetView, SweepNisOfMeasuredUpdatesIsSentPerWindowAsTheLargestPerBin) {
+    FleetView view(FleetViewConfig{256, 100 * kMs, 50 * kMs, 20000});
     std::vector<Message> out;
     const auto batch = [](std::int64_t t_us, msg::Channel channel, float nis, bool predicted) {
         msg::InnovationBatch b;
@@ -150,12 +150,17 @@ TEST(FleetView, SweepNisOfMeasuredUpdatesIsSentPerWindow) {
     view.on_innovation(batch(2000, msg::CHANNEL_HEADING, 9.0f, false), 60 * kMs, out);
     view.on_innovation(batch(3000, msg::CHANNEL_SWEEP, 0.0f, true), 70 * kMs, out);
     EXPECT_TRUE(out.empty()) << "within the first 100 ms window";
-    view.on_innovation(batch(4000, msg::CHANNEL_SWEEP, 5.0f, false), 100 * kMs, out);
+    view.on_innovation(batch(21000, msg::CHANNEL_SWEEP, 2.0f, false), 80 * kMs, out);
+    view.on_innovation(batch(25000, msg::CHANNEL_SWEEP, 4.0f, false), 90 * kMs, out);
+    EXPECT_TRUE(out.empty()) << "within the first 100 ms window";
+    view.on_innovation(batch(40000, msg::CHANNEL_SWEEP, 1.0f, false), 100 * kMs, out);
     ASSERT_EQ(out.size(), 1u);
     const json n = parse(out[0]);
     EXPECT_EQ(n["type"], "nis");
-    EXPECT_EQ(n["data"]["t_us"], json::array({1000, 4000})) << "no heading, no predicted angle";
-    EXPECT_EQ(n["data"]["nis"], json::array({3.0, 5.0}));
+    // Bins of 20 ms from their first update: [1000, 21000) holds 3 (no heading, no predicted
+    // angle), [21000, 41000) holds 2, 4 and 1.
+    EXPECT_EQ(n["data"]["t_us"], json::array({1000, 21000}));
+    EXPECT_EQ(n["data"]["nis"], json::array({3.0, 4.0}));
 }
 
 TEST(ClientQueue, EveryEventGoesInOrderBeforeBulkAndBulkIsDecimatedPerStream) {

@@ -9,7 +9,11 @@ import { activeFaults, apply, describeFault, newLab, stale, status, summary } fr
 const lab = newLab();
 // What a test or a benchmark reads: every event with the page time it was painted.
 const painted = [];
-window.cfguard = { lab, painted, connects: 0 };
+// and, for the benchmark, what arrived: bytes, frames, and each state's age when painted (from
+// the gateway's reception of the sample, host clock).
+const stateLatencyMs = [];
+const dashboardLatencyMs = []; // and from the dashboard's reception of it
+window.cfguard = { lab, painted, stateLatencyMs, dashboardLatencyMs, connects: 0, bytes: 0, frames: 0 };
 
 const $ = (id) => document.getElementById(id);
 const el = (tag, attrs = {}, ...children) => {
@@ -27,6 +31,7 @@ const el = (tag, attrs = {}, ...children) => {
 let socket = null;
 let retryMs = 250;
 let waiting = []; // events received but not yet painted
+let waitingStates = []; // and the gateway's reception times of the states among them
 
 function connect() {
   const connection = $("connection");
@@ -41,9 +46,12 @@ function connect() {
   };
   socket.onmessage = (e) => {
     const now = performance.now();
+    window.cfguard.bytes += e.data.length;
+    window.cfguard.frames++;
     for (const m of JSON.parse(e.data)) {
       const outcome = apply(lab, m, now);
       if (m.seq !== undefined && m.type !== "snapshot") waiting.push(m);
+      else if (m.type === "state" && m.data.received_ns) waitingStates.push([m.data.received_ns, m.at_ns]);
       if (outcome === "resync" || outcome === "dropped") {
         connection.textContent = outcome === "dropped" ? "fell behind; reloading" : "resync";
         socket.close();
@@ -74,12 +82,23 @@ async function request(action, vehicle) {
 }
 
 // ---- drawing --------------------------------------------------------------------------------
-let scheduled = false;
+// An event is painted at the next frame; telemetry alone at most 5 times a second (what a person
+// reads, and what keeps 50 cards cheap to draw).
+const TELEMETRY_PAINT_MS = 200;
+let frame = null; // the next paint: an animation frame, or a timer before one
+let lastPaint = 0;
 function schedule() {
-  if (!scheduled) {
-    scheduled = true;
-    requestAnimationFrame(render);
-  }
+  const urgent = waiting.length > 0;
+  if (frame && (frame.kind === "frame" || !urgent)) return;
+  if (frame) clearTimeout(frame.id); // an event does not wait for telemetry's turn
+  const wait = urgent ? 0 : Math.max(0, lastPaint + TELEMETRY_PAINT_MS - performance.now());
+  frame = wait === 0
+    ? { kind: "frame", id: requestAnimationFrame(render) }
+    : { kind: "timer", id: setTimeout(() => { frame = { kind: "frame", id: requestAnimationFrame(render) }; }, wait) };
+}
+
+function age(v, now) {
+  return v.stateAt == null ? "never" : `${((now - v.stateAt) / 1000).toFixed(1)} s ago`;
 }
 
 function card(v, now) {
@@ -92,7 +111,7 @@ function card(v, now) {
   if (active.length > 0) classes.push(active.some((f) => f.kind !== "station_lost" && f.kind !== "unbalance") ? "fault" : "alert");
   if (v.silent) classes.push("silent");
   if (stale(v, now)) classes.push("stale");
-  const age = v.stateAt == null ? "never" : `${((now - v.stateAt) / 1000).toFixed(1)} s ago`;
+  const ageText = age(v, now);
   const quality = v.link && v.link.quality >= 0 ? `${Math.round(v.link.quality * 100)} %` : v.link ? (v.link.connected ? "up (UDP)" : "down") : "?";
   const operatorActive = active.some((f) => f.detector === "operator");
   return el("article", { class: classes.join(" "), "data-vehicle": v.name, "data-status": word },
@@ -102,7 +121,7 @@ function card(v, now) {
       el("dt", {}, "position"), el("dd", {}, s ? `z ${s.pos_m[2].toFixed(2)} m at (${s.pos_m[0].toFixed(2)}, ${s.pos_m[1].toFixed(2)})` : "-"),
       el("dt", {}, "battery"), el("dd", {}, s ? `${s.vbat_v.toFixed(2)} V` : "-"),
       el("dt", {}, "link"), el("dd", {}, quality),
-      el("dt", {}, "telemetry"), el("dd", { "data-testid": "age" }, age),
+      el("dt", {}, "telemetry"), el("dd", { "data-testid": "age" }, ageText),
       el("dt", {}, "action"), el("dd", { "data-testid": "action" }, o ? `${o.action} (${o.phase})${o.reason ? ` for ${o.reason}` : ""}${o.rule ? ` by ${o.rule}` : ""}${v.ack ? `, ${v.ack.status} via ${v.ack.via}` : ""}` : "none")),
     el("ul", { class: "faults", "data-testid": "faults" },
       ...faults.map((f) => el("li", { class: f.active ? "active" : "cleared", "data-kind": f.kind, "data-channel": f.channel }, describeFault(f)))),
@@ -157,18 +176,60 @@ function drawDetail() {
   }
 }
 
+// What a card shows but its age: a card is rebuilt only when that changes.
+function signature(v, now) {
+  const s = v.state;
+  return JSON.stringify([status(v), stale(v, now), v.silent, v.faults, v.override, v.ack, v.link,
+    s && [s.pos_m.map((x) => x.toFixed(2)), s.vbat_v.toFixed(2)]]);
+}
+const drawn = new Map(); // vehicle → { element, signature }
+let drawnSeq = -1;
+let drawnEvents = 0;
+
 function render() {
-  scheduled = false;
+  frame = null;
   const now = performance.now();
+  lastPaint = now;
   $("summary").textContent = summary(lab, now);
-  $("cards").replaceChildren(...[...lab.vehicles.values()].map((v) => card(v, now)));
-  const timeline = $("timeline");
-  timeline.replaceChildren(...lab.events.slice(-200).reverse().map(timelineEntry));
+  const cards = $("cards");
+  for (const name of drawn.keys()) {
+    if (!lab.vehicles.has(name)) {
+      drawn.get(name).element.remove();
+      drawn.delete(name);
+    }
+  }
+  const names = [...lab.vehicles.keys()].sort();
+  names.forEach((name, i) => {
+    const v = lab.vehicles.get(name);
+    const sig = signature(v, now);
+    let d = drawn.get(name);
+    if (!d || d.signature !== sig) {
+      const element = card(v, now);
+      if (d) d.element.replaceWith(element);
+      d = { element, signature: sig };
+      drawn.set(name, d);
+    } else {
+      d.element.querySelector('[data-testid="age"]').textContent = age(v, now);
+    }
+    if (cards.children[i] !== d.element) cards.insertBefore(d.element, cards.children[i] || null);
+  });
+  if (lab.seq !== drawnSeq || lab.events.length !== drawnEvents) {
+    drawnSeq = lab.seq;
+    drawnEvents = lab.events.length;
+    $("timeline").replaceChildren(...lab.events.slice(-200).reverse().map(timelineEntry));
+  }
   drawDetail();
   const paintedAt = Date.now();
   for (const m of waiting) painted.push({ seq: m.seq, type: m.type, vehicle: m.vehicle, at_ms: paintedAt, detected_ns: m.data && m.data.hops ? m.data.hops.detected_ns : 0 });
   waiting = [];
   if (painted.length > 5000) painted.splice(0, painted.length - 5000);
+  for (const [gateway, dashboard] of waitingStates) {
+    stateLatencyMs.push(paintedAt - gateway / 1e6);
+    dashboardLatencyMs.push(paintedAt - dashboard / 1e6);
+  }
+  if (dashboardLatencyMs.length > 100000) dashboardLatencyMs.splice(0, dashboardLatencyMs.length - 100000);
+  waitingStates = [];
+  if (stateLatencyMs.length > 100000) stateLatencyMs.splice(0, stateLatencyMs.length - 100000);
 }
 
 $("land-all").addEventListener("click", () => request("land", "*"));
