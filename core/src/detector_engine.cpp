@@ -336,4 +336,14 @@ bool DetectorEngine::process(const VarSample& s, std::vector<DetectionEvent>& ou
     return true;
 }
 
+void DetectorEngine::residual_status(std::vector<ResidualStatus>& out) const {
+    vehicles_.for_each([&](const Vehicle& v) {
+        for (std::size_t i = 0; i < v.residual.channel_count(); ++i) {
+            out.push_back({v.id, v.clock.last_us(), config_.residual.channels[i].name,
+                           v.residual.channel(i).cusum().g(), v.residual.threshold(i),
+                           v.residual.channel(i).active()});
+        }
+    });
+}
+
 }  // namespace cfguard::core

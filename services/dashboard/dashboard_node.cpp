@@ -180,6 +180,11 @@ int run_dashboard_node(int argc, char** argv) {
                                         feed([](FleetView& v, const msg::UnbalanceHealth& h,
                                                 auto& out) { v.on_unbalance(h, now_ns(), out); })),
                                     ok);
+    auto r_residual = svc::require(participant->reader<msg::ResidualHealth>(
+                                       dds::topic::kResidualHealth, "health_reader",
+                                       feed([](FleetView& v, const msg::ResidualHealth& h,
+                                               auto& out) { v.on_residual(h, now_ns(), out); })),
+                                   ok);
     if (!ok) {
         return 2;
     }
@@ -215,6 +220,7 @@ int run_dashboard_node(int argc, char** argv) {
     r_override.reset();
     r_ack.reset();
     r_unbalance.reset();
+    r_residual.reset();
     requests.reset();
     spdlog::info("{}: stopped", me);
     return 0;

@@ -92,8 +92,8 @@ void FleetView::bulk(const std::string& type, const std::string& vehicle, const 
                      std::vector<Message>& out, const char* topic, std::int64_t now_ns) {
     auto payload = text_of(data);
     out.push_back({Lane::kBulk, type + "/" + vehicle,
-                   envelope(type, std::nullopt, vehicle, *payload, now_ns), topic, std::move(payload),
-                   now_ns});
+                   envelope(type, std::nullopt, vehicle, *payload, now_ns), topic,
+                   std::move(payload), now_ns});
 }
 
 void FleetView::on_state(const msg::State& s, std::int64_t now_ns, std::vector<Message>& out) {
@@ -208,6 +208,14 @@ void FleetView::on_unbalance(const msg::UnbalanceHealth& h, std::int64_t now_ns,
     json data = svc::to_json(h);
     card(vehicle).json["unbalance"] = data;
     bulk("unbalance", vehicle, data, out, dds::topic::kUnbalance, now_ns);
+}
+
+void FleetView::on_residual(const msg::ResidualHealth& h, std::int64_t now_ns,
+                            std::vector<Message>& out) {
+    const std::string vehicle = h.vehicle().c_str();
+    json data = svc::to_json(h);
+    card(vehicle).json["residual"] = data;
+    bulk("cusum", vehicle, data, out, dds::topic::kResidualHealth, now_ns);
 }
 
 std::string FleetView::snapshot(std::int64_t now_ns) const {

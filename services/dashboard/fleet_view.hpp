@@ -69,6 +69,8 @@ public:
     void on_ack(const msg::OverrideAck& a, std::int64_t now_ns, std::vector<Message>& out);
     void on_unbalance(const msg::UnbalanceHealth& h, std::int64_t now_ns,
                       std::vector<Message>& out);
+    /// The residual detector's CUSUM g against h per channel (cfguard/health/residual).
+    void on_residual(const msg::ResidualHealth& h, std::int64_t now_ns, std::vector<Message>& out);
 
     /// What a page is sent first: every card (with each vehicle's age of telemetry at `now_ns`),
     /// the recent events in order, and the sequence number of the last event, after which the

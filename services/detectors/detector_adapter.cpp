@@ -73,6 +73,30 @@ std::vector<std::string> DetectorAdapter::vehicles() const {
     return v;
 }
 
+std::vector<msg::ResidualHealth> DetectorAdapter::residual_health() const {
+    std::vector<core::DetectorEngine::ResidualStatus> status;
+    engine_.residual_status(status);
+    std::map<std::string_view, msg::ResidualHealth> by_vehicle;
+    for (const auto& s : status) {
+        msg::ResidualHealth& h = by_vehicle[s.vehicle];
+        wire::put(h.vehicle(), s.vehicle);
+        h.t_us(s.t_us);
+        if (h.channels().size() < 8) {  // the IDL's bound
+            msg::ResidualChannelHealth c;
+            wire::put(c.channel(), s.channel);
+            c.g(static_cast<float>(s.g));
+            c.h(static_cast<float>(s.h));
+            c.active(s.active);
+            h.channels().push_back(c);
+        }
+    }
+    std::vector<msg::ResidualHealth> out;
+    for (auto& [vehicle, h] : by_vehicle) {
+        out.push_back(std::move(h));
+    }
+    return out;
+}
+
 void DetectorAdapter::publish(const std::vector<core::DetectionEvent>& events,
                               std::uint64_t received_ns, const dds::SampleMeta& meta,
                               std::vector<msg::FaultEvent>& out) {

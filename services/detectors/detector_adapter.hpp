@@ -125,6 +125,9 @@ public:
 
     [[nodiscard]] const core::DetectorEngine& engine() const { return engine_; }
     [[nodiscard]] std::vector<std::string> vehicles() const;
+    /// Each vehicle's residual channels now (cfguard/health/residual), in vehicle order; none
+    /// for a service that runs no residual detector.
+    [[nodiscard]] std::vector<msg::ResidualHealth> residual_health() const;
 
 private:
     void publish(const std::vector<core::DetectionEvent>& events, std::uint64_t received_ns,

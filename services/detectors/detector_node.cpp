@@ -73,6 +73,13 @@ int run_detector_node(DetectorService which, int argc, char** argv) {
     using Item = std::variant<msg::State, msg::InnovationBatch, msg::Decks, msg::NamedValues>;
     bool ok = true;
     FaultWriters writers = fault_writers(*participant, ok);
+    // The residual service also says where each channel's CUSUM stands, with each heartbeat.
+    std::unique_ptr<dds::Writer<msg::ResidualHealth>> residual_health;
+    if (which == DetectorService::kResidual) {
+        residual_health = require(
+            participant->writer<msg::ResidualHealth>(dds::topic::kResidualHealth, "health_writer"),
+            ok);
+    }
     if (!ok) {
         return 2;
     }
@@ -192,6 +199,7 @@ int run_detector_node(DetectorService which, int argc, char** argv) {
         std::vector<msg::FaultEvent> events;
         std::vector<std::string> vehicles;
         std::vector<std::uint32_t> received;
+        std::vector<msg::ResidualHealth> health;
         const bool beat_due = beat.due(now);
         {
             std::lock_guard lock(mutex);
@@ -208,9 +216,15 @@ int run_detector_node(DetectorService which, int argc, char** argv) {
                     received.push_back(n == taken.end() ? 0 : n->second);
                 }
                 taken.clear();
+                if (residual_health) {
+                    health = core.residual_health();
+                }
             }
         }
         publish(events);
+        for (const auto& h : health) {
+            residual_health->write(h);
+        }
         if (now >= next_report) {
             core::SampleCounters counters;
             {
@@ -240,6 +254,7 @@ int run_detector_node(DetectorService which, int argc, char** argv) {
                  all.reasons.empty() ? "" : " (" + all.reasons + ")", core.engine().vehicle_count(),
                  published.load());
     writers.faults.reset();
+    residual_health.reset();
     beat.close();
     return 0;
 }

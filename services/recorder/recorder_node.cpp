@@ -31,6 +31,7 @@ SampleKey key_of(const msg::LinkStatus& m) { return {m.vehicle().c_str(), std::n
 SampleKey key_of(const msg::Capability& m) { return {m.vehicle().c_str(), std::nullopt}; }
 SampleKey key_of(const msg::FaultEvent& m) { return {m.vehicle().c_str(), m.t_us()}; }
 SampleKey key_of(const msg::UnbalanceHealth& m) { return {m.vehicle().c_str(), m.t_us()}; }
+SampleKey key_of(const msg::ResidualHealth& m) { return {m.vehicle().c_str(), m.t_us()}; }
 SampleKey key_of(const msg::Heartbeat&) { return {"", std::nullopt}; }
 SampleKey key_of(const msg::OverrideCommand& m) { return {m.vehicle().c_str(), m.t_us()}; }
 SampleKey key_of(const msg::OverrideAck& m) { return {m.vehicle().c_str(), std::nullopt}; }
@@ -165,6 +166,10 @@ int run_recorder_node(int argc, char** argv) {
     auto r13 = require(participant->reader<msg::OperatorRequest>(
                            dds::topic::kOperator, "operator_reader", record(dds::topic::kOperator)),
                        ok);
+    auto r14 = require(
+        participant->reader<msg::ResidualHealth>(dds::topic::kResidualHealth, "health_reader",
+                                                 record(dds::topic::kResidualHealth)),
+        ok);
     if (!ok) {
         writer->close();
         return 2;

@@ -40,6 +40,7 @@ constexpr TopicName kTopics[] = {
     {"capability", dds::topic::kCapability},
     {"fault", dds::topic::kFault},
     {"unbalance", dds::topic::kUnbalance},
+    {"residual", dds::topic::kResidualHealth},
     {"heartbeat", dds::topic::kHeartbeat},
     {"override", dds::topic::kOverride},
     {"ack", dds::topic::kAck},
@@ -47,7 +48,7 @@ constexpr TopicName kTopics[] = {
 };
 
 const char* profile_of(const std::string& full) {
-    if (full == dds::topic::kUnbalance) {
+    if (full == dds::topic::kUnbalance || full == dds::topic::kResidualHealth) {
         return "health_reader";
     }
     static std::map<std::string, std::string> profiles;
@@ -145,6 +146,8 @@ int run_echo(const EchoOptions& o, std::ostream& out, std::ostream& err,
     if (t == dds::topic::kFault) return echo_typed<msg::FaultEvent>(*p, o, t, out, err, stop);
     if (t == dds::topic::kUnbalance)
         return echo_typed<msg::UnbalanceHealth>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kResidualHealth)
+        return echo_typed<msg::ResidualHealth>(*p, o, t, out, err, stop);
     if (t == dds::topic::kHeartbeat) return echo_typed<msg::Heartbeat>(*p, o, t, out, err, stop);
     if (t == dds::topic::kOverride)
         return echo_typed<msg::OverrideCommand>(*p, o, t, out, err, stop);
@@ -518,6 +521,8 @@ std::optional<std::string> count_topic(dds::Participant& p, const std::string& t
     if (t == dds::topic::kFault) return count_typed<msg::FaultEvent>(p, t, tally, since, keep);
     if (t == dds::topic::kUnbalance)
         return count_typed<msg::UnbalanceHealth>(p, t, tally, since, keep);
+    if (t == dds::topic::kResidualHealth)
+        return count_typed<msg::ResidualHealth>(p, t, tally, since, keep);
     if (t == dds::topic::kHeartbeat) return count_typed<msg::Heartbeat>(p, t, tally, since, keep);
     if (t == dds::topic::kOverride)
         return count_typed<msg::OverrideCommand>(p, t, tally, since, keep);

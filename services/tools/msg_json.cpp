@@ -173,6 +173,15 @@ json to_json(const msg::UnbalanceHealth& m) {
             {"flagged", m.flagged()},      {"confidence", m.confidence()}};
 }
 
+json to_json(const msg::ResidualHealth& m) {
+    json channels = json::array();
+    for (const auto& c : m.channels()) {
+        channels.push_back(
+            {{"channel", str(c.channel())}, {"g", c.g()}, {"h", c.h()}, {"active", c.active()}});
+    }
+    return {{"vehicle", str(m.vehicle())}, {"t_us", m.t_us()}, {"channels", channels}};
+}
+
 json to_json(const msg::Heartbeat& m) {
     json vehicles = json::array();
     for (const auto& v : m.vehicles()) {

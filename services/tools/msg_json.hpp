@@ -19,6 +19,7 @@ nlohmann::json to_json(const msg::LinkStatus& m);
 nlohmann::json to_json(const msg::Capability& m);
 nlohmann::json to_json(const msg::FaultEvent& m);
 nlohmann::json to_json(const msg::UnbalanceHealth& m);
+nlohmann::json to_json(const msg::ResidualHealth& m);
 nlohmann::json to_json(const msg::Heartbeat& m);
 nlohmann::json to_json(const msg::OverrideCommand& m);
 nlohmann::json to_json(const msg::OverrideAck& m);

@@ -81,6 +81,18 @@ try {
   await faultShown("dark", "scalar_freq", "outage");
   await page.screenshot({ path: join(artefacts, "dashboard-faults.png"), fullPage: true });
 
+  // The noisy vehicle's detail: its sweep channel's CUSUM g against h, from cfguard-residual.
+  await page.click('article[data-vehicle="noisy"] h3');
+  await page.waitForSelector("#plot-cusum canvas", { timeout: 5000 });
+  const cusum = await page.evaluate(() => {
+    const c = window.cfguard.lab.vehicles.get("noisy").history.c.get("sweep");
+    return c ? { n: c.g.length, gmax: Math.max(...c.g.filter((x) => x !== null)), h: c.h[c.h.length - 1] } : null;
+  });
+  check(cusum !== null && cusum.n > 10 && cusum.h > 0 && cusum.gmax >= 0,
+    `noisy: the sweep CUSUM plotted (${cusum && cusum.n} points, g up to ${cusum && cusum.gmax.toFixed(1)}, h ${cusum && cusum.h.toFixed(1)})`);
+  await page.screenshot({ path: join(artefacts, "dashboard-detail.png"), fullPage: true });
+  await page.click("#detail-close");
+
   const before = await page.evaluate(() => ({ faults: [...window.nominalSeen.faults], statuses: [...window.nominalSeen.statuses], samples: window.nominalSeen.samples }));
   check(before.faults.length === 0, `nominal: no fault on its card (${before.samples} looks)`);
 

@@ -37,6 +37,7 @@
     X(Capability)              \
     X(FaultEvent)              \
     X(UnbalanceHealth)         \
+    X(ResidualHealth)          \
     X(Heartbeat)               \
     X(OverrideCommand)         \
     X(OverrideAck)             \

@@ -49,6 +49,31 @@ struct EngineTest : ::testing::Test {
     }
 };
 
+TEST_F(EngineTest, TheResidualStatusIsEachChannelsCusumAgainstItsThreshold) {
+    // test_config: lambda = 1, v = 2, h = 30 at any speed. NIS 10, 10, 1: g = 8, 16, 15.
+    state(0);
+    nis(10 * kMs, 10.0);
+    nis(20 * kMs, 10.0);
+    nis(30 * kMs, 1.0);
+    std::vector<DetectorEngine::ResidualStatus> status;
+    engine.residual_status(status);
+    ASSERT_EQ(status.size(), 1u) << "one vehicle, one channel";
+    EXPECT_EQ(status[0].vehicle, "cf1");
+    EXPECT_EQ(status[0].channel, "sweep");
+    EXPECT_EQ(status[0].t_us, 30 * kMs);
+    EXPECT_DOUBLE_EQ(status[0].g, 15.0);
+    EXPECT_DOUBLE_EQ(status[0].h, 30.0);
+    EXPECT_FALSE(status[0].active);
+    // Two violations within 150 ms raise the run-test fault: NIS 50 (g 15 + 50 - 2 = 63 > 30;
+    // reset, the mean now 50), then NIS 100 (g 100 - 50 - 2 = 48 > 30).
+    nis(40 * kMs, 50.0);
+    nis(50 * kMs, 100.0);
+    status.clear();
+    engine.residual_status(status);
+    EXPECT_TRUE(status[0].active);
+    EXPECT_DOUBLE_EQ(status[0].g, 0.0) << "reset by the alarm";
+}
+
 TEST_F(EngineTest, InnovationAndVarianceGiveTheSameDecisionsAsNis) {
     // eps = 10, s = 2: eta = 50 > 32, a violation, exactly as {"nis": 50}.
     update(0, 10.0, 2.0);

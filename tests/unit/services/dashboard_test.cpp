@@ -163,6 +163,28 @@ TEST(FleetView, SweepNisOfMeasuredUpdatesIsSentPerWindowAsTheLargestPerBin) {
     EXPECT_EQ(n["data"]["nis"], json::array({3.0, 4.0}));
 }
 
+TEST(FleetView, TheResidualDetectorsCusumIsBulkPerVehicle) {
+    FleetView view;
+    std::vector<Message> out;
+    msg::ResidualHealth h;
+    h.vehicle("noisy");
+    h.t_us(8000000);
+    msg::ResidualChannelHealth c;
+    c.channel("sweep");
+    c.g(12.5f);
+    c.h(30.0f);
+    h.channels().push_back(c);
+    view.on_residual(h, 0, out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].lane, Lane::kBulk);
+    EXPECT_EQ(out[0].stream, "cusum/noisy");
+    const json m = parse(out[0]);
+    EXPECT_EQ(m["type"], "cusum");
+    EXPECT_EQ(m["data"]["channels"][0]["channel"], "sweep");
+    EXPECT_EQ(m["data"]["channels"][0]["g"], 12.5);
+    EXPECT_EQ(m["data"]["channels"][0]["h"], 30.0);
+}
+
 TEST(ClientQueue, EveryEventGoesInOrderBeforeBulkAndBulkIsDecimatedPerStream) {
     ClientQueue q({8, 50 * kMs});
     EXPECT_TRUE(q.push(bulk("state/a", "{\"s\":1}")));

@@ -169,6 +169,37 @@ TEST(DetectorAdapter, AnOutageBecomesOneFaultEventWithItsCauseChain) {
     EXPECT_EQ(core.vehicles(), (std::vector<std::string>{"cf1"}));
 }
 
+TEST(DetectorAdapter, TheResidualServiceSaysWhereEachChannelsCusumStands) {
+    DetectorAdapter core(DetectorService::kResidual, core::default_config().detect, "test@host");
+    std::vector<msg::FaultEvent> out;
+    dds::SampleMeta meta{{}, 7};
+    core.on_state(state("cf2", 0, true), meta, out);
+    core.on_state(state("cf1", 0, true), meta, out);
+    msg::InnovationBatch b;
+    b.vehicle("cf1");
+    msg::Innovation u;
+    u.t_us(10000);
+    u.channel(msg::CHANNEL_SWEEP);
+    u.nis(10.0f);
+    b.updates().push_back(u);
+    core.on_innovations(b, meta, out);
+    const auto health = core.residual_health();
+    ASSERT_EQ(health.size(), 2u);
+    EXPECT_STREQ(health[0].vehicle().c_str(), "cf1") << "in vehicle order";
+    EXPECT_EQ(health[0].t_us(), 10000);
+    ASSERT_EQ(health[0].channels().size(), 2u) << "sweep and heading, the defaults";
+    const auto& sweep = health[0].channels()[0].channel() == "sweep" ? health[0].channels()[0]
+                                                                     : health[0].channels()[1];
+    // Defaults: drift 4, forgetting 0.95; one NIS of 10: theta 0.5, s 9.5, g = 9.5 - 4 = 5.5;
+    // h = 6 * |v|_lp + 30 = 30 at rest.
+    EXPECT_FLOAT_EQ(sweep.g(), 5.5f);
+    EXPECT_FLOAT_EQ(sweep.h(), 30.0f);
+    EXPECT_FALSE(sweep.active());
+    EXPECT_TRUE(DetectorAdapter(DetectorService::kOutage, core::default_config().detect, "o")
+                    .residual_health()
+                    .empty());
+}
+
 TEST(DetectorAdapter, AResidualFaultCarriesTheArl0OfItsChannelsConfiguration) {
     core::DetectorConfig config = core::default_config().detect;
     for (auto& ch : config.residual.channels) {

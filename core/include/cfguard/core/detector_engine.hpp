@@ -105,6 +105,21 @@ public:
     [[nodiscard]] std::size_t vehicle_count() const { return vehicles_.size(); }
     [[nodiscard]] const DetectorConfig& config() const { return config_; }
 
+    /// A residual channel of a vehicle now: its CUSUM statistic g against the run test's
+    /// threshold h at the vehicle's filtered speed (thesis Algorithm 3, (4.3)), and whether its
+    /// fault is active. What a dashboard plots beside the faults; views into the engine, valid
+    /// until its next call.
+    struct ResidualStatus {
+        std::string_view vehicle;
+        std::int64_t t_us;  // the vehicle's latest time
+        std::string_view channel;
+        double g;
+        double h;
+        bool active;
+    };
+    /// Every vehicle's residual channels (in no particular order of vehicles).
+    void residual_status(std::vector<ResidualStatus>& out) const;
+
 private:
     struct Vehicle;
     struct StringHash {

@@ -153,13 +153,15 @@ function showDetail(name) {
   detailName = name;
   $("detail").hidden = false;
   $("detail-title").textContent = name;
-  for (const p of Object.values(plots)) p.destroy();
+  for (const p of Object.values(plots)) if (p && p.destroy) p.destroy();
   for (const k of Object.keys(plots)) delete plots[k];
   const width = Math.max(320, $("plot-nis").parentElement.clientWidth - 8);
   const opts = (series) => ({ width, height: 180, scales: { x: { time: false } }, series: [{ label: "t [s]" }, ...series] });
   plots.nis = new uPlot(opts([{ label: "NIS", stroke: "#b3261e", points: { show: false } }]), [[], []], $("plot-nis"));
   plots.vel = new uPlot(opts([{ label: "vx", stroke: "#0b57d0" }, { label: "vy", stroke: "#1b7f3b" }, { label: "vz", stroke: "#b36b00" }]), [[], [], [], []], $("plot-vel"));
   plots.unbalance = null;
+  plots.cusum = null;
+  plots.cusumChannels = "";
 }
 
 function drawDetail() {
@@ -168,6 +170,17 @@ function drawDetail() {
   const h = v.history;
   plots.nis.setData([h.nisT, h.nis]);
   plots.vel.setData([h.t, ...h.vel]);
+  const channels = [...h.c.keys()];
+  if (channels.length > 0 && plots.cusumChannels !== channels.join(",")) {
+    if (plots.cusum) plots.cusum.destroy();
+    const colors = ["#b3261e", "#0b57d0", "#1b7f3b", "#b36b00"];
+    plots.cusum = new uPlot({ width: plots.vel.width, height: 180, scales: { x: { time: false } }, series: [{ label: "t [s]" },
+      ...channels.flatMap((name, i) => [{ label: `${name} g`, stroke: colors[i % 4] }, { label: `${name} h`, stroke: colors[i % 4], dash: [6, 4] }])] },
+      [h.cT, ...channels.flatMap((name) => [h.c.get(name).g, h.c.get(name).h])], $("plot-cusum"));
+    plots.cusumChannels = channels.join(",");
+  } else if (plots.cusum) {
+    plots.cusum.setData([h.cT, ...channels.flatMap((name) => [h.c.get(name).g, h.c.get(name).h])]);
+  }
   if (h.u.length > 0 && !plots.unbalance) {
     const width = plots.vel.width;
     plots.unbalance = new uPlot({ width, height: 180, scales: { x: { time: false } }, series: [{ label: "t [s]" }, ...h.u.map((_, i) => ({ label: `propeller ${i + 1}`, stroke: ["#0b57d0", "#1b7f3b", "#b36b00", "#b3261e"][i % 4] }))] }, [h.uT, ...h.u], $("plot-unbalance"));

@@ -12,7 +12,7 @@ export function newLab() {
 function vehicle(lab, name) {
   let v = lab.vehicles.get(name);
   if (!v) {
-    v = { name, faults: {}, silent: false, stateAt: null, history: { t: [], vel: [[], [], []], nisT: [], nis: [], uT: [], u: [] } };
+    v = { name, faults: {}, silent: false, stateAt: null, history: { t: [], vel: [[], [], []], nisT: [], nis: [], uT: [], u: [], cT: [], c: new Map() } };
     lab.vehicles.set(name, v);
   }
   return v;
@@ -101,6 +101,22 @@ export function apply(lab, m, now) {
       h.uT.push(m.data.t_us / 1e6);
       h.u.forEach((series, i) => series.push(i < mr.length ? mr[i] : null));
       trim(h.uT, h.u, m.data.t_us / 1e6 - HISTORY_S);
+      break;
+    }
+    case "cusum": {
+      // One g and one h series per channel, aligned on the message times.
+      const t = m.data.t_us / 1e6;
+      if (h.cT.length > 0 && t < h.cT[h.cT.length - 1]) break; // a reboot's old time
+      h.cT.push(t);
+      for (const c of m.data.channels) {
+        if (!h.c.has(c.channel)) h.c.set(c.channel, { g: h.cT.slice(0, -1).map(() => null), h: h.cT.slice(0, -1).map(() => null) });
+      }
+      for (const [name, series] of h.c) {
+        const c = m.data.channels.find((x) => x.channel === name);
+        series.g.push(c ? c.g : null);
+        series.h.push(c ? c.h : null);
+      }
+      trim(h.cT, [...h.c.values()].flatMap((s) => [s.g, s.h]), t - HISTORY_S);
       break;
     }
     case "nis":

@@ -32,6 +32,7 @@ inline constexpr const char* kLink = "cfguard/telemetry/link";
 inline constexpr const char* kCapability = "cfguard/telemetry/capability";
 inline constexpr const char* kFault = "cfguard/fault/event";
 inline constexpr const char* kUnbalance = "cfguard/health/unbalance";
+inline constexpr const char* kResidualHealth = "cfguard/health/residual";
 inline constexpr const char* kOverride = "cfguard/override/command";
 inline constexpr const char* kAck = "cfguard/override/ack";
 inline constexpr const char* kHeartbeat = "cfguard/service/heartbeat";
