@@ -117,36 +117,65 @@ struct WebServer::Impl {
 
 namespace {
 
-/// One page's WebSocket: the snapshot, then what the hub queues for it, written one frame at a
-/// time; a tick writes the decimated bulk. Lives on the server's one thread.
-class PageSession : public std::enable_shared_from_this<PageSession> {
+/// What a page's and a Foxglove client's WebSocket share: the handshake and its timeouts, a
+/// queue at the hub with its wake, the reading loop, the writer's tick and leaving the hub. The
+/// derived session writes (flush()), and reads the client's text (on_text()). Lives on the
+/// server's one thread.
+template <class Derived>
+class HubSession : public std::enable_shared_from_this<Derived> {
 public:
-    PageSession(tcp::socket socket, WebServer::Impl& server)
-        : ws_(std::move(socket)), server_(server), timer_(ws_.get_executor()) {}
-    ~PageSession() { --server_.pages; }
-
-    void run(http::request<http::string_body> req) {
+    HubSession(tcp::socket socket, WebServer::Impl& server)
+        : ws_(std::move(socket)), server_(server), timer_(ws_.get_executor()) {
         ++server_.pages;
+    }
+    ~HubSession() { --server_.pages; }
+
+    /// The handshake (answering `subprotocol` when not empty), then the hub's queue, with the
+    /// snapshot first when `snapshot`.
+    void run(http::request<http::string_body> req, std::string subprotocol, bool snapshot) {
         websocket::stream_base::timeout t{};
         t.handshake_timeout = std::chrono::seconds(10);
-        t.idle_timeout = std::chrono::seconds(5);  // a vanished page: no pong within 5 s
+        t.idle_timeout = std::chrono::seconds(5);  // a vanished client: no pong within 5 s
         t.keep_alive_pings = true;
         ws_.set_option(t);
-        ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& res) {
-            res.set(http::field::server, "cfguard-dashboard");
-        }));
-        ws_.text(true);
-        ws_.async_accept(req,
-                         beast::bind_front_handler(&PageSession::on_accept, shared_from_this()));
+        ws_.set_option(
+            websocket::stream_base::decorator([subprotocol](websocket::response_type& res) {
+                res.set(http::field::server, "cfguard-dashboard");
+                if (!subprotocol.empty()) {
+                    res.set(http::field::sec_websocket_protocol, subprotocol);
+                }
+            }));
+        ws_.async_accept(req, [self = this->shared_from_this(), snapshot](beast::error_code ec) {
+            if (!ec) {
+                self->joined(snapshot);
+            }
+        });
     }
 
-private:
-    void on_accept(beast::error_code ec) {
-        if (ec) {
-            return;
+protected:
+    /// Leaves the hub (at once: the DDS side stops queueing for this client) and stops the tick.
+    void finish() {
+        closing_ = true;
+        timer_.cancel();
+        if (client_) {
+            server_.hub.leave(client_);
+            client_->set_wake({});
+            client_.reset();
         }
-        client_ = server_.hub.join(now_ns());
-        std::weak_ptr<PageSession> weak = shared_from_this();
+    }
+
+    websocket::stream<beast::tcp_stream> ws_;
+    WebServer::Impl& server_;
+    net::steady_timer timer_;
+    std::shared_ptr<Hub::Client> client_;
+    bool closing_ = false;
+
+private:
+    Derived& derived() { return static_cast<Derived&>(*this); }
+
+    void joined(bool snapshot) {
+        client_ = server_.hub.join(now_ns(), snapshot);
+        std::weak_ptr<Derived> weak = this->shared_from_this();
         auto executor = ws_.get_executor();
         client_->set_wake([weak, executor] {
             net::post(executor, [weak] {
@@ -155,32 +184,47 @@ private:
                 }
             });
         });
+        derived().greet();
         read();
         tick();
-        flush();
+        derived().flush();
     }
 
     void read() {
-        ws_.async_read(in_, beast::bind_front_handler(&PageSession::on_read, shared_from_this()));
-    }
-    void on_read(beast::error_code ec, std::size_t) {
-        if (ec) {
-            finish();
-            return;
-        }
-        in_.consume(in_.size());  // a page has nothing to say here: requests are HTTP POSTs
-        read();
+        ws_.async_read(in_, [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
+            if (ec) {
+                self->finish();
+                return;
+            }
+            if (self->ws_.got_text()) {
+                self->on_text(beast::buffers_to_string(self->in_.data()));
+            }
+            self->in_.consume(self->in_.size());
+            self->read();
+        });
     }
 
     void tick() {
         timer_.expires_after(std::chrono::nanoseconds(server_.options.flush_interval_ns));
-        timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+        timer_.async_wait([self = this->shared_from_this()](beast::error_code ec) {
             if (!ec && !self->closing_) {
                 self->flush();
                 self->tick();
             }
         });
     }
+
+    beast::flat_buffer in_;
+};
+
+/// One page's WebSocket: the snapshot, then what the hub queues for it, one frame at a time (a
+/// JSON array); a page that falls behind is told and closed.
+class PageSession : public HubSession<PageSession> {
+public:
+    using HubSession::HubSession;
+
+    void greet() { ws_.text(true); }
+    void on_text(const std::string&) {}  // a page has nothing to say here: requests are POSTs
 
     void flush() {
         if (closing_ || !client_) {
@@ -222,110 +266,37 @@ private:
         }
         writing_ = true;
         ws_.async_write(net::buffer(out_),
-                        beast::bind_front_handler(&PageSession::on_write, shared_from_this()));
-    }
-    void on_write(beast::error_code ec, std::size_t) {
-        writing_ = false;
-        if (ec) {
-            finish();
-            return;
-        }
-        flush();
-    }
-
-    /// Leaves the hub (at once: the DDS side stops queueing for this page) and stops the tick.
-    void finish() {
-        closing_ = true;
-        timer_.cancel();
-        if (client_) {
-            server_.hub.leave(client_);
-            client_->set_wake({});
-            client_.reset();
-        }
+                        [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                            self->writing_ = false;
+                            if (ec) {
+                                self->finish();
+                                return;
+                            }
+                            self->flush();
+                        });
     }
 
-    websocket::stream<beast::tcp_stream> ws_;
-    WebServer::Impl& server_;
-    net::steady_timer timer_;
-    std::shared_ptr<Hub::Client> client_;
-    beast::flat_buffer in_;
+private:
     std::string out_;
     bool writing_ = false;
-    bool closing_ = false;
 };
 
 /// One Foxglove client: server info and the channels, then a binary frame per sample of each
 /// subscribed channel, from the same hub queue as a page (events all, bulk decimated).
-class FoxgloveSession : public std::enable_shared_from_this<FoxgloveSession> {
+class FoxgloveSession : public HubSession<FoxgloveSession> {
 public:
-    FoxgloveSession(tcp::socket socket, WebServer::Impl& server)
-        : ws_(std::move(socket)), server_(server), timer_(ws_.get_executor()) {}
-    ~FoxgloveSession() { --server_.pages; }
+    using HubSession::HubSession;
 
-    void run(http::request<http::string_body> req) {
-        ++server_.pages;
-        websocket::stream_base::timeout t{};
-        t.handshake_timeout = std::chrono::seconds(10);
-        t.idle_timeout = std::chrono::seconds(5);
-        t.keep_alive_pings = true;
-        ws_.set_option(t);
-        ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& res) {
-            res.set(http::field::server, "cfguard-dashboard");
-            res.set(http::field::sec_websocket_protocol, std::string(foxglove::kSubprotocol));
-        }));
-        ws_.async_accept(
-            req, beast::bind_front_handler(&FoxgloveSession::on_accept, shared_from_this()));
-    }
-
-private:
-    void on_accept(beast::error_code ec) {
-        if (ec) {
-            return;
-        }
-        client_ = server_.hub.join(now_ns(), false);
-        std::weak_ptr<FoxgloveSession> weak = shared_from_this();
-        auto executor = ws_.get_executor();
-        client_->set_wake([weak, executor] {
-            net::post(executor, [weak] {
-                if (auto self = weak.lock()) {
-                    self->flush();
-                }
-            });
-        });
+    void greet() {
         send(true, foxglove::server_info("cfguard-dashboard", std::to_string(now_ns())));
         send(true, foxglove::advertise());
-        read();
-        tick();
     }
-
-    void read() {
-        ws_.async_read(in_,
-                       beast::bind_front_handler(&FoxgloveSession::on_read, shared_from_this()));
-    }
-    void on_read(beast::error_code ec, std::size_t) {
-        if (ec) {
-            finish();
-            return;
+    void on_text(const std::string& text) {
+        const std::string answer = subscriptions_.on_text(text);
+        if (!answer.empty()) {
+            send(true, answer);
         }
-        if (ws_.got_text()) {
-            const std::string answer = subscriptions_.on_text(beast::buffers_to_string(in_.data()));
-            if (!answer.empty()) {
-                send(true, answer);
-            }
-        }  // a binary frame would be client publishing, which this server does not offer
-        in_.consume(in_.size());
-        read();
-    }
-
-    void tick() {
-        timer_.expires_after(std::chrono::nanoseconds(server_.options.flush_interval_ns));
-        timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
-            if (!ec && !self->closing_) {
-                self->flush();
-                self->tick();
-            }
-        });
-    }
+    }  // a binary frame would be client publishing, which this server does not offer
 
     void flush() {
         if (closing_ || !client_) {
@@ -348,6 +319,7 @@ private:
         }
     }
 
+private:
     void send(bool text, std::string frame) {
         out_.emplace_back(text, std::move(frame));
         write();
@@ -370,25 +342,9 @@ private:
                         });
     }
 
-    void finish() {
-        closing_ = true;
-        timer_.cancel();
-        if (client_) {
-            server_.hub.leave(client_);
-            client_->set_wake({});
-            client_.reset();
-        }
-    }
-
-    websocket::stream<beast::tcp_stream> ws_;
-    WebServer::Impl& server_;
-    net::steady_timer timer_;
-    std::shared_ptr<Hub::Client> client_;
     foxglove::Subscriptions subscriptions_;
-    beast::flat_buffer in_;
     std::deque<std::pair<bool, std::string>> out_;  // (text, frame), the front being written
     bool writing_ = false;
-    bool closing_ = false;
 };
 
 /// One HTTP connection: requests answered in turn, or handed to a PageSession on an upgrade.
@@ -444,7 +400,8 @@ private:
                 return;
             }
             stream_.expires_never();
-            std::make_shared<PageSession>(stream_.release_socket(), server_)->run(std::move(req));
+            std::make_shared<PageSession>(stream_.release_socket(), server_)
+                ->run(std::move(req), "", true);
             return;
         }
         auto res = std::make_shared<http::response<http::string_body>>(server_.answer(req));
@@ -470,7 +427,8 @@ private:
             return;
         }
         stream_.expires_never();
-        std::make_shared<FoxgloveSession>(stream_.release_socket(), server_)->run(std::move(req));
+        std::make_shared<FoxgloveSession>(stream_.release_socket(), server_)
+            ->run(std::move(req), std::string(foxglove::kSubprotocol), false);
     }
 
     void respond(const http::request<http::string_body>& req, const Reply& r) {

@@ -34,15 +34,9 @@ try {
   page.on("pageerror", (e) => errors.push(e.message));
   page.on("dialog", (d) => d.accept()); // the operator confirms
   await page.goto(url);
-
-  // The three vehicles' cards, with their names.
-  const names = ["dark", "noisy", "nominal"];
-  await page.waitForFunction((n) => n.every((v) => document.querySelector(`article[data-vehicle="${v}"]`)), names, { timeout: 20000 });
-  const shown = await page.$$eval("article.card h3 .name", (els) => els.map((e) => e.textContent).sort());
-  check(JSON.stringify(shown) === JSON.stringify(names), `three cards named ${shown.join(", ")}`);
-
-  // The nominal vehicle, watched from now on: its status word and active faults every 100 ms.
-  await page.evaluate(() => {
+  // The nominal vehicle, watched from then on (again after a reload): its status word and
+  // active faults every 100 ms.
+  const watchNominal = () => page.evaluate(() => {
     window.nominalSeen = { statuses: new Set(), faults: new Set(), samples: 0 };
     setInterval(() => {
       const c = document.querySelector('article[data-vehicle="nominal"]');
@@ -52,6 +46,14 @@ try {
       for (const li of c.querySelectorAll("li.active")) window.nominalSeen.faults.add(li.dataset.kind);
     }, 100);
   });
+
+  // The three vehicles' cards, with their names.
+  const names = ["dark", "noisy", "nominal"];
+  await page.waitForFunction((n) => n.every((v) => document.querySelector(`article[data-vehicle="${v}"]`)), names, { timeout: 20000 });
+  const shown = await page.$$eval("article.card h3 .name", (els) => els.map((e) => e.textContent).sort());
+  check(JSON.stringify(shown) === JSON.stringify(names), `three cards named ${shown.join(", ")}`);
+
+  await watchNominal();
 
   // A fault on the card within 2 s of its event on DDS (the detector's decision, host time),
   // with its cause: the same event the DDS witness received.
@@ -105,15 +107,7 @@ try {
   await page.waitForSelector('article[data-vehicle="dark"] li[data-kind="scalar_freq"]', { timeout: 5000 });
   const history = await page.$$eval("#timeline li", (els) => els.map((e) => Number(e.dataset.seq)));
   check(seqs.length >= 2 && seqs.every((s) => history.includes(s)), `after a reload, the timeline has the fault events #${seqs.join(", #")}`);
-  await page.evaluate(() => {
-    window.nominalSeen = { statuses: new Set(), faults: new Set(), samples: 0 };
-    setInterval(() => {
-      const c = document.querySelector('article[data-vehicle="nominal"]');
-      if (!c) return;
-      window.nominalSeen.samples++;
-      window.nominalSeen.statuses.add(c.dataset.status);
-    }, 100);
-  });
+  await watchNominal();
 
   // "Land" on the nominal vehicle, confirmed: the arbiter's override, then on the floor.
   await page.locator('article[data-vehicle="nominal"] button', { hasText: "Land" }).click();
