@@ -33,7 +33,7 @@ json numbers(std::optional<std::size_t> n = std::nullopt) {
 template <class Enum>
 json names(Enum first, Enum last) {
     json e = json::array();
-    for (int code = first; code <= last; ++code) {
+    for (auto code = static_cast<int>(first); code <= static_cast<int>(last); ++code) {
         e.push_back(wire::name(static_cast<Enum>(code)));
     }
     return {{"type", "string"}, {"enum", e}};

@@ -71,8 +71,8 @@ std::shared_ptr<Hub::Client> Hub::join(std::int64_t now_ns, bool snapshot) {
     auto client = std::make_shared<Client>(queue_config_);
     std::lock_guard lock(mutex_);
     if (snapshot) {
-        client->push(
-            {Lane::kEvent, "", std::make_shared<const std::string>(view_.snapshot(now_ns))});
+        client->push({Lane::kEvent, "", std::make_shared<const std::string>(view_.snapshot(now_ns)),
+                      nullptr, nullptr, now_ns});
     }
     clients_.insert(client);
     return client;

@@ -17,6 +17,7 @@
 
 #include "cfguard/dds/dds.hpp"
 #include "foxglove.hpp"
+#include "request_guard.hpp"
 
 namespace cfguard::dash {
 
@@ -390,7 +391,17 @@ private:
             upgrade_foxglove(std::move(req));
             return;
         }
+        const std::string host(req[http::field::host]);
+        if (!host_allowed(host, server_.options.bind)) {
+            respond(req, {421, error_body("Host '" + host + "' does not name this dashboard (" +
+                                          server_.options.bind + "); open it by its address")});
+            return;
+        }
         if (websocket::is_upgrade(req)) {
+            if (!origin_allowed(std::string(req[http::field::origin]), host)) {
+                respond(req, {403, error_body("a page of another site may not open /ws")});
+                return;
+            }
             if (req.target() != "/ws") {
                 respond(req, {404, error_body("no WebSocket at this path; the page's is /ws")});
                 return;

@@ -21,6 +21,7 @@ function witnessed(vehicle, kind) {
     .filter((f) => f.vehicle === vehicle && f.kind === kind && f.active);
 }
 
+log("launching Chromium");
 const browser = await chromium.launch({
   executablePath: "/usr/bin/chromium",
   // As root, without a sandbox; none of Chromium's own network traffic (the machine is closed).
@@ -33,7 +34,22 @@ const page = await browser.newPage({ viewport: { width: 1400, height: 1000 } });
 try {
   page.on("pageerror", (e) => errors.push(e.message));
   page.on("dialog", (d) => d.accept()); // the operator confirms
+  // Started before the lab, so that Chromium's start is not in the race with the first fault:
+  // the page opens as soon as the dashboard answers.
+  const deadline = Date.now() + 30000;
+  for (;;) {
+    const up = await fetch(url).then((r) => r.ok, () => false);
+    if (up) break;
+    if (Date.now() > deadline) throw new Error(`${url} did not answer within 30 s`);
+    await new Promise((r) => setTimeout(r, 100));
+  }
   await page.goto(url);
+  await page.waitForFunction(() => window.cfguard && window.cfguard.lab.synced, null, { timeout: 10000 });
+  log("the page is open");
+  const early = await page.evaluate(() => window.cfguard.lab.events
+    .filter((e) => e.type === "fault" && e.data.active && (e.data.kind === "run_test" || e.data.kind === "scalar_freq"))
+    .map((e) => `${e.vehicle} ${e.data.kind} at ${(e.data.t_us / 1e6).toFixed(2)} s`));
+  check(early.length === 0, `the page is live before the injected faults${early.length ? ` (already: ${early.join(", ")})` : ""}`);
   // The nominal vehicle, watched from then on (again after a reload): its status word and
   // active faults every 100 ms.
   const watchNominal = () => page.evaluate(() => {
@@ -59,7 +75,7 @@ try {
   // with its cause: the same event the DDS witness received.
   async function faultShown(vehicle, kind, detector) {
     const selector = `article[data-vehicle="${vehicle}"] li.active[data-kind="${kind}"]`;
-    await page.waitForSelector(selector, { timeout: 40000 });
+    await page.waitForSelector(selector, { timeout: 50000 });
     const text = await page.textContent(selector);
     const p = await page.evaluate(([v, k]) => {
       const events = new Map(window.cfguard.lab.events.map((e) => [e.seq, e]));
@@ -111,9 +127,10 @@ try {
 
   // "Land" on the nominal vehicle, confirmed: the arbiter's override, then on the floor.
   await page.locator('article[data-vehicle="nominal"] button', { hasText: "Land" }).click();
+  // On the card, as painted (the model has it a frame earlier).
   await page.waitForFunction(() => {
-    const v = window.cfguard.lab.vehicles.get("nominal");
-    return v && v.override && v.override.reason === "operator_land";
+    const d = document.querySelector('article[data-vehicle="nominal"] [data-testid="action"]');
+    return d && d.textContent.includes("operator_land");
   }, null, { timeout: 10000 });
   const action = await page.textContent('article[data-vehicle="nominal"] [data-testid="action"]');
   check(action.includes("operator_land"), `nominal: the arbiter's action for the operator: "${action}"`);

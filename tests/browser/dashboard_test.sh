@@ -21,7 +21,7 @@ source "$here/../integration/processes.sh"
 [[ -d $node_modules/playwright-core ]] || fail "no playwright-core in $node_modules (the build's npm ci)"
 mkdir -p "$artefacts"
 
-# The demo lab as shipped, but on this test's domain and ports.
+# The demo lab as shipped, but on this test's domain and ports, its faults 8 s later.
 foxglove_port=$((http_port + 1))
 python3 - "$config/lab-sim.json" "$tmp/lab.json" "$CFGUARD_DOMAIN" "$http_port" "$sim_port" \
     "$foxglove_port" <<'PY'
@@ -32,8 +32,14 @@ lab = json.load(open(src))
 lab.pop("$schema", None)
 lab["domain"] = int(domain)
 lab["simulator"]["port"] = int(sim_port)
+# The vehicles' faults 8 s later than the demo's: on a loaded machine Chromium and the lab
+# take seconds to start, and the page must be live before the first fault to time it.
 for v in lab["simulator"]["vehicles"]:
-    v["scenario"] = os.path.join(base, v["scenario"])
+    scenario = json.load(open(os.path.join(base, v["scenario"])))
+    for f in scenario.get("faults", []):
+        f["at_s"] += 8.0
+    v["scenario"] = os.path.join(os.path.dirname(dst), v["name"] + ".json")
+    json.dump(scenario, open(v["scenario"], "w"))
 names = [s["program"] for s in lab["services"]]
 assert "cfguard-dashboard" in names, "the demo lab has no dashboard"
 for s in lab["services"]:
@@ -52,6 +58,11 @@ pids+=($!)
 "$bin/cfguard" watch --duration 45 --json "$tmp/watch.json" >"$tmp/watch.out" 2>"$tmp/watch.log" &
 watch=$!
 pids+=("$watch")
+# The browser first: it opens the page as soon as the dashboard answers.
+node "$here/dashboard.test.mjs" "http://127.0.0.1:$http_port/" "$node_modules" "$artefacts" \
+    "$tmp/faults.jsonl" >"$tmp/browser.log" 2>&1 &
+browser=$!
+pids+=("$browser")
 "$bin/cfguard" up --config "$tmp/lab.json" --no-color >"$tmp/up.out" 2>"$tmp/up.log" &
 pids+=($!)
 wait_for "$tmp/up.out" "serving http://127.0.0.1:$http_port/" 20 || fail "the dashboard did not start"
@@ -60,8 +71,7 @@ node "$here/foxglove.test.mjs" "ws://127.0.0.1:$foxglove_port/" "$node_modules" 
     >"$tmp/foxglove.log" 2>&1 &
 foxglove=$!
 pids+=("$foxglove")
-node "$here/dashboard.test.mjs" "http://127.0.0.1:$http_port/" "$node_modules" "$artefacts" \
-    "$tmp/faults.jsonl" >"$tmp/browser.log" 2>&1 || { cat "$tmp/browser.log" >&2; fail "the browser test failed"; }
+wait "$browser" || { cat "$tmp/browser.log" >&2; fail "the browser test failed"; }
 cat "$tmp/browser.log"
 wait "$foxglove" || { cat "$tmp/foxglove.log" >&2; fail "the Foxglove client test failed"; }
 cat "$tmp/foxglove.log"

@@ -137,6 +137,31 @@ TEST_F(DashboardServer, BadRequestsGetHttpErrors) {
     EXPECT_EQ(json::parse(res.body())["type"], "snapshot");
 }
 
+TEST_F(DashboardServer, ARequestForAnotherHostNameOrFromAnotherSitesPageIsRefused) {
+    start();
+    tcp::socket s(ioc_);
+    s.connect(endpoint());
+    http::request<http::string_body> req{http::verb::post, "/api/operator", 11};
+    req.set(http::field::host, "attacker.example:" + std::to_string(server_->port()));
+    req.set(http::field::content_type, "application/json");
+    req.body() = R"({"action":"land","vehicle":"*","confirm":true})";
+    req.prepare_payload();
+    http::write(s, req);
+    beast::flat_buffer b;
+    http::response<http::string_body> res;
+    http::read(s, b, res);
+    EXPECT_EQ(res.result_int(), 421) << "a re-pointed name (DNS rebinding)";
+    EXPECT_TRUE(last_body_.empty()) << "the request never reached the handler";
+    websocket::stream<tcp::socket> ws(ioc_);
+    ws.next_layer().connect(endpoint());
+    ws.set_option(websocket::stream_base::decorator([](websocket::request_type& r) {
+        r.set(http::field::origin, "https://attacker.example");
+    }));
+    beast::error_code ec;
+    ws.handshake("127.0.0.1", "/ws", ec);
+    EXPECT_EQ(ec, websocket::error::upgrade_declined) << "another site's page may not open /ws";
+}
+
 TEST_F(DashboardServer, AWebRootWithoutAPageIsAClearError) {
     std::filesystem::remove(root_ / "index.html");
     WebServerOptions o;

@@ -11,6 +11,7 @@
 #include "foxglove.hpp"
 #include "hub.hpp"
 #include "operator_request.hpp"
+#include "request_guard.hpp"
 
 namespace cfguard::dash {
 namespace {
@@ -44,10 +45,10 @@ msg::State state(const std::string& v, std::int64_t t_us, bool flying) {
 json parse(const Message& m) { return json::parse(*m.text); }
 
 Message event(const std::string& text) {
-    return {Lane::kEvent, "", std::make_shared<const std::string>(text)};
+    return {Lane::kEvent, "", std::make_shared<const std::string>(text), nullptr, nullptr, 0};
 }
 Message bulk(const std::string& stream, const std::string& text) {
-    return {Lane::kBulk, stream, std::make_shared<const std::string>(text)};
+    return {Lane::kBulk, stream, std::make_shared<const std::string>(text), nullptr, nullptr, 0};
 }
 
 TEST(SupervisorPhase, TheMostTellingBitNamesTheState) {
@@ -284,6 +285,29 @@ TEST(OperatorRequest, ALandForOneVehicleOrAllOfThem) {
     EXPECT_EQ(requests[2].seq(), 9u);
     EXPECT_STREQ(requests[1].source().c_str(), "dash@lab");
     EXPECT_EQ(requests[1].requested_ns(), 1234u);
+}
+
+TEST(RequestGuard, OnLoopbackOnlyTheLoopbackNamesAreThisServer) {
+    EXPECT_TRUE(host_allowed("127.0.0.1:8080", "127.0.0.1"));
+    EXPECT_TRUE(host_allowed("localhost:8080", "127.0.0.1"));
+    EXPECT_TRUE(host_allowed("LocalHost", "127.0.0.1")) << "names are not case-sensitive";
+    EXPECT_TRUE(host_allowed("[::1]:8080", "::1"));
+    EXPECT_TRUE(host_allowed("127.0.0.2:80", "127.0.0.2"));
+    // A site's name re-pointed at 127.0.0.1 (DNS rebinding), or none at all.
+    EXPECT_FALSE(host_allowed("attacker.example:8080", "127.0.0.1"));
+    EXPECT_FALSE(host_allowed("127.0.0.1.attacker.example", "127.0.0.1"));
+    EXPECT_FALSE(host_allowed("", "127.0.0.1"));
+    // Bound to the lab's network: its names for the PC are not known here.
+    EXPECT_TRUE(host_allowed("lab-pc.local:8080", "0.0.0.0"));
+}
+
+TEST(RequestGuard, OnlyThisServersOwnPagesOpenTheirWebSocket) {
+    EXPECT_TRUE(origin_allowed("", "127.0.0.1:8080")) << "not a browser";
+    EXPECT_TRUE(origin_allowed("http://127.0.0.1:8080", "127.0.0.1:8080"));
+    EXPECT_TRUE(origin_allowed("http://LOCALHOST:8080", "localhost:8080"));
+    EXPECT_FALSE(origin_allowed("http://127.0.0.1:9999", "127.0.0.1:8080"));
+    EXPECT_FALSE(origin_allowed("https://attacker.example", "127.0.0.1:8080"));
+    EXPECT_FALSE(origin_allowed("null", "127.0.0.1:8080"));
 }
 
 TEST(OperatorRequest, BadRequestsAreRefusedWithTheirReason) {
