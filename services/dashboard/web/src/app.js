@@ -115,7 +115,7 @@ function card(v, now) {
   const quality = v.link && v.link.quality >= 0 ? `${Math.round(v.link.quality * 100)} %` : v.link ? (v.link.connected ? "up (UDP)" : "down") : "?";
   const operatorActive = active.some((f) => f.detector === "operator");
   return el("article", { class: classes.join(" "), "data-vehicle": v.name, "data-status": word },
-    el("h3", { onclick: () => showDetail(v.name) }, el("span", { class: "name" }, v.name),
+    el("h3", {}, el("span", { class: "name" }, v.name),
       el("span", { class: `badge${v.silent ? " silent" : ""}`, "data-testid": "status" }, word)),
     el("dl", {},
       el("dt", {}, "position"), el("dd", {}, s ? `z ${s.pos_m[2].toFixed(2)} m at (${s.pos_m[0].toFixed(2)}, ${s.pos_m[1].toFixed(2)})` : "-"),
@@ -126,9 +126,9 @@ function card(v, now) {
     el("ul", { class: "faults", "data-testid": "faults" },
       ...faults.map((f) => el("li", { class: f.active ? "active" : "cleared", "data-kind": f.kind, "data-channel": f.channel }, describeFault(f)))),
     el("div", { class: "actions" },
-      el("button", { class: "danger", onclick: () => request("land", v.name) }, "Land"),
-      el("button", { class: "danger", onclick: () => request("stop", v.name) }, "Stop"),
-      ...(operatorActive ? [el("button", { onclick: () => request("release", v.name) }, "Release")] : [])));
+      el("button", { class: "danger", "data-request": "land" }, "Land"),
+      el("button", { class: "danger", "data-request": "stop" }, "Stop"),
+      ...(operatorActive ? [el("button", { "data-request": "release" }, "Release")] : [])));
 }
 
 function timelineEntry(m) {
@@ -246,6 +246,15 @@ function render() {
 }
 
 $("land-all").addEventListener("click", () => request("land", "*"));
+// One listener for every card: a card is rebuilt when what it shows changes, and a click must
+// not be lost on the one it replaced.
+$("cards").addEventListener("click", (e) => {
+  const article = e.target.closest("article[data-vehicle]");
+  if (!article) return;
+  const button = e.target.closest("button[data-request]");
+  if (button) request(button.dataset.request, article.dataset.vehicle);
+  else if (e.target.closest("h3")) showDetail(article.dataset.vehicle);
+});
 $("detail-close").addEventListener("click", () => { $("detail").hidden = true; detailName = null; });
 setInterval(schedule, 250); // ages and greying advance without messages too
 connect();
