@@ -210,8 +210,8 @@ int run_dashboard_node(int argc, char** argv) {
             break;
         }
     }
-    // The pages go first, then the readers that feed them, then the participant.
-    http.reset();
+    // The readers go first (no more updates for the pages), then the pages and their server,
+    // then the writer their requests use, then the participant.
     r_state.reset();
     r_innovation.reset();
     r_link.reset();
@@ -221,6 +221,7 @@ int run_dashboard_node(int argc, char** argv) {
     r_ack.reset();
     r_unbalance.reset();
     r_residual.reset();
+    http.reset();
     requests.reset();
     spdlog::info("{}: stopped", me);
     return 0;

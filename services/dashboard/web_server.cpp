@@ -129,7 +129,14 @@ public:
         : ws_(std::move(socket)), server_(server), timer_(ws_.get_executor()) {
         ++server_.pages;
     }
-    ~HubSession() { --server_.pages; }
+    /// Also when the server goes with the session still open: the hub must not wake it then.
+    ~HubSession() {
+        if (client_) {
+            server_.hub.leave(client_);
+            client_->set_wake({});
+        }
+        --server_.pages;
+    }
 
     /// The handshake (answering `subprotocol` when not empty), then the hub's queue, with the
     /// snapshot first when `snapshot`.
