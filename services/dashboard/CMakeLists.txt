@@ -3,7 +3,7 @@
 # no server: what the unit tests link), the Beast server, and the page (web/), bundled at build
 # time from the npm packages of web/package-lock.json.
 cfguard_add_library(dashboard_view
-  SOURCES fleet_view.cpp client_queue.cpp hub.cpp operator_request.cpp foxglove.cpp request_guard.cpp
+  SOURCES fleet_view.cpp client_queue.cpp hub.cpp operator_request.cpp foxglove.cpp request_guard.cpp reply.cpp
   PUBLIC_DEPS cfguard::dds cfguard::msg_json nlohmann_json::nlohmann_json
   PRIVATE_DEPS cfguard::crtp cfguard::wire cfguard::core_config)
 target_include_directories(dashboard_view PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

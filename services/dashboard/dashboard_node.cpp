@@ -93,7 +93,7 @@ int run_dashboard_node(int argc, char** argv) {
     std::uint64_t request_seq = 0;
     web.on_operator = [&](const std::string& body) -> Reply {
         if (read_only) {
-            return {403, R"j({"error":"this dashboard is read-only (--read-only)"})j"};
+            return {403, error_body("this dashboard is read-only (--read-only)")};
         }
         auto read = read_operator_request(body, hub.vehicles());
         if (auto* refused = std::get_if<Reply>(&read)) {
@@ -109,7 +109,7 @@ int run_dashboard_node(int argc, char** argv) {
             if (!requests->write(r)) {
                 spdlog::error("{}: could not publish the operator's {} for {}", me,
                               wire::name(r.action()), r.vehicle().c_str());
-                return {503, R"({"error":"the request could not be published"})"};
+                return {503, error_body("the request could not be published")};
             }
             spdlog::warn("{}: operator {} asks {} for {} (request {})", me, r.who().c_str(),
                          wire::name(r.action()), r.vehicle().c_str(), r.seq());

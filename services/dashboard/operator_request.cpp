@@ -15,10 +15,7 @@ namespace {
 constexpr std::array<std::string_view, 3> kActions{"land", "stop", "release"};
 constexpr std::size_t kWhoBound = 31;  // OperatorRequest.who
 
-Reply refuse(int status, const std::string& text) {
-    return {status, nlohmann::json{{"error", text}}.dump(-1, ' ', false,
-                                                         nlohmann::json::error_handler_t::replace)};
-}
+Reply refuse(int status, const std::string& text) { return {status, error_body(text)}; }
 
 }  // namespace
 

@@ -86,17 +86,6 @@ std::variant<std::map<std::string, File>, std::string> load_root(const std::stri
     return files;
 }
 
-std::string error_body(std::string_view text) {
-    std::string escaped;
-    for (const char c : text) {
-        if (c == '"' || c == '\\') {
-            escaped += '\\';
-        }
-        escaped += c;
-    }
-    return "{\"error\":\"" + escaped + "\"}";
-}
-
 std::int64_t now_ns() { return static_cast<std::int64_t>(dds::now_ns()); }
 
 }  // namespace

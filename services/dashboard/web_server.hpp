@@ -13,14 +13,9 @@
 #include <variant>
 
 #include "hub.hpp"
+#include "reply.hpp"
 
 namespace cfguard::dash {
-
-/// An HTTP answer: status code and a JSON body.
-struct Reply {
-    int status = 200;
-    std::string body;
-};
 
 struct WebServerOptions {
     std::string bind = "127.0.0.1";
