@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "lab_file.hpp"
 
+#include <algorithm>
 #include <array>
 #include <filesystem>
+#include <sstream>
 #include <utility>
 
 #include "cfguard/core/json_reader.hpp"
@@ -121,6 +123,94 @@ void parse_service(JsonReader& r, const json& s, const std::string& at, const st
 }
 
 }  // namespace
+
+RestartDelay restart_delay(int failures, std::chrono::milliseconds ran) {
+    if (ran > std::chrono::seconds(30)) {
+        failures = 0;
+    }
+    return {std::chrono::milliseconds(500 << std::min(failures, 4)), failures + 1};
+}
+
+LabPlan plan_lab(const LabConfig& lab, const std::string& bin_dir) {
+    LabPlan plan;
+    plan.environment.emplace_back("CFGUARD_DOMAIN", std::to_string(lab.domain));
+    if (!lab.participant_profile.empty()) {
+        plan.environment.emplace_back("CFGUARD_PARTICIPANT_PROFILE", lab.participant_profile);
+    }
+    if (lab.qos_file) {
+        plan.environment.emplace_back("FASTRTPS_DEFAULT_PROFILES_FILE", *lab.qos_file);
+    }
+    if (!lab.discovery_server.empty()) {
+        plan.environment.emplace_back("CFGUARD_DISCOVERY_SERVER", lab.discovery_server);
+    }
+    std::vector<std::string> uris;
+    std::vector<std::string> relays;
+    if (!lab.vehicles.empty()) {
+        LabService sim{"sim",
+                       "cfguard-sim",
+                       {"serve", "--port", std::to_string(lab.sim_port)},
+                       RestartPolicy::kNever};
+        std::ostringstream speed;
+        speed << lab.sim_speed;
+        sim.args.insert(sim.args.end(), {"--speed", speed.str()});
+        for (std::size_t i = 0; i < lab.vehicles.size(); ++i) {
+            sim.args.insert(sim.args.end(), {"--scenario", lab.vehicles[i].scenario});
+            uris.push_back(lab.vehicles[i].name + "=udp://127.0.0.1:" +
+                           std::to_string(lab.sim_port + static_cast<int>(i)));
+            if (lab.vehicles[i].relay_port > 0) {
+                relays.push_back(lab.vehicles[i].name + "=" +
+                                 std::to_string(lab.vehicles[i].relay_port));
+            }
+        }
+        sim.args.insert(sim.args.end(), lab.sim_args.begin(), lab.sim_args.end());
+        plan.processes.push_back({std::move(sim), {}});
+    }
+    for (const auto& s : lab.services) {
+        LabProcess p{s, {}};
+        if (s.program.rfind("cfguard-", 0) == 0 && s.program != "cfguard-sim") {
+            for (const auto& partition : lab.partitions) {
+                p.service.args.insert(p.service.args.end(), {"--partition", partition});
+            }
+        }
+        if (s.program == "cfguard-gateway") {
+            for (const auto& u : uris) {
+                p.service.args.insert(p.service.args.end(), {"--uri", u});
+            }
+            for (const auto& r : relays) {
+                p.service.args.insert(p.service.args.end(), {"--relay", r});
+            }
+        }
+        plan.processes.push_back(std::move(p));
+    }
+    for (auto& p : plan.processes) {
+        p.path = p.service.program.find('/') == std::string::npos
+                     ? (std::filesystem::path(bin_dir) / p.service.program).string()
+                     : p.service.program;
+    }
+    return plan;
+}
+
+std::variant<const LabProcess*, std::string> find_process(const LabPlan& plan,
+                                                          const std::string& name) {
+    std::vector<const LabProcess*> by_program;
+    std::string names;
+    for (const auto& p : plan.processes) {
+        if (p.service.name == name) {
+            return &p;
+        }
+        if (p.service.program == name) {
+            by_program.push_back(&p);
+        }
+        names += (names.empty() ? "" : ", ") + p.service.name;
+    }
+    if (by_program.size() == 1) {
+        return by_program.front();
+    }
+    if (by_program.empty()) {
+        return "no process named " + name + " in this lab (it has " + names + ")";
+    }
+    return std::to_string(by_program.size()) + " processes run " + name + ": name one of " + names;
+}
 
 std::variant<LabConfig, std::string> parse_lab(const std::string& text,
                                                const std::string& base_dir) {

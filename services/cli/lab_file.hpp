@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 
+#include <chrono>
 #include <optional>
 #include <string>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -42,6 +44,37 @@ struct LabConfig {
     double sim_speed = 1.0;
     std::vector<std::string> sim_args;
 };
+
+/// The wait before a failed process of a lab starts again: 0.5 s doubling to 8 s, back to
+/// 0.5 s after a run of 30 s. `failures` counts the failed runs in a row before this one, `ran`
+/// is how long the last one ran; it returns the wait and the count to keep.
+struct RestartDelay {
+    std::chrono::milliseconds wait;
+    int failures;
+};
+RestartDelay restart_delay(int failures, std::chrono::milliseconds ran);
+
+/// One process of a lab, as `cfguard up` starts it and a systemd unit runs it
+/// (`cfguard up --exec`): the service with its complete arguments (the lab's partitions, the
+/// simulated vehicles' URIs and relays) and its program's path.
+struct LabProcess {
+    LabService service;
+    std::string path;  // beside `bin_dir` unless the program names a path
+};
+
+/// Everything a lab starts: the environment every process gets (the domain and the DDS
+/// profile) and the processes, the simulator first when the lab has simulated vehicles.
+struct LabPlan {
+    std::vector<std::pair<std::string, std::string>> environment;
+    std::vector<LabProcess> processes;
+};
+
+LabPlan plan_lab(const LabConfig& lab, const std::string& bin_dir);
+
+/// The process that `name` names: the one whose service has that name, else the only one
+/// running a program of that name. An error lists the lab's names.
+std::variant<const LabProcess*, std::string> find_process(const LabPlan& plan,
+                                                          const std::string& name);
 
 /// Parses a lab file strictly: unknown keys, wrong types and bad values are errors naming the
 /// JSON pointer. Relative scenario paths are taken from `base_dir` (the lab file's directory).

@@ -189,6 +189,13 @@ int main(int argc, char** argv) {
     up_cmd->add_option("--duration", up.duration_s, "Seconds to run (default: until Ctrl-C)")
         ->check(CLI::Range(0.0, 864000.0));
     up_cmd->add_flag("!--no-color", up.color, "No colours in the log prefixes");
+    up_cmd->add_option("--exec", up.exec,
+                       "Become only this process of the lab, as a systemd unit runs it (no "
+                       "restarts, no prefixes): a service's name, or the program of the lab's "
+                       "only service that runs it (cfguard-gateway)");
+    up_cmd->add_flag("--list", up.list,
+                     "Print the lab's environment and each process's command line, start "
+                     "nothing");
 #ifdef CFGUARD_HAVE_DDS
     cfguard::svc::DiscoveryServerOptions ds;
     auto* ds_cmd = app.add_subcommand(

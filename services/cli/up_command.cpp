@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -26,7 +27,7 @@ namespace {
 const char* kColors[] = {"\033[36m", "\033[33m", "\033[35m", "\033[32m", "\033[34m", "\033[31m"};
 
 struct Child {
-    explicit Child(LabService s) : service(std::move(s)) {}
+    explicit Child(const LabProcess& p) : service(p.service), path(p.path) {}
     LabService service;
     std::string path;
     pid_t pid = -1;
@@ -141,6 +142,64 @@ std::string describe(int status) {
     return "stopped";
 }
 
+std::string command_line(const LabProcess& p) {
+    std::string line = p.path;
+    for (const auto& a : p.service.args) {
+        line += ' ' + a;
+    }
+    return line;
+}
+
+// systemd restarts a failed unit after a fixed RestartSec (252, Debian 12's, has no growing
+// delay). The unit's runtime directory outlives its restarts (RuntimeDirectoryPreserve=restart)
+// and goes when it stops: there the failures in a row and the last start are kept, so that a
+// unit waits before its process comes back as cfguard up would.
+void wait_as_a_restart(const std::string& name, std::ostream& err) {
+    const char* dir = std::getenv("RUNTIME_DIRECTORY");
+    if (dir == nullptr || *dir == '\0') {
+        return;
+    }
+    const auto file =
+        std::filesystem::path(std::string(dir).substr(0, std::string(dir).find(':'))) / "restarts";
+    const auto now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                            std::chrono::system_clock::now().time_since_epoch())
+                            .count();
+    int failures = 0;
+    long long started_ms = 0;
+    RestartDelay d{std::chrono::milliseconds(0), 0};
+    if (std::ifstream in(file); in >> failures >> started_ms) {
+        d = restart_delay(failures, std::chrono::milliseconds(now_ms - started_ms));
+        err << "cfguard up: " << name << " starts again after " << d.failures
+            << (d.failures == 1 ? " failure" : " failures") << " in a row; waiting "
+            << d.wait.count() << " ms" << std::endl;
+        std::this_thread::sleep_for(d.wait);
+    }
+    std::ofstream(file) << d.failures << ' ' << now_ms + d.wait.count() << '\n';
+}
+
+// For a systemd unit: this process becomes the lab's one process, which systemd supervises
+// (its restarts, its logs); nothing of cfguard up stays between them.
+int exec_one(const LabPlan& plan, const std::string& name, std::ostream& err) {
+    const auto found = find_process(plan, name);
+    if (const auto* e = std::get_if<std::string>(&found)) {
+        err << "cfguard up: " << *e << '\n';
+        return 2;
+    }
+    const LabProcess& p = *std::get<const LabProcess*>(found);
+    if (::access(p.path.c_str(), X_OK) != 0) {
+        err << "cfguard up: " << p.service.name << ": cannot run " << p.path << '\n';
+        return 1;
+    }
+    wait_as_a_restart(p.service.name, err);
+    std::vector<std::string> storage;
+    auto argv = argv_of(p.path, p.service.args, storage);
+    err << "cfguard up: " << p.service.name << ": " << command_line(p) << std::endl;
+    ::execv(p.path.c_str(), argv.data());
+    err << "cfguard up: " << p.service.name << ": cannot run " << p.path << ": "
+        << std::strerror(errno) << '\n';
+    return 1;
+}
+
 }  // namespace
 
 int run_up(const UpOptions& o, const std::string& bin_dir, std::ostream& out, std::ostream& err,
@@ -160,63 +219,26 @@ int run_up(const UpOptions& o, const std::string& bin_dir, std::ostream& out, st
     }
     const LabConfig& lab = std::get<LabConfig>(parsed);
 
+    const LabPlan plan = plan_lab(lab, bin_dir);
     // The children's environment: the lab's domain and DDS profile.
-    ::setenv("CFGUARD_DOMAIN", std::to_string(lab.domain).c_str(), 1);
-    if (!lab.participant_profile.empty()) {
-        ::setenv("CFGUARD_PARTICIPANT_PROFILE", lab.participant_profile.c_str(), 1);
+    for (const auto& [key, value] : plan.environment) {
+        ::setenv(key.c_str(), value.c_str(), 1);
     }
-    if (lab.qos_file) {
-        ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", lab.qos_file->c_str(), 1);
+    if (o.list) {
+        for (const auto& [key, value] : plan.environment) {
+            out << key << '=' << value << '\n';
+        }
+        for (const auto& p : plan.processes) {
+            out << p.service.name << ": " << command_line(p) << '\n';
+        }
+        return 0;
     }
-    if (!lab.discovery_server.empty()) {
-        ::setenv("CFGUARD_DISCOVERY_SERVER", lab.discovery_server.c_str(), 1);
+    if (!o.exec.empty()) {
+        return exec_one(plan, o.exec, err);
     }
-
     std::vector<Child> children;
-    std::vector<std::string> uris;
-    std::vector<std::string> relays;
-    if (!lab.vehicles.empty()) {
-        LabService sim{"sim",
-                       "cfguard-sim",
-                       {"serve", "--port", std::to_string(lab.sim_port)},
-                       RestartPolicy::kNever};
-        std::ostringstream speed;
-        speed << lab.sim_speed;
-        sim.args.insert(sim.args.end(), {"--speed", speed.str()});
-        for (std::size_t i = 0; i < lab.vehicles.size(); ++i) {
-            sim.args.insert(sim.args.end(), {"--scenario", lab.vehicles[i].scenario});
-            uris.push_back(lab.vehicles[i].name + "=udp://127.0.0.1:" +
-                           std::to_string(lab.sim_port + static_cast<int>(i)));
-            if (lab.vehicles[i].relay_port > 0) {
-                relays.push_back(lab.vehicles[i].name + "=" +
-                                 std::to_string(lab.vehicles[i].relay_port));
-            }
-        }
-        sim.args.insert(sim.args.end(), lab.sim_args.begin(), lab.sim_args.end());
-        children.emplace_back(std::move(sim));
-    }
-    for (const auto& s : lab.services) {
-        Child c(s);
-        if (s.program.rfind("cfguard-", 0) == 0 && s.program != "cfguard-sim") {
-            for (const auto& p : lab.partitions) {
-                c.service.args.insert(c.service.args.end(), {"--partition", p});
-            }
-        }
-        if (s.program == "cfguard-gateway") {
-            for (const auto& u : uris) {
-                c.service.args.insert(c.service.args.end(), {"--uri", u});
-            }
-            for (const auto& r : relays) {
-                c.service.args.insert(c.service.args.end(), {"--relay", r});
-            }
-        }
-        children.push_back(std::move(c));
-    }
-    for (std::size_t i = 0; i < children.size(); ++i) {
-        Child& c = children[i];
-        c.path = c.service.program.find('/') == std::string::npos
-                     ? (std::filesystem::path(bin_dir) / c.service.program).string()
-                     : c.service.program;
+    for (std::size_t i = 0; i < plan.processes.size(); ++i) {
+        Child& c = children.emplace_back(plan.processes[i]);
         c.color = kColors[i % std::size(kColors)];
         if (::access(c.path.c_str(), X_OK) != 0) {
             err << "cfguard up: " << c.service.name << ": cannot run " << c.path << '\n';
@@ -268,12 +290,11 @@ int run_up(const UpOptions& o, const std::string& bin_dir, std::ostream& out, st
                               (c.service.restart == RestartPolicy::kOnFailure && failed));
             err << "cfguard up: " << c.service.name << " " << describe(status);
             if (restart) {
-                // Back-off: 0.5 s doubling to 8 s; a run of 30 s resets it.
-                if (now - c.started > std::chrono::seconds(30)) {
-                    c.restarts = 0;
-                }
-                const auto delay = std::chrono::milliseconds(500 << std::min(c.restarts, 4));
-                ++c.restarts;
+                const auto d = restart_delay(
+                    c.restarts,
+                    std::chrono::duration_cast<std::chrono::milliseconds>(now - c.started));
+                c.restarts = d.failures;
+                const auto delay = d.wait;
                 c.next_start = now + delay;
                 err << "; restarting in " << delay.count() << " ms";
             } else {

@@ -52,4 +52,25 @@ set +e
 "$bin/cfguard" up --config "$tmp/missing.json" 2>"$tmp/missing.err"; rc=$?
 set -e
 [[ $rc -eq 1 ]] && grep -q 'cannot run .*no-such-program' "$tmp/missing.err" || fail "missing: rc $rc"
+
+# --exec: a unit's process. It becomes the named service, in the lab's environment, with no
+# prefix and no restart; its exit code is the service's.
+cat >"$tmp/exec.json" <<'JSON'
+{"domain": 17, "services": [
+  {"name": "env", "program": "/bin/sh", "args": ["-c", "echo domain=$CFGUARD_DOMAIN; exit 4"]},
+  {"name": "other", "program": "/bin/true"}]}
+JSON
+set +e
+"$bin/cfguard" up --config "$tmp/exec.json" --exec env >"$tmp/exec.out" 2>"$tmp/exec.err"; rc=$?
+set -e
+[[ $rc -eq 4 && $(cat "$tmp/exec.out") == "domain=17" ]] || fail "--exec env: rc $rc, $(cat "$tmp/exec.out")"
+grep -q '^cfguard up: env: /bin/sh -c' "$tmp/exec.err" || fail "--exec logs no command line"
+set +e
+"$bin/cfguard" up --config "$tmp/exec.json" --exec nope 2>"$tmp/nope.err"; rc=$?
+set -e
+[[ $rc -eq 2 ]] && grep -q 'no process named nope in this lab (it has env, other)' "$tmp/nope.err" ||
+    fail "--exec nope: rc $rc, $(cat "$tmp/nope.err")"
+"$bin/cfguard" up --config "$tmp/exec.json" --list >"$tmp/list.out"
+[[ $(cat "$tmp/list.out") == $'CFGUARD_DOMAIN=17\nenv: /bin/sh -c echo domain=$CFGUARD_DOMAIN; exit 4\nother: /bin/true' ]] ||
+    fail "--list: $(cat "$tmp/list.out")"
 echo "up_test: ok"

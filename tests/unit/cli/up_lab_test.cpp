@@ -120,5 +120,97 @@ TEST(LabFile, ErrorsNameThePointerAndTheReason) {
               std::string::npos);
 }
 
+TEST(LabFile, TheRadioExampleParsesWithItsInstalledPaths) {
+    auto r = parse_lab(read(CFGUARD_SOURCE_DIR "/config/examples/lab-radio.json"),
+                       CFGUARD_SOURCE_DIR "/config/examples");
+    ASSERT_TRUE(std::holds_alternative<LabConfig>(r)) << std::get<std::string>(r);
+    const auto& lab = std::get<LabConfig>(r);
+    EXPECT_TRUE(lab.vehicles.empty()) << "real vehicles: no simulator";
+    ASSERT_EQ(lab.services.size(), 8u);
+    EXPECT_EQ(lab.services[0].program, "cfguard-gateway");
+    EXPECT_EQ(lab.services[0].args[1], "cf1=radio://0/80/2M/E7E7E7E701");
+    EXPECT_EQ(lab.services[6].args,
+              (std::vector<std::string>{"--dir", "/var/lib/cfguard/recordings"}));
+}
+
+// What cfguard up starts and a unit's --exec becomes: the same plan.
+LabPlan plan_of(const std::string& text) {
+    auto r = parse_lab(text, CFGUARD_SOURCE_DIR "/config");
+    EXPECT_TRUE(std::holds_alternative<LabConfig>(r)) << std::get<std::string>(r);
+    return plan_lab(std::get<LabConfig>(r), "/opt/bin");
+}
+
+TEST(LabPlan, TheSimulatorComesFirstAndTheGatewayGetsItsVehicles) {
+    const LabPlan plan = plan_of(R"({"domain": 7, "partitions": ["room1"],
+        "simulator": {"port": 20000, "speed": 2, "vehicles": [
+            {"name": "a", "scenario": "scenarios/hover.json", "relay_port": 20100},
+            {"name": "b", "scenario": "scenarios/hover.json"}]},
+        "services": [{"name": "gw", "program": "cfguard-gateway", "args": ["--tick-ms", "5"]},
+                     {"program": "cfguard", "args": ["watch"]},
+                     {"program": "/usr/local/bin/mine"}]})");
+    EXPECT_EQ(plan.environment,
+              (std::vector<std::pair<std::string, std::string>>{{"CFGUARD_DOMAIN", "7"}}));
+    ASSERT_EQ(plan.processes.size(), 4u);
+    const std::string hover = CFGUARD_SOURCE_DIR "/config/scenarios/hover.json";
+    EXPECT_EQ(plan.processes[0].path, "/opt/bin/cfguard-sim");
+    EXPECT_EQ(plan.processes[0].service.args,
+              (std::vector<std::string>{"serve", "--port", "20000", "--speed", "2", "--scenario",
+                                        hover, "--scenario", hover}));
+    EXPECT_EQ(plan.processes[1].path, "/opt/bin/cfguard-gateway");
+    EXPECT_EQ(plan.processes[1].service.args,
+              (std::vector<std::string>{"--tick-ms", "5", "--partition", "room1", "--uri",
+                                        "a=udp://127.0.0.1:20000", "--uri",
+                                        "b=udp://127.0.0.1:20001", "--relay", "a=20100"}));
+    // The partition is a cfguard-* service's option: the cfguard tool and others get none.
+    EXPECT_EQ(plan.processes[2].service.args, (std::vector<std::string>{"watch"}));
+    EXPECT_EQ(plan.processes[3].path, "/usr/local/bin/mine");
+}
+
+TEST(LabPlan, TheEnvironmentCarriesTheLabsDdsSettings) {
+    const LabPlan plan = plan_of(R"({"qos_file": "/etc/q.xml", "participant_profile": "p",
+        "discovery_server": "127.0.0.1:11811", "services": [{"program": "cfguard-arbiter"}]})");
+    EXPECT_EQ(plan.environment, (std::vector<std::pair<std::string, std::string>>{
+                                    {"CFGUARD_DOMAIN", "0"},
+                                    {"CFGUARD_PARTICIPANT_PROFILE", "p"},
+                                    {"FASTRTPS_DEFAULT_PROFILES_FILE", "/etc/q.xml"},
+                                    {"CFGUARD_DISCOVERY_SERVER", "127.0.0.1:11811"}}));
+}
+
+std::string found_name(const LabPlan& plan, const std::string& name) {
+    const auto f = find_process(plan, name);
+    return std::holds_alternative<std::string>(f) ? "error: " + std::get<std::string>(f)
+                                                  : std::get<const LabProcess*>(f)->service.name;
+}
+
+TEST(LabPlan, ExecFindsAServiceByNameOrByItsOnlyProgram) {
+    const LabPlan plan = plan_of(R"({"services": [
+        {"name": "gateway", "program": "cfguard-gateway"},
+        {"name": "d1", "program": "cfguard-deck"}, {"name": "d2", "program": "cfguard-deck"},
+        {"name": "discovery-server", "program": "cfguard", "args": ["discovery-server"]}]})");
+    EXPECT_EQ(found_name(plan, "gateway"), "gateway");
+    EXPECT_EQ(found_name(plan, "cfguard-gateway"), "gateway");
+    EXPECT_EQ(found_name(plan, "discovery-server"), "discovery-server");
+    EXPECT_EQ(found_name(plan, "d2"), "d2");
+    EXPECT_EQ(found_name(plan, "cfguard-deck"),
+              "error: 2 processes run cfguard-deck: name one of gateway, d1, d2, discovery-server");
+    EXPECT_EQ(found_name(plan, "cfguard-arbiter"),
+              "error: no process named cfguard-arbiter in this lab (it has gateway, d1, d2, "
+              "discovery-server)");
+}
+
+TEST(LabPlan, ARestartWaitsHalfASecondDoublingToEightAndAThirtySecondRunResetsIt) {
+    using std::chrono::milliseconds;
+    const auto wait = [](int failures, int ran_ms) {
+        const auto d = restart_delay(failures, milliseconds(ran_ms));
+        return std::pair{d.wait.count(), d.failures};
+    };
+    EXPECT_EQ(wait(0, 1000), (std::pair<long, int>{500, 1}));
+    EXPECT_EQ(wait(1, 1000), (std::pair<long, int>{1000, 2}));
+    EXPECT_EQ(wait(3, 1000), (std::pair<long, int>{4000, 4}));
+    EXPECT_EQ(wait(4, 1000), (std::pair<long, int>{8000, 5}));
+    EXPECT_EQ(wait(12, 29000), (std::pair<long, int>{8000, 13})) << "at most 8 s";
+    EXPECT_EQ(wait(12, 31000), (std::pair<long, int>{500, 1})) << "a long run starts over";
+}
+
 }  // namespace
 }  // namespace cfguard::svc
