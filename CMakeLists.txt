@@ -16,6 +16,12 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+# The package's layout (deploy/package.sh): /usr/bin, /etc/cfguard, /usr/share/cfguard. The
+# programs compare where they run with these paths to find their shipped files (layout.hpp).
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "Install prefix" FORCE)
+endif()
+include(GNUInstallDirs)
 
 include(cmake/cfguard_helpers.cmake)
 
@@ -47,6 +53,7 @@ if(CFGUARD_BUILD_SERVICES)
 endif()
 if(CFGUARD_BUILD_SERVICES AND CFGUARD_BUILD_GATEWAY)
   add_subdirectory(gateway/app)  # cfguard-gateway: the vehicle session on DDS
+  include(cmake/cfguard_package.cmake)  # cmake --install, and the Debian package
 endif()
 if(CFGUARD_BUILD_TESTS)
   enable_testing()

@@ -15,8 +15,6 @@ cfguard_add_library(dashboard_server
 
 # The page: `npm ci` into the build tree when the lock file changes, then esbuild bundles
 # web/src into share/dashboard (what the server serves; nothing is fetched at run time).
-set(CFGUARD_DASHBOARD_WEB_ROOT ${PROJECT_BINARY_DIR}/share/dashboard CACHE PATH
-    "Where the built dashboard page goes (cfguard-dashboard --web-root's default)")
 find_program(CFGUARD_NPM npm)
 find_program(CFGUARD_NODE node)
 set(web ${CMAKE_CURRENT_SOURCE_DIR}/web)
@@ -47,10 +45,8 @@ endif()
 add_library(dashboard_node STATIC dashboard_node.cpp)
 add_library(cfguard::dashboard_node ALIAS dashboard_node)
 target_link_libraries(dashboard_node PUBLIC cfguard::dashboard_server
-                      PRIVATE cfguard::service_runtime cfguard::wire CLI11::CLI11 spdlog::spdlog
-                              cfguard::warnings cfguard::sanitize)
-target_compile_definitions(dashboard_node
-                           PRIVATE CFGUARD_DASHBOARD_WEB_ROOT="${CFGUARD_DASHBOARD_WEB_ROOT}")
+                      PRIVATE cfguard::service_runtime cfguard::layout cfguard::wire CLI11::CLI11
+                              spdlog::spdlog cfguard::warnings cfguard::sanitize)
 
 add_executable(cfguard-dashboard main.cpp)
 target_link_libraries(cfguard-dashboard PRIVATE cfguard::dashboard_node cfguard::warnings

@@ -9,6 +9,7 @@
 
 #include "cfguard/wire/wire.hpp"
 #include "hub.hpp"
+#include "layout.hpp"
 #include "operator_request.hpp"
 #include "service.hpp"
 #include "web_server.hpp"
@@ -35,7 +36,7 @@ int run_dashboard_node(int argc, char** argv) {
     svc::add_service_options(cli, o);
     cli.remove_option(cli.get_option("--config"));  // shows what others decide; no config
     WebServerOptions web;
-    web.web_root = CFGUARD_DASHBOARD_WEB_ROOT;
+    web.web_root = svc::layout::dashboard_web_root();
     cli.add_option("--port", web.port, "HTTP port (0: any free port, logged)")
         ->capture_default_str()
         ->check(CLI::Range(0, 65535));

@@ -4,7 +4,5 @@
 cfguard_add_library(dds
   SOURCES src/participant.cpp src/writer.cpp src/reader.cpp src/cdr.cpp
   PUBLIC_DEPS cfguard::idl
-  PRIVATE_DEPS spdlog::spdlog)
+  PRIVATE_DEPS spdlog::spdlog cfguard::layout)
 target_include_directories(dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_compile_definitions(dds PRIVATE
-  CFGUARD_QOS_FILE="${PROJECT_SOURCE_DIR}/config/qos/cfguard.xml")

@@ -7,6 +7,19 @@ cfguard_add_library(runtime
   PUBLIC_DEPS cfguard::core_config)
 target_include_directories(runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+# Where the shipped files are, installed or in the trees (layout.hpp): the install paths are
+# the top-level GNUInstallDirs ones, which deploy/package.sh packages.
+set(CFGUARD_DASHBOARD_WEB_ROOT ${PROJECT_BINARY_DIR}/share/dashboard CACHE PATH
+    "Where the built dashboard page goes (cfguard-dashboard --web-root's default in the build tree)")
+cfguard_add_library(layout SOURCES layout.cpp)
+target_include_directories(layout PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(layout PRIVATE
+  CFGUARD_INSTALL_BINDIR="${CMAKE_INSTALL_FULL_BINDIR}"
+  CFGUARD_INSTALL_SYSCONFDIR="${CMAKE_INSTALL_FULL_SYSCONFDIR}/cfguard"
+  CFGUARD_INSTALL_DATADIR="${CMAKE_INSTALL_FULL_DATADIR}/cfguard"
+  CFGUARD_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+  CFGUARD_BUILD_WEB_ROOT="${CFGUARD_DASHBOARD_WEB_ROOT}")
+
 if(CFGUARD_BUILD_SERVICES)
   # The DDS command-line options of every program on the domain.
   cfguard_add_library(dds_options

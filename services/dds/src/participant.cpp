@@ -17,6 +17,7 @@
 #include <sstream>
 
 #include "dds_internal.hpp"
+#include "layout.hpp"
 
 namespace cfguard::dds {
 
@@ -274,7 +275,7 @@ std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
     } else if (const char* f = env("FASTRTPS_DEFAULT_PROFILES_FILE")) {
         impl->qos_file = f;
     } else {
-        impl->qos_file = CFGUARD_QOS_FILE;
+        impl->qos_file = svc::layout::qos_file();
     }
     if (o.batch_scheduling) {
         sched_param param{};

@@ -44,7 +44,7 @@ struct ParticipantOptions {
     /// Domain id; nullopt = $CFGUARD_DOMAIN, else 0.
     std::optional<int> domain;
     /// The QoS profile file; nullopt = $FASTRTPS_DEFAULT_PROFILES_FILE when set (Fast DDS' own
-    /// variable), else the shipped config/qos/cfguard.xml.
+    /// variable), else the shipped config/qos/cfguard.xml (installed: /etc/cfguard/qos/).
     std::optional<std::string> qos_file;
     /// Participant profile; empty = $CFGUARD_PARTICIPANT_PROFILE, else "cfguard_participant"
     /// (UDP on 127.0.0.1 plus shared memory). "cfguard_participant_udp" leaves out shared memory.
