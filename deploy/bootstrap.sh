@@ -44,6 +44,7 @@ packages=(
     libusb-1.0-0-dev libyaml-cpp-dev
     xz-utils
     chromium
+    dpkg-dev systemd adduser
 )
 # The dashboard's page is bundled with npm at build time (its lock file); a machine that has
 # Node.js and npm from elsewhere keeps them, one without gets Debian's.

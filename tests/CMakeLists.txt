@@ -202,6 +202,14 @@ if(CFGUARD_BUILD_SERVICES)
   add_test(NAME integration.up
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/up_test.sh ${PROJECT_BINARY_DIR}/bin)
   set_tests_properties(integration.up PROPERTIES LABELS integration TIMEOUT 60)
+  # The Debian package: built, installed with dpkg, its units' commands run, removed and purged
+  # (as root; it installs into /usr, /etc and /var/lib, and takes them away again).
+  if(CFGUARD_BUILD_GATEWAY)
+    add_test(NAME deploy.package
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/package_test.sh ${PROJECT_BINARY_DIR})
+    set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300
+                         RESOURCE_LOCK realtime_loop ENVIRONMENT "CFGUARD_DOMAIN=98")
+  endif()
 endif()
 
 # Interop: an Eclipse Cyclone DDS peer, from the same .idl files, against the cfguard services.
