@@ -42,7 +42,12 @@ for s in postinst prerm postrm; do
 done
 
 # 2. Installed: the user, the files, the units.
-dpkg -i "$deb" >"$tmp/dpkg-i.log" 2>&1 || fail "dpkg -i failed: $(cat "$tmp/dpkg-i.log")"
+# dpkg -i, then apt-get -f install's part, from what this machine has (nothing is fetched): a
+# dependency dpkg-shlibdeps named that Debian 12 does not satisfy fails here.
+if ! dpkg -i "$deb" >"$tmp/dpkg-i.log" 2>&1; then
+    apt-get install -f -y --no-download >"$tmp/apt-f.log" 2>&1 ||
+        fail "dpkg -i failed and apt-get -f install could not mend it: $(cat "$tmp/dpkg-i.log" "$tmp/apt-f.log")"
+fi
 [[ $(dpkg-query -W -f='${Status}' cfguard) == "install ok installed" ]] || fail "not installed"
 getent passwd cfguard >/dev/null || fail "no system user cfguard"
 [[ $(stat -c %U /var/lib/cfguard) == cfguard ]] || fail "/var/lib/cfguard is not cfguard's"
@@ -62,11 +67,14 @@ done
 install -d -o cfguard -g cfguard /var/lib/cfguard/recordings/pkgtest
 sim_port=29990
 dash_port=29995
+server=127.0.0.1:29996
 cat >"/etc/cfguard/$lab.json" <<JSON
 {
   "domain": $CFGUARD_DOMAIN,
   "participant_profile": "cfguard_participant_udp",
+  "discovery_server": "$server",
   "services": [
+    {"name": "discovery-server", "program": "cfguard", "args": ["discovery-server", "--listen", "$server"]},
     {"name": "gateway", "program": "cfguard-gateway", "args": ["--uri", "noisy=udp://127.0.0.1:$sim_port"]},
     {"name": "residual", "program": "cfguard-residual", "args": ["--config", "/etc/cfguard/detectors.json"]},
     {"name": "outage", "program": "cfguard-outage"},
@@ -100,7 +108,7 @@ setpriv --reuid cfguard --regid cfguard --clear-groups /usr/bin/cfguard-sim serv
     >"$tmp/sim.out" 2>"$tmp/sim.log" &
 sim=$!
 pids+=("$sim")
-for p in residual outage deck arbiter recorder dashboard gateway; do
+for p in discovery-server residual outage deck arbiter recorder dashboard gateway; do
     start_unit "$p" "$lab" "$tmp/$p.log"
 done
 wait "$sim" || fail "the installed cfguard-sim failed"
@@ -109,6 +117,8 @@ grep -q "profile cfguard_participant_udp from /etc/cfguard/qos/cfguard.xml" "$tm
 grep -q "^cfguard up: gateway: /usr/bin/cfguard-gateway --uri noisy=" "$tmp/gateway.log" ||
     fail "the gateway's unit did not run the lab's gateway"
 grep -q "noisy -> descent (run_test)" "$tmp/arbiter.log" || fail "no descent for the noise fault"
+grep -q "joined: cfguard-gateway@" "$tmp/discovery-server.log" ||
+    fail "the services did not discover each other through the discovery server's unit"
 python3 - "$tmp/sim.out" <<'PY' || fail "the noisy vehicle did not land after its fault"
 import json, sys
 s = [json.loads(l) for l in open(sys.argv[1]) if l.startswith("{")][0]
