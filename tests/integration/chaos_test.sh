@@ -215,6 +215,15 @@ for v in expected:
     print(f"chaos: {v} landed at {s['landed_at_s']} s, touchdown {s['touchdown_mps']} m/s")
 if problems:
     print("\n".join(problems))
+    # What the failing vehicles went through: their decisions, the gateway's lines about them
+    # and their supervisors' transitions (the arbiter's detector_lost alerts left out).
+    for v in sorted({p.split(":")[0] for p in problems} & set(expected)):
+        print(f"== {v}")
+        for name in ("up-flown.log", "sim.log"):
+            for l in open(f"{tmp}/{name}"):
+                if (f" {v}:" in l or f" {v} ->" in l) and "detector_lost" not in l \
+                        and "(no fault)" not in l and "cfguard-sim: t=" not in l:
+                    print(l.rstrip()[:300])
     sys.exit(1)
 PY
 echo "chaos_test: ok"

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <sstream>
 
@@ -49,6 +50,16 @@ int serve(const std::vector<std::string>& paths, const cfguard::gateway::sim::Se
                   << ':' << server.vehicles()[i]->socket->port() << " (protocol "
                   << options.vehicle.protocol_version << ")\n";
     }
+    server.on_transition([](const sim::SimServer::Vehicle& v, sim::SupervisorState from) {
+        const auto name = [](sim::SupervisorState s) {
+            return sim::kSupervisorStateNames[static_cast<std::size_t>(s)];
+        };
+        std::ostringstream at;
+        at << std::fixed << std::setprecision(3) << static_cast<double>(v.sim->t_us()) / 1e6;
+        std::cerr << "cfguard-sim: " << v.sim->scenario().vehicle << ": t=" << at.str()
+                  << " s supervisor " << name(from) << " -> " << name(v.sim->supervisor_state())
+                  << '\n';
+    });
     cfguard::svc::install_stop_handlers();
     server.run(cfguard::svc::stop_requested(), duration_s, [](const sim::SimServer& s) {
         for (const auto& v : s.vehicles()) {

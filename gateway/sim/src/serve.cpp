@@ -90,7 +90,11 @@ void SimServer::pump(Vehicle& v) {
 void SimServer::step() {
     std::vector<crtp::Packet> out;
     for (auto& v : vehicles_) {
+        const SupervisorState before = v->sim->supervisor_state();
         v->sim->step(nullptr, nullptr);
+        if (transition_log_ && v->sim->supervisor_state() != before) {
+            transition_log_(*v, before);
+        }
         out.clear();
         v->crtp->tick(out);
         const double now = static_cast<double>(v->sim->t_us()) / 1000.0;

@@ -81,6 +81,11 @@ public:
     /// Advances every vehicle by one 1 kHz tick and moves the packets that are due.
     void step();
 
+    /// Called after the tick in which a vehicle's supervisor changed state (the log of a run:
+    /// what the vehicle did with the overrides and setpoints it was sent, tick by tick).
+    using TransitionLog = std::function<void(const Vehicle&, SupervisorState from)>;
+    void on_transition(TransitionLog log) { transition_log_ = std::move(log); }
+
     [[nodiscard]] const std::vector<std::unique_ptr<Vehicle>>& vehicles() const {
         return vehicles_;
     }
@@ -92,6 +97,7 @@ private:
     ServeOptions options_;
     std::vector<std::unique_ptr<Vehicle>> vehicles_;
     std::vector<crtp::Packet> scratch_;
+    TransitionLog transition_log_;
 };
 
 }  // namespace cfguard::gateway::sim
