@@ -40,6 +40,8 @@ if(CFGUARD_BUILD_SERVICES)
   # Asio and Beast (header-only) for the dashboard's HTTP and WebSocket server.
   find_package(Boost 1.74 REQUIRED)
   find_package(Threads REQUIRED)
+  # DDS-Security's PKI (services/security): keys, certificates, signed documents.
+  find_package(OpenSSL 3 REQUIRED)
 endif()
 
 add_subdirectory(core)

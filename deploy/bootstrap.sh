@@ -41,7 +41,7 @@ packages=(
     cyclonedds-dev cyclonedds-tools
     libsqlite3-dev sqlite3 python3
     python3-usb python3-numpy python3-scipy python3-yaml python3-packaging
-    libusb-1.0-0-dev libyaml-cpp-dev
+    libusb-1.0-0-dev libyaml-cpp-dev libssl-dev
     xz-utils
     chromium
     dpkg-dev systemd adduser

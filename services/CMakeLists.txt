@@ -1,4 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
+add_subdirectory(security)
 add_subdirectory(dds)
 add_subdirectory(wire)
 add_subdirectory(recorder)

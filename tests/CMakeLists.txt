@@ -205,6 +205,13 @@ if(CFGUARD_BUILD_SERVICES)
   # The Debian package: built, installed with dpkg, its units' commands run, removed and purged
   # (as root; it installs into /usr, /etc and /var/lib, and takes them away again).
   if(CFGUARD_BUILD_GATEWAY)
+    # DDS-Security: a secured lab against forged overrides and faults, an intruding detector
+    # identity, an unauthenticated reader and a loopback capture (as root).
+    add_test(NAME integration.security
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/security_test.sh
+              ${PROJECT_BINARY_DIR}/bin ${PROJECT_BINARY_DIR}/tests ${PROJECT_SOURCE_DIR}/config)
+    set_tests_properties(integration.security PROPERTIES LABELS integration TIMEOUT 180
+                         RESOURCE_LOCK realtime_loop ENVIRONMENT "CFGUARD_DOMAIN=99")
     add_test(NAME deploy.package
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/package_test.sh ${PROJECT_BINARY_DIR})
     set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300

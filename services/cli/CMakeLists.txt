@@ -6,9 +6,9 @@
 cfguard_add_library(cli_commands
   SOURCES jsonl_input.cpp event_output.cpp command_io.cpp detect_command.cpp
           arbitrate_command.cpp unbalance_command.cpp lab_file.cpp up_command.cpp
-          import_command.cpp
+          import_command.cpp security_command.cpp
   PUBLIC_DEPS cfguard::runtime cfguard::core_config cfguard::core_usdlog
-  PRIVATE_DEPS nlohmann_json::nlohmann_json fmt::fmt)
+  PRIVATE_DEPS nlohmann_json::nlohmann_json fmt::fmt cfguard::security)
 target_include_directories(cli_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # `cfguard estimate`: the on-board EKF on a real flight's sensors, geometry from YAML.

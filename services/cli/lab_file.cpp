@@ -143,6 +143,9 @@ LabPlan plan_lab(const LabConfig& lab, const std::string& bin_dir) {
     if (!lab.discovery_server.empty()) {
         plan.environment.emplace_back("CFGUARD_DISCOVERY_SERVER", lab.discovery_server);
     }
+    if (!lab.security_dir.empty()) {
+        plan.environment.emplace_back("CFGUARD_SECURITY_DIR", lab.security_dir);
+    }
     std::vector<std::string> uris;
     std::vector<std::string> relays;
     if (!lab.vehicles.empty()) {
@@ -163,10 +166,10 @@ LabPlan plan_lab(const LabConfig& lab, const std::string& bin_dir) {
             }
         }
         sim.args.insert(sim.args.end(), lab.sim_args.begin(), lab.sim_args.end());
-        plan.processes.push_back({std::move(sim), {}});
+        plan.processes.push_back({std::move(sim), {}, {}});
     }
     for (const auto& s : lab.services) {
-        LabProcess p{s, {}};
+        LabProcess p{s, {}, {}};
         if (s.program.rfind("cfguard-", 0) == 0 && s.program != "cfguard-sim") {
             for (const auto& partition : lab.partitions) {
                 p.service.args.insert(p.service.args.end(), {"--partition", partition});
@@ -179,6 +182,9 @@ LabPlan plan_lab(const LabConfig& lab, const std::string& bin_dir) {
             for (const auto& r : relays) {
                 p.service.args.insert(p.service.args.end(), {"--relay", r});
             }
+        }
+        if (!lab.security_dir.empty()) {
+            p.environment.emplace_back("CFGUARD_SECURITY_IDENTITY", s.name);
         }
         plan.processes.push_back(std::move(p));
     }
@@ -227,7 +233,7 @@ std::variant<LabConfig, std::string> parse_lab(const std::string& text,
     LabConfig lab;
     if (r.object(j, "",
                  {"$schema", "description", "domain", "qos_file", "participant_profile",
-                  "discovery_server", "partitions", "simulator", "services"})) {
+                  "discovery_server", "partitions", "security", "simulator", "services"})) {
         std::int64_t domain = lab.domain;
         r.integer(j, "", "domain", domain, 0, 232);
         lab.domain = static_cast<int>(domain);
@@ -241,6 +247,12 @@ std::variant<LabConfig, std::string> parse_lab(const std::string& text,
             r.fail("/discovery_server", "must be ADDR:PORT, several separated by ';'");
         }
         r.texts(j, "", "partitions", lab.partitions);
+        std::string security;
+        if (r.text(j, "", "security", security) && !security.empty()) {
+            const std::filesystem::path p(security);
+            lab.security_dir =
+                p.is_absolute() ? p.string() : (std::filesystem::path(base_dir) / p).string();
+        }
         if (const auto s = j.find("simulator"); r.ok() && s != j.end()) {
             parse_simulator(r, *s, base_dir, lab);
         }

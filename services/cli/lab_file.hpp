@@ -36,6 +36,9 @@ struct LabConfig {
     /// separated by ';'. Empty: simple discovery.
     std::string discovery_server;
     std::vector<std::string> partitions;
+    /// DDS-Security's directory (`cfguard security init`), from the lab file's directory; empty:
+    /// off. Each service then takes the identity of its name.
+    std::string security_dir;
     std::vector<LabService> services;
     /// Simulated vehicles: `cfguard-sim serve` is started first and every cfguard-gateway gets
     /// their URIs.
@@ -60,6 +63,8 @@ RestartDelay restart_delay(int failures, std::chrono::milliseconds ran);
 struct LabProcess {
     LabService service;
     std::string path;  // beside `bin_dir` unless the program names a path
+    /// Its own environment beside the lab's: its DDS-Security identity.
+    std::vector<std::pair<std::string, std::string>> environment;
 };
 
 /// Everything a lab starts: the environment every process gets (the domain and the DDS

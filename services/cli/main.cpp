@@ -11,6 +11,7 @@
 #include "detect_command.hpp"
 #include "estimate_command.hpp"
 #include "import_command.hpp"
+#include "security_command.hpp"
 #include "truth_command.hpp"
 #include "unbalance_command.hpp"
 #include "up_command.hpp"
@@ -178,6 +179,27 @@ int main(int argc, char** argv) {
                         "one predicted from the mocap pose [rad] (for a .npy, per centre sweep: "
                         "the four photodiodes' mean, marked \"centre\": true)");
 
+    cfguard::svc::SecurityInitOptions security_init;
+    auto* security_cmd = app.add_subcommand(
+        "security", "DDS-Security for a lab: its CA, identities and signed permissions");
+    security_cmd->require_subcommand(1);
+    auto* security_init_cmd = security_cmd->add_subcommand(
+        "init",
+        "Make DIR: the lab's CA (OpenSSL, ECDSA P-256), the signed governance (authentication "
+        "required; overrides, faults and telemetry encrypted) and per process a certificate, a "
+        "key and signed permissions by its role: only the arbiter writes overrides, only "
+        "gateways telemetry and acks, detectors faults and health, dashboards operator requests; "
+        "every role reads. An existing CA and identities are kept, missing identities added. A "
+        "lab file's \"security\": DIR then turns it on for cfguard up and the units");
+    security_init_cmd->add_option("dir", security_init.dir, "The security directory")->required();
+    security_init_cmd
+        ->add_option("--lab", security_init.lab,
+                     "Lab file: an identity per service, named as the service (default: one per "
+                     "program, and replay); tools is always made, for cfguard echo and watch")
+        ->check(CLI::ExistingFile);
+    security_init_cmd->add_option("--days", security_init.days, "Validity of the certificates")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 3650));
     cfguard::svc::UpOptions up;
     auto* up_cmd = app.add_subcommand(
         "up",
@@ -428,6 +450,9 @@ int main(int argc, char** argv) {
     }
     if (usdlog_cmd->parsed()) {
         return cfguard::svc::run_import_usdlog(import_opts, std::cerr);
+    }
+    if (security_init_cmd->parsed()) {
+        return cfguard::svc::run_security_init(security_init, std::cout, std::cerr);
     }
     if (up_cmd->parsed()) {
         cfguard::svc::install_stop_handlers();

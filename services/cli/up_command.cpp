@@ -27,9 +27,11 @@ namespace {
 const char* kColors[] = {"\033[36m", "\033[33m", "\033[35m", "\033[32m", "\033[34m", "\033[31m"};
 
 struct Child {
-    explicit Child(const LabProcess& p) : service(p.service), path(p.path) {}
+    explicit Child(const LabProcess& p)
+        : service(p.service), path(p.path), environment(p.environment) {}
     LabService service;
     std::string path;
+    std::vector<std::pair<std::string, std::string>> environment;
     pid_t pid = -1;
     int fd = -1;
     std::string partial;
@@ -79,6 +81,9 @@ bool spawn(Child& c, std::ostream& err) {
         ::dup2(fds[1], STDERR_FILENO);
         ::signal(SIGINT, SIG_DFL);
         ::signal(SIGTERM, SIG_DFL);
+        for (const auto& [key, value] : c.environment) {
+            ::setenv(key.c_str(), value.c_str(), 1);
+        }
         ::execv(c.path.c_str(), argv.data());
         const std::string msg =
             std::string("cannot run ") + c.path + ": " + std::strerror(errno) + "\n";
@@ -191,6 +196,9 @@ int exec_one(const LabPlan& plan, const std::string& name, std::ostream& err) {
         return 1;
     }
     wait_as_a_restart(p.service.name, err);
+    for (const auto& [key, value] : p.environment) {
+        ::setenv(key.c_str(), value.c_str(), 1);
+    }
     std::vector<std::string> storage;
     auto argv = argv_of(p.path, p.service.args, storage);
     err << "cfguard up: " << p.service.name << ": " << command_line(p) << std::endl;
@@ -229,7 +237,11 @@ int run_up(const UpOptions& o, const std::string& bin_dir, std::ostream& out, st
             out << key << '=' << value << '\n';
         }
         for (const auto& p : plan.processes) {
-            out << p.service.name << ": " << command_line(p) << '\n';
+            out << p.service.name << ": ";
+            for (const auto& [key, value] : p.environment) {
+                out << key << '=' << value << ' ';
+            }
+            out << command_line(p) << '\n';
         }
         return 0;
     }

@@ -4,5 +4,5 @@
 cfguard_add_library(dds
   SOURCES src/participant.cpp src/writer.cpp src/reader.cpp src/cdr.cpp
   PUBLIC_DEPS cfguard::idl
-  PRIVATE_DEPS spdlog::spdlog cfguard::layout)
+  PRIVATE_DEPS spdlog::spdlog cfguard::layout cfguard::security)
 target_include_directories(dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

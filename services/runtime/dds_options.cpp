@@ -16,6 +16,12 @@ void add_dds_options(CLI::App& app, dds::ParticipantOptions& o) {
                    "Discover through these Fast DDS discovery servers instead of multicast: "
                    "ADDR:PORT, several separated by ';' (the i-th has id i); default "
                    "$CFGUARD_DISCOVERY_SERVER, else simple discovery");
+    app.add_option("--security", o.security_dir,
+                   "DDS-Security: the directory cfguard security init made (default "
+                   "$CFGUARD_SECURITY_DIR; without either, security is off)");
+    app.add_option("--identity", o.identity,
+                   "DDS-Security identity in that directory (default $CFGUARD_SECURITY_IDENTITY, "
+                   "else this program's own: gateway, arbiter, ..., tools for the cfguard tools)");
 }
 
 }  // namespace cfguard::svc

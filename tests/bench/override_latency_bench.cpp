@@ -14,9 +14,11 @@
 //
 //   build/bench/override_latency_bench [--trials N] [--domain D] [--sched batch|normal]
 //                                      [--profile cfguard_participant_udp|cfguard_participant]
+//                                      [--security DIR]
 // (--sched: the services' scheduling policy, their --sched; default theirs, normal. --profile:
 // the participant profile of every process; default UDP on loopback only, cfguard_participant
-// is the shipped default with shared memory)
+// is the shipped default with shared memory. --security: DDS-Security from the directory
+// cfguard security init made, for the services and the gateway side of this process)
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -47,10 +49,14 @@ using Clock = std::chrono::steady_clock;
 constexpr const char* kPing = "cfguard/bench/ping";
 constexpr const char* kPong = "cfguard/bench/pong";
 
-std::unique_ptr<dds::Participant> participant(const char* name, int domain) {
+std::unique_ptr<dds::Participant> participant(const char* name, int domain,
+                                              const std::string& security_dir = {},
+                                              const std::string& identity = {}) {
     dds::ParticipantOptions o;
     o.service = name;
     o.domain = domain;
+    o.security_dir = security_dir;
+    o.identity = identity;
     // Set by main before the children start, so the pong child inherits it.
     const char* profile = std::getenv("CFGUARD_PARTICIPANT_PROFILE");
     o.participant_profile = profile != nullptr ? profile : "cfguard_participant_udp";
@@ -128,6 +134,7 @@ int pong(int domain) {
 int main(int argc, char** argv) {
     int trials = 1000;
     int domain = 90;
+    std::string security;  // DDS-Security's directory (cfguard security init); empty: off
     std::string sched = "normal";
     std::string profile = "cfguard_participant_udp";
     for (int i = 1; i < argc; ++i) {
@@ -140,12 +147,15 @@ int main(int argc, char** argv) {
             sched = argv[++i];
         } else if (a == "--profile" && i + 1 < argc) {
             profile = argv[++i];
+        } else if (a == "--security" && i + 1 < argc) {
+            security = argv[++i];
         } else if (a == "--pong" && i + 1 < argc) {
             return pong(std::atoi(argv[++i]));
         } else {
             std::fprintf(stderr,
                          "usage: override_latency_bench [--trials N] [--domain D] "
-                         "[--sched batch|normal] [--profile PARTICIPANT_PROFILE]\n");
+                         "[--sched batch|normal] [--profile PARTICIPANT_PROFILE] "
+                         "[--security DIR]\n");
             return 2;
         }
     }
@@ -156,15 +166,24 @@ int main(int argc, char** argv) {
     ::setenv("CFGUARD_DOMAIN", std::to_string(domain).c_str(), 1);
     ::setenv("CFGUARD_PARTICIPANT_PROFILE", profile.c_str(), 1);
     const std::string bin = CFGUARD_BIN_DIR;
+    // Secured, the services take their own identities (residual, arbiter) and this process the
+    // gateway's; the ping and its echo stay unsecured between two participants of their own,
+    // the one-hop reference of an unsecured lab (no role publishes the bench's topics).
+    if (!security.empty()) {
+        ::setenv("CFGUARD_SECURITY_DIR", security.c_str(), 1);
+    }
     std::vector<pid_t> children{
         spawn(bin + "/cfguard-residual", {"--sched", sched}),
-        spawn(bin + "/cfguard-arbiter", {"--warmup-ms", "0", "--sched", sched}),
-        spawn("/proc/self/exe", {"--pong", std::to_string(domain)})};
-    auto p = participant("bench-gateway", domain);
+        spawn(bin + "/cfguard-arbiter", {"--warmup-ms", "0", "--sched", sched})};
+    ::unsetenv("CFGUARD_SECURITY_DIR");
+    children.push_back(spawn("/proc/self/exe", {"--pong", std::to_string(domain)}));
+    auto p = participant("bench-gateway", domain, security, security.empty() ? "" : "gateway");
+    auto ping_participant = security.empty() ? nullptr : participant("bench-ping", domain);
+    dds::Participant& pinger = ping_participant ? *ping_participant : *p;
     auto states = must(p->writer<msg::State>(dds::topic::kState, "state_writer"));
     auto innovations =
         must(p->writer<msg::InnovationBatch>(dds::topic::kInnovation, "innovation_writer"));
-    auto pings = must(p->writer<msg::InnovationBatch>(kPing, "innovation_writer"));
+    auto pings = must(pinger.writer<msg::InnovationBatch>(kPing, "innovation_writer"));
 
     std::mutex m;
     std::condition_variable cv;
@@ -190,7 +209,7 @@ int main(int argc, char** argv) {
             }
             cv.notify_all();
         }));
-    auto pongs = must(p->reader<msg::InnovationBatch>(
+    auto pongs = must(pinger.reader<msg::InnovationBatch>(
         kPong, "innovation_reader", [&](msg::InnovationBatch&& b, const dds::SampleMeta&) {
             const auto now = Clock::now();
             std::lock_guard lock(m);

@@ -7,6 +7,7 @@
 # noisy vehicle got its fault and its override (no lost fault events) and no nominal one did.
 #   tests/bench/scale_bench.sh [BIN_DIR] [VEHICLES] [SECONDS]
 # SCALE_SCHED=batch runs the subscribing services with --sched batch (default: theirs, normal).
+# SCALE_SECURITY=1 runs the lab and cfguard watch with DDS-Security (cfguard security init).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 bin=${1:-$root/build/bin}
@@ -29,9 +30,15 @@ sched = os.environ.get("SCALE_SCHED")
 for s in lab["services"]:
     if sched and s["name"] != "gateway":
         s["args"] = ["--sched", sched]
+if os.environ.get("SCALE_SECURITY") == "1":
+    lab["security"] = "sec"  # beside the lab file
 json.dump(lab, open(out, "w"))
 PY
 sed -i "s/\"domain\": 93/\"domain\": $CFGUARD_DOMAIN/" "$tmp/lab.json"
+if [[ ${SCALE_SECURITY:-} == 1 ]]; then
+    "$bin/cfguard" security init "$tmp/sec" --lab "$tmp/lab.json" >/dev/null
+    export CFGUARD_SECURITY_DIR=$tmp/sec  # cfguard watch, as the tools identity
+fi
 "$bin/cfguard" up --config "$tmp/lab.json" --duration $((seconds + 4)) --no-color >"$tmp/up.log" 2>&1 &
 up=$!
 sleep 2

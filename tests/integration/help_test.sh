@@ -34,6 +34,7 @@ for s in $subcommands; do
     check "$bin/cfguard" "$s"
 done
 check "$bin/cfguard" import usdlog
+required="/tmp/unused" check "$bin/cfguard" security init
 check "$bin/cfguard-sim"
 check "$bin/cfguard-sim" run
 check "$bin/cfguard-sim" serve

@@ -13,3 +13,11 @@ set_target_properties(make_imu_flight PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJ
 add_executable(lossy_udp_proxy lossy_udp_proxy.cpp)
 target_link_libraries(lossy_udp_proxy PRIVATE cfguard::warnings)
 set_target_properties(lossy_udp_proxy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+
+# The security test's intruder: forged overrides and fault events, with or without an identity.
+if(TARGET cfguard::dds)
+  add_executable(forge_publisher forge_publisher.cpp)
+  target_link_libraries(forge_publisher PRIVATE cfguard::dds cfguard::warnings)
+  set_target_properties(forge_publisher PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                   ${PROJECT_BINARY_DIR}/tests)
+endif()

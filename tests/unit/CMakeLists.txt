@@ -151,6 +151,10 @@ if(CFGUARD_BUILD_SERVICES)
     SOURCES services/watch_line_test.cpp
     LIBS cfguard::cli_dds
     LABELS unit)
+  cfguard_add_test(security_test
+    SOURCES services/security_test.cpp
+    LIBS cfguard::security
+    LABELS unit)
   cfguard_add_test(dashboard_test
     SOURCES services/dashboard_test.cpp
     LIBS cfguard::dashboard_view

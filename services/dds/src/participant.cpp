@@ -12,12 +12,15 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <filesystem>
 #include <sstream>
 
 #include "dds_internal.hpp"
 #include "layout.hpp"
+#include "security.hpp"
 
 namespace cfguard::dds {
 
@@ -251,6 +254,45 @@ std::optional<std::string> set_discovery(const ParticipantOptions& o, std::strin
     described = "discovery through " + servers;
     return std::nullopt;
 }
+// DDS-Security from the lab's directory (services/security): Fast DDS' built-in plugins, each
+// file checked first, so that a missing or expired certificate is a sentence and not Fast DDS'
+// "cannot create participant".
+std::optional<std::string> set_security(const ParticipantOptions& o, std::string& described,
+                                        fdds::DomainParticipantQos& pq) {
+    std::string dir = o.security_dir;
+    if (dir.empty()) {
+        const char* d = env("CFGUARD_SECURITY_DIR");
+        dir = d != nullptr ? d : "";
+    }
+    if (dir.empty()) {
+        return std::nullopt;
+    }
+    std::string identity = o.identity;
+    if (identity.empty()) {
+        const char* i = env("CFGUARD_SECURITY_IDENTITY");
+        identity = i != nullptr && *i != '\0' ? i : security::default_identity(o.service);
+    }
+    std::error_code ec;
+    dir = std::filesystem::absolute(dir, ec).string();
+    const auto checked = security::check_identity(dir, identity, std::time(nullptr));
+    if (const auto* e = std::get_if<std::string>(&checked)) {
+        return "DDS-Security (" + dir + ", identity " + identity + "): " + *e;
+    }
+    const auto& f = std::get<security::IdentityFiles>(checked);
+    auto& props = pq.properties().properties();
+    const auto uri = [](const std::string& path) { return "file://" + path; };
+    props.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", uri(f.ca));
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", uri(f.certificate));
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", uri(f.private_key));
+    props.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+    props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", uri(f.ca));
+    props.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", uri(f.governance));
+    props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", uri(f.permissions));
+    props.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+    described = "DDS-Security on as " + identity + " (role " + f.role + ")";
+    return std::nullopt;
+}
 }  // namespace
 
 std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
@@ -315,6 +357,10 @@ std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
     if (auto e = set_discovery(o, discovery, pq)) {
         return *e;
     }
+    std::string secured = "DDS-Security off";
+    if (auto e = set_security(o, secured, pq)) {
+        return *e;
+    }
     if (o.track_discovery) {
         impl->discovery = std::make_unique<DiscoveryLog>();
         impl->participant = factory->create_participant(impl->domain, pq, impl->discovery.get(),
@@ -342,8 +388,9 @@ std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
         factory->delete_participant(impl->participant);
         return std::string("cannot create the publisher and subscriber");
     }
-    spdlog::info("{}: DDS domain {}, profile {} from {}, {}{}", impl->name, impl->domain, profile,
-                 impl->qos_file, discovery, o.partitions.empty() ? "" : ", partitions set");
+    spdlog::info("{}: DDS domain {}, profile {} from {}, {}{}, {}", impl->name, impl->domain,
+                 profile, impl->qos_file, discovery, o.partitions.empty() ? "" : ", partitions set",
+                 secured);
     return std::unique_ptr<Participant>(new Participant(std::move(impl)));
 }
 

@@ -176,6 +176,24 @@ TEST(LabPlan, TheEnvironmentCarriesTheLabsDdsSettings) {
                                     {"CFGUARD_DISCOVERY_SERVER", "127.0.0.1:11811"}}));
 }
 
+TEST(LabPlan, ASecuredLabGivesEveryServiceTheIdentityOfItsName) {
+    const LabPlan plan = plan_of(R"({"security": "sec",
+        "simulator": {"vehicles": [{"name": "a", "scenario": "scenarios/hover.json"}]},
+        "services": [{"name": "gw", "program": "cfguard-gateway"},
+                     {"program": "cfguard-arbiter"}]})");
+    EXPECT_EQ(plan.environment.back(),
+              (std::pair<std::string, std::string>{"CFGUARD_SECURITY_DIR",
+                                                   CFGUARD_SOURCE_DIR "/config/sec"}));
+    ASSERT_EQ(plan.processes.size(), 3u);
+    EXPECT_TRUE(plan.processes[0].environment.empty()) << "the simulator is not on DDS";
+    using Env = std::vector<std::pair<std::string, std::string>>;
+    EXPECT_EQ(plan.processes[1].environment, (Env{{"CFGUARD_SECURITY_IDENTITY", "gw"}}));
+    EXPECT_EQ(plan.processes[2].environment,
+              (Env{{"CFGUARD_SECURITY_IDENTITY", "cfguard-arbiter"}}));
+    EXPECT_TRUE(plan_of(R"({"services": [{"program": "x"}]})").processes[0].environment.empty())
+        << "security is off unless the lab names its directory";
+}
+
 std::string found_name(const LabPlan& plan, const std::string& name) {
     const auto f = find_process(plan, name);
     return std::holds_alternative<std::string>(f) ? "error: " + std::get<std::string>(f)

@@ -75,6 +75,12 @@ struct ParticipantOptions {
         std::string listen;
     };
     std::optional<Server> serve_discovery;
+    /// DDS-Security (docs/security.md): the directory `cfguard security init` made; empty =
+    /// $CFGUARD_SECURITY_DIR, else off.
+    std::string security_dir;
+    /// The identity in it (a subdirectory: certificate, key, permissions); empty =
+    /// $CFGUARD_SECURITY_IDENTITY, else the service's own (security::default_identity).
+    std::string identity;
 };
 
 /// A writer or reader of another participant, as discovery announced it.
