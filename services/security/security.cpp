@@ -17,6 +17,7 @@
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <random>
 #include <sstream>
 #include <tuple>
 
@@ -332,7 +333,12 @@ std::variant<std::vector<std::string>, std::string> init(const InitOptions& o) {
         }
     }
     const std::int64_t not_after = o.now_s + static_cast<std::int64_t>(o.days) * 86400;
-    std::int64_t serial = o.now_s * 1000;
+    // Serials unique under the CA, also across runs that add identities: random, 62 bits.
+    std::random_device random;
+    const auto serial = [&random] {
+        return static_cast<std::int64_t>((static_cast<std::uint64_t>(random()) << 30) ^ random()) &
+               0x3fffffffffffffff;
+    };
     // The CA: kept when there is one, so that identities can be added to a lab later.
     const fs::path ca_pem = dir / "ca.pem";
     const fs::path ca_key_pem = dir / "private" / "ca.key";
@@ -354,7 +360,7 @@ std::variant<std::vector<std::string>, std::string> init(const InitOptions& o) {
         }
     } else {
         ca_key = Key(EVP_EC_gen("P-256"));
-        ca = ca_key ? make_cert("cfguard lab CA", ca_key.get(), nullptr, ca_key.get(), serial++,
+        ca = ca_key ? make_cert("cfguard lab CA", ca_key.get(), nullptr, ca_key.get(), serial(),
                                 o.now_s, o.now_s + 10LL * 365 * 86400)
                     : Cert();
         if (!ca) {
@@ -390,7 +396,7 @@ std::variant<std::vector<std::string>, std::string> init(const InitOptions& o) {
             continue;
         }
         Key key(EVP_EC_gen("P-256"));
-        Cert cert = key ? make_cert(id.name, key.get(), ca.get(), ca_key.get(), serial++, o.now_s,
+        Cert cert = key ? make_cert(id.name, key.get(), ca.get(), ca_key.get(), serial(), o.now_s,
                                     not_after)
                         : Cert();
         if (!cert) {
@@ -460,11 +466,11 @@ std::variant<IdentityFiles, std::string> check_identity(const std::string& dir,
     if (X509_check_private_key(cert.get(), key.get()) != 1) {
         return f.private_key + " is not the key of " + f.certificate;
     }
-    const std::time_t now = static_cast<std::time_t>(now_s);
-    if (X509_cmp_time(X509_get0_notBefore(cert.get()), const_cast<std::time_t*>(&now)) > 0) {
+    std::time_t now = static_cast<std::time_t>(now_s);
+    if (X509_cmp_time(X509_get0_notBefore(cert.get()), &now) > 0) {
         return f.certificate + " is not valid yet";
     }
-    if (X509_cmp_time(X509_get0_notAfter(cert.get()), const_cast<std::time_t*>(&now)) < 0) {
+    if (X509_cmp_time(X509_get0_notAfter(cert.get()), &now) < 0) {
         return f.certificate +
                " has expired: renew it with cfguard security init (after "
                "removing " +

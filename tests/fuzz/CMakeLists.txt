@@ -68,16 +68,25 @@ add_executable(recording_fuzz recording_fuzz.cpp ${core_sources}
                               ${CFGUARD_SOURCE_DIR}/services/dds/src/writer.cpp
                               ${CFGUARD_SOURCE_DIR}/services/dds/src/reader.cpp
                               ${CFGUARD_SOURCE_DIR}/services/dds/src/cdr.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/runtime/layout.cpp
+                              ${CFGUARD_SOURCE_DIR}/services/security/security.cpp
                               ${CFGUARD_SOURCE_DIR}/services/wire/src/wire.cpp)
 target_include_directories(recording_fuzz PRIVATE ${CFGUARD_SOURCE_DIR}/core/include
                                                   ${CFGUARD_SOURCE_DIR}/services/tools
                                                   ${CFGUARD_SOURCE_DIR}/services/cli
                                                   ${CFGUARD_SOURCE_DIR}/services/recorder/include
                                                   ${CFGUARD_SOURCE_DIR}/services/dds/include
+                                                  ${CFGUARD_SOURCE_DIR}/services/runtime
+                                                  ${CFGUARD_SOURCE_DIR}/services/security
                                                   ${CFGUARD_SOURCE_DIR}/services/wire/include)
+# The participant's shipped files (services/runtime/layout.hpp): the source tree's, as in a build.
 target_compile_definitions(recording_fuzz PRIVATE
-  CFGUARD_QOS_FILE="${CFGUARD_SOURCE_DIR}/config/qos/cfguard.xml")
+  CFGUARD_INSTALL_BINDIR="/usr/bin" CFGUARD_INSTALL_SYSCONFDIR="/etc/cfguard"
+  CFGUARD_INSTALL_DATADIR="/usr/share/cfguard"
+  CFGUARD_SOURCE_CONFIG_DIR="${CFGUARD_SOURCE_DIR}/config" CFGUARD_BUILD_WEB_ROOT="")
+find_package(OpenSSL 3 REQUIRED)
 target_link_libraries(recording_fuzz PRIVATE fuzz_idl SQLite::SQLite3 spdlog::spdlog
-                                             Eigen3::Eigen nlohmann_json::nlohmann_json)
+                                             Eigen3::Eigen nlohmann_json::nlohmann_json
+                                             OpenSSL::Crypto)
 target_compile_options(recording_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
 target_link_options(recording_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
