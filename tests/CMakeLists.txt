@@ -28,8 +28,10 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_CLANGXX)
               -DCLANGXX=${CFGUARD_CLANGXX} -DRUNS=${${target}_RUNS} -DTARGET=${target}
               -DMAX_LEN=${${target}_MAX_LEN} "-DSEEDS=${${target}_SEEDS}"
               -P ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.cmake)
+    # PROCESSORS 2: its clang build runs on both cores (run_fuzz.cmake, --parallel 2), and a
+    # loop test beside it (chaos, the browser, security) starved and failed in CI.
     set_tests_properties(integration.${short}_fuzz_short_run PROPERTIES LABELS integration
-                         TIMEOUT 900 RESOURCE_LOCK fuzz_tree)
+                         TIMEOUT 900 RESOURCE_LOCK fuzz_tree PROCESSORS 2)
   endforeach()
 elseif(CFGUARD_BUILD_GATEWAY)
   message(STATUS "cfguard: clang++ not found; the fuzz targets are not built")

@@ -4,5 +4,6 @@
 add_test(NAME integration.core_builds_without_fast_dds
   COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${CMAKE_CURRENT_BINARY_DIR}/core_only
           -DGENERATOR=${CMAKE_GENERATOR} -P ${CMAKE_CURRENT_SOURCE_DIR}/core_only.cmake)
+# PROCESSORS 2: Ninja builds on every core; a loop test beside it would starve.
 set_tests_properties(integration.core_builds_without_fast_dds PROPERTIES
-                     LABELS integration TIMEOUT 900)
+                     LABELS integration TIMEOUT 900 PROCESSORS 2)

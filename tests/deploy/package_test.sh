@@ -5,8 +5,10 @@
 # every /etc file a conffile, the maintainer scripts. The package is installed with dpkg, and
 # `systemd-analyze verify` must pass its units without a word.
 # systemd is not PID 1 here, so the units' own ExecStart commands are read from the installed unit
-# files and run as their User and groups. They run a lab of installed files only, against the
-# installed simulator, and the loop must land the noisy vehicle after its fault.
+# files and run as their User and groups. They run a lab of installed files only, secured by the
+# installed `cfguard security init`, against the installed simulator, and the loop must land the
+# noisy vehicle after its fault. A second, unsecured lab discovers through the discovery server's
+# unit (secured, its clients do not start: docs/security.md).
 # Then: a failed unit's restarts wait as cfguard up's do; an upgrade keeps an edited conffile;
 # dpkg -r leaves the conffiles alone, and dpkg -P removes them.
 # Usage: package_test.sh BUILD_DIR  (CFGUARD_DOMAIN set by ctest)
@@ -20,7 +22,8 @@ fi
 lab=pkgtest
 units=/usr/lib/systemd/system
 purge() {
-    rm -f "/etc/cfguard/$lab.json" "/etc/cfguard/$lab-bad.json"
+    rm -f "/etc/cfguard/$lab.json" "/etc/cfguard/$lab-bad.json" "/etc/cfguard/$lab-ds.json"
+    rm -rf "/etc/cfguard/$lab-security"
     rm -rf /var/lib/cfguard/recordings/pkgtest
     dpkg -P cfguard >/dev/null 2>&1 || true
 }
@@ -62,8 +65,8 @@ done
     fail "systemd-analyze verify failed: $(cat "$tmp/verify.log")"
 [[ ! -s $tmp/verify.log ]] || fail "systemd-analyze verify warns: $(cat "$tmp/verify.log")"
 
-# 3. A lab of the installed files, as the units run it. What systemd would make for the units
-# (StateDirectory), the test makes.
+# 3. A lab of the installed files, secured, as the units run it. What systemd would make for
+# the units (StateDirectory), the test makes.
 install -d -o cfguard -g cfguard /var/lib/cfguard/recordings/pkgtest
 sim_port=29990
 dash_port=29995
@@ -72,9 +75,8 @@ cat >"/etc/cfguard/$lab.json" <<JSON
 {
   "domain": $CFGUARD_DOMAIN,
   "participant_profile": "cfguard_participant_udp",
-  "discovery_server": "$server",
+  "security": "$lab-security",
   "services": [
-    {"name": "discovery-server", "program": "cfguard", "args": ["discovery-server", "--listen", "$server"]},
     {"name": "gateway", "program": "cfguard-gateway", "args": ["--uri", "noisy=udp://127.0.0.1:$sim_port"]},
     {"name": "residual", "program": "cfguard-residual", "args": ["--config", "/etc/cfguard/detectors.json"]},
     {"name": "outage", "program": "cfguard-outage"},
@@ -85,6 +87,9 @@ cat >"/etc/cfguard/$lab.json" <<JSON
   ]
 }
 JSON
+/usr/bin/cfguard security init "/etc/cfguard/$lab-security" --lab "/etc/cfguard/$lab.json" \
+    >"$tmp/security.log" 2>&1 || fail "the installed cfguard security init: $(cat "$tmp/security.log")"
+chown -R cfguard:cfguard "/etc/cfguard/$lab-security"  # the units' user reads its keys
 unit_key() {  # unit_key UNIT KEY: the value of KEY= in the installed unit file
     sed -n "s/^$2=//p" "$units/$1"
 }
@@ -108,7 +113,7 @@ setpriv --reuid cfguard --regid cfguard --clear-groups /usr/bin/cfguard-sim serv
     >"$tmp/sim.out" 2>"$tmp/sim.log" &
 sim=$!
 pids+=("$sim")
-for p in discovery-server residual outage deck arbiter recorder dashboard gateway; do
+for p in residual outage deck arbiter recorder dashboard gateway; do
     start_unit "$p" "$lab" "$tmp/$p.log"
 done
 wait "$sim" || fail "the installed cfguard-sim failed"
@@ -117,8 +122,9 @@ grep -q "profile cfguard_participant_udp from /etc/cfguard/qos/cfguard.xml" "$tm
 grep -q "^cfguard up: gateway: /usr/bin/cfguard-gateway --uri noisy=" "$tmp/gateway.log" ||
     fail "the gateway's unit did not run the lab's gateway"
 grep -q "noisy -> descent (run_test)" "$tmp/arbiter.log" || fail "no descent for the noise fault"
-grep -q "joined: cfguard-gateway@" "$tmp/discovery-server.log" ||
-    fail "the services did not discover each other through the discovery server's unit"
+for p in residual outage deck arbiter recorder dashboard gateway; do
+    grep -q "DDS-Security on as $p (role " "$tmp/$p.log" || fail "the $p unit did not run secured"
+done
 python3 - "$tmp/sim.out" <<'PY' || fail "the noisy vehicle did not land after its fault"
 import json, sys
 s = [json.loads(l) for l in open(sys.argv[1]) if l.startswith("{")][0]
@@ -134,7 +140,23 @@ for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
 wait || true
 pids=()
 ls /var/lib/cfguard/recordings/pkgtest/*.sqlite >/dev/null 2>&1 || fail "the recorder wrote nothing"
-echo "package: the installed units' commands ran the loop from the installed files"
+echo "package: the installed units' commands ran the secured loop from the installed files"
+
+# The discovery server's unit, unsecured: a client of its lab joins through it.
+cat >"/etc/cfguard/$lab-ds.json" <<JSON
+{"domain": $CFGUARD_DOMAIN, "participant_profile": "cfguard_participant_udp",
+ "discovery_server": "$server",
+ "services": [{"name": "discovery-server", "program": "cfguard",
+               "args": ["discovery-server", "--listen", "$server"]},
+              {"name": "arbiter", "program": "cfguard-arbiter"}]}
+JSON
+start_unit discovery-server "$lab-ds" "$tmp/discovery-server.log"
+start_unit arbiter "$lab-ds" "$tmp/ds-arbiter.log"
+wait_for "$tmp/discovery-server.log" "joined: cfguard-arbiter@" 10 ||
+    fail "the arbiter did not join through the discovery server's unit"
+for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+wait || true
+pids=()
 
 # 4. A unit whose process fails: each restart waits longer, as cfguard up's restarts do.
 cat >"/etc/cfguard/$lab-bad.json" <<'JSON'
@@ -170,7 +192,8 @@ dpkg -i "$tmp"/pkg2/cfguard_*_amd64.deb >"$tmp/dpkg-u.log" 2>&1 || fail "the upg
 grep -q 41234 /etc/cfguard/detectors.json || fail "the upgrade lost the edit of detectors.json"
 
 # 6. Removal keeps the conffiles; purge takes them.
-rm -f "/etc/cfguard/$lab.json" "/etc/cfguard/$lab-bad.json"
+rm -f "/etc/cfguard/$lab.json" "/etc/cfguard/$lab-bad.json" "/etc/cfguard/$lab-ds.json"
+rm -rf "/etc/cfguard/$lab-security"
 rm -rf /var/lib/cfguard/recordings/pkgtest
 dpkg -r cfguard >"$tmp/dpkg-r.log" 2>&1 || fail "dpkg -r failed: $(cat "$tmp/dpkg-r.log")"
 [[ ! -e /usr/bin/cfguard && ! -e $units/cfguard-gateway@.service ]] || fail "dpkg -r left programs or units"

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 # DDS-Security end to end, loopback only (the capture needs root). `cfguard security init` makes
 # the lab's identities, and `cfguard up` runs a secured lab: two simulated vehicles, noisy (8 sigma_R
-# sweep noise from 8 s) and nominal, with the gateway, the residual and outage detectors and the
+# sweep noise from 14 s) and nominal, with the gateway, the residual and outage detectors and the
 # arbiter. Meanwhile, from outside the lab:
 # - an unauthenticated participant publishes freefall overrides and an active fault for nominal:
 #   the gateway never executes them, the arbiter never decides on them, nominal flies on;
@@ -25,11 +25,17 @@ source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
 sim_port=29870
 # detector_lost as an alert: on a loaded machine a detector that falls behind must not land
 # nominal, whose flight is what shows that the forged overrides and faults had no effect.
-python3 - "$config/arbiter-sim.json" "$tmp/arbiter.json" <<'PY'
+# The noise from 14 s, not 8: the secured participants' handshakes (a signature and a key
+# agreement per pair) take seconds on a loaded machine, and the loop must be up before it.
+python3 - "$config" "$tmp" <<'PY'
 import json, sys
-c = json.load(open(sys.argv[1]))
+config, tmp = sys.argv[1:3]
+c = json.load(open(f"{config}/arbiter-sim.json"))
 c.setdefault("arbiter", {}).setdefault("actions", {})["detector_lost"] = "alert"
-json.dump(c, open(sys.argv[2], "w"))
+json.dump(c, open(f"{tmp}/arbiter.json", "w"))
+s = json.load(open(f"{config}/scenarios/noise-hover.json"))
+s["faults"][0]["at_s"] = 14.0
+json.dump(s, open(f"{tmp}/noise-hover.json", "w"))
 PY
 cat >"$tmp/lab.json" <<JSON
 {
@@ -37,7 +43,7 @@ cat >"$tmp/lab.json" <<JSON
   "participant_profile": "cfguard_participant_udp",
   "security": "sec",
   "simulator": {"port": $sim_port, "vehicles": [
-    {"name": "noisy", "scenario": "$config/scenarios/noise-hover.json"},
+    {"name": "noisy", "scenario": "$tmp/noise-hover.json"},
     {"name": "nominal", "scenario": "$config/scenarios/hover.json"}]},
   "services": [
     {"name": "gateway", "program": "cfguard-gateway"},
@@ -77,7 +83,7 @@ print(seen, plain)
 PY
 }
 
-"$bin/cfguard" up --config "$tmp/lab.json" --duration 24 --no-color >"$tmp/up.log" 2>"$tmp/up-err.log" &
+"$bin/cfguard" up --config "$tmp/lab.json" --duration 30 --no-color >"$tmp/up.log" 2>"$tmp/up-err.log" &
 up=$!
 pids+=("$up")
 wait_count "$tmp/up.log" '^\[gateway\] .*: connected to udp' 2 15 || fail "the secured gateway did not connect"
@@ -123,7 +129,7 @@ import json, sys
 noisy, nominal = [json.loads(l[len("[sim] "):]) for l in open(sys.argv[1]) if l.startswith("[sim] {")]
 print(f"security: noisy landed at {noisy['landed_at_s']} s ({noisy['touchdown_mps']} m/s); "
       f"nominal landed: {nominal['landed_at_s']}")
-ok = noisy["landed_at_s"] and noisy["landed_at_s"] > 8 and not noisy["crashed"]
+ok = noisy["landed_at_s"] and noisy["landed_at_s"] > 14 and not noisy["crashed"]
 sys.exit(0 if ok and nominal["landed_at_s"] is None and not nominal["crashed"] else 1)
 PY
 
