@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <utility>
 
@@ -58,6 +59,12 @@ void expand_lab_dir(std::string& arg, const std::string& base_dir) {
     }
 }
 
+// A path the lab file names: relative ones are from the lab file's directory.
+std::filesystem::path from_lab_dir(const std::string& path, const std::string& base_dir) {
+    const std::filesystem::path p(path);
+    return p.is_relative() ? std::filesystem::path(base_dir) / p : p;
+}
+
 void parse_vehicle(JsonReader& r, const json& v, const std::string& at, const std::string& base_dir,
                    LabConfig& lab) {
     if (!r.object(v, at, {"$schema", "description", "name", "scenario", "relay_port"})) {
@@ -74,10 +81,7 @@ void parse_vehicle(JsonReader& r, const json& v, const std::string& at, const st
         r.fail(at + "/name", "at most 11 characters (the DDS key)");
         return;
     }
-    std::filesystem::path p(lv.scenario);
-    if (p.is_relative()) {
-        p = std::filesystem::path(base_dir) / p;
-    }
+    const std::filesystem::path p = from_lab_dir(lv.scenario, base_dir);
     if (!std::filesystem::exists(p)) {
         r.fail(at + "/scenario", "no such file: " + p.string());
         return;
@@ -123,6 +127,21 @@ void parse_service(JsonReader& r, const json& s, const std::string& at, const st
 }
 
 }  // namespace
+
+std::variant<LabConfig, std::string> load_lab(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) {
+        return "cannot read " + path;
+    }
+    std::stringstream text;
+    text << f.rdbuf();
+    const auto base = std::filesystem::path(path).parent_path();
+    auto parsed = parse_lab(text.str(), base.empty() ? "." : base.string());
+    if (auto* e = std::get_if<std::string>(&parsed)) {
+        return path + ": " + *e;
+    }
+    return parsed;
+}
 
 RestartDelay restart_delay(int failures, std::chrono::milliseconds ran) {
     if (ran > std::chrono::seconds(30)) {
@@ -249,9 +268,7 @@ std::variant<LabConfig, std::string> parse_lab(const std::string& text,
         r.texts(j, "", "partitions", lab.partitions);
         std::string security;
         if (r.text(j, "", "security", security) && !security.empty()) {
-            const std::filesystem::path p(security);
-            lab.security_dir =
-                p.is_absolute() ? p.string() : (std::filesystem::path(base_dir) / p).string();
+            lab.security_dir = from_lab_dir(security, base_dir).string();
         }
         if (const auto s = j.find("simulator"); r.ok() && s != j.end()) {
             parse_simulator(r, *s, base_dir, lab);

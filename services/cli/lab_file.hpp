@@ -81,6 +81,10 @@ LabPlan plan_lab(const LabConfig& lab, const std::string& bin_dir);
 std::variant<const LabProcess*, std::string> find_process(const LabPlan& plan,
                                                           const std::string& name);
 
+/// Reads and parses the lab file at `path` (its scenarios and security directory from its own
+/// directory); the error names the file.
+std::variant<LabConfig, std::string> load_lab(const std::string& path);
+
 /// Parses a lab file strictly: unknown keys, wrong types and bad values are errors naming the
 /// JSON pointer. Relative scenario paths are taken from `base_dir` (the lab file's directory).
 std::variant<LabConfig, std::string> parse_lab(const std::string& text,

@@ -4,10 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <ctime>
-#include <filesystem>
-#include <fstream>
 #include <ostream>
-#include <sstream>
 
 #include "lab_file.hpp"
 #include "security.hpp"
@@ -37,13 +34,9 @@ int run_security_init(const SecurityInitOptions& o, std::ostream& out, std::ostr
         const std::array<std::string, 1> replay{"replay"};
         init.identities.push_back({"replay", &security::role_of("cfguard", replay)});
     } else {
-        std::ifstream f(o.lab, std::ios::binary);
-        std::stringstream text;
-        text << f.rdbuf();
-        const auto base = std::filesystem::path(o.lab).parent_path();
-        auto parsed = parse_lab(text.str(), base.empty() ? "." : base.string());
+        const auto parsed = load_lab(o.lab);
         if (const auto* e = std::get_if<std::string>(&parsed)) {
-            err << "cfguard security init: " << o.lab << ": " << *e << '\n';
+            err << "cfguard security init: " << *e << '\n';
             return 2;
         }
         for (const auto& s : std::get<LabConfig>(parsed).services) {

@@ -15,7 +15,6 @@
 #include <filesystem>
 #include <fstream>
 #include <ostream>
-#include <sstream>
 #include <thread>
 
 namespace cfguard::svc {
@@ -212,17 +211,9 @@ int exec_one(const LabPlan& plan, const std::string& name, std::ostream& err) {
 
 int run_up(const UpOptions& o, const std::string& bin_dir, std::ostream& out, std::ostream& err,
            const std::atomic<bool>& stop) {
-    std::ifstream f(o.config_path, std::ios::binary);
-    if (!f) {
-        err << "cfguard up: cannot read " << o.config_path << '\n';
-        return 2;
-    }
-    std::stringstream text;
-    text << f.rdbuf();
-    const auto base = std::filesystem::path(o.config_path).parent_path();
-    auto parsed = parse_lab(text.str(), base.empty() ? "." : base.string());
-    if (auto* e = std::get_if<std::string>(&parsed)) {
-        err << "cfguard up: " << o.config_path << ": " << *e << '\n';
+    const auto parsed = load_lab(o.config_path);
+    if (const auto* e = std::get_if<std::string>(&parsed)) {
+        err << "cfguard up: " << *e << '\n';
         return 2;
     }
     const LabConfig& lab = std::get<LabConfig>(parsed);
