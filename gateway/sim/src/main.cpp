@@ -2,11 +2,13 @@
 // `cfguard-sim run`: one simulated Crazyflie, headless, as fast as the CPU allows.
 #include <CLI/CLI.hpp>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "cfguard/sim/serve.hpp"
@@ -28,7 +30,31 @@ std::optional<cfguard::gateway::sim::Scenario> load_scenario(const std::string& 
     return parsed.scenario;
 }
 
+/// A room's base station failing for every vehicle at once: "STATION@SECONDS".
+std::optional<cfguard::gateway::sim::FaultInjection> parse_station_down(const std::string& text) {
+    const auto at = text.find('@');
+    if (at != 1 || (text[0] != '0' && text[0] != '1')) {
+        return std::nullopt;
+    }
+    double seconds = -1.0;
+    std::size_t used = 0;
+    try {
+        seconds = std::stod(text.substr(2), &used);
+    } catch (const std::exception&) {
+        return std::nullopt;
+    }
+    if (used != text.size() - 2 || !std::isfinite(seconds) || seconds < 0.0) {
+        return std::nullopt;
+    }
+    cfguard::gateway::sim::FaultInjection f;
+    f.type = cfguard::gateway::sim::FaultInjection::Type::kPartialOutage;
+    f.basestation = text[0] - '0';
+    f.at_s = seconds;
+    return f;
+}
+
 int serve(const std::vector<std::string>& paths, const cfguard::gateway::sim::ServeOptions& options,
+          const std::vector<cfguard::gateway::sim::FaultInjection>& room_faults,
           double duration_s) {
     namespace sim = cfguard::gateway::sim;
     std::vector<sim::Scenario> scenarios;
@@ -37,7 +63,12 @@ int serve(const std::vector<std::string>& paths, const cfguard::gateway::sim::Se
         if (!s) {
             return 2;
         }
+        s->faults.insert(s->faults.end(), room_faults.begin(), room_faults.end());
         scenarios.push_back(*s);
+    }
+    for (const auto& f : room_faults) {
+        std::cerr << "cfguard-sim: base station " << f.basestation
+                  << " goes down for every vehicle at " << f.at_s << " s\n";
     }
     auto opened = sim::SimServer::open(scenarios, options);
     if (const auto* why = std::get_if<std::string>(&opened)) {
@@ -145,6 +176,10 @@ int main(int argc, char** argv) {
     serve_cmd->add_flag("--stock", stock,
                         "Stock firmware: no cfguard supervisor extension (no app-channel "
                         "overrides, no innovation stream)");
+    std::vector<std::string> station_down;
+    serve_cmd->add_option("--station-down", station_down,
+                          "STATION@SECONDS: base station 0 or 1 of the room fails for every "
+                          "vehicle at once, at that time of each vehicle's scenario (repeatable)");
     serve_cmd->add_option("--duration", serve_duration, "Seconds to serve (default: until Ctrl-C)")
         ->check(CLI::Range(0.0, 86400.0));
     serve_cmd->add_option("--speed", serve_options.speed, "Simulated seconds per real second")
@@ -173,7 +208,17 @@ int main(int argc, char** argv) {
 
     if (serve_cmd->parsed()) {
         serve_options.vehicle.extension = !stock;
-        return serve(serve_paths, serve_options, serve_duration);
+        std::vector<cfguard::gateway::sim::FaultInjection> room_faults;
+        for (const auto& text : station_down) {
+            const auto f = parse_station_down(text);
+            if (!f) {
+                std::cerr << "cfguard-sim serve: --station-down '" << text
+                          << "' is not STATION@SECONDS (station 0 or 1, seconds >= 0, e.g. 1@20)\n";
+                return 2;
+            }
+            room_faults.push_back(*f);
+        }
+        return serve(serve_paths, serve_options, room_faults, serve_duration);
     }
     const auto loaded = load_scenario(scenario_path);
     if (!loaded) {

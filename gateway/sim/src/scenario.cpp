@@ -395,8 +395,25 @@ ScenarioResult parse_scenario(std::string_view text) {
             }
         }
         if (const auto it = doc->find("occlusion");
-            it != doc->end() && r.ok() && r.object(*it, "/occlusion", {"min_height_m", "area_m"})) {
+            it != doc->end() && r.ok() &&
+            r.object(*it, "/occlusion", {"min_height_m", "area_m", "stations"})) {
             r.number(*it, "/occlusion", "min_height_m", s.occlusion.min_height_m, 0.0, 100.0);
+            if (const auto st = it->find("stations"); st != it->end()) {
+                bool good = st->is_array() && st->size() < 2;
+                for (std::size_t i = 0; good && i < st->size(); ++i) {
+                    good = (*st)[i].is_number_integer() && (*st)[i].get<std::int64_t>() >= 0 &&
+                           (*st)[i].get<std::int64_t>() <= 1;
+                    if (good) {
+                        s.occlusion.stations[(*st)[i].get<std::size_t>()] = true;
+                    }
+                }
+                if (!good) {
+                    r.fail("/occlusion/stations",
+                           "must be an array of at most one of the stations 0 and 1 (hiding "
+                           "both is a total outage: use min_height_m or area_m), got " +
+                               core::describe_json(*st));
+                }
+            }
             if (const auto a = it->find("area_m"); a != it->end()) {
                 std::array<double, 4> box{};
                 bool good = a->is_array() && a->size() == 4;

@@ -50,7 +50,8 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
     static_cast<void>(fault_active(FaultInjection::Type::kSweepNoise, t_s, &k));
     const int b = next_station_;
     next_station_ = 1 - next_station_;
-    if (fault_active(FaultInjection::Type::kPartialOutage, t_s, nullptr, b)) {
+    if (fault_active(FaultInjection::Type::kPartialOutage, t_s, nullptr, b) ||
+        scenario_.occlusion.stations[static_cast<std::size_t>(b)]) {
         return;  // this station's light does not reach the deck
     }
     const core::BaseStation& bs = stations_[b];

@@ -122,6 +122,36 @@ TEST(LighthouseFaults, PartialOutageLeavesTheOtherStationsUpdates) {
     EXPECT_NE(tail.find(R"("channel":"sweep","sensor":0,"basestation":0)"), std::string::npos);
 }
 
+TEST(LighthouseFaults, AStationHiddenFromTheVehicleNeverReachesItsDeck) {
+    const Scenario s = load("hover-station0-only.json");
+    ASSERT_TRUE(s.occlusion.stations[1]);
+    Simulator sim(s, s.seed);
+    std::ostringstream telemetry;
+    std::ostringstream truth;
+    bool station1_in_use = false;
+    while (sim.t_us() < 12000000) {
+        sim.step(&telemetry, nullptr);
+        station1_in_use = station1_in_use || (sim.basestations_active() & 0b10) != 0;
+    }
+    EXPECT_FALSE(station1_in_use) << "stock firmware's bsActive would show station 1";
+    const std::string t = telemetry.str();
+    EXPECT_EQ(t.find(R"("basestation":1)"), std::string::npos);
+    EXPECT_NE(t.find(R"("channel":"sweep","sensor":0,"basestation":0)"), std::string::npos);
+    EXPECT_FALSE(sim.summary().crashed);  // station 0 alone flies it
+}
+
+TEST(LighthouseFaults, HidingBothStationsOrAnUnknownOneIsAnError) {
+    for (const char* stations : {"[0, 1]", "[2]", "[-1]", "1", "[\"1\"]"}) {
+        const auto r =
+            parse_scenario(std::string(R"({"occlusion": {"stations": )") + stations + "}}");
+        EXPECT_FALSE(r.scenario) << stations;
+        EXPECT_EQ(r.error.pointer, "/occlusion/stations") << stations;
+    }
+    const auto none = parse_scenario(R"({"occlusion": {"stations": []}})");
+    ASSERT_TRUE(none.scenario);
+    EXPECT_FALSE(none.scenario->occlusion.stations[0] || none.scenario->occlusion.stations[1]);
+}
+
 TEST(LighthouseFaults, HeadingNoiseRaisesHeadingNis) {
     FaultInjection f;
     f.type = FaultInjection::Type::kHeadingNoise;

@@ -77,10 +77,13 @@ inline constexpr std::array<std::string_view, 11> kFaultInjectionNames{
 
 /// Where the lab blocks the base stations' light (off by default): below min_height_m (the
 /// furniture and the floor's edge around the area), or outside the area box (the edges of what
-/// both stations see). An occluded deck gets no sweep at all, as in a total outage.
+/// both stations see). An occluded deck gets no sweep at all, as in a total outage. `stations`
+/// never reach the deck (a wall or a pillar between them and where the vehicle flies): it flies
+/// on the other one, and a room's failure of those stations is none of its business.
 struct Occlusion {
     double min_height_m = 0.0;                  // 0: no floor occlusion
     std::optional<std::array<double, 4>> area;  // x min, x max, y min, y max (m)
+    std::array<bool, 2> stations{};             // by station: hidden from this vehicle
 
     [[nodiscard]] bool blocks(const Eigen::Vector3d& pos_m) const {
         if (pos_m.z() < min_height_m) {
