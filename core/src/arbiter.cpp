@@ -36,6 +36,7 @@ ArbiterConfig default_arbiter_config() {
                  {"unbalance", Action::kAlert},
                  {"detector_lost", Action::kLeveloutThenDescent},
                  {"station_lost", Action::kAlert},
+                 {"station_down", Action::kDescent},
                  {"operator_land", Action::kDescent},
                  {"operator_stop", Action::kFreefall}};
     return c;

@@ -204,12 +204,25 @@ bool enum_value(Reader& r, const json& j, const std::string& ptr,
     return true;
 }
 
-bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c, DragObserverConfig& observer) {
+bool parse_fleet(Reader& r, const json& j, const std::string& ptr, FleetConfig& c) {
+    if (!r.object(j, ptr, {"enabled", "window_ms", "min_vehicles"})) {
+        return false;
+    }
+    r.boolean(j, ptr, "enabled", c.enabled);
+    r.duration_ms(j, ptr, "window_ms", c.window_us, 1);
+    std::int64_t n = c.min_vehicles;
+    r.integer(j, ptr, "min_vehicles", n, 2, FleetCorrelator::kMaxVehicles);
+    c.min_vehicles = static_cast<int>(n);
+    return r.ok();
+}
+
+bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c, DragObserverConfig& observer,
+                   FleetConfig& fleet) {
     const std::string ptr = "/arbiter";
     if (!r.object(j, ptr,
                   {"actions", "strategy", "release_hold_ms", "transition_timeout_ms", "a_max",
                    "descent_velocity", "max_z_velocity", "base_thrust_fraction", "base_thrust",
-                   "descent_timeout_ms", "descent_timeout_margin", "velocity_observer"})) {
+                   "descent_timeout_ms", "descent_timeout_margin", "velocity_observer", "fleet"})) {
         return false;
     }
     if (const auto it = j.find("actions"); it != j.end()) {
@@ -268,6 +281,9 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c, DragObserverConfi
         r.number(*it, p, "filter_tau_s", o.filter_tau_s, 0.0, 1.0);
         r.number(*it, p, "error_bandwidth_hz", o.error_bandwidth_hz, 0.0, 20.0, true);
     }
+    if (const auto it = j.find("fleet"); it != j.end() && r.ok()) {
+        parse_fleet(r, *it, ptr + "/fleet", fleet);
+    }
     return r.ok();
 }
 
@@ -319,7 +335,7 @@ std::string json_pointer_append(const std::string& base, std::string_view token)
 
 Config default_config() {
     return {default_detector_config(), default_arbiter_config(), UnbalanceConfig{},
-            DragObserverConfig{}};
+            DragObserverConfig{}, FleetConfig{}};
 }
 
 ConfigResult parse_config(std::string_view text) {
@@ -354,7 +370,7 @@ ConfigResult parse_config(std::string_view text) {
             parse_user_rules(r, *it, config.user_rules);
         }
         if (const auto it = doc.find("arbiter"); it != doc.end() && r.ok()) {
-            parse_arbiter(r, *it, all.arbiter, all.velocity_observer);
+            parse_arbiter(r, *it, all.arbiter, all.velocity_observer, all.fleet);
         }
         if (const auto it = doc.find("unbalance"); it != doc.end() && r.ok()) {
             parse_unbalance(r, *it, all.unbalance);

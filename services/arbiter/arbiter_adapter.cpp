@@ -38,8 +38,13 @@ msg::OverrideCommand to_command(const std::string& vehicle, std::int64_t t_us,
     return c;
 }
 
-ArbiterAdapter::ArbiterAdapter(const core::ArbiterConfig& config, std::string source, bool shadow)
-    : bank_(config), source_(std::move(source)), shadow_(shadow) {}
+ArbiterAdapter::ArbiterAdapter(const core::ArbiterConfig& config, std::string source, bool shadow,
+                               const core::FleetConfig& fleet)
+    : bank_(config),
+      source_(std::move(source)),
+      shadow_(shadow),
+      fleet_(fleet),
+      fleet_min_vehicles_(fleet.min_vehicles) {}
 
 void ArbiterAdapter::emit(const std::vector<core::ArbiterBank::Output>& outputs,
                           std::vector<msg::OverrideCommand>& out) {
@@ -63,7 +68,8 @@ void ArbiterAdapter::emit(const std::vector<core::ArbiterBank::Output>& outputs,
     }
 }
 
-void ArbiterAdapter::on_fault(const msg::FaultEvent& f, std::vector<msg::OverrideCommand>& out) {
+void ArbiterAdapter::on_fault(const msg::FaultEvent& f, std::vector<msg::OverrideCommand>& out,
+                              std::uint64_t now_ns) {
     const std::string vehicle = f.vehicle().c_str();
     const std::string kind = f.kind().c_str();
     std::int64_t& last = last_t_us_[vehicle];
@@ -78,6 +84,69 @@ void ArbiterAdapter::on_fault(const msg::FaultEvent& f, std::vector<msg::Overrid
     scratch_.clear();
     bank_.process_fault(last, vehicle, kind, f.active(), scratch_);
     emit(scratch_, out);
+    if (const auto k = core::fault_kind(kind)) {
+        fleet_changes_.clear();
+        fleet_.on_fault(static_cast<std::int64_t>(now_ns / 1000u), vehicle, *k, f.channel().c_str(),
+                        f.active(), fleet_changes_);
+        // Moved out first: deciding a covered vehicle's fault comes back through on_fault.
+        const auto changes = std::move(fleet_changes_);
+        for (const auto& c : changes) {
+            on_fleet(c, out);
+        }
+    }
+}
+
+void ArbiterAdapter::on_fleet(const core::FleetChange& c, std::vector<msg::OverrideCommand>& out) {
+    const std::string kind(core::to_string(c.kind));
+    msg::FleetFault ff;
+    wire::put(ff.kind(), kind);
+    wire::put(ff.subject(), c.subject);
+    wire::put(ff.source(), source_);
+    ff.active(c.active);
+    for (const auto& e : c.covered) {
+        msg::FleetEvidence m;
+        m.vehicle(e.vehicle);
+        wire::put(m.kind(), core::to_string(e.kind));
+        wire::put(m.channel(), e.channel);
+        m.onset_ns(static_cast<std::uint64_t>(e.onset_us) * 1000u);
+        ff.covered().push_back(std::move(m));
+    }
+    ff.t_ns(static_cast<std::uint64_t>(c.t_us) * 1000u);
+    ff.seq(++fleet_seq_[{kind, c.subject}]);
+    fleet_out_.push_back(ff);
+    // Each covered vehicle gets the cause as its own fault (raised once: a grown cause repeats
+    // the vehicles it already covered), with the cause's size against its threshold. Its
+    // arbiter holds the kind while any cause of it covers the vehicle (two stations down).
+    for (const auto& e : c.covered) {
+        auto& subjects = fleet_raised_[{e.vehicle, kind}];
+        if (c.active ? !subjects.insert(c.subject).second : subjects.erase(c.subject) == 0) {
+            continue;
+        }
+        msg::FaultEvent f;
+        f.vehicle(e.vehicle);
+        wire::put(f.kind(), kind);
+        f.detector("fleet");
+        wire::put(f.channel(), c.subject);
+        wire::put(f.source(), source_);
+        f.active(c.active);
+        f.statistic(static_cast<double>(c.covered.size()));
+        f.threshold(static_cast<double>(fleet_min_vehicles_));
+        f.t_us(last_t_us_[e.vehicle]);
+        f.seq(++fault_seq_[e.vehicle]);
+        f.hops().detected_ns(ff.t_ns());
+        fleet_faults_.push_back(f);
+        if (c.active ? subjects.size() == 1 : subjects.empty()) {
+            on_fault(f, out, ff.t_ns());
+        }
+    }
+}
+
+void ArbiterAdapter::take_fleet(std::vector<msg::FaultEvent>& faults,
+                                std::vector<msg::FleetFault>& fleet) {
+    faults.insert(faults.end(), fleet_faults_.begin(), fleet_faults_.end());
+    fleet.insert(fleet.end(), fleet_out_.begin(), fleet_out_.end());
+    fleet_faults_.clear();
+    fleet_out_.clear();
 }
 
 void ArbiterAdapter::on_state(const msg::State& s, std::vector<msg::OverrideCommand>& out) {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "cfguard/core/arbiter.hpp"
+#include "cfguard/core/fleet_correlator.hpp"
 #include "cfguard/dds/dds.hpp"
 
 namespace cfguard::svc {
@@ -18,11 +19,19 @@ namespace cfguard::svc {
 /// for every vehicle.
 class ArbiterAdapter {
 public:
-    ArbiterAdapter(const core::ArbiterConfig& config, std::string source, bool shadow);
+    ArbiterAdapter(const core::ArbiterConfig& config, std::string source, bool shadow,
+                   const core::FleetConfig& fleet = {});
 
     /// A detector's fault event; decided at the vehicle's latest known time (a fault cannot be
-    /// older than what the arbiter already decided on).
-    void on_fault(const msg::FaultEvent& f, std::vector<msg::OverrideCommand>& out);
+    /// older than what the arbiter already decided on). It is also evidence for the fleet's
+    /// common causes, heard at host time `now_ns`: a cause raised, grown or cleared gives a
+    /// fleet fault and, for each vehicle it covers, a fault event of its kind, decided at once
+    /// (take_fleet() hands both out).
+    void on_fault(const msg::FaultEvent& f, std::vector<msg::OverrideCommand>& out,
+                  std::uint64_t now_ns = dds::now_ns());
+    /// What the fleet's common causes raised or cleared since the last call: the fault events
+    /// for the vehicles covered and the fleet faults, to publish.
+    void take_fleet(std::vector<msg::FaultEvent>& faults, std::vector<msg::FleetFault>& fleet);
     void on_state(const msg::State& s, std::vector<msg::OverrideCommand>& out);
     /// A fault from the durable history read at start-up: kept (the latest per vehicle and
     /// kind) and applied right after the vehicle's first state, once the arbiter knows whether
@@ -46,6 +55,7 @@ public:
 private:
     void emit(const std::vector<core::ArbiterBank::Output>& outputs,
               std::vector<msg::OverrideCommand>& out);
+    void on_fleet(const core::FleetChange& c, std::vector<msg::OverrideCommand>& out);
 
     core::ArbiterBank bank_;
     std::string source_;
@@ -59,6 +69,14 @@ private:
     std::map<std::string, std::array<bool, 2>> operator_active_;  // vehicle → land, stop
     std::map<std::string, std::map<std::string, msg::FaultEvent>> recovered_;
     std::vector<core::ArbiterBank::Output> scratch_;
+    core::FleetCorrelator fleet_;
+    int fleet_min_vehicles_;
+    std::vector<core::FleetChange> fleet_changes_;
+    std::map<std::pair<std::string, std::string>, std::uint64_t> fleet_seq_;  // kind, subject
+    std::map<std::pair<std::string, std::string>, std::set<std::string>>
+        fleet_raised_;  // (vehicle, kind) → the subjects of the causes covering it
+    std::vector<msg::FaultEvent> fleet_faults_;  // not yet taken
+    std::vector<msg::FleetFault> fleet_out_;
 };
 
 /// Override sequence numbers stay increasing across arbiter restarts: the 10 ms tick of the

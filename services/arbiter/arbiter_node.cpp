@@ -69,14 +69,28 @@ int run_arbiter_node(int argc, char** argv) {
     }
     auto& [participant, config] = std::get<Started>(started_service);
     const std::string me = participant->name();
-    ArbiterAdapter core(config.arbiter, me, shadow);
+    ArbiterAdapter core(config.arbiter, me, shadow, config.fleet);
 
     bool ok = true;
     FaultWriters writers = fault_writers(*participant, ok);
     auto commands = require(
         participant->writer<msg::OverrideCommand>(dds::topic::kOverride, "override_writer"), ok);
+    // The fleet's common causes keep the fault events' QoS: reliable, and a dashboard that
+    // starts late gets the current ones.
+    auto fleet_writer =
+        require(participant->writer<msg::FleetFault>(dds::topic::kFleet, "fault_writer"), ok);
     if (!ok) {
         return 2;
+    }
+    if (config.fleet.enabled) {
+        spdlog::info(
+            "{}: common causes on: {} or more vehicles losing the same base station within {} "
+            "ms raise station_down ({})",
+            me, config.fleet.min_vehicles, config.fleet.window_us / 1000,
+            core::kActionNames[static_cast<std::size_t>(
+                config.arbiter.action_for("station_down"))]);
+    } else {
+        spdlog::info("{}: common causes off (arbiter.fleet.enabled)", me);
     }
 
     // The core is single-threaded: the DDS callbacks (each sample handled in the thread that
@@ -112,10 +126,36 @@ int run_arbiter_node(int argc, char** argv) {
     msg::FaultEvent own;
     wire::put(own.source(), me);
     HeartbeatWriter beat(std::move(writers.heartbeat), me, "arbiter", 100ms, started);
+    // The log's view of each common cause; publish() runs on several threads, unlocked.
+    std::mutex causes_mutex;
+    std::map<std::string, bool> causes_active;
     // Written after the lock is released: the arbiter reads its own fault and heartbeat topics,
     // and Fast DDS delivers to a reader of the same participant inside write().
     const auto publish = [&](std::vector<msg::FaultEvent>& lost,
-                             std::vector<msg::OverrideCommand>& cmds) {
+                             std::vector<msg::OverrideCommand>& cmds,
+                             std::vector<msg::FleetFault>& fleet) {
+        for (const auto& c : fleet) {
+            std::string vehicles;
+            for (const auto& e : c.covered()) {
+                vehicles += (vehicles.empty() ? "" : ", ") + std::string(e.vehicle().c_str());
+            }
+            bool grown = false;
+            {
+                std::lock_guard causes_lock(causes_mutex);
+                bool& was =
+                    causes_active[std::string(c.kind().c_str()) + " " + c.subject().c_str()];
+                grown = was && c.active();
+                was = c.active();
+            }
+            spdlog::warn("{}: common cause {} {} {}: {} vehicle(s): {}", me, c.kind().c_str(),
+                         c.subject().c_str(),
+                         !c.active() ? "cleared" : (grown ? "grown" : "raised"), c.covered().size(),
+                         vehicles);
+            if (!fleet_writer->write(c)) {
+                spdlog::error("{}: could not publish the fleet fault {} {}", me, c.kind().c_str(),
+                              c.subject().c_str());
+            }
+        }
         for (const auto& f : lost) {
             writers.faults->write(f);
         }
@@ -141,11 +181,13 @@ int run_arbiter_node(int argc, char** argv) {
     struct Decided {
         std::vector<msg::FaultEvent> lost;
         std::vector<msg::OverrideCommand> commands;
+        std::vector<msg::FleetFault> fleet;
     };
     const auto take = [&] {
         Decided d;
         d.lost.swap(lost_faults);
         d.commands.swap(out);
+        core.take_fleet(d.lost, d.fleet);
         return d;
     };
     const auto on_fault = [&](msg::FaultEvent&& f, const dds::SampleMeta&) {
@@ -163,7 +205,7 @@ int run_arbiter_node(int argc, char** argv) {
             }
             d = take();
         }
-        publish(d.lost, d.commands);
+        publish(d.lost, d.commands, d.fleet);
     };
     const auto on_state = [&](msg::State&& s, const dds::SampleMeta&) {
         Decided d;
@@ -176,7 +218,7 @@ int run_arbiter_node(int argc, char** argv) {
             core.on_state(s, out);
             d = take();
         }
-        publish(d.lost, d.commands);
+        publish(d.lost, d.commands, d.fleet);
     };
     const auto on_heartbeat = [&](msg::Heartbeat&& h, const dds::SampleMeta& meta) {
         if (h.service() == beat.identity().service()) {
@@ -212,7 +254,7 @@ int run_arbiter_node(int argc, char** argv) {
         }
         d = take();
         lock.unlock();
-        publish(d.lost, d.commands);
+        publish(d.lost, d.commands, d.fleet);
     };
     const auto on_liveliness = [&](const dds::LivelinessChange& c) {
         std::unique_lock lock(mutex);
@@ -229,7 +271,7 @@ int run_arbiter_node(int argc, char** argv) {
         core.on_detector(found->second.name, found->second.vehicles, true, lost_faults, out);
         Decided d = take();
         lock.unlock();
-        publish(d.lost, d.commands);
+        publish(d.lost, d.commands, d.fleet);
     };
     const auto on_operator = [&](msg::OperatorRequest&& r, const dds::SampleMeta&) {
         Decided d;
@@ -251,7 +293,7 @@ int run_arbiter_node(int argc, char** argv) {
             spdlog::warn("{}: operator {} ({}) asks {} for {}: nothing to do, {}", me,
                          r.who().c_str(), r.source().c_str(), action, r.vehicle().c_str(), refused);
         }
-        publish(d.lost, d.commands);
+        publish(d.lost, d.commands, d.fleet);
     };
     auto fault_reader = require(
         participant->reader<msg::FaultEvent>(dds::topic::kFault, "fault_reader", on_fault), ok);
@@ -301,7 +343,7 @@ int run_arbiter_node(int argc, char** argv) {
                 }
                 d = take();
             }
-            publish(d.lost, d.commands);
+            publish(d.lost, d.commands, d.fleet);
         }
         if (beat.due(now)) {  // outside the lock: our own heartbeat reader gets it
             beat.beat(now);
@@ -312,6 +354,7 @@ int run_arbiter_node(int argc, char** argv) {
     beat_reader.reset();
     operator_reader.reset();
     commands.reset();
+    fleet_writer.reset();
     writers.faults.reset();
     beat.close();
     spdlog::info("{}: stopped", me);

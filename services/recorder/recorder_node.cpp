@@ -36,6 +36,7 @@ SampleKey key_of(const msg::Heartbeat&) { return {"", std::nullopt}; }
 SampleKey key_of(const msg::OverrideCommand& m) { return {m.vehicle().c_str(), m.t_us()}; }
 SampleKey key_of(const msg::OverrideAck& m) { return {m.vehicle().c_str(), std::nullopt}; }
 SampleKey key_of(const msg::OperatorRequest& m) { return {m.vehicle().c_str(), std::nullopt}; }
+SampleKey key_of(const msg::FleetFault&) { return {"", std::nullopt}; }  // covers several
 
 namespace {
 
@@ -170,6 +171,9 @@ int run_recorder_node(int argc, char** argv) {
         participant->reader<msg::ResidualHealth>(dds::topic::kResidualHealth, "health_reader",
                                                  record(dds::topic::kResidualHealth)),
         ok);
+    auto r15 = require(participant->reader<msg::FleetFault>(dds::topic::kFleet, "fault_reader",
+                                                            record(dds::topic::kFleet)),
+                       ok);
     if (!ok) {
         writer->close();
         return 2;

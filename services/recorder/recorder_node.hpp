@@ -29,6 +29,7 @@ SampleKey key_of(const msg::Heartbeat& m);
 SampleKey key_of(const msg::OverrideCommand& m);
 SampleKey key_of(const msg::OverrideAck& m);
 SampleKey key_of(const msg::OperatorRequest& m);
+SampleKey key_of(const msg::FleetFault& m);
 SampleKey key_of(const msg::ResidualHealth& m);
 
 /// `cfguard-recorder`: every cfguard topic (of the selected vehicles) into one recording.

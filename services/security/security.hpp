@@ -29,8 +29,9 @@ inline constexpr std::array<std::string_view, 2> kGateway{"cfguard/telemetry/*",
                                                           "cfguard/override/ack"};
 inline constexpr std::array<std::string_view, 3> kDetector{
     "cfguard/fault/event", "cfguard/health/*", "cfguard/service/heartbeat"};
-inline constexpr std::array<std::string_view, 3> kArbiter{
-    "cfguard/override/command", "cfguard/fault/event", "cfguard/service/heartbeat"};
+inline constexpr std::array<std::string_view, 4> kArbiter{
+    "cfguard/override/command", "cfguard/fault/event", "cfguard/fault/fleet",
+    "cfguard/service/heartbeat"};
 inline constexpr std::array<std::string_view, 1> kDashboard{"cfguard/operator/request"};
 inline constexpr std::array<std::string_view, 5> kReplay{
     "cfguard/telemetry/*", "cfguard/fault/event", "cfguard/health/*", "cfguard/override/command",
@@ -41,7 +42,8 @@ inline constexpr std::array<Role, 7> kRoles{{
     {"gateway", detail::kGateway, "cfguard-gateway: telemetry and acks"},
     {"detector", detail::kDetector,
      "cfguard-residual, -outage, -deck, -unbalance: fault events and health"},
-    {"arbiter", detail::kArbiter, "cfguard-arbiter: overrides (the only role that may)"},
+    {"arbiter", detail::kArbiter,
+     "cfguard-arbiter: overrides (the only role that may), its own and the fleet's faults"},
     {"dashboard", detail::kDashboard, "cfguard-dashboard: operator requests only"},
     {"recorder", {}, "cfguard-recorder: reads, writes nothing"},
     {"replay", detail::kReplay, "cfguard replay: what a recording holds (keep it off a live lab)"},

@@ -39,6 +39,7 @@ constexpr TopicName kTopics[] = {
     {"link", dds::topic::kLink},
     {"capability", dds::topic::kCapability},
     {"fault", dds::topic::kFault},
+    {"fleet", dds::topic::kFleet},
     {"unbalance", dds::topic::kUnbalance},
     {"residual", dds::topic::kResidualHealth},
     {"heartbeat", dds::topic::kHeartbeat},
@@ -50,6 +51,9 @@ constexpr TopicName kTopics[] = {
 const char* profile_of(const std::string& full) {
     if (full == dds::topic::kUnbalance || full == dds::topic::kResidualHealth) {
         return "health_reader";
+    }
+    if (full == dds::topic::kFleet) {
+        return "fault_reader";  // the fault events' QoS
     }
     static std::map<std::string, std::string> profiles;
     for (const auto& t : kTopics) {
@@ -144,6 +148,7 @@ int run_echo(const EchoOptions& o, std::ostream& out, std::ostream& err,
     if (t == dds::topic::kLink) return echo_typed<msg::LinkStatus>(*p, o, t, out, err, stop);
     if (t == dds::topic::kCapability) return echo_typed<msg::Capability>(*p, o, t, out, err, stop);
     if (t == dds::topic::kFault) return echo_typed<msg::FaultEvent>(*p, o, t, out, err, stop);
+    if (t == dds::topic::kFleet) return echo_typed<msg::FleetFault>(*p, o, t, out, err, stop);
     if (t == dds::topic::kUnbalance)
         return echo_typed<msg::UnbalanceHealth>(*p, o, t, out, err, stop);
     if (t == dds::topic::kResidualHealth)
@@ -519,6 +524,7 @@ std::optional<std::string> count_topic(dds::Participant& p, const std::string& t
     if (t == dds::topic::kLink) return count_typed<msg::LinkStatus>(p, t, tally, since, keep);
     if (t == dds::topic::kCapability) return count_typed<msg::Capability>(p, t, tally, since, keep);
     if (t == dds::topic::kFault) return count_typed<msg::FaultEvent>(p, t, tally, since, keep);
+    if (t == dds::topic::kFleet) return count_typed<msg::FleetFault>(p, t, tally, since, keep);
     if (t == dds::topic::kUnbalance)
         return count_typed<msg::UnbalanceHealth>(p, t, tally, since, keep);
     if (t == dds::topic::kResidualHealth)

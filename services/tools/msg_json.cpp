@@ -232,4 +232,17 @@ json to_json(const msg::OperatorRequest& m) {
             {"requested_ns", m.requested_ns()}};
 }
 
+json to_json(const msg::FleetFault& m) {
+    json covered = json::array();
+    for (const auto& e : m.covered()) {
+        covered.push_back({{"vehicle", str(e.vehicle())},
+                           {"kind", str(e.kind())},
+                           {"channel", str(e.channel())},
+                           {"onset_ns", e.onset_ns()}});
+    }
+    return {{"kind", str(m.kind())}, {"subject", str(m.subject())},   {"source", str(m.source())},
+            {"active", m.active()},  {"covered", std::move(covered)}, {"t_ns", m.t_ns()},
+            {"seq", m.seq()}};
+}
+
 }  // namespace cfguard::svc

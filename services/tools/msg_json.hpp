@@ -24,6 +24,7 @@ nlohmann::json to_json(const msg::Heartbeat& m);
 nlohmann::json to_json(const msg::OverrideCommand& m);
 nlohmann::json to_json(const msg::OverrideAck& m);
 nlohmann::json to_json(const msg::OperatorRequest& m);
+nlohmann::json to_json(const msg::FleetFault& m);
 
 /// A document as the tools print it: bytes that are not UTF-8 (a string from another
 /// participant, a damaged recording) replaced by U+FFFD, never an exception.

@@ -73,4 +73,12 @@ set -e
 "$bin/cfguard" up --config "$tmp/exec.json" --list >"$tmp/list.out"
 [[ $(cat "$tmp/list.out") == $'CFGUARD_DOMAIN=17\nenv: /bin/sh -c echo domain=$CFGUARD_DOMAIN; exit 4\nother: /bin/true' ]] ||
     fail "--list: $(cat "$tmp/list.out")"
+# The shipped lab of a room's failing station: five stock vehicles, station 1 down at 14 s.
+config=$(cd "$(dirname "${BASH_SOURCE[0]}")/../../config" && pwd)
+"$bin/cfguard" up --config "$config/lab-sim-station.json" --list >"$tmp/station.out" ||
+    fail "lab-sim-station.json does not plan"
+grep -q -- 'cfguard-sim serve .*--stock --station-down 1@14' "$tmp/station.out" &&
+    [[ $(grep -o -- '--scenario [^ ]*hover-station0-only.json' "$tmp/station.out" | wc -l) -eq 2 ]] &&
+    [[ $(grep -o -- '--scenario [^ ]*/hover.json' "$tmp/station.out" | wc -l) -eq 3 ]] ||
+    fail "lab-sim-station.json: $(cat "$tmp/station.out")"
 echo "up_test: ok"

@@ -36,6 +36,7 @@
     X(LinkStatus)              \
     X(Capability)              \
     X(FaultEvent)              \
+    X(FleetFault)              \
     X(UnbalanceHealth)         \
     X(ResidualHealth)          \
     X(Heartbeat)               \

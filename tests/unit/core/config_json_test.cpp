@@ -154,6 +154,30 @@ TEST(ConfigJson, VelocityObserverIsReadAndItsBadValuesNamed) {
               "/arbiter/velocity_observer");
 }
 
+TEST(ConfigJson, FleetIsReadAndItsBadValuesNamed) {
+    const auto r = parse_config(
+        R"({"arbiter": {"fleet": {"enabled": false, "window_ms": 500, "min_vehicles": 3}}})");
+    ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
+    EXPECT_FALSE(r.config->fleet.enabled);
+    EXPECT_EQ(r.config->fleet.window_us, 500000);
+    EXPECT_EQ(r.config->fleet.min_vehicles, 3);
+    const FleetConfig defaults = parse_config("{}").config->fleet;
+    EXPECT_TRUE(defaults.enabled);  // on by default: 2 vehicles within 2 s
+    EXPECT_EQ(defaults.window_us, 2000000);
+    EXPECT_EQ(defaults.min_vehicles, 2);
+    EXPECT_EQ(parse_config("{}").config->arbiter.action_for("station_down"), Action::kDescent);
+    EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"min_vehicles": 1}}})").pointer,
+              "/arbiter/fleet/min_vehicles");
+    EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"min_vehicles": 129}}})").pointer,
+              "/arbiter/fleet/min_vehicles");
+    EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"window_ms": 0}}})").pointer,
+              "/arbiter/fleet/window_ms");
+    EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"window_ms": 3600001}}})").pointer,
+              "/arbiter/fleet/window_ms");
+    EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"window": 5}}})").pointer,
+              "/arbiter/fleet/window");
+}
+
 TEST(ConfigJson, CutoffMustBeBelowNyquist) {
     const auto e =
         error_of(R"({"residual": {"velocity_filter": {"cutoff_hz": 50, "sample_hz": 100}}})");

@@ -9,7 +9,7 @@ namespace cfguard::core {
 namespace {
 
 TEST(FaultKind, EveryNameReadsBackAsItsKind) {
-    const std::array<std::pair<std::string_view, FaultKind>, 11> expected{{
+    const std::array<std::pair<std::string_view, FaultKind>, 12> expected{{
         {"run_test", FaultKind::kRunTest},
         {"scalar_freq", FaultKind::kScalarFreq},
         {"ow", FaultKind::kOw},
@@ -21,6 +21,7 @@ TEST(FaultKind, EveryNameReadsBackAsItsKind) {
         {"operator_stop", FaultKind::kOperatorStop},
         {"tumble", FaultKind::kTumble},
         {"reboot", FaultKind::kReboot},
+        {"station_down", FaultKind::kStationDown},
     }};
     for (const auto& [name, kind] : expected) {
         EXPECT_EQ(to_string(kind), name);

@@ -31,7 +31,8 @@ TEST(SecurityRoles, OnlyTheArbiterWritesOverridesAndEachRoleWritesItsOwnTopics) 
             << detector;
     }
     EXPECT_EQ(publish_of("cfguard-arbiter"),
-              (V{"cfguard/override/command", "cfguard/fault/event", "cfguard/service/heartbeat"}));
+              (V{"cfguard/override/command", "cfguard/fault/event", "cfguard/fault/fleet",
+                 "cfguard/service/heartbeat"}));
     EXPECT_EQ(publish_of("cfguard-dashboard"), (V{"cfguard/operator/request"}));
     EXPECT_EQ(publish_of("cfguard-recorder"), V{});
     EXPECT_EQ(publish_of("cfguard"), V{}) << "echo, watch, topics read only";

@@ -4,6 +4,8 @@
 // gateway's conversions.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "arbiter_adapter.hpp"
 #include "cfguard/core/config_json.hpp"
 #include "detector_adapter.hpp"
@@ -361,6 +363,116 @@ TEST(ArbiterAdapter, AnOperatorsLandIsAFaultOfItsOwnKindThatDescendsAndAReleaseC
     ASSERT_EQ(faults.size(), 1u);
     EXPECT_STREQ(faults[0].kind().c_str(), "operator_land");
     EXPECT_FALSE(faults[0].active());
+}
+
+msg::FaultEvent station_lost(const std::string& v, const std::string& station, bool active,
+                             std::int64_t t_us) {
+    msg::FaultEvent f = fault(v, "station_lost", active, t_us);
+    f.channel(station);
+    return f;
+}
+
+TEST(ArbiterAdapter, AStationSeveralVehiclesLoseAtOnceLandsThoseItCovers) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false,
+                        core::default_config().fleet);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    for (std::int64_t t = 0; t <= 1000000; t += 10000) {
+        for (const char* v : {"a", "b", "c"}) {
+            core.on_state(state(v, t, true), out);
+        }
+    }
+    const std::uint64_t s = 100'000'000'000;  // host time of the first loss [ns]
+    const auto only_alerts = [&out] {
+        const bool all = std::all_of(out.begin(), out.end(), [](const auto& c) {
+            return c.action() == msg::ACTION_ALERT &&
+                   std::string(c.reason().c_str()) == "station_lost";
+        });
+        out.clear();
+        return all;
+    };
+    core.on_fault(station_lost("a", "bs1", true, 1000000), out, s);
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(only_alerts()) << "one station lost by one vehicle is a warning";
+    EXPECT_TRUE(faults.empty() && fleet.empty());
+    core.on_fault(station_lost("c", "bs0", true, 1000000), out, s + 100'000'000);  // other one
+    EXPECT_TRUE(only_alerts());
+    core.on_fault(station_lost("b", "bs1", true, 1000000), out, s + 300'000'000);
+    ASSERT_FALSE(out.empty());
+    EXPECT_STREQ(out[0].vehicle().c_str(), "b");
+    EXPECT_EQ(out[0].action(), msg::ACTION_ALERT) << "its own warning first";
+    out.erase(out.begin());
+    core.take_fleet(faults, fleet);
+    ASSERT_EQ(fleet.size(), 1u);
+    EXPECT_STREQ(fleet[0].kind().c_str(), "station_down");
+    EXPECT_STREQ(fleet[0].subject().c_str(), "bs1");
+    EXPECT_STREQ(fleet[0].source().c_str(), "arb@host");
+    EXPECT_TRUE(fleet[0].active());
+    EXPECT_EQ(fleet[0].seq(), 1u);
+    EXPECT_EQ(fleet[0].t_ns(), s + 300'000'000);
+    ASSERT_EQ(fleet[0].covered().size(), 2u);
+    EXPECT_STREQ(fleet[0].covered()[0].vehicle().c_str(), "a");
+    EXPECT_EQ(fleet[0].covered()[0].onset_ns(), s);
+    EXPECT_STREQ(fleet[0].covered()[1].vehicle().c_str(), "b");
+    EXPECT_STREQ(fleet[0].covered()[1].kind().c_str(), "station_lost");
+    EXPECT_STREQ(fleet[0].covered()[1].channel().c_str(), "bs1");
+    ASSERT_EQ(faults.size(), 2u);
+    for (std::size_t i = 0; i < 2; ++i) {
+        EXPECT_STREQ(faults[i].vehicle().c_str(), i == 0 ? "a" : "b");
+        EXPECT_STREQ(faults[i].kind().c_str(), "station_down");
+        EXPECT_STREQ(faults[i].detector().c_str(), "fleet");
+        EXPECT_STREQ(faults[i].channel().c_str(), "bs1");
+        EXPECT_TRUE(faults[i].active());
+        EXPECT_EQ(faults[i].statistic(), 2.0) << "vehicles covered";
+        EXPECT_EQ(faults[i].threshold(), 2.0) << "min_vehicles";
+        EXPECT_EQ(faults[i].t_us(), 1000000);
+        EXPECT_EQ(faults[i].hops().detected_ns(), s + 300'000'000);
+    }
+    // The default action for station_down is descent: a and b land, c (bs0) does not.
+    ASSERT_EQ(out.size(), 2u);
+    for (std::size_t i = 0; i < 2; ++i) {
+        EXPECT_STREQ(out[i].vehicle().c_str(), i == 0 ? "a" : "b");
+        EXPECT_EQ(out[i].action(), msg::ACTION_DESCENT);
+        EXPECT_STREQ(out[i].reason().c_str(), "station_down");
+        EXPECT_STREQ(out[i].rule().c_str(), "actions.station_down");
+        EXPECT_STREQ(out[i].detector().c_str(), "fleet");
+    }
+    // Both clear (landed): the cause clears, and so does each covered vehicle's fault.
+    out.clear();
+    faults.clear();
+    fleet.clear();
+    core.on_fault(station_lost("a", "bs1", false, 2000000), out, s + 5'000'000'000);
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(faults.empty() && fleet.empty()) << "b still has it";
+    core.on_fault(station_lost("b", "bs1", false, 2000000), out, s + 6'000'000'000);
+    core.take_fleet(faults, fleet);
+    ASSERT_EQ(fleet.size(), 1u);
+    EXPECT_FALSE(fleet[0].active());
+    EXPECT_EQ(fleet[0].seq(), 2u);
+    EXPECT_EQ(fleet[0].covered().size(), 2u);
+    ASSERT_EQ(faults.size(), 2u);
+    EXPECT_FALSE(faults[0].active());
+    EXPECT_FALSE(faults[1].active());
+}
+
+TEST(ArbiterAdapter, CommonCausesOffRaiseNothing) {
+    core::FleetConfig off;
+    off.enabled = false;
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false, off);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    for (const char* v : {"a", "b", "c"}) {
+        core.on_state(state(v, 0, true), out);
+        core.on_fault(station_lost(v, "bs1", true, 0), out, 1000);
+    }
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(faults.empty() && fleet.empty());
+    EXPECT_EQ(out.size(), 3u);
+    for (const auto& c : out) {
+        EXPECT_EQ(c.action(), msg::ACTION_ALERT) << "each its own station_lost, no descent";
+    }
 }
 
 TEST(ArbiterAdapter, AnOperatorsStopOutranksADetectorsDescent) {

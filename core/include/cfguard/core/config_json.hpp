@@ -8,6 +8,7 @@
 #include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/detector_config.hpp"
 #include "cfguard/core/drag_observer.hpp"
+#include "cfguard/core/fleet_correlator.hpp"
 #include "cfguard/core/unbalance_ekf.hpp"
 
 namespace cfguard::core {
@@ -27,6 +28,8 @@ struct Config {
     // Section arbiter.velocity_observer, where a lab writes it beside the plans it corrects; read
     // by whoever executes a plan (the gateway, the closed loop), not by the arbiter.
     DragObserverConfig velocity_observer;
+    // Section arbiter.fleet: the common causes the arbiter correlates (docs/fleet.md).
+    FleetConfig fleet;
 
     bool operator==(const Config&) const = default;
 };

@@ -20,7 +20,9 @@ namespace cfguard::core {
 ///   operator_land, operator_stop: an operator's request from a dashboard (the arbiter's, from
 ///     cfguard/operator/request), ordered with the detectors' faults by their actions;
 ///   tumble: the vehicle's own tumble detection (a decision's reason, never a detector's);
-///   reboot: the vehicle's time jumped back: its faults cleared, its arbiter restarted.
+///   reboot: the vehicle's time jumped back: its faults cleared, its arbiter restarted;
+///   station_down: a common cause (the arbiter's, from FleetCorrelator): a base station that
+///     several vehicles lost at once, raised for each vehicle it covers, the station its channel.
 enum class FaultKind : std::uint8_t {
     kRunTest,
     kScalarFreq,
@@ -33,13 +35,14 @@ enum class FaultKind : std::uint8_t {
     kOperatorStop,
     kTumble,
     kReboot,
+    kStationDown,
 };
-inline constexpr std::array<std::string_view, 11> kFaultKindNames{
+inline constexpr std::array<std::string_view, 12> kFaultKindNames{
     "run_test",      "scalar_freq",   "ow",
     "user",          "station_lost",  "unbalance",
     "detector_lost", "operator_land", "operator_stop",
-    "tumble",        "reboot"};
-static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kReboot) + 1,
+    "tumble",        "reboot",        "station_down"};
+static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kStationDown) + 1,
               "one name per fault kind");
 
 inline constexpr std::string_view to_string(FaultKind k) {

@@ -21,7 +21,7 @@
 
 namespace cfguard::dds {
 
-/// Topic names (DESIGN: all keyed by vehicle).
+/// Topic names (DESIGN: all keyed by vehicle, but the fleet's common causes).
 namespace topic {
 inline constexpr const char* kState = "cfguard/telemetry/state";
 inline constexpr const char* kInnovation = "cfguard/telemetry/innovation";
@@ -31,6 +31,7 @@ inline constexpr const char* kValues = "cfguard/telemetry/values";
 inline constexpr const char* kLink = "cfguard/telemetry/link";
 inline constexpr const char* kCapability = "cfguard/telemetry/capability";
 inline constexpr const char* kFault = "cfguard/fault/event";
+inline constexpr const char* kFleet = "cfguard/fault/fleet";  // keyed by cause, not vehicle
 inline constexpr const char* kUnbalance = "cfguard/health/unbalance";
 inline constexpr const char* kResidualHealth = "cfguard/health/residual";
 inline constexpr const char* kOverride = "cfguard/override/command";

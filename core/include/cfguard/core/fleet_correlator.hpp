@@ -1,0 +1,109 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cfguard/core/fault_kind.hpp"
+
+namespace cfguard::core {
+
+/// Which per-vehicle fault is evidence of which common cause: the fault's channel names the
+/// thing in the room they share (a lost station's channel is its bsActive bit, "bs1").
+struct FleetRule {
+    FaultKind evidence;
+    FaultKind fleet;
+};
+inline constexpr std::array<FleetRule, 1> kFleetRules{{
+    {FaultKind::kStationLost, FaultKind::kStationDown},
+}};
+
+/// The fleet kind a vehicle's fault of `kind` is evidence of; none if it is evidence of none.
+inline constexpr std::optional<FaultKind> fleet_kind_of(FaultKind kind) {
+    for (const FleetRule& r : kFleetRules) {
+        if (r.evidence == kind) {
+            return r.fleet;
+        }
+    }
+    return std::nullopt;
+}
+static_assert(fleet_kind_of(FaultKind::kStationLost) == FaultKind::kStationDown);
+static_assert(!fleet_kind_of(FaultKind::kScalarFreq),
+              "a total outage blames no station: it is no station's evidence");
+static_assert(!fleet_kind_of(FaultKind::kStationDown), "a fleet fault is no evidence of itself");
+
+struct FleetConfig {
+    bool enabled = true;
+    std::int64_t window_us = 2000000;  // [us] 1..3600 s: onsets this close are one cause
+    int min_vehicles = 2;              // [-] 2..kMaxVehicles vehicles whose onsets make one
+
+    bool operator==(const FleetConfig&) const = default;
+};
+
+/// One vehicle's part in a common cause: its fault and when the correlator heard of it.
+struct FleetEvidence {
+    std::string vehicle;
+    FaultKind kind;
+    std::string channel;
+    std::int64_t onset_us;  // host time
+
+    bool operator==(const FleetEvidence&) const = default;
+};
+
+/// A common cause raised, grown by a vehicle, or cleared.
+struct FleetChange {
+    std::int64_t t_us;    // host time
+    FaultKind kind;       // the fleet kind (station_down)
+    std::string subject;  // what the vehicles share: the evidence's channel
+    bool active;
+    /// Every vehicle it covers, by onset: those whose evidence was active when it was raised or
+    /// that joined it later. A cleared change lists what the cause covered.
+    std::vector<FleetEvidence> covered;
+
+    bool operator==(const FleetChange&) const = default;
+};
+
+/// Faults of several vehicles that one thing in the room explains (docs/fleet.md): at least
+/// `min_vehicles` vehicles whose evidence of the same subject started within `window_us` of
+/// each other raise the common cause, covering every vehicle whose evidence is active.
+///
+///   quiet  --(min_vehicles onsets on a subject within window)--> raised (covers the active)
+///   raised --(another vehicle's onset on the subject)----------> raised (covers it too)
+///   raised --(the last active evidence on the subject clears)--> quiet
+///
+/// A vehicle that is covered stays covered until the cause clears, even if its own evidence
+/// cleared first (it landed, or saw the station again): one thing is down until nobody sees it
+/// down. Evidence repeated for a vehicle (two detector services) counts once. Time is host time
+/// and must not decrease: vehicles' own clocks are not comparable. Not thread safe.
+class FleetCorrelator {
+public:
+    static constexpr int kMaxVehicles = 128;  // a cause covers at most this many (the wire's)
+
+    explicit FleetCorrelator(const FleetConfig& config) : config_(config) {}
+
+    /// A vehicle's fault of `kind` on `channel` started (active) or cleared at host time t_us.
+    /// Kinds that are evidence of no common cause are ignored.
+    void on_fault(std::int64_t t_us, std::string_view vehicle, FaultKind kind,
+                  std::string_view channel, bool active, std::vector<FleetChange>& out);
+
+    /// Whether a common cause of `kind` on `subject` is raised now.
+    [[nodiscard]] bool raised(FaultKind kind, std::string_view subject) const;
+
+private:
+    struct Cause {
+        FaultKind kind;
+        std::string subject;
+        std::vector<FleetEvidence> active;   // by onset
+        std::vector<FleetEvidence> covered;  // by onset; empty while quiet
+    };
+    Cause& cause(FaultKind kind, std::string_view subject);
+
+    FleetConfig config_;
+    std::vector<Cause> causes_;  // few: one per (kind, subject) ever seen
+};
+
+}  // namespace cfguard::core
