@@ -37,6 +37,7 @@ ArbiterConfig default_arbiter_config() {
                  {"detector_lost", Action::kLeveloutThenDescent},
                  {"station_lost", Action::kAlert},
                  {"station_down", Action::kDescent},
+                 {"radio_down", Action::kAlert},
                  {"operator_land", Action::kDescent},
                  {"operator_stop", Action::kFreefall}};
     return c;

@@ -44,7 +44,8 @@ ArbiterAdapter::ArbiterAdapter(const core::ArbiterConfig& config, std::string so
       source_(std::move(source)),
       shadow_(shadow),
       fleet_(fleet),
-      fleet_min_vehicles_(fleet.min_vehicles) {}
+      fleet_min_vehicles_(fleet.min_vehicles),
+      fleet_links_(fleet.enabled && fleet.links) {}
 
 void ArbiterAdapter::emit(const std::vector<core::ArbiterBank::Output>& outputs,
                           std::vector<msg::OverrideCommand>& out) {
@@ -141,6 +142,69 @@ void ArbiterAdapter::on_fleet(const core::FleetChange& c, std::vector<msg::Overr
     }
 }
 
+std::string link_radio(std::string_view uri) {
+    const auto scheme = uri.find("://");
+    if (scheme == std::string_view::npos) {
+        return std::string(uri);
+    }
+    const std::string_view rest = uri.substr(scheme + 3);
+    // A radio's index ends at its first '/', a UDP host at its port (an IPv6 host in brackets).
+    std::size_t end = rest.find('/');
+    if (uri.substr(0, scheme) == "udp") {
+        const std::size_t bracket = rest.rfind(']');
+        const std::size_t colon = rest.rfind(':');
+        if (colon != std::string_view::npos &&
+            (bracket == std::string_view::npos || colon > bracket)) {
+            end = std::min(end, colon);
+        }
+    }
+    return std::string(uri.substr(0, scheme + 3 + std::min(end, rest.size())));
+}
+
+void ArbiterAdapter::link_evidence(const std::string& vehicle, Link& link, bool lost,
+                                   std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns) {
+    if (!fleet_links_ || lost == !link.lost_radio.empty() ||
+        (lost && (link.radio.empty() || !flying_[vehicle]))) {
+        return;  // off, no change, no radio known, or a landed vehicle
+    }
+    fleet_changes_.clear();
+    if (lost) {
+        link.lost_radio = link.radio;
+    }
+    fleet_.on_fault(static_cast<std::int64_t>(now_ns / 1000u), vehicle, core::FaultKind::kLinkLost,
+                    link.lost_radio, lost, fleet_changes_);
+    if (!lost) {
+        link.lost_radio.clear();
+    }
+    const auto changes = std::move(fleet_changes_);
+    for (const auto& c : changes) {
+        on_fleet(c, out);
+    }
+}
+
+void ArbiterAdapter::on_link(const msg::LinkStatus& l, std::vector<msg::OverrideCommand>& out,
+                             std::uint64_t now_ns) {
+    const std::string vehicle = l.vehicle().c_str();
+    Link& link = links_[vehicle];
+    if (l.uri().size() > 0) {
+        link.radio = link_radio(l.uri().c_str());
+    }
+    // A link not yet up is a vehicle connecting, not one lost.
+    link.was_up = link.was_up || l.connected();
+    if (link.was_up) {
+        link_evidence(vehicle, link, !l.connected(), out, now_ns);
+    }
+}
+
+void ArbiterAdapter::on_link_silence(const std::string& vehicle, bool silent,
+                                     std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns) {
+    const auto found = links_.find(vehicle);
+    if (silent && found != links_.end() && found->second.was_up) {
+        link_evidence(vehicle, found->second, true, out, now_ns);
+    }
+    // Heard again: its next status says whether the link is up.
+}
+
 void ArbiterAdapter::take_fleet(std::vector<msg::FaultEvent>& faults,
                                 std::vector<msg::FleetFault>& fleet) {
     faults.insert(faults.end(), fleet_faults_.begin(), fleet_faults_.end());
@@ -160,6 +224,7 @@ void ArbiterAdapter::on_state(const msg::State& s, std::vector<msg::OverrideComm
     a.vel_mps = {s.vel_mps()[0], s.vel_mps()[1], s.vel_mps()[2]};
     a.pos_m = {s.pos_m()[0], s.pos_m()[1], s.pos_m()[2]};
     a.flying = s.flying();
+    flying_[vehicle] = s.flying();
     a.tumbled = s.tumbled();
     a.thrust = s.thrust();
     a.roll_pitch_deg = {s.rpy_deg()[0], s.rpy_deg()[1]};

@@ -32,6 +32,18 @@ public:
     /// What the fleet's common causes raised or cleared since the last call: the fault events
     /// for the vehicles covered and the fleet faults, to publish.
     void take_fleet(std::vector<msg::FaultEvent>& faults, std::vector<msg::FleetFault>& fleet);
+
+    /// A vehicle's link status (cfguard/telemetry/link), at host time `now_ns`: with the fleet's
+    /// `links` on, a flying vehicle's link that was up and is reported down is evidence
+    /// (link_lost) of its radio's radio_down; up again clears it. A landed vehicle switched off
+    /// is no evidence.
+    void on_link(const msg::LinkStatus& l, std::vector<msg::OverrideCommand>& out,
+                 std::uint64_t now_ns = dds::now_ns());
+    /// The link reader's deadline passed without a status of `vehicle` (its gateway gone or
+    /// hung): evidence as a reported loss, on the radio its last status named.
+    void on_link_silence(const std::string& vehicle, bool silent,
+                         std::vector<msg::OverrideCommand>& out,
+                         std::uint64_t now_ns = dds::now_ns());
     void on_state(const msg::State& s, std::vector<msg::OverrideCommand>& out);
     /// A fault from the durable history read at start-up: kept (the latest per vehicle and
     /// kind) and applied right after the vehicle's first state, once the arbiter knows whether
@@ -71,13 +83,28 @@ private:
     std::vector<core::ArbiterBank::Output> scratch_;
     core::FleetCorrelator fleet_;
     int fleet_min_vehicles_;
+    bool fleet_links_;
+    std::map<std::string, bool> flying_;  // by the latest state
     std::vector<core::FleetChange> fleet_changes_;
     std::map<std::pair<std::string, std::string>, std::uint64_t> fleet_seq_;  // kind, subject
     std::map<std::pair<std::string, std::string>, std::set<std::string>>
         fleet_raised_;  // (vehicle, kind) → the subjects of the causes covering it
     std::vector<msg::FaultEvent> fleet_faults_;  // not yet taken
     std::vector<msg::FleetFault> fleet_out_;
+    struct Link {
+        std::string radio;       // of the latest status
+        std::string lost_radio;  // the radio of the evidence raised; empty: none
+        bool was_up = false;
+    };
+    void link_evidence(const std::string& vehicle, Link& link, bool lost,
+                       std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns);
+    std::map<std::string, Link> links_;
 };
+
+/// The radio a link URI goes through, what its vehicles share: "radio://0" for a Crazyradio
+/// (radio://0/80/2M/E7E7E7E701), "usb://0", "udp://127.0.0.1" for a UDP link (the host, not
+/// the port: a simulator serves every vehicle). A URI without a scheme is its own radio.
+std::string link_radio(std::string_view uri);
 
 /// Override sequence numbers stay increasing across arbiter restarts: the 10 ms tick of the
 /// host clock, or one more than the last when decisions come faster.

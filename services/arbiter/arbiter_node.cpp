@@ -83,12 +83,17 @@ int run_arbiter_node(int argc, char** argv) {
         return 2;
     }
     if (config.fleet.enabled) {
+        const auto action = [&](const char* kind) {
+            return core::kActionNames[static_cast<std::size_t>(config.arbiter.action_for(kind))];
+        };
         spdlog::info(
             "{}: common causes on: {} or more vehicles losing the same base station within {} "
-            "ms raise station_down ({})",
-            me, config.fleet.min_vehicles, config.fleet.window_us / 1000,
-            core::kActionNames[static_cast<std::size_t>(
-                config.arbiter.action_for("station_down"))]);
+            "ms raise station_down ({}); {}",
+            me, config.fleet.min_vehicles, config.fleet.window_us / 1000, action("station_down"),
+            config.fleet.links
+                ? fmt::format("flying ones losing their links on the same radio radio_down ({})",
+                              action("radio_down"))
+                : std::string("lost links off (arbiter.fleet.links)"));
     } else {
         spdlog::info("{}: common causes off (arbiter.fleet.enabled)", me);
     }
@@ -295,6 +300,31 @@ int run_arbiter_node(int argc, char** argv) {
         }
         publish(d.lost, d.commands, d.fleet);
     };
+    const auto on_link = [&](msg::LinkStatus&& l, const dds::SampleMeta&) {
+        Decided d;
+        {
+            std::lock_guard lock(mutex);
+            if (!warm) {
+                return;
+            }
+            core.on_link(l, out);
+            d = take();
+        }
+        publish(d.lost, d.commands, d.fleet);
+    };
+    // The link reader's deadline is `cfguard watch`'s and the dashboard's: silent alike.
+    const auto on_link_silence = [&](const std::string& vehicle, bool silent) {
+        Decided d;
+        {
+            std::lock_guard lock(mutex);
+            if (!warm) {
+                return;
+            }
+            core.on_link_silence(vehicle, silent, out);
+            d = take();
+        }
+        publish(d.lost, d.commands, d.fleet);
+    };
     auto fault_reader = require(
         participant->reader<msg::FaultEvent>(dds::topic::kFault, "fault_reader", on_fault), ok);
     auto state_reader =
@@ -306,6 +336,9 @@ int run_arbiter_node(int argc, char** argv) {
     auto operator_reader = require(participant->reader<msg::OperatorRequest>(
                                        dds::topic::kOperator, "operator_reader", on_operator),
                                    ok);
+    auto link_reader = require(participant->reader<msg::LinkStatus>(
+                                   dds::topic::kLink, "link_reader", on_link, {}, on_link_silence),
+                               ok);
     if (!ok) {
         return 2;
     }
@@ -353,6 +386,7 @@ int run_arbiter_node(int argc, char** argv) {
     state_reader.reset();
     beat_reader.reset();
     operator_reader.reset();
+    link_reader.reset();
     commands.reset();
     fleet_writer.reset();
     writers.faults.reset();

@@ -28,7 +28,7 @@ grep -q 'base station 1 goes down for every vehicle at 10 s' "$tmp/sim.log" ||
 
 wait "$sim" || fail "cfguard-sim serve failed"
 sleep 0.5
-grep -q 'common causes on: 2 or more vehicles losing the same base station within 2000 ms raise station_down (descent)' \
+grep -q 'common causes on: 2 or more vehicles losing the same base station within 2000 ms raise station_down (descent); lost links off (arbiter.fleet.links)' \
     "$tmp/arbiter.log" || fail "the arbiter did not say that it correlates common causes"
 python3 - "$tmp/sim.out" "$tmp/faults.jsonl" "$tmp/fleet.jsonl" <<'PY' || fail "fleet station checks"
 import json, sys

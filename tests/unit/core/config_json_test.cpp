@@ -156,16 +156,20 @@ TEST(ConfigJson, VelocityObserverIsReadAndItsBadValuesNamed) {
 
 TEST(ConfigJson, FleetIsReadAndItsBadValuesNamed) {
     const auto r = parse_config(
-        R"({"arbiter": {"fleet": {"enabled": false, "window_ms": 500, "min_vehicles": 3}}})");
+        R"({"arbiter": {"fleet": {"enabled": false, "links": true, "window_ms": 500,
+            "min_vehicles": 3}}})");
     ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
     EXPECT_FALSE(r.config->fleet.enabled);
+    EXPECT_TRUE(r.config->fleet.links);
     EXPECT_EQ(r.config->fleet.window_us, 500000);
     EXPECT_EQ(r.config->fleet.min_vehicles, 3);
     const FleetConfig defaults = parse_config("{}").config->fleet;
     EXPECT_TRUE(defaults.enabled);  // on by default: 2 vehicles within 2 s
+    EXPECT_FALSE(defaults.links);
     EXPECT_EQ(defaults.window_us, 2000000);
     EXPECT_EQ(defaults.min_vehicles, 2);
     EXPECT_EQ(parse_config("{}").config->arbiter.action_for("station_down"), Action::kDescent);
+    EXPECT_EQ(parse_config("{}").config->arbiter.action_for("radio_down"), Action::kAlert);
     EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"min_vehicles": 1}}})").pointer,
               "/arbiter/fleet/min_vehicles");
     EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"min_vehicles": 129}}})").pointer,

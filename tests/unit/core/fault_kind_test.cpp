@@ -9,7 +9,7 @@ namespace cfguard::core {
 namespace {
 
 TEST(FaultKind, EveryNameReadsBackAsItsKind) {
-    const std::array<std::pair<std::string_view, FaultKind>, 12> expected{{
+    const std::array<std::pair<std::string_view, FaultKind>, 14> expected{{
         {"run_test", FaultKind::kRunTest},
         {"scalar_freq", FaultKind::kScalarFreq},
         {"ow", FaultKind::kOw},
@@ -22,6 +22,8 @@ TEST(FaultKind, EveryNameReadsBackAsItsKind) {
         {"tumble", FaultKind::kTumble},
         {"reboot", FaultKind::kReboot},
         {"station_down", FaultKind::kStationDown},
+        {"link_lost", FaultKind::kLinkLost},
+        {"radio_down", FaultKind::kRadioDown},
     }};
     for (const auto& [name, kind] : expected) {
         EXPECT_EQ(to_string(kind), name);

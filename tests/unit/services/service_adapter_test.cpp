@@ -456,6 +456,99 @@ TEST(ArbiterAdapter, AStationSeveralVehiclesLoseAtOnceLandsThoseItCovers) {
     EXPECT_FALSE(faults[1].active());
 }
 
+TEST(ArbiterAdapter, ALinkRadioIsTheDongleOrTheHostTheVehiclesShare) {
+    EXPECT_EQ(link_radio("radio://0/80/2M/E7E7E7E701"), "radio://0");
+    EXPECT_EQ(link_radio("radio://1/80/2M"), "radio://1");
+    EXPECT_EQ(link_radio("radio://0"), "radio://0");
+    EXPECT_EQ(link_radio("usb://0"), "usb://0");
+    EXPECT_EQ(link_radio("udp://127.0.0.1:19850"), "udp://127.0.0.1");
+    EXPECT_EQ(link_radio("udp://[::1]:19850"), "udp://[::1]");
+    EXPECT_EQ(link_radio("udp://localhost"), "udp://localhost");
+    EXPECT_EQ(link_radio("debug"), "debug");
+}
+
+msg::LinkStatus link(const std::string& v, const std::string& uri, bool connected) {
+    msg::LinkStatus l;
+    l.vehicle(v);
+    l.uri(uri);
+    l.connected(connected);
+    return l;
+}
+
+TEST(ArbiterAdapter, LinksLostOnTheSameRadioAtOnceAreThatRadioDown) {
+    core::FleetConfig links;
+    links.links = true;
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false, links);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    for (const char* v : {"a", "b", "c"}) {
+        core.on_state(state(v, 0, true), out);
+    }
+    const std::uint64_t s = 50'000'000'000;
+    // Connecting is not lost: statuses before the first connect raise nothing.
+    core.on_link(link("a", "radio://0/80/2M/E7E7E7E701", false), out, s);
+    core.on_link(link("b", "radio://0/80/2M/E7E7E7E702", false), out, s);
+    core.on_link(link("c", "radio://1/90/2M/E7E7E7E703", false), out, s);
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(fleet.empty());
+    for (const char* v : {"a", "b"}) {
+        core.on_link(link(v, "radio://0/80/2M", true), out, s + 1'000'000'000);
+    }
+    core.on_link(link("c", "radio://1/90/2M", true), out, s + 1'000'000'000);
+    // a's link reported lost, b's status falls silent (its gateway hung), c's on radio 1 lost.
+    core.on_link(link("a", "radio://0/80/2M", false), out, s + 5'000'000'000);
+    core.on_link(link("c", "radio://1/90/2M", false), out, s + 5'100'000'000);
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(fleet.empty()) << "one lost link per radio";
+    core.on_link_silence("b", true, out, s + 5'900'000'000);
+    core.take_fleet(faults, fleet);
+    ASSERT_EQ(fleet.size(), 1u);
+    EXPECT_STREQ(fleet[0].kind().c_str(), "radio_down");
+    EXPECT_STREQ(fleet[0].subject().c_str(), "radio://0");
+    ASSERT_EQ(fleet[0].covered().size(), 2u);
+    EXPECT_STREQ(fleet[0].covered()[0].vehicle().c_str(), "a");
+    EXPECT_STREQ(fleet[0].covered()[1].vehicle().c_str(), "b");
+    EXPECT_STREQ(fleet[0].covered()[1].kind().c_str(), "link_lost");
+    ASSERT_EQ(faults.size(), 2u);
+    EXPECT_STREQ(faults[0].kind().c_str(), "radio_down");
+    EXPECT_STREQ(faults[0].channel().c_str(), "radio://0");
+    EXPECT_STREQ(faults[0].detector().c_str(), "fleet");
+    // Silence again, or a lost status repeated: nothing new. Back up: cleared with the last.
+    fleet.clear();
+    faults.clear();
+    core.on_link_silence("b", true, out, s + 6'000'000'000);
+    core.on_link(link("a", "radio://0/80/2M", false), out, s + 6'000'000'000);
+    core.on_link_silence("b", false, out, s + 7'000'000'000);  // heard, not yet up
+    core.on_link(link("a", "radio://0/80/2M", true), out, s + 8'000'000'000);
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(fleet.empty());
+    core.on_link(link("b", "radio://0/80/2M", true), out, s + 8'100'000'000);
+    core.take_fleet(faults, fleet);
+    ASSERT_EQ(fleet.size(), 1u);
+    EXPECT_FALSE(fleet[0].active());
+    EXPECT_EQ(faults.size(), 2u);
+}
+
+TEST(ArbiterAdapter, LostLinksOfLandedVehiclesOrWithLinksOffAreNoEvidence) {
+    core::FleetConfig links;
+    links.links = true;
+    for (const bool on : {true, false}) {
+        links.links = on;
+        ArbiterAdapter core(core::default_config().arbiter, "arb@host", false, links);
+        std::vector<msg::OverrideCommand> out;
+        std::vector<msg::FaultEvent> faults;
+        std::vector<msg::FleetFault> fleet;
+        for (const char* v : {"a", "b", "c"}) {
+            core.on_state(state(v, 0, !on), out);  // links on: landed; off: flying
+            core.on_link(link(v, "radio://0/80/2M", true), out, 1000);
+            core.on_link(link(v, "radio://0/80/2M", false), out, 2000);
+        }
+        core.take_fleet(faults, fleet);
+        EXPECT_TRUE(faults.empty() && fleet.empty()) << (on ? "landed" : "links off");
+    }
+}
+
 TEST(ArbiterAdapter, CommonCausesOffRaiseNothing) {
     core::FleetConfig off;
     off.enabled = false;

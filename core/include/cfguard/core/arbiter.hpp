@@ -36,8 +36,9 @@ struct ArbiterConfig {
 /// Defaults: run_test, scalar_freq and ow descend (thesis 6.3: "this is where the Descent
 /// action shines"), user and detector_lost level out then descend unless they clear,
 /// unbalance, station_lost (a warning: positions still flow) and unknown kinds alert; an
-/// operator's land descends, an operator's stop is a freefall (the stop switch), and a base
-/// station that several vehicles lost at once (station_down) lands those it covers.
+/// operator's land descends, an operator's stop is a freefall (the stop switch), a base
+/// station that several vehicles lost at once (station_down) lands those it covers, and a
+/// radio that lost several vehicles' links (radio_down) alerts (no override reaches them).
 ArbiterConfig default_arbiter_config();
 
 /// The state the arbiter needs from a vehicle.

@@ -22,7 +22,12 @@ namespace cfguard::core {
 ///   tumble: the vehicle's own tumble detection (a decision's reason, never a detector's);
 ///   reboot: the vehicle's time jumped back: its faults cleared, its arbiter restarted;
 ///   station_down: a common cause (the arbiter's, from FleetCorrelator): a base station that
-///     several vehicles lost at once, raised for each vehicle it covers, the station its channel.
+///     several vehicles lost at once, raised for each vehicle it covers, the station its channel;
+///   link_lost: a vehicle's link lost, as its gateway reports it or by its link status falling
+///     silent: the arbiter's evidence of radio_down, never a fault event of its own (the
+///     vehicle's card says SILENT);
+///   radio_down: a common cause: several vehicles whose links were lost on the same radio at
+///     once (the dongle, its USB, the gateway driving it), its channel the radio (radio://0).
 enum class FaultKind : std::uint8_t {
     kRunTest,
     kScalarFreq,
@@ -36,13 +41,16 @@ enum class FaultKind : std::uint8_t {
     kTumble,
     kReboot,
     kStationDown,
+    kLinkLost,
+    kRadioDown,
 };
-inline constexpr std::array<std::string_view, 12> kFaultKindNames{
+inline constexpr std::array<std::string_view, 14> kFaultKindNames{
     "run_test",      "scalar_freq",   "ow",
     "user",          "station_lost",  "unbalance",
     "detector_lost", "operator_land", "operator_stop",
-    "tumble",        "reboot",        "station_down"};
-static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kStationDown) + 1,
+    "tumble",        "reboot",        "station_down",
+    "link_lost",     "radio_down"};
+static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kRadioDown) + 1,
               "one name per fault kind");
 
 inline constexpr std::string_view to_string(FaultKind k) {

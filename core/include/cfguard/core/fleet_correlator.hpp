@@ -13,13 +13,15 @@
 namespace cfguard::core {
 
 /// Which per-vehicle fault is evidence of which common cause: the fault's channel names the
-/// thing in the room they share (a lost station's channel is its bsActive bit, "bs1").
+/// thing in the room they share (a lost station's channel is its bsActive bit, "bs1"; a lost
+/// link's, the radio it went through, "radio://0").
 struct FleetRule {
     FaultKind evidence;
     FaultKind fleet;
 };
-inline constexpr std::array<FleetRule, 1> kFleetRules{{
+inline constexpr std::array<FleetRule, 2> kFleetRules{{
     {FaultKind::kStationLost, FaultKind::kStationDown},
+    {FaultKind::kLinkLost, FaultKind::kRadioDown},
 }};
 
 /// The fleet kind a vehicle's fault of `kind` is evidence of; none if it is evidence of none.
@@ -32,12 +34,18 @@ inline constexpr std::optional<FaultKind> fleet_kind_of(FaultKind kind) {
     return std::nullopt;
 }
 static_assert(fleet_kind_of(FaultKind::kStationLost) == FaultKind::kStationDown);
+static_assert(fleet_kind_of(FaultKind::kLinkLost) == FaultKind::kRadioDown);
 static_assert(!fleet_kind_of(FaultKind::kScalarFreq),
               "a total outage blames no station: it is no station's evidence");
-static_assert(!fleet_kind_of(FaultKind::kStationDown), "a fleet fault is no evidence of itself");
+static_assert(!fleet_kind_of(FaultKind::kStationDown) && !fleet_kind_of(FaultKind::kRadioDown),
+              "a fleet fault is no evidence of itself");
 
 struct FleetConfig {
     bool enabled = true;
+    /// radio_down from lost links (the arbiter's link_lost evidence). Off by default: a
+    /// simulated lab that ends with its vehicles in the air loses every link at once, exactly
+    /// as a radio that fails.
+    bool links = false;
     std::int64_t window_us = 2000000;  // [us] 1..3600 s: onsets this close are one cause
     int min_vehicles = 2;              // [-] 2..kMaxVehicles vehicles whose onsets make one
 
@@ -57,7 +65,7 @@ struct FleetEvidence {
 /// A common cause raised, grown by a vehicle, or cleared.
 struct FleetChange {
     std::int64_t t_us;    // host time
-    FaultKind kind;       // the fleet kind (station_down)
+    FaultKind kind;       // the fleet kind (station_down, radio_down)
     std::string subject;  // what the vehicles share: the evidence's channel
     bool active;
     /// Every vehicle it covers, by onset: those whose evidence was active when it was raised or
