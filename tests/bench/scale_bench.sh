@@ -8,6 +8,8 @@
 #   tests/bench/scale_bench.sh [BIN_DIR] [VEHICLES] [SECONDS]
 # SCALE_SCHED=batch runs the subscribing services with --sched batch (default: theirs, normal).
 # SCALE_SECURITY=1 runs the lab and cfguard watch with DDS-Security (cfguard security init).
+# SCALE_ALL=1 adds cfguard-unbalance and cfguard-recorder (into the run's temporary directory):
+# every service the fleet target counts.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 bin=${1:-$root/build/bin}
@@ -26,6 +28,10 @@ lab = {"domain": 93, "participant_profile": os.environ["CFGUARD_PARTICIPANT_PROF
        "simulator": {"port": 20100, "vehicles": vehicles},
        "services": [{"name": s, "program": f"cfguard-{s}"}
                     for s in ("residual", "outage", "deck", "arbiter", "gateway")]}
+if os.environ.get("SCALE_ALL") == "1":
+    lab["services"] += [{"name": "unbalance", "program": "cfguard-unbalance"},
+                        {"name": "recorder", "program": "cfguard-recorder",
+                         "args": ["--dir", os.path.dirname(out)]}]
 sched = os.environ.get("SCALE_SCHED")
 for s in lab["services"]:
     if sched and s["name"] != "gateway":
