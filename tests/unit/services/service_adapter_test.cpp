@@ -456,6 +456,29 @@ TEST(ArbiterAdapter, AStationSeveralVehiclesLoseAtOnceLandsThoseItCovers) {
     EXPECT_FALSE(faults[1].active());
 }
 
+TEST(ArbiterAdapter, ARestartedArbiterFindsTheCommonCauseInTheRecoveredFaults) {
+    // Its predecessor's own station_down events are its own source, which the node skips; the
+    // detectors' station_lost events in the durable history make the cause anew.
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false,
+                        core::default_config().fleet);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    core.recover(station_lost("a", "bs1", true, 5000000));
+    core.recover(station_lost("b", "bs1", true, 5000000));
+    core.on_state(state("a", 6000000, true), out);
+    core.on_state(state("b", 6000000, true), out);
+    core.take_fleet(faults, fleet);
+    ASSERT_EQ(fleet.size(), 1u);
+    EXPECT_EQ(fleet[0].covered().size(), 2u);
+    ASSERT_EQ(faults.size(), 2u);
+    const auto descents = std::count_if(out.begin(), out.end(), [](const auto& c) {
+        return c.action() == msg::ACTION_DESCENT &&
+               std::string(c.reason().c_str()) == "station_down";
+    });
+    EXPECT_EQ(descents, 2);
+}
+
 TEST(ArbiterAdapter, ALinkRadioIsTheDongleOrTheHostTheVehiclesShare) {
     EXPECT_EQ(link_radio("radio://0/80/2M/E7E7E7E701"), "radio://0");
     EXPECT_EQ(link_radio("radio://1/80/2M"), "radio://1");
