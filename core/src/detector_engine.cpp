@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "cfguard/core/nis.hpp"
 #include "cfguard/core/station_monitor.hpp"
@@ -20,6 +21,12 @@ constexpr std::int64_t kMaxDeckCount = 100;
 constexpr std::array<std::string_view, 16> kStationChannels{
     "bs0", "bs1", "bs2",  "bs3",  "bs4",  "bs5",  "bs6",  "bs7",
     "bs8", "bs9", "bs10", "bs11", "bs12", "bs13", "bs14", "bs15"};
+
+std::array<std::int64_t, 16> filled(std::int64_t v) {
+    std::array<std::int64_t, 16> a{};
+    a.fill(v);
+    return a;
+}
 
 bool all_finite(const std::array<double, 3>& a) {
     return std::isfinite(a[0]) && std::isfinite(a[1]) && std::isfinite(a[2]);
@@ -43,6 +50,8 @@ struct DetectorEngine::Vehicle {
         user.reset();
         deck_live.reset();
         stations.reset();
+        station_heard_us.fill(kNeverHeard);
+        stations_heard = false;
         flying = false;
     }
 
@@ -53,7 +62,11 @@ struct DetectorEngine::Vehicle {
     DeckMonitor deck;
     UserRuleMonitor user;
     UserRuleMonitor deck_live;  // the stock deck liveness watchdogs (kDeckLiveness)
-    StationMonitor stations;    // a stock vehicle's base stations one by one
+    StationMonitor stations;    // the base stations one by one
+    // Without bs_active, the stations its updates came from: their latest vehicle time.
+    static constexpr std::int64_t kNeverHeard = std::numeric_limits<std::int64_t>::min() / 2;
+    std::array<std::int64_t, 16> station_heard_us = filled(kNeverHeard);
+    bool stations_heard = false;
     bool flying = false;
     std::vector<int> residual_slot;  // by channel id
 };
@@ -225,19 +238,33 @@ bool DetectorEngine::process(const StateSample& s, std::vector<DetectionEvent>& 
             v.outage.on_update(s.t_us, cid, kLighthouseChannel, outage_scratch_);
             emit_outage(v, out);
         }
-        if (config_.outage.enabled) {
-            station_scratch_.clear();
-            v.stations.on_sample(s.t_us, *s.bs_active, v.flying, station_scratch_);
-            for (const auto& c : station_scratch_) {
-                out.push_back({c.t_us, v.id, Detector::kOutage,
-                               kStationChannels[static_cast<std::size_t>(c.station)],
-                               EventType::kFault, FaultKind::kStationLost, c.active, c.silent_s,
-                               to_seconds(v.stations.timeout_us()), false});
+        watch_stations(v, s.t_us, *s.bs_active, out);
+    } else if (v.stations_heard) {
+        std::uint16_t heard = 0;
+        for (std::size_t b = 0; b < v.station_heard_us.size(); ++b) {
+            if (s.t_us - v.station_heard_us[b] <= kStationInUseUs) {
+                heard = static_cast<std::uint16_t>(heard | (1u << b));
             }
         }
+        watch_stations(v, s.t_us, heard, out);
     }
     finish(v, s.t_us, out);
     return true;
+}
+
+void DetectorEngine::watch_stations(Vehicle& v, std::int64_t t_us, std::uint16_t in_use,
+                                    std::vector<DetectionEvent>& out) {
+    if (!config_.outage.enabled) {
+        return;
+    }
+    station_scratch_.clear();
+    v.stations.on_sample(t_us, in_use, v.flying, station_scratch_);
+    for (const auto& c : station_scratch_) {
+        out.push_back({c.t_us, v.id, Detector::kOutage,
+                       kStationChannels[static_cast<std::size_t>(c.station)], EventType::kFault,
+                       FaultKind::kStationLost, c.active, c.silent_s,
+                       to_seconds(v.stations.timeout_us()), false});
+    }
 }
 
 bool DetectorEngine::process(const UpdateSample& s, std::vector<DetectionEvent>& out) {
@@ -272,6 +299,11 @@ bool DetectorEngine::process(const UpdateSample& s, std::vector<DetectionEvent>&
     if (!s.predicted) {
         v.outage.on_update(s.t_us, cid, s.channel, outage_scratch_);
         emit_outage(v, out);
+        if (s.basestation && *s.basestation >= 0 &&
+            static_cast<std::size_t>(*s.basestation) < v.station_heard_us.size()) {
+            v.station_heard_us[static_cast<std::size_t>(*s.basestation)] = s.t_us;
+            v.stations_heard = true;
+        }
     }
 
     if (cid >= v.residual_slot.size()) {

@@ -29,7 +29,7 @@ bool feed(core::DetectorEngine& engine, const InputRecord& r,
             return true;
         case InputRecord::Type::kUpdate:
             engine.process(core::UpdateSample{r.t_us, r.vehicle, r.name, r.innovation, r.variance,
-                                              r.nis, r.predicted},
+                                              r.nis, r.predicted, station_of(r)},
                            events);
             return true;
         case InputRecord::Type::kDecks:

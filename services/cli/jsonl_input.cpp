@@ -161,6 +161,13 @@ InputError parse_input_line(std::string_view line, InputRecord& out, std::string
         }
         out.predicted = false;
         CFGUARD_TRY(f.flag("predicted", out.predicted, false));
+        out.has_basestation = f.find("basestation") != nullptr;
+        if (out.has_basestation) {
+            std::int64_t bs = 0;
+            CFGUARD_TRY(f.integer("basestation", bs));
+            // Outside 0..15 it names no station the engine watches: kept, and ignored there.
+            out.basestation = static_cast<int>(std::clamp<std::int64_t>(bs, -1, 1000));
+        }
     } else if (t == "state") {
         out.type = InputRecord::Type::kState;
         CFGUARD_TRY(f.numbers("vel", out.vel));

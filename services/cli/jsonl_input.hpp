@@ -34,12 +34,18 @@ struct InputRecord {
     double variance = 1.0;
     std::optional<double> nis;
     bool predicted = false;  // update: a stock vehicle's host residual (UpdateSample::predicted)
-    int sensor = 0;          // update: photodiode and base station, carried from recordings (the
-    int basestation = 0;     // detectors do not use them, and the JSON reader does not read them);
+    int sensor = 0;          // update: photodiode and base station, carried from recordings
+    int basestation = 0;     // (the JSON reader reads the station of an update where given);
     int sweep = 0;           // sweep: photodiode, base station, sweep 0/1, angle [rad] in `value`
+    bool has_basestation = false;  // update: `basestation` is its station (UpdateSample)
     std::int64_t count = 0;
     double value = 0.0;
 };
+
+/// An update record's base station, for UpdateSample::basestation.
+inline std::optional<int> station_of(const InputRecord& r) {
+    return r.has_basestation ? std::optional<int>(r.basestation) : std::nullopt;
+}
 
 enum class InputError {
     kNone,

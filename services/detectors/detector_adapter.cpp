@@ -159,6 +159,9 @@ void DetectorAdapter::on_update(const std::string& vehicle, const msg::Innovatio
         c.nis = u.nis();
     }
     c.predicted = u.predicted();
+    if (u.channel() == msg::CHANNEL_SWEEP || u.channel() == msg::CHANNEL_HEADING) {
+        c.basestation = u.basestation();  // a Lighthouse channel's light comes from a station
+    }
     engine_.process(c, scratch_);
     publish(scratch_, received_ns, meta, out);
 }

@@ -105,6 +105,8 @@ std::optional<std::string> for_each_input(const recorder::RecordingReader& reade
                         x.name = wire::name(u.channel());
                         x.sensor = u.sensor();
                         x.basestation = u.basestation();
+                        x.has_basestation = u.channel() == msg::CHANNEL_SWEEP ||
+                                            u.channel() == msg::CHANNEL_HEADING;
                         if (u.has_residual()) {
                             x.innovation = u.epsilon();
                             x.variance = u.variance();

@@ -86,9 +86,10 @@ std::optional<std::string> decide(const recorder::RecordingReader& reader, const
                     record_decisions();
                     break;
                 case Type::kUpdate:
-                    engine.process(core::UpdateSample{r.t_us, r.vehicle, r.name, r.innovation,
-                                                      r.variance, r.nis, r.predicted},
-                                   events);
+                    engine.process(
+                        core::UpdateSample{r.t_us, r.vehicle, r.name, r.innovation, r.variance,
+                                           r.nis, r.predicted, station_of(r)},
+                        events);
                     forward();
                     break;
                 case Type::kDecks:

@@ -126,7 +126,7 @@ RunResult run_closed_loop(const gateway::sim::Scenario& scenario, std::uint64_t 
         for (const UpdateRecord& u : options.stock ? kNoUpdates : sim.updates()) {
             const bool sweep = u.channel == UpdateRecord::Channel::kSweep;
             engine.process(core::UpdateSample{t, vehicle, sweep ? "sweep" : "heading", u.innovation,
-                                              u.variance, std::nullopt},
+                                              u.variance, std::nullopt, false, u.basestation},
                            events);
             if (sweep && options.trace && u.variance > 0.0) {
                 r.sweep_nis.push_back(

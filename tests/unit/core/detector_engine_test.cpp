@@ -286,6 +286,64 @@ TEST_F(EngineTest, AStockVehiclesSingleLostStationIsAWarningNotAnOutage) {
     EXPECT_TRUE(none.empty());
 }
 
+// The same on the innovation stream: stations 0 and 1 alternate every 20 ms until 2.0 s, then
+// only station 0. Station 1's last update is at 1.98 s; the states count it in use while it came
+// within 100 ms (kStationInUseUs), through 2.08 s; lost 1.1 s later, at 3.18 s, and no outage.
+TEST_F(EngineTest, ASingleLostStationOnTheInnovationStreamIsTheSameWarning) {
+    const auto fly = [&](std::int64_t from, std::int64_t to, bool station1, bool any) {
+        for (std::int64_t t = from; t <= to; t += 10 * kMs) {
+            const int b = static_cast<int>((t / (20 * kMs)) % 2);
+            if (any && t % (20 * kMs) == 0 && (b == 0 || station1)) {
+                UpdateSample u{t, "cf1", "sweep", 0.1, 1.0, std::nullopt};
+                u.basestation = b;
+                engine.process(u, out);
+            }
+            engine.process(StateSample{t, "cf1", {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true}, out);
+        }
+    };
+    fly(0, 2000 * kMs, true, true);
+    EXPECT_TRUE(out.empty());
+    fly(2010 * kMs, 3300 * kMs, false, true);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].detector, Detector::kOutage);
+    EXPECT_EQ(out[0].kind, FaultKind::kStationLost);
+    EXPECT_EQ(out[0].channel, "bs1");
+    EXPECT_EQ(out[0].t_us, 3180 * kMs);
+    EXPECT_TRUE(out[0].active);
+    // Station 1 back: cleared at the first state that counts it in use again.
+    out.clear();
+    fly(3310 * kMs, 3400 * kMs, true, true);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_FALSE(out[0].active);
+    EXPECT_EQ(out[0].t_us, 3340 * kMs);  // its first update since, at 3.34 s
+    // Every station gone: the sweep channel's outage, no station blamed.
+    out.clear();
+    fly(3410 * kMs, 5000 * kMs, true, false);
+    ASSERT_FALSE(out.empty());
+    for (const auto& e : out) {
+        EXPECT_NE(e.kind, FaultKind::kStationLost) << "at " << e.t_us;
+    }
+    EXPECT_EQ(out[0].kind, FaultKind::kScalarFreq);
+    EXPECT_EQ(out[0].channel, "sweep");
+}
+
+TEST_F(EngineTest, PredictedUpdatesAndUpdatesWithoutAStationTellNoStation) {
+    // A stock vehicle's predicted angles name their station too, but are no evidence that its
+    // light reaches the deck; updates without a station (another channel) name none.
+    for (std::int64_t t = 0; t <= 3000 * kMs; t += 10 * kMs) {
+        UpdateSample u{t, "cf1", t <= 1000 * kMs ? "sweep" : "position", 0.1, 1.0, std::nullopt};
+        if (t <= 1000 * kMs) {
+            u.basestation = static_cast<int>((t / (10 * kMs)) % 2);
+            u.predicted = true;
+        }
+        engine.process(u, out);
+        engine.process(StateSample{t, "cf1", {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true}, out);
+    }
+    for (const auto& e : out) {
+        EXPECT_NE(e.kind, FaultKind::kStationLost) << "at " << e.t_us;
+    }
+}
+
 TEST_F(EngineTest, PredictedUpdatesFeedTheRunTestButNotTheOutageWatch) {
     // A stock vehicle's host residual: large predicted NIS raise the run test as measured ones
     // do, but its sweep channel is never an outage channel, however the predictions stop.

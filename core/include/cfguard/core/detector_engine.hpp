@@ -55,7 +55,16 @@ struct UpdateSample {
     /// Predicted on the ground (a stock vehicle's host residual), not an update the vehicle's
     /// filter made: it feeds the residual detector, not the channel's outage watch.
     bool predicted = false;
+    /// The Lighthouse base station (0..15) the update's light came from, where it has one (the
+    /// sweep and heading channels). A vehicle's state samples without bs_active then take the
+    /// stations heard within the last kStationInUseUs as theirs, so a single lost station is
+    /// station_lost on the innovation stream too.
+    std::optional<int> basestation = std::nullopt;
 };
+
+/// A station is in use while an update of it came within this much vehicle time: stock
+/// firmware's bsActive interval (its status every 100 ms).
+inline constexpr std::int64_t kStationInUseUs = 100000;
 
 struct DeckSample {
     std::int64_t t_us;
@@ -134,6 +143,9 @@ private:
     bool admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out);
     void finish(Vehicle& v, std::int64_t t_us, std::vector<DetectionEvent>& out);
     void emit_outage(const Vehicle& v, std::vector<DetectionEvent>& out);
+    /// The station monitor on the stations in use at t_us (off with the outage detector).
+    void watch_stations(Vehicle& v, std::int64_t t_us, std::uint16_t in_use,
+                        std::vector<DetectionEvent>& out);
     void emit_user(const Vehicle& v, std::vector<DetectionEvent>& out);
     void emit_deck_live(const Vehicle& v, std::vector<DetectionEvent>& out);
 

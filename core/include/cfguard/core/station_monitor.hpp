@@ -15,10 +15,11 @@ struct StationChange {
     double silent_s;  // unused for this long when it became active (0 when cleared)
 };
 
-/// Stock firmware's base stations one by one, from the stations its estimator used in its last
-/// status interval (lighthouse.bsActive): a station it used that stays unused for `timeout_us`
-/// while flying and while another station is still in use is lost on its own. That is a
-/// warning, not an outage: the vehicle still has positions (with every station gone the
+/// A vehicle's base stations one by one, from the stations its estimator used in its last
+/// status interval (stock firmware's lighthouse.bsActive, or the stations the innovation
+/// stream's updates came from in the last 100 ms): a station it used that stays unused for
+/// `timeout_us` while flying and while another station is still in use is lost on its own. That is
+/// a warning, not an outage: the vehicle still has positions (with every station gone the
 /// `lighthouse` outage channel reports instead, and no station is blamed for it). Silence
 /// counts from the latest of the station's last use, take-off and the last sample without any
 /// station (after an outage the stations come back one at a time); its use again clears the
