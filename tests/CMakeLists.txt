@@ -86,9 +86,14 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
                        TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=81")
   add_test(NAME integration.fleet_station
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/fleet_station_test.sh
-            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios stock)
   set_tests_properties(integration.fleet_station PROPERTIES RESOURCE_LOCK realtime_loop
                        LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=76")
+  add_test(NAME integration.fleet_station_extension
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/fleet_station_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios extension)
+  set_tests_properties(integration.fleet_station_extension PROPERTIES RESOURCE_LOCK realtime_loop
+                       LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=79")
   add_test(NAME integration.fleet_radio
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/fleet_radio_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)

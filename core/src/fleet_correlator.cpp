@@ -61,12 +61,33 @@ void FleetCorrelator::on_fault(std::int64_t t_us, std::string_view vehicle, Faul
         }
         return;
     }
-    const auto recent = std::count_if(c.active.begin(), c.active.end(), [&](const auto& e) {
-        return t_us - e.onset_us <= config_.window_us;
-    });
-    if (recent >= config_.min_vehicles) {
+    raise_due(c, t_us, out);
+}
+
+void FleetCorrelator::advance_to(std::int64_t t_us, std::vector<FleetChange>& out) {
+    for (Cause& c : causes_) {
+        if (c.covered.empty()) {
+            raise_due(c, t_us, out);
+        }
+    }
+}
+
+std::optional<std::int64_t> FleetCorrelator::due(const Cause& c) const {
+    // Active evidence is kept by onset: the first run of min_vehicles within the window.
+    const auto n = static_cast<std::size_t>(config_.min_vehicles);
+    for (std::size_t last = n - 1; last < c.active.size(); ++last) {
+        if (c.active[last].onset_us - c.active[last + 1 - n].onset_us <= config_.window_us) {
+            return c.active[last].onset_us + config_.hold_us;
+        }
+    }
+    return std::nullopt;
+}
+
+void FleetCorrelator::raise_due(Cause& c, std::int64_t t_us, std::vector<FleetChange>& out) {
+    const auto at = due(c);
+    if (at && *at <= t_us) {
         c.covered = c.active;
-        out.push_back({t_us, c.kind, c.subject, true, c.covered});
+        out.push_back({*at, c.kind, c.subject, true, c.covered});
     }
 }
 

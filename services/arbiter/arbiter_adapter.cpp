@@ -205,6 +205,15 @@ void ArbiterAdapter::on_link_silence(const std::string& vehicle, bool silent,
     // Heard again: its next status says whether the link is up.
 }
 
+void ArbiterAdapter::advance_fleet(std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns) {
+    fleet_changes_.clear();
+    fleet_.advance_to(static_cast<std::int64_t>(now_ns / 1000u), fleet_changes_);
+    const auto changes = std::move(fleet_changes_);
+    for (const auto& c : changes) {
+        on_fleet(c, out);
+    }
+}
+
 void ArbiterAdapter::take_fleet(std::vector<msg::FaultEvent>& faults,
                                 std::vector<msg::FleetFault>& fleet) {
     faults.insert(faults.end(), fleet_faults_.begin(), fleet_faults_.end());

@@ -29,6 +29,9 @@ public:
     /// (take_fleet() hands both out).
     void on_fault(const msg::FaultEvent& f, std::vector<msg::OverrideCommand>& out,
                   std::uint64_t now_ns = dds::now_ns());
+    /// The fleet's holds that ended by host time `now_ns` (the node's timer).
+    void advance_fleet(std::vector<msg::OverrideCommand>& out,
+                       std::uint64_t now_ns = dds::now_ns());
     /// What the fleet's common causes raised or cleared since the last call: the fault events
     /// for the vehicles covered and the fleet faults, to publish.
     void take_fleet(std::vector<msg::FaultEvent>& faults, std::vector<msg::FleetFault>& fleet);

@@ -88,8 +88,9 @@ int run_arbiter_node(int argc, char** argv) {
         };
         spdlog::info(
             "{}: common causes on: {} or more vehicles losing the same base station within {} "
-            "ms raise station_down ({}); {}",
-            me, config.fleet.min_vehicles, config.fleet.window_us / 1000, action("station_down"),
+            "ms, still lost {} ms later, raise station_down ({}); {}",
+            me, config.fleet.min_vehicles, config.fleet.window_us / 1000,
+            config.fleet.hold_us / 1000, action("station_down"),
             config.fleet.links
                 ? fmt::format("flying ones losing their links on the same radio radio_down ({})",
                               action("radio_down"))
@@ -373,6 +374,7 @@ int run_arbiter_node(int argc, char** argv) {
                 std::lock_guard lock(mutex);
                 if (warm) {
                     deafness(reception.check(now));
+                    core.advance_fleet(out);
                 }
                 d = take();
             }

@@ -240,9 +240,11 @@ int main(int argc, char** argv) {
     auto* echo_cmd = app.add_subcommand(
         "echo",
         "Print each sample of a cfguard topic as one JSON line (state, innovation, imu, "
-        "decks, link, capability, fault, unbalance, heartbeat, override, ack)");
+        "decks, values, link, capability, fault, fleet, unbalance, residual, heartbeat, "
+        "override, ack, operator)");
     echo_cmd->add_option("topic", echo.topic, "Topic: short name or cfguard/... name")->required();
-    echo_cmd->add_option("--vehicle", echo.vehicle, "Only this vehicle");
+    echo_cmd->add_option("--vehicle", echo.vehicle,
+                         "Only this vehicle (fleet: the common causes that cover it)");
     echo_cmd->add_option("--count", echo.count, "Stop after N samples");
     echo_cmd->add_option("--duration", echo.duration_s, "Stop after S seconds")
         ->check(CLI::Range(0.0, 864000.0));

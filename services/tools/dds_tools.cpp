@@ -3,6 +3,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -73,6 +74,16 @@ std::unique_ptr<dds::Participant> participant_for(dds::ParticipantOptions o, con
     return std::move(std::get<std::unique_ptr<dds::Participant>>(p));
 }
 
+/// Whether a sample is about `vehicle`: its key, or a common cause that covers it.
+bool about(const json& j, const std::string& vehicle) {
+    if (const auto covered = j.find("covered"); covered != j.end() && covered->is_array()) {
+        return std::any_of(covered->begin(), covered->end(), [&](const json& e) {
+            return e.value("vehicle", std::string()) == vehicle;
+        });
+    }
+    return j.value("vehicle", std::string()) == vehicle;
+}
+
 template <class T>
 int echo_typed(dds::Participant& p, const EchoOptions& o, const std::string& topic,
                std::ostream& out, std::ostream& err, const std::atomic<bool>& stop) {
@@ -80,7 +91,7 @@ int echo_typed(dds::Participant& p, const EchoOptions& o, const std::string& top
     std::size_t printed = 0;
     auto reader = p.reader<T>(topic, profile_of(topic), [&](T&& sample, const dds::SampleMeta&) {
         json j = to_json(sample);
-        if (!o.vehicle.empty() && j.value("vehicle", std::string()) != o.vehicle) {
+        if (!o.vehicle.empty() && !about(j, o.vehicle)) {
             return;
         }
         std::lock_guard lock(m);

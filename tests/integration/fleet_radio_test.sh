@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 # The links of several flying vehicles lost at once are their radio down (docs/fleet.md): three
 # simulated vehicles hover through one gateway (their radio: udp://127.0.0.1); the arbiter runs
-# with arbiter.fleet.links on. The gateway is SIGSTOPped for 2.7 s: every vehicle's link status
+# with arbiter.fleet.links on and no hold. The gateway is SIGSTOPped for 2.7 s: every vehicle's link status
 # falls silent past the link reader's 2 s deadline, the arbiter publishes radio_down on
 # udp://127.0.0.1 covering all three and raises it for each (alert, the default); once the
 # gateway resumes and their links are up again, the cause clears. Before the stop, nothing.
@@ -12,7 +12,8 @@ bin=$1
 scenarios=$2
 source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
 
-echo '{"arbiter": {"fleet": {"links": true}}}' >"$tmp/arbiter.json"
+# No hold: a stop of 2.7 s is about all the participants' 3 s lease allows (silence_test.sh).
+echo '{"arbiter": {"fleet": {"links": true, "hold_ms": 0}}}' >"$tmp/arbiter.json"
 serve_vehicles 3 --duration 30 --scenario "$scenarios/hover.json" \
     --scenario "$scenarios/hover.json" --scenario "$scenarios/hover.json"
 "$bin/cfguard-arbiter" --config "$tmp/arbiter.json" >"$tmp/arbiter.log" 2>&1 & pids+=($!)

@@ -1,21 +1,28 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
-# A base station of the room fails for every vehicle at once (docs/fleet.md): five stock
-# vehicles hover, three (a, b, c) under both stations and two (d, e) that station 1 never
+# A base station of the room fails for every vehicle at once (docs/fleet.md): five vehicles
+# hover, three (a, b, c) under both stations and two (d, e) that station 1 never
 # reaches; `cfguard-sim serve --station-down 1@10` turns station 1 off at 10 s. Each of a, b
 # and c loses it on its own (station_lost on bs1, 1.1 s after its last use, a warning); the
-# arbiter correlates them into the common cause station_down bs1 on cfguard/fault/fleet,
-# covering exactly a, b and c, raises station_down for each of them, and they land (its default
-# action, descent). d and e see nothing of it and hover on. No vehicle gets a fault otherwise.
-# Usage: fleet_station_test.sh BIN_DIR SCENARIO_DIR  (CFGUARD_DOMAIN set by ctest)
+# arbiter correlates them into the common cause station_down bs1 on cfguard/fault/fleet once it
+# has held 3 s, covering exactly a, b and c, raises station_down for each of them, and they land
+# (its default action, descent). d and e see nothing of it and hover on. No vehicle gets a fault otherwise.
+# FIRMWARE is stock (the evidence from lighthouse.bsActive) or extension (from the stations of
+# the innovation stream's updates).
+# Usage: fleet_station_test.sh BIN_DIR SCENARIO_DIR FIRMWARE  (CFGUARD_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
 scenarios=$2
+case ${3:-} in
+    stock) firmware=(--stock) ;;
+    extension) firmware=() ;;
+    *) echo "usage: fleet_station_test.sh BIN_DIR SCENARIO_DIR stock|extension" >&2; exit 2 ;;
+esac
 source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
 
 both=$scenarios/hover.json
 one=$scenarios/hover-station0-only.json
-serve_vehicles 5 --stock --speed 2 --duration 22 --station-down 1@10 \
+serve_vehicles 5 "${firmware[@]}" --speed 2 --duration 28 --station-down 1@10 \
     --scenario "$both" --scenario "$both" --scenario "$both" --scenario "$one" --scenario "$one"
 grep -q 'base station 1 goes down for every vehicle at 10 s' "$tmp/sim.log" ||
     fail "cfguard-sim did not announce the room's station failure"
@@ -23,12 +30,14 @@ grep -q 'base station 1 goes down for every vehicle at 10 s' "$tmp/sim.log" ||
 "$bin/cfguard-arbiter" >"$tmp/arbiter.log" 2>&1 & pids+=($!)
 "$bin/cfguard" echo fault >"$tmp/faults.jsonl" 2>"$tmp/echo.log" & pids+=($!)
 "$bin/cfguard" echo fleet >"$tmp/fleet.jsonl" 2>"$tmp/echo_fleet.log" & pids+=($!)
+"$bin/cfguard" echo fleet --vehicle d >"$tmp/fleet_d.jsonl" 2>"$tmp/echo_fleet_d.log" & pids+=($!)
+"$bin/cfguard" echo fleet --vehicle c >"$tmp/fleet_c.jsonl" 2>"$tmp/echo_fleet_c.log" & pids+=($!)
 "$bin/cfguard-gateway" --uri "a=${uris[0]}" --uri "b=${uris[1]}" --uri "c=${uris[2]}" \
     --uri "d=${uris[3]}" --uri "e=${uris[4]}" >"$tmp/gateway.log" 2>&1 & pids+=($!)
 
 wait "$sim" || fail "cfguard-sim serve failed"
 sleep 0.5
-grep -q 'common causes on: 2 or more vehicles losing the same base station within 2000 ms raise station_down (descent); lost links off (arbiter.fleet.links)' \
+grep -q 'common causes on: 2 or more vehicles losing the same base station within 2000 ms, still lost 3000 ms later, raise station_down (descent); lost links off (arbiter.fleet.links)' \
     "$tmp/arbiter.log" || fail "the arbiter did not say that it correlates common causes"
 python3 - "$tmp/sim.out" "$tmp/faults.jsonl" "$tmp/fleet.jsonl" <<'PY' || fail "fleet station checks"
 import json, sys
@@ -52,7 +61,8 @@ for v in under:
     down = [f for f in faults if f["vehicle"] == v and f["kind"] == "station_down" and f["active"]]
     assert len(down) == 1, f"{v}: station_down {down}"
     assert down[0]["threshold"] == 2 and down[0]["statistic"] >= 2, down[0]
-    assert flights[v]["landed_at_s"] is not None and flights[v]["landed_at_s"] < 16.0, \
+    # The cause held 3 s of host time: 6 s of these flights at twice real time.
+    assert flights[v]["landed_at_s"] is not None and 17.0 < flights[v]["landed_at_s"] < 22.0, \
         f"{v} under the lost station did not land: {flights[v]}"
     print(f"{v}: station_lost bs1 at {t:.2f} s, station_down, landed at {flights[v]['landed_at_s']} s")
 
@@ -60,8 +70,8 @@ raised = [f for f in fleet if f["active"]]
 assert raised, f"no common cause published: {fleet}"
 assert all((f["kind"], f["subject"]) == ("station_down", "bs1") for f in fleet), fleet
 assert [f["seq"] for f in fleet] == list(range(1, len(fleet) + 1)), fleet
-# Raised on the second vehicle's loss (two of them within the window), grown by the third.
-assert len(raised[0]["covered"]) == 2, raised[0]
+# Raised once held, 3 s after the later of the first two losses: by then all three had it.
+assert len(raised) == 1, raised
 last = raised[-1]
 assert sorted(e["vehicle"] for e in last["covered"]) == under, last
 assert all((e["kind"], e["channel"]) == ("station_lost", "bs1") for e in last["covered"]), last
@@ -69,14 +79,22 @@ assert not fleet[-1]["active"] and sorted(e["vehicle"] for e in fleet[-1]["cover
     f"the cause did not clear once the vehicles under it had landed: {fleet[-1]}"
 onsets = [e["onset_ns"] for e in last["covered"]]
 assert onsets == sorted(onsets) and onsets[-1] - onsets[0] < 2e9, onsets
-print(f"fleet: station_down bs1 raised covering {[e['vehicle'] for e in raised[0]['covered']]}, "
-      f"then {[e['vehicle'] for e in last['covered']]}; {len(fleet)} fleet fault(s)")
+held = (last["t_ns"] - sorted(onsets)[1]) / 1e9
+assert 2.99 <= held <= 3.1, f"raised {held:.3f} s after the second loss, expected the 3 s hold"
+print(f"fleet: station_down bs1 raised {held:.2f} s after the second loss covering "
+      f"{[e['vehicle'] for e in last['covered']]}; {len(fleet)} fleet fault(s)")
 PY
 for v in a b c; do
     grep -q "$v -> descent (station_down)" "$tmp/arbiter.log" || fail "no descent decided for $v"
 done
-grep -q 'common cause station_down bs1 raised: 2 vehicle(s)' "$tmp/arbiter.log" &&
-    grep -q 'common cause station_down bs1 grown: 3 vehicle(s)' "$tmp/arbiter.log" &&
+# echo --vehicle: exactly the samples of the causes that cover it.
+python3 - "$tmp/fleet.jsonl" "$tmp/fleet_c.jsonl" "$tmp/fleet_d.jsonl" <<'PY' || fail "echo fleet --vehicle"
+import json, sys
+fleet, c, d = ([json.loads(l) for l in open(f)] for f in sys.argv[1:])
+assert d == [], d
+assert c == [f for f in fleet if "c" in [e["vehicle"] for e in f["covered"]]], c
+PY
+grep -q 'common cause station_down bs1 raised: 3 vehicle(s)' "$tmp/arbiter.log" &&
     grep -q 'common cause station_down bs1 cleared: 3 vehicle(s)' "$tmp/arbiter.log" ||
-    fail "the arbiter did not log the cause raised, grown and cleared"
+    fail "the arbiter did not log the cause raised and cleared"
 echo "PASS"

@@ -9,13 +9,16 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
 #include <sstream>
+#include <tuple>
 
 #include "cfguard/core/detector_engine.hpp"
+#include "cfguard/core/fleet_correlator.hpp"
 #include "cfguard/core/host_residual.hpp"
 #include "detect_command.hpp"
 #include "estimate_command.hpp"
@@ -260,6 +263,107 @@ TEST(RealFlights, TheRealTotalOutagesOfLog30AreReportedAfterOnePointOneSeconds) 
     EXPECT_NEAR(sweep_starts[0], 41.17 + 1.1, 0.06);
     EXPECT_NEAR(sweep_starts[1], 60.55 + 1.1, 0.06);
     EXPECT_NEAR(sweep_starts[2], 79.61 + 1.1, 0.06);
+}
+
+/// A flight's station_lost starts and clears, as (vehicle time [us], station, active), and the
+/// span it flew.
+struct StationLosses {
+    std::vector<std::tuple<std::int64_t, std::string, bool>> changes;
+    std::int64_t first_flying_us = 0;
+    std::int64_t last_flying_us = 0;
+};
+
+StationLosses station_losses(const Flight& f) {
+    const std::string telemetry = estimated(f);
+    StationLosses l;
+    std::istringstream states(telemetry);
+    std::string line;
+    while (std::getline(states, line)) {
+        if (line.find(R"("type":"state")") != std::string::npos &&
+            line.find(R"("flying":true)") != std::string::npos) {
+            const std::int64_t t = json::parse(line)["t_us"];
+            l.first_flying_us = l.first_flying_us == 0 ? t : l.first_flying_us;
+            l.last_flying_us = t;
+        }
+    }
+    core::DetectorEngine engine(core::default_config().detect);
+    std::istringstream in(telemetry);
+    std::ostringstream out;
+    std::ostringstream err;
+    RunSummary summary;
+    detect_stream(engine, in, out, OutputFormat::kJsonl, err, summary);
+    std::istringstream events(out.str());
+    while (std::getline(events, line)) {
+        const auto j = json::parse(line);
+        if (j.value("kind", "") == "station_lost") {
+            l.changes.emplace_back(j["t_us"].get<std::int64_t>(), j["channel"], j["active"]);
+        }
+    }
+    return l;
+}
+
+/// Two real flights of one lab flown together: the second's times moved so that it takes off
+/// `shift_us` after the first, both fed to one correlator as they come; the causes raised while
+/// both flew (at least 20 s of it, else none: -1).
+int common_causes(const StationLosses& a, const StationLosses& b, std::int64_t shift_us,
+                  const core::FleetConfig& config) {
+    const std::int64_t offset = a.first_flying_us + shift_us - b.first_flying_us;
+    const std::int64_t from = std::max(a.first_flying_us, b.first_flying_us + offset);
+    const std::int64_t to = std::min(a.last_flying_us, b.last_flying_us + offset);
+    if (to - from < 20000000) {
+        return -1;
+    }
+    std::vector<std::tuple<std::int64_t, std::string, std::string, bool>> merged;
+    for (const auto& [t, station, active] : a.changes) {
+        merged.emplace_back(t, "a", station, active);
+    }
+    for (const auto& [t, station, active] : b.changes) {
+        merged.emplace_back(t + offset, "b", station, active);
+    }
+    std::sort(merged.begin(), merged.end());
+    core::FleetCorrelator fleet(config);
+    std::vector<core::FleetChange> changes;
+    for (const auto& [t, vehicle, station, active] : merged) {
+        fleet.advance_to(t, changes);
+        fleet.on_fault(t, vehicle, core::FaultKind::kStationLost, station, active, changes);
+    }
+    fleet.advance_to(to, changes);
+    return static_cast<int>(std::count_if(changes.begin(), changes.end(), [&](const auto& c) {
+        return c.active && c.t_us >= from && c.t_us <= to;
+    }));
+}
+
+// A 4-station lab's real flights lose single stations often, for 0.2 to 16 s (a body, the
+// room): log19 14 times in 51 s, log30 7 times in 61 s. Flown together, realigned every 0.5 s
+// of take-off between -40 and +40 s, coincident losses of one station by both are common: an
+// analysis of the same events outside this code found 572 causes in 710 alignments without a
+// hold, and none with losses held 3 s. The shipped rule must raise none; without its hold it
+// raises dozens, so the data does exercise it.
+TEST(RealFlights, TwoRealFlightsFlownTogetherRaiseNoCommonCauseWithTheDefaults) {
+    REQUIRE_DATA(kLog30.log);
+    const StationLosses a = station_losses(kLog19);
+    const StationLosses b = station_losses(kLog30);
+    ASSERT_GE(a.changes.size(), 20u);
+    ASSERT_GE(b.changes.size(), 10u);
+    core::FleetConfig no_hold = core::default_config().fleet;
+    no_hold.hold_us = 0;
+    int alignments = 0;
+    int raised = 0;
+    int raised_without_hold = 0;
+    for (std::int64_t shift = -40000000; shift <= 40000000; shift += 500000) {
+        const int n = common_causes(a, b, shift, core::default_config().fleet);
+        if (n < 0) {
+            continue;
+        }
+        ++alignments;
+        raised += n;
+        raised_without_hold += common_causes(a, b, shift, no_hold);
+    }
+    EXPECT_GE(alignments, 100);
+    EXPECT_EQ(raised, 0) << "false station_down with the shipped hold";
+    EXPECT_GE(raised_without_hold, 50) << "the flights no longer exercise the hold";
+    std::cout << alignments << " alignments: " << raised << " common causes with the defaults, "
+              << raised_without_hold << " without the hold\n";
 }
 
 TEST(RealFlights, NoOutageFaultWhereTheFlightHadPositions) {

@@ -157,16 +157,18 @@ TEST(ConfigJson, VelocityObserverIsReadAndItsBadValuesNamed) {
 TEST(ConfigJson, FleetIsReadAndItsBadValuesNamed) {
     const auto r = parse_config(
         R"({"arbiter": {"fleet": {"enabled": false, "links": true, "window_ms": 500,
-            "min_vehicles": 3}}})");
+            "hold_ms": 0, "min_vehicles": 3}}})");
     ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
     EXPECT_FALSE(r.config->fleet.enabled);
     EXPECT_TRUE(r.config->fleet.links);
     EXPECT_EQ(r.config->fleet.window_us, 500000);
+    EXPECT_EQ(r.config->fleet.hold_us, 0);
     EXPECT_EQ(r.config->fleet.min_vehicles, 3);
     const FleetConfig defaults = parse_config("{}").config->fleet;
     EXPECT_TRUE(defaults.enabled);  // on by default: 2 vehicles within 2 s
     EXPECT_FALSE(defaults.links);
     EXPECT_EQ(defaults.window_us, 2000000);
+    EXPECT_EQ(defaults.hold_us, 3000000);
     EXPECT_EQ(defaults.min_vehicles, 2);
     EXPECT_EQ(parse_config("{}").config->arbiter.action_for("station_down"), Action::kDescent);
     EXPECT_EQ(parse_config("{}").config->arbiter.action_for("radio_down"), Action::kAlert);
@@ -178,6 +180,8 @@ TEST(ConfigJson, FleetIsReadAndItsBadValuesNamed) {
               "/arbiter/fleet/window_ms");
     EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"window_ms": 3600001}}})").pointer,
               "/arbiter/fleet/window_ms");
+    EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"hold_ms": -1}}})").pointer,
+              "/arbiter/fleet/hold_ms");
     EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"window": 5}}})").pointer,
               "/arbiter/fleet/window");
 }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Common causes from per-vehicle faults (docs/fleet.md). Times are host microseconds; the
-// expected changes are written out from the rule: min_vehicles onsets within the window raise,
-// later onsets join, the last clear ends it.
+// expected changes are written out from the rule: min_vehicles onsets within the window raise
+// (once held, where a test keeps the hold), later onsets join, the last clear ends it.
 #include <gtest/gtest.h>
 
 #include "cfguard/core/fleet_correlator.hpp"
@@ -19,8 +19,14 @@ std::vector<std::string> vehicles(const FleetChange& c) {
     return v;
 }
 
+FleetConfig without_hold() {
+    FleetConfig c;  // 2 vehicles within 2 s
+    c.hold_us = 0;
+    return c;
+}
+
 struct Fixture {
-    FleetCorrelator fleet{FleetConfig{}};  // 2 vehicles within 2 s
+    FleetCorrelator fleet{without_hold()};
     std::vector<FleetChange> out;
 
     void lost(std::int64_t t, const char* vehicle, const char* station, bool active = true) {
@@ -132,7 +138,7 @@ TEST(FleetCorrelator, FaultsThatBlameNoStationAreNoEvidence) {
 }
 
 TEST(FleetCorrelator, MinVehiclesAndWindowAreTheConfigs) {
-    FleetConfig c;
+    FleetConfig c = without_hold();
     c.min_vehicles = 3;
     c.window_us = 500000;
     FleetCorrelator fleet(c);
@@ -153,6 +159,42 @@ TEST(FleetCorrelator, MinVehiclesAndWindowAreTheConfigs) {
         off.on_fault(10 * kS, v, FaultKind::kStationLost, "bs0", true, out);
     }
     EXPECT_TRUE(out.empty());
+}
+
+// The default hold, 3 s: the two vehicles' losses must both last until 3 s after the later
+// onset (10.5 s + 3 s = 13.5 s).
+TEST(FleetCorrelator, TheCauseIsRaisedWhenItHasHeldAtItsExactInstant) {
+    FleetCorrelator fleet{FleetConfig{}};
+    std::vector<FleetChange> out;
+    fleet.on_fault(10 * kS, "cf1", FaultKind::kStationLost, "bs1", true, out);
+    fleet.on_fault(10 * kS + 500000, "cf2", FaultKind::kStationLost, "bs1", true, out);
+    fleet.advance_to(13 * kS + 499999, out);
+    EXPECT_TRUE(out.empty());
+    fleet.advance_to(13 * kS + 600000, out);  // the next call after it
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].t_us, 13 * kS + 500000) << "at the instant the hold ended";
+    EXPECT_EQ(vehicles(out[0]), (std::vector<std::string>{"cf1", "cf2"}));
+    fleet.advance_to(20 * kS, out);
+    EXPECT_EQ(out.size(), 1u) << "raised once";
+}
+
+TEST(FleetCorrelator, AStationLostForAMomentIsNoCause) {
+    FleetCorrelator fleet{FleetConfig{}};
+    std::vector<FleetChange> out;
+    fleet.on_fault(10 * kS, "cf1", FaultKind::kStationLost, "bs1", true, out);
+    fleet.on_fault(10 * kS + 500000, "cf2", FaultKind::kStationLost, "bs1", true, out);
+    fleet.on_fault(13 * kS, "cf1", FaultKind::kStationLost, "bs1", false, out);  // seen again
+    fleet.advance_to(20 * kS, out);
+    EXPECT_TRUE(out.empty()) << "cf1 saw it again before the hold ended";
+    // A third vehicle's loss within the window of cf2's: held from its onset on.
+    fleet.on_fault(21 * kS, "cf3", FaultKind::kStationLost, "bs1", true, out);
+    fleet.advance_to(23 * kS, out);
+    EXPECT_TRUE(out.empty()) << "cf2's onset is 10.5 s before cf3's: out of the window";
+    fleet.on_fault(21 * kS + 800000, "cf4", FaultKind::kStationLost, "bs1", true, out);
+    fleet.advance_to(24 * kS + 800000, out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].t_us, 24 * kS + 800000);
+    EXPECT_EQ(vehicles(out[0]), (std::vector<std::string>{"cf2", "cf3", "cf4"}));
 }
 
 TEST(FleetCorrelator, ACauseHoldsAtMostMaxVehicles) {

@@ -365,6 +365,12 @@ TEST(ArbiterAdapter, AnOperatorsLandIsAFaultOfItsOwnKindThatDescendsAndAReleaseC
     EXPECT_FALSE(faults[0].active());
 }
 
+core::FleetConfig fleet_without_hold() {
+    core::FleetConfig c = core::default_config().fleet;
+    c.hold_us = 0;
+    return c;
+}
+
 msg::FaultEvent station_lost(const std::string& v, const std::string& station, bool active,
                              std::int64_t t_us) {
     msg::FaultEvent f = fault(v, "station_lost", active, t_us);
@@ -373,8 +379,7 @@ msg::FaultEvent station_lost(const std::string& v, const std::string& station, b
 }
 
 TEST(ArbiterAdapter, AStationSeveralVehiclesLoseAtOnceLandsThoseItCovers) {
-    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false,
-                        core::default_config().fleet);
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false, fleet_without_hold());
     std::vector<msg::OverrideCommand> out;
     std::vector<msg::FaultEvent> faults;
     std::vector<msg::FleetFault> fleet;
@@ -459,8 +464,7 @@ TEST(ArbiterAdapter, AStationSeveralVehiclesLoseAtOnceLandsThoseItCovers) {
 TEST(ArbiterAdapter, ARestartedArbiterFindsTheCommonCauseInTheRecoveredFaults) {
     // Its predecessor's own station_down events are its own source, which the node skips; the
     // detectors' station_lost events in the durable history make the cause anew.
-    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false,
-                        core::default_config().fleet);
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false, fleet_without_hold());
     std::vector<msg::OverrideCommand> out;
     std::vector<msg::FaultEvent> faults;
     std::vector<msg::FleetFault> fleet;
@@ -499,7 +503,7 @@ msg::LinkStatus link(const std::string& v, const std::string& uri, bool connecte
 }
 
 TEST(ArbiterAdapter, LinksLostOnTheSameRadioAtOnceAreThatRadioDown) {
-    core::FleetConfig links;
+    core::FleetConfig links = fleet_without_hold();
     links.links = true;
     ArbiterAdapter core(core::default_config().arbiter, "arb@host", false, links);
     std::vector<msg::OverrideCommand> out;
@@ -570,6 +574,28 @@ TEST(ArbiterAdapter, LostLinksOfLandedVehiclesOrWithLinksOffAreNoEvidence) {
         core.take_fleet(faults, fleet);
         EXPECT_TRUE(faults.empty() && fleet.empty()) << (on ? "landed" : "links off");
     }
+}
+
+TEST(ArbiterAdapter, TheTimerRaisesACauseOnceItHasHeld) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false,
+                        core::default_config().fleet);  // held 3 s
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    for (const char* v : {"a", "b"}) {
+        core.on_state(state(v, 0, true), out);
+    }
+    const std::uint64_t s = 100'000'000'000;
+    core.on_fault(station_lost("a", "bs1", true, 0), out, s);
+    core.on_fault(station_lost("b", "bs1", true, 0), out, s + 200'000'000);
+    core.advance_fleet(out, s + 3'100'000'000);
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(fleet.empty());
+    core.advance_fleet(out, s + 3'210'000'000);
+    core.take_fleet(faults, fleet);
+    ASSERT_EQ(fleet.size(), 1u);
+    EXPECT_EQ(fleet[0].t_ns(), s + 3'200'000'000);
+    EXPECT_EQ(faults.size(), 2u);
 }
 
 TEST(ArbiterAdapter, CommonCausesOffRaiseNothing) {

@@ -47,7 +47,12 @@ struct FleetConfig {
     /// as a radio that fails.
     bool links = false;
     std::int64_t window_us = 2000000;  // [us] 1..3600 s: onsets this close are one cause
-    int min_vehicles = 2;              // [-] 2..kMaxVehicles vehicles whose onsets make one
+    /// [us] 0..3600 s: and their evidence still active this long after the latest of those
+    /// onsets. Two real flights of one 4-station lab flown together, realigned 710 ways, gave a
+    /// false station_down every 0.8 min without it and none with 3 s (docs/fleet.md): losing a
+    /// station to a body or a wall for a moment is common, a station that fails stays down.
+    std::int64_t hold_us = 3000000;
+    int min_vehicles = 2;  // [-] 2..kMaxVehicles vehicles whose onsets make one
 
     bool operator==(const FleetConfig&) const = default;
 };
@@ -77,12 +82,16 @@ struct FleetChange {
 
 /// Faults of several vehicles that one thing in the room explains (docs/fleet.md): at least
 /// `min_vehicles` vehicles whose evidence of the same subject started within `window_us` of
-/// each other raise the common cause, covering every vehicle whose evidence is active.
+/// each other, and is still active `hold_us` after the latest of those onsets, raise the
+/// common cause, covering every vehicle whose evidence is active.
 ///
-///   quiet  --(min_vehicles onsets on a subject within window)--> raised (covers the active)
+///   quiet  --(min_vehicles onsets on a subject within window,
+///             all still active hold after the latest)----------> raised (covers the active)
 ///   raised --(another vehicle's onset on the subject)----------> raised (covers it too)
 ///   raised --(the last active evidence on the subject clears)--> quiet
 ///
+/// A hold that ends between inputs takes effect at its exact instant, on the next call
+/// (on_fault or advance_to) at or after it.
 /// A vehicle that is covered stays covered until the cause clears, even if its own evidence
 /// cleared first (it landed, or saw the station again): one thing is down until nobody sees it
 /// down. Evidence repeated for a vehicle (two detector services) counts once. Time is host time
@@ -97,6 +106,8 @@ public:
     /// Kinds that are evidence of no common cause are ignored.
     void on_fault(std::int64_t t_us, std::string_view vehicle, FaultKind kind,
                   std::string_view channel, bool active, std::vector<FleetChange>& out);
+    /// Raise the causes whose hold ended by t_us, without new input.
+    void advance_to(std::int64_t t_us, std::vector<FleetChange>& out);
 
     /// Whether a common cause of `kind` on `subject` is raised now.
     [[nodiscard]] bool raised(FaultKind kind, std::string_view subject) const;
@@ -109,6 +120,10 @@ private:
         std::vector<FleetEvidence> covered;  // by onset; empty while quiet
     };
     Cause& cause(FaultKind kind, std::string_view subject);
+    /// The instant a quiet cause is raised by its active evidence: the latest onset of
+    /// min_vehicles within the window, plus the hold; none while too few.
+    [[nodiscard]] std::optional<std::int64_t> due(const Cause& c) const;
+    void raise_due(Cause& c, std::int64_t t_us, std::vector<FleetChange>& out);
 
     FleetConfig config_;
     std::vector<Cause> causes_;  // few: one per (kind, subject) ever seen
