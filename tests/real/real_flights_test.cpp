@@ -108,19 +108,27 @@ std::string estimated(const Flight& f, const std::vector<TimeWindow>& drop = {},
     return out.str();
 }
 
-/// `cfguard detect` with the built-in defaults: the fault starts.
-std::vector<json> fault_starts(const std::string& telemetry) {
+/// `cfguard detect` with the built-in defaults: every event.
+std::vector<json> detected(const std::string& telemetry) {
     core::DetectorEngine engine(core::default_config().detect);
     std::istringstream in(telemetry);
     std::ostringstream out;
     std::ostringstream err;
     RunSummary summary;
     detect_stream(engine, in, out, OutputFormat::kJsonl, err, summary);
-    std::vector<json> starts;
+    std::vector<json> events;
     std::istringstream lines(out.str());
     std::string line;
     while (std::getline(lines, line)) {
-        const auto j = json::parse(line);
+        events.push_back(json::parse(line));
+    }
+    return events;
+}
+
+/// The fault starts of `cfguard detect` with the built-in defaults.
+std::vector<json> fault_starts(const std::string& telemetry) {
+    std::vector<json> starts;
+    for (const auto& j : detected(telemetry)) {
         if (j.value("event", "") == "fault" && j.value("active", false)) {
             starts.push_back(j);
         }
@@ -286,15 +294,7 @@ StationLosses station_losses(const Flight& f) {
             l.last_flying_us = t;
         }
     }
-    core::DetectorEngine engine(core::default_config().detect);
-    std::istringstream in(telemetry);
-    std::ostringstream out;
-    std::ostringstream err;
-    RunSummary summary;
-    detect_stream(engine, in, out, OutputFormat::kJsonl, err, summary);
-    std::istringstream events(out.str());
-    while (std::getline(events, line)) {
-        const auto j = json::parse(line);
+    for (const auto& j : detected(telemetry)) {
         if (j.value("kind", "") == "station_lost") {
             l.changes.emplace_back(j["t_us"].get<std::int64_t>(), j["channel"], j["active"]);
         }
