@@ -48,9 +48,9 @@ struct FleetConfig {
     bool links = false;
     std::int64_t window_us = 2000000;  // [us] 1..3600 s: onsets this close are one cause
     /// [us] 0..3600 s: and their evidence still active this long after the latest of those
-    /// onsets. Two real flights of one 4-station lab flown together, realigned 710 ways, gave a
-    /// false station_down every 0.8 min without it and none with 3 s (docs/fleet.md): losing a
-    /// station to a body or a wall for a moment is common, a station that fails stays down.
+    /// onsets. Two real flights of one 4-station lab flown together gave a false station_down
+    /// about once a minute without it and none with 3 s (docs/fleet.md): losing a station to a
+    /// body or a wall for a moment is common, a station that fails stays down.
     std::int64_t hold_us = 3000000;
     int min_vehicles = 2;  // [-] 2..kMaxVehicles vehicles whose onsets make one
 
@@ -92,6 +92,7 @@ struct FleetChange {
 ///
 /// A hold that ends between inputs takes effect at its exact instant, on the next call
 /// (on_fault or advance_to) at or after it.
+///
 /// A vehicle that is covered stays covered until the cause clears, even if its own evidence
 /// cleared first (it landed, or saw the station again): one thing is down until nobody sees it
 /// down. Evidence repeated for a vehicle (two detector services) counts once. Time is host time
