@@ -247,6 +247,11 @@ struct ArbiterBank::Vehicle {
 ArbiterBank::ArbiterBank(ArbiterConfig config) : config_(std::move(config)) {}
 ArbiterBank::~ArbiterBank() = default;
 
+bool ArbiterBank::flying(std::string_view vehicle) const {
+    const Vehicle* v = vehicles_.find(vehicle);
+    return v != nullptr && v->arb.flying();
+}
+
 ArbiterBank::Vehicle* ArbiterBank::admit(std::int64_t t_us, std::string_view vehicle) {
     Vehicle& v = vehicles_.get(vehicle, config_);
     const auto check = admit_time(v.clock, t_us, counters_);

@@ -2,13 +2,18 @@
 #include "arbiter_adapter.hpp"
 
 #include <algorithm>
+#include <variant>
 
 #include "cfguard/core/fault_kind.hpp"
+#include "cfguard/link/link.hpp"
 #include "cfguard/wire/wire.hpp"
 
 namespace cfguard::svc {
 
 namespace {
+
+/// The correlator's host time [us] from the DDS clock's [ns].
+std::int64_t host_us(std::uint64_t now_ns) { return static_cast<std::int64_t>(now_ns / 1000u); }
 
 std::uint32_t clamp_ms(std::int64_t ms) {
     return static_cast<std::uint32_t>(std::clamp<std::int64_t>(ms, 0, 0xFFFFFFFF));
@@ -86,14 +91,22 @@ void ArbiterAdapter::on_fault(const msg::FaultEvent& f, std::vector<msg::Overrid
     bank_.process_fault(last, vehicle, kind, f.active(), scratch_);
     emit(scratch_, out);
     if (const auto k = core::fault_kind(kind)) {
-        fleet_changes_.clear();
-        fleet_.on_fault(static_cast<std::int64_t>(now_ns / 1000u), vehicle, *k, f.channel().c_str(),
-                        f.active(), fleet_changes_);
-        // Moved out first: deciding a covered vehicle's fault comes back through on_fault.
-        const auto changes = std::move(fleet_changes_);
-        for (const auto& c : changes) {
-            on_fleet(c, out);
-        }
+        step_fleet(
+            [&](auto& changes) {
+                fleet_.on_fault(host_us(now_ns), vehicle, *k, f.channel().c_str(), f.active(),
+                                changes);
+            },
+            out);
+    }
+}
+
+template <class Step>
+void ArbiterAdapter::step_fleet(Step&& step, std::vector<msg::OverrideCommand>& out) {
+    // Its own vector: deciding a covered vehicle's fault comes back through on_fault.
+    std::vector<core::FleetChange> changes;
+    step(changes);
+    for (const auto& c : changes) {
+        on_fleet(c, out);
     }
 }
 
@@ -143,43 +156,32 @@ void ArbiterAdapter::on_fleet(const core::FleetChange& c, std::vector<msg::Overr
 }
 
 std::string link_radio(std::string_view uri) {
-    const auto scheme = uri.find("://");
-    if (scheme == std::string_view::npos) {
-        return std::string(uri);
+    const auto parsed = gateway::link::parse_uri(uri);
+    const auto* u = std::get_if<gateway::link::LinkUri>(&parsed);
+    if (u == nullptr) {
+        return std::string(uri);  // not a link the gateway parses: its own radio
     }
-    const std::string_view rest = uri.substr(scheme + 3);
-    // A radio's index ends at its first '/', a UDP host at its port (an IPv6 host in brackets).
-    std::size_t end = rest.find('/');
-    if (uri.substr(0, scheme) == "udp") {
-        const std::size_t bracket = rest.rfind(']');
-        const std::size_t colon = rest.rfind(':');
-        if (colon != std::string_view::npos &&
-            (bracket == std::string_view::npos || colon > bracket)) {
-            end = std::min(end, colon);
-        }
+    if (u->scheme == gateway::link::LinkUri::Scheme::kUdp) {
+        return "udp://" + u->host;
     }
-    return std::string(uri.substr(0, scheme + 3 + std::min(end, rest.size())));
+    return "radio://" + (u->serial.empty() ? std::to_string(u->dongle) : u->serial);
 }
 
 void ArbiterAdapter::link_evidence(const std::string& vehicle, Link& link, bool lost,
                                    std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns) {
     if (!fleet_links_ || lost == !link.lost_radio.empty() ||
-        (lost && (link.radio.empty() || !flying_[vehicle]))) {
+        (lost && (link.radio.empty() || !bank_.flying(vehicle)))) {
         return;  // off, no change, no radio known, or a landed vehicle
     }
-    fleet_changes_.clear();
-    if (lost) {
-        link.lost_radio = link.radio;
-    }
-    fleet_.on_fault(static_cast<std::int64_t>(now_ns / 1000u), vehicle, core::FaultKind::kLinkLost,
-                    link.lost_radio, lost, fleet_changes_);
-    if (!lost) {
-        link.lost_radio.clear();
-    }
-    const auto changes = std::move(fleet_changes_);
-    for (const auto& c : changes) {
-        on_fleet(c, out);
-    }
+    // Cleared on the radio it was raised on, even if the vehicle's URI changed since.
+    const std::string radio = lost ? link.radio : link.lost_radio;
+    link.lost_radio = lost ? radio : std::string();
+    step_fleet(
+        [&](auto& changes) {
+            fleet_.on_fault(host_us(now_ns), vehicle, core::FaultKind::kLinkLost, radio, lost,
+                            changes);
+        },
+        out);
 }
 
 void ArbiterAdapter::on_link(const msg::LinkStatus& l, std::vector<msg::OverrideCommand>& out,
@@ -206,12 +208,7 @@ void ArbiterAdapter::on_link_silence(const std::string& vehicle, bool silent,
 }
 
 void ArbiterAdapter::advance_fleet(std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns) {
-    fleet_changes_.clear();
-    fleet_.advance_to(static_cast<std::int64_t>(now_ns / 1000u), fleet_changes_);
-    const auto changes = std::move(fleet_changes_);
-    for (const auto& c : changes) {
-        on_fleet(c, out);
-    }
+    step_fleet([&](auto& changes) { fleet_.advance_to(host_us(now_ns), changes); }, out);
 }
 
 void ArbiterAdapter::take_fleet(std::vector<msg::FaultEvent>& faults,
@@ -233,7 +230,6 @@ void ArbiterAdapter::on_state(const msg::State& s, std::vector<msg::OverrideComm
     a.vel_mps = {s.vel_mps()[0], s.vel_mps()[1], s.vel_mps()[2]};
     a.pos_m = {s.pos_m()[0], s.pos_m()[1], s.pos_m()[2]};
     a.flying = s.flying();
-    flying_[vehicle] = s.flying();
     a.tumbled = s.tumbled();
     a.thrust = s.thrust();
     a.roll_pitch_deg = {s.rpy_deg()[0], s.rpy_deg()[1]};

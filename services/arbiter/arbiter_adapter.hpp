@@ -87,8 +87,6 @@ private:
     core::FleetCorrelator fleet_;
     int fleet_min_vehicles_;
     bool fleet_links_;
-    std::map<std::string, bool> flying_;  // by the latest state
-    std::vector<core::FleetChange> fleet_changes_;
     std::map<std::pair<std::string, std::string>, std::uint64_t> fleet_seq_;  // kind, subject
     std::map<std::pair<std::string, std::string>, std::set<std::string>>
         fleet_raised_;  // (vehicle, kind) → the subjects of the causes covering it
@@ -101,12 +99,17 @@ private:
     };
     void link_evidence(const std::string& vehicle, Link& link, bool lost,
                        std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns);
+    /// One step of the correlator (it appends its changes to the vector given), then each
+    /// change published and decided.
+    template <class Step>
+    void step_fleet(Step&& step, std::vector<msg::OverrideCommand>& out);
     std::map<std::string, Link> links_;
 };
 
-/// The radio a link URI goes through, what its vehicles share: "radio://0" for a Crazyradio
-/// (radio://0/80/2M/E7E7E7E701), "usb://0", "udp://127.0.0.1" for a UDP link (the host, not
-/// the port: a simulator serves every vehicle). A URI without a scheme is its own radio.
+/// The radio a link URI goes through, what its vehicles share, read by the gateway's own
+/// parse_uri: "radio://0" for a Crazyradio (radio://0/80/2M/E7E7E7E701; a dongle named by its
+/// serial, radio://SERIAL), "udp://127.0.0.1" for a UDP link (the host, not the port: a
+/// simulator serves every vehicle). A URI it does not parse (usb://0) is its own radio.
 std::string link_radio(std::string_view uri);
 
 /// Override sequence numbers stay increasing across arbiter restarts: the 10 ms tick of the

@@ -301,30 +301,25 @@ int run_arbiter_node(int argc, char** argv) {
         }
         publish(d.lost, d.commands, d.fleet);
     };
-    const auto on_link = [&](msg::LinkStatus&& l, const dds::SampleMeta&) {
+    // A step of the core once warm, and what it decided published after the lock.
+    const auto when_warm = [&](auto&& step) {
         Decided d;
         {
             std::lock_guard lock(mutex);
             if (!warm) {
                 return;
             }
-            core.on_link(l, out);
+            step();
             d = take();
         }
         publish(d.lost, d.commands, d.fleet);
     };
+    const auto on_link = [&](msg::LinkStatus&& l, const dds::SampleMeta&) {
+        when_warm([&] { core.on_link(l, out); });
+    };
     // The link reader's deadline is `cfguard watch`'s and the dashboard's: silent alike.
     const auto on_link_silence = [&](const std::string& vehicle, bool silent) {
-        Decided d;
-        {
-            std::lock_guard lock(mutex);
-            if (!warm) {
-                return;
-            }
-            core.on_link_silence(vehicle, silent, out);
-            d = take();
-        }
-        publish(d.lost, d.commands, d.fleet);
+        when_warm([&] { core.on_link_silence(vehicle, silent, out); });
     };
     auto fault_reader = require(
         participant->reader<msg::FaultEvent>(dds::topic::kFault, "fault_reader", on_fault), ok);

@@ -159,8 +159,8 @@ void DetectorAdapter::on_update(const std::string& vehicle, const msg::Innovatio
         c.nis = u.nis();
     }
     c.predicted = u.predicted();
-    if (u.channel() == msg::CHANNEL_SWEEP || u.channel() == msg::CHANNEL_HEADING) {
-        c.basestation = u.basestation();  // a Lighthouse channel's light comes from a station
+    if (wire::from_station(u.channel())) {
+        c.basestation = u.basestation();
     }
     engine_.process(c, scratch_);
     publish(scratch_, received_ns, meta, out);

@@ -105,8 +105,7 @@ std::optional<std::string> for_each_input(const recorder::RecordingReader& reade
                         x.name = wire::name(u.channel());
                         x.sensor = u.sensor();
                         x.basestation = u.basestation();
-                        x.has_basestation = u.channel() == msg::CHANNEL_SWEEP ||
-                                            u.channel() == msg::CHANNEL_HEADING;
+                        x.has_basestation = wire::from_station(u.channel());
                         if (u.has_residual()) {
                             x.innovation = u.epsilon();
                             x.variance = u.variance();

@@ -91,6 +91,8 @@ public:
     void advance_to(std::int64_t t_us, std::vector<TimedDecision>& out);
 
     [[nodiscard]] const Decision& decision() const { return decision_; }
+    /// Whether the latest state said it flies.
+    [[nodiscard]] bool flying() const { return flying_; }
 
 private:
     struct Fault {
@@ -156,6 +158,8 @@ public:
                        std::vector<Output>& out);
 
     [[nodiscard]] std::size_t vehicle_count() const { return vehicles_.size(); }
+    /// Whether the vehicle's latest state said it flies (false for one never heard of).
+    [[nodiscard]] bool flying(std::string_view vehicle) const;
 
 private:
     struct Vehicle;

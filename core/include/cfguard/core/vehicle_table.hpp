@@ -33,6 +33,11 @@ public:
         last_id_ = it->first;
         return *last_;
     }
+    /// The vehicle's state, or null for one never seen (nothing is created).
+    [[nodiscard]] const V* find(std::string_view id) const {
+        const auto it = map_.find(id);
+        return it == map_.end() ? nullptr : it->second.get();
+    }
     [[nodiscard]] std::size_t size() const { return map_.size(); }
     template <typename F>
     void for_each(F&& f) const {

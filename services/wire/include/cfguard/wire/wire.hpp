@@ -28,7 +28,11 @@ core::Setpoints to_core(const WireAxes& axes);
 /// ("unset" for AXIS_UNSET), the IDL's comments for the rest. An unknown code has a name too.
 std::string_view name(msg::Action a);
 std::string_view name(msg::AxisMode m);
-std::string_view name(msg::Channel c);         // sweep, heading, position, other
+std::string_view name(msg::Channel c);  // sweep, heading, position, other
+/// The Lighthouse channels, whose updates' `basestation` is the station their light came from.
+constexpr bool from_station(msg::Channel c) {
+    return c == msg::CHANNEL_SWEEP || c == msg::CHANNEL_HEADING;
+}
 std::string_view name(msg::AckStatus s);       // delivered, rejected, unsupported, shadow, failed
 std::string_view name(msg::Coverage c);        // live, partial, none
 std::string_view name(msg::OperatorAction a);  // land, stop, release
