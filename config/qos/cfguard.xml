@@ -25,11 +25,19 @@
         <receiveBufferSize>4194304</receiveBufferSize>
         <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
       </transport_descriptor>
+      <!-- A process that stalls for seconds (SIGSTOP, swapping) must be heard again. Fast DDS
+           declares a shared-memory port broken when its listener has not woken for
+           healthy_check_timeout_ms (1 s by default) and every process then re-creates it; in
+           2.9 that recovery is racy, and a gateway stopped for 5 s was once never heard again
+           (integration.silence, in CI). With 1 s, a 5 s stop re-created the gateway's ports in
+           every run here; with 10 s, in none (docs/dds.md). A crashed process is dropped at its 3 s
+           lease, and its released lock file lets the next opener re-create its ports. -->
       <transport_descriptor>
         <transport_id>cfguard_shm</transport_id>
         <type>SHM</type>
         <segment_size>2097152</segment_size>
         <port_queue_capacity>4096</port_queue_capacity>
+        <healthy_check_timeout_ms>10000</healthy_check_timeout_ms>
       </transport_descriptor>
     </transport_descriptors>
 

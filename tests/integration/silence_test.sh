@@ -4,7 +4,7 @@
 # three vehicles and a lab of ten, RUNS times each for SECONDS, every gateway publishing, must
 # show no silence at all; then a gateway that really stops (SIGSTOP) must be reported silent for
 # each of its vehicles within the 2 s deadline (plus the check's tenth) and heard again after it
-# resumes.
+# resumes, its shared-memory ports left as they were.
 # Usage: silence_test.sh BIN_DIR CONFIG_DIR RUNS SECONDS  (CFGUARD_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
@@ -78,10 +78,25 @@ pids+=("$watch")
 sleep 8
 gateway=$(pgrep -f "cfguard-gateway --uri nominal=udp://127.0.0.1:29600" | head -1)
 [[ -n $gateway ]] || fail "no gateway to stop"
+shm_ports() {  # this domain's shared-memory ports (7400 + 250 * domain onwards), inode and name
+    local first=$((7400 + 250 * CFGUARD_DOMAIN))
+    ls -i /dev/shm | awk -v lo="$first" -v hi=$((first + 250)) \
+        '{ n = $2; if (sub(/^fastrtps_port/, "", n) && n + 0 >= lo && n + 0 < hi) print $1, $2 }' |
+        sort -k2
+}
+shm_ports >"$tmp/ports-before"
 kill -STOP "$gateway"
-stopped=$(date +%s.%N)
 sleep 5
 kill -CONT "$gateway"
+sleep 3
+# Fast DDS re-creates a port whose listener slept past the profile's healthy_check_timeout_ms,
+# a recovery that once left the gateway unheard (config/qos/cfguard.xml): a 5 s stop must not.
+shm_ports >"$tmp/ports-after"
+[[ -s $tmp/ports-before ]] || fail "no shared-memory ports on domain $CFGUARD_DOMAIN"
+recreated=$(join -1 2 -2 2 "$tmp/ports-before" "$tmp/ports-after" | awk '$2 != $3 { print $1 }')
+missing=$(join -v 1 -1 2 -2 2 "$tmp/ports-before" "$tmp/ports-after" | awk '{ print $1 }')
+[[ -z $recreated$missing ]] ||
+    fail "the stopped gateway's shared-memory ports were re-created:" $recreated $missing
 wait "$watch" || fail "cfguard watch failed"
 python3 - "$tmp/stop.json" <<'PY' || fail "a stopped gateway was not reported right"
 import json, sys
