@@ -110,6 +110,16 @@ void VehicleBridge::on_ack(const crtp::OverrideAck& a) {
     unacked_.erase(found);
 }
 
+std::optional<std::uint16_t> VehicleBridge::send_to_extension(const msg::OverrideCommand& c) {
+    const std::uint16_t seq = next_wire_sequence_++;
+    if (auto e = session_->send_override(to_wire(c, seq))) {
+        publish_ack(c, msg::ACK_FAILED, "extension", *e);
+        return std::nullopt;
+    }
+    unacked_[seq] = Pending{c, seq, clock_.now(), 1, clock_.stamp_ns()};
+    return seq;
+}
+
 void VehicleBridge::execute(const msg::OverrideCommand& c) {
     if (last_executed_seq_ && c.seq() <= *last_executed_seq_) {
         return;  // the durable topic's history, or a repeat
@@ -144,6 +154,16 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
                         "setpoint stream stopped, control released");
             return;
         }
+        if (action == core::Action::kNone && last_sent_action_ && session_->info().extension > 0) {
+            // The arbiter gives control back: the vehicle's supervisor ends a levelout it runs
+            // and flies its own plan again (a descent it never gives back).
+            last_sent_action_.reset();
+            if (!send_to_extension(c)) {
+                return;
+            }
+            spdlog::info("{}: override {} sent: none, control back to the vehicle", name_, c.seq());
+            return;
+        }
         publish_ack(c, msg::ACK_DELIVERED, "none", "nothing for the vehicle to do");
         return;
     }
@@ -160,12 +180,11 @@ void VehicleBridge::execute(const msg::OverrideCommand& c) {
     }
     last_sent_action_ = action;
     if (session_->info().extension > 0) {
-        const std::uint16_t seq = next_wire_sequence_++;
-        if (auto e = session_->send_override(to_wire(c, seq))) {
-            publish_ack(c, msg::ACK_FAILED, "extension", *e);
+        const auto sent = send_to_extension(c);
+        if (!sent) {
             return;
         }
-        unacked_[seq] = Pending{c, seq, clock_.now(), 1, clock_.stamp_ns()};
+        const std::uint16_t seq = *sent;
         running_.reset();
         if (action != core::Action::kFreefall &&
             session_->info().extension >= crtp::kExtensionWithSetpoints) {

@@ -133,6 +133,9 @@ private:
     void on_ack(const crtp::OverrideAck& a);
     void on_other(const crtp::Packet& p);  // high-level commander replies
     void execute(const msg::OverrideCommand& c);
+    /// The command to the extension under a new wire sequence, kept until acked; none (a
+    /// failed ack published) when it could not be sent.
+    std::optional<std::uint16_t> send_to_extension(const msg::OverrideCommand& c);
     void resend_unacked();
     void stream_stock();
     void repeat_emergency_stop();

@@ -356,7 +356,11 @@ void CrtpVehicle::on_app(const Packet& p, std::vector<Packet>& out) {
     ++stats_.overrides;
     crtp::AckStatus status = crtp::AckStatus::kRejected;
     if (o.action == core::Action::kNone || o.action == core::Action::kAlert) {
-        status = crtp::AckStatus::kDelivered;  // nothing for the supervisor to do
+        // Nothing for the supervisor to do, but to give a running levelout back.
+        if (o.action == core::Action::kNone) {
+            sim_.release_override();
+        }
+        status = crtp::AckStatus::kDelivered;
     } else {
         // The packet carries the setpoints, not where a raw thrust came from.
         core::EmergencyPlan plan{o.levelout_timeout_ms, o.descent_timeout_ms, o.levelout, o.descent,

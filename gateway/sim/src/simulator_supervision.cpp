@@ -93,6 +93,14 @@ bool Simulator::retarget_override(const core::Setpoints& levelout, const core::S
     return true;
 }
 
+bool Simulator::release_override() {
+    if (!override_started_ || override_landed_ || supervisor_ != SupervisorState::kLevelout) {
+        return false;
+    }
+    override_released_ = true;
+    return true;
+}
+
 void Simulator::emergency_stop() { emergency_stopped_ = true; }
 
 void Simulator::command_setpoint(const ControlSetpoint& sp) {
@@ -213,6 +221,8 @@ void Simulator::run_supervisor() {
     c |= supervisor_ == SupervisorState::kLanded && in_state > 3000000 ? kLandingTimeout : 0u;
     if (override_landed_) {
         c &= ~kIsFlying;  // the motors are off for good: the hysteresis must not re-fly it
+    } else if (override_released_) {
+        c |= kOverrideRelease;
     } else if (override_started_) {
         if (override_action_ == core::Action::kFreefall) {
             c |= kEmergencyStop;
@@ -243,6 +253,11 @@ void Simulator::run_supervisor() {
     }
     if (next_state == SupervisorState::kLanded && override_started_) {
         override_landed_ = true;
+    }
+    if (next_state == SupervisorState::kFlying && override_released_) {
+        override_started_ = false;  // given back: the next fault may take control again
+        override_released_ = false;
+        override_action_ = core::Action::kNone;
     }
 }
 

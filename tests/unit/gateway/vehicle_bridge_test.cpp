@@ -345,6 +345,35 @@ TEST(VehicleBridge, AnOverrideGoesToTheExtensionOnceAndItsAckIsPublishedAsDelive
     EXPECT_GE(ack.hops().acked_ns(), ack.hops().override_sent_ns());
 }
 
+TEST(VehicleBridge, AReleaseGivesTheExtensionsLeveloutBackAndALaterOverrideIsSentAgain) {
+    Rig rig;
+    rig.connect_at(3.0);
+    rig.send(command(1, msg::ACTION_LEVELOUT, "levelout"));
+    rig.tick(20);
+    EXPECT_EQ(rig.world().sim().supervisor_state(), sim::SupervisorState::kLevelout);
+    const std::size_t before = rig.sent_count();
+    rig.send(command(2, msg::ACTION_NONE, "released"));
+    rig.tick(20);
+    ASSERT_EQ(rig.sent(is_override, before).size(), 1u) << "the release goes to the vehicle";
+    ASSERT_EQ(rig.out().acks.size(), 2u);
+    EXPECT_EQ(rig.out().acks[1].status(), msg::ACK_DELIVERED);
+    EXPECT_EQ(rig.out().acks[1].via(), "extension");
+    EXPECT_EQ(rig.world().sim().supervisor_state(), sim::SupervisorState::kFlying);
+    rig.send(command(3, msg::ACTION_LEVELOUT, "levelout"));
+    rig.tick(20);
+    EXPECT_EQ(rig.world().vehicle().stats().overrides, 3u) << "not taken for a repeat";
+    EXPECT_EQ(rig.world().sim().supervisor_state(), sim::SupervisorState::kLevelout);
+    // Nothing ran: a release is nothing for the vehicle to do.
+    Rig idle;
+    idle.connect_at(3.0);
+    const std::size_t idle_before = idle.sent_count();
+    idle.send(command(1, msg::ACTION_NONE, "flying"));
+    idle.tick(10);
+    EXPECT_TRUE(idle.sent(is_override, idle_before).empty());
+    ASSERT_EQ(idle.out().acks.size(), 1u);
+    EXPECT_EQ(idle.out().acks[0].detail(), "nothing for the vehicle to do");
+}
+
 TEST(VehicleBridge, AnUnackedOverrideIsSentFourTimes300msApartThenReportedFailed) {
     Rig rig;
     rig.connect_at(3.0);

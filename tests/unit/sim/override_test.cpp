@@ -113,6 +113,34 @@ TEST(Override, LeveloutAloneKeepsHovering) {
     EXPECT_FALSE(s.crashed);
 }
 
+TEST(Override, AReleasedLeveloutFliesItsPlanAgainAndALaterOverrideTakesControl) {
+    Scenario sc;
+    sc.duration_s = 20.0;
+    sc.trajectory.altitude_m = 1.5;
+    Simulator sim(sc, 2);
+    const auto run_to = [&](std::int64_t t_us) {
+        while (sim.t_us() < t_us) {
+            sim.step(nullptr, nullptr);
+        }
+    };
+    run_to(6000000);
+    EXPECT_FALSE(sim.release_override()) << "nothing to give back";
+    ASSERT_TRUE(sim.command_override(core::Action::kLevelout, "make_room"));
+    run_to(8000000);
+    EXPECT_EQ(sim.supervisor_state(), SupervisorState::kLevelout);
+    ASSERT_TRUE(sim.release_override());
+    run_to(8100000);
+    EXPECT_EQ(sim.supervisor_state(), SupervisorState::kFlying);
+    EXPECT_TRUE(sim.command_override(core::Action::kDescent, "ow"));
+    run_to(8200000);
+    EXPECT_EQ(sim.supervisor_state(), SupervisorState::kLevelout);
+    run_to(9000000);
+    EXPECT_EQ(sim.supervisor_state(), SupervisorState::kDescent);
+    EXPECT_FALSE(sim.release_override()) << "a descent is never given back";
+    run_to(9200000);
+    EXPECT_EQ(sim.supervisor_state(), SupervisorState::kDescent);
+}
+
 TEST(Override, FreefallCutsTheMotorsAtOnce) {
     // From 1.5 m with the motors off: the floor after sqrt(2 h / g) = 0.55 s, at 5.4 m/s.
     const auto s = fly(hover_with_override(core::Action::kFreefall, "tumble"));

@@ -171,6 +171,10 @@ public:
     /// a velocity correction, docs/arbiter.md): the phases and their timeouts stay those of the
     /// first plan. False when no override with a plan is running.
     bool retarget_override(const core::Setpoints& levelout, const core::Setpoints& descent);
+    /// The arbiter gives control back (an override of action none): a running levelout ends
+    /// and the vehicle flies its own plan again (thesis 4.4's transition back); a later
+    /// override may start. False when no levelout runs: a descent is never given back.
+    bool release_override();
     /// The supervisor's emergency stop (port 9 or localization): motors off, latched.
     void emergency_stop();
     /// A setpoint from the CRTP commander (ports 3 and 7, reference §6.3): it outranks the
@@ -235,6 +239,7 @@ private:
     std::int64_t state_entered_us_ = 0;
     bool override_started_ = false;
     bool override_landed_ = false;
+    bool override_released_ = false;  // asked back during its levelout: the supervisor flies on
     core::Action override_action_ = core::Action::kNone;
     core::EmergencyPlan plan_{};
     core::HoverThrustEstimate hover_;  // the supervisor's, for plans of its own
