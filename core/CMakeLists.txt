@@ -23,7 +23,7 @@ cfguard_add_library(core_detect
 # Decisions of thesis 4.3, 4.4 and Algorithm 4: strategies, PID, arbiter.
 cfguard_add_library(core_arbiter
   SOURCES src/pid.cpp src/emergency_strategy.cpp src/arbiter_phases.cpp src/arbiter.cpp
-          src/drag_observer.cpp src/fleet_correlator.cpp
+          src/drag_observer.cpp src/fleet_correlator.cpp src/room_maker.cpp
   PUBLIC_DEPS cfguard::core_signal)
 
 # The propeller-unbalance EKF of thesis 4.5 and its per-vehicle bank.

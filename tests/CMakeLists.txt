@@ -99,6 +99,12 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)
   set_tests_properties(integration.fleet_radio PROPERTIES RESOURCE_LOCK realtime_loop
                        LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=78")
+  # Neighbours that make room: two vehicles flying at a descending one hold 0.8 m or more away.
+  add_test(NAME integration.fleet_room
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/fleet_room_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config)
+  set_tests_properties(integration.fleet_room PROPERTIES RESOURCE_LOCK realtime_loop
+                       LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=70")
   add_test(NAME integration.dds_stock_residual
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/dds_stock_residual_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)

@@ -38,6 +38,7 @@ ArbiterConfig default_arbiter_config() {
                  {"station_lost", Action::kAlert},
                  {"station_down", Action::kDescent},
                  {"radio_down", Action::kAlert},
+                 {"make_room", Action::kLevelout},
                  {"operator_land", Action::kDescent},
                  {"operator_stop", Action::kFreefall}};
     return c;
@@ -250,6 +251,11 @@ ArbiterBank::~ArbiterBank() = default;
 bool ArbiterBank::flying(std::string_view vehicle) const {
     const Vehicle* v = vehicles_.find(vehicle);
     return v != nullptr && v->arb.flying();
+}
+
+const Decision* ArbiterBank::decision(std::string_view vehicle) const {
+    const Vehicle* v = vehicles_.find(vehicle);
+    return v != nullptr ? &v->arb.decision() : nullptr;
 }
 
 ArbiterBank::Vehicle* ArbiterBank::admit(std::int64_t t_us, std::string_view vehicle) {

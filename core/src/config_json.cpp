@@ -218,13 +218,26 @@ bool parse_fleet(Reader& r, const json& j, const std::string& ptr, FleetConfig& 
     return r.ok();
 }
 
+bool parse_room(Reader& r, const json& j, const std::string& ptr, RoomConfig& c) {
+    if (!r.object(j, ptr, {"enabled", "radius_m", "settle_ms"})) {
+        return false;
+    }
+    r.boolean(j, ptr, "enabled", c.enabled);
+    r.number(j, ptr, "radius_m", c.radius_m, 0.1, 10.0);
+    std::int64_t settle_ms = c.settle_us / 1000;
+    r.integer(j, ptr, "settle_ms", settle_ms, 0, 60000);
+    c.settle_us = settle_ms * 1000;
+    return r.ok();
+}
+
 bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c, DragObserverConfig& observer,
-                   FleetConfig& fleet) {
+                   FleetConfig& fleet, RoomConfig& room) {
     const std::string ptr = "/arbiter";
     if (!r.object(j, ptr,
                   {"actions", "strategy", "release_hold_ms", "transition_timeout_ms", "a_max",
                    "descent_velocity", "max_z_velocity", "base_thrust_fraction", "base_thrust",
-                   "descent_timeout_ms", "descent_timeout_margin", "velocity_observer", "fleet"})) {
+                   "descent_timeout_ms", "descent_timeout_margin", "velocity_observer", "fleet",
+                   "make_room"})) {
         return false;
     }
     if (const auto it = j.find("actions"); it != j.end()) {
@@ -286,6 +299,9 @@ bool parse_arbiter(Reader& r, const json& j, ArbiterConfig& c, DragObserverConfi
     if (const auto it = j.find("fleet"); it != j.end() && r.ok()) {
         parse_fleet(r, *it, ptr + "/fleet", fleet);
     }
+    if (const auto it = j.find("make_room"); it != j.end() && r.ok()) {
+        parse_room(r, *it, ptr + "/make_room", room);
+    }
     return r.ok();
 }
 
@@ -336,8 +352,12 @@ std::string json_pointer_append(const std::string& base, std::string_view token)
 }
 
 Config default_config() {
-    return {default_detector_config(), default_arbiter_config(), UnbalanceConfig{},
-            DragObserverConfig{}, FleetConfig{}};
+    return {default_detector_config(),
+            default_arbiter_config(),
+            UnbalanceConfig{},
+            DragObserverConfig{},
+            FleetConfig{},
+            RoomConfig{}};
 }
 
 ConfigResult parse_config(std::string_view text) {
@@ -372,7 +392,7 @@ ConfigResult parse_config(std::string_view text) {
             parse_user_rules(r, *it, config.user_rules);
         }
         if (const auto it = doc.find("arbiter"); it != doc.end() && r.ok()) {
-            parse_arbiter(r, *it, all.arbiter, all.velocity_observer, all.fleet);
+            parse_arbiter(r, *it, all.arbiter, all.velocity_observer, all.fleet, all.room);
         }
         if (const auto it = doc.find("unbalance"); it != doc.end() && r.ok()) {
             parse_unbalance(r, *it, all.unbalance);

@@ -44,13 +44,15 @@ msg::OverrideCommand to_command(const std::string& vehicle, std::int64_t t_us,
 }
 
 ArbiterAdapter::ArbiterAdapter(const core::ArbiterConfig& config, std::string source, bool shadow,
-                               const core::FleetConfig& fleet)
+                               const core::FleetConfig& fleet, const core::RoomConfig& room)
     : bank_(config),
       source_(std::move(source)),
       shadow_(shadow),
       fleet_(fleet),
       fleet_min_vehicles_(fleet.min_vehicles),
-      fleet_links_(fleet.enabled && fleet.links) {}
+      fleet_links_(fleet.enabled && fleet.links),
+      room_(room),
+      room_config_(room) {}
 
 void ArbiterAdapter::emit(const std::vector<core::ArbiterBank::Output>& outputs,
                           std::vector<msg::OverrideCommand>& out) {
@@ -155,6 +157,33 @@ void ArbiterAdapter::on_fleet(const core::FleetChange& c, std::vector<msg::Overr
     }
 }
 
+void ArbiterAdapter::on_room(const core::RoomChange& c, std::vector<msg::OverrideCommand>& out) {
+    // Raised at its first falling vehicle, cleared after its last.
+    const bool hold = room_.holding(c.neighbour);
+    if (hold == (room_held_.count(c.neighbour) > 0)) {
+        return;
+    }
+    if (hold) {
+        room_held_.insert(c.neighbour);
+    } else {
+        room_held_.erase(c.neighbour);
+    }
+    msg::FaultEvent f;
+    f.vehicle(c.neighbour);
+    wire::put(f.kind(), core::to_string(core::FaultKind::kMakeRoom));
+    f.detector("fleet");
+    wire::put(f.channel(), c.falling);
+    wire::put(f.source(), source_);
+    f.active(hold);
+    f.statistic(c.distance_m);
+    f.threshold(room_config_.radius_m);
+    f.t_us(last_t_us_[c.neighbour]);
+    f.seq(++fault_seq_[c.neighbour]);
+    f.hops().detected_ns(dds::now_ns());
+    fleet_faults_.push_back(f);
+    on_fault(f, out);
+}
+
 std::string link_radio(std::string_view uri) {
     const auto parsed = gateway::link::parse_uri(uri);
     const auto* u = std::get_if<gateway::link::LinkUri>(&parsed);
@@ -236,6 +265,16 @@ void ArbiterAdapter::on_state(const msg::State& s, std::vector<msg::OverrideComm
     scratch_.clear();
     bank_.process_state(last, vehicle, a, scratch_);
     emit(scratch_, out);
+    if (room_config_.enabled) {
+        const core::Decision* d = bank_.decision(vehicle);
+        std::vector<core::RoomChange> changes;
+        room_.update(vehicle, last, a.pos_m, a.vel_mps, bank_.flying(vehicle),
+                     d == nullptr ? core::Falling::kNo : core::falling_of(d->action, d->phase),
+                     changes);
+        for (const auto& c : changes) {
+            on_room(c, out);
+        }
+    }
     if (const auto found = recovered_.find(vehicle); found != recovered_.end()) {
         const auto faults = std::move(found->second);
         recovered_.erase(found);

@@ -10,6 +10,7 @@
 
 #include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/fleet_correlator.hpp"
+#include "cfguard/core/room_maker.hpp"
 #include "cfguard/dds/dds.hpp"
 
 namespace cfguard::svc {
@@ -20,7 +21,7 @@ namespace cfguard::svc {
 class ArbiterAdapter {
 public:
     ArbiterAdapter(const core::ArbiterConfig& config, std::string source, bool shadow,
-                   const core::FleetConfig& fleet = {});
+                   const core::FleetConfig& fleet = {}, const core::RoomConfig& room = {});
 
     /// A detector's fault event; decided at the vehicle's latest known time (a fault cannot be
     /// older than what the arbiter already decided on). It is also evidence for the fleet's
@@ -33,7 +34,8 @@ public:
     void advance_fleet(std::vector<msg::OverrideCommand>& out,
                        std::uint64_t now_ns = dds::now_ns());
     /// What the fleet's common causes raised or cleared since the last call: the fault events
-    /// for the vehicles covered and the fleet faults, to publish.
+    /// for the vehicles covered (and the make_room events of neighbours told to hold or
+    /// released) and the fleet faults, to publish.
     void take_fleet(std::vector<msg::FaultEvent>& faults, std::vector<msg::FleetFault>& fleet);
 
     /// A vehicle's link status (cfguard/telemetry/link), at host time `now_ns`: with the fleet's
@@ -47,6 +49,10 @@ public:
     void on_link_silence(const std::string& vehicle, bool silent,
                          std::vector<msg::OverrideCommand>& out,
                          std::uint64_t now_ns = dds::now_ns());
+    /// A vehicle's state. With make_room on, it also moves the neighbours: a vehicle falling by
+    /// its arbiter's decision makes those within the radius of its path raise make_room (a
+    /// fault event of their own, detector "fleet", channel the falling vehicle), cleared when it
+    /// has settled; a vehicle flying into a falling one's path raises it too.
     void on_state(const msg::State& s, std::vector<msg::OverrideCommand>& out);
     /// A fault from the durable history read at start-up: kept (the latest per vehicle and
     /// kind) and applied right after the vehicle's first state, once the arbiter knows whether
@@ -71,6 +77,7 @@ private:
     void emit(const std::vector<core::ArbiterBank::Output>& outputs,
               std::vector<msg::OverrideCommand>& out);
     void on_fleet(const core::FleetChange& c, std::vector<msg::OverrideCommand>& out);
+    void on_room(const core::RoomChange& c, std::vector<msg::OverrideCommand>& out);
 
     core::ArbiterBank bank_;
     std::string source_;
@@ -104,6 +111,9 @@ private:
     template <class Step>
     void step_fleet(Step&& step, std::vector<msg::OverrideCommand>& out);
     std::map<std::string, Link> links_;
+    core::RoomMaker room_;
+    core::RoomConfig room_config_;
+    std::set<std::string> room_held_;  // the neighbours whose make_room is raised
 };
 
 /// The radio a link URI goes through, what its vehicles share, read by the gateway's own

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "arbiter_adapter.hpp"
+#include "cfguard/core/fault_kind.hpp"
 #include "cfguard/wire/wire.hpp"
 #include "reception_watch.hpp"
 #include "service.hpp"
@@ -69,7 +70,7 @@ int run_arbiter_node(int argc, char** argv) {
     }
     auto& [participant, config] = std::get<Started>(started_service);
     const std::string me = participant->name();
-    ArbiterAdapter core(config.arbiter, me, shadow, config.fleet);
+    ArbiterAdapter core(config.arbiter, me, shadow, config.fleet, config.room);
 
     bool ok = true;
     FaultWriters writers = fault_writers(*participant, ok);
@@ -97,6 +98,14 @@ int run_arbiter_node(int argc, char** argv) {
                 : std::string("lost links off (arbiter.fleet.links)"));
     } else {
         spdlog::info("{}: common causes off (arbiter.fleet.enabled)", me);
+    }
+    if (config.room.enabled) {
+        spdlog::info(
+            "{}: make room on: a flying vehicle within {:.2f} m of the path of one that descends "
+            "or falls raises make_room ({}) until it has been on the ground {} ms",
+            me, config.room.radius_m,
+            core::kActionNames[static_cast<std::size_t>(config.arbiter.action_for("make_room"))],
+            config.room.settle_us / 1000);
     }
 
     // The core is single-threaded: the DDS callbacks (each sample handled in the thread that
@@ -163,6 +172,15 @@ int run_arbiter_node(int argc, char** argv) {
             }
         }
         for (const auto& f : lost) {
+            if (f.kind().c_str() == core::to_string(core::FaultKind::kMakeRoom)) {
+                if (f.active()) {
+                    spdlog::warn("{}: {} makes room: {} comes down {:.2f} m from it", me,
+                                 f.vehicle().c_str(), f.channel().c_str(), f.statistic());
+                } else {
+                    spdlog::info("{}: {} no longer makes room for {}", me, f.vehicle().c_str(),
+                                 f.channel().c_str());
+                }
+            }
             writers.faults->write(f);
         }
         for (const auto& c : cmds) {

@@ -186,6 +186,30 @@ TEST(ConfigJson, FleetIsReadAndItsBadValuesNamed) {
               "/arbiter/fleet/window");
 }
 
+TEST(ConfigJson, MakeRoomIsOffByDefaultReadAndItsBadValuesNamed) {
+    const RoomConfig defaults = parse_config("{}").config->room;
+    EXPECT_FALSE(defaults.enabled);
+    EXPECT_EQ(defaults.radius_m, 1.0);
+    EXPECT_EQ(defaults.settle_us, 1000000);
+    EXPECT_EQ(parse_config("{}").config->arbiter.action_for("make_room"), Action::kLevelout);
+    const auto r = parse_config(
+        R"({"arbiter": {"make_room": {"enabled": true, "radius_m": 0.6, "settle_ms": 0}}})");
+    ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
+    EXPECT_TRUE(r.config->room.enabled);
+    EXPECT_EQ(r.config->room.radius_m, 0.6);
+    EXPECT_EQ(r.config->room.settle_us, 0);
+    EXPECT_EQ(error_of(R"({"arbiter": {"make_room": {"radius_m": 0.05}}})").pointer,
+              "/arbiter/make_room/radius_m");
+    EXPECT_EQ(error_of(R"({"arbiter": {"make_room": {"radius_m": 10.5}}})").pointer,
+              "/arbiter/make_room/radius_m");
+    EXPECT_EQ(error_of(R"({"arbiter": {"make_room": {"settle_ms": 60001}}})").pointer,
+              "/arbiter/make_room/settle_ms");
+    EXPECT_EQ(error_of(R"({"arbiter": {"make_room": {"enabled": "yes"}}})").pointer,
+              "/arbiter/make_room/enabled");
+    EXPECT_EQ(error_of(R"({"arbiter": {"make_room": {"radius": 1}}})").pointer,
+              "/arbiter/make_room/radius");
+}
+
 TEST(ConfigJson, CutoffMustBeBelowNyquist) {
     const auto e =
         error_of(R"({"residual": {"velocity_filter": {"cutoff_hz": 50, "sample_hz": 100}}})");

@@ -9,7 +9,7 @@ namespace cfguard::core {
 namespace {
 
 TEST(FaultKind, EveryNameReadsBackAsItsKind) {
-    const std::array<std::pair<std::string_view, FaultKind>, 14> expected{{
+    const std::array<std::pair<std::string_view, FaultKind>, 15> expected{{
         {"run_test", FaultKind::kRunTest},
         {"scalar_freq", FaultKind::kScalarFreq},
         {"ow", FaultKind::kOw},
@@ -24,6 +24,7 @@ TEST(FaultKind, EveryNameReadsBackAsItsKind) {
         {"station_down", FaultKind::kStationDown},
         {"link_lost", FaultKind::kLinkLost},
         {"radio_down", FaultKind::kRadioDown},
+        {"make_room", FaultKind::kMakeRoom},
     }};
     for (const auto& [name, kind] : expected) {
         EXPECT_EQ(to_string(kind), name);

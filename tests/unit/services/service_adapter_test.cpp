@@ -658,6 +658,89 @@ TEST(ArbiterAdapter, ARecoveredOperatorFaultCanBeReleased) {
     EXPECT_FALSE(faults[0].active());
 }
 
+TEST(ArbiterAdapter, NeighboursOfADescentHoldUntilItHasSettledWithMakeRoomOn) {
+    core::RoomConfig room;
+    room.enabled = true;  // 1 m, 1 s settle
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false, {}, room);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    const auto at = [&](const char* v, std::int64_t t, float x, bool flying = true) {
+        msg::State st = state(v, t, flying);
+        st.pos_m({x, 0.0f, flying ? 1.0f : 0.0f});
+        core.on_state(st, out);
+    };
+    const auto all = [&](std::int64_t t, bool a_flies = true) {
+        at("a", t, 0.0f, a_flies);
+        at("n", t, 0.5f);    // 0.5 m from a
+        at("far", t, 3.0f);  // 3 m from a
+    };
+    for (std::int64_t t = 0; t <= 1000000; t += 10000) {
+        all(t);
+    }
+    ASSERT_TRUE(out.empty());
+    core.on_fault(fault("a", "scalar_freq", true, 1000000), out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].action(), msg::ACTION_DESCENT);
+    out.clear();
+    all(1010000);  // a's next state: its descent is seen
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(fleet.empty());
+    ASSERT_EQ(faults.size(), 1u);
+    EXPECT_STREQ(faults[0].vehicle().c_str(), "n");
+    EXPECT_STREQ(faults[0].kind().c_str(), "make_room");
+    EXPECT_STREQ(faults[0].detector().c_str(), "fleet");
+    EXPECT_STREQ(faults[0].channel().c_str(), "a");
+    EXPECT_TRUE(faults[0].active());
+    EXPECT_NEAR(faults[0].statistic(), 0.5, 1e-6) << "its distance to a's path";
+    EXPECT_EQ(faults[0].threshold(), 1.0) << "the radius";
+    ASSERT_EQ(out.size(), 1u) << "far is not touched";
+    EXPECT_STREQ(out[0].vehicle().c_str(), "n");
+    EXPECT_EQ(out[0].action(), msg::ACTION_LEVELOUT);
+    EXPECT_STREQ(out[0].reason().c_str(), "make_room");
+    EXPECT_STREQ(out[0].rule().c_str(), "actions.make_room");
+    // a lands at 4 s; n holds 1 s more, then is released (its levelout after the release hold).
+    out.clear();
+    faults.clear();
+    for (std::int64_t t = 1020000; t < 5000000; t += 10000) {
+        all(t, t < 4000000);
+    }
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(faults.empty()) << "still holding at 4.99 s";
+    all(5000000, false);
+    core.take_fleet(faults, fleet);
+    ASSERT_EQ(faults.size(), 1u);
+    EXPECT_STREQ(faults[0].vehicle().c_str(), "n");
+    EXPECT_FALSE(faults[0].active());
+    out.clear();
+    for (std::int64_t t = 5010000; t <= 6000000; t += 10000) {
+        all(t, false);
+    }
+    const bool released = std::any_of(out.begin(), out.end(), [](const auto& c) {
+        return std::string(c.vehicle().c_str()) == "n" && c.action() == msg::ACTION_NONE;
+    });
+    EXPECT_TRUE(released);
+}
+
+TEST(ArbiterAdapter, MakeRoomOffHoldsNobody) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    for (std::int64_t t = 0; t <= 1100000; t += 10000) {
+        for (const char* v : {"a", "n"}) {
+            core.on_state(state(v, t, true), out);  // both at one point
+        }
+        if (t == 1000000) {
+            core.on_fault(fault("a", "scalar_freq", true, t), out);
+        }
+    }
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(faults.empty());
+    EXPECT_TRUE(std::all_of(out.begin(), out.end(),
+                            [](const auto& c) { return std::string(c.vehicle().c_str()) == "a"; }));
+}
+
 TEST(ArbiterAdapter, SequenceNumbersKeepIncreasingAcrossRestarts) {
     const std::uint64_t t = 1'800'000'000'000'000'000ull;  // ns since the epoch
     const std::uint32_t a = next_sequence(0, t);

@@ -38,7 +38,8 @@ struct ArbiterConfig {
 /// unbalance, station_lost (a warning: positions still flow) and unknown kinds alert; an
 /// operator's land descends, an operator's stop is a freefall (the stop switch), a base
 /// station that several vehicles lost at once (station_down) lands those it covers, and a
-/// radio that lost several vehicles' links (radio_down) alerts (no override reaches them).
+/// radio that lost several vehicles' links (radio_down) alerts (no override reaches them); a
+/// neighbour making room for a falling vehicle (make_room) levels out: it holds where it is.
 ArbiterConfig default_arbiter_config();
 
 /// The state the arbiter needs from a vehicle.
@@ -160,6 +161,8 @@ public:
     [[nodiscard]] std::size_t vehicle_count() const { return vehicles_.size(); }
     /// Whether the vehicle's latest state said it flies (false for one never heard of).
     [[nodiscard]] bool flying(std::string_view vehicle) const;
+    /// The vehicle's current decision (none for one never heard of).
+    [[nodiscard]] const Decision* decision(std::string_view vehicle) const;
 
 private:
     struct Vehicle;

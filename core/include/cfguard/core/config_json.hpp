@@ -9,6 +9,7 @@
 #include "cfguard/core/detector_config.hpp"
 #include "cfguard/core/drag_observer.hpp"
 #include "cfguard/core/fleet_correlator.hpp"
+#include "cfguard/core/room_maker.hpp"
 #include "cfguard/core/unbalance_ekf.hpp"
 
 namespace cfguard::core {
@@ -30,6 +31,8 @@ struct Config {
     DragObserverConfig velocity_observer;
     // Section arbiter.fleet: the common causes the arbiter correlates (docs/fleet.md).
     FleetConfig fleet;
+    // Section arbiter.make_room: neighbours that hold while a vehicle falls (docs/fleet.md).
+    RoomConfig room;
 
     bool operator==(const Config&) const = default;
 };

@@ -27,7 +27,9 @@ namespace cfguard::core {
 ///     silent: the arbiter's evidence of radio_down, never a fault event of its own (the
 ///     vehicle's card says SILENT);
 ///   radio_down: a common cause: several vehicles whose links were lost on the same radio at
-///     once (the dongle, its USB, the gateway driving it), its channel the radio (radio://0).
+///     once (the dongle, its USB, the gateway driving it), its channel the radio (radio://0);
+///   make_room: a neighbour told to hold while another vehicle falls near it (the arbiter's,
+///     from RoomMaker), its channel the falling vehicle.
 enum class FaultKind : std::uint8_t {
     kRunTest,
     kScalarFreq,
@@ -43,14 +45,15 @@ enum class FaultKind : std::uint8_t {
     kStationDown,
     kLinkLost,
     kRadioDown,
+    kMakeRoom,
 };
-inline constexpr std::array<std::string_view, 14> kFaultKindNames{
+inline constexpr std::array<std::string_view, 15> kFaultKindNames{
     "run_test",      "scalar_freq",   "ow",
     "user",          "station_lost",  "unbalance",
     "detector_lost", "operator_land", "operator_stop",
     "tumble",        "reboot",        "station_down",
-    "link_lost",     "radio_down"};
-static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kRadioDown) + 1,
+    "link_lost",     "radio_down",    "make_room"};
+static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kMakeRoom) + 1,
               "one name per fault kind");
 
 inline constexpr std::string_view to_string(FaultKind k) {
