@@ -81,7 +81,10 @@ std::variant<std::uint8_t, std::string> Session::add_block(const LogBlockSpec& s
             const bool resent = stats_.resent > resent_before;
             const auto cr = crtp::decode_control_reply(*reply);
             if (const auto* err = std::get_if<crtp::Error>(&cr)) {
-                return "malformed reply creating " + spec.name + ": " + error_name(*err);
+                // Garbled on the way: whatever the vehicle did, the block is built again.
+                error = "malformed reply creating " + spec.name + ": " + error_name(*err);
+                doubtful = true;
+                break;
             }
             const auto result = std::get<crtp::ControlReply>(cr).result;
             // EEXIST on a resent create means the first one arrived (cflib does the same).
@@ -97,7 +100,9 @@ std::variant<std::uint8_t, std::string> Session::add_block(const LogBlockSpec& s
             break;
         }
         request(crtp::delete_block(id), control(0x02));
-        error = "block " + spec.name + " could not be built reliably over this link";
+        if (!error) {
+            error = "block " + spec.name + " could not be built reliably over this link";
+        }
     }
     if (error) {
         if (vars.size() > kVarsPerRequest) {
@@ -107,18 +112,23 @@ std::variant<std::uint8_t, std::string> Session::add_block(const LogBlockSpec& s
     }
     ++next_block_id_;
     blocks_[id] = Block{spec, layout, std::nullopt};
-    const auto started = request(
-        crtp::start_block_v2(id, static_cast<std::uint16_t>(spec.period_ms)), control(0x08));
-    if (!started) {
-        return "no reply starting block " + spec.name;
+    // A refusal repeats; a reply garbled on a link without a checksum does not, and starting a
+    // running block again only restarts its timer: asked again before the block is given up.
+    for (int attempt = 0; attempt < options_.attempts; ++attempt) {
+        const auto started = request(
+            crtp::start_block_v2(id, static_cast<std::uint16_t>(spec.period_ms)), control(0x08));
+        if (!started) {
+            blocks_.erase(id);
+            return "no reply starting block " + spec.name;
+        }
+        const auto sr = crtp::decode_control_reply(*started);
+        if (std::holds_alternative<crtp::ControlReply>(sr) &&
+            std::get<crtp::ControlReply>(sr).result == crtp::LogErrno::kOk) {
+            return id;
+        }
     }
-    const auto sr = crtp::decode_control_reply(*started);
-    if (!std::holds_alternative<crtp::ControlReply>(sr) ||
-        std::get<crtp::ControlReply>(sr).result != crtp::LogErrno::kOk) {
-        blocks_.erase(id);
-        return "the vehicle refused to start block " + spec.name;
-    }
-    return id;
+    blocks_.erase(id);
+    return "the vehicle refused to start block " + spec.name;
 }
 
 std::optional<std::string> Session::stop_block(std::uint8_t id) {

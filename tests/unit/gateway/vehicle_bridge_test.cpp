@@ -153,6 +153,9 @@ bool is_extension_message(const Packet& p, std::uint8_t type) {
 }
 bool is_override(const Packet& p) { return is_extension_message(p, 1); }
 bool is_override_setpoints(const Packet& p) { return is_extension_message(p, 4); }
+bool is_log_start(const Packet& p) {  // START_BLOCK_V2 (log control, command 8)
+    return p.port() == 5 && p.channel() == 1 && !p.payload().empty() && p.payload()[0] == 8;
+}
 bool is_commander_setpoint(const Packet& p) {
     return p.port() == 3 || (p.port() == 7 && p.channel() == 0);
 }
@@ -326,6 +329,33 @@ TEST(VehicleBridge, ConnectsToTheSimulatedVehicleAndPublishesItsStateEveryLogPer
     EXPECT_NEAR(static_cast<double>(rig.out().states.size()), 100.0, 1.0);
     ASSERT_FALSE(rig.out().states.empty());
     EXPECT_NEAR(rig.out().states.back().pos_m()[2], 1.0, 0.1);  // the hover's altitude
+}
+
+TEST(VehicleBridge, AGarbledReplyToABlocksStartIsAskedAgainAndNoVariableIsLost) {
+    // The first START_BLOCK_V2 reply (log control, command 8) arrives with its result byte
+    // flipped, as a datagram corrupted on a link without a checksum: once asked again, the
+    // vehicle says 0 and every block runs, as on a clean link.
+    Rig clean;
+    clean.connect_at(3.0);
+    ASSERT_EQ(clean.out().capabilities.size(), 1u);
+    Rig rig;
+    int starts = 0;
+    rig.world().corrupt_to_bridge = [&](const Packet& p) {
+        const auto b = p.payload();
+        const bool start = is_log_start(p) && b.size() >= 3;
+        starts += start ? 1 : 0;
+        return start && starts == 1 ? with_byte_flipped(p, 2, 0x02) : p;
+    };
+    rig.connect_at(3.0);
+    ASSERT_EQ(rig.out().capabilities.size(), 1u);
+    const auto& c = rig.out().capabilities[0];
+    EXPECT_TRUE(c.missing().empty()) << c.missing().size() << " variables lost";
+    EXPECT_EQ(c.missing().size(), clean.out().capabilities[0].missing().size());
+    EXPECT_EQ(c.subscribed().size(), clean.out().capabilities[0].subscribed().size());
+    EXPECT_EQ(starts, clean.sent(is_log_start).size() + 1) << "the garbled one asked again";
+    rig.tick(100);
+    ASSERT_FALSE(rig.out().states.empty());
+    EXPECT_NEAR(rig.out().states.back().pos_m()[2], 1.0, 0.1) << "the state block runs";
 }
 
 TEST(VehicleBridge, AnOverrideGoesToTheExtensionOnceAndItsAckIsPublishedAsDelivered) {
