@@ -51,8 +51,7 @@ ArbiterAdapter::ArbiterAdapter(const core::ArbiterConfig& config, std::string so
       fleet_(fleet),
       fleet_min_vehicles_(fleet.min_vehicles),
       fleet_links_(fleet.enabled && fleet.links),
-      room_(room),
-      room_config_(room) {}
+      room_(room) {}
 
 void ArbiterAdapter::emit(const std::vector<core::ArbiterBank::Output>& outputs,
                           std::vector<msg::OverrideCommand>& out) {
@@ -168,17 +167,23 @@ void ArbiterAdapter::on_room(const core::RoomChange& c, std::vector<msg::Overrid
     } else {
         room_held_.erase(c.neighbour);
     }
+    room_recovered_.erase(c.neighbour);  // the room decides it now
+    room_event(c.neighbour, c.falling, hold, c.distance_m, out);
+}
+
+void ArbiterAdapter::room_event(const std::string& neighbour, const std::string& falling, bool hold,
+                                double distance_m, std::vector<msg::OverrideCommand>& out) {
     msg::FaultEvent f;
-    f.vehicle(c.neighbour);
+    f.vehicle(neighbour);
     wire::put(f.kind(), core::to_string(core::FaultKind::kMakeRoom));
     f.detector("fleet");
-    wire::put(f.channel(), c.falling);
+    wire::put(f.channel(), falling);
     wire::put(f.source(), source_);
     f.active(hold);
-    f.statistic(c.distance_m);
-    f.threshold(room_config_.radius_m);
-    f.t_us(last_t_us_[c.neighbour]);
-    f.seq(++fault_seq_[c.neighbour]);
+    f.statistic(distance_m);
+    f.threshold(room_.config().radius_m);
+    f.t_us(last_t_us_[neighbour]);
+    f.seq(++fault_seq_[neighbour]);
     f.hops().detected_ns(dds::now_ns());
     fleet_faults_.push_back(f);
     on_fault(f, out);
@@ -265,7 +270,7 @@ void ArbiterAdapter::on_state(const msg::State& s, std::vector<msg::OverrideComm
     scratch_.clear();
     bank_.process_state(last, vehicle, a, scratch_);
     emit(scratch_, out);
-    if (room_config_.enabled) {
+    if (room_.config().enabled) {
         const core::Decision* d = bank_.decision(vehicle);
         std::vector<core::RoomChange> changes;
         room_.update(vehicle, last, a.pos_m, a.vel_mps, bank_.flying(vehicle),
@@ -282,8 +287,19 @@ void ArbiterAdapter::on_state(const msg::State& s, std::vector<msg::OverrideComm
             if (f.active()) {
                 f.t_us(last);
                 on_fault(f, out);
+                if (kind == core::to_string(core::FaultKind::kMakeRoom) &&
+                    !room_.holding(vehicle)) {
+                    room_recovered_[vehicle] = {last + room_.config().settle_us,
+                                                f.channel().c_str()};
+                }
             }
         }
+    }
+    if (const auto held = room_recovered_.find(vehicle);
+        held != room_recovered_.end() && last >= held->second.until_us) {
+        const std::string falling = held->second.falling;
+        room_recovered_.erase(held);
+        room_event(vehicle, falling, false, 0.0, out);  // no falling vehicle holds it now
     }
 }
 

@@ -56,7 +56,10 @@ public:
     void on_state(const msg::State& s, std::vector<msg::OverrideCommand>& out);
     /// A fault from the durable history read at start-up: kept (the latest per vehicle and
     /// kind) and applied right after the vehicle's first state, once the arbiter knows whether
-    /// it flies, so a restarted arbiter keeps the action its predecessor decided.
+    /// it flies, so a restarted arbiter keeps the action its predecessor decided. A
+    /// predecessor's make_room (the node passes its own) holds on until the room's next
+    /// decision: if no falling vehicle holds the neighbour within the settle time of its first
+    /// state, it is cleared and the neighbour released.
     void recover(const msg::FaultEvent& f);
     /// A detector service's heartbeat stopped (lost) or came back, for the vehicles it covered.
     void on_detector(const std::string& service, const std::vector<std::string>& vehicles,
@@ -78,6 +81,9 @@ private:
               std::vector<msg::OverrideCommand>& out);
     void on_fleet(const core::FleetChange& c, std::vector<msg::OverrideCommand>& out);
     void on_room(const core::RoomChange& c, std::vector<msg::OverrideCommand>& out);
+    /// A make_room fault event of the arbiter's own for `neighbour`, published and decided.
+    void room_event(const std::string& neighbour, const std::string& falling, bool hold,
+                    double distance_m, std::vector<msg::OverrideCommand>& out);
 
     core::ArbiterBank bank_;
     std::string source_;
@@ -112,8 +118,12 @@ private:
     void step_fleet(Step&& step, std::vector<msg::OverrideCommand>& out);
     std::map<std::string, Link> links_;
     core::RoomMaker room_;
-    core::RoomConfig room_config_;
     std::set<std::string> room_held_;  // the neighbours whose make_room is raised
+    struct RecoveredHold {
+        std::int64_t until_us;  // the neighbour's time: cleared then unless held again
+        std::string falling;
+    };
+    std::map<std::string, RecoveredHold> room_recovered_;  // a predecessor's holds
 };
 
 /// The radio a link URI goes through, what its vehicles share, read by the gateway's own

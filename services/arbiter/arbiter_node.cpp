@@ -215,12 +215,14 @@ int run_arbiter_node(int argc, char** argv) {
         return d;
     };
     const auto on_fault = [&](msg::FaultEvent&& f, const dds::SampleMeta&) {
-        if (f.source() == own.source()) {
-            return;  // our own detector_lost, echoed
-        }
+        const bool own_event = f.source() == own.source();
+        const bool hold = f.kind().c_str() == core::to_string(core::FaultKind::kMakeRoom);
         Decided d;
         {
             std::lock_guard lock(mutex);
+            if (own_event && (warm || !hold)) {
+                return;  // our own events, echoed; a predecessor's holds are read back
+            }
             if (warm) {
                 core.on_fault(f, out);
             } else {

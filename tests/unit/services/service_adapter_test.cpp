@@ -722,6 +722,69 @@ TEST(ArbiterAdapter, NeighboursOfADescentHoldUntilItHasSettledWithMakeRoomOn) {
     EXPECT_TRUE(released);
 }
 
+TEST(ArbiterAdapter, ARestartedArbiterReleasesAPredecessorsHoldOnceNobodyFallsNearIt) {
+    core::RoomConfig room;
+    room.enabled = true;  // 1 m, 1 s settle
+    const auto place = [](const char* v, std::int64_t t, float x, bool flying) {
+        msg::State st = state(v, t, flying);
+        st.pos_m({x, 0.0f, flying ? 1.0f : 0.0f});
+        return st;
+    };
+    // The first arbiter holds n for a's descent.
+    ArbiterAdapter first(core::default_config().arbiter, "arb@host", false, {}, room);
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    for (std::int64_t t = 0; t <= 1000000; t += 10000) {
+        first.on_state(place("a", t, 0.0f, true), out);
+        first.on_state(place("n", t, 0.5f, true), out);
+    }
+    first.on_fault(fault("a", "scalar_freq", true, 1000000), out);
+    first.on_state(place("a", 1010000, 0.0f, true), out);
+    first.take_fleet(faults, fleet);
+    ASSERT_EQ(faults.size(), 1u);
+    const msg::FaultEvent hold = faults[0];
+    ASSERT_TRUE(hold.active());
+    // Its successor reads the hold back; a has landed meanwhile, and n flies on.
+    for (const bool a_falls : {false, true}) {
+        ArbiterAdapter next(core::default_config().arbiter, "arb@host", false, {}, room);
+        next.recover(fault("a", "scalar_freq", true, 1000000));
+        next.recover(hold);
+        out.clear();
+        faults.clear();
+        const std::int64_t t0 = 5000000;
+        for (std::int64_t t = t0; t <= t0 + 1500000; t += 10000) {
+            next.on_state(place("a", t, 0.0f, a_falls), out);
+            next.on_state(place("n", t, 0.5f, true), out);
+            next.take_fleet(faults, fleet);
+            if (t == t0) {
+                ASSERT_FALSE(out.empty());
+                EXPECT_EQ(out.back().action(), msg::ACTION_LEVELOUT) << "n keeps holding";
+                EXPECT_TRUE(faults.empty()) << "read back, not raised anew";
+            }
+            if (t == t0 + 990000 && !a_falls) {
+                EXPECT_TRUE(faults.empty()) << "within the settle time of n's first state";
+            }
+        }
+        const auto n_none = std::any_of(out.begin(), out.end(), [](const auto& c) {
+            return std::string(c.vehicle().c_str()) == "n" && c.action() == msg::ACTION_NONE;
+        });
+        if (a_falls) {
+            // a still in the air and falling: the room holds n again at a's next state
+            // (its descent, read back, is decided at its first), and nothing is cleared.
+            ASSERT_EQ(faults.size(), 1u);
+            EXPECT_TRUE(faults[0].active());
+            EXPECT_FALSE(n_none);
+        } else {
+            ASSERT_EQ(faults.size(), 1u);
+            EXPECT_STREQ(faults[0].vehicle().c_str(), "n");
+            EXPECT_STREQ(faults[0].channel().c_str(), "a");
+            EXPECT_FALSE(faults[0].active());
+            EXPECT_TRUE(n_none) << "released after the release hold";
+        }
+    }
+}
+
 TEST(ArbiterAdapter, MakeRoomOffHoldsNobody) {
     ArbiterAdapter core(core::default_config().arbiter, "arb@host", false);
     std::vector<msg::OverrideCommand> out;

@@ -105,6 +105,7 @@ public:
 
     /// Whether `neighbour` holds for any falling vehicle now.
     [[nodiscard]] bool holding(std::string_view neighbour) const;
+    [[nodiscard]] const RoomConfig& config() const { return config_; }
 
 private:
     struct Track {
