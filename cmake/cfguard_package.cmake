@@ -15,8 +15,8 @@ install(FILES config/detectors.schema.json config/lab.schema.json config/scenari
               config/suite.schema.json DESTINATION ${share})
 # The demo lab as in the tree, beside its scenarios: cfguard up --config
 # /usr/share/cfguard/lab-sim.json runs it from the installed files.
-install(FILES config/lab-sim.json config/lab-sim-station.json config/arbiter-sim.json
-        DESTINATION ${share})
+install(FILES config/lab-sim.json config/lab-sim-station.json config/lab-sim-room.json
+              config/arbiter-sim.json config/arbiter-sim-room.json DESTINATION ${share})
 install(DIRECTORY config/scenarios config/suites config/examples DESTINATION ${share})
 if(TARGET dashboard_web)
   install(DIRECTORY ${CFGUARD_DASHBOARD_WEB_ROOT}/ DESTINATION ${share}/dashboard)

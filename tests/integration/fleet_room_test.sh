@@ -16,36 +16,14 @@ bin=$1
 config=$(cd "$2" && pwd)
 source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
 
-python3 - "$config" "$tmp" <<'PY'
-import json, sys
-config, out = sys.argv[1:3]
-def waypoints(name, points):
-    return {"description": f"fleet_room_test: {name}", "vehicle": name, "duration_s": 30,
-            "seed": 11, "trajectory": {"type": "waypoints", "start_s": 0.5, "takeoff_s": 2.0,
-            "points": [{"t_s": t, "pos": p, "yaw_deg": 0} for t, p in points]}}
-# tau = vehicle time - 2.5 s (start and take-off): 5.5 is 8 s, 8.7 is 11.2 s. Every simulated
-# vehicle starts at the origin, so each climbs there and flies to its place by 4.5 s.
-scenarios = {
-    "n1": waypoints("n1", [(0, [0, 0, 1]), (2, [1.6, 0, 1]), (5.5, [1.6, 0, 1]), (8.7, [0, 0, 1])]),
-    "n2": waypoints("n2", [(0, [0, 0, 1]), (2, [-1.6, 0, 1]), (5.5, [-1.6, 0, 1]),
-                           (8.7, [0, 0.2, 1])]),
-    "f1": waypoints("f1", [(0, [0, 0, 1]), (2, [1.5, -1.5, 1])]),
-    "f2": waypoints("f2", [(0, [0, 0, 1]), (2, [-1.5, 1.5, 1])]),
-}
-for name, s in scenarios.items():
-    json.dump(s, open(f"{out}/{name}.json", "w"))
-dark = json.load(open(f"{config}/scenarios/outage-hover.json"))
-dark["vehicle"] = "dark"
-json.dump(dark, open(f"{out}/dark.json", "w"))
-arbiter = json.load(open(f"{config}/arbiter-sim.json"))
-arbiter["arbiter"]["make_room"] = {"enabled": True, "radius_m": 1.2}
-json.dump(arbiter, open(f"{out}/arbiter.json", "w"))
-PY
+# The shipped lab's scenarios (config/lab-sim-room.json shows the same) and arbiter.
+sc=$config/scenarios
 
-serve_vehicles 5 --duration 16 --scenario "$tmp/dark.json" --scenario "$tmp/n1.json" \
-    --scenario "$tmp/n2.json" --scenario "$tmp/f1.json" --scenario "$tmp/f2.json"
+serve_vehicles 5 --duration 16 --scenario "$sc/outage-hover.json" \
+    --scenario "$sc/room-approach-east.json" --scenario "$sc/room-approach-west.json" \
+    --scenario "$sc/room-far-southeast.json" --scenario "$sc/room-far-northwest.json"
 "$bin/cfguard-outage" >"$tmp/outage.log" 2>&1 & pids+=($!)
-"$bin/cfguard-arbiter" --config "$tmp/arbiter.json" >"$tmp/arbiter.log" 2>&1 & pids+=($!)
+"$bin/cfguard-arbiter" --config "$config/arbiter-sim-room.json" >"$tmp/arbiter.log" 2>&1 & pids+=($!)
 "$bin/cfguard" echo fault >"$tmp/faults.jsonl" 2>"$tmp/echo.log" & pids+=($!)
 "$bin/cfguard" echo state >"$tmp/states.jsonl" 2>"$tmp/echo_state.log" & pids+=($!)
 "$bin/cfguard" echo override >"$tmp/overrides.jsonl" 2>"$tmp/echo_override.log" & pids+=($!)
@@ -57,7 +35,7 @@ sleep 0.5
 grep -q 'make room on: a flying vehicle within 1.20 m of the path of one that descends or falls raises make_room (levelout) until it has been on the ground 1000 ms' \
     "$tmp/arbiter.log" || fail "the arbiter did not say that neighbours make room"
 python3 - "$tmp/sim.out" "$tmp/faults.jsonl" "$tmp/states.jsonl" "$tmp/overrides.jsonl" \
-    "$tmp/n1.json" <<'PY' || fail "make room checks"
+    "$sc/room-approach-east.json" <<'PY' || fail "make room checks"
 import json, math, sys
 names = ["dark", "n1", "n2", "f1", "f2"]
 flights = dict(zip(names, [json.loads(l) for l in open(sys.argv[1])]))

@@ -81,4 +81,11 @@ grep -q -- 'cfguard-sim serve .*--stock --station-down 1@14' "$tmp/station.out" 
     [[ $(grep -o -- '--scenario [^ ]*hover-station0-only.json' "$tmp/station.out" | wc -l) -eq 2 ]] &&
     [[ $(grep -o -- '--scenario [^ ]*/hover.json' "$tmp/station.out" | wc -l) -eq 3 ]] ||
     fail "lab-sim-station.json: $(cat "$tmp/station.out")"
+# The shipped lab of neighbours that make room: five vehicles, the arbiter with make_room on.
+"$bin/cfguard" up --config "$config/lab-sim-room.json" --list >"$tmp/room.out" ||
+    fail "lab-sim-room.json does not plan"
+grep -q -- 'cfguard-arbiter --config .*arbiter-sim-room.json' "$tmp/room.out" &&
+    [[ $(grep -o -- '--scenario [^ ]*/room-[a-z-]*.json' "$tmp/room.out" | wc -l) -eq 4 ]] &&
+    grep -q -- '--uri n1=udp://127.0.0.1:19851' "$tmp/room.out" ||
+    fail "lab-sim-room.json: $(cat "$tmp/room.out")"
 echo "up_test: ok"
