@@ -111,6 +111,22 @@ void ArbiterAdapter::step_fleet(Step&& step, std::vector<msg::OverrideCommand>& 
     }
 }
 
+msg::FaultEvent ArbiterAdapter::own_fault(const std::string& vehicle, std::string_view kind,
+                                          const char* detector, std::string_view channel,
+                                          bool active, std::uint64_t detected_ns) {
+    msg::FaultEvent f;
+    f.vehicle(vehicle);
+    wire::put(f.kind(), kind);
+    f.detector(detector);
+    wire::put(f.channel(), channel);
+    wire::put(f.source(), source_);
+    f.active(active);
+    f.t_us(last_t_us_[vehicle]);   // decided at the vehicle's latest known time
+    f.seq(++fault_seq_[vehicle]);  // numbered per vehicle from 1, as a detector's are
+    f.hops().detected_ns(detected_ns);
+    return f;
+}
+
 void ArbiterAdapter::on_fleet(const core::FleetChange& c, std::vector<msg::OverrideCommand>& out) {
     const std::string kind(core::to_string(c.kind));
     msg::FleetFault ff;
@@ -137,18 +153,9 @@ void ArbiterAdapter::on_fleet(const core::FleetChange& c, std::vector<msg::Overr
         if (c.active ? !subjects.insert(c.subject).second : subjects.erase(c.subject) == 0) {
             continue;
         }
-        msg::FaultEvent f;
-        f.vehicle(e.vehicle);
-        wire::put(f.kind(), kind);
-        f.detector("fleet");
-        wire::put(f.channel(), c.subject);
-        wire::put(f.source(), source_);
-        f.active(c.active);
+        msg::FaultEvent f = own_fault(e.vehicle, kind, "fleet", c.subject, c.active, ff.t_ns());
         f.statistic(static_cast<double>(c.covered.size()));
         f.threshold(static_cast<double>(fleet_min_vehicles_));
-        f.t_us(last_t_us_[e.vehicle]);
-        f.seq(++fault_seq_[e.vehicle]);
-        f.hops().detected_ns(ff.t_ns());
         fleet_faults_.push_back(f);
         if (c.active ? subjects.size() == 1 : subjects.empty()) {
             on_fault(f, out, ff.t_ns());
@@ -173,18 +180,10 @@ void ArbiterAdapter::on_room(const core::RoomChange& c, std::vector<msg::Overrid
 
 void ArbiterAdapter::room_event(const std::string& neighbour, const std::string& falling, bool hold,
                                 double distance_m, std::vector<msg::OverrideCommand>& out) {
-    msg::FaultEvent f;
-    f.vehicle(neighbour);
-    wire::put(f.kind(), core::to_string(core::FaultKind::kMakeRoom));
-    f.detector("fleet");
-    wire::put(f.channel(), falling);
-    wire::put(f.source(), source_);
-    f.active(hold);
+    msg::FaultEvent f = own_fault(neighbour, core::to_string(core::FaultKind::kMakeRoom), "fleet",
+                                  falling, hold, dds::now_ns());
     f.statistic(distance_m);
     f.threshold(room_.config().radius_m);
-    f.t_us(last_t_us_[neighbour]);
-    f.seq(++fault_seq_[neighbour]);
-    f.hops().detected_ns(dds::now_ns());
     fleet_faults_.push_back(f);
     on_fault(f, out);
 }
@@ -326,16 +325,9 @@ void ArbiterAdapter::on_detector(const std::string& service,
         for (const auto& [s, v] : lost_) {
             any = any || v == vehicle;
         }
-        msg::FaultEvent f;
-        f.vehicle(vehicle);
-        wire::put(f.kind(), core::to_string(core::FaultKind::kDetectorLost));
-        f.detector("arbiter");
-        wire::put(f.channel(), service);
-        wire::put(f.source(), source_);
-        f.active(any);
-        f.t_us(last_t_us_[vehicle]);
-        f.seq(++fault_seq_[vehicle]);  // numbered per vehicle from 1, as a detector's are
-        f.hops().detected_ns(dds::now_ns());
+        const msg::FaultEvent f =
+            own_fault(vehicle, core::to_string(core::FaultKind::kDetectorLost), "arbiter", service,
+                      any, dds::now_ns());
         faults.push_back(f);
         on_fault(f, out);
     }
@@ -357,16 +349,9 @@ void ArbiterAdapter::on_operator(const msg::OperatorRequest& r,
         if (operator_active_[vehicle][kind == core::FaultKind::kOperatorStop] == on) {
             return;
         }
-        msg::FaultEvent f;
-        f.vehicle(vehicle);
-        wire::put(f.kind(), core::to_string(kind));
-        f.detector("operator");
-        wire::put(f.channel(), r.who().size() == 0 ? "operator" : r.who().c_str());
-        wire::put(f.source(), source_);
-        f.active(on);
-        f.t_us(last->second);
-        f.seq(++fault_seq_[vehicle]);
-        f.hops().detected_ns(r.requested_ns());
+        const msg::FaultEvent f =
+            own_fault(vehicle, core::to_string(kind), "operator",
+                      r.who().size() == 0 ? "operator" : r.who().c_str(), on, r.requested_ns());
         faults.push_back(f);
         on_fault(f, out);
     };

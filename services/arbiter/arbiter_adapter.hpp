@@ -81,6 +81,11 @@ private:
               std::vector<msg::OverrideCommand>& out);
     void on_fleet(const core::FleetChange& c, std::vector<msg::OverrideCommand>& out);
     void on_room(const core::RoomChange& c, std::vector<msg::OverrideCommand>& out);
+    /// A fault event of the arbiter's own: its source, the vehicle's latest time and the
+    /// vehicle's next sequence number.
+    msg::FaultEvent own_fault(const std::string& vehicle, std::string_view kind,
+                              const char* detector, std::string_view channel, bool active,
+                              std::uint64_t detected_ns);
     /// A make_room fault event of the arbiter's own for `neighbour`, published and decided.
     void room_event(const std::string& neighbour, const std::string& falling, bool hold,
                     double distance_m, std::vector<msg::OverrideCommand>& out);
