@@ -269,11 +269,12 @@ Transfer transfer_with_lost_acks(Safelink safelink) {
     for (int i = 0; i < 200; ++i) {
         down.push_back(bytes_of(numbered(5, static_cast<std::uint8_t>(i))));
     }
-    vehicle_sends(air, *link, down);
     {
+        // Before the downlinks are queued: the link's thread drains them as soon as they are.
         const std::lock_guard lock(air->m);
         air->random_ack_loss = 0.2;
     }
+    vehicle_sends(air, *link, down);
     for (int i = 0; i < 200; ++i) {
         link->send(numbered(2, static_cast<std::uint8_t>(i)));
     }
