@@ -39,6 +39,7 @@ ArbiterConfig default_arbiter_config() {
                  {"station_down", Action::kDescent},
                  {"radio_down", Action::kAlert},
                  {"make_room", Action::kLevelout},
+                 {"fleet_hold", Action::kLevelout},
                  {"operator_land", Action::kDescent},
                  {"operator_stop", Action::kFreefall}};
     return c;

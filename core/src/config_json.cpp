@@ -205,11 +205,13 @@ bool enum_value(Reader& r, const json& j, const std::string& ptr,
 }
 
 bool parse_fleet(Reader& r, const json& j, const std::string& ptr, FleetConfig& c) {
-    if (!r.object(j, ptr, {"enabled", "links", "window_ms", "hold_ms", "min_vehicles"})) {
+    if (!r.object(j, ptr,
+                  {"enabled", "links", "window_ms", "hold_ms", "min_vehicles", "others_hold"})) {
         return false;
     }
     r.boolean(j, ptr, "enabled", c.enabled);
     r.boolean(j, ptr, "links", c.links);
+    r.boolean(j, ptr, "others_hold", c.others_hold);
     r.duration_ms(j, ptr, "window_ms", c.window_us, 1);
     r.duration_ms(j, ptr, "hold_ms", c.hold_us, 0);
     std::int64_t n = c.min_vehicles;

@@ -51,6 +51,8 @@ ArbiterAdapter::ArbiterAdapter(const core::ArbiterConfig& config, std::string so
       fleet_(fleet),
       fleet_min_vehicles_(fleet.min_vehicles),
       fleet_links_(fleet.enabled && fleet.links),
+      others_hold_(fleet.enabled && fleet.others_hold),
+      fleet_hold_us_(fleet.window_us + fleet.hold_us),
       room_(room) {}
 
 void ArbiterAdapter::emit(const std::vector<core::ArbiterBank::Output>& outputs,
@@ -145,21 +147,47 @@ void ArbiterAdapter::on_fleet(const core::FleetChange& c, std::vector<msg::Overr
     ff.t_ns(static_cast<std::uint64_t>(c.t_us) * 1000u);
     ff.seq(++fleet_seq_[{kind, c.subject}]);
     fleet_out_.push_back(ff);
-    // Each covered vehicle gets the cause as its own fault (raised once: a grown cause repeats
-    // the vehicles it already covered), with the cause's size against its threshold. Its
-    // arbiter holds the kind while any cause of it covers the vehicle (two stations down).
+    const auto size = static_cast<double>(c.covered.size());
+    std::set<std::string> covered;
     for (const auto& e : c.covered) {
-        auto& subjects = fleet_raised_[{e.vehicle, kind}];
-        if (c.active ? !subjects.insert(c.subject).second : subjects.erase(c.subject) == 0) {
-            continue;
-        }
-        msg::FaultEvent f = own_fault(e.vehicle, kind, "fleet", c.subject, c.active, ff.t_ns());
-        f.statistic(static_cast<double>(c.covered.size()));
-        f.threshold(static_cast<double>(fleet_min_vehicles_));
-        fleet_faults_.push_back(f);
-        if (c.active ? subjects.size() == 1 : subjects.empty()) {
-            on_fault(f, out, ff.t_ns());
-        }
+        covered.insert(e.vehicle);
+        fleet_event(e.vehicle, kind, c.subject, c.active, size, ff.t_ns(), out);
+    }
+    if (!others_hold_) {
+        return;
+    }
+    // The others hold while it is active: every vehicle heard of that flies, or already holds
+    // for it; one the cause grows to cover is its own fault's now.
+    const std::string hold(core::to_string(core::FaultKind::kFleetHold));
+    std::vector<std::string> vehicles;
+    for (const auto& [vehicle, t] : last_t_us_) {
+        vehicles.push_back(vehicle);
+    }
+    for (const auto& vehicle : vehicles) {
+        const auto held = fleet_raised_.find({vehicle, hold});
+        const bool holds = held != fleet_raised_.end() && held->second.count(c.subject) > 0;
+        fleet_event(vehicle, hold, c.subject,
+                    c.active && covered.count(vehicle) == 0 && (holds || bank_.flying(vehicle)),
+                    size, ff.t_ns(), out);
+    }
+}
+
+void ArbiterAdapter::fleet_event(const std::string& vehicle, const std::string& kind,
+                                 const std::string& subject, bool active, double covered,
+                                 std::uint64_t t_ns, std::vector<msg::OverrideCommand>& out) {
+    // Raised once per cause (a grown cause repeats the vehicles it already covered), with the
+    // cause's size against its threshold. Its arbiter holds the kind while any cause of it
+    // covers the vehicle (two stations down).
+    auto& subjects = fleet_raised_[{vehicle, kind}];
+    if (active ? !subjects.insert(subject).second : subjects.erase(subject) == 0) {
+        return;
+    }
+    msg::FaultEvent f = own_fault(vehicle, kind, "fleet", subject, active, t_ns);
+    f.statistic(covered);
+    f.threshold(static_cast<double>(fleet_min_vehicles_));
+    fleet_faults_.push_back(f);
+    if (active ? subjects.size() == 1 : subjects.empty()) {
+        on_fault(f, out, t_ns);
     }
 }
 
@@ -242,6 +270,24 @@ void ArbiterAdapter::on_link_silence(const std::string& vehicle, bool silent,
 
 void ArbiterAdapter::advance_fleet(std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns) {
     step_fleet([&](auto& changes) { fleet_.advance_to(host_us(now_ns), changes); }, out);
+    // A predecessor's fleet_hold that no cause of ours took over in time: released.
+    const std::string hold(core::to_string(core::FaultKind::kFleetHold));
+    for (auto it = fleet_recovered_.begin(); it != fleet_recovered_.end();) {
+        if (host_us(now_ns) < it->second.until_us) {
+            ++it;
+            continue;
+        }
+        const std::string vehicle = it->first;
+        const std::string subject = it->second.falling;
+        it = fleet_recovered_.erase(it);
+        if (const auto held = fleet_raised_.find({vehicle, hold});
+            held == fleet_raised_.end() || held->second.empty()) {
+            msg::FaultEvent f = own_fault(vehicle, hold, "fleet", subject, false, now_ns);
+            f.threshold(static_cast<double>(fleet_min_vehicles_));
+            fleet_faults_.push_back(f);
+            on_fault(f, out, now_ns);
+        }
+    }
 }
 
 void ArbiterAdapter::take_fleet(std::vector<msg::FaultEvent>& faults,
@@ -290,6 +336,12 @@ void ArbiterAdapter::on_state(const msg::State& s, std::vector<msg::OverrideComm
                     !room_.holding(vehicle)) {
                     room_recovered_[vehicle] = {last + room_.config().settle_us,
                                                 f.channel().c_str()};
+                }
+                if (kind == core::to_string(core::FaultKind::kFleetHold)) {
+                    // Our causes come back from the detectors' own history: a window and a
+                    // hold of host time after the vehicles' first states at the latest.
+                    fleet_recovered_[vehicle] = {host_us(dds::now_ns()) + fleet_hold_us_,
+                                                 f.channel().c_str()};
                 }
             }
         }

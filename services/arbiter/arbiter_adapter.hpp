@@ -34,8 +34,9 @@ public:
     void advance_fleet(std::vector<msg::OverrideCommand>& out,
                        std::uint64_t now_ns = dds::now_ns());
     /// What the fleet's common causes raised or cleared since the last call: the fault events
-    /// for the vehicles covered (and the make_room events of neighbours told to hold or
-    /// released) and the fleet faults, to publish.
+    /// for the vehicles covered (with others_hold on, fleet_hold for the flying ones not
+    /// covered; and the make_room events of neighbours told to hold or released) and the fleet
+    /// faults, to publish.
     void take_fleet(std::vector<msg::FaultEvent>& faults, std::vector<msg::FleetFault>& fleet);
 
     /// A vehicle's link status (cfguard/telemetry/link), at host time `now_ns`: with the fleet's
@@ -59,7 +60,8 @@ public:
     /// it flies, so a restarted arbiter keeps the action its predecessor decided. A
     /// predecessor's make_room (the node passes its own) holds on until the room's next
     /// decision: if no falling vehicle holds the neighbour within the settle time of its first
-    /// state, it is cleared and the neighbour released.
+    /// state, it is cleared and the neighbour released. A predecessor's fleet_hold likewise,
+    /// if no cause holds the vehicle within a window and a hold of host time of its first state.
     void recover(const msg::FaultEvent& f);
     /// A detector service's heartbeat stopped (lost) or came back, for the vehicles it covered.
     void on_detector(const std::string& service, const std::vector<std::string>& vehicles,
@@ -86,6 +88,11 @@ private:
     msg::FaultEvent own_fault(const std::string& vehicle, std::string_view kind,
                               const char* detector, std::string_view channel, bool active,
                               std::uint64_t detected_ns);
+    /// A fleet cause's fault event of `kind` (its own, or fleet_hold) for `vehicle`, published;
+    /// decided when the first cause of the kind covers it or the last clears.
+    void fleet_event(const std::string& vehicle, const std::string& kind,
+                     const std::string& subject, bool active, double covered, std::uint64_t t_ns,
+                     std::vector<msg::OverrideCommand>& out);
     /// A make_room fault event of the arbiter's own for `neighbour`, published and decided.
     void room_event(const std::string& neighbour, const std::string& falling, bool hold,
                     double distance_m, std::vector<msg::OverrideCommand>& out);
@@ -105,6 +112,8 @@ private:
     core::FleetCorrelator fleet_;
     int fleet_min_vehicles_;
     bool fleet_links_;
+    bool others_hold_;
+    std::int64_t fleet_hold_us_;  // [us] a window and a hold: how long a cause takes to form
     std::map<std::pair<std::string, std::string>, std::uint64_t> fleet_seq_;  // kind, subject
     std::map<std::pair<std::string, std::string>, std::set<std::string>>
         fleet_raised_;  // (vehicle, kind) → the subjects of the causes covering it
@@ -125,10 +134,11 @@ private:
     core::RoomMaker room_;
     std::set<std::string> room_held_;  // the neighbours whose make_room is raised
     struct RecoveredHold {
-        std::int64_t until_us;  // the neighbour's time: cleared then unless held again
-        std::string falling;
+        std::int64_t until_us;  // cleared then unless held again
+        std::string falling;    // what it held for: the falling vehicle, the cause's subject
     };
-    std::map<std::string, RecoveredHold> room_recovered_;  // a predecessor's holds
+    std::map<std::string, RecoveredHold> room_recovered_;   // a predecessor's, vehicle time
+    std::map<std::string, RecoveredHold> fleet_recovered_;  // a predecessor's, host time
 };
 
 /// The radio a link URI goes through, what its vehicles share, read by the gateway's own

@@ -96,6 +96,12 @@ int run_arbiter_node(int argc, char** argv) {
                 ? fmt::format("flying ones losing their links on the same radio radio_down ({})",
                               action("radio_down"))
                 : std::string("lost links off (arbiter.fleet.links)"));
+        if (config.fleet.others_hold) {
+            spdlog::info(
+                "{}: others hold: while a common cause is active, every flying vehicle it does "
+                "not cover raises fleet_hold ({})",
+                me, action("fleet_hold"));
+        }
     } else {
         spdlog::info("{}: common causes off (arbiter.fleet.enabled)", me);
     }
@@ -180,6 +186,14 @@ int run_arbiter_node(int argc, char** argv) {
                     spdlog::info("{}: {} no longer makes room for {}", me, f.vehicle().c_str(),
                                  f.channel().c_str());
                 }
+            } else if (f.kind().c_str() == core::to_string(core::FaultKind::kFleetHold)) {
+                if (f.active()) {
+                    spdlog::warn("{}: {} holds while the common cause on {} is active", me,
+                                 f.vehicle().c_str(), f.channel().c_str());
+                } else {
+                    spdlog::info("{}: {} no longer holds for {}", me, f.vehicle().c_str(),
+                                 f.channel().c_str());
+                }
             }
             writers.faults->write(f);
         }
@@ -216,7 +230,8 @@ int run_arbiter_node(int argc, char** argv) {
     };
     const auto on_fault = [&](msg::FaultEvent&& f, const dds::SampleMeta&) {
         const bool own_event = f.source() == own.source();
-        const bool hold = f.kind().c_str() == core::to_string(core::FaultKind::kMakeRoom);
+        const auto kind = core::fault_kind(f.kind().c_str());
+        const bool hold = kind == core::FaultKind::kMakeRoom || kind == core::FaultKind::kFleetHold;
         Decided d;
         {
             std::lock_guard lock(mutex);

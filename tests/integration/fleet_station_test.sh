@@ -6,9 +6,11 @@
 # and c loses it on its own (station_lost on bs1, 1.1 s after its last use, a warning); the
 # arbiter correlates them into the common cause station_down bs1 on cfguard/fault/fleet once it
 # has held 3 s, covering exactly a, b and c, raises station_down for each of them, and they land
-# (its default action, descent). d and e see nothing of it and hover on. No vehicle gets a fault otherwise.
-# FIRMWARE is stock (the evidence from lighthouse.bsActive) or extension (from the stations of
-# the innovation stream's updates).
+# (its default action, descent). No vehicle gets a fault otherwise.
+# FIRMWARE is stock (the evidence from lighthouse.bsActive; d and e see nothing of it and hover
+# on) or extension (from the stations of the innovation stream's updates; the arbiter has
+# arbiter.fleet.others_hold on, so d and e hold, fleet_hold, while the cause is active, and are
+# released to hover on once it clears).
 # Usage: fleet_station_test.sh BIN_DIR SCENARIO_DIR FIRMWARE  (CFGUARD_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
@@ -19,6 +21,8 @@ case ${3:-} in
     *) echo "usage: fleet_station_test.sh BIN_DIR SCENARIO_DIR stock|extension" >&2; exit 2 ;;
 esac
 source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
+others_hold=$([ "${3}" = extension ] && echo true || echo false)
+echo "{\"arbiter\": {\"fleet\": {\"others_hold\": $others_hold}}}" >"$tmp/arbiter.json"
 
 both=$scenarios/hover.json
 one=$scenarios/hover-station0-only.json
@@ -27,8 +31,9 @@ serve_vehicles 5 "${firmware[@]}" --speed 2 --duration 28 --station-down 1@10 \
 grep -q 'base station 1 goes down for every vehicle at 10 s' "$tmp/sim.log" ||
     fail "cfguard-sim did not announce the room's station failure"
 "$bin/cfguard-outage" >"$tmp/outage.log" 2>&1 & pids+=($!)
-"$bin/cfguard-arbiter" >"$tmp/arbiter.log" 2>&1 & pids+=($!)
+"$bin/cfguard-arbiter" --config "$tmp/arbiter.json" >"$tmp/arbiter.log" 2>&1 & pids+=($!)
 "$bin/cfguard" echo fault >"$tmp/faults.jsonl" 2>"$tmp/echo.log" & pids+=($!)
+"$bin/cfguard" echo override >"$tmp/overrides.jsonl" 2>"$tmp/echo_override.log" & pids+=($!)
 "$bin/cfguard" echo fleet >"$tmp/fleet.jsonl" 2>"$tmp/echo_fleet.log" & pids+=($!)
 "$bin/cfguard" echo fleet --vehicle d >"$tmp/fleet_d.jsonl" 2>"$tmp/echo_fleet_d.log" & pids+=($!)
 "$bin/cfguard" echo fleet --vehicle c >"$tmp/fleet_c.jsonl" 2>"$tmp/echo_fleet_c.log" & pids+=($!)
@@ -39,15 +44,45 @@ wait "$sim" || fail "cfguard-sim serve failed"
 sleep 0.5
 grep -q 'common causes on: 2 or more vehicles losing the same base station within 2000 ms, still lost 3000 ms later, raise station_down (descent); lost links off (arbiter.fleet.links)' \
     "$tmp/arbiter.log" || fail "the arbiter did not say that it correlates common causes"
-python3 - "$tmp/sim.out" "$tmp/faults.jsonl" "$tmp/fleet.jsonl" <<'PY' || fail "fleet station checks"
+if [ "$others_hold" = true ]; then
+    grep -q 'others hold: while a common cause is active, every flying vehicle it does not cover raises fleet_hold (levelout)' \
+        "$tmp/arbiter.log" || fail "the arbiter did not say that the others hold"
+    for v in d e; do
+        grep -q "$v holds while the common cause on bs1 is active" "$tmp/arbiter.log" &&
+            grep -q "$v no longer holds for bs1" "$tmp/arbiter.log" ||
+            fail "the arbiter did not log $v held and released"
+    done
+elif grep -q 'others hold' "$tmp/arbiter.log"; then
+    fail "others_hold is off, yet the arbiter says the others hold"
+fi
+python3 - "$tmp/sim.out" "$tmp/faults.jsonl" "$tmp/fleet.jsonl" "$tmp/overrides.jsonl" \
+    "$others_hold" <<'PY' || fail "fleet station checks"
 import json, sys
 flights = dict(zip("abcde", [json.loads(l) for l in open(sys.argv[1])]))
 faults = [json.loads(l) for l in open(sys.argv[2])]
 fleet = [json.loads(l) for l in open(sys.argv[3])]
+overrides = [json.loads(l) for l in open(sys.argv[4])]
+others_hold = sys.argv[5] == "true"
 under, spared = ["a", "b", "c"], ["d", "e"]
 
+raised_at = next((f["t_ns"] for f in fleet if f["active"]), None)
+cleared_at = next((f["t_ns"] for f in fleet if not f["active"]), None)
 for v in spared:
-    assert all(f["vehicle"] != v for f in faults), f"a fault for {v}: {[f for f in faults if f['vehicle'] == v]}"
+    mine = [(f["kind"], f["detector"], f["channel"], f["active"]) for f in faults if f["vehicle"] == v]
+    acts = [(o["action"], o["reason"]) for o in overrides if o["vehicle"] == v]
+    if others_hold:
+        # Held from the cause's raise to its clear, then given its own plan back.
+        assert mine == [("fleet_hold", "fleet", "bs1", True), ("fleet_hold", "fleet", "bs1", False)], \
+            f"{v}: {mine}"
+        hold = [f for f in faults if f["vehicle"] == v]
+        assert [f["hops"]["detected_ns"] for f in hold] == [raised_at, cleared_at], (hold, fleet)
+        assert hold[0]["statistic"] == 3 and hold[0]["threshold"] == 2, hold[0]
+        assert acts[0] == ("levelout", "fleet_hold") and acts[-1][0] == "none", f"{v}: {acts}"
+        print(f"{v}: held (fleet_hold) from {hold[0]['t_us'] / 1e6:.2f} to {hold[1]['t_us'] / 1e6:.2f} s "
+              "while station_down bs1 was active, then released")
+    else:
+        assert mine == [], f"a fault for {v}: {mine}"
+        assert acts == [], f"an override for {v}: {acts}"
     assert flights[v]["landed_at_s"] is None, f"{v} landed: {flights[v]}"
 for v in under:
     mine = [(f["kind"], f["detector"], f["channel"], f["active"]) for f in faults if f["vehicle"] == v]

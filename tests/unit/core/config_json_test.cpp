@@ -186,6 +186,16 @@ TEST(ConfigJson, FleetIsReadAndItsBadValuesNamed) {
               "/arbiter/fleet/window");
 }
 
+TEST(ConfigJson, OthersHoldIsOffByDefaultReadAndItsBadValueNamed) {
+    EXPECT_FALSE(parse_config("{}").config->fleet.others_hold);
+    EXPECT_EQ(parse_config("{}").config->arbiter.action_for("fleet_hold"), Action::kLevelout);
+    const auto r = parse_config(R"({"arbiter": {"fleet": {"others_hold": true}}})");
+    ASSERT_TRUE(r.config) << r.error.pointer << ": " << r.error.reason;
+    EXPECT_TRUE(r.config->fleet.others_hold);
+    EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"others_hold": 1}}})").pointer,
+              "/arbiter/fleet/others_hold");
+}
+
 TEST(ConfigJson, MakeRoomIsOffByDefaultReadAndItsBadValuesNamed) {
     const RoomConfig defaults = parse_config("{}").config->room;
     EXPECT_FALSE(defaults.enabled);

@@ -9,7 +9,7 @@ namespace cfguard::core {
 namespace {
 
 TEST(FaultKind, EveryNameReadsBackAsItsKind) {
-    const std::array<std::pair<std::string_view, FaultKind>, 15> expected{{
+    const std::array<std::pair<std::string_view, FaultKind>, 16> expected{{
         {"run_test", FaultKind::kRunTest},
         {"scalar_freq", FaultKind::kScalarFreq},
         {"ow", FaultKind::kOw},
@@ -25,6 +25,7 @@ TEST(FaultKind, EveryNameReadsBackAsItsKind) {
         {"link_lost", FaultKind::kLinkLost},
         {"radio_down", FaultKind::kRadioDown},
         {"make_room", FaultKind::kMakeRoom},
+        {"fleet_hold", FaultKind::kFleetHold},
     }};
     for (const auto& [name, kind] : expected) {
         EXPECT_EQ(to_string(kind), name);

@@ -483,6 +483,130 @@ TEST(ArbiterAdapter, ARestartedArbiterFindsTheCommonCauseInTheRecoveredFaults) {
     EXPECT_EQ(descents, 2);
 }
 
+core::FleetConfig others_hold() {
+    core::FleetConfig c = fleet_without_hold();
+    c.others_hold = true;
+    return c;
+}
+
+std::vector<std::string> kinds_of(const std::vector<msg::FaultEvent>& faults, const char* v) {
+    std::vector<std::string> out;
+    for (const auto& f : faults) {
+        if (std::string(f.vehicle().c_str()) == v) {
+            out.push_back(std::string(f.kind().c_str()) + (f.active() ? " raised" : " cleared"));
+        }
+    }
+    return out;
+}
+
+TEST(ArbiterAdapter, WithOthersHoldTheFlyingVehiclesACauseDoesNotCoverHoldUntilItClears) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false, others_hold());
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    // a and b lose bs1; c flies on bs0; g stands on the ground.
+    for (std::int64_t t = 0; t <= 1000000; t += 10000) {
+        for (const char* v : {"a", "b", "c"}) {
+            core.on_state(state(v, t, true), out);
+        }
+        core.on_state(state("g", t, false, 0.0f), out);
+    }
+    const std::uint64_t s = 100'000'000'000;
+    core.on_fault(station_lost("a", "bs1", true, 1000000), out, s);
+    core.on_fault(station_lost("b", "bs1", true, 1000000), out, s + 300'000'000);
+    core.take_fleet(faults, fleet);
+    ASSERT_EQ(fleet.size(), 1u);
+    ASSERT_EQ(fleet[0].covered().size(), 2u) << "c is held, not covered";
+    EXPECT_EQ(kinds_of(faults, "a"), std::vector<std::string>{"station_down raised"});
+    EXPECT_EQ(kinds_of(faults, "b"), std::vector<std::string>{"station_down raised"});
+    ASSERT_EQ(kinds_of(faults, "c"), std::vector<std::string>{"fleet_hold raised"});
+    EXPECT_TRUE(kinds_of(faults, "g").empty()) << "a vehicle on the ground has nothing to hold";
+    const auto& hold = faults.back();
+    EXPECT_STREQ(hold.detector().c_str(), "fleet");
+    EXPECT_STREQ(hold.channel().c_str(), "bs1");
+    EXPECT_EQ(hold.statistic(), 2.0) << "vehicles covered";
+    EXPECT_EQ(hold.threshold(), 2.0) << "min_vehicles";
+    const auto last_of = [&out](const char* v) -> const msg::OverrideCommand* {
+        const msg::OverrideCommand* found = nullptr;
+        for (const auto& c : out) {
+            found = std::string(c.vehicle().c_str()) == v ? &c : found;
+        }
+        return found;
+    };
+    ASSERT_NE(last_of("c"), nullptr);
+    EXPECT_EQ(last_of("c")->action(), msg::ACTION_LEVELOUT) << "the default action holds";
+    EXPECT_STREQ(last_of("c")->reason().c_str(), "fleet_hold");
+    EXPECT_STREQ(last_of("c")->rule().c_str(), "actions.fleet_hold");
+    EXPECT_EQ(last_of("a")->action(), msg::ACTION_DESCENT);
+    EXPECT_EQ(last_of("g"), nullptr);
+    // a and b landed: the cause clears, and c is released after the release hold (500 ms).
+    out.clear();
+    faults.clear();
+    core.on_fault(station_lost("a", "bs1", false, 2000000), out, s + 5'000'000'000);
+    core.on_fault(station_lost("b", "bs1", false, 2000000), out, s + 5'100'000'000);
+    core.take_fleet(faults, fleet);
+    EXPECT_EQ(kinds_of(faults, "c"), std::vector<std::string>{"fleet_hold cleared"});
+    for (std::int64_t t = 1010000; t <= 2600000; t += 10000) {
+        core.on_state(state("c", t, true), out);
+    }
+    ASSERT_NE(last_of("c"), nullptr);
+    EXPECT_EQ(last_of("c")->action(), msg::ACTION_NONE) << "c flies its own plan again";
+}
+
+TEST(ArbiterAdapter, AHeldVehicleThatLosesTheStationTooJoinsTheCauseAndStopsHolding) {
+    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false, others_hold());
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    for (const char* v : {"a", "b", "c"}) {
+        core.on_state(state(v, 0, true), out);
+    }
+    const std::uint64_t s = 100'000'000'000;
+    core.on_fault(station_lost("a", "bs1", true, 0), out, s);
+    core.on_fault(station_lost("b", "bs1", true, 0), out, s + 100'000'000);
+    core.on_fault(station_lost("c", "bs1", true, 0), out, s + 4'000'000'000);
+    core.take_fleet(faults, fleet);
+    ASSERT_EQ(fleet.size(), 2u) << "raised, then grown";
+    EXPECT_EQ(kinds_of(faults, "c"),
+              (std::vector<std::string>{"fleet_hold raised", "station_down raised",
+                                        "fleet_hold cleared"}));
+    EXPECT_EQ(out.back().action(), msg::ACTION_DESCENT);
+    EXPECT_STREQ(out.back().vehicle().c_str(), "c");
+}
+
+TEST(ArbiterAdapter, ARestartedArbiterReleasesAPredecessorsFleetHoldThatNoCauseTakesOver) {
+    // The predecessor held c for a station_down that cleared while no arbiter ran.
+    ArbiterAdapter next(core::default_config().arbiter, "arb@host", false, others_hold());
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+    msg::FaultEvent hold = fault("c", "fleet_hold", true, 3000000);
+    hold.detector("fleet");
+    hold.channel("bs1");
+    next.recover(hold);
+    const std::uint64_t first = dds::now_ns();
+    next.on_state(state("c", 5000000, true), out);
+    ASSERT_FALSE(out.empty());
+    EXPECT_EQ(out.back().action(), msg::ACTION_LEVELOUT) << "c keeps holding";
+    out.clear();
+    // A window (2 s) and a hold (none here) of host time: the longest a cause takes to form
+    // again from the detectors' history.
+    next.advance_fleet(out, first + 1'900'000'000);
+    next.take_fleet(faults, fleet);
+    EXPECT_TRUE(faults.empty()) << "its cause may yet come back";
+    next.advance_fleet(out, dds::now_ns() + 2'000'000'000);
+    next.take_fleet(faults, fleet);
+    ASSERT_EQ(faults.size(), 1u);
+    EXPECT_STREQ(faults[0].kind().c_str(), "fleet_hold");
+    EXPECT_STREQ(faults[0].channel().c_str(), "bs1");
+    EXPECT_FALSE(faults[0].active());
+    for (std::int64_t t = 5010000; t <= 5600000; t += 10000) {
+        next.on_state(state("c", t, true), out);
+    }
+    ASSERT_FALSE(out.empty());
+    EXPECT_EQ(out.back().action(), msg::ACTION_NONE) << "released after the release hold";
+}
+
 TEST(ArbiterAdapter, ALinkRadioIsTheDongleOrTheHostTheVehiclesShare) {
     EXPECT_EQ(link_radio("radio://0/80/2M/E7E7E7E701"), "radio://0");
     EXPECT_EQ(link_radio("radio://1/80/2M"), "radio://1");

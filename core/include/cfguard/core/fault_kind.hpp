@@ -29,7 +29,10 @@ namespace cfguard::core {
 ///   radio_down: a common cause: several vehicles whose links were lost on the same radio at
 ///     once (the dongle, its USB, the gateway driving it), its channel the radio (radio://0);
 ///   make_room: a neighbour told to hold while another vehicle falls near it (the arbiter's,
-///     from RoomMaker), its channel the falling vehicle.
+///     from RoomMaker), its channel the falling vehicle;
+///   fleet_hold: a flying vehicle a common cause does not cover, told to hold while the cause
+///     is active (the arbiter's, with arbiter.fleet.others_hold on), its channel the cause's
+///     subject.
 enum class FaultKind : std::uint8_t {
     kRunTest,
     kScalarFreq,
@@ -46,14 +49,16 @@ enum class FaultKind : std::uint8_t {
     kLinkLost,
     kRadioDown,
     kMakeRoom,
+    kFleetHold,
 };
-inline constexpr std::array<std::string_view, 15> kFaultKindNames{
+inline constexpr std::array<std::string_view, 16> kFaultKindNames{
     "run_test",      "scalar_freq",   "ow",
     "user",          "station_lost",  "unbalance",
     "detector_lost", "operator_land", "operator_stop",
     "tumble",        "reboot",        "station_down",
-    "link_lost",     "radio_down",    "make_room"};
-static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kMakeRoom) + 1,
+    "link_lost",     "radio_down",    "make_room",
+    "fleet_hold"};
+static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kFleetHold) + 1,
               "one name per fault kind");
 
 inline constexpr std::string_view to_string(FaultKind k) {

@@ -53,6 +53,10 @@ struct FleetConfig {
     /// body or a wall for a moment is common, a station that fails stays down.
     std::int64_t hold_us = 3000000;
     int min_vehicles = 2;  // [-] 2..kMaxVehicles vehicles whose onsets make one
+    /// While a cause is active, every flying vehicle it does not cover holds (fleet_hold): the
+    /// room stays still while the covered ones come down. Off by default: it stops vehicles
+    /// that have no fault. Acted on by the arbiter; the correlator itself does not use it.
+    bool others_hold = false;
 
     bool operator==(const FleetConfig&) const = default;
 };
