@@ -37,22 +37,12 @@ double distance_to_path(const FallPath& path, const std::array<double, 2>& xy_m)
     return std::hypot(px - k * dx, py - k * dy);
 }
 
-RoomMaker::Track& RoomMaker::track(std::string_view vehicle) {
-    for (Track& t : tracks_) {
-        if (t.vehicle == vehicle) {
-            return t;
-        }
-    }
-    Track t;
-    t.vehicle = std::string(vehicle);
-    tracks_.push_back(std::move(t));
-    return tracks_.back();
-}
-
 bool RoomMaker::holding(std::string_view neighbour) const {
-    return std::any_of(tracks_.begin(), tracks_.end(), [&](const Track& t) {
-        return std::find(t.held.begin(), t.held.end(), neighbour) != t.held.end();
+    bool held = false;
+    tracks_.for_each([&](const Track& t) {
+        held = held || std::find(t.held.begin(), t.held.end(), neighbour) != t.held.end();
     });
+    return held;
 }
 
 void RoomMaker::release(Track& f, std::string_view neighbour, std::vector<RoomChange>& out) {
@@ -69,20 +59,23 @@ void RoomMaker::release_all(Track& f, std::vector<RoomChange>& out) {
     }
 }
 
+void RoomMaker::hold_if_near(Track& f, const FallPath& path, const Track& n,
+                             std::vector<RoomChange>& out) {
+    if (&n == &f || !n.flying || n.falling != Falling::kNo ||
+        std::find(f.held.begin(), f.held.end(), n.vehicle) != f.held.end() ||
+        n.pos_m[2] > path.top_m + config_.radius_m) {
+        return;
+    }
+    const double d = distance_to_path(path, {n.pos_m[0], n.pos_m[1]});
+    if (d <= config_.radius_m) {
+        f.held.push_back(n.vehicle);
+        out.push_back({n.vehicle, f.vehicle, true, d});
+    }
+}
+
 void RoomMaker::hold_near(Track& f, std::vector<RoomChange>& out) {
     const FallPath path = fall_path(f.falling, f.pos_m, f.vel_mps);
-    for (const Track& n : tracks_) {
-        if (&n == &f || !n.flying || n.falling != Falling::kNo ||
-            std::find(f.held.begin(), f.held.end(), n.vehicle) != f.held.end() ||
-            n.pos_m[2] > path.top_m + config_.radius_m) {
-            continue;
-        }
-        const double d = distance_to_path(path, {n.pos_m[0], n.pos_m[1]});
-        if (d <= config_.radius_m) {
-            f.held.push_back(n.vehicle);
-            out.push_back({n.vehicle, f.vehicle, true, d});
-        }
-    }
+    tracks_.for_each([&](const Track& n) { hold_if_near(f, path, n, out); });
 }
 
 void RoomMaker::update(std::string_view vehicle, std::int64_t t_us,
@@ -91,7 +84,7 @@ void RoomMaker::update(std::string_view vehicle, std::int64_t t_us,
     if (!config_.enabled) {
         return;
     }
-    Track& v = track(vehicle);
+    Track& v = tracks_.get(vehicle);
     const bool was_falling = v.falling != Falling::kNo;
     v.pos_m = pos_m;
     v.vel_mps = vel_mps;
@@ -99,11 +92,11 @@ void RoomMaker::update(std::string_view vehicle, std::int64_t t_us,
     v.falling = falling;
     if (falling != Falling::kNo) {
         // It falls: it holds for nobody.
-        for (Track& f : tracks_) {
+        tracks_.for_each([&](Track& f) {
             if (&f != &v) {
                 release(f, v.vehicle, out);
             }
-        }
+        });
         if (!flying && v.grounded_us < 0) {
             v.grounded_us = t_us;
         }
@@ -118,12 +111,12 @@ void RoomMaker::update(std::string_view vehicle, std::int64_t t_us,
         release_all(v, out);  // given its own plan back
     }
     v.grounded_us = -1;
-    // It may have flown into a falling vehicle's path.
-    for (Track& f : tracks_) {
+    // It may have flown into a falling vehicle's path: only it moved.
+    tracks_.for_each([&](Track& f) {
         if (f.falling != Falling::kNo && f.grounded_us < 0) {
-            hold_near(f, out);
+            hold_if_near(f, fall_path(f.falling, f.pos_m, f.vel_mps), v, out);
         }
-    }
+    });
 }
 
 }  // namespace cfguard::core

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // One arbiter decision (target <= 1 us) and one unbalance EKF step (target <= 2 us); the
-// gateway's per-vehicle drag observer at its telemetry rates.
+// gateway's per-vehicle drag observer at its telemetry rates; the arbiter's RoomMaker per state
+// with a room full of vehicles.
 // Results: docs/benchmarks.md.
 #include <benchmark/benchmark.h>
 
@@ -9,6 +10,7 @@
 
 #include "cfguard/core/arbiter.hpp"
 #include "cfguard/core/drag_observer.hpp"
+#include "cfguard/core/room_maker.hpp"
 #include "cfguard/core/unbalance_ekf.hpp"
 
 namespace {
@@ -125,6 +127,41 @@ void BM_DragObserverTelemetry(benchmark::State& state) {
     state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_DragObserverTelemetry)->Arg(0)->Arg(1);
+
+// What make_room adds to the arbiter per state it hears: range(0) vehicles on a 1.5 m grid at
+// 1 m, their states round-robin as 100 Hz telemetry interleaves them; with range(1) set, the
+// first one descends all the while (its neighbours within 1 m held once, then every state
+// checks the path again: the worst case, a falling vehicle never landing).
+void BM_RoomMakerState(benchmark::State& state) {
+    const auto n = static_cast<int>(state.range(0));
+    const bool falling = state.range(1) != 0;
+    RoomConfig config;
+    config.enabled = true;
+    RoomMaker room(config);
+    std::vector<std::string> names;
+    std::vector<std::array<double, 3>> pos;
+    const int side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
+    for (int i = 0; i < n; ++i) {
+        names.push_back("cf" + std::to_string(i + 1));
+        pos.push_back({1.5 * (i % side), 1.5 * (i / side), 1.0});
+    }
+    std::vector<RoomChange> out;
+    std::int64_t t = 0;
+    int k = 0;
+    for (auto _ : state) {
+        out.clear();
+        const auto i = static_cast<std::size_t>(k);
+        room.update(names[i], t, pos[i], {0.1, 0.0, 0.0}, true,
+                    falling && k == 0 ? Falling::kDescent : Falling::kNo, out);
+        benchmark::DoNotOptimize(out.data());
+        if (++k == n) {
+            k = 0;
+            t += 10000;
+        }
+    }
+    state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_RoomMakerState)->Args({10, 0})->Args({10, 1})->Args({100, 0})->Args({100, 1});
 
 }  // namespace
 

@@ -15,7 +15,7 @@ cfguard_add_test(core_detect_test
 cfguard_add_test(core_arbiter_test
   SOURCES core/arbiter_test.cpp core/arbiter_phases_test.cpp core/emergency_strategy_test.cpp
           core/pid_test.cpp core/drag_observer_test.cpp core/fleet_correlator_test.cpp
-          core/room_maker_test.cpp
+          core/room_maker_test.cpp core/vehicle_table_test.cpp
   LIBS cfguard::core_arbiter
   LABELS unit)
 

@@ -5,10 +5,12 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "cfguard/core/arbiter_phases.hpp"
 #include "cfguard/core/plan.hpp"
+#include "cfguard/core/vehicle_table.hpp"
 
 namespace cfguard::core {
 
@@ -109,6 +111,7 @@ public:
 
 private:
     struct Track {
+        explicit Track(std::string id) : vehicle(std::move(id)) {}
         std::string vehicle;
         std::array<double, 3> pos_m{};
         std::array<double, 3> vel_mps{};
@@ -117,13 +120,14 @@ private:
         std::int64_t grounded_us = -1;  // when a falling vehicle's state first said not flying
         std::vector<std::string> held;  // the neighbours holding for it
     };
-    Track& track(std::string_view vehicle);
     void hold_near(Track& f, std::vector<RoomChange>& out);
+    /// Holds `n` if it is within the radius of falling `f`'s path.
+    void hold_if_near(Track& f, const FallPath& path, const Track& n, std::vector<RoomChange>& out);
     void release_all(Track& f, std::vector<RoomChange>& out);
     void release(Track& f, std::string_view neighbour, std::vector<RoomChange>& out);
 
     RoomConfig config_;
-    std::vector<Track> tracks_;  // few: one per vehicle ever seen
+    VehicleTable<Track> tracks_;  // in the order first seen: so are the neighbours told
 };
 
 }  // namespace cfguard::core
