@@ -94,6 +94,16 @@ if(CFGUARD_BUILD_GATEWAY AND CFGUARD_BUILD_SERVICES)
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios extension)
   set_tests_properties(integration.fleet_station_extension PROPERTIES RESOURCE_LOCK realtime_loop
                        LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=79")
+  add_test(NAME integration.fleet_noise
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/fleet_noise_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios extension)
+  set_tests_properties(integration.fleet_noise PROPERTIES RESOURCE_LOCK realtime_loop
+                       LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=50")
+  add_test(NAME integration.fleet_noise_stock
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/fleet_noise_test.sh
+            ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios stock)
+  set_tests_properties(integration.fleet_noise_stock PROPERTIES RESOURCE_LOCK realtime_loop
+                       LABELS integration TIMEOUT 120 ENVIRONMENT "CFGUARD_DOMAIN=51")
   add_test(NAME integration.fleet_radio
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/fleet_radio_test.sh
             ${PROJECT_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/config/scenarios)

@@ -37,6 +37,8 @@ ArbiterConfig default_arbiter_config() {
                  {"detector_lost", Action::kLeveloutThenDescent},
                  {"station_lost", Action::kAlert},
                  {"station_down", Action::kDescent},
+                 {"station_noise", Action::kAlert},
+                 {"station_degraded", Action::kAlert},
                  {"radio_down", Action::kAlert},
                  {"make_room", Action::kLevelout},
                  {"fleet_hold", Action::kLevelout},

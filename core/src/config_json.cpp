@@ -51,7 +51,7 @@ bool parse_channel(Reader& r, const json& j, const std::string& ptr, ResidualCha
 
 bool parse_residual(Reader& r, const json& j, ResidualConfig& c) {
     const std::string ptr = "/residual";
-    if (!r.object(j, ptr, {"velocity_filter", "clear_after_ms", "channels"})) {
+    if (!r.object(j, ptr, {"velocity_filter", "clear_after_ms", "channels", "station_channel"})) {
         return false;
     }
     if (const auto it = j.find("velocity_filter"); it != j.end()) {
@@ -87,6 +87,19 @@ bool parse_residual(Reader& r, const json& j, ResidualConfig& c) {
                 return false;
             }
             c.channels.push_back(std::move(ch));
+        }
+    }
+    if (const auto it = j.find("station_channel"); it != j.end() && r.ok()) {
+        const std::string p = ptr + "/station_channel";
+        if (it->is_string() && it->get_ref<const std::string&>().empty()) {
+            c.station_channel.clear();  // off
+        } else if (r.name(j, ptr, "station_channel", c.station_channel, false) &&
+                   std::none_of(c.channels.begin(), c.channels.end(),
+                                [&](const auto& ch) { return ch.name == c.station_channel; })) {
+            return r.fail(p,
+                          "must name one of the residual channels (or be \"\" for none), got "
+                          "\"" +
+                              c.station_channel + "\"");
         }
     }
     return r.ok();
@@ -206,7 +219,8 @@ bool enum_value(Reader& r, const json& j, const std::string& ptr,
 
 bool parse_fleet(Reader& r, const json& j, const std::string& ptr, FleetConfig& c) {
     if (!r.object(j, ptr,
-                  {"enabled", "links", "window_ms", "hold_ms", "min_vehicles", "others_hold"})) {
+                  {"enabled", "links", "window_ms", "hold_ms", "noise_hold_ms", "min_vehicles",
+                   "others_hold"})) {
         return false;
     }
     r.boolean(j, ptr, "enabled", c.enabled);
@@ -214,6 +228,7 @@ bool parse_fleet(Reader& r, const json& j, const std::string& ptr, FleetConfig& 
     r.boolean(j, ptr, "others_hold", c.others_hold);
     r.duration_ms(j, ptr, "window_ms", c.window_us, 1);
     r.duration_ms(j, ptr, "hold_ms", c.hold_us, 0);
+    r.duration_ms(j, ptr, "noise_hold_ms", c.noise_hold_us, 0);
     std::int64_t n = c.min_vehicles;
     r.integer(j, ptr, "min_vehicles", n, 2, FleetCorrelator::kMaxVehicles);
     c.min_vehicles = static_cast<int>(n);

@@ -3,6 +3,7 @@
 #include "cfguard/core/time.hpp"
 
 #include <algorithm>
+#include <bitset>
 #include <cmath>
 #include <limits>
 
@@ -50,6 +51,10 @@ struct DetectorEngine::Vehicle {
         user.reset();
         deck_live.reset();
         stations.reset();
+        for (auto& r : station_residual) {
+            r.reset();
+        }
+        station_noise.reset();
         station_heard_us.fill(kNeverHeard);
         stations_heard = false;
         flying = false;
@@ -63,6 +68,10 @@ struct DetectorEngine::Vehicle {
     UserRuleMonitor user;
     UserRuleMonitor deck_live;  // the stock deck liveness watchdogs (kDeckLiveness)
     StationMonitor stations;    // the base stations one by one
+    /// The station channel's residual per base station, made at its first update, and the
+    /// stations whose station_noise is raised.
+    std::array<std::optional<ResidualChannel>, 16> station_residual;
+    std::bitset<16> station_noise;
     // Without bs_active, the stations its updates came from: their latest vehicle time.
     static constexpr std::int64_t kNeverHeard = std::numeric_limits<std::int64_t>::min() / 2;
     std::array<std::int64_t, 16> station_heard_us = filled(kNeverHeard);
@@ -148,6 +157,12 @@ bool DetectorEngine::admit(Vehicle& v, std::int64_t t_us, std::vector<DetectionE
             if (v.user.active(r)) {
                 out.push_back({t_us, v.id, Detector::kUser, config_.user_rules[r].name,
                                EventType::kFault, FaultKind::kUser, false, 0.0, 0.0, true});
+            }
+        }
+        for (std::size_t b = 0; b < v.station_residual.size(); ++b) {
+            if (v.station_noise.test(b)) {
+                out.push_back({t_us, v.id, Detector::kResidual, kStationChannels[b],
+                               EventType::kFault, FaultKind::kStationNoise, false, 0.0, 0.0, true});
             }
         }
         for (int b = 0; b < 16; ++b) {
@@ -326,6 +341,28 @@ bool DetectorEngine::process(const UpdateSample& s, std::vector<DetectionEvent>&
             out.push_back({s.t_us, v.id, Detector::kResidual, name, EventType::kFault,
                            FaultKind::kRunTest, step.change == FaultChange::kActivated, step.g,
                            step.h, false});
+        }
+        if (s.basestation && *s.basestation >= 0 &&
+            static_cast<std::size_t>(*s.basestation) < v.station_residual.size() &&
+            name == config_.residual.station_channel) {
+            // The same NIS and threshold, on this station's updates alone: one station's
+            // light gone bad (a reflection, a station moved) shows there first.
+            const auto b = static_cast<std::size_t>(*s.basestation);
+            auto& station = v.station_residual[b];
+            if (!station) {
+                station.emplace(config_.residual.channels[idx], config_.residual.clear_after_us);
+            }
+            const ResidualStep st = station->update(s.t_us, eta, step.h);
+            // Named at its onset only while no other station is: one bad station pulls the
+            // estimate, and then the others' updates disagree with it too.
+            const bool raise = st.change == FaultChange::kActivated && v.station_noise.none();
+            const bool clear = st.change == FaultChange::kCleared && v.station_noise.test(b);
+            if (raise || clear) {
+                v.station_noise.set(b, raise);
+                out.push_back({s.t_us, v.id, Detector::kResidual, kStationChannels[b],
+                               EventType::kFault, FaultKind::kStationNoise, raise, st.g, st.h,
+                               false});
+            }
         }
     }
     finish(v, s.t_us, out);

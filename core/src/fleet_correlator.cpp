@@ -77,7 +77,7 @@ std::optional<std::int64_t> FleetCorrelator::due(const Cause& c) const {
     const auto n = static_cast<std::size_t>(config_.min_vehicles);
     for (std::size_t last = n - 1; last < c.active.size(); ++last) {
         if (c.active[last].onset_us - c.active[last + 1 - n].onset_us <= config_.window_us) {
-            return c.active[last].onset_us + config_.hold_us;
+            return c.active[last].onset_us + hold_of(config_, c.kind);
         }
     }
     return std::nullopt;

@@ -89,9 +89,12 @@ int run_arbiter_node(int argc, char** argv) {
         };
         spdlog::info(
             "{}: common causes on: {} or more vehicles losing the same base station within {} "
-            "ms, still lost {} ms later, raise station_down ({}); {}",
+            "ms, still lost {} ms later, raise station_down ({}); with noisy updates of the "
+            "same base station within {} ms, still noisy {} ms later, raise station_degraded "
+            "({}); {}",
             me, config.fleet.min_vehicles, config.fleet.window_us / 1000,
-            config.fleet.hold_us / 1000, action("station_down"),
+            config.fleet.hold_us / 1000, action("station_down"), config.fleet.window_us / 1000,
+            config.fleet.noise_hold_us / 1000, action("station_degraded"),
             config.fleet.links
                 ? fmt::format("flying ones losing their links on the same radio radio_down ({})",
                               action("radio_down"))

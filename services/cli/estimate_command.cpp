@@ -215,7 +215,8 @@ EstimateCounts estimate_stream(const EstimateSetup& setup, std::istream& in, std
                     return;
                 }
                 double angle = r.value;
-                if (setup.noise && r.t_us >= setup.noise->from_us) {
+                if (setup.noise && r.t_us >= setup.noise->from_us &&
+                    (setup.noise->station < 0 || setup.noise->station == r.basestation)) {
                     angle += setup.noise->k * setup.config.sweep_std_rad * unit(rng);
                     ++c.noised;
                 }
@@ -267,6 +268,10 @@ int run_estimate(const EstimateOptions& options, std::ostream& err) {
             err << "cfguard " << kCommand << ": " << error << '\n';
             return 2;
         }
+        noise->station = options.noise_station;
+    } else if (options.noise_station >= 0) {
+        err << "cfguard " << kCommand << ": --noise-station needs --sweep-noise\n";
+        return 2;
     }
     const auto motion = parse_motion(options.motion, error);
     if (!motion) {

@@ -25,12 +25,14 @@ struct SweepNoise {
     double k = 0.0;  // [sigma_R]
     std::int64_t from_us = 0;
     std::uint64_t seed = 1;
+    int station = -1;  // the base station whose sweeps get it (0..15); -1: every station's
 };
 
 struct EstimateOptions : CommandOptions {
     std::string geometry_path;
     std::vector<std::string> drop;  // "START:END" [s of vehicle time]
     std::string noise;              // "K:FROM" [sigma_R, s of vehicle time]
+    int noise_station = -1;         // only this base station's sweeps get the noise; -1: all
     std::uint64_t seed = 1;
     bool drag_observer = false;
     std::string motion = "auto";  // auto | flying | carried (HostEstimatorConfig::Motion)

@@ -135,6 +135,11 @@ int main(int argc, char** argv) {
     estimate_cmd->add_option("--sweep-noise", estimate.noise,
                              "K:FROM: add K sigma_R of Gaussian noise to every sweep angle from "
                              "FROM seconds of vehicle time on (thesis 5.1)");
+    estimate_cmd
+        ->add_option("--noise-station", estimate.noise_station,
+                     "Only this base station's sweeps get the --sweep-noise (a reflection, a "
+                     "misaligned station); default every station's")
+        ->check(CLI::Range(0, 15));
     estimate_cmd->add_option("--seed", estimate.seed, "Seed of the added noise")
         ->capture_default_str();
     estimate_cmd->add_flag("--drag-observer", estimate.drag_observer,

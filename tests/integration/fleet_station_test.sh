@@ -42,7 +42,7 @@ grep -q 'base station 1 goes down for every vehicle at 10 s' "$tmp/sim.log" ||
 
 wait "$sim" || fail "cfguard-sim serve failed"
 sleep 0.5
-grep -q 'common causes on: 2 or more vehicles losing the same base station within 2000 ms, still lost 3000 ms later, raise station_down (descent); lost links off (arbiter.fleet.links)' \
+grep -q 'common causes on: 2 or more vehicles losing the same base station within 2000 ms, still lost 3000 ms later, raise station_down (descent); with noisy updates of the same base station within 2000 ms, still noisy 1000 ms later, raise station_degraded (alert); lost links off (arbiter.fleet.links)' \
     "$tmp/arbiter.log" || fail "the arbiter did not say that it correlates common causes"
 if [ "$others_hold" = true ]; then
     grep -q 'others hold: while a common cause is active, every flying vehicle it does not cover raises fleet_hold (levelout)' \

@@ -273,17 +273,22 @@ TEST(RealFlights, TheRealTotalOutagesOfLog30AreReportedAfterOnePointOneSeconds) 
     EXPECT_NEAR(sweep_starts[2], 79.61 + 1.1, 0.06);
 }
 
-/// A flight's station_lost starts and clears, as (vehicle time [us], station, active), and the
-/// span it flew.
-struct StationLosses {
-    std::vector<std::tuple<std::int64_t, std::string, bool>> changes;
+/// A flight's evidence of common causes (station_lost, station_noise) as (vehicle time [us],
+/// kind, station, active), and the span it flew.
+struct StationEvidence {
+    std::vector<std::tuple<std::int64_t, core::FaultKind, std::string, bool>> changes;
     std::int64_t first_flying_us = 0;
     std::int64_t last_flying_us = 0;
+    [[nodiscard]] std::size_t count(core::FaultKind kind) const {
+        return static_cast<std::size_t>(std::count_if(
+            changes.begin(), changes.end(), [&](const auto& c) { return std::get<1>(c) == kind; }));
+    }
 };
 
-StationLosses station_losses(const Flight& f) {
-    const std::string telemetry = estimated(f);
-    StationLosses l;
+StationEvidence station_evidence(const Flight& f,
+                                 const std::optional<SweepNoise>& noise = std::nullopt) {
+    const std::string telemetry = estimated(f, {}, noise);
+    StationEvidence l;
     std::istringstream states(telemetry);
     std::string line;
     while (std::getline(states, line)) {
@@ -295,42 +300,52 @@ StationLosses station_losses(const Flight& f) {
         }
     }
     for (const auto& j : detected(telemetry)) {
-        if (j.value("kind", "") == "station_lost") {
-            l.changes.emplace_back(j["t_us"].get<std::int64_t>(), j["channel"], j["active"]);
+        const auto kind = core::fault_kind(j.value("kind", ""));
+        if (kind == core::FaultKind::kStationLost || kind == core::FaultKind::kStationNoise) {
+            l.changes.emplace_back(j["t_us"].get<std::int64_t>(), *kind, j["channel"], j["active"]);
         }
     }
     return l;
 }
 
+/// The vehicle time [us] of flight b at which flight a, taking off `shift_us` before it, is at
+/// its own vehicle time `t_a_us`.
+std::int64_t offset_of(const StationEvidence& a, const StationEvidence& b, std::int64_t shift_us) {
+    return a.first_flying_us + shift_us - b.first_flying_us;
+}
+
 /// Two real flights of one lab flown together: the second's times moved so that it takes off
 /// `shift_us` after the first, both fed to one correlator as they come; the causes raised while
-/// both flew (at least 20 s of it, else none: -1).
-int common_causes(const StationLosses& a, const StationLosses& b, std::int64_t shift_us,
-                  const core::FleetConfig& config) {
-    const std::int64_t offset = a.first_flying_us + shift_us - b.first_flying_us;
+/// both flew (at least 20 s of it, else none: nullopt).
+std::optional<std::vector<core::FleetChange>> common_causes(const StationEvidence& a,
+                                                            const StationEvidence& b,
+                                                            std::int64_t shift_us,
+                                                            const core::FleetConfig& config) {
+    const std::int64_t offset = offset_of(a, b, shift_us);
     const std::int64_t from = std::max(a.first_flying_us, b.first_flying_us + offset);
     const std::int64_t to = std::min(a.last_flying_us, b.last_flying_us + offset);
     if (to - from < 20000000) {
-        return -1;
+        return std::nullopt;
     }
-    std::vector<std::tuple<std::int64_t, std::string, std::string, bool>> merged;
-    for (const auto& [t, station, active] : a.changes) {
-        merged.emplace_back(t, "a", station, active);
+    std::vector<std::tuple<std::int64_t, std::string, core::FaultKind, std::string, bool>> merged;
+    for (const auto& [t, kind, station, active] : a.changes) {
+        merged.emplace_back(t, "a", kind, station, active);
     }
-    for (const auto& [t, station, active] : b.changes) {
-        merged.emplace_back(t + offset, "b", station, active);
+    for (const auto& [t, kind, station, active] : b.changes) {
+        merged.emplace_back(t + offset, "b", kind, station, active);
     }
     std::sort(merged.begin(), merged.end());
     core::FleetCorrelator fleet(config);
     std::vector<core::FleetChange> changes;
-    for (const auto& [t, vehicle, station, active] : merged) {
+    for (const auto& [t, vehicle, kind, station, active] : merged) {
         fleet.advance_to(t, changes);
-        fleet.on_fault(t, vehicle, core::FaultKind::kStationLost, station, active, changes);
+        fleet.on_fault(t, vehicle, kind, station, active, changes);
     }
     fleet.advance_to(to, changes);
-    return static_cast<int>(std::count_if(changes.begin(), changes.end(), [&](const auto& c) {
-        return c.active && c.t_us >= from && c.t_us <= to;
-    }));
+    std::vector<core::FleetChange> raised;
+    std::copy_if(changes.begin(), changes.end(), std::back_inserter(raised),
+                 [&](const auto& c) { return c.active && c.t_us >= from && c.t_us <= to; });
+    return raised;
 }
 
 // A 4-station lab's real flights lose single stations often, for 0.2 to 16 s (a body, the
@@ -338,26 +353,28 @@ int common_causes(const StationLosses& a, const StationLosses& b, std::int64_t s
 // of take-off between -40 and +40 s, coincident losses of one station by both are common: an
 // analysis of the same events outside this code found 572 causes in 710 alignments without a
 // hold, and none with losses held 3 s. The shipped rule must raise none; without its hold it
-// raises dozens, so the data does exercise it.
+// raises dozens, so the data does exercise it. Neither flight has a station's updates noisy.
 TEST(RealFlights, TwoRealFlightsFlownTogetherRaiseNoCommonCauseWithTheDefaults) {
     REQUIRE_DATA(kLog30.log);
-    const StationLosses a = station_losses(kLog19);
-    const StationLosses b = station_losses(kLog30);
-    ASSERT_GE(a.changes.size(), 20u);
-    ASSERT_GE(b.changes.size(), 10u);
+    const StationEvidence a = station_evidence(kLog19);
+    const StationEvidence b = station_evidence(kLog30);
+    ASSERT_GE(a.count(core::FaultKind::kStationLost), 20u);
+    ASSERT_GE(b.count(core::FaultKind::kStationLost), 10u);
+    EXPECT_EQ(a.count(core::FaultKind::kStationNoise), 0u);
+    EXPECT_EQ(b.count(core::FaultKind::kStationNoise), 0u);
     core::FleetConfig no_hold = core::default_config().fleet;
     no_hold.hold_us = 0;
     int alignments = 0;
     int raised = 0;
     int raised_without_hold = 0;
     for (std::int64_t shift = -40000000; shift <= 40000000; shift += 500000) {
-        const int n = common_causes(a, b, shift, core::default_config().fleet);
-        if (n < 0) {
+        const auto causes = common_causes(a, b, shift, core::default_config().fleet);
+        if (!causes) {
             continue;
         }
         ++alignments;
-        raised += n;
-        raised_without_hold += common_causes(a, b, shift, no_hold);
+        raised += static_cast<int>(causes->size());
+        raised_without_hold += static_cast<int>(common_causes(a, b, shift, no_hold)->size());
     }
     EXPECT_GE(alignments, 100);
     EXPECT_EQ(raised, 0) << "false station_down with the shipped hold";
@@ -474,11 +491,79 @@ TEST(RealFlights, TheDragObserverKeepsTheVelocityCloserThanDeadReckoningInADrop)
 
 TEST(RealFlights, NoRunTestFalseAlarmOnAnyNominalFlightWithTheDefaults) {
     // log19 as the carried vehicle it was; flight01's fast stretch is why the sweep drift is 4
-    // (docs/real-flights.md): with 2 it had one.
+    // (docs/real-flights.md): with 2 it had one. The sweep channel run one station at a time
+    // (station_noise) has none either.
     REQUIRE_DATA(kJitter00.log);
     for (const auto& f : {kLog30, kJitter00, kLog19, kFlight01}) {
-        EXPECT_EQ(of_kind(fault_starts(estimated(f)), "run_test").size(), 0u) << f.log;
+        const auto starts = fault_starts(estimated(f));
+        EXPECT_EQ(of_kind(starts, "run_test").size(), 0u) << f.log;
+        EXPECT_EQ(of_kind(starts, "station_noise").size(), 0u) << f.log;
     }
+}
+
+// One of log30's four stations made noisy (8 sigma_R on its sweeps alone from 50 s: a
+// reflection, a station knocked out of alignment): the first station_noise after it names that
+// station, within a second.
+TEST(RealFlights, EightSigmaRNoiseOnOneStationIsStationNoiseOnThatStationWithinOneSecond) {
+    REQUIRE_DATA(kLog30.log);
+    const std::int64_t from = 50000000;
+    for (int station = 0; station < 4; ++station) {
+        SweepNoise noise{8.0, from, 1, station};
+        const auto starts = of_kind(fault_starts(estimated(kLog30, {}, noise)), "station_noise");
+        const auto it = std::find_if(starts.begin(), starts.end(), [&](const json& j) {
+            return j["t_us"].get<std::int64_t>() >= from;
+        });
+        ASSERT_NE(it, starts.end()) << "station " << station;
+        EXPECT_EQ((*it)["channel"], "bs" + std::to_string(station));
+        const double delay = ((*it)["t_us"].get<double>() - static_cast<double>(from)) / 1e6;
+        EXPECT_LT(delay, 1.0) << "station " << station;
+        std::cout << "bs" << station << ": station_noise " << delay << " s after the noise\n";
+    }
+}
+
+// log19 and log30 flown together, at five alignments of their take-offs, with the same station
+// turning noisy for both at once 10 s into their common flight: the correlator with the shipped
+// defaults raises station_degraded on that station within 2 s, covering both, and no other
+// cause. With the 3 s hold of station_down it took up to 34 s: the run test's noise comes and
+// goes as its CUSUM-RLS adapts, and the two vehicles' rarely overlap for 3 s.
+TEST(RealFlights, OneStationNoisyForTwoRealFlightsAtOnceIsStationDegradedOnIt) {
+    REQUIRE_DATA(kLog30.log);
+    const StationEvidence a0 = station_evidence(kLog19);
+    const StationEvidence b0 = station_evidence(kLog30);
+    const int station = 1;
+    int raised = 0;
+    for (const std::int64_t shift : {-10000000, -5000000, 0, 5000000, 10000000}) {
+        const std::int64_t offset = offset_of(a0, b0, shift);
+        const std::int64_t at =
+            std::max(a0.first_flying_us, b0.first_flying_us + offset) + 10000000;  // a's time
+        const StationEvidence a = station_evidence(kLog19, SweepNoise{8.0, at, 1, station});
+        const StationEvidence b =
+            station_evidence(kLog30, SweepNoise{8.0, at - offset, 2, station});
+        const auto causes = common_causes(a, b, shift, core::default_config().fleet);
+        ASSERT_TRUE(causes) << shift;
+        std::vector<std::string> seen;
+        for (const auto& c : *causes) {
+            seen.push_back(std::string(core::to_string(c.kind)) + " " + c.subject + " at +" +
+                           std::to_string(static_cast<double>(c.t_us - at) / 1e6) + " s");
+        }
+        const auto degraded = std::find_if(causes->begin(), causes->end(), [](const auto& c) {
+            return c.kind == core::FaultKind::kStationDegraded;
+        });
+        for (const auto& c : *causes) {
+            EXPECT_TRUE(c.kind == core::FaultKind::kStationDegraded && c.subject == "bs1")
+                << "shift " << shift << ": " << testing::PrintToString(seen);
+        }
+        if (degraded != causes->end()) {
+            ++raised;
+            EXPECT_EQ(degraded->covered.size(), 2u);
+            EXPECT_GE(degraded->t_us, at) << "raised before the noise";
+            // Each vehicle names the station within a second; then the 1 s noise hold.
+            EXPECT_LT(degraded->t_us - at, 2000000) << "shift " << shift;
+        }
+        std::cout << "shift " << static_cast<double>(shift) / 1e6
+                  << " s: " << testing::PrintToString(seen) << "\n";
+    }
+    EXPECT_EQ(raised, 5);
 }
 
 /// A mocap track and its clock fitted to the flight's own sweeps (`cfguard truth`).

@@ -141,9 +141,16 @@ bool parse_fault(JsonReader& r, const json& j, const std::string& ptr, FaultInje
             r.object(j, ptr, {"type", "at_s"});
             break;
         case FaultInjection::Type::kSweepNoise:
-            if (r.object(j, ptr, {"type", "at_s", "trigger_y_m", "sigma_multiple", "duration_s"}) &&
+            if (r.object(j, ptr,
+                         {"type", "at_s", "trigger_y_m", "sigma_multiple", "duration_s",
+                          "basestation"}) &&
                 r.require(j, ptr, "sigma_multiple")) {
                 r.number(j, ptr, "sigma_multiple", f.sigma_multiple, 0.0, 1000.0);
+                if (j.contains("basestation")) {
+                    std::int64_t b = 0;
+                    r.integer(j, ptr, "basestation", b, 0, 1);
+                    f.basestation = static_cast<int>(b);
+                }
             }
             break;
         case FaultInjection::Type::kLighthouseOutage:

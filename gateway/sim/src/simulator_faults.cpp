@@ -30,7 +30,7 @@ bool Simulator::fault_active(FaultInjection::Type type, double t_s, double* k,
         const double start = fault_started_s_[i];
         if (f.type == type && start >= 0.0 && t_s >= start &&
             (!f.duration_s || t_s < start + *f.duration_s) &&
-            (basestation < 0 || f.basestation == basestation)) {
+            (basestation < 0 || f.basestation < 0 || f.basestation == basestation)) {
             if (k != nullptr) {
                 *k = std::max(*k, f.sigma_multiple);
             }
@@ -46,10 +46,10 @@ void Simulator::lighthouse_result(std::ostream* telemetry) {
         scenario_.occlusion.blocks(quad_.state().pos_m) || lighthouse_deck_lost()) {
         return;
     }
-    double k = 0.0;
-    static_cast<void>(fault_active(FaultInjection::Type::kSweepNoise, t_s, &k));
     const int b = next_station_;
     next_station_ = 1 - next_station_;
+    double k = 0.0;
+    static_cast<void>(fault_active(FaultInjection::Type::kSweepNoise, t_s, &k, b));
     if (fault_active(FaultInjection::Type::kPartialOutage, t_s, nullptr, b) ||
         scenario_.occlusion.stations[static_cast<std::size_t>(b)]) {
         return;  // this station's light does not reach the deck

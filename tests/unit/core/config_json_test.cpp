@@ -196,6 +196,32 @@ TEST(ConfigJson, OthersHoldIsOffByDefaultReadAndItsBadValueNamed) {
               "/arbiter/fleet/others_hold");
 }
 
+TEST(ConfigJson, TheStationChannelIsTheSweepByDefaultMayBeOffAndMustNameAChannel) {
+    const auto d = parse_config("{}").config;
+    EXPECT_EQ(d->detect.residual.station_channel, "sweep");
+    EXPECT_EQ(d->fleet.noise_hold_us, 1000000);
+    EXPECT_EQ(d->arbiter.action_for("station_noise"), Action::kAlert);
+    EXPECT_EQ(d->arbiter.action_for("station_degraded"), Action::kAlert);
+    const auto off = parse_config(R"({"residual": {"station_channel": ""}})");
+    ASSERT_TRUE(off.config) << off.error.pointer << ": " << off.error.reason;
+    EXPECT_TRUE(off.config->detect.residual.station_channel.empty());
+    const auto heading = parse_config(R"({"residual": {"station_channel": "heading"}})");
+    ASSERT_TRUE(heading.config) << heading.error.reason;
+    EXPECT_EQ(heading.config->detect.residual.station_channel, "heading");
+    EXPECT_EQ(error_of(R"({"residual": {"station_channel": "tof"}})").pointer,
+              "/residual/station_channel");
+    EXPECT_EQ(error_of(R"({"residual": {"station_channel": 1}})").pointer,
+              "/residual/station_channel");
+    // A lab's own channel list without the sweep is still a valid file: nothing is split.
+    const auto own = parse_config(R"({"residual": {"channels": {"tof": {}}}})");
+    ASSERT_TRUE(own.config) << own.error.pointer << ": " << own.error.reason;
+    const auto hold = parse_config(R"({"arbiter": {"fleet": {"noise_hold_ms": 0}}})");
+    ASSERT_TRUE(hold.config);
+    EXPECT_EQ(hold.config->fleet.noise_hold_us, 0);
+    EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"noise_hold_ms": -1}}})").pointer,
+              "/arbiter/fleet/noise_hold_ms");
+}
+
 TEST(ConfigJson, MakeRoomIsOffByDefaultReadAndItsBadValuesNamed) {
     const RoomConfig defaults = parse_config("{}").config->room;
     EXPECT_FALSE(defaults.enabled);

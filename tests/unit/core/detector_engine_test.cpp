@@ -3,8 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
+#include <vector>
 
 namespace cfguard::core {
 namespace {
@@ -122,6 +125,123 @@ TEST_F(EngineTest, TimeGoingBackWithinOneSecondIsRejected) {
     EXPECT_EQ(engine.rejected(RejectReason::kTimeBackwards), 2u);
     EXPECT_EQ(engine.reboots(), 0u);
     EXPECT_TRUE(state(2000 * kMs));  // equal time is fine
+}
+
+/// The station_noise events of `out`, as "bsN raised/cleared at T ms".
+std::vector<std::string> station_noise(const std::vector<DetectionEvent>& out) {
+    std::vector<std::string> seen;
+    for (const auto& e : out) {
+        if (e.kind == FaultKind::kStationNoise) {
+            EXPECT_EQ(e.detector, Detector::kResidual);
+            EXPECT_EQ(e.type, EventType::kFault);
+            seen.push_back(std::string(e.channel) + (e.active ? " raised" : " cleared") +
+                           (e.cleared_by_reboot ? " by reboot" : "") + " at " +
+                           std::to_string(e.t_us / kMs) + " ms");
+        }
+    }
+    return seen;
+}
+
+TEST_F(EngineTest, OneStationsNoisyUpdatesAreStationNoiseOnThatStationAlone) {
+    // Sweeps alternate stations 0 and 1 every 10 ms (test_config: g = g + NIS - theta - 2, an
+    // alarm above 30 resets g and takes theta to the NIS). Station 1's 40 (g 38) and 100
+    // (g 100 - 40 - 2 = 58) alarm: its run test has 2 alarms within 150 ms at 40 ms. Station
+    // 0's NIS of 1 never does. The whole channel alarms on the same two updates.
+    state(0);
+    const auto sweep = [&](std::int64_t t, int station, double eta) {
+        engine.process(UpdateSample{t, "cf1", "sweep", 0.0, 1.0, eta, false, station}, out);
+    };
+    sweep(10 * kMs, 0, 1.0);
+    sweep(20 * kMs, 1, 40.0);
+    sweep(30 * kMs, 0, 1.0);
+    sweep(40 * kMs, 1, 100.0);
+    EXPECT_EQ(station_noise(out), std::vector<std::string>{"bs1 raised at 40 ms"});
+    const auto raised = std::find_if(out.begin(), out.end(), [](const DetectionEvent& e) {
+        return e.kind == FaultKind::kStationNoise;
+    });
+    EXPECT_DOUBLE_EQ(raised->statistic, 58.0) << "g at the alarm, before its reset";
+    EXPECT_DOUBLE_EQ(raised->threshold, 30.0);
+    const auto run_tests = std::count_if(out.begin(), out.end(), [](const DetectionEvent& e) {
+        return e.kind == FaultKind::kRunTest && e.type == EventType::kFault && e.active;
+    });
+    EXPECT_EQ(run_tests, 1) << "the whole channel raised its own fault too";
+    // Quiet: it clears at station 1's first update 1 s (clear_after) or more after its last
+    // alarm (40 ms): station 1 updates at odd multiples of 10 ms, so 1050 ms.
+    out.clear();
+    for (std::int64_t t = 50; t <= 1100; t += 10) {
+        sweep(t * kMs, static_cast<int>((t / 10) % 2), 1.0);
+    }
+    EXPECT_EQ(station_noise(out), std::vector<std::string>{"bs1 cleared at 1050 ms"});
+}
+
+TEST_F(EngineTest, AStationNoisyWhileAnotherIsNamedIsNotNamedUntilItsNextOnset) {
+    // Station 1 alarms at 10 and 20 ms (NIS 40, 100): named at 20 ms. Station 0 alarms at 30
+    // and 40 ms as well: one bad station pulls the estimate, so it is not named. Quiet (NIS 1)
+    // until station 1 clears at its first update 1 s after its last alarm (1030 ms); station
+    // 0's run test clears unnamed. Station 0's next onset (300 at 2010, 600 at 2030 ms: above
+    // its theta of 100) is named.
+    state(0);
+    const auto sweep = [&](std::int64_t t, int station, double eta) {
+        engine.process(UpdateSample{t * kMs, "cf1", "sweep", 0.0, 1.0, eta, false, station}, out);
+    };
+    sweep(10, 1, 40.0);
+    sweep(20, 1, 100.0);
+    sweep(30, 0, 40.0);
+    sweep(40, 0, 100.0);
+    for (std::int64_t t = 50; t <= 1990; t += 10) {
+        sweep(t, static_cast<int>((t / 10) % 2), 1.0);
+    }
+    sweep(2010, 0, 300.0);
+    sweep(2030, 0, 600.0);
+    EXPECT_EQ(station_noise(out),
+              (std::vector<std::string>{"bs1 raised at 20 ms", "bs1 cleared at 1030 ms",
+                                        "bs0 raised at 2030 ms"}));
+}
+
+TEST_F(EngineTest, StationNoiseIsOnlyTheStationChannelsOfUpdatesThatNameTheirStation) {
+    DetectorConfig c = test_config();
+    c.residual.channels.push_back(c.residual.channels[0]);
+    c.residual.channels[1].name = "heading";
+    DetectorEngine e(c);
+    // NIS rising by 100 at each update: every one alarms.
+    const auto noisy = [&](std::int64_t from_ms, const char* channel, std::optional<int> station) {
+        for (int k = 1; k <= 10; ++k) {
+            e.process(UpdateSample{(from_ms + 10 * k) * kMs, "cf1", channel, 0.0, 1.0, 100.0 * k,
+                                   false, station},
+                      out);
+        }
+    };
+    e.process(StateSample{0, "cf1", {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true}, out);
+    noisy(0, "sweep", std::nullopt);  // no station named (a log without it)
+    noisy(100, "heading", 1);         // not the station channel
+    EXPECT_TRUE(station_noise(out).empty());
+    EXPECT_GE(std::count_if(out.begin(), out.end(),
+                            [](const DetectionEvent& x) {
+                                return x.kind == FaultKind::kRunTest && x.type == EventType::kFault;
+                            }),
+              2)
+        << "both channels were noisy enough for a fault of their own";
+    // And with the station channel off, the sweeps of station 1 neither.
+    c.residual.station_channel.clear();
+    DetectorEngine off(c);
+    out.clear();
+    off.process(StateSample{0, "cf1", {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, true}, out);
+    for (int k = 1; k <= 10; ++k) {
+        off.process(UpdateSample{10 * k * kMs, "cf1", "sweep", 0.0, 1.0, 100.0 * k, false, 1}, out);
+    }
+    EXPECT_TRUE(station_noise(out).empty());
+    EXPECT_FALSE(out.empty()) << "the whole channel still raised run_test";
+}
+
+TEST_F(EngineTest, ARebootClearsAnActiveStationNoise) {
+    state(0);
+    engine.process(UpdateSample{10 * kMs, "cf1", "sweep", 0.0, 1.0, 40.0, false, 2}, out);
+    engine.process(UpdateSample{20 * kMs, "cf1", "sweep", 0.0, 1.0, 100.0, false, 2}, out);
+    ASSERT_EQ(station_noise(out), std::vector<std::string>{"bs2 raised at 20 ms"});
+    out.clear();
+    state(5000 * kMs);
+    state(100 * kMs);  // the clock went back: a reboot
+    EXPECT_EQ(station_noise(out), std::vector<std::string>{"bs2 cleared by reboot at 100 ms"});
 }
 
 TEST_F(EngineTest, TimeGoingBackMoreThanOneSecondIsAReboot) {

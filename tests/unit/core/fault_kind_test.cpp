@@ -9,7 +9,7 @@ namespace cfguard::core {
 namespace {
 
 TEST(FaultKind, EveryNameReadsBackAsItsKind) {
-    const std::array<std::pair<std::string_view, FaultKind>, 16> expected{{
+    const std::array<std::pair<std::string_view, FaultKind>, 18> expected{{
         {"run_test", FaultKind::kRunTest},
         {"scalar_freq", FaultKind::kScalarFreq},
         {"ow", FaultKind::kOw},
@@ -26,6 +26,8 @@ TEST(FaultKind, EveryNameReadsBackAsItsKind) {
         {"radio_down", FaultKind::kRadioDown},
         {"make_room", FaultKind::kMakeRoom},
         {"fleet_hold", FaultKind::kFleetHold},
+        {"station_noise", FaultKind::kStationNoise},
+        {"station_degraded", FaultKind::kStationDegraded},
     }};
     for (const auto& [name, kind] : expected) {
         EXPECT_EQ(to_string(kind), name);

@@ -178,6 +178,37 @@ TEST(FleetCorrelator, TheCauseIsRaisedWhenItHasHeldAtItsExactInstant) {
     EXPECT_EQ(out.size(), 1u) << "raised once";
 }
 
+TEST(FleetCorrelator, OneStationsNoisyUpdatesOfTwoVehiclesAreStationDegradedAfterItsOwnHold) {
+    // The same onsets of station_lost and of station_noise on bs1: station_down after the 3 s
+    // hold, station_degraded after its 1 s noise hold.
+    FleetCorrelator fleet{FleetConfig{}};
+    std::vector<FleetChange> out;
+    for (const auto kind : {FaultKind::kStationLost, FaultKind::kStationNoise}) {
+        fleet.on_fault(10 * kS, "cf1", kind, "bs1", true, out);
+        fleet.on_fault(10 * kS + 500000, "cf2", kind, "bs1", true, out);
+    }
+    fleet.advance_to(11 * kS + 499999, out);
+    EXPECT_TRUE(out.empty());
+    fleet.advance_to(11 * kS + 500000, out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].kind, FaultKind::kStationDegraded);
+    EXPECT_EQ(out[0].subject, "bs1");
+    EXPECT_EQ(out[0].t_us, 11 * kS + 500000);
+    EXPECT_EQ(vehicles(out[0]), (std::vector<std::string>{"cf1", "cf2"}));
+    EXPECT_EQ(out[0].covered[0].kind, FaultKind::kStationNoise);
+    fleet.advance_to(13 * kS + 500000, out);
+    ASSERT_EQ(out.size(), 2u);
+    EXPECT_EQ(out[1].kind, FaultKind::kStationDown) << "a cause of its own, with its own hold";
+    // Noise that ended within its hold raises nothing.
+    FleetCorrelator brief{FleetConfig{}};
+    std::vector<FleetChange> none;
+    brief.on_fault(10 * kS, "cf1", FaultKind::kStationNoise, "bs2", true, none);
+    brief.on_fault(10 * kS + 200000, "cf2", FaultKind::kStationNoise, "bs2", true, none);
+    brief.on_fault(11 * kS, "cf1", FaultKind::kStationNoise, "bs2", false, none);
+    brief.advance_to(20 * kS, none);
+    EXPECT_TRUE(none.empty());
+}
+
 TEST(FleetCorrelator, AStationLostForAMomentIsNoCause) {
     FleetCorrelator fleet{FleetConfig{}};
     std::vector<FleetChange> out;

@@ -3,6 +3,8 @@
 // noisy cell a run-test fault soon after the crossing of y = 1.7 m.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -120,6 +122,61 @@ TEST(LighthouseFaults, PartialOutageLeavesTheOtherStationsUpdates) {
     const auto tail = t.substr(t.find(R"({"t_us":10020000,)"));
     EXPECT_EQ(tail.find(R"("basestation":1)"), std::string::npos);
     EXPECT_NE(tail.find(R"("channel":"sweep","sensor":0,"basestation":0)"), std::string::npos);
+}
+
+TEST(LighthouseFaults, SweepNoiseOnOneStationLeavesTheOtherStationsSweepsAlone) {
+    // 8 sigma_R on station 1's sweeps from 10 s (a reflection): its updates' mean NIS grows
+    // towards 1 + 64, station 0's stays near 1, the nominal chi-square mean.
+    FaultInjection f;
+    f.type = FaultInjection::Type::kSweepNoise;
+    f.sigma_multiple = 8.0;
+    f.basestation = 1;
+    f.at_s = 10.0;
+    Simulator sim(hover_with(f), 2);
+    std::ostringstream telemetry;
+    std::ostringstream truth;
+    sim.run(telemetry, truth);
+    std::array<double, 2> sum{};
+    std::array<int, 2> n{};
+    std::istringstream lines(telemetry.str());
+    std::string line;
+    while (std::getline(lines, line)) {
+        long long t = 0;
+        int sensor = 0;
+        int bs = 0;
+        double eps = 0.0;
+        double var = 0.0;
+        if (std::sscanf(line.c_str(),
+                        R"({"t_us":%lld,"vehicle":"cf1","type":"update","channel":"sweep",)"
+                        R"("sensor":%d,"basestation":%d,"innovation":%lf,"variance":%lf})",
+                        &t, &sensor, &bs, &eps, &var) == 5 &&
+            t >= 11000000 && (bs == 0 || bs == 1)) {
+            sum[static_cast<std::size_t>(bs)] += eps * eps / var;
+            ++n[static_cast<std::size_t>(bs)];
+        }
+    }
+    ASSERT_GT(n[0], 1000);
+    ASSERT_GT(n[1], 1000);
+    const double station0 = sum[0] / n[0];
+    const double station1 = sum[1] / n[1];
+    EXPECT_LT(station0, 3.0);
+    EXPECT_GT(station1, 10.0 * station0);
+    // Named in a scenario: station 0 or 1, as for a partial outage.
+    const auto r = parse_scenario(
+        R"({"faults": [{"type": "sweep_noise", "at_s": 1, "sigma_multiple": 8, "basestation": 1}]})");
+    ASSERT_TRUE(r.scenario) << r.error.pointer << ": " << r.error.reason;
+    EXPECT_EQ(r.scenario->faults[0].basestation, 1);
+    EXPECT_EQ(
+        parse_scenario(R"({"faults": [{"type": "sweep_noise", "at_s": 1, "sigma_multiple": 8}]})")
+            .scenario->faults[0]
+            .basestation,
+        -1)
+        << "every station's, unless named";
+    EXPECT_EQ(
+        parse_scenario(
+            R"({"faults": [{"type": "sweep_noise", "at_s": 1, "sigma_multiple": 8, "basestation": 2}]})")
+            .error.pointer,
+        "/faults/0/basestation");
 }
 
 TEST(LighthouseFaults, AStationHiddenFromTheVehicleNeverReachesItsDeck) {

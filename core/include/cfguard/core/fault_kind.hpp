@@ -15,6 +15,8 @@ namespace cfguard::core {
 ///   run_test, scalar_freq, ow, user: thesis 4.2 and 4.4;
 ///   station_lost: one of a stock vehicle's base stations unused while another is in use (a
 ///     warning: its positions still flow);
+///   station_noise: the residual run test on one base station's updates alone (a warning: the
+///     evidence of station_degraded), its channel the station (bs1);
 ///   unbalance: the propeller-unbalance estimator's verdict (thesis 4.5);
 ///   detector_lost: a detector that died, hung or stopped hearing a vehicle (the arbiter's);
 ///   operator_land, operator_stop: an operator's request from a dashboard (the arbiter's, from
@@ -32,7 +34,10 @@ namespace cfguard::core {
 ///     from RoomMaker), its channel the falling vehicle;
 ///   fleet_hold: a flying vehicle a common cause does not cover, told to hold while the cause
 ///     is active (the arbiter's, with arbiter.fleet.others_hold on), its channel the cause's
-///     subject.
+///     subject;
+///   station_degraded: a common cause: a base station whose updates several vehicles found
+///     noisy at once (station_noise): a reflection or a misaligned station, its channel the
+///     station.
 enum class FaultKind : std::uint8_t {
     kRunTest,
     kScalarFreq,
@@ -50,15 +55,17 @@ enum class FaultKind : std::uint8_t {
     kRadioDown,
     kMakeRoom,
     kFleetHold,
+    kStationNoise,
+    kStationDegraded,
 };
-inline constexpr std::array<std::string_view, 16> kFaultKindNames{
+inline constexpr std::array<std::string_view, 18> kFaultKindNames{
     "run_test",      "scalar_freq",   "ow",
     "user",          "station_lost",  "unbalance",
     "detector_lost", "operator_land", "operator_stop",
     "tumble",        "reboot",        "station_down",
     "link_lost",     "radio_down",    "make_room",
-    "fleet_hold"};
-static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kFleetHold) + 1,
+    "fleet_hold",    "station_noise", "station_degraded"};
+static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kStationDegraded) + 1,
               "one name per fault kind");
 
 inline constexpr std::string_view to_string(FaultKind k) {

@@ -12,34 +12,6 @@
 
 namespace cfguard::core {
 
-/// Which per-vehicle fault is evidence of which common cause: the fault's channel names the
-/// thing in the room they share (a lost station's channel is its bsActive bit, "bs1"; a lost
-/// link's, the radio it went through, "radio://0").
-struct FleetRule {
-    FaultKind evidence;
-    FaultKind fleet;
-};
-inline constexpr std::array<FleetRule, 2> kFleetRules{{
-    {FaultKind::kStationLost, FaultKind::kStationDown},
-    {FaultKind::kLinkLost, FaultKind::kRadioDown},
-}};
-
-/// The fleet kind a vehicle's fault of `kind` is evidence of; none if it is evidence of none.
-inline constexpr std::optional<FaultKind> fleet_kind_of(FaultKind kind) {
-    for (const FleetRule& r : kFleetRules) {
-        if (r.evidence == kind) {
-            return r.fleet;
-        }
-    }
-    return std::nullopt;
-}
-static_assert(fleet_kind_of(FaultKind::kStationLost) == FaultKind::kStationDown);
-static_assert(fleet_kind_of(FaultKind::kLinkLost) == FaultKind::kRadioDown);
-static_assert(!fleet_kind_of(FaultKind::kScalarFreq),
-              "a total outage blames no station: it is no station's evidence");
-static_assert(!fleet_kind_of(FaultKind::kStationDown) && !fleet_kind_of(FaultKind::kRadioDown),
-              "a fleet fault is no evidence of itself");
-
 struct FleetConfig {
     bool enabled = true;
     /// radio_down from lost links (the arbiter's link_lost evidence). Off by default: a
@@ -52,6 +24,11 @@ struct FleetConfig {
     /// about once a minute without it and none with 3 s (docs/fleet.md): losing a station to a
     /// body or a wall for a moment is common, a station that fails stays down.
     std::int64_t hold_us = 3000000;
+    /// [us] 0..3600 s: the hold of station_degraded (noisy updates of one station). The sweep
+    /// channel run one station at a time has no station_noise on any nominal real flight here,
+    /// and two real flights with one station made noisy at once overlap their evidence for 1
+    /// s within 1.6 s, but for 3 s only after up to 34 s (docs/fleet.md).
+    std::int64_t noise_hold_us = 1000000;
     int min_vehicles = 2;  // [-] 2..kMaxVehicles vehicles whose onsets make one
     /// While a cause is active, every flying vehicle it does not cover holds (fleet_hold): the
     /// room stays still while the covered ones come down. Off by default: it stops vehicles
@@ -60,6 +37,51 @@ struct FleetConfig {
 
     bool operator==(const FleetConfig&) const = default;
 };
+
+/// Which per-vehicle fault is evidence of which common cause: the fault's channel names the
+/// thing in the room they share (a lost station's channel is its bsActive bit, "bs1"; a lost
+/// link's, the radio it went through, "radio://0"; a station's noisy updates', the station).
+struct FleetRule {
+    FaultKind evidence;
+    FaultKind fleet;
+    std::int64_t FleetConfig::*hold;  // which of the configuration's holds it takes
+};
+inline constexpr std::array<FleetRule, 3> kFleetRules{{
+    {FaultKind::kStationLost, FaultKind::kStationDown, &FleetConfig::hold_us},
+    {FaultKind::kLinkLost, FaultKind::kRadioDown, &FleetConfig::hold_us},
+    {FaultKind::kStationNoise, FaultKind::kStationDegraded, &FleetConfig::noise_hold_us},
+}};
+
+/// The fleet kind a vehicle's fault of `kind` is evidence of; none if it is evidence of none.
+inline constexpr std::optional<FaultKind> fleet_kind_of(FaultKind kind) {
+    for (const FleetRule& r : kFleetRules) {
+        if (r.evidence == kind) {
+            return r.fleet;
+        }
+    }
+    return std::nullopt;
+}
+/// The hold [us] of a common cause of fleet kind `fleet` under `config`.
+inline constexpr std::int64_t hold_of(const FleetConfig& config, FaultKind fleet) {
+    for (const FleetRule& r : kFleetRules) {
+        if (r.fleet == fleet) {
+            return config.*r.hold;
+        }
+    }
+    return config.hold_us;
+}
+static_assert(hold_of(FleetConfig{}, FaultKind::kStationDegraded) == 1000000);
+static_assert(hold_of(FleetConfig{}, FaultKind::kStationDown) == 3000000);
+static_assert(fleet_kind_of(FaultKind::kStationLost) == FaultKind::kStationDown);
+static_assert(fleet_kind_of(FaultKind::kLinkLost) == FaultKind::kRadioDown);
+static_assert(fleet_kind_of(FaultKind::kStationNoise) == FaultKind::kStationDegraded);
+static_assert(!fleet_kind_of(FaultKind::kScalarFreq),
+              "a total outage blames no station: it is no station's evidence");
+static_assert(!fleet_kind_of(FaultKind::kStationDown) && !fleet_kind_of(FaultKind::kRadioDown) &&
+                  !fleet_kind_of(FaultKind::kStationDegraded),
+              "a fleet fault is no evidence of itself");
+static_assert(!fleet_kind_of(FaultKind::kRunTest),
+              "a vehicle's whole sweep channel names no station: it is no station's evidence");
 
 /// One vehicle's part in a common cause: its fault and when the correlator heard of it.
 struct FleetEvidence {

@@ -45,6 +45,11 @@ struct ResidualConfig {
     double sample_hz = 100;  // state-sample rate the filter is designed for [Hz] (EKF predict)
     std::int64_t clear_after_us = 1000000;  // [us] >= 0
     std::vector<ResidualChannelConfig> channels;
+    /// The channel whose updates are also run one station at a time (docs/fleet.md): its
+    /// CUSUM-RLS and run test, with its configuration and threshold, on the NIS of each base
+    /// station's updates alone, raising station_noise on that station (bsN). Empty: none; a
+    /// name not among `channels`: none either.
+    std::string station_channel = "sweep";
 
     bool operator==(const ResidualConfig&) const = default;
 };

@@ -66,7 +66,9 @@ struct FaultInjection {
     std::optional<double> duration_s;  // sweep_noise, lighthouse_outage: to the end if absent
     core::Action action = core::Action::kDescent;  // override: what the supervisor is told
     std::string reason = "scalar_freq";            // override: the fault kind (Algorithm 4)
-    int basestation = 0;                // partial_outage: the station that is lost (0 or 1)
+    /// partial_outage: the station that is lost (0 or 1, required); sweep_noise: the one whose
+    /// sweeps get it (a reflection, a misaligned station), -1 for every station's
+    int basestation = -1;
     std::optional<double> trigger_y_m;  // start when the vehicle crosses y = this (thesis 5.1)
     double volts = 0.0;                 // battery_sag: the drop of pm.vbat [V], 0..4
 };
