@@ -83,7 +83,15 @@ struct DetectorEngine::Vehicle {
 DetectorEngine::DetectorEngine(DetectorConfig config)
     : config_(std::move(config)),
       deck_rules_(config_.deck.enabled ? deck_liveness_rules(config_.deck)
-                                       : std::vector<UserRule>{}) {}
+                                       : std::vector<UserRule>{}) {
+    const auto& channels = config_.residual.channels;
+    for (std::size_t i = 0; i < channels.size(); ++i) {
+        if (!config_.residual.station_channel.empty() &&
+            channels[i].name == config_.residual.station_channel) {
+            station_channel_ = i;
+        }
+    }
+}
 DetectorEngine::~DetectorEngine() = default;
 
 std::size_t DetectorEngine::channel_id(std::string_view name) {
@@ -342,9 +350,8 @@ bool DetectorEngine::process(const UpdateSample& s, std::vector<DetectionEvent>&
                            FaultKind::kRunTest, step.change == FaultChange::kActivated, step.g,
                            step.h, false});
         }
-        if (s.basestation && *s.basestation >= 0 &&
-            static_cast<std::size_t>(*s.basestation) < v.station_residual.size() &&
-            name == config_.residual.station_channel) {
+        if (idx == station_channel_ && s.basestation && *s.basestation >= 0 &&
+            static_cast<std::size_t>(*s.basestation) < v.station_residual.size()) {
             // The same NIS and threshold, on this station's updates alone: one station's
             // light gone bad (a reflection, a station moved) shows there first.
             const auto b = static_cast<std::size_t>(*s.basestation);

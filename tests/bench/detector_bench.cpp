@@ -52,8 +52,11 @@ void BM_ResidualChannelUpdate(benchmark::State& state) {
 }
 BENCHMARK(BM_ResidualChannelUpdate);
 
+// range(0): 0, updates that name no station (a log without them); 1, each names station 0 or 1
+// in turn, as the extension's sweeps do, so the sweep channel also runs one station at a time.
 void BM_EngineUpdateSample(benchmark::State& state) {
     const Innovations data;
+    const bool stations = state.range(0) != 0;
     DetectorEngine engine(default_detector_config());
     std::vector<DetectionEvent> out;
     std::int64_t t = 0;
@@ -61,14 +64,17 @@ void BM_EngineUpdateSample(benchmark::State& state) {
     std::size_t i = 0;
     for (auto _ : state) {
         out.clear();
-        engine.process(UpdateSample{t, "cf1", "sweep", data.eps[i], data.s[i], std::nullopt}, out);
+        engine.process(
+            UpdateSample{t, "cf1", "sweep", data.eps[i], data.s[i], std::nullopt, false,
+                         stations ? std::optional<int>(static_cast<int>(i & 1)) : std::nullopt},
+            out);
         benchmark::DoNotOptimize(out.data());
         t += 2500;
         i = (i + 1) & (kSamples - 1);
     }
     state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_EngineUpdateSample);
+BENCHMARK(BM_EngineUpdateSample)->Arg(0)->Arg(1);
 
 // A station 3 m away, calibrated as a real one is (flight01's station 1), the vehicle moving.
 BaseStation bench_station() {

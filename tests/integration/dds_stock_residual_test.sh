@@ -41,8 +41,11 @@ nis = sorted(u["nis"] for u in updates)
 mean = sum(nis) / len(nis)
 assert 0.3 < mean < 3.0, f"nominal NIS mean {mean}"
 assert all(f["vehicle"] == "noisy" for f in faults), f"a fault for the nominal vehicle: {faults}"
-runs = [f for f in faults if f["detector"] == "residual" and f["active"]]
+runs = [f for f in faults if f["kind"] == "run_test" and f["active"]]
 assert runs, f"no run-test fault for noisy: {faults}"
+# Noise on every station: the station it names first is either of the two it logs.
+named = [f for f in faults if f["kind"] == "station_noise" and f["active"]]
+assert all(f["detector"] == "residual" and f["channel"] in ("bs0", "bs1") for f in named), named
 t = runs[0]["t_us"] / 1e6
 assert runs[0]["channel"] == "sweep", runs[0]
 assert 8.0 <= t <= 9.0, f"run-test fault at {t} s, noise from 8 s"

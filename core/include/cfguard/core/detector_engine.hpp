@@ -91,9 +91,10 @@ inline constexpr std::int64_t kTelemetryGapUs = 500000;
 /// seconds.
 inline constexpr double kMaxSpeedMps = 30.0;
 
-/// All detectors of thesis 4.1-4.4 for any number of vehicles, fed one sample at a time in
-/// vehicle-time order per vehicle (vehicles may interleave). Each process() call appends the
-/// events it decides, in time order, and returns false when it rejects the sample.
+/// All detectors of thesis 4.1-4.4 for any number of vehicles, and residual.station_channel run
+/// one base station at a time (station_noise), fed one sample at a time in vehicle-time order
+/// per vehicle (vehicles may interleave). Each process() call appends the events it decides, in
+/// time order, and returns false when it rejects the sample.
 ///
 /// A vehicle whose time goes back by more than VehicleClock::kRebootJumpUs is taken as rebooted:
 /// its active faults are cleared (flagged cleared_by_reboot), a reboot event is emitted and its
@@ -151,6 +152,9 @@ private:
 
     DetectorConfig config_;
     std::vector<UserRule> deck_rules_;  // deck_liveness_rules(config_.deck) when enabled
+    /// The residual channel also run one station at a time (residual.station_channel), by its
+    /// index in config_.residual.channels; none when it names no channel.
+    std::optional<std::size_t> station_channel_;
     VehicleTable<Vehicle> vehicles_;
     std::unordered_map<std::string, std::size_t, StringHash, std::equal_to<>> channel_ids_;
     std::vector<std::string_view> channel_names_;
