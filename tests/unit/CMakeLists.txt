@@ -76,6 +76,7 @@ if(CFGUARD_BUILD_GATEWAY)
     LABELS unit
     TIMEOUT 120)
   target_compile_definitions(sim_test PRIVATE CFGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_include_directories(sim_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   cfguard_add_test(sim_crtp_test
     SOURCES sim/crtp_vehicle_test.cpp
     LIBS cfguard::sim_crtp

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "cfguard/sim/simulator.hpp"
+#include "sweep_update_line.hpp"
 
 namespace cfguard::gateway::sim {
 namespace {
@@ -32,17 +33,10 @@ NisStats sweep_nis(const std::string& telemetry, double from_s, double to_s) {
     std::size_t above = 0;
     NisStats st;
     while (std::getline(in, line)) {
-        long long t = 0;
-        int sensor = 0;
-        int bs = 0;
-        double eps = 0.0;
-        double s = 0.0;
-        if (std::sscanf(line.c_str(),
-                        R"({"t_us":%lld,"vehicle":"cf1","type":"update","channel":"sweep",)"
-                        R"("sensor":%d,"basestation":%d,"innovation":%lf,"variance":%lf})",
-                        &t, &sensor, &bs, &eps, &s) == 5 &&
-            static_cast<double>(t) > from_s * 1e6 && static_cast<double>(t) < to_s * 1e6) {
-            const double eta = eps * eps / s;
+        const auto u = test::sweep_update_line(line);
+        if (u && static_cast<double>(u->t_us) > from_s * 1e6 &&
+            static_cast<double>(u->t_us) < to_s * 1e6) {
+            const double eta = u->nis();
             sum += eta;
             above += eta > 6.63 ? 1 : 0;  // the 99th percentile of chi2(1)
             ++st.n;

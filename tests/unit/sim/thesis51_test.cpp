@@ -10,6 +10,7 @@
 
 #include "cfguard/core/detector_engine.hpp"
 #include "cfguard/sim/simulator.hpp"
+#include "sweep_update_line.hpp"
 
 namespace cfguard::gateway::sim {
 namespace {
@@ -53,14 +54,11 @@ Outcome fly_and_detect(const std::string& name) {
             char channel[16] = {};
             double eps = 0.0;
             double var = 0.0;
-            int sensor = 0;
             int bs = 0;
             events.clear();
-            if (std::sscanf(line.c_str(),
-                            R"({"t_us":%lld,"vehicle":"cf1","type":"update","channel":"sweep",)"
-                            R"("sensor":%d,"basestation":%d,"innovation":%lf,"variance":%lf})",
-                            &t, &sensor, &bs, &eps, &var) == 5) {
-                engine.process(core::UpdateSample{t, "cf1", "sweep", eps, var, std::nullopt},
+            if (const auto u = test::sweep_update_line(line)) {
+                engine.process(core::UpdateSample{u->t_us, "cf1", "sweep", u->innovation,
+                                                  u->variance, std::nullopt},
                                events);
             } else if (std::sscanf(line.c_str(),
                                    R"({"t_us":%lld,"vehicle":"cf1","type":"update","channel":")"
@@ -141,18 +139,10 @@ TEST(LighthouseFaults, SweepNoiseOnOneStationLeavesTheOtherStationsSweepsAlone) 
     std::istringstream lines(telemetry.str());
     std::string line;
     while (std::getline(lines, line)) {
-        long long t = 0;
-        int sensor = 0;
-        int bs = 0;
-        double eps = 0.0;
-        double var = 0.0;
-        if (std::sscanf(line.c_str(),
-                        R"({"t_us":%lld,"vehicle":"cf1","type":"update","channel":"sweep",)"
-                        R"("sensor":%d,"basestation":%d,"innovation":%lf,"variance":%lf})",
-                        &t, &sensor, &bs, &eps, &var) == 5 &&
-            t >= 11000000 && (bs == 0 || bs == 1)) {
-            sum[static_cast<std::size_t>(bs)] += eps * eps / var;
-            ++n[static_cast<std::size_t>(bs)];
+        if (const auto u = test::sweep_update_line(line);
+            u && u->t_us >= 11000000 && (u->basestation == 0 || u->basestation == 1)) {
+            sum[static_cast<std::size_t>(u->basestation)] += u->nis();
+            ++n[static_cast<std::size_t>(u->basestation)];
         }
     }
     ASSERT_GT(n[0], 1000);
