@@ -278,7 +278,7 @@ void ArbiterAdapter::advance_fleet(std::vector<msg::OverrideCommand>& out, std::
             continue;
         }
         const std::string vehicle = it->first;
-        const std::string subject = it->second.falling;
+        const std::string subject = it->second.held_for;
         it = fleet_recovered_.erase(it);
         if (const auto held = fleet_raised_.find({vehicle, hold});
             held == fleet_raised_.end() || held->second.empty()) {
@@ -348,7 +348,7 @@ void ArbiterAdapter::on_state(const msg::State& s, std::vector<msg::OverrideComm
     }
     if (const auto held = room_recovered_.find(vehicle);
         held != room_recovered_.end() && last >= held->second.until_us) {
-        const std::string falling = held->second.falling;
+        const std::string falling = held->second.held_for;
         room_recovered_.erase(held);
         room_event(vehicle, falling, false, 0.0, out);  // no falling vehicle holds it now
     }

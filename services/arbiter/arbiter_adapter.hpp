@@ -135,7 +135,7 @@ private:
     std::set<std::string> room_held_;  // the neighbours whose make_room is raised
     struct RecoveredHold {
         std::int64_t until_us;  // cleared then unless held again
-        std::string falling;    // what it held for: the falling vehicle, the cause's subject
+        std::string held_for;   // what it held for: the falling vehicle, the cause's subject
     };
     std::map<std::string, RecoveredHold> room_recovered_;   // a predecessor's, vehicle time
     std::map<std::string, RecoveredHold> fleet_recovered_;  // a predecessor's, host time
