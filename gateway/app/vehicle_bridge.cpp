@@ -403,7 +403,15 @@ bool VehicleBridge::step() {
     const bool alive = session_->drain();
     flush_innovations();
     if (!alive) {
-        spdlog::warn("{}: link lost (nothing for 500 ms); reconnecting", name_);
+        if (session_->loss() == session::LinkLoss::kLogStopped) {
+            spdlog::warn(
+                "{}: its log blocks stopped (no sample for {} ms while it still answers: it "
+                "drops them after 1 s without hearing the gateway); connecting again",
+                name_, session_->log_limit().count());
+        } else {
+            spdlog::warn("{}: link lost (nothing for {} ms); reconnecting", name_,
+                         session_->options().link_timeout.count());
+        }
         // An override the vehicle had not acked: failed, and said so, not forgotten.
         for (auto& [seq, p] : unacked_) {
             p.command.hops().override_sent_ns(p.sent_ns);

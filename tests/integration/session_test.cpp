@@ -388,9 +388,39 @@ TEST(Session, LinkLossIsSeenWithinHalfASecondAndReconnectRestoresTheBlocks) {
     }
     const auto took = std::chrono::steady_clock::now() - lost_at;
     EXPECT_LE(took, 600ms) << "link_timeout 500 ms plus one poll";
-    EXPECT_TRUE(s.link_lost());
+    EXPECT_EQ(s.loss(), session::LinkLoss::kSilent);
     EXPECT_NE(s.reconnect(), std::nullopt) << "nobody there yet";
     Served back(1, {}, port);
+    ASSERT_EQ(s.reconnect(), std::nullopt);
+    const auto before = s.stats().log_samples;
+    ASSERT_TRUE(s.poll(300ms));
+    EXPECT_GE(s.stats().log_samples - before, 15u) << "the block is streaming again";
+}
+
+TEST(Session, AHostStalledPastTheVehiclesOneSecondFindsItsBlocksStoppedAndReconnects) {
+    Served served(1);
+    Session s(udp(served.uri()));
+    ASSERT_EQ(s.connect(), std::nullopt);
+    ASSERT_TRUE(std::holds_alternative<std::uint8_t>(s.add_block({"x", {"pm.vbat"}, 10, {}})));
+    ASSERT_EQ(s.subscribe_innovations(), std::nullopt);  // what keeps arriving after the stall
+    std::uint64_t batches = 0;
+    s.on_innovations = [&batches](const crtp::InnovationBatch&) { ++batches; };
+    ASSERT_TRUE(s.poll(200ms));
+    // The host stalls: nothing sent for 1.5 s, so the vehicle (1 s, reference §1.4) deletes its
+    // blocks, while its innovations and the replies to pings keep the link from falling silent.
+    std::this_thread::sleep_for(1500ms);
+    const auto resumed = std::chrono::steady_clock::now();
+    const auto batches_before = batches;
+    while (s.drain()) {
+        std::this_thread::sleep_for(10ms);
+        ASSERT_LT(std::chrono::steady_clock::now() - resumed, 3s) << "the stopped blocks unseen";
+    }
+    const auto took = std::chrono::steady_clock::now() - resumed;
+    EXPECT_EQ(s.loss(), session::LinkLoss::kLogStopped);
+    EXPECT_GT(batches, batches_before) << "the vehicle was still talking";
+    // The samples it sent before deleting its blocks were queued: they arrive at the resume.
+    EXPECT_GE(took, 900ms) << "log_timeout (1 s) from the queued samples";
+    EXPECT_LE(took, 1200ms) << "log_timeout (1 s) plus a drain";
     ASSERT_EQ(s.reconnect(), std::nullopt);
     const auto before = s.stats().log_samples;
     ASSERT_TRUE(s.poll(300ms));

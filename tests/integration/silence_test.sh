@@ -4,7 +4,7 @@
 # three vehicles and a lab of ten, RUNS times each for SECONDS, every gateway publishing, must
 # show no silence at all; then a gateway that really stops (SIGSTOP) must be reported silent for
 # each of its vehicles within the 2 s deadline (plus the check's tenth) and heard again after it
-# resumes, its shared-memory ports left as they were.
+# resumes, its shared-memory ports left as they were and every vehicle's state flowing again.
 # Usage: silence_test.sh BIN_DIR CONFIG_DIR RUNS SECONDS  (CFGUARD_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
@@ -97,6 +97,16 @@ recreated=$(join -1 2 -2 2 "$tmp/ports-before" "$tmp/ports-after" | awk '$2 != $
 missing=$(join -v 1 -1 2 -2 2 "$tmp/ports-before" "$tmp/ports-after" | awk '{ print $1 }')
 [[ -z $recreated$missing ]] ||
     fail "the stopped gateway's shared-memory ports were re-created:" $recreated $missing
+# Each vehicle, hearing nothing for 1 s, deleted its log blocks (reference §1.4) while its
+# innovations and ping replies kept the link alive: unless the gateway sees that and sets them up
+# again, no state of any vehicle is heard again.
+for v in nominal noisy dark; do
+    n=$("$bin/cfguard" echo state --vehicle "$v" --count 10 --duration 10 2>>"$tmp/echo.log" |
+        wc -l)
+    [[ $n -eq 10 ]] || fail "$v: $n states within 10 s of the gateway's resume, expected 10"
+done
+[[ $(grep -c 'its log blocks stopped' "$tmp/stop-up.log") -eq 3 ]] ||
+    fail "the gateway did not name the stopped blocks of each vehicle"
 wait "$watch" || fail "cfguard watch failed"
 python3 - "$tmp/stop.json" <<'PY' || fail "a stopped gateway was not reported right"
 import json, sys

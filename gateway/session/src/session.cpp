@@ -47,8 +47,7 @@ std::optional<Packet> Session::receive_until(Clock::time_point deadline) {
         const auto wait =
             std::min(std::max(left, std::chrono::milliseconds(1)), options_.ping_interval);
         if (auto p = link_->receive(wait)) {
-            last_rx_ = clock_.now();
-            lost_ = false;
+            received();
             return p;
         }
     }
@@ -109,6 +108,7 @@ void Session::dispatch(const Packet& p) {
             }
         }
         b.last_ms = data.timestamp_ms;
+        last_log_ = clock_.now();
         ++stats_.log_samples;
         if (on_log) {
             on_log(LogSample{data.block_id, &b.spec.name, &b.spec.variables, data.timestamp_ms,
@@ -260,7 +260,7 @@ std::optional<std::string> Session::fetch_toc(bool log) {
 
 std::optional<std::string> Session::connect() {
     info_ = VehicleInfo{};
-    lost_ = false;
+    loss_ = LinkLoss::kNone;
     last_rx_ = clock_.now();
     const auto source =
         request(crtp::link_source_request(), [](const Packet& p) { return on(p, Port::kLink, 1); });
@@ -402,10 +402,7 @@ bool Session::poll(std::chrono::milliseconds timeout) {
     while (auto p = receive_until(deadline)) {
         dispatch(*p);
     }
-    if (clock_.now() - last_rx_ > options_.link_timeout) {
-        lost_ = true;
-    }
-    return !lost_;
+    return check_link();
 }
 
 bool Session::drain(std::size_t max_packets) {
@@ -415,14 +412,39 @@ bool Session::drain(std::size_t max_packets) {
         if (!p) {
             break;
         }
-        last_rx_ = clock_.now();
-        lost_ = false;
+        received();
         dispatch(*p);
     }
-    if (clock_.now() - last_rx_ > options_.link_timeout) {
-        lost_ = true;
+    return check_link();
+}
+
+void Session::received() {
+    last_rx_ = clock_.now();
+    if (loss_ == LinkLoss::kSilent) {
+        loss_ = LinkLoss::kNone;  // a packet ends a silence; it does not bring blocks back
     }
-    return !lost_;
+}
+
+std::chrono::milliseconds Session::log_limit() const {
+    std::chrono::milliseconds limit = options_.log_timeout;
+    if (!blocks_.empty()) {
+        const auto fastest =
+            std::min_element(blocks_.begin(), blocks_.end(), [](const auto& a, const auto& b) {
+                return a.second.spec.period_ms < b.second.spec.period_ms;
+            });
+        limit = std::max(limit, 3 * std::chrono::milliseconds(fastest->second.spec.period_ms));
+    }
+    return limit;
+}
+
+bool Session::check_link() {
+    const auto now = clock_.now();
+    if (now - last_rx_ > options_.link_timeout) {
+        loss_ = LinkLoss::kSilent;
+    } else if (loss_ == LinkLoss::kNone && !blocks_.empty() && now - last_log_ > log_limit()) {
+        loss_ = LinkLoss::kLogStopped;
+    }
+    return loss_ == LinkLoss::kNone;
 }
 
 }  // namespace cfguard::gateway::session

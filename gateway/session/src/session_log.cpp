@@ -124,6 +124,9 @@ std::variant<std::uint8_t, std::string> Session::add_block(const LogBlockSpec& s
         const auto sr = crtp::decode_control_reply(*started);
         if (std::holds_alternative<crtp::ControlReply>(sr) &&
             std::get<crtp::ControlReply>(sr).result == crtp::LogErrno::kOk) {
+            if (blocks_.size() == 1) {
+                last_log_ = clock_.now();  // the first block's samples are due from now
+            }
             return id;
         }
     }

@@ -117,10 +117,23 @@ struct SessionOptions {
     /// No packet from the vehicle for this long: the link is lost (pings run every 100 ms).
     std::chrono::milliseconds link_timeout{500};
     std::chrono::milliseconds ping_interval{100};
+    /// No sample of any block for this long (at least three periods of the fastest block)
+    /// while packets still arrive: the vehicle dropped its blocks. The firmware deletes them
+    /// all once it heard nothing for 1 s (reference §1.4), which a host that stalled for longer
+    /// has caused without ever seeing the link silent. Longer than link_timeout: a vehicle
+    /// whose log timers lag (a starved SITL) costs a reconnect.
+    std::chrono::milliseconds log_timeout{1000};
     /// TOC cache directory; none = always download.
     std::optional<std::filesystem::path> toc_cache;
     /// Packets per second the radio carries from this vehicle; add_block warns beyond it.
     double downlink_budget_pps = 1000.0;
+};
+
+/// Why a session's link is lost.
+enum class LinkLoss {
+    kNone,
+    kSilent,      // nothing from the vehicle for link_timeout
+    kLogStopped,  // the vehicle answers, but its blocks stopped (log_timeout)
 };
 
 struct SessionStats {
@@ -183,13 +196,16 @@ public:
     bool send(const crtp::Packet& p);
 
     /// Receives and dispatches for up to `timeout`, pinging as cflib does. False once the link
-    /// is lost: nothing arrived for link_timeout.
+    /// is lost: nothing arrived for link_timeout, or no block's sample for log_timeout.
     bool poll(std::chrono::milliseconds timeout);
     /// Dispatches what has already arrived (at most `max_packets`) without waiting, pinging as
     /// poll() does: the paced loop of a gateway that serves many vehicles wakes once per tick
     /// instead of once per packet. False once the link is lost.
     bool drain(std::size_t max_packets = 1024);
-    [[nodiscard]] bool link_lost() const { return lost_; }
+    [[nodiscard]] bool link_lost() const { return loss_ != LinkLoss::kNone; }
+    [[nodiscard]] LinkLoss loss() const { return loss_; }
+    /// The log_timeout this session's blocks are held to.
+    [[nodiscard]] std::chrono::milliseconds log_limit() const;
 
     /// Sees every packet first (the relay's client's blocks and echoes): true = taken.
     std::function<bool(const crtp::Packet&)> intercept;
@@ -229,6 +245,10 @@ private:
                                                          std::size_t length);
     void read_lighthouse_memory(std::uint8_t id, std::uint32_t size);
     std::optional<crtp::Packet> receive_until(Clock::time_point deadline);
+    /// Something arrived from the vehicle.
+    void received();
+    /// poll()'s and drain()'s verdict on the link.
+    bool check_link();
 
     std::unique_ptr<link::Link> link_;
     SessionOptions options_;
@@ -240,8 +260,9 @@ private:
     std::map<std::uint8_t, Block> blocks_;
     std::uint8_t next_block_id_ = 1;
     bool innovations_ = false;
-    bool lost_ = false;
+    LinkLoss loss_ = LinkLoss::kNone;
     Clock::time_point last_rx_;
+    Clock::time_point last_log_;  // a block's last sample, or its start
     Clock::time_point last_ping_;
     SessionStats stats_;
 };
