@@ -14,5 +14,5 @@ cfguard_add_library(gateway_node
   PRIVATE_DEPS cfguard::service_runtime CLI11::CLI11 spdlog::spdlog)
 
 add_executable(cfguard-gateway main.cpp)
-target_link_libraries(cfguard-gateway PRIVATE cfguard::gateway_node cfguard::warnings
-                                              cfguard::sanitize)
+target_link_libraries(cfguard-gateway PRIVATE cfguard::gateway_node cfguard::runtime
+                                              cfguard::warnings cfguard::sanitize)

@@ -4,5 +4,5 @@
 cfguard_add_service(arbiter ADAPTER_DEPS cfguard::core_arbiter cfguard::core_config cfguard::link)
 
 add_executable(cfguard-arbiter main.cpp)
-target_link_libraries(cfguard-arbiter PRIVATE cfguard::arbiter_node cfguard::warnings
-                                              cfguard::sanitize)
+target_link_libraries(cfguard-arbiter PRIVATE cfguard::arbiter_node cfguard::runtime
+                                              cfguard::warnings cfguard::sanitize)

@@ -49,8 +49,8 @@ target_link_libraries(dashboard_node PUBLIC cfguard::dashboard_server
                               spdlog::spdlog cfguard::warnings cfguard::sanitize)
 
 add_executable(cfguard-dashboard main.cpp)
-target_link_libraries(cfguard-dashboard PRIVATE cfguard::dashboard_node cfguard::warnings
-                                                cfguard::sanitize)
+target_link_libraries(cfguard-dashboard PRIVATE cfguard::dashboard_node cfguard::runtime
+                                                cfguard::warnings cfguard::sanitize)
 if(TARGET dashboard_web)
   add_dependencies(cfguard-dashboard dashboard_web)
 endif()

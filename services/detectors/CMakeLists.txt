@@ -9,6 +9,6 @@ foreach(kind residual outage deck)
   string(SUBSTRING ${kind} 1 -1 rest)
   add_executable(cfguard-${kind} main.cpp)
   target_compile_definitions(cfguard-${kind} PRIVATE CFGUARD_DETECTOR=k${first}${rest})
-  target_link_libraries(cfguard-${kind} PRIVATE cfguard::detector_node cfguard::warnings
-                                                cfguard::sanitize)
+  target_link_libraries(cfguard-${kind} PRIVATE cfguard::detector_node cfguard::runtime
+                                                cfguard::warnings cfguard::sanitize)
 endforeach()

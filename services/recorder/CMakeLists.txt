@@ -14,5 +14,5 @@ target_include_directories(recorder_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(recorder_node PRIVATE CFGUARD_VERSION="${PROJECT_VERSION}")
 
 add_executable(cfguard-recorder main.cpp)
-target_link_libraries(cfguard-recorder PRIVATE cfguard::recorder_node cfguard::warnings
-                                               cfguard::sanitize)
+target_link_libraries(cfguard-recorder PRIVATE cfguard::recorder_node cfguard::runtime
+                                               cfguard::warnings cfguard::sanitize)

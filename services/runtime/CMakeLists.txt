@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 # What every cfguard program shares. Added before gateway/: the simulator's program uses it too.
 
-# The stop flag and the config file, without DDS (runtime.hpp).
+# The stop flag, the stall watch and the config file, without DDS (runtime.hpp).
 cfguard_add_library(runtime
   SOURCES runtime.cpp
   PUBLIC_DEPS cfguard::core_config)
@@ -33,5 +33,5 @@ if(CFGUARD_BUILD_SERVICES)
   cfguard_add_library(service_runtime
     SOURCES service.cpp
     PUBLIC_DEPS cfguard::runtime cfguard::dds cfguard::dds_options cfguard::core_config
-    PRIVATE_DEPS cfguard::wire CLI11::CLI11 spdlog::spdlog)
+    PRIVATE_DEPS cfguard::wire CLI11::CLI11 spdlog::spdlog Threads::Threads)
 endif()

@@ -6,11 +6,13 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 namespace cfguard::svc {
 
 namespace {
 std::atomic<bool> g_stop{false};
+std::atomic<bool> g_stalled{false};
 extern "C" void on_stop_signal(int) { g_stop.store(true); }
 }  // namespace
 
@@ -20,6 +22,20 @@ void install_stop_handlers() {
 }
 
 const std::atomic<bool>& stop_requested() { return g_stop; }
+void request_stop() { g_stop.store(true); }
+void request_stop_stalled() {
+    g_stalled.store(true);
+    g_stop.store(true);
+}
+int exit_code(int rc) { return g_stalled.load() ? kExitStalled : rc; }
+
+std::optional<StallWatch::Clock::duration> StallWatch::tick(Clock::time_point now) {
+    const auto last = std::exchange(last_, now);
+    if (last && now - *last > limit_) {
+        return now - *last;
+    }
+    return std::nullopt;
+}
 
 std::variant<core::Config, std::string> load_config(const std::string& path) {
     if (path.empty()) {

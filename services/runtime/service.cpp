@@ -2,7 +2,11 @@
 #include "service.hpp"
 
 #include <spdlog/spdlog.h>
+
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <thread>
+#include <utility>
 
 #include "cfguard/wire/wire.hpp"
 
@@ -41,8 +45,31 @@ std::variant<Started, int> start_service(CLI::App& cli, const ServiceOptions& o,
         spdlog::critical("{}: {}", o.dds.service, *e);
         return 2;
     }
-    return Started{std::move(std::get<std::unique_ptr<dds::Participant>>(created)),
-                   std::move(std::get<core::Config>(config))};
+    auto& p = std::get<std::unique_ptr<dds::Participant>>(created);
+    if (const auto lease = p->lease()) {
+        stop_on_stall(*lease, o.dds.service);
+    }
+    return Started{std::move(p), std::move(std::get<core::Config>(config))};
+}
+
+void stop_on_stall(std::chrono::milliseconds lease, std::string program) {
+    // Detached: it holds nothing but its own watch, and a program that exits takes it along.
+    std::thread([lease, program = std::move(program)] {
+        StallWatch watch(lease);
+        while (!stop_requested().load()) {
+            if (const auto gap = watch.tick(StallWatch::Clock::now())) {
+                spdlog::error(
+                    "{}: stood still for {} ms, longer than its {} ms participant lease: the "
+                    "others have dropped it and may not be heard again; stopping to start afresh "
+                    "(exit {})",
+                    program, std::chrono::duration_cast<std::chrono::milliseconds>(*gap).count(),
+                    lease.count(), kExitStalled);
+                request_stop_stalled();
+                return;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        }
+    }).detach();
 }
 
 void set_heartbeat_vehicles(msg::Heartbeat& beat, const std::vector<std::string>& vehicles,

@@ -1,4 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "unbalance_node.hpp"
+#include "runtime.hpp"
 
-int main(int argc, char** argv) { return cfguard::svc::run_unbalance_node(argc, argv); }
+int main(int argc, char** argv) {
+    return cfguard::svc::exit_code(cfguard::svc::run_unbalance_node(argc, argv));
+}

@@ -4,7 +4,7 @@
 # fault (8 sigma_R sweep noise at 45 s, a total Lighthouse outage at 53 s, a deck coming loose at
 # 61 s), behind a lossy UDP link that drops 20 % of the packets each way and corrupts 1 % of
 # those toward the gateway (below), while `cfguard up` runs the services and each service in
-# turn is SIGKILLed (and restarted by it) and one detector is SIGSTOPped for 3 s. Asserts: every
+# turn is SIGKILLed (and restarted by it) and one detector is SIGSTOPped for 2 s. Asserts: every
 # vehicle lands after its own fault, not crashed; every fault is detected; no fault event is
 # lost (each detector run's sequence numbers contiguous from 1, as an independent subscriber
 # received them), every override the arbiter logged reached the topic and got an ack; no service
@@ -113,10 +113,12 @@ sleep 3 && kill_service deck cfguard-deck
 at 49 && kill_service recorder cfguard-recorder
 at 55
 stopped=$(pgrep -P "$up" -f "$bin/cfguard-residual" | head -1)
+# Within the participants' 3 s lease: stopped longer, it would stop itself to start afresh
+# (exit 75, docs/dds.md "A stalled process"), which integration.silence tests.
 kill -STOP "$stopped"
-sleep 3
+sleep 2
 kill -CONT "$stopped"
-echo "chaos: $(printf '%5.1f' "$(since)") s: residual SIGSTOPped for 3 s"
+echo "chaos: $(printf '%5.1f' "$(since)") s: residual SIGSTOPped for 2 s"
 at 70 && kill_service arbiter cfguard-arbiter
 
 wait "$sim" || fail "cfguard-sim serve failed"
@@ -207,7 +209,7 @@ corrupted = sum(proxy[d][k] for d in ("to_vehicle", "to_gateway") for k in ("fli
 passed = proxy["to_vehicle"]["forwarded"] + proxy["to_gateway"]["forwarded"]
 print(f"chaos: faults injected 3, detected {detected}; fault events {len(faults)}; "
       f"overrides sent {len(logged)}, received {len(seen & logged)}, acked {len(acked & logged)}; "
-      f"restarts {kills} (by SIGKILL), 1 SIGSTOP of 3 s; packets dropped {dropped} and "
+      f"restarts {kills} (by SIGKILL), 1 SIGSTOP of 2 s; packets dropped {dropped} and "
       f"corrupted {corrupted} of {dropped + passed}, samples dropped as corrupted by the "
       f"gateway {implausible}; recordings {recordings}")
 for v in expected:

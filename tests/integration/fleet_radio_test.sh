@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 # The links of several flying vehicles lost at once are their radio down (docs/fleet.md): three
 # simulated vehicles hover through one gateway (their radio: udp://127.0.0.1); the arbiter runs
-# with arbiter.fleet.links on and no hold. The gateway is SIGSTOPped for 2.7 s: every vehicle's link status
+# with arbiter.fleet.links on and no hold. The gateway is SIGSTOPped for 2.5 s: every vehicle's link status
 # falls silent past the link reader's 2 s deadline, the arbiter publishes radio_down on
 # udp://127.0.0.1 covering all three and raises it for each (alert, the default); once the
 # gateway resumes and their links are up again, the cause clears. Before the stop, nothing.
@@ -12,7 +12,8 @@ bin=$1
 scenarios=$2
 source "$(dirname "${BASH_SOURCE[0]}")/processes.sh"
 
-# No hold: a stop of 2.7 s is about all the participants' 3 s lease allows (silence_test.sh).
+# No hold: a stop of 2.5 s is about all the participants' 3 s lease allows: stopped longer, the
+# gateway stops itself to start afresh (docs/dds.md, "A stalled process").
 echo '{"arbiter": {"fleet": {"links": true, "hold_ms": 0}}}' >"$tmp/arbiter.json"
 serve_vehicles 3 --duration 30 --scenario "$scenarios/hover.json" \
     --scenario "$scenarios/hover.json" --scenario "$scenarios/hover.json"
@@ -31,7 +32,7 @@ done
 sleep 6  # in the air from 2.5 s of their flights, and heard flying by the arbiter
 [[ ! -s $tmp/fleet.jsonl ]] || fail "a common cause before the stop: $(cat "$tmp/fleet.jsonl")"
 kill -STOP "$gateway"
-sleep 2.7
+sleep 2.5
 kill -CONT "$gateway"
 wait_for "$tmp/fleet.jsonl" '"active":false' 20 || fail "radio_down never cleared: $(cat "$tmp/fleet.jsonl")"
 sleep 0.5

@@ -4,7 +4,8 @@
 # three vehicles and a lab of ten, RUNS times each for SECONDS, every gateway publishing, must
 # show no silence at all; then a gateway that really stops (SIGSTOP) must be reported silent for
 # each of its vehicles within the 2 s deadline (plus the check's tenth) and heard again after it
-# resumes, its shared-memory ports left as they were and every vehicle's state flowing again.
+# resumes, with every vehicle's state flowing again: stopped within its participant lease it
+# keeps its shared-memory ports and goes on; past it, it starts afresh.
 # Usage: silence_test.sh BIN_DIR CONFIG_DIR RUNS SECONDS  (CFGUARD_DOMAIN set by ctest)
 set -euo pipefail
 bin=$1
@@ -66,17 +67,18 @@ for lab_name in demo ten; do
     done
 done
 
-# A gateway that really stops: each vehicle silent within 2.2 s, heard again after it resumes.
-# Stopped for 5 s, longer than the participants' 3 s lease: the others drop it and must discover
-# it again before they hear it, which took more than 6 s on a loaded machine; the watch gives
-# it 27 s.
-"$bin/cfguard" up --config "$tmp/demo.json" --duration 45 --no-color >"$tmp/stop-up.log" 2>&1 &
+# A gateway that really stops, twice: each vehicle silent within 2.2 s and heard again after it
+# resumes. First for 2.5 s, within the participants' 3 s lease: the others keep it, it keeps its
+# shared-memory ports and goes on. Then for 5 s, past the lease: the others drop it, it sees
+# that it stood still too long, stops to start afresh (exit 75) and cfguard up starts it again.
+"$bin/cfguard" up --config "$tmp/demo.json" --duration 60 --no-color >"$tmp/stop-up.log" 2>&1 &
 pids+=($!)
-"$bin/cfguard" watch --duration 40 --interval 1 --json "$tmp/stop.json" >"$tmp/stop-watch.log" 2>&1 &
+"$bin/cfguard" watch --duration 55 --interval 1 --json "$tmp/stop.json" >"$tmp/stop-watch.log" 2>&1 &
 watch=$!
 pids+=("$watch")
 sleep 8
-gateway=$(pgrep -f "cfguard-gateway --uri nominal=udp://127.0.0.1:29600" | head -1)
+the_gateway() { pgrep -f "cfguard-gateway --uri nominal=udp://127.0.0.1:29600" | head -1; }
+gateway=$(the_gateway)
 [[ -n $gateway ]] || fail "no gateway to stop"
 shm_ports() {  # this domain's shared-memory ports (7400 + 250 * domain onwards), inode and name
     local first=$((7400 + 250 * CFGUARD_DOMAIN))
@@ -84,35 +86,49 @@ shm_ports() {  # this domain's shared-memory ports (7400 + 250 * domain onwards)
         '{ n = $2; if (sub(/^fastrtps_port/, "", n) && n + 0 >= lo && n + 0 < hi) print $1, $2 }' |
         sort -k2
 }
+states_again() {  # states_again SECONDS: every vehicle's state is heard within SECONDS
+    local v n
+    for v in nominal noisy dark; do
+        n=$("$bin/cfguard" echo state --vehicle "$v" --count 10 --duration "$1" \
+            2>>"$tmp/echo.log" | wc -l)
+        [[ $n -eq 10 ]] || fail "$v: $n states within $1 s, expected 10"
+    done
+}
 shm_ports >"$tmp/ports-before"
 kill -STOP "$gateway"
-sleep 5
+sleep 2.5
 kill -CONT "$gateway"
 sleep 3
 # Fast DDS re-creates a port whose listener slept past the profile's healthy_check_timeout_ms,
-# a recovery that once left the gateway unheard (config/qos/cfguard.xml): a 5 s stop must not.
+# a recovery that once left the gateway unheard (config/qos/cfguard.xml): a short stop must not.
 shm_ports >"$tmp/ports-after"
 [[ -s $tmp/ports-before ]] || fail "no shared-memory ports on domain $CFGUARD_DOMAIN"
 recreated=$(join -1 2 -2 2 "$tmp/ports-before" "$tmp/ports-after" | awk '$2 != $3 { print $1 }')
 missing=$(join -v 1 -1 2 -2 2 "$tmp/ports-before" "$tmp/ports-after" | awk '{ print $1 }')
 [[ -z $recreated$missing ]] ||
     fail "the stopped gateway's shared-memory ports were re-created:" $recreated $missing
+[[ $(the_gateway) == "$gateway" ]] || fail "the gateway restarted after a stop within its lease"
 # Each vehicle, hearing nothing for 1 s, deleted its log blocks (reference §1.4) while its
 # innovations and ping replies kept the link alive: unless the gateway sees that and sets them up
 # again, no state of any vehicle is heard again.
-for v in nominal noisy dark; do
-    n=$("$bin/cfguard" echo state --vehicle "$v" --count 10 --duration 10 2>>"$tmp/echo.log" |
-        wc -l)
-    [[ $n -eq 10 ]] || fail "$v: $n states within 10 s of the gateway's resume, expected 10"
-done
+states_again 10
 [[ $(grep -c 'its log blocks stopped' "$tmp/stop-up.log") -eq 3 ]] ||
     fail "the gateway did not name the stopped blocks of each vehicle"
+
+kill -STOP "$gateway"
+sleep 5
+kill -CONT "$gateway"
+wait_for "$tmp/stop-up.log" 'gateway exited with code 75; restarting' 5 ||
+    fail "the gateway stopped past its lease did not stop to start afresh"
+grep -q 'cfguard-gateway: stood still for [0-9]* ms, longer than its 3000 ms participant lease' \
+    "$tmp/stop-up.log" || fail "the gateway did not say why it stopped"
+states_again 15
 wait "$watch" || fail "cfguard watch failed"
 python3 - "$tmp/stop.json" <<'PY' || fail "a stopped gateway was not reported right"
 import json, sys
 v = json.load(open(sys.argv[1]))["vehicles"]
 for name in ("nominal", "noisy", "dark"):
-    assert v[name]["silences"] == 1, f"{name}: {v[name]['silences']} silences, expected 1"
-print("stopped gateway: each vehicle silent once and back")
+    assert v[name]["silences"] == 2, f"{name}: {v[name]['silences']} silences, expected 2"
+print("stopped gateway: each vehicle silent twice and back")
 PY
-grep -c 'gateway heard again' "$tmp/stop-watch.log" | grep -qx 3 || fail "not every vehicle heard again"
+grep -c 'gateway heard again' "$tmp/stop-watch.log" | grep -qx 6 || fail "not every vehicle heard again"

@@ -145,6 +145,10 @@ if(CFGUARD_BUILD_SERVICES)
     SOURCES services/wire_test.cpp
     LIBS cfguard::wire
     LABELS unit)
+  cfguard_add_test(stall_watch_test
+    SOURCES services/stall_watch_test.cpp
+    LIBS cfguard::runtime
+    LABELS unit)
   cfguard_add_test(freshness_test
     SOURCES services/freshness_test.cpp
     LIBS cfguard::dds

@@ -105,6 +105,7 @@ struct Participant::Impl {
     int domain = 0;
     Counters counters;
     bool counts_udp = false;  // a UDPv4 transport of the profile is counted
+    std::optional<std::chrono::milliseconds> lease;
     std::mutex mutex;
 
     /// The topic (created once) of a type (registered once).

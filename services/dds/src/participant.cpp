@@ -190,6 +190,7 @@ Counters& Participant::counters() { return impl_->counters; }
 
 bool Participant::counts_udp() const { return impl_->counts_udp; }
 const std::string& Participant::qos_file() const { return impl_->qos_file; }
+std::optional<std::chrono::milliseconds> Participant::lease() const { return impl_->lease; }
 std::vector<DiscoveredEndpoint> Participant::discovered() const {
     return impl_->discovery ? impl_->discovery->list() : std::vector<DiscoveredEndpoint>{};
 }
@@ -375,6 +376,11 @@ std::variant<std::unique_ptr<Participant>, std::string> Participant::create(
     }
     if (impl->participant == nullptr) {
         return "cannot create a DDS participant on domain " + std::to_string(impl->domain);
+    }
+    if (const auto& l = pq.wire_protocol().builtin.discovery_config.leaseDuration;
+        l != fastrtps::c_TimeInfinite) {
+        impl->lease = std::chrono::milliseconds(static_cast<std::int64_t>(l.seconds) * 1000 +
+                                                l.nanosec / 1000000);
     }
     fdds::PublisherQos pub = impl->participant->get_default_publisher_qos();
     fdds::SubscriberQos sub = impl->participant->get_default_subscriber_qos();

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -192,6 +193,9 @@ public:
     /// and a UDPv4 transport among the profile's own (not Fast DDS' built-in ones).
     [[nodiscard]] bool counts_udp() const;
     [[nodiscard]] const std::string& qos_file() const;
+    /// How long the other participants keep this one without hearing from it (the profile's
+    /// leaseDuration); none when infinite.
+    [[nodiscard]] std::optional<std::chrono::milliseconds> lease() const;
     /// The remote writers and readers alive now (empty unless options.track_discovery).
     [[nodiscard]] std::vector<DiscoveredEndpoint> discovered() const;
     /// The remote participants alive now (empty unless options.track_discovery).
