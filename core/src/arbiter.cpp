@@ -40,6 +40,7 @@ ArbiterConfig default_arbiter_config() {
                  {"station_noise", Action::kAlert},
                  {"station_degraded", Action::kAlert},
                  {"radio_down", Action::kAlert},
+                 {"gateway_down", Action::kAlert},
                  {"make_room", Action::kLevelout},
                  {"fleet_hold", Action::kLevelout},
                  {"operator_land", Action::kDescent},

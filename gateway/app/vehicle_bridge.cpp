@@ -483,7 +483,11 @@ void VehicleBridge::run(const std::atomic<bool>& stop) {
         unacked_.clear();  // step() failed them when the link went; on stop nobody waits
         innovation_batch_.updates().clear();
         imu_batch_.samples().clear();
-        publish_link(false);
+        // A vehicle that dropped its blocks still answers: its link is up while it is set up
+        // again (a failed connect says down), not a radio lost (radio_down, docs/fleet.md).
+        if (stop.load() || session_->loss() != session::LinkLoss::kLogStopped) {
+            publish_link(false);
+        }
     }
 }
 

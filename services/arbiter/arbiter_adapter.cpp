@@ -228,34 +228,39 @@ std::string link_radio(std::string_view uri) {
     return "radio://" + (u->serial.empty() ? std::to_string(u->dongle) : u->serial);
 }
 
-void ArbiterAdapter::link_evidence(const std::string& vehicle, Link& link, bool lost,
+void ArbiterAdapter::link_evidence(const std::string& vehicle, core::FaultKind kind,
+                                   const std::string& subject, std::string& raised, bool lost,
                                    std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns) {
-    if (!fleet_links_ || lost == !link.lost_radio.empty() ||
-        (lost && (link.radio.empty() || !bank_.flying(vehicle)))) {
-        return;  // off, no change, no radio known, or a landed vehicle
+    if (!fleet_links_ || lost == !raised.empty() ||
+        (lost && (subject.empty() || !bank_.flying(vehicle)))) {
+        return;  // off, no change, no radio or gateway known, or a landed vehicle
     }
-    // Cleared on the radio it was raised on, even if the vehicle's URI changed since.
-    const std::string radio = lost ? link.radio : link.lost_radio;
-    link.lost_radio = lost ? radio : std::string();
+    // Cleared on the subject it was raised on, even if the vehicle's URI changed since.
+    const std::string on = lost ? subject : raised;
+    raised = lost ? on : std::string();
     step_fleet(
-        [&](auto& changes) {
-            fleet_.on_fault(host_us(now_ns), vehicle, core::FaultKind::kLinkLost, radio, lost,
-                            changes);
-        },
+        [&](auto& changes) { fleet_.on_fault(host_us(now_ns), vehicle, kind, on, lost, changes); },
         out);
 }
 
-void ArbiterAdapter::on_link(const msg::LinkStatus& l, std::vector<msg::OverrideCommand>& out,
-                             std::uint64_t now_ns) {
+void ArbiterAdapter::on_link(const msg::LinkStatus& l, const std::string& gateway,
+                             std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns) {
     const std::string vehicle = l.vehicle().c_str();
     Link& link = links_[vehicle];
     if (l.uri().size() > 0) {
         link.radio = link_radio(l.uri().c_str());
     }
+    if (!gateway.empty()) {
+        link.gateway = gateway;
+    }
+    // Heard: whatever it says of the link, its gateway is there.
+    link_evidence(vehicle, core::FaultKind::kLinkSilent, link.gateway, link.silent_gateway, false,
+                  out, now_ns);
     // A link not yet up is a vehicle connecting, not one lost.
     link.was_up = link.was_up || l.connected();
     if (link.was_up) {
-        link_evidence(vehicle, link, !l.connected(), out, now_ns);
+        link_evidence(vehicle, core::FaultKind::kLinkLost, link.radio, link.lost_radio,
+                      !l.connected(), out, now_ns);
     }
 }
 
@@ -263,9 +268,11 @@ void ArbiterAdapter::on_link_silence(const std::string& vehicle, bool silent,
                                      std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns) {
     const auto found = links_.find(vehicle);
     if (silent && found != links_.end() && found->second.was_up) {
-        link_evidence(vehicle, found->second, true, out, now_ns);
+        Link& link = found->second;
+        link_evidence(vehicle, core::FaultKind::kLinkSilent, link.gateway, link.silent_gateway,
+                      true, out, now_ns);
     }
-    // Heard again: its next status says whether the link is up.
+    // Heard again: its next status clears it.
 }
 
 void ArbiterAdapter::advance_fleet(std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns) {

@@ -39,14 +39,15 @@ public:
     /// faults, to publish.
     void take_fleet(std::vector<msg::FaultEvent>& faults, std::vector<msg::FleetFault>& fleet);
 
-    /// A vehicle's link status (cfguard/telemetry/link), at host time `now_ns`: with the fleet's
-    /// `links` on, a flying vehicle's link that was up and is reported down is evidence
-    /// (link_lost) of its radio's radio_down; up again clears it. A landed vehicle switched off
-    /// is no evidence.
-    void on_link(const msg::LinkStatus& l, std::vector<msg::OverrideCommand>& out,
-                 std::uint64_t now_ns = dds::now_ns());
-    /// The link reader's deadline passed without a status of `vehicle` (its gateway gone or
-    /// hung): evidence as a reported loss, on the radio its last status named.
+    /// A vehicle's link status (cfguard/telemetry/link), published by `gateway` (its
+    /// participant's name), at host time `now_ns`: with the fleet's `links` on, a flying
+    /// vehicle's link that was up and is reported down is evidence (link_lost) of its radio's
+    /// radio_down; up again clears it. Any status clears a silence's evidence. A landed vehicle
+    /// switched off is no evidence.
+    void on_link(const msg::LinkStatus& l, const std::string& gateway,
+                 std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns = dds::now_ns());
+    /// The link reader's deadline passed without a status of `vehicle` (its gateway gone, hung
+    /// or cut off): evidence (link_silent) of gateway_down, on the gateway of its last status.
     void on_link_silence(const std::string& vehicle, bool silent,
                          std::vector<msg::OverrideCommand>& out,
                          std::uint64_t now_ns = dds::now_ns());
@@ -120,12 +121,17 @@ private:
     std::vector<msg::FaultEvent> fleet_faults_;  // not yet taken
     std::vector<msg::FleetFault> fleet_out_;
     struct Link {
-        std::string radio;       // of the latest status
-        std::string lost_radio;  // the radio of the evidence raised; empty: none
+        std::string radio;           // of the latest status
+        std::string gateway;         // that published the latest status
+        std::string lost_radio;      // the radio of the link_lost raised; empty: none
+        std::string silent_gateway;  // the gateway of the link_silent raised; empty: none
         bool was_up = false;
     };
-    void link_evidence(const std::string& vehicle, Link& link, bool lost,
-                       std::vector<msg::OverrideCommand>& out, std::uint64_t now_ns);
+    /// Raises (`lost`) a vehicle's link evidence of `kind` on `subject`, or clears it on the
+    /// subject it was raised on (`raised`, kept here).
+    void link_evidence(const std::string& vehicle, core::FaultKind kind, const std::string& subject,
+                       std::string& raised, bool lost, std::vector<msg::OverrideCommand>& out,
+                       std::uint64_t now_ns);
     /// One step of the correlator (it appends its changes to the vector given), then each
     /// change published and decided.
     template <class Step>

@@ -52,6 +52,7 @@ int run_arbiter_node(int argc, char** argv) {
         "(thesis 4.4, Algorithm 4) and publishes overrides (cfguard/override/command)"};
     ServiceOptions o;
     o.dds.service = "cfguard-arbiter";
+    o.dds.track_discovery = true;  // a silent link is blamed on its gateway, by name
     add_service_options(cli, o);
     bool shadow = false;
     cli.add_flag("--shadow", shadow,
@@ -96,8 +97,10 @@ int run_arbiter_node(int argc, char** argv) {
             config.fleet.hold_us / 1000, action("station_down"), config.fleet.window_us / 1000,
             config.fleet.noise_hold_us / 1000, action("station_degraded"),
             config.fleet.links
-                ? fmt::format("flying ones losing their links on the same radio radio_down ({})",
-                              action("radio_down"))
+                ? fmt::format(
+                      "flying ones losing their links on the same radio radio_down ({}), their "
+                      "link statuses from the same gateway gateway_down ({})",
+                      action("radio_down"), action("gateway_down"))
                 : std::string("lost links off (arbiter.fleet.links)"));
         if (config.fleet.others_hold) {
             spdlog::info(
@@ -352,8 +355,10 @@ int run_arbiter_node(int argc, char** argv) {
         }
         publish(d.lost, d.commands, d.fleet);
     };
-    const auto on_link = [&](msg::LinkStatus&& l, const dds::SampleMeta&) {
-        when_warm([&] { core.on_link(l, out); });
+    const auto on_link = [&](msg::LinkStatus&& l, const dds::SampleMeta& meta) {
+        // The gateway a silence is blamed on: the participant that published the status.
+        const std::string gateway = participant->participant_of(meta.publication);
+        when_warm([&] { core.on_link(l, gateway, out); });
     };
     // The link reader's deadline is `cfguard watch`'s and the dashboard's: silent alike.
     const auto on_link_silence = [&](const std::string& vehicle, bool silent) {

@@ -119,6 +119,15 @@ struct DiscoveryLog : fdds::DomainParticipantListener {
         return out;
     }
 
+    /// The name of the participant with this GUID prefix, or the prefix itself when its name
+    /// is not known (yet).
+    std::string name_of(const fastrtps::rtps::GuidPrefix_t& prefix) const {
+        const std::string id = text(prefix);
+        const std::lock_guard lock(mutex);
+        const auto found = participants.find(id);
+        return found != participants.end() && !found->second.empty() ? found->second : id;
+    }
+
     std::vector<DiscoveredEndpoint> list() const {
         const std::lock_guard lock(mutex);
         std::vector<DiscoveredEndpoint> out;
@@ -197,6 +206,11 @@ std::vector<DiscoveredEndpoint> Participant::discovered() const {
 
 std::vector<DiscoveredParticipant> Participant::participants() const {
     return impl_->discovery ? impl_->discovery->names() : std::vector<DiscoveredParticipant>{};
+}
+std::string Participant::participant_of(const Handle& writer) const {
+    fastrtps::rtps::GuidPrefix_t prefix;
+    std::copy_n(writer.begin(), prefix.size, prefix.value);
+    return impl_->discovery ? impl_->discovery->name_of(prefix) : DiscoveryLog::text(prefix);
 }
 
 namespace {

@@ -172,6 +172,7 @@ TEST(ConfigJson, FleetIsReadAndItsBadValuesNamed) {
     EXPECT_EQ(defaults.min_vehicles, 2);
     EXPECT_EQ(parse_config("{}").config->arbiter.action_for("station_down"), Action::kDescent);
     EXPECT_EQ(parse_config("{}").config->arbiter.action_for("radio_down"), Action::kAlert);
+    EXPECT_EQ(parse_config("{}").config->arbiter.action_for("gateway_down"), Action::kAlert);
     EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"min_vehicles": 1}}})").pointer,
               "/arbiter/fleet/min_vehicles");
     EXPECT_EQ(error_of(R"({"arbiter": {"fleet": {"min_vehicles": 129}}})").pointer,

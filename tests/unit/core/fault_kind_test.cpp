@@ -9,7 +9,7 @@ namespace cfguard::core {
 namespace {
 
 TEST(FaultKind, EveryNameReadsBackAsItsKind) {
-    const std::array<std::pair<std::string_view, FaultKind>, 18> expected{{
+    const std::array<std::pair<std::string_view, FaultKind>, 20> expected{{
         {"run_test", FaultKind::kRunTest},
         {"scalar_freq", FaultKind::kScalarFreq},
         {"ow", FaultKind::kOw},
@@ -28,6 +28,8 @@ TEST(FaultKind, EveryNameReadsBackAsItsKind) {
         {"fleet_hold", FaultKind::kFleetHold},
         {"station_noise", FaultKind::kStationNoise},
         {"station_degraded", FaultKind::kStationDegraded},
+        {"link_silent", FaultKind::kLinkSilent},
+        {"gateway_down", FaultKind::kGatewayDown},
     }};
     for (const auto& [name, kind] : expected) {
         EXPECT_EQ(to_string(kind), name);

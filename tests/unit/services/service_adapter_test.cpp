@@ -626,59 +626,113 @@ msg::LinkStatus link(const std::string& v, const std::string& uri, bool connecte
     return l;
 }
 
-TEST(ArbiterAdapter, LinksLostOnTheSameRadioAtOnceAreThatRadioDown) {
-    core::FleetConfig links = fleet_without_hold();
-    links.links = true;
-    ArbiterAdapter core(core::default_config().arbiter, "arb@host", false, links);
-    std::vector<msg::OverrideCommand> out;
-    std::vector<msg::FaultEvent> faults;
-    std::vector<msg::FleetFault> fleet;
-    for (const char* v : {"a", "b", "c"}) {
-        core.on_state(state(v, 0, true), out);
-    }
-    const std::uint64_t s = 50'000'000'000;
-    // Connecting is not lost: statuses before the first connect raise nothing.
-    core.on_link(link("a", "radio://0/80/2M/E7E7E7E701", false), out, s);
-    core.on_link(link("b", "radio://0/80/2M/E7E7E7E702", false), out, s);
-    core.on_link(link("c", "radio://1/90/2M/E7E7E7E703", false), out, s);
-    core.take_fleet(faults, fleet);
-    EXPECT_TRUE(fleet.empty());
-    for (const char* v : {"a", "b"}) {
-        core.on_link(link(v, "radio://0/80/2M", true), out, s + 1'000'000'000);
-    }
-    core.on_link(link("c", "radio://1/90/2M", true), out, s + 1'000'000'000);
-    // a's link reported lost, b's status falls silent (its gateway hung), c's on radio 1 lost.
-    core.on_link(link("a", "radio://0/80/2M", false), out, s + 5'000'000'000);
-    core.on_link(link("c", "radio://1/90/2M", false), out, s + 5'100'000'000);
-    core.take_fleet(faults, fleet);
-    EXPECT_TRUE(fleet.empty()) << "one lost link per radio";
-    core.on_link_silence("b", true, out, s + 5'900'000'000);
-    core.take_fleet(faults, fleet);
+/// One cause raised on `subject`, covering a and b by their `evidence`, and its fault event
+/// (detector fleet, channel the subject) for each of them.
+void expect_raised_for_a_and_b(const std::vector<msg::FleetFault>& fleet,
+                               const std::vector<msg::FaultEvent>& faults, const char* kind,
+                               const char* subject, const char* evidence) {
     ASSERT_EQ(fleet.size(), 1u);
-    EXPECT_STREQ(fleet[0].kind().c_str(), "radio_down");
-    EXPECT_STREQ(fleet[0].subject().c_str(), "radio://0");
+    EXPECT_STREQ(fleet[0].kind().c_str(), kind);
+    EXPECT_STREQ(fleet[0].subject().c_str(), subject);
+    EXPECT_TRUE(fleet[0].active());
     ASSERT_EQ(fleet[0].covered().size(), 2u);
     EXPECT_STREQ(fleet[0].covered()[0].vehicle().c_str(), "a");
     EXPECT_STREQ(fleet[0].covered()[1].vehicle().c_str(), "b");
-    EXPECT_STREQ(fleet[0].covered()[1].kind().c_str(), "link_lost");
+    EXPECT_STREQ(fleet[0].covered()[1].kind().c_str(), evidence);
     ASSERT_EQ(faults.size(), 2u);
-    EXPECT_STREQ(faults[0].kind().c_str(), "radio_down");
-    EXPECT_STREQ(faults[0].channel().c_str(), "radio://0");
-    EXPECT_STREQ(faults[0].detector().c_str(), "fleet");
-    // Silence again, or a lost status repeated: nothing new. Back up: cleared with the last.
-    fleet.clear();
-    faults.clear();
-    core.on_link_silence("b", true, out, s + 6'000'000'000);
-    core.on_link(link("a", "radio://0/80/2M", false), out, s + 6'000'000'000);
-    core.on_link_silence("b", false, out, s + 7'000'000'000);  // heard, not yet up
-    core.on_link(link("a", "radio://0/80/2M", true), out, s + 8'000'000'000);
+    for (const auto& f : faults) {
+        EXPECT_STREQ(f.kind().c_str(), kind);
+        EXPECT_STREQ(f.channel().c_str(), subject);
+        EXPECT_STREQ(f.detector().c_str(), "fleet");
+    }
+}
+
+/// An arbiter with lost links on and no hold, and a, b and c flying.
+struct LinkLab {
+    LinkLab() {
+        for (const char* v : {"a", "b", "c"}) {
+            arbiter.on_state(state(v, 0, true), out);
+        }
+    }
+    static core::FleetConfig links_on() {
+        core::FleetConfig c = fleet_without_hold();
+        c.links = true;
+        return c;
+    }
+    ArbiterAdapter arbiter{core::default_config().arbiter, "arb@host", false, links_on()};
+    std::vector<msg::OverrideCommand> out;
+    std::vector<msg::FaultEvent> faults;
+    std::vector<msg::FleetFault> fleet;
+};
+
+TEST(ArbiterAdapter, LinksReportedLostOnTheSameRadioAtOnceAreThatRadioDown) {
+    LinkLab lab;
+    auto& [core, out, faults, fleet] = lab;
+    const std::string gw = "cfguard-gateway@pc1";
+    const std::uint64_t s = 50'000'000'000;
+    // Connecting is not lost: statuses before the first connect raise nothing.
+    core.on_link(link("a", "radio://0/80/2M/E7E7E7E701", false), gw, out, s);
+    core.on_link(link("b", "radio://0/80/2M/E7E7E7E702", false), gw, out, s);
+    core.on_link(link("c", "radio://1/90/2M/E7E7E7E703", false), gw, out, s);
     core.take_fleet(faults, fleet);
     EXPECT_TRUE(fleet.empty());
-    core.on_link(link("b", "radio://0/80/2M", true), out, s + 8'100'000'000);
+    for (const char* v : {"a", "b"}) {
+        core.on_link(link(v, "radio://0/80/2M", true), gw, out, s + 1'000'000'000);
+    }
+    core.on_link(link("c", "radio://1/90/2M", true), gw, out, s + 1'000'000'000);
+    // a's link reported lost, c's on radio 1, b's status silent (that is its gateway's, below).
+    core.on_link(link("a", "radio://0/80/2M", false), gw, out, s + 5'000'000'000);
+    core.on_link(link("c", "radio://1/90/2M", false), gw, out, s + 5'100'000'000);
+    core.on_link_silence("b", true, out, s + 5'200'000'000);
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(fleet.empty()) << "one reported loss per radio, one silence per gateway";
+    // b heard again, its link down: the radio lost two.
+    core.on_link(link("b", "radio://0/80/2M", false), gw, out, s + 5'900'000'000);
+    core.take_fleet(faults, fleet);
+    expect_raised_for_a_and_b(fleet, faults, "radio_down", "radio://0", "link_lost");
+    // A lost status repeated: nothing new. Back up: cleared with the last.
+    fleet.clear();
+    faults.clear();
+    core.on_link(link("a", "radio://0/80/2M", false), gw, out, s + 6'000'000'000);
+    core.on_link(link("a", "radio://0/80/2M", true), gw, out, s + 8'000'000'000);
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(fleet.empty());
+    core.on_link(link("b", "radio://0/80/2M", true), gw, out, s + 8'100'000'000);
     core.take_fleet(faults, fleet);
     ASSERT_EQ(fleet.size(), 1u);
     EXPECT_FALSE(fleet[0].active());
     EXPECT_EQ(faults.size(), 2u);
+}
+
+TEST(ArbiterAdapter, LinkStatusesOfOneGatewayFallenSilentAtOnceAreThatGatewayDown) {
+    LinkLab lab;
+    auto& [core, out, faults, fleet] = lab;
+    const std::uint64_t s = 50'000'000'000;
+    // a and b through one gateway, c through another; all on the same radio name.
+    core.on_link(link("a", "radio://0/80/2M/E7E7E7E701", true), "cfguard-gateway@pc1", out, s);
+    core.on_link(link("b", "radio://0/80/2M/E7E7E7E702", true), "cfguard-gateway@pc1", out, s);
+    core.on_link(link("c", "radio://0/80/2M/E7E7E7E703", true), "cfguard-gateway@pc2", out, s);
+    core.on_link_silence("a", true, out, s + 2'000'000'000);
+    core.on_link_silence("c", true, out, s + 2'100'000'000);
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(fleet.empty()) << "one silence per gateway";
+    core.on_link_silence("b", true, out, s + 2'200'000'000);
+    core.take_fleet(faults, fleet);
+    expect_raised_for_a_and_b(fleet, faults, "gateway_down", "cfguard-gateway@pc1", "link_silent");
+    // Silent again: nothing new. Heard again, even saying its link is down while it connects
+    // again (a gateway that restarted): its gateway is there, cleared with the last.
+    fleet.clear();
+    faults.clear();
+    core.on_link_silence("a", true, out, s + 3'000'000'000);
+    core.on_link(link("a", "radio://0/80/2M", false), "cfguard-gateway@pc1", out,
+                 s + 5'000'000'000);
+    core.take_fleet(faults, fleet);
+    EXPECT_TRUE(fleet.empty());
+    core.on_link(link("b", "radio://0/80/2M", true), "cfguard-gateway@pc1", out, s + 5'100'000'000);
+    core.take_fleet(faults, fleet);
+    ASSERT_EQ(fleet.size(), 1u);
+    EXPECT_STREQ(fleet[0].kind().c_str(), "gateway_down");
+    EXPECT_FALSE(fleet[0].active());
 }
 
 TEST(ArbiterAdapter, LostLinksOfLandedVehiclesOrWithLinksOffAreNoEvidence) {
@@ -692,8 +746,9 @@ TEST(ArbiterAdapter, LostLinksOfLandedVehiclesOrWithLinksOffAreNoEvidence) {
         std::vector<msg::FleetFault> fleet;
         for (const char* v : {"a", "b", "c"}) {
             core.on_state(state(v, 0, !on), out);  // links on: landed; off: flying
-            core.on_link(link(v, "radio://0/80/2M", true), out, 1000);
-            core.on_link(link(v, "radio://0/80/2M", false), out, 2000);
+            core.on_link(link(v, "radio://0/80/2M", true), "gw@pc", out, 1000);
+            core.on_link(link(v, "radio://0/80/2M", false), "gw@pc", out, 2000);
+            core.on_link_silence(v, true, out, 3000);
         }
         core.take_fleet(faults, fleet);
         EXPECT_TRUE(faults.empty() && fleet.empty()) << (on ? "landed" : "links off");

@@ -38,7 +38,8 @@ struct ArbiterConfig {
 /// unbalance, station_lost (a warning: positions still flow) and unknown kinds alert; an
 /// operator's land descends, an operator's stop is a freefall (the stop switch), a base
 /// station that several vehicles lost at once (station_down) lands those it covers, and a
-/// radio that lost several vehicles' links (radio_down) alerts (no override reaches them); a
+/// radio that lost several vehicles' links (radio_down) or a gateway that fell silent for
+/// several (gateway_down) alerts (no override reaches them through it); a
 /// neighbour making room for a falling vehicle (make_room) levels out: it holds where it is, as
 /// does a vehicle a common cause does not cover while it is active (fleet_hold).
 ArbiterConfig default_arbiter_config();

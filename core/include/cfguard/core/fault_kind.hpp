@@ -25,11 +25,11 @@ namespace cfguard::core {
 ///   reboot: the vehicle's time jumped back: its faults cleared, its arbiter restarted;
 ///   station_down: a common cause (the arbiter's, from FleetCorrelator): a base station that
 ///     several vehicles lost at once, raised for each vehicle it covers, the station its channel;
-///   link_lost: a vehicle's link lost, as its gateway reports it or by its link status falling
-///     silent: the arbiter's evidence of radio_down, never a fault event of its own (the
-///     vehicle's card says SILENT);
-///   radio_down: a common cause: several vehicles whose links were lost on the same radio at
-///     once (the dongle, its USB, the gateway driving it), its channel the radio (radio://0);
+///   link_lost: a vehicle's link lost, as its gateway reports it: the arbiter's evidence of
+///     radio_down, never a fault event of its own (the vehicle's card says no-link);
+///   radio_down: a common cause: several vehicles whose links their gateway reported lost on
+///     the same radio at once (the dongle, its USB, the vehicles' radios), its channel the radio
+///     (radio://0);
 ///   make_room: a neighbour told to hold while another vehicle falls near it (the arbiter's,
 ///     from RoomMaker), its channel the falling vehicle;
 ///   fleet_hold: a flying vehicle a common cause does not cover, told to hold while the cause
@@ -37,7 +37,13 @@ namespace cfguard::core {
 ///     subject;
 ///   station_degraded: a common cause: a base station whose updates several vehicles found
 ///     noisy at once (station_noise): a reflection or a misaligned station, its channel the
-///     station.
+///     station;
+///   link_silent: a vehicle's link status fallen silent past the link reader's deadline (its
+///     gateway died, hung or is cut off): the arbiter's evidence of gateway_down, never a fault
+///     event of its own (the vehicle's card says SILENT);
+///   gateway_down: a common cause: several vehicles whose link statuses, from the same gateway,
+///     fell silent at once (its process, its PC, the network to it), its channel the gateway
+///     (cfguard-gateway@labpc).
 enum class FaultKind : std::uint8_t {
     kRunTest,
     kScalarFreq,
@@ -57,15 +63,18 @@ enum class FaultKind : std::uint8_t {
     kFleetHold,
     kStationNoise,
     kStationDegraded,
+    kLinkSilent,
+    kGatewayDown,
 };
-inline constexpr std::array<std::string_view, 18> kFaultKindNames{
+inline constexpr std::array<std::string_view, 20> kFaultKindNames{
     "run_test",      "scalar_freq",   "ow",
     "user",          "station_lost",  "unbalance",
     "detector_lost", "operator_land", "operator_stop",
     "tumble",        "reboot",        "station_down",
     "link_lost",     "radio_down",    "make_room",
-    "fleet_hold",    "station_noise", "station_degraded"};
-static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kStationDegraded) + 1,
+    "fleet_hold",    "station_noise", "station_degraded",
+    "link_silent",   "gateway_down"};
+static_assert(kFaultKindNames.size() == static_cast<std::size_t>(FaultKind::kGatewayDown) + 1,
               "one name per fault kind");
 
 inline constexpr std::string_view to_string(FaultKind k) {

@@ -14,9 +14,9 @@ namespace cfguard::core {
 
 struct FleetConfig {
     bool enabled = true;
-    /// radio_down from lost links (the arbiter's link_lost evidence). Off by default: a
-    /// simulated lab that ends with its vehicles in the air loses every link at once, exactly
-    /// as a radio that fails.
+    /// radio_down and gateway_down from lost links (the arbiter's link_lost and link_silent
+    /// evidence). Off by default: a simulated lab that ends with its vehicles in the air loses
+    /// every link at once, exactly as a radio or a gateway that fails.
     bool links = false;
     std::int64_t window_us = 2000000;  // [us] 1..3600 s: onsets this close are one cause
     /// [us] 0..3600 s: and their evidence still active this long after the latest of those
@@ -39,17 +39,19 @@ struct FleetConfig {
 };
 
 /// Which per-vehicle fault is evidence of which common cause: the fault's channel names the
-/// thing in the room they share (a lost station's channel is its bsActive bit, "bs1"; a lost
-/// link's, the radio it went through, "radio://0"; a station's noisy updates', the station).
+/// thing in the room they share (a lost station's channel is its bsActive bit, "bs1"; a link
+/// reported lost, the radio it went through, "radio://0"; a link status fallen silent, the
+/// gateway that published it, "cfguard-gateway@labpc"; a station's noisy updates', the station).
 struct FleetRule {
     FaultKind evidence;
     FaultKind fleet;
     std::int64_t FleetConfig::*hold;  // which of the configuration's holds it takes
 };
-inline constexpr std::array<FleetRule, 3> kFleetRules{{
+inline constexpr std::array<FleetRule, 4> kFleetRules{{
     {FaultKind::kStationLost, FaultKind::kStationDown, &FleetConfig::hold_us},
     {FaultKind::kLinkLost, FaultKind::kRadioDown, &FleetConfig::hold_us},
     {FaultKind::kStationNoise, FaultKind::kStationDegraded, &FleetConfig::noise_hold_us},
+    {FaultKind::kLinkSilent, FaultKind::kGatewayDown, &FleetConfig::hold_us},
 }};
 
 /// The fleet kind a vehicle's fault of `kind` is evidence of; none if it is evidence of none.
@@ -75,10 +77,13 @@ static_assert(hold_of(FleetConfig{}, FaultKind::kStationDown) == 3000000);
 static_assert(fleet_kind_of(FaultKind::kStationLost) == FaultKind::kStationDown);
 static_assert(fleet_kind_of(FaultKind::kLinkLost) == FaultKind::kRadioDown);
 static_assert(fleet_kind_of(FaultKind::kStationNoise) == FaultKind::kStationDegraded);
+static_assert(fleet_kind_of(FaultKind::kLinkSilent) == FaultKind::kGatewayDown);
+static_assert(hold_of(FleetConfig{}, FaultKind::kGatewayDown) == 3000000);
 static_assert(!fleet_kind_of(FaultKind::kScalarFreq),
               "a total outage blames no station: it is no station's evidence");
 static_assert(!fleet_kind_of(FaultKind::kStationDown) && !fleet_kind_of(FaultKind::kRadioDown) &&
-                  !fleet_kind_of(FaultKind::kStationDegraded),
+                  !fleet_kind_of(FaultKind::kStationDegraded) &&
+                  !fleet_kind_of(FaultKind::kGatewayDown),
               "a fleet fault is no evidence of itself");
 static_assert(!fleet_kind_of(FaultKind::kRunTest),
               "a vehicle's whole sweep channel names no station: it is no station's evidence");
@@ -96,7 +101,7 @@ struct FleetEvidence {
 /// A common cause raised, grown by a vehicle, or cleared.
 struct FleetChange {
     std::int64_t t_us;    // host time
-    FaultKind kind;       // the fleet kind (station_down, radio_down)
+    FaultKind kind;       // the fleet kind (station_down, radio_down, ...)
     std::string subject;  // what the vehicles share: the evidence's channel
     bool active;
     /// Every vehicle it covers, by onset: those whose evidence was active when it was raised or

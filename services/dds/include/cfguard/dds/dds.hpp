@@ -200,6 +200,10 @@ public:
     [[nodiscard]] std::vector<DiscoveredEndpoint> discovered() const;
     /// The remote participants alive now (empty unless options.track_discovery).
     [[nodiscard]] std::vector<DiscoveredParticipant> participants() const;
+    /// The name (service@host) of the participant of a writer whose sample arrived
+    /// (SampleMeta::publication), or its GUID prefix where the name is not known: without
+    /// options.track_discovery, or before its announcement.
+    [[nodiscard]] std::string participant_of(const Handle& writer) const;
 
     struct Impl;
 
