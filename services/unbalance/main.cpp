@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-#include "unbalance_node.hpp"
 #include "runtime.hpp"
+#include "unbalance_node.hpp"
 
 int main(int argc, char** argv) {
     return cfguard::svc::exit_code(cfguard::svc::run_unbalance_node(argc, argv));
