@@ -138,9 +138,7 @@ int run_gateway_node(int argc, char** argv) {
         return 2;
     }
     auto participant = std::move(std::get<std::unique_ptr<dds::Participant>>(created));
-    if (const auto lease = participant->lease()) {
-        cfguard::svc::stop_on_stall(*lease, "cfguard-gateway");
-    }
+    cfguard::svc::stop_on_stall(*participant, "cfguard-gateway");
     bool ok = true;
     auto state = cfguard::svc::require(
         participant->writer<cfguard::msg::State>(dds::topic::kState, "state_writer"), ok);

@@ -46,15 +46,17 @@ std::variant<Started, int> start_service(CLI::App& cli, const ServiceOptions& o,
         return 2;
     }
     auto& p = std::get<std::unique_ptr<dds::Participant>>(created);
-    if (const auto lease = p->lease()) {
-        stop_on_stall(*lease, o.dds.service);
-    }
+    stop_on_stall(*p, o.dds.service);
     return Started{std::move(p), std::move(std::get<core::Config>(config))};
 }
 
-void stop_on_stall(std::chrono::milliseconds lease, std::string program) {
+void stop_on_stall(const dds::Participant& participant, std::string program) {
+    const auto lease = participant.lease();
+    if (!lease) {
+        return;  // an infinite lease: nobody drops it
+    }
     // Detached: it holds nothing but its own watch, and a program that exits takes it along.
-    std::thread([lease, program = std::move(program)] {
+    std::thread([lease = *lease, program = std::move(program)] {
         StallWatch watch(lease);
         while (!stop_requested().load()) {
             if (const auto gap = watch.tick(StallWatch::Clock::now())) {

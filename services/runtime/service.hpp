@@ -39,11 +39,12 @@ std::variant<Started, int> start_service(CLI::App& cli, const ServiceOptions& o,
                                          char** argv);
 
 /// Watches this process from a thread of its own (a tick every 100 ms) for a stall longer than
-/// `lease`, its participant's: by then the other participants have dropped it while it may
-/// still hold them, and Fast DDS 2.9 does not always send again what they lost, so it can stay
-/// unheard for good (docs/dds.md, "A stalled process"). A stall sets the stop flag: the program
-/// shuts down in order, and exit_code() makes its code kExitStalled. start_service() starts it.
-void stop_on_stall(std::chrono::milliseconds lease, std::string program);
+/// its participant's lease (none when infinite): by then the other participants have dropped it
+/// while it may still hold them, and Fast DDS 2.9 does not always send again what they lost, so it
+/// can stay unheard for good (docs/dds.md, "A stalled process"). A stall sets the stop flag: the
+/// program shuts down in order, and exit_code() makes its code kExitStalled. start_service() starts
+/// it.
+void stop_on_stall(const dds::Participant& participant, std::string program);
 
 /// The vehicles a service covers (at most the 64 the type holds), and (when given, in the same
 /// order) the samples it took of each since its last heartbeat: what lets the arbiter see a
